@@ -1,0 +1,59 @@
+"""The `wellclear` command: one subcommand a module (harness/cmd_*.py)."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from encounters.errors import InputError
+
+# name -> module; each module has HELP, configure(parser) and main(args) -> exit code.
+COMMANDS = {
+    "run": "harness.cmd_run",
+    "batch": "harness.cmd_batch",
+    "report": "harness.cmd_report",
+    "validate": "harness.cmd_validate",
+    "bench": "harness.cmd_bench",
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="wellclear",
+        description=(
+            "Evaluate small-UAS collision avoidance: fly encounters with a JSBSim ownship, "
+            "unequipped and equipped with the local-level planner, and report NMAC statistics."
+        ),
+        epilog="Exit codes: 0 done, 2 bad input (one line naming the file and field), 1 internal error.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name, module_name in COMMANDS.items():
+        module = importlib.import_module(module_name)
+        p = sub.add_parser(
+            name,
+            help=module.HELP,
+            description=module.__doc__,
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
+        module.configure(p)
+        p.set_defaults(_main=module.main)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        code: int = args._main(args)
+    except InputError as exc:
+        print(f"wellclear: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("wellclear: interrupted", file=sys.stderr)
+        return 130
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

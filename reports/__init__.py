@@ -1,0 +1,1 @@
+"""Reading results: statistics with confidence intervals, figures, HTML and CSV."""
