@@ -26,7 +26,7 @@ def build_parser() -> argparse.ArgumentParser:
             "Evaluate small-UAS collision avoidance: fly encounters with a JSBSim ownship, "
             "unequipped and equipped with the local-level planner, and report NMAC statistics."
         ),
-        epilog="Exit codes: 0 done, 2 bad input (one line naming the file and field), 1 internal error.",
+        epilog="Exit codes: 0 done, 2 bad input (one line: file and field), 1 internal error.",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name, module_name in COMMANDS.items():
