@@ -1,0 +1,176 @@
+"""What one flown encounter measured: `EncounterResult` with `.to_frame()` and `.summary()`."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+STATUSES = ("ok", "diverged", "planner_error", "timeout", "error")
+
+# The row contract (common.md); encounter.geometry_columns() follows these.
+COLUMNS = (
+    "encounter_id", "equipage", "seed", "status", "error", "nmac", "lowc", "n_nmac_intruders",
+    "min_horizontal_m", "vertical_at_min_m", "t_min_s", "worst_intruder", "path_length_m",
+    "nominal_path_length_m", "path_ratio", "extra_path_m", "max_deviation_m", "time_lost_s",
+    "planner_cycles", "avoid_time_s", "latency_p50_ms", "latency_p99_ms", "latency_max_ms",
+    "wall_time_s", "sim_time_s",
+)  # fmt: skip
+
+NAN = float("nan")
+
+
+@dataclass(frozen=True)
+class IntruderMetrics:
+    """Separation from one intruder over the run (metres, seconds)."""
+
+    id: str
+    min_horizontal_m: float
+    vertical_at_min_m: float
+    t_min_s: float
+    nmac: bool
+    lowc: bool
+
+
+@dataclass(frozen=True)
+class PlanRecord:
+    """One planning cycle: when, against which threats, what it produced, how long it took."""
+
+    time_s: float
+    threat_ids: tuple[str, ...]
+    waypoints_ned: tuple[tuple[float, float, float], ...]
+    latency_s: float
+    collision_free: bool
+
+
+@dataclass(frozen=True, eq=False)
+class EncounterResult:
+    """Outcome of `harness.loop.run_encounter` for one encounter, equipage and seed."""
+
+    encounter: Any
+    equipage: str
+    seed: int
+    status: str
+    error: str
+    intruders: tuple[IntruderMetrics, ...]
+    trajectory: pd.DataFrame
+    path_length_m: float = NAN
+    nominal_path_length_m: float = NAN
+    max_deviation_m: float = NAN
+    time_lost_s: float = NAN
+    planner_cycles: int = 0
+    latency_p50_ms: float = NAN
+    latency_p99_ms: float = NAN
+    latency_max_ms: float = NAN
+    avoid_time_s: float = 0.0
+    wall_time_s: float = NAN
+    sim_time_s: float = 0.0
+    plans: tuple[PlanRecord, ...] = ()
+    config: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.status not in STATUSES:
+            raise ValueError(f"status must be one of {STATUSES}, got {self.status!r}")
+
+    @property
+    def nmac(self) -> bool:
+        return any(m.nmac for m in self.intruders)
+
+    @property
+    def lowc(self) -> bool:
+        return any(m.lowc for m in self.intruders)
+
+    @property
+    def worst(self) -> IntruderMetrics | None:
+        """The intruder with the smallest horizontal separation (NMAC intruders first)."""
+        if not self.intruders:
+            return None
+        return min(self.intruders, key=lambda m: (not m.nmac, m.min_horizontal_m))
+
+    @property
+    def avoidance_waypoints_ned(self) -> NDArray[np.float64]:
+        """Every avoidance waypoint planned during the run, in order (n x 3, NED metres)."""
+        rows = [w for p in self.plans for w in p.waypoints_ned]
+        return np.asarray(rows, dtype=float).reshape(-1, 3)
+
+    def to_frame(self) -> pd.DataFrame:
+        """One row with the contract's columns plus the encounter's geometry columns."""
+        worst = self.worst
+        nominal = self.nominal_path_length_m
+        row: dict[str, object] = {
+            "encounter_id": self.encounter.id,
+            "equipage": self.equipage,
+            "seed": int(self.seed),
+            "status": self.status,
+            "error": self.error,
+            "nmac": self.nmac,
+            "lowc": self.lowc,
+            "n_nmac_intruders": sum(m.nmac for m in self.intruders),
+            "min_horizontal_m": worst.min_horizontal_m if worst else NAN,
+            "vertical_at_min_m": worst.vertical_at_min_m if worst else NAN,
+            "t_min_s": worst.t_min_s if worst else NAN,
+            "worst_intruder": worst.id if worst else "",
+            "path_length_m": self.path_length_m,
+            "nominal_path_length_m": nominal,
+            "path_ratio": self.path_length_m / nominal if nominal > 0 else NAN,
+            "extra_path_m": self.path_length_m - nominal,
+            "max_deviation_m": self.max_deviation_m,
+            "time_lost_s": self.time_lost_s,
+            "planner_cycles": int(self.planner_cycles),
+            "avoid_time_s": self.avoid_time_s,
+            "latency_p50_ms": self.latency_p50_ms,
+            "latency_p99_ms": self.latency_p99_ms,
+            "latency_max_ms": self.latency_max_ms,
+            "wall_time_s": self.wall_time_s,
+            "sim_time_s": self.sim_time_s,
+        }
+        row.update(self.encounter.geometry_columns())
+        return pd.DataFrame([row])
+
+    def summary(self) -> dict[str, Any]:
+        """The run's summary.json (ARCHITECTURE.md), JSON-safe (NaN -> null)."""
+        out: dict[str, Any] = {
+            "encounter_id": self.encounter.id,
+            "seed": int(self.seed),
+            "status": self.status,
+            "error": self.error,
+            "equipage": self.equipage,
+            "nmac": self.nmac,
+            "lowc": self.lowc,
+            "path_length_m": _json(self.path_length_m),
+            "nominal_path_length_m": _json(self.nominal_path_length_m),
+            "max_deviation_m": _json(self.max_deviation_m),
+            "time_lost_s": _json(self.time_lost_s),
+            "intruders": [
+                {
+                    "id": m.id,
+                    "min_horizontal_m": _json(m.min_horizontal_m),
+                    "vertical_at_min_m": _json(m.vertical_at_min_m),
+                    "nmac": m.nmac,
+                    "lowc": m.lowc,
+                    "t_min_s": _json(m.t_min_s),
+                }
+                for m in self.intruders
+            ],
+            "planner": {
+                "cycles": int(self.planner_cycles),
+                "avoid_time_s": _json(self.avoid_time_s),
+                "latency_ms": {
+                    "p50": _json(self.latency_p50_ms),
+                    "p99": _json(self.latency_p99_ms),
+                    "max": _json(self.latency_max_ms),
+                },
+            },
+            "wall_time_s": _json(self.wall_time_s),
+            "sim_time_s": _json(self.sim_time_s),
+        }
+        return out
+
+
+def _json(value: float) -> float | None:
+    v = float(value)
+    return None if math.isnan(v) or math.isinf(v) else round(v, 6)
