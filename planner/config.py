@@ -1,0 +1,172 @@
+"""PlannerConfig: the graph parameters, the cost weights and the options of the planner."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+from planner.validation import choice, integer, nonnegative_float, positive_float
+
+IntruderVelocity = Literal["absolute", "relative"]
+SampleSpacing = Literal["fraction", "fixed"]
+DeviationNode = Literal["end", "start"]
+DestinationCost = Literal["distance", "zero"]
+ManeuverDirection = Literal["unit", "raw"]
+CollisionCheck = Literal["samples", "swept"]
+Search = Literal["dijkstra", "scipy", "levels"]
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Everything the local-level planner needs besides the situation. Metres, seconds, radians.
+
+    Graph (E1-E3): ring spacing ``r`` (m), levels ``m``, fan-out ``k`` (odd), heading step
+    ``psi_d`` (rad, in (0, pi/2]), altitude step ``h_d`` (m). Defaults: the paper's example.
+    The look-ahead is ``m * r / speed`` (``look_ahead_s``); the sensor range ``m * r``.
+
+    Collision volume (E12, E13): a cylinder of radius ``d_s`` (m) and height ``h_s`` (m)
+    centred on each predicted intruder position (the paper's 500 ft and 200 ft).
+
+    Weights of the total cost (E21), C = C_L + C_col + k1 C_th + k2 C_dev + k3 C_m, all in
+    metres of path:
+
+    * ``C_max`` = 1e7: cost of an edge that enters a collision volume. Far above any sum of
+      the other terms, so a colliding edge is taken only when no path avoids one.
+    * ``k1`` = 5e4 m^2: threat weight. C_th sums 1/distance over the samples, so passing an
+      intruder at 250 m instead of 500 m at one sample costs 100 m of extra path; at 1 km
+      the gradient is a few metres and the term stops steering.
+    * ``k2`` = 0.3: deviation weight. An end node 350 m off the mission leg (a 45 degree
+      turn at level 1 of the paper's graph) costs ~100 m, enough to bring the path back
+      once the threat has passed without making the avoidance itself timid.
+    * ``k3`` = 300 m with ``c_L`` = 1.0, ``c_R`` = 0.5, ``c_z`` = 20: the maneuver term
+      (E19, E20) on the unit edge direction. A 45 degree right turn costs 75 m, a left one
+      150 m (right-of-way: c_R < c_L). Vertical edges have small u_z (h_d / r = 0.1 gives
+      u_z^2 ~ 0.01), hence the large c_z: a 50 m climb over one 500 m level costs ~60 m,
+      comparable to a turn, so the plane is chosen by the geometry, with a horizontal bias.
+    * ``threat_min_distance_m`` = 1 m: the distance in 1/d is clipped here (no infinities).
+
+    These are starting values; the closed-loop engineer tunes them on flown encounters.
+
+    Detection (section 7): a track is a threat when 0 <= t_cpa <= look-ahead and its
+    horizontal and vertical misses are below ``d_s + threat_buffer_horizontal_m`` and
+    ``h_s / 2 + threat_buffer_vertical_m``.
+
+    Options (the spec's decisions are the defaults, the literal readings the alternatives):
+
+    * ``intruder_velocity``: "absolute" propagates intruders with their own velocity in the
+      frozen frame; "relative" with v_int - v_own (the literal text).
+    * ``sample_spacing``: "fraction" puts sample q at n_i + (q/S)(n_{i+1} - n_i); "fixed" at
+      n_i + q v_o T_s u, a step of r/S along the edge (E9, literal).
+    * ``deviation_node``: "end" measures E18 at the edge's end node; "start" at n_i (literal).
+    * ``destination_cost``: "distance" gives level-m -> destination edges |w_f - n|; "zero"
+      makes the destination free.
+    * ``maneuver_direction``: "unit" uses the unit edge direction in E19; "raw" the raw
+      difference n_{i+1} - n_i (metres, so C_m then scales with r^2).
+    * ``collision_check``: "samples" tests the S sample instants (E12, E13); "swept" tests
+      the whole edge interval in closed form (relative motion is linear on an edge), which
+      cannot step over a fast intruder between samples.
+    * ``samples_per_edge``: S, the paper's 3.
+    * ``search``: "dijkstra" (heap-based, on the precomputed adjacency), "scipy"
+      (scipy.sparse.csgraph.dijkstra) or "levels" (exact shortest path over the graph's
+      levels, vectorised; the graph is a layered DAG). All give the least-cost path.
+    """
+
+    r: float = 500.0
+    m: int = 3
+    k: int = 3
+    psi_d: float = math.pi / 4
+    h_d: float = 50.0
+    d_s: float = 152.4
+    h_s: float = 61.0
+    k1: float = 5.0e4
+    k2: float = 0.3
+    k3: float = 300.0
+    c_L: float = 1.0
+    c_R: float = 0.5
+    c_z: float = 20.0
+    C_max: float = 1.0e7
+    threat_min_distance_m: float = 1.0
+    threat_buffer_horizontal_m: float = 0.0
+    threat_buffer_vertical_m: float = 0.0
+    intruder_velocity: IntruderVelocity = "absolute"
+    sample_spacing: SampleSpacing = "fraction"
+    deviation_node: DeviationNode = "end"
+    destination_cost: DestinationCost = "distance"
+    maneuver_direction: ManeuverDirection = "unit"
+    collision_check: CollisionCheck = "samples"
+    samples_per_edge: int = 3
+    search: Search = "dijkstra"
+
+    def __post_init__(self) -> None:
+        clean: dict[str, object] = {
+            "r": positive_float("r", self.r),
+            "m": integer("m", self.m, 1),
+            "k": _odd("k", self.k),
+            "psi_d": _heading_step("psi_d", self.psi_d),
+            "h_d": positive_float("h_d", self.h_d),
+            "d_s": positive_float("d_s", self.d_s),
+            "h_s": positive_float("h_s", self.h_s),
+            "C_max": positive_float("C_max", self.C_max),
+            "threat_min_distance_m": positive_float(
+                "threat_min_distance_m", self.threat_min_distance_m
+            ),
+            "samples_per_edge": integer("samples_per_edge", self.samples_per_edge, 1),
+        }
+        for name in ("k1", "k2", "k3", "c_L", "c_R", "c_z", "threat_buffer_horizontal_m",
+                     "threat_buffer_vertical_m"):
+            clean[name] = nonnegative_float(name, getattr(self, name))
+        options: dict[str, tuple[str, ...]] = {
+            "intruder_velocity": ("absolute", "relative"),
+            "sample_spacing": ("fraction", "fixed"),
+            "deviation_node": ("end", "start"),
+            "destination_cost": ("distance", "zero"),
+            "maneuver_direction": ("unit", "raw"),
+            "collision_check": ("samples", "swept"),
+            "search": ("dijkstra", "scipy", "levels"),
+        }
+        for name, allowed in options.items():
+            clean[name] = choice(name, getattr(self, name), allowed)
+        for name, value in clean.items():
+            object.__setattr__(self, name, value)
+
+    @property
+    def graph_key(self) -> tuple[float, int, int, float, float]:
+        """The parameters the maneuver graph depends on: (r, m, k, psi_d, h_d)."""
+        return (self.r, self.m, self.k, self.psi_d, self.h_d)
+
+    @property
+    def sensor_range_m(self) -> float:
+        """Radius of the outermost ring, m * r (the paper's detection range d_r)."""
+        return self.m * self.r
+
+    def level_time_s(self, speed_mps: float) -> float:
+        """T = r / v_o, the time between two levels at the ownship speed."""
+        return self.r / positive_float("speed_mps", speed_mps)
+
+    def look_ahead_s(self, speed_mps: float) -> float:
+        """The planning horizon m T = m r / v_o."""
+        return self.m * self.level_time_s(speed_mps)
+
+    def to_dict(self) -> dict[str, object]:
+        """All fields as plain Python values (JSON- and TOML-ready)."""
+        return dataclasses.asdict(self)
+
+    def replace(self, **changes: object) -> PlannerConfig:
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)  # type: ignore[arg-type]
+
+
+def _odd(field: str, value: object) -> int:
+    number = integer(field, value, 1)
+    if number % 2 == 0:
+        raise ValueError(f"{field}: must be odd (straight plus pairs of turns), got {number}")
+    return number
+
+
+def _heading_step(field: str, value: object) -> float:
+    number = positive_float(field, value)
+    if number > math.pi / 2:
+        raise ValueError(f"{field}: must be in (0, pi/2], got {number!r}")
+    return number

@@ -1,0 +1,130 @@
+"""LocalLevelPlanner: one planning cycle (frame, costs, search, back to NED) and its Plan."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from planner.config import PlannerConfig
+from planner.costs import CostModel, EdgeCostTerms
+from planner.graph import ManeuverGraph
+from planner.search import GraphSearch
+from planner.state import OwnshipState, Track
+from planner.validation import vector3
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The least-cost path of one cycle.
+
+    ``waypoints_ned`` (n x 3, m): the path's nodes of levels 1..m in NED (start and
+    destination excluded); ``times_s``: when the ownship reaches each, l T after planning;
+    ``node_path``: graph node indices from the start (0) to the destination;
+    ``edge_path``: graph edge indices along it; ``cost``: the sum of the path's edge costs
+    as ``edge_costs`` gives them; ``cost_terms``: the same split by weighted term (length,
+    collision, threat = k1 C_th, deviation = k2 C_dev, maneuver = k3 C_m, destination), which
+    sums to ``cost``; ``collision_free``: no edge of the path enters a collision volume.
+    """
+
+    waypoints_ned: FloatArray
+    node_path: tuple[int, ...]
+    edge_path: tuple[int, ...]
+    times_s: FloatArray
+    cost: float
+    cost_terms: Mapping[str, float]
+    collision_free: bool
+    waypoints_local: FloatArray
+    level_time_s: float
+
+
+class LocalLevelPlanner:
+    """The local-level planner of Sahawneh and Beard (2017), settings in `config`.
+
+    The maneuver graph, its samples, the static costs and the search structure are built
+    once per graph parameter set and cached in the instance; a cycle only computes the
+    intruder-dependent terms.
+    """
+
+    name = "local-level"
+
+    def __init__(self, config: PlannerConfig | None = None) -> None:
+        self.config = config if config is not None else PlannerConfig()
+        self._cache: dict[tuple[object, ...], tuple[ManeuverGraph, CostModel, GraphSearch]] = {}
+        self._prepare()
+
+    def _prepare(self) -> tuple[ManeuverGraph, CostModel, GraphSearch]:
+        cfg = self.config
+        key = (*cfg.graph_key, cfg.samples_per_edge, cfg.sample_spacing, cfg.search)
+        entry = self._cache.get(key)
+        if entry is None:
+            graph = ManeuverGraph(*cfg.graph_key)
+            entry = (graph, CostModel(graph, cfg), GraphSearch(graph, cfg.search))
+            self._cache[key] = entry
+        return entry
+
+    @property
+    def graph(self) -> ManeuverGraph:
+        return self._prepare()[0]
+
+    def edge_cost_terms(self, ownship: OwnshipState, tracks: Sequence[Track],
+                        w_s: ArrayLike, w_f: ArrayLike) -> EdgeCostTerms:
+        """Every term of every edge (unweighted) and the total (E21)."""
+        return self._terms(ownship, tracks, w_s, w_f)[0]
+
+    def edge_costs(self, ownship: OwnshipState, tracks: Sequence[Track], w_s: ArrayLike,
+                   w_f: ArrayLike) -> tuple[NDArray[np.int64], FloatArray]:
+        """(edges E x 2, total cost of each edge), for checking the search against others."""
+        terms = self._terms(ownship, tracks, w_s, w_f)[0]
+        return self.graph.edges, terms.total
+
+    def plan(self, ownship: OwnshipState, tracks: Sequence[Track], w_s: ArrayLike,
+             w_f: ArrayLike) -> Plan:
+        """The least-cost avoidance path from the ownship toward w_f (from w_s), NED metres.
+
+        Raises NoPath when no finite-cost path exists (it cannot with finite inputs: C_max is
+        finite, so a plan through a collision edge comes back with collision_free False).
+        """
+        terms, frame_origin, rotation, level_time = self._terms(ownship, tracks, w_s, w_f)
+        graph, _, search = self._prepare()
+        nodes, edges, _ = search.run(terms.total)
+        edge_index = np.array(edges)
+        stacked = np.stack((terms.length, terms.collision, terms.threat, terms.deviation,
+                            terms.maneuver, terms.destination))[:, edge_index].sum(axis=1)
+        cfg = self.config
+        weights = (1.0, 1.0, cfg.k1, cfg.k2, cfg.k3, 1.0)
+        names = ("length", "collision", "threat", "deviation", "maneuver", "destination")
+        cost_terms = {n: float(w * v) for n, w, v in zip(names, weights, stacked, strict=True)}
+        inner = nodes[1:-1]
+        local = graph.positions[inner]
+        waypoints = local @ rotation + frame_origin
+        times = graph.levels[inner] * level_time
+        return Plan(waypoints_ned=waypoints, node_path=tuple(nodes), edge_path=tuple(edges),
+                    times_s=times.astype(np.float64), cost=float(terms.total[edge_index].sum()),
+                    cost_terms=cost_terms, collision_free=not bool(terms.hit[edge_index].any()),
+                    waypoints_local=local, level_time_s=level_time)
+
+    def _terms(self, ownship: OwnshipState, tracks: Sequence[Track], w_s: ArrayLike,
+               w_f: ArrayLike) -> tuple[EdgeCostTerms, FloatArray, FloatArray, float]:
+        cfg = self.config
+        _, model, _ = self._prepare()
+        origin = np.array(ownship.position_ned)
+        c, s = math.cos(ownship.heading_rad), math.sin(ownship.heading_rad)
+        rotation = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])  # E16: R(psi_o)
+        n = len(tracks)
+        pos = np.array([t.position_ned for t in tracks], dtype=np.float64).reshape(n, 3)
+        vel = np.array([t.velocity_ned for t in tracks], dtype=np.float64).reshape(n, 3)
+        pos = (pos - origin) @ rotation.T
+        vel = vel @ rotation.T
+        if cfg.intruder_velocity == "relative":
+            vel[:, 0] -= ownship.speed_mps
+        ends = np.array((vector3("w_s", w_s), vector3("w_f", w_f)))
+        ends = (ends - origin) @ rotation.T
+        level_time = cfg.r / ownship.speed_mps
+        terms = model.evaluate(pos, vel, level_time, ends[0], ends[1])
+        return terms, origin, rotation, level_time

@@ -1,0 +1,43 @@
+"""What the planner is told: the ownship's state and the intruder tracks (NED, SI units)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from planner.validation import Vector3, finite_float, positive_float, vector3
+
+
+@dataclass(frozen=True)
+class OwnshipState:
+    """Ownship at planning time: NED position (m), heading (rad from north), speed (m/s > 0).
+
+    The planner assumes level flight along the heading at `speed_mps`.
+    """
+
+    position_ned: Vector3
+    heading_rad: float
+    speed_mps: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "position_ned", vector3("ownship.position_ned",
+                                                         self.position_ned))
+        object.__setattr__(self, "heading_rad", finite_float("ownship.heading_rad",
+                                                             self.heading_rad))
+        object.__setattr__(self, "speed_mps", positive_float("ownship.speed_mps",
+                                                             self.speed_mps))
+
+
+@dataclass(frozen=True)
+class Track:
+    """One intruder as surveillance reports it: NED position (m) and velocity (m/s)."""
+
+    position_ned: Vector3
+    velocity_ned: Vector3
+    id: str | int = ""
+
+    def __post_init__(self) -> None:
+        name = f"track[{self.id!r}]"
+        object.__setattr__(self, "position_ned", vector3(f"{name}.position_ned",
+                                                         self.position_ned))
+        object.__setattr__(self, "velocity_ned", vector3(f"{name}.velocity_ned",
+                                                         self.velocity_ned))

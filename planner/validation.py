@@ -1,0 +1,72 @@
+"""Input checks shared by the planner's types: each failure is a ValueError naming the field."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from numbers import Integral, Real
+
+Vector3 = tuple[float, float, float]
+
+
+def finite_float(field: str, value: object) -> float:
+    """`value` as a finite float, else ValueError naming `field`."""
+    if isinstance(value, bool) or not isinstance(value, Real):
+        raise ValueError(f"{field}: must be a real number, got {value!r}")
+    number = float(value)
+    if not math.isfinite(number):
+        raise ValueError(f"{field}: must be finite, got {number!r}")
+    return number
+
+
+def positive_float(field: str, value: object) -> float:
+    """`value` as a finite float > 0, else ValueError naming `field`."""
+    number = finite_float(field, value)
+    if number <= 0.0:
+        raise ValueError(f"{field}: must be > 0, got {number!r}")
+    return number
+
+
+def nonnegative_float(field: str, value: object) -> float:
+    """`value` as a finite float >= 0, else ValueError naming `field`."""
+    number = finite_float(field, value)
+    if number < 0.0:
+        raise ValueError(f"{field}: must be >= 0, got {number!r}")
+    return number
+
+
+def integer(field: str, value: object, minimum: int) -> int:
+    """`value` as an int >= `minimum` (no bools, no floats), else ValueError naming `field`."""
+    if isinstance(value, bool) or not isinstance(value, Integral):
+        raise ValueError(f"{field}: must be an integer, got {value!r}")
+    number = int(value)
+    if number < minimum:
+        raise ValueError(f"{field}: must be >= {minimum}, got {number}")
+    return number
+
+
+def vector3(field: str, value: object) -> Vector3:
+    """`value` (any length-3 sequence or array) as a tuple of three finite floats."""
+    try:
+        items = list(value) if isinstance(value, Iterable) else None
+    except TypeError:
+        items = None
+    if items is None or len(items) != 3:
+        raise ValueError(f"{field}: must be 3 numbers (north, east, down), got {value!r}")
+    x, y, z = (finite_float(f"{field}[{i}]", _scalar(item)) for i, item in enumerate(items))
+    return (x, y, z)
+
+
+def choice(field: str, value: object, allowed: tuple[str, ...]) -> str:
+    """`value` if it is one of `allowed`, else ValueError naming `field`."""
+    if not isinstance(value, str) or value not in allowed:
+        raise ValueError(f"{field}: must be one of {', '.join(allowed)}; got {value!r}")
+    return value
+
+
+def _scalar(item: object) -> object:
+    """A numpy scalar as a Python number; anything else unchanged."""
+    to_python = getattr(item, "item", None)
+    if callable(to_python) and getattr(item, "ndim", 1) == 0:
+        return to_python()
+    return item
