@@ -1,0 +1,454 @@
+"""The path manager: waypoints in, course, altitude and airspeed commands out.
+
+Straight legs are followed with the vector field of Beard & McLain (2012), ch. 10
+(chi_c = chi_q - chi_inf * 2/pi * atan(k_path * e_py)); corners are flown as fillets, their
+alg. 6 (the line up to the fillet's half-plane, an orbit of radius R, then the next line);
+waypoints switch by half-planes. The horizontal geometry is in (north, east); the altitude
+command climbs or descends along each leg in proportion to the leg's progress.
+
+`update()` runs at the guidance rate (~20 Hz) in Python, so it works on plain floats with
+`math` only: no numpy, no allocation beyond the returned `Command`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from typing import Protocol
+
+from encounters.errors import InputError
+
+GRAVITY_MPS2 = 9.80665
+_HALF_PI = 0.5 * math.pi
+_TWO_PI = 2.0 * math.pi
+
+LINE = "line"
+ORBIT = "orbit"
+DONE = "done"
+
+
+@dataclass(frozen=True)
+class GuidanceConfig:
+    """Settings of the path manager (angles in radians, distances in metres).
+
+    The fillet radius is `fillet_radius_m` when given, else airspeed^2 / (g tan(fillet_bank_rad)):
+    the turn a coordinated bank of `fillet_bank_rad` flies in still air. Keep that bank below
+    the autopilot's bank limit, so that wind and transients leave some authority.
+    """
+
+    chi_inf_rad: float = math.radians(60.0)  # course offset far from the line (0, pi/2]
+    k_path_per_m: float = 0.02  # line field gain: how sharply the course turns onto the line
+    k_orbit: float = 2.0  # orbit field gain (dimensionless, per fillet radius)
+    fillet_bank_rad: float = math.radians(25.0)
+    fillet_radius_m: float | None = None
+    orbit_lead_rad: float = 0.0  # course lead into the fillet's turn (autopilot lag)
+    max_fillet_fraction: float = 0.5  # a fillet uses at most this share of each adjacent leg
+    min_fillet_radius_fraction: float = 0.25  # below this share of R a corner gets no fillet
+    min_corner_rad: float = math.radians(1.0)  # turns smaller than this get no fillet
+    min_leg_m: float = 5.0  # shortest horizontal leg; nearer leading waypoints are dropped
+
+    def __post_init__(self) -> None:
+        src = "GuidanceConfig"
+        if not 0.0 < self.chi_inf_rad <= _HALF_PI:
+            raise InputError(src, "chi_inf_rad", f"must be in (0, pi/2], got {self.chi_inf_rad}")
+        for name in ("k_path_per_m", "k_orbit", "min_leg_m"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise InputError(src, name, f"must be a positive number, got {value}")
+        if not 0.0 < self.fillet_bank_rad < _HALF_PI:
+            raise InputError(
+                src, "fillet_bank_rad", f"must be in (0, pi/2), got {self.fillet_bank_rad}"
+            )
+        if self.fillet_radius_m is not None and not (
+            math.isfinite(self.fillet_radius_m) and self.fillet_radius_m > 0.0
+        ):
+            raise InputError(
+                src, "fillet_radius_m", f"must be positive, got {self.fillet_radius_m}"
+            )
+        if not math.isfinite(self.orbit_lead_rad) or abs(self.orbit_lead_rad) > _HALF_PI:
+            raise InputError(
+                src, "orbit_lead_rad", f"must be within +-pi/2, got {self.orbit_lead_rad}"
+            )
+        if not 0.0 < self.max_fillet_fraction <= 1.0:
+            raise InputError(src, "max_fillet_fraction", "must be in (0, 1]")
+        if not 0.0 <= self.min_fillet_radius_fraction <= 1.0:
+            raise InputError(src, "min_fillet_radius_fraction", "must be in [0, 1]")
+        if not 0.0 <= self.min_corner_rad < math.pi:
+            raise InputError(src, "min_corner_rad", "must be in [0, pi)")
+
+    def fillet_radius(self, airspeed_mps: float) -> float:
+        """The fillet radius in metres for this airspeed."""
+        if self.fillet_radius_m is not None:
+            return self.fillet_radius_m
+        return airspeed_mps * airspeed_mps / (GRAVITY_MPS2 * math.tan(self.fillet_bank_rad))
+
+
+class GuidanceState(Protocol):
+    """What the path manager reads from the ownship (an `OwnshipSnapshot` has it)."""
+
+    @property
+    def time_s(self) -> float: ...
+
+    @property
+    def position_ned(self) -> Sequence[float]: ...
+
+    @property
+    def course_rad(self) -> float: ...
+
+
+@dataclass(frozen=True, slots=True)
+class Command:
+    """Autopilot targets: course over ground, altitude (= -down) and airspeed."""
+
+    course_rad: float
+    altitude_m: float
+    airspeed_mps: float
+
+
+@dataclass(frozen=True, slots=True)
+class PassedWaypoint:
+    """A waypoint passed by half-plane switching: where, when, and the leg that ended there."""
+
+    waypoint_ned: tuple[float, float, float]
+    time_s: float
+    leg: int
+
+
+@dataclass(frozen=True, slots=True)
+class Leg:
+    """A leg of the path: `number` counts legs since the start (monotonic across replans)."""
+
+    number: int
+    start_ned: tuple[float, float, float]
+    end_ned: tuple[float, float, float]
+
+
+@dataclass(frozen=True, slots=True)
+class Fillet:
+    """The orbit that rounds a corner: tangent to the leg in at `entry_ne`, to the leg out at
+    `exit_ne`; `direction` +1 turns clockwise seen from above (right), -1 left."""
+
+    centre_ne: tuple[float, float]
+    radius_m: float
+    direction: float
+    entry_ne: tuple[float, float]
+    exit_ne: tuple[float, float]
+
+
+@dataclass(frozen=True, slots=True)
+class _Segment:
+    """One leg with its precomputed switching geometry (plain floats for update())."""
+
+    start: tuple[float, float, float]
+    end: tuple[float, float, float]
+    qn: float  # unit horizontal direction
+    qe: float
+    chi_q: float
+    length_m: float
+    h0: float  # altitudes at the ends
+    h1: float
+    zn: float  # the line mode ends in the half-plane H(z, q) (alg. 6, state 1)
+    ze: float
+    fillet: bool
+    cn: float = 0.0  # fillet orbit: centre, radius, direction (+1 clockwise seen from above)
+    ce: float = 0.0
+    radius_m: float = 0.0
+    lam: float = 0.0
+    xn: float = 0.0  # the orbit ends in the half-plane H(x, q_next) (alg. 6, state 2)
+    xe: float = 0.0
+    xqn: float = 0.0
+    xqe: float = 0.0
+
+
+def _point(value: object, field: str, source: str) -> tuple[float, float, float]:
+    try:
+        n, e, d = (float(v) for v in value)  # type: ignore[attr-defined]
+    except (TypeError, ValueError):
+        problem = f"must be 3 numbers (north, east, down), got {value!r}"
+        raise InputError(source, field, problem) from None
+    if not (math.isfinite(n) and math.isfinite(e) and math.isfinite(d)):
+        raise InputError(source, field, f"must be finite, got {value!r}")
+    return (n, e, d)
+
+
+def _segments(
+    path: list[tuple[float, float, float]], radius_m: float, config: GuidanceConfig
+) -> tuple[_Segment, ...]:
+    """Legs path[k-1] -> path[k] with the fillet of each corner (alg. 6)."""
+    n_legs = len(path) - 1
+    dirs = []
+    for k in range(1, n_legs + 1):
+        dn = path[k][0] - path[k - 1][0]
+        de = path[k][1] - path[k - 1][1]
+        length = math.hypot(dn, de)
+        dirs.append((dn / length, de / length, length))
+    segs = []
+    for k in range(n_legs):
+        qn, qe, length = dirs[k]
+        start, end = path[k], path[k + 1]
+        base = _Segment(
+            start=start,
+            end=end,
+            qn=qn,
+            qe=qe,
+            chi_q=math.atan2(qe, qn),
+            length_m=length,
+            h0=-start[2],
+            h1=-end[2],
+            zn=end[0],
+            ze=end[1],
+            fillet=False,
+        )  # the last waypoint, or a corner without fillet: switch on passing the waypoint
+        if k == n_legs - 1:
+            segs.append(base)
+            continue
+        on, oe, out_length = dirs[k + 1]
+        turn = math.acos(max(-1.0, min(1.0, qn * on + qe * oe)))  # heading change, pi - rho
+        radius, tangent = radius_m, radius_m * math.tan(0.5 * turn)  # R / tan(rho/2)
+        limit = config.max_fillet_fraction * min(length, out_length)
+        if turn >= config.min_corner_rad and tangent > limit:
+            radius, tangent = limit / math.tan(0.5 * turn), limit
+        if turn < config.min_corner_rad or radius < config.min_fillet_radius_fraction * radius_m:
+            segs.append(base)
+            continue
+        bn, be = qn - on, qe - oe  # towards the centre, from the corner: -(q_in - q_out)
+        norm = math.hypot(bn, be)
+        centre = radius / math.cos(0.5 * turn)  # R / sin(rho/2)
+        segs.append(
+            replace(
+                base,
+                zn=end[0] - tangent * qn,
+                ze=end[1] - tangent * qe,
+                fillet=True,
+                cn=end[0] - centre * bn / norm,
+                ce=end[1] - centre * be / norm,
+                radius_m=radius,
+                lam=1.0 if qn * oe - qe * on > 0.0 else -1.0,
+                xn=end[0] + tangent * on,
+                xe=end[1] + tangent * oe,
+                xqn=on,
+                xqe=oe,
+            )
+        )
+    return tuple(segs)
+
+
+class PathManager:
+    """Flies a waypoint path: vector-field lines, fillet corners, half-plane switching.
+
+    The path is `start_ned` followed by `waypoints_ned` (NED metres; leading waypoints within
+    `config.min_leg_m` of the start are dropped). Waypoints are passed by half-plane switching:
+    a corner when the orbit leaves its fillet, the last waypoint when the aircraft crosses the
+    line through it normal to the last leg; then `done` is true and the aircraft keeps
+    following the last leg's line, beyond its end, at the last altitude.
+    """
+
+    def __init__(
+        self,
+        waypoints_ned: Sequence[Sequence[float]],
+        start_ned: Sequence[float],
+        airspeed_mps: float,
+        config: GuidanceConfig | None = None,
+    ) -> None:
+        self.config = config if config is not None else GuidanceConfig()
+        airspeed = float(airspeed_mps)
+        if not (math.isfinite(airspeed) and airspeed > 0.0):
+            raise InputError("PathManager", "airspeed_mps", f"must be positive, got {airspeed_mps}")
+        self.airspeed_mps = airspeed
+        self.fillet_radius_m = self.config.fillet_radius(airspeed)
+        self._passed: list[PassedWaypoint] = []
+        self._leg_number = 0
+        self._position = _point(start_ned, "start_ned", "PathManager")
+        self._course_rad: float | None = None
+        self._altitude_cmd_m: float | None = None
+        self.cross_track_m = 0.0
+        self.along_track_m = 0.0
+        self._set_path(self._position, waypoints_ned, drop_behind=False)
+
+    # -- the path -----------------------------------------------------------------------
+    def _set_path(
+        self,
+        anchor: tuple[float, float, float],
+        waypoints_ned: Sequence[Sequence[float]],
+        drop_behind: bool,
+    ) -> None:
+        source = "PathManager"
+        points = [_point(w, f"waypoints_ned[{i}]", source) for i, w in enumerate(waypoints_ned)]
+        if not points:
+            raise InputError(source, "waypoints_ned", "needs at least one waypoint")
+        min_leg = self.config.min_leg_m
+        if drop_behind and self._course_rad is not None:
+            un, ue = math.cos(self._course_rad), math.sin(self._course_rad)
+        else:
+            un = ue = 0.0
+        while len(points) > 1:
+            dn, de = points[0][0] - anchor[0], points[0][1] - anchor[1]
+            if math.hypot(dn, de) >= min_leg and (un == ue == 0.0 or dn * un + de * ue > 0.0):
+                break
+            points.pop(0)
+        if math.hypot(points[0][0] - anchor[0], points[0][1] - anchor[1]) < min_leg:
+            raise InputError(
+                source, "waypoints_ned", f"the only waypoint is within {min_leg} m of the start"
+            )
+        for i in range(1, len(points)):
+            if math.hypot(points[i][0] - points[i - 1][0], points[i][1] - points[i - 1][1]) < (
+                min_leg
+            ):
+                raise InputError(
+                    source,
+                    f"waypoints_ned[{i}]",
+                    f"is horizontally within {min_leg} m of the waypoint before it",
+                )
+        self._segs = _segments([anchor, *points], self.fillet_radius_m, self.config)
+        self._ends = tuple(seg.end for seg in self._segs)
+        self._index = 0
+        self._seg = self._segs[0]
+        self._mode = LINE
+
+    def replace_ahead(self, waypoints_ned: Sequence[Sequence[float]]) -> None:
+        """Replace every waypoint ahead with `waypoints_ned`.
+
+        The new path starts at the anchor: the position of the latest `update()` (the start
+        before any), at the altitude last commanded. So the current leg runs from there to the
+        first new waypoint. Leading waypoints within `config.min_leg_m` of the anchor, or
+        behind it (on the far side of the line through the anchor normal to the current
+        course), are dropped; the last one is always kept. Waypoints passed so far stay in
+        `passed`; `done` becomes false again; the leg number advances.
+        """
+        n, e, d = self._position
+        if self._altitude_cmd_m is not None:
+            d = -self._altitude_cmd_m
+        self._set_path((n, e, d), waypoints_ned, drop_behind=True)
+        self._leg_number += 1
+
+    # -- reading it ---------------------------------------------------------------------
+    @property
+    def done(self) -> bool:
+        """True once the last waypoint has been passed."""
+        return self._mode == DONE
+
+    @property
+    def mode(self) -> str:
+        """ "line", "orbit" (in a fillet) or "done"."""
+        return self._mode
+
+    @property
+    def leg_number(self) -> int:
+        """The active leg's number: 0 for the first, +1 at each switch and each replan."""
+        return self._leg_number
+
+    @property
+    def active_leg(self) -> Leg:
+        """The leg being flown (the last one once done); a fillet belongs to the leg before it."""
+        seg = self._seg
+        return Leg(self._leg_number, seg.start, seg.end)
+
+    @property
+    def remaining_waypoints(self) -> tuple[tuple[float, float, float], ...]:
+        """The waypoints not yet passed, the active target first; empty once done."""
+        return () if self._mode == DONE else self._ends[self._index :]
+
+    @property
+    def path_ned(self) -> tuple[tuple[float, float, float], ...]:
+        """The current path: its start (the anchor) and every waypoint."""
+        return (self._segs[0].start, *self._ends)
+
+    @property
+    def fillets(self) -> tuple[Fillet | None, ...]:
+        """The fillet of each corner of the current path (None: a sharp or straight corner)."""
+        return tuple(
+            Fillet((s.cn, s.ce), s.radius_m, s.lam, (s.zn, s.ze), (s.xn, s.xe))
+            if s.fillet
+            else None
+            for s in self._segs[:-1]
+        )
+
+    @property
+    def passed(self) -> tuple[PassedWaypoint, ...]:
+        """Every waypoint passed by half-plane switching, in order."""
+        return tuple(self._passed)
+
+    # -- flying it ----------------------------------------------------------------------
+    def _advance(self, time_s: float) -> None:
+        seg = self._seg
+        self._passed.append(PassedWaypoint(seg.end, float(time_s), self._leg_number))
+        if self._index + 1 < len(self._segs):
+            self._index += 1
+            self._seg = self._segs[self._index]
+            self._mode = LINE
+            self._leg_number += 1
+        else:
+            self._mode = DONE
+
+    def update(self, state: GuidanceState) -> Command:
+        """Switch by half-planes, then the course, altitude and airspeed to fly now."""
+        pn, pe, pd = state.position_ned
+        pn = float(pn)
+        pe = float(pe)
+        chi = float(state.course_rad)
+        self._position = (pn, pe, float(pd))
+        self._course_rad = chi
+        seg = self._seg
+        while True:  # alg. 6: may cross several half-planes after a replan
+            if self._mode == LINE:
+                if (pn - seg.zn) * seg.qn + (pe - seg.ze) * seg.qe < 0.0:
+                    break
+                if seg.fillet:
+                    self._mode = ORBIT
+                else:
+                    self._advance(state.time_s)
+                    seg = self._seg
+            elif self._mode == ORBIT:
+                if (pn - seg.xn) * seg.xqn + (pe - seg.xe) * seg.xqe < 0.0:
+                    break
+                self._advance(state.time_s)
+                seg = self._seg
+            else:
+                break
+
+        rn, re, _ = seg.start
+        dn = pn - rn
+        de = pe - re
+        e_py = seg.qn * de - seg.qe * dn  # cross-track, positive right of the line
+        along = seg.qn * dn + seg.qe * de
+        self.cross_track_m = e_py
+        self.along_track_m = along
+        if self._mode == ORBIT:  # alg. 4: orbit vector field
+            on = pn - seg.cn
+            oe = pe - seg.ce
+            phi = math.atan2(oe, on)
+            phi = chi + math.remainder(phi - chi, _TWO_PI)
+            radius = seg.radius_m
+            course = phi + seg.lam * (
+                _HALF_PI
+                + math.atan(self.config.k_orbit * (math.hypot(on, oe) - radius) / radius)
+                + self.config.orbit_lead_rad
+            )
+            altitude = seg.h1
+        else:  # alg. 3: straight-line vector field
+            chi_q = chi + math.remainder(seg.chi_q - chi, _TWO_PI)
+            cfg = self.config
+            course = chi_q - cfg.chi_inf_rad / _HALF_PI * math.atan(cfg.k_path_per_m * e_py)
+            if self._mode == DONE:
+                altitude = seg.h1
+            else:
+                frac = along / seg.length_m
+                frac = 0.0 if frac < 0.0 else 1.0 if frac > 1.0 else frac
+                altitude = seg.h0 + frac * (seg.h1 - seg.h0)
+        self._altitude_cmd_m = altitude
+        return Command(course, altitude, self.airspeed_mps)
+
+
+__all__ = [
+    "DONE",
+    "LINE",
+    "ORBIT",
+    "Command",
+    "Fillet",
+    "GuidanceConfig",
+    "GuidanceState",
+    "Leg",
+    "PassedWaypoint",
+    "PathManager",
+]

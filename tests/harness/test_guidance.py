@@ -1,0 +1,325 @@
+"""The path manager's geometry: vector fields, half-plane switching, fillets, replanning.
+
+No aircraft here: these check the path manager's own laws. The "flow" helpers integrate the
+integral curves of the commanded course field (a point moving at constant speed along the
+commanded course, optionally turn-rate limited), which is what the vector-field proofs of
+Beard & McLain ch. 10 are about. The JSBSim flights are in test_mission.py.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from encounters.errors import InputError
+from harness.guidance import GRAVITY_MPS2, GuidanceConfig, PathManager
+
+
+class FieldPoint(NamedTuple):
+    """A point of the flow: the GuidanceState fields the path manager reads."""
+
+    time_s: float
+    position_ned: tuple[float, float, float]
+    course_rad: float
+
+
+def flow(
+    pm: PathManager,
+    start_ned: tuple[float, float, float],
+    course_rad: float,
+    speed_mps: float = 22.0,
+    duration_s: float = 200.0,
+    dt_s: float = 0.05,
+    max_turn_rate_rps: float | None = None,
+    stop_when_done: bool = True,
+) -> tuple[np.ndarray, list[float], list[str]]:
+    """Follow the commanded course from `start_ned`; positions (n, 3), cross-tracks, modes."""
+    n, e, d = start_ned
+    chi = course_rad
+    positions, cross, modes = [], [], []
+    t = 0.0
+    while t < duration_s:
+        cmd = pm.update(FieldPoint(t, (n, e, d), chi))
+        positions.append((n, e, d))
+        cross.append(pm.cross_track_m)
+        modes.append(pm.mode)
+        if stop_when_done and pm.done:
+            break
+        turn = cmd.course_rad - chi
+        if max_turn_rate_rps is not None:
+            turn = max(-max_turn_rate_rps * dt_s, min(max_turn_rate_rps * dt_s, turn))
+        chi += turn
+        n += speed_mps * math.cos(chi) * dt_s
+        e += speed_mps * math.sin(chi) * dt_s
+        d = -cmd.altitude_m
+        t += dt_s
+    return np.array(positions), cross, modes
+
+
+def cross2(a: np.ndarray, b: np.ndarray) -> float:
+    return float(a[0] * b[1] - a[1] * b[0])
+
+
+SQUARE = [(800.0, 0.0, -200.0), (800.0, 800.0, -200.0), (0.0, 800.0, -200.0), (0.0, 0.0, -200.0)]
+
+
+def test_fillet_radius_from_airspeed_and_bank() -> None:
+    cfg = GuidanceConfig(fillet_bank_rad=math.radians(30.0))
+    assert cfg.fillet_radius(22.0) == pytest.approx(
+        22.0**2 / (GRAVITY_MPS2 * math.tan(math.pi / 6))
+    )
+    assert GuidanceConfig(fillet_radius_m=150.0).fillet_radius(22.0) == 150.0
+    pm = PathManager([(1000.0, 0.0, -200.0)], (0.0, 0.0, -200.0), 25.0, cfg)
+    assert pm.fillet_radius_m == pytest.approx(cfg.fillet_radius(25.0))
+
+
+@pytest.mark.parametrize("side", [1.0, -1.0])
+def test_far_from_the_line_the_course_approaches_chi_inf(side: float) -> None:
+    cfg = GuidanceConfig(chi_inf_rad=math.radians(60.0), k_path_per_m=0.02)
+    pm = PathManager([(1000.0, 0.0, -200.0)], (0.0, 0.0, -200.0), 22.0, cfg)
+    cmd = pm.update(FieldPoint(0.0, (100.0, side * 5000.0, -200.0), 0.0))
+    assert pm.cross_track_m == pytest.approx(side * 5000.0)
+    # right of a northbound line (east > 0): steer left, towards it, at nearly chi_inf
+    assert cmd.course_rad == pytest.approx(-side * math.radians(60.0), abs=math.radians(0.5))
+    on_line = pm.update(FieldPoint(0.1, (100.0, 0.0, -200.0), 0.3))
+    assert on_line.course_rad == pytest.approx(0.0, abs=1e-12)
+    assert on_line.airspeed_mps == 22.0
+
+
+def test_course_law_matches_the_book_formula() -> None:
+    cfg = GuidanceConfig(chi_inf_rad=math.radians(50.0), k_path_per_m=0.03)
+    chi_q = math.atan2(300.0, 400.0)
+    pm = PathManager([(400.0, 300.0, -200.0)], (0.0, 0.0, -200.0), 22.0, cfg)
+    p = (100.0, 20.0, -200.0)
+    e_py = -math.sin(chi_q) * p[0] + math.cos(chi_q) * p[1]
+    cmd = pm.update(FieldPoint(0.0, p, chi_q))
+    expected = chi_q - cfg.chi_inf_rad * 2.0 / math.pi * math.atan(cfg.k_path_per_m * e_py)
+    assert pm.cross_track_m == pytest.approx(e_py)
+    assert cmd.course_rad == pytest.approx(expected, abs=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("offset_m", "course_deg"), [(300.0, 0.0), (-300.0, 0.0), (50.0, 90.0), (-20.0, -120.0)]
+)
+def test_the_field_flow_converges_on_the_line(offset_m: float, course_deg: float) -> None:
+    pm = PathManager([(1.0e5, 0.0, -200.0)], (0.0, 0.0, -200.0), 22.0)
+    _, cross, _ = flow(pm, (0.0, offset_m, -200.0), math.radians(course_deg), duration_s=150.0)
+    errors = np.abs(np.array(cross))
+    assert errors[-1] < 0.01
+    # once headed in along the field, the error only shrinks
+    settled = errors[40:]
+    assert np.all(np.diff(settled) <= 1e-9)
+
+
+def test_half_plane_switching_of_the_last_waypoint() -> None:
+    pm = PathManager([(500.0, 500.0, -200.0)], (0.0, 0.0, -200.0), 22.0)
+    chi = math.pi / 4
+    # 30 m off the line, just before the half-plane through the waypoint normal to the leg
+    before = (500.0 - 15.0 * math.sqrt(2) - 0.1, 500.0 + 15.0 * math.sqrt(2) - 0.1, -200.0)
+    pm.update(FieldPoint(10.0, before, chi))
+    assert not pm.done and pm.passed == ()
+    assert pm.remaining_waypoints == ((500.0, 500.0, -200.0),)
+    after = (before[0] + 0.2, before[1] + 0.2, -200.0)
+    pm.update(FieldPoint(10.05, after, chi))
+    assert pm.done and pm.mode == "done"
+    assert pm.remaining_waypoints == ()
+    (passed,) = pm.passed
+    assert passed.waypoint_ned == (500.0, 500.0, -200.0)
+    assert passed.time_s == 10.05 and passed.leg == 0
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    heading=st.floats(-math.pi, math.pi),
+    turn=st.floats(math.radians(5.0), math.radians(150.0)),
+    side=st.sampled_from([-1.0, 1.0]),
+)
+def test_fillet_geometry_is_tangent_to_both_legs(heading: float, turn: float, side: float) -> None:
+    corner = np.array([3000.0 * math.cos(heading), 3000.0 * math.sin(heading)])
+    out = heading + side * turn
+    after = corner + 3000.0 * np.array([math.cos(out), math.sin(out)])
+    waypoints = [(*corner, -200.0), (*after, -200.0)]
+    pm = PathManager(waypoints, (0.0, 0.0, -200.0), 22.0)
+    (fillet,) = pm.fillets
+    assert fillet is not None
+    r = pm.fillet_radius_m
+    assert fillet.radius_m == pytest.approx(r)
+    assert fillet.direction == side  # +1: a right turn (clockwise seen from above)
+    centre, entry, exit_ = (
+        np.array(v) for v in (fillet.centre_ne, fillet.entry_ne, fillet.exit_ne)
+    )
+    q_in = np.array([math.cos(heading), math.sin(heading)])
+    q_out = np.array([math.cos(out), math.sin(out)])
+    # tangent points on their legs, at R tan(turn/2) from the corner
+    assert np.linalg.norm(corner - entry) == pytest.approx(r * math.tan(turn / 2), rel=1e-9)
+    assert cross2(q_in, corner - entry) == pytest.approx(0.0, abs=1e-6)
+    assert np.dot(corner - entry, q_in) > 0
+    assert np.linalg.norm(exit_ - corner) == pytest.approx(r * math.tan(turn / 2), rel=1e-9)
+    assert cross2(q_out, exit_ - corner) == pytest.approx(0.0, abs=1e-6)
+    # the circle touches both legs there: radius R, radius vector normal to the leg
+    for point, q in ((entry, q_in), (exit_, q_out)):
+        assert np.linalg.norm(point - centre) == pytest.approx(r, rel=1e-9)
+        assert np.dot(point - centre, q) == pytest.approx(0.0, abs=1e-6)
+    assert np.sign(cross2(q_in, centre - entry)) == side
+
+
+def test_orbit_command_is_tangent_at_the_fillet_ends() -> None:
+    pm = PathManager(SQUARE[:2], (0.0, 0.0, -200.0), 22.0)
+    (fillet,) = pm.fillets
+    assert fillet is not None
+    r = pm.fillet_radius_m
+    assert fillet.entry_ne == pytest.approx((800.0 - r, 0.0))
+    assert fillet.exit_ne == pytest.approx((800.0, r))
+    assert fillet.centre_ne == pytest.approx((800.0 - r, r))
+    cmd = pm.update(FieldPoint(0.0, (800.0 - r - 0.01, 0.0, -200.0), 0.0))
+    assert pm.mode == "line" and cmd.course_rad == pytest.approx(0.0)
+    cmd = pm.update(FieldPoint(0.1, (800.0 - r + 0.01, 0.0, -200.0), 0.0))
+    assert pm.mode == "orbit" and cmd.course_rad == pytest.approx(0.0, abs=1e-3)
+    # halfway round, on the circle, the command is the tangent (45 degrees)
+    mid = (800.0 - r + r * math.sin(math.pi / 4), r - r * math.cos(math.pi / 4), -200.0)
+    cmd = pm.update(FieldPoint(0.2, mid, math.pi / 4))
+    assert cmd.course_rad == pytest.approx(math.pi / 4, abs=1e-9)
+    # outside the circle: steer in (a right turn, so more to the right)
+    out = (mid[0] + 10.0, mid[1] - 10.0, -200.0)
+    assert pm.update(FieldPoint(0.3, out, math.pi / 4)).course_rad > math.pi / 4 + 0.1
+    cmd = pm.update(FieldPoint(0.4, (800.0 - 0.01, r - 0.01, -200.0), math.pi / 2))
+    assert pm.mode == "orbit" and cmd.course_rad == pytest.approx(math.pi / 2, abs=1e-3)
+    pm.update(FieldPoint(0.5, (800.0, r + 0.01, -200.0), math.pi / 2))
+    assert pm.mode == "line" and pm.active_leg.number == 1
+    assert [p.waypoint_ned for p in pm.passed] == [SQUARE[0]]
+
+
+def test_a_turn_rate_limited_flow_flies_the_square_through_its_fillets() -> None:
+    speed = 22.0
+    cfg = GuidanceConfig(fillet_bank_rad=math.radians(25.0))
+    pm = PathManager(SQUARE, (0.0, 0.0, -200.0), speed, cfg)
+    rate = GRAVITY_MPS2 * math.tan(math.radians(30.0)) / speed  # a 30 degree bank limit
+    positions, cross, modes = flow(pm, (0.0, 0.0, -200.0), 0.0, speed, 400.0, 0.05, rate)
+    assert pm.done
+    assert [p.waypoint_ned for p in pm.passed] == SQUARE
+    times = [p.time_s for p in pm.passed]
+    assert times == sorted(times)
+    assert times[-1] == pytest.approx(
+        (4 * 800.0 - 3 * (4 - math.pi) / 2 * pm.fillet_radius_m) / speed, abs=1.0
+    )
+    # the fillets are flyable at that bank: the flow stays on the lines and the circles
+    line = np.array([m == "line" for m in modes])
+    assert np.max(np.abs(np.array(cross)[line])) < 0.5
+    r = pm.fillet_radius_m
+    centres = [(800.0 - r, r), (800.0 - r, 800.0 - r), (r, 800.0 - r)]
+    orbit = positions[np.array([m == "orbit" for m in modes])]
+    assert len(orbit) > 3 * 0.5 * math.pi * r / speed / 0.05 * 0.95
+    dist = np.min([np.hypot(orbit[:, 0] - c[0], orbit[:, 1] - c[1]) for c in centres], axis=0)
+    assert np.max(np.abs(dist - r)) < 0.5
+
+
+def test_a_reversal_gets_no_fillet_and_is_passed_at_the_waypoint() -> None:
+    waypoints = [(500.0, 0.0, -200.0), (0.0, 10.0, -200.0)]
+    pm = PathManager(waypoints, (0.0, 0.0, -200.0), 22.0)
+    assert pm.fillets == (None,)
+    pm.update(FieldPoint(0.0, (499.9, 3.0, -200.0), 0.0))
+    assert pm.passed == ()
+    pm.update(FieldPoint(0.1, (500.1, 3.0, -200.0), 0.0))
+    assert [p.waypoint_ned for p in pm.passed] == [waypoints[0]]
+    assert pm.remaining_waypoints == (waypoints[1],)
+
+
+def test_a_short_leg_shrinks_the_fillet_to_fit() -> None:
+    cfg = GuidanceConfig(fillet_radius_m=100.0, max_fillet_fraction=0.5)
+    waypoints = [(1000.0, 0.0, -200.0), (1000.0, 120.0, -200.0), (0.0, 120.0, -200.0)]
+    pm = PathManager(waypoints, (0.0, 0.0, -200.0), 22.0, cfg)
+    for fillet in pm.fillets:
+        assert fillet is not None
+        assert fillet.radius_m == pytest.approx(60.0)  # half of the 120 m leg, at 90 degrees
+
+
+def test_altitude_climbs_along_the_leg() -> None:
+    waypoints = [(1000.0, 0.0, -300.0), (1000.0, 1000.0, -300.0)]
+    pm = PathManager(waypoints, (0.0, 0.0, -200.0), 22.0)
+    assert pm.update(FieldPoint(0.0, (-50.0, 0.0, -200.0), 0.0)).altitude_m == 200.0
+    assert pm.update(FieldPoint(1.0, (250.0, 5.0, -210.0), 0.0)).altitude_m == pytest.approx(225.0)
+    assert pm.update(FieldPoint(2.0, (500.0, 5.0, -250.0), 0.0)).altitude_m == pytest.approx(250.0)
+
+
+def test_the_course_command_is_on_the_current_course_branch() -> None:
+    # a southbound line (chi_q = pi) flown with course reported as -pi + 0.05
+    pm = PathManager([(-1000.0, 0.0, -200.0)], (0.0, 0.0, -200.0), 22.0)
+    cmd = pm.update(FieldPoint(0.0, (-10.0, 0.0, -200.0), -math.pi + 0.05))
+    assert cmd.course_rad == pytest.approx(-math.pi)
+    cmd = pm.update(FieldPoint(0.1, (-10.0, 0.0, -200.0), math.pi - 0.05))
+    assert cmd.course_rad == pytest.approx(math.pi)
+
+
+def test_after_the_last_waypoint_it_keeps_the_last_line() -> None:
+    pm = PathManager(SQUARE[:2], (0.0, 0.0, -200.0), 22.0)
+    flow(pm, (0.0, 0.0, -200.0), 0.0, stop_when_done=True)
+    assert pm.done
+    cmd = pm.update(FieldPoint(99.0, (770.0, 900.0, -200.0), math.pi / 2))
+    assert pm.done and pm.cross_track_m == pytest.approx(30.0)
+    assert cmd.course_rad < math.pi / 2 and cmd.altitude_m == 200.0
+
+
+def test_replace_ahead_starts_the_leg_at_the_current_position() -> None:
+    pm = PathManager(SQUARE, (0.0, 0.0, -200.0), 22.0)
+    flow(pm, (0.0, 0.0, -200.0), 0.0, duration_s=45.0, stop_when_done=False)
+    assert [p.waypoint_ned for p in pm.passed] == [SQUARE[0]]
+    here = pm.update(FieldPoint(45.0, (800.0, 200.0, -201.0), math.pi / 2))
+    leg_before = pm.active_leg.number
+    new = [(820.0, 600.0, -230.0), (800.0, 1200.0, -200.0)]
+    pm.replace_ahead(new)
+    assert pm.path_ned[0] == (800.0, 200.0, -here.altitude_m)  # at the altitude commanded
+    assert pm.remaining_waypoints == tuple(new)
+    assert pm.active_leg.number == leg_before + 1
+    assert pm.active_leg.start_ned == pm.path_ned[0] and pm.active_leg.end_ned == new[0]
+    assert [p.waypoint_ned for p in pm.passed] == [SQUARE[0]]  # the record is kept
+    cmd = pm.update(FieldPoint(45.1, (800.0, 200.0, -201.0), math.pi / 2))
+    assert pm.cross_track_m == pytest.approx(0.0)
+    assert cmd.course_rad == pytest.approx(math.atan2(400.0, 20.0))
+
+
+def test_replace_ahead_drops_leading_waypoints_behind_or_at_the_aircraft() -> None:
+    pm = PathManager(SQUARE, (0.0, 0.0, -200.0), 22.0)
+    pm.update(FieldPoint(1.0, (100.0, 0.0, -200.0), 0.0))
+    behind = (90.0, 30.0, -200.0)  # abeam-behind: on the far side of the normal to the course
+    at = (101.0, 1.0, -200.0)  # within min_leg_m
+    ahead = [(400.0, 100.0, -200.0), (800.0, 0.0, -200.0)]
+    pm.replace_ahead([behind, at, *ahead])
+    assert pm.remaining_waypoints == tuple(ahead)
+    # a path flown to its end becomes active again
+    flow(pm, (100.0, 0.0, -200.0), 0.0)
+    assert pm.done
+    pm.replace_ahead([(1500.0, 0.0, -200.0)])
+    assert not pm.done and pm.remaining_waypoints == ((1500.0, 0.0, -200.0),)
+    with pytest.raises(InputError, match="waypoints_ned"):
+        pm.replace_ahead([])
+
+
+@pytest.mark.parametrize(
+    ("waypoints", "field"),
+    [
+        ([(100.0, float("nan"), -200.0)], r"waypoints_ned\[0\]"),
+        ([(100.0, 0.0)], r"waypoints_ned\[0\]"),
+        ([(500.0, 0.0, -200.0), (500.0, 1.0, -250.0)], r"waypoints_ned\[1\]"),
+        ([(1.0, 1.0, -200.0)], "waypoints_ned"),
+        ([], "waypoints_ned"),
+    ],
+)
+def test_bad_waypoints_raise_input_error(waypoints: list[tuple[float, ...]], field: str) -> None:
+    with pytest.raises(InputError, match=field):
+        PathManager(waypoints, (0.0, 0.0, -200.0), 22.0)
+
+
+def test_bad_settings_raise_input_error() -> None:
+    with pytest.raises(InputError, match="chi_inf_rad"):
+        GuidanceConfig(chi_inf_rad=2.0)
+    with pytest.raises(InputError, match="k_path_per_m"):
+        GuidanceConfig(k_path_per_m=0.0)
+    with pytest.raises(InputError, match="fillet_bank_rad"):
+        GuidanceConfig(fillet_bank_rad=math.radians(95.0))
+    with pytest.raises(InputError, match="airspeed_mps"):
+        PathManager([(100.0, 0.0, -200.0)], (0.0, 0.0, -200.0), float("nan"))
