@@ -1,16 +1,184 @@
-"""wellclear batch (not built yet)."""
+"""Fly a Monte Carlo batch: N encounters, each once per equipage, with paired seeds.
+
+Encounters come from an encounter model (--model: "default" or a model TOML) or from files
+(--encounters: flown in turn; N defaults to the number of files). Encounter i of seed S is
+drawn from SeedSequence(S, spawn_key=(i,)), so `--seed S --first i --n 1` re-runs it.
+
+Writes OUT/manifest.json, OUT/parts/*.parquet (rows), OUT/tracks/*.parquet (1 Hz tracks),
+then OUT/encounters.csv, OUT/summary.json, OUT/summary.csv and OUT/report.html.
+--resume continues an interrupted batch in OUT (same spec), flying only what is missing.
+
+Executors: a local process pool (--workers W, default: the cores), a Dask cluster
+(--scheduler tcp://HOST:PORT), or a Dask LocalCluster started here (--cluster local).
+"""
 
 from __future__ import annotations
 
 import argparse
+import shlex
+import sys
+import time
+from pathlib import Path
+from typing import Any
 
-HELP = "batch (not built yet)"
+from encounters.errors import InputError
+
+HELP = "fly a Monte Carlo batch of encounters (unequipped and equipped) and report"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    del parser
+    src = parser.add_mutually_exclusive_group()
+    src.add_argument("--model", default=None, help='encounter model: "default" or a TOML file')
+    src.add_argument("--encounters", nargs="+", type=Path, metavar="FILE", help="encounter files")
+    parser.add_argument("--n", type=int, default=None, help="number of encounters")
+    parser.add_argument("--seed", type=int, default=0, help="batch seed (default 0)")
+    parser.add_argument("--out", type=Path, required=True, help="run directory")
+    parser.add_argument(
+        "--equipage",
+        default="none,local-level",
+        help="comma-separated equipages (default none,local-level)",
+    )
+    ex = parser.add_mutually_exclusive_group()
+    ex.add_argument("--workers", type=int, default=None, help="local worker processes")
+    ex.add_argument("--scheduler", default=None, metavar="ADDRESS", help="Dask tcp://HOST:PORT")
+    ex.add_argument("--cluster", choices=["local"], default=None, help="start a Dask LocalCluster")
+    parser.add_argument("--resume", action="store_true", help="continue the batch in --out")
+    parser.add_argument("--first", type=int, default=0, help="index of the first encounter")
+    parser.add_argument("--chunk", type=int, default=None, help="encounters per work unit")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _positive(name: str, value: int | None) -> None:
+    if value is not None and value <= 0:
+        raise InputError(name, name, f"must be a positive integer, got {value}")
+
+
+def build_spec(args: argparse.Namespace) -> Any:
+    """The BatchSpec the arguments ask for (all input checked here, before anything is written)."""
+    import encounters
+    from harness.batch import EQUIPAGES, BatchSpec
+
+    _positive("--n", args.n)
+    _positive("--chunk", args.chunk)
+    _positive("--workers", args.workers)
+    if args.first < 0:
+        raise InputError("--first", "--first", f"must be >= 0, got {args.first}")
+    equipages = tuple(e.strip() for e in args.equipage.split(",") if e.strip())
+    if not equipages or len(set(equipages)) != len(equipages):
+        raise InputError("--equipage", "--equipage", f"bad list {args.equipage!r}")
+    for eq in equipages:
+        if eq not in EQUIPAGES:
+            raise InputError("--equipage", "--equipage", f"unknown {eq!r} (known: {EQUIPAGES})")
+    if args.encounters:
+        files = tuple(args.encounters)
+        for f in files:
+            if not f.is_file():
+                raise InputError(str(f), "--encounters", "no such file")
+        loaded = tuple(encounters.load(f) for f in files)
+        n = args.n if args.n is not None else len(files)
+        return BatchSpec(
+            seed=args.seed,
+            n=n,
+            first=args.first,
+            equipages=equipages,
+            encounters=loaded,
+            sources=tuple(str(f.resolve()) for f in files),
+        )
+    if args.n is None:
+        raise InputError("--n", "--n", "required with --model (the number of encounters)")
+    name = args.model or "default"
+    if name != "default" and not Path(name).is_file():
+        raise InputError(name, "--model", "no such model file (or use 'default')")
+    model = encounters.model_from_name(name)
+    return BatchSpec(seed=args.seed, n=args.n, first=args.first, equipages=equipages, model=model)
+
+
+def _command(args: argparse.Namespace) -> str:
+    argv = ["wellclear", "batch"]
+    for key, value in sorted(vars(args).items()):
+        if key.startswith("_") or key == "command" or value in (None, False):
+            continue
+        flag = "--" + key.replace("_", "-")
+        if value is True:
+            argv.append(flag)
+        elif isinstance(value, list):
+            argv += [flag, *map(str, value)]
+        else:
+            argv += [flag, str(value)]
+    return shlex.join(argv)
+
+
+def manifest(spec: Any, args: argparse.Namespace) -> dict[str, Any]:
+    import platform
+    from importlib import metadata
+
+    import jsbsim
+    import numpy
+
+    def version(dist: str) -> str | None:
+        try:
+            return metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            return None
+
+    return {
+        "format": 1,
+        "command": _command(args),
+        "argv": list(sys.argv),
+        "time": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "spec": spec.to_dict(),
+        "seeds": {"batch_seed": int(spec.seed), "first": spec.first, "n": spec.n},
+        "versions": {
+            "wellclear": version("wellclear"),
+            "jsbsim": getattr(jsbsim, "__version__", version("jsbsim")),
+            "numpy": numpy.__version__,
+            "pandas": version("pandas"),
+            "pyarrow": version("pyarrow"),
+            "distributed": version("distributed"),
+            "python": platform.python_version(),
+        },
+    }
 
 
 def main(args: argparse.Namespace) -> int:
-    del args
-    raise SystemExit("wellclear batch: not built yet")
+    from tqdm import tqdm
+
+    from harness.batch import ChunkResult, default_chunk, finish, nmac_counts, run_batch
+    from harness.executors import make_executor
+    from harness.store import RunStore
+
+    spec = build_spec(args)
+    with make_executor(args.workers, args.scheduler, args.cluster) as executor:
+        store = RunStore.open(args.out, manifest(spec, args), resume=args.resume)
+        done = store.stored_indices() & set(spec.indices)
+        n_todo = spec.n - len(done)
+        counts = nmac_counts([store.read_rows()]) if done else {}
+        chunk = args.chunk or default_chunk(n_todo, executor.workers)
+        bar = tqdm(
+            total=spec.n,
+            initial=len(done),
+            unit="enc",
+            desc="batch",
+            disable=args.no_progress,
+            dynamic_ncols=True,
+        )
+
+        def on_chunk(result: ChunkResult) -> None:
+            for eq, k in nmac_counts([result.rows]).items():
+                counts[eq] = counts.get(eq, 0) + k
+            bar.update(len(result.indices))
+            bar.set_postfix({f"nmac[{eq}]": counts.get(eq, 0) for eq in spec.equipages})
+
+        try:
+            bar.set_postfix({f"nmac[{eq}]": counts.get(eq, 0) for eq in spec.equipages})
+            run_batch(spec, store, executor.map_chunks, chunk, on_chunk)
+        finally:
+            bar.close()
+    summary = finish(store)
+    eqs = summary["equipages"]
+    line = ", ".join(f"{eq}: {s['n_nmac']} NMAC" for eq, s in eqs.items())
+    print(
+        f"wellclear batch: {summary['n_encounters']} encounters ({line}; risk ratio "
+        f"{summary['risk_ratio']}; {summary['failed']} failed runs) -> {args.out}"
+    )
+    return 0

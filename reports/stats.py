@@ -235,11 +235,12 @@ def summarize(frame: pd.DataFrame, equipped: str = "local-level") -> dict[str, A
         out["equipages"][eq] = _equipage_summary(rows, n_runs, weighted)
     out.update(_paired(analysed, key, equipped, weighted))
     out["wall_time_s"] = _percentiles(frame.get("wall_time_s", pd.Series(dtype=float)), (50, 95))
-    return json_safe(out)
+    result: dict[str, Any] = json_safe(out)
+    return result
 
 
 def _paired(analysed: pd.DataFrame, key: str, equipped: str, weighted: bool) -> dict[str, Any]:
-    empty = {
+    empty: dict[str, Any] = {
         "risk_ratio": None,
         "risk_ratio_ci95": None,
         "risk_ratio_note": "",

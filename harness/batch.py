@@ -1,0 +1,271 @@
+"""Monte Carlo batches: planning encounters from one seed, the worker, the driver loop.
+
+Encounter i of a batch with seed S comes from ``SeedSequence(S, spawn_key=(i,))`` (the i-th
+child of ``SeedSequence(S).spawn``): its first child seeds the generator the encounter is
+sampled with, its second gives the run seed (turbulence, sensor noise). Every equipage flies
+the encounter with that same run seed (common random numbers), so comparisons are paired, and
+``--first i --n 1`` re-runs encounter i alone.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import html
+import importlib
+import json
+import time
+import traceback
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pandas as pd
+
+from harness.store import RunStore, json_bytes, normalize_rows, write_atomic
+
+if TYPE_CHECKING:
+    from encounters.types import Encounter
+    from harness.config import LoopConfig
+
+EQUIPAGES = ("none", "local-level")
+TRACK_RATE_HZ = 1.0
+
+
+@dataclass(frozen=True)
+class BatchSpec:
+    """What a batch flies: encounters [first, first + n) of a model or of a list of files.
+
+    model: an encounter model with ``.sample(rng)`` and ``.to_dict()``; or
+    encounters: encounters flown in turn (encounter i is ``encounters[i % len]``), from
+    ``sources`` (their files, for the manifest).
+    loop_config: the closed loop's config (None: the loop's default).
+    """
+
+    seed: int
+    n: int
+    first: int = 0
+    equipages: tuple[str, ...] = EQUIPAGES
+    model: Any = None
+    encounters: tuple[Encounter, ...] = ()
+    sources: tuple[str, ...] = ()
+    loop_config: LoopConfig | None = None
+
+    def __post_init__(self) -> None:
+        if (self.model is None) == (not self.encounters):
+            raise ValueError("BatchSpec: give a model or encounters, not both or neither")
+
+    @property
+    def indices(self) -> range:
+        return range(self.first, self.first + self.n)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The spec as JSON (manifest.json's "spec"; a resume must match it)."""
+        source: dict[str, Any]
+        if self.model is not None:
+            source = {"kind": "model", "model": self.model.to_dict()}
+        else:
+            source = {
+                "kind": "files",
+                "files": list(self.sources),
+                "sha256": [_sha256(Path(p)) for p in self.sources],
+            }
+        return {
+            "seed": int(self.seed),
+            "n": int(self.n),
+            "first": int(self.first),
+            "equipages": list(self.equipages),
+            "source": source,
+            "loop": _loop_config(self.loop_config).to_dict(),
+            "seeding": "SeedSequence(seed, spawn_key=(i,)).spawn(2) -> (sampling rng, run seed)",
+        }
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _loop_config(config: LoopConfig | None) -> LoopConfig:
+    from harness.config import LoopConfig
+
+    return config if config is not None else LoopConfig()
+
+
+def encounter_seeds(seed: int, index: int) -> tuple[np.random.Generator, int]:
+    """(sampling generator, run seed) of encounter `index` of a batch with `seed`."""
+    sampling, run = np.random.SeedSequence(seed, spawn_key=(index,)).spawn(2)
+    run_seed = int(run.generate_state(1, dtype=np.uint32)[0]) & 0x7FFFFFFF
+    return np.random.default_rng(sampling), run_seed
+
+
+def plan_encounter(spec: BatchSpec, index: int) -> tuple[Encounter, int]:
+    """Encounter `index` of the batch, with its id made unique by the index, and its run seed."""
+    rng, run_seed = encounter_seeds(spec.seed, index)
+    if spec.encounters:
+        encounter = spec.encounters[index % len(spec.encounters)]
+    else:
+        encounter = spec.model.sample(rng)
+    return dataclasses.replace(encounter, id=f"{encounter.id}-{index:06d}"), run_seed
+
+
+@dataclass(frozen=True)
+class ChunkResult:
+    """What a worker returns for a chunk: rows (one per encounter and equipage), 1 Hz tracks."""
+
+    indices: tuple[int, ...]
+    rows: pd.DataFrame
+    tracks: pd.DataFrame = field(default_factory=pd.DataFrame)
+
+
+def decimate(trajectory: pd.DataFrame, rate_hz: float = TRACK_RATE_HZ) -> pd.DataFrame:
+    """The first sample of every 1/rate_hz interval, per object."""
+    if trajectory is None or trajectory.empty:
+        return pd.DataFrame(columns=["t_s", "object", "north_m", "east_m", "down_m"])
+    bucket = np.floor(trajectory["t_s"].to_numpy(dtype=float) * rate_hz + 1e-6)
+    keep = ~pd.DataFrame({"o": trajectory["object"].to_numpy(), "b": bucket}).duplicated()
+    return trajectory.loc[keep.to_numpy()].reset_index(drop=True)
+
+
+def _failure_row(
+    index: int, equipage: str, seed: int, exc: BaseException, encounter: Encounter | None
+) -> pd.DataFrame:
+    row: dict[str, object] = {
+        "encounter_id": encounter.id if encounter is not None else f"unplanned-{index:06d}",
+        "equipage": equipage,
+        "seed": seed,
+        "status": "error",
+        "error": f"{type(exc).__name__}: {exc}".strip(),
+        "nmac": pd.NA,
+        "lowc": pd.NA,
+    }
+    if encounter is not None:
+        try:
+            row.update(encounter.geometry_columns())
+        except Exception:  # noqa: BLE001 - the row must still be written
+            pass
+    return pd.DataFrame([row])
+
+
+def fly_encounter(spec: BatchSpec, index: int) -> tuple[list[pd.DataFrame], list[pd.DataFrame]]:
+    """Fly encounter `index` once per equipage; any exception becomes a failure row."""
+    from harness.loop import run_encounter
+
+    rows: list[pd.DataFrame] = []
+    tracks: list[pd.DataFrame] = []
+    encounter: Encounter | None = None
+    seed = -1
+    try:
+        encounter, seed = plan_encounter(spec, index)
+    except Exception as exc:  # noqa: BLE001 - a failure row, and the batch goes on
+        rows = [_failure_row(index, eq, seed, exc, None) for eq in spec.equipages]
+    if encounter is not None:
+        for equipage in spec.equipages:
+            start = time.perf_counter()
+            try:
+                result = run_encounter(encounter, equipage, spec.loop_config, seed=seed)
+                row = result.to_frame()
+                track = decimate(result.trajectory)
+                track = track.assign(encounter_id=encounter.id, equipage=equipage)
+                tracks.append(track.assign(batch_index=index))
+            except Exception as exc:  # noqa: BLE001 - a failure row, and the batch goes on
+                row = _failure_row(index, equipage, seed, exc, encounter)
+                row["wall_time_s"] = time.perf_counter() - start
+                traceback.clear_frames(exc.__traceback__)
+            rows.append(row)
+    for row in rows:
+        row["batch_index"] = index
+    return rows, tracks
+
+
+def fly_chunk(spec: BatchSpec, indices: Sequence[int]) -> ChunkResult:
+    """The worker function: fly encounters `indices` of the batch."""
+    rows: list[pd.DataFrame] = []
+    tracks: list[pd.DataFrame] = []
+    for index in indices:
+        r, t = fly_encounter(spec, index)
+        rows.extend(r)
+        tracks.extend(t)
+    frame = normalize_rows(pd.concat(rows, ignore_index=True))
+    track_frame = pd.concat(tracks, ignore_index=True) if tracks else pd.DataFrame()
+    return ChunkResult(tuple(int(i) for i in indices), frame, track_frame)
+
+
+def chunked(indices: Sequence[int], size: int) -> list[list[int]]:
+    return [list(indices[k : k + size]) for k in range(0, len(indices), size)]
+
+
+def default_chunk(n_todo: int, workers: int) -> int:
+    """About 8 chunks a worker (smooth progress, balanced ends), 1..25 encounters each."""
+    return max(1, min(25, -(-n_todo // max(1, 8 * workers))))
+
+
+MapChunks = Callable[[Callable[..., ChunkResult], BatchSpec, list[list[int]]], Iterator[Any]]
+
+
+def run_batch(
+    spec: BatchSpec,
+    store: RunStore,
+    map_chunks: MapChunks,
+    chunk: int,
+    on_chunk: Callable[[ChunkResult], None] | None = None,
+) -> int:
+    """Fly every encounter of spec not yet in store; store each chunk as it comes back.
+
+    map_chunks(fn, spec, chunks) yields ChunkResults in any order (an executor's method).
+    Returns the number of encounters flown by this call.
+    """
+    done = store.stored_indices()
+    todo = [i for i in spec.indices if i not in done]
+    flown = 0
+    for result in map_chunks(fly_chunk, spec, chunked(todo, chunk)):
+        store.write_part(result.indices, result.rows, result.tracks)
+        flown += len(result.indices)
+        if on_chunk is not None:
+            on_chunk(result)
+    return flown
+
+
+def finish(store: RunStore, equipped: str = "local-level") -> dict[str, Any]:
+    """Write encounters.csv, summary.json, summary.csv and report.html from the parts."""
+    from reports.stats import summarize, summary_table
+
+    rows = store.read_rows()
+    run_dir = store.run_dir
+    write_atomic(run_dir / "encounters.csv", rows.to_csv(index=False).encode())
+    summary = summarize(rows, equipped=equipped)
+    write_atomic(run_dir / "summary.json", json_bytes(summary))
+    write_atomic(run_dir / "summary.csv", summary_table(summary).to_csv(index=False).encode())
+    reports = importlib.import_module("reports")
+    build_report = getattr(reports, "build_report", None)
+    if build_report is not None:
+        build_report(run_dir)
+    else:
+        write_atomic(run_dir / "report.html", minimal_report(summary, rows).encode())
+    return summary
+
+
+def minimal_report(summary: dict[str, Any], rows: pd.DataFrame) -> str:
+    """A self-contained HTML page with the summary (until reports.build_report lands)."""
+    head = rows.drop(columns=[c for c in rows if c.startswith(("wall_", "latency_"))])
+    return (
+        "<!doctype html><html><head><meta charset='utf-8'><title>wellclear batch</title>"
+        "</head><body><h1>wellclear batch</h1><h2>Summary</h2><pre>"
+        + html.escape(json.dumps(summary, indent=2))
+        + "</pre><h2>Encounters</h2>"
+        + head.to_html(index=False, na_rep="")
+        + "</body></html>\n"
+    )
+
+
+def nmac_counts(rows: Iterable[pd.DataFrame]) -> dict[str, int]:
+    """NMACs so far per equipage (for the progress bar)."""
+    counts: dict[str, int] = {}
+    for frame in rows:
+        if frame.empty or "nmac" not in frame:
+            continue
+        got = frame.assign(_n=frame["nmac"].fillna(False).astype(bool))
+        for eq, k in got.groupby("equipage")["_n"].sum().items():
+            counts[str(eq)] = counts.get(str(eq), 0) + int(k)
+    return counts
