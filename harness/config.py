@@ -69,8 +69,7 @@ class LoopConfig:
     surveillance: see SurveillanceConfig.
     guidance_rate_hz: path manager -> autopilot command rate (JSBSim runs at 1/dt_s).
     record_rate_hz: rate of the recorded states the metrics use.
-    threat_buffer_horizontal_m, threat_buffer_vertical_m: added to the collision volume
-    in CPA threat detection.
+    The threat buffers of CPA detection are the planner's (PlannerConfig.threat_buffer_*).
     wall_time_budget_s: a run taking longer ends with status "timeout".
     """
 
@@ -79,8 +78,6 @@ class LoopConfig:
     guidance_rate_hz: float = 20.0
     record_rate_hz: float = 10.0
     dt_s: float = 1.0 / 120.0
-    threat_buffer_horizontal_m: float = 0.0
-    threat_buffer_vertical_m: float = 0.0
     wall_time_budget_s: float = 300.0
     model: str = "aerosonde"
 
@@ -88,8 +85,6 @@ class LoopConfig:
         for name in ("guidance_rate_hz", "record_rate_hz", "dt_s", "wall_time_budget_s"):
             value = getattr(self, name)
             _require(name, math.isfinite(value) and value > 0, "must be positive")
-        for name in ("threat_buffer_horizontal_m", "threat_buffer_vertical_m"):
-            _require(name, getattr(self, name) >= 0, "must be >= 0")
 
     def to_dict(self) -> dict[str, Any]:
         out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
