@@ -35,6 +35,10 @@ class GuidanceConfig:
     The fillet radius is `fillet_radius_m` when given, else airspeed^2 / (g tan(fillet_bank_rad)):
     the turn a coordinated bank of `fillet_bank_rad` flies in still air. Keep that bank below
     the autopilot's bank limit, so that wind and transients leave some authority.
+
+    The autopilot's course loop is proportional (roll = course_kp * course error), so a steady
+    turn needs a course error of bank / course_kp. In a fillet the command leads the orbit's
+    tangent by atan(V^2 / (g R)) / course_kp (turn feed-forward); None leaves the lead out.
     """
 
     chi_inf_rad: float = math.radians(60.0)  # course offset far from the line (0, pi/2]
@@ -42,7 +46,7 @@ class GuidanceConfig:
     k_orbit: float = 2.0  # orbit field gain (dimensionless, per fillet radius)
     fillet_bank_rad: float = math.radians(25.0)
     fillet_radius_m: float | None = None
-    orbit_lead_rad: float = 0.0  # course lead into the fillet's turn (autopilot lag)
+    course_kp: float | None = 1.0  # the autopilot's roll per rad of course error, see below
     max_fillet_fraction: float = 0.5  # a fillet uses at most this share of each adjacent leg
     min_fillet_radius_fraction: float = 0.25  # below this share of R a corner gets no fillet
     min_corner_rad: float = math.radians(1.0)  # turns smaller than this get no fillet
@@ -66,10 +70,10 @@ class GuidanceConfig:
             raise InputError(
                 src, "fillet_radius_m", f"must be positive, got {self.fillet_radius_m}"
             )
-        if not math.isfinite(self.orbit_lead_rad) or abs(self.orbit_lead_rad) > _HALF_PI:
-            raise InputError(
-                src, "orbit_lead_rad", f"must be within +-pi/2, got {self.orbit_lead_rad}"
-            )
+        if self.course_kp is not None and not (
+            math.isfinite(self.course_kp) and self.course_kp > 0.0
+        ):
+            raise InputError(src, "course_kp", f"must be positive or None, got {self.course_kp}")
         if not 0.0 < self.max_fillet_fraction <= 1.0:
             raise InputError(src, "max_fillet_fraction", "must be in (0, 1]")
         if not 0.0 <= self.min_fillet_radius_fraction <= 1.0:
@@ -155,6 +159,7 @@ class _Segment:
     ce: float = 0.0
     radius_m: float = 0.0
     lam: float = 0.0
+    lead_rad: float = 0.0  # turn feed-forward on the orbit's course command
     xn: float = 0.0  # the orbit ends in the half-plane H(x, q_next) (alg. 6, state 2)
     xe: float = 0.0
     xqn: float = 0.0
@@ -173,7 +178,10 @@ def _point(value: object, field: str, source: str) -> tuple[float, float, float]
 
 
 def _segments(
-    path: list[tuple[float, float, float]], radius_m: float, config: GuidanceConfig
+    path: list[tuple[float, float, float]],
+    radius_m: float,
+    airspeed_mps: float,
+    config: GuidanceConfig,
 ) -> tuple[_Segment, ...]:
     """Legs path[k-1] -> path[k] with the fillet of each corner (alg. 6)."""
     n_legs = len(path) - 1
@@ -215,6 +223,9 @@ def _segments(
         bn, be = qn - on, qe - oe  # towards the centre, from the corner: -(q_in - q_out)
         norm = math.hypot(bn, be)
         centre = radius / math.cos(0.5 * turn)  # R / sin(rho/2)
+        kp = config.course_kp
+        bank = math.atan(airspeed_mps * airspeed_mps / (GRAVITY_MPS2 * radius))
+        lead = 0.0 if kp is None else min(bank / kp, 0.5 * _HALF_PI)
         segs.append(
             replace(
                 base,
@@ -225,6 +236,7 @@ def _segments(
                 ce=end[1] - centre * be / norm,
                 radius_m=radius,
                 lam=1.0 if qn * oe - qe * on > 0.0 else -1.0,
+                lead_rad=lead,
                 xn=end[0] + tangent * on,
                 xe=end[1] + tangent * oe,
                 xqn=on,
@@ -300,7 +312,9 @@ class PathManager:
                     f"waypoints_ned[{i}]",
                     f"is horizontally within {min_leg} m of the waypoint before it",
                 )
-        self._segs = _segments([anchor, *points], self.fillet_radius_m, self.config)
+        self._segs = _segments(
+            [anchor, *points], self.fillet_radius_m, self.airspeed_mps, self.config
+        )
         self._ends = tuple(seg.end for seg in self._segs)
         self._index = 0
         self._seg = self._segs[0]
@@ -423,7 +437,7 @@ class PathManager:
             course = phi + seg.lam * (
                 _HALF_PI
                 + math.atan(self.config.k_orbit * (math.hypot(on, oe) - radius) / radius)
-                + self.config.orbit_lead_rad
+                + seg.lead_rad
             )
             altitude = seg.h1
         else:  # alg. 3: straight-line vector field

@@ -169,7 +169,7 @@ def test_fillet_geometry_is_tangent_to_both_legs(heading: float, turn: float, si
 
 
 def test_orbit_command_is_tangent_at_the_fillet_ends() -> None:
-    pm = PathManager(SQUARE[:2], (0.0, 0.0, -200.0), 22.0)
+    pm = PathManager(SQUARE[:2], (0.0, 0.0, -200.0), 22.0, GuidanceConfig(course_kp=None))
     (fillet,) = pm.fillets
     assert fillet is not None
     r = pm.fillet_radius_m
@@ -196,7 +196,7 @@ def test_orbit_command_is_tangent_at_the_fillet_ends() -> None:
 
 def test_a_turn_rate_limited_flow_flies_the_square_through_its_fillets() -> None:
     speed = 22.0
-    cfg = GuidanceConfig(fillet_bank_rad=math.radians(25.0))
+    cfg = GuidanceConfig(fillet_bank_rad=math.radians(25.0), course_kp=None)
     pm = PathManager(SQUARE, (0.0, 0.0, -200.0), speed, cfg)
     rate = GRAVITY_MPS2 * math.tan(math.radians(30.0)) / speed  # a 30 degree bank limit
     positions, cross, modes = flow(pm, (0.0, 0.0, -200.0), 0.0, speed, 400.0, 0.05, rate)
@@ -216,6 +216,19 @@ def test_a_turn_rate_limited_flow_flies_the_square_through_its_fillets() -> None
     assert len(orbit) > 3 * 0.5 * math.pi * r / speed / 0.05 * 0.95
     dist = np.min([np.hypot(orbit[:, 0] - c[0], orbit[:, 1] - c[1]) for c in centres], axis=0)
     assert np.max(np.abs(dist - r)) < 0.5
+
+
+@pytest.mark.parametrize("course_kp", [1.0, 2.0])
+def test_the_orbit_command_leads_by_the_turn_feed_forward(course_kp: float) -> None:
+    cfg = GuidanceConfig(course_kp=course_kp, fillet_bank_rad=math.radians(25.0))
+    pm = PathManager(SQUARE[:2], (0.0, 0.0, -200.0), 22.0, cfg)
+    r = pm.fillet_radius_m
+    mid = (800.0 - r + r * math.sin(math.pi / 4), r - r * math.cos(math.pi / 4), -200.0)
+    pm.update(FieldPoint(0.0, (800.0 - r + 0.01, 0.0, -200.0), 0.0))
+    cmd = pm.update(FieldPoint(0.1, mid, math.pi / 4))
+    assert pm.mode == "orbit"
+    # a steady right turn at the design bank needs bank / course_kp of course error
+    assert cmd.course_rad == pytest.approx(math.pi / 4 + math.radians(25.0) / course_kp)
 
 
 def test_a_reversal_gets_no_fillet_and_is_passed_at_the_waypoint() -> None:
