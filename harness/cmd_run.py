@@ -1,16 +1,99 @@
-"""wellclear run (not built yet)."""
+"""Fly one encounter file, unequipped, equipped with the local-level planner, or both.
+
+Writes into DIR:
+  summary.json     status, NMAC / loss of well clear, per-intruder closest approach, path
+                   length against the nominal, planner cycles and latency; with
+                   --equipage both: {"none": {...}, "local-level": {...}}
+  trajectory.csv   the recorded states (~10 Hz), long format:
+                   equipage, t_s, object (ownship | intruder id), north_m, east_m, down_m
+  encounter.png    top and side views: tracks, avoidance waypoints, the collision volume
+                   at each closest approach
+  separation.png   horizontal range and relative altitude over time against the volume
+and prints a short table. Exit 0 when every run ended "ok", diverged or timed out (those
+are results), 1 when a run failed with an internal error, 2 on a bad encounter file.
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
 
-HELP = "run (not built yet)"
+import pandas as pd
+
+from harness.results import EncounterResult
+
+HELP = "fly one encounter file (unequipped, equipped or both) and plot it"
+CHOICES = ("none", "local-level", "both")
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    del parser
+    parser.add_argument("encounter", type=Path, metavar="ENCOUNTER.toml")
+    parser.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    parser.add_argument(
+        "--equipage", choices=CHOICES, default="local-level", help="default: local-level"
+    )
+    parser.add_argument("--seed", type=int, default=0, help="run seed (turbulence, sensors)")
 
 
 def main(args: argparse.Namespace) -> int:
-    del args
-    raise SystemExit("wellclear run: not built yet")
+    import encounters
+    from harness.loop import run_encounter
+    from reports.trajectory_plots import encounter_figure, separation_figure
+
+    encounter = encounters.load(args.encounter)
+    equipages = ("none", "local-level") if args.equipage == "both" else (args.equipage,)
+    results = [run_encounter(encounter, eq, seed=args.seed) for eq in equipages]
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+
+    summaries = {r.equipage: r.summary() for r in results}
+    summary = summaries if len(results) > 1 else summaries[results[0].equipage]
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    trajectory = trajectory_frame(results)
+    trajectory.to_csv(out / "trajectory.csv", index=False, float_format="%.3f")
+
+    volume = (encounter.nmac.horizontal_m, encounter.nmac.vertical_m)
+    waypoints = {r.equipage: r.avoidance_waypoints_ned for r in results if r.plans}
+    title = f"{encounter.id} (seed {args.seed})"
+    fig = encounter_figure(trajectory, waypoints or None, volume, title=title)
+    fig.savefig(out / "encounter.png", dpi=120)
+    fig = separation_figure(trajectory, volume, title=title)
+    fig.savefig(out / "separation.png", dpi=120)
+    print(table(results))
+    print(f"wrote {out}/summary.json, trajectory.csv, encounter.png, separation.png")
+    return 1 if any(r.status == "error" for r in results) else 0
+
+
+def trajectory_frame(results: Sequence[EncounterResult]) -> pd.DataFrame:
+    frames = [r.trajectory.assign(equipage=r.equipage) for r in results]
+    frame = pd.concat(frames, ignore_index=True)
+    return frame[["equipage", "t_s", "object", "north_m", "east_m", "down_m"]]
+
+
+def _f(value: float, fmt: str = ".1f") -> str:
+    return "-" if value is None or math.isnan(value) else format(value, fmt)
+
+
+def table(results: Sequence[EncounterResult]) -> str:
+    """A few lines per run: outcome, path, planner; then a line per intruder."""
+    lines = []
+    for r in results:
+        lines.append(
+            f"{r.equipage:<12} {r.status:<13} NMAC {'yes' if r.nmac else 'no ':<4}"
+            f"LoWC {'yes' if r.lowc else 'no ':<4}path {_f(r.path_length_m, '.0f')} m"
+            f" / nominal {_f(r.nominal_path_length_m, '.0f')} m   planner {r.planner_cycles}"
+            f" cycles, p50 {_f(r.latency_p50_ms, '.2f')} p99 {_f(r.latency_p99_ms, '.2f')}"
+            f" max {_f(r.latency_max_ms, '.2f')} ms   wall {_f(r.wall_time_s, '.1f')} s"
+        )
+        if r.error:
+            lines.append(f"    error: {r.error}")
+        for m in r.intruders:
+            lines.append(
+                f"    intruder {m.id:<10} min horizontal {_f(m.min_horizontal_m):>7} m"
+                f"  vertical {_f(m.vertical_at_min_m):>6} m  at t {_f(m.t_min_s):>6} s"
+                f"  {'NMAC' if m.nmac else ''}"
+            )
+    return "\n".join(lines)

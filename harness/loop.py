@@ -1,0 +1,306 @@
+"""The closed loop: fly one encounter, equipped or not, and measure it.
+
+JSBSim steps the ownship at 1/dt_s (120 Hz) inside `Ownship.run`; around it, in Python:
+guidance at ~20 Hz (path manager -> autopilot commands), surveillance at 1 Hz by default
+with CPA threat detection and, while a threat exists, a planning cycle whose waypoints
+replace the mission's ahead; when no threat remains the ownship rejoins its mission at the
+next mission waypoint. Intruders are closed-form and evaluated only at surveillance and
+record instants. States are recorded at ~10 Hz; metrics are computed afterwards.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import traceback
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from harness.config import LoopConfig
+from harness.errors import Diverged
+from harness.guidance import PathManager
+from harness.metrics import intruder_metrics, latency_ms, path_metrics
+from harness.mission import GuidedOwnship
+from harness.ownship import Ownship
+from harness.planners import Decision, Planner, make_planner, sensor_range_m
+from harness.results import EncounterResult, IntruderMetrics, PlanRecord
+from harness.surveillance import make_surveillance
+
+Vec3 = tuple[float, float, float]
+
+
+class _PlannerFailed(Exception):
+    pass
+
+
+class _OverBudget(Exception):
+    pass
+
+
+def _ratio(fast_hz: float, slow_hz: float, what: str) -> int:
+    n = round(fast_hz / slow_hz)
+    if n < 1 or abs(n - fast_hz / slow_hz) > 1e-6:
+        raise ValueError(f"{what}: must divide the guidance rate ({fast_hz} Hz), got {slow_hz}")
+    return n
+
+
+def run_seeds(seed: int) -> tuple[int, np.random.Generator]:
+    """(JSBSim seed, surveillance generator), both from SeedSequence(seed)."""
+    jsbsim_ss, surveillance_ss = np.random.SeedSequence(seed).spawn(2)
+    return int(jsbsim_ss.generate_state(1)[0] % 2**31), np.random.default_rng(surveillance_ss)
+
+
+def _vec(v: Sequence[float]) -> Vec3:
+    return (float(v[0]), float(v[1]), float(v[2]))
+
+
+class _Mission:
+    """Where the ownship is on its mission, read from the path manager's remaining waypoints."""
+
+    def __init__(self, start: Vec3, waypoints: Sequence[Sequence[float]], reach_m: float):
+        self.start = start
+        self.waypoints = tuple(_vec(w) for w in waypoints)
+        self.next = 0
+        last = np.asarray(self.waypoints[-1])
+        before = np.asarray(self.waypoints[-2] if len(self.waypoints) > 1 else start)
+        leg = last[:2] - before[:2]
+        self._beyond = tuple(last[:2] + leg / max(np.linalg.norm(leg), 1e-9) * reach_m)
+
+    def sync(self, remaining: Sequence[Vec3]) -> None:
+        """The mission waypoints still ahead are the tail of the path manager's list."""
+        k = 0
+        n = len(self.waypoints)
+        while k < len(remaining) and k < n and remaining[-1 - k] == self.waypoints[-1 - k]:
+            k += 1
+        self.next = max(self.next, n - k)
+
+    @property
+    def complete(self) -> bool:
+        return self.next >= len(self.waypoints)
+
+    def leg(self) -> tuple[Vec3, Vec3]:
+        """(w_s, w_f): the mission leg being flown (after the end: the last leg extended)."""
+        if self.complete:
+            last = self.waypoints[-1]
+            return last, (self._beyond[0], self._beyond[1], last[2])
+        w_s = self.start if self.next == 0 else self.waypoints[self.next - 1]
+        return w_s, self.waypoints[self.next]
+
+    def ahead(self) -> list[Vec3]:
+        if self.complete:
+            return [self.leg()[1]]
+        return list(self.waypoints[self.next :])
+
+
+def run_encounter(
+    encounter: Any, equipage: str, config: LoopConfig | None = None, seed: int = 0
+) -> EncounterResult:
+    """Fly `encounter` with `equipage` ("none" | "local-level"); failures come back as results.
+
+    Status: "ok"; "diverged" (JSBSim NaN, ground contact or stall); "planner_error" (the
+    planner raised); "timeout" (over config.wall_time_budget_s); "error" (anything else).
+    The same seed gives the same result: JSBSim's seed and the surveillance generator both
+    come from numpy.random.SeedSequence(seed).
+    """
+    cfg = config if config is not None else LoopConfig()
+    planner = make_planner(equipage, cfg.planner)
+    g_every = _ratio(1.0 / cfg.dt_s, cfg.guidance_rate_hz, "guidance_rate_hz")
+    rec_every = _ratio(cfg.guidance_rate_hz, cfg.record_rate_hz, "record_rate_hz")
+    surv_every = _ratio(cfg.guidance_rate_hz, cfg.surveillance.rate_hz, "surveillance.rate_hz")
+    dt_g = g_every * cfg.dt_s
+    n_ticks = int(math.floor(encounter.duration_s / dt_g + 1e-9))
+    n_rec = n_ticks // rec_every + 1
+    rec_times = np.arange(n_rec) * (rec_every * dt_g)
+    jsbsim_seed, rng = run_seeds(seed)
+
+    run = _Run(encounter, planner, cfg, jsbsim_seed, rng, n_rec)
+    wall0 = time.perf_counter()
+    status, error = "ok", ""
+    try:
+        run.fly(n_ticks, dt_g, rec_every, surv_every, wall0)
+    except Diverged as exc:
+        status, error = "diverged", f"{getattr(exc, 'reason', '')}: {exc}"
+    except _PlannerFailed as exc:
+        cause = exc.__cause__
+        status, error = "planner_error", f"{type(cause).__name__}: {cause}"
+    except _OverBudget as exc:
+        status, error = "timeout", str(exc)
+    except Exception as exc:  # noqa: BLE001 - a failed run is a result
+        status = "error"
+        error = f"{type(exc).__name__}: {exc} | {traceback.format_exc(limit=3).splitlines()[-3]}"
+    wall = time.perf_counter() - wall0
+    return _result(encounter, equipage, seed, status, error, run, rec_times, wall, cfg)
+
+
+class _Run:
+    """The mutable state of one flight (kept apart so a failure keeps what was recorded)."""
+
+    def __init__(
+        self,
+        encounter: Any,
+        planner: Planner,
+        cfg: LoopConfig,
+        jsbsim_seed: int,
+        rng: np.random.Generator,
+        n_rec: int,
+    ) -> None:
+        self.encounter = encounter
+        self.planner = planner
+        self.cfg = cfg
+        self.jsbsim_seed = jsbsim_seed
+        self.rng = rng
+        self.own_rec = np.full((n_rec, 3), np.nan)
+        self.n_recorded = 0
+        self.plans: list[PlanRecord] = []
+        self.latencies: list[float] = []
+        self.avoid_time_s = 0.0
+        self.t_reached: float | None = None
+        self.sim_time_s = 0.0
+
+    def fly(self, n_ticks: int, dt_g: float, rec_every: int, surv_every: int, wall0: float) -> None:
+        enc, cfg = self.encounter, self.cfg
+        spec = enc.ownship
+        env = enc.environment
+        ownship = Ownship(
+            spec.position_ned,
+            spec.heading_rad,
+            spec.airspeed_mps,
+            seed=self.jsbsim_seed,
+            wind_ned=env.wind_ned,
+            turbulence=env.turbulence,
+            model=cfg.model,
+            dt_s=cfg.dt_s,
+        )
+        start = _vec(spec.position_ned)
+        pm = PathManager(spec.waypoints_ned, start, spec.airspeed_mps)
+        guided = GuidedOwnship(ownship, pm, cfg.guidance_rate_hz)
+        mission = _Mission(start, spec.waypoints_ned, sensor_range_m(cfg.planner))
+        surveillance = make_surveillance(cfg.surveillance, self.rng, sensor_range_m(cfg.planner))
+        intruders = enc.intruders
+        surv_period = surv_every * dt_g
+        avoiding = False
+        own_rec = self.own_rec
+        state = guided.state
+        for k in range(n_ticks + 1):
+            if k % rec_every == 0:
+                own_rec[k // rec_every] = state.position_ned
+                self.n_recorded = k // rec_every + 1
+            self.sim_time_s = k * dt_g
+            if k == n_ticks:
+                break
+            if k % surv_every == 0:
+                t = k * dt_g
+                if time.perf_counter() - wall0 > cfg.wall_time_budget_s:
+                    raise _OverBudget(
+                        f"over the wall-time budget of {cfg.wall_time_budget_s} s at t = {t:.1f} s"
+                    )
+                mission.sync(pm.remaining_waypoints)
+                tracks = surveillance.observe(t, state.position_ned, intruders)
+                w_s, w_f = mission.leg()
+                try:
+                    decision = self.planner.update(t, state, tracks, w_s, w_f)
+                except Exception as exc:
+                    raise _PlannerFailed() from exc
+                if decision.waypoints_ned is not None:
+                    guided.replace_ahead([*decision.waypoints_ned, *mission.ahead()])
+                    avoiding = True
+                    self._record_plan(t, decision)
+                elif avoiding:
+                    guided.replace_ahead(mission.ahead())
+                    avoiding = False
+                if avoiding:
+                    self.avoid_time_s += surv_period
+            state = guided.step()
+            if self.t_reached is None and pm.done:
+                mission.sync(())
+                self.t_reached = pm.passed[-1].time_s if pm.passed else state.time_s
+
+    def _record_plan(self, t: float, decision: Decision) -> None:
+        latency = decision.latency_s if decision.latency_s is not None else math.nan
+        if decision.latency_s is not None:
+            self.latencies.append(decision.latency_s)
+        waypoints = decision.waypoints_ned or ()
+        self.plans.append(
+            PlanRecord(t, decision.threat_ids, waypoints, latency, decision.collision_free)
+        )
+
+
+def _result(
+    encounter: Any,
+    equipage: str,
+    seed: int,
+    status: str,
+    error: str,
+    run: _Run,
+    rec_times: np.ndarray,
+    wall_s: float,
+    cfg: LoopConfig,
+) -> EncounterResult:
+    n = run.n_recorded
+    finite = np.isfinite(run.own_rec[:n]).all(axis=1)
+    if not finite.all():
+        n = int(np.argmin(finite))
+    t = rec_times[:n]
+    own = run.own_rec[:n]
+    intr_pos = [spec.states_at(t)[0] if n else np.zeros((0, 3)) for spec in encounter.intruders]
+    frames = [_long(t, "ownship", own)]
+    frames += [_long(t, str(s.id), p) for s, p in zip(encounter.intruders, intr_pos, strict=True)]
+    trajectory = pd.concat(frames, ignore_index=True)
+    nmac = (encounter.nmac.horizontal_m, encounter.nmac.vertical_m)
+    wc = (encounter.well_clear.horizontal_m, encounter.well_clear.vertical_m)
+    intruders: tuple[IntruderMetrics, ...] = ()
+    extra: dict[str, float] = {}
+    if n >= 1:
+        intruders = tuple(
+            intruder_metrics(str(s.id), t, own, p, nmac, wc)
+            for s, p in zip(encounter.intruders, intr_pos, strict=True)
+        )
+        pm = path_metrics(
+            t,
+            own,
+            encounter.ownship.position_ned,
+            encounter.ownship.waypoints_ned,
+            encounter.ownship.airspeed_mps,
+            run.t_reached,
+        )
+        extra = {
+            "path_length_m": pm.path_length_m,
+            "nominal_path_length_m": pm.nominal_path_length_m,
+            "max_deviation_m": pm.max_deviation_m,
+            "time_lost_s": pm.time_lost_s,
+        }
+    p50, p99, mx = latency_ms(run.latencies)
+    return EncounterResult(
+        encounter=encounter,
+        equipage=equipage,
+        seed=int(seed),
+        status=status,
+        error=error,
+        intruders=intruders,
+        trajectory=trajectory,
+        planner_cycles=len(run.latencies),
+        latency_p50_ms=p50,
+        latency_p99_ms=p99,
+        latency_max_ms=mx,
+        avoid_time_s=run.avoid_time_s,
+        wall_time_s=wall_s,
+        sim_time_s=run.sim_time_s,
+        plans=tuple(run.plans),
+        config=cfg.to_dict(),
+        **extra,
+    )
+
+
+def _long(t: np.ndarray, name: str, pos: np.ndarray) -> pd.DataFrame:
+    return pd.DataFrame(
+        {
+            "t_s": t,
+            "object": name,
+            "north_m": pos[:, 0],
+            "east_m": pos[:, 1],
+            "down_m": pos[:, 2],
+        }
+    )

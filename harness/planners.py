@@ -1,0 +1,144 @@
+"""The avoidance planners the loop can fly, behind one protocol, picked by name.
+
+A planner sees, at each surveillance update, the ownship's state, the tracks and the mission
+leg it is on (w_s -> w_f), and answers with a `Decision`: the threats it found and, while one
+exists, the avoidance waypoints that replace the mission's ahead.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from harness.surveillance import Observation
+from planner import LocalLevelPlanner, OwnshipState, PlannerConfig, Track, detect_threats
+
+Vec3 = tuple[float, float, float]
+EQUIPAGES = ("none", "local-level")
+
+
+class OwnshipView(Protocol):
+    """What a planner reads of the ownship (harness.ownship.OwnshipSnapshot has it)."""
+
+    @property
+    def position_ned(self) -> ArrayLike: ...
+
+    @property
+    def velocity_ned(self) -> ArrayLike: ...
+
+    @property
+    def course_rad(self) -> float: ...
+
+
+@dataclass(frozen=True)
+class Decision:
+    """A planner's answer at one update.
+
+    threat_ids: the tracks found on a collision course. waypoints_ned: avoidance waypoints
+    (NED metres) to fly ahead of the mission's, or None for no avoidance. latency_s: wall time
+    of the planning cycle (None when the planner did not plan). collision_free: whether the
+    planned path clears every predicted collision volume.
+    """
+
+    threat_ids: tuple[str, ...] = ()
+    waypoints_ned: tuple[Vec3, ...] | None = None
+    latency_s: float | None = None
+    collision_free: bool = True
+
+
+class Planner(Protocol):
+    """An avoidance planner: settings in __init__, one `update` per surveillance update."""
+
+    name: str
+
+    def update(
+        self,
+        time_s: float,
+        ownship: OwnshipView,
+        tracks: Sequence[Observation],
+        w_s: Vec3,
+        w_f: Vec3,
+    ) -> Decision: ...
+
+
+class NoAvoidance:
+    """Unequipped: never avoids, the ownship flies its mission."""
+
+    name = "none"
+
+    def update(
+        self,
+        time_s: float,
+        ownship: OwnshipView,
+        tracks: Sequence[Observation],
+        w_s: Vec3,
+        w_f: Vec3,
+    ) -> Decision:
+        return Decision()
+
+
+class LocalLevelAvoidance:
+    """CPA threat detection, then, while a threat exists, the local-level planner (issue 2).
+
+    The ownship enters the planner along its course over the ground at its horizontal ground
+    speed (the graph's nodes are where it will be, so the ground track is what counts);
+    detection uses its full velocity. Every track in range goes to the planner, threat or not.
+    """
+
+    name = "local-level"
+
+    def __init__(self, config: PlannerConfig | None = None) -> None:
+        self.config = config if config is not None else PlannerConfig()
+        self.planner = LocalLevelPlanner(self.config)
+
+    def update(
+        self,
+        time_s: float,
+        ownship: OwnshipView,
+        tracks: Sequence[Observation],
+        w_s: Vec3,
+        w_f: Vec3,
+    ) -> Decision:
+        if not tracks:
+            return Decision()
+        start = time.perf_counter()
+        vel = np.asarray(ownship.velocity_ned, dtype=float)
+        speed = max(math.hypot(vel[0], vel[1]), 1.0)
+        own = OwnshipState(
+            tuple(float(x) for x in np.asarray(ownship.position_ned)),  # type: ignore[arg-type]
+            float(ownship.course_rad),
+            speed,
+        )
+        planner_tracks = [Track(o.position_ned, o.velocity_ned, id=o.id) for o in tracks]
+        report = detect_threats(own, planner_tracks, self.config, ownship_velocity_ned=vel)
+        if not report.any:
+            return Decision()
+        plan = self.planner.plan(own, planner_tracks, w_s, w_f)
+        latency = time.perf_counter() - start
+        waypoints = tuple((float(w[0]), float(w[1]), float(w[2])) for w in plan.waypoints_ned)
+        return Decision(
+            threat_ids=tuple(str(i) for i in report.threat_ids),
+            waypoints_ned=waypoints,
+            latency_s=latency,
+            collision_free=bool(plan.collision_free),
+        )
+
+
+def make_planner(equipage: str, config: PlannerConfig | None = None) -> Planner:
+    """The planner for an equipage name: "none" or "local-level"."""
+    if equipage == "none":
+        return NoAvoidance()
+    if equipage == "local-level":
+        return LocalLevelAvoidance(config)
+    raise ValueError(f"equipage: must be one of {EQUIPAGES}, got {equipage!r}")
+
+
+def sensor_range_m(config: PlannerConfig) -> float:
+    """The graph's outer ring m * r: the default surveillance range."""
+    return float(config.m * config.r)
