@@ -40,11 +40,13 @@ class PlannerConfig:
     * ``k2`` = 0.3: deviation weight. An end node 350 m off the mission leg (a 45 degree
       turn at level 1 of the paper's graph) costs ~100 m, enough to bring the path back
       once the threat has passed without making the avoidance itself timid.
-    * ``k3`` = 300 m with ``c_L`` = 1.0, ``c_R`` = 0.5, ``c_z`` = 20: the maneuver term
+    * ``k3`` = 300 m with ``c_L`` = 1.0, ``c_R`` = 0.5, ``c_z`` = 150: the maneuver term
       (E19, E20) on the unit edge direction. A 45 degree right turn costs 75 m, a left one
       150 m (right-of-way: c_R < c_L). Vertical edges have small u_z (h_d / r = 0.1 gives
-      u_z^2 ~ 0.01), hence the large c_z: a 50 m climb over one 500 m level costs ~60 m,
-      comparable to a turn, so the plane is chosen by the geometry, with a horizontal bias.
+      u_z^2 ~ 0.01), hence the large c_z: one 50 m climb over a 500 m level costs ~450 m
+      (over 250 m, ~1700 m). Vertical escapes then win only when the horizontal ones are
+      blocked or much longer: the NMAC volume is only 30 m tall, so 50 m of climb leaves
+      a thin margin against altitude-tracking error, where a turn leaves hundreds of metres.
     * ``threat_min_distance_m`` = 1 m: the distance in 1/d is clipped here (no infinities).
 
     These are starting values; the closed-loop engineer tunes them on flown encounters.
@@ -64,9 +66,12 @@ class PlannerConfig:
       makes the destination free.
     * ``maneuver_direction``: "unit" uses the unit edge direction in E19; "raw" the raw
       difference n_{i+1} - n_i (metres, so C_m then scales with r^2).
-    * ``collision_check``: "samples" tests the S sample instants (E12, E13); "swept" tests
-      the whole edge interval in closed form (relative motion is linear on an edge), which
-      cannot step over a fast intruder between samples.
+    * ``collision_check``: "swept" (default) tests the whole edge interval in closed form
+      (relative motion is linear on an edge); "samples" tests only the S sample instants
+      (E12, E13 as printed). Decision: with the paper's graph (T_s = 7.6 s at 22 m/s) a
+      head-on pair closing at 63 m/s moves 480 m between samples, more than the 305 m
+      volume, so the sampled test can step over a collision (tests show one); the swept
+      test cannot. The threat cost (E14, E15) stays on the samples.
     * ``samples_per_edge``: S, the paper's 3.
     * ``search``: "dijkstra" (heap-based, on the precomputed adjacency), "scipy"
       (scipy.sparse.csgraph.dijkstra) or "levels" (exact shortest path over the graph's
@@ -85,7 +90,7 @@ class PlannerConfig:
     k3: float = 300.0
     c_L: float = 1.0
     c_R: float = 0.5
-    c_z: float = 20.0
+    c_z: float = 150.0
     C_max: float = 1.0e7
     threat_min_distance_m: float = 1.0
     threat_buffer_horizontal_m: float = 0.0
@@ -95,7 +100,7 @@ class PlannerConfig:
     deviation_node: DeviationNode = "end"
     destination_cost: DestinationCost = "distance"
     maneuver_direction: ManeuverDirection = "unit"
-    collision_check: CollisionCheck = "samples"
+    collision_check: CollisionCheck = "swept"
     samples_per_edge: int = 3
     search: Search = "dijkstra"
 
