@@ -1,5 +1,61 @@
 """Encounters as data: types, the TOML format, the library and the random encounter model."""
 
 from encounters.errors import InputError
+from encounters.geometry import NominalPass, geometry_columns, nominal_pass
+from encounters.library import LIBRARY_DIR, library_file, library_files
+from encounters.model_config import IntruderClassConfig, RandomModelConfig
+from encounters.random_model import (
+    EncounterModel,
+    RandomEncounterModel,
+    model_from_name,
+    sample,
+    sample_seed_sequence,
+)
+from encounters.tomlfile import dump, dumps, encounter_from_dict, encounter_to_dict, load
+from encounters.types import (
+    INTRUDER_CLASSES,
+    NMAC_VOLUME,
+    WELL_CLEAR_VOLUME,
+    Encounter,
+    Environment,
+    Geometry,
+    IntruderSpec,
+    Maneuver,
+    OwnshipSpec,
+    Volume,
+)
+from encounters.validation import turn_radius_m, validate
 
-__all__ = ["InputError"]
+__all__ = [
+    "INTRUDER_CLASSES",
+    "LIBRARY_DIR",
+    "NMAC_VOLUME",
+    "WELL_CLEAR_VOLUME",
+    "Encounter",
+    "EncounterModel",
+    "Environment",
+    "Geometry",
+    "InputError",
+    "IntruderClassConfig",
+    "IntruderSpec",
+    "Maneuver",
+    "NominalPass",
+    "OwnshipSpec",
+    "RandomEncounterModel",
+    "RandomModelConfig",
+    "Volume",
+    "dump",
+    "dumps",
+    "encounter_from_dict",
+    "encounter_to_dict",
+    "geometry_columns",
+    "library_file",
+    "library_files",
+    "load",
+    "model_from_name",
+    "nominal_pass",
+    "sample",
+    "sample_seed_sequence",
+    "turn_radius_m",
+    "validate",
+]

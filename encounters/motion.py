@@ -1,0 +1,189 @@
+"""Closed-form motion: intruders along their maneuvers, the ownship along its nominal mission.
+
+An intruder's path is cut once into segments (a table, memoised per spec) inside which the
+turn rate, the acceleration and the vertical rate are constant. Horizontal position in a
+segment, with z = north + i east, heading psi(t) = psi0 + w t and speed v(t) = v0 + a t:
+
+    z(t) = z0 + e^{i psi0} [F(t) - F(0)],   F(s) = (v0 + a s) e^{i w s} / (i w) + a e^{i w s} / w^2
+
+(w != 0; the integral of v e^{i psi}), or z0 + e^{i psi0} (v0 t + a t^2 / 2) when w = 0. So a
+turn at constant speed is a circular arc of radius v / |w|.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+if TYPE_CHECKING:
+    from encounters.types import IntruderSpec, OwnshipSpec, Vec3
+
+TWO_PI = 2.0 * math.pi
+
+
+class SegmentTable(NamedTuple):
+    """Per segment k (arrays of equal length): start time and the state and rates there."""
+
+    t0_s: NDArray[np.float64]
+    z0: NDArray[np.complex128]  # north + i east, m
+    down0_m: NDArray[np.float64]
+    heading0_rad: NDArray[np.float64]
+    speed0_mps: NDArray[np.float64]
+    accel_mps2: NDArray[np.float64]
+    turn_rate_rad_s: NDArray[np.float64]
+    climb_rate_mps: NDArray[np.float64]
+
+
+def _advance(
+    z: complex, v: float, psi: float, a: float, w: float, dt: float
+) -> tuple[complex, float, float]:
+    """Horizontal state after dt in one segment (the module docstring's formula)."""
+    rot = complex(math.cos(psi), math.sin(psi))
+    if w == 0.0:
+        return z + rot * (v * dt + 0.5 * a * dt * dt), v + a * dt, psi
+    e = complex(math.cos(w * dt), math.sin(w * dt))
+    f1 = (v + a * dt) * e / (1j * w) + a * e / (w * w)
+    f0 = v / (1j * w) + a / (w * w)
+    return z + rot * (f1 - f0), v + a * dt, psi + w * dt
+
+
+@lru_cache(maxsize=4096)
+def segment_table(spec: IntruderSpec) -> SegmentTable:
+    """Cut the spec's motion into constant-rate segments (maneuvers in start order)."""
+    maneuvers = sorted(spec.maneuvers, key=lambda m: m.start_s)
+    t = 0.0
+    z = complex(spec.position_ned[0], spec.position_ned[1])
+    down = float(spec.position_ned[2])
+    psi, v, climb = float(spec.heading_rad), float(spec.speed_mps), float(spec.vertical_rate_mps)
+    w = a = 0.0
+    inf = math.inf
+    turn_end = speed_end = climb_end = inf
+    psi_target = v_target = down_target = 0.0
+    rows: list[tuple[float, complex, float, float, float, float, float, float]] = []
+    i = 0
+    while True:
+        while i < len(maneuvers) and maneuvers[i].start_s <= t:
+            m = maneuvers[i]
+            i += 1
+            if m.turn_rate_rad_s is not None and m.target_heading_rad is not None:
+                rate = m.turn_rate_rad_s
+                if rate > 0:
+                    sweep = (m.target_heading_rad - psi) % TWO_PI
+                else:
+                    sweep = (psi - m.target_heading_rad) % TWO_PI
+                w, psi_target = (rate, m.target_heading_rad) if sweep > 0 else (0.0, psi)
+                turn_end = t + sweep / abs(rate) if sweep > 0 else inf
+            if m.vertical_speed_mps is not None and m.target_altitude_m is not None:
+                down_target = -m.target_altitude_m
+                gap = down - down_target  # > 0: target above, climb
+                climb = math.copysign(m.vertical_speed_mps, gap) if gap != 0 else 0.0
+                climb_end = t + abs(gap) / m.vertical_speed_mps if gap != 0 else inf
+            if m.acceleration_mps2 is not None and m.target_speed_mps is not None:
+                v_target = m.target_speed_mps
+                gap = v_target - v
+                a = math.copysign(m.acceleration_mps2, gap) if gap != 0 else 0.0
+                speed_end = t + abs(gap) / m.acceleration_mps2 if gap != 0 else inf
+        rows.append((t, z, down, psi, v, a, w, climb))
+        next_start = maneuvers[i].start_s if i < len(maneuvers) else inf
+        t_next = min(next_start, turn_end, speed_end, climb_end)
+        if t_next == inf:
+            break
+        dt = t_next - t
+        z, v, psi = _advance(z, v, psi, a, w, dt)
+        down -= climb * dt
+        t = t_next
+        if turn_end == t:
+            psi, w, turn_end = psi_target, 0.0, inf
+        if speed_end == t:
+            v, a, speed_end = v_target, 0.0, inf
+        if climb_end == t:
+            down, climb, climb_end = down_target, 0.0, inf
+    cols = list(zip(*rows, strict=True))
+    return SegmentTable(
+        np.array(cols[0]),
+        np.array(cols[1], dtype=np.complex128),
+        *(np.array(c, dtype=np.float64) for c in cols[2:]),
+    )
+
+
+def intruder_states(
+    spec: IntruderSpec, times_s: ArrayLike
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Positions and velocities NED (n, 3) of the intruder at times_s (before t = 0 the first
+    segment is extrapolated)."""
+    t = np.atleast_1d(np.asarray(times_s, dtype=np.float64))
+    tab = segment_table(spec)
+    k = np.clip(np.searchsorted(tab.t0_s, t, side="right") - 1, 0, None)
+    tau = t - tab.t0_s[k]
+    v0, a, w = tab.speed0_mps[k], tab.accel_mps2[k], tab.turn_rate_rad_s[k]
+    psi0 = tab.heading0_rad[k]
+    rot = np.exp(1j * psi0)
+    turning = w != 0.0
+    ws = np.where(turning, w, 1.0)
+    e = np.exp(1j * ws * tau)
+    arc = ((v0 + a * tau) * e - v0) / (1j * ws) + a * (e - 1.0) / (ws * ws)
+    line = v0 * tau + 0.5 * a * tau * tau
+    z = tab.z0[k] + rot * np.where(turning, arc, line)
+    vel_h = (v0 + a * tau) * np.exp(1j * (psi0 + np.where(turning, w, 0.0) * tau))
+    climb = tab.climb_rate_mps[k]
+    pos = np.column_stack([z.real, z.imag, tab.down0_m[k] - climb * tau])
+    vel = np.column_stack([vel_h.real, vel_h.imag, 0.0 - climb])
+    return pos, vel
+
+
+def ground_speed_mps(airspeed_mps: float, course_rad: float, wind_ned: Vec3) -> float:
+    """Ground speed along a course in a steady horizontal wind (the wind triangle)."""
+    un, ue = math.cos(course_rad), math.sin(course_rad)
+    along = wind_ned[0] * un + wind_ned[1] * ue
+    across = wind_ned[1] * un - wind_ned[0] * ue
+    return along + math.sqrt(airspeed_mps * airspeed_mps - across * across)
+
+
+def crab_heading_rad(airspeed_mps: float, course_rad: float, wind_ned: Vec3) -> float:
+    """The heading that holds the course in the wind."""
+    vg = ground_speed_mps(airspeed_mps, course_rad, wind_ned)
+    an = vg * math.cos(course_rad) - wind_ned[0]
+    ae = vg * math.sin(course_rad) - wind_ned[1]
+    return math.atan2(ae, an)
+
+
+class Legs(NamedTuple):
+    """The nominal mission as legs: start points (m), unit directions (3-D), ground speed
+    along the leg (m/s of 3-D path), start times (s)."""
+
+    start_ned: NDArray[np.float64]
+    direction: NDArray[np.float64]
+    speed_mps: NDArray[np.float64]
+    t0_s: NDArray[np.float64]
+
+
+def mission_legs(ownship: OwnshipSpec, wind_ned: Vec3 = (0.0, 0.0, 0.0)) -> Legs:
+    """Straight legs start -> waypoints; each flown at the horizontal ground speed the
+    airspeed gives on its course (altitude changes linearly with distance along the leg)."""
+    pts = np.array((ownship.position_ned, *ownship.waypoints_ned), dtype=np.float64)
+    delta = np.diff(pts, axis=0)
+    horiz = np.hypot(delta[:, 0], delta[:, 1])
+    length = np.linalg.norm(delta, axis=1)
+    courses = np.arctan2(delta[:, 1], delta[:, 0])
+    vg = np.array([ground_speed_mps(ownship.airspeed_mps, c, wind_ned) for c in courses])
+    speed = vg * length / horiz  # 3-D path speed for the horizontal ground speed vg
+    durations = length / speed
+    t0 = np.concatenate([[0.0], np.cumsum(durations)[:-1]])
+    return Legs(pts[:-1], delta / length[:, None], speed, t0)
+
+
+def ownship_states(
+    ownship: OwnshipSpec, times_s: ArrayLike, wind_ned: Vec3 = (0.0, 0.0, 0.0)
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Nominal positions and ground velocities NED (n, 3): along the legs, then straight on
+    along the last one."""
+    t = np.atleast_1d(np.asarray(times_s, dtype=np.float64))
+    legs = mission_legs(ownship, wind_ned)
+    k = np.clip(np.searchsorted(legs.t0_s, t, side="right") - 1, 0, None)
+    vel = legs.direction[k] * legs.speed_mps[k][:, None]
+    pos = legs.start_ned[k] + vel * (t - legs.t0_s[k])[:, None]
+    return pos, vel

@@ -1,0 +1,167 @@
+"""The encounter types: frozen dataclasses with tuples inside, so they compare, hash and pickle.
+
+Frame and conventions: NED metres with the origin on the ground (altitude = -down); headings
+and courses in radians clockwise from north; a positive turn rate turns right; vertical rates
+are positive climbing. Intruders are kinematic and move over the ground (their speed is a
+horizontal ground speed; wind does not carry them).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+Vec3 = tuple[float, float, float]
+Turbulence = Literal["light", "moderate", "severe"]
+TURBULENCE_LEVELS: tuple[str, ...] = ("light", "moderate", "severe")
+
+# Intruder classes and the speed range (m/s) the random model draws for each.
+INTRUDER_CLASSES: dict[str, tuple[float, float]] = {
+    "small-uas": (15.0, 45.0),
+    "general-aviation": (45.0, 75.0),
+}
+
+
+@dataclass(frozen=True)
+class Volume:
+    """A cylinder about the ownship: inside when |horizontal| < horizontal_m and
+    |vertical| < vertical_m (strict)."""
+
+    horizontal_m: float
+    vertical_m: float
+
+    def contains(self, horizontal_m: float, vertical_m: float) -> bool:
+        return abs(horizontal_m) < self.horizontal_m and abs(vertical_m) < self.vertical_m
+
+
+NMAC_VOLUME = Volume(152.4, 30.48)  # 500 ft, 100 ft
+WELL_CLEAR_VOLUME = Volume(609.6, 76.2)  # 2000 ft, 250 ft
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """Nominal geometry at the closest point of approach of a sampled intruder.
+
+    hmd_m >= 0 is the horizontal miss; vmd_m is signed (intruder altitude minus ownship
+    altitude); approach_angle_deg in [-180, 180) is the intruder's course minus the ownship's
+    course at CPA (0: same direction, +-180: head-on, > 0: moving to the ownship's right).
+    """
+
+    t_cpa_s: float
+    hmd_m: float
+    vmd_m: float
+    approach_angle_deg: float
+
+
+@dataclass(frozen=True)
+class Environment:
+    """Steady wind (NED, m/s, the air's velocity over the ground) and a turbulence level."""
+
+    wind_ned: Vec3 = (0.0, 0.0, 0.0)
+    turbulence: Turbulence | None = None
+
+
+@dataclass(frozen=True)
+class Maneuver:
+    """From start_s on, any of three channels (set each pair or neither):
+
+    * turn at turn_rate_rad_s (signed, > 0 right) until target_heading_rad, then straight;
+    * climb or descend at vertical_speed_mps (a magnitude; the sign follows the target)
+      until target_altitude_m, then level;
+    * accelerate at acceleration_mps2 (a magnitude) until target_speed_mps, then steady.
+
+    A later maneuver takes over the channels it sets; the others carry on.
+    """
+
+    start_s: float
+    turn_rate_rad_s: float | None = None
+    target_heading_rad: float | None = None
+    vertical_speed_mps: float | None = None
+    target_altitude_m: float | None = None
+    acceleration_mps2: float | None = None
+    target_speed_mps: float | None = None
+
+
+@dataclass(frozen=True)
+class OwnshipSpec:
+    """Start state and mission: waypoints_ned is the mission ahead (NED metres)."""
+
+    position_ned: Vec3
+    heading_rad: float
+    airspeed_mps: float
+    waypoints_ned: tuple[Vec3, ...]
+
+    def nominal_states_at(
+        self, times_s: ArrayLike, wind_ned: Vec3 = (0.0, 0.0, 0.0)
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The nominal mission: straight legs start -> waypoints at the ground speed that the
+        airspeed gives along each leg in the steady wind, continuing along the last leg."""
+        from encounters.motion import ownship_states
+
+        return ownship_states(self, times_s, wind_ned)
+
+
+@dataclass(frozen=True)
+class IntruderSpec:
+    """A kinematic intruder: start state at t = 0 and timed maneuvers (start_s ascending).
+
+    speed_mps is horizontal ground speed; vertical_rate_mps is positive climbing. geometry,
+    when set, is the nominal CPA geometry this intruder was sampled with.
+    """
+
+    id: str
+    intruder_class: str
+    position_ned: Vec3
+    heading_rad: float
+    speed_mps: float
+    vertical_rate_mps: float = 0.0
+    maneuvers: tuple[Maneuver, ...] = ()
+    geometry: Geometry | None = None
+
+    def states_at(self, times_s: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Positions and velocities NED, each (n, 3), at times_s (closed form, vectorised)."""
+        from encounters.motion import intruder_states
+
+        return intruder_states(self, times_s)
+
+
+@dataclass(frozen=True)
+class Encounter:
+    """Everything that happens to the ownship in one run.
+
+    geometry is the nominal CPA geometry of a sampled encounter (that of intruders[0]), None
+    for a scripted one. expect_nmac says whether the unequipped ownship flying its nominal
+    mission has an NMAC (None: not stated). weight is an importance weight.
+    """
+
+    id: str
+    duration_s: float
+    ownship: OwnshipSpec
+    intruders: tuple[IntruderSpec, ...]
+    environment: Environment = field(default_factory=Environment)
+    nmac: Volume = NMAC_VOLUME
+    well_clear: Volume = WELL_CLEAR_VOLUME
+    geometry: Geometry | None = None
+    weight: float = 1.0
+    description: str = ""
+    expect_nmac: bool | None = None
+
+    def geometry_columns(self) -> dict[str, object]:
+        """Columns for result rows (geom_* NaN when scripted)."""
+        from encounters.geometry import geometry_columns
+
+        return geometry_columns(self)
+
+
+def wrap_deg(angle_deg: float) -> float:
+    """Wrap to [-180, 180)."""
+    return (angle_deg + 180.0) % 360.0 - 180.0
+
+
+def wrap_rad(angle_rad: float) -> float:
+    """Wrap to [-pi, pi)."""
+    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
