@@ -48,9 +48,7 @@ def nominal_pass(encounter: Encounter, index: int, step_s: float = 0.05) -> Nomi
     rel_f = pi_f - po_f
     hf = np.hypot(rel_f[:, 0], rel_f[:, 1])
     m = int(np.argmin(hf))
-    angle = math.degrees(
-        math.atan2(vi_f[m, 1], vi_f[m, 0]) - math.atan2(vo_f[m, 1], vo_f[m, 0])
-    )
+    angle = math.degrees(math.atan2(vi_f[m, 1], vi_f[m, 0]) - math.atan2(vo_f[m, 1], vo_f[m, 0]))
     return NominalPass(
         t_cpa_s=float(tf[m]),
         hmd_m=float(hf[m]),

@@ -141,19 +141,32 @@ def check_config(cfg: RandomModelConfig, source: str = "<config>") -> None:
     for field in ("p_level", "p_maneuver", "p_dogleg", "importance_core_fraction"):
         prob(field, getattr(cfg, field))
     rng("maneuver_start_from_cpa_s", cfg.maneuver_start_from_cpa_s)
-    for field in ("turn_rate_deg_s", "turn_angle_deg", "vertical_speed_mps",
-                  "altitude_change_m", "acceleration_mps2"):  # fmt: skip
+    for field in (
+        "turn_rate_deg_s",
+        "turn_angle_deg",
+        "vertical_speed_mps",
+        "altitude_change_m",
+        "acceleration_mps2",
+    ):
         rng(field, getattr(cfg, field), positive=True)
     rng("ownship_altitude_m", cfg.ownship_altitude_m, positive=True)
     rng("dogleg_turn_deg", cfg.dogleg_turn_deg, positive=True)
     rng("wind_speed_mps", cfg.wind_speed_mps, lo_min=0.0)
-    for field in ("ownship_airspeed_mps", "duration_after_cpa_s", "importance_core_hmd_m",
-                  "importance_core_vmd_m"):  # fmt: skip
+    for field in (
+        "ownship_airspeed_mps",
+        "duration_after_cpa_s",
+        "importance_core_hmd_m",
+        "importance_core_vmd_m",
+    ):
         v = getattr(cfg, field)
         if not _finite(v) or v <= 0:
             raise fail(field, f"must be a finite number > 0, got {v}")
-    for field in ("dogleg_clear_of_cpa_s", "mission_margin_s", "min_start_range_m",
-                  "min_intruder_altitude_m"):  # fmt: skip
+    for field in (
+        "dogleg_clear_of_cpa_s",
+        "mission_margin_s",
+        "min_start_range_m",
+        "min_intruder_altitude_m",
+    ):
         v = getattr(cfg, field)
         if not _finite(v) or v < 0:
             raise fail(field, f"must be a finite number >= 0, got {v}")
@@ -226,8 +239,9 @@ def _classes(value: object, source: str) -> tuple[IntruderClassConfig, ...]:
             v = t[key]
             if not isinstance(v, list) or len(v) != 2:
                 raise InputError(source, f"{path}.{key}", "expected [lo, hi]")
-            pairs.append((_num(source, f"{path}.{key}[0]", v[0]),
-                          _num(source, f"{path}.{key}[1]", v[1])))  # fmt: skip
+            pairs.append(
+                (_num(source, f"{path}.{key}[0]", v[0]), _num(source, f"{path}.{key}[1]", v[1]))
+            )
         prob = _num(source, f"{path}.probability", t["probability"])
         out.append(IntruderClassConfig(t["name"], prob, pairs[0], pairs[1]))
     return tuple(out)

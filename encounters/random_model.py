@@ -156,8 +156,9 @@ class RandomEncounterModel:
             before = (10.0, t_cpa - cfg.dogleg_clear_of_cpa_s)
             after = (t_cpa + cfg.dogleg_clear_of_cpa_s, duration - 10.0)
             pick_before = rng.random() < 0.5
-            choices = [r for r in ((before, after) if pick_before else (after, before))
-                       if r[1] > r[0]]  # fmt: skip
+            choices = [
+                r for r in ((before, after) if pick_before else (after, before)) if r[1] > r[0]
+            ]
             if choices:
                 t_wp = _u(rng, choices[0])
                 legs = [(course, t_wp), (wrap_rad(course + turn), total - t_wp)]
@@ -197,9 +198,10 @@ class RandomEncounterModel:
             if self._usable(spec, mission.ownship, duration):
                 return spec, w
         raise InputError(
-            f"<model {self.config.name}>", "min_start_range_m",
+            f"<model {self.config.name}>",
+            "min_start_range_m",
             f"no valid intruder in {MAX_REDRAWS} draws; loosen the validity limits",
-        )  # fmt: skip
+        )
 
     def _usable(self, spec: IntruderSpec, own: OwnshipSpec, duration: float) -> bool:
         cfg = self.config
@@ -274,7 +276,7 @@ class RandomEncounterModel:
 
 
 def model_from_name(name_or_toml: str | os.PathLike[str]) -> RandomEncounterModel:
-    """"default" (or another name under encounters/models/) or a path to a model TOML."""
+    """ "default" (or another name under encounters/models/) or a path to a model TOML."""
     text = str(name_or_toml)
     if text == "default":
         return RandomEncounterModel()

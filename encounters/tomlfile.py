@@ -171,13 +171,34 @@ def _angles(*stems: str, suffix: str = "") -> set[str]:
     return {f"{s}_{u}{suffix}" for s in stems for u in ("deg", "rad")}
 
 
-_TOP = {"id", "description", "duration_s", "weight", "expect_nmac", "ownship", "intruders",
-        "environment", "nmac", "well_clear", "geometry"}  # fmt: skip
+_TOP = {
+    "id",
+    "description",
+    "duration_s",
+    "weight",
+    "expect_nmac",
+    "ownship",
+    "intruders",
+    "environment",
+    "nmac",
+    "well_clear",
+    "geometry",
+}
 _OWNSHIP = {"position_ned_m", "airspeed_mps", "waypoints_ned_m"} | _angles("heading")
-_INTRUDER = {"id", "class", "position_ned_m", "speed_mps", "vertical_rate_mps", "maneuvers",
-             "geometry"} | _angles("heading")  # fmt: skip
-_MANEUVER = {"start_s", "vertical_speed_mps", "target_altitude_m", "acceleration_mps2",
-             "target_speed_mps"} | _angles("target_heading") | _angles("turn_rate", suffix="_s")  # fmt: skip
+_INTRUDER = {
+    "id",
+    "class",
+    "position_ned_m",
+    "speed_mps",
+    "vertical_rate_mps",
+    "maneuvers",
+    "geometry",
+} | _angles("heading")
+_MANEUVER = (
+    {"start_s", "vertical_speed_mps", "target_altitude_m", "acceleration_mps2", "target_speed_mps"}
+    | _angles("target_heading")
+    | _angles("turn_rate", suffix="_s")
+)
 _VOLUME = {"horizontal_m", "vertical_m"}
 _GEOMETRY = {"t_cpa_s", "hmd_m", "vmd_m", "approach_angle_deg"}
 _ENVIRONMENT = {"wind_ned_mps", "turbulence"}
@@ -257,8 +278,9 @@ def _volume(t: _Table | None, default: Volume) -> Volume:
 def _geometry(t: _Table | None) -> Geometry | None:
     if t is None:
         return None
-    return Geometry(t.number("t_cpa_s"), t.number("hmd_m"), t.number("vmd_m"),
-                    t.number("approach_angle_deg"))  # fmt: skip
+    return Geometry(
+        t.number("t_cpa_s"), t.number("hmd_m"), t.number("vmd_m"), t.number("approach_angle_deg")
+    )
 
 
 def load(path: str | os.PathLike[str]) -> Encounter:
@@ -305,8 +327,12 @@ def _put_angle(out: dict[str, Any], stem: str, angle_rad: float, suffix: str = "
 
 
 def _geometry_dict(g: Geometry) -> dict[str, Any]:
-    return {"t_cpa_s": g.t_cpa_s, "hmd_m": g.hmd_m, "vmd_m": g.vmd_m,
-            "approach_angle_deg": g.approach_angle_deg}  # fmt: skip
+    return {
+        "t_cpa_s": g.t_cpa_s,
+        "hmd_m": g.hmd_m,
+        "vmd_m": g.vmd_m,
+        "approach_angle_deg": g.approach_angle_deg,
+    }
 
 
 def encounter_to_dict(encounter: Encounter) -> dict[str, Any]:
@@ -333,8 +359,10 @@ def encounter_to_dict(encounter: Encounter) -> dict[str, Any]:
     if e.nmac != NMAC_VOLUME:
         out["nmac"] = {"horizontal_m": e.nmac.horizontal_m, "vertical_m": e.nmac.vertical_m}
     if e.well_clear != WELL_CLEAR_VOLUME:
-        out["well_clear"] = {"horizontal_m": e.well_clear.horizontal_m,
-                             "vertical_m": e.well_clear.vertical_m}  # fmt: skip
+        out["well_clear"] = {
+            "horizontal_m": e.well_clear.horizontal_m,
+            "vertical_m": e.well_clear.vertical_m,
+        }
     if e.geometry is not None:
         out["geometry"] = _geometry_dict(e.geometry)
     out["intruders"] = [_intruder_dict(i) for i in e.intruders]
@@ -342,8 +370,11 @@ def encounter_to_dict(encounter: Encounter) -> dict[str, Any]:
 
 
 def _intruder_dict(i: IntruderSpec) -> dict[str, Any]:
-    out: dict[str, Any] = {"id": i.id, "class": i.intruder_class,
-                           "position_ned_m": [float(x) for x in i.position_ned]}  # fmt: skip
+    out: dict[str, Any] = {
+        "id": i.id,
+        "class": i.intruder_class,
+        "position_ned_m": [float(x) for x in i.position_ned],
+    }
     _put_angle(out, "heading", i.heading_rad)
     out["speed_mps"] = float(i.speed_mps)
     out["vertical_rate_mps"] = float(i.vertical_rate_mps)
@@ -373,7 +404,9 @@ def dumps(encounter: Encounter, header: str | None = None) -> str:
         header = f"wellclear encounter {encounter.id}" + (f": {first}" if first else "")
         header += "\nNED metres (down = -altitude), headings clockwise from north, turn > 0 right."
     comment = "".join(f"# {line}".rstrip() + "\n" for line in header.splitlines())
-    return comment + "\n" + _NUMBER_ARRAY.sub(_one_line, tomli_w.dumps(encounter_to_dict(encounter)))
+    return (
+        comment + "\n" + _NUMBER_ARRAY.sub(_one_line, tomli_w.dumps(encounter_to_dict(encounter)))
+    )
 
 
 # tomli_w writes every array one item a line; put arrays of plain numbers on one line.
