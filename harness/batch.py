@@ -1,10 +1,12 @@
 """Monte Carlo batches: planning encounters from one seed, the worker, the driver loop.
 
-Encounter i of a batch with seed S comes from ``SeedSequence(S, spawn_key=(i,))`` (the i-th
-child of ``SeedSequence(S).spawn``): its first child seeds the generator the encounter is
-sampled with, its second gives the run seed (turbulence, sensor noise). Every equipage flies
-the encounter with that same run seed (common random numbers), so comparisons are paired, and
-``--first i --n 1`` re-runs encounter i alone.
+Encounter i of a batch with seed S comes from ``ss = SeedSequence(S, spawn_key=(i,))`` (the
+i-th child of ``SeedSequence(S).spawn``): ``default_rng(ss)`` samples the encounter (id
+"rnd-S-i", as ``encounters.random_model.sample(S, i)``), and ss's first child
+(spawn_key (i, 0)) gives the run seed (turbulence, sensor noise). Every equipage flies the
+encounter with that same run seed (common random numbers), so comparisons are paired, and
+``--first i --n 1`` re-runs encounter i alone. Files (--encounters) are flown in turn, encounter
+i being file i mod the number of files, with id "<file's id>-i".
 """
 
 from __future__ import annotations
@@ -79,7 +81,8 @@ class BatchSpec:
             "equipages": list(self.equipages),
             "source": source,
             "loop": _loop_config(self.loop_config).to_dict(),
-            "seeding": "SeedSequence(seed, spawn_key=(i,)).spawn(2) -> (sampling rng, run seed)",
+            "seeding": "sampling: default_rng(SeedSequence(seed, spawn_key=(i,))); "
+            "run seed: SeedSequence(seed, spawn_key=(i, 0)).generate_state(1)",
         }
 
 
@@ -95,9 +98,10 @@ def _loop_config(config: LoopConfig | None) -> LoopConfig:
 
 def encounter_seeds(seed: int, index: int) -> tuple[np.random.Generator, int]:
     """(sampling generator, run seed) of encounter `index` of a batch with `seed`."""
-    sampling, run = np.random.SeedSequence(seed, spawn_key=(index,)).spawn(2)
+    child = np.random.SeedSequence(seed, spawn_key=(index,))
+    run = np.random.SeedSequence(seed, spawn_key=(index, 0))  # == child.spawn(1)[0]
     run_seed = int(run.generate_state(1, dtype=np.uint32)[0]) & 0x7FFFFFFF
-    return np.random.default_rng(sampling), run_seed
+    return np.random.default_rng(child), run_seed
 
 
 def plan_encounter(spec: BatchSpec, index: int) -> tuple[Encounter, int]:
@@ -105,9 +109,8 @@ def plan_encounter(spec: BatchSpec, index: int) -> tuple[Encounter, int]:
     rng, run_seed = encounter_seeds(spec.seed, index)
     if spec.encounters:
         encounter = spec.encounters[index % len(spec.encounters)]
-    else:
-        encounter = spec.model.sample(rng)
-    return dataclasses.replace(encounter, id=f"{encounter.id}-{index:06d}"), run_seed
+        return dataclasses.replace(encounter, id=f"{encounter.id}-{index}"), run_seed
+    return spec.model.sample(rng, encounter_id=f"rnd-{spec.seed}-{index}"), run_seed
 
 
 @dataclass(frozen=True)

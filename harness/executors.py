@@ -117,7 +117,7 @@ class DaskExecutor:
 
         if not chunks:
             return
-        spec_future = self._client.scatter(spec, broadcast=True)
+        spec_future = self._client.scatter(spec, broadcast=True, hash=False)
         futures = [self._client.submit(fn, spec_future, c, pure=False) for c in chunks]
         try:
             for fut in dask_completed(futures):

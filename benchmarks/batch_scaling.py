@@ -1,0 +1,131 @@
+"""Batch throughput and memory: encounters/s on 1 and 2 workers, wall time, RSS growth.
+
+    python benchmarks/batch_scaling.py [--n 16] [--memory-n 2000] [--json]
+
+* Throughput: the same N encounters of the default model (seed 1, both equipages) through a
+  local process pool of 1 and of 2 workers, one encounter a chunk; the pools are started and
+  warmed (one encounter each) before the clock starts. Scaling = rate(2) / rate(1).
+* Wall time per encounter (both equipages) and per run, from the rows' wall_time_s.
+* Memory: this process flies --memory-n encounters in sequence exactly as a worker does
+  (harness.batch.fly_chunk, one at a time), equipage --memory-equipage, each encounter cut to
+  --memory-duration-s of flight (a JSBSim executive is built per run whatever the duration,
+  which is what could leak); RSS (psutil) after a 20-encounter warm-up and at the end.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import time
+from typing import Any
+
+import numpy as np
+import psutil
+
+
+def _spec(n: int, equipages: tuple[str, ...] = ("none", "local-level")) -> Any:
+    import encounters
+    from harness.batch import BatchSpec
+
+    return BatchSpec(seed=1, n=n, equipages=equipages, model=encounters.model_from_name("default"))
+
+
+def throughput(n: int, workers: int) -> dict[str, float]:
+    from harness.batch import chunked, fly_chunk
+    from harness.executors import LocalPool
+
+    spec = _spec(n)
+    with LocalPool(workers) as pool:
+        # Warm-up: start every worker and fly one encounter in each (not timed).
+        warm = _spec(workers, ("none",))
+        list(pool.map_chunks(fly_chunk, warm, chunked(list(warm.indices), 1)))
+        start = time.perf_counter()
+        results = list(pool.map_chunks(fly_chunk, spec, chunked(list(spec.indices), 1)))
+        wall = time.perf_counter() - start
+    rows = [r.rows for r in results]
+    run_wall = np.concatenate([r["wall_time_s"].to_numpy(dtype=float) for r in rows])
+    return {
+        "wall_s": wall,
+        "encounters_per_s": n / wall,
+        "run_wall_s_p50": float(np.nanmedian(run_wall)),
+        "encounter_wall_s_mean": float(np.nansum(run_wall) / n),
+    }
+
+
+def memory(n: int, equipage: str, duration_s: float) -> dict[str, float]:
+    from harness.batch import BatchSpec, fly_chunk
+
+    base = _spec(n, (equipage,))
+
+    class Shortened:
+        """The default model with every encounter cut to duration_s."""
+
+        def __init__(self, model: Any) -> None:
+            self.model = model
+
+        def sample(self, rng: np.random.Generator, encounter_id: str | None = None) -> Any:
+            enc = self.model.sample(rng, encounter_id=encounter_id)
+            return dataclasses.replace(enc, duration_s=min(enc.duration_s, duration_s))
+
+        def to_dict(self) -> dict[str, Any]:
+            return {"shortened_s": duration_s, "model": self.model.to_dict()}
+
+    spec = BatchSpec(seed=base.seed, n=n, equipages=(equipage,), model=Shortened(base.model))
+    proc = psutil.Process()
+    warm = min(20, n)
+    samples: list[float] = []
+    statuses: dict[str, int] = {}
+    start = time.perf_counter()
+    for i in spec.indices:
+        res = fly_chunk(spec, [i])
+        for s in res.rows["status"]:
+            statuses[str(s)] = statuses.get(str(s), 0) + 1
+        if i + 1 == warm or (i + 1) % 100 == 0 or i + 1 == n:
+            samples.append(proc.memory_info().rss / 2**20)
+    wall = time.perf_counter() - start
+    return {
+        "memory_encounters": n,
+        "memory_equipage": equipage,
+        "memory_duration_s": duration_s,
+        "memory_wall_s": wall,
+        "rss_after_warmup_mb": samples[0],
+        "rss_end_mb": samples[-1],
+        "rss_max_mb": max(samples),
+        "rss_growth_mb": samples[-1] - samples[0],
+        "memory_statuses": statuses,  # type: ignore[dict-item]
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--n", type=int, default=16, help="encounters for the throughput runs")
+    parser.add_argument("--memory-n", type=int, default=2000, help="encounters in sequence")
+    parser.add_argument("--memory-equipage", default="local-level")
+    parser.add_argument("--memory-duration-s", type=float, default=20.0)
+    parser.add_argument("--json", action="store_true", help="print one JSON line")
+    args = parser.parse_args()
+    one = throughput(args.n, 1)
+    two = throughput(args.n, 2)
+    out: dict[str, Any] = {
+        "benchmark": "batch_scaling",
+        "cpu_count": psutil.cpu_count(),
+        "n": args.n,
+        "encounters_per_s_1": one["encounters_per_s"],
+        "encounters_per_s_2": two["encounters_per_s"],
+        "scaling_2_workers": two["encounters_per_s"] / one["encounters_per_s"],
+        "wall_s_per_encounter_1": one["wall_s"] / args.n,
+        "encounter_wall_s_mean": one["encounter_wall_s_mean"],
+        "run_wall_s_p50": one["run_wall_s_p50"],
+    }
+    if args.memory_n > 0:
+        out.update(memory(args.memory_n, args.memory_equipage, args.memory_duration_s))
+    if args.json:
+        print(json.dumps(out))
+    else:
+        for key, value in out.items():
+            print(f"{key:28s} {value}")
+
+
+if __name__ == "__main__":
+    main()
