@@ -136,7 +136,7 @@ class CostModel:
         qa = b[..., 0] ** 2 + b[..., 1] ** 2
         qb = 2.0 * (a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1])
         qc = a[..., 0] ** 2 + a[..., 1] ** 2 - self.radius2
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(all="ignore"):
             disc = qb * qb - 4.0 * qa * qc
             root = np.sqrt(np.maximum(disc, 0.0))
             moving = qa > 0.0
