@@ -1,1 +1,21 @@
-"""Reading results: statistics with confidence intervals, figures, HTML and CSV."""
+"""Reading results: statistics with confidence intervals, figures, HTML and CSV.
+
+`reports.build_report(run_dir)` rebuilds a run directory's encounters.csv, summary.json,
+summary.csv and report.html; `reports.figures` and `reports.tables` give a notebook the same
+figures (matplotlib) and tables (pandas). Submodules load on first use: importing `reports`
+pulls in neither matplotlib nor pandas.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+__all__ = ["build_report"]
+
+
+def build_report(run_dir: str | os.PathLike[str]) -> Path:
+    """Rebuild DIR/encounters.csv, summary.json, summary.csv and report.html; returns the HTML."""
+    from reports.build import build_report as build
+
+    return build(run_dir)

@@ -1,0 +1,326 @@
+"""Rebuild a run directory's encounters.csv, summary.json, summary.csv and report.html."""
+
+from __future__ import annotations
+
+import datetime as dt
+import json
+import math
+import os
+import shlex
+import tempfile
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from encounters.errors import InputError
+from reports import figures, html, tables, trajectory_plots
+from reports.stats import summarize, summary_table
+
+# The rows' columns (harness EncounterResult.to_frame() + geometry columns + batch_index).
+ROW_COLUMNS = (
+    "encounter_id", "equipage", "batch_index", "seed", "status", "error", "nmac", "lowc",
+    "n_nmac_intruders", "min_horizontal_m", "vertical_at_min_m", "t_min_s", "worst_intruder",
+    "path_length_m", "nominal_path_length_m", "path_ratio", "extra_path_m", "max_deviation_m",
+    "time_lost_s", "planner_cycles", "avoid_time_s", "latency_p50_ms", "latency_p99_ms",
+    "latency_max_ms", "wall_time_s", "sim_time_s", "geom_t_cpa_s", "geom_hmd_m", "geom_vmd_m",
+    "geom_approach_deg", "intruder_class", "geom_vertical", "n_intruders", "weight",
+)
+TRACK_COLUMNS = ("encounter_id", "equipage", "t_s", "object", "north_m", "east_m", "down_m")
+KEY = ["encounter_id", "equipage"]
+N_WORST = 10
+
+
+@dataclass(frozen=True)
+class RunData:
+    """What a run directory holds: its manifest, its rows and its 1 Hz tracks."""
+
+    run_dir: Path
+    manifest: Mapping[str, Any]
+    rows: pd.DataFrame
+    tracks: pd.DataFrame
+
+
+def _parquet_files(folder: Path) -> list[Path]:
+    if not folder.is_dir():
+        return []
+    return sorted(p for p in folder.glob("*.parquet")
+                  if p.is_file() and not p.name.startswith((".", "tmp")))
+
+
+def _read_parquets(files: list[Path], columns: tuple[str, ...]) -> pd.DataFrame:
+    frames = []
+    for path in files:
+        try:
+            frames.append(pd.read_parquet(path))
+        except Exception as exc:  # pyarrow raises several types for a damaged file
+            raise InputError(str(path), "parquet", f"unreadable: {exc}") from exc
+    frames = [f for f in frames if len(f.columns)]
+    if not frames:
+        return pd.DataFrame({c: pd.Series(dtype=object) for c in columns})
+    return pd.concat(frames, ignore_index=True)
+
+
+def load_run(run_dir: str | os.PathLike[str]) -> RunData:
+    """Read a run directory; InputError when it is missing or not a run directory."""
+    root = Path(run_dir)
+    if not root.is_dir():
+        raise InputError(str(root), "run directory", "does not exist or is not a directory")
+    manifest_path = root / "manifest.json"
+    if not manifest_path.is_file() and not (root / "parts").is_dir():
+        raise InputError(str(root), "manifest.json", "not a run directory (no manifest.json "
+                         "and no parts/)")
+    manifest: dict[str, Any] = {}
+    if manifest_path.is_file():
+        try:
+            manifest = json.loads(manifest_path.read_text(encoding="utf-8"))
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise InputError(str(manifest_path), "json", str(exc)) from exc
+        if not isinstance(manifest, dict):
+            raise InputError(str(manifest_path), "json", "is not an object")
+    rows = _read_parquets(_parquet_files(root / "parts"), ROW_COLUMNS)
+    missing = [c for c in ("encounter_id", "equipage", "status") if c not in rows.columns]
+    if missing:
+        raise InputError(str(root / "parts"), missing[0], "column missing from the parts")
+    for col in ROW_COLUMNS:
+        if col not in rows.columns and col != "batch_index":
+            rows[col] = pd.Series([math.nan] * len(rows), dtype=float)
+    tracks = _read_parquets(_parquet_files(root / "tracks"), TRACK_COLUMNS)
+    return RunData(root, manifest, sort_rows(rows), tracks)
+
+
+def sort_rows(rows: pd.DataFrame) -> pd.DataFrame:
+    """Key columns first, rows sorted by (encounter_id, equipage)."""
+    first = [c for c in (*KEY, "batch_index") if c in rows.columns]
+    ordered = rows[first + [c for c in rows.columns if c not in first]]
+    ordered = ordered.astype({"encounter_id": str, "equipage": str})
+    return ordered.sort_values(KEY, kind="stable").reset_index(drop=True)
+
+
+def _json_clean(value: Any) -> Any:
+    if isinstance(value, Mapping):
+        return {str(k): _json_clean(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_clean(v) for v in value]
+    if hasattr(value, "item") and not isinstance(value, str | bytes):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as handle:
+            handle.write(text)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def find_key(mapping: Any, *names: str) -> Any:
+    """The first value under any of `names`, searching nested dicts breadth-first."""
+    queue = [mapping]
+    while queue:
+        node = queue.pop(0)
+        if isinstance(node, Mapping):
+            for name in names:
+                if name in node and node[name] is not None:
+                    return node[name]
+            queue += [v for v in node.values() if isinstance(v, Mapping)]
+    return None
+
+
+def planning_budget_ms(manifest: Mapping[str, Any]) -> tuple[float, str]:
+    """One planning cycle's time budget: the surveillance period, from the loop config."""
+    surveillance = find_key(manifest, "surveillance")
+    rate = None
+    if isinstance(surveillance, Mapping):
+        rate = find_key(surveillance, "rate_hz", "update_hz", "frequency_hz")
+    if rate is None:
+        rate = find_key(manifest, "surveillance_rate_hz", "surveillance_hz")
+    try:
+        rate_hz = float(rate)
+    except (TypeError, ValueError):
+        return 1000.0, "not in the manifest: the default 1 Hz surveillance"
+    if not math.isfinite(rate_hz) or rate_hz <= 0:
+        return 1000.0, "not in the manifest: the default 1 Hz surveillance"
+    return 1000.0 / rate_hz, f"{rate_hz:g} Hz surveillance, from the manifest's loop config"
+
+
+def _text(value: Any) -> str:
+    if value is None:
+        return "\u2013"
+    if isinstance(value, list | tuple) and all(isinstance(v, str | int | float) for v in value):
+        return shlex.join(str(v) for v in value)
+    if isinstance(value, Mapping):
+        return ", ".join(f"{k} = {v}" for k, v in html.flatten(value))
+    return html.format_value(value)
+
+
+def run_facts(run: RunData) -> list[tuple[str, str]]:
+    """The run section's headline facts, from the manifest and the rows."""
+    m = run.manifest
+    rows = run.rows
+    wall = find_key(m, "wall_time_s", "elapsed_s", "duration_s")
+    facts = [
+        ("Command", _text(find_key(m, "command", "argv"))),
+        ("Encounter model", _text(find_key(m, "model", "encounter_model", "encounters"))),
+        ("Planner config", _text(find_key(m, "planner", "planner_config"))),
+        ("Seed", _text(find_key(m, "seed", "batch_seed", "seeds"))),
+        ("Versions", _text(find_key(m, "versions"))),
+        ("Date", _text(find_key(m, "started_utc", "created_utc", "date", "started",
+                                "timestamp"))),
+        ("Wall time (s)", _text(wall)),
+        ("Runs stored", f"{len(rows)} rows, {rows['encounter_id'].nunique()} encounters, "
+                        f"equipages: {', '.join(sorted(map(str, pd.unique(rows['equipage']))))}"
+                        if len(rows) else "none"),
+    ]
+    if len(rows) and "wall_time_s" in rows:
+        total = pd.to_numeric(rows["wall_time_s"], errors="coerce").sum()
+        facts.append(("Sum of run wall times (s)", html.format_value(float(total))))
+    return facts
+
+
+def notices(rows: pd.DataFrame) -> list[str]:
+    """What the reader must know first: an empty batch, failures."""
+    if rows.empty:
+        return ["This batch holds no encounters: parts/ has no rows, so nothing was flown and "
+                "there are no statistics."]
+    failed = rows[rows["status"] != "ok"]
+    if failed.empty:
+        return []
+    statuses = ", ".join(f"{s} {n}" for s, n in failed["status"].value_counts().sort_index()
+                         .items())
+    if len(failed) == len(rows):
+        return [f"Every one of the {len(rows)} runs failed ({statuses}): there are no "
+                "statistics. The failures table below gives each error."]
+    return [f"{len(failed)} of {len(rows)} runs failed ({statuses}); see the failures table."]
+
+
+def headline_context(summary: Mapping[str, Any], equipped: str) -> list[dict[str, str]]:
+    table = tables.headline_table(summary, equipped)
+    return [{"key": str(key), "label": str(row["figure"]), "value": html.format_value(row["value"]),
+             "interval": html.format_interval(row["ci95_low"], row["ci95_high"])}
+            for key, row in table.iterrows()]
+
+
+def headline_notes(summary: Mapping[str, Any], equipped: str) -> list[str]:
+    """How to read the headline: what equipped means, the methods, and why a figure is missing."""
+    notes = [f"Equipped means {equipped!r}; unequipped means 'none'. Statistics count only the "
+             "encounters whose runs all finished, so that every comparison is paired."]
+    methods = summary.get("methods") or {}
+    notes += [f"{k}: {v}." for k, v in methods.items()]
+    for key in ("risk_ratio_note", "lowc_ratio_note"):
+        if summary.get(key):
+            notes.append(f"{key.removesuffix('_note').replace('_', ' ')}: {summary[key]}.")
+    return notes
+
+
+def _thumbnail(run: RunData, encounter_id: str, equipped: str) -> str | None:
+    tracks = run.tracks
+    if tracks.empty or "encounter_id" not in tracks:
+        return None
+    sel = tracks[tracks["encounter_id"].astype(str) == encounter_id]
+    if sel.empty:
+        return None
+    fig = trajectory_plots.encounter_figure(sel, figsize=(6.0, 2.6), legend=False)
+    for ax in fig.axes:
+        ax.tick_params(labelsize=6)
+        ax.xaxis.label.set_size(7)
+        ax.yaxis.label.set_size(7)
+        ax.title.set_size(8)
+    return html.figure_data_uri(fig, dpi=64)
+
+
+# (column of tables.worst_encounters, header)
+WORST_COLUMNS = (
+    ("encounter_id", "encounter"), ("batch_index", "index"), ("nmac", "NMAC equipped"),
+    ("min_horizontal_m", "min horizontal m"), ("vertical_at_min_m", "vertical at min m"),
+    ("unequipped_nmac", "NMAC unequipped"),
+    ("unequipped_min_horizontal_m", "unequipped min horizontal m"),
+    ("intruder_class", "intruder class"), ("geom_approach_deg", "approach deg"),
+    ("geom_vertical", "vertical"), ("path_ratio", "path ratio"),
+)
+
+
+def report_context(run: RunData, summary: Mapping[str, Any]) -> dict[str, Any]:
+    """Everything report.html shows, as strings and data URIs."""
+    rows = run.rows
+    equipped = tables.equipped_name(rows, summary)
+    budget_ms, budget_source = planning_budget_ms(run.manifest)
+    worst = tables.worst_encounters(rows, run.manifest, N_WORST, equipped)
+    worst_ctx = [{"encounter_id": str(w["encounter_id"]),
+                  "cells": [html.format_value(w[c]) for c, _ in WORST_COLUMNS],
+                  "command": str(w["command"]),
+                  "run_command": str(w["run_command"]),
+                  "thumbnail": _thumbnail(run, str(w["encounter_id"]), equipped)}
+                 for _, w in worst.iterrows()]
+    sections = [(str(k), html.flatten(v, str(k))) for k, v in run.manifest.items()
+                if isinstance(v, Mapping | list)]
+    scalars = [(str(k), html.format_value(v)) for k, v in run.manifest.items()
+               if not isinstance(v, Mapping | list)]
+    if scalars:
+        sections.insert(0, ("manifest", scalars))
+    return {
+        "title": f"wellclear safety report: {run.run_dir.resolve().name}",
+        "generated_utc": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M:%S UTC"),
+        "run_dir": str(run.run_dir),
+        "notices": notices(rows),
+        "run": run_facts(run),
+        "run_sections": [(f"Manifest: {name}", pairs) for name, pairs in sections],
+        "headline": headline_context(summary, equipped),
+        "headline_notes": headline_notes(summary, equipped),
+        "path_figure": html.figure_data_uri(figures.path_length_histogram(rows)),
+        "path_table": html.table_context(tables.path_length_percentiles(rows)),
+        "paper_ratio": f"{figures.PAPER_PATH_RATIO:.2f}",
+        "latency_figure": html.figure_data_uri(figures.latency_histogram(rows, budget_ms)),
+        "latency_summary": html.table_context(tables.latency_summary(summary)),
+        "latency_table": html.table_context(tables.latency_percentiles(rows)),
+        "budget_ms": html.format_value(budget_ms),
+        "budget_source": budget_source,
+        "scatter_figure": html.figure_data_uri(figures.miss_scatter(rows)),
+        "cdf_figure": html.figure_data_uri(figures.separation_cdf(rows)),
+        "geometry_table": html.table_context(
+            tables.risk_by_geometry_wide(tables.risk_by_geometry(rows))),
+        "worst_columns": [h for _, h in WORST_COLUMNS],
+        "worst": worst_ctx,
+        "failures": html.table_context(tables.failures_table(rows)),
+    }
+
+
+def summary_csv(summary: Mapping[str, Any]) -> pd.DataFrame:
+    """summary.csv: reports.stats.summary_table (a row per equipage) plus the LoWC ratio and the
+    encounter counts; ratios sit on the equipped row."""
+    table = summary_table(summary) if summary.get("equipages") else pd.DataFrame(
+        {"equipage": pd.Series(dtype=str)})
+    is_eq = table["equipage"] == summary.get("equipped")
+    low, high = (summary.get("lowc_ratio_ci95") or [None, None])[:2]
+    extra = {"lowc_ratio": summary.get("lowc_ratio"), "lowc_ratio_lo95": low,
+             "lowc_ratio_hi95": high}
+    for col, value in extra.items():
+        if col not in table:
+            table[col] = [value if e else None for e in is_eq]
+    table.insert(1, "n_encounters", summary.get("n_encounters"))
+    return table
+
+
+def build_report(run_dir: str | os.PathLike[str]) -> Path:
+    """Rebuild encounters.csv, summary.json, summary.csv and report.html; returns report.html."""
+    run = load_run(run_dir)
+    root = run.run_dir
+    summary = _json_clean(summarize(run.rows))
+    _write_atomic(root / "summary.json", json.dumps(summary, indent=2, allow_nan=False) + "\n")
+    _write_atomic(root / "encounters.csv", run.rows.to_csv(index=False, lineterminator="\n"))
+    _write_atomic(root / "summary.csv",
+                  summary_csv(summary).to_csv(index=False, lineterminator="\n"))
+    out = root / "report.html"
+    _write_atomic(out, html.render(report_context(run, summary)))
+    return out

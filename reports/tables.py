@@ -1,0 +1,370 @@
+"""The report's tables as DataFrames, from a batch's rows and its summary.
+
+Every function takes the rows (`encounters.csv` / the parts) or summary.json's dict and returns a
+DataFrame that a notebook can show as it is; the HTML report renders the same frames.
+"""
+
+from __future__ import annotations
+
+import math
+import shlex
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from reports.stats import wilson_interval
+
+BASELINE = "none"
+SCRIPTED = "scripted (no geometry)"
+PERCENTILES = (5, 25, 50, 75, 95, 99)
+# Approach angle between the tracks at CPA: 0 deg is overtaking from behind, 180 deg head-on.
+APPROACH_BINS_DEG = (0.0, 30.0, 60.0, 90.0, 120.0, 150.0, 180.0)
+
+
+def ok_rows(frame: pd.DataFrame) -> pd.DataFrame:
+    """The runs that finished (status "ok")."""
+    return frame[frame["status"] == "ok"]
+
+
+def analysed_rows(frame: pd.DataFrame) -> pd.DataFrame:
+    """The rows summary.json's statistics use (reports.stats): the encounters whose runs are
+    "ok" under every equipage of the batch, so that comparisons are paired."""
+    if frame.empty:
+        return frame
+    key = "batch_index" if "batch_index" in frame else "encounter_id"
+    ok = frame["status"].astype(str) == "ok"
+    n_equipages = frame["equipage"].nunique()
+    per_key = ok.groupby(frame[key]).agg(["all", "size"])
+    complete = per_key.index[per_key["all"] & (per_key["size"] == n_equipages)]
+    return frame[ok & frame[key].isin(complete)]
+
+
+def equipped_name(frame: pd.DataFrame, summary: Mapping[str, Any] | None = None) -> str:
+    """The equipage compared against the unequipped baseline ("local-level" by default)."""
+    names: list[str] = []
+    if summary is not None:
+        names += [str(k) for k in summary.get("equipages", {}) or {}]
+    if "equipage" in frame:
+        names += [str(v) for v in pd.unique(frame["equipage"])]
+    others = [n for n in names if n != BASELINE]
+    return others[0] if others else "local-level"
+
+
+def _flag(values: pd.Series) -> np.ndarray:
+    """A bool column (nullable or not) as a numpy bool array, missing as False."""
+    return values.astype("boolean").fillna(False).to_numpy(dtype=bool)
+
+
+def _pair(value: Any) -> tuple[float, float]:
+    if isinstance(value, Sequence) and not isinstance(value, str) and len(value) == 2:
+        return (_num(value[0]), _num(value[1]))
+    return (math.nan, math.nan)
+
+
+def _num(value: Any) -> float:
+    if value is None or isinstance(value, str):
+        return math.nan
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def _first(mapping: Mapping[str, Any], *keys: str) -> Any:
+    for key in keys:
+        if key in mapping and mapping[key] is not None:
+            return mapping[key]
+    return None
+
+
+def headline_figures(summary: Mapping[str, Any], equipped: str = "local-level") -> dict[str, Any]:
+    """summary.json's headline figures, flat, keyed as the HTML headline table's rows."""
+    eqs = summary.get("equipages", {}) or {}
+    out: dict[str, Any] = {
+        "n_encounters": _num(summary.get("n_encounters")),
+        "n_analysed": _num(summary.get("n_analysed")),
+        "failed": _num(summary.get("failed")),
+        "failed_encounters": _num(summary.get("failed_encounters")),
+    }
+    for label, name in (("unequipped", BASELINE), ("equipped", equipped)):
+        eq = eqs.get(name, {}) or {}
+        low, high = _pair(eq.get("p_nmac_ci95"))
+        out[f"p_nmac_{label}"] = _num(eq.get("p_nmac"))
+        out[f"p_nmac_{label}_ci95_low"] = low
+        out[f"p_nmac_{label}_ci95_high"] = high
+        out[f"n_nmac_{label}"] = _num(eq.get("n_nmac"))
+        if "p_nmac_weighted" in eq:
+            low, high = _pair(eq.get("p_nmac_weighted_ci95"))
+            out[f"p_nmac_weighted_{label}"] = _num(eq.get("p_nmac_weighted"))
+            out[f"p_nmac_weighted_{label}_ci95_low"] = low
+            out[f"p_nmac_weighted_{label}_ci95_high"] = high
+    for prefix in ("risk_ratio", "risk_ratio_weighted", "lowc_ratio"):
+        if prefix == "risk_ratio_weighted" and prefix not in summary:
+            continue
+        low, high = _pair(summary.get(f"{prefix}_ci95"))
+        out[prefix] = _num(summary.get(prefix))
+        out[f"{prefix}_ci95_low"] = low
+        out[f"{prefix}_ci95_high"] = high
+    out["induced_nmac"] = _num(summary.get("induced_nmac"))
+    out["resolved_nmac"] = _num(summary.get("resolved_nmac"))
+    return out
+
+
+# (key in headline_figures, label, has an interval)
+HEADLINE_ROWS: tuple[tuple[str, str, bool], ...] = (
+    ("n_encounters", "Encounters", False),
+    ("n_analysed", "Encounters analysed (every run ok, paired)", False),
+    ("p_nmac_unequipped", "P(NMAC) unequipped", True),
+    ("n_nmac_unequipped", "NMACs unequipped", False),
+    ("p_nmac_equipped", "P(NMAC) equipped", True),
+    ("n_nmac_equipped", "NMACs equipped", False),
+    ("p_nmac_weighted_unequipped", "P(NMAC) unequipped, importance-weighted", True),
+    ("p_nmac_weighted_equipped", "P(NMAC) equipped, importance-weighted", True),
+    ("risk_ratio", "Risk ratio (equipped / unequipped)", True),
+    ("risk_ratio_weighted", "Risk ratio, importance-weighted", True),
+    ("induced_nmac", "Induced NMACs (NMAC equipped only)", False),
+    ("resolved_nmac", "Resolved NMACs (NMAC unequipped only)", False),
+    ("lowc_ratio", "Loss-of-well-clear ratio (equipped / unequipped)", True),
+    ("failed", "Failed runs", False),
+    ("failed_encounters", "Encounters with a failed run", False),
+)
+
+
+def headline_table(summary: Mapping[str, Any], equipped: str = "local-level") -> pd.DataFrame:
+    """The headline figures as rows (value, 95% interval), indexed by figure key."""
+    figures = headline_figures(summary, equipped)
+    records = []
+    for key, label, has_ci in HEADLINE_ROWS:
+        if key not in figures:
+            continue  # weighted rows only when the model gives weights
+        low = figures.get(f"{key}_ci95_low", math.nan) if has_ci else math.nan
+        high = figures.get(f"{key}_ci95_high", math.nan) if has_ci else math.nan
+        records.append({"key": key, "figure": label, "value": figures[key],
+                        "ci95_low": low, "ci95_high": high})
+    return pd.DataFrame.from_records(records).set_index("key")
+
+
+def _percentile_rows(frame: pd.DataFrame, columns: Sequence[str]) -> pd.DataFrame:
+    records = []
+    for eq, group in analysed_rows(frame).groupby("equipage", sort=True):
+        for col in columns:
+            values = pd.to_numeric(group[col], errors="coerce").dropna().to_numpy(float)
+            rec: dict[str, Any] = {"equipage": eq, "quantity": col, "n": int(values.size)}
+            for q in PERCENTILES:
+                rec[f"p{q}"] = float(np.percentile(values, q)) if values.size else math.nan
+            rec["mean"] = float(values.mean()) if values.size else math.nan
+            rec["max"] = float(values.max()) if values.size else math.nan
+            records.append(rec)
+    cols = ["equipage", "quantity", "n", *(f"p{q}" for q in PERCENTILES), "mean", "max"]
+    return pd.DataFrame.from_records(records, columns=cols)
+
+
+def path_length_percentiles(frame: pd.DataFrame) -> pd.DataFrame:
+    """Percentiles of flown/nominal path length and of the extra distance, per equipage."""
+    return _percentile_rows(frame, ("path_ratio", "extra_path_m", "path_length_m"))
+
+
+def latency_percentiles(frame: pd.DataFrame) -> pd.DataFrame:
+    """Distribution over runs of each run's median, p99 and worst planning-cycle time (ms), over
+    the runs that planned (a run that never planned has no latency)."""
+    rows = analysed_rows(frame)
+    rows = rows[pd.to_numeric(rows["latency_max_ms"], errors="coerce").notna()]
+    return _percentile_rows(rows, ("latency_p50_ms", "latency_p99_ms", "latency_max_ms"))
+
+
+def latency_summary(summary: Mapping[str, Any]) -> pd.DataFrame:
+    """summary.json's latency figures per equipage that planned: the median of the runs' median
+    cycle, the 99th percentile of the runs' p99, and the worst cycle (ms)."""
+    records = []
+    for eq, s in (summary.get("equipages") or {}).items():
+        lat = s.get("latency_ms") or {}
+        if all(lat.get(k) is None for k in ("p50", "p99", "max")):
+            continue
+        records.append({"equipage": eq, "p50_ms": _num(lat.get("p50")),
+                        "p99_ms": _num(lat.get("p99")), "max_ms": _num(lat.get("max"))})
+    return pd.DataFrame.from_records(records, columns=["equipage", "p50_ms", "p99_ms", "max_ms"])
+
+
+def _approach_bin(deg: pd.Series) -> pd.Series:
+    folded = pd.to_numeric(deg, errors="coerce").abs() % 360.0
+    folded = folded.where(folded <= 180.0, 360.0 - folded)
+    labels = [f"{int(a)}-{int(b)} deg" for a, b in zip(APPROACH_BINS_DEG, APPROACH_BINS_DEG[1:],
+                                                         strict=False)]
+    cut = pd.cut(folded, bins=list(APPROACH_BINS_DEG), labels=labels, include_lowest=True)
+    cut = cut.cat.add_categories([SCRIPTED])
+    return cut.fillna(SCRIPTED)
+
+
+def risk_by_geometry(frame: pd.DataFrame) -> pd.DataFrame:
+    """P(NMAC) per equipage by approach-angle bin, intruder class and vertical geometry.
+
+    Weighted by the encounters' importance weights; the Wilson 95% interval uses the effective
+    sample size (sum w)^2 / sum w^2, which is the run count when all weights are 1.
+    """
+    rows = analysed_rows(frame).copy()
+    cols = ["factor", "level", "equipage", "n", "n_nmac", "p_nmac", "ci95_low", "ci95_high"]
+    if rows.empty:
+        return pd.DataFrame(columns=cols)
+    rows["approach angle"] = _approach_bin(rows["geom_approach_deg"])
+    rows["intruder class"] = rows["intruder_class"].astype(str)
+    rows["vertical geometry"] = rows["geom_vertical"].astype(str)
+    weight = pd.to_numeric(rows.get("weight", 1.0), errors="coerce").fillna(1.0)
+    rows["_w"] = weight
+    rows["_nmac"] = _flag(rows["nmac"])
+    records = []
+    for factor in ("approach angle", "intruder class", "vertical geometry"):
+        for (level, eq), group in rows.groupby([factor, "equipage"], sort=True, observed=True):
+            w = group["_w"].to_numpy(float)
+            hit = group["_nmac"].to_numpy(bool)
+            total = float(w.sum())
+            p = float(w[hit].sum() / total) if total > 0 else math.nan
+            n_eff = total**2 / float((w**2).sum()) if total > 0 else 0.0
+            low, high = wilson_interval(p * n_eff, n_eff) if total > 0 else (math.nan, math.nan)
+            if not hit.any():
+                low = 0.0  # the Wilson bound is 0 exactly; drop float noise
+            records.append({"factor": factor, "level": level, "equipage": eq,
+                            "n": int(len(group)), "n_nmac": int(hit.sum()), "p_nmac": p,
+                            "ci95_low": low, "ci95_high": high})
+    return pd.DataFrame.from_records(records, columns=cols)
+
+
+_DROP_WITH_VALUE = ("--seed", "--first", "--n", "--out", "--workers", "--scheduler", "--cluster")
+_DROP_FLAGS = ("--resume",)
+
+
+def _spec(manifest: Mapping[str, Any]) -> Mapping[str, Any]:
+    spec = manifest.get("spec")
+    return spec if isinstance(spec, Mapping) else manifest
+
+
+def _batch_argv(manifest: Mapping[str, Any]) -> list[str]:
+    """The batch's command line from `wellclear batch` on, without seed, range, output and
+    executor options (which do not change the rows)."""
+    command = manifest.get("command")
+    argv = shlex.split(command) if isinstance(command, str) else [str(a) for a in command or []]
+    if "batch" in argv:
+        argv = argv[argv.index("batch") + 1:]
+    else:
+        spec = _spec(manifest)
+        source = spec.get("source") if isinstance(spec.get("source"), Mapping) else {}
+        files = source.get("files") if isinstance(source, Mapping) else None
+        argv = ["--encounters", *map(str, files)] if files else ["--model", "default"]
+    kept: list[str] = []
+    skip = False
+    for arg in argv:
+        if skip:
+            skip = False
+            continue
+        name = arg.split("=", 1)[0]
+        if name in _DROP_WITH_VALUE:
+            skip = "=" not in arg
+            continue
+        if name in _DROP_FLAGS:
+            continue
+        kept.append(arg)
+    return kept
+
+
+def risk_by_geometry_wide(geometry: pd.DataFrame) -> pd.DataFrame:
+    """risk_by_geometry's rows side by side: a row per factor level, per equipage its run count,
+    NMAC count and P(NMAC) with its interval as text."""
+    if geometry.empty:
+        return pd.DataFrame(columns=["factor", "level"])
+    out = geometry[["factor", "level"]].drop_duplicates().reset_index(drop=True)
+    equipages = sorted(pd.unique(geometry["equipage"]), key=lambda e: (e != BASELINE, e))
+    for eq in equipages:
+        sub = geometry[geometry["equipage"] == eq].set_index(["factor", "level"])
+        keys = list(zip(out["factor"], out["level"], strict=True))
+        picked = sub.reindex(keys)
+        label = "unequipped" if eq == BASELINE else eq
+        out[f"{label} n"] = picked["n"].to_numpy()
+        out[f"{label} NMACs"] = picked["n_nmac"].to_numpy()
+        out[f"{label} P(NMAC)"] = picked["p_nmac"].to_numpy()
+        out[f"{label} 95% interval"] = [
+            f"[{lo:.3g}, {hi:.3g}]" if pd.notna(lo) else "\u2013"
+            for lo, hi in zip(picked["ci95_low"], picked["ci95_high"], strict=True)]
+    return out
+
+
+def rerun_command(manifest: Mapping[str, Any], row: Mapping[str, Any]) -> str:
+    """The command that re-runs one encounter of the batch alone, rows identical:
+    the batch's own command with `--seed S --first I --n 1` and a fresh `--out`."""
+    index = row.get("batch_index")
+    seed = _spec(manifest).get("seed")
+    if seed is None or index is None or pd.isna(index):
+        return ""
+    out = f"runs/rerun-{int(index)}"
+    return shlex.join(["wellclear", "batch", *_batch_argv(manifest), "--seed", str(seed),
+                       "--first", str(int(index)), "--n", "1", "--out", out])
+
+
+def run_file_command(manifest: Mapping[str, Any], row: Mapping[str, Any]) -> str:
+    """For a batch of encounter files: `wellclear run FILE` on the file encounter i came from
+    (encounter i of the batch is files[i % len(files)]); "" for a sampled batch."""
+    source = _spec(manifest).get("source")
+    files = source.get("files") if isinstance(source, Mapping) else None
+    index = row.get("batch_index")
+    if not files or index is None or pd.isna(index):
+        return ""
+    path = str(files[int(index) % len(files)])
+    argv = ["wellclear", "run", path, "--out", f"runs/run-{int(index)}", "--equipage", "both"]
+    seed = row.get("seed")
+    if seed is not None and not pd.isna(seed):
+        argv += ["--seed", str(int(seed))]
+    return shlex.join(argv)
+
+
+def _slug(text: str) -> str:
+    slug = "".join(c if c.isalnum() or c in "-_" else "-" for c in text).strip("-")
+    return slug[:40] or "encounter"
+
+
+def worst_encounters(frame: pd.DataFrame, manifest: Mapping[str, Any], n: int = 10,
+                     equipped: str | None = None) -> pd.DataFrame:
+    """The equipped runs with NMACs first, then the smallest minimum horizontal separation.
+
+    Each row carries the unequipped run's separation beside it and the re-run command.
+    """
+    cols = ["encounter_id", "batch_index", "nmac", "min_horizontal_m", "vertical_at_min_m",
+            "unequipped_nmac", "unequipped_min_horizontal_m", "intruder_class",
+            "geom_approach_deg", "geom_vertical", "path_ratio", "command", "run_command"]
+    equipped = equipped or equipped_name(frame)
+    rows = ok_rows(frame)
+    eq = rows[rows["equipage"] == equipped]
+    if eq.empty:
+        return pd.DataFrame(columns=cols)
+    base = rows[rows["equipage"] == BASELINE].set_index("encounter_id")
+    eq = eq.assign(_nm=~_flag(eq["nmac"]))
+    eq = eq.sort_values(["_nm", "min_horizontal_m", "encounter_id"], kind="stable").head(n)
+    records = []
+    for _, row in eq.iterrows():
+        eid = row["encounter_id"]
+        b = base.loc[eid] if eid in base.index else None
+        if isinstance(b, pd.DataFrame):
+            b = b.iloc[0]
+        records.append({
+            "encounter_id": eid,
+            "batch_index": row.get("batch_index"),
+            "nmac": bool(_flag(pd.Series([row["nmac"]]))[0]),
+            "min_horizontal_m": row["min_horizontal_m"],
+            "vertical_at_min_m": row["vertical_at_min_m"],
+            "unequipped_nmac": bool(_flag(pd.Series([b["nmac"]]))[0]) if b is not None else None,
+            "unequipped_min_horizontal_m": b["min_horizontal_m"] if b is not None else math.nan,
+            "intruder_class": row.get("intruder_class"),
+            "geom_approach_deg": row.get("geom_approach_deg"),
+            "geom_vertical": row.get("geom_vertical"),
+            "path_ratio": row.get("path_ratio"),
+            "command": rerun_command(manifest, row.to_dict()),
+            "run_command": run_file_command(manifest, row.to_dict()),
+        })
+    return pd.DataFrame.from_records(records, columns=cols)
+
+
+def failures_table(frame: pd.DataFrame) -> pd.DataFrame:
+    """The runs that did not finish: which, how (status) and the error text."""
+    cols = ["encounter_id", "batch_index", "equipage", "seed", "status", "error"]
+    failed = frame[frame["status"] != "ok"]
+    present = [c for c in cols if c in failed.columns]
+    return failed[present].sort_values(["encounter_id", "equipage"]).reset_index(drop=True)
