@@ -21,7 +21,7 @@ import pandas as pd
 
 from harness.config import LoopConfig
 from harness.errors import Diverged
-from harness.guidance import PathManager
+from harness.guidance import GuidanceConfig, PathManager
 from harness.metrics import intruder_metrics, latency_ms, path_metrics
 from harness.mission import GuidedOwnship
 from harness.ownship import Ownship
@@ -45,6 +45,20 @@ def _ratio(fast_hz: float, slow_hz: float, what: str) -> int:
     if n < 1 or abs(n - fast_hz / slow_hz) > 1e-6:
         raise ValueError(f"{what}: must divide the guidance rate ({fast_hz} Hz), got {slow_hz}")
     return n
+
+
+def _flyable(
+    waypoints: Sequence[Vec3], min_leg_m: float = 2 * GuidanceConfig().min_leg_m
+) -> list[Vec3]:
+    """Drop a waypoint horizontally within min_leg_m of the next one (keeping the later, so a
+    plan's last node that lands on the mission waypoint gives way to it)."""
+    out: list[Vec3] = []
+    for i, w in enumerate(waypoints):
+        nxt = waypoints[i + 1] if i + 1 < len(waypoints) else None
+        if nxt is not None and math.hypot(nxt[0] - w[0], nxt[1] - w[1]) < min_leg_m:
+            continue
+        out.append(w)
+    return out
 
 
 def run_seeds(seed: int) -> tuple[int, np.random.Generator]:
@@ -96,9 +110,10 @@ class _Mission:
 
 
 def run_encounter(
-    encounter: Any, equipage: str, config: LoopConfig | None = None, seed: int = 0
+    encounter: Any, equipage: str | Planner, config: LoopConfig | None = None, seed: int = 0
 ) -> EncounterResult:
-    """Fly `encounter` with `equipage` ("none" | "local-level"); failures come back as results.
+    """Fly `encounter` with `equipage` ("none" | "local-level", or any `Planner`, whose `name`
+    becomes the result's equipage); failures come back as results.
 
     Status: "ok"; "diverged" (JSBSim NaN, ground contact or stall); "planner_error" (the
     planner raised); "timeout" (over config.wall_time_budget_s); "error" (anything else).
@@ -107,6 +122,7 @@ def run_encounter(
     """
     cfg = config if config is not None else LoopConfig()
     planner = make_planner(equipage, cfg.planner)
+    name = planner.name
     g_every = _ratio(1.0 / cfg.dt_s, cfg.guidance_rate_hz, "guidance_rate_hz")
     rec_every = _ratio(cfg.guidance_rate_hz, cfg.record_rate_hz, "record_rate_hz")
     surv_every = _ratio(cfg.guidance_rate_hz, cfg.surveillance.rate_hz, "surveillance.rate_hz")
@@ -122,7 +138,7 @@ def run_encounter(
     try:
         run.fly(n_ticks, dt_g, rec_every, surv_every, wall0)
     except Diverged as exc:
-        status, error = "diverged", f"{getattr(exc, 'reason', '')}: {exc}"
+        status, error = "diverged", str(exc)
     except _PlannerFailed as exc:
         cause = exc.__cause__
         status, error = "planner_error", f"{type(cause).__name__}: {cause}"
@@ -132,7 +148,7 @@ def run_encounter(
         status = "error"
         error = f"{type(exc).__name__}: {exc} | {traceback.format_exc(limit=3).splitlines()[-3]}"
     wall = time.perf_counter() - wall0
-    return _result(encounter, equipage, seed, status, error, run, rec_times, wall, cfg)
+    return _result(encounter, name, seed, status, error, run, rec_times, wall, cfg)
 
 
 class _Run:
@@ -205,7 +221,7 @@ class _Run:
                 except Exception as exc:
                     raise _PlannerFailed() from exc
                 if decision.waypoints_ned is not None:
-                    guided.replace_ahead([*decision.waypoints_ned, *mission.ahead()])
+                    guided.replace_ahead(_flyable([*decision.waypoints_ned, *mission.ahead()]))
                     avoiding = True
                     self._record_plan(t, decision)
                 elif avoiding:

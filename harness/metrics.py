@@ -6,6 +6,7 @@ linearly between two records), so a pass between two samples is not missed.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,7 +45,8 @@ def _relative(own_ned: ArrayLike, intruder_ned: ArrayLike) -> FloatArray:
     intr = np.asarray(intruder_ned, dtype=float)
     if own.shape != intr.shape or own.ndim != 2 or own.shape[1] != 3:
         raise ValueError(f"positions must both be (n, 3); got {own.shape} and {intr.shape}")
-    return own - intr
+    rel: FloatArray = own - intr
+    return rel
 
 
 def closest_approach(
@@ -176,7 +178,7 @@ def latency_ms(latencies_s: ArrayLike) -> tuple[float, float, float]:
     """(p50, p99, max) in milliseconds; NaN when the planner never ran."""
     lat = np.asarray(latencies_s, dtype=float) * 1e3
     if lat.size == 0:
-        return (float("nan"),) * 3  # type: ignore[return-value]
+        return (math.nan, math.nan, math.nan)
     p50, p99 = np.percentile(lat, [50.0, 99.0])
     return float(p50), float(p99), float(lat.max())
 

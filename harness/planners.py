@@ -130,8 +130,10 @@ class LocalLevelAvoidance:
         )
 
 
-def make_planner(equipage: str, config: PlannerConfig | None = None) -> Planner:
-    """The planner for an equipage name: "none" or "local-level"."""
+def make_planner(equipage: str | Planner, config: PlannerConfig | None = None) -> Planner:
+    """The planner for an equipage name ("none" or "local-level"), or a Planner as it is."""
+    if not isinstance(equipage, str):
+        return equipage
     if equipage == "none":
         return NoAvoidance()
     if equipage == "local-level":

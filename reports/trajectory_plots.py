@@ -9,7 +9,7 @@ the intruders, flown in closed form, are the same in each). Functions return
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -58,7 +58,8 @@ def _tracks(trajectory: pd.DataFrame) -> tuple[dict[str, pd.DataFrame], dict[str
 
 
 def _xyz(track: pd.DataFrame) -> NDArray[np.float64]:
-    return track[["north_m", "east_m", "down_m"]].to_numpy(dtype=float)
+    out: NDArray[np.float64] = track[["north_m", "east_m", "down_m"]].to_numpy(dtype=float)
+    return out
 
 
 def _aligned(own: pd.DataFrame, intr: pd.DataFrame) -> tuple[NDArray[np.float64], ...]:
@@ -116,7 +117,7 @@ def _label(eq: str) -> str:
 
 def encounter_figure(
     trajectory: pd.DataFrame,
-    avoidance_waypoints_ned: ArrayLike | dict[str, ArrayLike] | None = None,
+    avoidance_waypoints_ned: ArrayLike | Mapping[str, ArrayLike] | None = None,
     nmac_volume_m: tuple[float, float] = NMAC_VOLUME_M,
     title: str | None = None,
     figsize: tuple[float, float] = (11.0, 5.0),
@@ -181,12 +182,12 @@ def encounter_figure(
 def _waypoints(
     top: Axes,
     side: Axes,
-    waypoints: ArrayLike | dict[str, ArrayLike] | None,
+    waypoints: ArrayLike | Mapping[str, ArrayLike] | None,
     along: object,
 ) -> None:
     if waypoints is None:
         return
-    sets = waypoints if isinstance(waypoints, dict) else {"": waypoints}
+    sets = waypoints if isinstance(waypoints, Mapping) else {"": waypoints}
     for eq, w in sets.items():
         arr = np.asarray(w, dtype=float).reshape(-1, 3)
         if len(arr) == 0:
