@@ -207,6 +207,11 @@ _ENVIRONMENT = {"wind_ned_mps", "turbulence"}
 def encounter_from_dict(data: object, source: str = "<encounter>") -> Encounter:
     """Build and validate an Encounter from parsed TOML (raises InputError)."""
     top = _Table(source, "", data, _TOP)
+    ident = top.string("id")
+    duration = top.number("duration_s")
+    weight = top.number("weight", 1.0)
+    description = top.string("description", "")
+    expect_nmac = top.boolean("expect_nmac", None)
     own_t = top.table("ownship", _OWNSHIP)
     if own_t is None:
         raise top.fail("ownship", "missing key")
@@ -228,17 +233,17 @@ def encounter_from_dict(data: object, source: str = "<encounter>") -> Encounter:
             turbulence=None if turb == "none" else turb,
         )
     encounter = Encounter(
-        id=top.string("id"),
-        duration_s=top.number("duration_s"),
+        id=ident,
+        duration_s=duration,
         ownship=ownship,
         intruders=intruders,
         environment=environment,
         nmac=_volume(top.table("nmac", _VOLUME), NMAC_VOLUME),
         well_clear=_volume(top.table("well_clear", _VOLUME), WELL_CLEAR_VOLUME),
         geometry=_geometry(top.table("geometry", _GEOMETRY)),
-        weight=top.number("weight", 1.0),
-        description=top.string("description", ""),
-        expect_nmac=top.boolean("expect_nmac", None),
+        weight=weight,
+        description=description,
+        expect_nmac=expect_nmac,
     )
     validate(encounter, source)
     return encounter
