@@ -64,7 +64,7 @@ class RandomModelConfig:
     dogleg_turn_deg: Range = (20.0, 90.0)  # left or right 50/50
     dogleg_clear_of_cpa_s: float = 15.0
     duration_after_cpa_s: float = 40.0  # after the last intruder's t_cpa
-    mission_margin_s: float = 20.0  # the mission runs this much longer than the duration
+    mission_ends_before_s: float = 10.0  # the nominal mission ends this long before the end
     # Environment.
     wind_speed_mps: Range = (0.0, 0.0)  # direction uniform
     turbulence_p: tuple[tuple[str, float], ...] = (("none", 1.0),)
@@ -163,13 +163,15 @@ def check_config(cfg: RandomModelConfig, source: str = "<config>") -> None:
             raise fail(field, f"must be a finite number > 0, got {v}")
     for field in (
         "dogleg_clear_of_cpa_s",
-        "mission_margin_s",
+        "mission_ends_before_s",
         "min_start_range_m",
         "min_intruder_altitude_m",
     ):
         v = getattr(cfg, field)
         if not _finite(v) or v < 0:
             raise fail(field, f"must be a finite number >= 0, got {v}")
+    if cfg.duration_after_cpa_s - cfg.mission_ends_before_s < 10.0:
+        raise fail("mission_ends_before_s", "the mission must end >= 10 s after the last CPA")
     if cfg.wind_speed_mps[1] >= 0.5 * cfg.ownship_airspeed_mps:
         raise fail("wind_speed_mps", "wind must stay below half the ownship's airspeed")
     probs("turbulence_p", tuple(p for _, p in cfg.turbulence_p))

@@ -5,8 +5,8 @@ Distributions (RandomModelConfig; every (lo, hi) is uniform; defaults in bracket
 * ownship: airspeed [22 m/s], altitude [200-400 m], course uniform 0-360 deg, start at
   (0, 0, -altitude); mission a straight line or, with p_dogleg [0.5], a dog-leg turning
   left/right by dogleg_turn_deg [20-90 deg] at a time at least dogleg_clear_of_cpa_s [15 s]
-  before or after the first intruder's CPA (so that CPA lies on a leg); the mission is long
-  enough for duration_s + mission_margin_s [20 s].
+  before or after the first intruder's CPA (so that CPA lies on a leg), each leg >= 10 s
+  and long enough to turn; the nominal mission ends mission_ends_before_s [10 s] before duration_s.
 * environment: wind speed [0 m/s] in a uniform direction, turbulence levels by probability
   [calm]. With wind the geometry holds against the nominal ground track at ground speed.
 * number of intruders: P(1), P(2), ... = n_intruders_p [0.8, 0.15, 0.05].
@@ -54,7 +54,7 @@ from encounters.types import (
     Vec3,
     wrap_rad,
 )
-from encounters.validation import validate
+from encounters.validation import MIN_SPACING_TURN_RADII, turn_radius_m, validate
 
 MAX_REDRAWS = 200
 MODELS_DIR = Path(__file__).resolve().parent / "models"
@@ -149,12 +149,15 @@ class RandomEncounterModel:
         level = levels[int(rng.choice(len(levels), p=[p for _, p in cfg.turbulence_p]))]
         va = cfg.ownship_airspeed_mps
         start: Vec3 = (0.0, 0.0, -altitude)
-        total = duration + cfg.mission_margin_s
+        total = duration - cfg.mission_ends_before_s
         legs: list[tuple[float, float]] = []  # (course, seconds)
         if rng.random() < cfg.p_dogleg:
             turn = _sign(rng) * math.radians(_u(rng, cfg.dogleg_turn_deg))
-            before = (10.0, t_cpa - cfg.dogleg_clear_of_cpa_s)
-            after = (t_cpa + cfg.dogleg_clear_of_cpa_s, duration - 10.0)
+            # legs long enough to turn (validation's spacing) and >= 10 s
+            gap_m = MIN_SPACING_TURN_RADII * turn_radius_m(va + wind_speed)
+            min_leg_s = max(10.0, 1.1 * gap_m / (va - wind_speed))
+            before = (min_leg_s, t_cpa - cfg.dogleg_clear_of_cpa_s)
+            after = (t_cpa + cfg.dogleg_clear_of_cpa_s, total - min_leg_s)
             pick_before = rng.random() < 0.5
             choices = [
                 r for r in ((before, after) if pick_before else (after, before)) if r[1] > r[0]
