@@ -1,0 +1,401 @@
+<?xml version="1.0"?>
+<!--
+  Aerosonde small UAS for wellclear.
+  Data: Beard & McLain, Small Unmanned Aircraft (2012), Appendix E and supplement
+  (see shared/reference/aerosonde.md). SI units, angles in radians, body axes.
+
+  Structural frame: x aft, y right, z up, origin at the CG; the aerodynamic reference
+  point is the CG, so the book's moment coefficients apply unchanged.
+
+  Lift:  CL(alpha) = (1 - s) (CL0 + CLa alpha) + s 2 sign(alpha) sin^2(alpha) cos(alpha),
+         s = sigma(alpha) the book's stall blend (M = 50, alpha0 = 0.47), tabulated below,
+         plus CL_q q c/(2V) and CL_de de.
+  Drag:  CD(alpha) = (1 - s) (CD_p + (CL0 + CLa alpha)^2 / (pi e AR)) + s (CD_p + 2 sin^2 alpha)
+         with CD_p = 0.043 (the book's C_D0): its table lists C_D_p = 0, which gives an
+         unrealistic L/D of about 65; plus CD_de |de|.
+  Surfaces (Beard's signs): de > 0 trailing edge down (nose down), da > 0 rolls right,
+  dr > 0 yaws left.  C_n_p = -0.069.
+-->
+<fdm_config name="aerosonde" version="2.0" release="ALPHA">
+  <fileheader>
+    <author>wellclear</author>
+    <description>Aerosonde small UAS from Beard and McLain (2012), Appendix E</description>
+  </fileheader>
+
+  <metrics>
+    <wingarea unit="M2"> 0.55 </wingarea>
+    <wingspan unit="M"> 2.8956 </wingspan>
+    <chord unit="M"> 0.18994 </chord>
+    <htailarea unit="M2"> 0.1 </htailarea>
+    <htailarm unit="M"> 1.0 </htailarm>
+    <vtailarea unit="M2"> 0.05 </vtailarea>
+    <vtailarm unit="M"> 1.0 </vtailarm>
+    <location name="AERORP" unit="M"> <x> 0.0 </x> <y> 0.0 </y> <z> 0.0 </z> </location>
+    <location name="EYEPOINT" unit="M"> <x> -0.3 </x> <y> 0.0 </y> <z> 0.05 </z> </location>
+    <location name="VRP" unit="M"> <x> 0.0 </x> <y> 0.0 </y> <z> 0.0 </z> </location>
+  </metrics>
+
+  <mass_balance>
+    <ixx unit="KG*M2"> 0.8244 </ixx>
+    <iyy unit="KG*M2"> 1.135 </iyy>
+    <izz unit="KG*M2"> 1.759 </izz>
+    <ixz unit="KG*M2"> 0.1204 </ixz>
+    <emptywt unit="KG"> 11.0 </emptywt>
+    <location name="CG" unit="M"> <x> 0.0 </x> <y> 0.0 </y> <z> 0.0 </z> </location>
+  </mass_balance>
+
+  <ground_reactions>
+    <!-- Skids and wing tips: touching the ground is detected (gear/wow), never flown through. -->
+    <contact type="STRUCTURE" name="NOSE_SKID">
+      <location unit="M"> <x> -0.40 </x> <y> 0.0 </y> <z> -0.20 </z> </location>
+      <static_friction> 0.8 </static_friction> <dynamic_friction> 0.5 </dynamic_friction>
+      <spring_coeff unit="N/M"> 3000 </spring_coeff> <damping_coeff unit="N/M/SEC"> 200 </damping_coeff>
+    </contact>
+    <contact type="STRUCTURE" name="LEFT_SKID">
+      <location unit="M"> <x> 0.05 </x> <y> -0.30 </y> <z> -0.20 </z> </location>
+      <static_friction> 0.8 </static_friction> <dynamic_friction> 0.5 </dynamic_friction>
+      <spring_coeff unit="N/M"> 3000 </spring_coeff> <damping_coeff unit="N/M/SEC"> 200 </damping_coeff>
+    </contact>
+    <contact type="STRUCTURE" name="RIGHT_SKID">
+      <location unit="M"> <x> 0.05 </x> <y> 0.30 </y> <z> -0.20 </z> </location>
+      <static_friction> 0.8 </static_friction> <dynamic_friction> 0.5 </dynamic_friction>
+      <spring_coeff unit="N/M"> 3000 </spring_coeff> <damping_coeff unit="N/M/SEC"> 200 </damping_coeff>
+    </contact>
+    <contact type="STRUCTURE" name="TAIL">
+      <location unit="M"> <x> 1.10 </x> <y> 0.0 </y> <z> -0.10 </z> </location>
+      <static_friction> 0.8 </static_friction> <dynamic_friction> 0.5 </dynamic_friction>
+      <spring_coeff unit="N/M"> 3000 </spring_coeff> <damping_coeff unit="N/M/SEC"> 200 </damping_coeff>
+    </contact>
+    <contact type="STRUCTURE" name="LEFT_WINGTIP">
+      <location unit="M"> <x> 0.05 </x> <y> -1.45 </y> <z> 0.0 </z> </location>
+      <static_friction> 0.8 </static_friction> <dynamic_friction> 0.5 </dynamic_friction>
+      <spring_coeff unit="N/M"> 3000 </spring_coeff> <damping_coeff unit="N/M/SEC"> 200 </damping_coeff>
+    </contact>
+    <contact type="STRUCTURE" name="RIGHT_WINGTIP">
+      <location unit="M"> <x> 0.05 </x> <y> 1.45 </y> <z> 0.0 </z> </location>
+      <static_friction> 0.8 </static_friction> <dynamic_friction> 0.5 </dynamic_friction>
+      <spring_coeff unit="N/M"> 3000 </spring_coeff> <damping_coeff unit="N/M/SEC"> 200 </damping_coeff>
+    </contact>
+  </ground_reactions>
+
+  <propulsion>
+    <engine file="aerosonde_motor">
+      <feed> 0 </feed>
+      <thruster file="aerosonde_prop">
+        <location unit="M"> <x> -0.50 </x> <y> 0.0 </y> <z> 0.0 </z> </location>
+        <orient unit="DEG"> <roll> 0 </roll> <pitch> 0 </pitch> <yaw> 0 </yaw> </orient>
+        <sense> 1 </sense>
+        <p_factor> 0.0 </p_factor>
+      </thruster>
+    </engine>
+    <tank type="FUEL">
+      <location unit="M"> <x> 0.0 </x> <y> 0.0 </y> <z> 0.0 </z> </location>
+      <capacity unit="LBS"> 0.001 </capacity>
+      <contents unit="LBS"> 0.0 </contents>
+    </tank>
+  </propulsion>
+
+  <system file="aerosonde_autopilot"/>
+
+  <flight_control name="aerosonde_fcs">
+    <!-- Surface = trim + servo(autopilot increment), clipped to the travel limits.
+         The trim (the -cmd-norm inputs times the travel limit, set by harness.ownship's
+         trim) is static; the autopilot increment (radians) goes through a servo:
+         first-order lag (25 ms) and rate limit (5 rad/s). -->
+    <property value="0.7854"> fcs/elevator-max-rad </property>
+    <property value="0.4363"> fcs/aileron-max-rad </property>
+    <property value="0.4363"> fcs/rudder-max-rad </property>
+
+    <channel name="Pitch">
+      <actuator name="fcs/elevator-servo-rad">
+        <input> ap/elevator-rad </input>
+        <lag> 40 </lag>
+        <rate_limit> 5.0 </rate_limit>
+        <clipto> <min> -1.5708 </min> <max> 1.5708 </max> </clipto>
+      </actuator>
+      <fcs_function name="fcs/elevator-sum-rad">
+        <function>
+          <sum>
+            <product> <property> fcs/elevator-max-rad </property> <property> fcs/elevator-cmd-norm </property> </product>
+            <property> fcs/elevator-servo-rad </property>
+          </sum>
+        </function>
+        <clipto> <min> -0.7854 </min> <max> 0.7854 </max> </clipto>
+        <output> fcs/elevator-pos-rad </output>
+      </fcs_function>
+    </channel>
+
+    <channel name="Roll">
+      <actuator name="fcs/aileron-servo-rad">
+        <input> ap/aileron-rad </input>
+        <lag> 40 </lag>
+        <rate_limit> 5.0 </rate_limit>
+        <clipto> <min> -0.8726 </min> <max> 0.8726 </max> </clipto>
+      </actuator>
+      <fcs_function name="fcs/aileron-sum-rad">
+        <function>
+          <sum>
+            <product> <property> fcs/aileron-max-rad </property> <property> fcs/aileron-cmd-norm </property> </product>
+            <property> fcs/aileron-servo-rad </property>
+          </sum>
+        </function>
+        <clipto> <min> -0.4363 </min> <max> 0.4363 </max> </clipto>
+        <output> fcs/aileron-pos-rad </output>
+      </fcs_function>
+    </channel>
+
+    <channel name="Yaw">
+      <actuator name="fcs/rudder-servo-rad">
+        <input> ap/rudder-rad </input>
+        <lag> 40 </lag>
+        <rate_limit> 5.0 </rate_limit>
+        <clipto> <min> -0.8726 </min> <max> 0.8726 </max> </clipto>
+      </actuator>
+      <fcs_function name="fcs/rudder-sum-rad">
+        <function>
+          <sum>
+            <product> <property> fcs/rudder-max-rad </property> <property> fcs/rudder-cmd-norm </property> </product>
+            <property> fcs/rudder-servo-rad </property>
+          </sum>
+        </function>
+        <clipto> <min> -0.4363 </min> <max> 0.4363 </max> </clipto>
+        <output> fcs/rudder-pos-rad </output>
+      </fcs_function>
+    </channel>
+
+    <channel name="Throttle">
+      <!-- electric motor: no servo dynamics -->
+      <fcs_function name="fcs/throttle-sum-norm">
+        <function>
+          <sum>
+            <property> fcs/throttle-cmd-norm </property>
+            <property> ap/throttle-delta-norm </property>
+          </sum>
+        </function>
+        <clipto> <min> 0.0 </min> <max> 1.0 </max> </clipto>
+        <output> fcs/throttle-pos-norm </output>
+      </fcs_function>
+    </channel>
+  </flight_control>
+
+  <aerodynamics>
+    <axis name="LIFT">
+      <function name="aero/force/lift-alpha">
+        <description> Lift with the stall blend </description>
+        <product>
+          <property> aero/qbar-psf </property>
+          <property> metrics/Sw-sqft </property>
+          <table>
+            <independentVar lookup="row"> aero/alpha-rad </independentVar>
+            <tableData>
+             -1.200   -0.6296
+             -1.100   -0.7205
+             -1.000   -0.7651
+             -0.900   -0.7628
+             -0.800   -0.7171
+             -0.700   -0.6349
+             -0.600   -0.5302
+             -0.580   -0.5127
+             -0.560   -0.5049
+             -0.540   -0.5222
+             -0.520   -0.5999
+             -0.500   -0.7996
+             -0.480   -1.1653
+             -0.460   -1.5965
+             -0.440   -1.8899
+             -0.420   -1.9879
+             -0.400   -1.9632
+             -0.380   -1.8837
+             -0.360   -1.7833
+             -0.340   -1.6752
+             -0.320   -1.5644
+             -0.300   -1.4527
+             -0.250   -1.1725
+             -0.200   -0.8920
+             -0.150   -0.6115
+             -0.100   -0.3310
+             -0.050   -0.0505
+             -0.000    0.2300
+              0.050    0.5105
+              0.100    0.7910
+              0.150    1.0715
+              0.200    1.3520
+              0.250    1.6325
+              0.300    1.9126
+              0.320    2.0242
+              0.340    2.1345
+              0.360    2.2414
+              0.380    2.3387
+              0.400    2.4097
+              0.420    2.4130
+              0.440    2.2660
+              0.460    1.8828
+              0.480    1.3389
+              0.500    0.8835
+              0.520    0.6347
+              0.540    0.5357
+              0.560    0.5099
+              0.580    0.5146
+              0.600    0.5309
+              0.700    0.6349
+              0.800    0.7171
+              0.900    0.7628
+              1.000    0.7651
+              1.100    0.7205
+              1.200    0.6296
+            </tableData>
+          </table>
+        </product>
+      </function>
+      <function name="aero/force/lift-q">
+        <product>
+          <property> aero/qbar-psf </property> <property> metrics/Sw-sqft </property>
+          <property> aero/ci2vel </property> <property> velocities/q-aero-rad_sec </property>
+          <value> 7.95 </value>
+        </product>
+      </function>
+      <function name="aero/force/lift-de">
+        <product>
+          <property> aero/qbar-psf </property> <property> metrics/Sw-sqft </property>
+          <property> fcs/elevator-pos-rad </property> <value> 0.13 </value>
+        </product>
+      </function>
+    </axis>
+
+    <axis name="DRAG">
+      <function name="aero/force/drag-alpha">
+        <description> Drag polar with the stall blend </description>
+        <product>
+          <property> aero/qbar-psf </property>
+          <property> metrics/Sw-sqft </property>
+          <table>
+            <independentVar lookup="row"> aero/alpha-rad </independentVar>
+            <tableData>
+             -1.200    1.7804
+             -1.100    1.6315
+             -1.000    1.4591
+             -0.900    1.2702
+             -0.800    1.0722
+             -0.700    0.8730
+             -0.600    0.6800
+             -0.580    0.6421
+             -0.560    0.6033
+             -0.540    0.5615
+             -0.520    0.5120
+             -0.500    0.4469
+             -0.480    0.3616
+             -0.460    0.2716
+             -0.440    0.2042
+             -0.420    0.1652
+             -0.400    0.1432
+             -0.380    0.1290
+             -0.360    0.1180
+             -0.340    0.1085
+             -0.320    0.0999
+             -0.300    0.0920
+             -0.250    0.0749
+             -0.200    0.0615
+             -0.150    0.0517
+             -0.100    0.0455
+             -0.050    0.0431
+             -0.000    0.0442
+              0.050    0.0490
+              0.100    0.0575
+              0.150    0.0696
+              0.200    0.0854
+              0.250    0.1048
+              0.300    0.1279
+              0.320    0.1382
+              0.340    0.1492
+              0.360    0.1609
+              0.380    0.1740
+              0.400    0.1897
+              0.420    0.2116
+              0.440    0.2473
+              0.460    0.3059
+              0.480    0.3833
+              0.500    0.4578
+              0.520    0.5168
+              0.540    0.5634
+              0.560    0.6040
+              0.580    0.6424
+              0.600    0.6801
+              0.700    0.8730
+              0.800    1.0722
+              0.900    1.2702
+              1.000    1.4591
+              1.100    1.6315
+              1.200    1.7804
+            </tableData>
+          </table>
+        </product>
+      </function>
+      <function name="aero/force/drag-de">
+        <product>
+          <property> aero/qbar-psf </property> <property> metrics/Sw-sqft </property>
+          <abs> <property> fcs/elevator-pos-rad </property> </abs> <value> 0.0135 </value>
+        </product>
+      </function>
+    </axis>
+
+    <axis name="SIDE">
+      <function name="aero/force/side">
+        <product>
+          <property> aero/qbar-psf </property> <property> metrics/Sw-sqft </property>
+          <sum>
+            <product> <value> -0.98 </value> <property> aero/beta-rad </property> </product>
+            <product> <value> 0.075 </value> <property> fcs/aileron-pos-rad </property> </product>
+            <product> <value> 0.19 </value> <property> fcs/rudder-pos-rad </property> </product>
+          </sum>
+        </product>
+      </function>
+    </axis>
+
+    <axis name="ROLL">
+      <function name="aero/moment/roll">
+        <product>
+          <property> aero/qbar-psf </property> <property> metrics/Sw-sqft </property>
+          <property> metrics/bw-ft </property>
+          <sum>
+            <product> <value> -0.13 </value> <property> aero/beta-rad </property> </product>
+            <product> <value> -0.51 </value> <property> aero/bi2vel </property> <property> velocities/p-aero-rad_sec </property> </product>
+            <product> <value> 0.25 </value> <property> aero/bi2vel </property> <property> velocities/r-aero-rad_sec </property> </product>
+            <product> <value> 0.17 </value> <property> fcs/aileron-pos-rad </property> </product>
+            <product> <value> 0.0024 </value> <property> fcs/rudder-pos-rad </property> </product>
+          </sum>
+        </product>
+      </function>
+    </axis>
+
+    <axis name="PITCH">
+      <function name="aero/moment/pitch">
+        <product>
+          <property> aero/qbar-psf </property> <property> metrics/Sw-sqft </property>
+          <property> metrics/cbarw-ft </property>
+          <sum>
+            <value> 0.0135 </value>
+            <product> <value> -2.74 </value> <property> aero/alpha-rad </property> </product>
+            <product> <value> -38.21 </value> <property> aero/ci2vel </property> <property> velocities/q-aero-rad_sec </property> </product>
+            <product> <value> -0.99 </value> <property> fcs/elevator-pos-rad </property> </product>
+          </sum>
+        </product>
+      </function>
+    </axis>
+
+    <axis name="YAW">
+      <function name="aero/moment/yaw">
+        <product>
+          <property> aero/qbar-psf </property> <property> metrics/Sw-sqft </property>
+          <property> metrics/bw-ft </property>
+          <sum>
+            <product> <value> 0.073 </value> <property> aero/beta-rad </property> </product>
+            <product> <value> -0.069 </value> <property> aero/bi2vel </property> <property> velocities/p-aero-rad_sec </property> </product>
+            <product> <value> -0.095 </value> <property> aero/bi2vel </property> <property> velocities/r-aero-rad_sec </property> </product>
+            <product> <value> -0.011 </value> <property> fcs/aileron-pos-rad </property> </product>
+            <product> <value> -0.069 </value> <property> fcs/rudder-pos-rad </property> </product>
+          </sum>
+        </product>
+      </function>
+    </axis>
+  </aerodynamics>
+</fdm_config>

@@ -1,0 +1,278 @@
+<?xml version="1.0"?>
+<!--
+  wellclear autopilot for the Aerosonde (runs inside JSBSim at the model rate).
+
+  Commands (set by harness.ownship.Ownship):
+    ap/engage               0 = off (outputs zero, integrators reset), 1 = on
+    ap/course-cmd-rad       course over ground, rad from true north
+    ap/altitude-cmd-m       altitude above sea level, m
+    ap/airspeed-cmd-mps     true airspeed, m/s
+  Settings:
+    ap/bank-limit-rad       bank angle limit (default 30 deg; the command stays 3 % inside)
+    ap/climb-rate-limit-mps climb/descent rate limit of the altitude loop
+    ap/theta-trim-rad       pitch attitude at trim (set after JSBSim's trim)
+  Outputs (increments on the trimmed surfaces, read by the FCS):
+    ap/aileron-rad, ap/elevator-rad, ap/rudder-rad, ap/throttle-delta-norm
+
+  Loops (Beard & McLain ch. 6 structure):
+    course -> roll (P, bank limited); roll -> aileron (PI + rate damping);
+    yaw damper (washed-out yaw rate) + sideslip -> rudder;
+    altitude -> climb rate (P, rate limited) -> pitch (feed-forward gamma + PI);
+    pitch -> elevator (PI + rate damping); airspeed -> throttle (PI).
+  The inner-loop gains are scheduled with (qbar_trim / qbar) so that the loops keep their
+  bandwidth from 16 to 28 m/s.
+-->
+<system name="aerosonde_autopilot">
+  <property value="0"> ap/engage </property>
+  <property value="0"> ap/course-cmd-rad </property>
+  <property value="200"> ap/altitude-cmd-m </property>
+  <property value="22"> ap/airspeed-cmd-mps </property>
+  <property value="0.5236"> ap/bank-limit-rad </property>
+  <property value="3.0"> ap/climb-rate-limit-mps </property>
+  <property value="0.0"> ap/theta-trim-rad </property>
+  <property value="6.2"> ap/qbar-ref-psf </property>
+
+  <!-- gains -->
+  <property value="1.2"> ap/gain/course-kp </property>
+  <property value="3.0"> ap/gain/roll-cmd-bandwidth </property>
+  <property value="3.0"> ap/gain/roll-kp </property>
+  <property value="3.0"> ap/gain/roll-ki </property>
+  <property value="0.05"> ap/gain/roll-kd </property>
+  <property value="0.4"> ap/gain/yaw-damper </property>
+  <property value="0.5"> ap/gain/sideslip-kp </property>
+  <property value="0.25"> ap/gain/altitude-kp </property>
+  <property value="0.03"> ap/gain/climb-kp </property>
+  <property value="0.01"> ap/gain/climb-ki </property>
+  <property value="1.0"> ap/gain/pitch-kp </property>
+  <property value="0.5"> ap/gain/pitch-ki </property>
+  <property value="0.25"> ap/gain/pitch-kd </property>
+  <property value="0.2"> ap/gain/speed-kp </property>
+  <property value="0.03"> ap/gain/speed-ki </property>
+  <property value="0.15"> ap/gain/throttle-climb-ff </property>
+
+  <channel name="AP common">
+    <!-- -1 resets the integrators while disengaged, 0 lets them run -->
+    <switch name="ap/integrator-trigger">
+      <default value="0"/>
+      <test value="-1"> ap/engage lt 0.5 </test>
+    </switch>
+    <fcs_function name="ap/airspeed-mps">
+      <function> <product> <property> velocities/vt-fps </property> <value> 0.3048 </value> </product> </function>
+    </fcs_function>
+    <fcs_function name="ap/gain-schedule">
+      <function>
+        <quotient>
+          <property> ap/qbar-ref-psf </property>
+          <max> <property> aero/qbar-psf </property> <value> 1.0 </value> </max>
+        </quotient>
+      </function>
+      <clipto> <min> 0.3 </min> <max> 3.0 </max> </clipto>
+    </fcs_function>
+  </channel>
+
+  <channel name="AP lateral">
+    <fcs_function name="ap/course-error-rad">
+      <function>
+        <atan2>
+          <sin> <difference> <property> ap/course-cmd-rad </property> <property> flight-path/psi-gt-rad </property> </difference> </sin>
+          <cos> <difference> <property> ap/course-cmd-rad </property> <property> flight-path/psi-gt-rad </property> </difference> </cos>
+        </atan2>
+      </function>
+    </fcs_function>
+    <fcs_function name="ap/roll-cmd-limit-rad">
+      <!-- 3 % margin: the roll loop overshoots its command by up to ~0.4 deg -->
+      <function> <product> <value> 0.97 </value> <property> ap/bank-limit-rad </property> </product> </function>
+    </fcs_function>
+    <fcs_function name="ap/roll-cmd-rad">
+      <!-- zero while disengaged, so that the smoothing filter starts from wings level -->
+      <function>
+        <product> <property> ap/engage </property>
+        <max>
+          <product> <value> -1 </value> <property> ap/roll-cmd-limit-rad </property> </product>
+          <min>
+            <property> ap/roll-cmd-limit-rad </property>
+            <product> <property> ap/gain/course-kp </property> <property> ap/course-error-rad </property> </product>
+          </min>
+        </max>
+        </product>
+      </function>
+    </fcs_function>
+    <lag_filter name="ap/roll-cmd-smooth-rad">
+      <!-- smooths steps of the bank command so that the bank does not overshoot its limit -->
+      <input> ap/roll-cmd-rad </input>
+      <c1> ap/gain/roll-cmd-bandwidth </c1>
+    </lag_filter>
+    <summer name="ap/roll-error-rad">
+      <input> ap/roll-cmd-smooth-rad </input>
+      <input> -attitude/phi-rad </input>
+    </summer>
+    <switch name="ap/roll-integrator-trigger">
+      <!-- conditional integration: hold while the bank error is large (roll-in) -->
+      <default value="0"/>
+      <test value="-1"> ap/engage lt 0.5 </test>
+      <test logic="OR" value="1">
+        ap/roll-error-rad gt 0.05
+        ap/roll-error-rad lt -0.05
+      </test>
+    </switch>
+    <pid name="ap/roll-pi">
+      <input> ap/roll-error-rad </input>
+      <kp> ap/gain/roll-kp </kp>
+      <ki> ap/gain/roll-ki </ki>
+      <kd> 0 </kd>
+      <trigger> ap/roll-integrator-trigger </trigger>
+    </pid>
+    <fcs_function name="ap/aileron-raw-rad">
+      <function>
+        <product>
+          <property> ap/gain-schedule </property>
+          <difference>
+            <property> ap/roll-pi </property>
+            <product> <property> ap/gain/roll-kd </property> <property> velocities/p-rad_sec </property> </product>
+          </difference>
+        </product>
+      </function>
+    </fcs_function>
+    <switch name="ap/aileron-rad">
+      <default value="0"/>
+      <test value="ap/aileron-raw-rad"> ap/engage ge 0.5 </test>
+    </switch>
+
+    <washout_filter name="ap/yaw-rate-washout">
+      <input> velocities/r-rad_sec </input>
+      <c1> 1.0 </c1>
+    </washout_filter>
+    <fcs_function name="ap/rudder-raw-rad">
+      <function>
+        <product>
+          <property> ap/gain-schedule </property>
+          <difference>
+            <product> <property> ap/gain/yaw-damper </property> <property> ap/yaw-rate-washout </property> </product>
+            <product> <property> ap/gain/sideslip-kp </property> <property> aero/beta-rad </property> </product>
+          </difference>
+        </product>
+      </function>
+    </fcs_function>
+    <switch name="ap/rudder-rad">
+      <default value="0"/>
+      <test value="ap/rudder-raw-rad"> ap/engage ge 0.5 </test>
+    </switch>
+  </channel>
+
+  <channel name="AP longitudinal">
+    <fcs_function name="ap/climb-rate-cmd-mps">
+      <function>
+        <max>
+          <product> <value> -1 </value> <property> ap/climb-rate-limit-mps </property> </product>
+          <min>
+            <property> ap/climb-rate-limit-mps </property>
+            <product>
+              <property> ap/gain/altitude-kp </property>
+              <difference> <property> ap/altitude-cmd-m </property> <property> position/h-sl-meters </property> </difference>
+            </product>
+          </min>
+        </max>
+      </function>
+    </fcs_function>
+    <fcs_function name="ap/climb-rate-error-mps">
+      <function>
+        <difference>
+          <property> ap/climb-rate-cmd-mps </property>
+          <product> <property> velocities/h-dot-fps </property> <value> 0.3048 </value> </product>
+        </difference>
+      </function>
+    </fcs_function>
+    <pid name="ap/climb-pi">
+      <input> ap/climb-rate-error-mps </input>
+      <kp> ap/gain/climb-kp </kp>
+      <ki> ap/gain/climb-ki </ki>
+      <kd> 0 </kd>
+      <trigger> ap/integrator-trigger </trigger>
+    </pid>
+    <fcs_function name="ap/pitch-cmd-rad">
+      <function>
+        <sum>
+          <property> ap/theta-trim-rad </property>
+          <quotient>
+            <property> ap/climb-rate-cmd-mps </property>
+            <max> <property> ap/airspeed-mps </property> <value> 10 </value> </max>
+          </quotient>
+          <property> ap/climb-pi </property>
+        </sum>
+      </function>
+      <clipto> <min> -0.35 </min> <max> 0.35 </max> </clipto>
+    </fcs_function>
+    <summer name="ap/pitch-error-rad">
+      <input> ap/pitch-cmd-rad </input>
+      <input> -attitude/theta-rad </input>
+    </summer>
+    <pid name="ap/pitch-pi">
+      <input> ap/pitch-error-rad </input>
+      <kp> ap/gain/pitch-kp </kp>
+      <ki> ap/gain/pitch-ki </ki>
+      <kd> 0 </kd>
+      <trigger> ap/integrator-trigger </trigger>
+    </pid>
+    <fcs_function name="ap/elevator-raw-rad">
+      <!-- de > 0 is nose down -->
+      <function>
+        <product>
+          <property> ap/gain-schedule </property>
+          <difference>
+            <product> <property> ap/gain/pitch-kd </property> <property> velocities/q-rad_sec </property> </product>
+            <property> ap/pitch-pi </property>
+          </difference>
+        </product>
+      </function>
+    </fcs_function>
+    <switch name="ap/elevator-rad">
+      <default value="0"/>
+      <test value="ap/elevator-raw-rad"> ap/engage ge 0.5 </test>
+    </switch>
+
+    <summer name="ap/airspeed-error-mps">
+      <input> ap/airspeed-cmd-mps </input>
+      <input> -ap/airspeed-mps </input>
+    </summer>
+    <fcs_function name="ap/throttle-unclipped-norm">
+      <!-- last frame's demand, for the anti-windup test below -->
+      <function>
+        <sum> <property> fcs/throttle-cmd-norm </property> <property> ap/throttle-raw-norm </property> </sum>
+      </function>
+    </fcs_function>
+    <switch name="ap/speed-integrator-trigger">
+      <!-- -1 reset (disengaged), 1 hold (throttle saturated in the error's direction) -->
+      <default value="0"/>
+      <test value="-1"> ap/engage lt 0.5 </test>
+      <test logic="AND" value="1">
+        ap/throttle-unclipped-norm ge 1.0
+        ap/airspeed-error-mps gt 0.0
+      </test>
+      <test logic="AND" value="1">
+        ap/throttle-unclipped-norm le 0.0
+        ap/airspeed-error-mps lt 0.0
+      </test>
+    </switch>
+    <pid name="ap/speed-pi">
+      <input> ap/airspeed-error-mps </input>
+      <kp> ap/gain/speed-kp </kp>
+      <ki> ap/gain/speed-ki </ki>
+      <kd> 0 </kd>
+      <trigger> ap/speed-integrator-trigger </trigger>
+    </pid>
+    <fcs_function name="ap/throttle-raw-norm">
+      <!-- PI on airspeed + feed-forward of the climb-rate command (thrust for m g sin gamma) -->
+      <function>
+        <sum>
+          <property> ap/speed-pi </property>
+          <product> <property> ap/gain/throttle-climb-ff </property> <property> ap/climb-rate-cmd-mps </property> </product>
+        </sum>
+      </function>
+      <clipto> <min> -1 </min> <max> 1 </max> </clipto>
+    </fcs_function>
+    <switch name="ap/throttle-delta-norm">
+      <default value="0"/>
+      <test value="ap/throttle-raw-norm"> ap/engage ge 0.5 </test>
+    </switch>
+  </channel>
+</system>
