@@ -10,11 +10,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from planner.config import PlannerConfig
-from planner.costs import CostModel, EdgeCostTerms
+from planner.costs import TERMS, CostModel, EdgeCostTerms
 from planner.graph import ManeuverGraph
 from planner.search import GraphSearch
 from planner.state import OwnshipState, Track
-from planner.validation import vector3
+from planner.validation import point3
 
 FloatArray = NDArray[np.float64]
 
@@ -91,21 +91,17 @@ class LocalLevelPlanner:
         finite, so a plan through a collision edge comes back with collision_free False).
         """
         terms, frame_origin, rotation, level_time = self._terms(ownship, tracks, w_s, w_f)
-        graph, _, search = self._prepare()
+        graph, model, search = self._prepare()
         nodes, edges, _ = search.run(terms.total)
         edge_index = np.array(edges)
-        stacked = np.stack((terms.length, terms.collision, terms.threat, terms.deviation,
-                            terms.maneuver, terms.destination))[:, edge_index].sum(axis=1)
-        cfg = self.config
-        weights = (1.0, 1.0, cfg.k1, cfg.k2, cfg.k3, 1.0)
-        names = ("length", "collision", "threat", "deviation", "maneuver", "destination")
-        cost_terms = {n: float(w * v) for n, w, v in zip(names, weights, stacked, strict=True)}
+        sums = (terms.table[:, edge_index].sum(axis=1) * model.weights).tolist()
+        cost_terms = dict(zip(TERMS, sums[:6], strict=True))
         inner = nodes[1:-1]
         local = graph.positions[inner]
         waypoints = local @ rotation + frame_origin
-        times = graph.levels[inner] * level_time
+        times = model.level_numbers * level_time
         return Plan(waypoints_ned=waypoints, node_path=tuple(nodes), edge_path=tuple(edges),
-                    times_s=times.astype(np.float64), cost=float(terms.total[edge_index].sum()),
+                    times_s=times, cost=sums[6],
                     cost_terms=cost_terms, collision_free=not bool(terms.hit[edge_index].any()),
                     waypoints_local=local, level_time_s=level_time)
 
@@ -123,7 +119,7 @@ class LocalLevelPlanner:
         vel = vel @ rotation.T
         if cfg.intruder_velocity == "relative":
             vel[:, 0] -= ownship.speed_mps
-        ends = np.array((vector3("w_s", w_s), vector3("w_f", w_f)))
+        ends = np.array((point3("w_s", w_s), point3("w_f", w_f)))
         ends = (ends - origin) @ rotation.T
         level_time = cfg.r / ownship.speed_mps
         terms = model.evaluate(pos, vel, level_time, ends[0], ends[1])

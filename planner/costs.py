@@ -22,18 +22,48 @@ TERMS = ("length", "collision", "threat", "deviation", "maneuver", "destination"
 class EdgeCostTerms:
     """Per-edge cost terms, unweighted, over all graph edges (zero where a term does not apply).
 
-    ``total`` = length + collision + k1 threat + k2 deviation + k3 maneuver + destination (E21).
-    ``hit`` is True on flight edges that enter a collision volume.
+    ``table`` rows: length (E4), collision (E13), threat (E15), deviation (E18), maneuver
+    (E20), destination, total; total = length + collision + k1 threat + k2 deviation
+    + k3 maneuver + destination (E21). ``hit``: flight edges that enter a collision volume.
     """
 
-    length: FloatArray
-    collision: FloatArray
-    threat: FloatArray
-    deviation: FloatArray
-    maneuver: FloatArray
-    destination: FloatArray
-    total: FloatArray
+    table: FloatArray
     hit: NDArray[np.bool_]
+
+    @property
+    def length(self) -> FloatArray:
+        row: FloatArray = self.table[0]
+        return row
+
+    @property
+    def collision(self) -> FloatArray:
+        row: FloatArray = self.table[1]
+        return row
+
+    @property
+    def threat(self) -> FloatArray:
+        row: FloatArray = self.table[2]
+        return row
+
+    @property
+    def deviation(self) -> FloatArray:
+        row: FloatArray = self.table[3]
+        return row
+
+    @property
+    def maneuver(self) -> FloatArray:
+        row: FloatArray = self.table[4]
+        return row
+
+    @property
+    def destination(self) -> FloatArray:
+        row: FloatArray = self.table[5]
+        return row
+
+    @property
+    def total(self) -> FloatArray:
+        row: FloatArray = self.table[6]
+        return row
 
 
 def maneuver_cost(direction: FloatArray, config: PlannerConfig) -> FloatArray:
@@ -51,12 +81,17 @@ def deviation(points: FloatArray, w_s: FloatArray, w_f: FloatArray) -> FloatArra
     leg = w_f - w_s
     leg2 = float(leg @ leg)
     rel = points - w_s
+    rel2 = np.einsum("ij,ij->i", rel, rel)
     if leg2 == 0.0:
-        result: FloatArray = np.sqrt((rel * rel).sum(axis=1))
+        result: FloatArray = np.sqrt(rel2)
         return result
-    rho = np.clip((rel @ leg) / leg2, 0.0, 1.0)
-    off = rel - rho[:, None] * leg
-    result = np.sqrt((off * off).sum(axis=1))
+    along = rel @ leg
+    rho = np.minimum(np.maximum(along * (1.0 / leg2), 0.0), 1.0)
+    # |rel - rho leg|^2 = |rel|^2 - rho (2 rel.leg - rho |leg|^2)
+    along *= 2.0
+    along -= rho * leg2
+    rel2 -= rho * along
+    result = np.sqrt(np.maximum(rel2, 0.0, out=rel2), out=rel2)
     return result
 
 
@@ -85,72 +120,91 @@ class CostModel:
         self.half_height = 0.5 * config.h_s
         self.radius2 = config.d_s**2
         self.min_distance2 = config.threat_min_distance_m**2
+        # Component-major layouts (3, 1, E') for broadcasting against (3, n, 1) intruders.
+        self.edge_start = np.ascontiguousarray(smp.start.T)[:, None, :]
+        self.edge_step = np.ascontiguousarray(smp.step.T)[:, None, :]
+        self.edge_t0 = smp.start_fraction[None, None, :]
+        self.limits2 = np.array([self.radius2, self.half_height**2])[:, None, None]
+        self.weights = np.array([1.0, 1.0, config.k1, config.k2, config.k3, 1.0, 1.0])
+        self.level_numbers = np.arange(1, graph.m + 1, dtype=np.float64)
 
     def evaluate(self, intruder_pos: FloatArray, intruder_vel: FloatArray, level_time_s: float,
                  w_s: FloatArray, w_f: FloatArray) -> EdgeCostTerms:
         """All terms for intruders at local positions (n, 3) moving at local velocities (n, 3)
         (already relative if so configured), T = `level_time_s`, local waypoints w_s, w_f."""
         cfg = self.config
-        n_edges, flight = self.num_edges, self.num_flight
-        collision = np.zeros(n_edges)
-        threat = np.zeros(n_edges)
-        hit = np.zeros(n_edges, dtype=np.bool_)
-        if intruder_pos.shape[0]:
+        flight = self.num_flight
+        # Rows: length, collision, threat, deviation, maneuver, destination, total.
+        out = np.zeros((7, self.num_edges))
+        out[0] = self.length
+        out[4] = self.maneuver
+        hit = np.zeros(self.num_edges, dtype=np.bool_)
+        n = intruder_pos.shape[0]
+        if n:
             smp = self.samples
-            tau = smp.time_fraction * level_time_s
-            # E10, E11: c = p_int + v_int tau at the distinct sample instants, (3, n, m S).
-            pred = intruder_pos.T[:, :, None] + intruder_vel.T[:, :, None] * tau
-            diff = smp.points_xyz[:, None, :] - pred[:, :, smp.time_index]
+            pos = intruder_pos.T[:, :, None]
+            vel = intruder_vel.T[:, :, None]
+            # E10, E11: p_q - c_q with c_q = p_int + v_int tau_q, (3, n, E' S).
+            diff = smp.points_xyz[:, None, :] - pos
+            diff -= vel * (smp.sample_fraction * level_time_s)
             sq = diff * diff
             horizontal2 = sq[0] + sq[1]
             distance2 = horizontal2 + sq[2]
-            s = smp.samples_per_edge
+            shape = (n, flight, smp.samples_per_edge)
             if cfg.collision_check == "samples":
                 inside = (horizontal2 <= self.radius2) & (np.abs(diff[2]) <= self.half_height)
-                hits = inside.reshape(-1, flight, s).any(axis=2)  # E12
+                hits = inside.reshape(shape).any(axis=2)  # E12
             else:
-                hits = self._swept_hits(intruder_pos, intruder_vel, level_time_s)
-            collision[:flight] = cfg.C_max * hits.sum(axis=0)  # E13
+                hits = self._swept_hits(pos, vel, level_time_s)
+            out[1, :flight] = hits.sum(axis=0)
+            out[1, :flight] *= cfg.C_max  # E13
             hit[:flight] = hits.any(axis=0)
             np.maximum(distance2, self.min_distance2, out=distance2)
-            threat[:flight] = (1.0 / np.sqrt(distance2)).reshape(-1, flight, s).sum(axis=(0, 2))
-        dev_nodes = deviation(self.node_points, w_s, w_f)
-        dev = np.zeros(n_edges)
-        dev[:flight] = dev_nodes[self.deviation_node]  # E18
-        destination = np.zeros(n_edges)
+            np.sqrt(distance2, out=distance2)
+            np.divide(1.0, distance2, out=distance2)
+            out[2, :flight] = distance2.reshape(shape).sum(axis=(0, 2))  # E14, E15
+        out[3, :flight] = deviation(self.node_points, w_s, w_f)[self.deviation_node]  # E18
         if cfg.destination_cost == "distance":
             rest = w_f - self.final_points
-            destination[flight:] = np.sqrt((rest * rest).sum(axis=1))
-        total = (self.static + collision + cfg.k1 * threat + cfg.k2 * dev + destination)  # E21
-        return EdgeCostTerms(self.length, collision, threat, dev, self.maneuver, destination,
-                             total, hit)
+            out[5, flight:] = np.sqrt(np.einsum("ij,ij->i", rest, rest))
+        total = out[6]
+        np.multiply(out[2], cfg.k1, out=total)  # E21
+        total += self.static
+        total += out[1]
+        total += cfg.k2 * out[3]
+        total += out[5]
+        return EdgeCostTerms(out, hit)
 
     def _swept_hits(self, pos: FloatArray, vel: FloatArray, level_time_s: float
                     ) -> NDArray[np.bool_]:
-        """Whether each (intruder, flight edge) pair enters the cylinder at any instant of the
-        edge interval: relative motion is A + s B for s in [0, 1], solved in closed form."""
-        smp = self.samples
-        t0 = smp.start_fraction * level_time_s  # (E',)
-        a = smp.start[None, :, :] - pos[:, None, :] - vel[:, None, :] * t0[None, :, None]
-        b = smp.step[None, :, :] - vel[:, None, :] * level_time_s
-        qa = b[..., 0] ** 2 + b[..., 1] ** 2
-        qb = 2.0 * (a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1])
-        qc = a[..., 0] ** 2 + a[..., 1] ** 2 - self.radius2
-        with np.errstate(all="ignore"):
-            disc = qb * qb - 4.0 * qa * qc
-            root = np.sqrt(np.maximum(disc, 0.0))
-            moving = qa > 0.0
-            h_lo = np.where(moving, (-qb - root) / (2.0 * qa), -np.inf)
-            h_hi = np.where(moving, (-qb + root) / (2.0 * qa), np.inf)
-            h_empty = np.where(moving, disc < 0.0, qc > 0.0)
-            bz, az = b[..., 2], a[..., 2]
-            climbing = bz != 0.0
-            z1 = (-self.half_height - az) / bz
-            z2 = (self.half_height - az) / bz
-            v_lo = np.where(climbing, np.minimum(z1, z2), -np.inf)
-            v_hi = np.where(climbing, np.maximum(z1, z2), np.inf)
-            v_empty = ~climbing & (np.abs(az) > self.half_height)
-        lo = np.maximum(np.maximum(h_lo, v_lo), 0.0)
-        hi = np.minimum(np.minimum(h_hi, v_hi), 1.0)
-        result: NDArray[np.bool_] = (lo <= hi) & ~h_empty & ~v_empty
+        """Whether each (intruder, flight edge) pair enters the cylinder at some instant of
+        the edge interval. On an edge the relative position is A + s B, s in [0, 1]; the
+        horizontal and the vertical condition are each a quadratic |.|^2 <= limit^2 in s,
+        solved together: rows 0 (horizontal) and 1 (vertical) of (2, n, E') arrays."""
+        a = self.edge_start - pos - vel * (self.edge_t0 * level_time_s)  # (3, n, E')
+        b = self.edge_step - vel * level_time_s
+        ab = a * b
+        bb = b * b
+        aa = a * a
+        qa = bb[1:]
+        qa[0] += bb[0]
+        qa += 1e-12  # no relative motion: roots at +-inf when inside, none when outside
+        hb = ab[1:]
+        hb[0] += ab[0]
+        qc = aa[1:]
+        qc[0] += aa[0]
+        qc -= self.limits2
+        disc = hb * hb
+        disc -= qa * qc
+        real = disc >= 0.0
+        np.maximum(disc, 0.0, out=disc)
+        root = np.sqrt(disc, out=disc)
+        lo = -hb
+        hi = lo + root
+        lo -= root
+        lo /= qa
+        hi /= qa
+        first = np.maximum(np.maximum(lo[0], lo[1]), 0.0)
+        last = np.minimum(np.minimum(hi[0], hi[1]), 1.0)
+        result: NDArray[np.bool_] = (first <= last) & real[0] & real[1]
         return result

@@ -50,5 +50,7 @@ class EdgeSamples:
         self.time_index: IntArray = time_index.reshape(-1)
         # tau_j / T for j = 0..m S - 1 (the distinct sample instants).
         self.time_fraction: FloatArray = np.arange(1, graph.m * s + 1, dtype=np.float64) / s
+        # tau_q / T of every sample.
+        self.sample_fraction: FloatArray = self.time_fraction[self.time_index]
         # Start time of each edge as a multiple of T, for the swept check.
         self.start_fraction: FloatArray = (level - 1).astype(np.float64)

@@ -6,6 +6,9 @@ import math
 from collections.abc import Iterable
 from numbers import Integral, Real
 
+import numpy as np
+from numpy.typing import NDArray
+
 Vector3 = tuple[float, float, float]
 
 
@@ -47,6 +50,9 @@ def integer(field: str, value: object, minimum: int) -> int:
 
 def vector3(field: str, value: object) -> Vector3:
     """`value` (any length-3 sequence or array) as a tuple of three finite floats."""
+    if type(value) is tuple and len(value) == 3 and all(type(v) is float for v in value):
+        if math.isfinite(value[0] + value[1] + value[2]):  # fast path: already clean
+            return (value[0], value[1], value[2])
     try:
         items = list(value) if isinstance(value, Iterable) else None
     except TypeError:
@@ -55,6 +61,17 @@ def vector3(field: str, value: object) -> Vector3:
         raise ValueError(f"{field}: must be 3 numbers (north, east, down), got {value!r}")
     x, y, z = (finite_float(f"{field}[{i}]", _scalar(item)) for i, item in enumerate(items))
     return (x, y, z)
+
+
+def point3(field: str, value: object) -> NDArray[np.float64]:
+    """`value` as a finite float array of shape (3,) (fast for arrays and tuples)."""
+    try:
+        array = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        array = None
+    if array is None or array.shape != (3,) or not np.isfinite(array).all():
+        return np.array(vector3(field, value))  # raises the precise error
+    return array
 
 
 def choice(field: str, value: object, allowed: tuple[str, ...]) -> str:

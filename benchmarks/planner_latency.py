@@ -1,0 +1,313 @@
+"""Planner latency: one planning cycle of the local-level planner, in milliseconds.
+
+    python benchmarks/planner_latency.py          # a readable table
+    python benchmarks/planner_latency.py --json   # one JSON line
+
+The headline figures (p50_ms, p99_ms) are for the paper's example graph (r=500, m=3, k=3,
+psi_d=pi/4, h_d=50) with the paper's 3 intruders, at cycles spread over the first 12 s of
+its scenario with small seeded perturbations. reference_p50_ms is a plain per-edge Python
+implementation of the same cycle (written here, for the purpose), timed in the same run; the
+benchmark checks it gives the same plan. by_m and by_intruders show the growth of the cycle
+time with the number of levels (2..6) and of intruders (1..20); by_search compares the three
+exact searches on the paper's graph.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import heapq
+import json
+import math
+import platform
+import sys
+import time
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from planner import LocalLevelPlanner, ManeuverGraph, OwnshipState, PlannerConfig, Track
+
+SPEED_MPS = 22.0
+W_S = (0.0, 0.0, -200.0)
+W_F = (1500.0, 0.0, -200.0)
+PAPER_INTRUDERS = (
+    ((1000.0, 25.0, -225.0), math.pi, 41.0),
+    ((500.0, 1000.0, -180.0), -math.pi / 2, 65.0),
+    ((25.0, -500.0, -200.0), 0.0, 22.0),
+)
+Situation = tuple[OwnshipState, list[Track]]
+
+
+def paper_situations(rng: np.random.Generator, n: int) -> list[Situation]:
+    """The paper's scenario at random times in [0, 12] s, positions jittered by ~10 m."""
+    out = []
+    for t_s in rng.uniform(0.0, 12.0, n):
+        own = OwnshipState((SPEED_MPS * t_s, 0.0, -200.0), float(rng.normal(0.0, 0.02)),
+                           SPEED_MPS)
+        tracks = []
+        for number, (start, heading, speed) in enumerate(PAPER_INTRUDERS, start=1):
+            vel = np.array([speed * math.cos(heading), speed * math.sin(heading), 0.0])
+            pos = np.array(start) + vel * t_s + rng.normal(0.0, 10.0, 3)
+            tracks.append(Track(pos, vel, id=number))
+        out.append((own, tracks))
+    return out
+
+
+def random_situations(rng: np.random.Generator, n: int, n_intruders: int) -> list[Situation]:
+    """Intruders anywhere within 2 km, any heading, 15-65 m/s, +-50 m of our altitude."""
+    out = []
+    for _ in range(n):
+        own = OwnshipState((0.0, 0.0, -200.0), 0.0, SPEED_MPS)
+        tracks = []
+        for i in range(n_intruders):
+            pos = (*rng.uniform(-2000.0, 2000.0, 2), -200.0 + rng.uniform(-50.0, 50.0))
+            heading, speed = rng.uniform(-math.pi, math.pi), rng.uniform(15.0, 65.0)
+            vel = (speed * math.cos(heading), speed * math.sin(heading), 0.0)
+            tracks.append(Track(pos, vel, id=i))
+        out.append((own, tracks))
+    return out
+
+
+def reference_plan(graph: ManeuverGraph, cfg: PlannerConfig, own: OwnshipState,
+                   tracks: Sequence[Track], w_s: Sequence[float], w_f: Sequence[float]
+                   ) -> tuple[list[int], float]:
+    """The same cycle, one edge, one sample and one intruder at a time, in plain Python."""
+    c, s = math.cos(own.heading_rad), math.sin(own.heading_rad)
+    ox, oy, oz = own.position_ned
+
+    def local(p: Sequence[float]) -> tuple[float, float, float]:
+        dx, dy = p[0] - ox, p[1] - oy
+        return (c * dx + s * dy, -s * dx + c * dy, p[2] - oz)
+
+    intruders = []
+    for t in tracks:
+        vx, vy, vz = t.velocity_ned
+        v = [c * vx + s * vy, -s * vx + c * vy, vz]
+        if cfg.intruder_velocity == "relative":
+            v[0] -= own.speed_mps
+        intruders.append((local(t.position_ned), tuple(v)))
+    ws, wf = local(w_s), local(w_f)
+    level_time = cfg.r / own.speed_mps
+    positions = graph.positions.tolist()
+    levels = graph.levels.tolist()
+    dest = graph.destination
+    n_s = cfg.samples_per_edge
+    half_h = cfg.h_s / 2
+    costs = []
+    for a, b in graph.edges.tolist():
+        na = positions[a]
+        if b == dest:
+            costs.append(math.dist(wf, na) if cfg.destination_cost == "distance" else 0.0)
+            continue
+        nb = positions[b]
+        level = levels[b]
+        d = [nb[i] - na[i] for i in range(3)]
+        length = math.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)
+        u = [x / length for x in d]
+        e = u if cfg.maneuver_direction == "unit" else d
+        man = (cfg.c_L * (-e[1] if e[1] <= 0 else 0.0) ** 2
+               + cfg.c_R * (e[1] if e[1] > 0 else 0.0) ** 2 + cfg.c_z * e[2] ** 2)
+        step = d if cfg.sample_spacing == "fraction" else [x * cfg.r for x in u]
+        dev = _segment_distance(nb if cfg.deviation_node == "end" else na, ws, wf)
+        col = 0.0
+        threat = 0.0
+        for p, v in intruders:
+            hit = False
+            for q in range(1, n_s + 1):
+                tau = ((level - 1) * n_s + q) * level_time / n_s
+                sample = [na[i] + q / n_s * step[i] for i in range(3)]
+                diff = [sample[i] - (p[i] + v[i] * tau) for i in range(3)]
+                h2 = diff[0] ** 2 + diff[1] ** 2
+                if h2 <= cfg.d_s**2 and abs(diff[2]) <= half_h:
+                    hit = True
+                dist = math.sqrt(h2 + diff[2] ** 2)
+                threat += 1.0 / max(dist, cfg.threat_min_distance_m)
+            if cfg.collision_check == "swept":
+                t0 = (level - 1) * level_time
+                aa = [na[i] - p[i] - v[i] * t0 for i in range(3)]
+                bb = [step[i] - v[i] * level_time for i in range(3)]
+                hit = _swept(aa, bb, cfg.d_s, half_h)
+            if hit:
+                col += cfg.C_max
+        costs.append(length + col + cfg.k1 * threat + cfg.k2 * dev + cfg.k3 * man)
+    # Dijkstra with a binary heap.
+    out: list[list[tuple[int, int]]] = [[] for _ in range(graph.num_nodes)]
+    for i, (a, b) in enumerate(graph.edges.tolist()):
+        out[a].append((b, i))
+    best = [math.inf] * graph.num_nodes
+    prev = [-1] * graph.num_nodes
+    best[0] = 0.0
+    heap = [(0.0, 0)]
+    while heap:
+        d0, node = heapq.heappop(heap)
+        if d0 > best[node]:
+            continue
+        for nxt, i in out[node]:
+            if d0 + costs[i] < best[nxt]:
+                best[nxt] = d0 + costs[i]
+                prev[nxt] = node
+                heapq.heappush(heap, (best[nxt], nxt))
+    path = [dest]
+    while path[-1] != 0:
+        path.append(prev[path[-1]])
+    return path[::-1], best[dest]
+
+
+def _segment_distance(n: Sequence[float], a: Sequence[float], b: Sequence[float]) -> float:
+    leg = [b[i] - a[i] for i in range(3)]
+    leg2 = sum(x * x for x in leg)
+    if leg2 == 0.0:
+        return math.dist(n, a)
+    rho = sum((n[i] - a[i]) * leg[i] for i in range(3)) / leg2
+    rho = min(max(rho, 0.0), 1.0)
+    return math.dist(n, [a[i] + rho * leg[i] for i in range(3)])
+
+
+def _swept(a: Sequence[float], b: Sequence[float], radius: float, half_h: float) -> bool:
+    lo, hi = 0.0, 1.0
+    qa = b[0] ** 2 + b[1] ** 2
+    qb = 2.0 * (a[0] * b[0] + a[1] * b[1])
+    qc = a[0] ** 2 + a[1] ** 2 - radius**2
+    if qa > 0.0:
+        disc = qb * qb - 4.0 * qa * qc
+        if disc < 0.0:
+            return False
+        root = math.sqrt(disc)
+        lo, hi = max(lo, (-qb - root) / (2 * qa)), min(hi, (-qb + root) / (2 * qa))
+    elif qc > 0.0:
+        return False
+    if b[2] != 0.0:
+        z1, z2 = (-half_h - a[2]) / b[2], (half_h - a[2]) / b[2]
+        lo, hi = max(lo, min(z1, z2)), min(hi, max(z1, z2))
+    elif abs(a[2]) > half_h:
+        return False
+    return lo <= hi
+
+
+def time_cycles(run: Callable[[OwnshipState, list[Track]], object],
+                situations: Sequence[Situation], warmup: int = 50) -> np.ndarray:
+    """Wall time of each call, in ms (after `warmup` untimed calls)."""
+    for own, tracks in situations[:warmup]:
+        run(own, tracks)
+    gc.collect()
+    times = np.empty(len(situations))
+    clock = time.perf_counter_ns
+    for i, (own, tracks) in enumerate(situations):
+        start = clock()
+        run(own, tracks)
+        times[i] = (clock() - start) * 1e-6
+    return times
+
+
+def stats(times: np.ndarray) -> dict[str, float]:
+    return {"p50_ms": round(float(np.percentile(times, 50)), 4),
+            "p99_ms": round(float(np.percentile(times, 99)), 4),
+            "mean_ms": round(float(times.mean()), 4),
+            "max_ms": round(float(times.max()), 4)}
+
+
+def measure(cycles: int, seed: int) -> dict[str, object]:
+    rng = np.random.default_rng(seed)
+    cfg = PlannerConfig()
+    planner = LocalLevelPlanner(cfg)
+    graph = planner.graph
+    situations = paper_situations(rng, cycles)
+
+    def cycle(own: OwnshipState, tracks: list[Track]) -> object:
+        return planner.plan(own, tracks, W_S, W_F)
+
+    headline = stats(time_cycles(cycle, situations))
+
+    ref_situations = situations[: max(50, cycles // 20)]
+
+    def ref_cycle(own: OwnshipState, tracks: list[Track]) -> object:
+        return reference_plan(graph, cfg, own, tracks, W_S, W_F)
+
+    reference = stats(time_cycles(ref_cycle, ref_situations, warmup=5))
+    mismatches = 0
+    for own, tracks in ref_situations:
+        path, cost = reference_plan(graph, cfg, own, tracks, W_S, W_F)
+        plan = planner.plan(own, tracks, W_S, W_F)
+        if list(plan.node_path) != path or not math.isclose(plan.cost, cost, rel_tol=1e-9):
+            mismatches += 1
+
+    by_search = {}
+    for method in ("dijkstra", "scipy", "levels"):
+        other = LocalLevelPlanner(cfg.replace(search=method))
+        by_search[method] = stats(time_cycles(
+            lambda o, t, p=other: p.plan(o, t, W_S, W_F), situations[: cycles // 2]))
+
+    by_m = {}
+    for m in range(2, 7):
+        other = LocalLevelPlanner(cfg.replace(m=m))
+        row: dict[str, object] = {"nodes": other.graph.num_nodes,
+                                  "edges": other.graph.num_edges}
+        row.update(stats(time_cycles(lambda o, t, p=other: p.plan(o, t, W_S, W_F),
+                                     situations[: cycles // 3])))
+        by_m[str(m)] = row
+
+    by_intruders = {}
+    for count in (1, 2, 3, 5, 10, 15, 20):
+        cases = random_situations(rng, cycles // 3, count)
+        by_intruders[str(count)] = stats(time_cycles(cycle, cases))
+
+    return {
+        "benchmark": "planner_latency",
+        "graph": {"r": cfg.r, "m": cfg.m, "k": cfg.k, "psi_d": cfg.psi_d, "h_d": cfg.h_d,
+                  "nodes": graph.num_nodes, "edges": graph.num_edges},
+        "intruders": 3,
+        "cycles": cycles,
+        **headline,
+        "reference_p50_ms": reference["p50_ms"],
+        "reference_p99_ms": reference["p99_ms"],
+        "speedup_p50": round(reference["p50_ms"] / headline["p50_ms"], 1),
+        "reference_cycles": len(ref_situations),
+        "reference_same_plan": mismatches == 0,
+        "reference_mismatches": mismatches,
+        "search": cfg.search,
+        "collision_check": cfg.collision_check,
+        "by_search": by_search,
+        "by_m": by_m,
+        "by_intruders": by_intruders,
+        "paper_matlab_ms": {"mean": 20.6, "max": 132.6},
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+    }
+
+
+def print_table(result: dict[str, object]) -> None:
+    print(f"local-level planner, one cycle, paper graph ({result['graph']}), 3 intruders, "
+          f"{result['cycles']} cycles")
+    print(f"  p50 {result['p50_ms']:.3f} ms   p99 {result['p99_ms']:.3f} ms   "
+          f"max {result['max_ms']:.3f} ms   (target p50 < 0.5, p99 < 2)")
+    print(f"  plain-Python reference p50 {result['reference_p50_ms']:.3f} ms "
+          f"(x{result['speedup_p50']}), same plan: {result['reference_same_plan']}")
+    print("\n  search       p50 ms   p99 ms")
+    for name, row in result["by_search"].items():  # type: ignore[attr-defined]
+        print(f"  {name:<10} {row['p50_ms']:8.3f} {row['p99_ms']:8.3f}")
+    print("\n  m   nodes  edges   p50 ms   p99 ms")
+    for m, row in result["by_m"].items():  # type: ignore[attr-defined]
+        print(f"  {m:<3} {row['nodes']:5d} {row['edges']:6d} {row['p50_ms']:8.3f} "
+              f"{row['p99_ms']:8.3f}")
+    print("\n  intruders   p50 ms   p99 ms")
+    for n, row in result["by_intruders"].items():  # type: ignore[attr-defined]
+        print(f"  {n:<9} {row['p50_ms']:8.3f} {row['p99_ms']:8.3f}")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true", help="print one JSON line")
+    parser.add_argument("--cycles", type=int, default=3000, help="timed cycles (headline)")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+    result = measure(args.cycles, args.seed)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print_table(result)
+    return 0 if result["reference_same_plan"] else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
