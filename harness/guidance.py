@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 from encounters.errors import InputError
 
@@ -47,6 +47,7 @@ class GuidanceConfig:
     fillet_bank_rad: float = math.radians(25.0)
     fillet_radius_m: float | None = None
     course_kp: float | None = 1.0  # the autopilot's roll per rad of course error, see below
+    transition_lead_s: float = 0.0  # fillet half-planes move this much flight time earlier
     max_fillet_fraction: float = 0.5  # a fillet uses at most this share of each adjacent leg
     min_fillet_radius_fraction: float = 0.25  # below this share of R a corner gets no fillet
     min_corner_rad: float = math.radians(1.0)  # turns smaller than this get no fillet
@@ -56,6 +57,8 @@ class GuidanceConfig:
         src = "GuidanceConfig"
         if not 0.0 < self.chi_inf_rad <= _HALF_PI:
             raise InputError(src, "chi_inf_rad", f"must be in (0, pi/2], got {self.chi_inf_rad}")
+        if not (math.isfinite(self.transition_lead_s) and self.transition_lead_s >= 0.0):
+            raise InputError(src, "transition_lead_s", "must be a number >= 0")
         for name in ("k_path_per_m", "k_orbit", "min_leg_m"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
@@ -101,9 +104,11 @@ class GuidanceState(Protocol):
     def course_rad(self) -> float: ...
 
 
-@dataclass(frozen=True, slots=True)
-class Command:
-    """Autopilot targets: course over ground, altitude (= -down) and airspeed."""
+class Command(NamedTuple):
+    """Autopilot targets: course over ground, altitude (= -down) and airspeed.
+
+    A NamedTuple, as it is made at every guidance update (cheaper than a frozen dataclass).
+    """
 
     course_rad: float
     altitude_m: float
@@ -146,6 +151,8 @@ class _Segment:
 
     start: tuple[float, float, float]
     end: tuple[float, float, float]
+    rn: float  # start, horizontal
+    re: float
     qn: float  # unit horizontal direction
     qe: float
     chi_q: float
@@ -160,6 +167,7 @@ class _Segment:
     radius_m: float = 0.0
     lam: float = 0.0
     lead_rad: float = 0.0  # turn feed-forward on the orbit's course command
+    tangent_m: float = 0.0  # corner to the fillet's tangent points
     xn: float = 0.0  # the orbit ends in the half-plane H(x, q_next) (alg. 6, state 2)
     xe: float = 0.0
     xqn: float = 0.0
@@ -198,6 +206,8 @@ def _segments(
         base = _Segment(
             start=start,
             end=end,
+            rn=start[0],
+            re=start[1],
             qn=qn,
             qe=qe,
             chi_q=math.atan2(qe, qn),
@@ -226,19 +236,21 @@ def _segments(
         kp = config.course_kp
         bank = math.atan(airspeed_mps * airspeed_mps / (GRAVITY_MPS2 * radius))
         lead = 0.0 if kp is None else min(bank / kp, 0.5 * _HALF_PI)
+        early = min(config.transition_lead_s * airspeed_mps, tangent)  # roll in/out early
         segs.append(
             replace(
                 base,
-                zn=end[0] - tangent * qn,
-                ze=end[1] - tangent * qe,
+                zn=end[0] - (tangent + early) * qn,
+                ze=end[1] - (tangent + early) * qe,
                 fillet=True,
                 cn=end[0] - centre * bn / norm,
                 ce=end[1] - centre * be / norm,
                 radius_m=radius,
                 lam=1.0 if qn * oe - qe * on > 0.0 else -1.0,
                 lead_rad=lead,
-                xn=end[0] + tangent * on,
-                xe=end[1] + tangent * oe,
+                tangent_m=tangent,
+                xn=end[0] + (tangent - early) * on,
+                xe=end[1] + (tangent - early) * oe,
                 xqn=on,
                 xqe=oe,
             )
@@ -269,6 +281,9 @@ class PathManager:
             raise InputError("PathManager", "airspeed_mps", f"must be positive, got {airspeed_mps}")
         self.airspeed_mps = airspeed
         self.fillet_radius_m = self.config.fillet_radius(airspeed)
+        self._field_gain = self.config.chi_inf_rad / _HALF_PI  # chi_inf * 2 / pi
+        self._k_path = self.config.k_path_per_m
+        self._k_orbit = self.config.k_orbit
         self._passed: list[PassedWaypoint] = []
         self._leg_number = 0
         self._position = _point(start_ned, "start_ned", "PathManager")
@@ -294,9 +309,11 @@ class PathManager:
             un, ue = math.cos(self._course_rad), math.sin(self._course_rad)
         else:
             un = ue = 0.0
+        near_behind = self.fillet_radius_m  # behind and nearer than this: unflyable without a loop
         while len(points) > 1:
             dn, de = points[0][0] - anchor[0], points[0][1] - anchor[1]
-            if math.hypot(dn, de) >= min_leg and (un == ue == 0.0 or dn * un + de * ue > 0.0):
+            dist = math.hypot(dn, de)
+            if dist >= min_leg and (dist >= near_behind or dn * un + de * ue >= 0.0):
                 break
             points.pop(0)
         if math.hypot(points[0][0] - anchor[0], points[0][1] - anchor[1]) < min_leg:
@@ -327,8 +344,10 @@ class PathManager:
         before any), at the altitude last commanded. So the current leg runs from there to the
         first new waypoint. Leading waypoints within `config.min_leg_m` of the anchor, or
         behind it (on the far side of the line through the anchor normal to the current
-        course), are dropped; the last one is always kept. Waypoints passed so far stay in
-        `passed`; `done` becomes false again; the leg number advances.
+        course) and nearer than one fillet radius, are dropped (a planner's start node, say):
+        the last waypoint is always kept, and raises `InputError` if it is within
+        `min_leg_m`. Waypoints passed so far stay in `passed`; `done` becomes false again;
+        the leg number advances.
         """
         n, e, d = self._position
         if self._altitude_cmd_m is not None:
@@ -371,11 +390,18 @@ class PathManager:
     @property
     def fillets(self) -> tuple[Fillet | None, ...]:
         """The fillet of each corner of the current path (None: a sharp or straight corner)."""
+        segs = self._segs
         return tuple(
-            Fillet((s.cn, s.ce), s.radius_m, s.lam, (s.zn, s.ze), (s.xn, s.xe))
+            Fillet(
+                (s.cn, s.ce),
+                s.radius_m,
+                s.lam,
+                (s.end[0] - s.tangent_m * s.qn, s.end[1] - s.tangent_m * s.qe),
+                (s.end[0] + s.tangent_m * s.xqn, s.end[1] + s.tangent_m * s.xqe),
+            )
             if s.fillet
             else None
-            for s in self._segs[:-1]
+            for s in segs[:-1]
         )
 
     @property
@@ -401,50 +427,52 @@ class PathManager:
         pn = float(pn)
         pe = float(pe)
         chi = float(state.course_rad)
-        self._position = (pn, pe, float(pd))
+        self._position = (pn, pe, pd)
         self._course_rad = chi
         seg = self._seg
+        mode = self._mode
         while True:  # alg. 6: may cross several half-planes after a replan
-            if self._mode == LINE:
+            if mode == LINE:
                 if (pn - seg.zn) * seg.qn + (pe - seg.ze) * seg.qe < 0.0:
                     break
                 if seg.fillet:
-                    self._mode = ORBIT
-                else:
-                    self._advance(state.time_s)
-                    seg = self._seg
-            elif self._mode == ORBIT:
+                    mode = self._mode = ORBIT
+                    continue
+            elif mode == ORBIT:
                 if (pn - seg.xn) * seg.xqn + (pe - seg.xe) * seg.xqe < 0.0:
                     break
-                self._advance(state.time_s)
-                seg = self._seg
             else:
                 break
+            self._advance(state.time_s)
+            seg = self._seg
+            mode = self._mode
 
-        rn, re, _ = seg.start
-        dn = pn - rn
-        de = pe - re
-        e_py = seg.qn * de - seg.qe * dn  # cross-track, positive right of the line
-        along = seg.qn * dn + seg.qe * de
+        dn = pn - seg.rn
+        de = pe - seg.re
+        qn = seg.qn
+        qe = seg.qe
+        e_py = qn * de - qe * dn  # cross-track, positive right of the line
+        along = qn * dn + qe * de
         self.cross_track_m = e_py
         self.along_track_m = along
-        if self._mode == ORBIT:  # alg. 4: orbit vector field
+        if mode == ORBIT:  # alg. 4: orbit vector field
             on = pn - seg.cn
             oe = pe - seg.ce
-            phi = math.atan2(oe, on)
-            phi = chi + math.remainder(phi - chi, _TWO_PI)
+            phi = chi + math.remainder(math.atan2(oe, on) - chi, _TWO_PI)
             radius = seg.radius_m
             course = phi + seg.lam * (
                 _HALF_PI
-                + math.atan(self.config.k_orbit * (math.hypot(on, oe) - radius) / radius)
+                + math.atan(self._k_orbit * (math.hypot(on, oe) - radius) / radius)
                 + seg.lead_rad
             )
             altitude = seg.h1
         else:  # alg. 3: straight-line vector field
-            chi_q = chi + math.remainder(seg.chi_q - chi, _TWO_PI)
-            cfg = self.config
-            course = chi_q - cfg.chi_inf_rad / _HALF_PI * math.atan(cfg.k_path_per_m * e_py)
-            if self._mode == DONE:
+            course = (
+                chi
+                + math.remainder(seg.chi_q - chi, _TWO_PI)
+                - self._field_gain * math.atan(self._k_path * e_py)
+            )
+            if mode == DONE:
                 altitude = seg.h1
             else:
                 frac = along / seg.length_m

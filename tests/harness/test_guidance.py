@@ -303,6 +303,12 @@ def test_replace_ahead_drops_leading_waypoints_behind_or_at_the_aircraft() -> No
     ahead = [(400.0, 100.0, -200.0), (800.0, 0.0, -200.0)]
     pm.replace_ahead([behind, at, *ahead])
     assert pm.remaining_waypoints == tuple(ahead)
+    far_behind = (100.0 - 2.0 * pm.fillet_radius_m, 0.0, -200.0)  # kept: it can be flown to
+    pm.replace_ahead([far_behind, *ahead])
+    assert pm.remaining_waypoints == (far_behind, *ahead)
+    abeam = (100.0, 30.0, -200.0)  # kept: not behind
+    pm.replace_ahead([abeam, *ahead])
+    assert pm.remaining_waypoints == (abeam, *ahead)
     # a path flown to its end becomes active again
     flow(pm, (100.0, 0.0, -200.0), 0.0)
     assert pm.done
