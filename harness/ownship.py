@@ -112,6 +112,13 @@ class TrimPoint:
     rudder_rad: float
 
 
+def _node(pm: jsbsim.FGPropertyManager, name: str) -> jsbsim.FGPropertyNode:
+    node = pm.get_node(name)
+    if node is None:
+        raise RuntimeError(f"JSBSim property {name} does not exist")
+    return node
+
+
 def _finite(source: str, field: str, values: tuple[float, ...], n: int) -> tuple[float, ...]:
     try:
         out = tuple(float(v) for v in values)
@@ -172,7 +179,8 @@ class Ownship:
             raise InputError(src, "model", f"JSBSim could not load {model!r}")
         fdm.set_dt(dt)
         self._fdm = fdm
-        seed_value = int(seed) % 2_147_483_647
+        # JSBSim's generators map seed 0 to 1 (minstd): shift so that every seed is distinct
+        seed_value = int(seed) % 2_147_483_646 + 1
         fdm["simulation/randomseed"] = seed_value
         fdm["atmosphere/randomseed"] = seed_value
 
@@ -203,11 +211,12 @@ class Ownship:
         self.trim = self._trim(airspeed)
 
         pm = fdm.get_property_manager()
-        self._state_nodes = [pm.get_node(p) for p in _STATE_PROPS]
-        self._check_nodes = [pm.get_node(p) for p in _CHECK_PROPS]
-        self._cmd_course = pm.get_node("ap/course-cmd-rad")
-        self._cmd_altitude = pm.get_node("ap/altitude-cmd-m")
-        self._cmd_airspeed = pm.get_node("ap/airspeed-cmd-mps")
+        self._state_nodes = [_node(pm, p) for p in _STATE_PROPS]
+        self._check_nodes = [_node(pm, p) for p in _CHECK_PROPS]
+        self._state_reads = [node.get_double_value for node in self._state_nodes]
+        self._cmd_course = _node(pm, "ap/course-cmd-rad")
+        self._cmd_altitude = _node(pm, "ap/altitude-cmd-m")
+        self._cmd_airspeed = _node(pm, "ap/airspeed-cmd-mps")
         fdm["ap/theta-trim-rad"] = self.trim.pitch_rad
         fdm["atmosphere/wind-down-fps"] = wind[2] / FT
         fdm["ap/engage"] = 1.0
@@ -336,9 +345,9 @@ class Ownship:
     @property
     def state(self) -> OwnshipSnapshot:
         """The current state, read from cached property nodes."""
-        t, lat, lon, h, vn, ve, vd, vt, chi, psi, phi, theta = (
-            node.get_double_value() for node in self._state_nodes
-        )
+        t, lat, lon, h, vn, ve, vd, vt, chi, psi, phi, theta = [
+            read() for read in self._state_reads
+        ]
         north, east = geodetic_to_ned(lat, lon)
         if chi > math.pi:
             chi -= 2.0 * math.pi
@@ -367,6 +376,7 @@ class Ownship:
         """Release the JSBSim executive."""
         self._state_nodes = []
         self._check_nodes = []
+        self._state_reads = []
         self._fdm = None  # type: ignore[assignment]
 
     def __enter__(self) -> Ownship:

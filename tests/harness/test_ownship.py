@@ -84,6 +84,7 @@ def test_turbulence_is_deterministic_per_seed() -> None:
     a, b, c = track(7), track(7), track(8)
     assert np.array_equal(a, b)
     assert np.abs(a[:, 1:4] - c[:, 1:4]).max() > 0.5
+    assert np.abs(track(0)[:, 1:4] - track(1)[:, 1:4]).max() > 0.5  # JSBSim maps 0 to 1
     calm = fly(Ownship((0.0, 0.0, -200.0), 0.0, 22.0), 20.0, dt_s=0.5)
     assert np.abs(a[:, 6]).max() > 2.0 * np.abs(calm[:, 6]).max() + 1e-3  # it is turbulent
 
@@ -106,19 +107,20 @@ def test_ned_position_round_trip_and_consistent_with_velocity() -> None:
     for north, east in [(0.0, 0.0), (10_000.0, -7_000.0), (-9_000.0, 9_500.0)]:
         lat, lon = ned_to_geodetic(north, east)
         assert geodetic_to_ned(lat, lon) == pytest.approx((north, east), abs=1e-6)
-    ship = Ownship((8_000.0, -8_000.0, -300.0), math.radians(45.0), 25.0)
+    # fly 10 km diagonally through the reference point; integrate the ground velocity
+    # step by step and compare with the position read from JSBSim's latitude/longitude
+    ship = Ownship((-3_500.0, -3_500.0, -300.0), math.radians(45.0), 28.0)
     s0 = ship.state
-    assert s0.position_ned == pytest.approx((8_000.0, -8_000.0, -300.0), abs=0.01)
-    # integrate the ground velocity step by step over ~2 km and compare with the position
+    assert s0.position_ned == pytest.approx((-3_500.0, -3_500.0, -300.0), abs=0.01)
     pos = np.array(s0.position_ned)
     v_prev = np.array(s0.velocity_ned)
-    for _ in range(round(80.0 / ship.dt_s)):
+    for _ in range(round(360.0 / ship.dt_s)):
         ship.run(ship.dt_s)
         v = np.array(ship.state.velocity_ned)
         pos += 0.5 * (v + v_prev) * ship.dt_s
         v_prev = v
     s1 = ship.state
-    assert np.linalg.norm(np.array(s1.position_ned) - np.array(s0.position_ned)) > 1900.0
+    assert np.linalg.norm(np.array(s1.position_ned) - np.array(s0.position_ned)) > 10_000.0
     assert np.abs(np.array(s1.position_ned) - pos).max() < 0.5
 
 
@@ -154,3 +156,15 @@ def test_bad_input_and_trim_failure() -> None:
         Ownship((0.0, 0.0, -200.0), 0.0, 22.0, model="no-such-aircraft")
     with pytest.raises(TrimFailed):
         Ownship((0.0, 0.0, -25_000.0), 0.0, 22.0)  # thin air: no level flight at 22 m/s
+
+
+@pytest.mark.parametrize("level", ["light", "moderate", "severe"])
+def test_turbulence_is_flown_without_divergence(level: str) -> None:
+    ship = Ownship((0.0, 0.0, -200.0), 0.0, 22.0, seed=3, turbulence=level, wind_ned=(0, 5, 0))
+    ship.command(course_rad=math.pi / 2)
+    rows = fly(ship, 60.0)
+    bound = {"light": 5.0, "moderate": 10.0, "severe": 15.0}[level]
+    assert np.all(np.abs(rows[:, 3] - 200.0) <= bound)
+    assert rows[:, 4].min() > 16.0
+    late = rows[:, 0] >= 30.0
+    assert np.abs(np.degrees(wrap(rows[late, 5] - math.pi / 2))).mean() < 3.0
