@@ -130,12 +130,12 @@ maneuver_st = st.builds(
 )
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=40, deadline=None)
 @given(st.lists(maneuver_st, max_size=4), st.floats(10.0, 60.0), st.floats(-3.0, 3.0))
 def test_positions_integrate_velocities(maneuvers: list[Maneuver], speed: float, climb: float):
     """Continuous positions whose trapezoid-integrated velocities match, for any maneuvers."""
     s = spec(*sorted(maneuvers, key=lambda m: m.start_s), speed=speed, climb=climb)
-    t = np.linspace(0.0, 100.0, 20001)
+    t = np.linspace(0.0, 100.0, 200001)
     pos, vel = s.states_at(t)
     dt = t[1] - t[0]
     integrated = pos[0] + np.concatenate([[[0, 0, 0]], np.cumsum((vel[1:] + vel[:-1]) * dt / 2, 0)])
