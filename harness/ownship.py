@@ -112,6 +112,13 @@ class TrimPoint:
     rudder_rad: float
 
 
+_new_object = object.__new__
+
+
+def _closed() -> bool:
+    raise RuntimeError("the ownship is closed")
+
+
 def _node(pm: jsbsim.FGPropertyManager, name: str) -> jsbsim.FGPropertyNode:
     node = pm.get_node(name)
     if node is None:
@@ -162,8 +169,11 @@ class Ownship:
         if not 0.0 < dt <= 0.05:
             raise InputError(src, "dt_s", f"{dt} is outside (0, 0.05] s")
         if turbulence is not None and turbulence not in TURBULENCE_LEVELS:
-            raise InputError(src, "turbulence", f"{turbulence!r} is not None or one of "
-                             f"{sorted(TURBULENCE_LEVELS)}")
+            raise InputError(
+                src,
+                "turbulence",
+                f"{turbulence!r} is not None or one of {sorted(TURBULENCE_LEVELS)}",
+            )
         if not (AIRCRAFT_DIR / model / f"{model}.xml").is_file():
             raise InputError(src, "model", f"no model {model!r} in {AIRCRAFT_DIR}")
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
@@ -214,6 +224,7 @@ class Ownship:
         self._state_nodes = [_node(pm, p) for p in _STATE_PROPS]
         self._check_nodes = [_node(pm, p) for p in _CHECK_PROPS]
         self._state_reads = [node.get_double_value for node in self._state_nodes]
+        self._check_reads = [node.get_double_value for node in self._check_nodes]
         self._cmd_course = _node(pm, "ap/course-cmd-rad")
         self._cmd_altitude = _node(pm, "ap/altitude-cmd-m")
         self._cmd_airspeed = _node(pm, "ap/airspeed-cmd-mps")
@@ -225,8 +236,11 @@ class Ownship:
             fdm["atmosphere/turb-type"] = 3
             fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = w20_kt * KT / FT
             fdm["atmosphere/turbulence/milspec/severity"] = severity
+        self._step = fdm.run
+        self._steps_per_s = 1.0 / dt
         self._steps_pending = 0.0
         self._check_steps = max(1, round(CHECK_INTERVAL_S / dt))
+        self._since_check = 0
 
     # -- trim -------------------------------------------------------------------------------
     def _trim(self, airspeed_mps: float) -> TrimPoint:
@@ -314,22 +328,27 @@ class Ownship:
     def run(self, seconds: float) -> None:
         """Advance by ``seconds`` (whole JSBSim steps; fractions carry to the next call).
 
-        Checks for divergence every ~0.1 s of simulated time; raises ``Diverged``.
+        Checks for divergence every ~0.1 s of simulated time (counted across calls) and at
+        the end of a call that reaches it; raises ``Diverged``.
         """
-        self._steps_pending += seconds / self.dt_s
-        n = int(self._steps_pending + 1e-6)
-        self._steps_pending -= n
-        step = self._fdm.run
+        pending = self._steps_pending + seconds * self._steps_per_s
+        n = int(pending + 1e-6)
+        self._steps_pending = pending - n
+        step = self._step
         block = self._check_steps
-        while n > 0:
-            k = block if n > block else n
-            for _ in range(k):
+        due = block - self._since_check
+        while n >= due:
+            for _ in range(due):
                 step()
-            n -= k
+            n -= due
+            due = block
             self._check()
+        for _ in range(n):
+            step()
+        self._since_check = block - due + n
 
     def _check(self) -> None:
-        h_agl_ft, vt_fps, alpha, wow = (node.get_double_value() for node in self._check_nodes)
+        h_agl_ft, vt_fps, alpha, wow = [read() for read in self._check_reads]
         if not (math.isfinite(h_agl_ft) and math.isfinite(vt_fps) and math.isfinite(alpha)):
             raise Diverged("nan", "non-finite state", self._time())
         if wow > 0.0 or h_agl_ft * FT < GROUND_FLOOR_M:
@@ -348,14 +367,16 @@ class Ownship:
         t, lat, lon, h, vn, ve, vd, vt, chi, psi, phi, theta = [
             read() for read in self._state_reads
         ]
-        north, east = geodetic_to_ned(lat, lon)
+        n_lat = WGS84_A_M / math.sqrt(1.0 - WGS84_E2 * math.sin(lat) ** 2)
         if chi > math.pi:
             chi -= 2.0 * math.pi
         if psi > math.pi:
             psi -= 2.0 * math.pi
-        return OwnshipSnapshot(
+        # Built without the frozen dataclass __init__ (2x faster; the guidance rate reads it)
+        snap = _new_object(OwnshipSnapshot)
+        snap.__dict__.update(
             time_s=t,
-            position_ned=(north, east, -h),
+            position_ned=(M0_M * lat, n_lat * math.cos(lat) * lon, -h),
             velocity_ned=(vn * FT, ve * FT, vd * FT),
             airspeed_mps=vt * FT,
             course_rad=chi,
@@ -363,6 +384,7 @@ class Ownship:
             roll_rad=phi,
             pitch_rad=theta,
         )
+        return snap
 
     def get(self, prop: str) -> float:
         """Any JSBSim property (for diagnostics and tests)."""
@@ -377,6 +399,8 @@ class Ownship:
         self._state_nodes = []
         self._check_nodes = []
         self._state_reads = []
+        self._check_reads = []
+        self._step = _closed
         self._fdm = None  # type: ignore[assignment]
 
     def __enter__(self) -> Ownship:
