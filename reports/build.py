@@ -92,11 +92,13 @@ def load_run(run_dir: str | os.PathLike[str]) -> RunData:
 
 
 def sort_rows(rows: pd.DataFrame) -> pd.DataFrame:
-    """Key columns first, rows sorted by (encounter_id, equipage)."""
+    """Key columns first; rows in batch order (batch_index, then equipage), or by the key
+    (encounter_id, equipage) for rows without a batch index."""
     first = [c for c in (*KEY, "batch_index") if c in rows.columns]
     ordered = rows[first + [c for c in rows.columns if c not in first]]
     ordered = ordered.astype({"encounter_id": str, "equipage": str})
-    return ordered.sort_values(KEY, kind="stable").reset_index(drop=True)
+    by = ["batch_index", "equipage"] if "batch_index" in ordered else KEY
+    return ordered.sort_values(by, kind="stable").reset_index(drop=True)
 
 
 def _json_clean(value: Any) -> Any:
@@ -165,20 +167,51 @@ def _text(value: Any) -> str:
     return html.format_value(value)
 
 
+def _source(manifest: Mapping[str, Any]) -> Mapping[str, Any]:
+    spec = manifest.get("spec") if isinstance(manifest.get("spec"), Mapping) else manifest
+    source = spec.get("source") if isinstance(spec, Mapping) else None
+    return source if isinstance(source, Mapping) else {}
+
+
+def _elapsed_s(run: RunData) -> float | None:
+    """The batch's wall time: from the manifest's start time to the last part written."""
+    start = find_key(run.manifest, "time", "started_utc", "created_utc")
+    parts = _parquet_files(run.run_dir / "parts")
+    if not isinstance(start, str) or not parts:
+        return None
+    try:
+        t0 = dt.datetime.fromisoformat(start.replace("Z", "+00:00"))
+    except ValueError:
+        return None
+    if t0.tzinfo is None:
+        t0 = t0.replace(tzinfo=dt.UTC)
+    last = max(p.stat().st_mtime for p in parts)
+    return max(0.0, last - t0.timestamp())
+
+
 def run_facts(run: RunData) -> list[tuple[str, str]]:
     """The run section's headline facts, from the manifest and the rows."""
     m = run.manifest
     rows = run.rows
-    wall = find_key(m, "wall_time_s", "elapsed_s", "duration_s")
+    source = _source(m)
+    if source.get("kind") == "files":
+        model = f"encounter files: {_text(source.get('files'))}"
+    elif isinstance(source.get("model"), Mapping):
+        model_dict = source["model"]
+        model = ", ".join(f"{k} = {model_dict[k]}" for k in ("name", "model") if k in model_dict)
+        model += " (parameters below)"
+    else:
+        model = _text(find_key(m, "model", "encounter_model"))
+    elapsed = _elapsed_s(run)
     facts = [
         ("Command", _text(find_key(m, "command", "argv"))),
-        ("Encounter model", _text(find_key(m, "model", "encounter_model", "encounters"))),
-        ("Planner config", _text(find_key(m, "planner", "planner_config"))),
-        ("Seed", _text(find_key(m, "seed", "batch_seed", "seeds"))),
+        ("Encounter model", model),
+        ("Seeds", _text(find_key(m, "seeds", "seed"))),
+        ("Seeding", _text(find_key(m, "seeding"))),
         ("Versions", _text(find_key(m, "versions"))),
-        ("Date", _text(find_key(m, "started_utc", "created_utc", "date", "started",
-                                "timestamp"))),
-        ("Wall time (s)", _text(wall)),
+        ("Date", _text(find_key(m, "time", "started_utc", "created_utc", "date"))),
+        ("Wall time (s)", html.format_value(elapsed) + " (start to last part written)"
+         if elapsed is not None else "\u2013"),
         ("Runs stored", f"{len(rows)} rows, {rows['encounter_id'].nunique()} encounters, "
                         f"equipages: {', '.join(sorted(map(str, pd.unique(rows['equipage']))))}"
                         if len(rows) else "none"),
@@ -186,7 +219,28 @@ def run_facts(run: RunData) -> list[tuple[str, str]]:
     if len(rows) and "wall_time_s" in rows:
         total = pd.to_numeric(rows["wall_time_s"], errors="coerce").sum()
         facts.append(("Sum of run wall times (s)", html.format_value(float(total))))
+    resumes = m.get("resumes")
+    if isinstance(resumes, list) and resumes:
+        facts.append(("Resumed", f"{len(resumes)} time(s)"))
     return facts
+
+
+def run_sections(manifest: Mapping[str, Any]) -> list[tuple[str, bool, list[tuple[str, str]]]]:
+    """(title, open, key/value rows) for the run's configs: the encounter model's parameters and
+    the planner config open, the loop config and the whole manifest folded."""
+    sections: list[tuple[str, bool, list[tuple[str, str]]]] = []
+    source = _source(manifest)
+    if isinstance(source.get("model"), Mapping):
+        sections.append(("Encounter model parameters", True, html.flatten(source["model"])))
+    planner = find_key(manifest, "planner", "planner_config")
+    if isinstance(planner, Mapping):
+        sections.append(("Planner config", True, html.flatten(planner)))
+    loop = find_key(manifest, "loop", "loop_config")
+    if isinstance(loop, Mapping):
+        rest = {k: v for k, v in loop.items() if k != "planner"}
+        sections.append(("Loop config (rates, surveillance, budgets)", False, html.flatten(rest)))
+    sections.append(("The whole manifest", False, html.flatten(dict(manifest))))
+    return sections
 
 
 def notices(rows: pd.DataFrame) -> list[str]:
@@ -207,9 +261,16 @@ def notices(rows: pd.DataFrame) -> list[str]:
 
 def headline_context(summary: Mapping[str, Any], equipped: str) -> list[dict[str, str]]:
     table = tables.headline_table(summary, equipped)
-    return [{"key": str(key), "label": str(row["figure"]), "value": html.format_value(row["value"]),
-             "interval": html.format_interval(row["ci95_low"], row["ci95_high"])}
-            for key, row in table.iterrows()]
+    out = []
+    for key, row in table.iterrows():
+        low, high = row["ci95_low"], row["ci95_high"]
+        interval = html.format_interval(low, high)
+        if pd.notna(low) and pd.isna(high):
+            # summary.json writes an infinite bound as null: the interval is unbounded above
+            interval = f"[{html.format_value(low)}, unbounded]"
+        out.append({"key": str(key), "label": str(row["figure"]),
+                    "value": html.format_value(row["value"]), "interval": interval})
+    return out
 
 
 def headline_notes(summary: Mapping[str, Any], equipped: str) -> list[str]:
@@ -263,19 +324,13 @@ def report_context(run: RunData, summary: Mapping[str, Any]) -> dict[str, Any]:
                   "run_command": str(w["run_command"]),
                   "thumbnail": _thumbnail(run, str(w["encounter_id"]), equipped)}
                  for _, w in worst.iterrows()]
-    sections = [(str(k), html.flatten(v, str(k))) for k, v in run.manifest.items()
-                if isinstance(v, Mapping | list)]
-    scalars = [(str(k), html.format_value(v)) for k, v in run.manifest.items()
-               if not isinstance(v, Mapping | list)]
-    if scalars:
-        sections.insert(0, ("manifest", scalars))
     return {
         "title": f"wellclear safety report: {run.run_dir.resolve().name}",
         "generated_utc": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M:%S UTC"),
         "run_dir": str(run.run_dir),
         "notices": notices(rows),
         "run": run_facts(run),
-        "run_sections": [(f"Manifest: {name}", pairs) for name, pairs in sections],
+        "run_sections": run_sections(run.manifest),
         "headline": headline_context(summary, equipped),
         "headline_notes": headline_notes(summary, equipped),
         "path_figure": html.figure_data_uri(figures.path_length_histogram(rows)),

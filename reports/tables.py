@@ -230,7 +230,8 @@ def risk_by_geometry(frame: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame.from_records(records, columns=cols)
 
 
-_DROP_WITH_VALUE = ("--seed", "--first", "--n", "--out", "--workers", "--scheduler", "--cluster")
+_DROP_WITH_VALUE = ("--seed", "--first", "--n", "--out", "--workers", "--scheduler", "--cluster",
+                    "--chunk")
 _DROP_FLAGS = ("--resume",)
 
 

@@ -1,0 +1,202 @@
+"""reports.build_report on a real batch: the files it writes, and that its tables and figures show
+the numbers of summary.json; `wellclear report`."""
+
+from __future__ import annotations
+
+import json
+import math
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from conftest import BATCH_N, BATCH_SEED
+
+from reports import build_report, figures, tables
+from reports.build import load_run, planning_budget_ms
+from reports.stats import json_safe, summarize
+
+OUTPUTS = ("encounters.csv", "summary.json", "summary.csv", "report.html")
+GEOMETRY = ("geom_t_cpa_s", "geom_hmd_m", "geom_vmd_m", "geom_approach_deg", "intruder_class",
+            "geom_vertical", "n_intruders", "weight")  # fmt: skip
+
+
+def parts(run_dir: Path) -> pd.DataFrame:
+    files = sorted((run_dir / "parts").glob("*.parquet"))
+    frame = pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
+    return frame.sort_values(["batch_index", "equipage"]).reset_index(drop=True)
+
+
+def test_build_report_writes_every_output(run_copy: Path) -> None:
+    for name in OUTPUTS:
+        (run_copy / name).unlink(missing_ok=True)
+    out = build_report(run_copy)
+    assert out == run_copy / "report.html"
+    for name in OUTPUTS:
+        assert (run_copy / name).stat().st_size > 0, name
+    assert not list(run_copy.glob(".*.tmp")), "temporary files left behind"
+
+
+def test_encounters_csv_is_the_parts_keyed_with_geometry(built_report: Path) -> None:
+    run_dir = built_report.parent
+    csv = pd.read_csv(run_dir / "encounters.csv")
+    rows = parts(run_dir)
+    assert len(csv) == len(rows) == 2 * BATCH_N
+    assert list(csv.columns[:3]) == ["encounter_id", "equipage", "batch_index"]
+    assert not csv.duplicated(["encounter_id", "equipage"]).any()
+    assert set(GEOMETRY) <= set(csv.columns)
+    assert set(rows.columns) == set(csv.columns)
+    assert list(zip(csv["batch_index"], csv["equipage"], strict=True)) == sorted(
+        zip(rows["batch_index"], rows["equipage"], strict=True))
+    for col in ("min_horizontal_m", "vertical_at_min_m", "path_ratio", "geom_hmd_m"):
+        np.testing.assert_allclose(csv[col].to_numpy(float), rows[col].to_numpy(float),
+                                   rtol=1e-12, equal_nan=True, err_msg=col)
+    assert csv["nmac"].astype(bool).tolist() == rows["nmac"].astype(bool).tolist()
+
+
+def test_summary_json_is_summarize_of_the_parts(built_report: Path) -> None:
+    run_dir = built_report.parent
+    stored = json.loads((run_dir / "summary.json").read_text())
+    assert stored == json.loads(json.dumps(json_safe(summarize(parts(run_dir)))))
+    assert stored["n_encounters"] == BATCH_N
+
+
+def test_summary_csv_holds_the_headline_figures(built_report: Path) -> None:
+    run_dir = built_report.parent
+    summary = json.loads((run_dir / "summary.json").read_text())
+    csv = pd.read_csv(run_dir / "summary.csv").set_index("equipage")
+    assert set(csv.index) == set(summary["equipages"])
+    for eq, s in summary["equipages"].items():
+        assert csv.loc[eq, "n_nmac"] == s["n_nmac"]
+        assert csv.loc[eq, "p_nmac"] == pytest.approx(s["p_nmac"])
+        assert csv.loc[eq, "p_nmac_lo95"] == pytest.approx(s["p_nmac_ci95"][0])
+        assert csv.loc[eq, "n_encounters"] == BATCH_N
+    eq = summary["equipped"]
+    for col in ("risk_ratio", "lowc_ratio"):
+        if summary[col] is None:
+            assert math.isnan(csv.loc[eq, col])
+        else:
+            assert csv.loc[eq, col] == pytest.approx(summary[col])
+    assert math.isnan(csv.loc["none", "risk_ratio"])
+
+
+def test_tables_show_the_summary_numbers(built_report: Path) -> None:
+    run = load_run(built_report.parent)
+    summary = json.loads((run.run_dir / "summary.json").read_text())
+    head = tables.headline_table(summary)
+    s_eq = summary["equipages"][summary["equipped"]]
+    assert head.loc["n_nmac_equipped", "value"] == s_eq["n_nmac"]
+    assert head.loc["p_nmac_unequipped", "value"] == pytest.approx(
+        summary["equipages"]["none"]["p_nmac"])
+    assert head.loc["induced_nmac", "value"] == summary["induced_nmac"]
+    assert head.loc["failed", "value"] == summary["failed"]
+    paths = tables.path_length_percentiles(run.rows).set_index(["equipage", "quantity"])
+    for eq, s in summary["equipages"].items():
+        for quantity in ("path_ratio", "extra_path_m"):
+            for stat in ("p5", "p50", "p95", "mean", "max"):
+                assert paths.loc[(eq, quantity), stat] == pytest.approx(s[quantity][stat]), (
+                    eq, quantity, stat)
+    latency = tables.latency_summary(summary).set_index("equipage")
+    assert list(latency.index) == [summary["equipped"]]  # the unequipped runs never plan
+    for stat in ("p50", "p99", "max"):
+        assert latency.loc[summary["equipped"], f"{stat}_ms"] == pytest.approx(
+            s_eq["latency_ms"][stat])
+    geometry = tables.risk_by_geometry(run.rows)
+    for factor, group in geometry.groupby("factor"):
+        per_eq = group.groupby("equipage")[["n", "n_nmac"]].sum()
+        for eq, s in summary["equipages"].items():
+            assert per_eq.loc[eq, "n"] == s["n_analysed"], factor
+            assert per_eq.loc[eq, "n_nmac"] == s["n_nmac"], factor
+    assert ((geometry["ci95_low"] <= geometry["p_nmac"])
+            & (geometry["p_nmac"] <= geometry["ci95_high"])).all()
+
+
+def test_figures_show_the_numbers(built_report: Path) -> None:
+    run = load_run(built_report.parent)
+    summary = json.loads((run.run_dir / "summary.json").read_text())
+    rows = tables.analysed_rows(run.rows)
+    equipped = rows[rows["equipage"] == summary["equipped"]]
+
+    hist = figures.path_length_histogram(run.rows)
+    ax = hist.axes[0]
+    assert sum(p.get_height() for p in ax.patches) == len(equipped)
+    marks = [line.get_xdata()[0] for line in ax.get_lines()]
+    assert marks == [pytest.approx(1955 / 1500)]
+
+    budget_ms, source = planning_budget_ms(run.manifest)
+    rate_hz = run.manifest["spec"]["loop"]["surveillance"]["rate_hz"]
+    assert budget_ms == pytest.approx(1000.0 / rate_hz) and "manifest" in source
+    lat = figures.latency_histogram(run.rows, budget_ms).axes[0]
+    assert [line.get_xdata()[0] for line in lat.get_lines()] == [pytest.approx(budget_ms)]
+    assert sum(p.get_height() for p in lat.patches) == 2 * equipped["latency_max_ms"].notna().sum()
+
+    scatter = figures.miss_scatter(run.rows)
+    for ax, eq in zip(scatter.axes, ("none", summary["equipped"]), strict=True):
+        sub = rows[rows["equipage"] == eq]
+        points = np.concatenate([c.get_offsets() for c in ax.collections])
+        assert len(points) == len(sub)
+        np.testing.assert_allclose(np.sort(points[:, 0]), np.sort(sub["min_horizontal_m"]))
+        nmac_points = ax.collections[1].get_offsets()
+        assert len(nmac_points) == summary["equipages"][eq]["n_nmac"]
+        (box,) = ax.patches
+        assert (box.get_width(), box.get_height()) == (152.4, 30.48)
+
+    cdf = figures.separation_cdf(run.rows)
+    for line in cdf.axes[0].get_lines()[:-1]:
+        y = line.get_ydata()
+        assert y[-1] == 1.0 and len(y) == summary["n_analysed"]
+
+
+def test_worst_encounter_command_reruns_it_alone(built_report: Path, tmp_path: Path) -> None:
+    run = load_run(built_report.parent)
+    worst = tables.worst_encounters(run.rows, run.manifest)
+    equipped = run.rows[(run.rows["equipage"] == "local-level") & (run.rows["status"] == "ok")]
+    assert len(worst) == len(equipped)
+    nmac_first = worst["nmac"].tolist()
+    assert nmac_first == sorted(nmac_first, reverse=True)
+    top = worst.iloc[0]
+    argv = shlex.split(top["command"])
+    index = int(top["batch_index"])
+    assert argv[:2] == ["wellclear", "batch"]
+    for flag, value in (("--seed", BATCH_SEED), ("--first", index), ("--n", 1)):
+        assert argv[argv.index(flag) + 1] == str(value)
+    assert argv.count("--out") == 1 and "--resume" not in argv
+    argv[argv.index("--out") + 1] = str(tmp_path / "again")
+    proc = subprocess.run([sys.executable, "-m", "harness.cli", *argv[1:], "--no-progress"],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    again = parts(tmp_path / "again")
+    before = run.rows[run.rows["batch_index"] == index].sort_values("equipage")
+    again = again.sort_values("equipage")
+    stable = [c for c in before.columns if not c.startswith(("wall_", "latency_"))]
+    pd.testing.assert_frame_equal(
+        again[stable].reset_index(drop=True).astype(str),
+        before[stable].reset_index(drop=True).astype(str),
+    )
+
+
+def test_cli_report_rebuilds(run_copy: Path) -> None:
+    for name in OUTPUTS:
+        (run_copy / name).unlink()
+    proc = subprocess.run([sys.executable, "-m", "harness.cli", "report", str(run_copy)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == str(run_copy / "report.html")
+    for name in OUTPUTS:
+        assert (run_copy / name).is_file(), name
+
+
+@pytest.mark.parametrize("kind", ["missing", "not-a-run"])
+def test_cli_report_refuses_a_non_run_dir(tmp_path: Path, kind: str) -> None:
+    target = tmp_path / "nothing-here"
+    if kind == "not-a-run":
+        target.mkdir()
+        (target / "notes.txt").write_text("not a batch")
+    proc = subprocess.run([sys.executable, "-m", "harness.cli", "report", str(target)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and str(target) in lines[0] and "Traceback" not in proc.stderr
