@@ -14,7 +14,10 @@
          with CD_p = 0.043 (the book's C_D0): its table lists C_D_p = 0, which gives an
          unrealistic L/D of about 65; plus CD_de |de|.
   Surfaces (Beard's signs): de > 0 trailing edge down (nose down), da > 0 rolls right,
-  dr > 0 yaws left.  C_n_p = -0.069.
+  dr > 0 yaws left.  C_n_p = -0.069.  Travel: elevator +-45 deg (the book's trim needs
+  -12 deg at 22 m/s and ~-40 deg at 14 m/s), aileron and rudder +-25 deg.
+  Trim: harness.ownship trims the model itself (JSBSim's trim cannot start the electric
+  propeller from rest), writing fcs/{elevator,aileron,rudder,throttle}-cmd-norm.
 -->
 <fdm_config name="aerosonde" version="2.0" release="ALPHA">
   <fileheader>
