@@ -10,6 +10,7 @@ from encounters.random_model import (
     model_from_name,
     sample,
     sample_seed_sequence,
+    write_samples,
 )
 from encounters.tomlfile import dump, dumps, encounter_from_dict, encounter_to_dict, load
 from encounters.types import (
@@ -58,4 +59,5 @@ __all__ = [
     "sample_seed_sequence",
     "turn_radius_m",
     "validate",
+    "write_samples",
 ]

@@ -303,3 +303,28 @@ def sample(seed: int, index: int, model: EncounterModel | str = "default") -> En
     m: EncounterModel = model_from_name(model) if isinstance(model, str) else model
     rng = np.random.default_rng(sample_seed_sequence(seed, index))
     return m.sample(rng, encounter_id=f"rnd-{seed}-{index}")
+
+
+def write_samples(
+    out_dir: str | os.PathLike[str],
+    n: int,
+    seed: int,
+    model: EncounterModel | str = "default",
+    first: int = 0,
+) -> list[Path]:
+    """Write encounters first .. first + n - 1 of seed as OUT/rnd-<seed>-<index>.toml."""
+    m: EncounterModel = model_from_name(model) if isinstance(model, str) else model
+    from encounters.tomlfile import dump
+
+    out = Path(out_dir)
+    paths = []
+    for index in range(first, first + n):
+        enc = sample(seed, index, m)
+        header = (
+            f"wellclear encounter {enc.id}: encounter {index} of seed {seed}, model {m.name!r}\n"
+            "NED metres (down = -altitude), headings clockwise from north, turn > 0 right.\n"
+            "geometry: the nominal CPA (t_cpa_s, hmd_m, vmd_m, approach_angle_deg) against the\n"
+            "ownship flying its mission; expect_nmac: whether that nominal pass is an NMAC."
+        )
+        paths.append(dump(enc, out / f"{enc.id}.toml", header=header))
+    return paths

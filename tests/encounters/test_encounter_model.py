@@ -212,3 +212,20 @@ def test_sample_is_the_same_in_another_process() -> None:
     ).stdout
     here = "\x00".join(E.dumps(E.sample(12345, i)) for i in (0, 17, 301))
     assert out == here + "\n"
+
+
+def test_write_samples_gives_the_batch_encounters(tmp_path: Path) -> None:
+    import argparse
+
+    from harness import cmd_sample
+
+    parser = argparse.ArgumentParser()
+    cmd_sample.configure(parser)
+    args = parser.parse_args(["--n", "3", "--seed", "5", "--first", "10", "--out", str(tmp_path)])
+    assert cmd_sample.main(args) == 0
+    paths = sorted(tmp_path.glob("*.toml"))
+    assert [p.name for p in paths] == ["rnd-5-10.toml", "rnd-5-11.toml", "rnd-5-12.toml"]
+    for p, index in zip(paths, (10, 11, 12), strict=True):
+        assert E.load(p) == E.sample(5, index)
+    with pytest.raises(E.InputError, match="n: must be >= 1"):
+        cmd_sample.main(parser.parse_args(["--n", "0", "--seed", "5", "--out", str(tmp_path)]))

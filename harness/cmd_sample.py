@@ -1,0 +1,37 @@
+"""Write sampled encounters as TOML files, to read, edit and fly one by one.
+
+Encounter i of seed S is the one `wellclear batch --seed S` flies as its encounter i (drawn
+from SeedSequence(S, spawn_key=(i,))), written as OUT/rnd-S-i.toml; `wellclear run` flies a
+file, `wellclear validate` checks an edited one.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from encounters import InputError, write_samples
+
+HELP = "write sampled encounters as TOML files (encounter i of seed S as DIR/rnd-S-i.toml)"
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--n", type=int, required=True, help="how many encounters")
+    parser.add_argument("--seed", type=int, required=True, help="the batch seed")
+    parser.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    parser.add_argument("--first", type=int, default=0, help="index of the first (default 0)")
+    parser.add_argument(
+        "--model", default="default", help='model name ("default") or a model TOML file'
+    )
+
+
+def main(args: argparse.Namespace) -> int:
+    if args.n < 1:
+        raise InputError("--n", "n", f"must be >= 1, got {args.n}")
+    if args.first < 0:
+        raise InputError("--first", "first", f"must be >= 0, got {args.first}")
+    if args.seed < 0:
+        raise InputError("--seed", "seed", f"must be >= 0, got {args.seed}")
+    paths = write_samples(args.out, args.n, args.seed, args.model, args.first)
+    print(f"wrote {len(paths)} encounters to {args.out}")
+    return 0
