@@ -19,6 +19,7 @@ import gc
 import heapq
 import json
 import math
+import os
 import platform
 import sys
 import time
@@ -157,7 +158,7 @@ def reference_plan(graph: ManeuverGraph, cfg: PlannerConfig, own: OwnshipState,
 def _segment_distance(n: Sequence[float], a: Sequence[float], b: Sequence[float]) -> float:
     leg = [b[i] - a[i] for i in range(3)]
     leg2 = sum(x * x for x in leg)
-    if leg2 == 0.0:
+    if leg2 < 1e-12:
         return math.dist(n, a)
     rho = sum((n[i] - a[i]) * leg[i] for i in range(3)) / leg2
     rho = min(max(rho, 0.0), 1.0)
@@ -186,17 +187,22 @@ def _swept(a: Sequence[float], b: Sequence[float], radius: float, half_h: float)
 
 
 def time_cycles(run: Callable[[OwnshipState, list[Track]], object],
-                situations: Sequence[Situation], warmup: int = 50) -> np.ndarray:
-    """Wall time of each call, in ms (after `warmup` untimed calls)."""
+                situations: Sequence[Situation], warmup: int = 50,
+                cpu: list[float] | None = None) -> np.ndarray:
+    """Wall time of each call, in ms (after `warmup` untimed calls); the thread's CPU time
+    of each call is appended to `cpu` when given (it leaves out time spent descheduled)."""
     for own, tracks in situations[:warmup]:
         run(own, tracks)
     gc.collect()
     times = np.empty(len(situations))
-    clock = time.perf_counter_ns
+    clock, cpu_clock = time.perf_counter_ns, time.thread_time_ns
     for i, (own, tracks) in enumerate(situations):
+        cpu_start = cpu_clock()
         start = clock()
         run(own, tracks)
         times[i] = (clock() - start) * 1e-6
+        if cpu is not None:
+            cpu.append((cpu_clock() - cpu_start) * 1e-6)
     return times
 
 
@@ -217,7 +223,9 @@ def measure(cycles: int, seed: int) -> dict[str, object]:
     def cycle(own: OwnshipState, tracks: list[Track]) -> object:
         return planner.plan(own, tracks, W_S, W_F)
 
-    headline = stats(time_cycles(cycle, situations))
+    cpu: list[float] = []
+    headline = stats(time_cycles(cycle, situations, cpu=cpu))
+    cpu_stats = stats(np.array(cpu))
 
     ref_situations = situations[: max(50, cycles // 20)]
 
@@ -259,6 +267,8 @@ def measure(cycles: int, seed: int) -> dict[str, object]:
         "intruders": 3,
         "cycles": cycles,
         **headline,
+        "cpu_p50_ms": cpu_stats["p50_ms"],
+        "cpu_p99_ms": cpu_stats["p99_ms"],
         "reference_p50_ms": reference["p50_ms"],
         "reference_p99_ms": reference["p99_ms"],
         "speedup_p50": round(reference["p50_ms"] / headline["p50_ms"], 1),
@@ -271,6 +281,8 @@ def measure(cycles: int, seed: int) -> dict[str, object]:
         "by_m": by_m,
         "by_intruders": by_intruders,
         "paper_matlab_ms": {"mean": 20.6, "max": 132.6},
+        "load_average_1min": round(os.getloadavg()[0], 2),
+        "cpus": os.cpu_count(),
         "python": platform.python_version(),
         "numpy": np.__version__,
     }
@@ -281,6 +293,8 @@ def print_table(result: dict[str, object]) -> None:
           f"{result['cycles']} cycles")
     print(f"  p50 {result['p50_ms']:.3f} ms   p99 {result['p99_ms']:.3f} ms   "
           f"max {result['max_ms']:.3f} ms   (target p50 < 0.5, p99 < 2)")
+    print(f"  CPU time: p50 {result['cpu_p50_ms']:.3f} ms   p99 {result['cpu_p99_ms']:.3f} ms"
+          f"   (load average {result['load_average_1min']} on {result['cpus']} CPUs)")
     print(f"  plain-Python reference p50 {result['reference_p50_ms']:.3f} ms "
           f"(x{result['speedup_p50']}), same plan: {result['reference_same_plan']}")
     print("\n  search       p50 ms   p99 ms")

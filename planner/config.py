@@ -34,9 +34,11 @@ class PlannerConfig:
 
     * ``C_max`` = 1e7: cost of an edge that enters a collision volume. Far above any sum of
       the other terms, so a colliding edge is taken only when no path avoids one.
-    * ``k1`` = 5e4 m^2: threat weight. C_th sums 1/distance over the samples, so passing an
-      intruder at 250 m instead of 500 m at one sample costs 100 m of extra path; at 1 km
-      the gradient is a few metres and the term stops steering.
+    * ``k1`` = 2e5 m^2: threat weight. C_th sums 1/distance over the samples, so passing an
+      intruder at 250 m instead of 500 m at one sample costs 400 m of path, at 1.5 km
+      instead of 2 km ~30 m. With 5e4, replanning at 1 Hz against head-on and crossing
+      intruders (a kinematic 1 Hz loop, 0.25 rad/s turns) let the ownship graze the volume
+      (median closest approach ~180 m, some NMACs); with 2e5 it kept ~210 m, none.
     * ``k2`` = 0.3: deviation weight. An end node 350 m off the mission leg (a 45 degree
       turn at level 1 of the paper's graph) costs ~100 m, enough to bring the path back
       once the threat has passed without making the avoidance itself timid.
@@ -53,7 +55,10 @@ class PlannerConfig:
 
     Detection (section 7): a track is a threat when 0 <= t_cpa <= look-ahead and its
     horizontal and vertical misses are below ``d_s + threat_buffer_horizontal_m`` and
-    ``h_s / 2 + threat_buffer_vertical_m``.
+    ``h_s / 2 + threat_buffer_vertical_m``. Buffers 100 m and 15 m: with no buffer the
+    avoidance stops the moment the predicted miss reaches d_s, the ownship turns back and
+    grazes the volume (in the kinematic loop above, most encounters ended in an NMAC).
+    With them the paper's intruder 2 (predicted miss 153 m) is a threat, as its text says.
 
     Options (the spec's decisions are the defaults, the literal readings the alternatives):
 
@@ -85,7 +90,7 @@ class PlannerConfig:
     h_d: float = 50.0
     d_s: float = 152.4
     h_s: float = 61.0
-    k1: float = 5.0e4
+    k1: float = 2.0e5
     k2: float = 0.3
     k3: float = 300.0
     c_L: float = 1.0
@@ -93,8 +98,8 @@ class PlannerConfig:
     c_z: float = 150.0
     C_max: float = 1.0e7
     threat_min_distance_m: float = 1.0
-    threat_buffer_horizontal_m: float = 0.0
-    threat_buffer_vertical_m: float = 0.0
+    threat_buffer_horizontal_m: float = 100.0
+    threat_buffer_vertical_m: float = 15.0
     intruder_velocity: IntruderVelocity = "absolute"
     sample_spacing: SampleSpacing = "fraction"
     deviation_node: DeviationNode = "end"

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -11,6 +10,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from planner.config import PlannerConfig
 from planner.costs import TERMS, CostModel, EdgeCostTerms
+from planner.frame import LocalFrame
 from planner.graph import ManeuverGraph
 from planner.search import GraphSearch
 from planner.state import OwnshipState, Track
@@ -90,37 +90,28 @@ class LocalLevelPlanner:
         Raises NoPath when no finite-cost path exists (it cannot with finite inputs: C_max is
         finite, so a plan through a collision edge comes back with collision_free False).
         """
-        terms, frame_origin, rotation, level_time = self._terms(ownship, tracks, w_s, w_f)
+        terms, frame, level_time = self._terms(ownship, tracks, w_s, w_f)
         graph, model, search = self._prepare()
         nodes, edges, _ = search.run(terms.total)
         edge_index = np.array(edges)
         sums = (terms.table[:, edge_index].sum(axis=1) * model.weights).tolist()
-        cost_terms = dict(zip(TERMS, sums[:6], strict=True))
-        inner = nodes[1:-1]
-        local = graph.positions[inner]
-        waypoints = local @ rotation + frame_origin
-        times = model.level_numbers * level_time
-        return Plan(waypoints_ned=waypoints, node_path=tuple(nodes), edge_path=tuple(edges),
-                    times_s=times, cost=sums[6],
-                    cost_terms=cost_terms, collision_free=not bool(terms.hit[edge_index].any()),
+        local = graph.positions[nodes[1:-1]]
+        return Plan(waypoints_ned=frame.to_ned(local), node_path=tuple(nodes),
+                    edge_path=tuple(edges), times_s=model.level_numbers * level_time,
+                    cost=sums[6], cost_terms=dict(zip(TERMS, sums[:6], strict=True)),
+                    collision_free=not bool(terms.hit[edge_index].any()),
                     waypoints_local=local, level_time_s=level_time)
 
     def _terms(self, ownship: OwnshipState, tracks: Sequence[Track], w_s: ArrayLike,
-               w_f: ArrayLike) -> tuple[EdgeCostTerms, FloatArray, FloatArray, float]:
+               w_f: ArrayLike) -> tuple[EdgeCostTerms, LocalFrame, float]:
         cfg = self.config
-        _, model, _ = self._prepare()
-        origin = np.array(ownship.position_ned)
-        c, s = math.cos(ownship.heading_rad), math.sin(ownship.heading_rad)
-        rotation = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])  # E16: R(psi_o)
+        model = self._prepare()[1]
+        frame = LocalFrame(ownship.position_ned, ownship.heading_rad)  # E16
         n = len(tracks)
-        pos = np.array([t.position_ned for t in tracks], dtype=np.float64).reshape(n, 3)
-        vel = np.array([t.velocity_ned for t in tracks], dtype=np.float64).reshape(n, 3)
-        pos = (pos - origin) @ rotation.T
-        vel = vel @ rotation.T
+        pos = frame.to_local(np.array([t.position_ned for t in tracks]).reshape(n, 3))
+        vel = frame.vectors_to_local(np.array([t.velocity_ned for t in tracks]).reshape(n, 3))
         if cfg.intruder_velocity == "relative":
             vel[:, 0] -= ownship.speed_mps
-        ends = np.array((point3("w_s", w_s), point3("w_f", w_f)))
-        ends = (ends - origin) @ rotation.T
+        ends = frame.to_local(np.array((point3("w_s", w_s), point3("w_f", w_f))))
         level_time = cfg.r / ownship.speed_mps
-        terms = model.evaluate(pos, vel, level_time, ends[0], ends[1])
-        return terms, origin, rotation, level_time
+        return model.evaluate(pos, vel, level_time, ends[0], ends[1]), frame, level_time

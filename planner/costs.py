@@ -82,7 +82,7 @@ def deviation(points: FloatArray, w_s: FloatArray, w_f: FloatArray) -> FloatArra
     leg2 = float(leg @ leg)
     rel = points - w_s
     rel2 = np.einsum("ij,ij->i", rel, rel)
-    if leg2 == 0.0:
+    if leg2 < 1e-12:  # a leg under a micrometre: the distance to w_s
         result: FloatArray = np.sqrt(rel2)
         return result
     along = rel @ leg

@@ -61,6 +61,16 @@ def test_deviation_e17_e18() -> None:
     assert behind.deviation[LEFT] == pytest.approx(math.hypot(150.0, 100.0))
 
 
+def test_deviation_with_a_degenerate_leg() -> None:
+    planner = LocalLevelPlanner(PlannerConfig(**SMALL))
+    for w_f in ((30.0, 40.0, 0.0), (30.0, 40.0 + 1e-300, 0.0)):
+        t = planner.edge_cost_terms(OWN, [], (30.0, 40.0, 0.0), w_f)
+        # End node 2 (100, 0, 0): |(70, -40, 0)|; node 3 (0, 100, 0): |(-30, 60, 0)|.
+        assert t.deviation[STRAIGHT] == pytest.approx(math.hypot(70.0, 40.0))
+        assert t.deviation[RIGHT] == pytest.approx(math.hypot(30.0, 60.0))
+        assert np.all(np.isfinite(t.total))
+
+
 def test_destination() -> None:
     t = terms([])
     np.testing.assert_allclose(t.destination[5:], [223.606798, 100.0, 223.606798,

@@ -83,15 +83,17 @@ def test_head_on_forces_a_maneuver_that_stays_clear(check: str, r: float, range_
 
 def test_three_samples_step_over_a_fast_head_on() -> None:
     """Why collision_check defaults to "swept": on the paper's graph the samples are 7.6 s
-    apart and this pair closes 480 m between two of them, so E12 as printed sees no hit."""
-    cfg = PlannerConfig(collision_check="samples")
+    apart and this pair closes 480 m between two of them, so E12 as printed sees no hit.
+    The threat term is switched off to look at the collision check alone."""
     intruder = Track((1200.0, 0.0, -200.0), (-41.0, 0.0, 0.0), id="head-on")
-    plan = LocalLevelPlanner(cfg).plan(OWN, [intruder], W_S, W_F)
-    assert plan.collision_free  # as far as the samples can tell
     t_s = np.arange(0.0, 70.0, 0.02)
-    own_path = fly(np.array(OWN.position_ned), plan.waypoints_ned, None, 22.0, t_s)
     intruder_path = np.array(intruder.position_ned) + np.outer(t_s, intruder.velocity_ned)
-    assert enters_volume(own_path, intruder_path, cfg)
+    for check, collides in (("samples", True), ("swept", False)):
+        cfg = PlannerConfig(collision_check=check, k1=0.0)
+        plan = LocalLevelPlanner(cfg).plan(OWN, [intruder], W_S, W_F)
+        assert plan.collision_free  # as far as the check can tell
+        own_path = fly(np.array(OWN.position_ned), plan.waypoints_ned, None, 22.0, t_s)
+        assert enters_volume(own_path, intruder_path, cfg) == collides
 
 
 def test_right_of_way_turns_right_in_a_symmetric_head_on() -> None:
