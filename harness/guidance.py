@@ -38,16 +38,27 @@ class GuidanceConfig:
 
     The autopilot's course loop is proportional (roll = course_kp * course error), so a steady
     turn needs a course error of bank / course_kp. In a fillet the command leads the orbit's
-    tangent by atan(V^2 / (g R)) / course_kp (turn feed-forward); None leaves the lead out.
+    tangent by atan(Va Vg / (g R)) / course_kp (turn feed-forward, Vg the ground speed); None
+    leaves the lead out. The aircraft takes time to roll in and out, so the fillet's entry and
+    exit half-planes are crossed `transition_lead_s` of flight (at the ground speed) early.
+    Likewise the altitude loop is proportional (climb rate = k_h * error, k_h 0.25 /s), so a
+    climb along a leg would lag by rate / k_h: the altitude command is read from the leg's
+    profile `altitude_lead_s` (1 / k_h) of flight ahead.
+
+    The defaults are tuned for the Aerosonde autopilot (aircraft/systems/aerosonde_autopilot.xml:
+    course_kp 1, bank limit 30 degrees): on the legs of an 800 m square, 150 m past each corner,
+    the cross-track error stays near 1 m in still air and under 5 m in moderate turbulence or
+    a 5 m/s wind (tests/harness/test_mission.py).
     """
 
     chi_inf_rad: float = math.radians(60.0)  # course offset far from the line (0, pi/2]
-    k_path_per_m: float = 0.02  # line field gain: how sharply the course turns onto the line
+    k_path_per_m: float = 0.04  # line field gain: how sharply the course turns onto the line
     k_orbit: float = 2.0  # orbit field gain (dimensionless, per fillet radius)
-    fillet_bank_rad: float = math.radians(25.0)
+    fillet_bank_rad: float = math.radians(20.0)  # 10 degrees below the bank limit: wind
     fillet_radius_m: float | None = None
     course_kp: float | None = 1.0  # the autopilot's roll per rad of course error, see below
-    transition_lead_s: float = 0.0  # fillet half-planes move this much flight time earlier
+    transition_lead_s: float = 1.0  # fillet half-planes are crossed this much time early
+    altitude_lead_s: float = 4.0  # the altitude profile is read this much flight time ahead
     max_fillet_fraction: float = 0.5  # a fillet uses at most this share of each adjacent leg
     min_fillet_radius_fraction: float = 0.25  # below this share of R a corner gets no fillet
     min_corner_rad: float = math.radians(1.0)  # turns smaller than this get no fillet
@@ -57,8 +68,10 @@ class GuidanceConfig:
         src = "GuidanceConfig"
         if not 0.0 < self.chi_inf_rad <= _HALF_PI:
             raise InputError(src, "chi_inf_rad", f"must be in (0, pi/2], got {self.chi_inf_rad}")
-        if not (math.isfinite(self.transition_lead_s) and self.transition_lead_s >= 0.0):
-            raise InputError(src, "transition_lead_s", "must be a number >= 0")
+        for name in ("transition_lead_s", "altitude_lead_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise InputError(src, name, f"must be a number >= 0, got {value}")
         for name in ("k_path_per_m", "k_orbit", "min_leg_m"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
@@ -99,6 +112,9 @@ class GuidanceState(Protocol):
 
     @property
     def position_ned(self) -> Sequence[float]: ...
+
+    @property
+    def velocity_ned(self) -> Sequence[float]: ...
 
     @property
     def course_rad(self) -> float: ...
@@ -166,7 +182,7 @@ class _Segment:
     ce: float = 0.0
     radius_m: float = 0.0
     lam: float = 0.0
-    lead_rad: float = 0.0  # turn feed-forward on the orbit's course command
+    ff_per_mps: float = 0.0  # turn feed-forward: tan(bank) per m/s of ground speed
     tangent_m: float = 0.0  # corner to the fillet's tangent points
     xn: float = 0.0  # the orbit ends in the half-plane H(x, q_next) (alg. 6, state 2)
     xe: float = 0.0
@@ -234,23 +250,20 @@ def _segments(
         norm = math.hypot(bn, be)
         centre = radius / math.cos(0.5 * turn)  # R / sin(rho/2)
         kp = config.course_kp
-        bank = math.atan(airspeed_mps * airspeed_mps / (GRAVITY_MPS2 * radius))
-        lead = 0.0 if kp is None else min(bank / kp, 0.5 * _HALF_PI)
-        early = min(config.transition_lead_s * airspeed_mps, tangent)  # roll in/out early
         segs.append(
             replace(
                 base,
-                zn=end[0] - (tangent + early) * qn,
-                ze=end[1] - (tangent + early) * qe,
+                zn=end[0] - tangent * qn,
+                ze=end[1] - tangent * qe,
                 fillet=True,
                 cn=end[0] - centre * bn / norm,
                 ce=end[1] - centre * be / norm,
                 radius_m=radius,
                 lam=1.0 if qn * oe - qe * on > 0.0 else -1.0,
-                lead_rad=lead,
+                ff_per_mps=0.0 if kp is None else airspeed_mps / (GRAVITY_MPS2 * radius),
                 tangent_m=tangent,
-                xn=end[0] + (tangent - early) * on,
-                xe=end[1] + (tangent - early) * oe,
+                xn=end[0] + tangent * on,
+                xe=end[1] + tangent * oe,
                 xqn=on,
                 xqe=oe,
             )
@@ -284,6 +297,10 @@ class PathManager:
         self._field_gain = self.config.chi_inf_rad / _HALF_PI  # chi_inf * 2 / pi
         self._k_path = self.config.k_path_per_m
         self._k_orbit = self.config.k_orbit
+        self._transition_lead_s = self.config.transition_lead_s
+        self._altitude_lead_s = self.config.altitude_lead_s
+        kp = self.config.course_kp
+        self._inv_course_kp = 0.0 if kp is None else 1.0 / kp
         self._passed: list[PassedWaypoint] = []
         self._leg_number = 0
         self._position = _point(start_ned, "start_ned", "PathManager")
@@ -431,15 +448,19 @@ class PathManager:
         self._course_rad = chi
         seg = self._seg
         mode = self._mode
+        vn, ve, _ = state.velocity_ned
+        ground_speed = math.hypot(vn, ve)
+        lead_m = self._transition_lead_s * ground_speed  # roll in and out that much early
         while True:  # alg. 6: may cross several half-planes after a replan
+            early = lead_m if lead_m < seg.tangent_m else seg.tangent_m
             if mode == LINE:
-                if (pn - seg.zn) * seg.qn + (pe - seg.ze) * seg.qe < 0.0:
+                if (pn - seg.zn) * seg.qn + (pe - seg.ze) * seg.qe < -early:
                     break
                 if seg.fillet:
                     mode = self._mode = ORBIT
                     continue
             elif mode == ORBIT:
-                if (pn - seg.xn) * seg.xqn + (pe - seg.xe) * seg.xqe < 0.0:
+                if (pn - seg.xn) * seg.xqn + (pe - seg.xe) * seg.xqe < -early:
                     break
             else:
                 break
@@ -463,7 +484,7 @@ class PathManager:
             course = phi + seg.lam * (
                 _HALF_PI
                 + math.atan(self._k_orbit * (math.hypot(on, oe) - radius) / radius)
-                + seg.lead_rad
+                + self._inv_course_kp * math.atan(seg.ff_per_mps * ground_speed)
             )
             altitude = seg.h1
         else:  # alg. 3: straight-line vector field
@@ -475,7 +496,7 @@ class PathManager:
             if mode == DONE:
                 altitude = seg.h1
             else:
-                frac = along / seg.length_m
+                frac = (along + self._altitude_lead_s * ground_speed) / seg.length_m
                 frac = 0.0 if frac < 0.0 else 1.0 if frac > 1.0 else frac
                 altitude = seg.h0 + frac * (seg.h1 - seg.h0)
         self._altitude_cmd_m = altitude

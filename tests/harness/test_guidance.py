@@ -26,6 +26,12 @@ class FieldPoint(NamedTuple):
     time_s: float
     position_ned: tuple[float, float, float]
     course_rad: float
+    speed_mps: float = 22.0
+
+    @property
+    def velocity_ned(self) -> tuple[float, float, float]:
+        chi, v = self.course_rad, self.speed_mps
+        return (v * math.cos(chi), v * math.sin(chi), 0.0)
 
 
 def flow(
@@ -44,7 +50,7 @@ def flow(
     positions, cross, modes = [], [], []
     t = 0.0
     while t < duration_s:
-        cmd = pm.update(FieldPoint(t, (n, e, d), chi))
+        cmd = pm.update(FieldPoint(t, (n, e, d), chi, speed_mps))
         positions.append((n, e, d))
         cross.append(pm.cross_track_m)
         modes.append(pm.mode)
@@ -169,7 +175,8 @@ def test_fillet_geometry_is_tangent_to_both_legs(heading: float, turn: float, si
 
 
 def test_orbit_command_is_tangent_at_the_fillet_ends() -> None:
-    pm = PathManager(SQUARE[:2], (0.0, 0.0, -200.0), 22.0, GuidanceConfig(course_kp=None))
+    pure = GuidanceConfig(course_kp=None, transition_lead_s=0.0)  # the book's field, as is
+    pm = PathManager(SQUARE[:2], (0.0, 0.0, -200.0), 22.0, pure)
     (fillet,) = pm.fillets
     assert fillet is not None
     r = pm.fillet_radius_m
@@ -196,7 +203,7 @@ def test_orbit_command_is_tangent_at_the_fillet_ends() -> None:
 
 def test_a_turn_rate_limited_flow_flies_the_square_through_its_fillets() -> None:
     speed = 22.0
-    cfg = GuidanceConfig(fillet_bank_rad=math.radians(25.0), course_kp=None)
+    cfg = GuidanceConfig(fillet_bank_rad=math.radians(25.0), course_kp=None, transition_lead_s=0)
     pm = PathManager(SQUARE, (0.0, 0.0, -200.0), speed, cfg)
     rate = GRAVITY_MPS2 * math.tan(math.radians(30.0)) / speed  # a 30 degree bank limit
     positions, cross, modes = flow(pm, (0.0, 0.0, -200.0), 0.0, speed, 400.0, 0.05, rate)
@@ -216,6 +223,22 @@ def test_a_turn_rate_limited_flow_flies_the_square_through_its_fillets() -> None
     assert len(orbit) > 3 * 0.5 * math.pi * r / speed / 0.05 * 0.95
     dist = np.min([np.hypot(orbit[:, 0] - c[0], orbit[:, 1] - c[1]) for c in centres], axis=0)
     assert np.max(np.abs(dist - r)) < 0.5
+
+
+@pytest.mark.parametrize("speed_mps", [17.0, 27.0])
+def test_the_fillet_is_entered_and_left_early_by_the_transition_lead(speed_mps: float) -> None:
+    cfg = GuidanceConfig(transition_lead_s=1.5)
+    pm = PathManager(SQUARE[:2], (0.0, 0.0, -200.0), 22.0, cfg)
+    r = pm.fillet_radius_m
+    early = 1.5 * speed_mps  # metres of flight at the ground speed
+    pm.update(FieldPoint(0.0, (800.0 - r - early - 0.1, 0.0, -200.0), 0.0, speed_mps))
+    assert pm.mode == "line"
+    pm.update(FieldPoint(0.1, (800.0 - r - early + 0.1, 0.0, -200.0), 0.0, speed_mps))
+    assert pm.mode == "orbit"
+    pm.update(FieldPoint(0.2, (800.0 - 1.0, r - early - 0.1, -200.0), 1.5, speed_mps))
+    assert pm.mode == "orbit"
+    pm.update(FieldPoint(0.3, (800.0 - 1.0, r - early + 0.1, -200.0), 1.5, speed_mps))
+    assert pm.mode == "line" and len(pm.passed) == 1
 
 
 @pytest.mark.parametrize("course_kp", [1.0, 2.0])
@@ -251,12 +274,20 @@ def test_a_short_leg_shrinks_the_fillet_to_fit() -> None:
         assert fillet.radius_m == pytest.approx(60.0)  # half of the 120 m leg, at 90 degrees
 
 
-def test_altitude_climbs_along_the_leg() -> None:
+@pytest.mark.parametrize("lead_s", [0.0, 4.0])
+def test_altitude_climbs_along_the_leg(lead_s: float) -> None:
     waypoints = [(1000.0, 0.0, -300.0), (1000.0, 1000.0, -300.0)]
-    pm = PathManager(waypoints, (0.0, 0.0, -200.0), 22.0)
-    assert pm.update(FieldPoint(0.0, (-50.0, 0.0, -200.0), 0.0)).altitude_m == 200.0
-    assert pm.update(FieldPoint(1.0, (250.0, 5.0, -210.0), 0.0)).altitude_m == pytest.approx(225.0)
-    assert pm.update(FieldPoint(2.0, (500.0, 5.0, -250.0), 0.0)).altitude_m == pytest.approx(250.0)
+    cfg = GuidanceConfig(altitude_lead_s=lead_s)
+    pm = PathManager(waypoints, (0.0, 0.0, -200.0), 22.0, cfg)
+    ahead_m = lead_s * 20.0  # the profile is read lead_s of flight ahead, at the ground speed
+
+    def altitude_at(along_m: float) -> float:
+        return pm.update(FieldPoint(0.0, (along_m, 5.0, -210.0), 0.0, 20.0)).altitude_m
+
+    assert altitude_at(-50.0 - ahead_m) == 200.0
+    assert altitude_at(250.0 - ahead_m) == pytest.approx(225.0)
+    assert altitude_at(500.0 - ahead_m) == pytest.approx(250.0)
+    assert altitude_at(990.0) == 300.0
 
 
 def test_the_course_command_is_on_the_current_course_branch() -> None:
