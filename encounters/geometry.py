@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from encounters.types import Encounter, Geometry, wrap_deg
+from encounters.types import Encounter, Geometry, IntruderSpec, wrap_deg
 
 VERTICAL_LEVEL_MPS = 0.5  # |vertical rate| below this at CPA counts as level
 
@@ -73,7 +73,11 @@ def geometry_columns(encounter: Encounter) -> dict[str, object]:
     intruder_class and geom_vertical of the primary intruder (intruders[0] when sampled, the
     nominally closest one when scripted), n_intruders, weight."""
     g = encounter.geometry
-    if g is not None:
+    primary: IntruderSpec | None = None
+    climb = 0.0
+    if not encounter.intruders:
+        pass
+    elif g is not None:
         primary = encounter.intruders[0]
         _, vel = primary.states_at([g.t_cpa_s])
         climb = float(-vel[0, 2])
@@ -87,7 +91,7 @@ def geometry_columns(encounter: Encounter) -> dict[str, object]:
         "geom_hmd_m": g.hmd_m if g else nan,
         "geom_vmd_m": g.vmd_m if g else nan,
         "geom_approach_deg": g.approach_angle_deg if g else nan,
-        "intruder_class": primary.intruder_class,
+        "intruder_class": primary.intruder_class if primary is not None else "none",
         "geom_vertical": vertical_label(climb),
         "n_intruders": len(encounter.intruders),
         "weight": encounter.weight,

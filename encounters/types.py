@@ -69,7 +69,8 @@ class Environment:
 class Maneuver:
     """From start_s on, any of three channels (set each pair or neither):
 
-    * turn at turn_rate_rad_s (signed, > 0 right) until target_heading_rad, then straight;
+    * turn at turn_rate_rad_s (signed, > 0 right) until target_heading_rad, then straight
+      (the way the sign says, up to a full circle; no turn if already on that heading);
     * climb or descend at vertical_speed_mps (a magnitude; the sign follows the target)
       until target_altitude_m, then level;
     * accelerate at acceleration_mps2 (a magnitude) until target_speed_mps, then steady.

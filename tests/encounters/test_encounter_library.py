@@ -93,3 +93,12 @@ def test_geometry_columns_of_a_scripted_multi_intruder() -> None:
         "geom_t_cpa_s", "geom_hmd_m", "geom_vmd_m", "geom_approach_deg", "intruder_class",
         "geom_vertical", "n_intruders", "weight",
     }  # fmt: skip
+
+
+def test_an_encounter_without_intruders_is_valid_and_has_columns() -> None:
+    from dataclasses import replace
+
+    enc = replace(E.load(E.library_file("head-on")), intruders=(), expect_nmac=False)
+    E.validate(enc)
+    cols = enc.geometry_columns()
+    assert cols["n_intruders"] == 0 and cols["intruder_class"] == "none"

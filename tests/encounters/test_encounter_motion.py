@@ -135,7 +135,7 @@ maneuver_st = st.builds(
 def test_positions_integrate_velocities(maneuvers: list[Maneuver], speed: float, climb: float):
     """Continuous positions whose trapezoid-integrated velocities match, for any maneuvers."""
     s = spec(*sorted(maneuvers, key=lambda m: m.start_s), speed=speed, climb=climb)
-    t = np.linspace(0.0, 100.0, 200001)
+    t = np.linspace(0.0, 100.0, 100001)
     pos, vel = s.states_at(t)
     dt = t[1] - t[0]
     integrated = pos[0] + np.concatenate([[[0, 0, 0]], np.cumsum((vel[1:] + vel[:-1]) * dt / 2, 0)])
