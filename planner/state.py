@@ -11,7 +11,8 @@ from planner.validation import Vector3, finite_float, positive_float, vector3
 class OwnshipState:
     """Ownship at planning time: NED position (m), heading (rad from north), speed (m/s > 0).
 
-    The planner assumes level flight along the heading at `speed_mps`.
+    The planner assumes level flight along `heading_rad` at `speed_mps`: the graph's x axis
+    and the nodes' timing come from them. In wind, pass the course and the ground speed.
     """
 
     position_ned: Vector3
