@@ -15,6 +15,7 @@ COMMANDS = {
     "batch": "harness.cmd_batch",
     "report": "harness.cmd_report",
     "validate": "harness.cmd_validate",
+    "sample": "harness.cmd_sample",
     "bench": "harness.cmd_bench",
 }
 
