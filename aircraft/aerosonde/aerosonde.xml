@@ -48,7 +48,8 @@
   </mass_balance>
 
   <ground_reactions>
-    <!-- Skids and wing tips: touching the ground is detected (gear/wow), never flown through. -->
+    <!-- Nose and main skids: the ground is touched (and harness.ownship raises at 1 m above
+         it), never flown through.  Each contact costs ~5 % of a JSBSim step. -->
     <contact type="STRUCTURE" name="NOSE_SKID">
       <location unit="M"> <x> -0.40 </x> <y> 0.0 </y> <z> -0.20 </z> </location>
       <static_friction> 0.8 </static_friction> <dynamic_friction> 0.5 </dynamic_friction>
@@ -61,21 +62,6 @@
     </contact>
     <contact type="STRUCTURE" name="RIGHT_SKID">
       <location unit="M"> <x> 0.05 </x> <y> 0.30 </y> <z> -0.20 </z> </location>
-      <static_friction> 0.8 </static_friction> <dynamic_friction> 0.5 </dynamic_friction>
-      <spring_coeff unit="N/M"> 3000 </spring_coeff> <damping_coeff unit="N/M/SEC"> 200 </damping_coeff>
-    </contact>
-    <contact type="STRUCTURE" name="TAIL">
-      <location unit="M"> <x> 1.10 </x> <y> 0.0 </y> <z> -0.10 </z> </location>
-      <static_friction> 0.8 </static_friction> <dynamic_friction> 0.5 </dynamic_friction>
-      <spring_coeff unit="N/M"> 3000 </spring_coeff> <damping_coeff unit="N/M/SEC"> 200 </damping_coeff>
-    </contact>
-    <contact type="STRUCTURE" name="LEFT_WINGTIP">
-      <location unit="M"> <x> 0.05 </x> <y> -1.45 </y> <z> 0.0 </z> </location>
-      <static_friction> 0.8 </static_friction> <dynamic_friction> 0.5 </dynamic_friction>
-      <spring_coeff unit="N/M"> 3000 </spring_coeff> <damping_coeff unit="N/M/SEC"> 200 </damping_coeff>
-    </contact>
-    <contact type="STRUCTURE" name="RIGHT_WINGTIP">
-      <location unit="M"> <x> 0.05 </x> <y> 1.45 </y> <z> 0.0 </z> </location>
       <static_friction> 0.8 </static_friction> <dynamic_friction> 0.5 </dynamic_friction>
       <spring_coeff unit="N/M"> 3000 </spring_coeff> <damping_coeff unit="N/M/SEC"> 200 </damping_coeff>
     </contact>

@@ -11,7 +11,7 @@
     ap/bank-limit-rad       bank angle limit (default 30 deg; the command stays 3 % inside)
     ap/climb-rate-limit-mps climb/descent rate limit of the altitude loop
     ap/theta-trim-rad       pitch attitude at trim (set after JSBSim's trim)
-  Outputs (increments on the trimmed surfaces, read by the FCS):
+  Outputs (increments on the trimmed surfaces, read by the FCS; zero while disengaged):
     ap/aileron-rad, ap/elevator-rad, ap/rudder-rad, ap/throttle-delta-norm
 
   Loops (Beard & McLain ch. 6 structure):
@@ -79,21 +79,19 @@
         </atan2>
       </function>
     </fcs_function>
-    <fcs_function name="ap/roll-cmd-limit-rad">
-      <!-- 3 % margin: the roll loop overshoots its command by up to ~0.4 deg -->
-      <function> <product> <value> 0.97 </value> <property> ap/bank-limit-rad </property> </product> </function>
-    </fcs_function>
     <fcs_function name="ap/roll-cmd-rad">
-      <!-- zero while disengaged, so that the smoothing filter starts from wings level -->
+      <!-- zero while disengaged, so that the smoothing filter starts from wings level;
+           limited 3 % inside the bank limit: the roll loop overshoots by up to ~0.4 deg -->
       <function>
-        <product> <property> ap/engage </property>
-        <max>
-          <product> <value> -1 </value> <property> ap/roll-cmd-limit-rad </property> </product>
-          <min>
-            <property> ap/roll-cmd-limit-rad </property>
-            <product> <property> ap/gain/course-kp </property> <property> ap/course-error-rad </property> </product>
-          </min>
-        </max>
+        <product>
+          <property> ap/engage </property>
+          <max>
+            <product> <value> -0.97 </value> <property> ap/bank-limit-rad </property> </product>
+            <min>
+              <product> <value> 0.97 </value> <property> ap/bank-limit-rad </property> </product>
+              <product> <property> ap/gain/course-kp </property> <property> ap/course-error-rad </property> </product>
+            </min>
+          </max>
         </product>
       </function>
     </fcs_function>
@@ -122,9 +120,10 @@
       <kd> 0 </kd>
       <trigger> ap/roll-integrator-trigger </trigger>
     </pid>
-    <fcs_function name="ap/aileron-raw-rad">
+    <fcs_function name="ap/aileron-rad">
       <function>
         <product>
+          <property> ap/engage </property>
           <property> ap/gain-schedule </property>
           <difference>
             <property> ap/roll-pi </property>
@@ -133,18 +132,15 @@
         </product>
       </function>
     </fcs_function>
-    <switch name="ap/aileron-rad">
-      <default value="0"/>
-      <test value="ap/aileron-raw-rad"> ap/engage ge 0.5 </test>
-    </switch>
 
     <washout_filter name="ap/yaw-rate-washout">
       <input> velocities/r-rad_sec </input>
       <c1> 1.0 </c1>
     </washout_filter>
-    <fcs_function name="ap/rudder-raw-rad">
+    <fcs_function name="ap/rudder-rad">
       <function>
         <product>
+          <property> ap/engage </property>
           <property> ap/gain-schedule </property>
           <difference>
             <product> <property> ap/gain/yaw-damper </property> <property> ap/yaw-rate-washout </property> </product>
@@ -153,10 +149,6 @@
         </product>
       </function>
     </fcs_function>
-    <switch name="ap/rudder-rad">
-      <default value="0"/>
-      <test value="ap/rudder-raw-rad"> ap/engage ge 0.5 </test>
-    </switch>
   </channel>
 
   <channel name="AP longitudinal">
@@ -213,10 +205,11 @@
       <kd> 0 </kd>
       <trigger> ap/integrator-trigger </trigger>
     </pid>
-    <fcs_function name="ap/elevator-raw-rad">
+    <fcs_function name="ap/elevator-rad">
       <!-- de > 0 is nose down -->
       <function>
         <product>
+          <property> ap/engage </property>
           <property> ap/gain-schedule </property>
           <difference>
             <product> <property> ap/gain/pitch-kd </property> <property> velocities/q-rad_sec </property> </product>
@@ -225,10 +218,6 @@
         </product>
       </function>
     </fcs_function>
-    <switch name="ap/elevator-rad">
-      <default value="0"/>
-      <test value="ap/elevator-raw-rad"> ap/engage ge 0.5 </test>
-    </switch>
 
     <summer name="ap/airspeed-error-mps">
       <input> ap/airspeed-cmd-mps </input>
@@ -237,7 +226,7 @@
     <fcs_function name="ap/throttle-unclipped-norm">
       <!-- last frame's demand, for the anti-windup test below -->
       <function>
-        <sum> <property> fcs/throttle-cmd-norm </property> <property> ap/throttle-raw-norm </property> </sum>
+        <sum> <property> fcs/throttle-cmd-norm </property> <property> ap/throttle-delta-norm </property> </sum>
       </function>
     </fcs_function>
     <switch name="ap/speed-integrator-trigger">
@@ -260,19 +249,17 @@
       <kd> 0 </kd>
       <trigger> ap/speed-integrator-trigger </trigger>
     </pid>
-    <fcs_function name="ap/throttle-raw-norm">
+    <fcs_function name="ap/throttle-delta-norm">
       <!-- PI on airspeed + feed-forward of the climb-rate command (thrust for m g sin gamma) -->
       <function>
+        <product> <property> ap/engage </property>
         <sum>
           <property> ap/speed-pi </property>
           <product> <property> ap/gain/throttle-climb-ff </property> <property> ap/climb-rate-cmd-mps </property> </product>
         </sum>
+        </product>
       </function>
       <clipto> <min> -1 </min> <max> 1 </max> </clipto>
     </fcs_function>
-    <switch name="ap/throttle-delta-norm">
-      <default value="0"/>
-      <test value="ap/throttle-raw-norm"> ap/engage ge 0.5 </test>
-    </switch>
   </channel>
 </system>
