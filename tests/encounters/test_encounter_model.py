@@ -136,8 +136,8 @@ def _ks_uniform(values: list[float], lo: float, hi: float) -> float:
 
 
 def test_distributions_match_the_configuration() -> None:
-    # Validity redraws touch only slow overtakes; crossing to head-on angles never redraw, so
-    # the sample has exactly the configured distributions.
+    # Validity redraws are mostly slow overtakes; the 60-180 deg angles exclude those, so the
+    # sample has the configured distributions (test_redraws_are_rare counts them).
     sua = IntruderClassConfig("small-uas", 0.6, (15.0, 45.0), (0.5, 2.5))
     ga = IntruderClassConfig("general-aviation", 0.4, (45.0, 75.0), (1.0, 3.0))
     cfg = E.RandomModelConfig(
@@ -229,3 +229,21 @@ def test_write_samples_gives_the_batch_encounters(tmp_path: Path) -> None:
         assert E.load(p) == E.sample(5, index)
     with pytest.raises(E.InputError, match="n: must be >= 1"):
         cmd_sample.main(parser.parse_args(["--n", "0", "--seed", "5", "--out", str(tmp_path)]))
+
+
+@pytest.mark.parametrize("angles", [(-180.0, 180.0), (60.0, 180.0)])
+def test_redraws_are_rare(angles: tuple[float, float], monkeypatch: pytest.MonkeyPatch) -> None:
+    model = E.RandomEncounterModel(E.RandomModelConfig(approach_angle_deg=angles))
+    verdicts: list[bool] = []
+    usable = model._usable
+
+    def counting(*args: object) -> bool:
+        verdicts.append(usable(*args))  # type: ignore[arg-type]
+        return verdicts[-1]
+
+    monkeypatch.setattr(model, "_usable", counting)
+    rng = np.random.default_rng(1)
+    for _ in range(400):
+        model.sample(rng)
+    redrawn = verdicts.count(False) / len(verdicts)
+    assert redrawn < (0.05 if angles[0] < 0 else 0.005)
