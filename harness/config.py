@@ -70,6 +70,8 @@ class LoopConfig:
     guidance_rate_hz: path manager -> autopilot command rate (JSBSim runs at 1/dt_s).
     record_rate_hz: rate of the recorded states the metrics use.
     The threat buffers of CPA detection are the planner's (PlannerConfig.threat_buffer_*).
+    fallback_volumes_m: (d_s, h_s) planning volumes to retry with, shrinking, when no path
+    clears the planner's own (see harness.planners.LocalLevelAvoidance).
     wall_time_budget_s: a run taking longer ends with status "timeout".
     """
 
@@ -78,6 +80,7 @@ class LoopConfig:
     guidance_rate_hz: float = 20.0
     record_rate_hz: float = 10.0
     dt_s: float = 1.0 / 120.0
+    fallback_volumes_m: tuple[tuple[float, float], ...] = ()
     wall_time_budget_s: float = 300.0
     model: str = "aerosonde"
 

@@ -23,7 +23,6 @@ from harness.config import LoopConfig
 from harness.errors import Diverged
 from harness.guidance import GuidanceConfig, PathManager
 from harness.metrics import intruder_metrics, latency_ms, path_metrics
-from harness.mission import GuidedOwnship
 from harness.ownship import Ownship
 from harness.planners import Decision, Planner, make_planner, sensor_range_m
 from harness.results import EncounterResult, IntruderMetrics, PlanRecord
@@ -121,7 +120,7 @@ def run_encounter(
     come from numpy.random.SeedSequence(seed).
     """
     cfg = config if config is not None else LoopConfig()
-    planner = make_planner(equipage, cfg.planner)
+    planner = make_planner(equipage, cfg.planner, cfg.fallback_volumes_m)
     name = planner.name
     g_every = _ratio(1.0 / cfg.dt_s, cfg.guidance_rate_hz, "guidance_rate_hz")
     rec_every = _ratio(cfg.guidance_rate_hz, cfg.record_rate_hz, "record_rate_hz")
@@ -190,16 +189,41 @@ class _Run:
             model=cfg.model,
             dt_s=cfg.dt_s,
         )
+        try:
+            self._fly(ownship, n_ticks, dt_g, rec_every, surv_every, wall0)
+        finally:
+            close = getattr(ownship, "close", None)
+            if close is not None:
+                close()
+
+    def _fly(
+        self,
+        ownship: Ownship,
+        n_ticks: int,
+        dt_g: float,
+        rec_every: int,
+        surv_every: int,
+        wall0: float,
+    ) -> None:
+        enc, cfg = self.encounter, self.cfg
+        spec = enc.ownship
         start = _vec(spec.position_ned)
         pm = PathManager(spec.waypoints_ned, start, spec.airspeed_mps)
-        guided = GuidedOwnship(ownship, pm, cfg.guidance_rate_hz)
+
+        def steer(state: Any) -> None:
+            cmd = pm.update(state)
+            ownship.command(
+                course_rad=cmd.course_rad, altitude_m=cmd.altitude_m, airspeed_mps=cmd.airspeed_mps
+            )
+
         mission = _Mission(start, spec.waypoints_ned, sensor_range_m(cfg.planner))
         surveillance = make_surveillance(cfg.surveillance, self.rng, sensor_range_m(cfg.planner))
         intruders = enc.intruders
         surv_period = surv_every * dt_g
         avoiding = False
         own_rec = self.own_rec
-        state = guided.state
+        state = ownship.state
+        steer(state)
         for k in range(n_ticks + 1):
             if k % rec_every == 0:
                 own_rec[k // rec_every] = state.position_ned
@@ -221,15 +245,19 @@ class _Run:
                 except Exception as exc:
                     raise _PlannerFailed() from exc
                 if decision.waypoints_ned is not None:
-                    guided.replace_ahead(_flyable([*decision.waypoints_ned, *mission.ahead()]))
+                    pm.replace_ahead(_flyable([*decision.waypoints_ned, *mission.ahead()]))
+                    steer(state)
                     avoiding = True
                     self._record_plan(t, decision)
                 elif avoiding:
-                    guided.replace_ahead(mission.ahead())
+                    pm.replace_ahead(mission.ahead())
+                    steer(state)
                     avoiding = False
                 if avoiding:
                     self.avoid_time_s += surv_period
-            state = guided.step()
+            ownship.run(dt_g)
+            state = ownship.state
+            steer(state)
             if self.t_reached is None and pm.done:
                 mission.sync(())
                 self.t_reached = pm.passed[-1].time_s if pm.passed else state.time_s

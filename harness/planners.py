@@ -89,13 +89,26 @@ class LocalLevelAvoidance:
     The ownship enters the planner along its course over the ground at its horizontal ground
     speed (the graph's nodes are where it will be, so the ground track is what counts);
     detection uses its full velocity. Every track in range goes to the planner, threat or not.
+
+    When no path clears the configured collision volume (d_s, h_s), the cycle plans again
+    with each of `fallback_volumes_m` ((d_s, h_s) pairs, shrinking) until one does: a padded
+    planning volume is a margin, and when every path breaks the margin the least-cost one
+    among them ignores how deep it goes; a smaller volume keeps what clearance is left.
     """
 
     name = "local-level"
 
-    def __init__(self, config: PlannerConfig | None = None) -> None:
+    def __init__(
+        self,
+        config: PlannerConfig | None = None,
+        fallback_volumes_m: Sequence[tuple[float, float]] = (),
+    ) -> None:
         self.config = config if config is not None else PlannerConfig()
         self.planner = LocalLevelPlanner(self.config)
+        self.fallbacks = tuple(
+            LocalLevelPlanner(self.config.replace(d_s=float(d), h_s=float(h)))
+            for d, h in fallback_volumes_m
+        )
 
     def update(
         self,
@@ -120,6 +133,10 @@ class LocalLevelAvoidance:
         if not report.any:
             return Decision()
         plan = self.planner.plan(own, planner_tracks, w_s, w_f)
+        for smaller in self.fallbacks:
+            if plan.collision_free:
+                break
+            plan = smaller.plan(own, planner_tracks, w_s, w_f)
         latency = time.perf_counter() - start
         waypoints = tuple((float(w[0]), float(w[1]), float(w[2])) for w in plan.waypoints_ned)
         return Decision(
@@ -130,14 +147,18 @@ class LocalLevelAvoidance:
         )
 
 
-def make_planner(equipage: str | Planner, config: PlannerConfig | None = None) -> Planner:
+def make_planner(
+    equipage: str | Planner,
+    config: PlannerConfig | None = None,
+    fallback_volumes_m: Sequence[tuple[float, float]] = (),
+) -> Planner:
     """The planner for an equipage name ("none" or "local-level"), or a Planner as it is."""
     if not isinstance(equipage, str):
         return equipage
     if equipage == "none":
         return NoAvoidance()
     if equipage == "local-level":
-        return LocalLevelAvoidance(config)
+        return LocalLevelAvoidance(config, fallback_volumes_m)
     raise ValueError(f"equipage: must be one of {EQUIPAGES}, got {equipage!r}")
 
 
