@@ -317,13 +317,19 @@ class Ownship:
         altitude_m: float | None = None,
         airspeed_mps: float | None = None,
     ) -> None:
-        """Set the autopilot targets; None keeps a target as it is."""
+        """Set the autopilot targets; None keeps a target as it is. NaN raises InputError."""
         if course_rad is not None:
-            self._cmd_course.set_double_value(float(course_rad))
+            if not math.isfinite(course_rad):
+                raise InputError("Ownship.command", "course_rad", f"{course_rad} is not finite")
+            self._cmd_course.set_double_value(course_rad)
         if altitude_m is not None:
-            self._cmd_altitude.set_double_value(float(altitude_m))
+            if not math.isfinite(altitude_m):
+                raise InputError("Ownship.command", "altitude_m", f"{altitude_m} is not finite")
+            self._cmd_altitude.set_double_value(altitude_m)
         if airspeed_mps is not None:
-            self._cmd_airspeed.set_double_value(float(airspeed_mps))
+            if not math.isfinite(airspeed_mps):
+                raise InputError("Ownship.command", "airspeed_mps", f"{airspeed_mps} not finite")
+            self._cmd_airspeed.set_double_value(airspeed_mps)
 
     def run(self, seconds: float) -> None:
         """Advance by ``seconds`` (whole JSBSim steps; fractions carry to the next call).

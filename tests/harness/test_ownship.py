@@ -85,6 +85,15 @@ def test_turbulence_is_deterministic_per_seed() -> None:
     assert np.array_equal(a, b)
     assert np.abs(a[:, 1:4] - c[:, 1:4]).max() > 0.5
     assert np.abs(track(0)[:, 1:4] - track(1)[:, 1:4]).max() > 0.5  # JSBSim maps 0 to 1
+    # each executive has its own generator: flying another ownship alongside changes nothing
+    first = Ownship((0.0, 0.0, -200.0), 0.0, 22.0, seed=7, turbulence="moderate")
+    other = Ownship((0.0, 0.0, -200.0), 0.0, 22.0, seed=8, turbulence="moderate")
+    rows = []
+    for _ in range(40):
+        other.run(0.5)
+        first.run(0.5)
+        rows.append(first.state.position_ned)
+    assert np.array_equal(np.array(rows), a[:, 1:4] * (1, 1, -1))
     calm = fly(Ownship((0.0, 0.0, -200.0), 0.0, 22.0), 20.0, dt_s=0.5)
     assert np.abs(a[:, 6]).max() > 2.0 * np.abs(calm[:, 6]).max() + 1e-3  # it is turbulent
 
@@ -154,6 +163,9 @@ def test_bad_input_and_trim_failure() -> None:
         Ownship((0.0, 0.0, -200.0), 0.0, 22.0, turbulence="extreme")
     with pytest.raises(InputError):
         Ownship((0.0, 0.0, -200.0), 0.0, 22.0, model="no-such-aircraft")
+    ship = Ownship((0.0, 0.0, -200.0), 0.0, 22.0)
+    with pytest.raises(InputError):
+        ship.command(course_rad=float("nan"))
     with pytest.raises(TrimFailed):
         Ownship((0.0, 0.0, -25_000.0), 0.0, 22.0)  # thin air: no level flight at 22 m/s
 
