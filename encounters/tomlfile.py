@@ -331,12 +331,16 @@ def _put_angle(out: dict[str, Any], stem: str, angle_rad: float, suffix: str = "
         out[f"{stem}_deg{suffix}"] = deg
 
 
+def _volume_dict(v: Volume) -> dict[str, Any]:
+    return {"horizontal_m": float(v.horizontal_m), "vertical_m": float(v.vertical_m)}
+
+
 def _geometry_dict(g: Geometry) -> dict[str, Any]:
     return {
-        "t_cpa_s": g.t_cpa_s,
-        "hmd_m": g.hmd_m,
-        "vmd_m": g.vmd_m,
-        "approach_angle_deg": g.approach_angle_deg,
+        "t_cpa_s": float(g.t_cpa_s),
+        "hmd_m": float(g.hmd_m),
+        "vmd_m": float(g.vmd_m),
+        "approach_angle_deg": float(g.approach_angle_deg),
     }
 
 
@@ -362,12 +366,9 @@ def encounter_to_dict(encounter: Encounter) -> dict[str, Any]:
             "turbulence": e.environment.turbulence or "none",
         }
     if e.nmac != NMAC_VOLUME:
-        out["nmac"] = {"horizontal_m": e.nmac.horizontal_m, "vertical_m": e.nmac.vertical_m}
+        out["nmac"] = _volume_dict(e.nmac)
     if e.well_clear != WELL_CLEAR_VOLUME:
-        out["well_clear"] = {
-            "horizontal_m": e.well_clear.horizontal_m,
-            "vertical_m": e.well_clear.vertical_m,
-        }
+        out["well_clear"] = _volume_dict(e.well_clear)
     if e.geometry is not None:
         out["geometry"] = _geometry_dict(e.geometry)
     out["intruders"] = [_intruder_dict(i) for i in e.intruders]

@@ -247,3 +247,22 @@ def test_redraws_are_rare(angles: tuple[float, float], monkeypatch: pytest.Monke
         model.sample(rng)
     redrawn = verdicts.count(False) / len(verdicts)
     assert redrawn < (0.05 if angles[0] < 0 else 0.005)
+
+
+def test_config_round_trips_through_its_dict() -> None:
+    from encounters.model_config import config_from_dict
+
+    cfg = E.RandomModelConfig(
+        name="windy", wind_speed_mps=(1.0, 6.0), turbulence_p=(("none", 0.5), ("light", 0.5))
+    )
+    assert config_from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
+    model = E.RandomEncounterModel(cfg)
+    assert model.to_dict()["config"]["turbulence_p"] == {"none": 0.5, "light": 0.5}
+
+
+def test_numpy_floats_are_written_as_plain_floats(tmp_path: Path) -> None:
+    enc = E.load(E.library_file("head-on"))
+    from dataclasses import replace
+
+    enc = replace(enc, duration_s=np.float64(100.0), nmac=E.Volume(np.float64(150.0), 30.0))
+    assert E.load(E.dump(enc, tmp_path / "np.toml")) == enc
