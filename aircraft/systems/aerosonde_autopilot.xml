@@ -10,17 +10,19 @@
   Settings:
     ap/bank-limit-rad       bank angle limit (default 30 deg; the command stays 3 % inside)
     ap/climb-rate-limit-mps climb/descent rate limit of the altitude loop
-    ap/theta-trim-rad       pitch attitude at trim (set after JSBSim's trim)
+    ap/theta-trim-rad       pitch attitude at trim (set by the Ownship after its trim)
   Outputs (increments on the trimmed surfaces, read by the FCS; zero while disengaged):
     ap/aileron-rad, ap/elevator-rad, ap/rudder-rad, ap/throttle-delta-norm
 
   Loops (Beard & McLain ch. 6 structure):
-    course -> roll (P, bank limited); roll -> aileron (PI + rate damping);
+    course -> bank (P, limited, smoothed by a 0.33 s lag); bank -> aileron (PI with
+    conditional integration + roll-rate damping);
     yaw damper (washed-out yaw rate) + sideslip -> rudder;
-    altitude -> climb rate (P, rate limited) -> pitch (feed-forward gamma + PI);
-    pitch -> elevator (PI + rate damping); airspeed -> throttle (PI).
-  The inner-loop gains are scheduled with (qbar_trim / qbar) so that the loops keep their
-  bandwidth from 16 to 28 m/s.
+    altitude -> climb rate (P, rate limited) -> pitch (flight-path feed-forward + PI);
+    pitch -> elevator (PI + pitch-rate damping);
+    airspeed -> throttle (PI, anti-windup at the throttle stops, climb-rate feed-forward).
+  The inner-loop gains are scheduled with qbar_ref / qbar (qbar_ref: 22 m/s at 200 m) so
+  that the loops keep their bandwidth from 16 to 28 m/s.
 -->
 <system name="aerosonde_autopilot">
   <property value="0"> ap/engage </property>
