@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import html
-import importlib
 import json
 import time
 import traceback
@@ -26,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
-from harness.store import RunStore, json_bytes, normalize_rows, write_atomic
+from harness.store import RunStore, normalize_rows
 
 if TYPE_CHECKING:
     from encounters.types import Encounter
@@ -230,36 +228,14 @@ def run_batch(
     return flown
 
 
-def finish(store: RunStore, equipped: str = "local-level") -> dict[str, Any]:
-    """Write encounters.csv, summary.json, summary.csv and report.html from the parts."""
-    from reports.stats import summarize, summary_table
+def finish(store: RunStore) -> dict[str, Any]:
+    """encounters.csv, summary.json, summary.csv and report.html from the parts
+    (reports.build_report), and the summary."""
+    from reports import build_report
 
-    rows = store.read_rows()
-    run_dir = store.run_dir
-    write_atomic(run_dir / "encounters.csv", rows.to_csv(index=False).encode())
-    summary = summarize(rows, equipped=equipped)
-    write_atomic(run_dir / "summary.json", json_bytes(summary))
-    write_atomic(run_dir / "summary.csv", summary_table(summary).to_csv(index=False).encode())
-    reports = importlib.import_module("reports")
-    build_report = getattr(reports, "build_report", None)
-    if build_report is not None:
-        build_report(run_dir)
-    else:
-        write_atomic(run_dir / "report.html", minimal_report(summary, rows).encode())
+    build_report(store.run_dir)
+    summary: dict[str, Any] = json.loads((store.run_dir / "summary.json").read_text())
     return summary
-
-
-def minimal_report(summary: dict[str, Any], rows: pd.DataFrame) -> str:
-    """A self-contained HTML page with the summary (until reports.build_report lands)."""
-    head = rows.drop(columns=[c for c in rows if c.startswith(("wall_", "latency_"))])
-    return (
-        "<!doctype html><html><head><meta charset='utf-8'><title>wellclear batch</title>"
-        "</head><body><h1>wellclear batch</h1><h2>Summary</h2><pre>"
-        + html.escape(json.dumps(summary, indent=2))
-        + "</pre><h2>Encounters</h2>"
-        + head.to_html(index=False, na_rep="")
-        + "</body></html>\n"
-    )
 
 
 def nmac_counts(rows: Iterable[pd.DataFrame]) -> dict[str, int]:

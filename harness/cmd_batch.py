@@ -86,10 +86,7 @@ def build_spec(args: argparse.Namespace) -> Any:
         )
     if args.n is None:
         raise InputError("--n", "--n", "required with --model (the number of encounters)")
-    name = args.model or "default"
-    if name != "default" and not Path(name).is_file():
-        raise InputError(name, "--model", "no such model file (or use 'default')")
-    model = encounters.model_from_name(name)
+    model = encounters.model_from_name(args.model or "default")
     return BatchSpec(seed=args.seed, n=args.n, first=args.first, equipages=equipages, model=model)
 
 

@@ -10,9 +10,11 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
+import threading
+import time
 from collections.abc import Callable, Iterator
-from concurrent.futures import Future, ProcessPoolExecutor, as_completed
-from types import TracebackType
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from types import FrameType, TracebackType
 from typing import Any
 
 from encounters.errors import InputError
@@ -27,7 +29,37 @@ def default_workers() -> int:
     return os.cpu_count() or 1
 
 
-class LocalPool:
+POLL_S = 0.2
+
+
+class _Interruptible:
+    """Defers Ctrl-C while the executor is open: SIGINT sets a flag that map_chunks checks
+    between waits, so KeyboardInterrupt is raised at a safe point (never inside a lock of the
+    pool's machinery or halfway through writing a part)."""
+
+    _interrupted: threading.Event
+    _previous: Any = None
+
+    def _defer_sigint(self) -> None:
+        self._interrupted = threading.Event()
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._on_sigint)
+
+    def _on_sigint(self, signum: int, frame: FrameType | None) -> None:
+        del signum, frame
+        self._interrupted.set()
+
+    def _restore_sigint(self) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
+
+    def _check(self) -> None:
+        if self._interrupted.is_set():
+            raise KeyboardInterrupt
+
+
+class LocalPool(_Interruptible):
     """A process pool on this machine (W processes, 'forkserver' or 'spawn' start)."""
 
     def __init__(self, workers: int | None = None) -> None:
@@ -41,26 +73,34 @@ class LocalPool:
             initializer=_ignore_sigint,
         )
         self.description = f"local pool, {self.workers} worker processes ({method})"
+        self._defer_sigint()
 
     def map_chunks(
         self, fn: Callable[..., Any], spec: Any, chunks: list[list[int]]
     ) -> Iterator[Any]:
-        futures: list[Future[Any]] = [self._pool.submit(fn, spec, c) for c in chunks]
+        pending: set[Future[Any]] = set()
         try:
-            for fut in as_completed(futures):
-                yield fut.result()
+            for c in chunks:
+                self._check()
+                pending.add(self._pool.submit(fn, spec, c))
+            while pending:
+                self._check()
+                done, pending = wait(pending, timeout=POLL_S, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    yield fut.result()
+                    self._check()
         except BaseException:
-            self._stop(futures)
+            self._stop()
             raise
 
-    def _stop(self, futures: list[Future[Any]]) -> None:
-        for fut in futures:
-            fut.cancel()
-        # Running chunks are abandoned (their encounters stay unstored, a resume flies them).
+    def _stop(self) -> None:
+        # Running and pending chunks are abandoned (their encounters stay unstored; a resume
+        # flies them). The futures are not cancelled: the pool, broken by the terminations,
+        # fails them itself (cancelling first trips CPython's terminate_broken).
         processes = dict(getattr(self._pool, "_processes", None) or {})
         for proc in processes.values():
             proc.terminate()
-        self._pool.shutdown(wait=False, cancel_futures=True)
+        self._pool.shutdown(wait=False)
 
     def close(self) -> None:
         self._pool.shutdown(wait=True, cancel_futures=True)
@@ -74,13 +114,16 @@ class LocalPool:
         exc: BaseException | None,
         tb: TracebackType | None,
     ) -> None:
-        if exc_type is None:
-            self.close()
-        else:
-            self._stop([])
+        try:
+            if exc_type is None:
+                self.close()
+            else:
+                self._stop()
+        finally:
+            self._restore_sigint()
 
 
-class DaskExecutor:
+class DaskExecutor(_Interruptible):
     """A Dask distributed cluster: at a scheduler address, or a LocalCluster started here.
 
     address: "tcp://HOST:PORT" of a running scheduler; None starts a
@@ -109,6 +152,7 @@ class DaskExecutor:
                 raise InputError(address, "--scheduler", f"cannot connect: {exc}") from None
             self.workers = len(self._client.scheduler_info().get("workers", {}))
             self.description = f"Dask scheduler {address}, {self.workers} workers"
+        self._defer_sigint()
 
     def map_chunks(
         self, fn: Callable[..., Any], spec: Any, chunks: list[list[int]]
@@ -120,10 +164,15 @@ class DaskExecutor:
         spec_future = self._client.scatter(spec, broadcast=True, hash=False)
         futures = [self._client.submit(fn, spec_future, c, pure=False) for c in chunks]
         try:
-            for fut in dask_completed(futures):
-                result = fut.result()
-                fut.release()
-                yield result
+            remaining = dask_completed(futures)
+            while not remaining.is_empty():
+                self._check()
+                for fut in remaining.next_batch(block=False) or ():
+                    result = fut.result()
+                    fut.release()
+                    yield result
+                    self._check()
+                time.sleep(POLL_S / 4)
         except BaseException:
             self._client.cancel(futures)
             raise
@@ -142,7 +191,10 @@ class DaskExecutor:
         exc: BaseException | None,
         tb: TracebackType | None,
     ) -> None:
-        self.close()
+        try:
+            self.close()
+        finally:
+            self._restore_sigint()
 
 
 def make_executor(

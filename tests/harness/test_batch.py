@@ -1,0 +1,352 @@
+"""Monte Carlo batches, flown for real (JSBSim): seeds, executors, resume after SIGKILL,
+failure rows, bad input. Short encounters (~25 s of flight) keep the batches small."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import encounters
+from encounters.random_model import sample
+from harness.batch import BatchSpec, encounter_seeds, fly_chunk, plan_encounter, run_batch
+from harness.cli import main as cli_main
+from harness.config import LoopConfig
+from harness.executors import DaskExecutor
+from harness.store import RunStore
+
+N = 6
+SEED = 11
+SHORT_MODEL = """\
+name = "short"
+t_cpa_s = [14.0, 18.0]
+duration_after_cpa_s = 14.0
+mission_ends_before_s = 2.0
+"""
+
+
+def comparable(rows: pd.DataFrame) -> pd.DataFrame:
+    """Rows without the wall-clock columns, sorted, index reset."""
+    keep = [c for c in rows.columns if not c.startswith(("wall_", "latency_"))]
+    out = rows[keep].sort_values(["batch_index", "equipage"]).reset_index(drop=True)
+    return out[sorted(out.columns)]
+
+
+def wellclear(*args: str, **kw: object) -> subprocess.CompletedProcess[str]:
+    cmd = [sys.executable, "-m", "harness.cli", "batch", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=300, **kw)  # type: ignore[call-overload]
+
+
+@pytest.fixture(scope="module")
+def model_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("model") / "short.toml"
+    path.write_text(SHORT_MODEL)
+    return path
+
+
+@pytest.fixture(scope="module")
+def reference(model_file: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """An uninterrupted batch through the CLI on a 2-process local pool."""
+    out = tmp_path_factory.mktemp("ref") / "run"
+    args = ["--model", str(model_file), "--n", str(N), "--seed", str(SEED), "--out", str(out)]
+    done = wellclear(*args, "--workers", "2", "--chunk", "2", "--no-progress")
+    assert done.returncode == 0, done.stderr
+    return out
+
+
+def test_seeds_are_the_children_of_the_batch_seed(model_file: Path) -> None:
+    children = np.random.SeedSequence(SEED).spawn(4)
+    for i, child in enumerate(children):
+        rng, run_seed = encounter_seeds(SEED, i)
+        assert rng.random() == np.random.default_rng(child).random()
+        (run,) = child.spawn(1)
+        assert run_seed == int(run.generate_state(1, dtype=np.uint32)[0]) & 0x7FFFFFFF
+    assert len({encounter_seeds(SEED, i)[1] for i in range(50)}) == 50
+    # The same encounter as the encounters package's own "encounter i of seed S".
+    model = encounters.model_from_name(str(model_file))
+    planned, _ = plan_encounter(BatchSpec(seed=SEED, n=4, model=model), 2)
+    assert planned == sample(SEED, 2, model)
+    assert planned.id == f"rnd-{SEED}-2"
+
+
+def test_batch_outputs_and_manifest(reference: Path, model_file: Path) -> None:
+    rows = pd.read_csv(reference / "encounters.csv")
+    assert len(rows) == 2 * N
+    assert list(rows["batch_index"]) == [i for i in range(N) for _ in (0, 1)]
+    assert set(rows["equipage"]) == {"none", "local-level"}
+    assert rows["encounter_id"].nunique() == N
+    # Common random numbers: both equipages of an encounter fly with one seed.
+    assert (rows.groupby("batch_index")["seed"].nunique() == 1).all()
+    for col in ("geom_hmd_m", "geom_t_cpa_s", "intruder_class", "n_intruders", "weight"):
+        assert col in rows
+    manifest = json.loads((reference / "manifest.json").read_text())
+    assert manifest["spec"]["seed"] == SEED and manifest["spec"]["n"] == N
+    assert manifest["spec"]["source"]["model"]["config"]["t_cpa_s"] == [14.0, 18.0]
+    assert manifest["spec"]["loop"] == LoopConfig().to_dict() | manifest["spec"]["loop"]
+    assert set(manifest["versions"]) >= {"wellclear", "jsbsim", "numpy", "python"}
+    summary = json.loads((reference / "summary.json").read_text())
+    assert summary["n_encounters"] == N
+    n_nmac = int(rows.loc[rows.equipage == "none", "nmac"].sum())
+    assert summary["equipages"]["none"]["n_nmac"] == n_nmac or summary["failed"] > 0
+    assert (reference / "report.html").read_text().startswith("<!")
+    assert (reference / "summary.csv").exists()
+    tracks = RunStore(reference).read_tracks()
+    assert set(tracks["equipage"]) == {"none", "local-level"}
+    assert np.all(
+        np.diff(
+            tracks.query("batch_index == 0 and equipage == 'none' and object == 'ownship'")["t_s"]
+        )
+        >= 0.999
+    )
+
+
+def test_dask_cluster_gives_the_local_pool_rows(
+    reference: Path, model_file: Path, tmp_path: Path
+) -> None:
+    spec = BatchSpec(seed=SEED, n=N, model=encounters.model_from_name(str(model_file)))
+    store = RunStore.open(tmp_path / "dask", {"spec": spec.to_dict()}, resume=False)
+    with DaskExecutor(address=None, workers=2) as executor:
+        assert "2 worker processes" in executor.description
+        run_batch(spec, store, executor.map_chunks, chunk=1)
+    pd.testing.assert_frame_equal(
+        comparable(store.read_rows()), comparable(RunStore(reference).read_rows())
+    )
+
+
+def test_sigkill_then_resume_equals_uninterrupted(
+    reference: Path, model_file: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "killed"
+    args = [
+        "--model",
+        str(model_file),
+        "--n",
+        str(N),
+        "--seed",
+        str(SEED),
+        "--out",
+        str(out),
+        "--no-progress",
+    ]
+    cmd = [sys.executable, "-m", "harness.cli", "batch", *args, "--workers", "1", "--chunk", "1"]
+    proc = subprocess.Popen(cmd, start_new_session=True, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 180
+    while len(list((out / "parts").glob("part-*.parquet"))) < 2 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)  # the driver and its workers, mid-batch
+    proc.wait()
+    stored = RunStore(out).stored_indices()
+    assert 2 <= len(stored) < N, "killed too late: the test proves nothing"
+    assert not (out / "summary.json").exists()
+    again = wellclear(*args, "--resume", "--workers", "2")
+    assert again.returncode == 0, again.stderr
+    resumed = RunStore(out).read_rows()
+    assert not resumed.duplicated(["batch_index", "equipage"]).any()
+    pd.testing.assert_frame_equal(comparable(resumed), comparable(RunStore(reference).read_rows()))
+    assert len(RunStore(out).read_tracks()) == len(RunStore(reference).read_tracks())
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert len(manifest["resumes"]) == 1
+
+
+def test_ctrl_c_stops_cleanly_and_keeps_what_is_done(model_file: Path, tmp_path: Path) -> None:
+    out = tmp_path / "interrupted"
+    cmd = [sys.executable, "-m", "harness.cli", "batch", "--model", str(model_file), "--n",
+           str(N), "--seed", str(SEED), "--out", str(out), "--no-progress", "--workers", "1",
+           "--chunk", "1"]  # fmt: skip
+    proc = subprocess.Popen(cmd, start_new_session=True, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 180
+    while not list((out / "parts").glob("part-*.parquet")) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does: the whole group
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    assert err.strip().splitlines() == ["wellclear: interrupted"]
+    store = RunStore(out)
+    assert 1 <= len(store.stored_indices()) < N
+    assert not list(out.rglob(".tmp-*"))
+    assert store.read_rows()["status"].notna().all()
+
+
+def test_one_encounter_rerun_alone_matches_its_batch_row(
+    reference: Path, model_file: Path, tmp_path: Path
+) -> None:
+    i = 3
+    out = tmp_path / "one"
+    code = cli_main(
+        [
+            "batch",
+            "--model",
+            str(model_file),
+            "--seed",
+            str(SEED),
+            "--first",
+            str(i),
+            "--n",
+            "1",
+            "--out",
+            str(out),
+            "--workers",
+            "1",
+            "--no-progress",
+        ]
+    )
+    assert code == 0
+    alone = comparable(RunStore(out).read_rows())
+    full = comparable(RunStore(reference).read_rows())
+    pd.testing.assert_frame_equal(alone, full[full.batch_index == i].reset_index(drop=True))
+
+
+def test_same_seed_same_batch_and_another_seed_differs(model_file: Path) -> None:
+    model = encounters.model_from_name(str(model_file))
+    a = fly_chunk(BatchSpec(seed=5, n=1, equipages=("none",), model=model), [0]).rows
+    b = fly_chunk(BatchSpec(seed=5, n=1, equipages=("none",), model=model), [0]).rows
+    pd.testing.assert_frame_equal(comparable(a), comparable(b))
+    other, _ = plan_encounter(BatchSpec(seed=6, n=1, model=model), 0)
+    same, _ = plan_encounter(BatchSpec(seed=5, n=1, model=model), 0)
+    assert other != same
+
+
+def test_failing_runs_become_failure_rows_and_the_batch_goes_on(model_file: Path) -> None:
+    model = encounters.model_from_name(str(model_file))
+    # An equipage the loop does not know raises inside run_encounter: an "error" row.
+    spec = BatchSpec(seed=2, n=1, equipages=("bogus", "none"), model=model)
+    rows = fly_chunk(spec, [0]).rows.set_index("equipage")
+    assert rows.loc["bogus", "status"] == "error"
+    assert "bogus" in rows.loc["bogus", "error"]
+    assert rows.loc["bogus", "geom_hmd_m"] == rows.loc["none", "geom_hmd_m"]
+    assert rows.loc["none", "status"] == "ok"
+    # A wall-time budget too small for any flight: "timeout".
+    tight = BatchSpec(
+        seed=2,
+        n=1,
+        equipages=("none",),
+        model=model,
+        loop_config=LoopConfig(wall_time_budget_s=1e-3),
+    )
+    timed_out = fly_chunk(tight, [0]).rows
+    assert timed_out["status"].tolist() == ["timeout"]
+
+
+def test_ownship_flown_into_the_ground_is_a_failure_row(tmp_path: Path) -> None:
+    good = encounters.library_files()[0]
+    enc = encounters.load(good)
+    import dataclasses
+
+    low_start = (enc.ownship.position_ned[0], enc.ownship.position_ned[1], -3.0)
+    low = dataclasses.replace(
+        enc,
+        id="into-the-ground",
+        ownship=dataclasses.replace(
+            enc.ownship,
+            position_ned=low_start,
+            waypoints_ned=tuple((n, e, 40.0) for n, e, _ in enc.ownship.waypoints_ned),
+        ),
+    )
+    bad = tmp_path / "ground.toml"
+    encounters.dump(low, bad)
+    out = tmp_path / "run"
+    code = cli_main(
+        [
+            "batch",
+            "--encounters",
+            str(bad),
+            str(good),
+            "--out",
+            str(out),
+            "--equipage",
+            "none",
+            "--workers",
+            "1",
+            "--no-progress",
+        ]
+    )
+    assert code == 0
+    rows = RunStore(out).read_rows().set_index("batch_index")
+    assert rows.loc[0, "status"] in {"diverged", "error"}
+    assert rows.loc[0, "error"]
+    assert rows.loc[1, "status"] == "ok"
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["failed"] == 1
+
+
+@pytest.mark.parametrize(
+    ("extra", "field"),
+    [
+        (["--n", "0"], "--n"),
+        (["--n", "-3"], "--n"),
+        (["--n", "2", "--model", "no/such/model.toml"], "no/such/model.toml"),
+        (["--n", "2", "--equipage", "none,warp-drive"], "--equipage"),
+        (["--n", "2", "--chunk", "0"], "--chunk"),
+    ],
+)
+def test_bad_arguments_exit_2_with_one_line(
+    extra: list[str], field: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "run"
+    assert cli_main(["batch", "--out", str(out), "--no-progress", *extra]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and field in err
+    assert not out.exists()
+
+
+def test_bad_model_toml_exits_2_without_traceback(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "x"\nt_cpa_s = [10.0, "soon"]\n')
+    broken = tmp_path / "broken.toml"
+    broken.write_text("name = [[[\n")
+    for path in (bad, broken):
+        done = wellclear("--model", str(path), "--n", "2", "--out", str(tmp_path / "run"))
+        assert done.returncode == 2
+        assert len(done.stderr.strip().splitlines()) == 1, done.stderr
+        assert "Traceback" not in done.stderr and str(path) in done.stderr
+    assert not (tmp_path / "run").exists()
+
+
+def test_resume_into_a_different_spec_is_refused(
+    reference: Path, model_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    before = {p: p.read_bytes() for p in reference.rglob("*") if p.is_file()}
+    code = cli_main(
+        [
+            "batch",
+            "--model",
+            str(model_file),
+            "--n",
+            str(N),
+            "--seed",
+            "12",
+            "--out",
+            str(reference),
+            "--resume",
+            "--no-progress",
+        ]
+    )
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "manifest.json" in err and "spec.seed" in err
+    assert {p: p.read_bytes() for p in reference.rglob("*") if p.is_file()} == before
+    assert (
+        cli_main(
+            [
+                "batch",
+                "--model",
+                str(model_file),
+                "--n",
+                str(N),
+                "--seed",
+                str(SEED),
+                "--out",
+                str(reference),
+                "--no-progress",
+            ]
+        )
+        == 2
+    )
