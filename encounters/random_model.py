@@ -6,7 +6,8 @@ Distributions (RandomModelConfig; every (lo, hi) is uniform; defaults in bracket
   (0, 0, -altitude); mission a straight line or, with p_dogleg [0.5], a dog-leg turning
   left/right by dogleg_turn_deg [20-90 deg] at a time at least dogleg_clear_of_cpa_s [15 s]
   before or after the first intruder's CPA (so that CPA lies on a leg), each leg >= 10 s
-  and long enough to turn; the nominal mission ends mission_ends_before_s [10 s] before duration_s.
+  and long enough to turn; the nominal mission ends mission_ends_before_s [10 s] before
+  duration_s.
 * environment: wind speed [0 m/s] in a uniform direction, turbulence levels by probability
   [calm]. With wind the geometry holds against the nominal ground track at ground speed.
 * number of intruders: P(1), P(2), ... = n_intruders_p [0.8, 0.15, 0.05].
@@ -22,8 +23,9 @@ Distributions (RandomModelConfig; every (lo, hi) is uniform; defaults in bracket
 
 An intruder that would start within min_start_range_m [300 m] of the ownship or fly below
 min_intruder_altitude_m [15 m] is redrawn (t_cpa kept), so the distributions above are those
-conditioned on validity (a few per cent of draws, mostly slow overtakes). With defaults the
-unequipped P(NMAC) on the nominal paths is about 0.3; the rest are near misses.
+conditioned on validity (about 1 per cent of draws with the defaults, mostly slow
+overtakes). With defaults the unequipped P(NMAC) on the nominal paths is about 0.3 and every
+other encounter is a near miss inside the well-clear volume.
 
 Importance sampling (importance_core_fraction > 0): that share of intruders draws (hmd, vmd)
 uniformly from the core box [0, core_hmd] x [-core_vmd, core_vmd]; each intruder's weight is
