@@ -206,11 +206,22 @@ def time_cycles(run: Callable[[OwnshipState, list[Track]], object],
     return times
 
 
-def stats(times: np.ndarray) -> dict[str, float]:
-    return {"p50_ms": round(float(np.percentile(times, 50)), 4),
-            "p99_ms": round(float(np.percentile(times, 99)), 4),
-            "mean_ms": round(float(times.mean()), 4),
-            "max_ms": round(float(times.max()), 4)}
+def stats(times: np.ndarray, cpu: list[float] | None = None) -> dict[str, float]:
+    out = {"p50_ms": round(float(np.percentile(times, 50)), 4),
+           "p99_ms": round(float(np.percentile(times, 99)), 4),
+           "mean_ms": round(float(times.mean()), 4),
+           "max_ms": round(float(times.max()), 4)}
+    if cpu:
+        out["cpu_p50_ms"] = round(float(np.percentile(cpu, 50)), 4)
+        out["cpu_p99_ms"] = round(float(np.percentile(cpu, 99)), 4)
+    return out
+
+
+def timed(run: Callable[[OwnshipState, list[Track]], object],
+          situations: Sequence[Situation]) -> dict[str, float]:
+    """Wall and CPU statistics of `run` over `situations`."""
+    cpu: list[float] = []
+    return stats(time_cycles(run, situations, cpu=cpu), cpu)
 
 
 def measure(cycles: int, seed: int) -> dict[str, object]:
@@ -243,22 +254,22 @@ def measure(cycles: int, seed: int) -> dict[str, object]:
     by_search = {}
     for method in ("dijkstra", "scipy", "levels"):
         other = LocalLevelPlanner(cfg.replace(search=method))
-        by_search[method] = stats(time_cycles(
-            lambda o, t, p=other: p.plan(o, t, W_S, W_F), situations[: cycles // 2]))
+        by_search[method] = timed(lambda o, t, p=other: p.plan(o, t, W_S, W_F),
+                                  situations[: cycles // 2])
 
     by_m = {}
     for m in range(2, 7):
         other = LocalLevelPlanner(cfg.replace(m=m))
         row: dict[str, object] = {"nodes": other.graph.num_nodes,
                                   "edges": other.graph.num_edges}
-        row.update(stats(time_cycles(lambda o, t, p=other: p.plan(o, t, W_S, W_F),
-                                     situations[: cycles // 3])))
+        row.update(timed(lambda o, t, p=other: p.plan(o, t, W_S, W_F),
+                         situations[: cycles // 3]))
         by_m[str(m)] = row
 
     by_intruders = {}
     for count in (1, 2, 3, 5, 10, 15, 20):
         cases = random_situations(rng, cycles // 3, count)
-        by_intruders[str(count)] = stats(time_cycles(cycle, cases))
+        by_intruders[str(count)] = timed(cycle, cases)
 
     return {
         "benchmark": "planner_latency",
@@ -297,16 +308,21 @@ def print_table(result: dict[str, object]) -> None:
           f"   (load average {result['load_average_1min']} on {result['cpus']} CPUs)")
     print(f"  plain-Python reference p50 {result['reference_p50_ms']:.3f} ms "
           f"(x{result['speedup_p50']}), same plan: {result['reference_same_plan']}")
-    print("\n  search       p50 ms   p99 ms")
+    head = "p50 ms   p99 ms  cpu p50  cpu p99"
+
+    def cells(row: dict[str, float]) -> str:
+        return (f"{row['p50_ms']:8.3f} {row['p99_ms']:8.3f} {row['cpu_p50_ms']:8.3f} "
+                f"{row['cpu_p99_ms']:8.3f}")
+
+    print(f"\n  search       {head}")
     for name, row in result["by_search"].items():  # type: ignore[attr-defined]
-        print(f"  {name:<10} {row['p50_ms']:8.3f} {row['p99_ms']:8.3f}")
-    print("\n  m   nodes  edges   p50 ms   p99 ms")
+        print(f"  {name:<10} {cells(row)}")
+    print(f"\n  m   nodes  edges   {head}")
     for m, row in result["by_m"].items():  # type: ignore[attr-defined]
-        print(f"  {m:<3} {row['nodes']:5d} {row['edges']:6d} {row['p50_ms']:8.3f} "
-              f"{row['p99_ms']:8.3f}")
-    print("\n  intruders   p50 ms   p99 ms")
+        print(f"  {m:<3} {row['nodes']:5d} {row['edges']:6d} {cells(row)}")
+    print(f"\n  intruders   {head}")
     for n, row in result["by_intruders"].items():  # type: ignore[attr-defined]
-        print(f"  {n:<9} {row['p50_ms']:8.3f} {row['p99_ms']:8.3f}")
+        print(f"  {n:<9} {cells(row)}")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

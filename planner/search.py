@@ -6,8 +6,6 @@ import heapq
 import math
 
 import numpy as np
-import scipy.sparse  # type: ignore[import-untyped]
-import scipy.sparse.csgraph  # type: ignore[import-untyped]
 from numpy.typing import NDArray
 
 from planner.graph import ManeuverGraph
@@ -94,6 +92,9 @@ class GraphSearch:
         return self._nodes(edge_path), edge_path, dist[goal]
 
     def _scipy(self, costs: FloatArray) -> tuple[list[int], list[int], float]:
+        import scipy.sparse  # type: ignore[import-untyped]  # only this search needs scipy
+        import scipy.sparse.csgraph  # type: ignore[import-untyped]
+
         matrix = scipy.sparse.csr_matrix((costs, self.indices, self.indptr),
                                          shape=(self.num_nodes, self.num_nodes))
         dist, pred = scipy.sparse.csgraph.dijkstra(matrix, indices=self.source_node,

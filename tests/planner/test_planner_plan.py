@@ -162,9 +162,11 @@ def test_all_searches_and_a_fresh_planner_agree() -> None:
         assert plan.node_path == plans[0].node_path
         assert plan.cost == pytest.approx(plans[0].cost, rel=1e-12)
     planner = LocalLevelPlanner()
+    graph = planner.graph
     first = planner.plan(own, tracks, w_s, w_f)
     again = planner.plan(own, tracks, w_s, w_f)
     assert first.node_path == again.node_path and first.cost == again.cost
+    assert planner.graph is graph  # built once, reused every cycle
 
 
 def test_config_helpers() -> None:
