@@ -5,7 +5,9 @@ mission, stepped by `GuidedOwnship` at the guidance rate and recorded at 10 Hz, 
 `fly_mission` does. bare: the same aircraft (same model, trim and engaged autopilot) at the
 same rate, calling only the executive's `run()` for as many steps. Both fly side by side in
 the same process, alternating every `--chunk-s` simulated seconds so that both see the same
-machine load; `--repeats` such runs give the medians and the spread (min, max).
+machine load. Steps per second come from the median chunk and the ratio from the median of
+the chunk pairs (robust to the moments another process takes the core); `ratio_cpu` is the
+same ratio in process CPU time. `--repeats` such runs give the medians and the spread.
 
     python benchmarks/loop_throughput.py --json
 """
@@ -19,6 +21,7 @@ import statistics
 import sys
 import time
 from collections.abc import Callable
+from typing import NamedTuple
 
 import jsbsim
 
@@ -41,12 +44,19 @@ def _ownship() -> Ownship:
     return Ownship(START_NED, 0.0, AIRSPEED_MPS, seed=0)
 
 
-def time_pair(
-    sim_s: float, guidance_rate_hz: float, chunk_s: float
-) -> tuple[int, float, float, float, float]:
-    """Loop and bare flown side by side in alternating chunks of `chunk_s` simulated seconds,
-    so that both see the same machine load; (JSBSim steps each, loop wall s, bare wall s,
-    loop CPU s, bare CPU s)."""
+class PairTiming(NamedTuple):
+    """One side-by-side run: JSBSim steps per chunk, and each chunk's wall and CPU seconds."""
+
+    chunk_steps: int
+    loop_wall_s: list[float]
+    bare_wall_s: list[float]
+    loop_cpu_s: float
+    bare_cpu_s: float
+
+
+def time_pair(sim_s: float, guidance_rate_hz: float, chunk_s: float) -> PairTiming:
+    """Loop and bare flown side by side in alternating chunks of `chunk_s` simulated seconds
+    (which one goes first alternates too), so that both see the same machine load."""
     guided_ship = _ownship()
     laps = int(sim_s * AIRSPEED_MPS / 3200.0) + 1  # the square is 3.2 km round
     pm = PathManager(SQUARE_NED * laps, START_NED, AIRSPEED_MPS)
@@ -57,58 +67,73 @@ def time_pair(
     run: Callable[[], bool] = bare_ship._fdm.run  # the executive itself, nothing around it
     steps_per_period = round(1.0 / (guidance_rate_hz * bare_ship.dt_s))
     periods_per_chunk = max(1, round(chunk_s * guidance_rate_hz))
+    chunk_steps = periods_per_chunk * steps_per_period
     n_chunks = max(1, round(sim_s / (periods_per_chunk / guidance_rate_hz)))
     t0_s = guided.state.time_s
     step = guided.step
     record = recorder.record
     clock = time.perf_counter
     cpu = time.process_time
-    loop_s = bare_s = loop_cpu_s = bare_cpu_s = 0.0
+    loop_wall: list[float] = []
+    bare_wall: list[float] = []
+    loop_cpu = bare_cpu = 0.0
     k = 0
-    for _ in range(n_chunks):
+
+    def fly_loop() -> None:
+        nonlocal k, loop_cpu
         start, start_cpu = clock(), cpu()
         for _ in range(periods_per_chunk):
             state = step()
             k += 1
             if k % every == 0:
                 record(state, pm)
-        loop_s += clock() - start
-        loop_cpu_s += cpu() - start_cpu
+        loop_wall.append(clock() - start)
+        loop_cpu += cpu() - start_cpu
+
+    def fly_bare() -> None:
+        nonlocal bare_cpu
         start, start_cpu = clock(), cpu()
-        for _ in range(periods_per_chunk * steps_per_period):
+        for _ in range(chunk_steps):
             run()
-        bare_s += clock() - start
-        bare_cpu_s += cpu() - start_cpu
+        bare_wall.append(clock() - start)
+        bare_cpu += cpu() - start_cpu
+
+    for i in range(n_chunks):
+        first, second = (fly_loop, fly_bare) if i % 2 == 0 else (fly_bare, fly_loop)
+        first()
+        second()
     steps = round((guided.state.time_s - t0_s) / guided_ship.dt_s)
-    if steps != n_chunks * periods_per_chunk * steps_per_period:
+    if steps != n_chunks * chunk_steps:
         raise RuntimeError(f"the loop ran {steps} JSBSim steps, the bare one a different count")
     if pm.done or len(pm.passed) < 3:
         raise RuntimeError("the benchmark mission was not flown as intended")
     guided_ship.close()
     bare_ship.close()
-    return steps, loop_s, bare_s, loop_cpu_s, bare_cpu_s
+    return PairTiming(chunk_steps, loop_wall, bare_wall, loop_cpu, bare_cpu)
 
 
 def measure(
     repeats: int, sim_s: float, guidance_rate_hz: float, chunk_s: float
 ) -> dict[str, object]:
+    """Per repeat: steps per second from the median chunk (robust to the moments another
+    process takes the core), the ratio as the median of the chunk pairs' ratios, and the CPU
+    time ratio of the whole run; then medians over the repeats, with min and max."""
     loop_rates, bare_rates, ratios, cpu_ratios = [], [], [], []
     for _ in range(repeats):
-        steps, loop_s, bare_s, loop_cpu_s, bare_cpu_s = time_pair(sim_s, guidance_rate_hz, chunk_s)
-        loop_rates.append(steps / loop_s)
-        bare_rates.append(steps / bare_s)
-        ratios.append(bare_s / loop_s)
-        cpu_ratios.append(bare_cpu_s / loop_cpu_s)
-    loop_med = statistics.median(loop_rates)
-    bare_med = statistics.median(bare_rates)
+        t = time_pair(sim_s, guidance_rate_hz, chunk_s)
+        loop_rates.append(t.chunk_steps / statistics.median(t.loop_wall_s))
+        bare_rates.append(t.chunk_steps / statistics.median(t.bare_wall_s))
+        pairs = zip(t.loop_wall_s, t.bare_wall_s, strict=True)
+        ratios.append(statistics.median(bare / loop for loop, bare in pairs))
+        cpu_ratios.append(t.bare_cpu_s / t.loop_cpu_s)
     return {
         "benchmark": "loop_throughput",
-        "loop_steps_per_s": round(loop_med, 1),
-        "bare_steps_per_s": round(bare_med, 1),
+        "loop_steps_per_s": round(statistics.median(loop_rates), 1),
+        "bare_steps_per_s": round(statistics.median(bare_rates), 1),
         "ratio": round(statistics.median(ratios), 4),
         "ratio_min": round(min(ratios), 4),
         "ratio_max": round(max(ratios), 4),
-        "ratio_cpu": round(statistics.median(cpu_ratios), 4),  # process CPU time: less noisy
+        "ratio_cpu": round(statistics.median(cpu_ratios), 4),  # process CPU time
         "ratio_cpu_min": round(min(cpu_ratios), 4),
         "ratio_cpu_max": round(max(cpu_ratios), 4),
         "loop_steps_per_s_min": round(min(loop_rates), 1),
@@ -118,7 +143,7 @@ def measure(
         "n": repeats,
         "sim_s": sim_s,
         "chunk_s": chunk_s,
-        "steps_per_repeat": steps,
+        "steps_per_repeat": round(sim_s * 120.0),
         "dt_s": 1.0 / 120.0,
         "guidance_rate_hz": guidance_rate_hz,
         "record_rate_hz": RECORD_RATE_HZ,

@@ -20,6 +20,7 @@ from typing import NamedTuple, Protocol
 from encounters.errors import InputError
 
 GRAVITY_MPS2 = 9.80665
+_new_tuple = tuple.__new__  # builds a Command without its Python-level __new__
 _HALF_PI = 0.5 * math.pi
 _TWO_PI = 2.0 * math.pi
 
@@ -177,6 +178,9 @@ class _Segment:
     h1: float
     zn: float  # the line mode ends in the half-plane H(z, q) (alg. 6, state 1)
     ze: float
+    r_dot: float  # start . q and start x q: along- and cross-track offsets of the start
+    r_cross: float
+    z_dot: float  # z . q: the half-plane's offset
     fillet: bool
     cn: float = 0.0  # fillet orbit: centre, radius, direction (+1 clockwise seen from above)
     ce: float = 0.0
@@ -188,6 +192,7 @@ class _Segment:
     xe: float = 0.0
     xqn: float = 0.0
     xqe: float = 0.0
+    x_dot: float = 0.0  # x . q_next
 
 
 def _point(value: object, field: str, source: str) -> tuple[float, float, float]:
@@ -232,6 +237,9 @@ def _segments(
             h1=-end[2],
             zn=end[0],
             ze=end[1],
+            r_dot=start[0] * qn + start[1] * qe,
+            r_cross=qn * start[1] - qe * start[0],
+            z_dot=end[0] * qn + end[1] * qe,
             fillet=False,
         )  # the last waypoint, or a corner without fillet: switch on passing the waypoint
         if k == n_legs - 1:
@@ -255,6 +263,7 @@ def _segments(
                 base,
                 zn=end[0] - tangent * qn,
                 ze=end[1] - tangent * qe,
+                z_dot=(end[0] - tangent * qn) * qn + (end[1] - tangent * qe) * qe,
                 fillet=True,
                 cn=end[0] - centre * bn / norm,
                 ce=end[1] - centre * be / norm,
@@ -266,6 +275,7 @@ def _segments(
                 xe=end[1] + tangent * oe,
                 xqn=on,
                 xqe=oe,
+                x_dot=(end[0] + tangent * on) * on + (end[1] + tangent * oe) * oe,
             )
         )
     return tuple(segs)
@@ -302,13 +312,18 @@ class PathManager:
         kp = self.config.course_kp
         self._inv_course_kp = 0.0 if kp is None else 1.0 / kp
         self._passed: list[PassedWaypoint] = []
-        self._leg_number = 0
-        self._position = _point(start_ned, "start_ned", "PathManager")
-        self._course_rad: float | None = None
-        self._altitude_cmd_m: float | None = None
+        # Read-only figures of the latest update(), plain attributes (the recorder reads
+        # them at 10 Hz): the mode ("line", "orbit" in a fillet, "done"), the active leg's
+        # number (0 for the first, +1 at each switch and each replan), and the position
+        # relative to the active leg's line (m; cross-track positive right of the line).
+        self.mode = LINE
+        self.leg_number = 0
         self.cross_track_m = 0.0
         self.along_track_m = 0.0
-        self._set_path(self._position, waypoints_ned, drop_behind=False)
+        self._start = _point(start_ned, "start_ned", "PathManager")
+        self._state: GuidanceState | None = None
+        self._altitude_cmd_m: float | None = None
+        self._set_path(self._start, waypoints_ned, drop_behind=False)
 
     # -- the path -----------------------------------------------------------------------
     def _set_path(
@@ -322,8 +337,9 @@ class PathManager:
         if not points:
             raise InputError(source, "waypoints_ned", "needs at least one waypoint")
         min_leg = self.config.min_leg_m
-        if drop_behind and self._course_rad is not None:
-            un, ue = math.cos(self._course_rad), math.sin(self._course_rad)
+        if drop_behind and self._state is not None:
+            chi = float(self._state.course_rad)
+            un, ue = math.cos(chi), math.sin(chi)
         else:
             un = ue = 0.0
         near_behind = self.fillet_radius_m  # behind and nearer than this: unflyable without a loop
@@ -352,7 +368,7 @@ class PathManager:
         self._ends = tuple(seg.end for seg in self._segs)
         self._index = 0
         self._seg = self._segs[0]
-        self._mode = LINE
+        self.mode = LINE
 
     def replace_ahead(self, waypoints_ned: Sequence[Sequence[float]]) -> None:
         """Replace every waypoint ahead with `waypoints_ned`.
@@ -366,38 +382,31 @@ class PathManager:
         `min_leg_m`. Waypoints passed so far stay in `passed`; `done` becomes false again;
         the leg number advances.
         """
-        n, e, d = self._position
+        if self._state is None:
+            n, e, d = self._start
+        else:
+            n, e, d = (float(v) for v in self._state.position_ned)
         if self._altitude_cmd_m is not None:
             d = -self._altitude_cmd_m
         self._set_path((n, e, d), waypoints_ned, drop_behind=True)
-        self._leg_number += 1
+        self.leg_number += 1
 
     # -- reading it ---------------------------------------------------------------------
     @property
     def done(self) -> bool:
         """True once the last waypoint has been passed."""
-        return self._mode == DONE
-
-    @property
-    def mode(self) -> str:
-        """ "line", "orbit" (in a fillet) or "done"."""
-        return self._mode
-
-    @property
-    def leg_number(self) -> int:
-        """The active leg's number: 0 for the first, +1 at each switch and each replan."""
-        return self._leg_number
+        return self.mode == DONE
 
     @property
     def active_leg(self) -> Leg:
         """The leg being flown (the last one once done); a fillet belongs to the leg before it."""
         seg = self._seg
-        return Leg(self._leg_number, seg.start, seg.end)
+        return Leg(self.leg_number, seg.start, seg.end)
 
     @property
     def remaining_waypoints(self) -> tuple[tuple[float, float, float], ...]:
         """The waypoints not yet passed, the active target first; empty once done."""
-        return () if self._mode == DONE else self._ends[self._index :]
+        return () if self.mode == DONE else self._ends[self._index :]
 
     @property
     def path_ned(self) -> tuple[tuple[float, float, float], ...]:
@@ -429,62 +438,62 @@ class PathManager:
     # -- flying it ----------------------------------------------------------------------
     def _advance(self, time_s: float) -> None:
         seg = self._seg
-        self._passed.append(PassedWaypoint(seg.end, float(time_s), self._leg_number))
+        self._passed.append(PassedWaypoint(seg.end, float(time_s), self.leg_number))
         if self._index + 1 < len(self._segs):
             self._index += 1
             self._seg = self._segs[self._index]
-            self._mode = LINE
-            self._leg_number += 1
+            self.mode = LINE
+            self.leg_number += 1
         else:
-            self._mode = DONE
+            self.mode = DONE
 
     def update(self, state: GuidanceState) -> Command:
         """Switch by half-planes, then the course, altitude and airspeed to fly now."""
-        pn, pe, pd = state.position_ned
-        pn = float(pn)
-        pe = float(pe)
-        chi = float(state.course_rad)
-        self._position = (pn, pe, pd)
-        self._course_rad = chi
-        seg = self._seg
-        mode = self._mode
+        self._state = state
+        pn, pe, _ = state.position_ned
         vn, ve, _ = state.velocity_ned
+        chi = state.course_rad
         ground_speed = math.hypot(vn, ve)
         lead_m = self._transition_lead_s * ground_speed  # roll in and out that much early
+        seg = self._seg
+        mode = self.mode
         while True:  # alg. 6: may cross several half-planes after a replan
-            early = lead_m if lead_m < seg.tangent_m else seg.tangent_m
-            if mode == LINE:
-                if (pn - seg.zn) * seg.qn + (pe - seg.ze) * seg.qe < -early:
+            if mode == LINE:  # H(z, q): (p - z) . q >= 0, crossed `early` ahead
+                early = lead_m if lead_m < seg.tangent_m else seg.tangent_m
+                if pn * seg.qn + pe * seg.qe < seg.z_dot - early:
                     break
                 if seg.fillet:
-                    mode = self._mode = ORBIT
+                    mode = self.mode = ORBIT
                     continue
-            elif mode == ORBIT:
-                if (pn - seg.xn) * seg.xqn + (pe - seg.xe) * seg.xqe < -early:
+            elif mode == ORBIT:  # H(x, q_next)
+                early = lead_m if lead_m < seg.tangent_m else seg.tangent_m
+                if pn * seg.xqn + pe * seg.xqe < seg.x_dot - early:
                     break
             else:
                 break
             self._advance(state.time_s)
             seg = self._seg
-            mode = self._mode
+            mode = self.mode
 
-        dn = pn - seg.rn
-        de = pe - seg.re
         qn = seg.qn
         qe = seg.qe
-        e_py = qn * de - qe * dn  # cross-track, positive right of the line
-        along = qn * dn + qe * de
+        e_py = qn * pe - qe * pn - seg.r_cross  # cross-track, positive right of the line
+        along = qn * pn + qe * pe - seg.r_dot
         self.cross_track_m = e_py
         self.along_track_m = along
         if mode == ORBIT:  # alg. 4: orbit vector field
             on = pn - seg.cn
             oe = pe - seg.ce
-            phi = chi + math.remainder(math.atan2(oe, on) - chi, _TWO_PI)
             radius = seg.radius_m
-            course = phi + seg.lam * (
-                _HALF_PI
-                + math.atan(self._k_orbit * (math.hypot(on, oe) - radius) / radius)
-                + self._inv_course_kp * math.atan(seg.ff_per_mps * ground_speed)
+            course = (
+                chi
+                + math.remainder(math.atan2(oe, on) - chi, _TWO_PI)
+                + seg.lam
+                * (
+                    _HALF_PI
+                    + math.atan(self._k_orbit * (math.hypot(on, oe) - radius) / radius)
+                    + self._inv_course_kp * math.atan(seg.ff_per_mps * ground_speed)
+                )
             )
             altitude = seg.h1
         else:  # alg. 3: straight-line vector field
@@ -500,7 +509,7 @@ class PathManager:
                 frac = 0.0 if frac < 0.0 else 1.0 if frac > 1.0 else frac
                 altitude = seg.h0 + frac * (seg.h1 - seg.h0)
         self._altitude_cmd_m = altitude
-        return Command(course, altitude, self.airspeed_mps)
+        return _new_tuple(Command, (course, altitude, self.airspeed_mps))
 
 
 __all__ = [
