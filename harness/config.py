@@ -58,7 +58,7 @@ def default_planner_config() -> PlannerConfig:
     """The planner parameters the loop flies with (see LoopConfig for the reasons)."""
     from planner import PlannerConfig
 
-    return PlannerConfig()
+    return PlannerConfig(d_s=250.0, h_s=100.0)
 
 
 @dataclass(frozen=True)
@@ -80,7 +80,7 @@ class LoopConfig:
     guidance_rate_hz: float = 20.0
     record_rate_hz: float = 10.0
     dt_s: float = 1.0 / 120.0
-    fallback_volumes_m: tuple[tuple[float, float], ...] = ()
+    fallback_volumes_m: tuple[tuple[float, float], ...] = ((200.0, 80.0), (152.4, 61.0))
     wall_time_budget_s: float = 300.0
     model: str = "aerosonde"
 

@@ -315,6 +315,7 @@ def _result(
             "nominal_path_length_m": pm.nominal_path_length_m,
             "max_deviation_m": pm.max_deviation_m,
             "time_lost_s": pm.time_lost_s,
+            "mission_complete_s": pm.t_end_s if pm.reached else math.nan,
         }
     p50, p99, mx = latency_ms(run.latencies)
     return EncounterResult(

@@ -49,7 +49,11 @@ class PlanRecord:
 
 @dataclass(frozen=True, eq=False)
 class EncounterResult:
-    """Outcome of `harness.loop.run_encounter` for one encounter, equipage and seed."""
+    """Outcome of `harness.loop.run_encounter` for one encounter, equipage and seed.
+
+    Path metrics run from the start to the mission's last waypoint (mission_complete_s, when
+    the path manager passed it; NaN if it was not reached) or to the end of the run.
+    """
 
     encounter: Any
     equipage: str
@@ -62,6 +66,7 @@ class EncounterResult:
     nominal_path_length_m: float = NAN
     max_deviation_m: float = NAN
     time_lost_s: float = NAN
+    mission_complete_s: float = NAN
     planner_cycles: int = 0
     latency_p50_ms: float = NAN
     latency_p99_ms: float = NAN
@@ -145,6 +150,7 @@ class EncounterResult:
             "nominal_path_length_m": _json(self.nominal_path_length_m),
             "max_deviation_m": _json(self.max_deviation_m),
             "time_lost_s": _json(self.time_lost_s),
+            "mission_complete_s": _json(self.mission_complete_s),
             "intruders": [
                 {
                     "id": m.id,

@@ -1,0 +1,151 @@
+"""Every library encounter flown by JSBSim, unequipped and equipped with the local-level planner.
+
+Each encounter is flown once per equipage (module fixture, a few seconds in all); the tests
+read the outcomes the issue asks for off those flights.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+import encounters
+from harness.config import LoopConfig, SurveillanceConfig
+from harness.loop import run_encounter
+from harness.results import EncounterResult
+
+PAPER = "paper-three-intruders"
+NON_THREAT = "parallel-safe"
+
+Flights = dict[str, tuple[encounters.Encounter, dict[str, EncounterResult]]]
+
+
+@pytest.fixture(scope="module")
+def flights() -> Flights:
+    out: Flights = {}
+    for path in encounters.library_files():
+        enc = encounters.load(path)
+        out[enc.id] = (enc, {eq: run_encounter(enc, eq) for eq in ("none", "local-level")})
+    return out
+
+
+@pytest.fixture(scope="module")
+def paper_to_the_end(flights: Flights) -> EncounterResult:
+    """The paper's scenario, equipped, flown long enough to reach its mission waypoint."""
+    enc, _ = flights[PAPER]
+    return run_encounter(dataclasses.replace(enc, duration_s=140.0), "local-level")
+
+
+def test_library_is_there(flights: Flights) -> None:
+    assert PAPER in flights and NON_THREAT in flights
+    assert len(flights) >= 10
+
+
+def test_every_flight_ends_ok(flights: Flights) -> None:
+    failed = {
+        (eid, eq): (r.status, r.error)
+        for eid, (_, rs) in flights.items()
+        for eq, r in rs.items()
+        if r.status != "ok"
+    }
+    assert not failed
+
+
+def test_unequipped_nmac_where_the_file_says(flights: Flights) -> None:
+    wrong = {
+        eid: (enc.expect_nmac, rs["none"].nmac)
+        for eid, (enc, rs) in flights.items()
+        if enc.expect_nmac is not None and rs["none"].nmac != enc.expect_nmac
+    }
+    assert not wrong
+
+
+def test_equipped_never_nmac(flights: Flights) -> None:
+    nmacs = {
+        eid: [
+            (m.id, round(m.min_horizontal_m, 1), round(m.vertical_at_min_m, 1))
+            for m in r.intruders
+            if m.nmac
+        ]
+        for eid, (_, rs) in flights.items()
+        if (r := rs["local-level"]).nmac
+    }
+    assert not nmacs
+
+
+def test_equipped_resolves_by_avoiding(flights: Flights) -> None:
+    # Every encounter with an unequipped NMAC had the planner running and the path deviating.
+    for eid, (_, rs) in flights.items():
+        if rs["none"].nmac:
+            eq = rs["local-level"]
+            assert eq.planner_cycles > 0, eid
+            assert eq.max_deviation_m > 20.0, eid
+            assert eq.avoidance_waypoints_ned.shape[1] == 3
+
+
+def test_non_threat_never_avoids(flights: Flights) -> None:
+    enc, rs = flights[NON_THREAT]
+    r = rs["local-level"]
+    assert r.planner_cycles == 0 and r.avoid_time_s == 0.0 and not r.plans
+    assert not r.lowc
+    assert r.max_deviation_m < 10.0
+
+
+def test_non_threat_seen_yet_not_a_threat(flights: Flights) -> None:
+    # With surveillance out to 5 km the intruder is tracked every second; still no avoidance.
+    enc, _ = flights[NON_THREAT]
+    cfg = dataclasses.replace(LoopConfig(), surveillance=SurveillanceConfig(range_m=5000.0))
+    r = run_encounter(enc, "local-level", cfg)
+    assert r.status == "ok" and r.planner_cycles == 0 and r.avoid_time_s == 0.0
+
+
+def test_paper_unequipped_nmac_with_intruder_1(flights: Flights) -> None:
+    enc, rs = flights[PAPER]
+    by_id = {m.id: m for m in rs["none"].intruders}
+    assert by_id["intruder-1"].nmac
+    assert by_id["intruder-1"].min_horizontal_m == pytest.approx(25.0, abs=3.0)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="the library's intruder-2 flies 65 m/s (153 m nominal miss); the paper's Table 1 "
+    "(141.33 m, 16.56 s) and an NMAC need 63 m/s (spec section 8)",
+)
+def test_paper_unequipped_nmac_with_intruder_2(flights: Flights) -> None:
+    enc, rs = flights[PAPER]
+    by_id = {m.id: m for m in rs["none"].intruders}
+    assert by_id["intruder-2"].nmac
+
+
+def test_paper_equipped(flights: Flights) -> None:
+    enc, rs = flights[PAPER]
+    r = rs["local-level"]
+    assert not any(m.nmac for m in r.intruders)
+    assert r.planner_cycles > 0
+    for value in (r.latency_p50_ms, r.latency_p99_ms, r.latency_max_ms):
+        assert 0.0 < value < 1000.0
+    s = r.summary()
+    assert s["planner"]["cycles"] == r.planner_cycles
+    assert s["planner"]["latency_ms"]["max"] == pytest.approx(r.latency_max_ms, rel=1e-6)
+
+
+def test_paper_avoidance_path_length(paper_to_the_end: EncounterResult) -> None:
+    r = paper_to_the_end
+    assert r.status == "ok" and not r.nmac
+    # Flown to the mission waypoint: no longer than the paper's 1955 m (our goal: 1800 m).
+    assert r.mission_complete_s == r.mission_complete_s  # reached (not NaN)
+    assert r.nominal_path_length_m == pytest.approx(1500.0)
+    assert 1500.0 < r.path_length_m <= 1955.0
+
+
+def test_paper_rejoins_the_mission(paper_to_the_end: EncounterResult) -> None:
+    r = paper_to_the_end
+    last_plan = max(p.time_s for p in r.plans)
+    own = r.trajectory[r.trajectory.object == "ownship"]
+    after = own[own.t_s > r.mission_complete_s]
+    # Avoidance ends, the ownship reaches its waypoint and flies on along the mission line.
+    assert last_plan < r.mission_complete_s
+    assert len(after) > 0
+    assert (after.north_m > 1400.0).all()
+    assert (abs(after.east_m) < 40.0).all() and (abs(after.down_m + 200.0) < 10.0).all()
