@@ -180,6 +180,7 @@ class Ownship:
             raise InputError(src, "seed", f"expected an integer, got {seed!r}")
 
         self.dt_s = dt
+        jsbsim.FGJSBBase().debug_lvl = 0  # no start-up banner on stdout
         fdm = jsbsim.FGFDMExec(None)
         fdm.set_debug_level(0)
         fdm.set_aircraft_path(str(AIRCRAFT_DIR))

@@ -66,7 +66,7 @@ def test_paper_scenario_is_the_spec() -> None:
               for i in enc.intruders]  # fmt: skip
     assert starts == [
         ((1000.0, 25.0, -225.0), 180, 41.0),
-        ((500.0, 1000.0, -180.0), -90, 65.0),
+        ((500.0, 1000.0, -180.0), -90, 63.0),
         ((25.0, -500.0, -200.0), 0, 22.0),
     ]
     # Table 1 of the paper for intruder 1, seen at t = 0.1 s: t_cpa 15.77 s, 25 m and 25 m.
@@ -74,6 +74,11 @@ def test_paper_scenario_is_the_spec() -> None:
     j = int(np.argmin(horiz))
     assert t[j] - 0.1 == pytest.approx(15.77, abs=0.01)
     assert horiz[j] == pytest.approx(25.0, abs=0.01) and vert[j] == pytest.approx(25.0)
+    # intruder 2 at 63 m/s: the paper's Table 1 (t_cpa 16.56 s, 141.33 m) within a few tenths
+    t2, horiz2, vert2 = separations(enc, 1, step_s=0.001)
+    j2 = int(np.argmin(horiz2))
+    assert t2[j2] - 0.1 == pytest.approx(16.56, abs=0.15)
+    assert horiz2[j2] == pytest.approx(141.33, abs=2.0) and vert2[j2] < 30.48
     # intruder 3 is scripted into a real threat: an NMAC if nobody avoids
     _, horiz3, vert3 = separations(enc, 2)
     assert np.any((horiz3 < 152.4) & (vert3 < 30.48))
