@@ -254,6 +254,32 @@ def test_the_orbit_command_leads_by_the_turn_feed_forward(course_kp: float) -> N
     assert cmd.course_rad == pytest.approx(math.pi / 4 + math.radians(25.0) / course_kp)
 
 
+@settings(max_examples=25, deadline=None)
+@given(
+    legs=st.lists(
+        st.tuples(st.floats(300.0, 1500.0), st.floats(-2.6, 2.6)),  # length, turn (rad)
+        min_size=1,
+        max_size=6,
+    ),
+    pure=st.booleans(),
+)
+def test_any_path_is_flown_through_every_waypoint_in_order(
+    legs: list[tuple[float, float]], pure: bool
+) -> None:
+    waypoints, heading, n, e = [], 0.0, 0.0, 0.0
+    for length, turn in legs:
+        heading += turn
+        n, e = n + length * math.cos(heading), e + length * math.sin(heading)
+        waypoints.append((n, e, -200.0))
+    cfg = GuidanceConfig(course_kp=None, transition_lead_s=0.0) if pure else GuidanceConfig()
+    pm = PathManager(waypoints, (0.0, 0.0, -200.0), 22.0, cfg)
+    rate = GRAVITY_MPS2 * math.tan(math.radians(30.0)) / 22.0
+    total = sum(length for length, _ in legs)
+    flow(pm, (0.0, 0.0, -200.0), legs[0][1], 22.0, 3.0 * total / 22.0 + 120.0, 0.1, rate)
+    assert pm.done
+    assert [p.waypoint_ned for p in pm.passed] == waypoints
+
+
 def test_a_reversal_gets_no_fillet_and_is_passed_at_the_waypoint() -> None:
     waypoints = [(500.0, 0.0, -200.0), (0.0, 10.0, -200.0)]
     pm = PathManager(waypoints, (0.0, 0.0, -200.0), 22.0)
