@@ -38,7 +38,8 @@ class PlannerConfig:
       intruder at 250 m instead of 500 m at one sample costs 400 m of path, at 1.5 km
       instead of 2 km ~30 m. With 5e4, replanning at 1 Hz against head-on and crossing
       intruders (a kinematic 1 Hz loop, 0.25 rad/s turns) let the ownship graze the volume
-      (median closest approach ~180 m, some NMACs); with 2e5 it kept ~210 m, none.
+      (median closest approach ~180 m, 5 NMACs in 48); with 2e5 it kept ~210 m, none
+      (both with the detection buffers below, r = 500 m).
     * ``k2`` = 0.3: deviation weight. An end node 350 m off the mission leg (a 45 degree
       turn at level 1 of the paper's graph) costs ~100 m, enough to bring the path back
       once the threat has passed without making the avoidance itself timid.
@@ -57,7 +58,7 @@ class PlannerConfig:
     horizontal and vertical misses are below ``d_s + threat_buffer_horizontal_m`` and
     ``h_s / 2 + threat_buffer_vertical_m``. Buffers 100 m and 15 m: with no buffer the
     avoidance stops the moment the predicted miss reaches d_s, the ownship turns back and
-    grazes the volume (in the kinematic loop above, most encounters ended in an NMAC).
+    grazes the volume (in the kinematic loop above, 25 of 48 encounters ended in an NMAC).
     With them the paper's intruder 2 (predicted miss 153 m) is a threat, as its text says.
 
     Options (the spec's decisions are the defaults, the literal readings the alternatives):
