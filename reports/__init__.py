@@ -10,8 +10,12 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-__all__ = ["build_report"]
+if TYPE_CHECKING:
+    from reports.build import RunData
+
+__all__ = ["build_report", "load_run"]
 
 
 def build_report(run_dir: str | os.PathLike[str]) -> Path:
@@ -19,3 +23,10 @@ def build_report(run_dir: str | os.PathLike[str]) -> Path:
     from reports.build import build_report as build
 
     return build(run_dir)
+
+
+def load_run(run_dir: str | os.PathLike[str]) -> RunData:
+    """A run directory's manifest, rows and 1 Hz tracks (`reports.build.RunData`)."""
+    from reports.build import load_run as load
+
+    return load(run_dir)

@@ -295,9 +295,9 @@ def _thumbnail(run: RunData, encounter_id: str, equipped: str) -> str | None:
     fig = trajectory_plots.encounter_figure(sel, figsize=(6.0, 2.6), legend=False)
     for ax in fig.axes:
         ax.tick_params(labelsize=6)
-        ax.xaxis.label.set_size(7)
-        ax.yaxis.label.set_size(7)
-        ax.title.set_size(8)
+        ax.xaxis.label.set_fontsize(7)
+        ax.yaxis.label.set_fontsize(7)
+        ax.title.set_fontsize(8)
     return html.figure_data_uri(fig, dpi=64)
 
 

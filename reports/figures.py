@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
 
 from reports.tables import BASELINE, analysed_rows, equipped_name
 
@@ -27,11 +29,11 @@ def _colour(equipage: str) -> str:
 
 
 def _numeric(series: pd.Series) -> np.ndarray:
-    return pd.to_numeric(series, errors="coerce").dropna().to_numpy(float)
+    return np.asarray(pd.to_numeric(series, errors="coerce").dropna(), dtype=float)
 
 
-def _no_data(ax: object, text: str) -> None:
-    ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes)  # type: ignore[attr-defined]
+def _no_data(ax: Axes, text: str) -> None:
+    ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes)
 
 
 def path_length_histogram(frame: pd.DataFrame) -> Figure:
@@ -43,7 +45,7 @@ def path_length_histogram(frame: pd.DataFrame) -> Figure:
     ratios = _numeric(rows.loc[rows["equipage"] == equipped, "path_ratio"])
     if ratios.size:
         top = max(float(ratios.max()), PAPER_PATH_RATIO) * 1.02
-        bins = np.linspace(min(1.0, float(ratios.min())), top, 31)
+        bins = np.linspace(min(1.0, float(ratios.min())), top, 31).tolist()
         ax.hist(ratios, bins=bins, color=_colour(equipped), label=f"{_label(equipped)}, "
                 f"n = {ratios.size}")
     else:
@@ -68,7 +70,7 @@ def latency_histogram(frame: pd.DataFrame, budget_ms: float) -> Figure:
     if p50.size or worst.size:
         values = np.concatenate([p50, worst, [budget_ms]])
         values = values[values > 0]
-        bins = np.geomspace(values.min() / 1.5, values.max() * 1.5, 40)
+        bins = np.geomspace(values.min() / 1.5, values.max() * 1.5, 40).tolist()
         ax.hist(p50, bins=bins, alpha=0.7, color="#1f77b4", label="median cycle, per run")
         ax.hist(worst, bins=bins, alpha=0.6, color="#ff7f0e", label="worst cycle, per run")
         ax.set_xscale("log")
@@ -82,10 +84,8 @@ def latency_histogram(frame: pd.DataFrame, budget_ms: float) -> Figure:
     return fig
 
 
-def _draw_nmac_box(ax: object) -> None:
-    from matplotlib.patches import Rectangle
-
-    ax.add_patch(Rectangle((0.0, 0.0), NMAC_HORIZONTAL_M, NMAC_VERTICAL_M, fill=True,  # type: ignore[attr-defined]
+def _draw_nmac_box(ax: Axes) -> None:
+    ax.add_patch(Rectangle((0.0, 0.0), NMAC_HORIZONTAL_M, NMAC_VERTICAL_M, fill=True,
                            facecolor="#d62728", alpha=0.12, edgecolor="#d62728",
                            label="NMAC volume (152.4 m, 30.48 m)"))
 

@@ -19,8 +19,9 @@ from reports.stats import wilson_interval
 BASELINE = "none"
 SCRIPTED = "scripted (no geometry)"
 PERCENTILES = (5, 25, 50, 75, 95, 99)
-# Approach angle between the tracks at CPA: 0 deg is overtaking from behind, 180 deg head-on.
-APPROACH_BINS_DEG = (0.0, 30.0, 60.0, 90.0, 120.0, 150.0, 180.0)
+# Approach angle at CPA, intruder course minus ownship course: 0 deg same direction (overtaking),
+# +-180 deg head-on, +90 deg the intruder flies to the ownship's right.
+APPROACH_BINS_DEG = (-180.0, -135.0, -90.0, -45.0, 0.0, 45.0, 90.0, 135.0, 180.0)
 
 
 def ok_rows(frame: pd.DataFrame) -> pd.DataFrame:
@@ -54,7 +55,7 @@ def equipped_name(frame: pd.DataFrame, summary: Mapping[str, Any] | None = None)
 
 def _flag(values: pd.Series) -> np.ndarray:
     """A bool column (nullable or not) as a numpy bool array, missing as False."""
-    return values.astype("boolean").fillna(False).to_numpy(dtype=bool)
+    return np.asarray(values.astype("boolean").fillna(False), dtype=bool)
 
 
 def _pair(value: Any) -> tuple[float, float]:
@@ -188,11 +189,12 @@ def latency_summary(summary: Mapping[str, Any]) -> pd.DataFrame:
 
 
 def _approach_bin(deg: pd.Series) -> pd.Series:
-    folded = pd.to_numeric(deg, errors="coerce").abs() % 360.0
-    folded = folded.where(folded <= 180.0, 360.0 - folded)
-    labels = [f"{int(a)}-{int(b)} deg" for a, b in zip(APPROACH_BINS_DEG, APPROACH_BINS_DEG[1:],
-                                                         strict=False)]
-    cut = pd.cut(folded, bins=list(APPROACH_BINS_DEG), labels=labels, include_lowest=True)
+    """Approach angle (intruder course minus ownship course at CPA, clockwise positive, wrapped
+    to [-180, 180)) in 45 deg bins; scripted encounters (NaN) in a bin of their own."""
+    wrapped = (pd.to_numeric(deg, errors="coerce") + 180.0) % 360.0 - 180.0
+    edges = list(APPROACH_BINS_DEG)
+    labels = [f"{a:+.0f} to {b:+.0f} deg" for a, b in zip(edges, edges[1:], strict=False)]
+    cut = pd.cut(wrapped, bins=edges, labels=labels, right=False, include_lowest=True)
     cut = cut.cat.add_categories([SCRIPTED])
     return cut.fillna(SCRIPTED)
 
