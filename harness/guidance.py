@@ -33,9 +33,10 @@ DONE = "done"
 class GuidanceConfig:
     """Settings of the path manager (angles in radians, distances in metres).
 
-    The fillet radius is `fillet_radius_m` when given, else airspeed^2 / (g tan(fillet_bank_rad)):
-    the turn a coordinated bank of `fillet_bank_rad` flies in still air. Keep that bank below
-    the autopilot's bank limit, so that wind and transients leave some authority.
+    The fillet radius is `fillet_radius_m` when given, else V^2 / (g tan(fillet_bank_rad)) with
+    V = airspeed + design_wind_mps: the turn a coordinated bank of `fillet_bank_rad` flies at
+    the fastest ground speed expected. Keep that bank below the autopilot's bank limit, so
+    that transients leave some authority.
 
     The autopilot's course loop is proportional (roll = course_kp * course error), so a steady
     turn needs a course error of bank / course_kp. In a fillet the command leads the orbit's
@@ -57,6 +58,7 @@ class GuidanceConfig:
     k_orbit: float = 2.0  # orbit field gain (dimensionless, per fillet radius)
     fillet_bank_rad: float = math.radians(20.0)  # 10 degrees below the bank limit: wind
     fillet_radius_m: float | None = None
+    design_wind_mps: float = 0.0  # fillets are sized for a ground speed of airspeed + this
     course_kp: float | None = 1.0  # the autopilot's roll per rad of course error, see below
     transition_lead_s: float = 1.0  # fillet half-planes are crossed this much time early
     altitude_lead_s: float = 4.0  # the altitude profile is read this much flight time ahead
@@ -69,7 +71,7 @@ class GuidanceConfig:
         src = "GuidanceConfig"
         if not 0.0 < self.chi_inf_rad <= _HALF_PI:
             raise InputError(src, "chi_inf_rad", f"must be in (0, pi/2], got {self.chi_inf_rad}")
-        for name in ("transition_lead_s", "altitude_lead_s"):
+        for name in ("transition_lead_s", "altitude_lead_s", "design_wind_mps"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise InputError(src, name, f"must be a number >= 0, got {value}")
@@ -102,7 +104,8 @@ class GuidanceConfig:
         """The fillet radius in metres for this airspeed."""
         if self.fillet_radius_m is not None:
             return self.fillet_radius_m
-        return airspeed_mps * airspeed_mps / (GRAVITY_MPS2 * math.tan(self.fillet_bank_rad))
+        speed = airspeed_mps + self.design_wind_mps
+        return speed * speed / (GRAVITY_MPS2 * math.tan(self.fillet_bank_rad))
 
 
 class GuidanceState(Protocol):
