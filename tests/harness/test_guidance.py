@@ -81,7 +81,8 @@ def test_fillet_radius_from_airspeed_and_bank() -> None:
     )
     assert GuidanceConfig(fillet_radius_m=150.0).fillet_radius(22.0) == 150.0
     windy = GuidanceConfig(fillet_bank_rad=math.radians(20.0), design_wind_mps=5.0)
-    assert windy.fillet_radius(22.0) == pytest.approx(27.0**2 / (GRAVITY_MPS2 * math.tan(math.radians(20.0))))
+    expected = 27.0**2 / (GRAVITY_MPS2 * math.tan(math.radians(20.0)))  # sized for 22 + 5 m/s
+    assert windy.fillet_radius(22.0) == pytest.approx(expected)
     pm = PathManager([(1000.0, 0.0, -200.0)], (0.0, 0.0, -200.0), 25.0, cfg)
     assert pm.fillet_radius_m == pytest.approx(cfg.fillet_radius(25.0))
 
