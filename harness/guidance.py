@@ -47,10 +47,13 @@ class GuidanceConfig:
     climb along a leg would lag by rate / k_h: the altitude command is read from the leg's
     profile `altitude_lead_s` (1 / k_h) of flight ahead.
 
-    The defaults are tuned for the Aerosonde autopilot (aircraft/systems/aerosonde_autopilot.xml:
-    course_kp 1, bank limit 30 degrees): on the legs of an 800 m square, 150 m past each corner,
-    the cross-track error stays near 1 m in still air and under 5 m in moderate turbulence or
-    a 5 m/s wind (tests/harness/test_mission.py).
+    The defaults were tuned in flight against the Aerosonde autopilot
+    (aircraft/systems/aerosonde_autopilot.xml: ap/gain/course-kp 1.2, bank limit 30 degrees,
+    ap/gain/altitude-kp 0.25): on the legs of an 800 m square, 150 m past each corner, the
+    cross-track error stays near 1 m in still air and under 5 m in moderate turbulence or a
+    5 m/s wind (tests/harness/test_mission.py). `course_kp` 1.0, below the autopilot's 1.2,
+    is the tuned value: the extra lead makes up for the roll-in lag. Retune these when the
+    autopilot's gains change.
     """
 
     chi_inf_rad: float = math.radians(60.0)  # course offset far from the line (0, pi/2]
@@ -59,7 +62,7 @@ class GuidanceConfig:
     fillet_bank_rad: float = math.radians(20.0)  # 10 degrees below the bank limit: wind
     fillet_radius_m: float | None = None
     design_wind_mps: float = 0.0  # fillets are sized for a ground speed of airspeed + this
-    course_kp: float | None = 1.0  # the autopilot's roll per rad of course error, see below
+    course_kp: float | None = 1.0  # roll per rad of course error assumed by the feed-forward
     transition_lead_s: float = 1.0  # fillet half-planes are crossed this much time early
     altitude_lead_s: float = 4.0  # the altitude profile is read this much flight time ahead
     max_fillet_fraction: float = 0.5  # a fillet uses at most this share of each adjacent leg
