@@ -4,7 +4,9 @@
 
 * Throughput: the same N encounters of the default model (seed 1, both equipages) through a
   local process pool of 1 and of 2 workers, one encounter a chunk; the pools are started and
-  warmed (one encounter each) before the clock starts. Scaling = rate(2) / rate(1).
+  warmed (one encounter each) before the clock starts. Scaling = rate(2) / rate(1). The load
+  average is printed with it (the cores may be shared), and the workers' CPU seconds per
+  encounter, which show the parallel overhead apart from the competition for cores.
 * Wall time per encounter (both equipages) and per run, from the rows' wall_time_s.
 * Memory: this process flies --memory-n encounters in sequence exactly as a worker does
   (harness.batch.fly_chunk, one at a time), equipage --memory-equipage, each encounter cut to
@@ -17,6 +19,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import time
 from typing import Any
 
@@ -31,23 +34,33 @@ def _spec(n: int, equipages: tuple[str, ...] = ("none", "local-level")) -> Any:
     return BatchSpec(seed=1, n=n, equipages=equipages, model=encounters.model_from_name("default"))
 
 
+def timed_chunk(spec: Any, indices: list[int]) -> tuple[Any, float]:
+    """fly_chunk and the worker's CPU seconds for it."""
+    from harness.batch import fly_chunk
+
+    cpu0 = time.process_time()
+    result = fly_chunk(spec, indices)
+    return result, time.process_time() - cpu0
+
+
 def throughput(n: int, workers: int) -> dict[str, float]:
-    from harness.batch import chunked, fly_chunk
+    from harness.batch import chunked
     from harness.executors import LocalPool
 
     spec = _spec(n)
     with LocalPool(workers) as pool:
         # Warm-up: start every worker and fly one encounter in each (not timed).
         warm = _spec(workers, ("none",))
-        list(pool.map_chunks(fly_chunk, warm, chunked(list(warm.indices), 1)))
+        list(pool.map_chunks(timed_chunk, warm, chunked(list(warm.indices), 1)))
         start = time.perf_counter()
-        results = list(pool.map_chunks(fly_chunk, spec, chunked(list(spec.indices), 1)))
+        results = list(pool.map_chunks(timed_chunk, spec, chunked(list(spec.indices), 1)))
         wall = time.perf_counter() - start
-    rows = [r.rows for r in results]
+    rows = [r.rows for r, _ in results]
     run_wall = np.concatenate([r["wall_time_s"].to_numpy(dtype=float) for r in rows])
     return {
         "wall_s": wall,
         "encounters_per_s": n / wall,
+        "worker_cpu_s_per_encounter": sum(cpu for _, cpu in results) / n,
         "run_wall_s_p50": float(np.nanmedian(run_wall)),
         "encounter_wall_s_mean": float(np.nansum(run_wall) / n),
     }
@@ -105,16 +118,21 @@ def main() -> None:
     parser.add_argument("--memory-duration-s", type=float, default=20.0)
     parser.add_argument("--json", action="store_true", help="print one JSON line")
     args = parser.parse_args()
+    load_before = os.getloadavg()[0]
     one = throughput(args.n, 1)
     two = throughput(args.n, 2)
     out: dict[str, Any] = {
         "benchmark": "batch_scaling",
         "cpu_count": psutil.cpu_count(),
+        "load_avg_1min_before": load_before,
+        "load_avg_1min_after": os.getloadavg()[0],
         "n": args.n,
         "encounters_per_s_1": one["encounters_per_s"],
         "encounters_per_s_2": two["encounters_per_s"],
         "scaling_2_workers": two["encounters_per_s"] / one["encounters_per_s"],
         "wall_s_per_encounter_1": one["wall_s"] / args.n,
+        "worker_cpu_s_per_encounter_1": one["worker_cpu_s_per_encounter"],
+        "worker_cpu_s_per_encounter_2": two["worker_cpu_s_per_encounter"],
         "encounter_wall_s_mean": one["encounter_wall_s_mean"],
         "run_wall_s_p50": one["run_wall_s_p50"],
     }

@@ -17,7 +17,7 @@ import pytest
 
 import encounters
 from encounters.random_model import sample
-from harness.batch import BatchSpec, encounter_seeds, fly_chunk, plan_encounter, run_batch
+from harness.batch import BatchSpec, encounter_seeds, fly_chunk, plan_encounter
 from harness.cli import main as cli_main
 from harness.config import LoopConfig
 from harness.executors import DaskExecutor
@@ -108,16 +108,39 @@ def test_batch_outputs_and_manifest(reference: Path, model_file: Path) -> None:
     )
 
 
-def test_dask_cluster_gives_the_local_pool_rows(
+def test_dask_scheduler_gives_the_local_pool_rows(
     reference: Path, model_file: Path, tmp_path: Path
 ) -> None:
-    spec = BatchSpec(seed=SEED, n=N, model=encounters.model_from_name(str(model_file)))
-    store = RunStore.open(tmp_path / "dask", {"spec": spec.to_dict()}, resume=False)
+    """A real scheduler and 2 worker processes on loopback, reached by its tcp:// address."""
+    from distributed import Client, LocalCluster
+
+    out = tmp_path / "dask"
+    with LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        address = cluster.scheduler_address
+        assert address.startswith("tcp://127.0.0.1:")
+        code = cli_main(["batch", "--model", str(model_file), "--n", str(N), "--seed", str(SEED),
+                         "--out", str(out), "--scheduler", address, "--chunk", "1",
+                         "--no-progress"])  # fmt: skip
+        assert code == 0
+        with Client(address) as client:
+            pids = set(client.run(os.getpid).values())
+        assert len(pids) == 2 and os.getpid() not in pids  # two worker processes
+    pd.testing.assert_frame_equal(
+        comparable(RunStore(out).read_rows()), comparable(RunStore(reference).read_rows())
+    )
+
+
+def test_dask_local_cluster_gives_the_same_rows(reference: Path, model_file: Path) -> None:
+    spec = BatchSpec(seed=SEED, n=2, first=2, model=encounters.model_from_name(str(model_file)))
     with DaskExecutor(address=None, workers=2) as executor:
         assert "2 worker processes" in executor.description
-        run_batch(spec, store, executor.map_chunks, chunk=1)
+        results = list(executor.map_chunks(fly_chunk, spec, [[2], [3]]))
+    rows = pd.concat([r.rows for r in results], ignore_index=True)
+    full = comparable(RunStore(reference).read_rows())
     pd.testing.assert_frame_equal(
-        comparable(store.read_rows()), comparable(RunStore(reference).read_rows())
+        comparable(rows), full[full.batch_index.isin([2, 3])].reset_index(drop=True)
     )
 
 
