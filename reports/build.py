@@ -35,7 +35,8 @@ N_WORST = 10
 
 @dataclass(frozen=True)
 class RunData:
-    """What a run directory holds: its manifest, its rows and its 1 Hz tracks."""
+    """What a run directory holds: its manifest, its rows and (when asked for) its 1 Hz tracks;
+    `read_tracks` reads the tracks of a few encounters without loading them all."""
 
     run_dir: Path
     manifest: Mapping[str, Any]
@@ -50,11 +51,12 @@ def _parquet_files(folder: Path) -> list[Path]:
                   if p.is_file() and not p.name.startswith((".", "tmp")))
 
 
-def _read_parquets(files: list[Path], columns: tuple[str, ...]) -> pd.DataFrame:
+def _read_parquets(files: list[Path], columns: tuple[str, ...],
+                   filters: list[tuple[str, str, Any]] | None = None) -> pd.DataFrame:
     frames = []
     for path in files:
         try:
-            frames.append(pd.read_parquet(path))
+            frames.append(pd.read_parquet(path, filters=filters))
         except Exception as exc:  # pyarrow raises several types for a damaged file
             raise InputError(str(path), "parquet", f"unreadable: {exc}") from exc
     frames = [f for f in frames if len(f.columns)]
@@ -63,8 +65,17 @@ def _read_parquets(files: list[Path], columns: tuple[str, ...]) -> pd.DataFrame:
     return pd.concat(frames, ignore_index=True)
 
 
-def load_run(run_dir: str | os.PathLike[str]) -> RunData:
-    """Read a run directory; InputError when it is missing or not a run directory."""
+def read_tracks(run_dir: str | os.PathLike[str], encounter_ids: list[str]) -> pd.DataFrame:
+    """The stored 1 Hz tracks of these encounters (every equipage), long format."""
+    if not encounter_ids:
+        return pd.DataFrame({c: pd.Series(dtype=object) for c in TRACK_COLUMNS})
+    files = _parquet_files(Path(run_dir) / "tracks")
+    return _read_parquets(files, TRACK_COLUMNS, [("encounter_id", "in", list(encounter_ids))])
+
+
+def load_run(run_dir: str | os.PathLike[str], tracks: bool = True) -> RunData:
+    """Read a run directory (with every track, unless tracks=False); InputError when it is
+    missing or not a run directory."""
     root = Path(run_dir)
     if not root.is_dir():
         raise InputError(str(root), "run directory", "does not exist or is not a directory")
@@ -87,8 +98,10 @@ def load_run(run_dir: str | os.PathLike[str]) -> RunData:
     for col in ROW_COLUMNS:
         if col not in rows.columns and col != "batch_index":
             rows[col] = pd.Series([math.nan] * len(rows), dtype=float)
-    tracks = _read_parquets(_parquet_files(root / "tracks"), TRACK_COLUMNS)
-    return RunData(root, manifest, sort_rows(rows), tracks)
+    empty = pd.DataFrame({c: pd.Series(dtype=object) for c in TRACK_COLUMNS})
+    track_frame = _read_parquets(_parquet_files(root / "tracks"), TRACK_COLUMNS) if tracks \
+        else empty
+    return RunData(root, manifest, sort_rows(rows), track_frame)
 
 
 def sort_rows(rows: pd.DataFrame) -> pd.DataFrame:
@@ -285,14 +298,18 @@ def headline_notes(summary: Mapping[str, Any], equipped: str) -> list[str]:
     return notes
 
 
-def _thumbnail(run: RunData, encounter_id: str, equipped: str) -> str | None:
-    tracks = run.tracks
+def _thumbnail(tracks: pd.DataFrame, encounter_id: str) -> str | None:
+    """A small top and side view of one encounter from its stored tracks, as a data URI."""
     if tracks.empty or "encounter_id" not in tracks:
         return None
     sel = tracks[tracks["encounter_id"].astype(str) == encounter_id]
     if sel.empty:
         return None
     fig = trajectory_plots.encounter_figure(sel, figsize=(6.0, 2.6), legend=False)
+    fig.set_layout_engine("none")  # a fixed layout: constrained layout costs most of the time
+    top, side = fig.axes[:2]
+    top.set_position((0.09, 0.17, 0.33, 0.73))
+    side.set_position((0.52, 0.17, 0.47, 0.73))
     for ax in fig.axes:
         ax.tick_params(labelsize=6)
         ax.xaxis.label.set_fontsize(7)
@@ -318,11 +335,13 @@ def report_context(run: RunData, summary: Mapping[str, Any]) -> dict[str, Any]:
     equipped = tables.equipped_name(rows, summary)
     budget_ms, budget_source = planning_budget_ms(run.manifest)
     worst = tables.worst_encounters(rows, run.manifest, N_WORST, equipped)
+    ids = [str(i) for i in worst["encounter_id"]]
+    worst_tracks = run.tracks if not run.tracks.empty else read_tracks(run.run_dir, ids)
     worst_ctx = [{"encounter_id": str(w["encounter_id"]),
                   "cells": [html.format_value(w[c]) for c, _ in WORST_COLUMNS],
                   "command": str(w["command"]),
                   "run_command": str(w["run_command"]),
-                  "thumbnail": _thumbnail(run, str(w["encounter_id"]), equipped)}
+                  "thumbnail": _thumbnail(worst_tracks, str(w["encounter_id"]))}
                  for _, w in worst.iterrows()]
     return {
         "title": f"wellclear safety report: {run.run_dir.resolve().name}",
@@ -369,7 +388,7 @@ def summary_csv(summary: Mapping[str, Any]) -> pd.DataFrame:
 
 def build_report(run_dir: str | os.PathLike[str]) -> Path:
     """Rebuild encounters.csv, summary.json, summary.csv and report.html; returns report.html."""
-    run = load_run(run_dir)
+    run = load_run(run_dir, tracks=False)
     root = run.run_dir
     summary = _json_clean(summarize(run.rows))
     _write_atomic(root / "summary.json", json.dumps(summary, indent=2, allow_nan=False) + "\n")
