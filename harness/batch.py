@@ -202,7 +202,26 @@ def default_chunk(n_todo: int, workers: int) -> int:
     return max(1, min(25, -(-n_todo // max(1, 8 * workers))))
 
 
-MapChunks = Callable[[Callable[..., ChunkResult], BatchSpec, list[list[int]]], Iterator[Any]]
+class WorkerLost(RuntimeError):
+    """The process flying an encounter died (and did again when it was flown alone)."""
+
+
+def lost_chunk(spec: BatchSpec, indices: Sequence[int], reason: str) -> ChunkResult:
+    """Failure rows for encounters whose worker died: status "error", the reason."""
+    rows = []
+    for index in indices:
+        try:
+            encounter, seed = plan_encounter(spec, index)
+        except Exception:  # noqa: BLE001 - the rows must still be written
+            encounter, seed = None, -1
+        for equipage in spec.equipages:
+            row = _failure_row(index, equipage, seed, WorkerLost(reason), encounter)
+            rows.append(row.assign(batch_index=index))
+    frame = normalize_rows(pd.concat(rows, ignore_index=True))
+    return ChunkResult(tuple(int(i) for i in indices), frame, pd.DataFrame())
+
+
+MapChunks = Callable[..., Iterator[Any]]
 
 
 def run_batch(
@@ -214,13 +233,18 @@ def run_batch(
 ) -> int:
     """Fly every encounter of spec not yet in store; store each chunk as it comes back.
 
-    map_chunks(fn, spec, chunks) yields ChunkResults in any order (an executor's method).
+    map_chunks(fn, spec, chunks, lost=...) yields ChunkResults in any order (an executor's
+    method; lost(indices, reason) gives the failure rows of encounters whose worker died).
     Returns the number of encounters flown by this call.
     """
     done = store.stored_indices()
     todo = [i for i in spec.indices if i not in done]
     flown = 0
-    for result in map_chunks(fly_chunk, spec, chunked(todo, chunk)):
+
+    def lost(indices: list[int], reason: str) -> ChunkResult:
+        return lost_chunk(spec, indices, reason)
+
+    for result in map_chunks(fly_chunk, spec, chunked(todo, chunk), lost=lost):
         store.write_part(result.indices, result.rows, result.tracks)
         flown += len(result.indices)
         if on_chunk is not None:

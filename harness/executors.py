@@ -12,8 +12,10 @@ import os
 import signal
 import threading
 import time
+from collections import deque
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from types import FrameType, TracebackType
 from typing import Any
 
@@ -30,6 +32,13 @@ def default_workers() -> int:
 
 
 POLL_S = 0.2
+
+
+def _terminate(pool: ProcessPoolExecutor) -> None:
+    processes = dict(getattr(pool, "_processes", None) or {})
+    for proc in processes.values():
+        proc.terminate()
+    pool.shutdown(wait=False)
 
 
 class _Interruptible:
@@ -59,48 +68,102 @@ class _Interruptible:
             raise KeyboardInterrupt
 
 
+Lost = Callable[[list[int], str], Any]
+LOST_WORKER = "the worker process died while flying this encounter"
+
+
 class LocalPool(_Interruptible):
-    """A process pool on this machine (W processes, 'forkserver' or 'spawn' start)."""
+    """A process pool on this machine (W processes, 'forkserver' or 'spawn' start).
+
+    At most W chunks are in flight. A worker that dies (a crash in native code, the OOM
+    killer) breaks the pool: the pool is rebuilt and the encounters of the chunks in flight
+    are flown again one at a time in a pool of their own, so that only the one that kills its
+    worker again is given up: ``lost(indices, reason)`` makes its result (failure rows).
+    """
 
     def __init__(self, workers: int | None = None) -> None:
         self.workers = workers or default_workers()
-        method = (
+        self._method = (
             "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
         )
-        self._pool = ProcessPoolExecutor(
-            max_workers=self.workers,
-            mp_context=multiprocessing.get_context(method),
-            initializer=_ignore_sigint,
-        )
-        self.description = f"local pool, {self.workers} worker processes ({method})"
+        self._pool = self._new_pool(self.workers)
+        self.description = f"local pool, {self.workers} worker processes ({self._method})"
         self._defer_sigint()
 
+    def _new_pool(self, workers: int) -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(
+            max_workers=workers,
+            mp_context=multiprocessing.get_context(self._method),
+            initializer=_ignore_sigint,
+        )
+
     def map_chunks(
-        self, fn: Callable[..., Any], spec: Any, chunks: list[list[int]]
+        self,
+        fn: Callable[..., Any],
+        spec: Any,
+        chunks: list[list[int]],
+        lost: Lost | None = None,
     ) -> Iterator[Any]:
-        pending: set[Future[Any]] = set()
+        todo = deque(chunks)
+        running: dict[Future[Any], list[int]] = {}
         try:
-            for c in chunks:
+            while todo or running:
                 self._check()
-                pending.add(self._pool.submit(fn, spec, c))
-            while pending:
-                self._check()
-                done, pending = wait(pending, timeout=POLL_S, return_when=FIRST_COMPLETED)
+                while todo and len(running) < self.workers:
+                    chunk = todo.popleft()
+                    running[self._pool.submit(fn, spec, chunk)] = chunk
+                done, _ = wait(running, timeout=POLL_S, return_when=FIRST_COMPLETED)
+                suspects: list[int] = []
                 for fut in done:
-                    yield fut.result()
+                    chunk = running.pop(fut)
+                    try:
+                        result = fut.result()
+                    except BrokenProcessPool:
+                        if lost is None:
+                            raise
+                        suspects += chunk
+                        continue
+                    yield result
                     self._check()
+                if suspects:
+                    # The pool is dead: every chunk in flight is a suspect.
+                    wait(running)
+                    suspects += [i for chunk in running.values() for i in chunk]
+                    running.clear()
+                    self._pool.shutdown(wait=False)
+                    self._pool = self._new_pool(self.workers)
+                    assert lost is not None
+                    yield from self._isolate(fn, spec, sorted(suspects), lost)
         except BaseException:
             self._stop()
             raise
+
+    def _isolate(
+        self, fn: Callable[..., Any], spec: Any, indices: list[int], lost: Lost
+    ) -> Iterator[Any]:
+        """Fly indices one at a time in a 1-process pool; an index that kills it is lost."""
+        solo = self._new_pool(1)
+        try:
+            for index in indices:
+                fut = solo.submit(fn, spec, [index])
+                while not wait([fut], timeout=POLL_S).done:
+                    self._check()
+                try:
+                    result = fut.result()
+                except BrokenProcessPool:
+                    solo.shutdown(wait=False)
+                    solo = self._new_pool(1)
+                    result = lost([index], LOST_WORKER)
+                yield result
+                self._check()
+        finally:
+            _terminate(solo)
 
     def _stop(self) -> None:
         # Running and pending chunks are abandoned (their encounters stay unstored; a resume
         # flies them). The futures are not cancelled: the pool, broken by the terminations,
         # fails them itself (cancelling first trips CPython's terminate_broken).
-        processes = dict(getattr(self._pool, "_processes", None) or {})
-        for proc in processes.values():
-            proc.terminate()
-        self._pool.shutdown(wait=False)
+        _terminate(self._pool)
 
     def close(self) -> None:
         self._pool.shutdown(wait=True, cancel_futures=True)
@@ -155,26 +218,49 @@ class DaskExecutor(_Interruptible):
         self._defer_sigint()
 
     def map_chunks(
-        self, fn: Callable[..., Any], spec: Any, chunks: list[list[int]]
+        self,
+        fn: Callable[..., Any],
+        spec: Any,
+        chunks: list[list[int]],
+        lost: Lost | None = None,
     ) -> Iterator[Any]:
+        """Chunks as Dask tasks. A chunk whose workers keep dying (KilledWorker, after Dask's
+        own retries) is split into single encounters; a single one is lost(...)."""
+        from distributed import KilledWorker
         from distributed import as_completed as dask_completed
 
         if not chunks:
             return
         spec_future = self._client.scatter(spec, broadcast=True, hash=False)
-        futures = [self._client.submit(fn, spec_future, c, pure=False) for c in chunks]
+        chunk_of: dict[Any, list[int]] = {}
+
+        def submit(chunk: list[int]) -> Any:
+            fut = self._client.submit(fn, spec_future, chunk, pure=False)
+            chunk_of[fut] = chunk
+            return fut
+
+        remaining = dask_completed([submit(c) for c in chunks])
         try:
-            remaining = dask_completed(futures)
             while not remaining.is_empty():
                 self._check()
                 for fut in remaining.next_batch(block=False) or ():
-                    result = fut.result()
+                    chunk = chunk_of.pop(fut)
+                    try:
+                        result = fut.result()
+                    except KilledWorker:
+                        if lost is None:
+                            raise
+                        if len(chunk) > 1:
+                            for index in chunk:
+                                remaining.add(submit([index]))
+                            continue
+                        result = lost(chunk, LOST_WORKER)
                     fut.release()
                     yield result
                     self._check()
                 time.sleep(POLL_S / 4)
         except BaseException:
-            self._client.cancel(futures)
+            self._client.cancel(list(chunk_of))
             raise
 
     def close(self) -> None:

@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 import time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -17,10 +18,10 @@ import pytest
 
 import encounters
 from encounters.random_model import sample
-from harness.batch import BatchSpec, encounter_seeds, fly_chunk, plan_encounter
+from harness.batch import BatchSpec, encounter_seeds, fly_chunk, lost_chunk, plan_encounter
 from harness.cli import main as cli_main
 from harness.config import LoopConfig
-from harness.executors import DaskExecutor
+from harness.executors import DaskExecutor, LocalPool
 from harness.store import RunStore
 
 N = 6
@@ -298,6 +299,34 @@ def test_ownship_flown_into_the_ground_is_a_failure_row(tmp_path: Path) -> None:
     assert rows.loc[1, "status"] == "ok"
     summary = json.loads((out / "summary.json").read_text())
     assert summary["failed"] == 1
+
+
+def die_on_3(spec: BatchSpec, indices: list[int]) -> object:
+    """A workload whose process dies for real (SIGKILL) when it reaches encounter 3."""
+    if 3 in indices:
+        os.kill(os.getpid(), signal.SIGKILL)
+    return fly_chunk(spec, indices)
+
+
+def test_a_worker_that_dies_costs_only_its_encounter(reference: Path, model_file: Path) -> None:
+    spec = BatchSpec(seed=SEED, n=N, model=encounters.model_from_name(str(model_file)))
+    with LocalPool(2) as pool:
+        results = list(
+            pool.map_chunks(
+                die_on_3, spec, [[0, 1], [2, 3], [4, 5]], lost=partial(lost_chunk, spec)
+            )
+        )
+    rows = comparable(pd.concat([r.rows for r in results], ignore_index=True))
+    assert sorted(i for r in results for i in r.indices) == list(range(N))
+    full = comparable(RunStore(reference).read_rows())
+    dead = rows[rows.batch_index == 3]
+    assert dead["status"].tolist() == ["error", "error"]
+    assert dead["error"].str.startswith("WorkerLost: the worker process died").all()
+    assert (dead["encounter_id"] == f"rnd-{SEED}-3").all()
+    pd.testing.assert_frame_equal(
+        rows[rows.batch_index != 3].reset_index(drop=True),
+        full[full.batch_index != 3].reset_index(drop=True),
+    )
 
 
 @pytest.mark.parametrize(
