@@ -31,6 +31,7 @@ ROW_COLUMNS = (
 TRACK_COLUMNS = ("encounter_id", "equipage", "t_s", "object", "north_m", "east_m", "down_m")
 KEY = ["encounter_id", "equipage"]
 N_WORST = 10
+N_FAILURES_SHOWN = 500  # the rest are in encounters.csv
 
 
 @dataclass(frozen=True)
@@ -335,6 +336,7 @@ def report_context(run: RunData, summary: Mapping[str, Any]) -> dict[str, Any]:
     equipped = tables.equipped_name(rows, summary)
     budget_ms, budget_source = planning_budget_ms(run.manifest)
     worst = tables.worst_encounters(rows, run.manifest, N_WORST, equipped)
+    failures = tables.failures_table(rows)
     ids = [str(i) for i in worst["encounter_id"]]
     worst_tracks = run.tracks if not run.tracks.empty else read_tracks(run.run_dir, ids)
     worst_ctx = [{"encounter_id": str(w["encounter_id"]),
@@ -366,7 +368,9 @@ def report_context(run: RunData, summary: Mapping[str, Any]) -> dict[str, Any]:
             tables.risk_by_geometry_wide(tables.risk_by_geometry(rows))),
         "worst_columns": [h for _, h in WORST_COLUMNS],
         "worst": worst_ctx,
-        "failures": html.table_context(tables.failures_table(rows)),
+        "failures": html.table_context(failures.head(N_FAILURES_SHOWN)),
+        "n_failures": len(failures),
+        "n_failures_shown": min(len(failures), N_FAILURES_SHOWN),
     }
 
 
