@@ -200,3 +200,15 @@ def test_cli_report_refuses_a_non_run_dir(tmp_path: Path, kind: str) -> None:
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and str(target) in lines[0] and "Traceback" not in proc.stderr
+
+
+def test_damaged_run_dir_is_bad_input(run_copy: Path) -> None:
+    from encounters.errors import InputError
+
+    part = sorted((run_copy / "parts").glob("*.parquet"))[0]
+    part.write_bytes(b"not parquet")
+    with pytest.raises(InputError, match="parquet"):
+        build_report(run_copy)
+    (run_copy / "manifest.json").write_text("{not json")
+    with pytest.raises(InputError, match="manifest.json"):
+        build_report(run_copy)
