@@ -38,8 +38,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
         default="none,local-level",
         help="comma-separated equipages (default none,local-level)",
     )
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="worker processes of the local pool or of --cluster local (default: the cores)",
+    )
     ex = parser.add_mutually_exclusive_group()
-    ex.add_argument("--workers", type=int, default=None, help="local worker processes")
     ex.add_argument("--scheduler", default=None, metavar="ADDRESS", help="Dask tcp://HOST:PORT")
     ex.add_argument("--cluster", choices=["local"], default=None, help="start a Dask LocalCluster")
     parser.add_argument("--resume", action="store_true", help="continue the batch in --out")
@@ -61,6 +66,8 @@ def build_spec(args: argparse.Namespace) -> Any:
     _positive("--n", args.n)
     _positive("--chunk", args.chunk)
     _positive("--workers", args.workers)
+    if args.workers is not None and args.scheduler is not None:
+        raise InputError("--workers", "--workers", "the cluster at --scheduler has its own workers")
     if args.first < 0:
         raise InputError("--first", "--first", f"must be >= 0, got {args.first}")
     equipages = tuple(e.strip() for e in args.equipage.split(",") if e.strip())

@@ -7,6 +7,7 @@ KeyboardInterrupt (or any error) pending chunks are cancelled and the workers st
 
 from __future__ import annotations
 
+import logging
 import multiprocessing
 import os
 import signal
@@ -200,12 +201,20 @@ class DaskExecutor(_Interruptible):
         self._cluster: Any = None
         if address is None:
             self.workers = workers or default_workers()
-            self._cluster = LocalCluster(
-                n_workers=self.workers,
-                threads_per_worker=1,
-                processes=True,
-                dashboard_address=None,
-            )
+            # Worker processes inherit an ignored SIGINT: Ctrl-C is the driver's to handle.
+            main = threading.current_thread() is threading.main_thread()
+            previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+            try:
+                self._cluster = LocalCluster(
+                    n_workers=self.workers,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=None,
+                    silence_logs=logging.ERROR,
+                )
+            finally:
+                if main:
+                    signal.signal(signal.SIGINT, previous)
             self._client = Client(self._cluster)
             self.description = f"Dask LocalCluster, {self.workers} worker processes"
         else:
