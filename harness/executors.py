@@ -240,11 +240,12 @@ class DaskExecutor(_Interruptible):
 
         if not chunks:
             return
-        spec_future = self._client.scatter(spec, broadcast=True, hash=False)
+        # The spec goes with every task (a few kB), not scattered: scattered data dies with
+        # the workers holding it, and would take every pending chunk with it.
         chunk_of: dict[Any, list[int]] = {}
 
         def submit(chunk: list[int]) -> Any:
-            fut = self._client.submit(fn, spec_future, chunk, pure=False)
+            fut = self._client.submit(fn, spec, chunk, pure=False)
             chunk_of[fut] = chunk
             return fut
 

@@ -329,6 +329,43 @@ def test_a_worker_that_dies_costs_only_its_encounter(reference: Path, model_file
     )
 
 
+def test_dask_worker_deaths_cost_only_the_encounter(reference: Path, model_file: Path) -> None:
+    import dask
+
+    spec = BatchSpec(seed=SEED, n=N, model=encounters.model_from_name(str(model_file)))
+    # No retries by Dask itself, so that the test is short: KilledWorker at the first death.
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        with DaskExecutor(address=None, workers=2) as executor:
+            results = list(
+                executor.map_chunks(
+                    die_on_3, spec, [[0, 1], [2, 3], [4, 5]], lost=partial(lost_chunk, spec)
+                )
+            )
+    rows = comparable(pd.concat([r.rows for r in results], ignore_index=True))
+    assert sorted(i for r in results for i in r.indices) == list(range(N))
+    full = comparable(RunStore(reference).read_rows())
+    assert rows.loc[rows.batch_index == 3, "status"].tolist() == ["error", "error"]
+    pd.testing.assert_frame_equal(
+        rows[rows.batch_index != 3].reset_index(drop=True),
+        full[full.batch_index != 3].reset_index(drop=True),
+    )
+
+
+def test_encounter_files_are_flown_in_turn(tmp_path: Path) -> None:
+    good = encounters.library_files()[0]
+    out = tmp_path / "files"
+    args = ["--encounters", str(good), "--n", "3", "--seed", "4", "--out", str(out)]
+    code = cli_main(["batch", *args, "--equipage", "none", "--workers", "1", "--no-progress"])
+    assert code == 0
+    rows = RunStore(out).read_rows()
+    base = encounters.load(good).id
+    assert rows["encounter_id"].tolist() == [f"{base}-{i}" for i in range(3)]
+    assert rows["seed"].nunique() == 3  # the same file, three run seeds
+    assert (rows["status"] == "ok").all()
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["spec"]["source"]["files"] == [str(good.resolve())]
+
+
 @pytest.mark.parametrize(
     ("extra", "field"),
     [
