@@ -143,8 +143,9 @@ def _latency(rows: pd.DataFrame) -> dict[str, float | None]:
     def col(name: str) -> np.ndarray:
         if name not in rows:
             return np.empty(0)
-        v = pd.to_numeric(rows[name], errors="coerce").to_numpy(dtype=float)
-        return v[np.isfinite(v)]
+        v: np.ndarray = pd.to_numeric(rows[name], errors="coerce").to_numpy(dtype=float)
+        finite: np.ndarray = v[np.isfinite(v)]
+        return finite
 
     p50, p99, mx = col("latency_p50_ms"), col("latency_p99_ms"), col("latency_max_ms")
     return {
@@ -157,7 +158,8 @@ def _latency(rows: pd.DataFrame) -> dict[str, float | None]:
 def _flag(rows: pd.DataFrame, name: str) -> np.ndarray:
     if name not in rows:
         return np.zeros(len(rows), dtype=bool)
-    return rows[name].fillna(False).astype(bool).to_numpy()
+    flags: np.ndarray = rows[name].fillna(False).astype(bool).to_numpy()
+    return flags
 
 
 def _key_column(frame: pd.DataFrame) -> str:
