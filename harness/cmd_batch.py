@@ -176,6 +176,15 @@ def main(args: argparse.Namespace) -> int:
         try:
             bar.set_postfix({f"nmac[{eq}]": counts.get(eq, 0) for eq in spec.equipages})
             run_batch(spec, store, executor.map_chunks, chunk, on_chunk)
+        except KeyboardInterrupt:
+            bar.close()
+            stored = len(store.stored_indices() & set(spec.indices))
+            print(
+                f"wellclear batch: interrupted: {stored} of {spec.n} encounters stored in "
+                f"{args.out}; the same command with --resume continues",
+                file=sys.stderr,
+            )
+            return 130
         finally:
             bar.close()
     summary = finish(store)

@@ -192,9 +192,13 @@ def test_ctrl_c_stops_cleanly_and_keeps_what_is_done(model_file: Path, tmp_path:
     os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does: the whole group
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130
-    assert err.strip().splitlines() == ["wellclear: interrupted"]
     store = RunStore(out)
-    assert 1 <= len(store.stored_indices()) < N
+    stored = len(store.stored_indices())
+    assert 1 <= stored < N
+    assert err.strip().splitlines() == [
+        f"wellclear batch: interrupted: {stored} of {N} encounters stored in {out}; "
+        "the same command with --resume continues"
+    ]
     assert not list(out.rglob(".tmp-*"))
     assert store.read_rows()["status"].notna().all()
 
