@@ -54,11 +54,34 @@ def _require(name: str, ok: bool, problem: str) -> None:
         raise ValueError(f"{name}: {problem}")
 
 
+# The loop's planner parameters, pinned here (every one, so that planner.PlannerConfig's own
+# defaults may move without changing what the loop flies). Reasons: LoopConfig's docstring.
+LOOP_PLANNER_PARAMETERS: dict[str, object] = {
+    "r": 500.0,
+    "m": 3,
+    "k": 3,
+    "psi_d": math.pi / 4,
+    "h_d": 50.0,
+    "d_s": 250.0,
+    "h_s": 100.0,
+    "k1": 2.0e4,
+    "k2": 1.0,
+    "k3": 300.0,
+    "c_L": 1.0,
+    "c_R": 0.5,
+    "c_z": 20.0,
+    "threat_buffer_horizontal_m": 100.0,
+    "threat_buffer_vertical_m": 15.0,
+    "collision_check": "swept",
+    "intruder_velocity": "absolute",
+}
+
+
 def default_planner_config() -> PlannerConfig:
-    """The planner parameters the loop flies with (see LoopConfig for the reasons)."""
+    """The planner parameters the loop flies with (LOOP_PLANNER_PARAMETERS)."""
     from planner import PlannerConfig
 
-    return PlannerConfig(d_s=250.0, h_s=100.0)
+    return PlannerConfig(**LOOP_PLANNER_PARAMETERS)  # type: ignore[arg-type]
 
 
 @dataclass(frozen=True)
@@ -72,7 +95,38 @@ class LoopConfig:
     The threat buffers of CPA detection are the planner's (PlannerConfig.threat_buffer_*).
     fallback_volumes_m: (d_s, h_s) planning volumes to retry with, shrinking, when no path
     clears the planner's own (see harness.planners.LocalLevelAvoidance).
+    threat_hold_s: avoidance goes on this long after the last update that found a threat.
     wall_time_budget_s: a run taking longer ends with status "timeout".
+
+    Why these defaults (tuned on JSBSim flights of the whole library, calm, in moderate
+    turbulence and with noisy surveillance, and on 300 sampled encounters):
+
+    * graph r = 500 m, m = 3, k = 3, psi_d = 45 deg, h_d = 50 m: the paper's. 30 deg heading
+      steps could not turn away in time (the paper's scenario never reached its waypoint);
+      r = 400 m or h_d = 60 m lost encounters in turbulence or with noisy tracks.
+    * planning volume d_s = 250 m, h_s = 100 m (the NMAC volume is 152.4 m, +-30.5 m): the
+      flown path lags the planned one (fillets, autopilot, turbulence), so the plan keeps
+      ~100 m of margin. With the NMAC-sized 152.4 m / 61 m, 9 of 15 library encounters still
+      ended in an NMAC (misses of 140-150 m); 200 m / 80 m failed in turbulence.
+    * fallback volumes (200, 80) then (152.4, 61): when no path clears 250 m, the least-cost
+      path among colliding ones ignores how close it goes; a smaller volume keeps what
+      clearance is left (resolved 3 of 5 sampled encounters the padded volume alone lost).
+    * collision_check "swept": at the paper's 3 samples per 22.7 s edge a head-on intruder
+      moves ~480 m between samples and the check steps over it.
+    * k1 = 2e4 m^2 (threat), k2 = 1.0 (deviation): a stronger pull back to the mission once
+      clear, and a weaker push from intruders already outside the volume; the paper's
+      scenario went from 1863 m to ~1775 m flown, sampled encounters from ~105 m to ~45 m
+      extra path, with no NMAC lost.
+    * k3 = 300, c_L = 1.0, c_R = 0.5: right turns preferred (right-of-way); halving c_R or
+      doubling k3 changed nothing or lost an encounter.
+    * c_z = 20: climbs and descents cost about as much as a 45 deg turn, so the plane is
+      chosen by geometry; c_z = 150 gave more extra path and lost an encounter in noise.
+    * threat buffers 100 m / 15 m (detection at 350 m / 65 m predicted miss): near misses
+      that the flown path would turn into NMACs are avoided too; the non-threat at 1500 m
+      is never flagged.
+    * threat_hold_s = 3 s: noisy tracks (15 m, 1.5 m/s, 0.5 s, 10 % dropout) of the slow
+      overtake made detection flicker and the ownship turn back into the intruder; a 3 s
+      hold fixed both overtaking encounters and cost ~20 m on the paper's scenario.
     """
 
     planner: PlannerConfig = field(default_factory=default_planner_config)
@@ -81,10 +135,12 @@ class LoopConfig:
     record_rate_hz: float = 10.0
     dt_s: float = 1.0 / 120.0
     fallback_volumes_m: tuple[tuple[float, float], ...] = ((200.0, 80.0), (152.4, 61.0))
+    threat_hold_s: float = 3.0
     wall_time_budget_s: float = 300.0
     model: str = "aerosonde"
 
     def __post_init__(self) -> None:
+        _require("threat_hold_s", self.threat_hold_s >= 0, "must be >= 0")
         for name in ("guidance_rate_hz", "record_rate_hz", "dt_s", "wall_time_budget_s"):
             value = getattr(self, name)
             _require(name, math.isfinite(value) and value > 0, "must be positive")

@@ -120,7 +120,7 @@ def run_encounter(
     come from numpy.random.SeedSequence(seed).
     """
     cfg = config if config is not None else LoopConfig()
-    planner = make_planner(equipage, cfg.planner, cfg.fallback_volumes_m)
+    planner = make_planner(equipage, cfg.planner, cfg.fallback_volumes_m, cfg.threat_hold_s)
     name = planner.name
     g_every = _ratio(1.0 / cfg.dt_s, cfg.guidance_rate_hz, "guidance_rate_hz")
     rec_every = _ratio(cfg.guidance_rate_hz, cfg.record_rate_hz, "record_rate_hz")

@@ -94,6 +94,11 @@ class LocalLevelAvoidance:
     with each of `fallback_volumes_m` ((d_s, h_s) pairs, shrinking) until one does: a padded
     planning volume is a margin, and when every path breaks the margin the least-cost one
     among them ignores how deep it goes; a smaller volume keeps what clearance is left.
+
+    Avoidance holds for `threat_hold_s` after the last update that found a threat (it keeps
+    planning, against every track, until then): noisy tracks of a slow overtake make the CPA
+    test flicker, and each flicker would otherwise send the ownship back toward its mission
+    and into the intruder. One instance flies one encounter (it remembers that time).
     """
 
     name = "local-level"
@@ -102,8 +107,11 @@ class LocalLevelAvoidance:
         self,
         config: PlannerConfig | None = None,
         fallback_volumes_m: Sequence[tuple[float, float]] = (),
+        threat_hold_s: float = 0.0,
     ) -> None:
         self.config = config if config is not None else PlannerConfig()
+        self.threat_hold_s = float(threat_hold_s)
+        self._last_threat_s = -math.inf
         self.planner = LocalLevelPlanner(self.config)
         self.fallbacks = tuple(
             LocalLevelPlanner(self.config.replace(d_s=float(d), h_s=float(h)))
@@ -130,7 +138,9 @@ class LocalLevelAvoidance:
         )
         planner_tracks = [Track(o.position_ned, o.velocity_ned, id=o.id) for o in tracks]
         report = detect_threats(own, planner_tracks, self.config, ownship_velocity_ned=vel)
-        if not report.any:
+        if report.any:
+            self._last_threat_s = time_s
+        elif time_s - self._last_threat_s > self.threat_hold_s:
             return Decision()
         plan = self.planner.plan(own, planner_tracks, w_s, w_f)
         for smaller in self.fallbacks:
@@ -151,6 +161,7 @@ def make_planner(
     equipage: str | Planner,
     config: PlannerConfig | None = None,
     fallback_volumes_m: Sequence[tuple[float, float]] = (),
+    threat_hold_s: float = 0.0,
 ) -> Planner:
     """The planner for an equipage name ("none" or "local-level"), or a Planner as it is."""
     if not isinstance(equipage, str):
@@ -158,7 +169,7 @@ def make_planner(
     if equipage == "none":
         return NoAvoidance()
     if equipage == "local-level":
-        return LocalLevelAvoidance(config, fallback_volumes_m)
+        return LocalLevelAvoidance(config, fallback_volumes_m, threat_hold_s)
     raise ValueError(f"equipage: must be one of {EQUIPAGES}, got {equipage!r}")
 
 

@@ -100,22 +100,15 @@ def test_non_threat_seen_yet_not_a_threat(flights: Flights) -> None:
     assert r.status == "ok" and r.planner_cycles == 0 and r.avoid_time_s == 0.0
 
 
-def test_paper_unequipped_nmac_with_intruder_1(flights: Flights) -> None:
+def test_paper_unequipped_nmac_with_intruders_1_and_2(flights: Flights) -> None:
     enc, rs = flights[PAPER]
     by_id = {m.id: m for m in rs["none"].intruders}
-    assert by_id["intruder-1"].nmac
+    assert by_id["intruder-1"].nmac and by_id["intruder-2"].nmac
+    # The paper's Table 1: 25 m / 25 m at 15.8 s; 141 m / 20 m at 16.6 s.
     assert by_id["intruder-1"].min_horizontal_m == pytest.approx(25.0, abs=3.0)
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="the library's intruder-2 flies 65 m/s (153 m nominal miss); the paper's Table 1 "
-    "(141.33 m, 16.56 s) and an NMAC need 63 m/s (spec section 8)",
-)
-def test_paper_unequipped_nmac_with_intruder_2(flights: Flights) -> None:
-    enc, rs = flights[PAPER]
-    by_id = {m.id: m for m in rs["none"].intruders}
-    assert by_id["intruder-2"].nmac
+    assert by_id["intruder-1"].vertical_at_min_m == pytest.approx(25.0, abs=3.0)
+    assert by_id["intruder-2"].min_horizontal_m == pytest.approx(141.3, abs=5.0)
+    assert by_id["intruder-2"].t_min_s == pytest.approx(16.5, abs=0.5)
 
 
 def test_paper_equipped(flights: Flights) -> None:

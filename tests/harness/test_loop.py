@@ -80,5 +80,33 @@ def test_local_level_plans_only_against_a_threat() -> None:
     assert max(off) > 10.0
     parallel = IntruderSpec("p", "small-uas", (0.0, 800.0, -200.0), 0.0, 22.0)
     obs = surv.observe(0.1, (0, 0, -200), [parallel])
-    assert obs and planner.update(0.1, View(), obs, w_s, w_f).waypoints_ned is None
+    fresh = LocalLevelAvoidance(LoopConfig().planner)
+    assert obs and fresh.update(0.1, View(), obs, w_s, w_f).waypoints_ned is None
     assert NoAvoidance().update(0.1, View(), obs, w_s, w_f).waypoints_ned is None
+
+
+def test_threat_hold() -> None:
+    # After the last update with a threat, avoidance goes on for threat_hold_s, then stops.
+    planner = LocalLevelAvoidance(LoopConfig().planner, threat_hold_s=2.0)
+    w_s, w_f = (0.0, 0.0, -200.0), (1500.0, 0.0, -200.0)
+    surv = TruthSurveillance(1500.0)
+    assert planner.update(
+        0.0, View(), surv.observe(0.0, (0, 0, -200), [HEAD_ON]), w_s, w_f
+    ).threat_ids
+    parallel = IntruderSpec("p", "small-uas", (0.0, 800.0, -200.0), 0.0, 22.0)
+    obs = surv.observe(1.0, (0, 0, -200), [parallel])
+    held = planner.update(2.0, View(), obs, w_s, w_f)
+    assert held.threat_ids == () and held.waypoints_ned is not None
+    assert planner.update(2.5, View(), obs, w_s, w_f).waypoints_ned is None
+
+
+def test_fallback_volume_when_the_padded_one_is_blocked() -> None:
+    # Head-on, 30 m off the nose, 900 m ahead: no path clears a 1 km volume, one clears 152 m.
+    cfg = LoopConfig().planner.replace(d_s=1000.0, h_s=100.0)
+    near = IntruderSpec("n", "small-uas", (900.0, 30.0, -200.0), math.pi, 30.0)
+    obs = TruthSurveillance(1500.0).observe(0.0, (0, 0, -200), [near])
+    w_s, w_f = (0.0, 0.0, -200.0), (1500.0, 0.0, -200.0)
+    alone = LocalLevelAvoidance(cfg).update(0.0, View(), obs, w_s, w_f)
+    assert not alone.collision_free
+    ladder = LocalLevelAvoidance(cfg, fallback_volumes_m=((152.4, 61.0),))
+    assert ladder.update(0.0, View(), obs, w_s, w_f).collision_free
