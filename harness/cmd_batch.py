@@ -188,10 +188,25 @@ def main(args: argparse.Namespace) -> int:
         finally:
             bar.close()
     summary = finish(store)
-    eqs = summary["equipages"]
-    line = ", ".join(f"{eq}: {s['n_nmac']} NMAC" for eq, s in eqs.items())
-    print(
-        f"wellclear batch: {summary['n_encounters']} encounters ({line}; risk ratio "
-        f"{summary['risk_ratio']}; {summary['failed']} failed runs) -> {args.out}"
-    )
+    print(f"wellclear batch: {summary_line(summary)} -> {args.out}")
     return 0
+
+
+def _num(value: Any) -> str:
+    return "null" if value is None else f"{value:.3g}"
+
+
+def summary_line(summary: dict[str, Any]) -> str:
+    """The batch's result in one line: NMACs per equipage, the risk ratio, failures."""
+    parts = []
+    for eq, s in summary["equipages"].items():
+        lo, hi = s["p_nmac_ci95"]
+        parts.append(f"{eq} {s['n_nmac']} NMAC, P {_num(s['p_nmac'])} [{_num(lo)}, {_num(hi)}]")
+    rr = f"risk ratio {_num(summary.get('risk_ratio'))}"
+    ci = summary.get("risk_ratio_ci95")
+    if ci:
+        rr += f" [{_num(ci[0])}, {_num(ci[1])}]"
+    return (
+        f"{summary['n_encounters']} encounters; " + "; ".join(parts) + f"; {rr}; "
+        f"{summary['failed']} failed runs"
+    )
