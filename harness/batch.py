@@ -107,8 +107,15 @@ def plan_encounter(spec: BatchSpec, index: int) -> tuple[Encounter, int]:
     rng, run_seed = encounter_seeds(spec.seed, index)
     if spec.encounters:
         encounter = spec.encounters[index % len(spec.encounters)]
-        return dataclasses.replace(encounter, id=f"{encounter.id}-{index}"), run_seed
-    return spec.model.sample(rng, encounter_id=f"rnd-{spec.seed}-{index}"), run_seed
+        return dataclasses.replace(encounter, id=planned_id(spec, index)), run_seed
+    return spec.model.sample(rng, encounter_id=planned_id(spec, index)), run_seed
+
+
+def planned_id(spec: BatchSpec, index: int) -> str:
+    """Encounter `index`'s id: "rnd-<seed>-<index>", or "<file's id>-<index>"."""
+    if spec.encounters:
+        return f"{spec.encounters[index % len(spec.encounters)].id}-{index}"
+    return f"rnd-{spec.seed}-{index}"
 
 
 @dataclass(frozen=True)
@@ -130,10 +137,15 @@ def decimate(trajectory: pd.DataFrame, rate_hz: float = TRACK_RATE_HZ) -> pd.Dat
 
 
 def _failure_row(
-    index: int, equipage: str, seed: int, exc: BaseException, encounter: Encounter | None
+    spec: BatchSpec,
+    index: int,
+    equipage: str,
+    seed: int,
+    exc: BaseException,
+    encounter: Encounter | None,
 ) -> pd.DataFrame:
     row: dict[str, object] = {
-        "encounter_id": encounter.id if encounter is not None else f"unplanned-{index:06d}",
+        "encounter_id": planned_id(spec, index),
         "equipage": equipage,
         "seed": seed,
         "status": "error",
@@ -160,7 +172,7 @@ def fly_encounter(spec: BatchSpec, index: int) -> tuple[list[pd.DataFrame], list
     try:
         encounter, seed = plan_encounter(spec, index)
     except Exception as exc:  # noqa: BLE001 - a failure row, and the batch goes on
-        rows = [_failure_row(index, eq, seed, exc, None) for eq in spec.equipages]
+        rows = [_failure_row(spec, index, eq, seed, exc, None) for eq in spec.equipages]
     if encounter is not None:
         for equipage in spec.equipages:
             start = time.perf_counter()
@@ -171,7 +183,7 @@ def fly_encounter(spec: BatchSpec, index: int) -> tuple[list[pd.DataFrame], list
                 track = track.assign(encounter_id=encounter.id, equipage=equipage)
                 tracks.append(track.assign(batch_index=index))
             except Exception as exc:  # noqa: BLE001 - a failure row, and the batch goes on
-                row = _failure_row(index, equipage, seed, exc, encounter)
+                row = _failure_row(spec, index, equipage, seed, exc, encounter)
                 row["wall_time_s"] = time.perf_counter() - start
                 traceback.clear_frames(exc.__traceback__)
             rows.append(row)
@@ -215,7 +227,7 @@ def lost_chunk(spec: BatchSpec, indices: Sequence[int], reason: str) -> ChunkRes
         except Exception:  # noqa: BLE001 - the rows must still be written
             encounter, seed = None, -1
         for equipage in spec.equipages:
-            row = _failure_row(index, equipage, seed, WorkerLost(reason), encounter)
+            row = _failure_row(spec, index, equipage, seed, WorkerLost(reason), encounter)
             rows.append(row.assign(batch_index=index))
     frame = normalize_rows(pd.concat(rows, ignore_index=True))
     return ChunkResult(tuple(int(i) for i in indices), frame, pd.DataFrame())
