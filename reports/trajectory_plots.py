@@ -193,8 +193,9 @@ def _waypoints(
         if len(arr) == 0:
             continue
         label = f"avoidance waypoints ({eq})" if eq else "avoidance waypoints"
-        top.plot(arr[:, 1], arr[:, 0], "s", mfc="none", color="k", ms=4, label=label)
-        side.plot(along(arr), -arr[:, 2], "s", mfc="none", color="k", ms=4, label=label)  # type: ignore[operator]
+        style = dict(marker="s", ls="none", mfc="none", color="k", ms=3, alpha=0.5, label=label)
+        top.plot(arr[:, 1], arr[:, 0], **style)
+        side.plot(along(arr), -arr[:, 2], **style)  # type: ignore[operator]
 
 
 def separation_figure(
@@ -215,14 +216,17 @@ def separation_figure(
             t, o, p = _aligned(own, intr)
             label = f"intruder {iid}" + (f" ({eq})" if eq else "")
             style = dict(color=_INTRUDER_COLOURS[j % 6], ls=_OWN_STYLES[i % 4], lw=1.3)
-            rng_ax.plot(t, np.hypot(*(p - o)[:, :2].T), label=label, **style)
+            horizontal = np.maximum(np.hypot(*(p - o)[:, :2].T), 1.0)  # log axis: floor 1 m
+            rng_ax.plot(t, horizontal, label=label, **style)
             alt_ax.plot(t, o[:, 2] - p[:, 2], label=label, **style)
     h, v = nmac_volume_m
     rng_ax.axhline(h, color="k", ls="--", lw=1.0, label=f"d = {h:g} m")
     alt_ax.axhline(v, color="k", ls="--", lw=1.0, label=f"+-{v:g} m")
     alt_ax.axhline(-v, color="k", ls="--", lw=1.0)
     rng_ax.set_ylabel("horizontal range (m)")
-    rng_ax.set_yscale("symlog", linthresh=max(h, 1.0))
+    rng_ax.set_yscale("log")
+    lo, hi = alt_ax.get_ylim()
+    alt_ax.set_ylim(min(lo, -1.5 * v), max(hi, 1.5 * v))
     alt_ax.set_ylabel("relative altitude (m)")
     alt_ax.set_xlabel("time (s)")
     for ax in (rng_ax, alt_ax):

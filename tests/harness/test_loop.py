@@ -2,15 +2,22 @@
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import math
 from dataclasses import dataclass
 
 import numpy as np
+import pandas as pd
 import pytest
 
+import encounters
+from encounters import Encounter, Environment
 from encounters.types import IntruderSpec
 from harness.config import LoopConfig, SurveillanceConfig
-from harness.planners import LocalLevelAvoidance, NoAvoidance, make_planner
+from harness.loop import run_encounter
+from harness.planners import Decision, LocalLevelAvoidance, NoAvoidance, make_planner
+from harness.results import EncounterResult
 from harness.surveillance import SensorSurveillance, TruthSurveillance, make_surveillance
 
 HEAD_ON = IntruderSpec("1", "small-uas", (1000.0, 25.0, -225.0), math.pi, 41.0)
@@ -110,3 +117,126 @@ def test_fallback_volume_when_the_padded_one_is_blocked() -> None:
     assert not alone.collision_free
     ladder = LocalLevelAvoidance(cfg, fallback_volumes_m=((152.4, 61.0),))
     assert ladder.update(0.0, View(), obs, w_s, w_f).collision_free
+
+
+# --- flown by JSBSim -------------------------------------------------------------------------
+
+ROW_COLUMNS = [
+    "encounter_id", "equipage", "seed", "status", "error", "nmac", "lowc", "n_nmac_intruders",
+    "min_horizontal_m", "vertical_at_min_m", "t_min_s", "worst_intruder", "path_length_m",
+    "nominal_path_length_m", "path_ratio", "extra_path_m", "max_deviation_m", "time_lost_s",
+    "planner_cycles", "avoid_time_s", "latency_p50_ms", "latency_p99_ms", "latency_max_ms",
+    "wall_time_s", "sim_time_s",
+]  # fmt: skip
+NOISY = SurveillanceConfig(
+    position_sigma_m=15.0, velocity_sigma_mps=1.5, latency_s=0.5, dropout_probability=0.1
+)
+
+
+@pytest.fixture(scope="module")
+def paper() -> Encounter:
+    return encounters.load(encounters.library_file("paper-three-intruders"))
+
+
+@pytest.fixture(scope="module")
+def rough(paper: Encounter) -> Encounter:
+    """The paper's scenario in moderate turbulence, 40 s."""
+    env = Environment(turbulence="moderate")
+    return dataclasses.replace(paper, environment=env, duration_s=40.0)
+
+
+def comparable(result: EncounterResult) -> pd.DataFrame:
+    row = result.to_frame()
+    return row.drop(columns=[c for c in row.columns if c.startswith(("wall_", "latency_"))])
+
+
+def test_same_seed_same_result_with_turbulence_and_noise(rough: Encounter) -> None:
+    cfg = dataclasses.replace(LoopConfig(), surveillance=NOISY)
+    a = run_encounter(rough, "local-level", cfg, seed=5)
+    b = run_encounter(rough, "local-level", cfg, seed=5)
+    c = run_encounter(rough, "local-level", cfg, seed=6)
+    assert a.status == b.status == c.status == "ok"
+    assert a.planner_cycles > 0
+    pd.testing.assert_frame_equal(comparable(a), comparable(b))
+    pd.testing.assert_frame_equal(a.trajectory, b.trajectory)
+    assert [p.waypoints_ned for p in a.plans] == [p.waypoints_ned for p in b.plans]
+    own = [r.trajectory[r.trajectory.object == "ownship"] for r in (a, c)]
+    assert not np.allclose(
+        own[0][["north_m", "east_m", "down_m"]], own[1][["north_m", "east_m", "down_m"]]
+    )
+
+
+def test_row_has_the_contract_columns(paper: Encounter) -> None:
+    r = run_encounter(dataclasses.replace(paper, duration_s=30.0), "local-level", seed=2)
+    row = r.to_frame()
+    assert len(row) == 1
+    assert list(row.columns) == ROW_COLUMNS + list(paper.geometry_columns())
+    assert row.loc[0, "equipage"] == "local-level" and row.loc[0, "seed"] == 2
+    assert row.loc[0, "sim_time_s"] == pytest.approx(30.0)
+    assert row.loc[0, "planner_cycles"] == r.planner_cycles > 0
+    traj = r.trajectory
+    assert list(traj.columns) == ["t_s", "object", "north_m", "east_m", "down_m"]
+    assert set(traj.object) == {"ownship", "intruder-1", "intruder-2", "intruder-3"}
+    own = traj[traj.object == "ownship"]
+    assert len(own) == 301 and np.allclose(np.diff(own.t_s), 0.1)
+    s = r.summary()
+    assert {"status", "equipage", "nmac", "lowc", "path_length_m", "nominal_path_length_m"} <= set(
+        s
+    )
+    assert set(s["intruders"][0]) >= {
+        "id",
+        "min_horizontal_m",
+        "vertical_at_min_m",
+        "nmac",
+        "t_min_s",
+    }
+    assert set(s["planner"]["latency_ms"]) == {"p50", "p99", "max"}
+    json.dumps(s, allow_nan=False)
+
+
+def test_diverged_is_a_result(paper: Encounter) -> None:
+    # A mission into the ground: JSBSim reports ground contact.
+    own = dataclasses.replace(
+        paper.ownship, position_ned=(0.0, 0.0, -60.0), waypoints_ned=((1500.0, 0.0, 200.0),)
+    )
+    r = run_encounter(dataclasses.replace(paper, ownship=own, duration_s=60.0), "none")
+    assert r.status == "diverged" and "ground" in r.error
+    assert 0 < r.to_frame().loc[0, "sim_time_s"] < 60.0
+    assert len(r.trajectory) > 0
+
+
+def test_timeout_is_a_result(paper: Encounter) -> None:
+    cfg = dataclasses.replace(LoopConfig(), wall_time_budget_s=1e-6)
+    r = run_encounter(paper, "local-level", cfg)
+    assert r.status == "timeout" and "budget" in r.error
+
+
+def test_other_failures_are_results(paper: Encounter) -> None:
+    cfg = dataclasses.replace(LoopConfig(), model="no-such-aircraft")
+    r = run_encounter(paper, "none", cfg)
+    assert r.status == "error" and r.error
+    assert r.to_frame().loc[0, "status"] == "error"
+
+
+class Failing:
+    """A planner that breaks at its third update (a planner is anything with update())."""
+
+    name = "failing"
+
+    def __init__(self) -> None:
+        self.calls = 0
+
+    def update(
+        self, time_s: float, ownship: object, tracks: object, w_s: object, w_f: object
+    ) -> Decision:
+        self.calls += 1
+        if self.calls == 3:
+            raise RuntimeError("planner broke")
+        return Decision()
+
+
+def test_planner_exception_is_a_result(paper: Encounter) -> None:
+    r = run_encounter(paper, Failing())
+    assert r.status == "planner_error" and "planner broke" in r.error
+    assert r.equipage == "failing"
+    assert r.sim_time_s == pytest.approx(2.0)
