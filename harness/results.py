@@ -97,6 +97,16 @@ class EncounterResult:
         return min(self.intruders, key=lambda m: (not m.nmac, m.min_horizontal_m))
 
     @property
+    def latency_total_ms(self) -> float:
+        """Planner time over the run (the paper's Table 2 "total run time"), ms."""
+        return float(sum(p.latency_s for p in self.plans if p.latency_s == p.latency_s) * 1e3)
+
+    @property
+    def latency_mean_ms(self) -> float:
+        """Mean planning-cycle time, ms (NaN without cycles)."""
+        return self.latency_total_ms / self.planner_cycles if self.planner_cycles else NAN
+
+    @property
     def avoidance_waypoints_ned(self) -> NDArray[np.float64]:
         """Every avoidance waypoint planned during the run, in order (n x 3, NED metres)."""
         rows = [w for p in self.plans for w in p.waypoints_ned]
@@ -169,6 +179,8 @@ class EncounterResult:
                     "p50": _json(self.latency_p50_ms),
                     "p99": _json(self.latency_p99_ms),
                     "max": _json(self.latency_max_ms),
+                    "mean": _json(self.latency_mean_ms),
+                    "total": _json(self.latency_total_ms),
                 },
             },
             "wall_time_s": _json(self.wall_time_s),

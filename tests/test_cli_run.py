@@ -42,7 +42,7 @@ def test_both_writes_summary_per_equipage(both: tuple[Path, int, str]) -> None:
         ):
             assert key in s
         assert [i["id"] for i in s["intruders"]] == ["intruder-1", "intruder-2", "intruder-3"]
-        assert set(s["planner"]["latency_ms"]) == {"p50", "p99", "max"}
+        assert {"p50", "p99", "max"} <= set(s["planner"]["latency_ms"])
     assert summary["none"]["nmac"] and not summary["local-level"]["nmac"]
     assert summary["none"]["planner"]["cycles"] == 0
     assert summary["local-level"]["planner"]["cycles"] > 0

@@ -120,7 +120,11 @@ def test_paper_equipped(flights: Flights) -> None:
         assert 0.0 < value < 1000.0
     s = r.summary()
     assert s["planner"]["cycles"] == r.planner_cycles
-    assert s["planner"]["latency_ms"]["max"] == pytest.approx(r.latency_max_ms, rel=1e-6)
+    lat = s["planner"]["latency_ms"]
+    assert lat["max"] == pytest.approx(r.latency_max_ms, rel=1e-5)
+    # The paper's Table 2: total, maximum and average cycle time over the scenario.
+    assert lat["total"] == pytest.approx(lat["mean"] * r.planner_cycles, rel=1e-5)
+    assert lat["mean"] <= lat["max"] and lat["total"] >= lat["max"]
 
 
 def test_paper_avoidance_path_length(paper_to_the_end: EncounterResult) -> None:

@@ -190,7 +190,7 @@ def test_row_has_the_contract_columns(paper: Encounter) -> None:
         "nmac",
         "t_min_s",
     }
-    assert set(s["planner"]["latency_ms"]) == {"p50", "p99", "max"}
+    assert set(s["planner"]["latency_ms"]) == {"p50", "p99", "max", "mean", "total"}
     json.dumps(s, allow_nan=False)
 
 
