@@ -6,7 +6,9 @@
   local process pool of 1 and of 2 workers, one encounter a chunk; the pools are started and
   warmed (one encounter each) before the clock starts. Scaling = rate(2) / rate(1). The load
   average is printed with it (the cores may be shared), and the workers' CPU seconds per
-  encounter, which show the parallel overhead apart from the competition for cores.
+  encounter, which show the parallel overhead apart from the competition for cores, and a
+  control: the same ratio for a pure-Python loop (no project code), i.e. what the cores of
+  this machine deliver (a VM's vCPUs may not be whole cores).
 * Wall time per encounter (both equipages) and per run, from the rows' wall_time_s.
 * Memory: this process flies --memory-n encounters in sequence exactly as a worker does
   (harness.batch.fly_chunk, one at a time), equipage --memory-equipage, each encounter cut to
@@ -19,6 +21,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import multiprocessing
 import os
 import time
 from typing import Any
@@ -41,6 +44,27 @@ def timed_chunk(spec: Any, indices: list[int]) -> tuple[Any, float]:
     cpu0 = time.process_time()
     result = fly_chunk(spec, indices)
     return result, time.process_time() - cpu0
+
+
+def burn(n: int) -> float:
+    """Pure-Python arithmetic (no project code): the control for what the cores deliver."""
+    x = 0
+    for i in range(n):
+        x += i * i
+    return float(x % 7)
+
+
+def control_scaling(loops: int = 40_000_000) -> float:
+    """Throughput of `burn` on 2 processes over 1: what this machine's cores allow."""
+    ctx = multiprocessing.get_context("forkserver")
+    walls = []
+    for workers in (1, 2):
+        with ctx.Pool(workers) as pool:
+            pool.map(burn, [1000] * workers)  # started
+            start = time.perf_counter()
+            pool.map(burn, [loops] * workers)
+            walls.append(time.perf_counter() - start)
+    return 2.0 * walls[0] / walls[1]
 
 
 def throughput(n: int, workers: int) -> dict[str, float]:
@@ -130,6 +154,7 @@ def main() -> None:
         "encounters_per_s_1": one["encounters_per_s"],
         "encounters_per_s_2": two["encounters_per_s"],
         "scaling_2_workers": two["encounters_per_s"] / one["encounters_per_s"],
+        "control_scaling_2_processes": control_scaling(),
         "wall_s_per_encounter_1": one["wall_s"] / args.n,
         "worker_cpu_s_per_encounter_1": one["worker_cpu_s_per_encounter"],
         "worker_cpu_s_per_encounter_2": two["worker_cpu_s_per_encounter"],
