@@ -6,6 +6,15 @@ alg. 6 (the line up to the fillet's half-plane, an orbit of radius R, then the n
 waypoints switch by half-planes. The horizontal geometry is in (north, east); the altitude
 command climbs or descends along each leg in proportion to the leg's progress.
 
+Two guards make any waypoint list flyable to its end, every waypoint passed in order. A fillet
+is left in H(x, q_next) only on the exit's side of its centre: past a 90 degree turn the next
+leg points back, so the exit half-plane, shifted early by the transition lead, can hold the
+fillet's own entry (the corner would be passed unflown and the next fillet entered from
+afar). And the orbit command never points past the centre (the turn feed-forward is capped
+there: far out it would leave the field without a steady heading), and it is, like the
+line's, within pi of the current course: the turn meant is the one any course loop makes
+(the autopilot wraps its course error).
+
 `update()` runs at the guidance rate (~20 Hz) in Python, so it works on plain floats with
 `math` only: no numpy, no allocation beyond the returned `Command`.
 """
@@ -199,6 +208,9 @@ class _Segment:
     xqn: float = 0.0
     xqe: float = 0.0
     x_dot: float = 0.0  # x . q_next
+    sn: float = 0.0  # x - c: the exit's side of the centre (exit needs (p - c) . (x - c) >= 0)
+    se: float = 0.0
+    s_dot: float = 0.0  # c . (x - c)
 
 
 def _point(value: object, field: str, source: str) -> tuple[float, float, float]:
@@ -264,6 +276,8 @@ def _segments(
         norm = math.hypot(bn, be)
         centre = radius / math.cos(0.5 * turn)  # R / sin(rho/2)
         kp = config.course_kp
+        cn, ce = end[0] - centre * bn / norm, end[1] - centre * be / norm
+        xn, xe = end[0] + tangent * on, end[1] + tangent * oe
         segs.append(
             replace(
                 base,
@@ -271,17 +285,20 @@ def _segments(
                 ze=end[1] - tangent * qe,
                 z_dot=(end[0] - tangent * qn) * qn + (end[1] - tangent * qe) * qe,
                 fillet=True,
-                cn=end[0] - centre * bn / norm,
-                ce=end[1] - centre * be / norm,
+                cn=cn,
+                ce=ce,
                 radius_m=radius,
                 lam=1.0 if qn * oe - qe * on > 0.0 else -1.0,
                 ff_per_mps=0.0 if kp is None else airspeed_mps / (GRAVITY_MPS2 * radius),
                 tangent_m=tangent,
-                xn=end[0] + tangent * on,
-                xe=end[1] + tangent * oe,
+                xn=xn,
+                xe=xe,
                 xqn=on,
                 xqe=oe,
-                x_dot=(end[0] + tangent * on) * on + (end[1] + tangent * oe) * oe,
+                x_dot=xn * on + xe * oe,
+                sn=xn - cn,
+                se=xe - ce,
+                s_dot=cn * (xn - cn) + ce * (xe - ce),
             )
         )
     return tuple(segs)
@@ -471,10 +488,12 @@ class PathManager:
                 if seg.fillet:
                     mode = self.mode = ORBIT
                     continue
-            elif mode == ORBIT:  # H(x, q_next)
+            elif mode == ORBIT:  # H(x, q_next), on the exit's side of the centre
                 early = lead_m if lead_m < seg.tangent_m else seg.tangent_m
                 if pn * seg.xqn + pe * seg.xqe < seg.x_dot - early:
                     break
+                if pn * seg.sn + pe * seg.se < seg.s_dot:
+                    break  # past the line only across the centre: the arc is still ahead
             else:
                 break
             self._advance(state.time_s)
@@ -491,22 +510,18 @@ class PathManager:
             on = pn - seg.cn
             oe = pe - seg.ce
             radius = seg.radius_m
-            course = (
-                chi
-                + math.remainder(math.atan2(oe, on) - chi, _TWO_PI)
-                + seg.lam
-                * (
-                    _HALF_PI
-                    + math.atan(self._k_orbit * (math.hypot(on, oe) - radius) / radius)
-                    + self._inv_course_kp * math.atan(seg.ff_per_mps * ground_speed)
-                )
+            offset = (  # from the bearing out of the centre: pi/2 on the circle, pi inwards
+                _HALF_PI
+                + math.atan(self._k_orbit * (math.hypot(on, oe) - radius) / radius)
+                + self._inv_course_kp * math.atan(seg.ff_per_mps * ground_speed)
             )
+            if offset > math.pi:  # the feed-forward never points past the centre
+                offset = math.pi
+            course = chi + math.remainder(math.atan2(oe, on) + seg.lam * offset - chi, _TWO_PI)
             altitude = seg.h1
         else:  # alg. 3: straight-line vector field
-            course = (
-                chi
-                + math.remainder(seg.chi_q - chi, _TWO_PI)
-                - self._field_gain * math.atan(self._k_path * e_py)
+            course = chi + math.remainder(
+                seg.chi_q - self._field_gain * math.atan(self._k_path * e_py) - chi, _TWO_PI
             )
             if mode == DONE:
                 altitude = seg.h1

@@ -13,7 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from encounters.errors import InputError
@@ -257,6 +257,56 @@ def test_the_orbit_command_leads_by_the_turn_feed_forward(course_kp: float) -> N
     assert cmd.course_rad == pytest.approx(math.pi / 4 + math.radians(25.0) / course_kp)
 
 
+def test_a_sharp_corner_s_fillet_is_not_left_where_it_is_entered() -> None:
+    # a 143 degree left turn between 300 m legs: the fillet shrinks to 50 m; with the
+    # transition lead its early entry lies ahead of the exit line shifted early (the next
+    # leg points back), but on the far side of the centre, so the arc is still to fly
+    waypoints = [
+        (300.0, 0.0, -200.0),
+        (300.0 + 300.0 * math.cos(2.5), -300.0 * math.sin(2.5), -200.0),
+        (0.0, -600.0, -200.0),
+    ]
+    pm = PathManager(waypoints, (0.0, 0.0, -200.0), 22.0)
+    fillet = pm.fillets[0]
+    assert fillet is not None and fillet.direction == -1.0
+    entry_n = fillet.entry_ne[0]
+    pm.update(FieldPoint(0.0, (entry_n - 22.0 - 0.1, 0.0, -200.0), 0.0))
+    assert pm.mode == "line"
+    pm.update(FieldPoint(0.1, (entry_n - 22.0 + 0.1, 0.0, -200.0), 0.0))
+    assert pm.mode == "orbit" and pm.passed == () and pm.active_leg.end_ned == waypoints[0]
+    # a transition lead (22 m at 22 m/s) before the exit line, it leaves
+    (cn, ce), r = fillet.centre_ne, fillet.radius_m
+    exit_bearing = math.atan2(fillet.exit_ne[1] - ce, fillet.exit_ne[0] - cn)
+    lead = math.asin(22.0 / r)  # the exit line, shifted 22 m back, cuts the circle there
+    for t, beta, mode in ((0.2, lead + 0.01, "orbit"), (0.3, lead - 0.01, "line")):
+        bearing = exit_bearing + beta  # a left turn: the bearing decreases along the arc
+        pm.update(
+            FieldPoint(
+                t,
+                (cn + r * math.cos(bearing), ce + r * math.sin(bearing), -200.0),
+                bearing - math.pi / 2,
+            )
+        )
+        assert pm.mode == mode
+    assert [p.waypoint_ned for p in pm.passed] == waypoints[:1]
+
+
+@pytest.mark.parametrize("off_deg", [-170.0, -60.0, 0.0, 60.0, 170.0])
+def test_far_outside_a_fillet_the_command_heads_for_its_centre(off_deg: float) -> None:
+    pm = PathManager(SQUARE[:2], (0.0, 0.0, -200.0), 22.0)  # a right turn at (800, 0)
+    r = pm.fillet_radius_m
+    pm.update(FieldPoint(0.0, (800.0 - r + 0.01, 0.0, -200.0), 0.0))
+    assert pm.mode == "orbit"
+    # 10 R west of the centre: the book's field alone would point 87 degrees off the
+    # tangent, and the turn feed-forward must not carry it past the centre
+    chi = -math.pi / 2 + math.radians(off_deg)  # 0: flying straight away from the centre
+    cmd = pm.update(FieldPoint(0.1, (800.0 - r, r - 10.0 * r, -200.0), chi))
+    assert pm.mode == "orbit"
+    assert abs(cmd.course_rad - chi) <= math.pi  # on the current course branch
+    to_centre = math.pi / 2
+    assert math.remainder(cmd.course_rad - to_centre, 2.0 * math.pi) == pytest.approx(0.0)
+
+
 @settings(max_examples=25, deadline=None)
 @given(
     legs=st.lists(
@@ -266,6 +316,9 @@ def test_the_orbit_command_leads_by_the_turn_feed_forward(course_kp: float) -> N
     ),
     pure=st.booleans(),
 )
+# 300 m legs, a 143 degree left then a 115 degree right turn: both fillets shrunk to meet
+# mid-leg, the first (50 m) tighter than the aircraft can turn
+@example(legs=[(300.0, 0.0), (300.0, -2.5), (300.0, 2.0)], pure=False)
 def test_any_path_is_flown_through_every_waypoint_in_order(
     legs: list[tuple[float, float]], pure: bool
 ) -> None:
