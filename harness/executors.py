@@ -33,6 +33,7 @@ def default_workers() -> int:
 
 
 POLL_S = 0.2
+DASK_MIN_WINDOW = 64
 
 
 def _terminate(pool: ProcessPoolExecutor) -> None:
@@ -249,11 +250,17 @@ class DaskExecutor(_Interruptible):
             chunk_of[fut] = chunk
             return fut
 
-        remaining = dask_completed([submit(c) for c in chunks])
+        # A window of chunks in flight (not all at once): the scheduler holds a few hundred
+        # tasks whatever the batch size, and Ctrl-C has little to cancel.
+        todo = deque(chunks)
+        window = max(DASK_MIN_WINDOW, 4 * max(1, self.workers))
+        remaining = dask_completed([submit(todo.popleft()) for _ in range(min(window, len(todo)))])
         try:
             while not remaining.is_empty():
                 self._check()
                 for fut in remaining.next_batch(block=False) or ():
+                    if todo:
+                        remaining.add(submit(todo.popleft()))
                     chunk = chunk_of.pop(fut)
                     try:
                         result = fut.result()
