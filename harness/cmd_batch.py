@@ -100,7 +100,7 @@ def build_spec(args: argparse.Namespace) -> Any:
 def _command(args: argparse.Namespace) -> str:
     argv = ["wellclear", "batch"]
     for key, value in sorted(vars(args).items()):
-        if key.startswith("_") or key == "command" or value in (None, False):
+        if key.startswith("_") or key == "command" or value is None or value is False:
             continue
         flag = "--" + key.replace("_", "-")
         if value is True:
