@@ -115,8 +115,8 @@ class LoopConfig:
       moves ~480 m between samples and the check steps over it.
     * k1 = 2e4 m^2 (threat), k2 = 1.0 (deviation): a stronger pull back to the mission once
       clear, and a weaker push from intruders already outside the volume; the paper's
-      scenario went from 1863 m to ~1775 m flown, sampled encounters from ~105 m to ~45 m
-      extra path, with no NMAC lost.
+      scenario went from 1863 m to ~1775 m flown (1794 m with the threat test below),
+      sampled encounters from ~105 m to ~45 m extra path, with no NMAC lost.
     * k3 = 300, c_L = 1.0, c_R = 0.5: right turns preferred (right-of-way); halving c_R or
       doubling k3 changed nothing or lost an encounter.
     * c_z = 20: climbs and descents cost about as much as a 45 deg turn, so the plane is
@@ -124,9 +124,15 @@ class LoopConfig:
     * threat buffers 100 m / 15 m (detection at 350 m / 65 m predicted miss): near misses
       that the flown path would turn into NMACs are avoided too; the non-threat at 1500 m
       is never flagged.
-    * threat_hold_s = 3 s: noisy tracks (15 m, 1.5 m/s, 0.5 s, 10 % dropout) of the slow
-      overtake made detection flicker and the ownship turn back into the intruder; a 3 s
-      hold fixed both overtaking encounters and cost ~20 m on the paper's scenario.
+    * threat test (harness.planners.LocalLevelAvoidance): the CPA test, or the straight-line
+      motion entering the threat cylinder within the look-ahead, or (while avoiding) a
+      conflict on the way straight back to the mission waypoint. With the CPA test alone a
+      slow overtaker descending with the ownship (sampled encounter 3/93) flickered in and
+      out of "threat" and the ownship rejoined into it, and noisy tracks (15 m, 1.5 m/s,
+      0.5 s, 10 % dropout) of the library's overtakes did the same; now neither does.
+    * threat_hold_s = 3 s: avoidance lasts 3 s past the last threat; since the rejoin test
+      it changes little (1785-1794 m on the paper's scenario, 95 m instead of 102 m mean
+      extra path with noisy tracks), and it stays as a guard against flicker.
     """
 
     planner: PlannerConfig = field(default_factory=default_planner_config)

@@ -14,8 +14,9 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
+from harness.metrics import volume_entered
 from harness.surveillance import Observation
 from planner import LocalLevelPlanner, OwnshipState, PlannerConfig, Track, detect_threats
 
@@ -95,7 +96,15 @@ class LocalLevelAvoidance:
     planning volume is a margin, and when every path breaks the margin the least-cost one
     among them ignores how deep it goes; a smaller volume keeps what clearance is left.
 
-    Avoidance holds for `threat_hold_s` after the last update that found a threat (it keeps
+    A threat is a track that the CPA test flags (planner.detect_threats) or whose
+    straight-line motion enters the threat cylinder within the look-ahead (`_conflicts`).
+    While avoiding, a track is also a threat when it would be one to the ownship flying
+    straight back to the mission waypoint w_f (at its ground speed, climbing or descending to
+    the waypoint's altitude): the CPA test at the current, avoiding velocity clears as soon
+    as the avoidance works, and rejoining then would turn back into a slow overtaker or an
+    intruder climbing or descending with the ownship.
+
+    Avoidance also holds for `threat_hold_s` after the last update that found a threat (it keeps
     planning, against every track, until then): noisy tracks of a slow overtake make the CPA
     test flicker, and each flicker would otherwise send the ownship back toward its mission
     and into the intruder. One instance flies one encounter (it remembers that time).
@@ -112,6 +121,7 @@ class LocalLevelAvoidance:
         self.config = config if config is not None else PlannerConfig()
         self.threat_hold_s = float(threat_hold_s)
         self._last_threat_s = -math.inf
+        self._avoiding = False
         self.planner = LocalLevelPlanner(self.config)
         self.fallbacks = tuple(
             LocalLevelPlanner(self.config.replace(d_s=float(d), h_s=float(h)))
@@ -127,6 +137,7 @@ class LocalLevelAvoidance:
         w_f: Vec3,
     ) -> Decision:
         if not tracks:
+            self._avoiding = False
             return Decision()
         start = time.perf_counter()
         vel = np.asarray(ownship.velocity_ned, dtype=float)
@@ -138,9 +149,17 @@ class LocalLevelAvoidance:
         )
         planner_tracks = [Track(o.position_ned, o.velocity_ned, id=o.id) for o in tracks]
         report = detect_threats(own, planner_tracks, self.config, ownship_velocity_ned=vel)
-        if report.any:
+        threats = set(report.threat_ids) | self._conflicts(own, vel, tracks, report.look_ahead_s)
+        if self._avoiding:
+            # Would flying straight back to the mission waypoint meet a threat?
+            back = np.asarray(w_f, dtype=float) - np.asarray(own.position_ned)
+            horizontal = max(math.hypot(back[0], back[1]), 1.0)
+            rejoin = back * (speed / horizontal)
+            threats |= self._conflicts(own, rejoin, tracks, report.look_ahead_s)
+        if threats:
             self._last_threat_s = time_s
         elif time_s - self._last_threat_s > self.threat_hold_s:
+            self._avoiding = False
             return Decision()
         plan = self.planner.plan(own, planner_tracks, w_s, w_f)
         for smaller in self.fallbacks:
@@ -149,12 +168,38 @@ class LocalLevelAvoidance:
             plan = smaller.plan(own, planner_tracks, w_s, w_f)
         latency = time.perf_counter() - start
         waypoints = tuple((float(w[0]), float(w[1]), float(w[2])) for w in plan.waypoints_ned)
+        self._avoiding = True
         return Decision(
-            threat_ids=tuple(str(i) for i in report.threat_ids),
+            threat_ids=tuple(str(i) for i in report.track_ids if i in threats),
             waypoints_ned=waypoints,
             latency_s=latency,
             collision_free=bool(plan.collision_free),
         )
+
+    def _conflicts(
+        self,
+        own: OwnshipState,
+        velocity_ned: NDArray[np.float64],
+        tracks: Sequence[Observation],
+        horizon_s: float,
+    ) -> set[str]:
+        """Tracks whose straight-line motion enters the threat cylinder (d_s + buffer,
+        h_s / 2 + buffer) around the ownship at `velocity_ned` within horizon_s. The CPA test
+        times the closest approach horizontally only, and so misses the ownship climbing or
+        descending into an intruder that is already close horizontally."""
+        cfg = self.config
+        radius = cfg.d_s + cfg.threat_buffer_horizontal_m
+        half_height = 0.5 * cfg.h_s + cfg.threat_buffer_vertical_m
+        times = np.array([0.0, horizon_s])
+        p0 = np.asarray(own.position_ned, dtype=float)
+        own_path = p0 + np.outer(times, velocity_ned)
+        found = set()
+        for o in tracks:
+            q0 = np.asarray(o.position_ned, dtype=float)
+            path = q0 + np.outer(times, np.asarray(o.velocity_ned, dtype=float))
+            if volume_entered(times, own_path, path, radius, half_height):
+                found.add(o.id)
+        return found
 
 
 def make_planner(

@@ -19,6 +19,7 @@ from harness.loop import run_encounter
 from harness.planners import Decision, LocalLevelAvoidance, NoAvoidance, make_planner
 from harness.results import EncounterResult
 from harness.surveillance import SensorSurveillance, TruthSurveillance, make_surveillance
+from planner import OwnshipState, Track, detect_threats
 
 HEAD_ON = IntruderSpec("1", "small-uas", (1000.0, 25.0, -225.0), math.pi, 41.0)
 FAR = IntruderSpec("far", "small-uas", (0.0, 3000.0, -200.0), 0.0, 22.0)
@@ -117,6 +118,38 @@ def test_fallback_volume_when_the_padded_one_is_blocked() -> None:
     assert not alone.collision_free
     ladder = LocalLevelAvoidance(cfg, fallback_volumes_m=((152.4, 61.0),))
     assert ladder.update(0.0, View(), obs, w_s, w_f).collision_free
+
+
+def test_threat_when_descending_into_the_ownship() -> None:
+    # Right above, same horizontal velocity, descending at 3 m/s: the CPA test (horizontal
+    # t_cpa = 0, 100 m above) misses it; its straight-line motion enters the cylinder.
+    above = IntruderSpec("a", "small-uas", (0.0, 0.0, -300.0), 0.0, 22.0, vertical_rate_mps=-3.0)
+    obs = TruthSurveillance(1500.0).observe(0.0, (0, 0, -200), [above])
+    cfg = LoopConfig().planner
+    tracks = [Track(o.position_ned, o.velocity_ned, id=o.id) for o in obs]
+    assert not detect_threats(OwnshipState((0.0, 0.0, -200.0), 0.0, 22.0), tracks, cfg).any
+    d = LocalLevelAvoidance(cfg).update(0.0, View(), obs, (0, 0, -200), (1500, 0, -200))
+    assert d.threat_ids == ("a",) and d.waypoints_ned is not None
+
+
+def test_no_rejoin_into_a_conflict() -> None:
+    # Avoiding, heading 45 deg right of the mission leg: an intruder 600 m north flying north
+    # at 10 m/s stays > 500 m away on this course, but the way back to w_f runs into it.
+    w_s, w_f = (0.0, 0.0, -200.0), (1500.0, 0.0, -200.0)
+    away = View(velocity_ned=(15.556, 15.556, 0.0), course_rad=math.pi / 4)
+    slow = IntruderSpec("s", "small-uas", (600.0, 0.0, -200.0), 0.0, 10.0)
+    surv = TruthSurveillance(1500.0)
+    fresh = LocalLevelAvoidance(LoopConfig().planner)
+    assert (
+        fresh.update(10.0, away, surv.observe(10.0, (0, 0, -200), [slow]), w_s, w_f).waypoints_ned
+        is None
+    )
+    avoiding = LocalLevelAvoidance(LoopConfig().planner, threat_hold_s=0.0)
+    assert avoiding.update(
+        0.0, View(), surv.observe(0.0, (0, 0, -200), [HEAD_ON]), w_s, w_f
+    ).waypoints_ned
+    d = avoiding.update(10.0, away, surv.observe(10.0, (0, 0, -200), [slow]), w_s, w_f)
+    assert d.threat_ids == ("s",) and d.waypoints_ned is not None
 
 
 # --- flown by JSBSim -------------------------------------------------------------------------
