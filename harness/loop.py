@@ -71,7 +71,12 @@ def _vec(v: Sequence[float]) -> Vec3:
 
 
 class _Mission:
-    """Where the ownship is on its mission, read from the path manager's remaining waypoints."""
+    """Where the ownship is on its mission, read from the path manager's remaining waypoints.
+
+    The path manager always flies the mission's remaining waypoints and then a point `reach_m`
+    beyond the last one along the last mission leg, so that after the mission (and after an
+    avoidance that ended on a diagonal rejoin) the ownship flies on along the mission line.
+    """
 
     def __init__(self, start: Vec3, waypoints: Sequence[Sequence[float]], reach_m: float):
         self.start = start
@@ -80,13 +85,15 @@ class _Mission:
         last = np.asarray(self.waypoints[-1])
         before = np.asarray(self.waypoints[-2] if len(self.waypoints) > 1 else start)
         leg = last[:2] - before[:2]
-        self._beyond = tuple(last[:2] + leg / max(np.linalg.norm(leg), 1e-9) * reach_m)
+        n, e = last[:2] + leg / max(float(np.linalg.norm(leg)), 1e-9) * reach_m
+        self.beyond: Vec3 = (float(n), float(e), float(last[2]))
+        self.route = (*self.waypoints, self.beyond)
 
     def sync(self, remaining: Sequence[Vec3]) -> None:
-        """The mission waypoints still ahead are the tail of the path manager's list."""
+        """The route still ahead is the tail of the path manager's list."""
         k = 0
-        n = len(self.waypoints)
-        while k < len(remaining) and k < n and remaining[-1 - k] == self.waypoints[-1 - k]:
+        n = len(self.route)
+        while k < len(remaining) and k < n and remaining[-1 - k] == self.route[-1 - k]:
             k += 1
         self.next = max(self.next, n - k)
 
@@ -97,15 +104,12 @@ class _Mission:
     def leg(self) -> tuple[Vec3, Vec3]:
         """(w_s, w_f): the mission leg being flown (after the end: the last leg extended)."""
         if self.complete:
-            last = self.waypoints[-1]
-            return last, (self._beyond[0], self._beyond[1], last[2])
+            return self.waypoints[-1], self.beyond
         w_s = self.start if self.next == 0 else self.waypoints[self.next - 1]
         return w_s, self.waypoints[self.next]
 
     def ahead(self) -> list[Vec3]:
-        if self.complete:
-            return [self.leg()[1]]
-        return list(self.waypoints[self.next :])
+        return list(self.route[min(self.next, len(self.waypoints)) :])
 
 
 def run_encounter(
@@ -208,7 +212,9 @@ class _Run:
         enc, cfg = self.encounter, self.cfg
         spec = enc.ownship
         start = _vec(spec.position_ned)
-        pm = PathManager(spec.waypoints_ned, start, spec.airspeed_mps)
+        mission = _Mission(start, spec.waypoints_ned, sensor_range_m(cfg.planner))
+        pm = PathManager(mission.route, start, spec.airspeed_mps)
+        leg_number = pm.leg_number
 
         def steer(state: Any) -> None:
             cmd = pm.update(state)
@@ -216,7 +222,6 @@ class _Run:
                 course_rad=cmd.course_rad, altitude_m=cmd.altitude_m, airspeed_mps=cmd.airspeed_mps
             )
 
-        mission = _Mission(start, spec.waypoints_ned, sensor_range_m(cfg.planner))
         surveillance = make_surveillance(cfg.surveillance, self.rng, sensor_range_m(cfg.planner))
         intruders = enc.intruders
         surv_period = surv_every * dt_g
@@ -258,9 +263,14 @@ class _Run:
             ownship.run(dt_g)
             state = ownship.state
             steer(state)
-            if self.t_reached is None and pm.done:
-                mission.sync(())
-                self.t_reached = pm.passed[-1].time_s if pm.passed else state.time_s
+            if pm.leg_number != leg_number and self.t_reached is None:  # a switch or replan
+                leg_number = pm.leg_number
+                mission.sync(pm.remaining_waypoints)
+                if mission.complete:
+                    passed = pm.passed
+                    last = mission.waypoints[-1]
+                    hits = [p.time_s for p in passed if p.waypoint_ned == last]
+                    self.t_reached = hits[-1] if hits else state.time_s
 
     def _record_plan(self, t: float, decision: Decision) -> None:
         latency = decision.latency_s if decision.latency_s is not None else math.nan
