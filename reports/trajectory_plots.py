@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -193,7 +194,9 @@ def _waypoints(
         if len(arr) == 0:
             continue
         label = f"avoidance waypoints ({eq})" if eq else "avoidance waypoints"
-        style = dict(marker="s", ls="none", mfc="none", color="k", ms=3, alpha=0.5, label=label)
+        style: dict[str, Any] = dict(
+            marker="s", ls="none", mfc="none", color="k", ms=3, alpha=0.5, label=label
+        )
         top.plot(arr[:, 1], arr[:, 0], **style)
         side.plot(along(arr), -arr[:, 2], **style)  # type: ignore[operator]
 
