@@ -70,6 +70,23 @@ def _vec(v: Sequence[float]) -> Vec3:
     return (float(v[0]), float(v[1]), float(v[2]))
 
 
+class _TruthAt:
+    """An intruder's closed-form states evaluated once at all the surveillance instants."""
+
+    def __init__(self, spec: Any, times_s: np.ndarray) -> None:
+        self.id = spec.id
+        self._spec = spec
+        self._pos, self._vel = spec.states_at(times_s)
+        self._row = {round(float(t), 6): i for i, t in enumerate(times_s)}
+
+    def states_at(self, times_s: Any) -> tuple[np.ndarray, np.ndarray]:
+        t = np.asarray(times_s, dtype=float).reshape(-1)
+        i = self._row.get(round(float(t[0]), 6)) if len(t) == 1 else None
+        if i is None:
+            return self._spec.states_at(times_s)  # type: ignore[no-any-return]
+        return self._pos[i : i + 1], self._vel[i : i + 1]
+
+
 class _Mission:
     """Where the ownship is on its mission, read from the path manager's remaining waypoints.
 
@@ -223,8 +240,9 @@ class _Run:
             )
 
         surveillance = make_surveillance(cfg.surveillance, self.rng, sensor_range_m(cfg.planner))
-        intruders = enc.intruders
         surv_period = surv_every * dt_g
+        measured = np.arange(0, n_ticks, surv_every) * dt_g - cfg.surveillance.latency_s
+        intruders = [_TruthAt(spec, measured) for spec in enc.intruders]
         avoiding = False
         own_rec = self.own_rec
         state = ownship.state

@@ -16,7 +16,6 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from harness.metrics import volume_entered
 from harness.surveillance import Observation
 from planner import LocalLevelPlanner, OwnshipState, PlannerConfig, Track, detect_threats
 
@@ -188,18 +187,47 @@ class LocalLevelAvoidance:
         times the closest approach horizontally only, and so misses the ownship climbing or
         descending into an intruder that is already close horizontally."""
         cfg = self.config
-        radius = cfg.d_s + cfg.threat_buffer_horizontal_m
-        half_height = 0.5 * cfg.h_s + cfg.threat_buffer_vertical_m
-        times = np.array([0.0, horizon_s])
-        p0 = np.asarray(own.position_ned, dtype=float)
-        own_path = p0 + np.outer(times, velocity_ned)
-        found = set()
-        for o in tracks:
-            q0 = np.asarray(o.position_ned, dtype=float)
-            path = q0 + np.outer(times, np.asarray(o.velocity_ned, dtype=float))
-            if volume_entered(times, own_path, path, radius, half_height):
-                found.add(o.id)
-        return found
+        p = np.array([o.position_ned for o in tracks], dtype=float) - np.asarray(own.position_ned)
+        v = np.array([o.velocity_ned for o in tracks], dtype=float) - velocity_ned
+        hit = linear_conflicts(
+            p,
+            v,
+            horizon_s,
+            cfg.d_s + cfg.threat_buffer_horizontal_m,
+            0.5 * cfg.h_s + cfg.threat_buffer_vertical_m,
+        )
+        return {o.id for o, h in zip(tracks, hit, strict=True) if h}
+
+
+def linear_conflicts(
+    p: NDArray[np.float64],
+    v: NDArray[np.float64],
+    horizon_s: float,
+    radius_m: float,
+    half_height_m: float,
+) -> NDArray[np.bool_]:
+    """For relative positions p (n, 3) moving at v (n, 3): is |p_h + v_h t| < radius_m and
+    |p_z + v_z t| < half_height_m at some t in [0, horizon_s]? (Intervals intersected.)"""
+    a = v[:, 0] ** 2 + v[:, 1] ** 2
+    b = 2.0 * (p[:, 0] * v[:, 0] + p[:, 1] * v[:, 1])
+    c = p[:, 0] ** 2 + p[:, 1] ** 2 - radius_m**2
+    moving = a > 1e-12
+    root = np.sqrt(np.maximum(b * b - 4.0 * a * c, 0.0))
+    safe_a = np.where(moving, a, 1.0)
+    inside_now = c < 0.0
+    h_lo = np.where(moving, (-b - root) / (2.0 * safe_a), np.where(inside_now, 0.0, np.inf))
+    h_hi = np.where(moving, (-b + root) / (2.0 * safe_a), np.where(inside_now, np.inf, -np.inf))
+    h_hi = np.where(moving & (b * b - 4.0 * a * c <= 0.0), -np.inf, h_hi)
+    climbing = np.abs(v[:, 2]) > 1e-12
+    safe_vz = np.where(climbing, v[:, 2], 1.0)
+    r1 = (-half_height_m - p[:, 2]) / safe_vz
+    r2 = (half_height_m - p[:, 2]) / safe_vz
+    level_inside = np.abs(p[:, 2]) < half_height_m
+    v_lo = np.where(climbing, np.minimum(r1, r2), np.where(level_inside, 0.0, np.inf))
+    v_hi = np.where(climbing, np.maximum(r1, r2), np.where(level_inside, np.inf, -np.inf))
+    lo = np.maximum(np.maximum(h_lo, v_lo), 0.0)
+    hi = np.minimum(np.minimum(h_hi, v_hi), horizon_s)
+    return np.asarray(lo < hi)
 
 
 def make_planner(

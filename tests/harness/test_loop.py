@@ -10,13 +10,22 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import encounters
 from encounters import Encounter, Environment
 from encounters.types import IntruderSpec
 from harness.config import LoopConfig, SurveillanceConfig
 from harness.loop import run_encounter
-from harness.planners import Decision, LocalLevelAvoidance, NoAvoidance, make_planner
+from harness.metrics import volume_entered
+from harness.planners import (
+    Decision,
+    LocalLevelAvoidance,
+    NoAvoidance,
+    linear_conflicts,
+    make_planner,
+)
 from harness.results import EncounterResult
 from harness.surveillance import SensorSurveillance, TruthSurveillance, make_surveillance
 from planner import OwnshipState, Track, detect_threats
@@ -150,6 +159,19 @@ def test_no_rejoin_into_a_conflict() -> None:
     ).waypoints_ned
     d = avoiding.update(10.0, away, surv.observe(10.0, (0, 0, -200), [slow]), w_s, w_f)
     assert d.threat_ids == ("s",) and d.waypoints_ned is not None
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    st.lists(st.floats(-800.0, 800.0), min_size=3, max_size=3),
+    st.lists(st.floats(-60.0, 60.0), min_size=3, max_size=3),
+)
+def test_linear_conflicts_agree_with_the_segment_metric(p: list[float], v: list[float]) -> None:
+    # The threat test's closed form and the NMAC metric's segment test on one straight segment.
+    horizon = 60.0
+    got = linear_conflicts(np.array([p]), np.array([v]), horizon, 350.0, 65.0)[0]
+    rel = np.array([p, np.add(p, np.multiply(v, horizon))])
+    assert got == volume_entered([0.0, horizon], rel, np.zeros((2, 3)), 350.0, 65.0)
 
 
 # --- flown by JSBSim -------------------------------------------------------------------------
