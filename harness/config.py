@@ -150,6 +150,13 @@ class LoopConfig:
         for name in ("guidance_rate_hz", "record_rate_hz", "dt_s", "wall_time_budget_s"):
             value = getattr(self, name)
             _require(name, math.isfinite(value) and value > 0, "must be positive")
+        for name, fast, slow in (
+            ("guidance_rate_hz", 1.0 / self.dt_s, self.guidance_rate_hz),
+            ("record_rate_hz", self.guidance_rate_hz, self.record_rate_hz),
+            ("surveillance.rate_hz", self.guidance_rate_hz, self.surveillance.rate_hz),
+        ):
+            n = round(fast / slow)
+            _require(name, n >= 1 and abs(n - fast / slow) < 1e-6, f"must divide {fast:g} Hz")
 
     def to_dict(self) -> dict[str, Any]:
         out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}

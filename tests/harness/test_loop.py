@@ -174,6 +174,22 @@ def test_linear_conflicts_agree_with_the_segment_metric(p: list[float], v: list[
     assert got == volume_entered([0.0, horizon], rel, np.zeros((2, 3)), 350.0, 65.0)
 
 
+def test_loop_config_round_trips_to_json_and_refuses_bad_values() -> None:
+    cfg = LoopConfig()
+    d = json.loads(json.dumps(cfg.to_dict()))
+    assert d["planner"]["d_s"] == 250.0 and d["planner"]["collision_check"] == "swept"
+    assert d["surveillance"]["rate_hz"] == 1.0 and d["threat_hold_s"] == cfg.threat_hold_s
+    with pytest.raises(ValueError, match="rate_hz"):
+        SurveillanceConfig(rate_hz=0.0)
+    with pytest.raises(ValueError, match="dropout_probability"):
+        SurveillanceConfig(dropout_probability=1.0)
+    with pytest.raises(ValueError, match="wall_time_budget_s"):
+        LoopConfig(wall_time_budget_s=float("nan"))
+    with pytest.raises(ValueError, match="surveillance.rate_hz"):
+        LoopConfig(surveillance=SurveillanceConfig(rate_hz=3.0))  # 20 Hz guidance / 3
+    assert LoopConfig(surveillance=SurveillanceConfig(rate_hz=2.0)).surveillance.rate_hz == 2.0
+
+
 # --- flown by JSBSim -------------------------------------------------------------------------
 
 ROW_COLUMNS = [
