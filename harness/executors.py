@@ -23,9 +23,22 @@ from typing import Any
 from encounters.errors import InputError
 
 
-def _ignore_sigint() -> None:
+def _init_worker(driver_pid: int) -> None:
     # Ctrl-C reaches the whole process group; the driver alone handles it.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # A driver killed outright (SIGKILL) cannot stop its workers: they stop themselves.
+    threading.Thread(target=_exit_with, args=(driver_pid,), daemon=True).start()
+
+
+def _exit_with(driver_pid: int) -> None:
+    while True:
+        time.sleep(1.0)
+        try:
+            os.kill(driver_pid, 0)
+        except ProcessLookupError:
+            os._exit(1)
+        except PermissionError:
+            pass
 
 
 def default_workers() -> int:
@@ -96,7 +109,8 @@ class LocalPool(_Interruptible):
         return ProcessPoolExecutor(
             max_workers=workers,
             mp_context=multiprocessing.get_context(self._method),
-            initializer=_ignore_sigint,
+            initializer=_init_worker,
+            initargs=(os.getpid(),),
         )
 
     def map_chunks(

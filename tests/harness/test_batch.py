@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import psutil
 import pytest
 
 import encounters
@@ -165,8 +166,11 @@ def test_sigkill_then_resume_equals_uninterrupted(
     deadline = time.monotonic() + 180
     while len(list((out / "parts").glob("part-*.parquet"))) < 2 and time.monotonic() < deadline:
         time.sleep(0.05)
-    os.killpg(proc.pid, signal.SIGKILL)  # the driver and its workers, mid-batch
+    workers = psutil.Process(proc.pid).children(recursive=True)
+    os.kill(proc.pid, signal.SIGKILL)  # the driver, mid-batch
     proc.wait()
+    _, alive = psutil.wait_procs(workers, timeout=15)
+    assert not alive, "the workers outlived their driver"
     stored = RunStore(out).stored_indices()
     assert 2 <= len(stored) < N, "killed too late: the test proves nothing"
     assert not (out / "summary.json").exists()
