@@ -90,7 +90,7 @@ def throughput(n: int, workers: int) -> dict[str, float]:
     }
 
 
-def memory(n: int, equipage: str, duration_s: float) -> dict[str, float]:
+def memory(n: int, equipage: str, duration_s: float) -> dict[str, Any]:
     from harness.batch import BatchSpec, fly_chunk
 
     base = _spec(n, (equipage,))
@@ -130,7 +130,7 @@ def memory(n: int, equipage: str, duration_s: float) -> dict[str, float]:
         "rss_end_mb": samples[-1],
         "rss_max_mb": max(samples),
         "rss_growth_mb": samples[-1] - samples[0],
-        "memory_statuses": statuses,  # type: ignore[dict-item]
+        "memory_statuses": statuses,
     }
 
 
