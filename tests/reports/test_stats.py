@@ -56,6 +56,9 @@ def test_wilson_hand_computed() -> None:
     assert wilson_interval(0, 10) == pytest.approx((0.0, Z2 / (10 + Z2)))
     assert wilson_interval(10, 10) == pytest.approx((10 / (10 + Z2), 1.0))
     assert all(math.isnan(x) for x in wilson_interval(0, 0))
+    for n in (1, 7, 300, 10**6):  # the ends are exact, not round-off
+        assert wilson_interval(0, n)[0] == 0.0
+        assert wilson_interval(n, n)[1] == 1.0
 
 
 def test_clopper_pearson_zero_is_closed_form() -> None:
