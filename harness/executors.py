@@ -211,6 +211,7 @@ class DaskExecutor(_Interruptible):
     """
 
     def __init__(self, address: str | None = None, workers: int | None = None) -> None:
+        import dask
         from distributed import Client, LocalCluster
 
         self._cluster: Any = None
@@ -220,13 +221,15 @@ class DaskExecutor(_Interruptible):
             main = threading.current_thread() is threading.main_thread()
             previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
             try:
-                self._cluster = LocalCluster(
-                    n_workers=self.workers,
-                    threads_per_worker=1,
-                    processes=True,
-                    dashboard_address=None,
-                    silence_logs=logging.ERROR,
-                )
+                # One task at a time on a worker: a worker that dies takes no innocent chunk.
+                with dask.config.set({"distributed.scheduler.worker-saturation": 1.0}):
+                    self._cluster = LocalCluster(
+                        n_workers=self.workers,
+                        threads_per_worker=1,
+                        processes=True,
+                        dashboard_address=None,
+                        silence_logs=logging.ERROR,
+                    )
             finally:
                 if main:
                     signal.signal(signal.SIGINT, previous)

@@ -341,8 +341,13 @@ def test_dask_worker_deaths_cost_only_the_encounter(reference: Path, model_file:
     import dask
 
     spec = BatchSpec(seed=SEED, n=N, model=encounters.model_from_name(str(model_file)))
-    # No retries by Dask itself, so that the test is short: KilledWorker at the first death.
-    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+    # No retries by Dask itself, so that the test is short: KilledWorker at the first death;
+    # one task at a time on a worker, so that a death takes no innocent task with it.
+    config = {
+        "distributed.scheduler.allowed-failures": 0,
+        "distributed.scheduler.worker-saturation": 1.0,
+    }
+    with dask.config.set(config):
         with DaskExecutor(address=None, workers=2) as executor:
             results = list(
                 executor.map_chunks(
