@@ -272,7 +272,8 @@ def test_ownship_flown_into_the_ground_is_a_failure_row(tmp_path: Path) -> None:
     enc = encounters.load(good)
     import dataclasses
 
-    low_start = (enc.ownship.position_ned[0], enc.ownship.position_ned[1], -3.0)
+    # 30 m up, its mission 40 m underground: the autopilot flies it into the terrain.
+    low_start = (enc.ownship.position_ned[0], enc.ownship.position_ned[1], -30.0)
     low = dataclasses.replace(
         enc,
         id="into-the-ground",
@@ -302,8 +303,8 @@ def test_ownship_flown_into_the_ground_is_a_failure_row(tmp_path: Path) -> None:
     )
     assert code == 0
     rows = RunStore(out).read_rows().set_index("batch_index")
-    assert rows.loc[0, "status"] in {"diverged", "error"}
-    assert rows.loc[0, "error"]
+    assert rows.loc[0, "status"] == "diverged"
+    assert "ground" in rows.loc[0, "error"]
     assert rows.loc[1, "status"] == "ok"
     summary = json.loads((out / "summary.json").read_text())
     assert summary["failed"] == 1
