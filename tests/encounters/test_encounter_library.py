@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 import pytest
-from encounter_walk import walk_legs
+from tests.encounters.encounter_walk import walk_legs
 
 import encounters as E
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from encounter_walk import walk_legs
+from tests.encounters.encounter_walk import walk_legs
 from scipy import stats
 
 import encounters as E

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from planner_scenarios import paper_situation
+from tests.planner.planner_scenarios import paper_situation
 
 from planner import OwnshipState, PlannerConfig, Track, detect_threats
 

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from planner_scenarios import paper_situation
+from tests.planner.planner_scenarios import paper_situation
 
 from planner import LocalFrame, LocalLevelPlanner, OwnshipState, PlannerConfig, Track
 
