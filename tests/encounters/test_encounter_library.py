@@ -10,9 +10,9 @@ import math
 
 import numpy as np
 import pytest
-from tests.encounters.encounter_walk import walk_legs
 
 import encounters as E
+from tests.encounters.encounter_walk import walk_legs
 
 
 def separations(enc: E.Encounter, index: int, step_s: float = 0.02):

@@ -10,11 +10,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from tests.encounters.encounter_walk import walk_legs
 from scipy import stats
 
 import encounters as E
 from encounters.model_config import IntruderClassConfig
+from tests.encounters.encounter_walk import walk_legs
 
 MODELS_DIR = Path(E.__file__).parent / "models"
 

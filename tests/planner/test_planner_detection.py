@@ -6,9 +6,9 @@ import math
 
 import numpy as np
 import pytest
-from tests.planner.planner_scenarios import paper_situation
 
 from planner import OwnshipState, PlannerConfig, Track, detect_threats
+from tests.planner.planner_scenarios import paper_situation
 
 NO_BUFFER = PlannerConfig(threat_buffer_horizontal_m=0.0, threat_buffer_vertical_m=0.0)
 

@@ -7,9 +7,9 @@ import math
 
 import numpy as np
 import pytest
-from tests.planner.planner_scenarios import paper_situation
 
 from planner import LocalFrame, LocalLevelPlanner, OwnshipState, PlannerConfig, Track
+from tests.planner.planner_scenarios import paper_situation
 
 OWN = OwnshipState((0.0, 0.0, -200.0), 0.0, 22.0)
 W_S, W_F = (0.0, 0.0, -200.0), (3000.0, 0.0, -200.0)
