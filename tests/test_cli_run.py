@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import re
 from pathlib import Path
 
 import pandas as pd
@@ -55,7 +56,9 @@ def test_trajectory_csv(both: tuple[Path, int, str]) -> None:
     assert list(traj.columns) == ["equipage", "t_s", "object", "north_m", "east_m", "down_m"]
     assert set(traj.equipage) == {"none", "local-level"}
     own = traj[(traj.object == "ownship") & (traj.equipage == "none")]
-    assert own.t_s.iloc[-1] == pytest.approx(80.0) and len(own) == 801
+    duration_s = encounters.load(PAPER).duration_s  # recorded at 10 Hz from t = 0
+    assert own.t_s.iloc[-1] == pytest.approx(duration_s)
+    assert len(own) == round(duration_s * 10) + 1
 
 
 def test_figures_written(both: tuple[Path, int, str]) -> None:
@@ -82,7 +85,9 @@ def test_single_equipage_summary_is_flat(tmp_path: Path) -> None:
 
 def test_bad_file_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     bad = tmp_path / "bad.toml"
-    bad.write_text(PAPER.read_text().replace("duration_s = 80.0", "duration_s = -1.0"))
+    text = re.sub(r"(?m)^duration_s = .*$", "duration_s = -1.0", PAPER.read_text())
+    assert "duration_s = -1.0" in text
+    bad.write_text(text)
     assert main(["run", str(bad), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "duration_s" in err
