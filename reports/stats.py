@@ -211,9 +211,8 @@ def summarize(frame: pd.DataFrame, equipped: str = "local-level") -> dict[str, A
     ok_per_key = ok.groupby(frame[key]).agg(["all", "size"])
     complete = ok_per_key.index[ok_per_key["all"] & (ok_per_key["size"] == len(equipages))]
     analysed = frame[ok & frame[key].isin(complete)]
-    weighted = "weight" in frame and bool(
-        np.nanmax(np.abs(pd.to_numeric(frame["weight"], errors="coerce") - 1.0), initial=0.0) > 0
-    )
+    weights = pd.to_numeric(frame["weight"], errors="coerce") if "weight" in frame else None
+    weighted = weights is not None and bool(((weights - 1.0).abs() > 0).any())
     failed = frame[~ok]
     out: dict[str, Any] = {
         "n_encounters": int(frame[key].nunique()),
