@@ -23,6 +23,7 @@ from harness.config import LoopConfig
 from harness.errors import Diverged
 from harness.guidance import GuidanceConfig, PathManager
 from harness.metrics import intruder_metrics, latency_ms, path_metrics
+from harness.mission import GuidedOwnship
 from harness.ownship import Ownship
 from harness.planners import Decision, Planner, make_planner, sensor_range_m
 from harness.results import EncounterResult, IntruderMetrics, PlanRecord
@@ -232,21 +233,16 @@ class _Run:
         mission = _Mission(start, spec.waypoints_ned, sensor_range_m(cfg.planner))
         pm = PathManager(mission.route, start, spec.airspeed_mps)
         leg_number = pm.leg_number
-
-        def steer(state: Any) -> None:
-            cmd = pm.update(state)
-            ownship.command(
-                course_rad=cmd.course_rad, altitude_m=cmd.altitude_m, airspeed_mps=cmd.airspeed_mps
-            )
-
+        # Period dt_g (whole JSBSim steps, the loop's clock); commands the first leg.
+        guided = GuidedOwnship(ownship, pm, 1.0 / dt_g)
+        step = guided.step
         surveillance = make_surveillance(cfg.surveillance, self.rng, sensor_range_m(cfg.planner))
         surv_period = surv_every * dt_g
         measured = np.arange(0, n_ticks, surv_every) * dt_g - cfg.surveillance.latency_s
         intruders = [_TruthAt(spec, measured) for spec in enc.intruders]
         avoiding = False
         own_rec = self.own_rec
-        state = ownship.state
-        steer(state)
+        state = guided.state
         for k in range(n_ticks + 1):
             if k % rec_every == 0:
                 own_rec[k // rec_every] = state.position_ned
@@ -268,19 +264,15 @@ class _Run:
                 except Exception as exc:
                     raise _PlannerFailed() from exc
                 if decision.waypoints_ned is not None:
-                    pm.replace_ahead(_flyable([*decision.waypoints_ned, *mission.ahead()]))
-                    steer(state)
+                    guided.replace_ahead(_flyable([*decision.waypoints_ned, *mission.ahead()]))
                     avoiding = True
                     self._record_plan(t, decision)
                 elif avoiding:
-                    pm.replace_ahead(mission.ahead())
-                    steer(state)
+                    guided.replace_ahead(mission.ahead())
                     avoiding = False
                 if avoiding:
                     self.avoid_time_s += surv_period
-            ownship.run(dt_g)
-            state = ownship.state
-            steer(state)
+            state = step()
             if pm.leg_number != leg_number and self.t_reached is None:  # a switch or replan
                 leg_number = pm.leg_number
                 mission.sync(pm.remaining_waypoints)
