@@ -53,26 +53,23 @@ class GuidedOwnship:
         self._update = path_manager.update
         self._command = ownship.command
         self.state: OwnshipSnapshot = ownship.state
-        cmd = path_manager.update(self.state)
-        ownship.command(
-            course_rad=cmd.course_rad, altitude_m=cmd.altitude_m, airspeed_mps=cmd.airspeed_mps
-        )
+        self._steer()
 
     def step(self) -> OwnshipSnapshot:
         """Fly one guidance period, then update the guidance; the state at the period's end."""
         self._run(self.period_s)
         self.state = state = self.ownship.state
-        self._command(*self._update(state))  # (course, altitude, airspeed)
+        self._command(*self._update(state))  # (course, altitude, airspeed); inline: hot path
         return state
 
     def replace_ahead(self, waypoints_ned: Sequence[Sequence[float]]) -> None:
         """Replace the waypoints ahead (see `PathManager.replace_ahead`); takes effect now."""
-        pm = self.path_manager
-        pm.replace_ahead(waypoints_ned)
-        cmd = pm.update(self.state)
-        self.ownship.command(
-            course_rad=cmd.course_rad, altitude_m=cmd.altitude_m, airspeed_mps=cmd.airspeed_mps
-        )
+        self.path_manager.replace_ahead(waypoints_ned)
+        self._steer()
+
+    def _steer(self) -> None:
+        """Update the path manager with the current state and command the autopilot."""
+        self._command(*self._update(self.state))
 
 
 class TrajectoryRecorder:
