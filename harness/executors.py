@@ -13,12 +13,13 @@ import os
 import signal
 import threading
 import time
+from abc import ABC, abstractmethod
 from collections import deque
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from types import FrameType, TracebackType
-from typing import Any
+from typing import Any, Self
 
 from encounters.errors import InputError
 
@@ -56,10 +57,10 @@ def _terminate(pool: ProcessPoolExecutor) -> None:
     pool.shutdown(wait=False)
 
 
-class _Interruptible:
-    """Defers Ctrl-C while the executor is open: SIGINT sets a flag that map_chunks checks
-    between waits, so KeyboardInterrupt is raised at a safe point (never inside a lock of the
-    pool's machinery or halfway through writing a part)."""
+class _Executor(ABC):
+    """The executors' common part. Defers Ctrl-C while the executor is open: SIGINT sets a
+    flag that map_chunks checks between waits, so KeyboardInterrupt is raised at a safe point
+    (never inside a lock of the pool's machinery or halfway through writing a part)."""
 
     _interrupted: threading.Event
     _previous: Any = None
@@ -82,12 +83,38 @@ class _Interruptible:
         if self._interrupted.is_set():
             raise KeyboardInterrupt
 
+    # The context manager: close on a clean exit, stop on an error; Ctrl-C restored either way.
+    @abstractmethod
+    def close(self) -> None:
+        """Finish: let what runs end and release the workers."""
+
+    @abstractmethod
+    def _stop(self) -> None:
+        """Abandon what runs and release the workers now."""
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        try:
+            if exc_type is None:
+                self.close()
+            else:
+                self._stop()
+        finally:
+            self._restore_sigint()
+
 
 Lost = Callable[[list[int], str], Any]
 LOST_WORKER = "the worker process died while flying this encounter"
 
 
-class LocalPool(_Interruptible):
+class LocalPool(_Executor):
     """A process pool on this machine (W processes, 'forkserver' or 'spawn' start).
 
     At most W chunks are in flight. A worker that dies (a crash in native code, the OOM
@@ -184,25 +211,8 @@ class LocalPool(_Interruptible):
     def close(self) -> None:
         self._pool.shutdown(wait=True, cancel_futures=True)
 
-    def __enter__(self) -> LocalPool:
-        return self
 
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        try:
-            if exc_type is None:
-                self.close()
-            else:
-                self._stop()
-        finally:
-            self._restore_sigint()
-
-
-class DaskExecutor(_Interruptible):
+class DaskExecutor(_Executor):
     """A Dask distributed cluster: at a scheduler address, or a LocalCluster started here.
 
     address: "tcp://HOST:PORT" of a running scheduler; None starts a
@@ -302,19 +312,9 @@ class DaskExecutor(_Interruptible):
         if self._cluster is not None:
             self._cluster.close()
 
-    def __enter__(self) -> DaskExecutor:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        try:
-            self.close()
-        finally:
-            self._restore_sigint()
+    def _stop(self) -> None:
+        # map_chunks has cancelled its futures already: closing is all there is to do.
+        self.close()
 
 
 def make_executor(
