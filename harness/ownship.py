@@ -336,7 +336,8 @@ class Ownship:
         """Advance by ``seconds`` (whole JSBSim steps; fractions carry to the next call).
 
         Checks for divergence every ~0.1 s of simulated time (counted across calls) and at
-        the end of a call that reaches it; raises ``Diverged``.
+        the end of a call that reaches it; raises ``Diverged`` then, and ("nan") at the first
+        step that JSBSim's ``run()`` reports as terminated.
         """
         pending = self._steps_pending + seconds * self._steps_per_s
         n = int(pending + 1e-6)
@@ -346,13 +347,19 @@ class Ownship:
         due = block - self._since_check
         while n >= due:
             for _ in range(due):
-                step()
+                if not step():
+                    self._terminated()
             n -= due
             due = block
             self._check()
         for _ in range(n):
-            step()
+            if not step():
+                self._terminated()
         self._since_check = block - due + n
+
+    def _terminated(self) -> None:
+        # FGFDMExec::Run() returns False once JSBSim terminates the run (simulation/terminate)
+        raise Diverged("nan", "JSBSim terminated the run", self._time())
 
     def _check(self) -> None:
         h_agl_ft, vt_fps, alpha, wow = [read() for read in self._check_reads]
