@@ -6,8 +6,9 @@
 The headline figures (p50_ms, p99_ms) are for the paper's example graph (r=500, m=3, k=3,
 psi_d=pi/4, h_d=50) with the paper's 3 intruders, at cycles spread over the first 12 s of
 its scenario with small seeded perturbations. reference_p50_ms is a plain per-edge Python
-implementation of the same cycle (written here, for the purpose), timed in the same run; the
-benchmark checks it gives the same plan. by_m and by_intruders show the growth of the cycle
+implementation of the same cycle (tests/planner/planner_reference.py, which the tests also
+check the planner against), timed in the same run; the benchmark checks it gives the same
+plan and exits 1 if it does not. by_m and by_intruders show the growth of the cycle
 time with the number of levels (2..6) and of intruders (1..20); by_search compares the three
 exact searches on the paper's graph.
 """
@@ -16,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import gc
-import heapq
 import json
 import math
 import os
@@ -24,10 +24,14 @@ import platform
 import sys
 import time
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 import numpy as np
 
-from planner import LocalLevelPlanner, ManeuverGraph, OwnshipState, PlannerConfig, Track
+from planner import LocalLevelPlanner, OwnshipState, PlannerConfig, Track
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the repo root, for tests/
+from tests.planner.planner_reference import reference_plan  # noqa: E402
 
 SPEED_MPS = 22.0
 W_S = (0.0, 0.0, -200.0)
@@ -68,122 +72,6 @@ def random_situations(rng: np.random.Generator, n: int, n_intruders: int) -> lis
             tracks.append(Track(pos, vel, id=i))
         out.append((own, tracks))
     return out
-
-
-def reference_plan(graph: ManeuverGraph, cfg: PlannerConfig, own: OwnshipState,
-                   tracks: Sequence[Track], w_s: Sequence[float], w_f: Sequence[float]
-                   ) -> tuple[list[int], float]:
-    """The same cycle, one edge, one sample and one intruder at a time, in plain Python."""
-    c, s = math.cos(own.heading_rad), math.sin(own.heading_rad)
-    ox, oy, oz = own.position_ned
-
-    def local(p: Sequence[float]) -> tuple[float, float, float]:
-        dx, dy = p[0] - ox, p[1] - oy
-        return (c * dx + s * dy, -s * dx + c * dy, p[2] - oz)
-
-    intruders = []
-    for t in tracks:
-        vx, vy, vz = t.velocity_ned
-        v = [c * vx + s * vy, -s * vx + c * vy, vz]
-        if cfg.intruder_velocity == "relative":
-            v[0] -= own.speed_mps
-        intruders.append((local(t.position_ned), tuple(v)))
-    ws, wf = local(w_s), local(w_f)
-    level_time = cfg.r / own.speed_mps
-    positions = graph.positions.tolist()
-    levels = graph.levels.tolist()
-    dest = graph.destination
-    n_s = cfg.samples_per_edge
-    half_h = cfg.h_s / 2
-    costs = []
-    for a, b in graph.edges.tolist():
-        na = positions[a]
-        if b == dest:
-            costs.append(math.dist(wf, na) if cfg.destination_cost == "distance" else 0.0)
-            continue
-        nb = positions[b]
-        level = levels[b]
-        d = [nb[i] - na[i] for i in range(3)]
-        length = math.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)
-        u = [x / length for x in d]
-        e = u if cfg.maneuver_direction == "unit" else d
-        man = (cfg.c_L * (-e[1] if e[1] <= 0 else 0.0) ** 2
-               + cfg.c_R * (e[1] if e[1] > 0 else 0.0) ** 2 + cfg.c_z * e[2] ** 2)
-        step = d if cfg.sample_spacing == "fraction" else [x * cfg.r for x in u]
-        dev = _segment_distance(nb if cfg.deviation_node == "end" else na, ws, wf)
-        col = 0.0
-        threat = 0.0
-        for p, v in intruders:
-            hit = False
-            for q in range(1, n_s + 1):
-                tau = ((level - 1) * n_s + q) * level_time / n_s
-                sample = [na[i] + q / n_s * step[i] for i in range(3)]
-                diff = [sample[i] - (p[i] + v[i] * tau) for i in range(3)]
-                h2 = diff[0] ** 2 + diff[1] ** 2
-                if h2 <= cfg.d_s**2 and abs(diff[2]) <= half_h:
-                    hit = True
-                dist = math.sqrt(h2 + diff[2] ** 2)
-                threat += 1.0 / max(dist, cfg.threat_min_distance_m)
-            if cfg.collision_check == "swept":
-                t0 = (level - 1) * level_time
-                aa = [na[i] - p[i] - v[i] * t0 for i in range(3)]
-                bb = [step[i] - v[i] * level_time for i in range(3)]
-                hit = _swept(aa, bb, cfg.d_s, half_h)
-            if hit:
-                col += cfg.C_max
-        costs.append(length + col + cfg.k1 * threat + cfg.k2 * dev + cfg.k3 * man)
-    # Dijkstra with a binary heap.
-    out: list[list[tuple[int, int]]] = [[] for _ in range(graph.num_nodes)]
-    for i, (a, b) in enumerate(graph.edges.tolist()):
-        out[a].append((b, i))
-    best = [math.inf] * graph.num_nodes
-    prev = [-1] * graph.num_nodes
-    best[0] = 0.0
-    heap = [(0.0, 0)]
-    while heap:
-        d0, node = heapq.heappop(heap)
-        if d0 > best[node]:
-            continue
-        for nxt, i in out[node]:
-            if d0 + costs[i] < best[nxt]:
-                best[nxt] = d0 + costs[i]
-                prev[nxt] = node
-                heapq.heappush(heap, (best[nxt], nxt))
-    path = [dest]
-    while path[-1] != 0:
-        path.append(prev[path[-1]])
-    return path[::-1], best[dest]
-
-
-def _segment_distance(n: Sequence[float], a: Sequence[float], b: Sequence[float]) -> float:
-    leg = [b[i] - a[i] for i in range(3)]
-    leg2 = sum(x * x for x in leg)
-    if leg2 < 1e-12:
-        return math.dist(n, a)
-    rho = sum((n[i] - a[i]) * leg[i] for i in range(3)) / leg2
-    rho = min(max(rho, 0.0), 1.0)
-    return math.dist(n, [a[i] + rho * leg[i] for i in range(3)])
-
-
-def _swept(a: Sequence[float], b: Sequence[float], radius: float, half_h: float) -> bool:
-    lo, hi = 0.0, 1.0
-    qa = b[0] ** 2 + b[1] ** 2
-    qb = 2.0 * (a[0] * b[0] + a[1] * b[1])
-    qc = a[0] ** 2 + a[1] ** 2 - radius**2
-    if qa > 0.0:
-        disc = qb * qb - 4.0 * qa * qc
-        if disc < 0.0:
-            return False
-        root = math.sqrt(disc)
-        lo, hi = max(lo, (-qb - root) / (2 * qa)), min(hi, (-qb + root) / (2 * qa))
-    elif qc > 0.0:
-        return False
-    if b[2] != 0.0:
-        z1, z2 = (-half_h - a[2]) / b[2], (half_h - a[2]) / b[2]
-        lo, hi = max(lo, min(z1, z2)), min(hi, max(z1, z2))
-    elif abs(a[2]) > half_h:
-        return False
-    return lo <= hi
 
 
 def time_cycles(run: Callable[[OwnshipState, list[Track]], object],
@@ -336,7 +224,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(json.dumps(result))
     else:
         print_table(result)
-    return 0 if result["reference_same_plan"] else 1
+    if not result["reference_same_plan"]:
+        print(f"planner_latency: the reference disagrees on {result['reference_mismatches']} of "
+              f"{result['reference_cycles']} cycles", file=sys.stderr)
+        return 1
+    return 0
 
 
 if __name__ == "__main__":
