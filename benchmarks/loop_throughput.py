@@ -21,7 +21,7 @@ import statistics
 import sys
 import time
 from collections.abc import Callable
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import jsbsim
 
@@ -42,6 +42,29 @@ SQUARE_NED = [
 
 def _ownship() -> Ownship:
     return Ownship(START_NED, 0.0, AIRSPEED_MPS, seed=0)
+
+
+class BareTiming(NamedTuple):
+    """A bare JSBSim executive: seconds to build and trim it, and to run `steps` steps."""
+
+    steps: int
+    setup_s: float
+    run_s: float
+
+
+def time_bare(steps: int, ownship_kwargs: dict[str, Any] | None = None) -> BareTiming:
+    """Build an `Ownship` (model, trim, engaged autopilot; default: this benchmark's) and
+    call only its executive's `run()` `steps` times, nothing around it. Used by
+    benchmarks/closed_loop.py for the bare side of its comparison."""
+    start = time.perf_counter()
+    ship = Ownship(**ownship_kwargs) if ownship_kwargs is not None else _ownship()
+    run: Callable[[], bool] = ship._fdm.run  # the executive itself, nothing around it
+    built = time.perf_counter()
+    for _ in range(steps):
+        run()
+    done = time.perf_counter()
+    ship.close()
+    return BareTiming(steps, built - start, done - built)
 
 
 class PairTiming(NamedTuple):
