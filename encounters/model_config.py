@@ -14,6 +14,15 @@ from typing import Any
 
 from encounters.errors import InputError
 from encounters.types import INTRUDER_CLASSES, TURBULENCE_LEVELS
+from encounters.validation import (
+    MAX_ACCELERATION_MPS2,
+    MAX_DURATION_S,
+    MAX_INTRUDER_SPEED_MPS,
+    MAX_TURN_RATE_RAD_S,
+    MAX_VERTICAL_RATE_MPS,
+    OWNSHIP_AIRSPEED_MPS,
+    OWNSHIP_MIN_ALTITUDE_M,
+)
 
 Range = tuple[float, float]
 
@@ -98,7 +107,13 @@ def check_config(cfg: RandomModelConfig, source: str = "<config>") -> None:
     def fail(field: str, problem: str) -> InputError:
         return InputError(source, field, problem)
 
-    def rng(field: str, pair: Range, lo_min: float | None = None, positive: bool = False) -> None:
+    def rng(
+        field: str,
+        pair: Range,
+        lo_min: float | None = None,
+        positive: bool = False,
+        hi_max: float | None = None,
+    ) -> None:
         if len(pair) != 2 or not all(_finite(x) for x in pair):
             raise fail(field, f"expected [lo, hi] finite numbers, got {list(pair)}")
         if pair[0] > pair[1]:
@@ -107,6 +122,8 @@ def check_config(cfg: RandomModelConfig, source: str = "<config>") -> None:
             raise fail(field, f"lo must be >= {lo_min}, got {pair[0]}")
         if positive and pair[0] <= 0:
             raise fail(field, f"must be > 0, got {list(pair)}")
+        if hi_max is not None and pair[1] > hi_max:
+            raise fail(field, f"hi must be <= {hi_max:.6g}, got {pair[1]}")
 
     def probs(field: str, ps: tuple[float, ...]) -> None:
         if not ps or not all(_finite(p) and p >= 0 for p in ps):
@@ -136,20 +153,26 @@ def check_config(cfg: RandomModelConfig, source: str = "<config>") -> None:
     for i, c in enumerate(cfg.classes):
         if c.name not in INTRUDER_CLASSES:
             raise fail(f"classes[{i}].name", f"unknown class {c.name!r}")
-        rng(f"classes[{i}].speed_mps", c.speed_mps, positive=True)
-        rng(f"classes[{i}].vertical_rate_mps", c.vertical_rate_mps, lo_min=0.0)
+        rng(f"classes[{i}].speed_mps", c.speed_mps, positive=True, hi_max=MAX_INTRUDER_SPEED_MPS)
+        rng(
+            f"classes[{i}].vertical_rate_mps",
+            c.vertical_rate_mps,
+            lo_min=0.0,
+            hi_max=MAX_VERTICAL_RATE_MPS,
+        )
     for field in ("p_level", "p_maneuver", "p_dogleg", "importance_core_fraction"):
         prob(field, getattr(cfg, field))
     rng("maneuver_start_from_cpa_s", cfg.maneuver_start_from_cpa_s)
-    for field in (
-        "turn_rate_deg_s",
-        "turn_angle_deg",
-        "vertical_speed_mps",
-        "altitude_change_m",
-        "acceleration_mps2",
-    ):
-        rng(field, getattr(cfg, field), positive=True)
-    rng("ownship_altitude_m", cfg.ownship_altitude_m, positive=True)
+    limits = {
+        "turn_rate_deg_s": math.degrees(MAX_TURN_RATE_RAD_S),
+        "turn_angle_deg": None,
+        "vertical_speed_mps": MAX_VERTICAL_RATE_MPS,
+        "altitude_change_m": None,
+        "acceleration_mps2": MAX_ACCELERATION_MPS2,
+    }
+    for field, hi_max in limits.items():
+        rng(field, getattr(cfg, field), positive=True, hi_max=hi_max)
+    rng("ownship_altitude_m", cfg.ownship_altitude_m, lo_min=OWNSHIP_MIN_ALTITUDE_M)
     rng("dogleg_turn_deg", cfg.dogleg_turn_deg, positive=True)
     rng("wind_speed_mps", cfg.wind_speed_mps, lo_min=0.0)
     for field in (
@@ -170,6 +193,14 @@ def check_config(cfg: RandomModelConfig, source: str = "<config>") -> None:
         v = getattr(cfg, field)
         if not _finite(v) or v < 0:
             raise fail(field, f"must be a finite number >= 0, got {v}")
+    lo, hi = OWNSHIP_AIRSPEED_MPS
+    if not lo <= cfg.ownship_airspeed_mps <= hi:
+        raise fail("ownship_airspeed_mps", f"must lie in [{lo}, {hi}] m/s (the ownship's range)")
+    if cfg.t_cpa_s[1] + cfg.duration_after_cpa_s > MAX_DURATION_S:
+        raise fail(
+            "duration_after_cpa_s",
+            f"t_cpa_s hi + duration_after_cpa_s exceeds the {MAX_DURATION_S} s duration limit",
+        )
     if cfg.duration_after_cpa_s - cfg.mission_ends_before_s < 10.0:
         raise fail("mission_ends_before_s", "the mission must end >= 10 s after the last CPA")
     if cfg.wind_speed_mps[1] >= 0.5 * cfg.ownship_airspeed_mps:

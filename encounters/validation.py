@@ -4,6 +4,11 @@ Waypoints must be at least MIN_SPACING_TURN_RADII turn radii apart (horizontally
 position counting as the first point): the radius is V^2 / (g tan 30 deg), a coordinated turn
 at a 30 deg bank at the highest ground speed V = airspeed + wind speed. At 22 m/s in calm air
 that is 85.4 m, so 170.9 m between points.
+
+The envelope below is what the rest of the harness can fly: harness.ownship.Ownship refuses the
+same ownship airspeeds and start altitudes (it keeps its own copy of the numbers, as encounters
+may not import harness). Positions are bounded because the ownship flies on a round earth from
+a reference point: far positions would wrap around the globe.
 """
 
 from __future__ import annotations
@@ -27,6 +32,16 @@ G_MPS2 = 9.80665
 BANK_RAD = math.radians(30.0)
 MIN_SPACING_TURN_RADII = 2.0
 MIN_TURN_RATE_RAD_S = 1e-4
+
+# Envelope (harness.ownship has the same airspeed and altitude limits).
+OWNSHIP_AIRSPEED_MPS = (14.0, 35.0)  # the Aerosonde's trim range
+OWNSHIP_MIN_ALTITUDE_M = 5.0  # start and every waypoint (altitude = -down)
+MAX_HORIZONTAL_M = 100_000.0  # |north| and |east| of every position and waypoint
+MAX_DURATION_S = 3600.0
+MAX_INTRUDER_SPEED_MPS = 300.0  # start speed and maneuver target speed
+MAX_VERTICAL_RATE_MPS = 50.0  # |vertical rate| and maneuver vertical speed
+MAX_TURN_RATE_RAD_S = math.radians(30.0)
+MAX_ACCELERATION_MPS2 = 20.0
 
 
 def turn_radius_m(speed_mps: float, bank_rad: float = BANK_RAD) -> float:
@@ -58,6 +73,29 @@ class _Checker:
         for i, v in enumerate(vals):
             self.finite(f"{field}[{i}]", v)
 
+    def at_most(self, field: str, value: float, limit: float, unit: str) -> None:
+        if value > limit:
+            raise self.fail(field, f"{value} {unit} is above the limit of {limit} {unit}")
+
+    def position(self, field: str, value: Iterable[float]) -> None:
+        """A finite NED position within MAX_HORIZONTAL_M of the origin (north and east)."""
+        vals = tuple(value)
+        self.vec3(field, vals)
+        for i, axis in ((0, "north"), (1, "east")):
+            if abs(vals[i]) > MAX_HORIZONTAL_M:
+                raise self.fail(
+                    f"{field}[{i}]",
+                    f"{axis} {vals[i]} m is farther than {MAX_HORIZONTAL_M:.0f} m from the origin",
+                )
+
+    def altitude_floor(self, field: str, down_m: float) -> None:
+        if -down_m < OWNSHIP_MIN_ALTITUDE_M:
+            raise self.fail(
+                f"{field}[2]",
+                f"altitude {-down_m} m (down = {down_m}) is below the ownship's floor of "
+                f"{OWNSHIP_MIN_ALTITUDE_M} m",
+            )
+
 
 def validate(encounter: Encounter, source: str = "<encounter>") -> None:
     """Raise InputError(source, field, problem) for the first thing wrong with encounter."""
@@ -65,6 +103,7 @@ def validate(encounter: Encounter, source: str = "<encounter>") -> None:
     if not isinstance(encounter.id, str) or not encounter.id.strip():
         raise c.fail("id", "must be a non-empty string")
     c.positive("duration_s", encounter.duration_s)
+    c.at_most("duration_s", encounter.duration_s, MAX_DURATION_S, "s")
     c.positive("weight", encounter.weight)
     if encounter.expect_nmac is not None and not isinstance(encounter.expect_nmac, bool):
         raise c.fail("expect_nmac", "must be true or false")
@@ -115,9 +154,16 @@ def _geometry(c: _Checker, path: str, g: Geometry, duration_s: float) -> None:
 
 
 def _ownship(c: _Checker, own: OwnshipSpec, wind_h_mps: float) -> None:
-    c.vec3("ownship.position_ned_m", own.position_ned)
+    c.position("ownship.position_ned_m", own.position_ned)
+    c.altitude_floor("ownship.position_ned_m", own.position_ned[2])
     c.finite("ownship.heading_deg", own.heading_rad)
     c.positive("ownship.airspeed_mps", own.airspeed_mps)
+    lo, hi = OWNSHIP_AIRSPEED_MPS
+    if not lo <= own.airspeed_mps <= hi:
+        raise c.fail(
+            "ownship.airspeed_mps",
+            f"{own.airspeed_mps} m/s is outside the ownship's {lo}..{hi} m/s",
+        )
     if wind_h_mps >= own.airspeed_mps:
         raise c.fail(
             "environment.wind_ned_mps",
@@ -129,7 +175,8 @@ def _ownship(c: _Checker, own: OwnshipSpec, wind_h_mps: float) -> None:
     prev = own.position_ned
     for i, wp in enumerate(own.waypoints_ned):
         field = f"ownship.waypoints_ned_m[{i}]"
-        c.vec3(field, wp)
+        c.position(field, wp)
+        c.altitude_floor(field, wp[2])
         gap = math.hypot(wp[0] - prev[0], wp[1] - prev[1])
         if gap < min_gap:
             what = "the start position" if i == 0 else f"waypoint {i - 1}"
@@ -151,10 +198,16 @@ def _intruder(c: _Checker, path: str, intr: IntruderSpec, duration_s: float) -> 
             f"{path}.class",
             f"unknown class {intr.intruder_class!r} (one of {', '.join(INTRUDER_CLASSES)})",
         )
-    c.vec3(f"{path}.position_ned_m", intr.position_ned)
+    c.position(f"{path}.position_ned_m", intr.position_ned)
     c.finite(f"{path}.heading_deg", intr.heading_rad)
     c.positive(f"{path}.speed_mps", intr.speed_mps)
+    c.at_most(f"{path}.speed_mps", intr.speed_mps, MAX_INTRUDER_SPEED_MPS, "m/s")
     c.finite(f"{path}.vertical_rate_mps", intr.vertical_rate_mps)
+    if abs(intr.vertical_rate_mps) > MAX_VERTICAL_RATE_MPS:
+        raise c.fail(
+            f"{path}.vertical_rate_mps",
+            f"|{intr.vertical_rate_mps}| m/s is above the limit of {MAX_VERTICAL_RATE_MPS} m/s",
+        )
     if intr.geometry is not None:
         _geometry(c, f"{path}.geometry", intr.geometry, duration_s)
     last = 0.0
@@ -191,7 +244,19 @@ def _maneuver(c: _Checker, path: str, m: Maneuver) -> None:
             c.finite(f"{path}.{rate_name}", rate)
             if abs(rate) < MIN_TURN_RATE_RAD_S:
                 raise c.fail(f"{path}.{rate_name}", "must be nonzero (> 0 right, < 0 left)")
+            if abs(rate) > MAX_TURN_RATE_RAD_S:
+                raise c.fail(
+                    f"{path}.{rate_name}",
+                    f"|{math.degrees(rate):.6g}| deg/s is above the limit of "
+                    f"{math.degrees(MAX_TURN_RATE_RAD_S):.6g} deg/s",
+                )
         else:
             c.positive(f"{path}.{rate_name}", rate)
-    if m.target_speed_mps is not None and m.target_speed_mps <= 0:
-        raise c.fail(f"{path}.target_speed_mps", f"must be > 0, got {m.target_speed_mps}")
+    if m.vertical_speed_mps is not None:
+        c.at_most(f"{path}.vertical_speed_mps", m.vertical_speed_mps, MAX_VERTICAL_RATE_MPS, "m/s")
+    if m.acceleration_mps2 is not None:
+        c.at_most(f"{path}.acceleration_mps2", m.acceleration_mps2, MAX_ACCELERATION_MPS2, "m/s^2")
+    if m.target_speed_mps is not None:
+        if m.target_speed_mps <= 0:
+            raise c.fail(f"{path}.target_speed_mps", f"must be > 0, got {m.target_speed_mps}")
+        c.at_most(f"{path}.target_speed_mps", m.target_speed_mps, MAX_INTRUDER_SPEED_MPS, "m/s")

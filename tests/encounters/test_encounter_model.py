@@ -44,6 +44,17 @@ def test_bad_model_files_are_refused(tmp_path: Path) -> None:
         "turbulence_p = { bumpy = 1.0 }": ("turbulence_p.bumpy", "unknown turbulence"),
         '[[classes]]\nname = "jet"\nprobability = 1.0\nspeed_mps = [100.0, 200.0]\n'
         "vertical_rate_mps = [0.0, 1.0]": ("classes[0].name", "unknown class"),
+        '[[classes]]\nname = "general-aviation"\nprobability = 1.0\nspeed_mps = [45.0, 400.0]\n'
+        "vertical_rate_mps = [0.0, 1.0]": ("classes[0].speed_mps", "hi must be <= 300"),
+        '[[classes]]\nname = "small-uas"\nprobability = 1.0\nspeed_mps = [15.0, 45.0]\n'
+        "vertical_rate_mps = [0.0, 60.0]": ("classes[0].vertical_rate_mps", "hi must be <= 50"),
+        "ownship_airspeed_mps = 60.0": ("ownship_airspeed_mps", "must lie in [14.0, 35.0]"),
+        "ownship_airspeed_mps = 10.0": ("ownship_airspeed_mps", "must lie in [14.0, 35.0]"),
+        "ownship_altitude_m = [2.0, 100.0]": ("ownship_altitude_m", "lo must be >= 5.0"),
+        "t_cpa_s = [30.0, 4000.0]": ("duration_after_cpa_s", "3600.0 s duration limit"),
+        "vertical_speed_mps = [1.0, 80.0]": ("vertical_speed_mps", "hi must be <= 50"),
+        "turn_rate_deg_s = [1.0, 45.0]": ("turn_rate_deg_s", "hi must be <= 30"),
+        "acceleration_mps2 = [0.5, 30.0]": ("acceleration_mps2", "hi must be <= 20"),
     }
     for k, (text, (field, problem)) in enumerate(cases.items()):
         path = tmp_path / f"m{k}.toml"
@@ -227,7 +238,7 @@ def test_write_samples_gives_the_batch_encounters(tmp_path: Path) -> None:
     assert [p.name for p in paths] == ["rnd-5-10.toml", "rnd-5-11.toml", "rnd-5-12.toml"]
     for p, index in zip(paths, (10, 11, 12), strict=True):
         assert E.load(p) == E.sample(5, index)
-    with pytest.raises(E.InputError, match="n: must be >= 1"):
+    with pytest.raises(E.InputError, match="n: must be (>= 1|a positive integer)"):
         cmd_sample.main(parser.parse_args(["--n", "0", "--seed", "5", "--out", str(tmp_path)]))
 
 
