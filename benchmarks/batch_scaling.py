@@ -11,9 +11,11 @@
   this machine deliver (a VM's vCPUs may not be whole cores).
 * Wall time per encounter (both equipages) and per run, from the rows' wall_time_s.
 * Memory: this process flies --memory-n encounters in sequence exactly as a worker does
-  (harness.batch.fly_chunk, one at a time), equipage --memory-equipage, each encounter cut to
-  --memory-duration-s of flight (a JSBSim executive is built per run whatever the duration,
-  which is what could leak); RSS (psutil) after a 20-encounter warm-up and at the end.
+  (harness.batch.fly_chunk, one at a time), equipage --memory-equipage, each encounter flown
+  for its full duration unless --memory-duration-s cuts it (a JSBSim executive is built per
+  run whatever the duration, which is what could leak); RSS (psutil) after a 20-encounter
+  warm-up and at the end. The JSON says which: memory_duration_s ("full" or the cut, s) and
+  memory_sim_s_mean, the simulated seconds per encounter actually flown.
 """
 
 from __future__ import annotations
@@ -90,7 +92,7 @@ def throughput(n: int, workers: int) -> dict[str, float]:
     }
 
 
-def memory(n: int, equipage: str, duration_s: float) -> dict[str, Any]:
+def memory(n: int, equipage: str, duration_s: float | None) -> dict[str, Any]:
     from harness.batch import BatchSpec, fly_chunk
 
     base = _spec(n, (equipage,))
@@ -108,14 +110,17 @@ def memory(n: int, equipage: str, duration_s: float) -> dict[str, Any]:
         def to_dict(self) -> dict[str, Any]:
             return {"shortened_s": duration_s, "model": self.model.to_dict()}
 
-    spec = BatchSpec(seed=base.seed, n=n, equipages=(equipage,), model=Shortened(base.model))
+    model = base.model if duration_s is None else Shortened(base.model)
+    spec = BatchSpec(seed=base.seed, n=n, equipages=(equipage,), model=model)
     proc = psutil.Process()
     warm = min(20, n)
     samples: list[float] = []
     statuses: dict[str, int] = {}
+    sim_s = 0.0
     start = time.perf_counter()
     for i in spec.indices:
         res = fly_chunk(spec, [i])
+        sim_s += float(res.rows["sim_time_s"].sum())
         for s in res.rows["status"]:
             statuses[str(s)] = statuses.get(str(s), 0) + 1
         if i + 1 == warm or (i + 1) % 100 == 0 or i + 1 == n:
@@ -124,7 +129,8 @@ def memory(n: int, equipage: str, duration_s: float) -> dict[str, Any]:
     return {
         "memory_encounters": n,
         "memory_equipage": equipage,
-        "memory_duration_s": duration_s,
+        "memory_duration_s": "full" if duration_s is None else duration_s,
+        "memory_sim_s_mean": sim_s / n,
         "memory_wall_s": wall,
         "rss_after_warmup_mb": samples[0],
         "rss_end_mb": samples[-1],
@@ -139,7 +145,8 @@ def main() -> None:
     parser.add_argument("--n", type=int, default=16, help="encounters for the throughput runs")
     parser.add_argument("--memory-n", type=int, default=2000, help="encounters in sequence")
     parser.add_argument("--memory-equipage", default="local-level")
-    parser.add_argument("--memory-duration-s", type=float, default=20.0)
+    parser.add_argument("--memory-duration-s", type=float, default=None,
+                        help="cut each memory-run encounter to this many s (default: full)")
     parser.add_argument("--json", action="store_true", help="print one JSON line")
     args = parser.parse_args()
     load_before = os.getloadavg()[0]
