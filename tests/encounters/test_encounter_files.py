@@ -152,3 +152,33 @@ def test_validate_cli_exit_codes() -> None:
     assert missing.returncode == 2
     assert "Traceback" not in missing.stderr
     assert "/nonexistent/x.toml: <file>: cannot read" in missing.stderr
+
+
+def test_envelope_edges_validate_and_match_the_ownship() -> None:
+    from encounters.validation import (
+        MAX_DURATION_S,
+        MAX_HORIZONTAL_M,
+        OWNSHIP_AIRSPEED_MPS,
+        OWNSHIP_MIN_ALTITUDE_M,
+    )
+    from harness.ownship import Ownship
+
+    enc = E.load(E.library_file("head-on"))
+    own = enc.ownship
+    low = -OWNSHIP_MIN_ALTITUDE_M
+    for airspeed in OWNSHIP_AIRSPEED_MPS:
+        E.validate(replace(enc, ownship=replace(own, airspeed_mps=airspeed)))
+    start = (own.position_ned[0], own.position_ned[1], low)
+    waypoints = tuple((n, e, low) for n, e, _ in own.waypoints_ned)
+    E.validate(replace(enc, ownship=replace(own, position_ned=start, waypoints_ned=waypoints)))
+    E.validate(replace(enc, duration_s=MAX_DURATION_S))
+    far = (-MAX_HORIZONTAL_M, MAX_HORIZONTAL_M, enc.intruders[0].position_ned[2])
+    E.validate(replace(enc, intruders=(replace(enc.intruders[0], position_ned=far),)))
+    # harness.ownship keeps its own copy of the limits: just outside them it refuses too.
+    lo, hi = OWNSHIP_AIRSPEED_MPS
+    for airspeed, down in ((lo - 0.01, -200.0), (hi + 0.01, -200.0), (22.0, low + 0.01)):
+        with pytest.raises(E.InputError):
+            Ownship((0.0, 0.0, down), 0.0, airspeed)
+        bad_own = replace(own, airspeed_mps=airspeed, position_ned=(0.0, 0.0, down))
+        with pytest.raises(E.InputError, match="ownship"):
+            E.validate(replace(enc, ownship=bad_own))
