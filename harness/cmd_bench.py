@@ -2,8 +2,15 @@
 
 The benchmarks live in the source tree's benchmarks/ folder (they are not timed tests):
 planner latency against a plain per-edge reference, loop throughput against bare JSBSim on
-the same aircraft, and batch scaling over 1 and 2 workers. Each prints one JSON line; with
---json this command prints one JSON object holding all of them.
+the same aircraft, the closed loop (a whole encounter, unequipped and equipped, against bare
+JSBSim, with the paper's Table 2 figures), and batch scaling over 1 and 2 workers with the
+memory of 2,000 encounters in sequence. Each prints one JSON line; with --json this command
+prints one JSON object holding all of them.
+
+With the defaults batch_scaling's memory run (2,000 full encounters) takes minutes on one
+core. --quick passes every benchmark smaller sizes (QUICK_ARGS: fewer cycles and repeats,
+batch_scaling --n 8 --memory-n 100) for a run of about a minute; each figure's JSON
+still records the sizes it used.
 """
 
 from __future__ import annotations
@@ -16,9 +23,18 @@ from pathlib import Path
 
 from encounters.errors import InputError
 
-HELP = "run the performance benchmarks (planner latency, loop throughput, batch scaling)"
+HELP = (
+    "run the performance benchmarks (planner latency, loop throughput, closed loop, batch scaling)"
+)
 
-BENCHMARKS = ("planner_latency", "loop_throughput", "batch_scaling")
+BENCHMARKS = ("planner_latency", "loop_throughput", "closed_loop", "batch_scaling")
+# Smaller sizes for --quick (the full defaults take minutes, mostly batch_scaling's memory run).
+QUICK_ARGS: dict[str, tuple[str, ...]] = {
+    "planner_latency": ("--cycles", "1000"),
+    "loop_throughput": ("--repeats", "3"),
+    "closed_loop": ("--repeats", "3"),
+    "batch_scaling": ("--n", "8", "--memory-n", "100"),
+}
 
 
 def benchmarks_dir() -> Path:
@@ -32,6 +48,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
         choices=BENCHMARKS,
         action="append",
         help="run just this benchmark (repeatable); default: all",
+    )
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help="smaller sizes (about a minute; batch_scaling's memory run: 100 encounters, "
+        "not 2,000)",
     )
 
 
@@ -47,7 +69,9 @@ def main(args: argparse.Namespace) -> int:
         if not args.json:
             print(f"== {name}", flush=True)
         done = subprocess.run(
-            [sys.executable, str(script), "--json"], capture_output=True, text=True
+            [sys.executable, str(script), "--json", *(QUICK_ARGS[name] if args.quick else ())],
+            capture_output=True,
+            text=True,
         )
         if done.returncode != 0:
             print(done.stderr, file=sys.stderr)
