@@ -3,7 +3,9 @@
 Each FILE is read and validated like `wellclear run` and `wellclear batch --encounters` would:
 unknown, missing or mistyped keys, NaN and infinity, non-positive speeds and durations, an
 empty mission, waypoints closer than a turn can fly (two turn radii at the airspeed plus the
-wind speed and a 30 deg bank), intruders starting inside the collision volume.
+wind speed and a 30 deg bank), intruders starting inside the collision volume, and what the
+harness cannot fly: an ownship airspeed outside its envelope or an ownship below 5 m, positions
+more than 100 km from the origin, durations over an hour, intruder speeds over 300 m/s.
 
 Prints one line per bad file (file: field: problem) on stderr and exits 2 if any file is bad;
 prints "ok FILE" per good file (unless --quiet) and exits 0 if all are good.
