@@ -71,7 +71,7 @@ def measure(path: Path, repeats: int, seed: int) -> dict[str, Any]:
     steps = round(sim_s / cfg.dt_s)
     time_bare(steps // 10, bare_kwargs)
     for i in range(repeats):
-        order = ("none", "local-level", "bare")
+        order: tuple[str, ...] = ("none", "local-level", "bare")
         order = order[i % 3:] + order[: i % 3]
         flown: dict[str, Any] = {}
         for name in order:

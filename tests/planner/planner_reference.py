@@ -29,10 +29,10 @@ def reference_edge_costs(graph: ManeuverGraph, cfg: PlannerConfig, own: OwnshipS
     intruders = []
     for t in tracks:
         vx, vy, vz = t.velocity_ned
-        v = [c * vx + s * vy, -s * vx + c * vy, vz]
+        vel = [c * vx + s * vy, -s * vx + c * vy, vz]
         if cfg.intruder_velocity == "relative":
-            v[0] -= own.speed_mps
-        intruders.append((local(t.position_ned), tuple(v)))
+            vel[0] -= own.speed_mps
+        intruders.append((local(t.position_ned), (vel[0], vel[1], vel[2])))
     ws, wf = local(w_s), local(w_f)
     level_time = cfg.r / own.speed_mps
     positions = graph.positions.tolist()
