@@ -21,6 +21,7 @@ from planner import LocalLevelPlanner, OwnshipState, PlannerConfig, Track, detec
 
 Vec3 = tuple[float, float, float]
 EQUIPAGES = ("none", "local-level")
+COAST_S = 3.0  # how long a track that drops out is predicted on (at least threat_hold_s)
 
 
 class OwnshipView(Protocol):
@@ -106,7 +107,15 @@ class LocalLevelAvoidance:
     Avoidance also holds for `threat_hold_s` after the last update that found a threat (it keeps
     planning, against every track, until then): noisy tracks of a slow overtake make the CPA
     test flicker, and each flicker would otherwise send the ownship back toward its mission
-    and into the intruder. One instance flies one encounter (it remembers that time).
+    and into the intruder. One instance flies one encounter (it remembers that time, and
+    the tracks).
+
+    Tracks are predicted to the update's time: position + velocity * (time_s - o.time_s), so
+    a sensor's latency does not place a fast intruder behind where it is. A track missing
+    from an update (a dropout, or a gap in range) is coasted, predicted the same way from its
+    last observation, while that is younger than max(coast_s, threat_hold_s): a single
+    dropout would otherwise end the avoidance mid-turn (or plan through the lost intruder),
+    and no dropout can end the hold early.
     """
 
     name = "local-level"
@@ -116,9 +125,14 @@ class LocalLevelAvoidance:
         config: PlannerConfig | None = None,
         fallback_volumes_m: Sequence[tuple[float, float]] = (),
         threat_hold_s: float = 0.0,
+        coast_s: float = COAST_S,
     ) -> None:
         self.config = config if config is not None else PlannerConfig()
         self.threat_hold_s = float(threat_hold_s)
+        if not coast_s >= 0:
+            raise ValueError(f"coast_s: must be >= 0, got {coast_s}")
+        self.coast_s = max(float(coast_s), self.threat_hold_s)
+        self._last_seen: dict[str, Observation] = {}
         self._last_threat_s = -math.inf
         self._avoiding = False
         self.planner = LocalLevelPlanner(self.config)
@@ -135,6 +149,7 @@ class LocalLevelAvoidance:
         w_s: Vec3,
         w_f: Vec3,
     ) -> Decision:
+        tracks = self._predicted(time_s, tracks)
         if not tracks:
             self._avoiding = False
             return Decision()
@@ -175,6 +190,13 @@ class LocalLevelAvoidance:
             collision_free=bool(plan.collision_free),
         )
 
+    def _predicted(self, time_s: float, tracks: Sequence[Observation]) -> list[Observation]:
+        """This update's tracks and the coasted ones, each predicted to time_s."""
+        seen = {i: o for i, o in self._last_seen.items() if time_s - o.time_s < self.coast_s}
+        seen.update((o.id, o) for o in tracks)
+        self._last_seen = seen
+        return [_predict(o, time_s) for o in self._last_seen.values()]
+
     def _conflicts(
         self,
         own: OwnshipState,
@@ -197,6 +219,16 @@ class LocalLevelAvoidance:
             0.5 * cfg.h_s + cfg.threat_buffer_vertical_m,
         )
         return {o.id for o, h in zip(tracks, hit, strict=True) if h}
+
+
+def _predict(o: Observation, time_s: float) -> Observation:
+    """The observation moved along its velocity from o.time_s to time_s."""
+    age = time_s - o.time_s
+    if age == 0.0:
+        return o
+    p, v = o.position_ned, o.velocity_ned
+    moved = (p[0] + v[0] * age, p[1] + v[1] * age, p[2] + v[2] * age)
+    return Observation(o.id, time_s, moved, v)
 
 
 def linear_conflicts(
@@ -235,6 +267,7 @@ def make_planner(
     config: PlannerConfig | None = None,
     fallback_volumes_m: Sequence[tuple[float, float]] = (),
     threat_hold_s: float = 0.0,
+    coast_s: float = COAST_S,
 ) -> Planner:
     """The planner for an equipage name ("none" or "local-level"), or a Planner as it is."""
     if not isinstance(equipage, str):
@@ -242,7 +275,7 @@ def make_planner(
     if equipage == "none":
         return NoAvoidance()
     if equipage == "local-level":
-        return LocalLevelAvoidance(config, fallback_volumes_m, threat_hold_s)
+        return LocalLevelAvoidance(config, fallback_volumes_m, threat_hold_s, coast_s)
     raise ValueError(f"equipage: must be one of {EQUIPAGES}, got {equipage!r}")
 
 

@@ -90,7 +90,8 @@ class SensorSurveillance:
     """Tracks with Gaussian position/velocity noise, a fixed latency and random dropout.
 
     The measurement reported at time t is the intruder's state at t - latency_s (not
-    extrapolated), with independent per-axis noise; each track is lost with probability
+    extrapolated here: Observation.time_s says when it was measured, and the planner predicts
+    it on to its own time), with independent per-axis noise; each track is lost with probability
     dropout_probability at each update. The generator draws the same number of variates at
     every update, whatever is in range, so paired runs share their noise.
     """

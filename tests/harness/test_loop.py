@@ -104,7 +104,8 @@ def test_local_level_plans_only_against_a_threat() -> None:
 
 def test_threat_hold() -> None:
     # After the last update with a threat, avoidance goes on for threat_hold_s, then stops.
-    planner = LocalLevelAvoidance(LoopConfig().planner, threat_hold_s=2.0)
+    # (a track missing from an update is coasted: no coasting past the hold here)
+    planner = LocalLevelAvoidance(LoopConfig().planner, threat_hold_s=2.0, coast_s=0.0)
     w_s, w_f = (0.0, 0.0, -200.0), (1500.0, 0.0, -200.0)
     surv = TruthSurveillance(1500.0)
     assert planner.update(
