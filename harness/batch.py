@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import json
 import time
 import traceback
 from collections.abc import Callable, Iterable, Iterator, Sequence
@@ -262,16 +261,6 @@ def run_batch(
         if on_chunk is not None:
             on_chunk(result)
     return flown
-
-
-def finish(store: RunStore) -> dict[str, Any]:
-    """encounters.csv, summary.json, summary.csv and report.html from the parts
-    (reports.build_report), and the summary."""
-    from reports import build_report
-
-    build_report(store.run_dir)
-    summary: dict[str, Any] = json.loads((store.run_dir / "summary.json").read_text())
-    return summary
 
 
 def nmac_counts(rows: Iterable[pd.DataFrame]) -> dict[str, int]:

@@ -15,6 +15,8 @@ Executors: a local process pool (--workers W, default: the cores), a Dask cluste
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import shlex
 import sys
 import time
@@ -53,9 +55,43 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
+ARGUMENTS = "arguments"  # the InputError source of a bad command-line value
+MAX_N = 10_000_000  # encounters in one batch command (more: several --first ranges)
+
+
+def argument_error(flag: str, problem: str) -> InputError:
+    """A bad command-line value: "arguments: --flag: problem"."""
+    return InputError(ARGUMENTS, flag, problem)
+
+
 def _positive(name: str, value: int | None) -> None:
     if value is not None and value <= 0:
-        raise InputError(name, name, f"must be a positive integer, got {value}")
+        raise argument_error(name, f"must be a positive integer, got {value}")
+
+
+def check_seed(seed: int) -> None:
+    if seed < 0:
+        raise argument_error("--seed", f"must be >= 0, got {seed}")
+
+
+def check_n(n: int | None) -> None:
+    _positive("--n", n)
+    if n is not None and n > MAX_N:
+        raise argument_error(
+            "--n", f"at most {MAX_N:,} in one command (got {n:,}); split it with --first"
+        )
+
+
+def prepare_out(out: Path) -> None:
+    """Create the output folder (and its parents) or say why it cannot be."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise InputError(str(out), "--out", "exists and is not a directory") from None
+    except OSError as exc:
+        raise InputError(str(out), "--out", f"cannot create it: {exc.strerror or exc}") from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise InputError(str(out), "--out", "is not writable")
 
 
 def build_spec(args: argparse.Namespace) -> Any:
@@ -63,19 +99,20 @@ def build_spec(args: argparse.Namespace) -> Any:
     import encounters
     from harness.batch import EQUIPAGES, BatchSpec
 
-    _positive("--n", args.n)
+    check_n(args.n)
+    check_seed(args.seed)
     _positive("--chunk", args.chunk)
     _positive("--workers", args.workers)
     if args.workers is not None and args.scheduler is not None:
-        raise InputError("--workers", "--workers", "the cluster at --scheduler has its own workers")
+        raise argument_error("--workers", "the cluster at --scheduler has its own workers")
     if args.first < 0:
-        raise InputError("--first", "--first", f"must be >= 0, got {args.first}")
+        raise argument_error("--first", f"must be >= 0, got {args.first}")
     equipages = tuple(e.strip() for e in args.equipage.split(",") if e.strip())
     if not equipages or len(set(equipages)) != len(equipages):
-        raise InputError("--equipage", "--equipage", f"bad list {args.equipage!r}")
+        raise argument_error("--equipage", f"bad list {args.equipage!r}")
     for eq in equipages:
         if eq not in EQUIPAGES:
-            raise InputError("--equipage", "--equipage", f"unknown {eq!r} (known: {EQUIPAGES})")
+            raise argument_error("--equipage", f"unknown {eq!r} (known: {EQUIPAGES})")
     if args.encounters:
         files = tuple(args.encounters)
         for f in files:
@@ -92,7 +129,7 @@ def build_spec(args: argparse.Namespace) -> Any:
             sources=tuple(str(f.resolve()) for f in files),
         )
     if args.n is None:
-        raise InputError("--n", "--n", "required with --model (the number of encounters)")
+        raise argument_error("--n", "required with --model (the number of encounters)")
     model = encounters.model_from_name(args.model or "default")
     return BatchSpec(seed=args.seed, n=args.n, first=args.first, equipages=equipages, model=model)
 
@@ -112,7 +149,8 @@ def _command(args: argparse.Namespace) -> str:
     return shlex.join(argv)
 
 
-def manifest(spec: Any, args: argparse.Namespace) -> dict[str, Any]:
+def versions() -> dict[str, str | None]:
+    """The versions a result depends on (manifest.json's "versions", of batch and run)."""
     import platform
     from importlib import metadata
 
@@ -126,35 +164,60 @@ def manifest(spec: Any, args: argparse.Namespace) -> dict[str, Any]:
             return None
 
     return {
+        "wellclear": version("wellclear"),
+        "jsbsim": getattr(jsbsim, "__version__", version("jsbsim")),
+        "numpy": numpy.__version__,
+        "pandas": version("pandas"),
+        "pyarrow": version("pyarrow"),
+        "distributed": version("distributed"),
+        "python": platform.python_version(),
+    }
+
+
+def manifest(spec: Any, args: argparse.Namespace) -> dict[str, Any]:
+    return {
         "format": 1,
         "command": _command(args),
         "argv": list(sys.argv),
         "time": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "spec": spec.to_dict(),
         "seeds": {"batch_seed": int(spec.seed), "first": spec.first, "n": spec.n},
-        "versions": {
-            "wellclear": version("wellclear"),
-            "jsbsim": getattr(jsbsim, "__version__", version("jsbsim")),
-            "numpy": numpy.__version__,
-            "pandas": version("pandas"),
-            "pyarrow": version("pyarrow"),
-            "distributed": version("distributed"),
-            "python": platform.python_version(),
-        },
+        "versions": versions(),
     }
+
+
+def _in_batch(indices: set[int], spec: Any) -> set[int]:
+    """The stored indices that belong to spec (no set of all of spec's indices is built)."""
+    return {i for i in indices if spec.first <= i < spec.first + spec.n}
+
+
+def finish(run_dir: Path) -> dict[str, Any]:
+    """encounters.csv, summary.json, summary.csv and report.html from the parts
+    (reports.build_report), and the summary."""
+    from reports import build_report
+
+    build_report(run_dir)
+    summary: dict[str, Any] = json.loads((run_dir / "summary.json").read_text())
+    return summary
 
 
 def main(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from harness.batch import ChunkResult, default_chunk, finish, nmac_counts, run_batch
+    from harness.batch import ChunkResult, default_chunk, nmac_counts, run_batch
     from harness.executors import make_executor
     from harness.store import RunStore
 
     spec = build_spec(args)
+    if args.out.exists() and not args.out.is_dir():
+        raise InputError(str(args.out), "--out", "exists and is not a directory")
     with make_executor(args.workers, args.scheduler, args.cluster) as executor:
-        store = RunStore.open(args.out, manifest(spec, args), resume=args.resume)
-        done = store.stored_indices() & set(spec.indices)
+        prepare_out(args.out)
+        try:
+            store = RunStore.open(args.out, manifest(spec, args), resume=args.resume)
+        except OSError as exc:
+            raise InputError(str(args.out), "--out", f"cannot write: {exc}") from None
+        done = _in_batch(store.stored_indices(), spec)
         n_todo = spec.n - len(done)
         counts = nmac_counts([store.read_rows()]) if done else {}
         chunk = args.chunk or default_chunk(n_todo, executor.workers)
@@ -178,7 +241,7 @@ def main(args: argparse.Namespace) -> int:
             run_batch(spec, store, executor.map_chunks, chunk, on_chunk)
         except KeyboardInterrupt:
             bar.close()
-            stored = len(store.stored_indices() & set(spec.indices))
+            stored = len(_in_batch(store.stored_indices(), spec))
             print(
                 f"wellclear batch: interrupted: {stored} of {spec.n} encounters stored in "
                 f"{args.out}; the same command with --resume continues",
@@ -187,7 +250,7 @@ def main(args: argparse.Namespace) -> int:
             return 130
         finally:
             bar.close()
-    summary = finish(store)
+    summary = finish(store.run_dir)
     print(f"wellclear batch: {summary_line(summary)} -> {args.out}")
     return 0
 

@@ -9,24 +9,35 @@ Writes into DIR:
   encounter.png    top and side views: tracks, avoidance waypoints, the collision volume
                    at each closest approach
   separation.png   horizontal range and relative altitude over time against the volume
+  manifest.json    what made them: the encounter file (path, sha256) and the encounter, the
+                   seed, the loop config, the command line and the versions
 and prints a short table. Exit 0 when every run ended "ok", diverged or timed out (those
-are results), 1 when a run failed with an internal error, 2 on a bad encounter file.
+are results); 1 when a run failed with an internal error ("error", or "planner_error": the
+shipped planner raised); 2 on bad input (encounter file, --seed, --out), before anything
+is written.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import math
+import shlex
+import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
+from harness.cmd_batch import check_seed, prepare_out, versions
 from harness.results import EncounterResult
 
 HELP = "fly one encounter file (unequipped, equipped or both) and plot it"
 CHOICES = ("none", "local-level", "both")
+FAILED = ("error", "planner_error")  # internal errors of shipped components: exit 1
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -40,14 +51,19 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     import encounters
+    from harness.config import LoopConfig
     from harness.loop import run_encounter
     from reports.trajectory_plots import encounter_figure, separation_figure
 
+    check_seed(args.seed)
     encounter = encounters.load(args.encounter)
-    equipages = ("none", "local-level") if args.equipage == "both" else (args.equipage,)
-    results = [run_encounter(encounter, eq, seed=args.seed) for eq in equipages]
     out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
+    prepare_out(out)
+    equipages = ("none", "local-level") if args.equipage == "both" else (args.equipage,)
+    config = LoopConfig()
+    manifest = run_manifest(args, encounter, equipages, config.to_dict())
+    (out / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
+    results = [run_encounter(encounter, eq, config, seed=args.seed) for eq in equipages]
 
     summaries = {r.equipage: r.summary() for r in results}
     summary = summaries if len(results) > 1 else summaries[results[0].equipage]
@@ -63,8 +79,41 @@ def main(args: argparse.Namespace) -> int:
     fig = separation_figure(trajectory, volume, title=title)
     fig.savefig(out / "separation.png", dpi=120)
     print(table(results))
-    print(f"wrote {out}/summary.json, trajectory.csv, encounter.png, separation.png")
-    return 1 if any(r.status == "error" for r in results) else 0
+    print(f"wrote {out}/manifest.json, summary.json, trajectory.csv, encounter.png, separation.png")
+    return exit_code(results)
+
+
+def run_manifest(
+    args: argparse.Namespace, encounter: Any, equipages: Sequence[str], loop: dict[str, Any]
+) -> dict[str, Any]:
+    """manifest.json: what made the results (STYLE point 5)."""
+    import encounters
+
+    return {
+        "format": 1,
+        "command": _command(args),
+        "argv": list(sys.argv),
+        "time": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "encounter_file": str(args.encounter.resolve()),
+        "encounter_sha256": hashlib.sha256(args.encounter.read_bytes()).hexdigest(),
+        "encounter": encounters.encounter_to_dict(encounter),
+        "equipages": list(equipages),
+        "seed": int(args.seed),
+        "loop": loop,
+        "versions": versions(),
+    }
+
+
+def exit_code(results: Sequence[EncounterResult]) -> int:
+    """1 when a run failed inside a shipped component (FAILED), else 0 (outcomes are results)."""
+    return 1 if any(r.status in FAILED for r in results) else 0
+
+
+def _command(args: argparse.Namespace) -> str:
+    return shlex.join(
+        ["wellclear", "run", str(args.encounter), "--out", str(args.out),
+         "--equipage", args.equipage, "--seed", str(args.seed)]
+    )  # fmt: skip
 
 
 def trajectory_frame(results: Sequence[EncounterResult]) -> pd.DataFrame:

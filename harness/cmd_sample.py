@@ -10,7 +10,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from encounters import InputError, write_samples
+from encounters import model_from_name, write_samples
+from harness.cmd_batch import argument_error, check_n, check_seed, prepare_out
 
 HELP = "write sampled encounters as TOML files (encounter i of seed S as DIR/rnd-S-i.toml)"
 
@@ -26,12 +27,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    if args.n < 1:
-        raise InputError("--n", "n", f"must be >= 1, got {args.n}")
+    check_n(args.n)
     if args.first < 0:
-        raise InputError("--first", "first", f"must be >= 0, got {args.first}")
-    if args.seed < 0:
-        raise InputError("--seed", "seed", f"must be >= 0, got {args.seed}")
-    paths = write_samples(args.out, args.n, args.seed, args.model, args.first)
+        raise argument_error("--first", f"must be >= 0, got {args.first}")
+    check_seed(args.seed)
+    model = model_from_name(args.model)  # a bad model file: before anything is written
+    prepare_out(args.out)
+    paths = write_samples(args.out, args.n, args.seed, model, args.first)
     print(f"wrote {len(paths)} encounters to {args.out}")
     return 0

@@ -52,10 +52,25 @@ def _tracks(trajectory: pd.DataFrame) -> tuple[dict[str, pd.DataFrame], dict[str
     else:
         groups = {"": frame}
     owns = {k: g[g["object"] == OWNSHIP] for k, g in groups.items()}
-    first = next(iter(groups.values()))
+    owns = {k: g for k, g in owns.items() if len(g)}  # a run that failed before recording
+    if not owns:
+        return {}, {}
+    first = groups[next(iter(owns))]
     ids = [str(o) for o in pd.unique(first["object"]) if o != OWNSHIP]
     intruders = {i: first[first["object"].astype(str) == i] for i in ids}
     return owns, intruders
+
+
+def _no_data(title: str | None, figsize: tuple[float, float]) -> Figure:
+    """The figure of a trajectory without ownship states (the run failed before recording)."""
+    fig = Figure(figsize=figsize, layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
+    ax.text(0.5, 0.5, "no data: no ownship state was recorded", ha="center", va="center")
+    ax.set_axis_off()
+    if title:
+        fig.suptitle(title)
+    return fig
 
 
 def _xyz(track: pd.DataFrame) -> NDArray[np.float64]:
@@ -67,6 +82,8 @@ def _aligned(own: pd.DataFrame, intr: pd.DataFrame) -> tuple[NDArray[np.float64]
     """Intruder positions interpolated to the ownship's record times."""
     t = own["t_s"].to_numpy(dtype=float)
     ti = intr["t_s"].to_numpy(dtype=float)
+    if len(ti) == 0:
+        return t[:0], _xyz(own)[:0], _xyz(intr)
     p = _xyz(intr)
     q = np.column_stack([np.interp(t, ti, p[:, k]) for k in range(3)])
     keep = (t >= ti.min()) & (t <= ti.max())
@@ -131,6 +148,8 @@ def encounter_figure(
     at its closest approach (a circle on top, a rectangle on the side).
     """
     owns, intruders = _tracks(trajectory)
+    if not owns:
+        return _no_data(title, figsize)
     fig = Figure(figsize=figsize, layout="constrained")
     FigureCanvasAgg(fig)
     top, side = fig.subplots(1, 2, width_ratios=(1.0, 1.4))
@@ -168,13 +187,16 @@ def encounter_figure(
     own_all = np.vstack([_xyz(o) for o in owns.values()])
     lo, hi = own_all.min(axis=0), own_all.max(axis=0)
     pad = max(400.0, 0.25 * float(np.max(hi[:2] - lo[:2])))
-    top.set_xlim(lo[1] - pad, hi[1] + pad)
-    top.set_ylim(lo[0] - pad, hi[0] + pad)
+    # A square window about the tracks: with the equal aspect it fills the (square-ish) box.
+    half = 0.5 * float(np.max(hi[:2] - lo[:2])) + pad
+    mid = 0.5 * (lo + hi)
+    top.set_xlim(mid[1] - half, mid[1] + half)
+    top.set_ylim(mid[0] - half, mid[0] + half)
     span = along(own_all)
     side.set_xlim(float(span.min()) - pad, float(span.max()) + pad)
     top.set_xlabel("east (m)")
     top.set_ylabel("north (m)")
-    top.set_aspect("equal", adjustable="datalim")
+    top.set_aspect("equal", adjustable="box")  # the limits above stay; the box fits them
     top.set_title("top view")
     side.set_xlabel("along the ownship's track (m)")
     side.set_ylabel("altitude (m)")
@@ -202,8 +224,9 @@ def _waypoints(
         if len(arr) == 0:
             continue
         label = f"avoidance waypoints ({eq})" if eq else "avoidance waypoints"
+        # Every planning cycle's waypoints (each replaced the last): faint, under the tracks.
         style: dict[str, Any] = dict(
-            marker="s", ls="none", mfc="none", color="k", ms=3, alpha=0.5, label=label
+            marker=".", ls="none", color="0.35", ms=2.5, alpha=0.35, zorder=1, label=label
         )
         top.plot(arr[:, 1], arr[:, 0], **style)
         side.plot(along(arr), -arr[:, 2], **style)  # type: ignore[operator]
@@ -219,6 +242,8 @@ def separation_figure(
     """Horizontal range and relative altitude (intruder minus ownship) over time, against the
     collision volume's limits (the paper's Fig. 10)."""
     owns, intruders = _tracks(trajectory)
+    if not owns:
+        return _no_data(title, figsize)
     fig = Figure(figsize=figsize, layout="constrained")
     FigureCanvasAgg(fig)
     rng_ax, alt_ax = fig.subplots(2, 1, sharex=True)

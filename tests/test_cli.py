@@ -1,9 +1,14 @@
-"""The CLI lists its commands and explains each."""
+"""The CLI lists its commands and explains each; bad arguments are one clean line."""
 
+import contextlib
+import io
 import subprocess
 import sys
+from pathlib import Path
 
-from harness.cli import COMMANDS, build_parser
+import pytest
+
+from harness.cli import COMMANDS, build_parser, main
 
 
 def test_help_lists_every_command() -> None:
@@ -14,10 +19,45 @@ def test_help_lists_every_command() -> None:
         assert name in out
 
 
-def test_every_command_has_help() -> None:
+@pytest.mark.parametrize("name", list(COMMANDS))
+def test_every_command_has_help(name: str) -> None:
     parser = build_parser()
-    for name in COMMANDS:
-        try:
-            parser.parse_args([name, "--help"])
-        except SystemExit as exc:
-            assert exc.code == 0
+    buf = io.StringIO()
+    with pytest.raises(SystemExit) as exc, contextlib.redirect_stdout(buf):
+        parser.parse_args([name, "--help"])
+    assert exc.value.code == 0
+    text = buf.getvalue()
+    assert text.startswith(f"usage: wellclear {name}")
+    assert len(text.splitlines()) > 3  # the long help (module docstring) and the options
+
+
+def test_sample_bad_arguments_one_clean_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "s"
+    assert main(["sample", "--n", "0", "--seed", "1", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == "wellclear: error: arguments: --n: must be a positive integer, got 0"
+    assert main(["sample", "--n", "1", "--seed", "-1", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == "wellclear: error: arguments: --seed: must be >= 0, got -1"
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("kind", ["file", "proc"])
+def test_sample_out_that_cannot_be_created_exits_2(
+    kind: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "taken"
+    out.write_text("keep me\n")
+    target = out if kind == "file" else Path("/proc/wellclear-no-such/x")
+    assert main(["sample", "--n", "2", "--seed", "1", "--out", str(target)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and str(target) in err and "--out" in err
+    assert out.read_text() == "keep me\n"
+
+
+def test_sample_bad_model_writes_nothing(tmp_path: Path) -> None:
+    out = tmp_path / "s"
+    assert main(["sample", "--n", "1", "--seed", "1", "--out", str(out), "--model", "nope"]) == 2
+    assert not out.exists()

@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
+import hashlib
 import io
 import json
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import pandas as pd
@@ -13,6 +17,12 @@ import pytest
 
 import encounters
 from harness.cli import main
+from harness.cmd_batch import versions
+from harness.cmd_run import exit_code, trajectory_frame
+from harness.config import LoopConfig
+from harness.loop import run_encounter
+from harness.planners import Decision
+from reports.trajectory_plots import encounter_figure, separation_figure
 
 PAPER = encounters.library_file("paper-three-intruders")
 
@@ -91,3 +101,95 @@ def test_bad_file_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) ->
     assert main(["run", str(bad), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "duration_s" in err
+
+
+def test_manifest_names_what_made_the_results(both: tuple[Path, int, str]) -> None:
+    out, _, _ = both
+    m = json.loads((out / "manifest.json").read_text())
+    assert m["encounter_file"] == str(PAPER.resolve())
+    assert m["encounter_sha256"] == hashlib.sha256(PAPER.read_bytes()).hexdigest()
+    as_json = json.loads(json.dumps(encounters.encounter_to_dict(encounters.load(PAPER))))
+    assert m["encounter"] == as_json
+    assert m["seed"] == 3 and m["equipages"] == ["none", "local-level"]
+    assert m["loop"] == json.loads(json.dumps(LoopConfig().to_dict()))
+    assert m["versions"] == versions() and m["versions"]["jsbsim"]
+    assert m["command"].startswith("wellclear run ") and "--seed 3" in m["command"]
+
+
+def test_run_prints_nothing_on_stderr(tmp_path: Path) -> None:
+    cmd = [sys.executable, "-m", "harness.cli", "run", str(PAPER), "--out", str(tmp_path)]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0
+    assert done.stderr == ""
+
+
+@pytest.mark.parametrize("seed", ["-1", "-5"])
+def test_negative_seed_exits_2_before_writing(
+    seed: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "o"
+    assert main(["run", str(PAPER), "--out", str(out), "--seed", seed]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == f"wellclear: error: arguments: --seed: must be >= 0, got {seed}"
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("kind", ["file", "proc", "under-a-file"])
+def test_out_that_cannot_be_created_exits_2_before_flying(
+    kind: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    taken = tmp_path / "taken"
+    taken.write_text("keep me\n")
+    out = {"file": taken, "proc": Path("/proc/wellclear-x"), "under-a-file": taken / "o"}[kind]
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        assert main(["run", str(PAPER), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"{out}: --out: " in err
+    assert buf.getvalue() == ""  # nothing flown, no table
+    assert taken.read_text() == "keep me\n"
+    assert list(tmp_path.iterdir()) == [taken]
+
+
+class Failing:
+    """A planner (anything with update()) that breaks at its third update."""
+
+    name = "failing"
+
+    def __init__(self) -> None:
+        self.calls = 0
+
+    def update(
+        self, time_s: float, ownship: object, tracks: object, w_s: object, w_f: object
+    ) -> Decision:
+        self.calls += 1
+        if self.calls == 3:
+            raise RuntimeError("planner broke")
+        return Decision()
+
+
+def test_internal_errors_exit_1_outcomes_exit_0() -> None:
+    paper = encounters.load(PAPER)
+    short = dataclasses.replace(paper, duration_s=3.0)
+    ok = run_encounter(short, "none")
+    broken = run_encounter(short, Failing())
+    timeout = run_encounter(
+        short, "none", dataclasses.replace(LoopConfig(), wall_time_budget_s=1e-6)
+    )
+    assert (ok.status, broken.status, timeout.status) == ("ok", "planner_error", "timeout")
+    assert exit_code([ok]) == 0 and exit_code([ok, timeout]) == 0
+    assert exit_code([ok, broken]) == 1
+
+
+def test_a_run_that_failed_before_recording_still_gets_figures() -> None:
+    paper = encounters.load(PAPER)
+    failed = run_encounter(paper, "none", dataclasses.replace(LoopConfig(), model="no-such"))
+    assert failed.status == "error" and exit_code([failed]) == 1
+    frame = trajectory_frame([failed])
+    assert frame.empty
+    for fig in (encounter_figure(frame, None), separation_figure(frame)):
+        (ax,) = fig.axes
+        assert any("no data" in t.get_text() for t in ax.texts)
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png")
+        assert buf.getvalue().startswith(b"\x89PNG")

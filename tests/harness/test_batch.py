@@ -272,7 +272,8 @@ def test_ownship_flown_into_the_ground_is_a_failure_row(tmp_path: Path) -> None:
     enc = encounters.load(good)
     import dataclasses
 
-    # 30 m up, its mission 40 m underground: the autopilot flies it into the terrain.
+    # 30 m up, its mission at the 5 m floor, in a 10 m/s downdraft: it meets the terrain
+    # (a mission underground is refused as input now, so the air takes it there).
     low_start = (enc.ownship.position_ned[0], enc.ownship.position_ned[1], -30.0)
     low = dataclasses.replace(
         enc,
@@ -280,8 +281,9 @@ def test_ownship_flown_into_the_ground_is_a_failure_row(tmp_path: Path) -> None:
         ownship=dataclasses.replace(
             enc.ownship,
             position_ned=low_start,
-            waypoints_ned=tuple((n, e, 40.0) for n, e, _ in enc.ownship.waypoints_ned),
+            waypoints_ned=tuple((n, e, -5.0) for n, e, _ in enc.ownship.waypoints_ned),
         ),
+        environment=dataclasses.replace(enc.environment, wind_ned=(0.0, 0.0, 10.0)),
     )
     bad = tmp_path / "ground.toml"
     encounters.dump(low, bad)
@@ -388,6 +390,9 @@ def test_encounter_files_are_flown_in_turn(tmp_path: Path) -> None:
         (["--n", "2", "--model", "no/such/model.toml"], "no/such/model.toml"),
         (["--n", "2", "--equipage", "none,warp-drive"], "--equipage"),
         (["--n", "2", "--chunk", "0"], "--chunk"),
+        (["--n", "1", "--seed", "-5"], "--seed"),
+        (["--n", str(10**10)], "--n"),
+        (["--n", "10000001"], "--n"),
     ],
 )
 def test_bad_arguments_exit_2_with_one_line(
@@ -397,7 +402,56 @@ def test_bad_arguments_exit_2_with_one_line(
     assert cli_main(["batch", "--out", str(out), "--no-progress", *extra]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and field in err
+    assert err.count(field) == 1, err  # named once: "arguments: --n: ...", not "--n: --n: ..."
     assert not out.exists()
+
+
+def test_argument_error_line_reads_cleanly(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = str(tmp_path / "unused")
+    assert cli_main(["batch", "--out", out, "--n", "0"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == "wellclear: error: arguments: --n: must be a positive integer, got 0"
+    assert cli_main(["batch", "--out", out, "--n", "1", "--seed", "-5"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == "wellclear: error: arguments: --seed: must be >= 0, got -5"
+    assert not Path(out).exists()
+
+
+@pytest.mark.parametrize("kind", ["file", "under-a-file", "proc"])
+def test_out_that_cannot_be_created_exits_2(
+    kind: str, model_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    taken = tmp_path / "taken"
+    taken.write_text("keep me\n")
+    out = {"file": taken, "under-a-file": taken / "run", "proc": Path("/proc/wellclear-x")}[kind]
+    args = ["batch", "--model", str(model_file), "--n", "1", "--out", str(out), "--no-progress"]
+    assert cli_main([*args, "--workers", "1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"{out}: --out: " in err, err
+    assert taken.read_text() == "keep me\n"
+    assert list(tmp_path.iterdir()) == [taken]
+
+
+def test_harness_imports_reports_only_in_its_cli() -> None:
+    """ARCHITECTURE: no harness -> reports arrow except the CLI entry point (cli, cmd_*)."""
+    import ast
+
+    import harness
+
+    offenders = []
+    for path in sorted(Path(harness.__file__).parent.glob("*.py")):
+        if path.name == "cli.py" or path.name.startswith("cmd_"):
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.module:
+                names = [node.module]
+            offenders += [f"{path.name}: {n}" for n in names if n.split(".")[0] == "reports"]
+    assert offenders == []
 
 
 def test_bad_model_toml_exits_2_without_traceback(tmp_path: Path) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import warnings
 
 import numpy as np
 import pandas as pd
@@ -94,3 +95,35 @@ def test_separation_figure_limits() -> None:
 def test_missing_column_is_refused() -> None:
     with pytest.raises(ValueError, match="down_m"):
         encounter_figure(frame().drop(columns="down_m"))
+
+
+@pytest.mark.parametrize("equipages", [(), ("none", "local-level")])
+def test_empty_trajectory_draws_a_no_data_figure(equipages: tuple[str, ...]) -> None:
+    empty = frame(equipages).iloc[:0]
+    assert closest_approaches(empty) == []
+    for fig in (encounter_figure(empty, title="t"), separation_figure(empty, title="t")):
+        (ax,) = fig.axes
+        assert [t.get_text() for t in ax.texts] == ["no data: no ownship state was recorded"]
+        assert png_bytes(fig).startswith(b"\x89PNG")
+
+
+def test_an_equipage_without_states_is_left_out() -> None:
+    f = frame(("none", "local-level"))
+    f = f[~((f["equipage"] == "none") & (f["object"] == "ownship"))]
+    fig = encounter_figure(f)
+    labels = [ln.get_label() for ln in fig.axes[0].lines]
+    assert "ownship (local-level)" in labels and "ownship (none)" not in labels
+    assert len(closest_approaches(f)) == 1
+
+
+def test_top_view_keeps_its_limits_without_a_warning() -> None:
+    fig = encounter_figure(frame(("none", "local-level")))
+    top = fig.axes[0]
+    limits = (top.get_xlim(), top.get_ylim())
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # "Ignoring fixed x limits ..." was a UserWarning
+        png_bytes(fig)
+    assert (top.get_xlim(), top.get_ylim()) == limits
+    (x0, x1), (y0, y1) = limits
+    assert x1 - x0 == pytest.approx(y1 - y0)  # equal aspect, square window
+    assert x0 < -50.0 and x1 > 30.0 and y0 < 0.0 and y1 > 22.0 * 49.9  # the ownship inside
