@@ -75,7 +75,8 @@ def hostile_batch(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.fixture(scope="session")
 def failed_batch(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A real batch where every run fails: the mission flies the ownship into the ground."""
+    """A real batch where every run fails: 30 m up, its mission at the 5 m floor, in a 10 m/s
+    downdraft, the ownship meets the terrain (a mission underground is refused as input)."""
     import dataclasses
 
     import encounters
@@ -83,9 +84,12 @@ def failed_batch(tmp_path_factory: pytest.TempPathFactory) -> Path:
     tmp = tmp_path_factory.mktemp("failed")
     head_on = encounters.load(encounters.library_file("head-on"))
     ownship = dataclasses.replace(
-        head_on.ownship, position_ned=(0.0, 0.0, -20.0), waypoints_ned=((2860.0, 0.0, 100.0),)
+        head_on.ownship, position_ned=(0.0, 0.0, -30.0), waypoints_ned=((2860.0, 0.0, -5.0),)
     )
-    path = library_variant(tmp, "into-the-ground.toml", id="into-the-ground", ownship=ownship)
+    environment = dataclasses.replace(head_on.environment, wind_ned=(0.0, 0.0, 10.0))
+    path = library_variant(
+        tmp, "into-the-ground.toml", id="into-the-ground", ownship=ownship, environment=environment
+    )
     out = tmp / "run"
     run_batch(out, "--encounters", str(path), "--n", "2")
     return out
