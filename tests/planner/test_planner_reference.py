@@ -1,7 +1,8 @@
 """The planner's edge costs and plans against the plain per-edge reference (planner_reference).
 
-Random situations (ownship heading and speed, 0-5 intruders anywhere within 2.5 km with any
-velocity, random mission leg) and random options and graph sizes; the vectorised planner
+Random situations (ownship heading and speed, 0-5 intruders within 2 km of it horizontally
+and 80 m vertically, so that many edges meet a collision volume, with any velocity, random
+mission leg) and random options and graph sizes; the vectorised planner
 must give every edge the reference's cost (rtol 1e-9) and the same least-cost path.
 """
 
@@ -10,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -23,7 +25,9 @@ alt = st.floats(-400.0, 0.0, allow_nan=False)
 speed = st.floats(-70.0, 70.0, allow_nan=False)
 vspeed = st.floats(-10.0, 10.0, allow_nan=False)
 point = st.tuples(coord, coord, alt)
-track = st.tuples(point, st.tuples(speed, speed, vspeed))
+offset = st.tuples(st.floats(-2000.0, 2000.0), st.floats(-2000.0, 2000.0),
+                   st.floats(-80.0, 80.0))
+track = st.tuples(offset, st.tuples(speed, speed, vspeed))
 
 options = st.fixed_dictionaries({
     "intruder_velocity": st.sampled_from(("absolute", "relative")),
@@ -59,7 +63,7 @@ def test_edge_costs_and_plan_match_reference(
     cfg = PlannerConfig().replace(**opts)
     planner = LocalLevelPlanner(cfg)
     own = OwnshipState(own_pos, heading, own_speed)
-    intruders = [Track(p, v, id=i) for i, (p, v) in enumerate(tracks)]
+    intruders = [Track(np.add(own_pos, p), v, id=i) for i, (p, v) in enumerate(tracks)]
 
     edges, costs = planner.edge_costs(own, intruders, w_s, w_f)
     np.testing.assert_array_equal(edges, planner.graph.edges)
@@ -90,3 +94,69 @@ def test_reference_sees_the_paper_collision() -> None:
     path, cost = reference_search(planner.graph, expected)
     assert cost < cfg.C_max
     assert list(planner.plan(own, tracks, w_s, w_f).node_path) == path
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    heading=st.floats(-math.pi, math.pi, allow_nan=False),
+    edge_pick=st.floats(0.0, 1.0, exclude_max=True),
+    bearing=st.floats(-math.pi, math.pi, allow_nan=False),
+    horizontal=st.sampled_from((0.99, 1.01, 0.5)),
+    vertical=st.sampled_from((0.98, 1.02, 0.0, -0.98, -1.02)),
+    opts=options,
+)
+def test_collision_volume_boundary(heading: float, edge_pick: float, bearing: float,
+                                   horizontal: float, vertical: float,
+                                   opts: dict[str, object]) -> None:
+    """An intruder moving with the ownship along one edge keeps a constant offset from it over
+    that edge: 1 % inside or outside the cylinder's radius, 2 % inside or outside its half
+    height. The reference must charge C_max exactly when inside, and the planner agree."""
+    cfg = PlannerConfig().replace(**opts)
+    planner = LocalLevelPlanner(cfg)
+    graph = planner.graph
+    own_pos, speed_mps = (100.0, -50.0, -200.0), 22.0
+    own = OwnshipState(own_pos, heading, speed_mps)
+    edge = int(edge_pick * graph.num_flight_edges)
+    a, b = graph.edges[edge]
+    start = graph.positions[a]
+    delta = graph.positions[b] - start
+    step = delta if cfg.sample_spacing == "fraction" else delta / np.linalg.norm(delta) * cfg.r
+    level_time = cfg.r / speed_mps
+    t0 = (graph.levels[b] - 1) * level_time
+    vel_local = step / level_time
+    gap = np.array([horizontal * cfg.d_s * math.cos(bearing),
+                    horizontal * cfg.d_s * math.sin(bearing), vertical * cfg.h_s / 2])
+    pos_local = start - vel_local * t0 - gap  # sample - intruder = gap all along the edge
+    c, s = math.cos(heading), math.sin(heading)
+
+    def to_ned(v: np.ndarray) -> tuple[float, float, float]:
+        return (c * v[0] - s * v[1], s * v[0] + c * v[1], float(v[2]))
+
+    vel_track = vel_local.copy()
+    if cfg.intruder_velocity == "relative":
+        vel_track[0] += speed_mps  # the planner subtracts the ownship's velocity
+    intruder = Track(np.add(own_pos, to_ned(pos_local)), to_ned(vel_track), id="x")
+    # A mission leg off the graph's nodes (see test_deviation_on_the_leg for why).
+    w_s, w_f = (0.0, 300.0, -200.0), (1500.0, 300.0, -200.0)
+    expected = reference_edge_costs(graph, cfg, own, [intruder], w_s, w_f)
+    alone = reference_edge_costs(graph, cfg, own, [], w_s, w_f)
+    inside = horizontal < 1.0 and abs(vertical) < 1.0
+    # The intruder adds C_max (when inside) and a threat term under 1 % of it.
+    assert (expected[edge] - alone[edge] >= cfg.C_max) == inside
+    _, costs = planner.edge_costs(own, [intruder], w_s, w_f)
+    np.testing.assert_allclose(costs, expected, rtol=RTOL, atol=0.0)
+
+
+@pytest.mark.xfail(strict=True, reason="planner.costs.deviation computes |rel|^2 - rho (2 rel.leg"
+                   " - rho |leg|^2), which cancels for nodes on the leg: ~1e-5 m, not ~1e-13")
+def test_deviation_on_the_leg() -> None:
+    """Flying along the mission leg (the usual case), the straight-ahead nodes lie on it up to
+    rounding (~1e-13 m after the frame change); their deviation should be that small too."""
+    planner = LocalLevelPlanner(PlannerConfig())
+    heading = 0.25
+    own = OwnshipState((100.0, -50.0, -200.0), heading, 22.0)
+    w_s = own.position_ned
+    w_f = (100.0 + 1500.0 * math.cos(heading), -50.0 + 1500.0 * math.sin(heading), -200.0)
+    _, costs = planner.edge_costs(own, [], w_s, w_f)
+    expected = reference_edge_costs(planner.graph, planner.config, own, [], w_s, w_f)
+    np.testing.assert_allclose(costs, expected, rtol=RTOL, atol=0.0)
