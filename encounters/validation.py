@@ -33,8 +33,10 @@ BANK_RAD = math.radians(30.0)
 MIN_SPACING_TURN_RADII = 2.0
 MIN_TURN_RATE_RAD_S = 1e-4
 
-# Envelope (harness.ownship has the same airspeed and altitude limits).
-OWNSHIP_AIRSPEED_MPS = (14.0, 35.0)  # the Aerosonde's trim range
+# Envelope (harness.ownship refuses outside the same limits: it imports them from here).
+# The Aerosonde trims from 14 m/s (elevator travel) to ~29.3 m/s at 5 m and ~29.8 m/s at
+# 200 m (full power); 28 m/s leaves a margin for the autopilot to hold it.
+OWNSHIP_AIRSPEED_MPS = (14.0, 28.0)
 OWNSHIP_MIN_ALTITUDE_M = 5.0  # start and every waypoint (altitude = -down)
 MAX_HORIZONTAL_M = 100_000.0  # |north| and |east| of every position and waypoint
 MAX_DURATION_S = 3600.0

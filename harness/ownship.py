@@ -20,6 +20,7 @@ import numpy as np
 
 from aircraft import AIRCRAFT_DIR
 from encounters.errors import InputError
+from encounters.validation import OWNSHIP_AIRSPEED_MPS, OWNSHIP_MIN_ALTITUDE_M
 from harness.errors import Diverged, TrimFailed
 
 FT = 0.3048
@@ -162,10 +163,13 @@ class Ownship:
         (heading,) = _finite(src, "heading_rad", (heading_rad,), 1)
         (airspeed,) = _finite(src, "airspeed_mps", (airspeed_mps,), 1)
         (dt,) = _finite(src, "dt_s", (dt_s,), 1)
-        if not 14.0 <= airspeed <= 35.0:
-            raise InputError(src, "airspeed_mps", f"{airspeed} is outside 14..35 m/s")
-        if -down < 5.0:
-            raise InputError(src, "position_ned", f"altitude {-down} m is below 5 m")
+        lo, hi = OWNSHIP_AIRSPEED_MPS
+        if not lo <= airspeed <= hi:
+            raise InputError(src, "airspeed_mps", f"{airspeed} is outside {lo:g}..{hi:g} m/s")
+        if -down < OWNSHIP_MIN_ALTITUDE_M:
+            raise InputError(
+                src, "position_ned", f"altitude {-down} m is below {OWNSHIP_MIN_ALTITUDE_M:g} m"
+            )
         if not 0.0 < dt <= 0.05:
             raise InputError(src, "dt_s", f"{dt} is outside (0, 0.05] s")
         if turbulence is not None and turbulence not in TURBULENCE_LEVELS:

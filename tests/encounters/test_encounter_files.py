@@ -174,8 +174,13 @@ def test_envelope_edges_validate_and_match_the_ownship() -> None:
     E.validate(replace(enc, duration_s=MAX_DURATION_S))
     far = (-MAX_HORIZONTAL_M, MAX_HORIZONTAL_M, enc.intruders[0].position_ned[2])
     E.validate(replace(enc, intruders=(replace(enc.intruders[0], position_ned=far),)))
-    # harness.ownship keeps its own copy of the limits: just outside them it refuses too.
+    # harness.ownship shares the limits: at both airspeed ends, 5 m up, it trims and flies;
+    # just outside them it refuses.
     lo, hi = OWNSHIP_AIRSPEED_MPS
+    for airspeed in (lo, hi):
+        with Ownship((0.0, 0.0, low), 0.0, airspeed) as edge:
+            edge.run(2.0)
+            assert edge.state.airspeed_mps == pytest.approx(airspeed, abs=0.5)
     for airspeed, down in ((lo - 0.01, -200.0), (hi + 0.01, -200.0), (22.0, low + 0.01)):
         with pytest.raises(E.InputError):
             Ownship((0.0, 0.0, down), 0.0, airspeed)

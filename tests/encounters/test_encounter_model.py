@@ -48,8 +48,8 @@ def test_bad_model_files_are_refused(tmp_path: Path) -> None:
         "vertical_rate_mps = [0.0, 1.0]": ("classes[0].speed_mps", "hi must be <= 300"),
         '[[classes]]\nname = "small-uas"\nprobability = 1.0\nspeed_mps = [15.0, 45.0]\n'
         "vertical_rate_mps = [0.0, 60.0]": ("classes[0].vertical_rate_mps", "hi must be <= 50"),
-        "ownship_airspeed_mps = 60.0": ("ownship_airspeed_mps", "must lie in [14.0, 35.0]"),
-        "ownship_airspeed_mps = 10.0": ("ownship_airspeed_mps", "must lie in [14.0, 35.0]"),
+        "ownship_airspeed_mps = 60.0": ("ownship_airspeed_mps", "must lie in [14.0, 28.0]"),
+        "ownship_airspeed_mps = 10.0": ("ownship_airspeed_mps", "must lie in [14.0, 28.0]"),
         "ownship_altitude_m = [2.0, 100.0]": ("ownship_altitude_m", "lo must be >= 5.0"),
         "t_cpa_s = [30.0, 4000.0]": ("duration_after_cpa_s", "3600.0 s duration limit"),
         "vertical_speed_mps = [1.0, 80.0]": ("vertical_speed_mps", "hi must be <= 50"),
