@@ -17,7 +17,8 @@ class SurveillanceConfig:
 
     rate_hz: surveillance (and threat detection / planning) updates per second.
     position_sigma_m, velocity_sigma_mps: per-axis Gaussian noise (0 = exact).
-    latency_s: age of each measurement when it is reported (not compensated).
+    latency_s: age of each measurement when it is reported (the planner predicts each track
+        to the update time from its time stamp and velocity).
     dropout_probability: chance that a track is missing at an update.
     range_m: detection range, metres; None = the planner graph's outer ring m * r
     (the paper's sensor range).
