@@ -32,8 +32,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     src = parser.add_mutually_exclusive_group()
     src.add_argument("--model", default=None, help='encounter model: "default" or a TOML file')
     src.add_argument("--encounters", nargs="+", type=Path, metavar="FILE", help="encounter files")
-    parser.add_argument("--n", type=int, default=None, help="number of encounters")
-    parser.add_argument("--seed", type=int, default=0, help="batch seed (default 0)")
+    parser.add_argument("--n", type=int, default=None, help="number of encounters (at most 10M)")
+    parser.add_argument("--seed", type=int, default=0, help="batch seed, >= 0 (default 0)")
     parser.add_argument("--out", type=Path, required=True, help="run directory")
     parser.add_argument(
         "--equipage",
@@ -57,6 +57,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 ARGUMENTS = "arguments"  # the InputError source of a bad command-line value
 MAX_N = 10_000_000  # encounters in one batch command (more: several --first ranges)
+MAX_FIRST = 2**62  # batch_index is an int64 column
 
 
 def argument_error(flag: str, problem: str) -> InputError:
@@ -105,8 +106,8 @@ def build_spec(args: argparse.Namespace) -> Any:
     _positive("--workers", args.workers)
     if args.workers is not None and args.scheduler is not None:
         raise argument_error("--workers", "the cluster at --scheduler has its own workers")
-    if args.first < 0:
-        raise argument_error("--first", f"must be >= 0, got {args.first}")
+    if not 0 <= args.first <= MAX_FIRST:
+        raise argument_error("--first", f"must be in [0, 2**62], got {args.first}")
     equipages = tuple(e.strip() for e in args.equipage.split(",") if e.strip())
     if not equipages or len(set(equipages)) != len(equipages):
         raise argument_error("--equipage", f"bad list {args.equipage!r}")

@@ -46,7 +46,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--equipage", choices=CHOICES, default="local-level", help="default: local-level"
     )
-    parser.add_argument("--seed", type=int, default=0, help="run seed (turbulence, sensors)")
+    parser.add_argument("--seed", type=int, default=0, help="run seed, >= 0 (turbulence, sensors)")
 
 
 def main(args: argparse.Namespace) -> int:

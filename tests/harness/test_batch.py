@@ -393,6 +393,8 @@ def test_encounter_files_are_flown_in_turn(tmp_path: Path) -> None:
         (["--n", "1", "--seed", "-5"], "--seed"),
         (["--n", str(10**10)], "--n"),
         (["--n", "10000001"], "--n"),
+        (["--n", "1", "--first", str(10**20)], "--first"),
+        (["--n", "1", "--first", "-1"], "--first"),
     ],
 )
 def test_bad_arguments_exit_2_with_one_line(
