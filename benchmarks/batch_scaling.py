@@ -136,6 +136,8 @@ def memory(n: int, equipage: str, duration_s: float | None) -> dict[str, Any]:
         "rss_end_mb": samples[-1],
         "rss_max_mb": max(samples),
         "rss_growth_mb": samples[-1] - samples[0],
+        # after the warm-up, then every 100 encounters and at the end: a leak grows linearly
+        "rss_samples_mb": [round(x, 2) for x in samples],
         "memory_statuses": statuses,
     }
 
