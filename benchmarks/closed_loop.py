@@ -7,7 +7,8 @@ steps per wall second, against a bare JSBSim executive of the same aircraft.
 Per repeat, in rotating order (so all three see the same machine load): the encounter
 (default: the paper's three intruders) with equipage "none", with "local-level", and a bare
 executive (benchmarks/loop_throughput.time_bare: the same model, trim point, wind, rate and
-seed, calling only `run()`) for as many JSBSim steps as the encounter's simulated duration.
+JSBSim seed as the loop's, calling only `run()`) for as many JSBSim steps as the
+encounter's simulated duration.
 Closed-loop steps/s = steps / the result's wall_time_s (which includes building and trimming
 the executive, as the bare figure with `_with_setup` does; `bare_steps_per_s` is the run
 alone). Ratios are closed / bare, per repeat; all figures are medians over the repeats.
@@ -35,7 +36,7 @@ from loop_throughput import time_bare  # benchmarks/, the script's folder
 
 import encounters
 from harness.config import LoopConfig
-from harness.loop import run_encounter
+from harness.loop import run_encounter, run_seeds
 
 PAPER_FILE = (Path(__file__).resolve().parent.parent
               / "encounters" / "library" / "paper-three-intruders.toml")
@@ -54,8 +55,9 @@ def measure(path: Path, repeats: int, seed: int) -> dict[str, Any]:
     own = enc.ownship
     bare_kwargs = {
         "position_ned": tuple(own.position_ned), "heading_rad": own.heading_rad,
-        "airspeed_mps": own.airspeed_mps, "seed": seed, "wind_ned": enc.environment.wind_ned,
-        "turbulence": enc.environment.turbulence, "model": cfg.model, "dt_s": cfg.dt_s,
+        "airspeed_mps": own.airspeed_mps, "seed": run_seeds(seed)[0],
+        "wind_ned": enc.environment.wind_ned, "turbulence": enc.environment.turbulence,
+        "model": cfg.model, "dt_s": cfg.dt_s,
     }
     rates: dict[str, list[float]] = {name: [] for name in (*EQUIPAGES, "bare", "bare_setup")}
     enc_wall: dict[str, list[float]] = {name: [] for name in EQUIPAGES}
