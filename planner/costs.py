@@ -81,17 +81,13 @@ def deviation(points: FloatArray, w_s: FloatArray, w_f: FloatArray) -> FloatArra
     leg = w_f - w_s
     leg2 = float(leg @ leg)
     rel = points - w_s
-    rel2 = np.einsum("ij,ij->i", rel, rel)
     if leg2 < 1e-12:  # a leg under a micrometre: the distance to w_s
-        result: FloatArray = np.sqrt(rel2)
+        result: FloatArray = np.sqrt(np.einsum("ij,ij->i", rel, rel))
         return result
-    along = rel @ leg
-    rho = np.minimum(np.maximum(along * (1.0 / leg2), 0.0), 1.0)
-    # |rel - rho leg|^2 = |rel|^2 - rho (2 rel.leg - rho |leg|^2)
-    along *= 2.0
-    along -= rho * leg2
-    rel2 -= rho * along
-    result = np.sqrt(np.maximum(rel2, 0.0, out=rel2), out=rel2)
+    rho = np.clip((rel @ leg) * (1.0 / leg2), 0.0, 1.0)
+    # |rel - rho leg| directly: the expanded form cancels for points on the leg (~1e-5 m)
+    diff = rel - rho[:, None] * leg
+    result = np.sqrt(np.einsum("ij,ij->i", diff, diff))
     return result
 
 

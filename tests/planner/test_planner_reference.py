@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -147,8 +146,6 @@ def test_collision_volume_boundary(heading: float, edge_pick: float, bearing: fl
     np.testing.assert_allclose(costs, expected, rtol=RTOL, atol=0.0)
 
 
-@pytest.mark.xfail(strict=True, reason="planner.costs.deviation computes |rel|^2 - rho (2 rel.leg"
-                   " - rho |leg|^2), which cancels for nodes on the leg: ~1e-5 m, not ~1e-13")
 def test_deviation_on_the_leg() -> None:
     """Flying along the mission leg (the usual case), the straight-ahead nodes lie on it up to
     rounding (~1e-13 m after the frame change); their deviation should be that small too."""
@@ -159,4 +156,6 @@ def test_deviation_on_the_leg() -> None:
     w_f = (100.0 + 1500.0 * math.cos(heading), -50.0 + 1500.0 * math.sin(heading), -200.0)
     _, costs = planner.edge_costs(own, [], w_s, w_f)
     expected = reference_edge_costs(planner.graph, planner.config, own, [], w_s, w_f)
-    np.testing.assert_allclose(costs, expected, rtol=RTOL, atol=0.0)
+    # atol one nanometre: costs that are rounding noise (~1e-13 m, e.g. a level-m node on
+    # w_f) differ between any two implementations; the expanded form was off by ~1e-5 m.
+    np.testing.assert_allclose(costs, expected, rtol=RTOL, atol=1e-9)
