@@ -8,11 +8,11 @@ from __future__ import annotations
 
 import math
 import os
-import tomllib
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 from encounters.errors import InputError
+from encounters.tomlfile import read_toml
 from encounters.types import INTRUDER_CLASSES, TURBULENCE_LEVELS
 from encounters.validation import (
     MAX_ACCELERATION_MPS2,
@@ -288,12 +288,4 @@ def _num(source: str, field: str, value: object) -> float:
 
 def load_config(path: str | os.PathLike[str]) -> RandomModelConfig:
     """Read a model TOML file (keys as RandomModelConfig's fields)."""
-    source = str(path)
-    try:
-        with open(path, "rb") as f:
-            data = tomllib.load(f)
-    except OSError as exc:
-        raise InputError(source, "<file>", f"cannot read: {exc.strerror or exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(source, "<toml>", str(exc)) from None
-    return config_from_dict(data, source)
+    return config_from_dict(read_toml(path), str(path))

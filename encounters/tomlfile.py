@@ -288,18 +288,24 @@ def _geometry(t: _Table | None) -> Geometry | None:
     )
 
 
-def load(path: str | os.PathLike[str]) -> Encounter:
-    """Read and validate an encounter file (InputError naming file and field if bad)."""
+def read_toml(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """A TOML file's table; an unreadable or malformed file is an InputError naming it."""
     source = str(path)
     try:
         with open(path, "rb") as f:
-            data = tomllib.load(f)
+            return tomllib.load(f)
     except OSError as exc:
         raise InputError(source, "<file>", f"cannot read: {exc.strerror or exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise InputError(source, "<toml>", str(exc)) from None
     except UnicodeDecodeError as exc:
         raise InputError(source, "<toml>", f"not UTF-8 text: {exc.reason}") from None
+
+
+def load(path: str | os.PathLike[str]) -> Encounter:
+    """Read and validate an encounter file (InputError naming file and field if bad)."""
+    source = str(path)
+    data = read_toml(path)
     return encounter_from_dict(data, source)
 
 

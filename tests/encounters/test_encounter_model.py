@@ -277,3 +277,18 @@ def test_numpy_floats_are_written_as_plain_floats(tmp_path: Path) -> None:
 
     enc = replace(enc, duration_s=np.float64(100.0), nmac=E.Volume(np.float64(150.0), 30.0))
     assert E.load(E.dump(enc, tmp_path / "np.toml")) == enc
+
+
+@pytest.mark.parametrize(
+    ("content", "field", "problem"),
+    [(b'ownship_airspeed_mps = "\xff"\n', "<toml>", "not UTF-8"), (b"n = [\n", "<toml>", "")],
+)
+def test_unreadable_model_file_is_one_line(
+    tmp_path: Path, content: bytes, field: str, problem: str
+) -> None:
+    path = tmp_path / "model.toml"
+    path.write_bytes(content)
+    with pytest.raises(E.InputError) as info:
+        E.RandomEncounterModel.from_toml(path)
+    assert info.value.source == str(path) and info.value.field == field
+    assert problem in info.value.problem and "\n" not in str(info.value).strip()
