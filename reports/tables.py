@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import shlex
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import pandas as pd
@@ -212,7 +212,8 @@ def risk_by_geometry(frame: pd.DataFrame) -> pd.DataFrame:
     rows["approach angle"] = _approach_bin(rows["geom_approach_deg"])
     rows["intruder class"] = rows["intruder_class"].astype(str)
     rows["vertical geometry"] = rows["geom_vertical"].astype(str)
-    weight = pd.to_numeric(rows.get("weight", 1.0), errors="coerce").fillna(1.0)
+    given = rows["weight"] if "weight" in rows else pd.Series(1.0, index=rows.index)
+    weight = pd.to_numeric(given, errors="coerce").fillna(1.0)
     rows["_w"] = weight
     rows["_nmac"] = _flag(rows["nmac"])
     records = []
@@ -359,8 +360,8 @@ def worst_encounters(frame: pd.DataFrame, manifest: Mapping[str, Any], n: int = 
             "geom_approach_deg": row.get("geom_approach_deg"),
             "geom_vertical": row.get("geom_vertical"),
             "path_ratio": row.get("path_ratio"),
-            "command": rerun_command(manifest, row.to_dict()),
-            "run_command": run_file_command(manifest, row.to_dict()),
+            "command": rerun_command(manifest, cast("dict[str, Any]", row.to_dict())),
+            "run_command": run_file_command(manifest, cast("dict[str, Any]", row.to_dict())),
         })
     return pd.DataFrame.from_records(records, columns=cols)
 
