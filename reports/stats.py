@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from scipy import stats as sps
+from scipy import stats as sps  # type: ignore[import-untyped]
 
 Z95 = float(sps.norm.ppf(0.975))
 BASELINE = "none"
