@@ -269,7 +269,8 @@ def nmac_counts(rows: Iterable[pd.DataFrame]) -> dict[str, int]:
     for frame in rows:
         if frame.empty or "nmac" not in frame:
             continue
-        got = frame.assign(_n=frame["nmac"].fillna(False).astype(bool))
+        # A failed run's flag is <NA> (not measured): it adds nothing, and is no "no NMAC".
+        got = frame.assign(_n=frame["nmac"].astype("boolean").fillna(False).astype(bool))
         for eq, k in got.groupby("equipage")["_n"].sum().items():
             counts[str(eq)] = counts.get(str(eq), 0) + int(k)
     return counts

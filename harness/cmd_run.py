@@ -3,7 +3,9 @@
 Writes into DIR:
   summary.json     status, NMAC / loss of well clear, per-intruder closest approach, path
                    length against the nominal, planner cycles and latency; with
-                   --equipage both: {"none": {...}, "local-level": {...}}
+                   --equipage both: {"none": {...}, "local-level": {...}}; a run that
+                   failed (status not "ok") has NMAC / LoWC null (not flown to its end),
+                   its closest approaches measured over the part it flew
   trajectory.csv   the recorded states (~10 Hz), long format:
                    equipage, t_s, object (ownship | intruder id), north_m, east_m, down_m
   encounter.png    top and side views: tracks, avoidance waypoints, the collision volume
@@ -126,13 +128,18 @@ def _f(value: float, fmt: str = ".1f") -> str:
     return "-" if value is None or math.isnan(value) else format(value, fmt)
 
 
+def _yes(flag: bool | None) -> str:
+    """yes / no, or "-" when the run failed and the outcome is unknown."""
+    return "-" if flag is None else ("yes" if flag else "no")
+
+
 def table(results: Sequence[EncounterResult]) -> str:
     """A few lines per run: outcome, path, planner; then a line per intruder."""
     lines = []
     for r in results:
         lines.append(
-            f"{r.equipage:<12} {r.status:<13} NMAC {'yes' if r.nmac else 'no ':<4}"
-            f"LoWC {'yes' if r.lowc else 'no ':<4}path {_f(r.path_length_m, '.0f')} m"
+            f"{r.equipage:<12} {r.status:<13} NMAC {_yes(r.nmac):<4}"
+            f"LoWC {_yes(r.lowc):<4}path {_f(r.path_length_m, '.0f')} m"
             f" / nominal {_f(r.nominal_path_length_m, '.0f')} m   planner {r.planner_cycles}"
             f" cycles, p50 {_f(r.latency_p50_ms, '.2f')} p99 {_f(r.latency_p99_ms, '.2f')}"
             f" max {_f(r.latency_max_ms, '.2f')} ms   wall {_f(r.wall_time_s, '.1f')} s"
@@ -143,6 +150,6 @@ def table(results: Sequence[EncounterResult]) -> str:
             lines.append(
                 f"    intruder {m.id:<10} min horizontal {_f(m.min_horizontal_m):>7} m"
                 f"  vertical {_f(m.vertical_at_min_m):>6} m  at t {_f(m.t_min_s):>6} s"
-                f"  {'NMAC' if m.nmac else ''}"
+                f"  {'NMAC' if m.nmac and r.ok else ''}"
             )
     return "\n".join(lines)

@@ -22,6 +22,8 @@ COLUMNS = (
 )  # fmt: skip
 
 NAN = float("nan")
+# Flags and counts that are missing (<NA>) in the row of a failed run.
+ROW_DTYPES = {"nmac": "boolean", "lowc": "boolean", "n_nmac_intruders": "Int64"}
 
 
 @dataclass(frozen=True)
@@ -53,6 +55,11 @@ class EncounterResult:
 
     Path metrics run from the start to the mission's last waypoint (mission_complete_s, when
     the path manager passed it; NaN if it was not reached) or to the end of the run.
+
+    A failed run (status not "ok") was not flown to its end, so its outcome is unknown: the
+    flags `nmac`, `lowc` and `n_nmac_intruders` are missing (None here, <NA> in rows, an empty
+    cell in CSV, null in JSON), never False. What was measured over the flown part (the
+    per-intruder separations, path metrics) is kept; it is NaN when nothing was flown.
     """
 
     encounter: Any
@@ -82,12 +89,22 @@ class EncounterResult:
             raise ValueError(f"status must be one of {STATUSES}, got {self.status!r}")
 
     @property
-    def nmac(self) -> bool:
-        return any(m.nmac for m in self.intruders)
+    def ok(self) -> bool:
+        return self.status == "ok"
 
     @property
-    def lowc(self) -> bool:
-        return any(m.lowc for m in self.intruders)
+    def nmac(self) -> bool | None:
+        """Whether any intruder came within the NMAC volume; None when the run failed."""
+        return any(m.nmac for m in self.intruders) if self.ok else None
+
+    @property
+    def lowc(self) -> bool | None:
+        """Whether well clear was lost with any intruder; None when the run failed."""
+        return any(m.lowc for m in self.intruders) if self.ok else None
+
+    @property
+    def n_nmac_intruders(self) -> int | None:
+        return sum(m.nmac for m in self.intruders) if self.ok else None
 
     @property
     def worst(self) -> IntruderMetrics | None:
@@ -122,9 +139,9 @@ class EncounterResult:
             "seed": int(self.seed),
             "status": self.status,
             "error": self.error,
-            "nmac": self.nmac,
-            "lowc": self.lowc,
-            "n_nmac_intruders": sum(m.nmac for m in self.intruders),
+            "nmac": _na(self.nmac),
+            "lowc": _na(self.lowc),
+            "n_nmac_intruders": _na(self.n_nmac_intruders),
             "min_horizontal_m": worst.min_horizontal_m if worst else NAN,
             "vertical_at_min_m": worst.vertical_at_min_m if worst else NAN,
             "t_min_s": worst.t_min_s if worst else NAN,
@@ -144,7 +161,9 @@ class EncounterResult:
             "sim_time_s": self.sim_time_s,
         }
         row.update(self.encounter.geometry_columns())
-        return pd.DataFrame([row])
+        frame = pd.DataFrame([row])
+        # Nullable dtypes whatever the status, so ok and failed rows concatenate alike.
+        return frame.astype(ROW_DTYPES)
 
     def summary(self) -> dict[str, Any]:
         """The run's summary.json (ARCHITECTURE.md), JSON-safe (NaN -> null)."""
@@ -166,8 +185,8 @@ class EncounterResult:
                     "id": m.id,
                     "min_horizontal_m": _json(m.min_horizontal_m),
                     "vertical_at_min_m": _json(m.vertical_at_min_m),
-                    "nmac": m.nmac,
-                    "lowc": m.lowc,
+                    "nmac": m.nmac if self.ok else None,
+                    "lowc": m.lowc if self.ok else None,
                     "t_min_s": _json(m.t_min_s),
                 }
                 for m in self.intruders
@@ -187,6 +206,10 @@ class EncounterResult:
             "sim_time_s": _json(self.sim_time_s),
         }
         return out
+
+
+def _na(value: object) -> object:
+    return pd.NA if value is None else value
 
 
 def _json(value: float) -> float | None:

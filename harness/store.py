@@ -25,8 +25,15 @@ FORMAT_VERSION = 1
 TMP_PREFIX = ".tmp-"
 
 # Result-row columns with a fixed dtype, so parts with and without failures concatenate alike.
+# A failed run's nmac / lowc / n_nmac_intruders are <NA> (not measured), never False.
 BOOL_COLUMNS = ("nmac", "lowc")
 INT_COLUMNS = ("batch_index", "seed", "n_nmac_intruders", "planner_cycles", "n_intruders")
+FLOAT_COLUMNS = (
+    "min_horizontal_m", "vertical_at_min_m", "t_min_s", "path_length_m", "nominal_path_length_m",
+    "path_ratio", "extra_path_m", "max_deviation_m", "time_lost_s", "avoid_time_s",
+    "latency_p50_ms", "latency_p99_ms", "latency_max_ms", "wall_time_s", "sim_time_s",
+    "geom_t_cpa_s", "geom_hmd_m", "geom_vmd_m", "geom_approach_deg", "weight",
+)  # fmt: skip
 STR_COLUMNS = (
     "encounter_id",
     "equipage",
@@ -40,17 +47,20 @@ SORT_KEYS = ["batch_index", "equipage"]
 
 
 def normalize_rows(frame: pd.DataFrame) -> pd.DataFrame:
-    """Fixed dtypes for the known columns (nullable bool/int, string); others left alone."""
+    """Every known column present with a fixed dtype (nullable bool/int, float, string), so a
+    part of failure rows only and a part of ok rows have one schema; others left alone."""
     out = frame.copy()
+    for col in (*BOOL_COLUMNS, *INT_COLUMNS, *FLOAT_COLUMNS, *STR_COLUMNS):
+        if col not in out:
+            out[col] = pd.NA
+    for col in FLOAT_COLUMNS:
+        out[col] = pd.to_numeric(out[col], errors="coerce").astype("float64")
     for col in BOOL_COLUMNS:
-        if col in out:
-            out[col] = out[col].astype("boolean")
+        out[col] = out[col].astype("boolean")
     for col in INT_COLUMNS:
-        if col in out:
-            out[col] = pd.to_numeric(out[col], errors="coerce").astype("Int64")
+        out[col] = pd.to_numeric(out[col], errors="coerce").astype("Int64")
     for col in STR_COLUMNS:
-        if col in out:
-            out[col] = out[col].astype("string")
+        out[col] = out[col].astype("string")
     return out
 
 

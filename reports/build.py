@@ -28,6 +28,8 @@ ROW_COLUMNS = (
     "latency_max_ms", "wall_time_s", "sim_time_s", "geom_t_cpa_s", "geom_hmd_m", "geom_vmd_m",
     "geom_approach_deg", "intruder_class", "geom_vertical", "n_intruders", "weight",
 )
+# The outcome flags: nullable booleans, <NA> when the run failed (not flown to its end).
+FLAG_COLUMNS = ("nmac", "lowc")
 TRACK_COLUMNS = ("encounter_id", "equipage", "t_s", "object", "north_m", "east_m", "down_m")
 KEY = ["encounter_id", "equipage"]
 N_WORST = 10
@@ -99,6 +101,8 @@ def load_run(run_dir: str | os.PathLike[str], tracks: bool = True) -> RunData:
     for col in ROW_COLUMNS:
         if col not in rows.columns and col != "batch_index":
             rows[col] = pd.Series([math.nan] * len(rows), dtype=float)
+    for col in FLAG_COLUMNS:  # missing (<NA>) for a failed run: never read as False
+        rows[col] = rows[col].astype("boolean")
     empty = pd.DataFrame({c: pd.Series(dtype=object) for c in TRACK_COLUMNS})
     track_frame = _read_parquets(_parquet_files(root / "tracks"), TRACK_COLUMNS) if tracks \
         else empty

@@ -106,7 +106,7 @@ def miss_scatter(frame: pd.DataFrame) -> Figure:
         sub = rows[rows["equipage"] == eq]
         h = pd.to_numeric(sub["min_horizontal_m"], errors="coerce").to_numpy(float)
         v = np.abs(pd.to_numeric(sub["vertical_at_min_m"], errors="coerce").to_numpy(float))
-        nmac = sub["nmac"].astype(bool).to_numpy()
+        nmac = sub["nmac"].astype("boolean").fillna(False).to_numpy(dtype=bool)
         _draw_nmac_box(ax)
         ax.scatter(h[~nmac], v[~nmac], s=12, color=_colour(eq), label="no NMAC")
         ax.scatter(h[nmac], v[nmac], s=16, color="#d62728", marker="x",

@@ -160,7 +160,11 @@ def _latency(rows: pd.DataFrame) -> dict[str, float | None]:
 def _flag(rows: pd.DataFrame, name: str) -> np.ndarray:
     if name not in rows:
         return np.zeros(len(rows), dtype=bool)
-    flags: np.ndarray = rows[name].fillna(False).astype(bool).to_numpy()
+    values = rows[name].astype("boolean")
+    if bool(values.isna().any()):
+        # Only "ok" runs are analysed and they always have the flag: a gap is a bug upstream.
+        raise ValueError(f"{name!r} is missing in {int(values.isna().sum())} analysed row(s)")
+    flags: np.ndarray = values.to_numpy(dtype=bool)
     return flags
 
 

@@ -193,3 +193,34 @@ def test_a_run_that_failed_before_recording_still_gets_figures() -> None:
         buf = io.BytesIO()
         fig.savefig(buf, format="png")
         assert buf.getvalue().startswith(b"\x89PNG")
+
+
+def test_a_failed_run_has_nmac_and_lowc_null_in_summary_json(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # 30 m up in a 10 m/s downdraft, its mission at the 5 m floor: the air takes it into the
+    # ground, so the encounter is not flown to its end and its outcome is unknown.
+    paper = encounters.load(PAPER)
+    own = paper.ownship
+    low = dataclasses.replace(
+        paper,
+        ownship=dataclasses.replace(
+            own,
+            position_ned=(own.position_ned[0], own.position_ned[1], -30.0),
+            waypoints_ned=tuple((n, e, -5.0) for n, e, _ in own.waypoints_ned),
+        ),
+        environment=dataclasses.replace(paper.environment, wind_ned=(0.0, 0.0, 10.0)),
+    )
+    path = tmp_path / "ground.toml"
+    encounters.dump(low, path)
+    out = tmp_path / "run"
+    assert main(["run", str(path), "--out", str(out), "--equipage", "none"]) == 0
+    text = (out / "summary.json").read_text()
+    summary = json.loads(text)
+    assert summary["status"] == "diverged" and "ground" in summary["error"]
+    assert summary["nmac"] is None and summary["lowc"] is None
+    assert '"nmac": null' in text and "false" not in text.split('"planner"')[0]
+    assert [i["nmac"] for i in summary["intruders"]] == [None, None, None]
+    assert all(isinstance(i["min_horizontal_m"], float) for i in summary["intruders"])
+    (line,) = [x for x in capsys.readouterr().out.splitlines() if x.startswith("none")]
+    assert "NMAC -" in line and "LoWC -" in line

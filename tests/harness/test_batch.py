@@ -3,6 +3,7 @@ failure rows, bad input. Short encounters (~25 s of flight) keep the batches sma
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import signal
@@ -252,6 +253,8 @@ def test_failing_runs_become_failure_rows_and_the_batch_goes_on(model_file: Path
     spec = BatchSpec(seed=2, n=1, equipages=("bogus", "none"), model=model)
     rows = fly_chunk(spec, [0]).rows.set_index("equipage")
     assert rows.loc["bogus", "status"] == "error"
+    assert rows.loc["bogus", "nmac"] is pd.NA and rows.loc["bogus", "lowc"] is pd.NA
+    assert rows.loc["none", "nmac"] in (True, False)
     assert "bogus" in rows.loc["bogus", "error"]
     assert rows.loc["bogus", "geom_hmd_m"] == rows.loc["none", "geom_hmd_m"]
     assert rows.loc["none", "status"] == "ok"
@@ -265,6 +268,7 @@ def test_failing_runs_become_failure_rows_and_the_batch_goes_on(model_file: Path
     )
     timed_out = fly_chunk(tight, [0]).rows
     assert timed_out["status"].tolist() == ["timeout"]
+    assert timed_out[["nmac", "lowc", "n_nmac_intruders"]].isna().all(axis=None)
 
 
 def test_ownship_flown_into_the_ground_is_a_failure_row(tmp_path: Path) -> None:
@@ -308,8 +312,25 @@ def test_ownship_flown_into_the_ground_is_a_failure_row(tmp_path: Path) -> None:
     assert rows.loc[0, "status"] == "diverged"
     assert "ground" in rows.loc[0, "error"]
     assert rows.loc[1, "status"] == "ok"
+    # Not flown to its end: the outcome is missing, not "no NMAC"; the flown part is measured.
+    for col in ("nmac", "lowc", "n_nmac_intruders"):
+        assert rows.loc[0, col] is pd.NA, col
+    assert np.isfinite(rows.loc[0, "min_horizontal_m"]) and rows.loc[0, "sim_time_s"] > 0
+    assert rows.loc[1, "nmac"] in (True, False) and rows.loc[1, "lowc"] in (True, False)
+    assert str(rows["nmac"].dtype) == "boolean" and str(rows["n_nmac_intruders"].dtype) == "Int64"
+    # Each part alone has the one schema (a diverged row has every column, typed alike).
+    schemas = {str(pd.read_parquet(p).dtypes.to_dict()) for p in RunStore(out).part_files()}
+    assert len(schemas) == 1
+    with (out / "encounters.csv").open(newline="") as fh:
+        by_index = {r["batch_index"]: r for r in csv.DictReader(fh)}
+    assert (by_index["0"]["nmac"], by_index["0"]["lowc"]) == ("", "")
+    assert by_index["1"]["nmac"] in ("True", "False")
     summary = json.loads((out / "summary.json").read_text())
     assert summary["failed"] == 1
+    ok = rows[rows["status"] == "ok"]
+    assert summary["equipages"]["none"]["n_nmac"] == int(ok["nmac"].sum())
+    assert summary["equipages"]["none"]["n_lowc"] == int(ok["lowc"].sum())
+    assert summary["equipages"]["none"]["n_analysed"] == 1
 
 
 def die_on_3(spec: BatchSpec, indices: list[int]) -> object:
@@ -509,3 +530,19 @@ def test_resume_into_a_different_spec_is_refused(
         )
         == 2
     )
+
+
+def test_progress_nmac_counter_counts_only_measured_nmacs() -> None:
+    from harness.batch import nmac_counts
+    from harness.store import normalize_rows
+
+    rows = normalize_rows(
+        pd.DataFrame(
+            {
+                "equipage": ["none", "none", "none", "local-level"],
+                "status": ["ok", "diverged", "ok", "timeout"],
+                "nmac": [True, pd.NA, False, pd.NA],
+            }
+        )
+    )
+    assert nmac_counts([rows, rows.iloc[:1]]) == {"none": 2, "local-level": 0}

@@ -246,6 +246,9 @@ def test_row_has_the_contract_columns(paper: Encounter) -> None:
     assert row.loc[0, "equipage"] == "local-level" and row.loc[0, "seed"] == 2
     assert row.loc[0, "sim_time_s"] == pytest.approx(30.0)
     assert row.loc[0, "planner_cycles"] == r.planner_cycles > 0
+    assert r.status == "ok" and row.loc[0, "nmac"] is not pd.NA
+    assert (str(row["nmac"].dtype), str(row["lowc"].dtype)) == ("boolean", "boolean")
+    assert bool(row.loc[0, "nmac"]) == r.nmac and isinstance(r.summary()["nmac"], bool)
     traj = r.trajectory
     assert list(traj.columns) == ["t_s", "object", "north_m", "east_m", "down_m"]
     assert set(traj.object) == {"ownship", "intruder-1", "intruder-2", "intruder-3"}
@@ -275,19 +278,38 @@ def test_diverged_is_a_result(paper: Encounter) -> None:
     assert r.status == "diverged" and "ground" in r.error
     assert 0 < r.to_frame().loc[0, "sim_time_s"] < 60.0
     assert len(r.trajectory) > 0
+    # Not flown to its end: NMAC / LoWC unknown (missing), the flown part's separations kept.
+    assert r.nmac is None and r.lowc is None
+    row = r.to_frame()
+    for col in ("nmac", "lowc", "n_nmac_intruders"):
+        assert row.loc[0, col] is pd.NA, col
+    assert np.isfinite(row.loc[0, "min_horizontal_m"])
+    s = r.summary()
+    assert s["nmac"] is None and s["lowc"] is None
+    assert len(s["intruders"]) == 3
+    assert all(i["nmac"] is None and i["lowc"] is None for i in s["intruders"])
+    assert all(isinstance(i["min_horizontal_m"], float) for i in s["intruders"])
+    assert '"nmac": null' in json.dumps(s, allow_nan=False)
 
 
 def test_timeout_is_a_result(paper: Encounter) -> None:
     cfg = dataclasses.replace(LoopConfig(), wall_time_budget_s=1e-6)
     r = run_encounter(paper, "local-level", cfg)
     assert r.status == "timeout" and "budget" in r.error
+    row = r.to_frame()
+    assert row[["nmac", "lowc", "n_nmac_intruders"]].isna().all(axis=None)
+    assert str(row["nmac"].dtype) == "boolean" and r.summary()["nmac"] is None
 
 
 def test_other_failures_are_results(paper: Encounter) -> None:
     cfg = dataclasses.replace(LoopConfig(), model="no-such-aircraft")
     r = run_encounter(paper, "none", cfg)
     assert r.status == "error" and r.error
-    assert r.to_frame().loc[0, "status"] == "error"
+    row = r.to_frame()
+    assert row.loc[0, "status"] == "error"
+    # Nothing flown: nothing measured.
+    assert row.loc[0, "nmac"] is pd.NA and row.loc[0, "lowc"] is pd.NA
+    assert np.isnan(row.loc[0, "min_horizontal_m"]) and np.isnan(row.loc[0, "path_length_m"])
 
 
 class Failing:

@@ -129,3 +129,17 @@ def test_normalize_rows_fixes_dtypes() -> None:
     assert str(out["nmac"].dtype) == "boolean"
     assert str(out["batch_index"].dtype) == "Int64"
     assert out["status"].tolist() == ["ok", "ok", "error", "error"]
+
+
+def test_a_part_of_failures_only_has_the_schema_of_a_part_of_ok_rows(tmp_path: Path) -> None:
+    store = RunStore.open(tmp_path, manifest(), resume=False)
+    store.write_part([0], failure_rows(0), tracks([0]))
+    store.write_part([1], ok_rows([1]), tracks([1]))
+    failed_part, ok_part = (pd.read_parquet(p) for p in store.part_files())
+    assert failed_part.dtypes.to_dict() == ok_part.dtypes.to_dict()
+    assert failed_part["nmac"].isna().all() and failed_part["lowc"].isna().all()
+    assert failed_part["min_horizontal_m"].isna().all()  # nothing measured: NaN, not 0
+    rows = store.read_rows()
+    assert rows.dtypes.to_dict() == ok_part.dtypes.to_dict()
+    assert rows["nmac"].tolist() == [pd.NA, pd.NA, False, False]
+    assert int(rows["nmac"].sum()) == 0 and int(rows["lowc"].sum()) == 2

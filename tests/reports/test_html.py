@@ -198,6 +198,8 @@ def test_all_failure_batch_renders_and_says_so(failed_batch: Path) -> None:
     text = " ".join(" ".join(page.text).split())
     rows = pd.read_csv(failed_batch / "encounters.csv")
     assert len(rows) == 4 and (rows["status"] == "diverged").all()
+    # not flown to their end: the outcome is an empty cell, never False
+    assert rows[["nmac", "lowc", "n_nmac_intruders"]].isna().all(axis=None)
     assert "Every one of the 4 runs failed (diverged 4): there are no statistics" in text
     failures = page.tables["failures-table"]
     assert failures[0] == ["encounter_id", "batch_index", "equipage", "seed", "status", "error"]

@@ -158,3 +158,27 @@ def test_summary_table_one_row_per_equipage() -> None:
     t = summary_table(s)
     assert list(t["equipage"]) == ["none", "local-level"]
     assert t.loc[1, "risk_ratio"] == 0.0 and pd.isna(t.loc[0, "risk_ratio"])
+
+
+def test_failed_runs_with_missing_flags_give_the_counts_of_before() -> None:
+    # A failed run's nmac / lowc are <NA> (not measured): the statistics, which use the paired
+    # "ok" encounters only, are those of the same batch with the old False flags.
+    f = rows([(True, False), (True, True), (False, True)] + [(False, False)] * 3)
+    failed = (f.batch_index == 1) & (f.equipage == "local-level")
+    f.loc[failed, "status"] = "diverged"
+    before = summarize(f)
+    na = f.astype({"nmac": "boolean", "lowc": "boolean"})
+    na.loc[failed, ["nmac", "lowc"]] = pd.NA
+    after = summarize(na)
+    assert after == before
+    assert after["equipages"]["none"]["n_nmac"] == 1  # encounter 1 left out of both
+    assert after["equipages"]["local-level"]["n_nmac"] == 1
+    assert after["failed_by_status"] == {"diverged": 1}
+    assert (after["induced_nmac"], after["resolved_nmac"]) == (1, 1)
+
+
+def test_an_analysed_run_without_its_flag_is_refused() -> None:
+    f = rows([(True, False), (False, False)]).astype({"nmac": "boolean"})
+    f.loc[0, "nmac"] = pd.NA  # an "ok" run always has its outcome
+    with pytest.raises(ValueError, match="nmac"):
+        summarize(f)
