@@ -21,8 +21,8 @@ from harness.cmd_batch import versions
 from harness.cmd_run import exit_code, trajectory_frame
 from harness.config import LoopConfig
 from harness.loop import run_encounter
-from harness.planners import Decision
 from reports.trajectory_plots import encounter_figure, separation_figure
+from tests.harness.failing_planner import Failing
 
 PAPER = encounters.library_file("paper-three-intruders")
 
@@ -150,22 +150,6 @@ def test_out_that_cannot_be_created_exits_2_before_flying(
     assert taken.read_text() == "keep me\n"
     assert list(tmp_path.iterdir()) == [taken]
 
-
-class Failing:
-    """A planner (anything with update()) that breaks at its third update."""
-
-    name = "failing"
-
-    def __init__(self) -> None:
-        self.calls = 0
-
-    def update(
-        self, time_s: float, ownship: object, tracks: object, w_s: object, w_f: object
-    ) -> Decision:
-        self.calls += 1
-        if self.calls == 3:
-            raise RuntimeError("planner broke")
-        return Decision()
 
 
 def test_internal_errors_exit_1_outcomes_exit_0() -> None:

@@ -12,6 +12,7 @@ import sys
 import time
 from functools import partial
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -340,6 +341,21 @@ def die_on_3(spec: BatchSpec, indices: list[int]) -> object:
     return fly_chunk(spec, indices)
 
 
+def only_encounter_3_lost(results: list[Any], reference: Path) -> pd.DataFrame:
+    """Every index came back; encounter 3 (its worker killed) is an error row per equipage;
+    every other row equals the uninterrupted reference batch. Returns encounter 3's rows."""
+    rows = comparable(pd.concat([r.rows for r in results], ignore_index=True))
+    assert sorted(i for r in results for i in r.indices) == list(range(N))
+    full = comparable(RunStore(reference).read_rows())
+    dead = rows[rows.batch_index == 3]
+    assert dead["status"].tolist() == ["error", "error"]
+    pd.testing.assert_frame_equal(
+        rows[rows.batch_index != 3].reset_index(drop=True),
+        full[full.batch_index != 3].reset_index(drop=True),
+    )
+    return dead
+
+
 def test_a_worker_that_dies_costs_only_its_encounter(reference: Path, model_file: Path) -> None:
     spec = BatchSpec(seed=SEED, n=N, model=encounters.model_from_name(str(model_file)))
     with LocalPool(2) as pool:
@@ -348,17 +364,9 @@ def test_a_worker_that_dies_costs_only_its_encounter(reference: Path, model_file
                 die_on_3, spec, [[0, 1], [2, 3], [4, 5]], lost=partial(lost_chunk, spec)
             )
         )
-    rows = comparable(pd.concat([r.rows for r in results], ignore_index=True))
-    assert sorted(i for r in results for i in r.indices) == list(range(N))
-    full = comparable(RunStore(reference).read_rows())
-    dead = rows[rows.batch_index == 3]
-    assert dead["status"].tolist() == ["error", "error"]
+    dead = only_encounter_3_lost(results, reference)
     assert dead["error"].str.startswith("WorkerLost: the worker process died").all()
     assert (dead["encounter_id"] == f"rnd-{SEED}-3").all()
-    pd.testing.assert_frame_equal(
-        rows[rows.batch_index != 3].reset_index(drop=True),
-        full[full.batch_index != 3].reset_index(drop=True),
-    )
 
 
 def test_dask_worker_deaths_cost_only_the_encounter(reference: Path, model_file: Path) -> None:
@@ -378,14 +386,7 @@ def test_dask_worker_deaths_cost_only_the_encounter(reference: Path, model_file:
                     die_on_3, spec, [[0, 1], [2, 3], [4, 5]], lost=partial(lost_chunk, spec)
                 )
             )
-    rows = comparable(pd.concat([r.rows for r in results], ignore_index=True))
-    assert sorted(i for r in results for i in r.indices) == list(range(N))
-    full = comparable(RunStore(reference).read_rows())
-    assert rows.loc[rows.batch_index == 3, "status"].tolist() == ["error", "error"]
-    pd.testing.assert_frame_equal(
-        rows[rows.batch_index != 3].reset_index(drop=True),
-        full[full.batch_index != 3].reset_index(drop=True),
-    )
+    only_encounter_3_lost(results, reference)
 
 
 def test_encounter_files_are_flown_in_turn(tmp_path: Path) -> None:

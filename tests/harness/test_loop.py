@@ -20,7 +20,6 @@ from harness.config import LoopConfig, SurveillanceConfig
 from harness.loop import run_encounter
 from harness.metrics import volume_entered
 from harness.planners import (
-    Decision,
     LocalLevelAvoidance,
     NoAvoidance,
     linear_conflicts,
@@ -29,6 +28,7 @@ from harness.planners import (
 from harness.results import EncounterResult
 from harness.surveillance import SensorSurveillance, TruthSurveillance, make_surveillance
 from planner import OwnshipState, Track, detect_threats
+from tests.harness.failing_planner import Failing
 
 HEAD_ON = IntruderSpec("1", "small-uas", (1000.0, 25.0, -225.0), math.pi, 41.0)
 FAR = IntruderSpec("far", "small-uas", (0.0, 3000.0, -200.0), 0.0, 22.0)
@@ -311,22 +311,6 @@ def test_other_failures_are_results(paper: Encounter) -> None:
     assert row.loc[0, "nmac"] is pd.NA and row.loc[0, "lowc"] is pd.NA
     assert np.isnan(row.loc[0, "min_horizontal_m"]) and np.isnan(row.loc[0, "path_length_m"])
 
-
-class Failing:
-    """A planner that breaks at its third update (a planner is anything with update())."""
-
-    name = "failing"
-
-    def __init__(self) -> None:
-        self.calls = 0
-
-    def update(
-        self, time_s: float, ownship: object, tracks: object, w_s: object, w_f: object
-    ) -> Decision:
-        self.calls += 1
-        if self.calls == 3:
-            raise RuntimeError("planner broke")
-        return Decision()
 
 
 def test_planner_exception_is_a_result(paper: Encounter) -> None:
