@@ -34,14 +34,14 @@ import psutil
 
 def _spec(n: int, equipages: tuple[str, ...] = ("none", "local-level")) -> Any:
     import encounters
-    from harness.batch import BatchSpec
+    from harness.batch.runner import BatchSpec
 
     return BatchSpec(seed=1, n=n, equipages=equipages, model=encounters.model_from_name("default"))
 
 
 def timed_chunk(spec: Any, indices: list[int]) -> tuple[Any, float]:
     """fly_chunk and the worker's CPU seconds for it."""
-    from harness.batch import fly_chunk
+    from harness.batch.runner import fly_chunk
 
     cpu0 = time.process_time()
     result = fly_chunk(spec, indices)
@@ -70,8 +70,8 @@ def control_scaling(loops: int = 40_000_000) -> float:
 
 
 def throughput(n: int, workers: int) -> dict[str, float]:
-    from harness.batch import chunked
-    from harness.executors import LocalPool
+    from harness.batch.executors import LocalPool
+    from harness.batch.runner import chunked
 
     spec = _spec(n)
     with LocalPool(workers) as pool:
@@ -93,7 +93,7 @@ def throughput(n: int, workers: int) -> dict[str, float]:
 
 
 def memory(n: int, equipage: str, duration_s: float | None) -> dict[str, Any]:
-    from harness.batch import BatchSpec, fly_chunk
+    from harness.batch.runner import BatchSpec, fly_chunk
 
     base = _spec(n, (equipage,))
 

@@ -35,8 +35,8 @@ import jsbsim
 from loop_throughput import time_bare  # benchmarks/, the script's folder
 
 import encounters
-from harness.config import LoopConfig
-from harness.loop import run_encounter, run_seeds
+from harness.flight.config import LoopConfig
+from harness.flight.loop import run_encounter, run_seeds
 
 PAPER_FILE = (Path(__file__).resolve().parent.parent
               / "encounters" / "library" / "paper-three-intruders.toml")

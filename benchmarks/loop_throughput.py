@@ -25,9 +25,9 @@ from typing import Any, NamedTuple
 
 import jsbsim
 
-from harness.guidance import PathManager
-from harness.mission import GuidedOwnship, TrajectoryRecorder
-from harness.ownship import Ownship
+from harness.flight.guidance import PathManager
+from harness.flight.mission import GuidedOwnship, TrajectoryRecorder
+from harness.flight.ownship import Ownship
 
 RECORD_RATE_HZ = 10.0
 START_NED = (0.0, 0.0, -200.0)

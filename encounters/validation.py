@@ -33,7 +33,7 @@ BANK_RAD = math.radians(30.0)
 MIN_SPACING_TURN_RADII = 2.0
 MIN_TURN_RATE_RAD_S = 1e-4
 
-# Envelope (harness.ownship refuses outside the same limits: it imports them from here).
+# Envelope (harness.flight.ownship refuses outside the same limits: it imports them from here).
 # The Aerosonde trims from 14 m/s (elevator travel) to ~29.3 m/s at 5 m and ~29.8 m/s at
 # 200 m (full power); 28 m/s leaves a margin for the autopilot to hold it.
 OWNSHIP_AIRSPEED_MPS = (14.0, 28.0)

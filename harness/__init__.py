@@ -1,28 +1,7 @@
-"""Flying encounters: the JSBSim ownship, guidance, intruders, the closed loop, batches, the CLI.
+"""The harness around the planner, in three rooms.
 
-The public names load on first use (`harness.Ownship`, `harness.run_encounter`, ...), so
-that importing the package starts nothing.
+- `harness.flight`: one encounter flown: the JSBSim ownship, guidance, the mission, surveillance,
+  the avoidance adapter, the closed loop (`harness.flight.run_encounter`), metrics and results;
+- `harness.batch`: Monte Carlo batches: the runner, the executors (process pool, Dask), the store;
+- `harness.cli`: the `wellclear` command, the only code that knows flags and exit codes.
 """
-
-from __future__ import annotations
-
-import importlib
-from typing import Any
-
-_EXPORTS = {
-    "Ownship": "harness.ownship",
-    "Diverged": "harness.errors",
-    "PathManager": "harness.guidance",
-    "fly_mission": "harness.mission",
-    "run_encounter": "harness.loop",
-    "LoopConfig": "harness.config",
-    "EncounterResult": "harness.results",
-}
-
-__all__ = sorted(_EXPORTS)
-
-
-def __getattr__(name: str) -> Any:
-    if name in _EXPORTS:
-        return getattr(importlib.import_module(_EXPORTS[name]), name)
-    raise AttributeError(f"module 'harness' has no attribute {name!r}")

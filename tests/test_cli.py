@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from harness.cli import COMMANDS, build_parser, main
+from harness.cli.main import COMMANDS, build_parser, main
 
 
 def test_help_lists_every_command() -> None:

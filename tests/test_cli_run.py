@@ -16,11 +16,11 @@ import pandas as pd
 import pytest
 
 import encounters
-from harness.cli import main
-from harness.cmd_batch import versions
-from harness.cmd_run import exit_code, trajectory_frame
-from harness.config import LoopConfig
-from harness.loop import run_encounter
+from harness.cli.common import versions
+from harness.cli.main import main
+from harness.cli.run import exit_code, trajectory_frame
+from harness.flight.config import LoopConfig
+from harness.flight.loop import run_encounter
 from reports.trajectory_plots import encounter_figure, separation_figure
 from tests.harness.failing_planner import Failing
 

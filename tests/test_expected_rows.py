@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from harness.cli import main
+from harness.cli.main import main
 
 DATA = Path(__file__).parent / "data" / "expected_rows"
 LIBRARY = sorted((Path(__file__).parents[1] / "encounters" / "library").glob("*.toml"))

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from aircraft import AIRCRAFT_DIR
-from harness.ownship import Ownship
+from harness.flight.ownship import Ownship
 
 MASS_KG = 11.0
 G = 9.80665

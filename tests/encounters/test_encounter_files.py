@@ -161,7 +161,7 @@ def test_envelope_edges_validate_and_match_the_ownship() -> None:
         OWNSHIP_AIRSPEED_MPS,
         OWNSHIP_MIN_ALTITUDE_M,
     )
-    from harness.ownship import Ownship
+    from harness.flight.ownship import Ownship
 
     enc = E.load(E.library_file("head-on"))
     own = enc.ownship
@@ -174,7 +174,7 @@ def test_envelope_edges_validate_and_match_the_ownship() -> None:
     E.validate(replace(enc, duration_s=MAX_DURATION_S))
     far = (-MAX_HORIZONTAL_M, MAX_HORIZONTAL_M, enc.intruders[0].position_ned[2])
     E.validate(replace(enc, intruders=(replace(enc.intruders[0], position_ned=far),)))
-    # harness.ownship shares the limits: at both airspeed ends, 5 m up, it trims and flies;
+    # harness.flight.ownship shares the limits: at both airspeed ends, 5 m up, it trims and flies;
     # just outside them it refuses.
     lo, hi = OWNSHIP_AIRSPEED_MPS
     for airspeed in (lo, hi):

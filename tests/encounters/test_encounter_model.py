@@ -228,7 +228,7 @@ def test_sample_is_the_same_in_another_process() -> None:
 def test_write_samples_gives_the_batch_encounters(tmp_path: Path) -> None:
     import argparse
 
-    from harness import cmd_sample
+    from harness.cli import sample as cmd_sample
 
     parser = argparse.ArgumentParser()
     cmd_sample.configure(parser)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from harness.planners import Decision
+from harness.flight.planners import Decision
 
 
 class Failing:

@@ -17,7 +17,7 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from encounters.errors import InputError
-from harness.guidance import GRAVITY_MPS2, GuidanceConfig, PathManager
+from harness.flight.guidance import GRAVITY_MPS2, GuidanceConfig, PathManager
 
 
 class FieldPoint(NamedTuple):

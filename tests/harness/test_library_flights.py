@@ -11,9 +11,9 @@ import dataclasses
 import pytest
 
 import encounters
-from harness.config import LoopConfig, SurveillanceConfig
-from harness.loop import run_encounter
-from harness.results import EncounterResult
+from harness.flight.config import LoopConfig, SurveillanceConfig
+from harness.flight.loop import run_encounter
+from harness.flight.results import EncounterResult
 
 PAPER = "paper-three-intruders"
 NON_THREAT = "parallel-safe"

@@ -16,17 +16,17 @@ from hypothesis import strategies as st
 import encounters
 from encounters import Encounter, Environment
 from encounters.types import IntruderSpec
-from harness.config import LoopConfig, SurveillanceConfig
-from harness.loop import run_encounter
-from harness.metrics import volume_entered
-from harness.planners import (
+from harness.flight.config import LoopConfig, SurveillanceConfig
+from harness.flight.loop import run_encounter
+from harness.flight.metrics import volume_entered
+from harness.flight.planners import (
     LocalLevelAvoidance,
     NoAvoidance,
     linear_conflicts,
     make_planner,
 )
-from harness.results import EncounterResult
-from harness.surveillance import SensorSurveillance, TruthSurveillance, make_surveillance
+from harness.flight.results import EncounterResult
+from harness.flight.surveillance import SensorSurveillance, TruthSurveillance, make_surveillance
 from planner import OwnshipState, Track, detect_threats
 from tests.harness.failing_planner import Failing
 

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from harness.metrics import (
+from harness.flight.metrics import (
     closest_approach,
     intruder_metrics,
     latency_ms,

@@ -9,9 +9,9 @@ import pandas as pd
 import pytest
 
 from encounters.errors import InputError
-from harness.guidance import PathManager
-from harness.mission import TRAJECTORY_COLUMNS, GuidedOwnship, MissionResult, fly_mission
-from harness.ownship import Ownship
+from harness.flight.guidance import PathManager
+from harness.flight.mission import TRAJECTORY_COLUMNS, GuidedOwnship, MissionResult, fly_mission
+from harness.flight.ownship import Ownship
 
 START = (0.0, 0.0, -200.0)
 SQUARE = [(800.0, 0.0, -200.0), (800.0, 800.0, -200.0), (0.0, 800.0, -200.0), (0.0, 0.0, -200.0)]

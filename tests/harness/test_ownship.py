@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from encounters.errors import InputError
-from harness.errors import Diverged, TrimFailed
-from harness.ownship import Ownship, geodetic_to_ned, ned_to_geodetic
+from harness.flight.errors import Diverged, TrimFailed
+from harness.flight.ownship import Ownship, geodetic_to_ned, ned_to_geodetic
 
 
 def fly(ship: Ownship, seconds: float, dt_s: float = 0.1) -> np.ndarray:

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from harness.errors import Diverged
-from harness.ownship import Ownship
+from harness.flight.errors import Diverged
+from harness.flight.ownship import Ownship
 
 
 def test_terminate_raises_diverged_at_the_step() -> None:

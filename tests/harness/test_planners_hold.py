@@ -11,10 +11,10 @@ import pytest
 
 import encounters
 from encounters.types import IntruderSpec
-from harness.config import LoopConfig, SurveillanceConfig
-from harness.loop import run_encounter
-from harness.planners import LocalLevelAvoidance
-from harness.surveillance import Observation, SensorSurveillance, TruthSurveillance
+from harness.flight.config import LoopConfig, SurveillanceConfig
+from harness.flight.loop import run_encounter
+from harness.flight.planners import LocalLevelAvoidance
+from harness.flight.surveillance import Observation, SensorSurveillance, TruthSurveillance
 
 W_S, W_F = (0.0, 0.0, -200.0), (1500.0, 0.0, -200.0)
 HEAD_ON = IntruderSpec("1", "small-uas", (1000.0, 25.0, -225.0), math.pi, 41.0)

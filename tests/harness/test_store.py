@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from encounters.errors import InputError
-from harness.store import RunStore, normalize_rows
+from harness.batch.store import RunStore, normalize_rows
 
 
 def manifest(seed: int = 1, n: int = 4) -> dict[str, object]:

@@ -3,7 +3,7 @@ runs without an NMAC, and their partial separations never rank them among the wo
 
 import pandas as pd
 
-from harness.store import normalize_rows
+from harness.batch.store import normalize_rows
 from reports import tables
 
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from harness.results import IntruderMetrics
+from harness.flight.results import IntruderMetrics
 
 FloatArray = NDArray[np.float64]
 

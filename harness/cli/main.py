@@ -1,22 +1,23 @@
-"""The `wellclear` command: one subcommand a module (harness/cmd_*.py)."""
+"""The `wellclear` command: the parser, and one subcommand a module of harness/cli/."""
 
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 from collections.abc import Sequence
+from types import ModuleType
 
 from encounters.errors import InputError
+from harness.cli import batch, bench, report, run, sample, validate
 
 # name -> module; each module has HELP, configure(parser) and main(args) -> exit code.
-COMMANDS = {
-    "run": "harness.cmd_run",
-    "batch": "harness.cmd_batch",
-    "report": "harness.cmd_report",
-    "validate": "harness.cmd_validate",
-    "sample": "harness.cmd_sample",
-    "bench": "harness.cmd_bench",
+COMMANDS: dict[str, ModuleType] = {
+    "run": run,
+    "batch": batch,
+    "report": report,
+    "validate": validate,
+    "sample": sample,
+    "bench": bench,
 }
 
 
@@ -30,8 +31,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="Exit codes: 0 done, 2 bad input (one line: file and field), 1 internal error.",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for name, module_name in COMMANDS.items():
-        module = importlib.import_module(module_name)
+    for name, module in COMMANDS.items():
         p = sub.add_parser(
             name,
             help=module.HELP,

@@ -16,7 +16,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from harness.surveillance import Observation
+from harness.flight.surveillance import Observation
 from planner import LocalLevelPlanner, OwnshipState, PlannerConfig, Track, detect_threats
 
 Vec3 = tuple[float, float, float]

@@ -23,11 +23,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
-from harness.store import RunStore, normalize_rows
+from harness.batch.store import RunStore, normalize_rows
 
 if TYPE_CHECKING:
     from encounters.types import Encounter
-    from harness.config import LoopConfig
+    from harness.flight.config import LoopConfig
 
 EQUIPAGES = ("none", "local-level")
 TRACK_RATE_HZ = 1.0
@@ -88,7 +88,7 @@ def _sha256(path: Path) -> str:
 
 
 def _loop_config(config: LoopConfig | None) -> LoopConfig:
-    from harness.config import LoopConfig
+    from harness.flight.config import LoopConfig
 
     return config if config is not None else LoopConfig()
 
@@ -162,7 +162,7 @@ def _failure_row(
 
 def fly_encounter(spec: BatchSpec, index: int) -> tuple[list[pd.DataFrame], list[pd.DataFrame]]:
     """Fly encounter `index` once per equipage; any exception becomes a failure row."""
-    from harness.loop import run_encounter
+    from harness.flight.loop import run_encounter
 
     rows: list[pd.DataFrame] = []
     tracks: list[pd.DataFrame] = []

@@ -19,15 +19,15 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from harness.config import LoopConfig
-from harness.errors import Diverged
-from harness.guidance import GuidanceConfig, PathManager
-from harness.metrics import intruder_metrics, latency_ms, path_metrics
-from harness.mission import GuidedOwnship
-from harness.ownship import Ownship
-from harness.planners import Decision, Planner, make_planner, sensor_range_m
-from harness.results import EncounterResult, IntruderMetrics, PlanRecord
-from harness.surveillance import make_surveillance
+from harness.flight.config import LoopConfig
+from harness.flight.errors import Diverged
+from harness.flight.guidance import GuidanceConfig, PathManager
+from harness.flight.metrics import intruder_metrics, latency_ms, path_metrics
+from harness.flight.mission import GuidedOwnship
+from harness.flight.ownship import Ownship
+from harness.flight.planners import Decision, Planner, make_planner, sensor_range_m
+from harness.flight.results import EncounterResult, IntruderMetrics, PlanRecord
+from harness.flight.surveillance import make_surveillance
 
 Vec3 = tuple[float, float, float]
 

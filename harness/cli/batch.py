@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import shlex
 import sys
 import time
@@ -24,6 +23,15 @@ from pathlib import Path
 from typing import Any
 
 from encounters.errors import InputError
+from harness.cli.common import (
+    MAX_FIRST,
+    argument_error,
+    check_n,
+    check_seed,
+    positive,
+    prepare_out,
+    versions,
+)
 
 HELP = "fly a Monte Carlo batch of encounters (unequipped and equipped) and report"
 
@@ -55,55 +63,15 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-ARGUMENTS = "arguments"  # the InputError source of a bad command-line value
-MAX_N = 10_000_000  # encounters in one batch command (more: several --first ranges)
-MAX_FIRST = 2**62  # batch_index is an int64 column
-
-
-def argument_error(flag: str, problem: str) -> InputError:
-    """A bad command-line value: "arguments: --flag: problem"."""
-    return InputError(ARGUMENTS, flag, problem)
-
-
-def _positive(name: str, value: int | None) -> None:
-    if value is not None and value <= 0:
-        raise argument_error(name, f"must be a positive integer, got {value}")
-
-
-def check_seed(seed: int) -> None:
-    if seed < 0:
-        raise argument_error("--seed", f"must be >= 0, got {seed}")
-
-
-def check_n(n: int | None) -> None:
-    _positive("--n", n)
-    if n is not None and n > MAX_N:
-        raise argument_error(
-            "--n", f"at most {MAX_N:,} in one command (got {n:,}); split it with --first"
-        )
-
-
-def prepare_out(out: Path) -> None:
-    """Create the output folder (and its parents) or say why it cannot be."""
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except FileExistsError:
-        raise InputError(str(out), "--out", "exists and is not a directory") from None
-    except OSError as exc:
-        raise InputError(str(out), "--out", f"cannot create it: {exc.strerror or exc}") from None
-    if not os.access(out, os.W_OK | os.X_OK):
-        raise InputError(str(out), "--out", "is not writable")
-
-
 def build_spec(args: argparse.Namespace) -> Any:
     """The BatchSpec the arguments ask for (all input checked here, before anything is written)."""
     import encounters
-    from harness.batch import EQUIPAGES, BatchSpec
+    from harness.batch.runner import EQUIPAGES, BatchSpec
 
     check_n(args.n)
     check_seed(args.seed)
-    _positive("--chunk", args.chunk)
-    _positive("--workers", args.workers)
+    positive("--chunk", args.chunk)
+    positive("--workers", args.workers)
     if args.workers is not None and args.scheduler is not None:
         raise argument_error("--workers", "the cluster at --scheduler has its own workers")
     if not 0 <= args.first <= MAX_FIRST:
@@ -150,31 +118,6 @@ def _command(args: argparse.Namespace) -> str:
     return shlex.join(argv)
 
 
-def versions() -> dict[str, str | None]:
-    """The versions a result depends on (manifest.json's "versions", of batch and run)."""
-    import platform
-    from importlib import metadata
-
-    import jsbsim
-    import numpy
-
-    def version(dist: str) -> str | None:
-        try:
-            return metadata.version(dist)
-        except metadata.PackageNotFoundError:
-            return None
-
-    return {
-        "wellclear": version("wellclear"),
-        "jsbsim": getattr(jsbsim, "__version__", version("jsbsim")),
-        "numpy": numpy.__version__,
-        "pandas": version("pandas"),
-        "pyarrow": version("pyarrow"),
-        "distributed": version("distributed"),
-        "python": platform.python_version(),
-    }
-
-
 def manifest(spec: Any, args: argparse.Namespace) -> dict[str, Any]:
     return {
         "format": 1,
@@ -205,9 +148,9 @@ def finish(run_dir: Path) -> dict[str, Any]:
 def main(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from harness.batch import ChunkResult, default_chunk, nmac_counts, run_batch
-    from harness.executors import make_executor
-    from harness.store import RunStore
+    from harness.batch.executors import make_executor
+    from harness.batch.runner import ChunkResult, default_chunk, nmac_counts, run_batch
+    from harness.batch.store import RunStore
 
     spec = build_spec(args)
     if args.out.exists() and not args.out.is_dir():

@@ -15,7 +15,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from harness.config import SurveillanceConfig
+from harness.flight.config import SurveillanceConfig
 
 FloatArray = NDArray[np.float64]
 

@@ -30,12 +30,14 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import pandas as pd
 
-from harness.cmd_batch import check_seed, prepare_out, versions
-from harness.results import EncounterResult
+from harness.cli.common import check_seed, prepare_out, versions
+
+if TYPE_CHECKING:
+    from harness.flight.results import EncounterResult
 
 HELP = "fly one encounter file (unequipped, equipped or both) and plot it"
 CHOICES = ("none", "local-level", "both")
@@ -53,8 +55,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     import encounters
-    from harness.config import LoopConfig
-    from harness.loop import run_encounter
+    from harness.flight.config import LoopConfig
+    from harness.flight.loop import run_encounter
     from reports.trajectory_plots import encounter_figure, separation_figure
 
     check_seed(args.seed)

@@ -21,7 +21,7 @@ import numpy as np
 from aircraft import AIRCRAFT_DIR
 from encounters.errors import InputError
 from encounters.validation import OWNSHIP_AIRSPEED_MPS, OWNSHIP_MIN_ALTITUDE_M
-from harness.errors import Diverged, TrimFailed
+from harness.flight.errors import Diverged, TrimFailed
 
 FT = 0.3048
 WGS84_A_M = 6378137.0

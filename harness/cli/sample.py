@@ -11,7 +11,7 @@ import argparse
 from pathlib import Path
 
 from encounters import model_from_name, write_samples
-from harness.cmd_batch import argument_error, check_n, check_seed, prepare_out
+from harness.cli.common import argument_error, check_n, check_seed, prepare_out
 
 HELP = "write sampled encounters as TOML files (encounter i of seed S as DIR/rnd-S-i.toml)"
 

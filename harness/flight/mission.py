@@ -15,8 +15,8 @@ import numpy as np
 import pandas as pd
 
 from encounters.errors import InputError
-from harness.guidance import GuidanceConfig, PassedWaypoint, PathManager
-from harness.ownship import Ownship, OwnshipSnapshot
+from harness.flight.guidance import GuidanceConfig, PassedWaypoint, PathManager
+from harness.flight.ownship import Ownship, OwnshipSnapshot
 
 TRAJECTORY_COLUMNS = (
     "t_s",
