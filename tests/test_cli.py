@@ -2,6 +2,7 @@
 
 import contextlib
 import io
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -10,13 +11,25 @@ import pytest
 
 from harness.cli.main import COMMANDS, build_parser, main
 
+README = Path(__file__).parents[1] / "README.md"
+
+
+def _listed_commands(help_text: str) -> list[str]:
+    """The subcommands in `wellclear --help`'s COMMAND list, in order (argparse indents a name
+    by four spaces; its help's continuation lines by more)."""
+    section = help_text.split("\n  COMMAND\n", 1)[1].split("\n\n", 1)[0]
+    return [m.group(1) for m in re.finditer(r"^ {4}(\S+)", section, re.MULTILINE)]
+
 
 def test_help_lists_every_command() -> None:
     out = subprocess.run(
         [sys.executable, "-m", "harness.cli", "--help"], capture_output=True, text=True, check=True
     ).stdout
-    for name in COMMANDS:
-        assert name in out
+    # The commands README's table documents, in its order: the help lists exactly those.
+    documented = re.findall(r"^\| `wellclear (\w+)", README.read_text(), re.MULTILINE)
+    assert documented == ["run", "batch", "report", "validate", "sample", "bench"]
+    assert _listed_commands(out) == documented
+    assert list(COMMANDS) == documented
 
 
 @pytest.mark.parametrize("name", list(COMMANDS))

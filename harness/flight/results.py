@@ -116,7 +116,7 @@ class EncounterResult:
     @property
     def latency_total_ms(self) -> float:
         """Planner time over the run (the paper's Table 2 "total run time"), ms."""
-        return float(sum(p.latency_s for p in self.plans if p.latency_s == p.latency_s) * 1e3)
+        return float(sum(p.latency_s for p in self.plans if not math.isnan(p.latency_s)) * 1e3)
 
     @property
     def latency_mean_ms(self) -> float:

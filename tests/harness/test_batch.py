@@ -94,12 +94,20 @@ def test_batch_outputs_and_manifest(reference: Path, model_file: Path) -> None:
     manifest = json.loads((reference / "manifest.json").read_text())
     assert manifest["spec"]["seed"] == SEED and manifest["spec"]["n"] == N
     assert manifest["spec"]["source"]["model"]["config"]["t_cpa_s"] == [14.0, 18.0]
-    assert manifest["spec"]["loop"] == LoopConfig().to_dict() | manifest["spec"]["loop"]
+    # Flown with the loop's defaults, every value of them (JSON turns tuples into lists).
+    assert manifest["spec"]["loop"] == json.loads(json.dumps(LoopConfig().to_dict()))
     assert set(manifest["versions"]) >= {"wellclear", "jsbsim", "numpy", "python"}
     summary = json.loads((reference / "summary.json").read_text())
     assert summary["n_encounters"] == N
-    n_nmac = int(rows.loc[rows.equipage == "none", "nmac"].sum())
-    assert summary["equipages"]["none"]["n_nmac"] == n_nmac or summary["failed"] > 0
+    # The counts are the rows': failed runs, and NMACs over the encounters flown "ok" under
+    # both equipages (the paired set the statistics use).
+    assert summary["failed"] == int((rows["status"] != "ok").sum())
+    paired = rows.groupby("batch_index")["status"].transform(lambda s: (s == "ok").all())
+    assert summary["n_analysed"] == rows.loc[paired, "batch_index"].nunique()
+    for equipage in ("none", "local-level"):
+        flown = rows[paired & (rows["equipage"] == equipage)]
+        assert summary["equipages"][equipage]["n_analysed"] == len(flown)
+        assert summary["equipages"][equipage]["n_nmac"] == int(flown["nmac"].astype(bool).sum())
     assert (reference / "report.html").read_text().startswith("<!")
     assert (reference / "summary.csv").exists()
     tracks = RunStore(reference).read_tracks()

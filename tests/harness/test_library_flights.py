@@ -7,7 +7,9 @@ read the outcomes the issue asks for off those flights.
 from __future__ import annotations
 
 import dataclasses
+import math
 
+import numpy as np
 import pytest
 
 import encounters
@@ -115,23 +117,42 @@ def test_paper_equipped(flights: Flights) -> None:
     enc, rs = flights[PAPER]
     r = rs["local-level"]
     assert not any(m.nmac for m in r.intruders)
+    # The paper's Table 2 (total, maximum and average planning time over the scenario): one
+    # cycle a plan, each with its measured latency, and the figures are those cycles' figures.
     assert r.planner_cycles > 0
-    for value in (r.latency_p50_ms, r.latency_p99_ms, r.latency_max_ms):
-        assert 0.0 < value < 1000.0
+    assert r.planner_cycles == len(r.plans)
+    per_cycle_ms = np.array([p.latency_s * 1e3 for p in r.plans])
+    assert np.isfinite(per_cycle_ms).all() and (per_cycle_ms > 0).all()
+    p50, p99 = np.percentile(per_cycle_ms, [50, 99])
+    assert r.latency_p50_ms == pytest.approx(p50, rel=1e-12)
+    assert r.latency_p99_ms == pytest.approx(p99, rel=1e-12)
+    assert r.latency_max_ms == pytest.approx(per_cycle_ms.max(), rel=1e-12)
+    assert r.latency_total_ms == pytest.approx(per_cycle_ms.sum(), rel=1e-12)
+    assert r.latency_mean_ms == pytest.approx(per_cycle_ms.mean(), rel=1e-12)
+    # summary.json carries the same figures (rounded to 1e-6 ms).
     s = r.summary()
-    assert s["planner"]["cycles"] == r.planner_cycles
+    assert s["planner"]["cycles"] == len(r.plans)
     lat = s["planner"]["latency_ms"]
-    assert lat["max"] == pytest.approx(r.latency_max_ms, rel=1e-5)
-    # The paper's Table 2: total, maximum and average cycle time over the scenario.
-    assert lat["total"] == pytest.approx(lat["mean"] * r.planner_cycles, rel=1e-5)
-    assert lat["mean"] <= lat["max"] and lat["total"] >= lat["max"]
+    want = {
+        "p50": p50,
+        "p99": p99,
+        "max": per_cycle_ms.max(),
+        "mean": per_cycle_ms.mean(),
+        "total": per_cycle_ms.sum(),
+    }
+    assert lat == pytest.approx(want, abs=1e-6)
+    # Unequipped, no planner ran: no cycles, and the latencies are missing, not zero.
+    none = rs["none"]
+    assert none.planner_cycles == 0 and not none.plans
+    assert all(math.isnan(v) for v in (none.latency_p50_ms, none.latency_max_ms))
+    assert none.summary()["planner"]["latency_ms"]["max"] is None
 
 
 def test_paper_avoidance_path_length(paper_to_the_end: EncounterResult) -> None:
     r = paper_to_the_end
     assert r.status == "ok" and not r.nmac
     # Flown to the mission waypoint: no longer than the paper's 1955 m (our goal: 1800 m).
-    assert r.mission_complete_s == r.mission_complete_s  # reached (not NaN)
+    assert math.isfinite(r.mission_complete_s)  # reached
     assert r.nominal_path_length_m == pytest.approx(1500.0)
     assert 1500.0 < r.path_length_m <= 1955.0
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -304,7 +305,10 @@ def test_timeout_is_a_result(paper: Encounter) -> None:
 def test_other_failures_are_results(paper: Encounter) -> None:
     cfg = dataclasses.replace(LoopConfig(), model="no-such-aircraft")
     r = run_encounter(paper, "none", cfg)
-    assert r.status == "error" and r.error
+    # The error names what failed: the exception, the setting and the aircraft not found.
+    assert r.status == "error"
+    assert re.match(r"[A-Z]\w*: ", r.error), r.error
+    assert "model" in r.error and "no-such-aircraft" in r.error, r.error
     row = r.to_frame()
     assert row.loc[0, "status"] == "error"
     # Nothing flown: nothing measured.

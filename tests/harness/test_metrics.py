@@ -133,7 +133,9 @@ def test_path_detour() -> None:
 
 def test_latency() -> None:
     p50, p99, mx = latency_ms(np.array([0.001, 0.002, 0.003, 0.010]))
-    assert p50 == pytest.approx(2.5)
-    assert mx == pytest.approx(10.0)
-    assert 3.0 < p99 <= 10.0
+    # Percentiles interpolate linearly between the sorted values 1, 2, 3, 10 ms at rank
+    # q (n - 1): p50 at rank 1.5, p99 at rank 2.97, 97 % of the way from 3 to 10 ms.
+    assert p50 == pytest.approx(2.5, rel=1e-12)
+    assert p99 == pytest.approx(3.0 + 0.97 * (10.0 - 3.0), rel=1e-12)  # 9.79
+    assert mx == pytest.approx(10.0, rel=1e-12)
     assert all(np.isnan(latency_ms([])))

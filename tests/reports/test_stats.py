@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
+from scipy import stats as sps  # type: ignore[import-untyped]
 
 from reports.stats import (
     clopper_pearson_interval,
@@ -17,7 +18,8 @@ from reports.stats import (
     wilson_interval,
 )
 
-Z2 = 1.959963984540054**2
+Z95 = 1.959963984540054
+Z2 = Z95**2
 
 
 def rows(pairs: list[tuple[bool, bool]], weights: list[float] | None = None) -> pd.DataFrame:
@@ -64,6 +66,21 @@ def test_wilson_hand_computed() -> None:
 def test_clopper_pearson_zero_is_closed_form() -> None:
     assert clopper_pearson_interval(0, 5) == pytest.approx((0.0, 1 - 0.025 ** (1 / 5)))
     assert clopper_pearson_interval(5, 5) == pytest.approx((0.025 ** (1 / 5), 1.0))
+
+
+def test_clopper_pearson_is_the_beta_quantile_interval() -> None:
+    # The textbook interval for 3 of 10, and the beta quantiles of its definition (the values
+    # before it came from scipy's binomtest) to the root finder's precision.
+    assert clopper_pearson_interval(3, 10) == pytest.approx((0.066739, 0.652453), abs=1e-6)
+    for n in (1, 2, 7, 40, 333, 10**5):
+        for k in sorted({0, 1, n // 3, n // 2, n - 1, n}):
+            lo = 0.0 if k == 0 else sps.beta.ppf(0.025, k, n - k + 1)
+            hi = 1.0 if k == n else sps.beta.ppf(0.975, k + 1, n - k)
+            assert clopper_pearson_interval(k, n) == pytest.approx((lo, hi), rel=1e-9, abs=1e-12)
+    assert clopper_pearson_interval(2, 9, alpha=0.5) == pytest.approx(
+        (sps.beta.ppf(0.25, 2, 8), sps.beta.ppf(0.75, 3, 7)), abs=1e-12
+    )
+    assert all(math.isnan(x) for x in clopper_pearson_interval(0, 0))
 
 
 def test_zero_nmacs_everywhere() -> None:
@@ -116,17 +133,63 @@ def test_small_counts_ratio_and_induced() -> None:
     assert s["equipages"]["none"]["latency_ms"]["p50"] is None
 
 
-def test_bootstrap_interval_covers_like_its_level() -> None:
-    # Large paired sample: the bootstrap interval matches the delta-method interval roughly.
+def _simulated_misses(
+    n: int, cells: tuple[float, float, float, float], runs: int
+) -> tuple[int, int]:
+    """In how many of `runs` paired batches of n encounters the risk-ratio interval lies above
+    the true ratio, and in how many below. cells: P(NMAC both), P(equipped only),
+    P(unequipped only), P(neither)."""
+    p = np.asarray(cells)
+    true_ratio = (p[0] + p[1]) / (p[0] + p[2])
+    eq_of_cell = np.array([True, True, False, False])
+    base_of_cell = np.array([True, False, True, False])
+    rng = np.random.default_rng(2024)
+    above = below = 0
+    for counts in rng.multinomial(n, p, size=runs):
+        cell = np.repeat(np.arange(4), counts)  # order does not matter to the estimate
+        r = paired_ratio(eq_of_cell[cell], base_of_cell[cell])
+        assert r["method"] == "paired bootstrap", r  # the case under test, not the exact bound
+        lo, hi = r["ci95"]
+        above += true_ratio < lo
+        below += hi < true_ratio
+    return above, below
+
+
+@pytest.mark.parametrize(
+    ("n", "cells", "runs"),
+    [
+        (2000, (0.06, 0.04, 0.14, 0.76), 2000),  # RR 0.5, ~400 unequipped NMACs
+        (300, (0.03, 0.02, 0.07, 0.88), 800),  # RR 0.5, ~30 unequipped NMACs
+    ],
+)
+def test_risk_ratio_interval_covers_the_true_ratio_95_percent_of_the_time(
+    n: int, cells: tuple[float, float, float, float], runs: int
+) -> None:
+    # Paired batches drawn with a known true ratio: a two-sided 95 % interval misses it in 5 %
+    # of them, 2.5 % on each side. Bands: the central 99.9 % of the binomial counts, so that a
+    # 90 % interval, a 50 % one, a shifted one or a lopsided one fails (~3 s in all).
+    above, below = _simulated_misses(n, cells, runs)
+    lo, hi = sps.binom.ppf(0.0005, runs, 0.95), sps.binom.isf(0.0005, runs, 0.95)
+    covered = runs - above - below
+    assert lo <= covered <= hi, f"covered {covered} of {runs}, expected {lo:.0f}..{hi:.0f}"
+    tail_lo, tail_hi = sps.binom.ppf(0.0005, runs, 0.025), sps.binom.isf(0.0005, runs, 0.025)
+    for side, misses in (("above", above), ("below", below)):
+        assert tail_lo <= misses <= tail_hi, f"{misses} of {runs} intervals {side} the ratio"
+
+
+def test_bootstrap_interval_on_a_large_sample_is_the_delta_method_one() -> None:
+    # Many events: the bootstrap interval is the delta-method one on the log scale, whose
+    # paired variance is (discordant pairs) / (n_equipped n_unequipped).
     rng = np.random.default_rng(3)
     base = rng.random(4000) < 0.2
     eq = np.where(base, rng.random(4000) < 0.3, rng.random(4000) < 0.02)
     r = paired_ratio(eq, base)
-    rr = eq.sum() / base.sum()
+    k_eq, k_base = int(eq.sum()), int(base.sum())
+    rr = k_eq / k_base
     assert r["ratio"] == pytest.approx(rr)
-    lo, hi = r["ci95"]
-    assert lo < rr < hi
-    assert 0.05 < hi - lo < 0.3
+    se = math.sqrt(int(np.sum(eq != base)) / (k_eq * k_base))
+    delta = [rr * math.exp(-Z95 * se), rr * math.exp(Z95 * se)]  # (0.3265, 0.3987)
+    assert r["ci95"] == pytest.approx(delta, abs=0.004)  # width 0.072
 
 
 def test_failures_are_counted_and_left_out_of_the_pairs() -> None:
