@@ -55,12 +55,11 @@ def wilson_interval(successes: float, n: float, z: float = Z95) -> tuple[float, 
 
 
 def clopper_pearson_interval(successes: int, n: int, alpha: float = 0.05) -> tuple[float, float]:
-    """Exact (Clopper-Pearson) interval for a binomial proportion."""
+    """Exact (Clopper-Pearson) interval for a binomial proportion; (nan, nan) when n == 0."""
     if n <= 0:
         return (math.nan, math.nan)
-    lo = 0.0 if successes == 0 else float(sps.beta.ppf(alpha / 2, successes, n - successes + 1))
-    hi = 1.0 if successes == n else float(sps.beta.ppf(1 - alpha / 2, successes + 1, n - successes))
-    return (lo, hi)
+    ci = sps.binomtest(successes, n).proportion_ci(confidence_level=1.0 - alpha, method="exact")
+    return (float(ci.low), float(ci.high))
 
 
 def paired_ratio(
