@@ -1,4 +1,5 @@
-"""Closed-form motion: intruders along their maneuvers, the ownship along its nominal mission.
+"""Closed-form motion: intruders along their maneuvers, the ownship along its nominal mission,
+and the nominal closest approach of the two.
 
 An intruder's path is cut once into segments (a table, memoised per spec) inside which the
 turn rate, the acceleration and the vertical rate are constant. Horizontal position in a
@@ -8,19 +9,70 @@ segment, with z = north + i east, heading psi(t) = psi0 + w t and speed v(t) = v
 
 (w != 0; the integral of v e^{i psi}), or z0 + e^{i psi0} (v0 t + a t^2 / 2) when w = 0. So a
 turn at constant speed is a circular arc of radius v / |w|.
+
+The specs are read through protocols, not imported: `encounters.types`' methods
+(`IntruderSpec.states_at`, `OwnshipSpec.nominal_states_at`, `Encounter.geometry_columns`) are
+this module's functions, so it stays below the types (no import circle).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from functools import lru_cache
-from typing import TYPE_CHECKING, NamedTuple
+from typing import NamedTuple, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-if TYPE_CHECKING:
-    from encounters.types import IntruderSpec, OwnshipSpec, Vec3
+_Vec3 = tuple[float, float, float]  # encounters.types.Vec3
+
+
+class ManeuverFields(Protocol):
+    """What the motion reads of an `encounters.types.Maneuver`."""
+
+    @property
+    def start_s(self) -> float: ...
+    @property
+    def turn_rate_rad_s(self) -> float | None: ...
+    @property
+    def target_heading_rad(self) -> float | None: ...
+    @property
+    def vertical_speed_mps(self) -> float | None: ...
+    @property
+    def target_altitude_m(self) -> float | None: ...
+    @property
+    def acceleration_mps2(self) -> float | None: ...
+    @property
+    def target_speed_mps(self) -> float | None: ...
+
+
+class IntruderFields(Protocol):
+    """What the motion reads of an `encounters.types.IntruderSpec` (hashable: memoised)."""
+
+    @property
+    def position_ned(self) -> _Vec3: ...
+    @property
+    def heading_rad(self) -> float: ...
+    @property
+    def speed_mps(self) -> float: ...
+    @property
+    def vertical_rate_mps(self) -> float: ...
+    @property
+    def maneuvers(self) -> Sequence[ManeuverFields]: ...
+    def __hash__(self) -> int: ...
+
+
+class OwnshipFields(Protocol):
+    """What the motion reads of an `encounters.types.OwnshipSpec`."""
+
+    @property
+    def position_ned(self) -> _Vec3: ...
+    @property
+    def airspeed_mps(self) -> float: ...
+    @property
+    def waypoints_ned(self) -> Sequence[_Vec3]: ...
+
 
 TWO_PI = 2.0 * math.pi
 
@@ -52,7 +104,7 @@ def _advance(
 
 
 @lru_cache(maxsize=4096)
-def segment_table(spec: IntruderSpec) -> SegmentTable:
+def segment_table(spec: IntruderFields) -> SegmentTable:
     """Cut the spec's motion into constant-rate segments (maneuvers in start order)."""
     maneuvers = sorted(spec.maneuvers, key=lambda m: m.start_s)
     t = 0.0
@@ -111,7 +163,7 @@ def segment_table(spec: IntruderSpec) -> SegmentTable:
 
 
 def intruder_states(
-    spec: IntruderSpec, times_s: ArrayLike
+    spec: IntruderFields, times_s: ArrayLike
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Positions and velocities NED (n, 3) of the intruder at times_s (before t = 0 the first
     segment is extrapolated)."""
@@ -135,7 +187,7 @@ def intruder_states(
     return pos, vel
 
 
-def ground_speed_mps(airspeed_mps: float, course_rad: float, wind_ned: Vec3) -> float:
+def ground_speed_mps(airspeed_mps: float, course_rad: float, wind_ned: _Vec3) -> float:
     """Ground speed along a course in a steady horizontal wind (the wind triangle)."""
     un, ue = math.cos(course_rad), math.sin(course_rad)
     along = wind_ned[0] * un + wind_ned[1] * ue
@@ -143,7 +195,7 @@ def ground_speed_mps(airspeed_mps: float, course_rad: float, wind_ned: Vec3) -> 
     return along + math.sqrt(airspeed_mps * airspeed_mps - across * across)
 
 
-def crab_heading_rad(airspeed_mps: float, course_rad: float, wind_ned: Vec3) -> float:
+def crab_heading_rad(airspeed_mps: float, course_rad: float, wind_ned: _Vec3) -> float:
     """The heading that holds the course in the wind."""
     vg = ground_speed_mps(airspeed_mps, course_rad, wind_ned)
     an = vg * math.cos(course_rad) - wind_ned[0]
@@ -161,7 +213,7 @@ class Legs(NamedTuple):
     t0_s: NDArray[np.float64]
 
 
-def mission_legs(ownship: OwnshipSpec, wind_ned: Vec3 = (0.0, 0.0, 0.0)) -> Legs:
+def mission_legs(ownship: OwnshipFields, wind_ned: _Vec3 = (0.0, 0.0, 0.0)) -> Legs:
     """Straight legs start -> waypoints; each flown at the horizontal ground speed the
     airspeed gives on its course (altitude changes linearly with distance along the leg)."""
     pts = np.array((ownship.position_ned, *ownship.waypoints_ned), dtype=np.float64)
@@ -177,7 +229,7 @@ def mission_legs(ownship: OwnshipSpec, wind_ned: Vec3 = (0.0, 0.0, 0.0)) -> Legs
 
 
 def ownship_states(
-    ownship: OwnshipSpec, times_s: ArrayLike, wind_ned: Vec3 = (0.0, 0.0, 0.0)
+    ownship: OwnshipFields, times_s: ArrayLike, wind_ned: _Vec3 = (0.0, 0.0, 0.0)
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Nominal positions and ground velocities NED (n, 3): along the legs, then straight on
     along the last one."""
@@ -187,3 +239,64 @@ def ownship_states(
     vel = legs.direction[k] * legs.speed_mps[k][:, None]
     pos = legs.start_ned[k] + vel * (t - legs.t0_s[k])[:, None]
     return pos, vel
+
+
+def wrap_deg(angle_deg: float) -> float:
+    """Wrap to [-180, 180)."""
+    return (angle_deg + 180.0) % 360.0 - 180.0
+
+
+def wrap_rad(angle_rad: float) -> float:
+    """Wrap to [-pi, pi)."""
+    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class Pass(NamedTuple):
+    """An intruder's nominal closest approach (by horizontal range) within a duration: the
+    figures of `encounters.geometry.NominalPass`."""
+
+    t_cpa_s: float
+    hmd_m: float
+    vmd_m: float  # intruder altitude minus ownship altitude at t_cpa_s
+    approach_angle_deg: float
+    climb_rate_mps: float  # the intruder's, at t_cpa_s
+    nmac: bool  # inside the NMAC volume at any time of the duration
+    min_range_m: float  # smallest horizontal range at any time
+
+
+def closest_pass(
+    ownship: OwnshipFields,
+    intruder: IntruderFields,
+    wind_ned: _Vec3,
+    duration_s: float,
+    nmac_m: tuple[float, float],
+    step_s: float = 0.05,
+) -> Pass:
+    """Closest approach of the intruder to the nominal ownship on a step_s grid over
+    [0, duration_s], refined to 1e-3 s around the horizontal minimum; nmac_m is the NMAC
+    volume (horizontal, vertical)."""
+    t = np.arange(0.0, duration_s + step_s / 2, step_s)
+    po, _ = ownship_states(ownship, t, wind_ned)
+    pi, _ = intruder_states(intruder, t)
+    rel = pi - po
+    horiz = np.hypot(rel[:, 0], rel[:, 1])
+    vert = np.abs(rel[:, 2])
+    nmac = bool(np.any((horiz < nmac_m[0]) & (vert < nmac_m[1])))
+    j = int(np.argmin(horiz))
+    lo, hi = max(0.0, t[j] - step_s), min(duration_s, t[j] + step_s)
+    tf = np.linspace(lo, hi, 201)
+    po_f, vo_f = ownship_states(ownship, tf, wind_ned)
+    pi_f, vi_f = intruder_states(intruder, tf)
+    rel_f = pi_f - po_f
+    hf = np.hypot(rel_f[:, 0], rel_f[:, 1])
+    m = int(np.argmin(hf))
+    angle = math.degrees(math.atan2(vi_f[m, 1], vi_f[m, 0]) - math.atan2(vo_f[m, 1], vo_f[m, 0]))
+    return Pass(
+        t_cpa_s=float(tf[m]),
+        hmd_m=float(hf[m]),
+        vmd_m=float(-rel_f[m, 2]),
+        approach_angle_deg=wrap_deg(angle),
+        climb_rate_mps=float(-vi_f[m, 2]),
+        nmac=nmac,
+        min_range_m=float(min(horiz.min(), hf.min())),
+    )

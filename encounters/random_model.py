@@ -45,7 +45,7 @@ import numpy as np
 from encounters.errors import InputError
 from encounters.geometry import nominal_pass
 from encounters.model_config import RandomModelConfig, check_config, load_config
-from encounters.motion import crab_heading_rad, ground_speed_mps, segment_table
+from encounters.motion import crab_heading_rad, ground_speed_mps, segment_table, wrap_rad
 from encounters.types import (
     Encounter,
     Environment,
@@ -54,7 +54,6 @@ from encounters.types import (
     Maneuver,
     OwnshipSpec,
     Vec3,
-    wrap_rad,
 )
 from encounters.validation import MIN_SPACING_TURN_RADII, turn_radius_m, validate
 
@@ -87,7 +86,10 @@ def _sign(rng: np.random.Generator) -> float:
 
 
 @dataclass(frozen=True)
-class _Mission:
+class _Scene:
+    """The ownship (start state and mission) and the air (wind, turbulence) of a sampled
+    encounter: drawn first, then each intruder is built against them."""
+
     ownship: OwnshipSpec
     environment: Environment
 
@@ -119,18 +121,18 @@ class RandomEncounterModel:
         n = int(rng.choice(len(cfg.n_intruders_p), p=cfg.n_intruders_p)) + 1
         t_cpas = [_u(rng, cfg.t_cpa_s) for _ in range(n)]
         duration = max(t_cpas) + cfg.duration_after_cpa_s
-        mission = self._mission(rng, t_cpas[0], duration)
+        scene = self._scene(rng, t_cpas[0], duration)
         intruders, weight = [], 1.0
         for k, t_cpa in enumerate(t_cpas):
-            intr, w = self._intruder(rng, mission, duration, t_cpa, f"intruder-{k + 1}")
+            intr, w = self._intruder(rng, scene, duration, t_cpa, f"intruder-{k + 1}")
             intruders.append(intr)
             weight *= w
         enc = Encounter(
             id=encounter_id if encounter_id is not None else f"rnd-{tag:012x}",
             duration_s=duration,
-            ownship=mission.ownship,
+            ownship=scene.ownship,
             intruders=tuple(intruders),
-            environment=mission.environment,
+            environment=scene.environment,
             geometry=intruders[0].geometry,
             weight=weight,
             description=f"sampled from the random encounter model {cfg.name!r}",
@@ -140,7 +142,7 @@ class RandomEncounterModel:
         validate(enc, f"<model {cfg.name}>")
         return enc
 
-    def _mission(self, rng: np.random.Generator, t_cpa: float, duration: float) -> _Mission:
+    def _scene(self, rng: np.random.Generator, t_cpa: float, duration: float) -> _Scene:
         cfg = self.config
         altitude = _u(rng, cfg.ownship_altitude_m)
         course = math.radians(float(rng.uniform(0.0, 360.0)))
@@ -177,7 +179,7 @@ class RandomEncounterModel:
             waypoints.append((n, e, -altitude))
         own = OwnshipSpec(start, crab_heading_rad(va, course, wind), va, tuple(waypoints))
         env = Environment(wind_ned=wind, turbulence=None if level == "none" else level)  # type: ignore[arg-type]
-        return _Mission(own, env)
+        return _Scene(own, env)
 
     def _miss(self, rng: np.random.Generator) -> tuple[float, float, float]:
         """(hmd, vmd, weight)."""
@@ -196,11 +198,11 @@ class RandomEncounterModel:
         return hmd, vmd, p / ((1 - f) * p + f * q)
 
     def _intruder(
-        self, rng: np.random.Generator, mission: _Mission, duration: float, t_cpa: float, ident: str
+        self, rng: np.random.Generator, scene: _Scene, duration: float, t_cpa: float, ident: str
     ) -> tuple[IntruderSpec, float]:
         for _ in range(MAX_REDRAWS):
-            spec, w = self._draw_intruder(rng, mission, t_cpa, ident)
-            if self._usable(spec, mission.ownship, duration):
+            spec, w = self._draw_intruder(rng, scene, t_cpa, ident)
+            if self._usable(spec, scene.ownship, duration):
                 return spec, w
         raise InputError(
             f"<model {self.config.name}>",
@@ -220,7 +222,7 @@ class RandomEncounterModel:
         return bool(np.min(-pos[:, 2]) >= cfg.min_intruder_altitude_m)
 
     def _draw_intruder(
-        self, rng: np.random.Generator, mission: _Mission, t_cpa: float, ident: str
+        self, rng: np.random.Generator, scene: _Scene, t_cpa: float, ident: str
     ) -> tuple[IntruderSpec, float]:
         cfg = self.config
         cls = cfg.classes[int(rng.choice(len(cfg.classes), p=[c.probability for c in cfg.classes]))]
@@ -235,7 +237,7 @@ class RandomEncounterModel:
             kind = int(rng.choice(3, p=cfg.maneuver_kind_p))
             t_m = max(0.0, t_cpa + _u(rng, cfg.maneuver_start_from_cpa_s))
         # The ownship at CPA, on its nominal mission.
-        po, vo = mission.ownship.nominal_states_at([t_cpa], mission.environment.wind_ned)
+        po, vo = scene.ownship.nominal_states_at([t_cpa], scene.environment.wind_ned)
         course_cpa = math.atan2(vo[0, 1], vo[0, 0])
         heading_cpa = course_cpa + math.radians(alpha_deg)
         heading0 = heading_cpa

@@ -10,14 +10,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, get_args
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from encounters.motion import closest_pass, intruder_states, ownship_states
+
 Vec3 = tuple[float, float, float]
 Turbulence = Literal["light", "moderate", "severe"]
-TURBULENCE_LEVELS: tuple[str, ...] = ("light", "moderate", "severe")
+TURBULENCE_LEVELS: tuple[str, ...] = get_args(Turbulence)
 
 # Intruder classes and the speed range (m/s) the random model draws for each.
 INTRUDER_CLASSES: dict[str, tuple[float, float]] = {
@@ -101,8 +103,6 @@ class OwnshipSpec:
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The nominal mission: straight legs start -> waypoints at the ground speed that the
         airspeed gives along each leg in the steady wind, continuing along the last leg."""
-        from encounters.motion import ownship_states
-
         return ownship_states(self, times_s, wind_ned)
 
 
@@ -125,8 +125,6 @@ class IntruderSpec:
 
     def states_at(self, times_s: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Positions and velocities NED, each (n, 3), at times_s (closed form, vectorised)."""
-        from encounters.motion import intruder_states
-
         return intruder_states(self, times_s)
 
 
@@ -152,17 +150,47 @@ class Encounter:
     expect_nmac: bool | None = None
 
     def geometry_columns(self) -> dict[str, object]:
-        """Columns for result rows (geom_* NaN when scripted)."""
-        from encounters.geometry import geometry_columns
+        """Columns for result rows: geom_t_cpa_s, geom_hmd_m, geom_vmd_m, geom_approach_deg
+        (NaN when scripted), intruder_class and geom_vertical of the primary intruder
+        (intruders[0] when sampled, the nominally closest one when scripted), n_intruders,
+        weight."""
+        g = self.geometry
+        primary: IntruderSpec | None = None
+        climb = 0.0
+        if not self.intruders:
+            pass
+        elif g is not None:
+            primary = self.intruders[0]
+            _, vel = primary.states_at([g.t_cpa_s])
+            climb = float(-vel[0, 2])
+        else:
+            nmac = (self.nmac.horizontal_m, self.nmac.vertical_m)
+            wind = self.environment.wind_ned
+            passes = [
+                closest_pass(self.ownship, intruder, wind, self.duration_s, nmac, step_s=0.5)
+                for intruder in self.intruders
+            ]
+            best = min(range(len(passes)), key=lambda i: passes[i].min_range_m)
+            primary, climb = self.intruders[best], passes[best].climb_rate_mps
+        nan = math.nan
+        return {
+            "geom_t_cpa_s": g.t_cpa_s if g else nan,
+            "geom_hmd_m": g.hmd_m if g else nan,
+            "geom_vmd_m": g.vmd_m if g else nan,
+            "geom_approach_deg": g.approach_angle_deg if g else nan,
+            "intruder_class": primary.intruder_class if primary is not None else "none",
+            "geom_vertical": vertical_label(climb),
+            "n_intruders": len(self.intruders),
+            "weight": self.weight,
+        }
 
-        return geometry_columns(self)
+
+VERTICAL_LEVEL_MPS = 0.5  # |vertical rate| below this at CPA counts as level
 
 
-def wrap_deg(angle_deg: float) -> float:
-    """Wrap to [-180, 180)."""
-    return (angle_deg + 180.0) % 360.0 - 180.0
-
-
-def wrap_rad(angle_rad: float) -> float:
-    """Wrap to [-pi, pi)."""
-    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
+def vertical_label(climb_rate_mps: float) -> str:
+    if climb_rate_mps > VERTICAL_LEVEL_MPS:
+        return "climbing"
+    if climb_rate_mps < -VERTICAL_LEVEL_MPS:
+        return "descending"
+    return "level"

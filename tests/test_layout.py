@@ -109,7 +109,7 @@ def test_the_graph_sees_imports() -> None:
     assert "planner.core" in graph["planner"]
 
 
-@pytest.mark.xfail(strict=True, reason="issue 10: encounters types/geometry/motion; reports/build")
+@pytest.mark.xfail(strict=True, reason="issue 10: reports <-> reports.build")
 def test_no_import_circle() -> None:
     assert _circles(_graph()) == []
 

@@ -166,3 +166,13 @@ def test_nominal_ownship_in_wind_flies_at_ground_speed() -> None:
     own = OwnshipSpec((0.0, 0.0, -200.0), 0.0, 22.0, ((2000.0, 0.0, -200.0),))
     _, vel = own.nominal_states_at([10.0], wind_ned=(-5.0, 3.0, 0.0))  # headwind, crosswind
     np.testing.assert_allclose(vel[0], [-5.0 + math.sqrt(22.0**2 - 9.0), 0.0, 0.0])
+
+
+def test_the_types_and_their_motion_import_no_circle() -> None:
+    # The types' methods run motion's functions; motion reads the specs through protocols.
+    from tests.test_layout import _circles, _graph
+
+    graph = _graph()
+    assert "encounters.motion" in graph["encounters.types"]
+    assert [c for c in _circles(graph) if any(m.startswith("encounters") for m in c)] == []
+    assert not {m for m in graph["encounters.motion"] if m.startswith("encounters")}
