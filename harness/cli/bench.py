@@ -27,13 +27,15 @@ HELP = (
     "run the performance benchmarks (planner latency, loop throughput, closed loop, batch scaling)"
 )
 
-BENCHMARKS = ("planner_latency", "loop_throughput", "closed_loop", "batch_scaling")
+BENCHMARKS = ("planner_latency", "loop_throughput", "closed_loop", "batch_scaling",
+              "mitll_sampling")
 # Smaller sizes for --quick (the full defaults take minutes, mostly batch_scaling's memory run).
 QUICK_ARGS: dict[str, tuple[str, ...]] = {
     "planner_latency": ("--cycles", "1000"),
     "loop_throughput": ("--repeats", "3"),
     "closed_loop": ("--repeats", "3"),
     "batch_scaling": ("--n", "8", "--memory-n", "100"),
+    "mitll_sampling": ("--quick",),
 }
 
 
