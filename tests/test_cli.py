@@ -74,3 +74,10 @@ def test_sample_bad_model_writes_nothing(tmp_path: Path) -> None:
     out = tmp_path / "s"
     assert main(["sample", "--n", "1", "--seed", "1", "--out", str(out), "--model", "nope"]) == 2
     assert not out.exists()
+
+
+def test_bench_finds_every_benchmark_script() -> None:
+    from harness.cli.bench import BENCHMARKS, benchmarks_dir
+
+    missing = [name for name in BENCHMARKS if not (benchmarks_dir() / f"{name}.py").is_file()]
+    assert missing == []

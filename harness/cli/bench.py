@@ -40,7 +40,7 @@ QUICK_ARGS: dict[str, tuple[str, ...]] = {
 
 
 def benchmarks_dir() -> Path:
-    return Path(__file__).resolve().parent.parent / "benchmarks"
+    return Path(__file__).resolve().parents[2] / "benchmarks"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
