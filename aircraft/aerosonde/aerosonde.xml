@@ -16,7 +16,7 @@
   Surfaces (Beard's signs): de > 0 trailing edge down (nose down), da > 0 rolls right,
   dr > 0 yaws left.  C_n_p = -0.069.  Travel: elevator +-45 deg (the book's trim needs
   -12 deg at 22 m/s and ~-40 deg at 14 m/s), aileron and rudder +-25 deg.
-  Trim: harness.ownship trims the model itself (JSBSim's trim cannot start the electric
+  Trim: harness.flight.trim trims the model itself (JSBSim's trim cannot start the electric
   propeller from rest), writing fcs/{elevator,aileron,rudder,throttle}-cmd-norm.
 -->
 <fdm_config name="aerosonde" version="2.0" release="ALPHA">
@@ -48,8 +48,8 @@
   </mass_balance>
 
   <ground_reactions>
-    <!-- Nose and main skids: the ground is touched (and harness.ownship raises at 1 m above
-         it), never flown through.  Each contact costs ~5 % of a JSBSim step. -->
+    <!-- Nose and main skids: the ground is touched (and harness.flight.ownship raises at
+         1 m above it), never flown through.  Each contact costs ~5 % of a JSBSim step. -->
     <contact type="STRUCTURE" name="NOSE_SKID">
       <location unit="M"> <x> -0.40 </x> <y> 0.0 </y> <z> -0.20 </z> </location>
       <static_friction> 0.8 </static_friction> <dynamic_friction> 0.5 </dynamic_friction>
@@ -88,8 +88,8 @@
 
   <flight_control name="aerosonde_fcs">
     <!-- Surface = trim + servo(autopilot increment), clipped to the travel limits.
-         The trim (the -cmd-norm inputs times the travel limit, set by harness.ownship's
-         trim) is static; the autopilot increment (radians) goes through a servo:
+         The trim (the -cmd-norm inputs times the travel limit, set by harness.flight.trim)
+         is static; the autopilot increment (radians) goes through a servo:
          first-order lag (25 ms) and rate limit (5 rad/s). -->
     <property value="0.7854"> fcs/elevator-max-rad </property>
     <property value="0.4363"> fcs/aileron-max-rad </property>

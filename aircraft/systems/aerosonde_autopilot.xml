@@ -2,7 +2,7 @@
 <!--
   wellclear autopilot for the Aerosonde (runs inside JSBSim at the model rate).
 
-  Commands (set by harness.ownship.Ownship):
+  Commands (set by harness.flight.ownship.Ownship):
     ap/engage               0 = off (outputs zero, integrators reset), 1 = on
     ap/course-cmd-rad       course over ground, rad from true north
     ap/altitude-cmd-m       altitude above sea level, m

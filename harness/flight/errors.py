@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from encounters.errors import InputError
+
 DIVERGED_REASONS = ("nan", "ground", "stall")
 
 
@@ -22,3 +24,30 @@ class Diverged(RuntimeError):
 
 class TrimFailed(RuntimeError):
     """No trimmed straight-and-level flight at the requested airspeed and altitude."""
+
+
+class AircraftDataError(RuntimeError):
+    """An aircraft model lacks, or mis-states, data the ownship needs to trim and fly it.
+
+    ``model`` is the model's name, ``path`` its XML file, ``prop`` the JSBSim property the
+    data shows up in (``metrics/Sw-sqft``, ``ap/course-cmd-rad``, ...), ``problem`` what is
+    wrong with it.
+    """
+
+    def __init__(self, model: str, path: str, prop: str, problem: str) -> None:
+        self.model = model
+        self.path = path
+        self.prop = prop
+        self.problem = problem
+        where = f"{prop}: " if prop else ""
+        super().__init__(f"aircraft {model!r} ({path}): {where}{problem}")
+
+
+class FlightParameterError(InputError):
+    """A parameter of the flight code (an ownship, path manager, guidance or mission
+    argument) is outside its domain: ``source`` is the class or function, ``field`` the
+    parameter. An `InputError`, so the command line reports it as bad input."""
+
+    @property
+    def parameter(self) -> str:
+        return self.field

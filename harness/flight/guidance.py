@@ -26,7 +26,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import NamedTuple, Protocol
 
-from encounters.errors import InputError
+from harness.flight.errors import FlightParameterError
 
 GRAVITY_MPS2 = 9.80665
 _new_tuple = tuple.__new__  # builds a Command without its Python-level __new__
@@ -82,35 +82,39 @@ class GuidanceConfig:
     def __post_init__(self) -> None:
         src = "GuidanceConfig"
         if not 0.0 < self.chi_inf_rad <= _HALF_PI:
-            raise InputError(src, "chi_inf_rad", f"must be in (0, pi/2], got {self.chi_inf_rad}")
+            raise FlightParameterError(
+                src, "chi_inf_rad", f"must be in (0, pi/2], got {self.chi_inf_rad}"
+            )
         for name in ("transition_lead_s", "altitude_lead_s", "design_wind_mps"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
-                raise InputError(src, name, f"must be a number >= 0, got {value}")
+                raise FlightParameterError(src, name, f"must be a number >= 0, got {value}")
         for name in ("k_path_per_m", "k_orbit", "min_leg_m"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
-                raise InputError(src, name, f"must be a positive number, got {value}")
+                raise FlightParameterError(src, name, f"must be a positive number, got {value}")
         if not 0.0 < self.fillet_bank_rad < _HALF_PI:
-            raise InputError(
+            raise FlightParameterError(
                 src, "fillet_bank_rad", f"must be in (0, pi/2), got {self.fillet_bank_rad}"
             )
         if self.fillet_radius_m is not None and not (
             math.isfinite(self.fillet_radius_m) and self.fillet_radius_m > 0.0
         ):
-            raise InputError(
+            raise FlightParameterError(
                 src, "fillet_radius_m", f"must be positive, got {self.fillet_radius_m}"
             )
         if self.course_kp is not None and not (
             math.isfinite(self.course_kp) and self.course_kp > 0.0
         ):
-            raise InputError(src, "course_kp", f"must be positive or None, got {self.course_kp}")
+            raise FlightParameterError(
+                src, "course_kp", f"must be positive or None, got {self.course_kp}"
+            )
         if not 0.0 < self.max_fillet_fraction <= 1.0:
-            raise InputError(src, "max_fillet_fraction", "must be in (0, 1]")
+            raise FlightParameterError(src, "max_fillet_fraction", "must be in (0, 1]")
         if not 0.0 <= self.min_fillet_radius_fraction <= 1.0:
-            raise InputError(src, "min_fillet_radius_fraction", "must be in [0, 1]")
+            raise FlightParameterError(src, "min_fillet_radius_fraction", "must be in [0, 1]")
         if not 0.0 <= self.min_corner_rad < math.pi:
-            raise InputError(src, "min_corner_rad", "must be in [0, pi)")
+            raise FlightParameterError(src, "min_corner_rad", "must be in [0, pi)")
 
     def fillet_radius(self, airspeed_mps: float) -> float:
         """The fillet radius in metres for this airspeed."""
@@ -218,9 +222,9 @@ def _point(value: object, field: str, source: str) -> tuple[float, float, float]
         n, e, d = (float(v) for v in value)  # type: ignore[attr-defined]
     except (TypeError, ValueError):
         problem = f"must be 3 numbers (north, east, down), got {value!r}"
-        raise InputError(source, field, problem) from None
+        raise FlightParameterError(source, field, problem) from None
     if not (math.isfinite(n) and math.isfinite(e) and math.isfinite(d)):
-        raise InputError(source, field, f"must be finite, got {value!r}")
+        raise FlightParameterError(source, field, f"must be finite, got {value!r}")
     return (n, e, d)
 
 
@@ -324,7 +328,9 @@ class PathManager:
         self.config = config if config is not None else GuidanceConfig()
         airspeed = float(airspeed_mps)
         if not (math.isfinite(airspeed) and airspeed > 0.0):
-            raise InputError("PathManager", "airspeed_mps", f"must be positive, got {airspeed_mps}")
+            raise FlightParameterError(
+                "PathManager", "airspeed_mps", f"must be positive, got {airspeed_mps}"
+            )
         self.airspeed_mps = airspeed
         self.fillet_radius_m = self.config.fillet_radius(airspeed)
         self._field_gain = self.config.chi_inf_rad / _HALF_PI  # chi_inf * 2 / pi
@@ -358,7 +364,7 @@ class PathManager:
         source = "PathManager"
         points = [_point(w, f"waypoints_ned[{i}]", source) for i, w in enumerate(waypoints_ned)]
         if not points:
-            raise InputError(source, "waypoints_ned", "needs at least one waypoint")
+            raise FlightParameterError(source, "waypoints_ned", "needs at least one waypoint")
         min_leg = self.config.min_leg_m
         if drop_behind and self._state is not None:
             chi = float(self._state.course_rad)
@@ -373,14 +379,14 @@ class PathManager:
                 break
             points.pop(0)
         if math.hypot(points[0][0] - anchor[0], points[0][1] - anchor[1]) < min_leg:
-            raise InputError(
+            raise FlightParameterError(
                 source, "waypoints_ned", f"the only waypoint is within {min_leg} m of the start"
             )
         for i in range(1, len(points)):
             if math.hypot(points[i][0] - points[i - 1][0], points[i][1] - points[i - 1][1]) < (
                 min_leg
             ):
-                raise InputError(
+                raise FlightParameterError(
                     source,
                     f"waypoints_ned[{i}]",
                     f"is horizontally within {min_leg} m of the waypoint before it",
@@ -401,7 +407,7 @@ class PathManager:
         first new waypoint. Leading waypoints within `config.min_leg_m` of the anchor, or
         behind it (on the far side of the line through the anchor normal to the current
         course) and nearer than one fillet radius, are dropped (a planner's start node, say):
-        the last waypoint is always kept, and raises `InputError` if it is within
+        the last waypoint is always kept, and raises `FlightParameterError` if it is within
         `min_leg_m`. Waypoints passed so far stay in `passed`; `done` becomes false again;
         the leg number advances.
         """

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from encounters.errors import InputError
+from harness.flight.errors import FlightParameterError
 from harness.flight.guidance import GuidanceConfig, PassedWaypoint, PathManager
 from harness.flight.ownship import Ownship, OwnshipSnapshot
 
@@ -45,7 +45,7 @@ class GuidedOwnship:
         self, ownship: Ownship, path_manager: PathManager, guidance_rate_hz: float = 20.0
     ) -> None:
         if not (math.isfinite(guidance_rate_hz) and guidance_rate_hz > 0.0):
-            raise InputError("GuidedOwnship", "guidance_rate_hz", "must be positive")
+            raise FlightParameterError("GuidedOwnship", "guidance_rate_hz", "must be positive")
         self.ownship = ownship
         self.path_manager = path_manager
         self.period_s = 1.0 / guidance_rate_hz
@@ -145,18 +145,22 @@ def fly_mission(
 
     `duration_s` bounds the flight (default: twice the mission length at the airspeed, plus a
     minute). `record_rate_hz` must divide `guidance_rate_hz`. A diverged ownship raises
-    `harness.errors.Diverged`.
+    `harness.flight.errors.Diverged`.
     """
     if not (math.isfinite(record_rate_hz) and 0.0 < record_rate_hz <= guidance_rate_hz):
-        raise InputError("fly_mission", "record_rate_hz", "must be in (0, guidance_rate_hz]")
+        raise FlightParameterError(
+            "fly_mission", "record_rate_hz", "must be in (0, guidance_rate_hz]"
+        )
     every = round(guidance_rate_hz / record_rate_hz)
     if abs(every * record_rate_hz - guidance_rate_hz) > 1e-9 * guidance_rate_hz:
-        raise InputError("fly_mission", "record_rate_hz", "must divide guidance_rate_hz")
+        raise FlightParameterError("fly_mission", "record_rate_hz", "must divide guidance_rate_hz")
     pm = PathManager(waypoints_ned, start_ned, airspeed_mps, config)
     if duration_s is None:
         duration_s = 2.0 * mission_length_m(start_ned, waypoints_ned) / pm.airspeed_mps + 60.0
     if not (math.isfinite(duration_s) and duration_s > 0.0):
-        raise InputError("fly_mission", "duration_s", f"must be positive, got {duration_s}")
+        raise FlightParameterError(
+            "fly_mission", "duration_s", f"must be positive, got {duration_s}"
+        )
     sn, se, sd = start_ned
     wn, we, wd = wind_ned
     ownship = Ownship(

@@ -14,16 +14,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
+from typing import NamedTuple
 
 import jsbsim
 import numpy as np
 
 from aircraft import AIRCRAFT_DIR
-from encounters.errors import InputError
 from encounters.validation import OWNSHIP_AIRSPEED_MPS, OWNSHIP_MIN_ALTITUDE_M
-from harness.flight.errors import Diverged, TrimFailed
+from harness.flight.errors import Diverged, FlightParameterError
+from harness.flight.trim import FT, Aircraft, TrimPoint, trim_level_flight
 
-FT = 0.3048
 WGS84_A_M = 6378137.0
 WGS84_E2 = 6.69437999014e-3
 M0_M = WGS84_A_M * (1.0 - WGS84_E2)  # meridian radius of curvature at the equator
@@ -57,20 +58,15 @@ _STATE_PROPS = (
     "attitude/theta-rad",
 )
 _CHECK_PROPS = ("position/h-agl-ft", "velocities/vt-fps", "aero/alpha-rad", "gear/wow")
-_TRIM_CONTROLS = (
-    "fcs/elevator-cmd-norm",
-    "fcs/throttle-cmd-norm",
-    "fcs/aileron-cmd-norm",
-    "fcs/rudder-cmd-norm",
+# What the ownship commands: a model must define these (JSBSim would create a missing one
+# silently, and the aircraft would fly without its autopilot).
+_AUTOPILOT_PROPS = (
+    "ap/engage",
+    "ap/course-cmd-rad",
+    "ap/altitude-cmd-m",
+    "ap/airspeed-cmd-mps",
+    "ap/theta-trim-rad",
 )
-_TRIM_RESIDUALS = (
-    "accelerations/udot-ft_sec2",
-    "accelerations/wdot-ft_sec2",
-    "accelerations/qdot-rad_sec2",
-    "accelerations/pdot-rad_sec2",
-    "accelerations/rdot-rad_sec2",
-)
-_TRIM_TOLERANCE = np.array([1e-3, 1e-3, 1e-4, 1e-4, 1e-4])
 
 
 def ned_to_geodetic(north_m: float, east_m: float) -> tuple[float, float]:
@@ -100,19 +96,6 @@ class OwnshipSnapshot:
     pitch_rad: float
 
 
-@dataclass(frozen=True)
-class TrimPoint:
-    """The trimmed straight-and-level state the ownship started from."""
-
-    airspeed_mps: float
-    alpha_rad: float
-    pitch_rad: float
-    throttle_norm: float
-    elevator_rad: float
-    aileron_rad: float
-    rudder_rad: float
-
-
 _new_object = object.__new__
 
 
@@ -131,10 +114,92 @@ def _finite(source: str, field: str, values: tuple[float, ...], n: int) -> tuple
     try:
         out = tuple(float(v) for v in values)
     except (TypeError, ValueError) as exc:
-        raise InputError(source, field, f"expected {n} numbers, got {values!r}") from exc
+        raise FlightParameterError(source, field, f"expected {n} numbers, got {values!r}") from exc
     if len(out) != n or not all(math.isfinite(v) for v in out):
-        raise InputError(source, field, f"expected {n} finite numbers, got {values!r}")
+        raise FlightParameterError(source, field, f"expected {n} finite numbers, got {values!r}")
     return out
+
+
+class _Start(NamedTuple):
+    """The Ownship's arguments, checked: NED metres and m/s, rad, s."""
+
+    north: float
+    east: float
+    down: float
+    heading: float
+    airspeed: float
+    wind: tuple[float, ...]
+    seed: int
+    turbulence: str | None
+    aircraft: Aircraft
+    dt: float
+
+
+def _checked(
+    position_ned: tuple[float, float, float],
+    heading_rad: float,
+    airspeed_mps: float,
+    seed: int,
+    wind_ned: tuple[float, float, float],
+    turbulence: str | None,
+    model: str,
+    dt_s: float,
+    aircraft_dir: Path,
+) -> _Start:
+    src = "Ownship"
+    north, east, down = _finite(src, "position_ned", tuple(position_ned), 3)
+    wind = _finite(src, "wind_ned", tuple(wind_ned), 3)
+    (heading,) = _finite(src, "heading_rad", (heading_rad,), 1)
+    (airspeed,) = _finite(src, "airspeed_mps", (airspeed_mps,), 1)
+    (dt,) = _finite(src, "dt_s", (dt_s,), 1)
+    lo, hi = OWNSHIP_AIRSPEED_MPS
+    if not lo <= airspeed <= hi:
+        raise FlightParameterError(src, "airspeed_mps", f"{airspeed} is outside {lo:g}..{hi:g} m/s")
+    if -down < OWNSHIP_MIN_ALTITUDE_M:
+        raise FlightParameterError(
+            src, "position_ned", f"altitude {-down} m is below {OWNSHIP_MIN_ALTITUDE_M:g} m"
+        )
+    if not 0.0 < dt <= 0.05:
+        raise FlightParameterError(src, "dt_s", f"{dt} is outside (0, 0.05] s")
+    if turbulence is not None and turbulence not in TURBULENCE_LEVELS:
+        raise FlightParameterError(
+            src,
+            "turbulence",
+            f"{turbulence!r} is not None or one of {sorted(TURBULENCE_LEVELS)}",
+        )
+    path = Path(aircraft_dir) / model / f"{model}.xml"
+    if not path.is_file():
+        raise FlightParameterError(src, "model", f"no model {model!r} in {aircraft_dir}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise FlightParameterError(src, "seed", f"expected an integer, got {seed!r}")
+    return _Start(
+        north, east, down, heading, airspeed, wind, int(seed), turbulence, Aircraft(model, path), dt
+    )
+
+
+def _load(aircraft: Aircraft, dt_s: float) -> jsbsim.FGFDMExec:
+    """A JSBSim executive with the model loaded (engines and systems from the aircraft
+    folder's engine/ and systems/), quiet; refuses a model without the autopilot's inputs."""
+    root = aircraft.path.parents[1]
+    jsbsim.FGJSBBase().debug_lvl = 0  # no start-up banner on stdout
+    fdm = jsbsim.FGFDMExec(None)
+    fdm.set_debug_level(0)
+    fdm.set_aircraft_path(str(root))
+    fdm.set_engine_path(str(root / "engine"))
+    fdm.set_systems_path(str(root / "systems"))
+    try:
+        loaded = fdm.load_model(aircraft.model)
+    except jsbsim.BaseError as exc:  # XML that does not parse
+        problem = " ".join(str(exc).split())
+        raise aircraft.error("", f"JSBSim could not load it: {problem}") from exc
+    if not loaded:
+        raise aircraft.error("", "JSBSim could not load it (see its messages on stderr)")
+    pm = fdm.get_property_manager()
+    for prop in _AUTOPILOT_PROPS:
+        if pm.get_node(prop) is None:
+            raise aircraft.error(prop, "not defined: the ownship commands its autopilot there")
+    fdm.set_dt(dt_s)
+    return fdm
 
 
 class Ownship:
@@ -143,7 +208,11 @@ class Ownship:
     ``position_ned`` is relative to the reference point (down = -altitude), ``heading_rad``
     the initial true heading, ``airspeed_mps`` the trim true airspeed. ``seed`` goes to
     JSBSim's random seeds (turbulence). ``wind_ned`` is the air-mass velocity (m/s, NED).
-    Raises ``TrimFailed`` when no trim exists, ``InputError`` on bad arguments.
+    ``model`` names ``aircraft_dir/model/model.xml``, its engines and systems in
+    ``aircraft_dir/engine`` and ``aircraft_dir/systems``; the trim reads what it needs from
+    the model (harness.flight.trim). Raises ``FlightParameterError`` (an ``InputError``) on
+    bad arguments, ``AircraftDataError`` when the model lacks what the trim or the autopilot
+    needs, ``TrimFailed`` when no trim exists.
     """
 
     def __init__(
@@ -156,76 +225,72 @@ class Ownship:
         turbulence: str | None = None,
         model: str = "aerosonde",
         dt_s: float = 1.0 / 120.0,
+        aircraft_dir: Path = AIRCRAFT_DIR,
     ) -> None:
-        src = "Ownship"
-        north, east, down = _finite(src, "position_ned", tuple(position_ned), 3)
-        wind = _finite(src, "wind_ned", tuple(wind_ned), 3)
-        (heading,) = _finite(src, "heading_rad", (heading_rad,), 1)
-        (airspeed,) = _finite(src, "airspeed_mps", (airspeed_mps,), 1)
-        (dt,) = _finite(src, "dt_s", (dt_s,), 1)
-        lo, hi = OWNSHIP_AIRSPEED_MPS
-        if not lo <= airspeed <= hi:
-            raise InputError(src, "airspeed_mps", f"{airspeed} is outside {lo:g}..{hi:g} m/s")
-        if -down < OWNSHIP_MIN_ALTITUDE_M:
-            raise InputError(
-                src, "position_ned", f"altitude {-down} m is below {OWNSHIP_MIN_ALTITUDE_M:g} m"
-            )
-        if not 0.0 < dt <= 0.05:
-            raise InputError(src, "dt_s", f"{dt} is outside (0, 0.05] s")
-        if turbulence is not None and turbulence not in TURBULENCE_LEVELS:
-            raise InputError(
-                src,
-                "turbulence",
-                f"{turbulence!r} is not None or one of {sorted(TURBULENCE_LEVELS)}",
-            )
-        if not (AIRCRAFT_DIR / model / f"{model}.xml").is_file():
-            raise InputError(src, "model", f"no model {model!r} in {AIRCRAFT_DIR}")
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-            raise InputError(src, "seed", f"expected an integer, got {seed!r}")
+        start = _checked(
+            position_ned,
+            heading_rad,
+            airspeed_mps,
+            seed,
+            wind_ned,
+            turbulence,
+            model,
+            dt_s,
+            aircraft_dir,
+        )
+        self.dt_s = start.dt
+        self._fdm = _load(start.aircraft, start.dt)
+        self._seed(start.seed)
+        self._ground_velocity_fps = self._set_initial_conditions(start)
+        self._set_targets(start)
+        self.trim: TrimPoint = trim_level_flight(
+            self._fdm, start.airspeed, self._ground_velocity_fps, start.aircraft
+        )
+        self._bind_properties()
+        self._engage(start)
+        self._start_clock(start.dt)
 
-        self.dt_s = dt
-        jsbsim.FGJSBBase().debug_lvl = 0  # no start-up banner on stdout
-        fdm = jsbsim.FGFDMExec(None)
-        fdm.set_debug_level(0)
-        fdm.set_aircraft_path(str(AIRCRAFT_DIR))
-        fdm.set_engine_path(str(AIRCRAFT_DIR / "engine"))
-        fdm.set_systems_path(str(AIRCRAFT_DIR / "systems"))
-        if not fdm.load_model(model):
-            raise InputError(src, "model", f"JSBSim could not load {model!r}")
-        fdm.set_dt(dt)
-        self._fdm = fdm
+    # -- start-up steps ---------------------------------------------------------------------
+    def _seed(self, seed: int) -> None:
         # JSBSim's generators map seed 0 to 1 (minstd): shift so that every seed is distinct
-        seed_value = int(seed) % 2_147_483_646 + 1
-        fdm["simulation/randomseed"] = seed_value
-        fdm["atmosphere/randomseed"] = seed_value
+        seed_value = seed % 2_147_483_646 + 1
+        self._fdm["simulation/randomseed"] = seed_value
+        self._fdm["atmosphere/randomseed"] = seed_value
 
-        lat, lon = ned_to_geodetic(north, east)
+    def _set_initial_conditions(self, start: _Start) -> tuple[float, float, float]:
+        """Position, heading, horizontal wind; returns the ground velocity (ft/s, NED)."""
+        fdm = self._fdm
+        lat, lon = ned_to_geodetic(start.north, start.east)
         fdm["ic/lat-geod-rad"] = lat
         fdm["ic/long-gc-rad"] = lon
-        fdm["ic/h-sl-ft"] = -down / FT
+        fdm["ic/h-sl-ft"] = -start.down / FT
         fdm["ic/terrain-elevation-ft"] = 0.0
         # run_ic() sets JSBSim's wind from the initial conditions (horizontal only: the
         # direction is where the air goes); the vertical wind is applied after the trim.
-        fdm["ic/vw-mag-fps"] = math.hypot(wind[0], wind[1]) / FT
-        fdm["ic/vw-dir-deg"] = math.degrees(math.atan2(wind[1], wind[0]))
+        wn, we, _ = start.wind
+        fdm["ic/vw-mag-fps"] = math.hypot(wn, we) / FT
+        fdm["ic/vw-dir-deg"] = math.degrees(math.atan2(we, wn))
+        fdm["ic/psi-true-rad"] = start.heading
+        fdm["ic/phi-rad"] = 0.0
         # Level flight through the air mass: the ground velocity is the air velocity (the
         # airspeed along the heading) plus the wind; the trim sets pitch = alpha.
-        self._ground_velocity_fps = (
-            (airspeed * math.cos(heading) + wind[0]) / FT,
-            (airspeed * math.sin(heading) + wind[1]) / FT,
+        return (
+            (start.airspeed * math.cos(start.heading) + wn) / FT,
+            (start.airspeed * math.sin(start.heading) + we) / FT,
             0.0,
         )
-        fdm["ic/psi-true-rad"] = heading
-        fdm["ic/phi-rad"] = 0.0
-        # the autopilot's targets are set before the trim, so that its filters start quiet
-        fdm["ap/course-cmd-rad"] = math.atan2(
-            self._ground_velocity_fps[1], self._ground_velocity_fps[0]
-        )
-        fdm["ap/altitude-cmd-m"] = -down
-        fdm["ap/airspeed-cmd-mps"] = airspeed
-        self.trim = self._trim(airspeed)
 
-        pm = fdm.get_property_manager()
+    def _set_targets(self, start: _Start) -> None:
+        """The autopilot's targets, set before the trim so that its filters start quiet."""
+        fdm = self._fdm
+        vn, ve, _ = self._ground_velocity_fps
+        fdm["ap/course-cmd-rad"] = math.atan2(ve, vn)
+        fdm["ap/altitude-cmd-m"] = -start.down
+        fdm["ap/airspeed-cmd-mps"] = start.airspeed
+
+    def _bind_properties(self) -> None:
+        """Cached property nodes for the state, the divergence checks and the commands."""
+        pm = self._fdm.get_property_manager()
         self._state_nodes = [_node(pm, p) for p in _STATE_PROPS]
         self._check_nodes = [_node(pm, p) for p in _CHECK_PROPS]
         self._state_reads = [node.get_double_value for node in self._state_nodes]
@@ -233,87 +298,26 @@ class Ownship:
         self._cmd_course = _node(pm, "ap/course-cmd-rad")
         self._cmd_altitude = _node(pm, "ap/altitude-cmd-m")
         self._cmd_airspeed = _node(pm, "ap/airspeed-cmd-mps")
+
+    def _engage(self, start: _Start) -> None:
+        """From the trim: the autopilot on, the vertical wind and the turbulence in."""
+        fdm = self._fdm
         fdm["ap/theta-trim-rad"] = self.trim.pitch_rad
-        fdm["atmosphere/wind-down-fps"] = wind[2] / FT
+        fdm["atmosphere/wind-down-fps"] = start.wind[2] / FT
         fdm["ap/engage"] = 1.0
-        if turbulence is not None:
-            w20_kt, severity = TURBULENCE_LEVELS[turbulence]
+        if start.turbulence is not None:
+            w20_kt, severity = TURBULENCE_LEVELS[start.turbulence]
             fdm["atmosphere/turb-type"] = 3
             fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = w20_kt * KT / FT
             fdm["atmosphere/turbulence/milspec/severity"] = severity
-        self._step = fdm.run
-        self._steps_per_s = 1.0 / dt
+
+    def _start_clock(self, dt_s: float) -> None:
+        """`run()`'s step counting: whole JSBSim steps, a divergence check every ~0.1 s."""
+        self._step = self._fdm.run
+        self._steps_per_s = 1.0 / dt_s
         self._steps_pending = 0.0
-        self._check_steps = max(1, round(CHECK_INTERVAL_S / dt))
+        self._check_steps = max(1, round(CHECK_INTERVAL_S / dt_s))
         self._since_check = 0
-
-    # -- trim -------------------------------------------------------------------------------
-    def _trim(self, airspeed_mps: float) -> TrimPoint:
-        """Newton iteration on alpha and the four controls for zero body accelerations.
-
-        JSBSim's own trim cannot start the electric propeller from rest (its engine loop
-        steps 0.5 s), so the propeller is spun up here, then kept at its steady state.
-        """
-        fdm = self._fdm
-        prop = fdm.get_propulsion()
-        q_s = 0.5 * fdm["atmosphere/rho-slugs_ft3"] * 515.379 * airspeed_mps**2 * 0.55
-        cl = 11.0 * 9.80665 / q_s
-        alpha0 = (cl - 0.23) / 5.61
-        x = np.array([alpha0, (0.0135 - 2.74 * alpha0) / 0.99 / 0.7854, 0.3, 0.0, 0.0])
-
-        vn, ve, vd = self._ground_velocity_fps
-
-        def apply(v: np.ndarray) -> None:
-            fdm["ic/theta-rad"] = float(v[0])
-            fdm["ic/vn-fps"] = vn
-            fdm["ic/ve-fps"] = ve
-            fdm["ic/vd-fps"] = vd
-            for name, value in zip(_TRIM_CONTROLS, v[1:], strict=True):
-                fdm[name] = float(value)
-
-        def residual(v: np.ndarray) -> np.ndarray:
-            apply(v)
-            fdm.run_ic()
-            prop.get_steady_state()
-            fdm.run_ic()
-            return np.array([fdm[name] for name in _TRIM_RESIDUALS])
-
-        # Spin the propeller up gently: from rest the engine loop overshoots.
-        apply(x)
-        for throttle in (0.002, 0.01, 0.03, 0.1, x[2]):
-            fdm["fcs/throttle-cmd-norm"] = throttle
-            fdm.run_ic()
-            prop.get_steady_state()
-
-        steps = np.array([1e-4, 1e-4, 1e-4, 1e-4, 1e-4])
-        r = residual(x)
-        for _ in range(20):
-            if np.all(np.abs(r) < _TRIM_TOLERANCE):
-                break
-            jac = np.empty((5, 5))
-            for j in range(5):
-                xp = x.copy()
-                xp[j] += steps[j]
-                jac[:, j] = (residual(xp) - r) / steps[j]
-            try:
-                dx = np.linalg.solve(jac, -r)
-            except np.linalg.LinAlgError as exc:
-                raise TrimFailed(f"singular trim Jacobian at {airspeed_mps} m/s") from exc
-            x = x + np.clip(dx, -0.1, 0.1)
-            r = residual(x)
-        if not np.all(np.abs(r) < _TRIM_TOLERANCE) or not np.all(np.isfinite(r)):
-            raise TrimFailed(f"no trim at {airspeed_mps} m/s: residuals {r.tolist()}")
-        if not (0.0 <= x[2] <= 1.0 and np.all(np.abs(x[[1, 3, 4]]) <= 1.0)):
-            raise TrimFailed(f"trim at {airspeed_mps} m/s needs controls beyond limits: {x}")
-        return TrimPoint(
-            airspeed_mps=fdm["velocities/vt-fps"] * FT,
-            alpha_rad=fdm["aero/alpha-rad"],
-            pitch_rad=fdm["attitude/theta-rad"],
-            throttle_norm=float(x[2]),
-            elevator_rad=fdm["fcs/elevator-pos-rad"],
-            aileron_rad=fdm["fcs/aileron-pos-rad"],
-            rudder_rad=fdm["fcs/rudder-pos-rad"],
-        )
 
     # -- flying -----------------------------------------------------------------------------
     def command(
@@ -322,18 +326,21 @@ class Ownship:
         altitude_m: float | None = None,
         airspeed_mps: float | None = None,
     ) -> None:
-        """Set the autopilot targets; None keeps a target as it is. NaN raises InputError."""
+        """Set the autopilot targets; None keeps a target as it is.
+
+        A non-finite target raises ``FlightParameterError``."""
+        src = "Ownship.command"
         if course_rad is not None:
             if not math.isfinite(course_rad):
-                raise InputError("Ownship.command", "course_rad", f"{course_rad} is not finite")
+                raise FlightParameterError(src, "course_rad", f"{course_rad} is not finite")
             self._cmd_course.set_double_value(course_rad)
         if altitude_m is not None:
             if not math.isfinite(altitude_m):
-                raise InputError("Ownship.command", "altitude_m", f"{altitude_m} is not finite")
+                raise FlightParameterError(src, "altitude_m", f"{altitude_m} is not finite")
             self._cmd_altitude.set_double_value(altitude_m)
         if airspeed_mps is not None:
             if not math.isfinite(airspeed_mps):
-                raise InputError("Ownship.command", "airspeed_mps", f"{airspeed_mps} not finite")
+                raise FlightParameterError(src, "airspeed_mps", f"{airspeed_mps} not finite")
             self._cmd_airspeed.set_double_value(airspeed_mps)
 
     def run(self, seconds: float) -> None:

@@ -16,7 +16,7 @@ import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from encounters.errors import InputError
+from harness.flight.errors import FlightParameterError
 from harness.flight.guidance import GRAVITY_MPS2, GuidanceConfig, PathManager
 
 
@@ -427,7 +427,7 @@ def test_replace_ahead_drops_leading_waypoints_behind_or_at_the_aircraft() -> No
     assert pm.done
     pm.replace_ahead([(1500.0, 0.0, -200.0)])
     assert not pm.done and pm.remaining_waypoints == ((1500.0, 0.0, -200.0),)
-    with pytest.raises(InputError, match="waypoints_ned"):
+    with pytest.raises(FlightParameterError, match="waypoints_ned"):
         pm.replace_ahead([])
 
 
@@ -441,17 +441,17 @@ def test_replace_ahead_drops_leading_waypoints_behind_or_at_the_aircraft() -> No
         ([], "waypoints_ned"),
     ],
 )
-def test_bad_waypoints_raise_input_error(waypoints: list[tuple[float, ...]], field: str) -> None:
-    with pytest.raises(InputError, match=field):
+def test_bad_waypoints_are_refused(waypoints: list[tuple[float, ...]], field: str) -> None:
+    with pytest.raises(FlightParameterError, match=field):
         PathManager(waypoints, (0.0, 0.0, -200.0), 22.0)
 
 
-def test_bad_settings_raise_input_error() -> None:
-    with pytest.raises(InputError, match="chi_inf_rad"):
+def test_bad_settings_raise_parameter_errors() -> None:
+    with pytest.raises(FlightParameterError, match="chi_inf_rad"):
         GuidanceConfig(chi_inf_rad=2.0)
-    with pytest.raises(InputError, match="k_path_per_m"):
+    with pytest.raises(FlightParameterError, match="k_path_per_m"):
         GuidanceConfig(k_path_per_m=0.0)
-    with pytest.raises(InputError, match="fillet_bank_rad"):
+    with pytest.raises(FlightParameterError, match="fillet_bank_rad"):
         GuidanceConfig(fillet_bank_rad=math.radians(95.0))
-    with pytest.raises(InputError, match="airspeed_mps"):
+    with pytest.raises(FlightParameterError, match="airspeed_mps"):
         PathManager([(100.0, 0.0, -200.0)], (0.0, 0.0, -200.0), float("nan"))

@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from encounters.errors import InputError
+from harness.flight.errors import FlightParameterError
 from harness.flight.guidance import PathManager
 from harness.flight.mission import TRAJECTORY_COLUMNS, GuidedOwnship, MissionResult, fly_mission
 from harness.flight.ownship import Ownship
@@ -134,8 +134,8 @@ def test_a_short_duration_leaves_the_mission_incomplete() -> None:
     assert result.trajectory["t_s"].iloc[-1] == pytest.approx(30.0)
 
 
-def test_bad_rates_raise_input_error() -> None:
-    with pytest.raises(InputError, match="record_rate_hz"):
+def test_bad_rates_raise_parameter_errors() -> None:
+    with pytest.raises(FlightParameterError, match="record_rate_hz"):
         fly_mission(START, 0.0, 22.0, SQUARE, record_rate_hz=7.0)
-    with pytest.raises(InputError, match="duration_s"):
+    with pytest.raises(FlightParameterError, match="duration_s"):
         fly_mission(START, 0.0, 22.0, SQUARE, duration_s=-1.0)

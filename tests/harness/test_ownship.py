@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from encounters.errors import InputError
-from harness.flight.errors import Diverged, TrimFailed
+from harness.flight.errors import Diverged, FlightParameterError, TrimFailed
 from harness.flight.ownship import Ownship, geodetic_to_ned, ned_to_geodetic
 
 
@@ -157,16 +157,17 @@ def test_stall_raises() -> None:
 
 
 def test_bad_input_and_trim_failure() -> None:
-    with pytest.raises(InputError):
+    # each error names its parameter (FlightParameterError is an InputError: the CLI's exit 2)
+    with pytest.raises(FlightParameterError, match=r"^Ownship: position_ned: expected 3 finite"):
         Ownship((0.0, float("nan"), -200.0), 0.0, 22.0)
-    with pytest.raises(InputError):
+    with pytest.raises(FlightParameterError, match=r"^Ownship: turbulence: 'extreme' is not"):
         Ownship((0.0, 0.0, -200.0), 0.0, 22.0, turbulence="extreme")
-    with pytest.raises(InputError):
+    with pytest.raises(FlightParameterError, match=r"^Ownship: model: no model 'no-such-aircr"):
         Ownship((0.0, 0.0, -200.0), 0.0, 22.0, model="no-such-aircraft")
     ship = Ownship((0.0, 0.0, -200.0), 0.0, 22.0)
-    with pytest.raises(InputError):
+    with pytest.raises(InputError, match=r"^Ownship.command: course_rad: nan is not finite"):
         ship.command(course_rad=float("nan"))
-    with pytest.raises(TrimFailed):
+    with pytest.raises(TrimFailed, match=r"^no trim at 22.0 m/s: "):
         Ownship((0.0, 0.0, -25_000.0), 0.0, 22.0)  # thin air: no level flight at 22 m/s
 
 
