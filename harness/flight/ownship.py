@@ -303,6 +303,11 @@ class Ownship:
         """From the trim: the autopilot on, the vertical wind and the turbulence in."""
         fdm = self._fdm
         fdm["ap/theta-trim-rad"] = self.trim.pitch_rad
+        if start.turbulence is not None and start.wind[0] == start.wind[1] == 0.0:
+            # JSBSim turns the turbulence by the wind's azimuth, which it takes from the
+            # initial conditions' round-off when there is no wind: set it (to north: with
+            # no horizontal wind JSBSim resets it so), before the vertical wind goes in.
+            fdm["atmosphere/psiw-rad"] = 0.0
         fdm["atmosphere/wind-down-fps"] = start.wind[2] / FT
         fdm["ap/engage"] = 1.0
         if start.turbulence is not None:

@@ -98,6 +98,20 @@ def test_turbulence_is_deterministic_per_seed() -> None:
     assert np.abs(a[:, 6]).max() > 2.0 * np.abs(calm[:, 6]).max() + 1e-3  # it is turbulent
 
 
+def test_turbulence_in_calm_air_does_not_hinge_on_round_off() -> None:
+    """JSBSim turns the turbulence by the wind's azimuth; with no wind it would take the
+    azimuth from the trim's round-off (any angle), so a 1e-9 m shift of the start would fly
+    other gusts. The ownship sets it to north."""
+    for start, heading in [((0.0, 0.0, -200.0), 0.0), ((1234.5, -987.6, -321.0), 2.2)]:
+        ship = Ownship(start, heading, 22.0, seed=5, turbulence="moderate", wind_ned=(0, 0, 1))
+        assert ship.get("atmosphere/psiw-rad") == 0.0
+        assert ship.get("atmosphere/wind-down-fps") == pytest.approx(1.0 / 0.3048)
+    a = fly(Ownship((0.0, 0.0, -200.0), 0.7, 22.0, seed=5, turbulence="moderate"), 20.0, 0.5)
+    b = fly(Ownship((1e-9, 0.0, -200.0), 0.7, 22.0, seed=5, turbulence="moderate"), 20.0, 0.5)
+    assert np.abs(a[:, 1:] - b[:, 1:]).max() < 1e-6
+    assert np.abs(a[:, 6]).max() > 0.02  # and it is turbulent
+
+
 def test_crosswind_start_and_course_hold() -> None:
     wind = (0.0, -5.0, 0.0)  # air moving west
     ship = Ownship((0.0, 0.0, -200.0), 0.0, 22.0, wind_ned=wind)
