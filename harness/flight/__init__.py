@@ -2,7 +2,7 @@
 adapter, the closed loop, its metrics and results."""
 
 from harness.flight.config import LoopConfig
-from harness.flight.errors import Diverged, TrimFailed
+from harness.flight.errors import AircraftDataError, Diverged, FlightParameterError, TrimFailed
 from harness.flight.guidance import PathManager
 from harness.flight.loop import run_encounter
 from harness.flight.mission import fly_mission
@@ -10,8 +10,10 @@ from harness.flight.ownship import Ownship
 from harness.flight.results import EncounterResult
 
 __all__ = [
+    "AircraftDataError",
     "Diverged",
     "EncounterResult",
+    "FlightParameterError",
     "LoopConfig",
     "Ownship",
     "PathManager",
