@@ -237,7 +237,7 @@ class LevelFlight:
     def residual(self, x: np.ndarray) -> np.ndarray:
         """The accelerations in units of TOLERANCE; raises _Trimmed inside it."""
         if self._last is not None and np.array_equal(x, self._last[0]):
-            r = self._last[1]  # MINPACK evaluates the start twice
+            r = self._last[1]  # scipy (its shape check) and MINPACK both evaluate the start
         else:
             r = self.accelerations(x) / TOLERANCE
             self._last = (x.copy(), r)
