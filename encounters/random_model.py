@@ -307,6 +307,25 @@ def sample(seed: int, index: int, model: EncounterModel | str = "default") -> En
     return m.sample(rng, encounter_id=f"rnd-{seed}-{index}")
 
 
+def sample_file(seed: int, index: int, model: EncounterModel | str = "default") -> tuple[str, str]:
+    """Encounter index of seed as an encounter file: its name, "rnd-<seed>-<index>.toml", and
+    its text (validated; a header says where it comes from)."""
+    m: EncounterModel = model_from_name(model) if isinstance(model, str) else model
+    from encounters.tomlfile import dumps
+    from encounters.validation import validate
+
+    enc = sample(seed, index, m)
+    name = f"{enc.id}.toml"
+    validate(enc, name)
+    header = (
+        f"wellclear encounter {enc.id}: encounter {index} of seed {seed}, model {m.name!r}\n"
+        "NED metres (down = -altitude), headings clockwise from north, turn > 0 right.\n"
+        "geometry: the nominal CPA (t_cpa_s, hmd_m, vmd_m, approach_angle_deg) against the\n"
+        "ownship flying its mission; expect_nmac: whether that nominal pass is an NMAC."
+    )
+    return name, dumps(enc, header=header)
+
+
 def write_samples(
     out_dir: str | os.PathLike[str],
     n: int,
@@ -316,17 +335,12 @@ def write_samples(
 ) -> list[Path]:
     """Write encounters first .. first + n - 1 of seed as OUT/rnd-<seed>-<index>.toml."""
     m: EncounterModel = model_from_name(model) if isinstance(model, str) else model
-    from encounters.tomlfile import dump
+    from encounters.tomlfile import write_text
 
     out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
     paths = []
     for index in range(first, first + n):
-        enc = sample(seed, index, m)
-        header = (
-            f"wellclear encounter {enc.id}: encounter {index} of seed {seed}, model {m.name!r}\n"
-            "NED metres (down = -altitude), headings clockwise from north, turn > 0 right.\n"
-            "geometry: the nominal CPA (t_cpa_s, hmd_m, vmd_m, approach_angle_deg) against the\n"
-            "ownship flying its mission; expect_nmac: whether that nominal pass is an NMAC."
-        )
-        paths.append(dump(enc, out / f"{enc.id}.toml", header=header))
+        name, text = sample_file(seed, index, m)
+        paths.append(write_text(out / name, text))
     return paths

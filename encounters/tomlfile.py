@@ -38,7 +38,7 @@ from __future__ import annotations
 import math
 import os
 import re
-import tempfile
+import secrets
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -431,17 +431,32 @@ def _one_line(match: re.Match[str]) -> str:
 
 
 def dump(encounter: Encounter, path: str | os.PathLike[str], header: str | None = None) -> Path:
-    """Validate, then write atomically (a temporary file in the same folder, then rename)."""
+    """Validate, then write atomically (`write_text`)."""
     target = Path(path)
     validate(encounter, str(target))
     text = dumps(encounter, header)
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    return write_text(target, text)
+
+
+def write_text(path: Path, text: str) -> Path:
+    """Write text to path as the run directory's writer does (harness.batch.rundir, which
+    encounters may not import): a temporary file beside it created 0666 less the umask,
+    fsync, os.replace, fsync of the folder; the temporary file removed on any error."""
+    tmp = path.with_name(f".tmp-{path.name}-{os.getpid()}-{secrets.token_hex(4)}")
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(text)
-        os.replace(tmp, target)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
-    return target
+    dir_fd = os.open(path.parent, os.O_RDONLY)
+    try:
+        os.fsync(dir_fd)
+    finally:
+        os.close(dir_fd)
+    return path

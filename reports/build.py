@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import datetime as dt
-import json
 import math
 import os
 import shlex
-import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -15,22 +13,15 @@ from typing import Any
 
 import pandas as pd
 
-from encounters.errors import InputError
-from reports import figures, html, tables, trajectory_plots
+import reports.figures as figures
+import reports.html as html
+import reports.tables as tables
+import reports.trajectory_plots as trajectory_plots
+from harness.batch import rundir
+from harness.batch.errors import ForeignRunDir
+from harness.batch.rundir import Manifest
 from reports.stats import summarize, summary_table
 
-# The rows' columns (harness EncounterResult.to_frame() + geometry columns + batch_index).
-ROW_COLUMNS = (
-    "encounter_id", "equipage", "batch_index", "seed", "status", "error", "nmac", "lowc",
-    "n_nmac_intruders", "min_horizontal_m", "vertical_at_min_m", "t_min_s", "worst_intruder",
-    "path_length_m", "nominal_path_length_m", "path_ratio", "extra_path_m", "max_deviation_m",
-    "time_lost_s", "planner_cycles", "avoid_time_s", "latency_p50_ms", "latency_p99_ms",
-    "latency_max_ms", "wall_time_s", "sim_time_s", "geom_t_cpa_s", "geom_hmd_m", "geom_vmd_m",
-    "geom_approach_deg", "intruder_class", "geom_vertical", "n_intruders", "weight",
-)
-# The outcome flags: nullable booleans, <NA> when the run failed (not flown to its end).
-FLAG_COLUMNS = ("nmac", "lowc")
-TRACK_COLUMNS = ("encounter_id", "equipage", "t_s", "object", "north_m", "east_m", "down_m")
 KEY = ["encounter_id", "equipage"]
 N_WORST = 10
 N_FAILURES_SHOWN = 500  # the rest are in encounters.csv
@@ -38,74 +29,32 @@ N_FAILURES_SHOWN = 500  # the rest are in encounters.csv
 
 @dataclass(frozen=True)
 class RunData:
-    """What a run directory holds: its manifest, its rows and (when asked for) its 1 Hz tracks;
-    `read_tracks` reads the tracks of a few encounters without loading them all."""
+    """What a batch's run directory holds: its manifest, its rows and (when asked for) its 1 Hz
+    tracks; `read_tracks` reads the tracks of a few encounters without loading them all."""
 
     run_dir: Path
-    manifest: Mapping[str, Any]
+    manifest: Manifest
     rows: pd.DataFrame
     tracks: pd.DataFrame
 
 
-def _parquet_files(folder: Path) -> list[Path]:
-    if not folder.is_dir():
-        return []
-    return sorted(p for p in folder.glob("*.parquet")
-                  if p.is_file() and not p.name.startswith((".", "tmp")))
-
-
-def _read_parquets(files: list[Path], columns: tuple[str, ...],
-                   filters: list[tuple[str, str, Any]] | None = None) -> pd.DataFrame:
-    frames = []
-    for path in files:
-        try:
-            frames.append(pd.read_parquet(path, filters=filters))
-        except Exception as exc:  # pyarrow raises several types for a damaged file
-            raise InputError(str(path), "parquet", f"unreadable: {exc}") from exc
-    frames = [f for f in frames if len(f.columns)]
-    if not frames:
-        return pd.DataFrame({c: pd.Series(dtype=object) for c in columns})
-    return pd.concat(frames, ignore_index=True)
-
-
 def read_tracks(run_dir: str | os.PathLike[str], encounter_ids: list[str]) -> pd.DataFrame:
     """The stored 1 Hz tracks of these encounters (every equipage), long format."""
-    if not encounter_ids:
-        return pd.DataFrame({c: pd.Series(dtype=object) for c in TRACK_COLUMNS})
-    files = _parquet_files(Path(run_dir) / "tracks")
-    return _read_parquets(files, TRACK_COLUMNS, [("encounter_id", "in", list(encounter_ids))])
+    return rundir.read_tracks(run_dir, encounter_ids)
 
 
 def load_run(run_dir: str | os.PathLike[str], tracks: bool = True) -> RunData:
-    """Read a run directory (with every track, unless tracks=False); InputError when it is
-    missing or not a run directory."""
+    """Read a batch's run directory (with every track, unless tracks=False).
+
+    Raises harness.batch.errors' RunDirError kinds: NotARunDir (missing, no manifest.json),
+    ManifestError, ForeignRunDir (written by `wellclear run`), PartError (a damaged part),
+    DuplicateRuns (a run stored twice)."""
     root = Path(run_dir)
-    if not root.is_dir():
-        raise InputError(str(root), "run directory", "does not exist or is not a directory")
-    manifest_path = root / "manifest.json"
-    if not manifest_path.is_file() and not (root / "parts").is_dir():
-        raise InputError(str(root), "manifest.json", "not a run directory (no manifest.json "
-                         "and no parts/)")
-    manifest: dict[str, Any] = {}
-    if manifest_path.is_file():
-        try:
-            manifest = json.loads(manifest_path.read_text(encoding="utf-8"))
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise InputError(str(manifest_path), "json", str(exc)) from exc
-        if not isinstance(manifest, dict):
-            raise InputError(str(manifest_path), "json", "is not an object")
-    rows = _read_parquets(_parquet_files(root / "parts"), ROW_COLUMNS)
-    missing = [c for c in ("encounter_id", "equipage", "status") if c not in rows.columns]
-    if missing:
-        raise InputError(str(root / "parts"), missing[0], "column missing from the parts")
-    for col in ROW_COLUMNS:
-        if col not in rows.columns and col != "batch_index":
-            rows[col] = pd.Series([math.nan] * len(rows), dtype=float)
-    for col in FLAG_COLUMNS:  # missing (<NA>) for a failed run: never read as False
-        rows[col] = rows[col].astype("boolean")
-    empty = pd.DataFrame({c: pd.Series(dtype=object) for c in TRACK_COLUMNS})
-    track_frame = _read_parquets(_parquet_files(root / "tracks"), TRACK_COLUMNS) if tracks \
-        else empty
+    manifest = rundir.read_manifest(root)
+    if manifest.kind != "batch":
+        raise ForeignRunDir(root / rundir.MANIFEST, manifest.kind, "batch")
+    rows = rundir.read_parts(root)
+    track_frame = rundir.read_tracks(root) if tracks else read_tracks(root, [])
     return RunData(root, manifest, sort_rows(rows), track_frame)
 
 
@@ -131,52 +80,22 @@ def _json_clean(value: Any) -> Any:
     return value
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as handle:
-            handle.write(text)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+DEFAULT_BUDGET = (1000.0, "not in the manifest: the default 1 Hz surveillance")
 
 
-def find_key(mapping: Any, *names: str) -> Any:
-    """The first value under any of `names`, searching nested dicts breadth-first."""
-    queue = [mapping]
-    while queue:
-        node = queue.pop(0)
-        if isinstance(node, Mapping):
-            for name in names:
-                if name in node and node[name] is not None:
-                    return node[name]
-            queue += [v for v in node.values() if isinstance(v, Mapping)]
-    return None
-
-
-def planning_budget_ms(manifest: Mapping[str, Any]) -> tuple[float, str]:
+def planning_budget_ms(manifest: Manifest) -> tuple[float, str]:
     """One planning cycle's time budget: the surveillance period, from the loop config."""
-    surveillance = find_key(manifest, "surveillance")
-    rate = None
-    if isinstance(surveillance, Mapping):
-        rate = find_key(surveillance, "rate_hz", "update_hz", "frequency_hz")
-    if rate is None:
-        rate = find_key(manifest, "surveillance_rate_hz", "surveillance_hz")
-    try:
-        rate_hz = float(rate)
-    except (TypeError, ValueError):
-        return 1000.0, "not in the manifest: the default 1 Hz surveillance"
-    if not math.isfinite(rate_hz) or rate_hz <= 0:
-        return 1000.0, "not in the manifest: the default 1 Hz surveillance"
-    return 1000.0 / rate_hz, f"{rate_hz:g} Hz surveillance, from the manifest's loop config"
+    surveillance = manifest.spec.loop.get("surveillance")
+    rate = surveillance.get("rate_hz") if isinstance(surveillance, Mapping) else None
+    if isinstance(rate, bool) or not isinstance(rate, int | float):
+        return DEFAULT_BUDGET
+    if not math.isfinite(rate) or rate <= 0:
+        return DEFAULT_BUDGET
+    return 1000.0 / rate, f"{rate:g} Hz surveillance, from the manifest's loop config"
 
 
 def _text(value: Any) -> str:
-    if value is None:
+    if value is None or value == "":
         return "\u2013"
     if isinstance(value, list | tuple) and all(isinstance(v, str | int | float) for v in value):
         return shlex.join(str(v) for v in value)
@@ -185,20 +104,13 @@ def _text(value: Any) -> str:
     return html.format_value(value)
 
 
-def _source(manifest: Mapping[str, Any]) -> Mapping[str, Any]:
-    spec = manifest.get("spec") if isinstance(manifest.get("spec"), Mapping) else manifest
-    source = spec.get("source") if isinstance(spec, Mapping) else None
-    return source if isinstance(source, Mapping) else {}
-
-
 def _elapsed_s(run: RunData) -> float | None:
     """The batch's wall time: from the manifest's start time to the last part written."""
-    start = find_key(run.manifest, "time", "started_utc", "created_utc")
-    parts = _parquet_files(run.run_dir / "parts")
-    if not isinstance(start, str) or not parts:
+    parts = rundir.part_files(run.run_dir)
+    if not parts:
         return None
     try:
-        t0 = dt.datetime.fromisoformat(start.replace("Z", "+00:00"))
+        t0 = dt.datetime.fromisoformat(run.manifest.time.replace("Z", "+00:00"))
     except ValueError:
         return None
     if t0.tzinfo is None:
@@ -207,27 +119,29 @@ def _elapsed_s(run: RunData) -> float | None:
     return max(0.0, last - t0.timestamp())
 
 
+def _model_fact(manifest: Manifest) -> str:
+    source = manifest.spec.source
+    if source.kind == "files":
+        return f"encounter files: {_text(source.files)}"
+    model = source.model or {}
+    return ", ".join(f"{k} = {model[k]}" for k in ("name", "model") if k in model) + \
+        " (parameters below)"
+
+
 def run_facts(run: RunData) -> list[tuple[str, str]]:
     """The run section's headline facts, from the manifest and the rows."""
     m = run.manifest
+    spec = m.spec
     rows = run.rows
-    source = _source(m)
-    if source.get("kind") == "files":
-        model = f"encounter files: {_text(source.get('files'))}"
-    elif isinstance(source.get("model"), Mapping):
-        model_dict = source["model"]
-        model = ", ".join(f"{k} = {model_dict[k]}" for k in ("name", "model") if k in model_dict)
-        model += " (parameters below)"
-    else:
-        model = _text(find_key(m, "model", "encounter_model"))
     elapsed = _elapsed_s(run)
+    last = spec.first + spec.n - 1
     facts = [
-        ("Command", _text(find_key(m, "command", "argv"))),
-        ("Encounter model", model),
-        ("Seeds", _text(find_key(m, "seeds", "seed"))),
-        ("Seeding", _text(find_key(m, "seeding"))),
-        ("Versions", _text(find_key(m, "versions"))),
-        ("Date", _text(find_key(m, "time", "started_utc", "created_utc", "date"))),
+        ("Command", _text(m.command)),
+        ("Encounter model", _model_fact(m)),
+        ("Seeds", f"batch seed {spec.seed}; encounters {spec.first} to {last} ({spec.n})"),
+        ("Seeding", _text(spec.seeding)),
+        ("Versions", _text(m.versions)),
+        ("Date", _text(m.time)),
         ("Wall time (s)", html.format_value(elapsed) + " (start to last part written)"
          if elapsed is not None else "\u2013"),
         ("Runs stored", f"{len(rows)} rows, {rows['encounter_id'].nunique()} encounters, "
@@ -237,27 +151,24 @@ def run_facts(run: RunData) -> list[tuple[str, str]]:
     if len(rows) and "wall_time_s" in rows:
         total = pd.to_numeric(rows["wall_time_s"], errors="coerce").sum()
         facts.append(("Sum of run wall times (s)", html.format_value(float(total))))
-    resumes = m.get("resumes")
-    if isinstance(resumes, list) and resumes:
-        facts.append(("Resumed", f"{len(resumes)} time(s)"))
+    if m.resumes:
+        facts.append(("Resumed", f"{len(m.resumes)} time(s)"))
     return facts
 
 
-def run_sections(manifest: Mapping[str, Any]) -> list[tuple[str, bool, list[tuple[str, str]]]]:
+def run_sections(manifest: Manifest) -> list[tuple[str, bool, list[tuple[str, str]]]]:
     """(title, open, key/value rows) for the run's configs: the encounter model's parameters and
     the planner config open, the loop config and the whole manifest folded."""
     sections: list[tuple[str, bool, list[tuple[str, str]]]] = []
-    source = _source(manifest)
-    if isinstance(source.get("model"), Mapping):
-        sections.append(("Encounter model parameters", True, html.flatten(source["model"])))
-    planner = find_key(manifest, "planner", "planner_config")
+    spec = manifest.spec
+    if spec.source.model is not None:
+        sections.append(("Encounter model parameters", True, html.flatten(spec.source.model)))
+    planner = spec.loop.get("planner")
     if isinstance(planner, Mapping):
         sections.append(("Planner config", True, html.flatten(planner)))
-    loop = find_key(manifest, "loop", "loop_config")
-    if isinstance(loop, Mapping):
-        rest = {k: v for k, v in loop.items() if k != "planner"}
-        sections.append(("Loop config (rates, surveillance, budgets)", False, html.flatten(rest)))
-    sections.append(("The whole manifest", False, html.flatten(dict(manifest))))
+    rest = {k: v for k, v in spec.loop.items() if k != "planner"}
+    sections.append(("Loop config (rates, surveillance, budgets)", False, html.flatten(rest)))
+    sections.append(("The whole manifest", False, html.flatten(manifest.to_dict())))
     return sections
 
 
@@ -395,14 +306,15 @@ def summary_csv(summary: Mapping[str, Any]) -> pd.DataFrame:
 
 
 def build_report(run_dir: str | os.PathLike[str]) -> Path:
-    """Rebuild encounters.csv, summary.json, summary.csv and report.html; returns report.html."""
+    """Rebuild encounters.csv, summary.json, summary.csv and report.html; returns report.html.
+    The caller holds the directory's lock (`wellclear batch` and `wellclear report` do)."""
     run = load_run(run_dir, tracks=False)
     root = run.run_dir
     summary = _json_clean(summarize(run.rows))
-    _write_atomic(root / "summary.json", json.dumps(summary, indent=2, allow_nan=False) + "\n")
-    _write_atomic(root / "encounters.csv", run.rows.to_csv(index=False, lineterminator="\n"))
-    _write_atomic(root / "summary.csv",
-                  summary_csv(summary).to_csv(index=False, lineterminator="\n"))
+    rundir.write_json(root / "summary.json", summary)
+    rundir.write_atomic(root / "encounters.csv", run.rows.to_csv(index=False, lineterminator="\n"))
+    rundir.write_atomic(root / "summary.csv",
+                        summary_csv(summary).to_csv(index=False, lineterminator="\n"))
     out = root / "report.html"
-    _write_atomic(out, html.render(report_context(run, summary)))
+    rundir.write_atomic(out, html.render(report_context(run, summary)))
     return out

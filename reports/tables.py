@@ -7,14 +7,16 @@ DataFrame that a notebook can show as it is; the HTML report renders the same fr
 from __future__ import annotations
 
 import math
-import shlex
 from collections.abc import Mapping, Sequence
-from typing import Any, cast
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 import pandas as pd
 
 from reports.stats import wilson_interval
+
+if TYPE_CHECKING:
+    from harness.batch.rundir import Manifest
 
 BASELINE = "none"
 SCRIPTED = "scripted (no geometry)"
@@ -71,13 +73,6 @@ def _num(value: Any) -> float:
         return float(value)
     except (TypeError, ValueError):
         return math.nan
-
-
-def _first(mapping: Mapping[str, Any], *keys: str) -> Any:
-    for key in keys:
-        if key in mapping and mapping[key] is not None:
-            return mapping[key]
-    return None
 
 
 def headline_figures(summary: Mapping[str, Any], equipped: str = "local-level") -> dict[str, Any]:
@@ -233,44 +228,6 @@ def risk_by_geometry(frame: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame.from_records(records, columns=cols)
 
 
-_DROP_WITH_VALUE = ("--seed", "--first", "--n", "--out", "--workers", "--scheduler", "--cluster",
-                    "--chunk")
-_DROP_FLAGS = ("--resume",)
-
-
-def _spec(manifest: Mapping[str, Any]) -> Mapping[str, Any]:
-    spec = manifest.get("spec")
-    return spec if isinstance(spec, Mapping) else manifest
-
-
-def _batch_argv(manifest: Mapping[str, Any]) -> list[str]:
-    """The batch's command line from `wellclear batch` on, without seed, range, output and
-    executor options (which do not change the rows)."""
-    command = manifest.get("command")
-    argv = shlex.split(command) if isinstance(command, str) else [str(a) for a in command or []]
-    if "batch" in argv:
-        argv = argv[argv.index("batch") + 1:]
-    else:
-        spec = _spec(manifest)
-        source = spec.get("source") if isinstance(spec.get("source"), Mapping) else {}
-        files = source.get("files") if isinstance(source, Mapping) else None
-        argv = ["--encounters", *map(str, files)] if files else ["--model", "default"]
-    kept: list[str] = []
-    skip = False
-    for arg in argv:
-        if skip:
-            skip = False
-            continue
-        name = arg.split("=", 1)[0]
-        if name in _DROP_WITH_VALUE:
-            skip = "=" not in arg
-            continue
-        if name in _DROP_FLAGS:
-            continue
-        kept.append(arg)
-    return kept
-
-
 def risk_by_geometry_wide(geometry: pd.DataFrame) -> pd.DataFrame:
     """risk_by_geometry's rows side by side: a row per factor level, per equipage its run count,
     NMAC count and P(NMAC) with its interval as text."""
@@ -292,32 +249,29 @@ def risk_by_geometry_wide(geometry: pd.DataFrame) -> pd.DataFrame:
     return out
 
 
-def rerun_command(manifest: Mapping[str, Any], row: Mapping[str, Any]) -> str:
-    """The command that re-runs one encounter of the batch alone, rows identical:
-    the batch's own command with `--seed S --first I --n 1` and a fresh `--out`."""
+def _index(row: Mapping[str, Any]) -> int | None:
     index = row.get("batch_index")
-    seed = _spec(manifest).get("seed")
-    if seed is None or index is None or pd.isna(index):
+    return None if index is None or pd.isna(index) else int(index)
+
+
+def rerun_command(manifest: Manifest | None, row: Mapping[str, Any]) -> str:
+    """The command that re-runs one encounter of the batch alone, rows identical (the
+    manifest's template filled with the row's batch index); "" when there is none."""
+    index = _index(row)
+    if manifest is None or index is None:
         return ""
-    out = f"runs/rerun-{int(index)}"
-    return shlex.join(["wellclear", "batch", *_batch_argv(manifest), "--seed", str(seed),
-                       "--first", str(int(index)), "--n", "1", "--out", out])
+    return manifest.rerun_command(index)
 
 
-def run_file_command(manifest: Mapping[str, Any], row: Mapping[str, Any]) -> str:
+def run_file_command(manifest: Manifest | None, row: Mapping[str, Any]) -> str:
     """For a batch of encounter files: `wellclear run FILE` on the file encounter i came from
-    (encounter i of the batch is files[i % len(files)]); "" for a sampled batch."""
-    source = _spec(manifest).get("source")
-    files = source.get("files") if isinstance(source, Mapping) else None
-    index = row.get("batch_index")
-    if not files or index is None or pd.isna(index):
-        return ""
-    path = str(files[int(index) % len(files)])
-    argv = ["wellclear", "run", path, "--out", f"runs/run-{int(index)}", "--equipage", "both"]
+    (encounter i of the batch is files[i % len(files)]) with the row's run seed; "" for a
+    sampled batch."""
+    index = _index(row)
     seed = row.get("seed")
-    if seed is not None and not pd.isna(seed):
-        argv += ["--seed", str(int(seed))]
-    return shlex.join(argv)
+    if manifest is None or index is None or seed is None or pd.isna(seed):
+        return ""
+    return manifest.rerun_file_command(index, int(seed))
 
 
 def _slug(text: str) -> str:
@@ -325,11 +279,12 @@ def _slug(text: str) -> str:
     return slug[:40] or "encounter"
 
 
-def worst_encounters(frame: pd.DataFrame, manifest: Mapping[str, Any], n: int = 10,
+def worst_encounters(frame: pd.DataFrame, manifest: Manifest | None = None, n: int = 10,
                      equipped: str | None = None) -> pd.DataFrame:
     """The equipped runs with NMACs first, then the smallest minimum horizontal separation.
 
-    Each row carries the unequipped run's separation beside it and the re-run command.
+    Each row carries the unequipped run's separation beside it and, given the run's manifest
+    (`reports.load_run(...).manifest`), the commands that re-run it.
     """
     cols = ["encounter_id", "batch_index", "nmac", "min_horizontal_m", "vertical_at_min_m",
             "unequipped_nmac", "unequipped_min_horizontal_m", "intruder_class",

@@ -16,6 +16,7 @@ import pandas as pd
 import pytest
 
 import encounters
+from harness.batch.rundir import Manifest
 from harness.cli.common import versions
 from harness.cli.main import main
 from harness.cli.run import exit_code, trajectory_frame
@@ -105,15 +106,39 @@ def test_bad_file_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) ->
 
 def test_manifest_names_what_made_the_results(both: tuple[Path, int, str]) -> None:
     out, _, _ = both
-    m = json.loads((out / "manifest.json").read_text())
-    assert m["encounter_file"] == str(PAPER.resolve())
-    assert m["encounter_sha256"] == hashlib.sha256(PAPER.read_bytes()).hexdigest()
+    raw = json.loads((out / "manifest.json").read_text())
+    m = Manifest.from_dict(raw)  # the run directory's one manifest, as a batch writes it
+    assert m.kind == "run" and raw["schema_version"] == m.schema_version
+    assert m.spec.source.files == (str(PAPER.resolve()),)
+    assert m.spec.source.sha256 == (hashlib.sha256(PAPER.read_bytes()).hexdigest(),)
     as_json = json.loads(json.dumps(encounters.encounter_to_dict(encounters.load(PAPER))))
-    assert m["encounter"] == as_json
-    assert m["seed"] == 3 and m["equipages"] == ["none", "local-level"]
-    assert m["loop"] == json.loads(json.dumps(LoopConfig().to_dict()))
-    assert m["versions"] == versions() and m["versions"]["jsbsim"]
-    assert m["command"].startswith("wellclear run ") and "--seed 3" in m["command"]
+    assert m.spec.source.encounters == (as_json,)
+    assert m.spec.seed == 3 and m.spec.equipages == ("none", "local-level")
+    assert (m.spec.n, m.spec.first) == (1, 0)
+    assert m.spec.loop == json.loads(json.dumps(LoopConfig().to_dict()))
+    assert m.versions == versions() and m.versions["jsbsim"]
+    assert m.command.startswith("wellclear run ") and "--seed 3" in m.command
+
+
+def test_run_and_batch_write_manifests_of_one_shape(
+    both: tuple[Path, int, str], tmp_path: Path
+) -> None:
+    run_dir, _, _ = both
+    batch_dir = tmp_path / "batch"
+    code = main(["batch", "--encounters", str(PAPER), "--n", "1", "--equipage", "none",
+                 "--out", str(batch_dir), "--workers", "1", "--no-progress"])  # fmt: skip
+    assert code == 0
+
+    def shape(value: object) -> object:
+        """The keys of a manifest, down to the spec's source (the loop: LoopConfig's)."""
+        if isinstance(value, dict):
+            return {k: shape(v) for k, v in value.items() if k not in ("loop", "model")}
+        return type(value).__name__
+
+    run_m, batch_m = (json.loads((d / "manifest.json").read_text()) for d in (run_dir, batch_dir))
+    assert shape(run_m) == shape(batch_m)
+    assert (run_m["kind"], batch_m["kind"]) == ("run", "batch")
+    assert run_m["spec"]["source"]["files"] == batch_m["spec"]["source"]["files"]
 
 
 def test_run_prints_nothing_on_stderr(tmp_path: Path) -> None:

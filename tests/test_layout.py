@@ -169,7 +169,6 @@ def test_the_flag_reader_sees_flags() -> None:
     )
 
 
-@pytest.mark.xfail(strict=True, reason="issue 10: store, executors and reports.tables name flags")
 def test_only_the_cli_names_a_flag() -> None:
     named = [
         flag

@@ -21,7 +21,7 @@ from concurrent.futures.process import BrokenProcessPool
 from types import FrameType, TracebackType
 from typing import Any, Self
 
-from encounters.errors import InputError
+from harness.batch.errors import SchedulerUnreachable
 
 
 def _init_worker(driver_pid: int) -> None:
@@ -249,7 +249,7 @@ class DaskExecutor(_Executor):
             try:
                 self._client = Client(address, timeout="15s")
             except (OSError, TimeoutError, ValueError) as exc:
-                raise InputError(address, "--scheduler", f"cannot connect: {exc}") from None
+                raise SchedulerUnreachable(address, str(exc)) from None
             self.workers = len(self._client.scheduler_info().get("workers", {}))
             self.description = f"Dask scheduler {address}, {self.workers} workers"
         self._defer_sigint()
@@ -318,13 +318,12 @@ class DaskExecutor(_Executor):
 
 
 def make_executor(
-    workers: int | None = None, scheduler: str | None = None, cluster: str | None = None
+    workers: int | None = None, scheduler: str | None = None, local_cluster: bool = False
 ) -> LocalPool | DaskExecutor:
-    """The executor the CLI options choose (--workers / --scheduler / --cluster local)."""
+    """The executor asked for: the Dask scheduler at `scheduler`, a Dask LocalCluster of
+    `workers` processes started here, or (the default) a local pool of `workers` processes."""
     if scheduler is not None:
         return DaskExecutor(address=scheduler)
-    if cluster is not None:
-        if cluster != "local":
-            raise InputError("--cluster", "--cluster", f"only 'local' is known, got {cluster!r}")
+    if local_cluster:
         return DaskExecutor(address=None, workers=workers)
     return LocalPool(workers)

@@ -1,4 +1,4 @@
-"""Monte Carlo batches: planning encounters from one seed, the worker, the driver loop.
+"""Monte Carlo batches: sampling encounters from one seed, the worker, the driver loop.
 
 Encounter i of a batch with seed S comes from ``ss = SeedSequence(S, spawn_key=(i,))`` (the
 i-th child of ``SeedSequence(S).spawn``): ``default_rng(ss)`` samples the encounter (id
@@ -23,7 +23,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
-from harness.batch.store import RunStore, normalize_rows
+from harness.batch.rundir import Source, Spec, normalize_rows
+from harness.batch.store import RunStore
 
 if TYPE_CHECKING:
     from encounters.types import Encounter
@@ -60,27 +61,39 @@ class BatchSpec:
     def indices(self) -> range:
         return range(self.first, self.first + self.n)
 
-    def to_dict(self) -> dict[str, Any]:
-        """The spec as JSON (manifest.json's "spec"; a resume must match it)."""
-        source: dict[str, Any]
+    def record(self) -> Spec:
+        """The spec as the run directory records it (manifest.json's "spec"; a resume must
+        ask for the same)."""
+        from encounters import encounter_to_dict
+
         if self.model is not None:
-            source = {"kind": "model", "model": self.model.to_dict()}
+            source = Source("model", model=self.model.to_dict())
         else:
-            source = {
-                "kind": "files",
-                "files": list(self.sources),
-                "sha256": [_sha256(Path(p)) for p in self.sources],
-            }
-        return {
-            "seed": int(self.seed),
-            "n": int(self.n),
-            "first": int(self.first),
-            "equipages": list(self.equipages),
-            "source": source,
-            "loop": _loop_config(self.loop_config).to_dict(),
-            "seeding": "sampling: default_rng(SeedSequence(seed, spawn_key=(i,))); "
-            "run seed: SeedSequence(seed, spawn_key=(i, 0)).generate_state(1)",
-        }
+            source = Source(
+                "files",
+                files=tuple(self.sources),
+                sha256=tuple(_sha256(Path(p)) for p in self.sources),
+                encounters=tuple(encounter_to_dict(e) for e in self.encounters),
+            )
+        return Spec(
+            seed=int(self.seed),
+            n=int(self.n),
+            first=int(self.first),
+            equipages=tuple(self.equipages),
+            source=source,
+            loop=_loop_config(self.loop_config).to_dict(),
+            seeding=SEEDING,
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """`record()` as JSON."""
+        return self.record().to_dict()
+
+
+SEEDING = (
+    "sampling: default_rng(SeedSequence(seed, spawn_key=(i,))); "
+    "run seed: SeedSequence(seed, spawn_key=(i, 0)).generate_state(1)"
+)
 
 
 def _sha256(path: Path) -> str:
@@ -101,16 +114,17 @@ def encounter_seeds(seed: int, index: int) -> tuple[np.random.Generator, int]:
     return np.random.default_rng(child), run_seed
 
 
-def plan_encounter(spec: BatchSpec, index: int) -> tuple[Encounter, int]:
-    """Encounter `index` of the batch, with its id made unique by the index, and its run seed."""
+def sample_encounter(spec: BatchSpec, index: int) -> tuple[Encounter, int]:
+    """Encounter `index` of the batch (sampled from the model, or its file), with its id made
+    unique by the index, and its run seed."""
     rng, run_seed = encounter_seeds(spec.seed, index)
     if spec.encounters:
         encounter = spec.encounters[index % len(spec.encounters)]
-        return dataclasses.replace(encounter, id=planned_id(spec, index)), run_seed
-    return spec.model.sample(rng, encounter_id=planned_id(spec, index)), run_seed
+        return dataclasses.replace(encounter, id=encounter_id_of(spec, index)), run_seed
+    return spec.model.sample(rng, encounter_id=encounter_id_of(spec, index)), run_seed
 
 
-def planned_id(spec: BatchSpec, index: int) -> str:
+def encounter_id_of(spec: BatchSpec, index: int) -> str:
     """Encounter `index`'s id: "rnd-<seed>-<index>", or "<file's id>-<index>"."""
     if spec.encounters:
         return f"{spec.encounters[index % len(spec.encounters)].id}-{index}"
@@ -144,7 +158,7 @@ def _failure_row(
     encounter: Encounter | None,
 ) -> pd.DataFrame:
     row: dict[str, object] = {
-        "encounter_id": planned_id(spec, index),
+        "encounter_id": encounter_id_of(spec, index),
         "equipage": equipage,
         "seed": seed,
         "status": "error",
@@ -169,7 +183,7 @@ def fly_encounter(spec: BatchSpec, index: int) -> tuple[list[pd.DataFrame], list
     encounter: Encounter | None = None
     seed = -1
     try:
-        encounter, seed = plan_encounter(spec, index)
+        encounter, seed = sample_encounter(spec, index)
     except Exception as exc:  # noqa: BLE001 - a failure row, and the batch goes on
         rows = [_failure_row(spec, index, eq, seed, exc, None) for eq in spec.equipages]
     if encounter is not None:
@@ -222,7 +236,7 @@ def lost_chunk(spec: BatchSpec, indices: Sequence[int], reason: str) -> ChunkRes
     rows = []
     for index in indices:
         try:
-            encounter, seed = plan_encounter(spec, index)
+            encounter, seed = sample_encounter(spec, index)
         except Exception:  # noqa: BLE001 - the rows must still be written
             encounter, seed = None, -1
         for equipage in spec.equipages:

@@ -1,99 +1,33 @@
-"""The run directory of a batch: manifest.json, parts/*.parquet, tracks/*.parquet.
+"""The run store: a batch's run directory (`harness.batch.rundir`) opened by its one writer.
 
-A part holds every equipage of its encounters, so a part is all-or-nothing: it is written to a
-temporary name, fsynced and renamed (``os.replace``), and its tracks are written the same way
-*before* it. An encounter is stored exactly when a part holding it exists; resuming reads the
-stored ``batch_index`` values, deletes temporary files and tracks without a part, and flies the
-rest. A resume into a directory whose manifest holds a different spec is refused.
+`RunStore.open` takes the directory's lock for the whole batch, so a second writer is refused
+(`RunDirLocked`) and the parts never hold an encounter twice. Resuming reads the stored
+``batch_index`` values, deletes what an interrupted write left (temporary files, tracks without
+their part) and flies the rest; a resume that asks for another spec than the stored one is
+refused, naming the first field that differs (`SpecMismatch`). `RunStore(path)` alone reads.
 """
 
 from __future__ import annotations
 
 import json
-import os
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Any
+from types import TracebackType
+from typing import Any, Self
 
 import pandas as pd
-import pyarrow.parquet as pq
 
-from encounters.errors import InputError
-
-MANIFEST = "manifest.json"
-FORMAT_VERSION = 1
-TMP_PREFIX = ".tmp-"
-
-# Result-row columns with a fixed dtype, so parts with and without failures concatenate alike.
-# A failed run's nmac / lowc / n_nmac_intruders are <NA> (not measured), never False.
-BOOL_COLUMNS = ("nmac", "lowc")
-INT_COLUMNS = ("batch_index", "seed", "n_nmac_intruders", "planner_cycles", "n_intruders")
-FLOAT_COLUMNS = (
-    "min_horizontal_m", "vertical_at_min_m", "t_min_s", "path_length_m", "nominal_path_length_m",
-    "path_ratio", "extra_path_m", "max_deviation_m", "time_lost_s", "avoid_time_s",
-    "latency_p50_ms", "latency_p99_ms", "latency_max_ms", "wall_time_s", "sim_time_s",
-    "geom_t_cpa_s", "geom_hmd_m", "geom_vmd_m", "geom_approach_deg", "weight",
-)  # fmt: skip
-STR_COLUMNS = (
-    "encounter_id",
-    "equipage",
-    "status",
-    "error",
-    "worst_intruder",
-    "intruder_class",
-    "geom_vertical",
+from harness.batch import rundir
+from harness.batch.errors import (
+    LockHolder,
+    PartsWithoutManifest,
+    RunDirExists,
+    RunDirUnwritable,
+    SpecMismatch,
 )
-SORT_KEYS = ["batch_index", "equipage"]
+from harness.batch.rundir import MANIFEST, Manifest, RunDirLock, normalize_rows
 
-
-def normalize_rows(frame: pd.DataFrame) -> pd.DataFrame:
-    """Every known column present with a fixed dtype (nullable bool/int, float, string), so a
-    part of failure rows only and a part of ok rows have one schema; others left alone."""
-    out = frame.copy()
-    for col in (*BOOL_COLUMNS, *INT_COLUMNS, *FLOAT_COLUMNS, *STR_COLUMNS):
-        if col not in out:
-            out[col] = pd.NA
-    for col in FLOAT_COLUMNS:
-        out[col] = pd.to_numeric(out[col], errors="coerce").astype("float64")
-    for col in BOOL_COLUMNS:
-        out[col] = out[col].astype("boolean")
-    for col in INT_COLUMNS:
-        out[col] = pd.to_numeric(out[col], errors="coerce").astype("Int64")
-    for col in STR_COLUMNS:
-        out[col] = out[col].astype("string")
-    return out
-
-
-def _fsync_dir(path: Path) -> None:
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def write_atomic(path: Path, data: bytes) -> None:
-    """Write bytes to path via a temporary name in the same folder, fsync, rename."""
-    tmp = path.with_name(f"{TMP_PREFIX}{path.name}-{os.getpid()}")
-    with open(tmp, "wb") as fh:
-        fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
-    _fsync_dir(path.parent)
-
-
-def write_parquet_atomic(path: Path, frame: pd.DataFrame) -> None:
-    tmp = path.with_name(f"{TMP_PREFIX}{path.name}-{os.getpid()}")
-    frame.to_parquet(tmp, index=False)
-    with open(tmp, "rb+") as fh:
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
-    _fsync_dir(path.parent)
-
-
-def json_bytes(value: Any) -> bytes:
-    return (json.dumps(value, indent=2, allow_nan=False) + "\n").encode()
+__all__ = ["RunStore", "normalize_rows"]
 
 
 def _first_difference(stored: Any, wanted: Any, path: str = "spec") -> str | None:
@@ -126,112 +60,113 @@ def _lookup(value: Any, dotted: str) -> Any:
     return value
 
 
+def _json(value: Any) -> Any:
+    return json.loads(json.dumps(value, allow_nan=False))  # tuples -> lists, as stored
+
+
 class RunStore:
-    """A batch's run directory (see the module docstring for the layout and guarantees)."""
+    """A batch's run directory (see the module docstring). Opened with `open`, it holds the
+    directory's lock until `close` (or the end of a with block)."""
 
     def __init__(self, run_dir: Path | str) -> None:
         self.run_dir = Path(run_dir)
-        self.parts_dir = self.run_dir / "parts"
-        self.tracks_dir = self.run_dir / "tracks"
+        self.parts_dir = self.run_dir / rundir.PARTS
+        self.tracks_dir = self.run_dir / rundir.TRACKS
         self.manifest_path = self.run_dir / MANIFEST
+        self._lock: RunDirLock | None = None
 
     # ---- opening -------------------------------------------------------------------------
     @classmethod
-    def open(cls, run_dir: Path | str, manifest: Mapping[str, Any], resume: bool) -> RunStore:
-        """Create the run dir (or, with resume, reopen one holding the same spec).
+    def open(cls, run_dir: Path | str, manifest: Manifest, resume: bool) -> RunStore:
+        """Lock the run dir and create it (or, with resume, reopen one holding the same spec).
 
-        manifest must hold a JSON-able "spec"; it is written as manifest.json on creation.
+        The manifest is written on creation; a resume appends its command to the stored one's
+        resumes. Refuses a directory another command wrote (`ForeignRunDir`), one that holds a
+        batch when resume is not asked (`RunDirExists`), one locked by another process
+        (`RunDirLocked`) and one it cannot write (`RunDirUnwritable`).
         """
         store = cls(run_dir)
-        manifest = json.loads(json.dumps(manifest, allow_nan=False))  # tuples -> lists
-        if store.manifest_path.exists():
-            if not resume:
-                raise InputError(
-                    str(store.manifest_path),
-                    "--out",
-                    "the directory already holds a batch; pass --resume to continue it, "
-                    "or choose another --out",
-                )
-            stored = store.read_manifest()
-            diff = _first_difference(stored.get("spec"), manifest["spec"])
-            if diff:
-                raise InputError(
-                    str(store.manifest_path),
-                    diff,
-                    f"stored {_lookup(stored.get('spec'), diff)!r}, this command "
-                    f"{_lookup(manifest['spec'], diff)!r}: resume needs the same spec",
-                )
-            store._clean()
-            resumes = list(stored.get("resumes", []))
-            resumes.append({"command": manifest.get("command"), "time": manifest.get("time")})
-            stored["resumes"] = resumes
-            write_atomic(store.manifest_path, json_bytes(stored))
-            return store
-        if store.parts_dir.exists() and any(store.parts_dir.glob("*.parquet")):
-            raise InputError(str(store.run_dir), "--out", "holds parts but no manifest.json")
-        store.parts_dir.mkdir(parents=True, exist_ok=True)
-        store.tracks_dir.mkdir(parents=True, exist_ok=True)
-        store._clean()
-        write_atomic(store.manifest_path, json_bytes(manifest))
+        try:
+            store.run_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise RunDirUnwritable(store.run_dir, "run directory", str(exc)) from None
+        lock = rundir.claim(store.run_dir, manifest.kind, manifest.command)
+        try:
+            store._open(manifest, resume)
+        except BaseException:
+            lock.release()
+            raise
+        store._lock = lock
         return store
 
-    def read_manifest(self) -> dict[str, Any]:
+    def _open(self, manifest: Manifest, resume: bool) -> None:
         try:
-            value = json.loads(self.manifest_path.read_text())
-        except (OSError, ValueError) as exc:
-            raise InputError(str(self.manifest_path), "manifest", f"unreadable: {exc}") from None
-        if not isinstance(value, dict) or "spec" not in value:
-            raise InputError(str(self.manifest_path), "spec", "missing")
-        return value
+            if self.manifest_path.exists():
+                if not resume:
+                    raise RunDirExists(self.manifest_path, "manifest", "holds a batch already")
+                stored = self.read_manifest()
+                want = _json(manifest.spec.to_dict())
+                have = _json(stored.spec.to_dict())
+                diff = _first_difference(have, want)
+                if diff:
+                    raise SpecMismatch(
+                        self.manifest_path, diff, _lookup(have, diff), _lookup(want, diff)
+                    )
+                rundir.clean(self.run_dir)
+                rundir.write_json(
+                    self.manifest_path, stored.resumed(manifest.command, manifest.time).to_dict()
+                )
+                return
+            if rundir.part_files(self.run_dir):
+                raise PartsWithoutManifest(self.run_dir, MANIFEST, "parts but no manifest.json")
+            self.parts_dir.mkdir(parents=True, exist_ok=True)
+            self.tracks_dir.mkdir(parents=True, exist_ok=True)
+            rundir.clean(self.run_dir)
+            rundir.write_json(self.manifest_path, manifest.to_dict())
+        except OSError as exc:
+            raise RunDirUnwritable(self.run_dir, "run directory", str(exc)) from None
 
-    def _clean(self) -> None:
-        """Delete temporary files of an interrupted write and tracks without their part."""
-        for folder in (self.parts_dir, self.tracks_dir):
-            folder.mkdir(parents=True, exist_ok=True)
-            for tmp in folder.glob(f"{TMP_PREFIX}*"):
-                tmp.unlink()
-        parts = {p.name for p in self.part_files()}
-        for track in self.tracks_dir.glob("*.parquet"):
-            if track.name not in parts:
-                track.unlink()
+    def close(self) -> None:
+        """Release the directory's lock."""
+        if self._lock is not None:
+            self._lock.release()
+            self._lock = None
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    @property
+    def took_over(self) -> LockHolder | None:
+        """The holder a killed process left in the lock file, taken over on opening."""
+        return self._lock.stale if self._lock is not None else None
+
+    def read_manifest(self) -> Manifest:
+        return rundir.read_manifest(self.run_dir)
 
     # ---- parts ---------------------------------------------------------------------------
     def part_files(self) -> list[Path]:
-        return sorted(p for p in self.parts_dir.glob("part-*.parquet"))
+        return rundir.part_files(self.run_dir)
 
     def stored_indices(self) -> set[int]:
         """batch_index values of every stored encounter."""
-        done: set[int] = set()
-        for part in self.part_files():
-            col = pq.read_table(part, columns=["batch_index"]).column("batch_index")
-            done.update(int(i) for i in col.to_pylist())
-        return done
+        return rundir.stored_indices(self.run_dir)
 
     def write_part(self, indices: Iterable[int], rows: pd.DataFrame, tracks: pd.DataFrame) -> Path:
         """Store one chunk: its tracks, then its rows (the part is the commit)."""
-        idx = sorted(indices)
-        name = f"part-{idx[0]:08d}-{idx[-1]:08d}.parquet"
-        path = self.parts_dir / name
-        if path.exists():
-            raise RuntimeError(f"{path} exists: encounters {idx[0]}..{idx[-1]} stored twice")
-        write_parquet_atomic(self.tracks_dir / name, tracks)
-        write_parquet_atomic(path, normalize_rows(rows))
-        return path
+        return rundir.write_part(self.run_dir, indices, rows, tracks)
 
     def read_rows(self) -> pd.DataFrame:
         """Every stored row, sorted by (batch_index, equipage)."""
-        frames = [pd.read_parquet(p) for p in self.part_files()]
-        frames = [f for f in frames if not f.empty]
-        if not frames:
-            return pd.DataFrame(columns=[*SORT_KEYS, "encounter_id", "status", "nmac"])
-        rows = normalize_rows(pd.concat(frames, ignore_index=True))
-        return rows.sort_values(SORT_KEYS, kind="stable").reset_index(drop=True)
+        return rundir.read_parts(self.run_dir)
 
     def read_tracks(self) -> pd.DataFrame:
-        frames = [pd.read_parquet(p) for p in sorted(self.tracks_dir.glob("part-*.parquet"))]
-        frames = [f for f in frames if not f.empty]
-        if not frames:
-            return pd.DataFrame()
-        tracks = pd.concat(frames, ignore_index=True)
-        keys = [k for k in ("batch_index", "equipage", "object", "t_s") if k in tracks]
-        return tracks.sort_values(keys, kind="stable").reset_index(drop=True)
+        return rundir.read_tracks(self.run_dir)
+

@@ -18,20 +18,29 @@ import argparse
 import json
 import shlex
 import sys
-import time
+from contextlib import ExitStack
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from encounters.errors import InputError
+from harness.batch.errors import RunDirError, SchedulerUnreachable
 from harness.cli.common import (
     MAX_FIRST,
     argument_error,
     check_n,
     check_seed,
+    literal,
+    note_takeover,
     positive,
     prepare_out,
+    run_dir_error,
+    scheduler_error,
     versions,
 )
+
+if TYPE_CHECKING:
+    from harness.batch.rundir import Manifest
+    from harness.batch.store import RunStore
 
 HELP = "fly a Monte Carlo batch of encounters (unequipped and equipped) and report"
 
@@ -118,16 +127,42 @@ def _command(args: argparse.Namespace) -> str:
     return shlex.join(argv)
 
 
-def manifest(spec: Any, args: argparse.Namespace) -> dict[str, Any]:
-    return {
-        "format": 1,
-        "command": _command(args),
-        "argv": list(sys.argv),
-        "time": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        "spec": spec.to_dict(),
-        "seeds": {"batch_seed": int(spec.seed), "first": spec.first, "n": spec.n},
-        "versions": versions(),
-    }
+def _model_argument(name: str | None) -> str:
+    """The model as a re-run names it: a file by its absolute path, a name as it is."""
+    text = name or "default"
+    path = Path(text)
+    return str(path.resolve()) if path.is_file() else text
+
+
+def rerun_templates(spec: Any, args: argparse.Namespace) -> tuple[list[str], list[str]]:
+    """The manifest's command templates, from the spec: encounter {index} alone (the same
+    rows), and for encounter files, the file of encounter {index} flown by `wellclear run`."""
+    if spec.model is not None:
+        source = ["--model", _model_argument(args.model)]
+    else:
+        source = ["--encounters", *spec.sources]
+    rerun = ["wellclear", "batch", *map(literal, source),
+             "--equipage", literal(",".join(spec.equipages)), "--seed", str(spec.seed),
+             "--first", "{index}", "--n", "1", "--out", "runs/rerun-{index}"]  # fmt: skip
+    rerun_file = [] if spec.model is not None else [
+        "wellclear", "run", "{file}", "--out", "runs/run-{index}", "--equipage", "both",
+        "--seed", "{seed}"]  # fmt: skip
+    return rerun, rerun_file
+
+
+def manifest(spec: Any, args: argparse.Namespace) -> Manifest:
+    from harness.batch.rundir import Manifest, utc_now
+
+    rerun, rerun_file = rerun_templates(spec, args)
+    return Manifest(
+        kind="batch",
+        command=_command(args),
+        time=utc_now(),
+        spec=spec.record(),
+        versions=versions(),
+        rerun=tuple(rerun),
+        rerun_file=tuple(rerun_file),
+    )
 
 
 def _in_batch(indices: set[int], spec: Any) -> set[int]:
@@ -146,56 +181,73 @@ def finish(run_dir: Path) -> dict[str, Any]:
 
 
 def main(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
     from harness.batch.executors import make_executor
-    from harness.batch.runner import ChunkResult, default_chunk, nmac_counts, run_batch
     from harness.batch.store import RunStore
 
     spec = build_spec(args)
     if args.out.exists() and not args.out.is_dir():
         raise InputError(str(args.out), "--out", "exists and is not a directory")
-    with make_executor(args.workers, args.scheduler, args.cluster) as executor:
-        prepare_out(args.out)
-        try:
-            store = RunStore.open(args.out, manifest(spec, args), resume=args.resume)
-        except OSError as exc:
-            raise InputError(str(args.out), "--out", f"cannot write: {exc}") from None
-        done = _in_batch(store.stored_indices(), spec)
-        n_todo = spec.n - len(done)
-        counts = nmac_counts([store.read_rows()]) if done else {}
-        chunk = args.chunk or default_chunk(n_todo, executor.workers)
-        bar = tqdm(
-            total=spec.n,
-            initial=len(done),
-            unit="enc",
-            desc="batch",
-            disable=args.no_progress,
-            dynamic_ncols=True,
-        )
-
-        def on_chunk(result: ChunkResult) -> None:
-            for eq, k in nmac_counts([result.rows]).items():
-                counts[eq] = counts.get(eq, 0) + k
-            bar.update(len(result.indices))
-            bar.set_postfix({f"nmac[{eq}]": counts.get(eq, 0) for eq in spec.equipages})
-
-        try:
-            bar.set_postfix({f"nmac[{eq}]": counts.get(eq, 0) for eq in spec.equipages})
-            run_batch(spec, store, executor.map_chunks, chunk, on_chunk)
-        except KeyboardInterrupt:
-            bar.close()
-            stored = len(_in_batch(store.stored_indices(), spec))
-            print(
-                f"wellclear batch: interrupted: {stored} of {spec.n} encounters stored in "
-                f"{args.out}; the same command with --resume continues",
-                file=sys.stderr,
-            )
-            return 130
-        finally:
-            bar.close()
-    summary = finish(store.run_dir)
+    try:
+        # The store's lock is held from opening to the report; the executor closes first,
+        # so that Ctrl-C while the report is written interrupts as usual.
+        with ExitStack() as held:
+            with make_executor(args.workers, args.scheduler, args.cluster == "local") as executor:
+                prepare_out(args.out)
+                store = held.enter_context(
+                    RunStore.open(args.out, manifest(spec, args), resume=args.resume)
+                )
+                note_takeover("batch", store.took_over)
+                code = _fly(spec, args, executor, store)
+            if code != 0:
+                return code
+            summary = finish(store.run_dir)
+    except RunDirError as exc:
+        raise run_dir_error(exc) from None
+    except SchedulerUnreachable as exc:
+        raise scheduler_error(exc) from None
     print(f"wellclear batch: {summary_line(summary)} -> {args.out}")
+    return 0
+
+
+def _fly(spec: Any, args: argparse.Namespace, executor: Any, store: RunStore) -> int:
+    """Fly what the store lacks; 130 when interrupted (what is done stays stored)."""
+    from tqdm import tqdm
+
+    from harness.batch.runner import ChunkResult, default_chunk, nmac_counts, run_batch
+
+    done = _in_batch(store.stored_indices(), spec)
+    n_todo = spec.n - len(done)
+    counts = nmac_counts([store.read_rows()]) if done else {}
+    chunk = args.chunk or default_chunk(n_todo, executor.workers)
+    bar = tqdm(
+        total=spec.n,
+        initial=len(done),
+        unit="enc",
+        desc="batch",
+        disable=args.no_progress,
+        dynamic_ncols=True,
+    )
+
+    def on_chunk(result: ChunkResult) -> None:
+        for eq, k in nmac_counts([result.rows]).items():
+            counts[eq] = counts.get(eq, 0) + k
+        bar.update(len(result.indices))
+        bar.set_postfix({f"nmac[{eq}]": counts.get(eq, 0) for eq in spec.equipages})
+
+    try:
+        bar.set_postfix({f"nmac[{eq}]": counts.get(eq, 0) for eq in spec.equipages})
+        run_batch(spec, store, executor.map_chunks, chunk, on_chunk)
+    except KeyboardInterrupt:
+        bar.close()
+        stored = len(_in_batch(store.stored_indices(), spec))
+        print(
+            f"wellclear batch: interrupted: {stored} of {spec.n} encounters stored in "
+            f"{args.out}; the same command with --resume continues",
+            file=sys.stderr,
+        )
+        return 130
+    finally:
+        bar.close()
     return 0
 
 

@@ -1,11 +1,24 @@
-"""What the commands share: argument checks, the --out folder, the versions a result depends on."""
+"""What the commands share: argument checks, the --out folder, the versions a result depends on,
+and the one-line wording of what can go wrong with a run directory or an executor."""
 
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 
 from encounters.errors import InputError
+from harness.batch.errors import (
+    ForeignRunDir,
+    LockHolder,
+    PartsWithoutManifest,
+    RunDirError,
+    RunDirExists,
+    RunDirLocked,
+    RunDirUnwritable,
+    SchedulerUnreachable,
+    SpecMismatch,
+)
 
 ARGUMENTS = "arguments"  # the InputError source of a bad command-line value
 MAX_N = 10_000_000  # encounters in one batch command (more: several --first ranges)
@@ -70,3 +83,43 @@ def versions() -> dict[str, str | None]:
         "distributed": version("distributed"),
         "python": platform.python_version(),
     }
+
+
+def run_dir_error(exc: RunDirError, option: str | None = "--out") -> InputError:
+    """The one line for a run directory that cannot be used as asked. option: the flag that
+    named the directory (None: a positional DIR, as `wellclear report` takes)."""
+    if isinstance(exc, RunDirExists):
+        return InputError(exc.path, "--out", "the directory already holds a batch; pass --resume "
+                          "to continue it, or choose another --out")  # fmt: skip
+    if isinstance(exc, SpecMismatch):
+        return InputError(exc.path, exc.field, f"stored {exc.stored!r}, this command "
+                          f"{exc.wanted!r}: resume needs the same spec")  # fmt: skip
+    if isinstance(exc, PartsWithoutManifest):
+        return InputError(exc.path, "--out", "holds parts but no manifest.json")
+    if isinstance(exc, ForeignRunDir) and option is not None:
+        return InputError(exc.path, option, f"holds the output of `wellclear {exc.written_by}`"
+                          "; choose another --out")  # fmt: skip
+    if isinstance(exc, RunDirLocked):
+        holder = exc.holder.describe() if exc.holder else "another process"
+        then = "wait until it ends" + (", or choose another --out" if option else "")
+        return InputError(exc.path, option or "lock", f"in use by {holder}; one writer at a "
+                          f"time: {then}")  # fmt: skip
+    if isinstance(exc, RunDirUnwritable) and option is not None:
+        return InputError(exc.path, option, f"cannot write: {exc.problem}")
+    return InputError(exc.path, exc.field, exc.problem)
+
+
+def scheduler_error(exc: SchedulerUnreachable) -> InputError:
+    return InputError(exc.address, "--scheduler", f"cannot connect: {exc.reason}")
+
+
+def note_takeover(command: str, holder: LockHolder | None) -> None:
+    """Say on stderr that a lock left by a killed process was taken over."""
+    if holder is not None:
+        print(f"wellclear {command}: took over the run directory's lock from a process that "
+              f"is gone ({holder.describe()})", file=sys.stderr)  # fmt: skip
+
+
+def literal(text: str) -> str:
+    """text as a part of a manifest's command template (str.format: braces doubled)."""
+    return text.replace("{", "{{").replace("}", "}}")

@@ -8,6 +8,7 @@ from collections.abc import Sequence
 from types import ModuleType
 
 from encounters.errors import InputError
+from harness.batch.errors import ExecutorError, RunDirError
 from harness.cli import batch, bench, report, run, sample, validate
 
 # name -> module; each module has HELP, configure(parser) and main(args) -> exit code.
@@ -47,7 +48,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         code: int = args._main(args)
-    except InputError as exc:
+    except (InputError, RunDirError, ExecutorError) as exc:
+        # Each command words its run directory's and executor's errors with its flags; a
+        # reader's error (a damaged part, a run stored twice) names its file and field.
         print(f"wellclear: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -7,13 +7,21 @@ and writes:
   summary.json    the batch statistics (reports.stats.summarize)
   summary.csv     the headline figures, one row per equipage
   report.html     the self-contained safety report (open it in any browser)
-A missing directory, or one that is not a run directory, is bad input (exit 2).
+A missing directory, one that is not a batch's run directory (a `wellclear run` directory
+has its own summary.json and figures, and is refused: nothing in it is touched), one whose
+parts hold a run twice, and one that another process writes at the time are bad input (exit 2).
 """
 
 from __future__ import annotations
 
 import argparse
+import shlex
 from pathlib import Path
+
+from encounters.errors import InputError
+from harness.batch import rundir
+from harness.batch.errors import ForeignRunDir, RunDirError
+from harness.cli.common import note_takeover, run_dir_error
 
 HELP = "rebuild a batch's report.html, summary.json/.csv and encounters.csv from its run dir"
 
@@ -25,6 +33,17 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     from reports import build_report
 
-    path = build_report(args.run_dir)
+    command = shlex.join(["wellclear", "report", str(args.run_dir)])
+    try:
+        rundir.read_manifest(args.run_dir)  # a missing or bad one: before any lock file
+        with rundir.claim(args.run_dir, "batch", command) as lock:
+            note_takeover("report", lock.stale)
+            path = build_report(args.run_dir)
+    except ForeignRunDir as exc:
+        raise InputError(exc.path, exc.field, f"written by `wellclear {exc.written_by}`, not by "
+                         "`wellclear batch`: `wellclear report` rebuilds only a batch's run "
+                         "directory, and leaves this one as it is") from None  # fmt: skip
+    except RunDirError as exc:
+        raise run_dir_error(exc, option=None) from None
     print(path)
     return 0

@@ -11,9 +11,13 @@ Writes into DIR:
   encounter.png    top and side views: tracks, avoidance waypoints, the collision volume
                    at each closest approach
   separation.png   horizontal range and relative altitude over time against the volume
-  manifest.json    what made them: the encounter file (path, sha256) and the encounter, the
-                   seed, the loop config, the command line and the versions
-and prints a short table. Exit 0 when every run ended "ok", diverged or timed out (those
+  manifest.json    what made them, in the run directory's one manifest (`harness.batch.rundir`,
+                   as `wellclear batch` writes it, kind "run"): the spec (the encounter file,
+                   its sha256 and its encounter, the seed, the equipages, the loop config),
+                   the command line and the versions
+and prints a short table. DIR may be new, or one `wellclear run` wrote before (its files are
+replaced); a directory another command wrote (a batch's) is refused, as is one that another
+process writes at the time. Exit 0 when every run ended "ok", diverged or timed out (those
 are results); 1 when a run failed with an internal error ("error", or "planner_error": the
 shipped planner raised); 2 on bad input (encounter file, --seed, --out), before anything
 is written.
@@ -23,20 +27,23 @@ from __future__ import annotations
 
 import argparse
 import hashlib
-import json
+import io
 import math
 import shlex
-import sys
-import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import pandas as pd
 
-from harness.cli.common import check_seed, prepare_out, versions
+from harness.batch import rundir
+from harness.batch.errors import RunDirError
+from harness.cli.common import check_seed, note_takeover, prepare_out, run_dir_error, versions
 
 if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from harness.batch.rundir import Manifest
     from harness.flight.results import EncounterResult
 
 HELP = "fly one encounter file (unequipped, equipped or both) and plot it"
@@ -56,8 +63,6 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     import encounters
     from harness.flight.config import LoopConfig
-    from harness.flight.loop import run_encounter
-    from reports.trajectory_plots import encounter_figure, separation_figure
 
     check_seed(args.seed)
     encounter = encounters.load(args.encounter)
@@ -66,46 +71,74 @@ def main(args: argparse.Namespace) -> int:
     equipages = ("none", "local-level") if args.equipage == "both" else (args.equipage,)
     config = LoopConfig()
     manifest = run_manifest(args, encounter, equipages, config.to_dict())
-    (out / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
+    try:
+        with rundir.claim(out, "run", manifest.command) as lock:
+            note_takeover("run", lock.stale)
+            return _fly(args, encounter, equipages, config, manifest)
+    except RunDirError as exc:
+        raise run_dir_error(exc) from None
+
+
+def _fly(
+    args: argparse.Namespace,
+    encounter: Any,
+    equipages: Sequence[str],
+    config: Any,
+    manifest: Manifest,
+) -> int:
+    from harness.flight.loop import run_encounter
+    from reports.trajectory_plots import encounter_figure, separation_figure
+
+    out: Path = args.out
+    rundir.clean(out)
+    rundir.write_json(out / rundir.MANIFEST, manifest.to_dict())
     results = [run_encounter(encounter, eq, config, seed=args.seed) for eq in equipages]
 
     summaries = {r.equipage: r.summary() for r in results}
     summary = summaries if len(results) > 1 else summaries[results[0].equipage]
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    rundir.write_json(out / "summary.json", summary)
     trajectory = trajectory_frame(results)
-    trajectory.to_csv(out / "trajectory.csv", index=False, float_format="%.3f")
+    rundir.write_atomic(
+        out / "trajectory.csv", trajectory.to_csv(index=False, float_format="%.3f")
+    )
 
     volume = (encounter.nmac.horizontal_m, encounter.nmac.vertical_m)
     waypoints = {r.equipage: r.avoidance_waypoints_ned for r in results if r.plans}
     title = f"{encounter.id} (seed {args.seed})"
     fig = encounter_figure(trajectory, waypoints or None, volume, title=title)
-    fig.savefig(out / "encounter.png", dpi=120)
+    _write_png(out / "encounter.png", fig)
     fig = separation_figure(trajectory, volume, title=title)
-    fig.savefig(out / "separation.png", dpi=120)
+    _write_png(out / "separation.png", fig)
     print(table(results))
     print(f"wrote {out}/manifest.json, summary.json, trajectory.csv, encounter.png, separation.png")
     return exit_code(results)
 
 
+def _write_png(path: Path, fig: Figure) -> None:
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=120)
+    rundir.write_atomic(path, buffer.getvalue())
+
+
 def run_manifest(
     args: argparse.Namespace, encounter: Any, equipages: Sequence[str], loop: dict[str, Any]
-) -> dict[str, Any]:
-    """manifest.json: what made the results (STYLE point 5)."""
+) -> Manifest:
+    """manifest.json: what made the results, as a batch's manifest says it (one file, n = 1,
+    seed: the run seed)."""
     import encounters
+    from harness.batch.rundir import Manifest, Source, Spec, utc_now
 
-    return {
-        "format": 1,
-        "command": _command(args),
-        "argv": list(sys.argv),
-        "time": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        "encounter_file": str(args.encounter.resolve()),
-        "encounter_sha256": hashlib.sha256(args.encounter.read_bytes()).hexdigest(),
-        "encounter": encounters.encounter_to_dict(encounter),
-        "equipages": list(equipages),
-        "seed": int(args.seed),
-        "loop": loop,
-        "versions": versions(),
-    }
+    path = args.encounter.resolve()
+    source = Source(
+        "files",
+        files=(str(path),),
+        sha256=(hashlib.sha256(path.read_bytes()).hexdigest(),),
+        encounters=(encounters.encounter_to_dict(encounter),),
+    )
+    spec = Spec(seed=int(args.seed), n=1, first=0, equipages=tuple(equipages), source=source,
+                loop=loop, seeding="run seed: the seed given (turbulence, sensor noise)")
+    return Manifest(kind="run", command=_command(args), time=utc_now(), spec=spec,
+                    versions=versions())  # fmt: skip
 
 
 def exit_code(results: Sequence[EncounterResult]) -> int:

@@ -2,7 +2,8 @@
 
 Encounter i of seed S is the one `wellclear batch --seed S` flies as its encounter i (drawn
 from SeedSequence(S, spawn_key=(i,))), written as OUT/rnd-S-i.toml; `wellclear run` flies a
-file, `wellclear validate` checks an edited one.
+file, `wellclear validate` checks an edited one. Files of those names already in DIR are
+replaced; nothing else in DIR is touched.
 """
 
 from __future__ import annotations
@@ -10,7 +11,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from encounters import model_from_name, write_samples
+from encounters import model_from_name
+from encounters.random_model import sample_file
+from harness.batch.rundir import write_atomic
 from harness.cli.common import argument_error, check_n, check_seed, prepare_out
 
 HELP = "write sampled encounters as TOML files (encounter i of seed S as DIR/rnd-S-i.toml)"
@@ -33,6 +36,8 @@ def main(args: argparse.Namespace) -> int:
     check_seed(args.seed)
     model = model_from_name(args.model)  # a bad model file: before anything is written
     prepare_out(args.out)
-    paths = write_samples(args.out, args.n, args.seed, model, args.first)
-    print(f"wrote {len(paths)} encounters to {args.out}")
+    for index in range(args.first, args.first + args.n):
+        name, text = sample_file(args.seed, index, model)
+        write_atomic(args.out / name, text)
+    print(f"wrote {args.n} encounters to {args.out}")
     return 0

@@ -22,7 +22,13 @@ import pytest
 import encounters
 from encounters.random_model import sample
 from harness.batch.executors import DaskExecutor, LocalPool
-from harness.batch.runner import BatchSpec, encounter_seeds, fly_chunk, lost_chunk, plan_encounter
+from harness.batch.runner import (
+    BatchSpec,
+    encounter_seeds,
+    fly_chunk,
+    lost_chunk,
+    sample_encounter,
+)
 from harness.batch.store import RunStore
 from harness.cli.main import main as cli_main
 from harness.flight.config import LoopConfig
@@ -76,7 +82,7 @@ def test_seeds_are_the_children_of_the_batch_seed(model_file: Path) -> None:
     assert len({encounter_seeds(SEED, i)[1] for i in range(50)}) == 50
     # The same encounter as the encounters package's own "encounter i of seed S".
     model = encounters.model_from_name(str(model_file))
-    planned, _ = plan_encounter(BatchSpec(seed=SEED, n=4, model=model), 2)
+    planned, _ = sample_encounter(BatchSpec(seed=SEED, n=4, model=model), 2)
     assert planned == sample(SEED, 2, model)
     assert planned.id == f"rnd-{SEED}-2"
 
@@ -243,8 +249,8 @@ def test_same_seed_same_batch_and_another_seed_differs(model_file: Path) -> None
     a = fly_chunk(BatchSpec(seed=5, n=1, equipages=("none",), model=model), [0]).rows
     b = fly_chunk(BatchSpec(seed=5, n=1, equipages=("none",), model=model), [0]).rows
     pd.testing.assert_frame_equal(comparable(a), comparable(b))
-    other, _ = plan_encounter(BatchSpec(seed=6, n=1, model=model), 0)
-    same, _ = plan_encounter(BatchSpec(seed=5, n=1, model=model), 0)
+    other, _ = sample_encounter(BatchSpec(seed=6, n=1, model=model), 0)
+    same, _ = sample_encounter(BatchSpec(seed=5, n=1, model=model), 0)
     assert other != same
 
 

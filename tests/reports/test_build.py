@@ -37,7 +37,7 @@ def test_build_report_writes_every_output(run_copy: Path) -> None:
     assert out == run_copy / "report.html"
     for name in OUTPUTS:
         assert (run_copy / name).stat().st_size > 0, name
-    assert not list(run_copy.glob(".*.tmp")), "temporary files left behind"
+    assert not list(run_copy.rglob(".tmp-*")), "temporary files left behind"
 
 
 def test_encounters_csv_is_the_parts_keyed_with_geometry(built_report: Path) -> None:
@@ -127,7 +127,7 @@ def test_figures_show_the_numbers(built_report: Path) -> None:
     assert marks == [pytest.approx(1955 / 1500)]
 
     budget_ms, source = planning_budget_ms(run.manifest)
-    rate_hz = run.manifest["spec"]["loop"]["surveillance"]["rate_hz"]
+    rate_hz = run.manifest.spec.loop["surveillance"]["rate_hz"]
     assert budget_ms == pytest.approx(1000.0 / rate_hz) and "manifest" in source
     lat = figures.latency_histogram(run.rows, budget_ms).axes[0]
     assert [line.get_xdata()[0] for line in lat.get_lines()] == [pytest.approx(budget_ms)]
@@ -203,12 +203,12 @@ def test_cli_report_refuses_a_non_run_dir(tmp_path: Path, kind: str) -> None:
 
 
 def test_damaged_run_dir_is_bad_input(run_copy: Path) -> None:
-    from encounters.errors import InputError
+    from harness.batch.errors import ManifestError, PartError
 
     part = sorted((run_copy / "parts").glob("*.parquet"))[0]
     part.write_bytes(b"not parquet")
-    with pytest.raises(InputError, match="parquet"):
+    with pytest.raises(PartError, match="parquet"):
         build_report(run_copy)
     (run_copy / "manifest.json").write_text("{not json")
-    with pytest.raises(InputError, match="manifest.json"):
+    with pytest.raises(ManifestError, match="manifest.json"):
         build_report(run_copy)

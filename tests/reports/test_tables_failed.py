@@ -44,7 +44,7 @@ def test_failed_runs_are_not_counted_as_runs_without_nmac() -> None:
 
 def test_failed_runs_are_not_among_the_worst_and_are_in_the_failures_table() -> None:
     rows = _rows()
-    worst = tables.worst_encounters(rows, {"spec": {"seed": 3}}, equipped="local-level")
+    worst = tables.worst_encounters(rows, equipped="local-level")
     assert worst["encounter_id"].tolist() == ["e0", "e1", "e2"]
     assert worst["nmac"].tolist() == [True, False, False]
     failures = tables.failures_table(rows)
