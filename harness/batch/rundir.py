@@ -227,20 +227,27 @@ def read_parts(run_dir: str | os.PathLike[str]) -> pd.DataFrame:
     return rows.sort_values(SORT_KEYS, kind="stable").reset_index(drop=True)
 
 
+def _indices(part: Path) -> set[int]:
+    try:
+        col = pq.read_table(part, columns=["batch_index"]).column("batch_index")
+    except Exception as exc:  # noqa: BLE001 - pyarrow raises several types
+        raise PartError(part, "batch_index", f"unreadable: {exc}") from None
+    return {int(i) for i in col.to_pylist()}
+
+
 def stored_indices(run_dir: str | os.PathLike[str]) -> set[int]:
     """batch_index values of every stored encounter (refuses one stored in two parts)."""
+    parts = part_files(run_dir)
     done: set[int] = set()
-    for part in part_files(run_dir):
-        try:
-            col = pq.read_table(part, columns=["batch_index"]).column("batch_index")
-        except Exception as exc:  # noqa: BLE001 - pyarrow raises several types
-            raise PartError(part, "batch_index", f"unreadable: {exc}") from None
-        here = {int(i) for i in col.to_pylist()}
+    for k, part in enumerate(parts):
+        here = _indices(part)
         again = here & done
         if again:
-            raise DuplicateRuns(
-                part, "batch_index", f"encounter {min(again)} is stored in another part too"
-            )
+            index = min(again)
+            earlier = next(p for p in parts[:k] if index in _indices(p))
+            raise DuplicateRuns(Path(run_dir) / PARTS, "batch_index",
+                                f"encounter {index} is stored twice (in {earlier.name}, "
+                                f"{part.name})")  # fmt: skip
         done |= here
     return done
 

@@ -90,39 +90,45 @@ class RunStore:
             store.run_dir.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise RunDirUnwritable(store.run_dir, "run directory", str(exc)) from None
+        store._check(manifest, resume)  # a refusal leaves the directory as it was, lock file too
         lock = rundir.claim(store.run_dir, manifest.kind, manifest.command)
         try:
-            store._open(manifest, resume)
+            store._write(manifest, store._check(manifest, resume))
         except BaseException:
             lock.release()
             raise
         store._lock = lock
         return store
 
-    def _open(self, manifest: Manifest, resume: bool) -> None:
-        try:
-            if self.manifest_path.exists():
-                if not resume:
-                    raise RunDirExists(self.manifest_path, "manifest", "holds a batch already")
-                stored = self.read_manifest()
-                want = _json(manifest.spec.to_dict())
-                have = _json(stored.spec.to_dict())
-                diff = _first_difference(have, want)
-                if diff:
-                    raise SpecMismatch(
-                        self.manifest_path, diff, _lookup(have, diff), _lookup(want, diff)
-                    )
-                rundir.clean(self.run_dir)
-                rundir.write_json(
-                    self.manifest_path, stored.resumed(manifest.command, manifest.time).to_dict()
-                )
-                return
+    def _check(self, manifest: Manifest, resume: bool) -> Manifest | None:
+        """Refuse what cannot be opened as asked; the stored manifest of a batch to resume."""
+        rundir.refuse_foreign(self.run_dir, manifest.kind)
+        if not self.manifest_path.exists():
             if rundir.part_files(self.run_dir):
                 raise PartsWithoutManifest(self.run_dir, MANIFEST, "parts but no manifest.json")
+            return None
+        if not resume:
+            raise RunDirExists(self.manifest_path, "manifest", "holds a batch already")
+        stored = self.read_manifest()
+        want = _json(manifest.spec.to_dict())
+        have = _json(stored.spec.to_dict())
+        diff = _first_difference(have, want)
+        if diff:
+            raise SpecMismatch(self.manifest_path, diff, _lookup(have, diff), _lookup(want, diff))
+        rundir.stored_indices(self.run_dir)  # parts holding an encounter twice: DuplicateRuns
+        return stored
+
+    def _write(self, manifest: Manifest, stored: Manifest | None) -> None:
+        """Under the lock: clean up, then write the manifest (or append this resume)."""
+        try:
             self.parts_dir.mkdir(parents=True, exist_ok=True)
             self.tracks_dir.mkdir(parents=True, exist_ok=True)
             rundir.clean(self.run_dir)
-            rundir.write_json(self.manifest_path, manifest.to_dict())
+            if stored is None:
+                rundir.write_json(self.manifest_path, manifest.to_dict())
+            else:
+                resumed = stored.resumed(manifest.command, manifest.time)
+                rundir.write_json(self.manifest_path, resumed.to_dict())
         except OSError as exc:
             raise RunDirUnwritable(self.run_dir, "run directory", str(exc)) from None
 

@@ -167,11 +167,12 @@ def test_readers_refuse_a_run_stored_twice(tmp_path: Path) -> None:
     assert "batch_index 1 equipage local-level is stored twice" in err.value.problem
     assert "part-00000000-00000001.parquet" in err.value.problem
     assert "part-00000001-00000001.parquet" in err.value.problem
-    with pytest.raises(DuplicateRuns, match="encounter 1"):
+    with pytest.raises(DuplicateRuns, match="encounter 1 is stored twice"):
         store.stored_indices()
-    with RunStore.open(tmp_path, manifest(), resume=True) as again:
-        with pytest.raises(DuplicateRuns):
-            again.stored_indices()
+    before = (tmp_path / "manifest.json").read_bytes()
+    with pytest.raises(DuplicateRuns):  # resuming it would count encounter 1 twice
+        RunStore.open(tmp_path, manifest(), resume=True)
+    assert (tmp_path / "manifest.json").read_bytes() == before
 
 
 def test_one_encounter_id_under_two_indices_is_a_run_stored_twice(tmp_path: Path) -> None:

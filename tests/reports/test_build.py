@@ -212,3 +212,24 @@ def test_damaged_run_dir_is_bad_input(run_copy: Path) -> None:
     (run_copy / "manifest.json").write_text("{not json")
     with pytest.raises(ManifestError, match="manifest.json"):
         build_report(run_copy)
+
+
+def test_a_files_batch_names_the_run_command_of_each_file(
+    hostile_batch: Path, tmp_path: Path
+) -> None:
+    run = load_run(hostile_batch)
+    (path,) = run.manifest.spec.source.files
+    worst = tables.worst_encounters(run.rows, run.manifest)
+    row = run.rows[(run.rows["equipage"] == "local-level")].iloc[0]
+    argv = shlex.split(worst.iloc[0]["run_command"])
+    assert argv[:3] == ["wellclear", "run", path]  # the file, quoted as the shell needs
+    assert argv[argv.index("--seed") + 1] == str(int(row["seed"]))  # the run seed of the row
+    argv[argv.index("--out") + 1] = str(tmp_path / "flown")
+    proc = subprocess.run([sys.executable, "-m", "harness.cli", *argv[1:]],
+                          capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    flown = json.loads((tmp_path / "flown" / "summary.json").read_text())
+    assert flown["local-level"]["nmac"] == bool(row["nmac"])
+    # the same flight: the separation as summary.json rounds it (micrometres)
+    assert flown["local-level"]["intruders"][0]["min_horizontal_m"] == pytest.approx(
+        row["min_horizontal_m"], abs=1e-6)

@@ -1,0 +1,218 @@
+"""The run-directory contract (harness.batch.rundir): the one atomic writer, the manifest, the
+re-run templates, the row schema and the lock's record."""
+
+from __future__ import annotations
+
+import json
+import os
+import stat
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+import encounters
+from harness.batch import rundir
+from harness.batch.errors import LockHolder, ManifestError, RunDirLocked
+from harness.batch.rundir import Manifest, Resume, Source, Spec
+
+
+@pytest.fixture()
+def umask() -> Iterator[Callable[[int], None]]:
+    previous = os.umask(0o022)
+    os.umask(previous)
+
+    def set_umask(mask: int) -> None:
+        os.umask(mask)
+
+    yield set_umask
+    os.umask(previous)
+
+
+def _mode(path: Path) -> int:
+    return stat.S_IMODE(path.stat().st_mode)
+
+
+def _write_encounter(path: Path) -> None:
+    encounters.dump(encounters.load(encounters.library_file("head-on")), path)
+
+
+def _write_samples(path: Path) -> None:
+    (written,) = encounters.write_samples(path.parent, 1, 4)
+    written.rename(path)
+
+
+WRITERS = {
+    "write_atomic": lambda path: rundir.write_atomic(path, "text\n"),
+    "write_json": lambda path: rundir.write_json(path, {"a": 1}),
+    "write_parquet": lambda path: rundir.write_parquet(path, pd.DataFrame({"a": [1]})),
+    "encounters.dump": _write_encounter,
+    "encounters.write_samples": _write_samples,
+}
+
+
+@pytest.mark.parametrize("mask", [0o022, 0o027, 0o002, 0o077])
+@pytest.mark.parametrize("writer", sorted(WRITERS))
+def test_every_writer_takes_its_permissions_from_the_umask(
+    writer: str, mask: int, tmp_path: Path, umask: Callable[[int], None]
+) -> None:
+    umask(mask)
+    target = tmp_path / "out" / "file"
+    target.parent.mkdir()
+    WRITERS[writer](target)
+    assert _mode(target) == 0o666 & ~mask, oct(_mode(target))
+    assert [p.name for p in target.parent.iterdir()] == ["file"]  # no temporary file left
+
+
+def test_write_atomic_replaces_the_whole_file(tmp_path: Path) -> None:
+    target = tmp_path / "f.txt"
+    target.write_text("old and longer\n")
+    assert rundir.write_atomic(target, "new\n") == target
+    assert target.read_text() == "new\n"
+    rundir.write_atomic(target, b"\x00bytes")
+    assert target.read_bytes() == b"\x00bytes"
+
+
+def test_a_failed_write_leaves_the_old_file_and_no_temporary(tmp_path: Path) -> None:
+    # os.replace cannot put a file over a non-empty directory: the write fails at the rename.
+    target = tmp_path / "taken"
+    target.mkdir()
+    (target / "keep").write_text("keep me\n")
+    with pytest.raises(OSError):
+        rundir.write_atomic(target, "new\n")
+    assert (target / "keep").read_text() == "keep me\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["taken"]
+
+
+def spec(**changes: object) -> Spec:
+    values: dict[str, object] = dict(
+        seed=3, n=2, first=5, equipages=("none", "local-level"),
+        source=Source("files", files=("/data/{odd} name.toml", "/data/b.toml"),
+                      sha256=("aa", "bb"), encounters=({"id": "x"}, {"id": "y"})),
+        loop={"surveillance": {"rate_hz": 2.0}}, seeding="how",
+    )  # fmt: skip
+    values.update(changes)
+    return Spec(**values)  # type: ignore[arg-type]
+
+
+def manifest(**changes: object) -> Manifest:
+    values: dict[str, object] = dict(
+        kind="batch", command="wellclear batch ...", time="2026-01-02T03:04:05Z", spec=spec(),
+        versions={"wellclear": "0.1.0", "distributed": None},
+        rerun=("wellclear", "batch", "{{odd}}", "--first", "{index}", "--out", "runs/r-{index}"),
+        rerun_file=("wellclear", "run", "{file}", "--seed", "{seed}"),
+        resumes=(Resume("wellclear batch --resume", "2026-01-03T00:00:00Z"),),
+    )  # fmt: skip
+    values.update(changes)
+    return Manifest(**values)  # type: ignore[arg-type]
+
+
+def test_the_manifest_round_trips_through_json(tmp_path: Path) -> None:
+    m = manifest()
+    rundir.write_json(tmp_path / "manifest.json", m.to_dict())
+    back = rundir.read_manifest(tmp_path)
+    assert back == m
+    assert json.loads((tmp_path / "manifest.json").read_text())["schema_version"] == 2
+    model = manifest(spec=spec(source=Source("model", model={"name": "default"})))
+    assert Manifest.from_dict(json.loads(json.dumps(model.to_dict()))) == model
+    assert rundir.written_by(tmp_path) == "batch" and rundir.written_by(tmp_path / "x") is None
+
+
+@pytest.mark.parametrize(
+    ("change", "field"),
+    [
+        (lambda d: d.pop("kind"), "kind"),
+        (lambda d: d.update(kind="sample"), "kind"),
+        (lambda d: d.update(schema_version=3), "schema_version"),
+        (lambda d: d.update(started_utc="x"), "started_utc"),
+        (lambda d: d["spec"].update(seed="3"), "spec.seed"),
+        (lambda d: d["spec"].update(n=True), "spec.n"),
+        (lambda d: d["spec"]["source"].update(kind="web"), "spec.source.kind"),
+        (lambda d: d["spec"]["source"].update(files=[1]), "spec.source.files"),
+        (lambda d: d["spec"].pop("loop"), "spec.loop"),
+        (lambda d: d["resumes"][0].pop("time"), "resumes[0].time"),
+        (lambda d: d.update(rerun=["--first", "{where}"]), "rerun"),
+        (lambda d: d.update(versions={"numpy": 2}), "versions"),
+    ],
+)
+def test_a_bad_manifest_names_its_field(change: Callable[[dict], object], field: str) -> None:
+    value = manifest().to_dict()
+    change(value)
+    with pytest.raises(ManifestError) as err:
+        Manifest.from_dict(value, "DIR/manifest.json")
+    assert err.value.field == field and err.value.path == "DIR/manifest.json"
+
+
+def test_an_unreadable_manifest_is_a_manifest_error(tmp_path: Path) -> None:
+    (tmp_path / "manifest.json").write_text("{not json")
+    with pytest.raises(ManifestError, match="manifest.json: json: unreadable"):
+        rundir.read_manifest(tmp_path)
+
+
+def test_manifests_of_the_first_format_are_read() -> None:
+    batch_v1 = {
+        "format": 1, "command": "wellclear batch --n 2", "argv": ["wellclear"],
+        "time": "2025-01-01T00:00:00Z", "spec": spec().to_dict(),
+        "seeds": {"batch_seed": 3}, "versions": {"numpy": "2"},
+        "resumes": [{"command": "again", "time": "2025-01-02T00:00:00Z"}],
+    }  # fmt: skip
+    m = Manifest.from_dict(batch_v1)
+    assert (m.kind, m.spec, m.versions) == ("batch", spec(), {"numpy": "2"})
+    assert m.resumes == (Resume("again", "2025-01-02T00:00:00Z"),)
+    assert m.rerun_command(1) == ""  # no template was written then
+    run_v1 = {
+        "format": 1, "command": "wellclear run f.toml", "argv": [], "time": "t",
+        "encounter_file": "/f.toml", "encounter_sha256": "cc", "encounter": {"id": "f"},
+        "equipages": ["none"], "seed": 4, "loop": {"dt_s": 0.01}, "versions": {},
+    }  # fmt: skip
+    r = Manifest.from_dict(run_v1)
+    assert r.kind == "run" and r.spec.seed == 4 and r.spec.source.files == ("/f.toml",)
+    assert r.spec.source.encounters == ({"id": "f"},)
+
+
+def test_rerun_templates_fill_in_index_file_and_seed() -> None:
+    m = manifest()
+    assert m.rerun_command(7) == (
+        "wellclear batch '{odd}' --first 7 --out runs/r-7"  # doubled braces are literal
+    )
+    # Encounter i of a batch of files is files[i % len(files)].
+    assert m.rerun_file_command(6, 99) == "wellclear run '/data/{odd} name.toml' --seed 99"
+    assert m.rerun_file_command(7, 1) == "wellclear run /data/b.toml --seed 1"
+    sampled = manifest(spec=spec(source=Source("model", model={})))
+    assert sampled.rerun_file_command(7, 1) == ""
+
+
+def test_normalize_rows_gives_every_column_its_dtype() -> None:
+    rows = rundir.normalize_rows(pd.DataFrame({"encounter_id": ["a"], "nmac": [None],
+                                               "extra": ["kept"]}))  # fmt: skip
+    for col, dtype in rundir.ROW_COLUMNS.items():
+        assert str(rows[col].dtype) == dtype, col
+    assert rows["nmac"].isna().all() and rows["extra"].tolist() == ["kept"]
+    empty = rundir.empty_rows()
+    assert list(empty.columns) == list(rundir.ROW_COLUMNS)
+    assert empty.dtypes.astype(str).to_dict() == rundir.ROW_COLUMNS
+
+
+def test_the_lock_records_its_holder_and_clears_it_on_release(tmp_path: Path) -> None:
+    with rundir.RunDirLock.acquire(tmp_path, "wellclear batch A") as lock:
+        assert lock.stale is None
+        record = json.loads((tmp_path / ".lock").read_text())
+        assert record["pid"] == os.getpid() and record["command"] == "wellclear batch A"
+        with pytest.raises(RunDirLocked) as err:
+            rundir.RunDirLock.acquire(tmp_path, "wellclear batch B")
+        assert err.value.holder == LockHolder(
+            os.getpid(), record["host"], record["started_utc"], "wellclear batch A"
+        )
+        assert f"pid {os.getpid()}" in str(err.value)
+    assert (tmp_path / ".lock").read_text() == ""
+    rundir.RunDirLock.acquire(tmp_path, "C").release()
+
+
+def test_a_record_without_its_lock_is_stale_and_taken_over(tmp_path: Path) -> None:
+    # What a killed holder leaves: its record, and no flock (the kernel dropped it).
+    dead = {"pid": 999999, "host": "elsewhere", "started_utc": "then", "command": "old"}
+    (tmp_path / ".lock").write_text(json.dumps(dead))
+    with rundir.RunDirLock.acquire(tmp_path, "new") as lock:
+        assert lock.stale == LockHolder(999999, "elsewhere", "then", "old")
+        assert json.loads((tmp_path / ".lock").read_text())["command"] == "new"

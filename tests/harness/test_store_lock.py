@@ -1,0 +1,145 @@
+"""One writer at a time, with real processes: a second `wellclear batch --resume` (or a report)
+started while a batch runs into the same --out is refused naming the holder; the lock a killed
+batch leaves is taken over by the next one; the rows are stored once each."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import psutil
+import pytest
+
+from harness.batch.store import RunStore
+
+N = 6
+SEED = 11
+SHORT_MODEL = """\
+name = "short"
+t_cpa_s = [14.0, 18.0]
+duration_after_cpa_s = 14.0
+mission_ends_before_s = 2.0
+"""
+
+
+@pytest.fixture(scope="module")
+def model_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("model") / "short.toml"
+    path.write_text(SHORT_MODEL)
+    return path
+
+
+def batch_args(model_file: Path, out: Path, n: int = N) -> list[str]:
+    return ["batch", "--model", str(model_file), "--n", str(n), "--seed", str(SEED),
+            "--out", str(out), "--equipage", "none", "--no-progress"]  # fmt: skip
+
+
+def wellclear(*args: str) -> subprocess.CompletedProcess[str]:
+    cmd = [sys.executable, "-m", "harness.cli", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+
+
+def start_batch(model_file: Path, out: Path, pipes: bool = True) -> subprocess.Popen[str]:
+    """A real batch, one encounter a part, in a process of its own (without pipes, when it is
+    to be killed: its worker processes would hold them open a while)."""
+    cmd = [sys.executable, "-m", "harness.cli", *batch_args(model_file, out),
+           "--workers", "1", "--chunk", "1"]  # fmt: skip
+    pipe = subprocess.PIPE if pipes else subprocess.DEVNULL
+    return subprocess.Popen(cmd, start_new_session=True, stdout=pipe, stderr=pipe, text=True)
+
+
+def wait_for_parts(out: Path, n: int, proc: subprocess.Popen[str]) -> None:
+    deadline = time.monotonic() + 300
+    while len(list((out / "parts").glob("part-*.parquet"))) < n:
+        assert proc.poll() is None, "the batch ended before the test could meet it"
+        assert time.monotonic() < deadline, "no part written in time"
+        time.sleep(0.05)
+
+
+def holder(out: Path) -> dict[str, object]:
+    value: dict[str, object] = json.loads((out / ".lock").read_text())
+    return value
+
+
+def test_a_second_writer_is_refused_naming_the_holder(model_file: Path, tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    first = start_batch(model_file, out)
+    try:
+        wait_for_parts(out, 1, first)
+        record = holder(out)
+        assert record["pid"] == first.pid and record["host"] == socket.gethostname()
+        before = {p: p.read_bytes() for p in (out / "parts").iterdir()}
+        second = wellclear(*batch_args(model_file, out), "--resume", "--workers", "1")
+        report = wellclear("report", str(out))
+        assert first.poll() is None, "the first batch ended: the test proves nothing"
+    finally:
+        _, err = first.communicate(timeout=600)
+    assert first.returncode == 0, err
+    for proc in (second, report):
+        assert proc.returncode == 2, proc.stderr
+        (line,) = proc.stderr.strip().splitlines()
+        assert line.startswith(f"wellclear: error: {out}: ") and "Traceback" not in proc.stderr
+        assert f"in use by pid {first.pid} on {socket.gethostname()}" in line
+        assert "wellclear batch" in line  # the holder's command
+    assert "--out" in second.stderr and "--resume" not in second.stderr.split("since")[0]
+    # The refused commands changed nothing the first one wrote, and flew nothing.
+    for path, data in before.items():
+        assert path.read_bytes() == data
+    rows = RunStore(out).read_rows()
+    assert len(rows) == N and not rows.duplicated(["batch_index", "equipage"]).any()
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["n_encounters"] == N
+    assert (out / ".lock").read_text() == ""  # released
+
+
+def test_a_killed_writers_lock_is_taken_over(model_file: Path, tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    first = start_batch(model_file, out, pipes=False)
+    wait_for_parts(out, 2, first)
+    workers = psutil.Process(first.pid).children(recursive=True)
+    os.kill(first.pid, signal.SIGKILL)  # the driver, mid-batch: no chance to release
+    first.wait(timeout=60)
+    psutil.wait_procs(workers, timeout=15)
+    stale = holder(out)
+    assert stale["pid"] == first.pid  # its record is left behind
+    assert len(RunStore(out).stored_indices()) < N, "killed too late: the test proves nothing"
+    again = wellclear(*batch_args(model_file, out), "--resume", "--workers", "1")
+    assert again.returncode == 0, again.stderr
+    assert "took over the run directory's lock" in again.stderr
+    assert f"pid {first.pid}" in again.stderr
+    rows = RunStore(out).read_rows()
+    assert rows["batch_index"].tolist() == list(range(N))
+    assert rows["status"].eq("ok").all()
+    assert (out / ".lock").read_text() == ""
+
+
+def test_report_refuses_a_store_holding_a_run_twice(model_file: Path, tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    done = wellclear(*batch_args(model_file, out, 2), "--chunk", "1", "--workers", "1")
+    assert done.returncode == 0, done.stderr
+    # Two writers at once (before the lock) stored encounter 1 in two parts.
+    part = out / "parts" / "part-00000001-00000001.parquet"
+    pd.read_parquet(part).to_parquet(out / "parts" / "part-00000001-00000002.parquet")
+    before = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    report = wellclear("report", str(out))
+    assert report.returncode == 2
+    (line,) = report.stderr.strip().splitlines()
+    assert line == (
+        f"wellclear: error: {out / 'parts'}: batch_index, equipage: batch_index 1 equipage none "
+        "is stored twice (in part-00000001-00000001.parquet, part-00000001-00000002.parquet)"
+    )
+    resume = wellclear(*batch_args(model_file, out, 2), "--resume", "--workers", "1")
+    assert resume.returncode == 2
+    (line,) = resume.stderr.strip().splitlines()
+    assert line == (
+        f"wellclear: error: {out / 'parts'}: batch_index: encounter 1 is stored twice (in "
+        "part-00000001-00000001.parquet, part-00000001-00000002.parquet)"
+    )
+    assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before
