@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import shlex
 import stat
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -216,3 +217,24 @@ def test_a_record_without_its_lock_is_stale_and_taken_over(tmp_path: Path) -> No
     with rundir.RunDirLock.acquire(tmp_path, "new") as lock:
         assert lock.stale == LockHolder(999999, "elsewhere", "then", "old")
         assert json.loads((tmp_path / ".lock").read_text())["command"] == "new"
+
+
+def test_the_batch_command_writes_templates_that_keep_odd_file_names(tmp_path: Path) -> None:
+    from harness.batch.runner import BatchSpec
+    from harness.cli.batch import manifest as batch_manifest
+    from harness.cli.main import build_parser
+
+    folder = tmp_path / "odd {dir}"
+    folder.mkdir()
+    path = folder / "it's {a} file.toml"
+    path.write_text(encounters.library_file("head-on").read_text())
+    out = tmp_path / "out"
+    args = build_parser().parse_args(["batch", "--encounters", str(path), "--out", str(out)])
+    spec = BatchSpec(seed=2, n=3, encounters=(encounters.load(path),),
+                     sources=(str(path.resolve()),))  # fmt: skip
+    m = Manifest.from_dict(json.loads(json.dumps(batch_manifest(spec, args).to_dict())))
+    rerun = m.rerun_command(2)
+    assert rerun.startswith("wellclear batch --encounters ")
+    assert str(path.resolve()) in shlex.split(rerun)
+    assert rerun.endswith("--seed 2 --first 2 --n 1 --out runs/rerun-2")
+    assert m.rerun_file_command(2, 77).split()[-2:] == ["--seed", "77"]

@@ -233,3 +233,16 @@ def test_a_files_batch_names_the_run_command_of_each_file(
     # the same flight: the separation as summary.json rounds it (micrometres)
     assert flown["local-level"]["intruders"][0]["min_horizontal_m"] == pytest.approx(
         row["min_horizontal_m"], abs=1e-6)
+
+
+def test_build_report_refuses_what_a_batch_did_not_write(run_copy: Path) -> None:
+    from harness.batch.errors import ForeignRunDir
+
+    manifest = json.loads((run_copy / "manifest.json").read_text())
+    manifest["kind"] = "run"  # as `wellclear run` marks its directory
+    (run_copy / "manifest.json").write_text(json.dumps(manifest))
+    before = {p: p.read_bytes() for p in run_copy.rglob("*") if p.is_file()}
+    with pytest.raises(ForeignRunDir) as err:
+        build_report(run_copy)
+    assert (err.value.written_by, err.value.field) == ("run", "kind")
+    assert {p: p.read_bytes() for p in run_copy.rglob("*") if p.is_file()} == before
