@@ -7,6 +7,8 @@ drawn from SeedSequence(S, spawn_key=(i,)), so `--seed S --first i --n 1` re-run
 Writes OUT/manifest.json, OUT/parts/*.parquet (rows), OUT/tracks/*.parquet (1 Hz tracks),
 then OUT/encounters.csv, OUT/summary.json, OUT/summary.csv and OUT/report.html.
 --resume continues an interrupted batch in OUT (same spec), flying only what is missing.
+One process writes OUT at a time: a second one is refused, naming the holder; the lock of a
+killed one is taken over. A directory that `wellclear run` wrote is refused.
 
 Executors: a local process pool (--workers W, default: the cores), a Dask cluster
 (--scheduler tcp://HOST:PORT), or a Dask LocalCluster started here (--cluster local).
