@@ -13,8 +13,6 @@ import ast
 import re
 from pathlib import Path
 
-import pytest
-
 ROOT = Path(__file__).parents[1]
 PACKAGES = ("planner", "encounters", "aircraft", "harness", "reports")
 FLAG = re.compile(r"(?<![\w-])--[a-z][a-z-]+")
@@ -109,7 +107,6 @@ def test_the_graph_sees_imports() -> None:
     assert "planner.core" in graph["planner"]
 
 
-@pytest.mark.xfail(strict=True, reason="issue 10: reports <-> reports.build")
 def test_no_import_circle() -> None:
     assert _circles(_graph()) == []
 
