@@ -23,6 +23,7 @@ from encounters.types import (
     IntruderSpec,
     Maneuver,
     OwnshipSpec,
+    StateTable,
     Volume,
 )
 from encounters.validation import turn_radius_m, validate
@@ -44,6 +45,7 @@ __all__ = [
     "OwnshipSpec",
     "RandomEncounterModel",
     "RandomModelConfig",
+    "StateTable",
     "Volume",
     "dump",
     "dumps",

@@ -1,5 +1,5 @@
-"""Closed-form motion: intruders along their maneuvers, the ownship along its nominal mission,
-and the nominal closest approach of the two.
+"""Closed-form motion: intruders along their maneuvers or their tabulated tracks, the ownship
+along its nominal mission, and the nominal closest approach of the two.
 
 An intruder's path is cut once into segments (a table, memoised per spec) inside which the
 turn rate, the acceleration and the vertical rate are constant. Horizontal position in a
@@ -9,6 +9,16 @@ segment, with z = north + i east, heading psi(t) = psi0 + w t and speed v(t) = v
 
 (w != 0; the integral of v e^{i psi}), or z0 + e^{i psi0} (v0 t + a t^2 / 2) when w = 0. So a
 turn at constant speed is a circular arc of radius v / |w|.
+
+A tabulated intruder (a track: times t_k, positions p_k, velocities v_k) is interpolated by
+cubic Hermite between rows: with h = t_{k+1} - t_k and s = (t - t_k) / h,
+
+    p(t) = p_k + (p_{k+1} - p_k) H01(s) + h [v_k H10(s) + v_{k+1} H11(s)],
+    H01 = 3s^2 - 2s^3, H10 = s^3 - 2s^2 + s, H11 = s^3 - s^2,
+
+and the velocity is its exact derivative, so positions and velocities agree and the path is C1
+(the row values come back bit for bit). Outside the rows it goes straight on along the end
+velocity (see `tabulated_states`).
 
 The specs are read through protocols, not imported: `encounters.types`' methods
 (`IntruderSpec.states_at`, `OwnshipSpec.nominal_states_at`, `Encounter.geometry_columns`) are
@@ -60,7 +70,24 @@ class IntruderFields(Protocol):
     def vertical_rate_mps(self) -> float: ...
     @property
     def maneuvers(self) -> Sequence[ManeuverFields]: ...
+    @property
+    def track(self) -> TrackFields | None: ...
     def __hash__(self) -> int: ...
+
+
+class TrackArrays(NamedTuple):
+    """A track as arrays: times (n,), strictly increasing; positions and velocities NED (n, 3)."""
+
+    times_s: NDArray[np.float64]
+    positions_ned: NDArray[np.float64]
+    velocities_ned: NDArray[np.float64]
+
+
+class TrackFields(Protocol):
+    """What the motion reads of an `encounters.types.StateTable` (its arrays, built once)."""
+
+    @property
+    def arrays(self) -> TrackArrays: ...
 
 
 class OwnshipFields(Protocol):
@@ -165,9 +192,12 @@ def segment_table(spec: IntruderFields) -> SegmentTable:
 def intruder_states(
     spec: IntruderFields, times_s: ArrayLike
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Positions and velocities NED (n, 3) of the intruder at times_s (before t = 0 the first
-    segment is extrapolated)."""
+    """Positions and velocities NED (n, 3) of the intruder at times_s: along its track if it
+    has one (`tabulated_states`), else along its maneuvers (before t = 0 the first segment is
+    extrapolated)."""
     t = np.atleast_1d(np.asarray(times_s, dtype=np.float64))
+    if spec.track is not None:
+        return tabulated_states(spec.track.arrays, t)
     tab = segment_table(spec)
     k = np.clip(np.searchsorted(tab.t0_s, t, side="right") - 1, 0, None)
     tau = t - tab.t0_s[k]
@@ -184,6 +214,126 @@ def intruder_states(
     climb = tab.climb_rate_mps[k]
     pos = np.column_stack([z.real, z.imag, tab.down0_m[k] - climb * tau])
     vel = np.column_stack([vel_h.real, vel_h.imag, 0.0 - climb])
+    return pos, vel
+
+
+def track_arrays(
+    times_s: ArrayLike, positions_ned: ArrayLike, velocities_ned: ArrayLike
+) -> TrackArrays:
+    """Read-only float arrays of a track's columns (lengths are checked by validation)."""
+    cols = (
+        np.array(times_s, dtype=np.float64).reshape(-1),
+        np.array(positions_ned, dtype=np.float64).reshape(-1, 3),
+        np.array(velocities_ned, dtype=np.float64).reshape(-1, 3),
+    )
+    for c in cols:
+        c.setflags(write=False)
+    return TrackArrays(*cols)
+
+
+def integrate_rates(
+    position_ned: _Vec3,
+    heading_rad: float,
+    speed_mps: float,
+    turn_rate_rad_s: ArrayLike,
+    acceleration_mps2: ArrayLike,
+    vertical_rate_mps: ArrayLike,
+    dt_s: float = 1.0,
+) -> TrackArrays:
+    """The rows of a track flown from a start state by steps of dt_s (vectorised).
+
+    Step k (n of them) turns at turn_rate_rad_s[k] (> 0 right) and accelerates at
+    acceleration_mps2[k]; vertical_rate_mps holds the n + 1 vertical rates (> 0 climbing) at
+    the rows. That is the track update of the MIT LL encounter models (psi += psidot,
+    v += vdot, h += hdot, position += v (cos psi, sin psi), psi clockwise from north so north
+    and east are the two components), integrated exactly over each step instead of by Euler:
+    each step's horizontal path is the segment formula of the module docstring, and the
+    vertical rate varies linearly between rows (the altitude gains dt (hdot_k + hdot_k+1) / 2).
+    Heading, speed and vertical rate are then continuous, the velocity at each row is the
+    true one, and the Hermite interpolation between rows is C1 and near exact. (Lengths are
+    the caller's to check: `encounters.types.StateTable.from_rates`.)
+    """
+    w = np.atleast_1d(np.asarray(turn_rate_rad_s, dtype=np.float64))
+    a = np.atleast_1d(np.asarray(acceleration_mps2, dtype=np.float64))
+    climb = np.atleast_1d(np.asarray(vertical_rate_mps, dtype=np.float64))
+    n = len(w)
+    dt = float(dt_s)
+    psi = float(heading_rad) + np.concatenate([[0.0], np.cumsum(w * dt)])
+    v = float(speed_mps) + np.concatenate([[0.0], np.cumsum(a * dt)])
+    v0, psi0 = v[:-1], psi[:-1]
+    turning = w != 0.0
+    ws = np.where(turning, w, 1.0)
+    e = np.exp(1j * ws * dt)
+    arc = ((v0 + a * dt) * e - v0) / (1j * ws) + a * (e - 1.0) / (ws * ws)
+    line = v0 * dt + 0.5 * a * dt * dt
+    step = np.exp(1j * psi0) * np.where(turning, arc, line)
+    z = complex(position_ned[0], position_ned[1]) + np.concatenate([[0.0], np.cumsum(step)])
+    down = float(position_ned[2]) - np.concatenate(
+        [[0.0], np.cumsum(0.5 * dt * (climb[:-1] + climb[1:]))]
+    )
+    times = dt * np.arange(n + 1, dtype=np.float64)
+    vel_h = v * np.exp(1j * psi)
+    return track_arrays(
+        times,
+        np.column_stack([z.real, z.imag, down]),
+        np.column_stack([vel_h.real, vel_h.imag, 0.0 - climb]),
+    )
+
+
+def integrate_samples(
+    position_ned: _Vec3,
+    speed_mps: ArrayLike,
+    heading_rad: ArrayLike,
+    vertical_rate_mps: ArrayLike,
+    dt_s: float = 1.0,
+) -> TrackArrays:
+    """The rows of a track from samples every dt_s of ground speed, heading and vertical rate
+    (n + 1 each): between samples the speed changes linearly and the heading at a constant
+    rate the short way round (`integrate_rates` with those rates)."""
+    v = np.atleast_1d(np.asarray(speed_mps, dtype=np.float64))
+    psi = np.atleast_1d(np.asarray(heading_rad, dtype=np.float64))
+    climb = np.atleast_1d(np.asarray(vertical_rate_mps, dtype=np.float64))
+    dpsi = (np.diff(psi) + math.pi) % TWO_PI - math.pi
+    return integrate_rates(
+        position_ned, float(psi[0]), float(v[0]), dpsi / dt_s, np.diff(v) / dt_s, climb, dt_s
+    )
+
+
+def tabulated_states(
+    track: TrackArrays, times_s: ArrayLike
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Positions and velocities NED (n, 3) along a track at times_s (vectorised).
+
+    Between rows: cubic Hermite (the module docstring). At a row's time: that row exactly.
+    After the last row: straight on along the last velocity, and before the first one straight
+    back along the first velocity. Holding the end position instead would stop the aircraft in
+    the air (a velocity that is not the position's derivative, or a jump to zero); dead
+    reckoning keeps the path C1 and is what the closed-form intruders do before t = 0. The
+    encounter's validation allows at most `encounters.validation.TRACK_END_TOLERANCE_S` of
+    it at the end.
+    """
+    t = np.atleast_1d(np.asarray(times_s, dtype=np.float64))
+    tt, pp, vv = track
+    n = len(tt)
+    k = np.searchsorted(tt, t, side="right") - 1
+    # Outside the rows: linear from the nearest end row.
+    end = np.where(k < 0, 0, n - 1)
+    dt_end = (t - tt[end])[:, None]
+    pos = pp[end] + vv[end] * dt_end
+    vel = vv[end].copy()
+    inside = (k >= 0) & (k < n - 1)
+    if np.any(inside):
+        ki = k[inside]
+        h = (tt[ki + 1] - tt[ki])[:, None]
+        s = (t[inside] - tt[ki])[:, None]
+        s = s / h
+        s2 = s * s
+        h01, h10, h11 = 3.0 * s2 - 2.0 * s2 * s, s2 * s - 2.0 * s2 + s, s2 * s - s2
+        d01, d10, d11 = 6.0 * (s - s2), 3.0 * s2 - 4.0 * s + 1.0, 3.0 * s2 - 2.0 * s
+        p0, p1, v0, v1 = pp[ki], pp[ki + 1], vv[ki], vv[ki + 1]
+        chord = p1 - p0
+        pos[inside] = p0 + chord * h01 + h * (v0 * h10 + v1 * h11)
+        vel[inside] = v0 * d10 + v1 * d11 + chord * (d01 / h)
     return pos, vel
 
 

@@ -31,6 +31,21 @@ Optional: description, weight (1.0), expect_nmac, [environment] wind_ned_mps and
 [geometry] t_cpa_s / hmd_m / vmd_m / approach_angle_deg (also per intruder), an intruder's
 vertical_rate_mps (0.0) and maneuvers (vertical_speed_mps + target_altitude_m,
 acceleration_mps2 + target_speed_mps).
+
+A tabulated intruder gives a track instead of a start state and maneuvers: one row per time,
+the columns named (with their units) in `columns`, exactly these; the first row is the start
+state at t = 0, and the track covers the encounter (encounters/library/tabulated-weave.toml):
+
+    [[intruders]]
+    id = "intruder-1"
+    class = "small-uas"
+
+    [intruders.track]
+    columns = ["t_s", "north_m", "east_m", "down_m", "v_north_mps", "v_east_mps", "v_down_mps"]
+    rows = [
+        [0.0, 2000.0, 0.0, -200.0, -30.0, 0.0, 0.0],
+        [1.0, 1970.0, 0.0, -200.0, -30.0, 0.0, 0.0],
+    ]
 """
 
 from __future__ import annotations
@@ -40,6 +55,7 @@ import os
 import re
 import tempfile
 import tomllib
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -55,10 +71,11 @@ from encounters.types import (
     IntruderSpec,
     Maneuver,
     OwnshipSpec,
+    StateTable,
     Vec3,
     Volume,
 )
-from encounters.validation import validate
+from encounters.validation import MIN_TRACK_ROWS, TRACK_COLUMNS, validate
 
 _MISSING: Any = object()
 
@@ -193,7 +210,10 @@ _INTRUDER = {
     "vertical_rate_mps",
     "maneuvers",
     "geometry",
+    "track",
 } | _angles("heading")
+_START_STATE = {"position_ned_m", "speed_mps", "vertical_rate_mps"} | _angles("heading")
+_TRACK = {"columns", "rows"}
 _MANEUVER = (
     {"start_s", "vertical_speed_mps", "target_altitude_m", "acceleration_mps2", "target_speed_mps"}
     | _angles("target_heading")
@@ -250,6 +270,18 @@ def encounter_from_dict(data: object, source: str = "<encounter>") -> Encounter:
 
 
 def _intruder(t: _Table) -> IntruderSpec:
+    track_t = t.table("track", _TRACK)
+    if track_t is not None:
+        for key in sorted(_START_STATE & t.data.keys()):
+            raise t.fail(key, "not with a track (its first row is the start state)")
+        spec = IntruderSpec.tabulated(
+            t.string("id"),
+            t.string("class"),
+            _track(track_t),
+            _geometry(t.table("geometry", _GEOMETRY)),
+        )
+        maneuvers = tuple(_maneuver(m) for m in t.tables("maneuvers", _MANEUVER))
+        return replace(spec, maneuvers=maneuvers) if maneuvers else spec  # validation refuses
     return IntruderSpec(
         id=t.string("id"),
         intruder_class=t.string("class"),
@@ -259,6 +291,30 @@ def _intruder(t: _Table) -> IntruderSpec:
         vertical_rate_mps=t.number("vertical_rate_mps", 0.0),
         maneuvers=tuple(_maneuver(m) for m in t.tables("maneuvers", _MANEUVER)),
         geometry=_geometry(t.table("geometry", _GEOMETRY)),
+    )
+
+
+def _track(t: _Table) -> StateTable:
+    columns = t.get("columns", _MISSING)
+    if columns != list(TRACK_COLUMNS):
+        want = ", ".join(f'"{c}"' for c in TRACK_COLUMNS)
+        raise t.fail("columns", f"expected [{want}] (in this order), got {_kind(columns)}")
+    rows = t.get("rows", _MISSING)
+    if not isinstance(rows, list):
+        raise t.fail("rows", f"expected an array of rows [t_s, north_m, ...], got {_kind(rows)}")
+    if len(rows) < MIN_TRACK_ROWS:
+        raise t.fail("rows", f"a track needs at least {MIN_TRACK_ROWS} rows, got {len(rows)}")
+    width = len(TRACK_COLUMNS)
+    parsed: list[tuple[float, ...]] = []
+    for k, row in enumerate(rows):
+        field = f"rows[{k}]"
+        if not isinstance(row, list) or len(row) != width:
+            raise t.fail(field, f"expected {width} numbers (the columns), got {_kind(row)}")
+        parsed.append(tuple(t._num(f"{field}[{j}]", x) for j, x in enumerate(row)))
+    return StateTable(
+        tuple(r[0] for r in parsed),
+        tuple((r[1], r[2], r[3]) for r in parsed),
+        tuple((r[4], r[5], r[6]) for r in parsed),
     )
 
 
@@ -382,11 +438,15 @@ def encounter_to_dict(encounter: Encounter) -> dict[str, Any]:
 
 
 def _intruder_dict(i: IntruderSpec) -> dict[str, Any]:
-    out: dict[str, Any] = {
-        "id": i.id,
-        "class": i.intruder_class,
-        "position_ned_m": [float(x) for x in i.position_ned],
-    }
+    out: dict[str, Any] = {"id": i.id, "class": i.intruder_class}
+    if i.track is not None:  # the track's first row is the start state
+        if i.geometry is not None:
+            out["geometry"] = _geometry_dict(i.geometry)
+        if i.maneuvers:
+            out["maneuvers"] = [_maneuver_dict(m) for m in i.maneuvers]
+        out["track"] = _track_dict(i.track)
+        return out
+    out["position_ned_m"] = [float(x) for x in i.position_ned]
     _put_angle(out, "heading", i.heading_rad)
     out["speed_mps"] = float(i.speed_mps)
     out["vertical_rate_mps"] = float(i.vertical_rate_mps)
@@ -395,6 +455,14 @@ def _intruder_dict(i: IntruderSpec) -> dict[str, Any]:
     if i.maneuvers:
         out["maneuvers"] = [_maneuver_dict(m) for m in i.maneuvers]
     return out
+
+
+def _track_dict(track: StateTable) -> dict[str, Any]:
+    rows = zip(track.times_s, track.positions_ned, track.velocities_ned, strict=True)
+    return {
+        "columns": list(TRACK_COLUMNS),
+        "rows": [[float(t), *map(float, p), *map(float, v)] for t, p, v in rows],
+    }
 
 
 def _maneuver_dict(m: Maneuver) -> dict[str, Any]:

@@ -3,19 +3,32 @@
 Frame and conventions: NED metres with the origin on the ground (altitude = -down); headings
 and courses in radians clockwise from north; a positive turn rate turns right; vertical rates
 are positive climbing. Intruders are kinematic and move over the ground (their speed is a
-horizontal ground speed; wind does not carry them).
+horizontal ground speed; wind does not carry them). An intruder flies either from its start
+state through timed maneuvers (closed form) or along a track, a `StateTable` of timed states.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Literal, get_args
+from collections.abc import Sequence
+from dataclasses import dataclass, field, fields
+from functools import cached_property
+from typing import Any, Literal, get_args
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from encounters.motion import closest_pass, intruder_states, ownship_states
+from encounters.errors import InputError
+from encounters.motion import (
+    TrackArrays,
+    closest_pass,
+    integrate_rates,
+    integrate_samples,
+    intruder_states,
+    ownship_states,
+    tabulated_states,
+    track_arrays,
+)
 
 Vec3 = tuple[float, float, float]
 Turbulence = Literal["light", "moderate", "severe"]
@@ -107,8 +120,103 @@ class OwnshipSpec:
 
 
 @dataclass(frozen=True)
+class StateTable:
+    """A track: the intruder's states at times_s (strictly increasing, from 0 s): positions
+    NED (m) and velocities NED (m/s, the ground velocity; down > 0 descending).
+
+    Between rows the motion is the cubic Hermite interpolation of positions and velocities
+    (C1; the velocity is the position's derivative); after the last row it goes straight on
+    along the last velocity, for at most `encounters.validation.TRACK_END_TOLERANCE_S` of an
+    encounter (see `encounters.motion.tabulated_states`).
+    """
+
+    times_s: tuple[float, ...]
+    positions_ned: tuple[Vec3, ...]
+    velocities_ned: tuple[Vec3, ...]
+
+    @cached_property
+    def arrays(self) -> TrackArrays:
+        """The columns as read-only numpy arrays (built once per table, not pickled)."""
+        return track_arrays(self.times_s, self.positions_ned, self.velocities_ned)
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    def states_at(self, times_s: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Positions and velocities NED, each (n, 3), at times_s (vectorised)."""
+        return tabulated_states(self.arrays, times_s)
+
+    @classmethod
+    def from_arrays(cls, arrays: TrackArrays) -> StateTable:
+        t, p, v = arrays
+        return cls(
+            tuple(float(x) for x in t),
+            tuple((float(a), float(b), float(c)) for a, b, c in p),
+            tuple((float(a), float(b), float(c)) for a, b, c in v),
+        )
+
+    @classmethod
+    def from_rates(
+        cls,
+        position_ned: Vec3,
+        heading_rad: float,
+        speed_mps: float,
+        turn_rate_rad_s: Sequence[float],
+        acceleration_mps2: Sequence[float],
+        vertical_rate_mps: Sequence[float],
+        dt_s: float = 1.0,
+    ) -> StateTable:
+        """A track from a start state and per-step rates (n turn rates > 0 right and n
+        accelerations, one per step of dt_s; n + 1 vertical rates > 0 climbing, one per row):
+        the MIT LL models' track update integrated exactly (`encounters.motion.integrate_rates`)."""
+        n = len(turn_rate_rad_s)
+        if len(acceleration_mps2) != n or len(vertical_rate_mps) != n + 1:
+            raise InputError(
+                "<rates>",
+                "vertical_rate_mps" if len(acceleration_mps2) == n else "acceleration_mps2",
+                f"{n} turn rates need {n} accelerations and {n + 1} vertical rates, "
+                f"got {len(acceleration_mps2)} and {len(vertical_rate_mps)}",
+            )
+        return cls.from_arrays(
+            integrate_rates(
+                position_ned,
+                heading_rad,
+                speed_mps,
+                turn_rate_rad_s,
+                acceleration_mps2,
+                vertical_rate_mps,
+                dt_s,
+            )
+        )
+
+    @classmethod
+    def from_samples(
+        cls,
+        position_ned: Vec3,
+        speed_mps: Sequence[float],
+        heading_rad: Sequence[float],
+        vertical_rate_mps: Sequence[float],
+        dt_s: float = 1.0,
+    ) -> StateTable:
+        """A track from a start position and ground speed, heading and vertical rate sampled
+        every dt_s (`encounters.motion.integrate_samples`)."""
+        if not len(speed_mps) == len(heading_rad) == len(vertical_rate_mps) >= 1:
+            raise InputError(
+                "<samples>",
+                "speed_mps",
+                f"speed, heading and vertical rate need equal lengths (>= 1), got "
+                f"{len(speed_mps)}, {len(heading_rad)}, {len(vertical_rate_mps)}",
+            )
+        return cls.from_arrays(
+            integrate_samples(position_ned, speed_mps, heading_rad, vertical_rate_mps, dt_s)
+        )
+
+
+@dataclass(frozen=True)
 class IntruderSpec:
-    """A kinematic intruder: start state at t = 0 and timed maneuvers (start_s ascending).
+    """A kinematic intruder: start state at t = 0 and timed maneuvers (start_s ascending), or
+    a track (then no maneuvers, and the start state is the track's first row: build it with
+    `IntruderSpec.tabulated`).
 
     speed_mps is horizontal ground speed; vertical_rate_mps is positive climbing. geometry,
     when set, is the nominal CPA geometry this intruder was sampled with.
@@ -122,10 +230,26 @@ class IntruderSpec:
     vertical_rate_mps: float = 0.0
     maneuvers: tuple[Maneuver, ...] = ()
     geometry: Geometry | None = None
+    track: StateTable | None = None
+
+    @classmethod
+    def tabulated(
+        cls, id: str, intruder_class: str, track: StateTable, geometry: Geometry | None = None
+    ) -> IntruderSpec:
+        """An intruder flying a track, its start state the track's first row."""
+        position, heading, speed, climb = track_start(track)
+        return cls(id, intruder_class, position, heading, speed, climb, (), geometry, track)
 
     def states_at(self, times_s: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Positions and velocities NED, each (n, 3), at times_s (closed form, vectorised)."""
+        """Positions and velocities NED, each (n, 3), at times_s (vectorised: closed form, or
+        interpolated along the track)."""
         return intruder_states(self, times_s)
+
+
+def track_start(track: StateTable) -> tuple[Vec3, float, float, float]:
+    """(position_ned, heading_rad, speed_mps, vertical_rate_mps) of a track's first row."""
+    vn, ve, vd = track.velocities_ned[0]
+    return track.positions_ned[0], math.atan2(ve, vn), math.hypot(vn, ve), 0.0 - vd
 
 
 @dataclass(frozen=True)

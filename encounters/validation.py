@@ -9,6 +9,12 @@ The envelope below is what the rest of the harness can fly: harness.ownship.Owns
 same ownship airspeeds and start altitudes (it keeps its own copy of the numbers, as encounters
 may not import harness). Positions are bounded because the ownship flies on a round earth from
 a reference point: far positions would wrap around the globe.
+
+A tabulated intruder's track is named as the file writes it, `intruders[i].track.rows[k][c]`
+with the columns TRACK_COLUMNS; its rows hold the same limits as a closed-form intruder's start
+state (speed, vertical rate, position) and it must cover the encounter: it may end at most
+TRACK_END_TOLERANCE_S before duration_s (one step of a 1 Hz track; the motion goes straight
+on along the last velocity past the end).
 """
 
 from __future__ import annotations
@@ -25,7 +31,9 @@ from encounters.types import (
     IntruderSpec,
     Maneuver,
     OwnshipSpec,
+    StateTable,
     Volume,
+    track_start,
 )
 
 G_MPS2 = 9.80665
@@ -44,6 +52,9 @@ MAX_INTRUDER_SPEED_MPS = 300.0  # start speed and maneuver target speed
 MAX_VERTICAL_RATE_MPS = 50.0  # |vertical rate| and maneuver vertical speed
 MAX_TURN_RATE_RAD_S = math.radians(30.0)
 MAX_ACCELERATION_MPS2 = 20.0
+TRACK_COLUMNS = ("t_s", "north_m", "east_m", "down_m", "v_north_mps", "v_east_mps", "v_down_mps")
+MIN_TRACK_ROWS = 2
+TRACK_END_TOLERANCE_S = 1.0
 
 
 def turn_radius_m(speed_mps: float, bank_rad: float = BANK_RAD) -> float:
@@ -134,7 +145,7 @@ def validate(encounter: Encounter, source: str = "<encounter>") -> None:
         v = intr.position_ned[2] - own[2]
         if encounter.nmac.contains(h, v):
             raise c.fail(
-                f"{path}.position_ned_m",
+                f"{path}.track.rows[0]" if intr.track is not None else f"{path}.position_ned_m",
                 f"starts inside the collision volume (horizontal {h:.1f} m < "
                 f"{encounter.nmac.horizontal_m} m, vertical {abs(v):.1f} m < "
                 f"{encounter.nmac.vertical_m} m)",
@@ -200,16 +211,16 @@ def _intruder(c: _Checker, path: str, intr: IntruderSpec, duration_s: float) -> 
             f"{path}.class",
             f"unknown class {intr.intruder_class!r} (one of {', '.join(INTRUDER_CLASSES)})",
         )
-    c.position(f"{path}.position_ned_m", intr.position_ned)
-    c.finite(f"{path}.heading_deg", intr.heading_rad)
-    c.positive(f"{path}.speed_mps", intr.speed_mps)
-    c.at_most(f"{path}.speed_mps", intr.speed_mps, MAX_INTRUDER_SPEED_MPS, "m/s")
-    c.finite(f"{path}.vertical_rate_mps", intr.vertical_rate_mps)
-    if abs(intr.vertical_rate_mps) > MAX_VERTICAL_RATE_MPS:
-        raise c.fail(
-            f"{path}.vertical_rate_mps",
-            f"|{intr.vertical_rate_mps}| m/s is above the limit of {MAX_VERTICAL_RATE_MPS} m/s",
-        )
+    if intr.track is not None:
+        _track(c, f"{path}.track", intr.track, duration_s)
+        if intr.maneuvers:
+            raise c.fail(
+                f"{path}.maneuvers",
+                "a tabulated intruder flies its track; it cannot have maneuvers too",
+            )
+        _track_start(c, path, intr, intr.track)
+    else:
+        _start_state(c, path, intr)
     if intr.geometry is not None:
         _geometry(c, f"{path}.geometry", intr.geometry, duration_s)
     last = 0.0
@@ -221,6 +232,94 @@ def _intruder(c: _Checker, path: str, intr: IntruderSpec, duration_s: float) -> 
                 f"maneuvers must be in start order ({m.start_s} < {last})",
             )
         last = m.start_s
+
+
+def _start_state(c: _Checker, path: str, intr: IntruderSpec) -> None:
+    c.position(f"{path}.position_ned_m", intr.position_ned)
+    c.finite(f"{path}.heading_deg", intr.heading_rad)
+    c.positive(f"{path}.speed_mps", intr.speed_mps)
+    c.at_most(f"{path}.speed_mps", intr.speed_mps, MAX_INTRUDER_SPEED_MPS, "m/s")
+    c.finite(f"{path}.vertical_rate_mps", intr.vertical_rate_mps)
+    if abs(intr.vertical_rate_mps) > MAX_VERTICAL_RATE_MPS:
+        raise c.fail(
+            f"{path}.vertical_rate_mps",
+            f"|{intr.vertical_rate_mps}| m/s is above the limit of {MAX_VERTICAL_RATE_MPS} m/s",
+        )
+
+
+def _track(c: _Checker, path: str, track: StateTable, duration_s: float) -> None:
+    """Rows named as the file writes them: rows[k][column], columns TRACK_COLUMNS."""
+    times, positions, velocities = track.times_s, track.positions_ned, track.velocities_ned
+    n = len(times)
+    if not n == len(positions) == len(velocities):
+        raise c.fail(
+            f"{path}.rows",
+            f"columns of unequal length: {n} times, {len(positions)} positions, "
+            f"{len(velocities)} velocities",
+        )
+    if n < MIN_TRACK_ROWS:
+        raise c.fail(f"{path}.rows", f"a track needs at least {MIN_TRACK_ROWS} rows, got {n}")
+    prev = -math.inf
+    for k, (t, pos, vel) in enumerate(zip(times, positions, velocities, strict=True)):
+        row = f"{path}.rows[{k}]"
+        c.finite(f"{row}[0]", t)
+        for offset, vec in ((1, pos), (4, vel)):
+            vals = tuple(vec)
+            if len(vals) != 3:
+                raise c.fail(row, f"expected {len(TRACK_COLUMNS)} numbers {TRACK_COLUMNS}")
+            for j, x in enumerate(vals):
+                c.finite(f"{row}[{offset + j}]", x)
+        if k == 0 and t != 0.0:
+            raise c.fail(f"{row}[0]", f"a track starts at t_s = 0 (the encounter's start), got {t}")
+        if t <= prev:
+            raise c.fail(
+                f"{row}[0]",
+                f"t_s {t} is not after the previous row's {prev} (times must increase strictly)",
+            )
+        prev = t
+        for j, axis in ((0, "north"), (1, "east")):
+            if abs(pos[j]) > MAX_HORIZONTAL_M:
+                raise c.fail(
+                    f"{row}[{1 + j}]",
+                    f"{axis} {pos[j]} m is farther than {MAX_HORIZONTAL_M:.0f} m from the origin",
+                )
+        speed = math.hypot(vel[0], vel[1])
+        if speed <= 0.0:
+            raise c.fail(row, "horizontal speed (v_north_mps, v_east_mps) must be > 0, got 0")
+        if speed > MAX_INTRUDER_SPEED_MPS:
+            raise c.fail(
+                row,
+                f"horizontal speed {speed:.6g} m/s is above the limit of "
+                f"{MAX_INTRUDER_SPEED_MPS} m/s",
+            )
+        if abs(vel[2]) > MAX_VERTICAL_RATE_MPS:
+            raise c.fail(
+                f"{row}[6]",
+                f"|{vel[2]}| m/s vertical rate is above the limit of {MAX_VERTICAL_RATE_MPS} m/s",
+            )
+    if times[-1] < duration_s - TRACK_END_TOLERANCE_S:
+        raise c.fail(
+            f"{path}.rows[{n - 1}][0]",
+            f"the track ends at {times[-1]} s, more than {TRACK_END_TOLERANCE_S} s before "
+            f"duration_s = {duration_s} s (it must cover the encounter)",
+        )
+
+
+def _track_start(c: _Checker, path: str, intr: IntruderSpec, track: StateTable) -> None:
+    """The start state of a tabulated intruder is its track's first row."""
+    position, heading, speed, climb = track_start(track)
+    for name, got, want in (
+        ("position_ned_m", intr.position_ned, position),
+        ("heading_deg", intr.heading_rad, heading),
+        ("speed_mps", intr.speed_mps, speed),
+        ("vertical_rate_mps", intr.vertical_rate_mps, climb),
+    ):
+        if got != want:
+            raise c.fail(
+                f"{path}.{name}",
+                f"{got} is not the track's first row ({want}); build the intruder with "
+                f"IntruderSpec.tabulated",
+            )
 
 
 def _maneuver(c: _Checker, path: str, m: Maneuver) -> None:

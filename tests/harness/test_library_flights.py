@@ -19,6 +19,7 @@ from harness.flight.results import EncounterResult
 
 PAPER = "paper-three-intruders"
 NON_THREAT = "parallel-safe"
+TABULATED = "tabulated-weave"
 
 Flights = dict[str, tuple[encounters.Encounter, dict[str, EncounterResult]]]
 
@@ -100,6 +101,30 @@ def test_non_threat_seen_yet_not_a_threat(flights: Flights) -> None:
     cfg = dataclasses.replace(LoopConfig(), surveillance=SurveillanceConfig(range_m=5000.0))
     r = run_encounter(enc, "local-level", cfg)
     assert r.status == "ok" and r.planner_cycles == 0 and r.avoid_time_s == 0.0
+
+
+def test_tabulated_intruder_flies_its_table(flights: Flights) -> None:
+    enc, rs = flights[TABULATED]
+    (intr,) = enc.intruders
+    assert intr.track is not None
+    rows = np.array(intr.track.times_s)
+    for r in rs.values():  # the run records the intruder at its table's rows
+        rec = r.trajectory[r.trajectory.object == intr.id]
+        t = rec.t_s.to_numpy()
+        k = np.searchsorted(t, rows - 1e-9)
+        hit = (k < len(t)) & (np.abs(t[np.minimum(k, len(t) - 1)] - rows) < 1e-9)
+        assert hit.sum() >= 100
+        got = rec[["north_m", "east_m", "down_m"]].to_numpy()[k[hit]]
+        np.testing.assert_allclose(got, np.array(intr.track.positions_ned)[hit], atol=1e-6)
+    # Unequipped: the file's NMAC (nominal CPA 10 m, 5 m above, at 50 s).
+    m = rs["none"].intruders[0]
+    assert m.nmac
+    assert m.min_horizontal_m == pytest.approx(10.0, abs=3.0)
+    assert m.vertical_at_min_m == pytest.approx(5.0, abs=3.0)
+    assert m.t_min_s == pytest.approx(50.0, abs=0.5)
+    # Equipped: avoided by deviating from the mission.
+    eq = rs["local-level"]
+    assert not eq.nmac and eq.planner_cycles > 0 and eq.max_deviation_m > 20.0
 
 
 def test_paper_unequipped_nmac_with_intruders_1_and_2(flights: Flights) -> None:
