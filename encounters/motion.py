@@ -316,24 +316,28 @@ def tabulated_states(
     tt, pp, vv = track
     n = len(tt)
     k = np.searchsorted(tt, t, side="right") - 1
-    # Outside the rows: linear from the nearest end row.
-    end = np.where(k < 0, 0, n - 1)
-    dt_end = (t - tt[end])[:, None]
-    pos = pp[end] + vv[end] * dt_end
-    vel = vv[end].copy()
-    inside = (k >= 0) & (k < n - 1)
-    if np.any(inside):
-        ki = k[inside]
-        h = (tt[ki + 1] - tt[ki])[:, None]
-        s = (t[inside] - tt[ki])[:, None]
-        s = s / h
+    outside = (k < 0) | (k >= n - 1)
+    if n >= 2:  # Hermite in each time's interval (an end one outside the rows: replaced below)
+        ki = np.clip(k, 0, n - 2)
+        t0 = tt[ki]
+        h = (tt[ki + 1] - t0)[:, None]
+        s = ((t - t0)[:, None]) / h
         s2 = s * s
-        h01, h10, h11 = 3.0 * s2 - 2.0 * s2 * s, s2 * s - 2.0 * s2 + s, s2 * s - s2
-        d01, d10, d11 = 6.0 * (s - s2), 3.0 * s2 - 4.0 * s + 1.0, 3.0 * s2 - 2.0 * s
-        p0, p1, v0, v1 = pp[ki], pp[ki + 1], vv[ki], vv[ki + 1]
-        chord = p1 - p0
-        pos[inside] = p0 + chord * h01 + h * (v0 * h10 + v1 * h11)
-        vel[inside] = v0 * d10 + v1 * d11 + chord * (d01 / h)
+        s3 = s2 * s
+        p0, v0, v1 = pp[ki], vv[ki], vv[ki + 1]
+        chord = pp[ki + 1] - p0
+        pos = p0 + chord * (3.0 * s2 - 2.0 * s3) + h * (v0 * (s3 - 2.0 * s2 + s) + v1 * (s3 - s2))
+        vel = (
+            v0 * (3.0 * s2 - 4.0 * s + 1.0)
+            + v1 * (3.0 * s2 - 2.0 * s)
+            + chord * (6.0 * (s - s2) / h)
+        )
+    else:
+        pos, vel = np.empty((len(t), 3)), np.empty((len(t), 3))
+    if np.any(outside):
+        end = np.where(k[outside] < 0, 0, n - 1)
+        pos[outside] = pp[end] + vv[end] * (t[outside] - tt[end])[:, None]
+        vel[outside] = vv[end]
     return pos, vel
 
 

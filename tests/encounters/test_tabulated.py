@@ -143,17 +143,31 @@ def test_rates_of_a_constant_motion_give_the_closed_form(
 
 
 def test_samples_of_a_constant_turn_give_the_closed_form() -> None:
-    n, w, speed = 40, math.radians(-5.0), 25.0
-    heading = wrap_rad(1.0 + w * np.arange(n + 1))  # wrapped: crosses -pi
+    n, w, speed, psi0 = 40, math.radians(-5.0), 25.0, -2.0
+    heading = (psi0 + w * np.arange(n + 1) + np.pi) % (2 * np.pi) - np.pi
+    assert np.any(np.diff(heading) > np.pi)  # the samples wrap across -pi / pi
     track = StateTable.from_samples(START, [speed] * (n + 1), heading, [1.0] * (n + 1))
-    turn = Maneuver(0.0, turn_rate_rad_s=w, target_heading_rad=1.0 + w * n * 1.01)
-    want = closed(1.0, speed, 1.0, turn)
+    turn = Maneuver(0.0, turn_rate_rad_s=w, target_heading_rad=wrap_rad(psi0 + w * n * 1.01))
+    want = closed(psi0, speed, 1.0, turn)
     t = np.linspace(0.0, n, 801)
     p_tab, v_tab = tabulated(track).states_at(t)
     p_cf, v_cf = want.states_at(t)
     pos_tol, vel_tol = _hermite_bounds(speed, w, 1.0)
     assert np.abs(p_tab - p_cf).max() <= pos_tol
     assert np.abs(v_tab - v_cf).max() <= vel_tol
+
+
+def test_a_vertical_rate_ramp_gives_the_quadratic_altitude() -> None:
+    # The vertical rate varies linearly between its samples at the rows: a ramp from 0 to
+    # 4 m/s over 20 s is a constant vertical acceleration of 0.2 m/s^2, the altitude a
+    # parabola, which the Hermite curve reproduces exactly.
+    n = 20
+    climb = 0.2 * np.arange(n + 1)
+    track = StateTable.from_rates(START, 0.0, 25.0, [0.0] * n, [0.0] * n, list(climb))
+    t = np.linspace(0.0, n, 413)
+    pos, vel = track.states_at(t)
+    np.testing.assert_allclose(-pos[:, 2], -START[2] + 0.1 * t * t, rtol=0.0, atol=1e-9)
+    np.testing.assert_allclose(-vel[:, 2], 0.2 * t, rtol=0.0, atol=1e-12)
 
 
 def test_rate_sequences_of_the_wrong_length_are_refused() -> None:
