@@ -132,7 +132,8 @@ def _advance(
 
 @lru_cache(maxsize=4096)
 def segment_table(spec: IntruderFields) -> SegmentTable:
-    """Cut the spec's motion into constant-rate segments (maneuvers in start order)."""
+    """Cut the spec's motion into constant-rate segments (maneuvers in start order; a tracked
+    intruder's motion is its track, not these segments of its start state)."""
     maneuvers = sorted(spec.maneuvers, key=lambda m: m.start_s)
     t = 0.0
     z = complex(spec.position_ned[0], spec.position_ned[1])
