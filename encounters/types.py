@@ -10,7 +10,6 @@ state through timed maneuvers (closed form) or along a track, a `StateTable` of 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 from functools import cached_property
 from typing import Any, Literal, get_args
@@ -161,21 +160,21 @@ class StateTable:
         position_ned: Vec3,
         heading_rad: float,
         speed_mps: float,
-        turn_rate_rad_s: Sequence[float],
-        acceleration_mps2: Sequence[float],
-        vertical_rate_mps: Sequence[float],
+        turn_rate_rad_s: ArrayLike,
+        acceleration_mps2: ArrayLike,
+        vertical_rate_mps: ArrayLike,
         dt_s: float = 1.0,
     ) -> StateTable:
         """A track from a start state and per-step rates (n turn rates > 0 right and n
         accelerations, one per step of dt_s; n + 1 vertical rates > 0 climbing, one per row):
         the MIT LL models' track update integrated exactly (`encounters.motion.integrate_rates`)."""
-        n = len(turn_rate_rad_s)
-        if len(acceleration_mps2) != n or len(vertical_rate_mps) != n + 1:
+        n, n_accel, n_climb = map(_length, (turn_rate_rad_s, acceleration_mps2, vertical_rate_mps))
+        if n_accel != n or n_climb != n + 1:
             raise InputError(
                 "<rates>",
-                "vertical_rate_mps" if len(acceleration_mps2) == n else "acceleration_mps2",
+                "vertical_rate_mps" if n_accel == n else "acceleration_mps2",
                 f"{n} turn rates need {n} accelerations and {n + 1} vertical rates, "
-                f"got {len(acceleration_mps2)} and {len(vertical_rate_mps)}",
+                f"got {n_accel} and {n_climb}",
             )
         return cls.from_arrays(
             integrate_rates(
@@ -193,23 +192,28 @@ class StateTable:
     def from_samples(
         cls,
         position_ned: Vec3,
-        speed_mps: Sequence[float],
-        heading_rad: Sequence[float],
-        vertical_rate_mps: Sequence[float],
+        speed_mps: ArrayLike,
+        heading_rad: ArrayLike,
+        vertical_rate_mps: ArrayLike,
         dt_s: float = 1.0,
     ) -> StateTable:
         """A track from a start position and ground speed, heading and vertical rate sampled
         every dt_s (`encounters.motion.integrate_samples`)."""
-        if not len(speed_mps) == len(heading_rad) == len(vertical_rate_mps) >= 1:
+        lengths = tuple(map(_length, (speed_mps, heading_rad, vertical_rate_mps)))
+        if not lengths[0] == lengths[1] == lengths[2] >= 1:
             raise InputError(
                 "<samples>",
                 "speed_mps",
-                f"speed, heading and vertical rate need equal lengths (>= 1), got "
-                f"{len(speed_mps)}, {len(heading_rad)}, {len(vertical_rate_mps)}",
+                "speed, heading and vertical rate need equal lengths (>= 1), got "
+                + ", ".join(map(str, lengths)),
             )
         return cls.from_arrays(
             integrate_samples(position_ned, speed_mps, heading_rad, vertical_rate_mps, dt_s)
         )
+
+
+def _length(values: ArrayLike) -> int:
+    return int(np.atleast_1d(np.asarray(values)).shape[0])
 
 
 @dataclass(frozen=True)
