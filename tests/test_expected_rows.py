@@ -17,7 +17,15 @@ import pytest
 from harness.cli.main import main
 
 DATA = Path(__file__).parent / "data" / "expected_rows"
-LIBRARY = sorted((Path(__file__).parents[1] / "encounters" / "library").glob("*.toml"))
+# The library as it was when the rows were stored (files added later are not in them).
+LIBRARY_NAMES = (
+    "climbing-through", "crossing-left-135", "crossing-left-45", "crossing-left-90",
+    "crossing-right-135", "crossing-right-45", "crossing-right-90", "descending-through",
+    "head-on", "late-turn", "multi-intruder", "overtaken", "overtaking",
+    "paper-three-intruders", "parallel-safe",
+)
+LIBRARY_DIR = Path(__file__).parents[1] / "encounters" / "library"
+LIBRARY = [LIBRARY_DIR / f"{n}.toml" for n in LIBRARY_NAMES]
 
 EXPECTED = {
     "batch-n50-seed7.csv": ["batch", "--n", "50", "--seed", "7"],
