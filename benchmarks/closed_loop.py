@@ -37,10 +37,10 @@ from loop_throughput import time_bare  # benchmarks/, the script's folder
 import encounters
 from harness.flight.config import LoopConfig
 from harness.flight.loop import run_encounter, run_seeds
+from harness.flight.planners import EQUIPAGES
 
 PAPER_FILE = (Path(__file__).resolve().parent.parent
               / "encounters" / "library" / "paper-three-intruders.toml")
-EQUIPAGES = ("none", "local-level")
 PAPER_TABLE2_MS = {"total": 370.3, "max": 132.6, "mean": 20.6}
 PAPER_PATH_LENGTH_M = 1955.0
 

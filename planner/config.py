@@ -5,8 +5,9 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal, get_args
 
+from planner.errors import PlannerInputError
 from planner.validation import choice, integer, nonnegative_float, positive_float
 
 IntruderVelocity = Literal["absolute", "relative"]
@@ -16,6 +17,16 @@ DestinationCost = Literal["distance", "zero"]
 ManeuverDirection = Literal["unit", "raw"]
 CollisionCheck = Literal["samples", "swept"]
 Search = Literal["dijkstra", "scipy", "levels"]
+# The option fields and their Literal types: the allowed values are read from the types.
+OPTIONS: dict[str, Any] = {
+    "intruder_velocity": IntruderVelocity,
+    "sample_spacing": SampleSpacing,
+    "deviation_node": DeviationNode,
+    "destination_cost": DestinationCost,
+    "maneuver_direction": ManeuverDirection,
+    "collision_check": CollisionCheck,
+    "search": Search,
+}
 
 
 @dataclass(frozen=True)
@@ -32,34 +43,30 @@ class PlannerConfig:
     Weights of the total cost (E21), C = C_L + C_col + k1 C_th + k2 C_dev + k3 C_m, all in
     metres of path:
 
-    * ``C_max`` = 1e7: cost of an edge that enters a collision volume. Far above any sum of
-      the other terms, so a colliding edge is taken only when no path avoids one.
-    * ``k1`` = 2e5 m^2: threat weight. C_th sums 1/distance over the samples, so passing an
-      intruder at 250 m instead of 500 m at one sample costs 400 m of path, at 1.5 km
-      instead of 2 km ~30 m. With 5e4, replanning at 1 Hz against head-on and crossing
-      intruders (a kinematic 1 Hz loop, 0.25 rad/s turns) let the ownship graze the volume
-      (median closest approach ~180 m, 5 NMACs in 48); with 2e5 it kept ~210 m, none
-      (both with the detection buffers below, r = 500 m).
-    * ``k2`` = 0.3: deviation weight. An end node 350 m off the mission leg (a 45 degree
-      turn at level 1 of the paper's graph) costs ~100 m, enough to bring the path back
-      once the threat has passed without making the avoidance itself timid.
-    * ``k3`` = 300 m with ``c_L`` = 1.0, ``c_R`` = 0.5, ``c_z`` = 150: the maneuver term
-      (E19, E20) on the unit edge direction. A 45 degree right turn costs 75 m, a left one
-      150 m (right-of-way: c_R < c_L). Vertical edges have small u_z (h_d / r = 0.1 gives
-      u_z^2 ~ 0.01), hence the large c_z: one 50 m climb over a 500 m level costs ~450 m
-      (over 250 m, ~1700 m). Vertical escapes then win only when the horizontal ones are
-      blocked or much longer: the NMAC volume is only 30 m tall, so 50 m of climb leaves
-      a thin margin against altitude-tracking error, where a turn leaves hundreds of metres.
-    * ``threat_min_distance_m`` = 1 m: the distance in 1/d is clipped here (no infinities).
+    * ``C_max`` (1e7 m): cost of an edge that enters a collision volume, far above any sum
+      of the other terms, so a colliding edge is taken only when no path avoids one.
+    * ``k1`` (m^2): threat weight. C_th sums 1/distance (m^-1) to the intruders over an
+      edge's samples (E14, E15); with k1 = 2e5, passing an intruder at 250 m instead of
+      500 m at one sample costs 400 m of path.
+    * ``k2`` (1): deviation weight on the end node's distance from the mission leg (E17,
+      E18); with k2 = 0.3 an end node 350 m off the leg costs ~100 m.
+    * ``k3`` (m) with ``c_L``, ``c_R``, ``c_z`` (1): the maneuver term (E19, E20) on the
+      edge direction, C_m = c_L L^2 + c_R R^2 + c_z u_z^2 (left, right and vertical
+      components). c_R < c_L prefers right turns (right-of-way): with k3 = 300, a 45 degree
+      right turn costs 75 m, a left one 150 m. Vertical edges have small u_z (h_d / r = 0.1
+      gives u_z^2 ~ 0.01), so c_z sets how climbs compare with turns: at 150 one 50 m climb
+      over a 500 m level costs ~450 m, and the planner turns unless turning is blocked.
+    * ``threat_min_distance_m`` (m): the distance in 1/d is clipped here (no infinities).
 
-    These are starting values; the closed-loop engineer tunes them on flown encounters.
+    The defaults are the paper's graph and volume and weights chosen on their own; the closed
+    loop flies other values (harness.flight.config.LOOP_PLANNER_PARAMETERS), and
+    docs/tuning.md gives the flights behind them.
 
     Detection (section 7): a track is a threat when 0 <= t_cpa <= look-ahead and its
     horizontal and vertical misses are below ``d_s + threat_buffer_horizontal_m`` and
-    ``h_s / 2 + threat_buffer_vertical_m``. Buffers 100 m and 15 m: with no buffer the
-    avoidance stops the moment the predicted miss reaches d_s, the ownship turns back and
-    grazes the volume (in the kinematic loop above, 25 of 48 encounters ended in an NMAC).
-    With them the paper's intruder 2 (predicted miss 153 m) is a threat, as its text says.
+    ``h_s / 2 + threat_buffer_vertical_m`` (m). The buffers stop the avoidance from ending the
+    moment the predicted miss reaches d_s; with 100 m and 15 m the paper's intruder 2
+    (predicted miss 153 m) is a threat, as its text says.
 
     Options (the spec's decisions are the defaults, the literal readings the alternatives):
 
@@ -128,17 +135,8 @@ class PlannerConfig:
         for name in ("k1", "k2", "k3", "c_L", "c_R", "c_z", "threat_buffer_horizontal_m",
                      "threat_buffer_vertical_m"):
             clean[name] = nonnegative_float(name, getattr(self, name))
-        options: dict[str, tuple[str, ...]] = {
-            "intruder_velocity": ("absolute", "relative"),
-            "sample_spacing": ("fraction", "fixed"),
-            "deviation_node": ("end", "start"),
-            "destination_cost": ("distance", "zero"),
-            "maneuver_direction": ("unit", "raw"),
-            "collision_check": ("samples", "swept"),
-            "search": ("dijkstra", "scipy", "levels"),
-        }
-        for name, allowed in options.items():
-            clean[name] = choice(name, getattr(self, name), allowed)
+        for name in OPTIONS:
+            clean[name] = choice(name, getattr(self, name), get_args(OPTIONS[name]))
         for name, value in clean.items():
             object.__setattr__(self, name, value)
 
@@ -172,12 +170,12 @@ class PlannerConfig:
 def _odd(field: str, value: object) -> int:
     number = integer(field, value, 1)
     if number % 2 == 0:
-        raise ValueError(f"{field}: must be odd (straight plus pairs of turns), got {number}")
+        raise PlannerInputError(field, f"must be odd (straight plus pairs of turns), got {number}")
     return number
 
 
 def _heading_step(field: str, value: object) -> float:
     number = positive_float(field, value)
     if number > math.pi / 2:
-        raise ValueError(f"{field}: must be in (0, pi/2], got {number!r}")
+        raise PlannerInputError(field, f"must be in (0, pi/2], got {number!r}")
     return number

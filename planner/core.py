@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from planner.config import PlannerConfig
-from planner.costs import TERMS, CostModel, EdgeCostTerms
+from planner.costs import TERMS, TOTAL, CostModel, EdgeCostTerms
 from planner.frame import LocalFrame
 from planner.graph import ManeuverGraph
 from planner.search import GraphSearch
@@ -47,7 +47,7 @@ class LocalLevelPlanner:
     """The local-level planner of Sahawneh and Beard (2017), settings in `config`.
 
     The maneuver graph, its samples, the static costs and the search structure are built
-    once per graph parameter set and cached in the instance; a cycle only computes the
+    once, with the instance (its config is frozen); a cycle only computes the
     intruder-dependent terms.
     """
 
@@ -55,22 +55,10 @@ class LocalLevelPlanner:
 
     def __init__(self, config: PlannerConfig | None = None) -> None:
         self.config = config if config is not None else PlannerConfig()
-        self._cache: dict[tuple[object, ...], tuple[ManeuverGraph, CostModel, GraphSearch]] = {}
-        self._prepare()
-
-    def _prepare(self) -> tuple[ManeuverGraph, CostModel, GraphSearch]:
         cfg = self.config
-        key = (*cfg.graph_key, cfg.samples_per_edge, cfg.sample_spacing, cfg.search)
-        entry = self._cache.get(key)
-        if entry is None:
-            graph = ManeuverGraph(*cfg.graph_key)
-            entry = (graph, CostModel(graph, cfg), GraphSearch(graph, cfg.search))
-            self._cache[key] = entry
-        return entry
-
-    @property
-    def graph(self) -> ManeuverGraph:
-        return self._prepare()[0]
+        self.graph = ManeuverGraph(*cfg.graph_key)
+        self._model = CostModel(self.graph, cfg)
+        self._search = GraphSearch(self.graph, cfg.search)
 
     def edge_cost_terms(self, ownship: OwnshipState, tracks: Sequence[Track],
                         w_s: ArrayLike, w_f: ArrayLike) -> EdgeCostTerms:
@@ -91,21 +79,21 @@ class LocalLevelPlanner:
         finite, so a plan through a collision edge comes back with collision_free False).
         """
         terms, frame, level_time = self._terms(ownship, tracks, w_s, w_f)
-        graph, model, search = self._prepare()
-        nodes, edges, _ = search.run(terms.total)
+        graph, model = self.graph, self._model
+        nodes, edges, _ = self._search.run(terms.total)
         edge_index = np.array(edges)
         sums = (terms.table[:, edge_index].sum(axis=1) * model.weights).tolist()
         local = graph.positions[nodes[1:-1]]
         return Plan(waypoints_ned=frame.to_ned(local), node_path=tuple(nodes),
                     edge_path=tuple(edges), times_s=model.level_numbers * level_time,
-                    cost=sums[6], cost_terms=dict(zip(TERMS, sums[:6], strict=True)),
+                    cost=sums[TOTAL], cost_terms=dict(zip(TERMS, sums[:TOTAL], strict=True)),
                     collision_free=not bool(terms.hit[edge_index].any()),
                     waypoints_local=local, level_time_s=level_time)
 
     def _terms(self, ownship: OwnshipState, tracks: Sequence[Track], w_s: ArrayLike,
                w_f: ArrayLike) -> tuple[EdgeCostTerms, LocalFrame, float]:
         cfg = self.config
-        model = self._prepare()[1]
+        model = self._model
         frame = LocalFrame(ownship.position_ned, ownship.heading_rad)  # E16
         n = len(tracks)
         pos = frame.to_local(np.array([t.position_ned for t in tracks]).reshape(n, 3))

@@ -16,6 +16,8 @@ from planner.sampling import EdgeSamples
 FloatArray = NDArray[np.float64]
 
 TERMS = ("length", "collision", "threat", "deviation", "maneuver", "destination")
+# Rows of EdgeCostTerms.table: the terms in TERMS order, then their weighted sum.
+LENGTH, COLLISION, THREAT, DEVIATION, MANEUVER, DESTINATION, TOTAL = range(len(TERMS) + 1)
 
 
 @dataclass(frozen=True)
@@ -32,37 +34,37 @@ class EdgeCostTerms:
 
     @property
     def length(self) -> FloatArray:
-        row: FloatArray = self.table[0]
+        row: FloatArray = self.table[LENGTH]
         return row
 
     @property
     def collision(self) -> FloatArray:
-        row: FloatArray = self.table[1]
+        row: FloatArray = self.table[COLLISION]
         return row
 
     @property
     def threat(self) -> FloatArray:
-        row: FloatArray = self.table[2]
+        row: FloatArray = self.table[THREAT]
         return row
 
     @property
     def deviation(self) -> FloatArray:
-        row: FloatArray = self.table[3]
+        row: FloatArray = self.table[DEVIATION]
         return row
 
     @property
     def maneuver(self) -> FloatArray:
-        row: FloatArray = self.table[4]
+        row: FloatArray = self.table[MANEUVER]
         return row
 
     @property
     def destination(self) -> FloatArray:
-        row: FloatArray = self.table[5]
+        row: FloatArray = self.table[DESTINATION]
         return row
 
     @property
     def total(self) -> FloatArray:
-        row: FloatArray = self.table[6]
+        row: FloatArray = self.table[TOTAL]
         return row
 
 
@@ -121,7 +123,9 @@ class CostModel:
         self.edge_step = np.ascontiguousarray(smp.step.T)[:, None, :]
         self.edge_t0 = smp.start_fraction[None, None, :]
         self.limits2 = np.array([self.radius2, self.half_height**2])[:, None, None]
-        self.weights = np.array([1.0, 1.0, config.k1, config.k2, config.k3, 1.0, 1.0])
+        # Weight of each table row in E21 (the total row's own weight is 1).
+        self.weights = np.ones(TOTAL + 1)
+        self.weights[[THREAT, DEVIATION, MANEUVER]] = (config.k1, config.k2, config.k3)
         self.level_numbers = np.arange(1, graph.m + 1, dtype=np.float64)
 
     def evaluate(self, intruder_pos: FloatArray, intruder_vel: FloatArray, level_time_s: float,
@@ -130,10 +134,9 @@ class CostModel:
         (already relative if so configured), T = `level_time_s`, local waypoints w_s, w_f."""
         cfg = self.config
         flight = self.num_flight
-        # Rows: length, collision, threat, deviation, maneuver, destination, total.
-        out = np.zeros((7, self.num_edges))
-        out[0] = self.length
-        out[4] = self.maneuver
+        out = np.zeros((TOTAL + 1, self.num_edges))
+        out[LENGTH] = self.length
+        out[MANEUVER] = self.maneuver
         hit = np.zeros(self.num_edges, dtype=np.bool_)
         n = intruder_pos.shape[0]
         if n:
@@ -152,23 +155,23 @@ class CostModel:
                 hits = inside.reshape(shape).any(axis=2)  # E12
             else:
                 hits = self._swept_hits(pos, vel, level_time_s)
-            out[1, :flight] = hits.sum(axis=0)
-            out[1, :flight] *= cfg.C_max  # E13
+            out[COLLISION, :flight] = hits.sum(axis=0)
+            out[COLLISION, :flight] *= cfg.C_max  # E13
             hit[:flight] = hits.any(axis=0)
             np.maximum(distance2, self.min_distance2, out=distance2)
             np.sqrt(distance2, out=distance2)
             np.divide(1.0, distance2, out=distance2)
-            out[2, :flight] = distance2.reshape(shape).sum(axis=(0, 2))  # E14, E15
-        out[3, :flight] = deviation(self.node_points, w_s, w_f)[self.deviation_node]  # E18
+            out[THREAT, :flight] = distance2.reshape(shape).sum(axis=(0, 2))  # E14, E15
+        out[DEVIATION, :flight] = deviation(self.node_points, w_s, w_f)[self.deviation_node]  # E18
         if cfg.destination_cost == "distance":
             rest = w_f - self.final_points
-            out[5, flight:] = np.sqrt(np.einsum("ij,ij->i", rest, rest))
-        total = out[6]
-        np.multiply(out[2], cfg.k1, out=total)  # E21
+            out[DESTINATION, flight:] = np.sqrt(np.einsum("ij,ij->i", rest, rest))
+        total = out[TOTAL]
+        np.multiply(out[THREAT], cfg.k1, out=total)  # E21
         total += self.static
-        total += out[1]
-        total += cfg.k2 * out[3]
-        total += out[5]
+        total += out[COLLISION]
+        total += cfg.k2 * out[DEVIATION]
+        total += out[DESTINATION]
         return EdgeCostTerms(out, hit)
 
     def _swept_hits(self, pos: FloatArray, vel: FloatArray, level_time_s: float

@@ -30,11 +30,14 @@ class OwnshipState:
 
 @dataclass(frozen=True)
 class Track:
-    """One intruder as surveillance reports it: NED position (m) and velocity (m/s)."""
+    """One intruder as surveillance reports it: NED position (m) and velocity (m/s), and when
+    they were measured (``time_s``, s on the caller's clock; None: now). The planning cycle
+    takes a track as it is; `planner.Avoidance` predicts each to its update's time."""
 
     position_ned: Vector3
     velocity_ned: Vector3
     id: str | int = ""
+    time_s: float | None = None
 
     def __post_init__(self) -> None:
         name = f"track[{self.id!r}]"
@@ -42,3 +45,5 @@ class Track:
                                                          self.position_ned))
         object.__setattr__(self, "velocity_ned", vector3(f"{name}.velocity_ned",
                                                          self.velocity_ned))
+        if self.time_s is not None:
+            object.__setattr__(self, "time_s", finite_float(f"{name}.time_s", self.time_s))

@@ -1,4 +1,5 @@
-"""Input checks shared by the planner's types: each failure is a ValueError naming the field."""
+"""Input checks shared by the planner's types: each failure is a PlannerInputError naming the
+field."""
 
 from __future__ import annotations
 
@@ -9,42 +10,44 @@ from numbers import Integral, Real
 import numpy as np
 from numpy.typing import NDArray
 
+from planner.errors import PlannerInputError
+
 Vector3 = tuple[float, float, float]
 
 
 def finite_float(field: str, value: object) -> float:
-    """`value` as a finite float, else ValueError naming `field`."""
+    """`value` as a finite float, else PlannerInputError naming `field`."""
     if isinstance(value, bool) or not isinstance(value, Real):
-        raise ValueError(f"{field}: must be a real number, got {value!r}")
+        raise PlannerInputError(field, f"must be a real number, got {value!r}")
     number = float(value)
     if not math.isfinite(number):
-        raise ValueError(f"{field}: must be finite, got {number!r}")
+        raise PlannerInputError(field, f"must be finite, got {number!r}")
     return number
 
 
 def positive_float(field: str, value: object) -> float:
-    """`value` as a finite float > 0, else ValueError naming `field`."""
+    """`value` as a finite float > 0, else PlannerInputError naming `field`."""
     number = finite_float(field, value)
     if number <= 0.0:
-        raise ValueError(f"{field}: must be > 0, got {number!r}")
+        raise PlannerInputError(field, f"must be > 0, got {number!r}")
     return number
 
 
 def nonnegative_float(field: str, value: object) -> float:
-    """`value` as a finite float >= 0, else ValueError naming `field`."""
+    """`value` as a finite float >= 0, else PlannerInputError naming `field`."""
     number = finite_float(field, value)
     if number < 0.0:
-        raise ValueError(f"{field}: must be >= 0, got {number!r}")
+        raise PlannerInputError(field, f"must be >= 0, got {number!r}")
     return number
 
 
 def integer(field: str, value: object, minimum: int) -> int:
-    """`value` as an int >= `minimum` (no bools, no floats), else ValueError naming `field`."""
+    """`value` as an int >= `minimum` (no bools, no floats), else PlannerInputError."""
     if isinstance(value, bool) or not isinstance(value, Integral):
-        raise ValueError(f"{field}: must be an integer, got {value!r}")
+        raise PlannerInputError(field, f"must be an integer, got {value!r}")
     number = int(value)
     if number < minimum:
-        raise ValueError(f"{field}: must be >= {minimum}, got {number}")
+        raise PlannerInputError(field, f"must be >= {minimum}, got {number}")
     return number
 
 
@@ -58,7 +61,7 @@ def vector3(field: str, value: object) -> Vector3:
     except TypeError:
         items = None
     if items is None or len(items) != 3:
-        raise ValueError(f"{field}: must be 3 numbers (north, east, down), got {value!r}")
+        raise PlannerInputError(field, f"must be 3 numbers (north, east, down), got {value!r}")
     x, y, z = (finite_float(f"{field}[{i}]", _scalar(item)) for i, item in enumerate(items))
     return (x, y, z)
 
@@ -75,9 +78,9 @@ def point3(field: str, value: object) -> NDArray[np.float64]:
 
 
 def choice(field: str, value: object, allowed: tuple[str, ...]) -> str:
-    """`value` if it is one of `allowed`, else ValueError naming `field`."""
+    """`value` if it is one of `allowed`, else PlannerInputError naming `field`."""
     if not isinstance(value, str) or value not in allowed:
-        raise ValueError(f"{field}: must be one of {', '.join(allowed)}; got {value!r}")
+        raise PlannerInputError(field, f"must be one of {', '.join(allowed)}; got {value!r}")
     return value
 
 

@@ -24,12 +24,12 @@ import numpy as np
 import pandas as pd
 
 from harness.batch.store import RunStore, normalize_rows
+from harness.flight.planners import EQUIPAGES
 
 if TYPE_CHECKING:
     from encounters.types import Encounter
     from harness.flight.config import LoopConfig
 
-EQUIPAGES = ("none", "local-level")
 TRACK_RATE_HZ = 1.0
 
 

@@ -66,7 +66,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def build_spec(args: argparse.Namespace) -> Any:
     """The BatchSpec the arguments ask for (all input checked here, before anything is written)."""
     import encounters
-    from harness.batch.runner import EQUIPAGES, BatchSpec
+    from harness.batch.runner import BatchSpec
+    from harness.flight.planners import EQUIPAGES
 
     check_n(args.n)
     check_seed(args.seed)

@@ -22,3 +22,14 @@ class Diverged(RuntimeError):
 
 class TrimFailed(RuntimeError):
     """No trimmed straight-and-level flight at the requested airspeed and altitude."""
+
+
+class FlightConfigError(ValueError):
+    """A setting of the flown loop (LoopConfig, SurveillanceConfig, the equipage) outside its
+    domain. ``field`` names it, ``problem`` says what is wrong; the message is
+    "field: problem"."""
+
+    def __init__(self, field: str, problem: str) -> None:
+        self.field = field
+        self.problem = problem
+        super().__init__(f"{field}: {problem}")

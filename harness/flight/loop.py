@@ -25,9 +25,10 @@ from harness.flight.guidance import GuidanceConfig, PathManager
 from harness.flight.metrics import intruder_metrics, latency_ms, path_metrics
 from harness.flight.mission import GuidedOwnship
 from harness.flight.ownship import Ownship
-from harness.flight.planners import Decision, Planner, make_planner, sensor_range_m
+from harness.flight.planners import Planner, make_planner
 from harness.flight.results import EncounterResult, IntruderMetrics, PlanRecord
 from harness.flight.surveillance import make_surveillance
+from planner import Decision
 
 Vec3 = tuple[float, float, float]
 
@@ -40,11 +41,9 @@ class _OverBudget(Exception):
     pass
 
 
-def _ratio(fast_hz: float, slow_hz: float, what: str) -> int:
-    n = round(fast_hz / slow_hz)
-    if n < 1 or abs(n - fast_hz / slow_hz) > 1e-6:
-        raise ValueError(f"{what}: must divide the guidance rate ({fast_hz} Hz), got {slow_hz}")
-    return n
+def _ratio(fast_hz: float, slow_hz: float) -> int:
+    """Ticks of the fast rate per tick of the slow one (LoopConfig checks that it divides)."""
+    return round(fast_hz / slow_hz)
 
 
 def _flyable(
@@ -88,7 +87,7 @@ class _TruthAt:
         return self._pos[i : i + 1], self._vel[i : i + 1]
 
 
-class _Mission:
+class _MissionProgress:
     """Where the ownship is on its mission, read from the path manager's remaining waypoints.
 
     The path manager always flies the mission's remaining waypoints and then a point `reach_m`
@@ -144,9 +143,9 @@ def run_encounter(
     cfg = config if config is not None else LoopConfig()
     planner = make_planner(equipage, cfg.planner, cfg.fallback_volumes_m, cfg.threat_hold_s)
     name = planner.name
-    g_every = _ratio(1.0 / cfg.dt_s, cfg.guidance_rate_hz, "guidance_rate_hz")
-    rec_every = _ratio(cfg.guidance_rate_hz, cfg.record_rate_hz, "record_rate_hz")
-    surv_every = _ratio(cfg.guidance_rate_hz, cfg.surveillance.rate_hz, "surveillance.rate_hz")
+    g_every = _ratio(1.0 / cfg.dt_s, cfg.guidance_rate_hz)
+    rec_every = _ratio(cfg.guidance_rate_hz, cfg.record_rate_hz)
+    surv_every = _ratio(cfg.guidance_rate_hz, cfg.surveillance.rate_hz)
     dt_g = g_every * cfg.dt_s
     n_ticks = int(math.floor(encounter.duration_s / dt_g + 1e-9))
     n_rec = n_ticks // rec_every + 1
@@ -214,9 +213,7 @@ class _Run:
         try:
             self._fly(ownship, n_ticks, dt_g, rec_every, surv_every, wall0)
         finally:
-            close = getattr(ownship, "close", None)
-            if close is not None:
-                close()
+            ownship.close()
 
     def _fly(
         self,
@@ -230,13 +227,14 @@ class _Run:
         enc, cfg = self.encounter, self.cfg
         spec = enc.ownship
         start = _vec(spec.position_ned)
-        mission = _Mission(start, spec.waypoints_ned, sensor_range_m(cfg.planner))
+        sensor_range_m = cfg.planner.sensor_range_m
+        mission = _MissionProgress(start, spec.waypoints_ned, sensor_range_m)
         pm = PathManager(mission.route, start, spec.airspeed_mps)
         leg_number = pm.leg_number
         # Period dt_g (whole JSBSim steps, the loop's clock); commands the first leg.
         guided = GuidedOwnship(ownship, pm, 1.0 / dt_g)
         step = guided.step
-        surveillance = make_surveillance(cfg.surveillance, self.rng, sensor_range_m(cfg.planner))
+        surveillance = make_surveillance(cfg.surveillance, self.rng, sensor_range_m)
         surv_period = surv_every * dt_g
         measured = np.arange(0, n_ticks, surv_every) * dt_g - cfg.surveillance.latency_s
         intruders = [_TruthAt(spec, measured) for spec in enc.intruders]

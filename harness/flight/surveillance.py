@@ -1,8 +1,8 @@
 """Surveillance: intruder truth -> tracks, perfect or with seeded noise, latency and dropout.
 
-Both implementations limit detection to a range (the paper's sensor range, by default the
-planner graph's outer ring m * r). Intruder truth comes in closed form from
-`IntruderSpec.states_at`, evaluated only at the surveillance instants.
+Both implementations limit detection to a range (by default the planner's sensor range,
+PlannerConfig.sensor_range_m: the graph's outer ring m * r). Intruder truth comes in closed
+form from `IntruderSpec.states_at`, evaluated only at the surveillance instants.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from harness.flight.config import SurveillanceConfig
+from harness.flight.errors import FlightConfigError
 
 FloatArray = NDArray[np.float64]
 
@@ -68,7 +69,7 @@ class TruthSurveillance:
 
     def __init__(self, range_m: float = math.inf) -> None:
         if not range_m > 0:
-            raise ValueError(f"range_m must be positive, got {range_m}")
+            raise FlightConfigError("range_m", f"must be positive, got {range_m}")
         self.range_m = float(range_m)
 
     def observe(
@@ -100,7 +101,7 @@ class SensorSurveillance:
         self, config: SurveillanceConfig, rng: np.random.Generator, range_m: float
     ) -> None:
         if not range_m > 0:
-            raise ValueError(f"range_m must be positive, got {range_m}")
+            raise FlightConfigError("range_m", f"must be positive, got {range_m}")
         self.config = config
         self.rng = rng
         self.range_m = float(range_m)

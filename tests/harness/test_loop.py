@@ -19,15 +19,11 @@ from encounters.types import IntruderSpec
 from harness.flight.config import LoopConfig, SurveillanceConfig
 from harness.flight.loop import run_encounter
 from harness.flight.metrics import volume_entered
-from harness.flight.planners import (
-    LocalLevelAvoidance,
-    NoAvoidance,
-    linear_conflicts,
-    make_planner,
-)
+from harness.flight.planners import LocalLevelAvoidance, NoAvoidance, make_planner
 from harness.flight.results import EncounterResult
 from harness.flight.surveillance import SensorSurveillance, TruthSurveillance, make_surveillance
 from planner import OwnshipState, Track, detect_threats
+from planner.detection import linear_conflicts
 from tests.harness.failing_planner import Failing
 
 HEAD_ON = IntruderSpec("1", "small-uas", (1000.0, 25.0, -225.0), math.pi, 41.0)

@@ -15,6 +15,7 @@ from harness.flight.config import LoopConfig, SurveillanceConfig
 from harness.flight.loop import run_encounter
 from harness.flight.planners import LocalLevelAvoidance
 from harness.flight.surveillance import Observation, SensorSurveillance, TruthSurveillance
+from planner import Avoidance, Track
 
 W_S, W_F = (0.0, 0.0, -200.0), (1500.0, 0.0, -200.0)
 HEAD_ON = IntruderSpec("1", "small-uas", (1000.0, 25.0, -225.0), math.pi, 41.0)
@@ -59,8 +60,9 @@ def test_tracks_are_predicted_to_the_update_time() -> None:
     assert obs and obs[0].time_s == 9.5
     pos_now, _ = HEAD_ON.states_at(np.array([10.0]))
     assert np.linalg.norm(np.subtract(obs[0].position_ned, pos_now[0])) > 20.0
-    planner = LocalLevelAvoidance(LoopConfig().planner)
-    (track,) = planner._predicted(10.0, obs)
+    avoidance = Avoidance(LoopConfig().planner)
+    tracks = [Track(o.position_ned, o.velocity_ned, id=o.id, time_s=o.time_s) for o in obs]
+    (track,) = avoidance.predicted(10.0, tracks)
     assert track.time_s == 10.0
     np.testing.assert_allclose(track.position_ned, pos_now[0], atol=1e-9)
 

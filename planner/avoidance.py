@@ -1,0 +1,186 @@
+"""Avoidance at each surveillance update: the logic the closed loop flies, to lift as it is.
+
+    avoid = Avoidance(config, fallback_volumes_m=((200.0, 80.0),), threat_hold_s=3.0)
+    decision = avoid.update(time_s, ownship, tracks, w_s, w_f)   # at every update
+
+`update` takes the ownship's motion, the tracks (planner.Track, with the time each was
+measured) and the mission leg being flown (w_s -> w_f), and answers with a `Decision`: the
+threats found and, while avoiding, the waypoints of a planning cycle to fly ahead of the
+mission's. One instance serves one flight: it remembers the tracks and when it last saw a
+threat.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from planner.config import PlannerConfig
+from planner.core import LocalLevelPlanner
+from planner.detection import detect_threats
+from planner.errors import PlannerInputError
+from planner.state import OwnshipState, Track
+
+Vec3 = tuple[float, float, float]
+COAST_S = 3.0  # how long a track that drops out is predicted on (at least threat_hold_s)
+
+
+class OwnshipMotion(Protocol):
+    """What avoidance reads of the ownship: NED position (m), NED velocity (m/s) and course
+    over the ground (rad from north)."""
+
+    @property
+    def position_ned(self) -> ArrayLike: ...
+
+    @property
+    def velocity_ned(self) -> ArrayLike: ...
+
+    @property
+    def course_rad(self) -> float: ...
+
+
+@dataclass(frozen=True)
+class Decision:
+    """The answer at one update.
+
+    threat_ids: the tracks found in conflict. waypoints_ned: avoidance waypoints (NED metres)
+    to fly ahead of the mission's, or None for no avoidance. latency_s: wall time of the
+    cycle (None when it did not plan). collision_free: whether the planned path clears every
+    predicted collision volume.
+    """
+
+    threat_ids: tuple[str, ...] = ()
+    waypoints_ned: tuple[Vec3, ...] | None = None
+    latency_s: float | None = None
+    collision_free: bool = True
+
+
+class Avoidance:
+    """Conflict detection, then, while avoiding, a local-level planning cycle.
+
+    Tracks are predicted to the update's time, position + velocity * (time_s - measured),
+    so a sensor's latency does not place a fast intruder behind where it is. A track missing
+    from an update (a dropout, a gap in range) is coasted, predicted from its last
+    measurement, while that is younger than max(coast_s, threat_hold_s): one dropout would
+    otherwise end an avoidance mid-turn (or plan through the lost intruder), and no dropout
+    can end the hold early.
+
+    A threat is a track that planner.detect_threats flags by either of its tests (the CPA
+    test, or straight-line motion entering the threat cylinder within the look-ahead) at the
+    ownship's velocity; while avoiding, also a track whose motion enters the cylinder around
+    the ownship flying straight back to w_f (at its ground speed, climbing or descending to
+    w_f's altitude): the CPA test at the avoiding velocity clears as soon as the avoidance
+    works, and rejoining then could turn back into a slow overtaker or into an intruder
+    climbing or descending with the ownship.
+
+    Avoidance goes on for `threat_hold_s` after the last update that found a threat,
+    planning against every track until then. The ownship enters the planner along its
+    course at its horizontal ground speed (the graph's nodes are where it will be, so the
+    ground track is what counts); every track goes to the planner, threat or not. When the
+    plan does not clear the configured volume (d_s, h_s), the cycle plans again with each of
+    `fallback_volumes_m` ((d_s, h_s) pairs, shrinking) until one does: among paths that all
+    break the padded volume, the least-cost one ignores how deep it goes; a smaller volume
+    keeps what clearance is left.
+    """
+
+    name = "local-level"
+
+    def __init__(
+        self,
+        config: PlannerConfig | None = None,
+        fallback_volumes_m: Sequence[tuple[float, float]] = (),
+        threat_hold_s: float = 0.0,
+        coast_s: float = COAST_S,
+    ) -> None:
+        self.config = config if config is not None else PlannerConfig()
+        for field, value in (("threat_hold_s", threat_hold_s), ("coast_s", coast_s)):
+            if not value >= 0:
+                raise PlannerInputError(field, f"must be >= 0, got {value}")
+        self.threat_hold_s = float(threat_hold_s)
+        self.coast_s = max(float(coast_s), self.threat_hold_s)
+        self.planner = LocalLevelPlanner(self.config)
+        self.fallbacks = tuple(
+            LocalLevelPlanner(self.config.replace(d_s=float(d), h_s=float(h)))
+            for d, h in fallback_volumes_m
+        )
+        self._last_seen: dict[str | int, tuple[float, Track]] = {}  # id: (measured, track)
+        self._last_threat_s = -math.inf
+        self._avoiding = False
+
+    def update(
+        self,
+        time_s: float,
+        ownship: OwnshipMotion,
+        tracks: Sequence[Track],
+        w_s: Vec3,
+        w_f: Vec3,
+    ) -> Decision:
+        """The decision at `time_s` (s, the clock of the tracks' time_s)."""
+        current = self.predicted(time_s, tracks)
+        if not current:
+            self._avoiding = False
+            return Decision()
+        start = time.perf_counter()
+        vel = np.asarray(ownship.velocity_ned, dtype=float)
+        speed = max(math.hypot(vel[0], vel[1]), 1.0)
+        own = OwnshipState(
+            tuple(float(x) for x in np.asarray(ownship.position_ned)),  # type: ignore[arg-type]
+            float(ownship.course_rad),
+            speed,
+        )
+        report = detect_threats(own, current, self.config, ownship_velocity_ned=vel)
+        threats = report.conflicts
+        if self._avoiding:
+            # Would flying straight back to the mission waypoint meet a threat?
+            back = np.asarray(w_f, dtype=float) - np.asarray(own.position_ned)
+            rejoin = back * (speed / max(math.hypot(back[0], back[1]), 1.0))
+            threats = threats | detect_threats(
+                own, current, self.config, look_ahead_s=report.look_ahead_s,
+                ownship_velocity_ned=rejoin,
+            ).enters_volume
+        if threats.any():
+            self._last_threat_s = time_s
+        elif time_s - self._last_threat_s > self.threat_hold_s:
+            self._avoiding = False
+            return Decision()
+        plan = self.planner.plan(own, current, w_s, w_f)
+        for smaller in self.fallbacks:
+            if plan.collision_free:
+                break
+            plan = smaller.plan(own, current, w_s, w_f)
+        latency = time.perf_counter() - start
+        self._avoiding = True
+        return Decision(
+            threat_ids=tuple(
+                str(i) for i, flag in zip(report.track_ids, threats, strict=True) if flag
+            ),
+            waypoints_ned=tuple(
+                (float(w[0]), float(w[1]), float(w[2])) for w in plan.waypoints_ned
+            ),
+            latency_s=latency,
+            collision_free=bool(plan.collision_free),
+        )
+
+    def predicted(self, time_s: float, tracks: Sequence[Track]) -> list[Track]:
+        """This update's tracks and the coasted ones, each predicted to time_s (a track
+        without a time is taken as measured now). Remembers them for the next update."""
+        seen = {i: m for i, m in self._last_seen.items() if time_s - m[0] < self.coast_s}
+        seen.update((t.id, (time_s if t.time_s is None else t.time_s, t)) for t in tracks)
+        self._last_seen = seen
+        return [_predict(track, measured, time_s) for measured, track in seen.values()]
+
+
+def _predict(track: Track, measured_s: float, time_s: float) -> Track:
+    """The track moved along its velocity from measured_s to time_s."""
+    age = time_s - measured_s
+    if age == 0.0:
+        return track
+    p, v = track.position_ned, track.velocity_ned
+    moved = (p[0] + v[0] * age, p[1] + v[1] * age, p[2] + v[2] * age)
+    return Track(moved, v, id=track.id, time_s=time_s)
