@@ -25,7 +25,7 @@ from harness.flight.guidance import GuidanceConfig, PathManager
 from harness.flight.metrics import intruder_metrics, latency_ms, path_metrics
 from harness.flight.mission import GuidedOwnship
 from harness.flight.ownship import Ownship
-from harness.flight.planners import Planner, make_planner
+from harness.flight.planners import Planner, planner_for
 from harness.flight.results import EncounterResult, IntruderMetrics, PlanRecord
 from harness.flight.surveillance import make_surveillance
 from planner import Decision
@@ -141,7 +141,7 @@ def run_encounter(
     come from numpy.random.SeedSequence(seed).
     """
     cfg = config if config is not None else LoopConfig()
-    planner = make_planner(equipage, cfg.planner, cfg.fallback_volumes_m, cfg.threat_hold_s)
+    planner = planner_for(equipage, cfg)
     name = planner.name
     g_every = _ratio(1.0 / cfg.dt_s, cfg.guidance_rate_hz)
     rec_every = _ratio(cfg.guidance_rate_hz, cfg.record_rate_hz)

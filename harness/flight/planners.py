@@ -9,12 +9,15 @@ as planner tracks.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 from harness.flight.errors import FlightConfigError
 from harness.flight.surveillance import Observation
 from planner import Avoidance, Decision, PlannerConfig, Track
 from planner.avoidance import COAST_S, OwnshipMotion, Vec3
+
+if TYPE_CHECKING:
+    from harness.flight.config import LoopConfig
 
 EQUIPAGES = ("none", "local-level")  # the names make_planner knows
 
@@ -94,3 +97,8 @@ def make_planner(
     if equipage == "local-level":
         return LocalLevelAvoidance(config, fallback_volumes_m, threat_hold_s, coast_s)
     raise FlightConfigError("equipage", f"must be one of {EQUIPAGES}, got {equipage!r}")
+
+
+def planner_for(equipage: str | Planner, config: LoopConfig) -> Planner:
+    """The planner the loop flies for `equipage` with `config`'s planner settings."""
+    return make_planner(equipage, config.planner, config.fallback_volumes_m, config.threat_hold_s)

@@ -12,6 +12,9 @@ import pytest
 import encounters
 from encounters.types import IntruderSpec
 from harness.flight.config import LoopConfig, SurveillanceConfig
+from harness.flight.contract import W_F as CONTRACT_W_F
+from harness.flight.contract import W_S as CONTRACT_W_S
+from harness.flight.contract import scenario
 from harness.flight.loop import run_encounter
 from harness.flight.planners import LocalLevelAvoidance
 from harness.flight.surveillance import Observation, SensorSurveillance, TruthSurveillance
@@ -102,3 +105,20 @@ def test_library_through_dropouts_without_nmac(dropout: float) -> None:
                 nmacs.append((enc.id, seed, float(row.min_horizontal_m)))
     assert cycles > 0
     assert nmacs == []
+
+
+def test_the_adapter_only_hands_observations_on_as_tracks() -> None:
+    # The loop's local-level planner decides exactly as planner.Avoidance fed the same
+    # observations as planner tracks, over the contract check's noisy, late, dropping feed.
+    cfg = LoopConfig()
+    flown = LocalLevelAvoidance(cfg.planner, cfg.fallback_volumes_m, cfg.threat_hold_s)
+    lifted = Avoidance(cfg.planner, cfg.fallback_volumes_m, cfg.threat_hold_s)
+    planned = 0
+    for u in scenario(seed=4):
+        tracks = [Track(o.position_ned, o.velocity_ned, id=o.id, time_s=o.time_s)
+                  for o in u.tracks]
+        a = flown.update(u.time_s, u.ownship, u.tracks, CONTRACT_W_S, CONTRACT_W_F)
+        b = lifted.update(u.time_s, u.ownship, tracks, CONTRACT_W_S, CONTRACT_W_F)
+        assert dataclasses.replace(a, latency_s=None) == dataclasses.replace(b, latency_s=None)
+        planned += a.waypoints_ned is not None
+    assert planned >= 20

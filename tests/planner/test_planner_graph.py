@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from planner import ManeuverGraph
+from planner import ManeuverGraph, PlannerInputError
 
 PAPER = dict(r=500.0, m=3, k=3, psi_d=math.pi / 4, h_d=50.0)
 
@@ -101,8 +101,9 @@ def test_structure_for_any_odd_k_and_m(k: int, m: int) -> None:
      ({"r": math.inf}, "r"), ({"h_d": -1.0}, "h_d")],
 )
 def test_bad_parameters_name_the_field(changes: dict[str, float], field: str) -> None:
-    with pytest.raises(ValueError, match=rf"^{field}:"):
+    with pytest.raises(PlannerInputError, match=rf"^{field}:") as info:
         ManeuverGraph(**{**PAPER, **changes})
+    assert info.value.field == field
 
 
 def test_psi_d_of_exactly_pi_over_2_is_allowed() -> None:

@@ -4,11 +4,21 @@ way, the paper's scenario, the frame round trip, and bad input."""
 from __future__ import annotations
 
 import math
+import re
+from typing import get_args
 
 import numpy as np
 import pytest
 
-from planner import LocalFrame, LocalLevelPlanner, OwnshipState, PlannerConfig, Track
+from planner import (
+    LocalFrame,
+    LocalLevelPlanner,
+    OwnshipState,
+    PlannerConfig,
+    PlannerInputError,
+    Track,
+)
+from planner.config import OPTIONS
 from tests.planner.planner_scenarios import paper_situation
 
 OWN = OwnshipState((0.0, 0.0, -200.0), 0.0, 22.0)
@@ -185,13 +195,14 @@ def test_config_helpers() -> None:
 @pytest.mark.parametrize(
     ("build", "field"),
     [
-        (lambda: OwnshipState((math.nan, 0.0, 0.0), 0.0, 22.0), "ownship.position_ned"),
+        (lambda: OwnshipState((math.nan, 0.0, 0.0), 0.0, 22.0), "ownship.position_ned[0]"),
         (lambda: OwnshipState((0.0, 0.0, 0.0), math.inf, 22.0), "ownship.heading_rad"),
         (lambda: OwnshipState((0.0, 0.0, 0.0), 0.0, 0.0), "ownship.speed_mps"),
         (lambda: OwnshipState((0.0, 0.0, 0.0), 0.0, -3.0), "ownship.speed_mps"),
         (lambda: OwnshipState((0.0, 0.0), 0.0, 22.0), "ownship.position_ned"),
-        (lambda: Track((0.0, 0.0, 0.0), (1.0, math.nan, 0.0), id="b"), "track['b'].velocity_ned"),
-        (lambda: Track((0.0, math.nan, 0.0), (1.0, 0.0, 0.0), id=7), "track[7].position_ned"),
+        (lambda: Track((0.0, 0.0, 0.0), (1.0, math.nan, 0.0), id="b"),
+         "track['b'].velocity_ned[1]"),
+        (lambda: Track((0.0, math.nan, 0.0), (1.0, 0.0, 0.0), id=7), "track[7].position_ned[1]"),
         (lambda: PlannerConfig(k=2), "k"),
         (lambda: PlannerConfig(m=0), "m"),
         (lambda: PlannerConfig(psi_d=0.0), "psi_d"),
@@ -199,10 +210,26 @@ def test_config_helpers() -> None:
         (lambda: PlannerConfig(d_s=math.nan), "d_s"),
         (lambda: PlannerConfig(k1=-1.0), "k1"),
         (lambda: PlannerConfig(intruder_velocity="sideways"), "intruder_velocity"),  # type: ignore[arg-type]
-        (lambda: LocalLevelPlanner().plan(OWN, [], W_S, (math.nan, 0.0, 0.0)), "w_f"),
+        (lambda: LocalLevelPlanner().plan(OWN, [], W_S, (math.nan, 0.0, 0.0)), "w_f[0]"),
         (lambda: LocalLevelPlanner().plan(OWN, [], (0.0, 0.0), W_F), "w_s"),
     ],
 )
 def test_bad_input_names_the_field(build: object, field: str) -> None:
-    with pytest.raises(ValueError, match=r"^" + field.replace("[", r"\[").replace("]", r"\]")):
+    with pytest.raises(PlannerInputError, match=r"^" + re.escape(field) + ": ") as info:
         build()  # type: ignore[operator]
+    assert info.value.field == field
+
+
+def test_an_option_refuses_what_its_type_does_not_list() -> None:
+    # The allowed values come from the Literal types; every one of them is accepted.
+    with pytest.raises(PlannerInputError) as info:
+        PlannerConfig(intruder_velocity="sideways")  # type: ignore[arg-type]
+    assert str(info.value) == "intruder_velocity: must be one of absolute, relative; got 'sideways'"
+    with pytest.raises(PlannerInputError, match="must be one of dijkstra, scipy, levels; got"):
+        PlannerConfig(search="astar")  # type: ignore[arg-type]
+    assert set(OPTIONS) == {"intruder_velocity", "sample_spacing", "deviation_node",
+                            "destination_cost", "maneuver_direction", "collision_check",
+                            "search"}
+    for name, kind in OPTIONS.items():
+        for value in get_args(kind):
+            assert getattr(PlannerConfig(**{name: value}), name) == value
