@@ -19,11 +19,11 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from planner.config import PlannerConfig
 from planner.core import LocalLevelPlanner
-from planner.detection import detect_threats
+from planner.detection import ThreatReport, detect_threats
 from planner.errors import PlannerInputError
 from planner.state import OwnshipState, Track
 
@@ -135,15 +135,7 @@ class Avoidance:
             speed,
         )
         report = detect_threats(own, current, self.config, ownship_velocity_ned=vel)
-        threats = report.conflicts
-        if self._avoiding:
-            # Would flying straight back to the mission waypoint meet a threat?
-            back = np.asarray(w_f, dtype=float) - np.asarray(own.position_ned)
-            rejoin = back * (speed / max(math.hypot(back[0], back[1]), 1.0))
-            threats = threats | detect_threats(
-                own, current, self.config, look_ahead_s=report.look_ahead_s,
-                ownship_velocity_ned=rejoin,
-            ).enters_volume
+        threats = self._threats(own, current, report, w_f)
         if threats.any():
             self._last_threat_s = time_s
         elif time_s - self._last_threat_s > self.threat_hold_s:
@@ -166,6 +158,21 @@ class Avoidance:
             latency_s=latency,
             collision_free=bool(plan.collision_free),
         )
+
+    def _threats(
+        self, own: OwnshipState, tracks: Sequence[Track], report: ThreatReport, w_f: Vec3
+    ) -> NDArray[np.bool_]:
+        """Which tracks are threats: either test of `report`, and while avoiding the entry
+        test on the way straight back to w_f."""
+        threats = report.conflicts
+        if self._avoiding:
+            back = np.asarray(w_f, dtype=float) - np.asarray(own.position_ned)
+            rejoin = back * (own.speed_mps / max(math.hypot(back[0], back[1]), 1.0))
+            threats = threats | detect_threats(
+                own, tracks, self.config, look_ahead_s=report.look_ahead_s,
+                ownship_velocity_ned=rejoin,
+            ).enters_volume
+        return threats
 
     def predicted(self, time_s: float, tracks: Sequence[Track]) -> list[Track]:
         """This update's tracks and the coasted ones, each predicted to time_s (a track

@@ -1,11 +1,12 @@
 """The closed loop: fly one encounter, equipped or not, and measure it.
 
 JSBSim steps the ownship at 1/dt_s (120 Hz) inside `Ownship.run`; around it, in Python:
-guidance at ~20 Hz (path manager -> autopilot commands), surveillance at 1 Hz by default
-with CPA threat detection and, while a threat exists, a planning cycle whose waypoints
-replace the mission's ahead; when no threat remains the ownship rejoins its mission at the
-next mission waypoint. Intruders are closed-form and evaluated only at surveillance and
-record instants. States are recorded at ~10 Hz; metrics are computed afterwards.
+guidance at ~20 Hz (path manager -> autopilot commands), surveillance at 1 Hz by default,
+each update handed to the equipage's planner (planner.Avoidance when equipped): while it
+avoids, its waypoints replace the mission's ahead; when it stops, the ownship rejoins its
+mission at the next mission waypoint. Intruders are closed-form and evaluated only at
+surveillance and record instants. States are recorded at ~10 Hz; metrics are computed
+afterwards.
 """
 
 from __future__ import annotations
