@@ -25,12 +25,12 @@ import pandas as pd
 
 from harness.batch.rundir import Source, Spec, normalize_rows
 from harness.batch.store import RunStore
+from harness.flight.planners import EQUIPAGES
 
 if TYPE_CHECKING:
     from encounters.types import Encounter
     from harness.flight.config import LoopConfig
 
-EQUIPAGES = ("none", "local-level")
 TRACK_RATE_HZ = 1.0
 
 
