@@ -9,7 +9,7 @@ from types import ModuleType
 
 from encounters.errors import InputError
 from harness.batch.errors import ExecutorError, RunDirError
-from harness.cli import batch, bench, report, run, sample, validate
+from harness.cli import batch, bench, export, import_, report, run, sample, validate
 
 # name -> module; each module has HELP, configure(parser) and main(args) -> exit code.
 COMMANDS: dict[str, ModuleType] = {
@@ -19,6 +19,8 @@ COMMANDS: dict[str, ModuleType] = {
     "validate": validate,
     "sample": sample,
     "bench": bench,
+    "export": export,
+    "import": import_,
 }
 
 

@@ -1,0 +1,89 @@
+"""Write one flown encounter of a run directory in the field's formats.
+
+RUN_DIR is a batch's directory (its tracks: 1 Hz states) or a `wellclear run` directory (its
+trajectory.csv: ~10 Hz). --format:
+  daa    DAIDALUS's state file (NAME, sx, sy, sz, vx, vy, vz, time; x east, y north, z up,
+         m, m/s, s), the ownship first in every time step: DAIDALUS and DAA-Displays open it
+  acmi   Tacview ACMI 2.2 text: the ownship (blue; roll, pitch and yaw from its track, the
+         well-clear volume as its engagement range) and the intruders (red) about the
+         reference point --reference LAT,LON (default 0,0: the point the JSBSim ownship flies
+         about), an NMAC message event where an intruder enters the NMAC volume
+  csv    the tidy per-time table the other two are built from (t_s, object, NED position and
+         velocity)
+The ownship's velocity is the central difference of its flown positions; the intruders' states
+are the encounter's own (from the manifest). --rate 10 needs 10 Hz states: a batch stores 1 Hz,
+so fly the encounter again with `wellclear run` (the report's re-run command) and export that.
+--out must not exist: export never replaces a file. Exit 0, or 2 with one line on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+from encounters.errors import InputError
+from harness.batch.errors import RunDirError
+from harness.cli.common import argument_error, run_dir_error
+
+HELP = "write a flown encounter as a DAIDALUS .daa, a Tacview .acmi or a csv file"
+FORMATS = ("daa", "acmi", "csv")
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("run_dir", type=Path, metavar="RUN_DIR")
+    parser.add_argument("--encounter", metavar="ID", help="the encounter (needed when several)")
+    parser.add_argument("--equipage", metavar="E", help="default: local-level when flown")
+    parser.add_argument("--format", choices=FORMATS, required=True)
+    parser.add_argument("--out", type=Path, required=True, metavar="FILE")
+    parser.add_argument("--rate", type=float, default=1.0, metavar="HZ", help="default: 1")
+    parser.add_argument("--reference", metavar="LAT,LON", help="acmi's reference point, deg")
+
+
+def main(args: argparse.Namespace) -> int:
+    from reports.export import DEFAULT_REFERENCE, export_text, load_flight
+
+    reference = _reference(args.reference) if args.reference else DEFAULT_REFERENCE
+    out: Path = args.out
+    if out.exists():
+        raise argument_error("--out", f"{out} exists: export never replaces a file")
+    try:
+        flight = load_flight(args.run_dir, args.encounter, args.equipage, args.rate)
+    except RunDirError as exc:
+        raise run_dir_error(exc, None) from None
+    except InputError as exc:
+        flag = {"encounter": "--encounter", "equipage": "--equipage", "rate": "--rate"}
+        raise InputError(exc.source, flag.get(exc.field, exc.field), exc.problem) from None
+    text = export_text(flight, args.format, reference)
+    _write_new(out, text)
+    n = flight.states["t_s"].nunique()
+    print(f"wrote {out}: {flight.encounter_id} ({flight.equipage}), {n} time steps at "
+          f"{flight.rate_hz:g} Hz, {flight.states['object'].nunique()} aircraft")  # fmt: skip
+    return 0
+
+
+def _reference(text: str) -> tuple[float, float]:
+    try:
+        lat, lon = (float(x) for x in text.split(","))
+    except ValueError:
+        raise argument_error("--reference", f"expected LAT,LON in degrees, got {text!r}") from None
+    if not (-90.0 < lat < 90.0 and -180.0 <= lon <= 180.0):
+        raise argument_error("--reference", f"latitude in (-90, 90), longitude in [-180, 180]: "
+                             f"got {text!r}")  # fmt: skip
+    return lat, lon
+
+
+def _write_new(path: Path, text: str) -> None:
+    """Create path (never replacing one) and write text; nothing left behind on failure."""
+    try:
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+    except FileExistsError:
+        raise argument_error("--out", f"{path} exists: export never replaces a file") from None
+    except OSError as exc:
+        raise argument_error("--out", f"cannot create {path}: {exc.strerror or exc}") from None
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+    except BaseException:
+        path.unlink(missing_ok=True)
+        raise
