@@ -69,7 +69,8 @@ MISSION_TOLERANCE_M = 25.0  # the mission's waypoints stay this close to the flo
 @dataclass(frozen=True)
 class DaaStates:
     """A .daa file's states: names[k] flies rows where aircraft == k; times_s from the file's
-    first time; NED metres and m/s. names[0] is the ownship. origin_lat_lon_deg: the point
+    first time; NED metres and m/s; lines: each row's line number in the file. names[0] is the
+    ownship. origin_lat_lon_deg: the point
     lat/lon files are mapped about (None for Euclidean files)."""
 
     names: tuple[str, ...]
@@ -77,6 +78,7 @@ class DaaStates:
     times_s: NDArray[np.float64]
     positions_ned: NDArray[np.float64]
     velocities_ned: NDArray[np.float64]
+    lines: NDArray[np.int64]
     start_time_s: float
     origin_lat_lon_deg: tuple[float, float] | None
 
@@ -170,10 +172,12 @@ def read_daa(path: str | os.PathLike[str]) -> DaaStates:
         if not all(math.isfinite(v) for v in values):
             raise InputError(source, f"line {number}", "a value is not finite")
         rows.append((number, tokens[0], [v * f for v, f in zip(values, factors[1:], strict=True)]))
+    end = f"line {len(text.splitlines())}"
     if names is None:
-        raise InputError(source, "header", "no header line (NAME, position, velocity, time)")
+        raise InputError(source, end, "the file ends without a header line (NAME, position, "
+                         "velocity, time)")  # fmt: skip
     if not rows:
-        raise InputError(source, "ownship", "no states: the file has no ownship")
+        raise InputError(source, end, "the file ends without a state: it has no ownship")
     return _states(source, names[1:], rows)
 
 
@@ -237,6 +241,7 @@ def _states(source: str, columns: list[str], rows: list[tuple[int, str, list[flo
         times_s=times - start,
         positions_ned=np.column_stack([north, east, -up]),
         velocities_ned=np.column_stack([vn, ve, -vu]),
+        lines=np.array([r[0] for r in rows], dtype=np.int64),
         start_time_s=start,
         origin_lat_lon_deg=origin,
     )
@@ -335,9 +340,10 @@ def encounter_from_daa(
     for k, name in enumerate(states.names[1:], start=1):
         t, p, v = states.of(k)
         if t[0] != 0.0:
-            raise InputError(source, name, f"first state at {t[0] + states.start_time_s:g} s, "
-                             "after the ownship's first: a track starts at the encounter's "
-                             "start")  # fmt: skip
+            line = int(states.lines[states.aircraft == k][0])
+            raise InputError(source, f"line {line}", f"{name!r} first appears at "
+                             f"{t[0] + states.start_time_s:g} s, after the ownship's first "
+                             "state: a track starts at the encounter's start")  # fmt: skip
         track = StateTable(
             tuple(float(x) for x in t), tuple(map(_vec, p)), tuple(map(_vec, v))
         )

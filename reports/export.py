@@ -350,12 +350,12 @@ def _acmi_props(obj: str, equipage: str, well_clear: Any) -> str:
 
 def _nmac_events(per: dict[str, pd.DataFrame], nmac: Any) -> dict[float, list[str]]:
     """time -> the intruders entering the NMAC volume at that time."""
-    own = per[OWNSHIP].set_index("t_s")
+    own = per[OWNSHIP][["t_s", "north_m", "east_m", "down_m"]]
     out: dict[float, list[str]] = {}
     for obj, rows in per.items():
         if obj == OWNSHIP:
             continue
-        joined = rows.set_index("t_s").join(own, rsuffix="_own", how="inner")
+        joined = rows.merge(own, on="t_s", suffixes=("", "_own")).set_index("t_s")
         h = np.hypot((joined["north_m"] - joined["north_m_own"]).to_numpy(dtype=float),
                      (joined["east_m"] - joined["east_m_own"]).to_numpy(dtype=float))  # fmt: skip
         v = (joined["down_m"] - joined["down_m_own"]).to_numpy()

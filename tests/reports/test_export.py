@@ -1,0 +1,199 @@
+"""reports.export: a flown run as csv, DAIDALUS .daa and Tacview ACMI; export -> import -> fly
+reproduces the intruders' motion (JSBSim flies the ownship both times)."""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import encounters
+from encounters.daa import encounter_from_daa, read_daa
+from encounters.errors import InputError
+from harness.cli.main import main
+from reports.export import (
+    OWNSHIP,
+    lat_lon_deg,
+    load_flight,
+    to_acmi,
+    to_csv,
+    to_daa,
+)
+
+LIBRARY = encounters.LIBRARY_DIR
+
+
+def _fly(tmp: Path, name: str, equipage: str = "local-level") -> Path:
+    out = tmp / name
+    assert main(["run", str(LIBRARY / f"{name}.toml"), "--out", str(out),
+                 "--equipage", equipage]) == 0  # fmt: skip
+    return out
+
+
+@pytest.fixture(scope="module")
+def flown(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    tmp = tmp_path_factory.mktemp("flown")
+    names = ("tabulated-weave", "late-turn", "paper-three-intruders")
+    runs = {name: _fly(tmp, name) for name in names}
+    runs["head-on-none"] = _fly(tmp, "head-on", "none")
+    return runs
+
+
+@pytest.mark.parametrize("name", ["tabulated-weave", "late-turn", "paper-three-intruders"])
+@pytest.mark.parametrize("rate", [1.0, 10.0])
+def test_export_import_fly_reproduces_the_intruders(
+    flown: dict[str, Path], tmp_path: Path, name: str, rate: float
+) -> None:
+    from harness.flight.loop import run_encounter
+
+    flight = load_flight(flown[name], rate_hz=rate)
+    assert flight.intruders_exact
+    path = tmp_path / f"{name}.daa"
+    path.write_text(to_daa(flight))
+    imported, _ = encounter_from_daa(path)
+    encounters.validate(imported, str(path))
+    original = encounters.load(LIBRARY / f"{name}.toml")
+    result = run_encounter(imported, "none")
+    assert result.ok
+    traj = result.trajectory
+    worst = 0.0
+    for spec in original.intruders:
+        rows = traj[traj["object"] == spec.id]
+        t = rows["t_s"].to_numpy(dtype=float)
+        want, _ = spec.states_at(t)
+        got = rows[["north_m", "east_m", "down_m"]].to_numpy(dtype=float)
+        worst = max(worst, float(np.abs(got - want).max()))
+    assert len(original.intruders) == len(imported.intruders)
+    assert worst < 1.0, f"{name} at {rate} Hz: {worst:.3f} m"
+    # the re-flown ownship starts where the flown one did, heading its way
+    first = flight.states.iloc[0]
+    assert imported.ownship.position_ned == pytest.approx(
+        (first.north_m, first.east_m, first.down_m), abs=1e-3
+    )
+
+
+def test_daa_layout_and_velocities_consistent_with_positions(flown: dict[str, Path]) -> None:
+    flight = load_flight(flown["late-turn"])
+    lines = to_daa(flight).splitlines()
+    body = [line for line in lines if not line.startswith("#")]
+    assert body[0] == "NAME, sx, sy, sz, vx, vy, vz, time"
+    assert body[1] == "[none], [m], [m], [m], [m/s], [m/s], [m/s], [s]"
+    rows = [r.split(", ") for r in body[2:]]
+    times = [float(r[-1]) for r in rows]
+    assert times == sorted(times)
+    starts = [r[0] for k, r in enumerate(rows) if k == 0 or times[k] != times[k - 1]]
+    assert set(starts) == {OWNSHIP} and len(starts) == len(set(times))  # ownship first
+    own = np.array([[float(x) for x in r[1:]] for r in rows if r[0] == OWNSHIP])
+    pos, vel, t = own[:, 0:3], own[:, 3:6], own[:, 6]
+    np.testing.assert_allclose(np.diff(t), 1.0)
+    central = (pos[2:] - pos[:-2]) / 2.0
+    np.testing.assert_allclose(vel[1:-1], central, atol=2e-4)  # 4-decimal rounding
+    # x east, y north, z up: the first row is the ownship's start, 200 m up
+    first = flight.states.iloc[0]
+    assert own[0, 0] == pytest.approx(first.east_m, abs=1e-4)
+    assert own[0, 1] == pytest.approx(first.north_m, abs=1e-4)
+    assert own[0, 2] == pytest.approx(-first.down_m, abs=1e-4) and own[0, 2] > 0
+    # what DAIDALUS reads is what was written
+    states = read_daa_text(to_daa(flight))
+    n = len(flight.states)
+    np.testing.assert_allclose(states.positions_ned, flight.states[["north_m", "east_m",
+                               "down_m"]].to_numpy()[:n], atol=1e-4)  # fmt: skip
+
+
+def read_daa_text(text: str):  # type: ignore[no-untyped-def]
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "x.daa"
+        path.write_text(text)
+        return read_daa(path)
+
+
+def test_csv_is_the_table_the_others_are_built_from(flown: dict[str, Path]) -> None:
+    import io
+
+    flight = load_flight(flown["paper-three-intruders"])
+    table = pd.read_csv(io.StringIO(to_csv(flight)))
+    assert list(table.columns) == ["t_s", "object", "north_m", "east_m", "down_m",
+                                   "v_north_mps", "v_east_mps", "v_down_mps"]  # fmt: skip
+    assert set(table["object"]) == {OWNSHIP, "intruder-1", "intruder-2", "intruder-3"}
+    firsts = table.groupby("t_s", sort=True)["object"].first()
+    assert (firsts == OWNSHIP).all()
+    # the ownship is the flown one: it matches trajectory.csv's samples on the 1 Hz grid
+    traj = pd.read_csv(flown["paper-three-intruders"] / "trajectory.csv")
+    own = traj[traj["object"] == OWNSHIP].set_index(np.round(traj[traj["object"] == OWNSHIP]
+                                                             ["t_s"], 3))  # fmt: skip
+    mine = table[table["object"] == OWNSHIP].set_index("t_s")
+    np.testing.assert_allclose(mine["north_m"], own.loc[mine.index, "north_m"], atol=1e-3)
+
+
+ACMI_T = re.compile(r"^(\w+),T=([^,|]+)\|([^,|]+)\|([^,|]+)\|([^,|]+)\|([^,|]+)\|([^,|]+)")
+
+
+def test_acmi_positions_map_back_and_nmac_is_an_event(flown: dict[str, Path]) -> None:
+    flight = load_flight(flown["head-on-none"])
+    reference = (45.5, -73.6)
+    text = to_acmi(flight, reference)
+    lines = text.splitlines()
+    assert lines[:2] == ["FileType=text/acmi/tacview", "FileVersion=2.2"]
+    assert any(line.startswith("0,ReferenceTime=") for line in lines)
+    assert "0,ReferenceLatitude=45.500000,ReferenceLongitude=-73.600000" in lines
+    named = [line for line in lines if ",Name=" in line]
+    assert len(named) == 2 and all("Type=Air+FixedWing" in x and "Color=" in x for x in named)
+    frames = [line for line in lines if line.startswith("#")]
+    assert len(frames) == flight.states["t_s"].nunique()
+    # T=lon|lat|alt relative to the reference maps back onto the NED states
+    now, got = 0.0, []
+    for line in lines:
+        if line.startswith("#"):
+            now = float(line[1:])
+        m = ACMI_T.match(line)
+        if m and m.group(1) == "100":
+            got.append((now, float(m.group(2)), float(m.group(3)), float(m.group(4))))
+    own = flight.states[flight.states["object"] == OWNSHIP]
+    arr = np.array(got)
+    lat, lon = lat_lon_deg(own["north_m"].to_numpy(), own["east_m"].to_numpy(), reference)
+    np.testing.assert_allclose(arr[:, 0], own["t_s"])
+    np.testing.assert_allclose(arr[:, 2] + reference[0], lat, atol=2e-7)  # ~2 cm
+    np.testing.assert_allclose(arr[:, 1] + reference[1], lon, atol=2e-7)
+    np.testing.assert_allclose(arr[:, 3], -own["down_m"], atol=0.01)
+    # 1 degree of latitude is ~111 km: the mapping has the scale of the earth
+    north1, _ = lat_lon_deg(np.array([111_132.0]), np.array([0.0]), (0.0, 0.0))
+    assert north1[0] == pytest.approx(1.0, abs=0.01)
+    # head-on unequipped is an NMAC (the library says so): one event, when it begins
+    events = [line for line in lines if "Event=Message" in line]
+    assert len(events) == 1 and "NMAC with intruder-1" in events[0]
+
+
+def test_refusals_name_what_is_wrong(flown: dict[str, Path], batch_dir: Path) -> None:
+    with pytest.raises(InputError) as info:
+        load_flight(flown["late-turn"], equipage="none")
+    assert info.value.field == "equipage" and "flown: local-level" in info.value.problem
+    with pytest.raises(InputError) as info:
+        load_flight(batch_dir)
+    assert info.value.field == "encounter" and "holds 4 encounters" in info.value.problem
+    with pytest.raises(InputError) as info:
+        load_flight(batch_dir, "rnd-1-0", rate_hz=10.0)
+    assert info.value.field == "rate" and "stores 1 Hz" in info.value.problem
+
+
+def test_a_batch_exports_with_the_sampled_intruders(batch_dir: Path) -> None:
+    flight = load_flight(batch_dir, "rnd-1-0", "none")
+    assert flight.intruders_exact  # the encounter re-sampled from the manifest's model
+    from harness.batch import rundir
+
+    tracks = rundir.read_tracks(batch_dir, ["rnd-1-0"])
+    stored = tracks[(tracks["encounter_id"] == "rnd-1-0") & (tracks["equipage"] == "none")]
+    for obj, rows in flight.states.groupby("object"):
+        mine = rows.set_index("t_s")[["north_m", "east_m", "down_m"]]
+        theirs = stored[stored["object"] == obj].set_index(np.round(
+            stored[stored["object"] == obj]["t_s"], 6))[["north_m", "east_m", "down_m"]]  # fmt: skip
+        common = mine.index.intersection(theirs.index)
+        assert len(common) >= len(mine) - 1
+        err = np.abs(mine.loc[common].to_numpy() - theirs.loc[common].to_numpy()).max()
+        assert err < 1e-6, obj
+    assert math.isfinite(float(flight.states["v_north_mps"].abs().max()))
