@@ -197,3 +197,21 @@ def test_a_batch_exports_with_the_sampled_intruders(batch_dir: Path) -> None:
         err = np.abs(mine.loc[common].to_numpy() - theirs.loc[common].to_numpy()).max()
         assert err < 1e-6, obj
     assert math.isfinite(float(flight.states["v_north_mps"].abs().max()))
+
+
+@pytest.mark.parametrize(("vertical_m", "events"), [(10.0, 1), (50.0, 0)])
+def test_an_nmac_event_needs_both_horizontal_and_vertical(vertical_m: float, events: int) -> None:
+    from reports.export import Flight
+
+    t = np.arange(0.0, 21.0)
+    own = pd.DataFrame({"t_s": t, "object": OWNSHIP, "north_m": 20.0 * t, "east_m": 0.0,
+                        "down_m": -200.0, "v_north_mps": 20.0, "v_east_mps": 0.0,
+                        "v_down_mps": 0.0})  # fmt: skip
+    # head-on along the same line, 10 m to the side: horizontally inside 152.4 m for ~8 s
+    intr = own.assign(object="intruder-1", north_m=800.0 - 20.0 * t, east_m=10.0,
+                      down_m=-200.0 - vertical_m, v_north_mps=-20.0)  # fmt: skip
+    states = pd.concat([own, intr]).sort_values("t_s", kind="stable").reset_index(drop=True)
+    encounter = encounters.load(LIBRARY / "head-on.toml")
+    flight = Flight(Path("."), "x", "none", "run", 1.0, states, encounter, True)
+    text = to_acmi(flight)
+    assert sum("Event=Message" in line for line in text.splitlines()) == events
