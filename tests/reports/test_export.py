@@ -125,8 +125,8 @@ def test_csv_is_the_table_the_others_are_built_from(flown: dict[str, Path]) -> N
     assert (firsts == OWNSHIP).all()
     # the ownship is the flown one: it matches trajectory.csv's samples on the 1 Hz grid
     traj = pd.read_csv(flown["paper-three-intruders"] / "trajectory.csv")
-    own = traj[traj["object"] == OWNSHIP].set_index(np.round(traj[traj["object"] == OWNSHIP]
-                                                             ["t_s"], 3))  # fmt: skip
+    own = traj[traj["object"] == OWNSHIP]
+    own = own.set_index(np.round(own["t_s"], 3))
     mine = table[table["object"] == OWNSHIP].set_index("t_s")
     np.testing.assert_allclose(mine["north_m"], own.loc[mine.index, "north_m"], atol=1e-3)
 
@@ -190,8 +190,8 @@ def test_a_batch_exports_with_the_sampled_intruders(batch_dir: Path) -> None:
     stored = tracks[(tracks["encounter_id"] == "rnd-1-0") & (tracks["equipage"] == "none")]
     for obj, rows in flight.states.groupby("object"):
         mine = rows.set_index("t_s")[["north_m", "east_m", "down_m"]]
-        theirs = stored[stored["object"] == obj].set_index(np.round(
-            stored[stored["object"] == obj]["t_s"], 6))[["north_m", "east_m", "down_m"]]  # fmt: skip
+        sel = stored[stored["object"] == obj]
+        theirs = sel.set_index(np.round(sel["t_s"], 6))[["north_m", "east_m", "down_m"]]
         common = mine.index.intersection(theirs.index)
         assert len(common) >= len(mine) - 1
         err = np.abs(mine.loc[common].to_numpy() - theirs.loc[common].to_numpy()).max()
