@@ -11,6 +11,10 @@ from harness.flight.errors import FlightConfigError
 
 if TYPE_CHECKING:
     from planner import PlannerConfig
+    from planner.resolution import ResolutionConfig
+
+WELL_CLEAR_HORIZONTAL_M = 609.6  # 2000 ft
+WELL_CLEAR_VERTICAL_M = 76.2  # 250 ft
 
 
 @dataclass(frozen=True)
@@ -87,6 +91,39 @@ def default_planner_config() -> PlannerConfig:
     return PlannerConfig(**LOOP_PLANNER_PARAMETERS)  # type: ignore[arg-type]
 
 
+# local-level-wc: the same planner sized to keep well clear (609.6 m, 76.2 m): a planning
+# volume of the well-clear volume plus a margin, a graph that reaches past it. The flights
+# behind it: docs/tuning.md.
+WC_PLANNER_PARAMETERS: dict[str, object] = {
+    **LOOP_PLANNER_PARAMETERS,
+    "r": 800.0,
+    "m": 4,
+    "d_s": WELL_CLEAR_HORIZONTAL_M + 100.0,
+    "h_s": 2 * (WELL_CLEAR_VERTICAL_M + 20.0),
+    "threat_buffer_horizontal_m": 50.0,
+}
+WC_FALLBACK_VOLUMES_M: tuple[tuple[float, float], ...] = (
+    (WELL_CLEAR_HORIZONTAL_M + 20.0, 2 * (WELL_CLEAR_VERTICAL_M + 5.0)),
+    (250.0, 100.0),
+    (200.0, 80.0),
+    (152.4, 61.0),
+)
+
+
+def wc_planner_config() -> PlannerConfig:
+    """The planner parameters of local-level-wc (WC_PLANNER_PARAMETERS)."""
+    from planner import PlannerConfig
+
+    return PlannerConfig(**WC_PLANNER_PARAMETERS)  # type: ignore[arg-type]
+
+
+def default_resolution_config() -> ResolutionConfig:
+    """The settings of mvp and bands (planner.resolution.ResolutionConfig's defaults)."""
+    from planner.resolution import ResolutionConfig
+
+    return ResolutionConfig()
+
+
 @dataclass(frozen=True)
 class LoopConfig:
     """The closed loop's settings.
@@ -104,6 +141,10 @@ class LoopConfig:
         threat (planner.Avoidance).
     wall_time_budget_s: a run taking longer (wall clock, s) ends with status "timeout".
     model: the JSBSim aircraft, a folder of aircraft/.
+    planner_wc, fallback_volumes_wc_m: the planner and fallback volumes of "local-level-wc"
+        (WC_PLANNER_PARAMETERS, WC_FALLBACK_VOLUMES_M).
+    resolution: the settings of "mvp" and "bands" (planner.resolution.ResolutionConfig).
+    mvp_mode: "both", "horizontal" or "vertical": the dimensions MVP resolves in.
     """
 
     planner: PlannerConfig = field(default_factory=default_planner_config)
@@ -115,8 +156,15 @@ class LoopConfig:
     threat_hold_s: float = 3.0
     wall_time_budget_s: float = 300.0
     model: str = "aerosonde"
+    planner_wc: PlannerConfig = field(default_factory=wc_planner_config)
+    fallback_volumes_wc_m: tuple[tuple[float, float], ...] = WC_FALLBACK_VOLUMES_M
+    resolution: ResolutionConfig = field(default_factory=default_resolution_config)
+    mvp_mode: str = "both"
 
     def __post_init__(self) -> None:
+        from planner.mvp import MVP_MODES
+
+        _require("mvp_mode", self.mvp_mode in MVP_MODES, f"must be one of {MVP_MODES}")
         _require("threat_hold_s", self.threat_hold_s >= 0, "must be >= 0")
         for name in ("guidance_rate_hz", "record_rate_hz", "dt_s", "wall_time_budget_s"):
             value = getattr(self, name)
@@ -133,4 +181,6 @@ class LoopConfig:
         out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         out["surveillance"] = dataclasses.asdict(self.surveillance)
         out["planner"] = self.planner.to_dict()
+        out["planner_wc"] = self.planner_wc.to_dict()
+        out["resolution"] = self.resolution.to_dict()
         return out

@@ -26,7 +26,7 @@ from harness.flight.guidance import GuidanceConfig, PathManager
 from harness.flight.metrics import intruder_metrics, latency_ms, path_metrics
 from harness.flight.mission import GuidedOwnship
 from harness.flight.ownship import Ownship
-from harness.flight.planners import Planner, planner_for
+from harness.flight.planners import Planner, planner_for, sensor_range_for
 from harness.flight.results import EncounterResult, IntruderMetrics, PlanRecord
 from harness.flight.surveillance import make_surveillance
 from planner import Decision
@@ -235,7 +235,9 @@ class _Run:
         # Period dt_g (whole JSBSim steps, the loop's clock); commands the first leg.
         guided = GuidedOwnship(ownship, pm, 1.0 / dt_g)
         step = guided.step
-        surveillance = make_surveillance(cfg.surveillance, self.rng, sensor_range_m)
+        surveillance = make_surveillance(
+            cfg.surveillance, self.rng, sensor_range_for(self.planner, cfg)
+        )
         surv_period = surv_every * dt_g
         measured = np.arange(0, n_ticks, surv_every) * dt_g - cfg.surveillance.latency_s
         intruders = [_TruthAt(spec, measured) for spec in enc.intruders]

@@ -1,0 +1,73 @@
+"""Every library encounter flown by JSBSim with each equipage beyond the paper's tuning
+(local-level-wc, mvp, bands): no NMAC anywhere, the resolution flown by the same autopilot,
+and the planner contract kept."""
+
+from __future__ import annotations
+
+import pytest
+
+import encounters
+from harness.equipages import EQUIPAGES
+from harness.flight.config import LoopConfig
+from harness.flight.contract import check_equipages
+from harness.flight.loop import run_encounter
+from harness.flight.planners import planner_for, sensor_range_for
+from harness.flight.results import EncounterResult
+
+NEW = ("local-level-wc", "mvp", "bands")
+Flights = dict[str, dict[str, EncounterResult]]
+
+
+@pytest.fixture(scope="module")
+def flights() -> Flights:
+    out: Flights = {}
+    for path in encounters.library_files():
+        enc = encounters.load(path)
+        out[enc.id] = {eq: run_encounter(enc, eq) for eq in ("none", *NEW)}
+    return out
+
+
+def test_registered_and_contract_kept() -> None:
+    assert set(NEW) <= set(EQUIPAGES)
+    reports = check_equipages()
+    for eq in NEW:
+        assert reports[eq].plans > 0 and reports[eq].threats > 0, eq
+
+
+def test_surveillance_reaches_what_each_needs() -> None:
+    cfg = LoopConfig()
+    assert sensor_range_for(planner_for("local-level", cfg), cfg) == 1500.0
+    assert sensor_range_for(planner_for("local-level-wc", cfg), cfg) == (
+        cfg.planner_wc.sensor_range_m)
+    assert sensor_range_for(planner_for("mvp", cfg), cfg) == cfg.resolution.sensor_range_m
+
+
+@pytest.mark.parametrize("equipage", NEW)
+def test_every_flight_ok_and_never_nmac(flights: Flights, equipage: str) -> None:
+    bad = {eid: (rs[equipage].status, rs[equipage].nmac) for eid, rs in flights.items()
+           if rs[equipage].status != "ok" or rs[equipage].nmac}
+    assert not bad
+
+
+@pytest.mark.parametrize("equipage", NEW)
+def test_resolves_by_deviating(flights: Flights, equipage: str) -> None:
+    for eid, rs in flights.items():
+        if rs["none"].nmac:
+            r = rs[equipage]
+            assert r.planner_cycles > 0 and r.max_deviation_m > 20.0, eid
+
+
+@pytest.mark.parametrize("equipage", NEW)
+def test_keeps_well_clear_in_most(flights: Flights, equipage: str) -> None:
+    # The unequipped ownship loses well clear in nearly every library encounter; each of
+    # these keeps it in most (docs/tuning.md has the per-encounter table).
+    lowc = [eid for eid, rs in flights.items() if rs[equipage].lowc]
+    unequipped = [eid for eid, rs in flights.items() if rs["none"].lowc]
+    assert len(unequipped) >= 12
+    assert len(lowc) <= 4, lowc
+
+
+@pytest.mark.parametrize("equipage", NEW)
+def test_non_threat_never_avoids(flights: Flights, equipage: str) -> None:
+    r = flights["parallel-safe"][equipage]
+    assert r.planner_cycles == 0 and not r.lowc and r.max_deviation_m < 10.0
