@@ -8,6 +8,8 @@
 
 --set NAME=VALUE changes a planner parameter (harness.flight.config.LOOP_PLANNER_PARAMETERS)
 or threat_hold_s, or fallback (none, or d_s x h_s pairs: fallback=200x80,152.4x61).
+--equipage local-level-wc flies the well-clear configuration (--set then changes
+LoopConfig.planner_wc and fallback its fallback volumes; mvp and bands take no --set).
 --threat-test cpa flies the CPA test alone (no entry test, no rejoin test). Only the equipped
 runs are flown; the run seeds are those of `wellclear run --seed S` (library) and of
 `wellclear batch --seed S` (sampled), so a row can be flown again with either.
@@ -51,7 +53,7 @@ class _CpaOnly(Avoidance):
         return report.is_threat
 
 
-def _config(changes: Sequence[str], noise: bool) -> LoopConfig:
+def _config(changes: Sequence[str], noise: bool, equipage: str = "local-level") -> LoopConfig:
     cfg = LoopConfig(surveillance=NOISE) if noise else LoopConfig()
     planner: dict[str, Any] = {}
     loop: dict[str, Any] = {}
@@ -70,24 +72,29 @@ def _config(changes: Sequence[str], noise: bool) -> LoopConfig:
             planner["psi_d"] = math.radians(float(value))
         else:
             planner[name] = float(value)
+    if equipage == "local-level-wc":
+        if "fallback_volumes_m" in loop:
+            loop["fallback_volumes_wc_m"] = loop.pop("fallback_volumes_m")
+        return dataclasses.replace(cfg, planner_wc=cfg.planner_wc.replace(**planner), **loop)
     return dataclasses.replace(cfg, planner=cfg.planner.replace(**planner), **loop)
 
 
-def _fly(job: tuple[Any, int, LoopConfig, str]) -> dict[str, Any]:
+def _fly(job: tuple[Any, int, LoopConfig, str, str]) -> dict[str, Any]:
     """Fly one encounter unequipped and equipped; the equipped run's figures, with the
     unequipped outcome beside them."""
-    enc, seed, cfg, test = job
+    enc, seed, cfg, test, equipage = job
     bare = run_encounter(enc, "none", cfg, seed=seed)
     if test == "cpa":
         planner = LocalLevelAvoidance()
         planner.avoidance = _CpaOnly(cfg.planner, cfg.fallback_volumes_m, cfg.threat_hold_s)
         result = run_encounter(enc, planner, cfg, seed=seed)
     else:
-        result = run_encounter(enc, "local-level", cfg, seed=seed)
+        result = run_encounter(enc, equipage, cfg, seed=seed)
     row = result.to_frame().iloc[0]
     return {
         "id": enc.id, "seed": seed, "status": row.status, "nmac": _flag(row.nmac),
         "lowc": _flag(row.lowc), "bare_nmac": _flag(bare.to_frame().iloc[0].nmac),
+        "bare_lowc": _flag(bare.to_frame().iloc[0].lowc),
         "margin": _nmac_margin(result.trajectory),
         "path": float(row.path_length_m), "extra": float(row.extra_path_m),
         "cycles": int(row.planner_cycles),
@@ -115,13 +122,14 @@ def _nmac_margin(trajectory: Any) -> float:
     return worst
 
 
-def _jobs(args: argparse.Namespace, cfg: LoopConfig) -> list[tuple[Any, int, LoopConfig, str]]:
+def _jobs(args: argparse.Namespace, cfg: LoopConfig
+          ) -> list[tuple[Any, int, LoopConfig, str, str]]:
     if args.sampled:
         out = []
         for i in range(args.first, args.first + args.sampled):
             _, run_seed = encounter_seeds(args.seed, i)
             enc = dataclasses.replace(sample(args.seed, i), id=f"{args.seed}/{i}")
-            out.append((enc, run_seed, cfg, args.threat_test))
+            out.append((enc, run_seed, cfg, args.threat_test, args.equipage))
         return out
     out = []
     for path in encounters.library_files():
@@ -129,7 +137,7 @@ def _jobs(args: argparse.Namespace, cfg: LoopConfig) -> list[tuple[Any, int, Loo
         if args.turbulence:
             env = dataclasses.replace(enc.environment, turbulence=args.turbulence)
             enc = dataclasses.replace(enc, environment=env)
-        out += [(enc, s, cfg, args.threat_test) for s in range(args.seeds)]
+        out += [(enc, s, cfg, args.threat_test, args.equipage) for s in range(args.seeds)]
     return out
 
 
@@ -144,9 +152,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--first", type=int, default=0, help="the first sampled index")
     parser.add_argument("--threat-test", choices=["full", "cpa"], default="full")
     parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--equipage", default="local-level",
+                        choices=["local-level", "local-level-wc", "mvp", "bands"])
     parser.add_argument("--rows", action="store_true", help="print every run")
     args = parser.parse_args(argv)
-    cfg = _config(args.set, args.noise)
+    cfg = _config(args.set, args.noise, args.equipage)
     jobs = _jobs(args, cfg)
     if args.workers > 1:
         with ProcessPoolExecutor(args.workers) as pool:
@@ -163,12 +173,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     extra = [r["extra"] for r in ok if math.isfinite(r["extra"])]
     margins = sorted(r["margin"] for r in ok)
     lost = sorted({r["id"] for r in ok if r["lost_mission"]})
-    print(f"settings: {' '.join(args.set) or 'as flown'}{' noise' if args.noise else ''}"
+    print(f"equipage {args.equipage}; settings: {' '.join(args.set) or 'as flown'}"
+          f"{' noise' if args.noise else ''}"
           f"{' turbulence ' + args.turbulence if args.turbulence else ''}"
           f"{' threat test ' + args.threat_test if args.threat_test != 'full' else ''}")
     print(f"runs {len(rows)}, ok {len(ok)}; NMACs unequipped {sum(r['bare_nmac'] for r in ok)},"
-          f" equipped {len(nmacs)}{': ' + ', '.join(nmacs) if nmacs else ''}; equipped LoWC "
-          f"{sum(r['lowc'] for r in ok)}")
+          f" equipped {len(nmacs)}{': ' + ', '.join(nmacs) if nmacs else ''}; LoWC unequipped "
+          f"{sum(r['bare_lowc'] for r in ok)}, equipped {sum(r['lowc'] for r in ok)}")
     print(f"NMAC margin (closest pass / NMAC volume): min {margins[0]:.2f}, "
           f"5th percentile {float(np.percentile(margins, 5)):.2f}")
     print(f"extra path m: mean {statistics.fmean(extra):.1f}, median "

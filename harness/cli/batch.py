@@ -28,10 +28,13 @@ from encounters.errors import InputError
 from harness.batch.errors import RunDirError, SchedulerUnreachable
 from harness.cli.common import (
     MAX_FIRST,
+    add_config_flag,
     argument_error,
     check_n,
     check_seed,
+    config_argument,
     literal,
+    loop_config,
     note_takeover,
     positive,
     prepare_out,
@@ -72,16 +75,18 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--first", type=int, default=0, help="index of the first encounter")
     parser.add_argument("--chunk", type=int, default=None, help="encounters per work unit")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_config_flag(parser)
 
 
 def build_spec(args: argparse.Namespace) -> Any:
     """The BatchSpec the arguments ask for (all input checked here, before anything is written)."""
     import encounters
     from harness.batch.runner import BatchSpec
-    from harness.flight.planners import EQUIPAGES
+    from harness.equipages import EQUIPAGES
 
     check_n(args.n)
     check_seed(args.seed)
+    config = loop_config(args.config)
     positive("--chunk", args.chunk)
     positive("--workers", args.workers)
     if args.workers is not None and args.scheduler is not None:
@@ -108,11 +113,13 @@ def build_spec(args: argparse.Namespace) -> Any:
             equipages=equipages,
             encounters=loaded,
             sources=tuple(str(f.resolve()) for f in files),
+            loop_config=config,
         )
     if args.n is None:
         raise argument_error("--n", "required with --model (the number of encounters)")
     model = encounters.model_from_name(args.model or "default")
-    return BatchSpec(seed=args.seed, n=args.n, first=args.first, equipages=equipages, model=model)
+    return BatchSpec(seed=args.seed, n=args.n, first=args.first, equipages=equipages, model=model,
+                     loop_config=config)
 
 
 def _command(args: argparse.Namespace) -> str:
@@ -144,12 +151,15 @@ def rerun_templates(spec: Any, args: argparse.Namespace) -> tuple[list[str], lis
         source = ["--model", _model_argument(args.model)]
     else:
         source = ["--encounters", *spec.sources]
+    if args.config:
+        source += ["--config", config_argument(args.config)]
     rerun = ["wellclear", "batch", *map(literal, source),
              "--equipage", literal(",".join(spec.equipages)), "--seed", str(spec.seed),
              "--first", "{index}", "--n", "1", "--out", "runs/rerun-{index}"]  # fmt: skip
     rerun_file = [] if spec.model is not None else [
         "wellclear", "run", "{file}", "--out", "runs/run-{index}", "--equipage", "both",
-        "--seed", "{seed}"]  # fmt: skip
+        "--seed", "{seed}",
+        *(["--config", literal(config_argument(args.config))] if args.config else [])]  # fmt: skip
     return rerun, rerun_file
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 import sys
 from pathlib import Path
+from typing import Any
 
 from encounters.errors import InputError
 from harness.batch.errors import (
@@ -28,6 +29,36 @@ MAX_FIRST = 2**62  # batch_index is an int64 column
 def argument_error(flag: str, problem: str) -> InputError:
     """A bad command-line value: "arguments: --flag: problem"."""
     return InputError(ARGUMENTS, flag, problem)
+
+
+def add_config_flag(parser: Any) -> None:
+    """--config FILE.toml (run and batch): the loop's settings."""
+    from harness.equipages import SHIPPED_CONFIGS as SHIPPED
+
+    parser.add_argument(
+        "--config", default=None, metavar="FILE.toml",
+        help="loop settings (surveillance, rates, each equipage's planner, budgets): a TOML "
+        f"file, or a shipped one by name ({', '.join(SHIPPED)})",
+    )
+
+
+def loop_config(config: str | None) -> Any:
+    """The LoopConfig --config sets (the loop's default without it); bad keys are InputError
+    ("file: key: problem")."""
+    from harness.flight.config import LoopConfig
+
+    if config is None:
+        return LoopConfig()
+    from harness.flight.configfile import load_loop_config
+
+    return load_loop_config(config)
+
+
+def config_argument(config: str) -> str:
+    """--config as a re-run names it: a shipped name as it is, a file by its absolute path."""
+    from harness.equipages import SHIPPED_CONFIGS as SHIPPED
+
+    return config if config in SHIPPED else str(Path(config).resolve())
 
 
 def positive(name: str, value: int | None) -> None:

@@ -38,7 +38,17 @@ import pandas as pd
 
 from harness.batch import rundir
 from harness.batch.errors import RunDirError
-from harness.cli.common import check_seed, note_takeover, prepare_out, run_dir_error, versions
+from harness.cli.common import (
+    add_config_flag,
+    check_seed,
+    config_argument,
+    loop_config,
+    note_takeover,
+    prepare_out,
+    run_dir_error,
+    versions,
+)
+from harness.equipages import EQUIPAGES
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -47,7 +57,7 @@ if TYPE_CHECKING:
     from harness.flight.results import EncounterResult
 
 HELP = "fly one encounter file (unequipped, equipped or both) and plot it"
-CHOICES = ("none", "local-level", "both")
+CHOICES = (*EQUIPAGES, "both")  # both: none and local-level
 FAILED = ("error", "planner_error")  # internal errors of shipped components: exit 1
 
 
@@ -58,18 +68,18 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--equipage", choices=CHOICES, default="local-level", help="default: local-level"
     )
     parser.add_argument("--seed", type=int, default=0, help="run seed, >= 0 (turbulence, sensors)")
+    add_config_flag(parser)
 
 
 def main(args: argparse.Namespace) -> int:
     import encounters
-    from harness.flight.config import LoopConfig
 
     check_seed(args.seed)
+    config = loop_config(args.config)
     encounter = encounters.load(args.encounter)
     out: Path = args.out
     prepare_out(out)
     equipages = ("none", "local-level") if args.equipage == "both" else (args.equipage,)
-    config = LoopConfig()
     manifest = run_manifest(args, encounter, equipages, config.to_dict())
     try:
         with rundir.claim(out, "run", manifest.command) as lock:
@@ -149,7 +159,8 @@ def exit_code(results: Sequence[EncounterResult]) -> int:
 def _command(args: argparse.Namespace) -> str:
     return shlex.join(
         ["wellclear", "run", str(args.encounter), "--out", str(args.out),
-         "--equipage", args.equipage, "--seed", str(args.seed)]
+         "--equipage", args.equipage, "--seed", str(args.seed),
+         *(["--config", config_argument(args.config)] if args.config else [])]
     )  # fmt: skip
 
 

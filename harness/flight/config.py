@@ -143,7 +143,7 @@ class LoopConfig:
     model: the JSBSim aircraft, a folder of aircraft/.
     planner_wc, fallback_volumes_wc_m: the planner and fallback volumes of "local-level-wc"
         (WC_PLANNER_PARAMETERS, WC_FALLBACK_VOLUMES_M).
-    resolution: the settings of "mvp" and "bands" (planner.resolution.ResolutionConfig).
+    mvp, bands: the settings of "mvp" and "bands" (planner.resolution.ResolutionConfig).
     mvp_mode: "both", "horizontal" or "vertical": the dimensions MVP resolves in.
     """
 
@@ -158,7 +158,8 @@ class LoopConfig:
     model: str = "aerosonde"
     planner_wc: PlannerConfig = field(default_factory=wc_planner_config)
     fallback_volumes_wc_m: tuple[tuple[float, float], ...] = WC_FALLBACK_VOLUMES_M
-    resolution: ResolutionConfig = field(default_factory=default_resolution_config)
+    mvp: ResolutionConfig = field(default_factory=default_resolution_config)
+    bands: ResolutionConfig = field(default_factory=default_resolution_config)
     mvp_mode: str = "both"
 
     def __post_init__(self) -> None:
@@ -182,5 +183,6 @@ class LoopConfig:
         out["surveillance"] = dataclasses.asdict(self.surveillance)
         out["planner"] = self.planner.to_dict()
         out["planner_wc"] = self.planner_wc.to_dict()
-        out["resolution"] = self.resolution.to_dict()
+        out["mvp"] = self.mvp.to_dict()
+        out["bands"] = self.bands.to_dict()
         return out

@@ -148,9 +148,9 @@ def planner_for(equipage: str | Planner, config: LoopConfig) -> Planner:
         return LocalLevelAvoidance(config.planner_wc, config.fallback_volumes_wc_m,
                                    config.threat_hold_s, name="local-level-wc")
     if equipage == "mvp":
-        return ResolverAvoidance(ModifiedVoltagePotential(config.resolution, config.mvp_mode))
+        return ResolverAvoidance(ModifiedVoltagePotential(config.mvp, config.mvp_mode))
     if equipage == "bands":
-        return ResolverAvoidance(KinematicBands(config.resolution))
+        return ResolverAvoidance(KinematicBands(config.bands))
     return make_planner(equipage, config.planner, config.fallback_volumes_m, config.threat_hold_s)
 
 

@@ -39,7 +39,7 @@ def test_surveillance_reaches_what_each_needs() -> None:
     assert sensor_range_for(planner_for("local-level", cfg), cfg) == 1500.0
     assert sensor_range_for(planner_for("local-level-wc", cfg), cfg) == (
         cfg.planner_wc.sensor_range_m)
-    assert sensor_range_for(planner_for("mvp", cfg), cfg) == cfg.resolution.sensor_range_m
+    assert sensor_range_for(planner_for("mvp", cfg), cfg) == cfg.mvp.sensor_range_m
 
 
 @pytest.mark.parametrize("equipage", NEW)
