@@ -240,6 +240,8 @@ def summarize(frame: pd.DataFrame, equipped: str = "local-level") -> dict[str, A
         n_runs = int((frame["equipage"] == eq).sum())
         out["equipages"][eq] = _equipage_summary(rows, n_runs, weighted)
     out.update(_paired(analysed, key, equipped, weighted))
+    from reports.compare import compare_equipages  # many equipages: each against none, pairs
+    out["comparison"] = compare_equipages(analysed, key, paired_ratio, wilson_interval)
     out["wall_time_s"] = _percentiles(frame.get("wall_time_s", pd.Series(dtype=float)), (50, 95))
     result: dict[str, Any] = json_safe(out)
     return result

@@ -1,0 +1,148 @@
+"""Many equipages in one batch: each equipped equipage against the unequipped baseline, and
+each pair of equipped equipages against each other, on the same encounters.
+
+    comparison = compare_equipages(analysed, key, paired_ratio, wilson_interval)
+
+`analysed` holds the rows that enter the analysis (encounters flown "ok" under every
+equipage), `key` the encounter column. The ratio and interval methods are handed in by the
+caller (reports.stats), so both modules state one method each and neither imports the other.
+
+Against "none", per equipped equipage: P(NMAC), P(LoWC) with intervals, the NMAC and LoWC
+ratios with paired intervals, induced / resolved counts, the paired extra path (flown minus
+the unequipped path of the same encounter, in metres and in % of the nominal path) and the
+paired time lost, and planner latency (median of the per-run p50, 99th percentile of the
+per-run p99).
+
+Between two equipped equipages A and B, for NMAC and for LoWC: the discordant encounters
+(b: event under A only, c: under B only), the paired difference P(A) - P(B) = (b - c) / n,
+McNemar's exact test (two-sided binomial test of b against Binomial(b + c, 1/2),
+scipy.stats.binomtest) and an interval for the difference conditional on the b + c
+discordant encounters: (b + c) / n (2 phi - 1) over the Clopper-Pearson interval of
+phi = b / (b + c).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from scipy import stats as sps  # type: ignore[import-untyped]
+
+BASELINE = "none"
+RatioFn = Callable[[np.ndarray, np.ndarray], dict[str, Any]]
+IntervalFn = Callable[[float, float], tuple[float, float]]
+METRICS = ("nmac", "lowc")
+
+
+def compare_equipages(analysed: pd.DataFrame, key: str, ratio: RatioFn,
+                      interval: IntervalFn) -> dict[str, Any]:
+    """{"against_none": {equipage: {...}}, "pairwise": [{...}], "methods": {...}}."""
+    by_eq = {str(eq): rows.set_index(key).sort_index()
+             for eq, rows in analysed.groupby(analysed["equipage"].astype(str))}
+    equipped = sorted(e for e in by_eq if e != BASELINE)
+    out: dict[str, Any] = {
+        "against_none": {},
+        "pairwise": [],
+        "methods": {
+            "ratios": "the caller's paired ratio (reports.stats.paired_ratio)",
+            "pairwise": "McNemar's exact test on the discordant encounters "
+                        "(scipy.stats.binomtest, two-sided); difference interval conditional "
+                        "on the discordant count (Clopper-Pearson)",
+        },
+    }
+    base = by_eq.get(BASELINE)
+    for eq in equipped:
+        rows = by_eq[eq]
+        out["against_none"][eq] = _against(rows, base.loc[rows.index] if base is not None
+                                           else None, ratio, interval)
+    for a, b in itertools.combinations(equipped, 2):
+        ra, rb = by_eq[a], by_eq[b]
+        common = ra.index.intersection(rb.index)
+        entry: dict[str, Any] = {"a": a, "b": b, "n": len(common)}
+        for metric in METRICS:
+            entry[metric] = mcnemar(_flag(ra.loc[common], metric), _flag(rb.loc[common], metric))
+        out["pairwise"].append(entry)
+    return out
+
+
+def mcnemar(y_a: np.ndarray, y_b: np.ndarray) -> dict[str, Any]:
+    """Paired comparison of two 0/1 outcomes on the same encounters (see the module)."""
+    y_a, y_b = np.asarray(y_a, dtype=bool), np.asarray(y_b, dtype=bool)
+    n = int(y_a.size)
+    b, c = int(np.sum(y_a & ~y_b)), int(np.sum(~y_a & y_b))
+    res: dict[str, Any] = {"n_a": int(y_a.sum()), "n_b": int(y_b.sum()), "a_only": b,
+                           "b_only": c, "difference": (b - c) / n if n else None,
+                           "difference_ci95": None, "p_value": None}
+    if b + c == 0:
+        res["p_value"] = 1.0
+        res["difference_ci95"] = [0.0, 0.0]
+        return res
+    test = sps.binomtest(b, b + c, 0.5)
+    ci = test.proportion_ci(confidence_level=0.95, method="exact")
+    scale = (b + c) / n
+    res["p_value"] = float(test.pvalue)
+    res["difference_ci95"] = [scale * (2 * float(ci.low) - 1), scale * (2 * float(ci.high) - 1)]
+    return res
+
+
+def _against(rows: pd.DataFrame, base: pd.DataFrame | None, ratio: RatioFn,
+             interval: IntervalFn) -> dict[str, Any]:
+    n = len(rows)
+    res: dict[str, Any] = {"n": n}
+    for metric in METRICS:
+        y = _flag(rows, metric)
+        k = int(y.sum())
+        res[f"n_{metric}"] = k
+        res[f"p_{metric}"] = k / n if n else None
+        res[f"p_{metric}_ci95"] = list(interval(k, n))
+        if base is None:
+            continue
+        y_base = _flag(base, metric)
+        r = ratio(y, y_base)
+        res[f"{metric}_ratio"] = r["ratio"]
+        res[f"{metric}_ratio_ci95"] = r["ci95"]
+        res[f"{metric}_ratio_note"] = r["note"]
+        res[f"induced_{metric}"] = int(np.sum(y & ~y_base))
+        res[f"resolved_{metric}"] = int(np.sum(~y & y_base))
+    if base is not None:
+        extra = _num(rows, "path_length_m") - _num(base, "path_length_m")
+        nominal = _num(rows, "nominal_path_length_m")
+        res["paired_extra_path_m"] = _spread(extra)
+        res["paired_extra_path_pct"] = _spread(100.0 * extra / np.where(nominal > 0, nominal,
+                                                                         np.nan))
+        res["paired_time_lost_s"] = _spread(_num(rows, "time_lost_s") - _num(base, "time_lost_s"))
+    p50, p99 = _finite(_num(rows, "latency_p50_ms")), _finite(_num(rows, "latency_p99_ms"))
+    res["latency_ms"] = {"p50": float(np.median(p50)) if p50.size else None,
+                         "p99": float(np.percentile(p99, 99)) if p99.size else None}
+    return res
+
+
+def _spread(values: np.ndarray) -> dict[str, float | None]:
+    v = _finite(values)
+    if not v.size:
+        return {"mean": None, "p50": None, "p95": None}
+    return {"mean": float(v.mean()), "p50": float(np.median(v)),
+            "p95": float(np.percentile(v, 95))}
+
+
+def _num(rows: pd.DataFrame, name: str) -> np.ndarray:
+    if name not in rows:
+        return np.full(len(rows), math.nan)
+    out: np.ndarray = pd.to_numeric(rows[name], errors="coerce").to_numpy(dtype=float)
+    return out
+
+
+def _finite(v: np.ndarray) -> np.ndarray:
+    out: np.ndarray = v[np.isfinite(v)]
+    return out
+
+
+def _flag(rows: pd.DataFrame, name: str) -> np.ndarray:
+    if name not in rows:
+        return np.zeros(len(rows), dtype=bool)
+    out: np.ndarray = rows[name].astype("boolean").fillna(False).to_numpy(dtype=bool)
+    return out

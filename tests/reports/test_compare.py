@@ -1,0 +1,76 @@
+"""reports.compare: every equipped equipage against none, and McNemar's exact test between
+each pair, on the same encounters."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import stats as sps  # type: ignore[import-untyped]
+
+from reports.compare import compare_equipages, mcnemar
+from reports.stats import paired_ratio, summarize, wilson_interval
+
+
+def _rows(outcomes: dict[str, list[tuple[bool, bool]]]) -> pd.DataFrame:
+    rows = []
+    for eq, flags in outcomes.items():
+        for i, (nmac, lowc) in enumerate(flags):
+            rows.append({"batch_index": i, "equipage": eq, "status": "ok", "nmac": nmac,
+                         "lowc": lowc, "path_length_m": 1000.0 + (0 if eq == "none" else 10 * i),
+                         "nominal_path_length_m": 1000.0, "time_lost_s": 0.0,
+                         "latency_p50_ms": np.nan if eq == "none" else 1.0 + i,
+                         "latency_p99_ms": np.nan if eq == "none" else 2.0 + i})
+    return pd.DataFrame(rows)
+
+
+def test_mcnemar_counts_the_discordant_and_tests_them_exactly() -> None:
+    a = np.array([1] * 9 + [0] * 2 + [1] * 5 + [0] * 4, dtype=bool)
+    b = np.array([0] * 9 + [1] * 2 + [1] * 5 + [0] * 4, dtype=bool)
+    r = mcnemar(a, b)
+    assert (r["a_only"], r["b_only"], r["n_a"], r["n_b"]) == (9, 2, 14, 7)
+    assert r["difference"] == pytest.approx(7 / 20)
+    assert r["p_value"] == pytest.approx(sps.binomtest(9, 11, 0.5).pvalue)
+    assert r["p_value"] == pytest.approx(2 * sum(sps.binom.pmf(k, 11, 0.5) for k in range(9, 12)))
+    lo, hi = r["difference_ci95"]
+    assert lo < 7 / 20 < hi and -1.0 <= lo and hi <= 11 / 20
+    same = mcnemar(a, a)
+    assert same["p_value"] == 1.0 and same["difference"] == 0.0
+
+
+def test_summary_compares_every_equipped_equipage() -> None:
+    n = 40
+    none = [(True, True)] * 20 + [(False, True)] * 20
+    frame = _rows({
+        "none": none,
+        "alpha": [(False, False)] * 40,                       # resolves everything
+        "beta": [(True, True)] * 10 + [(False, True)] * 30,   # keeps 10 NMACs, every LoWC
+    })
+    s = summarize(frame)
+    comp = s["comparison"]
+    assert set(comp["against_none"]) == {"alpha", "beta"}
+    beta = comp["against_none"]["beta"]
+    assert beta["n_nmac"] == 10 and beta["nmac_ratio"] == pytest.approx(0.5)
+    assert beta["nmac_ratio_ci95"] == paired_ratio(
+        np.array([1] * 10 + [0] * 30, bool), np.array([1] * 20 + [0] * 20, bool))["ci95"]
+    assert beta["p_nmac_ci95"] == pytest.approx(list(wilson_interval(10, n)))
+    assert beta["lowc_ratio"] == 1.0 and beta["resolved_nmac"] == 10
+    assert beta["induced_nmac"] == 0
+    assert beta["paired_extra_path_m"]["p50"] == pytest.approx(195.0)
+    assert beta["paired_extra_path_pct"]["p50"] == pytest.approx(19.5)
+    assert beta["latency_ms"]["p50"] == pytest.approx(20.5)
+    alpha = comp["against_none"]["alpha"]
+    assert alpha["nmac_ratio"] == 0.0 and alpha["lowc_ratio"] == 0.0
+    (pair,) = comp["pairwise"]
+    assert (pair["a"], pair["b"], pair["n"]) == ("alpha", "beta", n)
+    assert pair["nmac"]["b_only"] == 10 and pair["nmac"]["a_only"] == 0
+    assert pair["nmac"]["p_value"] == pytest.approx(2 * 0.5**10)
+    assert pair["lowc"]["b_only"] == 40 and pair["lowc"]["difference"] == -1.0
+
+
+def test_pairs_of_three_and_no_baseline() -> None:
+    flags = [(False, False), (True, True)]
+    comp = compare_equipages(_rows({"a": flags, "b": flags, "c": flags}), "batch_index",
+                             paired_ratio, wilson_interval)
+    assert [(p["a"], p["b"]) for p in comp["pairwise"]] == [("a", "b"), ("a", "c"), ("b", "c")]
+    assert "nmac_ratio" not in comp["against_none"]["a"]  # no "none": no ratio
