@@ -49,7 +49,7 @@ def test_no_conflict_no_resolution() -> None:
 
 def test_head_on_gets_the_nearest_conflict_free_candidate() -> None:
     own = Own((0.0, 0.0, -200.0), (22.0, 0.0, 0.0), 0.0)
-    intruder = Track((2500.0, 0.0, -200.0), (-30.0, 0.0, 0.0), id="x")
+    intruder = Track((2000.0, 0.0, -200.0), (-30.0, 0.0, 0.0), id="x")
     bands = _bands(vertical_cost_rad=math.pi)  # turning preferred over climbing
     d = bands.update(0.0, own, [intruder], (0.0, 0.0, -200.0), (5000.0, 0.0, -200.0))
     assert d.threat_ids == ("x",) and d.collision_free and d.waypoints_ned is not None
@@ -62,10 +62,11 @@ def test_head_on_gets_the_nearest_conflict_free_candidate() -> None:
     t = bands.times
     for c, clear in ((course, True), (course - math.copysign(math.radians(5), course), False)):
         own_h = project_turns(0.0, 22.0, np.array([c]), rate, t)[0]
-        intr = np.array([2500.0, 0.0]) + np.array([-30.0, 0.0]) * t[:, None]
+        intr = np.array([2000.0, 0.0]) + np.array([-30.0, 0.0]) * t[:, None]
         assert bool(np.hypot(*(intr - own_h).T).min() >= 700.0) is clear
-    # with climbing cheap, it climbs straight on instead
-    d = _bands(vertical_cost_rad=0.0).update(0.0, own, [intruder], (0.0, 0.0, -200.0),
+    # farther out and with climbing cheap, it climbs straight on instead
+    farther = Track((2500.0, 0.0, -200.0), (-30.0, 0.0, 0.0), id="x")
+    d = _bands(vertical_cost_rad=0.0).update(0.0, own, [farther], (0.0, 0.0, -200.0),
                                              (5000.0, 0.0, -200.0))
     assert d.waypoints_ned is not None
     assert d.waypoints_ned[0][1] == pytest.approx(0.0, abs=1e-6)
