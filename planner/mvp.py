@@ -74,6 +74,8 @@ class ModifiedVoltagePotential(Resolver):
                 rel: FloatArray, intr_vel: FloatArray, ahead: NDArray[np.bool_],
                 back: FloatArray) -> tuple[float, float, bool]:
         cfg = self.config
+        if not ahead.any():  # a conflict only on the way back: fly on as now
+            return course_rad, float(position[2]), True
         dv_h, dv_z, t = mvp_velocity_change(rel[ahead], intr_vel[ahead], own_vel, course_rad,
                                          cfg.protected_horizontal_m, cfg.protected_vertical_m,
                                          cfg.look_ahead_s)

@@ -56,7 +56,7 @@ class ResolutionConfig:
         encounters' ground).
     """
 
-    protected_horizontal_m: float = WELL_CLEAR_HORIZONTAL_M + 150.0
+    protected_horizontal_m: float = WELL_CLEAR_HORIZONTAL_M + 50.0
     protected_vertical_m: float = WELL_CLEAR_VERTICAL_M + 15.0
     look_ahead_s: float = 60.0
     sensor_range_m: float = 4000.0
@@ -66,7 +66,7 @@ class ResolutionConfig:
     coast_s: float = 3.0
     leg_m: float = 1500.0
     heading_step_rad: float = math.radians(5.0)
-    vertical_cost_rad: float = math.radians(30.0)
+    vertical_cost_rad: float = math.radians(10.0)
     time_step_s: float = 1.0
     min_height_m: float = 60.0
 

@@ -118,10 +118,20 @@ def wc_planner_config() -> PlannerConfig:
 
 
 def default_resolution_config() -> ResolutionConfig:
-    """The settings of mvp and bands (planner.resolution.ResolutionConfig's defaults)."""
+    """The settings of bands (planner.resolution.ResolutionConfig's defaults)."""
     from planner.resolution import ResolutionConfig
 
     return ResolutionConfig()
+
+
+def default_mvp_config() -> ResolutionConfig:
+    """The settings of mvp: a margin of 150 m beyond well clear horizontally (MVP turns
+    later and less than bands; with bands' 50 m it loses well clear in the library's
+    overtaking encounter by 3 m: docs/tuning.md)."""
+    from planner.resolution import WELL_CLEAR_HORIZONTAL_M as WC_H
+    from planner.resolution import ResolutionConfig
+
+    return ResolutionConfig(protected_horizontal_m=WC_H + 150.0)
 
 
 @dataclass(frozen=True)
@@ -158,7 +168,7 @@ class LoopConfig:
     model: str = "aerosonde"
     planner_wc: PlannerConfig = field(default_factory=wc_planner_config)
     fallback_volumes_wc_m: tuple[tuple[float, float], ...] = WC_FALLBACK_VOLUMES_M
-    mvp: ResolutionConfig = field(default_factory=default_resolution_config)
+    mvp: ResolutionConfig = field(default_factory=default_mvp_config)
     bands: ResolutionConfig = field(default_factory=default_resolution_config)
     mvp_mode: str = "both"
 

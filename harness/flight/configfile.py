@@ -118,7 +118,7 @@ def _equipages(source: str, table: object, base: LoopConfig) -> dict[str, Any]:
             out.update(_planner(source, prefix, body, getattr(base, field), field,
                                 fallback_field))
         elif equipage in RESOLVER_EQUIPAGES:
-            out.update(_resolver(source, prefix, body, equipage))
+            out.update(_resolver(source, prefix, body, equipage, getattr(base, equipage)))
         else:
             raise InputError(source, prefix, _unknown(
                 equipage, (*PLANNER_EQUIPAGES, *RESOLVER_EQUIPAGES)))
@@ -150,8 +150,8 @@ def _planner(source: str, prefix: str, body: dict[str, Any], base: PlannerConfig
     return out
 
 
-def _resolver(source: str, prefix: str, body: dict[str, Any], equipage: str
-              ) -> dict[str, Any]:
+def _resolver(source: str, prefix: str, body: dict[str, Any], equipage: str,
+              base: ResolutionConfig) -> dict[str, Any]:
     fields = {f.name for f in dataclasses.fields(ResolutionConfig)}
     values: dict[str, Any] = {}
     out: dict[str, Any] = {}
@@ -165,7 +165,7 @@ def _resolver(source: str, prefix: str, body: dict[str, Any], equipage: str
         else:
             values[key] = _value(source, name, value, float)
     try:
-        out[equipage] = ResolutionConfig(**values)
+        out[equipage] = dataclasses.replace(base, **values)
     except PlannerInputError as exc:
         raise InputError(source, f"{prefix}.{exc.field}", exc.problem) from None
     return out

@@ -57,6 +57,7 @@ heading_step_rad = 0.1
     assert cfg.planner_wc.d_s == 700.0 and cfg.planner_wc.r == LoopConfig().planner_wc.r
     assert cfg.mvp_mode == "vertical" and cfg.mvp.look_ahead_s == 45.0
     assert cfg.bands.heading_step_rad == 0.1 and cfg.bands.look_ahead_s == 60.0
+    assert cfg.mvp.protected_horizontal_m == LoopConfig().mvp.protected_horizontal_m == 759.6
 
 
 @pytest.mark.parametrize(("text", "key", "problem"), [
