@@ -9,7 +9,8 @@
 --set NAME=VALUE changes a planner parameter (harness.flight.config.LOOP_PLANNER_PARAMETERS)
 or threat_hold_s, or fallback (none, or d_s x h_s pairs: fallback=200x80,152.4x61).
 --equipage local-level-wc flies the well-clear configuration (--set then changes
-LoopConfig.planner_wc and fallback its fallback volumes; mvp and bands take no --set).
+LoopConfig.planner_wc and fallback its fallback volumes; with mvp or bands --set changes
+their ResolutionConfig, e.g. --set protected_horizontal_m=660).
 --threat-test cpa flies the CPA test alone (no entry test, no rejoin test). Only the equipped
 runs are flown; the run seeds are those of `wellclear run --seed S` (library) and of
 `wellclear batch --seed S` (sampled), so a row can be flown again with either.
@@ -72,6 +73,9 @@ def _config(changes: Sequence[str], noise: bool, equipage: str = "local-level") 
             planner["psi_d"] = math.radians(float(value))
         else:
             planner[name] = float(value)
+    if equipage in ("mvp", "bands"):  # ResolutionConfig fields
+        return dataclasses.replace(cfg, **{equipage: dataclasses.replace(
+            getattr(cfg, equipage), **planner)}, **loop)
     if equipage == "local-level-wc":
         if "fallback_volumes_m" in loop:
             loop["fallback_volumes_wc_m"] = loop.pop("fallback_volumes_m")
