@@ -13,7 +13,9 @@ from typing import Any
 
 import pandas as pd
 
+import reports.conditions as conditions
 import reports.figures as figures
+import reports.headline as headline
 import reports.html as html
 import reports.tables as tables
 import reports.trajectory_plots as trajectory_plots
@@ -24,6 +26,8 @@ from reports.stats import summarize, summary_table
 
 KEY = ["encounter_id", "equipage"]
 N_WORST = 10
+# The worst encounters' figures (trajectory_plots' sizes): 1250 px wide, legible at 100 % zoom.
+WORST_DPI = 100
 N_FAILURES_SHOWN = 500  # the rest are in encounters.csv
 
 
@@ -173,33 +177,18 @@ def run_sections(manifest: Manifest) -> list[tuple[str, bool, list[tuple[str, st
 
 
 def notices(rows: pd.DataFrame) -> list[str]:
-    """What the reader must know first: an empty batch, failures."""
+    """What the reader must know first: an empty batch, a batch where every run failed (a few
+    failures are a caveat of the headline)."""
     if rows.empty:
         return ["This batch holds no encounters: parts/ has no rows, so nothing was flown and "
                 "there are no statistics."]
     failed = rows[rows["status"] != "ok"]
-    if failed.empty:
+    if len(failed) < len(rows):
         return []
     statuses = ", ".join(f"{s} {n}" for s, n in failed["status"].value_counts().sort_index()
                          .items())
-    if len(failed) == len(rows):
-        return [f"Every one of the {len(rows)} runs failed ({statuses}): there are no "
-                "statistics. The failures table below gives each error."]
-    return [f"{len(failed)} of {len(rows)} runs failed ({statuses}); see the failures table."]
-
-
-def headline_context(summary: Mapping[str, Any], equipped: str) -> list[dict[str, str]]:
-    table = tables.headline_table(summary, equipped)
-    out = []
-    for key, row in table.iterrows():
-        low, high = row["ci95_low"], row["ci95_high"]
-        interval = html.format_interval(low, high)
-        if pd.notna(low) and pd.isna(high):
-            # summary.json writes an infinite bound as null: the interval is unbounded above
-            interval = f"[{html.format_value(low)}, unbounded]"
-        out.append({"key": str(key), "label": str(row["figure"]),
-                    "value": html.format_value(row["value"]), "interval": interval})
-    return out
+    return [f"Every one of the {len(rows)} runs failed ({statuses}): there are no "
+            "statistics. The failures table below gives each error."]
 
 
 def headline_notes(summary: Mapping[str, Any], equipped: str) -> list[str]:
@@ -214,24 +203,37 @@ def headline_notes(summary: Mapping[str, Any], equipped: str) -> list[str]:
     return notes
 
 
-def _thumbnail(tracks: pd.DataFrame, encounter_id: str) -> str | None:
-    """A small top and side view of one encounter from its stored tracks, as a data URI."""
+def worst_figures(tracks: pd.DataFrame, encounter_id: str, title: str,
+                  volumes: tuple[tuple[float, float], tuple[float, float]]
+                  ) -> tuple[str, str] | None:
+    """One encounter's top and side view and its separation over time, from its stored tracks
+    (with the avoidance waypoints they hold), as PNG data URIs 1250 px wide; None without
+    tracks."""
     if tracks.empty or "encounter_id" not in tracks:
         return None
     sel = tracks[tracks["encounter_id"].astype(str) == encounter_id]
     if sel.empty:
         return None
-    fig = trajectory_plots.encounter_figure(sel, figsize=(6.0, 2.6), legend=False)
-    fig.set_layout_engine("none")  # a fixed layout: constrained layout costs most of the time
-    top, side = fig.axes[:2]
-    top.set_position((0.09, 0.17, 0.33, 0.73))
-    side.set_position((0.52, 0.17, 0.47, 0.73))
-    for ax in fig.axes:
-        ax.tick_params(labelsize=6)
-        ax.xaxis.label.set_fontsize(7)
-        ax.yaxis.label.set_fontsize(7)
-        ax.title.set_fontsize(8)
-    return html.figure_data_uri(fig, dpi=64)
+    nmac, well_clear = volumes
+    view = trajectory_plots.encounter_figure(
+        sel, nmac_volume_m=nmac, well_clear_volume_m=well_clear, title=title,
+        fixed_layout=True)
+    separation = trajectory_plots.separation_figure(
+        sel, nmac_volume_m=nmac, well_clear_volume_m=well_clear, title=title,
+        fixed_layout=True)
+    return (html.figure_data_uri(view, dpi=WORST_DPI),
+            html.figure_data_uri(separation, dpi=WORST_DPI))
+
+
+def _worst_headline(w: pd.Series) -> str:
+    def yes(flag: Any) -> str:
+        return "\u2013" if flag is None or pd.isna(flag) else ("yes" if flag else "no")
+
+    return (f"equipped NMAC {yes(w['nmac'])}, min horizontal "
+            f"{html.format_value(w['min_horizontal_m'])} m at vertical "
+            f"{html.format_value(w['vertical_at_min_m'])} m; unequipped NMAC "
+            f"{yes(w['unequipped_nmac'])}, min horizontal "
+            f"{html.format_value(w['unequipped_min_horizontal_m'])} m")
 
 
 # (column of tables.worst_encounters, header)
@@ -250,26 +252,35 @@ def report_context(run: RunData, summary: Mapping[str, Any]) -> dict[str, Any]:
     rows = run.rows
     equipped = tables.equipped_name(rows, summary)
     budget_ms, budget_source = planning_budget_ms(run.manifest)
+    volumes = conditions.volumes(run.manifest)
+    nmac, well_clear = volumes
     worst = tables.worst_encounters(rows, run.manifest, N_WORST, equipped)
     failures = tables.failures_table(rows)
     ids = [str(i) for i in worst["encounter_id"]]
     worst_tracks = run.tracks if not run.tracks.empty else read_tracks(run.run_dir, ids)
-    worst_ctx = [{"encounter_id": str(w["encounter_id"]),
-                  "cells": [html.format_value(w[c]) for c, _ in WORST_COLUMNS],
-                  "command": str(w["command"]),
-                  "run_command": str(w["run_command"]),
-                  "thumbnail": _thumbnail(worst_tracks, str(w["encounter_id"]))}
-                 for _, w in worst.iterrows()]
+    worst_ctx = []
+    for k, (_, w) in enumerate(worst.iterrows(), start=1):
+        eid = str(w["encounter_id"])
+        drawn = worst_figures(worst_tracks, eid, f"{k}. {eid}", volumes)
+        worst_ctx.append({
+            "encounter_id": eid, "anchor": f"worst-{k}", "headline": _worst_headline(w),
+            "cells": [html.format_value(w[c]) for c, _ in WORST_COLUMNS],
+            "command": str(w["command"]), "run_command": str(w["run_command"]),
+            "view": drawn[0] if drawn else None, "separation": drawn[1] if drawn else None,
+        })
     return {
         "title": f"wellclear safety report: {run.run_dir.resolve().name}",
         "generated_utc": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M:%S UTC"),
         "run_dir": str(run.run_dir),
         "notices": notices(rows),
+        "conditions": conditions.conditions(run.manifest, summary, rows),
+        "caveats": conditions.caveats(run.manifest, summary, equipped, budget_ms),
         "run": run_facts(run),
         "run_sections": run_sections(run.manifest),
-        "headline": headline_context(summary, equipped),
+        "headline": headline.headline(summary, equipped),
         "headline_notes": headline_notes(summary, equipped),
         "path_figure": html.figure_data_uri(figures.path_length_histogram(rows)),
+        "paired_path_table": html.table_context(tables.paired_path_percentiles(rows, equipped)),
         "path_table": html.table_context(tables.path_length_percentiles(rows)),
         "paper_ratio": f"{figures.PAPER_PATH_RATIO:.2f}",
         "latency_figure": html.figure_data_uri(figures.latency_histogram(rows, budget_ms)),
@@ -277,8 +288,10 @@ def report_context(run: RunData, summary: Mapping[str, Any]) -> dict[str, Any]:
         "latency_table": html.table_context(tables.latency_percentiles(rows)),
         "budget_ms": html.format_value(budget_ms),
         "budget_source": budget_source,
-        "scatter_figure": html.figure_data_uri(figures.miss_scatter(rows)),
-        "cdf_figure": html.figure_data_uri(figures.separation_cdf(rows)),
+        "scatter_figure": html.figure_data_uri(figures.miss_scatter(rows, nmac, well_clear)),
+        "cdf_figure": html.figure_data_uri(figures.separation_cdf(rows, nmac, well_clear)),
+        "nmac_volume": f"{nmac[0]:g} m, {nmac[1]:g} m",
+        "well_clear_volume": f"{well_clear[0]:g} m, {well_clear[1]:g} m",
         "geometry_table": html.table_context(
             tables.risk_by_geometry_wide(tables.risk_by_geometry(rows))),
         "worst_columns": [h for _, h in WORST_COLUMNS],

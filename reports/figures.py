@@ -8,7 +8,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
-from reports.tables import BASELINE, analysed_rows, equipped_name
+from reports.tables import BASELINE, analysed_rows, equipped_name, paired_paths
 
 # The paper's single scenario: the avoidance path flew 1955 m against the 1500 m mission.
 PAPER_PATH_M = 1955.0
@@ -16,6 +16,10 @@ PAPER_NOMINAL_M = 1500.0
 PAPER_PATH_RATIO = PAPER_PATH_M / PAPER_NOMINAL_M
 NMAC_HORIZONTAL_M = 152.4
 NMAC_VERTICAL_M = 30.48
+NMAC_VOLUME_M = (NMAC_HORIZONTAL_M, NMAC_VERTICAL_M)  # 500 ft, 100 ft
+WELL_CLEAR_VOLUME_M = (609.6, 76.2)  # 2000 ft, 250 ft
+NMAC_COLOUR = "#d62728"
+WELL_CLEAR_COLOUR = "#ff7f0e"
 COLOURS = {BASELINE: "#7f7f7f", "local-level": "#1f77b4"}
 LABELS = {BASELINE: "unequipped", "local-level": "equipped (local-level)"}
 
@@ -37,23 +41,23 @@ def _no_data(ax: Axes, text: str) -> None:
 
 
 def path_length_histogram(frame: pd.DataFrame) -> Figure:
-    """Histogram of flown / nominal path length of the equipped runs, the paper's 1.30 marked."""
-    fig = Figure(figsize=(6.4, 3.6), layout="constrained")
+    """The avoidance cost, paired: per encounter, the equipped flown path over the same
+    encounter's unequipped flown path (1 = no cost); the paper's 1.30 marked for scale."""
+    fig = Figure(figsize=(9.6, 3.8), layout="constrained")
     ax = fig.add_subplot()
-    rows = analysed_rows(frame)
     equipped = equipped_name(frame)
-    ratios = _numeric(rows.loc[rows["equipage"] == equipped, "path_ratio"])
+    ratios = _numeric(paired_paths(frame, equipped)["path_ratio"])
     if ratios.size:
         top = max(float(ratios.max()), PAPER_PATH_RATIO) * 1.02
-        bins = np.linspace(min(1.0, float(ratios.min())), top, 31).tolist()
-        ax.hist(ratios, bins=bins, color=_colour(equipped), label=f"{_label(equipped)}, "
-                f"n = {ratios.size}")
+        bins = np.linspace(min(1.0, float(ratios.min())), top, 41).tolist()
+        ax.hist(ratios, bins=bins, color=_colour(equipped),
+                label=f"{_label(equipped)} / unequipped, same encounter; n = {ratios.size}")
     else:
-        _no_data(ax, "no finished equipped runs")
+        _no_data(ax, "no encounter flown to its end both unequipped and equipped")
     ax.axvline(PAPER_PATH_RATIO, color="#d62728", linestyle="--",
-               label=f"paper, one scenario: {PAPER_PATH_M:.0f} / {PAPER_NOMINAL_M:.0f} m "
-               f"= {PAPER_PATH_RATIO:.2f}")
-    ax.set_xlabel("flown / nominal path length")
+               label=f"paper, one scenario: {PAPER_PATH_M:.0f} m against its "
+               f"{PAPER_NOMINAL_M:.0f} m mission = {PAPER_PATH_RATIO:.2f}")
+    ax.set_xlabel("equipped flown path / unequipped flown path (same encounter)")
     ax.set_ylabel("encounters")
     ax.legend(loc="upper right", fontsize="small")
     return fig
@@ -84,44 +88,60 @@ def latency_histogram(frame: pd.DataFrame, budget_ms: float) -> Figure:
     return fig
 
 
-def _draw_nmac_box(ax: Axes) -> None:
-    ax.add_patch(Rectangle((0.0, 0.0), NMAC_HORIZONTAL_M, NMAC_VERTICAL_M, fill=True,
-                           facecolor="#d62728", alpha=0.12, edgecolor="#d62728",
-                           label="NMAC volume (152.4 m, 30.48 m)"))
+def _volume_label(name: str, volume: tuple[float, float]) -> str:
+    return f"{name} volume ({volume[0]:g} m, {volume[1]:g} m)"
 
 
-def miss_scatter(frame: pd.DataFrame) -> Figure:
-    """Horizontal against vertical miss at the closest approach, one panel per equipage."""
+def _draw_volumes(ax: Axes, nmac: tuple[float, float], well_clear: tuple[float, float]) -> None:
+    ax.add_patch(Rectangle((0.0, 0.0), *well_clear, fill=False, edgecolor=WELL_CLEAR_COLOUR,
+                           linestyle=":", linewidth=1.8,
+                           label=_volume_label("well-clear", well_clear)))
+    ax.add_patch(Rectangle((0.0, 0.0), *nmac, fill=True, facecolor=NMAC_COLOUR, alpha=0.15,
+                           edgecolor=NMAC_COLOUR, linestyle="--", linewidth=1.4,
+                           label=_volume_label("NMAC", nmac)))
+
+
+def miss_scatter(frame: pd.DataFrame, nmac_volume_m: tuple[float, float] = NMAC_VOLUME_M,
+                 well_clear_volume_m: tuple[float, float] = WELL_CLEAR_VOLUME_M) -> Figure:
+    """Horizontal against vertical miss at the closest approach, one panel per equipage, with
+    the NMAC and well-clear volumes; each run marked NMAC, lost well clear, or well clear."""
     rows = analysed_rows(frame)
     equipages = [BASELINE, equipped_name(frame)]
     extra = sorted(set(map(str, rows["equipage"])) - set(equipages))
     equipages += extra
-    fig = Figure(figsize=(6.4 * len(equipages) / 1.6, 3.8), layout="constrained")
+    fig = Figure(figsize=(6.4 * len(equipages) / 1.6, 4.2), layout="constrained")
     axes = fig.subplots(1, len(equipages), sharex=True, sharey=True, squeeze=False)[0]
     h_all = _numeric(rows["min_horizontal_m"])
     v_all = np.abs(_numeric(rows["vertical_at_min_m"]))
-    h_top = max(float(h_all.max()) if h_all.size else 0.0, NMAC_HORIZONTAL_M) * 1.1
-    v_top = max(float(v_all.max()) if v_all.size else 0.0, NMAC_VERTICAL_M) * 1.1
+    h_top = max(float(h_all.max()) if h_all.size else 0.0, well_clear_volume_m[0]) * 1.08
+    v_top = max(float(v_all.max()) if v_all.size else 0.0, well_clear_volume_m[1]) * 1.08
     for ax, eq in zip(axes, equipages, strict=True):
         sub = rows[rows["equipage"] == eq]
         h = pd.to_numeric(sub["min_horizontal_m"], errors="coerce").to_numpy(float)
         v = np.abs(pd.to_numeric(sub["vertical_at_min_m"], errors="coerce").to_numpy(float))
         nmac = sub["nmac"].astype("boolean").fillna(False).to_numpy(dtype=bool)
-        _draw_nmac_box(ax)
-        ax.scatter(h[~nmac], v[~nmac], s=12, color=_colour(eq), label="no NMAC")
-        ax.scatter(h[nmac], v[nmac], s=16, color="#d62728", marker="x",
+        lowc = sub["lowc"].astype("boolean").fillna(False).to_numpy(dtype=bool) & ~nmac
+        clear = ~nmac & ~lowc
+        _draw_volumes(ax, nmac_volume_m, well_clear_volume_m)
+        ax.scatter(h[clear], v[clear], s=14, facecolors="none", edgecolors=_colour(eq),
+                   label=f"stayed well clear ({int(clear.sum())})")
+        ax.scatter(h[lowc], v[lowc], s=12, color=_colour(eq),
+                   label=f"lost well clear, no NMAC ({int(lowc.sum())})")
+        ax.scatter(h[nmac], v[nmac], s=18, color=NMAC_COLOUR, marker="x",
                    label=f"NMAC ({int(nmac.sum())})")
         ax.set_title(f"{_label(eq)}, n = {len(sub)}", fontsize="medium")
         ax.set_xlabel("min horizontal separation (m)")
         ax.set_xlim(0.0, h_top)
         ax.set_ylim(0.0, v_top)
-        ax.legend(loc="upper right", fontsize="x-small")
+        ax.legend(loc="upper right", fontsize="x-small", framealpha=0.9)
     axes[0].set_ylabel("|vertical separation| at that time (m)")
     return fig
 
 
-def separation_cdf(frame: pd.DataFrame) -> Figure:
-    """Empirical CDFs of the minimum horizontal separation and of the vertical one at that time."""
+def separation_cdf(frame: pd.DataFrame, nmac_volume_m: tuple[float, float] = NMAC_VOLUME_M,
+                   well_clear_volume_m: tuple[float, float] = WELL_CLEAR_VOLUME_M) -> Figure:
+    """Empirical CDFs of the minimum horizontal separation and of the vertical one at that time,
+    against the NMAC and well-clear limits."""
     rows = analysed_rows(frame)
     fig = Figure(figsize=(9.6, 3.6), layout="constrained")
     ax_h, ax_v = fig.subplots(1, 2)
@@ -135,8 +155,11 @@ def separation_cdf(frame: pd.DataFrame) -> Figure:
             if values.size:
                 ax.step(values, np.arange(1, values.size + 1) / values.size, where="post",
                         color=_colour(eq), label=f"{_label(eq)}, n = {values.size}")
-    ax_h.axvline(NMAC_HORIZONTAL_M, color="#d62728", linestyle="--", label="NMAC 152.4 m")
-    ax_v.axvline(NMAC_VERTICAL_M, color="#d62728", linestyle="--", label="NMAC 30.48 m")
+    for ax, k in ((ax_h, 0), (ax_v, 1)):
+        ax.axvline(nmac_volume_m[k], color=NMAC_COLOUR, linestyle="--",
+                   label=f"NMAC {nmac_volume_m[k]:g} m")
+        ax.axvline(well_clear_volume_m[k], color=WELL_CLEAR_COLOUR, linestyle=":", linewidth=1.8,
+                   label=f"well clear {well_clear_volume_m[k]:g} m")
     ax_h.set_xlabel("min horizontal separation (m)")
     ax_v.set_xlabel("|vertical separation| at min horizontal (m)")
     for ax in (ax_h, ax_v):

@@ -91,20 +91,26 @@ def headline_figures(summary: Mapping[str, Any], equipped: str = "local-level") 
         out[f"p_nmac_{label}_ci95_low"] = low
         out[f"p_nmac_{label}_ci95_high"] = high
         out[f"n_nmac_{label}"] = _num(eq.get("n_nmac"))
-        if "p_nmac_weighted" in eq:
-            low, high = _pair(eq.get("p_nmac_weighted_ci95"))
-            out[f"p_nmac_weighted_{label}"] = _num(eq.get("p_nmac_weighted"))
-            out[f"p_nmac_weighted_{label}_ci95_low"] = low
-            out[f"p_nmac_weighted_{label}_ci95_high"] = high
-    for prefix in ("risk_ratio", "risk_ratio_weighted", "lowc_ratio"):
-        if prefix == "risk_ratio_weighted" and prefix not in summary:
+        low, high = _pair(eq.get("p_lowc_ci95"))
+        out[f"p_lowc_{label}"] = _num(eq.get("p_lowc"))
+        out[f"p_lowc_{label}_ci95_low"] = low
+        out[f"p_lowc_{label}_ci95_high"] = high
+        out[f"n_lowc_{label}"] = _num(eq.get("n_lowc"))
+        for metric in ("nmac", "lowc"):
+            if f"p_{metric}_weighted" in eq:
+                low, high = _pair(eq.get(f"p_{metric}_weighted_ci95"))
+                out[f"p_{metric}_weighted_{label}"] = _num(eq.get(f"p_{metric}_weighted"))
+                out[f"p_{metric}_weighted_{label}_ci95_low"] = low
+                out[f"p_{metric}_weighted_{label}_ci95_high"] = high
+    for prefix in ("risk_ratio", "risk_ratio_weighted", "lowc_ratio", "lowc_ratio_weighted"):
+        if prefix.endswith("_weighted") and prefix not in summary:
             continue
         low, high = _pair(summary.get(f"{prefix}_ci95"))
         out[prefix] = _num(summary.get(prefix))
         out[f"{prefix}_ci95_low"] = low
         out[f"{prefix}_ci95_high"] = high
-    out["induced_nmac"] = _num(summary.get("induced_nmac"))
-    out["resolved_nmac"] = _num(summary.get("resolved_nmac"))
+    for count in ("induced_nmac", "resolved_nmac", "induced_lowc", "resolved_lowc"):
+        out[count] = _num(summary.get(count))
     return out
 
 
@@ -116,13 +122,22 @@ HEADLINE_ROWS: tuple[tuple[str, str, bool], ...] = (
     ("n_nmac_unequipped", "NMACs unequipped", False),
     ("p_nmac_equipped", "P(NMAC) equipped", True),
     ("n_nmac_equipped", "NMACs equipped", False),
+    ("p_lowc_unequipped", "P(LoWC) unequipped", True),
+    ("n_lowc_unequipped", "Losses of well clear unequipped", False),
+    ("p_lowc_equipped", "P(LoWC) equipped", True),
+    ("n_lowc_equipped", "Losses of well clear equipped", False),
     ("p_nmac_weighted_unequipped", "P(NMAC) unequipped, importance-weighted", True),
     ("p_nmac_weighted_equipped", "P(NMAC) equipped, importance-weighted", True),
+    ("p_lowc_weighted_unequipped", "P(LoWC) unequipped, importance-weighted", True),
+    ("p_lowc_weighted_equipped", "P(LoWC) equipped, importance-weighted", True),
     ("risk_ratio", "Risk ratio (equipped / unequipped)", True),
     ("risk_ratio_weighted", "Risk ratio, importance-weighted", True),
     ("induced_nmac", "Induced NMACs (NMAC equipped only)", False),
     ("resolved_nmac", "Resolved NMACs (NMAC unequipped only)", False),
     ("lowc_ratio", "Loss-of-well-clear ratio (equipped / unequipped)", True),
+    ("lowc_ratio_weighted", "Loss-of-well-clear ratio, importance-weighted", True),
+    ("induced_lowc", "Induced losses of well clear (equipped only)", False),
+    ("resolved_lowc", "Resolved losses of well clear (unequipped only)", False),
     ("failed", "Failed runs", False),
     ("failed_encounters", "Encounters with a failed run", False),
 )
@@ -160,6 +175,49 @@ def _percentile_rows(frame: pd.DataFrame, columns: Sequence[str]) -> pd.DataFram
 def path_length_percentiles(frame: pd.DataFrame) -> pd.DataFrame:
     """Percentiles of flown/nominal path length and of the extra distance, per equipage."""
     return _percentile_rows(frame, ("path_ratio", "extra_path_m", "path_length_m"))
+
+
+def paired_paths(frame: pd.DataFrame, equipped: str | None = None) -> pd.DataFrame:
+    """The avoidance cost per encounter, paired: the equipped flown path against the same
+    encounter's unequipped flown path (both "ok"), as a ratio and a difference (m)."""
+    cols = ["encounter_id", "batch_index", "equipped_path_m", "unequipped_path_m",
+            "path_ratio", "extra_path_m"]
+    rows = analysed_rows(frame)
+    if rows.empty or "path_length_m" not in rows:
+        return pd.DataFrame(columns=cols)
+    equipped = equipped or equipped_name(frame)
+    key = "batch_index" if "batch_index" in rows else "encounter_id"
+    length = pd.to_numeric(rows["path_length_m"], errors="coerce")
+    rows = rows.assign(_m=length)
+    eq = rows.loc[rows["equipage"] == equipped, [key, "encounter_id", "_m"]]
+    base = rows.loc[rows["equipage"] == BASELINE, [key, "_m"]]
+    both = eq.merge(base, on=key, how="inner", suffixes=("", "_base"), sort=True)
+    out = pd.DataFrame({
+        "encounter_id": both["encounter_id"].astype(str).to_numpy(),
+        "batch_index": both[key].to_numpy() if key == "batch_index" else math.nan,
+        "equipped_path_m": both["_m"].to_numpy(float),
+        "unequipped_path_m": both["_m_base"].to_numpy(float),
+    })
+    out["path_ratio"] = out["equipped_path_m"] / out["unequipped_path_m"]
+    out["extra_path_m"] = out["equipped_path_m"] - out["unequipped_path_m"]
+    return out[cols].reset_index(drop=True)
+
+
+def paired_path_percentiles(frame: pd.DataFrame, equipped: str | None = None) -> pd.DataFrame:
+    """Percentiles over encounters of the paired avoidance cost (paired_paths)."""
+    paired = paired_paths(frame, equipped)
+    records = []
+    for col, label in (("path_ratio", "equipped / unequipped flown path"),
+                       ("extra_path_m", "equipped - unequipped flown path (m)")):
+        values = pd.to_numeric(paired[col], errors="coerce").dropna().to_numpy(float)
+        rec: dict[str, Any] = {"quantity": label, "n": int(values.size)}
+        for q in PERCENTILES:
+            rec[f"p{q}"] = float(np.percentile(values, q)) if values.size else math.nan
+        rec["mean"] = float(values.mean()) if values.size else math.nan
+        rec["max"] = float(values.max()) if values.size else math.nan
+        records.append(rec)
+    cols = ["quantity", "n", *(f"p{q}" for q in PERCENTILES), "mean", "max"]
+    return pd.DataFrame.from_records(records, columns=cols)
 
 
 def latency_percentiles(frame: pd.DataFrame) -> pd.DataFrame:

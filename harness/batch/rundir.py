@@ -3,7 +3,8 @@
     manifest.json      what made the directory (`Manifest`): the command kind, the spec, the
                        versions, the re-run command templates, the resumes
     parts/part-I-J.parquet   the rows of encounters I..J, every equipage (`ROW_COLUMNS`)
-    tracks/part-I-J.parquet  their 1 Hz tracks (`TRACK_COLUMNS`)
+    tracks/part-I-J.parquet  their 1 Hz tracks (`TRACK_COLUMNS`), and each planning cycle's
+                       avoidance waypoints as rows of object `WAYPOINT_OBJECT`
     .lock              held (flock) by the one process writing the directory; it records who
 
 Every file is written by `write_atomic`: a temporary file in the same folder, fsync, rename
@@ -126,6 +127,8 @@ TRACK_COLUMNS = (
     "batch_index", "encounter_id", "equipage", "t_s", "object", "north_m", "east_m", "down_m",
 )  # fmt: skip
 TRACK_SORT_KEYS = ("batch_index", "equipage", "object", "t_s")
+# The object of track rows that hold avoidance waypoints (t_s: the planning cycle's time).
+WAYPOINT_OBJECT = "avoidance waypoint"
 _DTYPE_ORDER = ("boolean", "Int64", "float64", "string")
 
 

@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
-from harness.batch.rundir import Source, Spec, normalize_rows
+from harness.batch.rundir import WAYPOINT_OBJECT, Source, Spec, normalize_rows
 from harness.batch.store import RunStore
 
 if TYPE_CHECKING:
@@ -193,6 +193,11 @@ def fly_encounter(spec: BatchSpec, index: int) -> tuple[list[pd.DataFrame], list
                 result = run_encounter(encounter, equipage, spec.loop_config, seed=seed)
                 row = result.to_frame()
                 track = decimate(result.trajectory)
+                waypoints = [(p.time_s, *w) for p in result.plans for w in p.waypoints_ned]
+                if waypoints:  # the report draws them on the worst encounters
+                    planned = pd.DataFrame(waypoints, columns=["t_s", "north_m", "east_m",
+                                                               "down_m"])  # fmt: skip
+                    track = pd.concat([track, planned.assign(object=WAYPOINT_OBJECT)])
                 track = track.assign(encounter_id=encounter.id, equipage=equipage)
                 tracks.append(track.assign(batch_index=index))
             except Exception as exc:  # noqa: BLE001 - a failure row, and the batch goes on

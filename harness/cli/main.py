@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from importlib import metadata
 from types import ModuleType
 
 from encounters.errors import InputError
@@ -22,6 +23,14 @@ COMMANDS: dict[str, ModuleType] = {
 }
 
 
+def version() -> str:
+    """The installed wellclear's version (its package metadata)."""
+    try:
+        return metadata.version("wellclear")
+    except metadata.PackageNotFoundError:
+        return "(not installed: run from a source tree)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="wellclear",
@@ -31,6 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
         ),
         epilog="Exit codes: 0 done, 2 bad input (one line: file and field), 1 internal error.",
     )
+    parser.add_argument("--version", action="version", version=f"wellclear {version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name, module in COMMANDS.items():
         p = sub.add_parser(

@@ -8,9 +8,11 @@ Writes into DIR:
                    its closest approaches measured over the part it flew
   trajectory.csv   the recorded states (~10 Hz), long format:
                    equipage, t_s, object (ownship | intruder id), north_m, east_m, down_m
-  encounter.png    top and side views: tracks, avoidance waypoints, the collision volume
-                   at each closest approach
-  separation.png   horizontal range and relative altitude over time against the volume
+  encounter.png    top and side views: tracks, avoidance waypoints, the NMAC and
+                   well-clear volumes at each closest approach
+  separation.png   horizontal range and relative altitude over time against the volumes
+  encounter.html   one self-contained page: the conditions, the outcome per equipage and
+                   intruder, and both figures (embedded, each openable full size)
   manifest.json    what made them, in the run directory's one manifest (`harness.batch.rundir`,
                    as `wellclear batch` writes it, kind "run"): the spec (the encounter file,
                    its sha256 and its encounter, the seed, the equipages, the loop config),
@@ -87,6 +89,7 @@ def _fly(
     manifest: Manifest,
 ) -> int:
     from harness.flight.loop import run_encounter
+    from reports.encounter_page import encounter_page
     from reports.trajectory_plots import encounter_figure, separation_figure
 
     out: Path = args.out
@@ -103,21 +106,29 @@ def _fly(
     )
 
     volume = (encounter.nmac.horizontal_m, encounter.nmac.vertical_m)
+    well_clear = (encounter.well_clear.horizontal_m, encounter.well_clear.vertical_m)
     waypoints = {r.equipage: r.avoidance_waypoints_ned for r in results if r.plans}
     title = f"{encounter.id} (seed {args.seed})"
-    fig = encounter_figure(trajectory, waypoints or None, volume, title=title)
-    _write_png(out / "encounter.png", fig)
-    fig = separation_figure(trajectory, volume, title=title)
-    _write_png(out / "separation.png", fig)
+    pngs = {
+        "encounter.png": _png(encounter_figure(trajectory, waypoints or None, volume,
+                                               title=title, well_clear_volume_m=well_clear)),
+        "separation.png": _png(separation_figure(trajectory, volume, title=title,
+                                                 well_clear_volume_m=well_clear)),
+    }
+    for name, data in pngs.items():
+        rundir.write_atomic(out / name, data)
+    page = encounter_page(manifest, summaries, pngs, f"wellclear run: {title}")
+    rundir.write_atomic(out / "encounter.html", page)
     print(table(results))
-    print(f"wrote {out}/manifest.json, summary.json, trajectory.csv, encounter.png, separation.png")
+    print(f"wrote {out}/manifest.json, summary.json, trajectory.csv, encounter.png, "
+          "separation.png, encounter.html")
     return exit_code(results)
 
 
-def _write_png(path: Path, fig: Figure) -> None:
+def _png(fig: Figure) -> bytes:
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=120)
-    rundir.write_atomic(path, buffer.getvalue())
+    return buffer.getvalue()
 
 
 def run_manifest(

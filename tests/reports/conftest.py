@@ -103,3 +103,15 @@ def empty_batch(batch_dir: Path, tmp_path: Path) -> Path:
     (run / "tracks").mkdir()
     shutil.copy(batch_dir / "manifest.json", run / "manifest.json")
     return run
+
+
+@pytest.fixture(scope="session")
+def flown_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """`wellclear run` of the library's head-on encounter, both equipages: its directory."""
+    out = tmp_path_factory.mktemp("flown") / "head-on"
+    library = Path(__file__).parents[2] / "encounters" / "library" / "head-on.toml"
+    cmd = [sys.executable, "-m", "harness.cli", "run", str(library), "--out", str(out),
+           "--equipage", "both"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, f"{cmd} exited {proc.returncode}:\n{proc.stderr[-3000:]}"
+    return out

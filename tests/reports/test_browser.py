@@ -1,5 +1,8 @@
 """report.html in a real browser: headless Chromium opens it over the DevTools protocol, logs no
-console error, loads nothing from the network, and its screenshot shows the headline table.
+console error, loads nothing from the network, and its screenshot shows the headline table; the
+headline shows P(LoWC) of every equipage and the numbers of summary.json, below the conditions
+box; the worst encounters' figures are at least 1000 px wide and open full size. The encounter
+page of `wellclear run` opens as cleanly.
 
 Chromium is driven with the standard library only: a tiny websocket client speaks the DevTools
 protocol. The test skips only when no chromium binary exists (CI installs Debian's).
@@ -30,6 +33,7 @@ from matplotlib import image as mpimg
 
 from reports import build_report
 from reports.html import HEADLINE_RGB
+from tests.reports.test_html import shown_equals
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 needs_chromium = pytest.mark.skipif(
@@ -289,8 +293,37 @@ def test_report_in_chromium(batch: str, request: pytest.FixtureRequest) -> None:
             "Array.from(document.images).every(i => i.complete && i.naturalWidth > 0)"
         )
         n_images = page.evaluate("document.images.length")
+        numbers = page.evaluate(
+            "Array.from(document.querySelectorAll('[data-summary]')).map(e => ["
+            "e.dataset.summary, e.innerText, e.closest('#headline-table') !== null,"
+            " e.getBoundingClientRect().bottom])"
+        )
+        conditions = page.evaluate(
+            "(() => { const c = document.getElementById('conditions'); return c && "
+            "[c.innerText, c.getBoundingClientRect().top]; })()"
+        )
+        widths = page.evaluate(
+            "Array.from(document.querySelectorAll('img.worst-figure')).map(i => i.naturalWidth)"
+        )
+        n_worst = page.evaluate("document.querySelectorAll('section.encounter').length")
         shot = screenshot(page)
+        if widths:
+            zoomed = open_full_size(page)
     top, bottom, left, right = rect
+    summary = json.loads((report.parent / "summary.json").read_text())
+    check_numbers(summary, numbers)
+    assert conditions is not None, "no conditions box"
+    text, conditions_top = conditions
+    for label in ("Encounter model", "One encounter", "Surveillance", "Wind and turbulence",
+                  "Planner", "Encounters"):
+        assert label in text, label
+    assert conditions_top < top  # the conditions box leads the headline
+    assert len(widths) == 2 * n_worst and all(w >= 1000 for w in widths), widths
+    if batch == "built_report":
+        assert n_worst == 4
+    if widths:
+        natural, shown, position = zoomed
+        assert shown == natural and position == "fixed"
     assert 0 <= top < bottom <= WINDOW_HEIGHT_PX, rect
     assert images_ok and n_images >= 4
     if batch in ("failed_batch", "empty_batch"):
@@ -304,3 +337,57 @@ def test_report_in_chromium(batch: str, request: pytest.FixtureRequest) -> None:
     assert rows.min() >= top - 2 and rows.max() <= bottom + 2
     assert cols.min() >= left - 2 and cols.max() <= right + 2
     assert rows.max() < WINDOW_HEIGHT_PX * 0.75
+
+
+def check_numbers(summary: dict[str, Any], numbers: list[list[Any]]) -> None:
+    """Every number the page tags with a summary.json path shows that value, in the headline
+    table, above the fold; P(LoWC) is there for every equipage."""
+    from reports.headline import lookup
+
+    for path, text, in_headline, bottom in numbers:
+        assert shown_equals(text, lookup(summary, path)), (path, text)
+        assert in_headline and bottom <= WINDOW_HEIGHT_PX, (path, bottom)
+    shown = {path for path, *_ in numbers}
+    for eq in summary["equipages"]:
+        assert f"equipages/{eq}/p_lowc" in shown and f"equipages/{eq}/p_lowc_ci95" in shown, eq
+        assert f"equipages/{eq}/p_nmac" in shown, eq
+
+
+def open_full_size(page: DevTools) -> tuple[int, float, str]:
+    """Follow the first worst-encounter figure's own link (its anchor, as a click does): its
+    (natural width, width shown, CSS position) then."""
+    page.evaluate("document.querySelector('figure.zoom a.open').click()")
+    return tuple(page.evaluate(
+        "(() => { const f = document.querySelector('figure.zoom');"
+        " const i = f.querySelector('img');"
+        " return [i.naturalWidth, i.getBoundingClientRect().width, getComputedStyle(f).position];"
+        " })()"
+    ))
+
+
+def test_the_number_check_can_fail() -> None:
+    summary = {"equipages": {"none": {"p_lowc": 0.5, "p_lowc_ci95": [0.2, 0.8], "p_nmac": 0.1}}}
+    good = [["equipages/none/p_lowc", "0.5", True, 100], ["equipages/none/p_lowc_ci95",
+            "[0.2, 0.8]", True, 100], ["equipages/none/p_nmac", "0.1", True, 100]]
+    check_numbers(summary, good)
+    for bad in (["equipages/none/p_lowc", "0.6", True, 100],
+                ["equipages/none/p_lowc", "0.5", False, 100],
+                ["equipages/none/p_lowc", "0.5", True, WINDOW_HEIGHT_PX + 1]):
+        with pytest.raises(AssertionError):
+            check_numbers(summary, [bad, *good[1:]])
+    with pytest.raises(AssertionError, match="none"):
+        check_numbers(summary, good[1:])  # no P(LoWC) shown
+
+
+@needs_chromium
+def test_encounter_page_in_chromium(flown_run: Path) -> None:
+    with chromium_page() as page:
+        problems = open_report(page, flown_run / "encounter.html")
+        assert problems == {"console": [], "exceptions": [], "log": [], "network": []}
+        assert page.evaluate("document.querySelectorAll('script').length") == 0
+        widths = page.evaluate("Array.from(document.images).map(i => i.complete && i.naturalWidth)")
+        text = page.evaluate("document.getElementById('conditions').innerText")
+        natural, shown, position = open_full_size(page)
+    assert len(widths) == 2 and all(w >= 1000 for w in widths), widths
+    assert "Surveillance" in text and "head-on.toml" in text
+    assert shown == natural and position == "fixed"

@@ -93,6 +93,13 @@ def test_tables_show_the_summary_numbers(built_report: Path) -> None:
         summary["equipages"]["none"]["p_nmac"])
     assert head.loc["induced_nmac", "value"] == summary["induced_nmac"]
     assert head.loc["failed", "value"] == summary["failed"]
+    for label, eq in (("unequipped", "none"), ("equipped", summary["equipped"])):
+        s = summary["equipages"][eq]
+        assert head.loc[f"p_lowc_{label}", "value"] == pytest.approx(s["p_lowc"])
+        assert [head.loc[f"p_lowc_{label}", c] for c in ("ci95_low", "ci95_high")] == (
+            pytest.approx(s["p_lowc_ci95"]))
+        assert head.loc[f"n_lowc_{label}", "value"] == s["n_lowc"]
+    assert head.loc["resolved_lowc", "value"] == summary["resolved_lowc"]
     paths = tables.path_length_percentiles(run.rows).set_index(["equipage", "quantity"])
     for eq, s in summary["equipages"].items():
         for quantity in ("path_ratio", "extra_path_m"):
@@ -122,9 +129,24 @@ def test_figures_show_the_numbers(built_report: Path) -> None:
 
     hist = figures.path_length_histogram(run.rows)
     ax = hist.axes[0]
-    assert sum(p.get_height() for p in ax.patches) == len(equipped)
+    assert sum(p.get_height() for p in ax.patches) == len(equipped)  # one pair an encounter
     marks = [line.get_xdata()[0] for line in ax.get_lines()]
     assert marks == [pytest.approx(1955 / 1500)]
+    paired = tables.paired_paths(run.rows).set_index("encounter_id")
+    for _, eq_row in equipped.iterrows():
+        base = rows[(rows["encounter_id"] == eq_row["encounter_id"]) & (rows["equipage"] == "none")]
+        ratio = eq_row["path_length_m"] / base["path_length_m"].iloc[0]
+        assert paired.loc[eq_row["encounter_id"], "path_ratio"] == pytest.approx(ratio)
+        assert paired.loc[eq_row["encounter_id"], "extra_path_m"] == pytest.approx(
+            eq_row["path_length_m"] - base["path_length_m"].iloc[0])
+    heights = np.concatenate([[p.get_height()] * 1 for p in ax.patches])
+    edges = [(p.get_x(), p.get_x() + p.get_width()) for p in ax.patches]
+    for value in paired["path_ratio"]:  # each ratio counted in its bin
+        assert any(lo <= value <= hi and h > 0 for (lo, hi), h in zip(edges, heights,
+                                                                       strict=True))
+    cost = tables.paired_path_percentiles(run.rows).set_index("quantity")
+    assert cost.iloc[0]["p50"] == pytest.approx(float(np.percentile(paired["path_ratio"], 50)))
+    assert cost.iloc[1]["max"] == pytest.approx(float(paired["extra_path_m"].max()))
 
     budget_ms, source = planning_budget_ms(run.manifest)
     rate_hz = run.manifest.spec.loop["surveillance"]["rate_hz"]
@@ -139,15 +161,22 @@ def test_figures_show_the_numbers(built_report: Path) -> None:
         points = np.concatenate([c.get_offsets() for c in ax.collections])
         assert len(points) == len(sub)
         np.testing.assert_allclose(np.sort(points[:, 0]), np.sort(sub["min_horizontal_m"]))
-        nmac_points = ax.collections[1].get_offsets()
-        assert len(nmac_points) == summary["equipages"][eq]["n_nmac"]
-        (box,) = ax.patches
-        assert (box.get_width(), box.get_height()) == (152.4, 30.48)
+        clear, lowc, nmac = (c.get_offsets() for c in ax.collections)
+        assert len(nmac) == summary["equipages"][eq]["n_nmac"]
+        assert len(lowc) + len(nmac) == summary["equipages"][eq]["n_lowc"]  # NMAC is LoWC too
+        well_clear, nmac_box = ax.patches
+        assert (nmac_box.get_width(), nmac_box.get_height()) == (152.4, 30.48)
+        assert (well_clear.get_width(), well_clear.get_height()) == (609.6, 76.2)
+        labels = [t.get_text() for t in ax.get_legend().get_texts()]
+        assert labels[:2] == ["well-clear volume (609.6 m, 76.2 m)", "NMAC volume (152.4 m, "
+                              "30.48 m)"] and len(labels) == 5
 
     cdf = figures.separation_cdf(run.rows)
-    for line in cdf.axes[0].get_lines()[:-1]:
+    for line in cdf.axes[0].get_lines()[:-2]:
         y = line.get_ydata()
         assert y[-1] == 1.0 and len(y) == summary["n_analysed"]
+    limits = [line.get_xdata()[0] for line in cdf.axes[1].get_lines()[-2:]]
+    assert limits == [30.48, 76.2]
 
 
 def test_worst_encounter_command_reruns_it_alone(built_report: Path, tmp_path: Path) -> None:

@@ -1,34 +1,46 @@
-"""report.html's content: the headline table shows summary.json, the page is self-contained,
-every input string is escaped, and empty and all-failure batches still say what happened."""
+"""report.html's content: the headline shows summary.json (every tagged number, P(LoWC) of every
+equipage), the conditions box and the computed caveats lead the page, the worst encounters'
+figures are large and open full size, the page is self-contained, every input string is escaped,
+and empty and all-failure batches still say what happened."""
 
 from __future__ import annotations
 
 import base64
 import json
+import struct
 from html.parser import HTMLParser
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
+import pytest
 
 from reports import build_report
+from reports.headline import DASH, UNBOUNDED, lookup
+from reports.html import format_value
+from tests.reports.conftest import run_batch
 
-DASH = "\u2013"
+LIBRARY = Path(__file__).parents[2] / "encounters" / "library"
 
 
 class Page(HTMLParser):
-    """The parts of report.html the tests read: headline rows, tags, attributes, text."""
+    """The parts of report.html the tests read: tags, text, tables by id, the numbers tagged
+    with their summary.json path, the caveats and the conditions box."""
 
     def __init__(self) -> None:
         super().__init__(convert_charrefs=True)
         self.tags: list[tuple[str, dict[str, str | None]]] = []
         self.text: list[str] = []
-        self.headline: dict[str, list[str]] = {}
         self.tables: dict[str, list[list[str]]] = {}
-        self._row: str | None = None
-        self._cell: list[str] | None = None
+        self.numbers: list[tuple[str, str]] = []  # (data-summary path, text shown)
+        self.caveats: dict[str, str] = {}
+        self.conditions: dict[str, str] = {}
+        self._open: list[tuple[str, str, list[str]]] = []  # (kind, key, text) being read
         self._table: str | None = None
         self._table_row: list[str] | None = None
+        self._cell: list[str] | None = None
+        self._in_conditions = False
+        self._dt: str | None = None
 
     def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
         a = dict(attrs)
@@ -37,33 +49,52 @@ class Page(HTMLParser):
             self._table = str(a["id"])
             self.tables[self._table] = []
         if tag == "tr":
-            self._row = a.get("data-figure")
-            if self._row:
-                self.headline[self._row] = []
             self._table_row = []
         if tag in ("td", "th"):
             self._cell = []
+        if tag == "dl" and a.get("id") == "conditions":
+            self._in_conditions = True
+        if tag in ("span", "li", "dt", "dd"):  # each pushes one entry; its end tag pops it
+            kind, key = "other", ""
+            if a.get("data-summary"):
+                kind, key = "number", str(a["data-summary"])
+            elif tag == "li" and a.get("data-caveat"):
+                kind, key = "caveat", str(a["data-caveat"])
+            elif self._in_conditions and tag in ("dt", "dd"):
+                kind = tag
+            self._open.append((kind, key, []))
 
     def handle_endtag(self, tag: str) -> None:
         if tag in ("td", "th") and self._cell is not None:
-            text = "".join(self._cell).strip()
-            if self._row and tag == "td":
-                self.headline[self._row].append(text)
             if self._table_row is not None:
-                self._table_row.append(text)
+                self._table_row.append("".join(self._cell).strip())
             self._cell = None
         if tag == "tr":
             if self._table and self._table_row is not None:
                 self.tables[self._table].append(self._table_row)
-            self._row = None
             self._table_row = None
         if tag == "table":
             self._table = None
+        if tag == "dl":
+            self._in_conditions = False
+        if tag in ("span", "li", "dt", "dd") and self._open:
+            kind, key, text = self._open.pop()
+            joined = " ".join("".join(text).split())
+            if kind == "number":
+                self.numbers.append((key, joined))
+            elif kind == "caveat":
+                self.caveats[key] = joined
+            elif kind == "dt":
+                self._dt = joined
+            elif kind == "dd" and self._dt is not None:
+                self.conditions[self._dt] = joined
 
     def handle_data(self, data: str) -> None:
         self.text.append(data)
         if self._cell is not None:
             self._cell.append(data)
+        for _, _, text in self._open:
+            text.append(data)
 
 
 def parse(path: Path) -> Page:
@@ -73,63 +104,182 @@ def parse(path: Path) -> Page:
     return page
 
 
-def number(text: str) -> float | None:
-    return None if text == DASH else float(text)
-
-
-def interval(text: str) -> list[float | None] | None:
-    if text == DASH:
-        return None
-    low, high = text.strip("[]").split(", ")
-    return [float(low), None if high == "unbounded" else float(high)]
-
-
 def close(shown: float | None, value: Any) -> bool:
+    """The page's 4 significant digits against summary.json's value."""
     if value is None or shown is None:
         return shown is None and value is None
     return abs(shown - float(value)) <= 5e-4 * abs(float(value)) + 1e-12
 
 
-def expected_headline(summary: dict[str, Any]) -> dict[str, tuple[Any, Any]]:
-    """(value, interval) of each headline row, read from summary.json by hand."""
-    none, eq = summary["equipages"]["none"], summary["equipages"][summary["equipped"]]
-    return {
-        "n_encounters": (summary["n_encounters"], None),
-        "n_analysed": (summary["n_analysed"], None),
-        "p_nmac_unequipped": (none["p_nmac"], none["p_nmac_ci95"]),
-        "n_nmac_unequipped": (none["n_nmac"], None),
-        "p_nmac_equipped": (eq["p_nmac"], eq["p_nmac_ci95"]),
-        "n_nmac_equipped": (eq["n_nmac"], None),
-        "risk_ratio": (summary["risk_ratio"], summary["risk_ratio_ci95"]),
-        "induced_nmac": (summary["induced_nmac"], None),
-        "resolved_nmac": (summary["resolved_nmac"], None),
-        "lowc_ratio": (summary["lowc_ratio"], summary["lowc_ratio_ci95"]),
-        "failed": (summary["failed"], None),
-        "failed_encounters": (summary["failed_encounters"], None),
-    }
+def shown_equals(text: str, value: Any) -> bool:
+    """Whether a tagged number's text is summary.json's value: a number, an interval
+    "[low, high]" ("unbounded": a null upper bound), or a dash for a missing value."""
+    if text == DASH:  # no value, or no interval (summary.json: null, or [null, null])
+        return value is None or (isinstance(value, list) and all(v is None for v in value))
+    if text.startswith("["):
+        if not isinstance(value, list) or len(value) != 2:
+            return False
+        low, high = text.strip("[]").split(", ")
+        high_ok = value[1] is None if high == UNBOUNDED else close(float(high), value[1])
+        return close(float(low), value[0]) and high_ok
+    return not isinstance(value, list | dict) and close(float(text), value)
 
 
-def test_headline_table_shows_summary_json(built_report: Path) -> None:
+def required_paths(summary: dict[str, Any]) -> list[str]:
+    """The numbers the headline must show: absolute P(NMAC) and P(LoWC) of every equipage with
+    their intervals and counts; with both equipages, the ratios and the paired counts."""
+    paths = ["n_encounters", "n_analysed"]
+    for eq in summary["equipages"]:
+        paths += [f"equipages/{eq}/{k}" for k in (
+            "p_nmac", "p_nmac_ci95", "n_nmac", "p_lowc", "p_lowc_ci95", "n_lowc", "n_analysed",
+            "n_failed", "n_runs")]
+    if {"none", summary["equipped"]} <= set(summary["equipages"]):
+        paths += ["risk_ratio", "risk_ratio_ci95", "lowc_ratio", "lowc_ratio_ci95",
+                  "induced_nmac", "resolved_nmac", "both_nmac", "induced_lowc", "resolved_lowc",
+                  "both_lowc", "failed_encounters"]
+    return paths
+
+
+def _held(summary: dict[str, Any], path: str) -> bool:
+    try:
+        lookup(summary, path)
+    except KeyError:
+        return False
+    return True
+
+
+def check_headline(report: Path) -> Page:
+    summary = json.loads((report.parent / "summary.json").read_text())
+    page = parse(report)
+    assert page.numbers, "no tagged number in the page"
+    for path, text in page.numbers:
+        assert shown_equals(text, lookup(summary, path)), (path, text, lookup(summary, path))
+    shown = {p for p, _ in page.numbers}
+    held = [p for p in required_paths(summary) if _held(summary, p)]
+    missing = [p for p in held if p not in shown]
+    assert not missing, missing
+    return page
+
+
+def test_headline_shows_summary_json(built_report: Path) -> None:
+    page = check_headline(built_report)
     summary = json.loads((built_report.parent / "summary.json").read_text())
+    assert set(summary["equipages"]) == {"none", "local-level"}
+    assert all(_held(summary, p) for p in required_paths(summary))
+    head = page.tables["headline-table"]
+    assert head[0][1:] == ["unequipped (none)", "equipped (local-level)", "equipped / unequipped"]
+    labels = [row[0] for row in head[1:]]
+    assert labels[:3] == ["Encounters", "P(NMAC)", "P(LoWC)"]
+    # the row P(LoWC) shows each equipage's absolute probability and its count, first
+    lowc = head[1 + labels.index("P(LoWC)")]
+    for cell, eq in zip(lowc[1:3], ("none", "local-level"), strict=True):
+        s = summary["equipages"][eq]
+        assert cell.startswith(f"{format_value(s['p_lowc'])} [")
+        assert cell.endswith(f"{s['n_lowc']} of {s['n_analysed']}")
+
+
+def test_the_check_of_the_numbers_can_fail(built_report: Path, tmp_path: Path) -> None:
+    """A page whose P(LoWC) differs from summary.json's is caught."""
+    summary = json.loads((built_report.parent / "summary.json").read_text())
+    raw = built_report.read_text()
+    path = "equipages/local-level/p_lowc"
+    shown = f'data-summary="{path}">'
+    at = raw.index(shown) + len(shown)
+    value = summary["equipages"]["local-level"]["p_lowc"]
+    forged = raw[:at] + ("0.5" if value != 0.5 else "0.25") + raw[raw.index("<", at):]
+    (tmp_path / "summary.json").write_text(json.dumps(summary))
+    (tmp_path / "report.html").write_text(forged)
+    with pytest.raises(AssertionError, match="p_lowc"):
+        check_headline(tmp_path / "report.html")
+
+
+def test_conditions_box_says_what_was_flown(built_report: Path) -> None:
     page = parse(built_report)
-    expected = expected_headline(summary)
-    assert set(page.headline) == set(expected)
-    for key, (value, ci) in expected.items():
-        shown_value, shown_ci = page.headline[key]
-        assert close(number(shown_value), value), (key, shown_value, value)
-        got = interval(shown_ci)
-        if ci is None:
-            assert got is None, key
-        else:
-            assert got is not None and len(got) == 2, key
-            assert close(got[0], ci[0]) and close(got[1], ci[1]), (key, shown_ci, ci)
+    c = page.conditions
+    assert list(c) == ["Encounter model", "One encounter", "Volumes", "Surveillance",
+                       "Wind and turbulence", "Planner", "Encounters"]
+    assert c["Encounter model"].startswith("'default' (random encounter model)")
+    assert "horizontal miss of 0\u2013400 m" in c["One encounter"]
+    assert "not rates per flight hour" in c["One encounter"]
+    assert "152.4 m" in c["Volumes"] and "609.6 m" in c["Volumes"] and "76.2 m" in c["Volumes"]
+    assert c["Surveillance"].startswith("truth: exact intruder positions")
+    assert "1500 m" in c["Surveillance"]  # m r = 3 x 500 m: the planner graph's outer ring
+    assert c["Wind and turbulence"] == "no wind; no turbulence"
+    assert "Sahawneh & Beard" in c["Planner"] and "flight-tuned defaults" in c["Planner"]
+    assert c["Encounters"].startswith("4 of the 4 asked for") and "no run failed" in c["Encounters"]
+    raw = built_report.read_text()
+    assert raw.index('id="conditions"') < raw.index('id="headline-table"') < raw.index('id="run"')
+
+
+def test_every_equipped_loss_of_well_clear_is_a_caveat_in_the_headline(
+    built_report: Path,
+) -> None:
+    summary = json.loads((built_report.parent / "summary.json").read_text())
+    eq = summary["equipages"]["local-level"]
+    assert eq["n_lowc"] == eq["n_analysed"] == 4, "the batch no longer loses well clear"
+    page = parse(built_report)
+    assert page.caveats["equipped_lowc"].startswith(
+        "The equipped ownship lost well clear in every one of 4 encounters")
+    assert "no_equipped_nmac" in page.caveats  # 0 equipped NMACs in this batch
+    assert "the risk ratio's upper bound" in page.caveats["no_equipped_nmac"]
+    assert page.caveats["ideal"].startswith("Flown with perfect surveillance (truth) in calm air")
+    assert "failed" not in page.caveats and "weighted" not in page.caveats
+    raw = built_report.read_text()
+    # in the headline: after the headline table, before the next section
+    assert raw.index('id="headline-table"') < raw.index('data-caveat="equipped_lowc"') < raw.index(
+        'id="run"')
+
+
+@pytest.fixture(scope="session")
+def clear_batch(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A real batch whose one encounter (an intruder 800 m abeam) never loses well clear."""
+    out = tmp_path_factory.mktemp("clear") / "run"
+    run_batch(out, "--encounters", str(LIBRARY / "parallel-safe.toml"), "--n", "1")
+    return out
+
+
+def test_a_batch_without_loss_of_well_clear_has_no_such_caveat(clear_batch: Path) -> None:
+    report = build_report(clear_batch)
+    summary = json.loads((clear_batch / "summary.json").read_text())
+    assert [s["n_lowc"] for s in summary["equipages"].values()] == [0, 0]
+    page = check_headline(report)
+    assert "equipped_lowc" not in page.caveats and "unequipped_lowc" not in page.caveats
+    assert "no_unequipped_nmac" in page.caveats  # nothing to compare: said so
+    assert page.conditions["Encounter model"].startswith("the encounter file parallel-safe.toml")
+    assert "scripted encounter file" in page.conditions["One encounter"]
+
+
+def _png_width(data_uri: str) -> int:
+    raw = base64.b64decode(data_uri.split(",", 1)[1])
+    assert raw[:8] == b"\x89PNG\r\n\x1a\n" and raw[12:16] == b"IHDR"
+    width: int = struct.unpack(">I", raw[16:20])[0]
+    return width
+
+
+def test_worst_encounters_have_large_figures_that_open_full_size(built_report: Path) -> None:
+    page = parse(built_report)
+    rows = pd.read_csv(built_report.parent / "encounters.csv")
+    n_equipped = int((rows["equipage"] == "local-level").sum())
+    figures = [a for t, a in page.tags if t == "figure" and "zoom" in (a.get("class") or "")]
+    images = [a for t, a in page.tags if t == "img" and "worst-figure" in (a.get("class") or "")]
+    assert len(figures) == len(images) == 2 * n_equipped
+    assert all(_png_width(str(i["src"])) >= 1000 for i in images)
+    ids = [str(f["id"]) for f in figures]
+    assert len(set(ids)) == len(ids)
+    opens = [str(a["href"]) for t, a in page.tags if t == "a" and a.get("class") == "open"]
+    assert opens == [f"#{i}" for i in ids]  # each figure is the target of its own link
+    css = built_report.read_text().split("<style>", 1)[1].split("</style>", 1)[0]
+    assert "figure.zoom:target img { max-width: none; width: auto; }" in css
+    # the table links each encounter to its figures
+    anchors = {str(a["href"]) for t, a in page.tags if t == "a"}
+    assert {f"#worst-{k}" for k in range(1, n_equipped + 1)} <= anchors
 
 
 def test_report_holds_every_section(built_report: Path) -> None:
     page = parse(built_report)
     ids = {a.get("id") for _, a in page.tags}
-    for section in ("run", "headline", "path-length", "latency", "miss-distances",
-                    "risk-by-geometry", "worst", "failures"):
+    for section in ("conditions", "run", "headline", "path-length", "latency", "miss-distances",
+                    "risk-by-geometry", "worst", "failures", "paired-path-table", "path-table"):
         assert section in ids, section
     text = " ".join(page.text)
     manifest = json.loads((built_report.parent / "manifest.json").read_text())
@@ -142,8 +292,9 @@ def test_report_holds_every_section(built_report: Path) -> None:
     commands = [c for row in worst for c in row if c.startswith("re-run alone: wellclear batch")]
     rows = pd.read_csv(built_report.parent / "encounters.csv")
     assert len(commands) == (rows["equipage"] == "local-level").sum()
-    thumbs = [a for t, a in page.tags if t == "img" and "thumb" in (a.get("class") or "")]
-    assert len(thumbs) == len(commands)
+    paired = page.tables["paired-path-table"]
+    assert [r[0] for r in paired[1:]] == ["equipped / unequipped flown path",
+                                          "equipped - unequipped flown path (m)"]
     assert "No run failed." in text
 
 
@@ -174,27 +325,29 @@ def test_markup_from_inputs_is_escaped(hostile_batch: Path) -> None:
     assert not [t for t, _ in page.tags if t in ("script", "b")]
     text = "".join(page.text)
     assert "<script>alert(1)</script>" in text  # shown as text
-    assert "evil<b>&'x.toml" in text  # the file name in the command and the manifest
+    assert "evil<b>&'x.toml" in text  # the file name in the command, manifest and conditions
+    assert page.conditions["Encounter model"].startswith("the encounter file evil<b>&'x.toml")
 
 
 def test_empty_batch_renders_and_says_so(empty_batch: Path) -> None:
     """A batch stopped before its first part: a manifest, an empty parts/."""
     run = empty_batch
     report = build_report(run)
-    text = " ".join(" ".join(parse(report).text).split())
+    page = parse(report)
+    text = " ".join(" ".join(page.text).split())
     assert "This batch holds no encounters" in text
     assert "No finished equipped run to rank." in text and "No run failed." in text
     summary = json.loads((run / "summary.json").read_text())
     assert summary["n_encounters"] == 0
     csv = pd.read_csv(run / "encounters.csv")
     assert csv.empty and list(csv.columns[:2]) == ["encounter_id", "equipage"]
-    headline = parse(report).headline
-    assert headline["n_encounters"][0] == "0" and headline["p_nmac_equipped"][0] == DASH
+    assert dict(page.numbers) == {"n_encounters": "0", "n_analysed": "0"}
+    assert page.caveats == {}
 
 
 def test_all_failure_batch_renders_and_says_so(failed_batch: Path) -> None:
     report = build_report(failed_batch)
-    page = parse(report)
+    page = check_headline(report)
     text = " ".join(" ".join(page.text).split())
     rows = pd.read_csv(failed_batch / "encounters.csv")
     assert len(rows) == 4 and (rows["status"] == "diverged").all()
@@ -206,7 +359,11 @@ def test_all_failure_batch_renders_and_says_so(failed_batch: Path) -> None:
     assert len(failures) == 1 + 4
     for row in failures[1:]:
         assert row[4] == "diverged" and "ground" in row[5]
-    assert page.headline["failed"][0] == "4"
-    assert page.headline["p_nmac_unequipped"][0] == DASH
+    numbers = dict(page.numbers)
+    assert numbers["equipages/none/n_failed"] == "2" and numbers["failed_encounters"] == "2"
+    assert numbers["equipages/none/p_nmac"] == DASH and numbers["equipages/none/p_lowc"] == DASH
+    assert page.caveats["failed"].startswith("4 run(s) failed (diverged 4) and are excluded")
+    assert "failed in 2 encounter(s)" not in page.conditions["Encounters"]
+    assert "4 run(s) failed (diverged 4) in 2 encounter(s), excluded" in page.conditions[
+        "Encounters"]
     assert "No finished equipped run to rank." in text
-
