@@ -21,7 +21,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch, Rectangle
-from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
+from matplotlib.ticker import LogLocator, NullLocator, ScalarFormatter
 from numpy.typing import ArrayLike, NDArray
 
 from harness.batch.rundir import WAYPOINT_OBJECT
@@ -262,10 +262,10 @@ def encounter_figure(
     top.set_xlabel("east (m)")
     top.set_ylabel("north (m)")
     top.set_aspect("equal", adjustable="box")  # the limits above stay; the box fits them
-    top.set_title("top view")
+    top.set_title("top view", y=1.0)  # a fixed y: no search for room above the ticks
     side.set_xlabel("along the ownship's track (m)")
     side.set_ylabel("altitude (m)")
-    side.set_title("side view (volumes at closest approach)")
+    side.set_title("side view (volumes at closest approach)", y=1.0)
     for ax in (top, side):
         ax.grid(True, alpha=0.3)
     if legend:
@@ -351,7 +351,7 @@ def separation_figure(
     rng_ax.set_yscale("log")
     rng_ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
     rng_ax.yaxis.set_major_formatter(ScalarFormatter())
-    rng_ax.yaxis.set_minor_formatter(NullFormatter())
+    rng_ax.yaxis.set_minor_locator(NullLocator())  # majors at 1, 2, 5 per decade suffice
     v_max = max(v for (_, v), _, _ in volumes)
     lo, hi = alt_ax.get_ylim()
     alt_ax.set_ylim(min(lo, -1.5 * v_max), max(hi, 1.5 * v_max))

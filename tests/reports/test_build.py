@@ -275,3 +275,20 @@ def test_build_report_refuses_what_a_batch_did_not_write(run_copy: Path) -> None
         build_report(run_copy)
     assert (err.value.written_by, err.value.field) == ("run", "kind")
     assert {p: p.read_bytes() for p in run_copy.rglob("*") if p.is_file()} == before
+
+
+def test_a_batch_stores_the_avoidance_waypoints_its_figures_draw(built_report: Path) -> None:
+    from harness.batch.rundir import WAYPOINT_OBJECT
+    from reports.trajectory_plots import stored_waypoints
+
+    run = load_run(built_report.parent)
+    waypoints = run.tracks[run.tracks["object"] == WAYPOINT_OBJECT]
+    assert set(waypoints["equipage"]) == {"local-level"}  # the unequipped runs never plan
+    planned = run.rows[(run.rows["equipage"] == "local-level") & (run.rows["planner_cycles"] > 0)]
+    assert len(planned) > 0
+    assert set(waypoints["encounter_id"]) == set(planned["encounter_id"])
+    for eid, group in waypoints.groupby("encounter_id"):
+        cycles = int(planned.loc[planned["encounter_id"] == eid, "planner_cycles"].iloc[0])
+        assert group["t_s"].nunique() == cycles  # each planning cycle's waypoints, at its time
+    one = run.tracks[run.tracks["encounter_id"] == planned["encounter_id"].iloc[0]]
+    assert list(stored_waypoints(one)) == ["local-level"]

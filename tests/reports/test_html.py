@@ -367,3 +367,38 @@ def test_all_failure_batch_renders_and_says_so(failed_batch: Path) -> None:
     assert "4 run(s) failed (diverged 4) in 2 encounter(s), excluded" in page.conditions[
         "Encounters"]
     assert "No finished equipped run to rank." in text
+
+
+@pytest.fixture(scope="session")
+def weighted_batch(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A real importance-sampled batch: the default model with half its intruders drawn from
+    the NMAC core, so that the encounters carry unequal weights."""
+    tmp = tmp_path_factory.mktemp("weighted")
+    model = tmp / "core.toml"
+    text = (LIBRARY.parent / "models" / "default.toml").read_text()
+    assert "importance_core_fraction = 0.0" in text
+    model.write_text(text.replace('name = "default"', 'name = "core-half"').replace(
+        "importance_core_fraction = 0.0", "importance_core_fraction = 0.5"))
+    out = tmp / "run"
+    run_batch(out, "--model", str(model), "--n", "4", "--seed", "3")
+    return out
+
+
+def test_a_weighted_batch_shows_its_weighted_rows_and_its_effective_size(
+    weighted_batch: Path,
+) -> None:
+    report = build_report(weighted_batch)
+    summary = json.loads((weighted_batch / "summary.json").read_text())
+    assert summary["weighted"], "the batch drew equal weights: the test proves nothing"
+    page = check_headline(report)
+    shown = dict(page.numbers)
+    for eq in summary["equipages"]:
+        assert f"equipages/{eq}/p_nmac_weighted" in shown
+        assert f"equipages/{eq}/p_nmac_weighted_ci95" in shown
+    labels = [row[0] for row in page.tables["headline-table"]]
+    assert "P(NMAC), importance-weighted" in labels
+    n_eff = summary.get("n_effective") or min(
+        e["n_effective"] for e in summary["equipages"].values())
+    assert page.caveats["weighted"].startswith(
+        f"Importance-weighted batch: the effective sample size is {format_value(n_eff)} (of 4")
+    assert "importance-sampled: 0.5 of the intruders" in page.conditions["One encounter"]

@@ -1,0 +1,141 @@
+"""The conditions box and the caveats come from the manifest and summary.json: each changed
+condition changes its words, each caveat appears exactly when its numbers call for it."""
+
+from __future__ import annotations
+
+import copy
+import json
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+import pytest
+
+from harness.batch.rundir import Manifest
+from reports import conditions
+from reports.build import load_run
+
+EQUIPPED = "local-level"
+
+
+@pytest.fixture(scope="module")
+def manifest_dict(batch_dir: Path) -> dict[str, Any]:
+    value: dict[str, Any] = json.loads((batch_dir / "manifest.json").read_text())
+    return value
+
+
+def manifest(base: dict[str, Any], **changes: Any) -> Manifest:
+    """The batch's manifest with dotted fields replaced ("spec.loop.surveillance.latency_s")."""
+    value = copy.deepcopy(base)
+    for dotted, new in changes.items():
+        *path, last = dotted.split("__")
+        target = value
+        for key in path:
+            target = target[key]
+        target[last] = new
+    return Manifest.from_dict(value)
+
+
+def summary(**changes: Any) -> dict[str, Any]:
+    """A summary.json of 100 paired encounters: 30 unequipped NMACs, none equipped, 10
+    equipped losses of well clear; changes replace top-level keys."""
+    out: dict[str, Any] = {
+        "n_encounters": 100, "n_analysed": 100, "failed": 0, "failed_encounters": 0,
+        "failed_by_status": {}, "weighted": False, "equipped": EQUIPPED,
+        "equipages": {
+            "none": {"n_runs": 100, "n_analysed": 100, "n_nmac": 30, "p_nmac": 0.3,
+                     "n_lowc": 100, "p_lowc": 1.0, "latency_ms": {"max": None}},
+            EQUIPPED: {"n_runs": 100, "n_analysed": 100, "n_nmac": 0, "p_nmac": 0.0,
+                       "p_nmac_ci95": [0.0, 0.037], "n_lowc": 10, "p_lowc": 0.1,
+                       "latency_ms": {"max": 20.0}},
+        },
+        "risk_ratio": 0.0, "risk_ratio_ci95": [0.0, 0.12], "lowc_ratio": 0.1,
+        "lowc_ratio_ci95": [0.05, 0.17], "induced_nmac": 0, "induced_lowc": 0,
+    }
+    out.update(changes)
+    return out
+
+
+def keys(m: Manifest, s: dict[str, Any], budget_ms: float = 1000.0) -> dict[str, str]:
+    return {c.key: c.text for c in conditions.caveats(m, s, EQUIPPED, budget_ms)}
+
+
+def test_the_model_box_names_a_parameter_file_and_its_sha256(manifest_dict: dict[str, Any]
+                                                             ) -> None:
+    plain = manifest(manifest_dict)
+    assert "parameter file" not in conditions.model_text(plain)
+    m = manifest(manifest_dict, spec__source__model__parameter_file="/data/uncor.txt",
+                 spec__source__model__sha256="ab12")
+    assert conditions.model_text(m) == (
+        "'default' (random encounter model); parameter file /data/uncor.txt, sha256 ab12")
+
+
+def test_surveillance_truth_or_its_noise(manifest_dict: dict[str, Any]) -> None:
+    loop = manifest_dict["spec"]["loop"]
+    truth = conditions.surveillance_text(loop)
+    assert truth.startswith("truth: exact intruder positions and velocities at 1 Hz")
+    noisy = copy.deepcopy(loop)
+    noisy["surveillance"].update(position_sigma_m=15.0, velocity_sigma_mps=1.5, latency_s=0.5,
+                                 dropout_probability=0.1, range_m=2000.0)
+    assert conditions.surveillance_text(noisy) == (
+        "noisy tracks at 1 Hz: position \u03c3 15 m and velocity \u03c3 1.5 m/s per axis, "
+        "latency 0.5 s, dropout 10 %; detection range 2000 m")
+    m = manifest(manifest_dict, spec__loop__surveillance=noisy["surveillance"])
+    assert "ideal" not in keys(m, summary())
+    assert "ideal" in keys(manifest(manifest_dict), summary())
+
+
+def test_wind_and_turbulence_of_the_model(manifest_dict: dict[str, Any]) -> None:
+    calm = manifest(manifest_dict)
+    assert conditions.air(calm) == ("no wind; no turbulence", True)
+    m = manifest(manifest_dict, spec__source__model__config__wind_speed_mps=[0.0, 8.0],
+                 spec__source__model__config__turbulence_p={"none": 0.5, "light": 0.5})
+    text, is_calm = conditions.air(m)
+    assert text == "wind speed 0\u20138 m/s, direction uniform; turbulence none 50 %, light 50 %"
+    assert is_calm is False and "ideal" not in keys(m, summary())
+
+
+def test_the_planner_configuration_is_named_or_its_changes_listed(
+    manifest_dict: dict[str, Any]
+) -> None:
+    assert "flight-tuned defaults" in conditions.planner_text(manifest(manifest_dict))
+    m = manifest(manifest_dict, spec__loop__planner__k1=5.0)
+    assert "the loop's defaults changed in k1 = 5" in conditions.planner_text(m)
+    m = manifest(manifest_dict, spec__loop__planner__name="paper")
+    assert "configuration 'paper'" in conditions.planner_text(m)
+    m = manifest(manifest_dict, spec__equipages=["none"])
+    assert conditions.planner_text(m) == "none: every run flew unequipped"
+
+
+def test_caveats_appear_when_the_numbers_call_for_them(manifest_dict: dict[str, Any]) -> None:
+    m = manifest(manifest_dict)
+    base = keys(m, summary())
+    # 10 of 100 equipped losses of well clear is no caveat; every unequipped one is
+    assert "equipped_lowc" not in base and "unequipped_lowc" in base
+    assert "horizontal miss (0\u2013400 m) lies inside the well-clear distance (609.6 m)" in base[
+        "unequipped_lowc"]
+    assert base["no_equipped_nmac"].startswith(
+        "No equipped NMAC in 100 encounters: the risk ratio's upper bound 0.12 is the statement")
+    most = summary()
+    most["equipages"][EQUIPPED].update(n_lowc=60, p_lowc=0.6)
+    assert keys(m, most)["equipped_lowc"].startswith(
+        "The equipped ownship lost well clear in 60 of 100 encounters")
+    weighted = keys(m, summary(weighted=True, n_effective=37.25))
+    assert weighted["weighted"].startswith(
+        "Importance-weighted batch: the effective sample size is 37.25 (of 100")
+    failed = keys(m, summary(failed=3, failed_encounters=2, failed_by_status={"diverged": 3}))
+    assert failed["failed"].startswith("3 run(s) failed (diverged 3) and are excluded with "
+                                       "their 2 encounter(s)")
+    induced = keys(m, summary(induced_nmac=2))
+    assert induced["induced_nmac"].startswith("The equipage induced 2 NMACs")
+    assert "latency" in keys(m, summary(), budget_ms=10.0)
+    assert not {"weighted", "failed", "induced_nmac", "latency"} & set(base)
+
+
+def test_the_files_batch_box(hostile_batch: Path) -> None:
+    run = load_run(hostile_batch)
+    assert conditions.air(run.manifest) == ("no wind; no turbulence (from the encounter files)",
+                                            True)
+    assert conditions.volumes(run.manifest) == ((152.4, 30.48), (609.6, 76.2))
+    text = conditions.encounter_text(run.manifest, pd.DataFrame())
+    assert text.startswith("One flight of a scripted encounter file")
