@@ -3,4 +3,6 @@ loads JSBSim; `wellclear --help` and the argument checks need only the names): t
 and the shipped loop configs (harness/flight/configs/NAME.toml)."""
 
 EQUIPAGES = ("none", "local-level", "local-level-wc", "mvp", "bands")
+# What a batch flies unless told otherwise: unequipped against the paper's planner.
+DEFAULT_EQUIPAGES = ("none", "local-level")
 SHIPPED_CONFIGS = ("truth", "noisy-adsb", "radar-short-range")
