@@ -354,8 +354,13 @@ def check_numbers(summary: dict[str, Any], numbers: list[list[Any]]) -> None:
 
 
 def open_full_size(page: DevTools) -> tuple[int, float, str]:
-    """Follow the first worst-encounter figure's own link (its anchor, as a click does): its
-    (natural width, width shown, CSS position) then."""
+    """Follow the first zoomable figure's own link (its anchor, as a click does): its (natural
+    width, width shown, CSS position) then. Before, the page showed it smaller."""
+    before = page.evaluate(
+        "(() => { const i = document.querySelector('figure.zoom img');"
+        " return [i.naturalWidth, i.getBoundingClientRect().width]; })()"
+    )
+    assert before[1] < before[0], f"shown {before[1]} px of {before[0]} before opening"
     page.evaluate("document.querySelector('figure.zoom a.open').click()")
     return tuple(page.evaluate(
         "(() => { const f = document.querySelector('figure.zoom');"
