@@ -7,8 +7,14 @@ import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
+from harness.flight.errors import FlightConfigError
+
 if TYPE_CHECKING:
     from planner import PlannerConfig
+    from planner.resolution import ResolutionConfig
+
+WELL_CLEAR_HORIZONTAL_M = 609.6  # 2000 ft
+WELL_CLEAR_VERTICAL_M = 76.2  # 250 ft
 
 
 @dataclass(frozen=True)
@@ -20,8 +26,8 @@ class SurveillanceConfig:
     latency_s: age of each measurement when it is reported (the planner predicts each track
         to the update time from its time stamp and velocity).
     dropout_probability: chance that a track is missing at an update.
-    range_m: detection range, metres; None = the planner graph's outer ring m * r
-    (the paper's sensor range).
+    range_m: detection range, metres; None = the planner's sensor range
+        (PlannerConfig.sensor_range_m, the graph's outer ring m * r).
     """
 
     rate_hz: float = 1.0
@@ -32,8 +38,7 @@ class SurveillanceConfig:
     range_m: float | None = None
 
     def __post_init__(self) -> None:
-        for name in ("rate_hz",):
-            _require(name, getattr(self, name) > 0, "must be positive")
+        _require("rate_hz", self.rate_hz > 0, "must be positive")
         for name in ("position_sigma_m", "velocity_sigma_mps", "latency_s"):
             _require(name, getattr(self, name) >= 0, "must be >= 0")
         _require("dropout_probability", 0 <= self.dropout_probability < 1, "must be in [0, 1)")
@@ -52,11 +57,12 @@ class SurveillanceConfig:
 
 def _require(name: str, ok: bool, problem: str) -> None:
     if not ok:
-        raise ValueError(f"{name}: {problem}")
+        raise FlightConfigError(name, problem)
 
 
 # The loop's planner parameters, pinned here (every one, so that planner.PlannerConfig's own
-# defaults may move without changing what the loop flies). Reasons: LoopConfig's docstring.
+# defaults may move without changing what the loop flies). The flights behind them:
+# docs/tuning.md.
 LOOP_PLANNER_PARAMETERS: dict[str, object] = {
     "r": 500.0,
     "m": 3,
@@ -85,55 +91,70 @@ def default_planner_config() -> PlannerConfig:
     return PlannerConfig(**LOOP_PLANNER_PARAMETERS)  # type: ignore[arg-type]
 
 
+# local-level-wc: the same planner sized to keep well clear (609.6 m, 76.2 m): a planning
+# volume of the well-clear volume plus a margin, a graph that reaches past it. The flights
+# behind it: docs/tuning.md.
+WC_PLANNER_PARAMETERS: dict[str, object] = {
+    **LOOP_PLANNER_PARAMETERS,
+    "r": 800.0,
+    "m": 4,
+    "d_s": WELL_CLEAR_HORIZONTAL_M + 100.0,
+    "h_s": 2 * (WELL_CLEAR_VERTICAL_M + 20.0),
+    "threat_buffer_horizontal_m": 50.0,
+}
+WC_FALLBACK_VOLUMES_M: tuple[tuple[float, float], ...] = (
+    (WELL_CLEAR_HORIZONTAL_M + 20.0, 2 * (WELL_CLEAR_VERTICAL_M + 5.0)),
+    (250.0, 100.0),
+    (200.0, 80.0),
+    (152.4, 61.0),
+)
+
+
+def wc_planner_config() -> PlannerConfig:
+    """The planner parameters of local-level-wc (WC_PLANNER_PARAMETERS)."""
+    from planner import PlannerConfig
+
+    return PlannerConfig(**WC_PLANNER_PARAMETERS)  # type: ignore[arg-type]
+
+
+def default_resolution_config() -> ResolutionConfig:
+    """The settings of bands (planner.resolution.ResolutionConfig's defaults)."""
+    from planner.resolution import ResolutionConfig
+
+    return ResolutionConfig()
+
+
+def default_mvp_config() -> ResolutionConfig:
+    """The settings of mvp: a margin of 150 m beyond well clear horizontally (MVP turns
+    later and less than bands; with bands' 50 m it loses well clear in the library's
+    overtaking encounter by 3 m: docs/tuning.md)."""
+    from planner.resolution import WELL_CLEAR_HORIZONTAL_M as WC_H
+    from planner.resolution import ResolutionConfig
+
+    return ResolutionConfig(protected_horizontal_m=WC_H + 150.0)
+
+
 @dataclass(frozen=True)
 class LoopConfig:
     """The closed loop's settings.
 
-    planner: the local-level planner's parameters.
-    surveillance: see SurveillanceConfig.
-    guidance_rate_hz: path manager -> autopilot command rate (JSBSim runs at 1/dt_s).
-    record_rate_hz: rate of the recorded states the metrics use.
-    The threat buffers of CPA detection are the planner's (PlannerConfig.threat_buffer_*).
-    fallback_volumes_m: (d_s, h_s) planning volumes to retry with, shrinking, when no path
-    clears the planner's own (see harness.planners.LocalLevelAvoidance).
-    threat_hold_s: avoidance goes on this long after the last update that found a threat.
-    wall_time_budget_s: a run taking longer ends with status "timeout".
-
-    Why these defaults (tuned on JSBSim flights of the whole library, calm, in moderate
-    turbulence and with noisy surveillance, and on 300 sampled encounters):
-
-    * graph r = 500 m, m = 3, k = 3, psi_d = 45 deg, h_d = 50 m: the paper's. 30 deg heading
-      steps could not turn away in time (the paper's scenario never reached its waypoint);
-      r = 400 m or h_d = 60 m lost encounters in turbulence or with noisy tracks.
-    * planning volume d_s = 250 m, h_s = 100 m (the NMAC volume is 152.4 m, +-30.5 m): the
-      flown path lags the planned one (fillets, autopilot, turbulence), so the plan keeps
-      ~100 m of margin. With the NMAC-sized 152.4 m / 61 m, 9 of 15 library encounters still
-      ended in an NMAC (misses of 140-150 m); 200 m / 80 m failed in turbulence.
-    * fallback volumes (200, 80) then (152.4, 61): when no path clears 250 m, the least-cost
-      path among colliding ones ignores how close it goes; a smaller volume keeps what
-      clearance is left (resolved 3 of 5 sampled encounters the padded volume alone lost).
-    * collision_check "swept": at the paper's 3 samples per 22.7 s edge a head-on intruder
-      moves ~480 m between samples and the check steps over it.
-    * k1 = 2e4 m^2 (threat), k2 = 1.0 (deviation): a stronger pull back to the mission once
-      clear, and a weaker push from intruders already outside the volume; the paper's
-      scenario went from 1863 m to ~1775 m flown (1794 m with the threat test below),
-      sampled encounters from ~105 m to ~45 m extra path, with no NMAC lost.
-    * k3 = 300, c_L = 1.0, c_R = 0.5: right turns preferred (right-of-way); halving c_R or
-      doubling k3 changed nothing or lost an encounter.
-    * c_z = 20: climbs and descents cost about as much as a 45 deg turn, so the plane is
-      chosen by geometry; c_z = 150 gave more extra path and lost an encounter in noise.
-    * threat buffers 100 m / 15 m (detection at 350 m / 65 m predicted miss): near misses
-      that the flown path would turn into NMACs are avoided too; the non-threat at 1500 m
-      is never flagged.
-    * threat test (harness.planners.LocalLevelAvoidance): the CPA test, or the straight-line
-      motion entering the threat cylinder within the look-ahead, or (while avoiding) a
-      conflict on the way straight back to the mission waypoint. With the CPA test alone a
-      slow overtaker descending with the ownship (sampled encounter 3/93) flickered in and
-      out of "threat" and the ownship rejoined into it, and noisy tracks (15 m, 1.5 m/s,
-      0.5 s, 10 % dropout) of the library's overtakes did the same; now neither does.
-    * threat_hold_s = 3 s: avoidance lasts 3 s past the last threat; since the rejoin test
-      it changes little (1785-1794 m on the paper's scenario, 95 m instead of 102 m mean
-      extra path with noisy tracks), and it stays as a guard against flicker.
+    planner: the planner's parameters (default: LOOP_PLANNER_PARAMETERS, a padded planning
+        volume and weights tuned on JSBSim flights; docs/tuning.md has the flights). Its
+        threat buffers and graph also set threat detection and the sensor range m * r.
+    surveillance: how intruder truth becomes tracks (SurveillanceConfig).
+    guidance_rate_hz: path manager -> autopilot command rate; divides 1 / dt_s.
+    record_rate_hz: rate of the recorded states the metrics use; divides guidance_rate_hz.
+    dt_s: JSBSim's time step, s.
+    fallback_volumes_m: (d_s, h_s) planning volumes, m, to plan again with, in turn, when
+        the path does not clear the planner's own (planner.Avoidance).
+    threat_hold_s: avoidance goes on this long, s, after the last update that found a
+        threat (planner.Avoidance).
+    wall_time_budget_s: a run taking longer (wall clock, s) ends with status "timeout".
+    model: the JSBSim aircraft, a folder of aircraft/.
+    planner_wc, fallback_volumes_wc_m: the planner and fallback volumes of "local-level-wc"
+        (WC_PLANNER_PARAMETERS, WC_FALLBACK_VOLUMES_M).
+    mvp, bands: the settings of "mvp" and "bands" (planner.resolution.ResolutionConfig).
+    mvp_mode: "both", "horizontal" or "vertical": the dimensions MVP resolves in.
     """
 
     planner: PlannerConfig = field(default_factory=default_planner_config)
@@ -145,8 +166,16 @@ class LoopConfig:
     threat_hold_s: float = 3.0
     wall_time_budget_s: float = 300.0
     model: str = "aerosonde"
+    planner_wc: PlannerConfig = field(default_factory=wc_planner_config)
+    fallback_volumes_wc_m: tuple[tuple[float, float], ...] = WC_FALLBACK_VOLUMES_M
+    mvp: ResolutionConfig = field(default_factory=default_mvp_config)
+    bands: ResolutionConfig = field(default_factory=default_resolution_config)
+    mvp_mode: str = "both"
 
     def __post_init__(self) -> None:
+        from planner.mvp import MVP_MODES
+
+        _require("mvp_mode", self.mvp_mode in MVP_MODES, f"must be one of {MVP_MODES}")
         _require("threat_hold_s", self.threat_hold_s >= 0, "must be >= 0")
         for name in ("guidance_rate_hz", "record_rate_hz", "dt_s", "wall_time_budget_s"):
             value = getattr(self, name)
@@ -162,9 +191,8 @@ class LoopConfig:
     def to_dict(self) -> dict[str, Any]:
         out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         out["surveillance"] = dataclasses.asdict(self.surveillance)
-        planner = self.planner
-        if dataclasses.is_dataclass(planner) and not isinstance(planner, type):
-            out["planner"] = dataclasses.asdict(planner)
-        elif hasattr(planner, "to_dict"):
-            out["planner"] = planner.to_dict()
+        out["planner"] = self.planner.to_dict()
+        out["planner_wc"] = self.planner_wc.to_dict()
+        out["mvp"] = self.mvp.to_dict()
+        out["bands"] = self.bands.to_dict()
         return out

@@ -51,3 +51,14 @@ class FlightParameterError(InputError):
     @property
     def parameter(self) -> str:
         return self.field
+
+
+class FlightConfigError(ValueError):
+    """A setting of the flown loop (LoopConfig, SurveillanceConfig, the equipage) outside its
+    domain. ``field`` names it, ``problem`` says what is wrong; the message is
+    "field: problem"."""
+
+    def __init__(self, field: str, problem: str) -> None:
+        self.field = field
+        self.problem = problem
+        super().__init__(f"{field}: {problem}")
