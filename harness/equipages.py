@@ -4,3 +4,4 @@ and the shipped loop configs (harness/flight/configs/NAME.toml)."""
 
 EQUIPAGES = ("none", "local-level", "local-level-wc", "mvp", "bands")
 SHIPPED_CONFIGS = ("truth", "noisy-adsb", "radar-short-range")
+DEFAULT_EQUIPAGES = ("none", "local-level")  # what a batch flies unless told

@@ -25,7 +25,7 @@ import pandas as pd
 
 from harness.batch.rundir import Source, Spec, normalize_rows
 from harness.batch.store import RunStore
-from harness.flight.planners import EQUIPAGES
+from harness.equipages import DEFAULT_EQUIPAGES
 
 if TYPE_CHECKING:
     from encounters.types import Encounter
@@ -47,7 +47,7 @@ class BatchSpec:
     seed: int
     n: int
     first: int = 0
-    equipages: tuple[str, ...] = EQUIPAGES
+    equipages: tuple[str, ...] = DEFAULT_EQUIPAGES
     model: Any = None
     encounters: tuple[Encounter, ...] = ()
     sources: tuple[str, ...] = ()
