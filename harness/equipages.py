@@ -6,4 +6,3 @@ EQUIPAGES = ("none", "local-level", "local-level-wc", "mvp", "bands")
 # What a batch flies unless told otherwise: unequipped against the paper's planner.
 DEFAULT_EQUIPAGES = ("none", "local-level")
 SHIPPED_CONFIGS = ("truth", "noisy-adsb", "radar-short-range")
-DEFAULT_EQUIPAGES = ("none", "local-level")  # what a batch flies unless told
