@@ -15,11 +15,29 @@ Methods (all intervals 95 %, two-sided):
   the exact conditional one (Clopper-Pearson on the discordant pairs: with no NMAC in both,
   b ~ Binomial(b + c, RR / (1 + RR))); 0 unequipped NMACs -> RR undefined: null, with a reason.
 * Induced NMACs: NMAC equipped but not unequipped; resolved: NMAC unequipped but not equipped.
-* Importance weights (column ``weight``, where the encounter model gives them): when they are
-  not all equal, self-normalised weighted estimates sum(w y) / sum(w), with a Wilson interval
-  on Kish's effective sample size (sum w)^2 / sum w^2 (approximate), and a weighted risk ratio
-  sum(w y_eq) / sum(w y_none) with a weighted paired bootstrap.
+* Importance weights (column ``weight``): when they are not all 1 the batch is weighted and
+  the summary adds, beside the sample counts, the estimates for the distribution the model
+  stands for (the counts describe the proposal, not the airspace):
 
+  - P(NMAC), P(LoWC): the self-normalised estimate p = sum(w y) / sum(w). Interval: a **gamma
+    interval** in the manner of Fay & Feuer (1997, Stat. Med. 16:791): with u = w / sum(w),
+    the lower bound is the alpha/2 quantile of the gamma distribution of mean p and variance
+    V = n/(n-1) sum u^2 (y - p)^2 (the linearised variance of the self-normalised estimator,
+    which counts the noise of the normaliser too), the upper bound the 1 - alpha/2 quantile
+    of the gamma of mean p + u_max and variance V + u_max^2: one more event, as heavy as the
+    heaviest encounter, that the batch could have missed. Above p = 0.5 the interval is that
+    of the other outcome, reflected. It holds its coverage when no encounter can weigh more
+    than the heaviest in the batch (true of defensive-mixture proposals, whose every draw
+    outside the core carries the largest weight 1 / (1 - f)), including the case that matters
+    most: a few events where the proposal is thin, each weighing tens of core events. Wilson
+    on raw counts, Wilson on Kish's effective size, the delta method alone and the
+    bootstrap do not (tests/reports/test_stats_weighted.py simulates them).
+  - Ratios sum(w y_eq) / sum(w y_none): the **MOVER** interval on the log scale (Donner & Zou
+    2012) from the two gamma intervals, treating the two estimates as independent, which is
+    conservative when they are positively correlated as paired outcomes are; with no equipped
+    event, [0, hi_eq / lo_none] from the two intervals at level 1 - alpha/2 (Bonferroni).
+  - Kish's effective sample size (sum w)^2 / sum w^2 describes how uneven the weights are
+    (``n_effective``; the analysed count when unweighted). It is not used for an interval.
 ``summarize(frame)`` returns a JSON-safe dict (NaN -> None) holding the ARCHITECTURE.md fields.
 """
 
@@ -38,6 +56,11 @@ BASELINE = "none"
 N_BOOT = 4000
 BOOT_SEED = 20170101  # fixed: the same rows always give the same interval
 PATH_PERCENTILES = (5, 50, 95)
+WEIGHTED_P_METHOD = (
+    "self-normalised weighted estimate; gamma interval (Fay-Feuer largest-weight correction on "
+    "the linearised variance)"
+)
+WEIGHTED_RATIO_METHOD = "MOVER on the log scale from the two weighted gamma intervals"
 
 
 def wilson_interval(successes: float, n: float, z: float = Z95) -> tuple[float, float]:
@@ -60,6 +83,88 @@ def clopper_pearson_interval(successes: int, n: int, alpha: float = 0.05) -> tup
         return (math.nan, math.nan)
     ci = sps.binomtest(successes, n).proportion_ci(confidence_level=1.0 - alpha, method="exact")
     return (float(ci.low), float(ci.high))
+
+
+def kish_effective_size(weights: np.ndarray) -> float:
+    """Kish's effective sample size (sum w)^2 / sum w^2 (n when all weights are equal)."""
+    w = np.asarray(weights, dtype=float)
+    total_sq = float(np.sum(w * w))
+    return float(w.sum() ** 2 / total_sq) if total_sq > 0 else 0.0
+
+
+def weighted_proportion(y: np.ndarray, weights: np.ndarray) -> float:
+    """The self-normalised estimate sum(w y) / sum(w); nan when there is no weight."""
+    w = np.asarray(weights, dtype=float)
+    total = float(w.sum())
+    return float(np.sum(w * np.asarray(y, dtype=bool)) / total) if total > 0 else math.nan
+
+
+def weighted_interval(
+    y: np.ndarray, weights: np.ndarray, alpha: float = 0.05
+) -> tuple[float, float]:
+    """Gamma interval of the self-normalised weighted proportion (the module docstring):
+    Fay & Feuer's largest-weight correction on the linearised variance; (nan, nan) when empty."""
+    flags = np.asarray(y, dtype=bool)
+    w = np.asarray(weights, dtype=float)
+    n = flags.size
+    total = float(w.sum())
+    if n == 0 or total <= 0:
+        return (math.nan, math.nan)
+    u = w / total
+    p = float(np.sum(u * flags))
+    if p > 0.5:  # the rarer outcome's interval, reflected
+        lo, hi = weighted_interval(~flags, w, alpha)
+        return (1.0 - hi, 1.0 - lo)
+    if n < 2:
+        return (0.0, 1.0)
+    var = float(np.sum(u * u * (flags - p) ** 2)) * n / (n - 1)
+    heaviest = float(u.max())
+    lo = 0.0 if p <= 0.0 else float(sps.gamma.ppf(alpha / 2, p * p / var, scale=var / p))
+    mean_hi, var_hi = p + heaviest, var + heaviest * heaviest
+    hi = float(sps.gamma.ppf(1 - alpha / 2, mean_hi * mean_hi / var_hi, scale=var_hi / mean_hi))
+    return (lo, min(1.0, hi))
+
+
+def weighted_ratio(
+    y_eq: np.ndarray, y_base: np.ndarray, weights: np.ndarray, alpha: float = 0.05
+) -> dict[str, Any]:
+    """Ratio sum(w y_eq) / sum(w y_base) with the MOVER interval of the module docstring.
+
+    Returns {"ratio", "ci95", "method", "note"} as paired_ratio does; None where undefined.
+    """
+    eq = np.asarray(y_eq, dtype=bool)
+    base = np.asarray(y_base, dtype=bool)
+    w = np.asarray(weights, dtype=float)
+    out: dict[str, Any] = {"ratio": None, "ci95": None, "method": WEIGHTED_RATIO_METHOD,
+                           "note": ""}
+    if eq.size == 0:
+        out["note"] = "no paired encounters"
+        return out
+    p_eq, p_base = weighted_proportion(eq, w), weighted_proportion(base, w)
+    if not p_base > 0.0:
+        out["note"] = "no unequipped events: the ratio is undefined"
+        return out
+    ratio = p_eq / p_base
+    out["ratio"] = ratio
+    if p_eq <= 0.0:
+        # Bonferroni: each bound at 1 - alpha/2 holds with 1 - alpha/4 on its side.
+        _, hi_eq = weighted_interval(eq, w, alpha / 2)
+        lo_base, _ = weighted_interval(base, w, alpha / 2)
+        out["ci95"] = [0.0, hi_eq / lo_base if lo_base > 0 else math.inf]
+        out["method"] = "Bonferroni bound from the gamma intervals at 97.5 %"
+        out["note"] = "no equipped events: ratio 0 with an upper bound"
+        return out
+    lo_eq, hi_eq = weighted_interval(eq, w, alpha)
+    lo_base, hi_base = weighted_interval(base, w, alpha)
+    log_ratio = math.log(ratio)
+    lo = -math.inf
+    if lo_eq > 0:
+        lo = log_ratio - math.hypot(math.log(p_eq / lo_eq), math.log(hi_base / p_base))
+    hi = math.inf
+    if lo_base > 0:
+        hi = log_ratio + math.hypot(math.log(hi_eq / p_eq), math.log(p_base / lo_base))
+    out["ci95"] = [math.exp(lo) if lo > -math.inf else 0.0, math.exp(hi)]
+    return out
 
 
 def paired_ratio(
@@ -196,11 +301,10 @@ def _equipage_summary(rows: pd.DataFrame, n_runs: int, weighted: bool) -> dict[s
     }
     if weighted and n:
         w = rows["weight"].to_numpy(dtype=float)
-        n_eff = float(w.sum() ** 2 / np.sum(w * w))
-        p_w = float(np.sum(w * nmac) / w.sum())
-        res["p_nmac_weighted"] = p_w
-        res["p_nmac_weighted_ci95"] = list(wilson_interval(p_w * n_eff, n_eff))
-        res["n_effective"] = n_eff
+        for metric, flags in (("nmac", nmac), ("lowc", lowc)):
+            res[f"p_{metric}_weighted"] = weighted_proportion(flags, w)
+            res[f"p_{metric}_weighted_ci95"] = list(weighted_interval(flags, w))
+        res["n_effective"] = kish_effective_size(w)
     return res
 
 
@@ -240,6 +344,16 @@ def summarize(frame: pd.DataFrame, equipped: str = "local-level") -> dict[str, A
         n_runs = int((frame["equipage"] == eq).sum())
         out["equipages"][eq] = _equipage_summary(rows, n_runs, weighted)
     out.update(_paired(analysed, key, equipped, weighted))
+    # One weight per encounter: Kish's size over the paired set (its count when unweighted).
+    first = analysed.drop_duplicates(key)
+    out["n_effective"] = (
+        kish_effective_size(pd.to_numeric(first["weight"]).to_numpy(dtype=float))
+        if weighted and len(first) else float(len(complete))
+    )
+    if weighted:
+        out["methods"]["p_nmac_weighted_ci95"] = WEIGHTED_P_METHOD
+        out["methods"]["risk_ratio_weighted_ci95"] = (
+            WEIGHTED_RATIO_METHOD + "; Bonferroni bound at 97.5 % when no equipped event")
     out["wall_time_s"] = _percentiles(frame.get("wall_time_s", pd.Series(dtype=float)), (50, 95))
     result: dict[str, Any] = json_safe(out)
     return result
@@ -278,9 +392,11 @@ def _paired(analysed: pd.DataFrame, key: str, equipped: str, weighted: bool) -> 
         res[f"resolved_{name}"] = int(np.sum(~y_eq & y_base))
         res[f"both_{name}"] = int(np.sum(y_eq & y_base))
         if w is not None:
-            rw = paired_ratio(y_eq, y_base, w)
+            rw = weighted_ratio(y_eq, y_base, w)
             res[f"{prefix}_weighted"] = rw["ratio"]
             res[f"{prefix}_weighted_ci95"] = rw["ci95"]
+            res[f"{prefix}_weighted_method"] = rw["method"]
+            res[f"{prefix}_weighted_note"] = rw["note"]
     return res
 
 
@@ -325,5 +441,24 @@ def summary_table(summary: Mapping[str, Any]) -> pd.DataFrame:
         row["risk_ratio_hi95"] = ci[1] if is_eq else None
         row["induced_nmac"] = summary.get("induced_nmac") if is_eq else None
         row["resolved_nmac"] = summary.get("resolved_nmac") if is_eq else None
+        if summary.get("weighted"):
+            row.update(_weighted_columns(summary, s, is_eq))
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+def _weighted_columns(summary: Mapping[str, Any], s: Mapping[str, Any],
+                      is_eq: bool) -> dict[str, Any]:
+    """summary.csv's importance-weighted columns (a weighted batch only)."""
+    row: dict[str, Any] = {"n_effective": s.get("n_effective")}
+    for metric in ("nmac", "lowc"):
+        lo, hi = s.get(f"p_{metric}_weighted_ci95") or [None, None]
+        row[f"p_{metric}_weighted"] = s.get(f"p_{metric}_weighted")
+        row[f"p_{metric}_weighted_lo95"] = lo
+        row[f"p_{metric}_weighted_hi95"] = hi
+    for prefix in ("risk_ratio_weighted", "lowc_ratio_weighted"):
+        lo, hi = (summary.get(f"{prefix}_ci95") or [None, None]) if is_eq else [None, None]
+        row[prefix] = summary.get(prefix) if is_eq else None
+        row[f"{prefix}_lo95"] = lo
+        row[f"{prefix}_hi95"] = hi
+    return row
