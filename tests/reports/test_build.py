@@ -37,7 +37,7 @@ def test_build_report_writes_every_output(run_copy: Path) -> None:
     assert out == run_copy / "report.html"
     for name in OUTPUTS:
         assert (run_copy / name).stat().st_size > 0, name
-    assert not list(run_copy.glob(".*.tmp")), "temporary files left behind"
+    assert not list(run_copy.rglob(".tmp-*")), "temporary files left behind"
 
 
 def test_encounters_csv_is_the_parts_keyed_with_geometry(built_report: Path) -> None:
@@ -127,7 +127,7 @@ def test_figures_show_the_numbers(built_report: Path) -> None:
     assert marks == [pytest.approx(1955 / 1500)]
 
     budget_ms, source = planning_budget_ms(run.manifest)
-    rate_hz = run.manifest["spec"]["loop"]["surveillance"]["rate_hz"]
+    rate_hz = run.manifest.spec.loop["surveillance"]["rate_hz"]
     assert budget_ms == pytest.approx(1000.0 / rate_hz) and "manifest" in source
     lat = figures.latency_histogram(run.rows, budget_ms).axes[0]
     assert [line.get_xdata()[0] for line in lat.get_lines()] == [pytest.approx(budget_ms)]
@@ -203,12 +203,46 @@ def test_cli_report_refuses_a_non_run_dir(tmp_path: Path, kind: str) -> None:
 
 
 def test_damaged_run_dir_is_bad_input(run_copy: Path) -> None:
-    from encounters.errors import InputError
+    from harness.batch.errors import ManifestError, PartError
 
     part = sorted((run_copy / "parts").glob("*.parquet"))[0]
     part.write_bytes(b"not parquet")
-    with pytest.raises(InputError, match="parquet"):
+    with pytest.raises(PartError, match="parquet"):
         build_report(run_copy)
     (run_copy / "manifest.json").write_text("{not json")
-    with pytest.raises(InputError, match="manifest.json"):
+    with pytest.raises(ManifestError, match="manifest.json"):
         build_report(run_copy)
+
+
+def test_a_files_batch_names_the_run_command_of_each_file(
+    hostile_batch: Path, tmp_path: Path
+) -> None:
+    run = load_run(hostile_batch)
+    (path,) = run.manifest.spec.source.files
+    worst = tables.worst_encounters(run.rows, run.manifest)
+    row = run.rows[(run.rows["equipage"] == "local-level")].iloc[0]
+    argv = shlex.split(worst.iloc[0]["run_command"])
+    assert argv[:3] == ["wellclear", "run", path]  # the file, quoted as the shell needs
+    assert argv[argv.index("--seed") + 1] == str(int(row["seed"]))  # the run seed of the row
+    argv[argv.index("--out") + 1] = str(tmp_path / "flown")
+    proc = subprocess.run([sys.executable, "-m", "harness.cli", *argv[1:]],
+                          capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    flown = json.loads((tmp_path / "flown" / "summary.json").read_text())
+    assert flown["local-level"]["nmac"] == bool(row["nmac"])
+    # the same flight: the separation as summary.json rounds it (micrometres)
+    assert flown["local-level"]["intruders"][0]["min_horizontal_m"] == pytest.approx(
+        row["min_horizontal_m"], abs=1e-6)
+
+
+def test_build_report_refuses_what_a_batch_did_not_write(run_copy: Path) -> None:
+    from harness.batch.errors import ForeignRunDir
+
+    manifest = json.loads((run_copy / "manifest.json").read_text())
+    manifest["kind"] = "run"  # as `wellclear run` marks its directory
+    (run_copy / "manifest.json").write_text(json.dumps(manifest))
+    before = {p: p.read_bytes() for p in run_copy.rglob("*") if p.is_file()}
+    with pytest.raises(ForeignRunDir) as err:
+        build_report(run_copy)
+    assert (err.value.written_by, err.value.field) == ("run", "kind")
+    assert {p: p.read_bytes() for p in run_copy.rglob("*") if p.is_file()} == before
