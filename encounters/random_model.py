@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
@@ -44,18 +44,19 @@ import numpy as np
 
 from encounters.errors import InputError
 from encounters.geometry import nominal_pass
-from encounters.model_config import RandomModelConfig, check_config, load_config
-from encounters.motion import crab_heading_rad, ground_speed_mps, segment_table, wrap_rad
+from encounters.model_config import RandomModelConfig, check_config, config_from_dict, load_config
+from encounters.motion import segment_table, wrap_rad
+from encounters.scene import Scene, draw_scene, random_sign, uniform_in
+from encounters.tomlfile import read_toml
 from encounters.types import (
     Encounter,
-    Environment,
     Geometry,
     IntruderSpec,
     Maneuver,
     OwnshipSpec,
     Vec3,
 )
-from encounters.validation import MIN_SPACING_TURN_RADII, turn_radius_m, validate
+from encounters.validation import validate
 
 MAX_REDRAWS = 200
 MODELS_DIR = Path(__file__).resolve().parent / "models"
@@ -77,21 +78,9 @@ class EncounterModel(Protocol):
         ...
 
 
-def _u(rng: np.random.Generator, pair: tuple[float, float]) -> float:
-    return float(rng.uniform(pair[0], pair[1]))
-
-
-def _sign(rng: np.random.Generator) -> float:
-    return 1.0 if rng.random() < 0.5 else -1.0
-
-
-@dataclass(frozen=True)
-class _Scene:
-    """The ownship (start state and mission) and the air (wind, turbulence) of a sampled
-    encounter: drawn first, then each intruder is built against them."""
-
-    ownship: OwnshipSpec
-    environment: Environment
+_u = uniform_in
+_sign = random_sign
+_Scene = Scene
 
 
 class RandomEncounterModel:
@@ -143,43 +132,7 @@ class RandomEncounterModel:
         return enc
 
     def _scene(self, rng: np.random.Generator, t_cpa: float, duration: float) -> _Scene:
-        cfg = self.config
-        altitude = _u(rng, cfg.ownship_altitude_m)
-        course = math.radians(float(rng.uniform(0.0, 360.0)))
-        wind_speed = _u(rng, cfg.wind_speed_mps)
-        wind_dir = math.radians(float(rng.uniform(0.0, 360.0)))
-        wind: Vec3 = (wind_speed * math.cos(wind_dir), wind_speed * math.sin(wind_dir), 0.0)
-        levels = [lvl for lvl, _ in cfg.turbulence_p]
-        level = levels[int(rng.choice(len(levels), p=[p for _, p in cfg.turbulence_p]))]
-        va = cfg.ownship_airspeed_mps
-        start: Vec3 = (0.0, 0.0, -altitude)
-        total = duration - cfg.mission_ends_before_s
-        legs: list[tuple[float, float]] = []  # (course, seconds)
-        if rng.random() < cfg.p_dogleg:
-            turn = _sign(rng) * math.radians(_u(rng, cfg.dogleg_turn_deg))
-            # legs long enough to turn (validation's spacing) and >= 10 s
-            gap_m = MIN_SPACING_TURN_RADII * turn_radius_m(va + wind_speed)
-            min_leg_s = max(10.0, 1.1 * gap_m / (va - wind_speed))
-            before = (min_leg_s, t_cpa - cfg.dogleg_clear_of_cpa_s)
-            after = (t_cpa + cfg.dogleg_clear_of_cpa_s, total - min_leg_s)
-            pick_before = rng.random() < 0.5
-            choices = [
-                r for r in ((before, after) if pick_before else (after, before)) if r[1] > r[0]
-            ]
-            if choices:
-                t_wp = _u(rng, choices[0])
-                legs = [(course, t_wp), (wrap_rad(course + turn), total - t_wp)]
-        if not legs:
-            legs = [(course, total)]
-        waypoints = []
-        n, e = 0.0, 0.0
-        for c, seconds in legs:
-            vg = ground_speed_mps(va, c, wind)
-            n, e = n + vg * seconds * math.cos(c), e + vg * seconds * math.sin(c)
-            waypoints.append((n, e, -altitude))
-        own = OwnshipSpec(start, crab_heading_rad(va, course, wind), va, tuple(waypoints))
-        env = Environment(wind_ned=wind, turbulence=None if level == "none" else level)  # type: ignore[arg-type]
-        return _Scene(own, env)
+        return draw_scene(rng, self.config, t_cpa, duration)
 
     def _miss(self, rng: np.random.Generator) -> tuple[float, float, float]:
         """(hmd, vmd, weight)."""
@@ -282,8 +235,13 @@ class RandomEncounterModel:
         return spec, weight
 
 
-def model_from_name(name_or_toml: str | os.PathLike[str]) -> RandomEncounterModel:
-    """ "default" (or another name under encounters/models/) or a path to a model TOML."""
+MODEL_KINDS = ("random", "mitll")
+
+
+def model_from_name(name_or_toml: str | os.PathLike[str]) -> EncounterModel:
+    """A model by name ("default", or a file's name under encounters/models/: "mitll") or a
+    settings TOML file; the file's `kind` selects the model: "random" (RandomEncounterModel,
+    the default when absent) or "mitll" (encounters.mitll.model.MitllEncounterModel)."""
     text = str(name_or_toml)
     if text == "default":
         return RandomEncounterModel()
@@ -293,7 +251,38 @@ def model_from_name(name_or_toml: str | os.PathLike[str]) -> RandomEncounterMode
     if not path.is_file():
         known = ", ".join(sorted(p.stem for p in MODELS_DIR.glob("*.toml")))
         raise InputError(text, "<model>", f"no such model name or file (names: {known})")
-    return RandomEncounterModel.from_toml(path)
+    return model_from_toml(path)
+
+
+def model_from_toml(path: str | os.PathLike[str]) -> EncounterModel:
+    """The model a settings TOML file describes (its `kind`, "random" when absent)."""
+    data = read_toml(path)
+    kind = data.get("kind", "random")
+    if kind == "random":
+        return RandomEncounterModel(
+            config_from_dict({k: v for k, v in data.items() if k != "kind"}, str(path))
+        )
+    if kind == "mitll":
+        from encounters.mitll.model import MitllEncounterModel
+
+        return MitllEncounterModel.from_dict(data, path)
+    raise InputError(str(path), "kind", f"unknown model kind {kind!r} (known: "
+                     + ", ".join(MODEL_KINDS) + ")")
+
+
+def shipped_models() -> list[tuple[str, str, str]]:
+    """(name, kind, description) of each model shipped under encounters/models/ (a random
+    model's file has no description key: its own words)."""
+    out = []
+    for path in sorted(MODELS_DIR.glob("*.toml")):
+        data = read_toml(path)
+        kind = str(data.get("kind", "random"))
+        text = data.get("description")
+        if not isinstance(text, str) or not text:
+            text = (f"random encounter model: uniform distributions of the geometry at CPA "
+                    f"({path.name} documents them)") if kind == "random" else ""
+        out.append((path.stem, kind, text))
+    return out
 
 
 def sample_seed_sequence(seed: int, index: int) -> np.random.SeedSequence:

@@ -124,8 +124,11 @@ def _model_fact(manifest: Manifest) -> str:
     if source.kind == "files":
         return f"encounter files: {_text(source.files)}"
     model = source.model or {}
-    return ", ".join(f"{k} = {model[k]}" for k in ("name", "model") if k in model) + \
-        " (parameters below)"
+    fact = ", ".join(f"{k} = {model[k]}" for k in ("name", "model") if k in model)
+    if "parameter_file" in model:
+        fact += (f"; parameter file {model['parameter_file']} "
+                 f"(sha256 {model.get('parameter_sha256')})")
+    return fact + " (parameters below)"
 
 
 def run_facts(run: RunData) -> list[tuple[str, str]]:
@@ -268,7 +271,8 @@ def report_context(run: RunData, summary: Mapping[str, Any]) -> dict[str, Any]:
         "run": run_facts(run),
         "run_sections": run_sections(run.manifest),
         "headline": headline_context(summary, equipped),
-        "headline_notes": headline_notes(summary, equipped),
+        "headline_notes": [f"Encounter model: {_model_fact(run.manifest)}.",
+                           *headline_notes(summary, equipped)],
         "path_figure": html.figure_data_uri(figures.path_length_histogram(rows)),
         "path_table": html.table_context(tables.path_length_percentiles(rows)),
         "paper_ratio": f"{figures.PAPER_PATH_RATIO:.2f}",

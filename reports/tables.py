@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any, cast
 import numpy as np
 import pandas as pd
 
-from reports.stats import wilson_interval
+from reports.stats import weighted_interval, wilson_interval
 
 if TYPE_CHECKING:
     from harness.batch.rundir import Manifest
@@ -91,13 +91,16 @@ def headline_figures(summary: Mapping[str, Any], equipped: str = "local-level") 
         out[f"p_nmac_{label}_ci95_low"] = low
         out[f"p_nmac_{label}_ci95_high"] = high
         out[f"n_nmac_{label}"] = _num(eq.get("n_nmac"))
-        if "p_nmac_weighted" in eq:
-            low, high = _pair(eq.get("p_nmac_weighted_ci95"))
-            out[f"p_nmac_weighted_{label}"] = _num(eq.get("p_nmac_weighted"))
-            out[f"p_nmac_weighted_{label}_ci95_low"] = low
-            out[f"p_nmac_weighted_{label}_ci95_high"] = high
-    for prefix in ("risk_ratio", "risk_ratio_weighted", "lowc_ratio"):
-        if prefix == "risk_ratio_weighted" and prefix not in summary:
+        for metric in ("nmac", "lowc"):
+            if f"p_{metric}_weighted" in eq:
+                low, high = _pair(eq.get(f"p_{metric}_weighted_ci95"))
+                out[f"p_{metric}_weighted_{label}"] = _num(eq.get(f"p_{metric}_weighted"))
+                out[f"p_{metric}_weighted_{label}_ci95_low"] = low
+                out[f"p_{metric}_weighted_{label}_ci95_high"] = high
+    if summary.get("weighted"):
+        out["n_effective"] = _num(summary.get("n_effective"))
+    for prefix in ("risk_ratio", "risk_ratio_weighted", "lowc_ratio", "lowc_ratio_weighted"):
+        if prefix.endswith("_weighted") and prefix not in summary:
             continue
         low, high = _pair(summary.get(f"{prefix}_ci95"))
         out[prefix] = _num(summary.get(prefix))
@@ -128,11 +131,35 @@ HEADLINE_ROWS: tuple[tuple[str, str, bool], ...] = (
 )
 
 
+# A weighted batch (importance sampling): the estimates for the model's airspace first; the
+# sample's own counts follow, named as such (they describe the proposal).
+_SAMPLE = {"p_nmac_unequipped", "p_nmac_equipped", "risk_ratio", "lowc_ratio"}
+HEADLINE_ROWS_WEIGHTED: tuple[tuple[str, str, bool], ...] = (
+    ("n_encounters", "Encounters", False),
+    ("n_analysed", "Encounters analysed (every run ok, paired)", False),
+    ("n_effective", "Effective sample size (Kish, of the importance weights)", False),
+    ("p_nmac_weighted_unequipped", "P(NMAC) unequipped, importance-weighted", True),
+    ("p_nmac_weighted_equipped", "P(NMAC) equipped, importance-weighted", True),
+    ("risk_ratio_weighted", "Risk ratio, importance-weighted", True),
+    ("p_lowc_weighted_unequipped", "P(LoWC) unequipped, importance-weighted", True),
+    ("p_lowc_weighted_equipped", "P(LoWC) equipped, importance-weighted", True),
+    ("lowc_ratio_weighted", "Loss-of-well-clear ratio, importance-weighted", True),
+    *(
+        (key, f"{label} in the sample (the proposal, not the airspace)" if key in _SAMPLE
+         else label, has_ci)
+        for key, label, has_ci in HEADLINE_ROWS
+        if key not in ("n_encounters", "n_analysed") and "weighted" not in key
+    ),
+)
+
+
 def headline_table(summary: Mapping[str, Any], equipped: str = "local-level") -> pd.DataFrame:
-    """The headline figures as rows (value, 95% interval), indexed by figure key."""
+    """The headline figures as rows (value, 95% interval), indexed by figure key; weighted
+    figures first in a weighted batch."""
     figures = headline_figures(summary, equipped)
     records = []
-    for key, label, has_ci in HEADLINE_ROWS:
+    order = HEADLINE_ROWS_WEIGHTED if summary.get("weighted") else HEADLINE_ROWS
+    for key, label, has_ci in order:
         if key not in figures:
             continue  # weighted rows only when the model gives weights
         low = figures.get(f"{key}_ci95_low", math.nan) if has_ci else math.nan
@@ -197,8 +224,8 @@ def _approach_bin(deg: pd.Series) -> pd.Series:
 def risk_by_geometry(frame: pd.DataFrame) -> pd.DataFrame:
     """P(NMAC) per equipage by approach-angle bin, intruder class and vertical geometry.
 
-    Weighted by the encounters' importance weights; the Wilson 95% interval uses the effective
-    sample size (sum w)^2 / sum w^2, which is the run count when all weights are 1.
+    Weighted by the encounters' importance weights, with reports.stats.weighted_interval's
+    gamma interval; without weights (all 1) the Wilson interval on the counts.
     """
     rows = analysed_rows(frame).copy()
     cols = ["factor", "level", "equipage", "n", "n_nmac", "p_nmac", "ci95_low", "ci95_high"]
@@ -210,6 +237,7 @@ def risk_by_geometry(frame: pd.DataFrame) -> pd.DataFrame:
     given = rows["weight"] if "weight" in rows else pd.Series(1.0, index=rows.index)
     weight = pd.to_numeric(given, errors="coerce").fillna(1.0)
     rows["_w"] = weight
+    weighted = bool(((weight - 1.0).abs() > 0).any())
     rows["_nmac"] = _flag(rows["nmac"])
     records = []
     for factor in ("approach angle", "intruder class", "vertical geometry"):
@@ -218,8 +246,12 @@ def risk_by_geometry(frame: pd.DataFrame) -> pd.DataFrame:
             hit = group["_nmac"].to_numpy(bool)
             total = float(w.sum())
             p = float(w[hit].sum() / total) if total > 0 else math.nan
-            n_eff = total**2 / float((w**2).sum()) if total > 0 else 0.0
-            low, high = wilson_interval(p * n_eff, n_eff) if total > 0 else (math.nan, math.nan)
+            if total > 0 and weighted:
+                low, high = weighted_interval(hit, w)
+            else:
+                n_eff = total**2 / float((w**2).sum()) if total > 0 else 0.0
+                low, high = wilson_interval(p * n_eff, n_eff) if total > 0 else (
+                    math.nan, math.nan)
             if not hit.any():
                 low = 0.0  # the Wilson bound is 0 exactly; drop float noise
             records.append({"factor": factor, "level": level, "equipage": eq,

@@ -1,6 +1,7 @@
 """Fly a Monte Carlo batch: N encounters, each once per equipage, with paired seeds.
 
-Encounters come from an encounter model (--model: "default" or a model TOML) or from files
+Encounters come from an encounter model (--model: a name, "default" or "mitll" as `wellclear
+models` lists them, or a settings TOML whose kind selects the model) or from files
 (--encounters: flown in turn; N defaults to the number of files). Encounter i of seed S is
 drawn from SeedSequence(S, spawn_key=(i,)), so `--seed S --first i --n 1` re-runs it.
 
@@ -49,7 +50,11 @@ HELP = "fly a Monte Carlo batch of encounters (unequipped and equipped) and repo
 
 def configure(parser: argparse.ArgumentParser) -> None:
     src = parser.add_mutually_exclusive_group()
-    src.add_argument("--model", default=None, help='encounter model: "default" or a TOML file')
+    src.add_argument(
+        "--model",
+        default=None,
+        help="encounter model: a name (default, mitll: see wellclear models) or a settings TOML",
+    )
     src.add_argument("--encounters", nargs="+", type=Path, metavar="FILE", help="encounter files")
     parser.add_argument("--n", type=int, default=None, help="number of encounters (at most 10M)")
     parser.add_argument("--seed", type=int, default=0, help="batch seed, >= 0 (default 0)")
@@ -261,13 +266,17 @@ def _num(value: Any) -> str:
 def summary_line(summary: dict[str, Any]) -> str:
     """The batch's result in one line: NMACs per equipage, the risk ratio, failures."""
     parts = []
+    w = "_weighted" if summary.get("weighted") else ""  # importance weights: the estimates
     for eq, s in summary["equipages"].items():
-        lo, hi = s["p_nmac_ci95"]
-        parts.append(f"{eq} {s['n_nmac']} NMAC, P {_num(s['p_nmac'])} [{_num(lo)}, {_num(hi)}]")
-    rr = f"risk ratio {_num(summary.get('risk_ratio'))}"
-    ci = summary.get("risk_ratio_ci95")
+        lo, hi = s[f"p_nmac{w}_ci95"]
+        p = f"{'weighted ' if w else ''}P {_num(s[f'p_nmac{w}'])} [{_num(lo)}, {_num(hi)}]"
+        parts.append(f"{eq} {s['n_nmac']} NMAC, {p}")
+    rr = f"{'weighted ' if w else ''}risk ratio {_num(summary.get(f'risk_ratio{w}'))}"
+    ci = summary.get(f"risk_ratio{w}_ci95")
     if ci:
         rr += f" [{_num(ci[0])}, {_num(ci[1])}]"
+    if w:
+        rr += f"; effective sample size {_num(summary.get('n_effective'))}"
     return (
         f"{summary['n_encounters']} encounters; " + "; ".join(parts) + f"; {rr}; "
         f"{summary['failed']} failed runs"

@@ -9,7 +9,7 @@ from types import ModuleType
 
 from encounters.errors import InputError
 from harness.batch.errors import ExecutorError, RunDirError
-from harness.cli import batch, bench, report, run, sample, validate
+from harness.cli import batch, bench, models, report, run, sample, validate
 
 # name -> module; each module has HELP, configure(parser) and main(args) -> exit code.
 COMMANDS: dict[str, ModuleType] = {
@@ -18,6 +18,7 @@ COMMANDS: dict[str, ModuleType] = {
     "report": report,
     "validate": validate,
     "sample": sample,
+    "models": models,
     "bench": bench,
 }
 

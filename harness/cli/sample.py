@@ -25,7 +25,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
     parser.add_argument("--first", type=int, default=0, help="index of the first (default 0)")
     parser.add_argument(
-        "--model", default="default", help='model name ("default") or a model TOML file'
+        "--model",
+        default="default",
+        help="encounter model: a name (default, mitll: see wellclear models) or a settings TOML",
     )
 
 
