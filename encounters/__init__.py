@@ -1,4 +1,5 @@
-"""Encounters as data: types, the TOML format, the library and the random encounter model."""
+"""Encounters as data: types, the TOML format, the library, the random encounter model and the
+registry of models (`model_from_name`; the MIT LL model is `encounters.mitll.model`)."""
 
 from encounters.errors import InputError
 from encounters.geometry import NominalPass, geometry_columns, nominal_pass

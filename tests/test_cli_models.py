@@ -121,3 +121,27 @@ def test_a_settings_file_names_another_parameter_file(tmp_path: Path) -> None:
     model = json.loads((out / "manifest.json").read_text())["spec"]["source"]["model"]
     assert model["parameter_file"] == "uncor_1200code_v2p1.txt"
     assert model["parameter_sha256"] == _sha("uncor_1200code_v2p1")
+
+
+def _sample_in_worker(index: int) -> object:
+    from encounters import model_from_name, sample
+
+    return sample(9, index, model_from_name("mitll"))
+
+
+def test_a_worker_process_samples_the_same_encounters() -> None:
+    # Spawned processes read the parameter file themselves (the model pickles as its
+    # settings and the file's sha256): encounter i of a seed is the same in any process.
+    import multiprocessing
+    import pickle
+    from concurrent.futures import ProcessPoolExecutor
+
+    from encounters import model_from_name, sample
+
+    model = model_from_name("mitll")
+    here = [sample(9, i, model) for i in range(3)]
+    with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as pool:
+        there = list(pool.map(_sample_in_worker, range(3)))
+        sent = list(pool.map(sample, [9] * 3, range(3), [model] * 3))
+    assert there == here and sent == here
+    assert pickle.loads(pickle.dumps(model)).to_dict() == model.to_dict()
