@@ -354,6 +354,8 @@ def summarize(frame: pd.DataFrame, equipped: str = "local-level") -> dict[str, A
         out["methods"]["p_nmac_weighted_ci95"] = WEIGHTED_P_METHOD
         out["methods"]["risk_ratio_weighted_ci95"] = (
             WEIGHTED_RATIO_METHOD + "; Bonferroni bound at 97.5 % when no equipped event")
+    from reports.compare import compare_equipages  # many equipages: each against none, pairs
+    out["comparison"] = compare_equipages(analysed, key, paired_ratio, wilson_interval)
     out["wall_time_s"] = _percentiles(frame.get("wall_time_s", pd.Series(dtype=float)), (50, 95))
     result: dict[str, Any] = json_safe(out)
     return result

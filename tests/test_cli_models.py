@@ -97,7 +97,7 @@ def test_a_batch_of_the_mitll_model_reports_weighted_and_names_its_file(
     manifest = json.loads((out / "manifest.json").read_text())
     model = manifest["spec"]["source"]["model"]
     assert model["parameter_file"] == f"{FWSE}.txt"
-    assert model["parameter_sha256"] == _sha(FWSE)
+    assert model["sha256"] == _sha(FWSE)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["weighted"] is True and 0 < summary["n_effective"] <= 4
     assert "p_nmac_weighted" in summary["equipages"]["none"]
@@ -105,10 +105,14 @@ def test_a_batch_of_the_mitll_model_reports_weighted_and_names_its_file(
     headline = html[html.index('id="headline-table"'):]
     headline = headline[: headline.index("</table>")]
     figures = re.findall(r'data-figure="([^"]+)"', headline)
-    assert figures[2:5] == ["n_effective", "p_nmac_weighted_unequipped",
-                            "p_nmac_weighted_equipped"]
-    notes = html[html.index("</table>", html.index('id="headline-table"')):]
-    assert f"parameter file {FWSE}.txt (sha256 {_sha(FWSE)})" in notes[:2000]
+    # the weighted estimates first, then the sample's own
+    assert figures[:5] == ["encounters", "p_nmac_weighted", "p_lowc_weighted", "p_nmac",
+                           "p_lowc"]
+    assert 'data-summary="n_effective"' in headline
+    assert "in the sample (the proposal" in headline
+    conditions = html[html.index('id="conditions"'):html.index('id="headline-table"')]
+    assert f"parameter file {FWSE}.txt, sha256 {_sha(FWSE)}" in conditions
+    assert "uniform in 0-4000 ft" in conditions  # what one encounter is
 
 
 def test_a_settings_file_names_another_parameter_file(tmp_path: Path) -> None:
@@ -120,7 +124,7 @@ def test_a_settings_file_names_another_parameter_file(tmp_path: Path) -> None:
                  str(out), "--workers", "1", "--no-progress"]) == 0
     model = json.loads((out / "manifest.json").read_text())["spec"]["source"]["model"]
     assert model["parameter_file"] == "uncor_1200code_v2p1.txt"
-    assert model["parameter_sha256"] == _sha("uncor_1200code_v2p1")
+    assert model["sha256"] == _sha("uncor_1200code_v2p1")
 
 
 def _sample_in_worker(index: int) -> object:

@@ -255,10 +255,29 @@ class MitllEncounterModel:
             "name": self.name,
             "description": self.settings.description,
             "parameter_file": self.parameter_file,
-            "parameter_sha256": self.parameter_sha256,
+            "sha256": self.parameter_sha256,  # the parameter file's
+            "encounter": self.encounter_text(),
             "parameter_shipped": self.parameter_path.parent == DATA_DIR,
             "settings": self.settings.to_dict(),
         }
+
+    def encounter_text(self) -> str:
+        """What one encounter is, in a sentence (the report's conditions box shows it)."""
+        s = self.settings
+        n = len(s.n_intruders_p)
+        who = "one intruder" if n == 1 else f"1 to {n} intruders"
+        layer = f", drawn in its altitude layer {s.altitude_layer}" if s.altitude_layer else ""
+        text = (f"The ownship on its mission at {s.ownship_altitude_ft[0]:g}-"
+                f"{s.ownship_altitude_ft[1]:g} ft AGL and {who} flying a track of "
+                f"{self.parameter_file}{layer}, each passing the ownship's nominal mission "
+                f"{s.t_cpa_s[0]:g}-{s.t_cpa_s[1]:g} s after the start at a horizontal miss "
+                f"uniform in 0-{s.hmd_max_ft:g} ft and a vertical miss uniform in "
+                f"+-{s.vmd_max_ft:g} ft above {s.min_altitude_ft:g} ft AGL, speeds and heading "
+                "in proportion to the relative speed")
+        if s.core_fraction > 0:
+            text += (f"; importance-sampled: {s.core_fraction:g} of the misses in the core "
+                     f"[0, {s.core_hmd_ft:g}] ft x +-{s.core_vmd_ft:g} ft, weights undo it")
+        return text
 
     def __repr__(self) -> str:
         return f"MitllEncounterModel(name={self.name!r}, parameter_file={self.parameter_file!r})"

@@ -5,11 +5,12 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from importlib import metadata
 from types import ModuleType
 
 from encounters.errors import InputError
 from harness.batch.errors import ExecutorError, RunDirError
-from harness.cli import batch, bench, models, report, run, sample, validate
+from harness.cli import batch, bench, export, import_, models, report, run, sample, validate
 
 # name -> module; each module has HELP, configure(parser) and main(args) -> exit code.
 COMMANDS: dict[str, ModuleType] = {
@@ -20,7 +21,17 @@ COMMANDS: dict[str, ModuleType] = {
     "sample": sample,
     "models": models,
     "bench": bench,
+    "export": export,
+    "import": import_,
 }
+
+
+def version() -> str:
+    """The installed wellclear's version (its package metadata)."""
+    try:
+        return metadata.version("wellclear")
+    except metadata.PackageNotFoundError:
+        return "(not installed: run from a source tree)"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -32,6 +43,7 @@ def build_parser() -> argparse.ArgumentParser:
         ),
         epilog="Exit codes: 0 done, 2 bad input (one line: file and field), 1 internal error.",
     )
+    parser.add_argument("--version", action="version", version=f"wellclear {version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name, module in COMMANDS.items():
         p = sub.add_parser(

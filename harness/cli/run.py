@@ -8,9 +8,11 @@ Writes into DIR:
                    its closest approaches measured over the part it flew
   trajectory.csv   the recorded states (~10 Hz), long format:
                    equipage, t_s, object (ownship | intruder id), north_m, east_m, down_m
-  encounter.png    top and side views: tracks, avoidance waypoints, the collision volume
-                   at each closest approach
-  separation.png   horizontal range and relative altitude over time against the volume
+  encounter.png    top and side views: tracks, avoidance waypoints, the NMAC and
+                   well-clear volumes at each closest approach
+  separation.png   horizontal range and relative altitude over time against the volumes
+  encounter.html   one self-contained page: the conditions, the outcome per equipage and
+                   intruder, and both figures (embedded, each openable full size)
   manifest.json    what made them, in the run directory's one manifest (`harness.batch.rundir`,
                    as `wellclear batch` writes it, kind "run"): the spec (the encounter file,
                    its sha256 and its encounter, the seed, the equipages, the loop config),
@@ -38,7 +40,17 @@ import pandas as pd
 
 from harness.batch import rundir
 from harness.batch.errors import RunDirError
-from harness.cli.common import check_seed, note_takeover, prepare_out, run_dir_error, versions
+from harness.cli.common import (
+    add_config_flag,
+    check_seed,
+    config_argument,
+    loop_config,
+    note_takeover,
+    prepare_out,
+    run_dir_error,
+    versions,
+)
+from harness.equipages import EQUIPAGES
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -47,7 +59,7 @@ if TYPE_CHECKING:
     from harness.flight.results import EncounterResult
 
 HELP = "fly one encounter file (unequipped, equipped or both) and plot it"
-CHOICES = ("none", "local-level", "both")
+CHOICES = (*EQUIPAGES, "both")  # both: none and local-level
 FAILED = ("error", "planner_error")  # internal errors of shipped components: exit 1
 
 
@@ -58,18 +70,18 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--equipage", choices=CHOICES, default="local-level", help="default: local-level"
     )
     parser.add_argument("--seed", type=int, default=0, help="run seed, >= 0 (turbulence, sensors)")
+    add_config_flag(parser)
 
 
 def main(args: argparse.Namespace) -> int:
     import encounters
-    from harness.flight.config import LoopConfig
 
     check_seed(args.seed)
+    config = loop_config(args.config)
     encounter = encounters.load(args.encounter)
     out: Path = args.out
     prepare_out(out)
     equipages = ("none", "local-level") if args.equipage == "both" else (args.equipage,)
-    config = LoopConfig()
     manifest = run_manifest(args, encounter, equipages, config.to_dict())
     try:
         with rundir.claim(out, "run", manifest.command) as lock:
@@ -87,6 +99,7 @@ def _fly(
     manifest: Manifest,
 ) -> int:
     from harness.flight.loop import run_encounter
+    from reports.encounter_page import encounter_page
     from reports.trajectory_plots import encounter_figure, separation_figure
 
     out: Path = args.out
@@ -103,21 +116,29 @@ def _fly(
     )
 
     volume = (encounter.nmac.horizontal_m, encounter.nmac.vertical_m)
+    well_clear = (encounter.well_clear.horizontal_m, encounter.well_clear.vertical_m)
     waypoints = {r.equipage: r.avoidance_waypoints_ned for r in results if r.plans}
     title = f"{encounter.id} (seed {args.seed})"
-    fig = encounter_figure(trajectory, waypoints or None, volume, title=title)
-    _write_png(out / "encounter.png", fig)
-    fig = separation_figure(trajectory, volume, title=title)
-    _write_png(out / "separation.png", fig)
+    pngs = {
+        "encounter.png": _png(encounter_figure(trajectory, waypoints or None, volume,
+                                               title=title, well_clear_volume_m=well_clear)),
+        "separation.png": _png(separation_figure(trajectory, volume, title=title,
+                                                 well_clear_volume_m=well_clear)),
+    }
+    for name, data in pngs.items():
+        rundir.write_atomic(out / name, data)
+    page = encounter_page(manifest, summaries, pngs, f"wellclear run: {title}")
+    rundir.write_atomic(out / "encounter.html", page)
     print(table(results))
-    print(f"wrote {out}/manifest.json, summary.json, trajectory.csv, encounter.png, separation.png")
+    print(f"wrote {out}/manifest.json, summary.json, trajectory.csv, encounter.png, "
+          "separation.png, encounter.html")
     return exit_code(results)
 
 
-def _write_png(path: Path, fig: Figure) -> None:
+def _png(fig: Figure) -> bytes:
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=120)
-    rundir.write_atomic(path, buffer.getvalue())
+    return buffer.getvalue()
 
 
 def run_manifest(
@@ -149,7 +170,8 @@ def exit_code(results: Sequence[EncounterResult]) -> int:
 def _command(args: argparse.Namespace) -> str:
     return shlex.join(
         ["wellclear", "run", str(args.encounter), "--out", str(args.out),
-         "--equipage", args.equipage, "--seed", str(args.seed)]
+         "--equipage", args.equipage, "--seed", str(args.seed),
+         *(["--config", config_argument(args.config)] if args.config else [])]
     )  # fmt: skip
 
 

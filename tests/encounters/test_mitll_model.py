@@ -74,7 +74,7 @@ def test_the_shipped_file_is_the_default_settings() -> None:
     assert isinstance(m, MitllEncounterModel)
     d = m.to_dict()
     assert d["parameter_file"] == "uncor_1200only_fwse_v1p2.txt"
-    assert d["parameter_sha256"] == m.bayes_net.sha256 and len(d["parameter_sha256"]) == 64
+    assert d["sha256"] == m.bayes_net.sha256 and len(d["sha256"]) == 64
     assert d["parameter_shipped"] is True and d["settings"] == s.to_dict()
 
 
@@ -134,7 +134,7 @@ def test_a_parameter_file_by_path_relative_to_the_settings(tmp_path: Path) -> No
     d = m.to_dict()
     assert d["name"] == "mine" and d["parameter_file"] == "standard.txt"
     assert d["parameter_shipped"] is False
-    assert d["parameter_sha256"] == hashlib.sha256(
+    assert d["sha256"] == hashlib.sha256(
         vendored_path("uncor_1200code_v2p1").read_bytes()).hexdigest()
     enc = m.sample(np.random.default_rng(3))
     validate(enc)
