@@ -128,8 +128,11 @@ def _model_fact(manifest: Manifest) -> str:
     if source.kind == "files":
         return f"encounter files: {_text(source.files)}"
     model = source.model or {}
-    return ", ".join(f"{k} = {model[k]}" for k in ("name", "model") if k in model) + \
-        " (parameters below)"
+    fact = ", ".join(f"{k} = {model[k]}" for k in ("name", "model") if k in model)
+    if "parameter_file" in model:
+        fact += (f"; parameter file {model['parameter_file']} "
+                 f"(sha256 {model.get('sha256')})")
+    return fact + " (parameters below)"
 
 
 def run_facts(run: RunData) -> list[tuple[str, str]]:

@@ -94,6 +94,8 @@ def _probability_row(summary: Mapping[str, Any], equipages: list[str], metric: s
     if note and summary.get(f"{prefix}{suffix}") is None:
         ratio.append(_t(f" ({note})"))
     label = f"P({name})" + (", importance-weighted" if weighted else "")
+    if not weighted and summary.get("weighted"):
+        label += " in the sample (the proposal's, not the airspace's)"
     return {"key": f"p_{metric}{suffix}", "label": label, "cells": cells, "ratio": ratio,
             "span": None}
 
@@ -116,16 +118,19 @@ def headline(summary: Mapping[str, Any], equipped: str) -> dict[str, Any]:
     has_ratio = BASELINE in equipages and equipped in equipages
     encounters = [_n(summary, "n_encounters"), _t(" encounters, "),
                   _n(summary, "n_analysed"), _t(" analysed (every run ok, paired)")]
+    weighted = bool(summary.get("weighted"))
+    if weighted:  # importance weights: the weighted rows are the estimates, and come first
+        encounters += [_t(", effective sample size "), _n(summary, "n_effective")]
     rows: list[dict[str, Any]] = [
         {"key": "encounters", "label": "Encounters", "cells": [], "ratio": None,
          "span_parts": encounters, "span": None},
     ]
     if equipages:
-        for metric in ("nmac", "lowc"):
-            rows.append(_probability_row(summary, equipages, metric, weighted=False))
-        for metric in ("nmac", "lowc"):
-            if any(_has(summary, f"equipages/{eq}/p_{metric}_weighted") for eq in equipages):
-                rows.append(_probability_row(summary, equipages, metric, weighted=True))
+        for w in ((True, False) if weighted else (False, True)):
+            for metric in ("nmac", "lowc"):
+                if not w or any(_has(summary, f"equipages/{eq}/p_{metric}_weighted")
+                                for eq in equipages):
+                    rows.append(_probability_row(summary, equipages, metric, weighted=w))
         if has_ratio:
             rows += [_paired_row(summary, "nmac"), _paired_row(summary, "lowc")]
         rows.append({"key": "failed", "label": "Failed runs (excluded)",
