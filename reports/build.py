@@ -192,9 +192,16 @@ def notices(rows: pd.DataFrame) -> list[str]:
 
 
 def headline_notes(summary: Mapping[str, Any], equipped: str) -> list[str]:
-    """How to read the headline: what equipped means, the methods, and why a figure is missing."""
-    notes = [f"Equipped means {equipped!r}; unequipped means 'none'. Statistics count only the "
-             "encounters whose runs all finished, so that every comparison is paired."]
+    """How to read the headline: the equipages, the paired counts, the methods, and why a
+    figure is missing."""
+    others = [e for e in (summary.get("equipages") or {}) if e not in ("none", equipped)]
+    also = f" (and {', '.join(repr(e) for e in others)}, each compared the same way)" \
+        if others else ""
+    notes = [f"Unequipped means 'none'; the equipped equipage is {equipped!r}{also}. Statistics "
+             "count only the encounters whose runs all finished under every equipage, so that "
+             "every comparison is paired: a ratio is P(event | equipped) / P(event | unequipped) "
+             "over the same encounters; induced counts the encounters with the event equipped "
+             "only, resolved those with it unequipped only."]
     methods = summary.get("methods") or {}
     notes += [f"{k}: {v}." for k, v in methods.items()]
     for key in ("risk_ratio_note", "lowc_ratio_note"):

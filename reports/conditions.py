@@ -10,6 +10,7 @@ per batch.
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -24,7 +25,6 @@ from reports.html import format_value
 BASELINE = "none"
 NMAC_VOLUME_M = (NMAC_VOLUME.horizontal_m, NMAC_VOLUME.vertical_m)
 WELL_CLEAR_VOLUME_M = (WELL_CLEAR_VOLUME.horizontal_m, WELL_CLEAR_VOLUME.vertical_m)
-PLANNER_NAME = "the local-level path planner of Sahawneh & Beard (2017)"
 # A caveat on the loss of well clear from this fraction of equipped encounters on.
 LOWC_MOST = 0.5
 
@@ -272,44 +272,95 @@ def air(manifest: Manifest) -> tuple[str, bool | None]:
     return f"{wind_text}; {turb}", calm_wind and turb == "no turbulence"
 
 
-def _planner_defaults() -> Mapping[str, Any] | None:
+def _json_like(value: Any) -> Any:
+    """A value as manifest.json holds it (tuples as lists), to compare configs."""
+    return json.loads(json.dumps(value))
+
+
+def default_loop() -> dict[str, Any] | None:
+    """The closed loop's default config, as a manifest holds it (None without the harness)."""
     try:
-        from harness.flight import config
+        from harness.flight.config import LoopConfig
     except ImportError:  # pragma: no cover - the harness ships with the reports
         return None
-    defaults = getattr(config, "LOOP_PLANNER_PARAMETERS", None)
-    return defaults if isinstance(defaults, Mapping) else None
+    value: dict[str, Any] = _json_like(LoopConfig().to_dict())
+    return value
+
+
+def loop_config_name(loop: Mapping[str, Any]) -> str:
+    """The loop's configuration in words: the defaults, a shipped config by name, or its own."""
+    loop = _json_like(loop)
+    if loop == default_loop():
+        return "the closed loop's flight-tuned defaults (harness.flight.config.LoopConfig)"
+    try:
+        from harness.flight.configfile import load_loop_config, shipped_configs
+    except ImportError:  # pragma: no cover
+        shipped: tuple[str, ...] = ()
+    else:
+        shipped = shipped_configs()
+    for name in shipped:
+        if _json_like(load_loop_config(name).to_dict()) == loop:
+            return f"the shipped configuration {name!r} (harness/flight/configs/{name}.toml)"
+    return "a configuration of its own (the command's config file; every value under The run)"
+
+
+# equipage -> (what it is, the loop config's key of its settings)
+PLANNERS: dict[str, tuple[str, str]] = {
+    "local-level": ("the local-level path planner of Sahawneh & Beard (2017)", "planner"),
+    "local-level-wc": ("the local-level planner sized from the well-clear volume",
+                       "planner_wc"),
+    "mvp": ("Modified Voltage Potential (Eby 1994)", "mvp"),
+    "bands": ("DAIDALUS/DO-365-style heading and vertical-rate bands", "bands"),
+}
+
+
+def _key_settings(settings: Mapping[str, Any]) -> list[str]:
+    keys = []
+    if "d_s" in settings:
+        keys.append(f"planning volume {_g(settings.get('d_s'))} m, "
+                    f"\u00b1{_g(settings.get('h_s'))} m")
+    if "r" in settings:
+        keys.append(f"graph r {_g(settings.get('r'))} m, m {_g(settings.get('m'))}, "
+                    f"k {_g(settings.get('k'))}")
+    if "collision_check" in settings:
+        keys.append(f"collision check {settings['collision_check']}")
+    if "protected_horizontal_m" in settings:
+        keys.append(f"protected volume {_g(settings.get('protected_horizontal_m'))} m, "
+                    f"\u00b1{_g(settings.get('protected_vertical_m'))} m")
+    if "look_ahead_s" in settings:
+        keys.append(f"look-ahead {_g(settings.get('look_ahead_s'))} s")
+    return keys
+
+
+def equipage_text(loop: Mapping[str, Any], equipage: str,
+                  defaults: Mapping[str, Any] | None) -> str:
+    """One equipped equipage: what flies it, its key settings, how they differ from the
+    loop's defaults (or its configuration's name)."""
+    what, key = PLANNERS.get(equipage, ("a planner of the harness", equipage))
+    settings = _mapping(loop.get(key))
+    parts = _key_settings(settings)
+    if settings.get("name"):
+        parts.append(f"configuration {settings['name']!r}")
+    elif defaults is not None and settings:
+        default = _mapping(defaults.get(key))
+        changed = [k for k, v in settings.items() if k in default and default[k] != v]
+        if changed:
+            parts.append("the loop's defaults changed in " + ", ".join(
+                f"{k} = {_g(settings[k])}" for k in changed))
+    return f"{equipage!r}: {what}" + (f" ({'; '.join(parts)})" if parts else "")
 
 
 def planner_text(manifest: Manifest) -> str:
-    """The planner, its configuration's name (or how it differs from the loop's defaults) and
-    its key parameters; the equipages flown."""
+    """The loop's configuration (its name, or that it is its own), then each equipped
+    equipage: what flies it, its key settings and how they differ from the defaults."""
     spec = manifest.spec
     equipped = [e for e in spec.equipages if e != BASELINE]
     if not equipped:
         return "none: every run flew unequipped"
-    loop = spec.loop
-    planner = _mapping(loop.get("planner"))
-    name = planner.get("name") or loop.get("planner_name")
-    defaults = _planner_defaults()
-    if name:
-        config = f"configuration {name!r}"
-    elif defaults is not None:
-        changed = [k for k, v in defaults.items() if k in planner and planner[k] != v]
-        config = ("configuration: the closed loop's flight-tuned defaults "
-                  "(harness.flight.config.LoopConfig)" if not changed else
-                  "configuration: the loop's defaults changed in " + ", ".join(
-                      f"{k} = {_g(planner[k])}" for k in changed))
-    else:
-        config = "configuration: as the manifest's loop config lists it"
-    keys = [f"planning volume {_g(planner.get('d_s'))} m, \u00b1{_g(planner.get('h_s'))} m"]
-    if "r" in planner:
-        keys.append(f"graph r {_g(planner.get('r'))} m, m {_g(planner.get('m'))}, "
-                    f"k {_g(planner.get('k'))}")
-    if "collision_check" in planner:
-        keys.append(f"collision check {planner['collision_check']}")
-    return (f"{', '.join(repr(e) for e in equipped)}: {PLANNER_NAME}; {config} "
-            f"({'; '.join(keys)}); unequipped {BASELINE!r} flies the mission")
+    defaults = default_loop()
+    each = "; ".join(equipage_text(spec.loop, eq, defaults) for eq in equipped)
+    return (f"configuration: {loop_config_name(spec.loop)}. {each}; unequipped {BASELINE!r} "
+            "flies the mission")
 
 
 def counts_text(manifest: Manifest, summary: Mapping[str, Any]) -> str:
@@ -357,22 +408,47 @@ def _ci(value: Any) -> tuple[float | None, float | None]:
     return None, None
 
 
+def against_none(summary: Mapping[str, Any], equipage: str) -> dict[str, Any]:
+    """An equipped equipage's paired figures against the baseline, named as summary.json names
+    the batch's equipped one (risk_ratio, lowc_ratio, their _ci95, induced_nmac, ...): from the
+    top of summary.json for it, from comparison/against_none for the others."""
+    if equipage == summary.get("equipped"):
+        return dict(summary)
+    c = _mapping(_mapping(_mapping(summary.get("comparison")).get("against_none")).get(equipage))
+    out = {k: c.get(k) for k in ("induced_nmac", "induced_lowc", "resolved_nmac",
+                                 "resolved_lowc", "lowc_ratio", "lowc_ratio_ci95")}
+    out.update(risk_ratio=c.get("nmac_ratio"), risk_ratio_ci95=c.get("nmac_ratio_ci95"))
+    return out
+
+
+def _equipped(summary: Mapping[str, Any], equipped: str) -> list[tuple[str, str, str]]:
+    """(equipage, caveat key suffix, how the text names it) of every equipped equipage flown,
+    the batch's equipped one first; with one equipped equipage the text just says equipped."""
+    flown = [str(e) for e in (summary.get("equipages") or {}) if e != BASELINE]
+    order = ([equipped] if equipped in flown else []) + [e for e in flown if e != equipped]
+    if len(order) == 1:
+        return [(order[0], "", "")]
+    return [(eq, "" if eq == equipped else f"/{eq}", f" ({eq})") for eq in order]
+
+
 def _lowc_caveats(summary: Mapping[str, Any], equipped: str,
                   manifest: Manifest) -> list[Caveat]:
     out: list[Caveat] = []
-    s = _eq(summary, equipped)
-    n, k = int(s.get("n_analysed") or 0), int(s.get("n_lowc") or 0)
-    if n and k / n >= LOWC_MOST:
+    for eq, suffix, named in _equipped(summary, equipped):
+        s, paired = _eq(summary, eq), against_none(summary, eq)
+        n, k = int(s.get("n_analysed") or 0), int(s.get("n_lowc") or 0)
+        if not (n and k / n >= LOWC_MOST):
+            continue
         every = "every one" if k == n else f"{k}"
-        text = (f"The equipped ownship lost well clear in {every} of {n} encounters "
+        text = (f"The equipped ownship{named} lost well clear in {every} of {n} encounters "
                 f"(P(LoWC) {_g(s.get('p_lowc'))}): it keeps out of the NMAC volume far more "
                 "often than out of the well-clear volume")
-        ratio, (_, high) = _num(summary.get("lowc_ratio")), _ci(summary.get("lowc_ratio_ci95"))
+        ratio, (_, high) = _num(paired.get("lowc_ratio")), _ci(paired.get("lowc_ratio_ci95"))
         if ratio is not None:
             text += f"; the loss-of-well-clear ratio is {_g(ratio)}"
             if high is not None and high >= 1.0:
                 text += f" and its interval reaches {_g(high)}: no measurable reduction"
-        out.append(Caveat("equipped_lowc", text + "."))
+        out.append(Caveat(f"equipped_lowc{suffix}", text + "."))
     base = _eq(summary, BASELINE)
     nb, kb = int(base.get("n_analysed") or 0), int(base.get("n_lowc") or 0)
     if nb and kb == nb:
@@ -388,42 +464,49 @@ def _lowc_caveats(summary: Mapping[str, Any], equipped: str,
     return out
 
 
+def _no_nmac_text(n: int, named: str, paired: Mapping[str, Any], p_high: float | None) -> str:
+    _, high = _ci(paired.get("risk_ratio_ci95"))
+    text = f"No equipped NMAC{named} in {n} encounters: "
+    if high is not None and high < 1.0:
+        text += (f"the risk ratio's upper bound {_g(high)} is the statement, not its 0 "
+                 f"(the equipage leaves at most {_g(100.0 * high)} % of the unequipped "
+                 "NMAC risk, at 95 % confidence)")
+    elif high is not None:
+        text += (f"the risk ratio's upper bound {_g(high)} is the statement, not its 0: "
+                 "too few encounters to tell whether the equipage reduces the NMAC risk "
+                 "at all")
+    elif paired.get("risk_ratio") is None:
+        text += "the risk ratio is undefined (no unequipped NMAC either)"
+    else:
+        text += "the risk ratio is 0 and its upper bound is unbounded: too few encounters"
+    if p_high is not None:
+        text += f"; equipped P(NMAC) up to {_g(p_high)} is not excluded"
+    return text + "."
+
+
 def _nmac_caveats(summary: Mapping[str, Any], equipped: str) -> list[Caveat]:
     out: list[Caveat] = []
-    s, base = _eq(summary, equipped), _eq(summary, BASELINE)
-    n = int(s.get("n_analysed") or 0)
-    if not n or not base:
+    base = _eq(summary, BASELINE)
+    if not base:
         return out
-    if int(s.get("n_nmac") or 0) == 0:
-        _, high = _ci(summary.get("risk_ratio_ci95"))
-        _, p_high = _ci(s.get("p_nmac_ci95"))
-        text = f"No equipped NMAC in {n} encounters: "
-        if high is not None and high < 1.0:
-            text += (f"the risk ratio's upper bound {_g(high)} is the statement, not its 0 "
-                     f"(the equipage leaves at most {_g(100.0 * high)} % of the unequipped "
-                     "NMAC risk, at 95 % confidence)")
-        elif high is not None:
-            text += (f"the risk ratio's upper bound {_g(high)} is the statement, not its 0: "
-                     "too few encounters to tell whether the equipage reduces the NMAC risk "
-                     "at all")
-        elif summary.get("risk_ratio") is None:
-            text += "the risk ratio is undefined (no unequipped NMAC either)"
-        else:
-            text += "the risk ratio is 0 and its upper bound is unbounded: too few encounters"
-        if p_high is not None:
-            text += f"; equipped P(NMAC) up to {_g(p_high)} is not excluded"
-        out.append(Caveat("no_equipped_nmac", text + "."))
+    for eq, suffix, named in _equipped(summary, equipped):
+        s, paired = _eq(summary, eq), against_none(summary, eq)
+        n = int(s.get("n_analysed") or 0)
+        if n and int(s.get("n_nmac") or 0) == 0:
+            _, p_high = _ci(s.get("p_nmac_ci95"))
+            out.append(Caveat(f"no_equipped_nmac{suffix}", _no_nmac_text(n, named, paired,
+                                                                         p_high)))
+        for metric, name in (("nmac", "NMAC"), ("lowc", "loss of well clear")):
+            induced = int(paired.get(f"induced_{metric}") or 0)
+            if induced:
+                plural = "s" if induced > 1 and metric == "nmac" else ""
+                out.append(Caveat(f"induced_{metric}{suffix}",
+                                  f"The equipage{named} induced {induced} {name}{plural} in "
+                                  "encounters that had none unequipped."))
     if int(base.get("n_nmac") or 0) == 0 and int(base.get("n_analysed") or 0):
         out.append(Caveat("no_unequipped_nmac",
                           "No unequipped NMAC: the encounters are too benign to measure the "
                           "risk ratio (undefined)."))
-    for metric, name in (("nmac", "NMAC"), ("lowc", "loss of well clear")):
-        induced = int(summary.get(f"induced_{metric}") or 0)
-        if induced:
-            out.append(Caveat(f"induced_{metric}",
-                              f"The equipage induced {induced} {name}"
-                              f"{'s' if induced > 1 and metric == 'nmac' else ''} in encounters"
-                              f" that had none unequipped."))
     return out
 
 

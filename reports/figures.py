@@ -8,7 +8,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
-from reports.tables import BASELINE, analysed_rows, equipped_name, paired_paths
+from reports.tables import BASELINE, analysed_rows, equipped_name, equipped_names, paired_paths
 
 # The paper's single scenario: the avoidance path flew 1955 m against the 1500 m mission.
 PAPER_PATH_M = 1955.0
@@ -20,8 +20,9 @@ NMAC_VOLUME_M = (NMAC_HORIZONTAL_M, NMAC_VERTICAL_M)  # 500 ft, 100 ft
 WELL_CLEAR_VOLUME_M = (609.6, 76.2)  # 2000 ft, 250 ft
 NMAC_COLOUR = "#d62728"
 WELL_CLEAR_COLOUR = "#ff7f0e"
-COLOURS = {BASELINE: "#7f7f7f", "local-level": "#1f77b4"}
-LABELS = {BASELINE: "unequipped", "local-level": "equipped (local-level)"}
+COLOURS = {BASELINE: "#7f7f7f", "local-level": "#1f77b4", "local-level-wc": "#17becf",
+           "mvp": "#9467bd", "bands": "#8c564b"}
+LABELS = {BASELINE: "unequipped"}
 
 
 def _label(equipage: str) -> str:
@@ -29,7 +30,7 @@ def _label(equipage: str) -> str:
 
 
 def _colour(equipage: str) -> str:
-    return COLOURS.get(equipage, "#2ca02c")
+    return COLOURS.get(equipage, "#2ca02c")  # no red or orange: the volumes' colours
 
 
 def _numeric(series: pd.Series) -> np.ndarray:
@@ -42,16 +43,20 @@ def _no_data(ax: Axes, text: str) -> None:
 
 def path_length_histogram(frame: pd.DataFrame) -> Figure:
     """The avoidance cost, paired: per encounter, the equipped flown path over the same
-    encounter's unequipped flown path (1 = no cost); the paper's 1.30 marked for scale."""
+    encounter's unequipped flown path (1 = no cost), for every equipped equipage (the batch's
+    equipped one filled, the others outlined); the paper's 1.30 marked for scale."""
     fig = Figure(figsize=(9.6, 3.8), layout="constrained")
     ax = fig.add_subplot()
-    equipped = equipped_name(frame)
-    ratios = _numeric(paired_paths(frame, equipped)["path_ratio"])
-    if ratios.size:
-        top = max(float(ratios.max()), PAPER_PATH_RATIO) * 1.02
-        bins = np.linspace(min(1.0, float(ratios.min())), top, 41).tolist()
-        ax.hist(ratios, bins=bins, color=_colour(equipped),
-                label=f"{_label(equipped)} / unequipped, same encounter; n = {ratios.size}")
+    ratios = {eq: _numeric(paired_paths(frame, eq)["path_ratio"]) for eq in equipped_names(frame)}
+    ratios = {eq: r for eq, r in ratios.items() if r.size}
+    if ratios:
+        every = np.concatenate(list(ratios.values()))
+        top = max(float(every.max()), PAPER_PATH_RATIO) * 1.02
+        bins = np.linspace(min(1.0, float(every.min())), top, 41).tolist()
+        for k, (eq, r) in enumerate(ratios.items()):
+            style = dict(histtype="bar") if k == 0 else dict(histtype="step", linewidth=1.6)
+            ax.hist(r, bins=bins, color=_colour(eq), **style,
+                    label=f"{_label(eq)} / unequipped, same encounter; n = {r.size}")
     else:
         _no_data(ax, "no encounter flown to its end both unequipped and equipped")
     ax.axvline(PAPER_PATH_RATIO, color="#d62728", linestyle="--",

@@ -74,7 +74,7 @@ def equipage_label(name: str) -> str:
 
 def _probability_row(summary: Mapping[str, Any], equipages: list[str], metric: str,
                      weighted: bool) -> dict[str, Any]:
-    """P(metric) per equipage: value, interval, count of analysed; the ratio beside."""
+    """P(metric) per equipage: value, interval, and (unweighted) the count of analysed."""
     name = "NMAC" if metric == "nmac" else "LoWC"
     suffix = "_weighted" if weighted else ""
     cells = []
@@ -86,65 +86,113 @@ def _probability_row(summary: Mapping[str, Any], equipages: list[str], metric: s
             parts += [_t(" \u2014 "), _n(summary, f"{base}/n_{metric}"), _t(" of "),
                       _n(summary, f"{base}/n_analysed")]
         cells.append(parts)
-    prefix = "risk_ratio" if metric == "nmac" else "lowc_ratio"
-    ratio_label = "risk ratio " if metric == "nmac" else "LoWC ratio "
-    ratio = [_t(ratio_label), _n(summary, f"{prefix}{suffix}"), _t(" "),
-             _ci(summary, f"{prefix}{suffix}_ci95")]
-    note = summary.get(f"{prefix}{suffix}_note")
-    if note and summary.get(f"{prefix}{suffix}") is None:
-        ratio.append(_t(f" ({note})"))
     label = f"P({name})" + (", importance-weighted" if weighted else "")
-    return {"key": f"p_{metric}{suffix}", "label": label, "cells": cells, "ratio": ratio,
-            "span": None}
+    return {"key": f"p_{metric}{suffix}", "label": label, "cells": cells}
 
 
-def _paired_row(summary: Mapping[str, Any], metric: str) -> dict[str, Any]:
-    name = "NMAC" if metric == "nmac" else "loss of well clear"
-    ratio = [_t("induced "), _n(summary, f"induced_{metric}"), _t(", resolved "),
-             _n(summary, f"resolved_{metric}"), _t(", in both "), _n(summary, f"both_{metric}")]
-    span = (f"encounters with a {name}: equipped only (induced), unequipped only (resolved), "
-            "or both")
-    label = "NMAC, paired" if metric == "nmac" else "LoWC, paired"
-    return {"key": f"paired_{metric}", "label": label, "cells": [], "ratio": ratio,
-            "span": span}
+def _ratio_path(summary: Mapping[str, Any], eq: str, metric: str, field: str) -> str:
+    """Where summary.json holds a ratio figure of `eq` against the baseline: at its top for
+    the batch's equipped equipage, under comparison/against_none for the others.
+    field: "ratio", "ratio_ci95", "ratio_note", or "induced", "resolved", "both"."""
+    if eq == summary.get("equipped"):
+        if field.startswith("ratio"):
+            prefix = "risk_ratio" if metric == "nmac" else "lowc_ratio"
+            return prefix + field.removeprefix("ratio")
+        return f"{field}_{metric}"
+    if field.startswith("ratio"):
+        return f"comparison/against_none/{eq}/{metric}_{field}"
+    return f"comparison/against_none/{eq}/{field}_{metric}"
+
+
+def _baseline_cell(eq: str) -> list[Part]:
+    return [_t("the baseline")] if eq == BASELINE else []
+
+
+def _ratio_row(summary: Mapping[str, Any], equipages: list[str], metric: str,
+               weighted: bool) -> dict[str, Any]:
+    """Each equipped equipage's ratio P(equipped) / P(unequipped), paired, with its interval
+    (and why it is missing, when it is)."""
+    cells = []
+    for eq in equipages:
+        if eq == BASELINE:
+            cells.append(_baseline_cell(eq))
+            continue
+        path = _ratio_path(summary, eq, metric, "ratio")
+        if weighted:
+            path = path + "_weighted" if eq == summary.get("equipped") else ""
+        if not path or not _has(summary, path):
+            cells.append([_t(DASH)])
+            continue
+        parts = [_n(summary, path), _t(" "), _ci(summary, f"{path}_ci95")]
+        note = lookup(summary, f"{path}_note") if _has(summary, f"{path}_note") else ""
+        if note and lookup(summary, path) is None:
+            parts.append(_t(f" ({note})"))
+        cells.append(parts)
+    name = "NMAC ratio" if metric == "nmac" else "LoWC ratio"
+    label = f"{name}, equipped / unequipped" + (", importance-weighted" if weighted else "")
+    return {"key": f"{metric}_ratio{'_weighted' if weighted else ''}", "label": label,
+            "cells": cells}
+
+
+def _paired_row(summary: Mapping[str, Any], equipages: list[str], metric: str) -> dict[str, Any]:
+    """Per equipped equipage: the encounters with the event equipped only (induced),
+    unequipped only (resolved), and (for the batch's equipped equipage) under both."""
+    cells = []
+    for eq in equipages:
+        if eq == BASELINE:
+            cells.append(_baseline_cell(eq))
+            continue
+        parts = [_t("induced "), _n(summary, _ratio_path(summary, eq, metric, "induced")),
+                 _t(", resolved "), _n(summary, _ratio_path(summary, eq, metric, "resolved"))]
+        both = _ratio_path(summary, eq, metric, "both")
+        if _has(summary, both):
+            parts += [_t(", both "), _n(summary, both)]
+        cells.append(parts)
+    label = "NMACs, paired" if metric == "nmac" else "Losses of well clear, paired"
+    return {"key": f"paired_{metric}", "label": label, "cells": cells}
 
 
 def headline(summary: Mapping[str, Any], equipped: str) -> dict[str, Any]:
-    """The headline table: a column per equipage (unequipped first), the ratio column when the
-    batch flew both the baseline and `equipped`; rows of parts (see the module docstring)."""
+    """The headline table: a column per equipage (unequipped first); rows of parts (the
+    module docstring): the absolute probabilities, then each equipped equipage's ratios and
+    paired counts against the unequipped runs of the same encounters."""
+    del equipped  # summary.json names its equipped equipage; every other one is compared too
     equipages = [str(e) for e in (summary.get("equipages") or {})]
-    has_ratio = BASELINE in equipages and equipped in equipages
+    compared = BASELINE in equipages and len(equipages) > 1
     encounters = [_n(summary, "n_encounters"), _t(" encounters, "),
                   _n(summary, "n_analysed"), _t(" analysed (every run ok, paired)")]
+    if _has(summary, "failed_encounters"):
+        encounters += [_t("; "), _n(summary, "failed_encounters"),
+                       _t(" with a failed run, excluded")]
     rows: list[dict[str, Any]] = [
-        {"key": "encounters", "label": "Encounters", "cells": [], "ratio": None,
-         "span_parts": encounters, "span": None},
+        {"key": "encounters", "label": "Encounters", "cells": [], "span_parts": encounters},
     ]
     if equipages:
         for metric in ("nmac", "lowc"):
             rows.append(_probability_row(summary, equipages, metric, weighted=False))
-        for metric in ("nmac", "lowc"):
-            if any(_has(summary, f"equipages/{eq}/p_{metric}_weighted") for eq in equipages):
-                rows.append(_probability_row(summary, equipages, metric, weighted=True))
-        if has_ratio:
-            rows += [_paired_row(summary, "nmac"), _paired_row(summary, "lowc")]
+        weighted = [m for m in ("nmac", "lowc") if any(
+            _has(summary, f"equipages/{eq}/p_{m}_weighted") for eq in equipages)]
+        for metric in weighted:
+            rows.append(_probability_row(summary, equipages, metric, weighted=True))
+        if compared:
+            for metric in ("nmac", "lowc"):
+                rows.append(_ratio_row(summary, equipages, metric, weighted=False))
+            for metric in weighted:
+                rows.append(_ratio_row(summary, equipages, metric, weighted=True))
+            rows += [_paired_row(summary, equipages, "nmac"),
+                     _paired_row(summary, equipages, "lowc")]
         rows.append({"key": "failed", "label": "Failed runs (excluded)",
                      "cells": [[_n(summary, f"equipages/{eq}/n_failed"), _t(" of "),
-                                _n(summary, f"equipages/{eq}/n_runs")] for eq in equipages],
-                     "ratio": [_t("encounters with a failed run: "),
-                               _n(summary, "failed_encounters")], "span": None})
+                                _n(summary, f"equipages/{eq}/n_runs")] for eq in equipages]})
     for row in rows:
         row.setdefault("span_parts", None)
-        if not has_ratio:
-            row["ratio"] = None
-    return {"columns": [equipage_label(e) for e in equipages], "has_ratio": has_ratio,
-            "rows": rows}
+    return {"columns": [equipage_label(e) for e in equipages], "rows": rows}
 
 
 def numbers(table: Mapping[str, Any]) -> list[Part]:
     """Every part of the headline that names a summary.json path."""
     found = []
     for row in table["rows"]:
-        for parts in [*row["cells"], row["ratio"] or [], row["span_parts"] or []]:
+        for parts in [*row["cells"], row["span_parts"] or []]:
             found += [p for p in parts if "path" in p]
     return found

@@ -19,6 +19,7 @@ if TYPE_CHECKING:
     from harness.batch.rundir import Manifest
 
 BASELINE = "none"
+DEFAULT_EQUIPPED = "local-level"  # reports.stats.summarize's default comparison
 SCRIPTED = "scripted (no geometry)"
 PERCENTILES = (5, 25, 50, 75, 95, 99)
 # Approach angle at CPA, intruder course minus ownship course: 0 deg same direction (overtaking),
@@ -45,14 +46,27 @@ def analysed_rows(frame: pd.DataFrame) -> pd.DataFrame:
 
 
 def equipped_name(frame: pd.DataFrame, summary: Mapping[str, Any] | None = None) -> str:
-    """The equipage compared against the unequipped baseline ("local-level" by default)."""
+    """The equipage compared against the unequipped baseline: summary.json's "equipped" when
+    the batch flew it, else "local-level" when flown, else the first other equipage flown."""
     names: list[str] = []
     if summary is not None:
         names += [str(k) for k in summary.get("equipages", {}) or {}]
     if "equipage" in frame:
         names += [str(v) for v in pd.unique(frame["equipage"])]
     others = [n for n in names if n != BASELINE]
-    return others[0] if others else "local-level"
+    for preferred in (summary.get("equipped") if summary is not None else None, DEFAULT_EQUIPPED):
+        if preferred in others:
+            return str(preferred)
+    return others[0] if others else DEFAULT_EQUIPPED
+
+
+def equipped_names(frame: pd.DataFrame) -> list[str]:
+    """Every equipage flown but the baseline: the batch's equipped one first, then the rest."""
+    main = equipped_name(frame)
+    others = sorted({str(v) for v in pd.unique(frame["equipage"])} - {BASELINE, main}) \
+        if "equipage" in frame else []
+    flown = "equipage" in frame and main in set(map(str, pd.unique(frame["equipage"])))
+    return ([main] if flown else []) + others
 
 
 def _flag(values: pd.Series) -> np.ndarray:
@@ -204,19 +218,21 @@ def paired_paths(frame: pd.DataFrame, equipped: str | None = None) -> pd.DataFra
 
 
 def paired_path_percentiles(frame: pd.DataFrame, equipped: str | None = None) -> pd.DataFrame:
-    """Percentiles over encounters of the paired avoidance cost (paired_paths)."""
-    paired = paired_paths(frame, equipped)
+    """Percentiles over encounters of the paired avoidance cost (paired_paths), a row per
+    quantity and equipped equipage (every one flown, or just `equipped`)."""
     records = []
-    for col, label in (("path_ratio", "equipped / unequipped flown path"),
-                       ("extra_path_m", "equipped - unequipped flown path (m)")):
-        values = pd.to_numeric(paired[col], errors="coerce").dropna().to_numpy(float)
-        rec: dict[str, Any] = {"quantity": label, "n": int(values.size)}
-        for q in PERCENTILES:
-            rec[f"p{q}"] = float(np.percentile(values, q)) if values.size else math.nan
-        rec["mean"] = float(values.mean()) if values.size else math.nan
-        rec["max"] = float(values.max()) if values.size else math.nan
-        records.append(rec)
-    cols = ["quantity", "n", *(f"p{q}" for q in PERCENTILES), "mean", "max"]
+    for eq in [equipped] if equipped else equipped_names(frame):
+        paired = paired_paths(frame, eq)
+        for col, label in (("path_ratio", "equipped / unequipped flown path"),
+                           ("extra_path_m", "equipped - unequipped flown path (m)")):
+            values = pd.to_numeric(paired[col], errors="coerce").dropna().to_numpy(float)
+            rec: dict[str, Any] = {"equipage": eq, "quantity": label, "n": int(values.size)}
+            for q in PERCENTILES:
+                rec[f"p{q}"] = float(np.percentile(values, q)) if values.size else math.nan
+            rec["mean"] = float(values.mean()) if values.size else math.nan
+            rec["max"] = float(values.max()) if values.size else math.nan
+            records.append(rec)
+    cols = ["equipage", "quantity", "n", *(f"p{q}" for q in PERCENTILES), "mean", "max"]
     return pd.DataFrame.from_records(records, columns=cols)
 
 

@@ -139,3 +139,17 @@ def test_the_files_batch_box(hostile_batch: Path) -> None:
     assert conditions.volumes(run.manifest) == ((152.4, 30.48), (609.6, 76.2))
     text = conditions.encounter_text(run.manifest, pd.DataFrame())
     assert text.startswith("One flight of a scripted encounter file")
+
+
+def test_a_shipped_loop_configuration_is_named(manifest_dict: dict[str, Any]) -> None:
+    from harness.flight.configfile import load_loop_config
+
+    noisy = json.loads(json.dumps(load_loop_config("noisy-adsb").to_dict()))
+    m = manifest(manifest_dict, spec__loop=noisy)
+    text = conditions.planner_text(m)
+    assert text.startswith("configuration: the shipped configuration 'noisy-adsb'")
+    assert conditions.surveillance_text(m.spec.loop).startswith("noisy tracks at 1 Hz")
+    own = copy.deepcopy(noisy)
+    own["surveillance"]["latency_s"] = 0.25
+    assert "a configuration of its own" in conditions.planner_text(
+        manifest(manifest_dict, spec__loop=own))

@@ -137,6 +137,11 @@ def required_paths(summary: dict[str, Any]) -> list[str]:
         paths += ["risk_ratio", "risk_ratio_ci95", "lowc_ratio", "lowc_ratio_ci95",
                   "induced_nmac", "resolved_nmac", "both_nmac", "induced_lowc", "resolved_lowc",
                   "both_lowc", "failed_encounters"]
+    if "none" in summary["equipages"]:
+        for eq in set(summary["equipages"]) - {"none", summary["equipped"]}:
+            paths += [f"comparison/against_none/{eq}/{k}" for k in (
+                "nmac_ratio", "nmac_ratio_ci95", "lowc_ratio", "lowc_ratio_ci95", "induced_nmac",
+                "resolved_nmac", "induced_lowc", "resolved_lowc")]
     return paths
 
 
@@ -167,9 +172,11 @@ def test_headline_shows_summary_json(built_report: Path) -> None:
     assert set(summary["equipages"]) == {"none", "local-level"}
     assert all(_held(summary, p) for p in required_paths(summary))
     head = page.tables["headline-table"]
-    assert head[0][1:] == ["unequipped (none)", "equipped (local-level)", "equipped / unequipped"]
+    assert head[0][1:] == ["unequipped (none)", "equipped (local-level)"]
     labels = [row[0] for row in head[1:]]
-    assert labels[:3] == ["Encounters", "P(NMAC)", "P(LoWC)"]
+    assert labels == ["Encounters", "P(NMAC)", "P(LoWC)", "NMAC ratio, equipped / unequipped",
+                      "LoWC ratio, equipped / unequipped", "NMACs, paired",
+                      "Losses of well clear, paired", "Failed runs (excluded)"]
     # the row P(LoWC) shows each equipage's absolute probability and its count, first
     lowc = head[1 + labels.index("P(LoWC)")]
     for cell, eq in zip(lowc[1:3], ("none", "local-level"), strict=True):
@@ -293,8 +300,8 @@ def test_report_holds_every_section(built_report: Path) -> None:
     rows = pd.read_csv(built_report.parent / "encounters.csv")
     assert len(commands) == (rows["equipage"] == "local-level").sum()
     paired = page.tables["paired-path-table"]
-    assert [r[0] for r in paired[1:]] == ["equipped / unequipped flown path",
-                                          "equipped - unequipped flown path (m)"]
+    assert [r[:2] for r in paired[1:]] == [["local-level", "equipped / unequipped flown path"],
+                                           ["local-level", "equipped - unequipped flown path (m)"]]
     assert "No run failed." in text
 
 
@@ -341,7 +348,7 @@ def test_empty_batch_renders_and_says_so(empty_batch: Path) -> None:
     assert summary["n_encounters"] == 0
     csv = pd.read_csv(run / "encounters.csv")
     assert csv.empty and list(csv.columns[:2]) == ["encounter_id", "equipage"]
-    assert dict(page.numbers) == {"n_encounters": "0", "n_analysed": "0"}
+    assert dict(page.numbers) == {"n_encounters": "0", "n_analysed": "0", "failed_encounters": "0"}
     assert page.caveats == {}
 
 
@@ -402,3 +409,36 @@ def test_a_weighted_batch_shows_its_weighted_rows_and_its_effective_size(
     assert page.caveats["weighted"].startswith(
         f"Importance-weighted batch: the effective sample size is {format_value(n_eff)} (of 4")
     assert "importance-sampled: 0.5 of the intruders" in page.conditions["One encounter"]
+
+
+@pytest.fixture(scope="session")
+def many_equipages_batch(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A real batch flying three equipages: none, local-level and mvp."""
+    out = tmp_path_factory.mktemp("many") / "run"
+    run_batch(out, "--model", "default", "--n", "2", "--seed", "1",
+              "--equipage", "none,local-level,mvp")
+    return out
+
+
+def test_every_equipped_equipage_has_its_ratios_and_caveats(many_equipages_batch: Path) -> None:
+    report = build_report(many_equipages_batch)
+    summary = json.loads((many_equipages_batch / "summary.json").read_text())
+    assert list(summary["equipages"]) == ["none", "local-level", "mvp"]
+    page = check_headline(report)  # with the comparison/against_none paths of mvp
+    head = page.tables["headline-table"]
+    assert head[0][1:] == ["unequipped (none)", "equipped (local-level)", "equipped (mvp)"]
+    ratio = {row[0]: row[1:] for row in head[1:]}["NMAC ratio, equipped / unequipped"]
+    assert ratio[0] == "the baseline"
+    mvp = summary["comparison"]["against_none"]["mvp"]
+    for key, name in (("equipped_lowc", "local-level"), ("no_equipped_nmac", "local-level")):
+        shown = [k for k in page.caveats if k.startswith(key)]
+        expected = set()
+        for eq in ("local-level", "mvp"):
+            s = summary["equipages"][eq]
+            hit = (s["n_lowc"] >= 0.5 * s["n_analysed"] if key == "equipped_lowc"
+                   else s["n_nmac"] == 0)
+            if hit:
+                expected.add(key if eq == name else f"{key}/{eq}")
+        assert set(shown) == expected, (key, shown)
+    assert "'mvp': Modified Voltage Potential (Eby 1994)" in page.conditions["Planner"]
+    assert mvp["n"] == summary["n_analysed"]
