@@ -287,10 +287,19 @@ def default_loop() -> dict[str, Any] | None:
     return value
 
 
+def _agrees(stored: Any, reference: Any) -> bool:
+    """Whether every setting a manifest stored has the reference's value (settings added to
+    the loop since the manifest was written are not held against it)."""
+    if isinstance(stored, Mapping):
+        return isinstance(reference, Mapping) and all(
+            k in reference and _agrees(v, reference[k]) for k, v in stored.items())
+    return bool(stored == reference)
+
+
 def loop_config_name(loop: Mapping[str, Any]) -> str:
     """The loop's configuration in words: the defaults, a shipped config by name, or its own."""
     loop = _json_like(loop)
-    if loop == default_loop():
+    if _agrees(loop, default_loop()):
         return "the closed loop's flight-tuned defaults (harness.flight.config.LoopConfig)"
     try:
         from harness.flight.configfile import load_loop_config, shipped_configs
@@ -299,7 +308,7 @@ def loop_config_name(loop: Mapping[str, Any]) -> str:
     else:
         shipped = shipped_configs()
     for name in shipped:
-        if _json_like(load_loop_config(name).to_dict()) == loop:
+        if _agrees(loop, _json_like(load_loop_config(name).to_dict())):
             return f"the shipped configuration {name!r} (harness/flight/configs/{name}.toml)"
     return "a configuration of its own (the command's config file; every value under The run)"
 

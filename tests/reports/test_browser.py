@@ -160,7 +160,10 @@ class DevTools:
 def chromium_page() -> Iterator[DevTools]:
     """A fresh headless Chromium (its own profile dir), one blank page under DevTools control."""
     assert CHROMIUM is not None
-    with tempfile.TemporaryDirectory(prefix="wellclear-chromium-") as profile:
+    # Chromium's helper processes may still write the profile for a moment after the browser
+    # ends (seen under load: "Directory not empty: 'Default'"); that is no failure of the page.
+    with tempfile.TemporaryDirectory(prefix="wellclear-chromium-",
+                                     ignore_cleanup_errors=True) as profile:
         proc = subprocess.Popen(
             [CHROMIUM, *FLAGS, f"--user-data-dir={profile}", "about:blank"],
             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,

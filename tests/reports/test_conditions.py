@@ -99,6 +99,9 @@ def test_the_planner_configuration_is_named_or_its_changes_listed(
     manifest_dict: dict[str, Any]
 ) -> None:
     assert "flight-tuned defaults" in conditions.planner_text(manifest(manifest_dict))
+    older = copy.deepcopy(manifest_dict)  # written before the loop gained a setting
+    del older["spec"]["loop"]["threat_hold_s"]
+    assert "flight-tuned defaults" in conditions.planner_text(Manifest.from_dict(older))
     m = manifest(manifest_dict, spec__loop__planner__k1=5.0)
     assert "the loop's defaults changed in k1 = 5" in conditions.planner_text(m)
     m = manifest(manifest_dict, spec__loop__planner__name="paper")
