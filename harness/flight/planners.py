@@ -35,6 +35,11 @@ if TYPE_CHECKING:
 __all__ = ["EQUIPAGES", "Decision", "Planner", "make_planner", "planner_for", "sensor_range_for"]
 
 
+def planner_tracks(observations: Sequence[Observation]) -> list[Track]:
+    """Surveillance observations as planner tracks (each keeps its measurement time)."""
+    return [Track(o.position_ned, o.velocity_ned, id=o.id, time_s=o.time_s) for o in observations]
+
+
 class Planner(Protocol):
     """An avoidance planner: settings in __init__, one `update` per surveillance update."""
 
@@ -92,10 +97,7 @@ class LocalLevelAvoidance:
         w_s: Vec3,
         w_f: Vec3,
     ) -> Decision:
-        planner_tracks = [
-            Track(o.position_ned, o.velocity_ned, id=o.id, time_s=o.time_s) for o in tracks
-        ]
-        return self.avoidance.update(time_s, ownship, planner_tracks, w_s, w_f)
+        return self.avoidance.update(time_s, ownship, planner_tracks(tracks), w_s, w_f)
 
 
 class ResolverAvoidance:
@@ -114,10 +116,7 @@ class ResolverAvoidance:
         w_s: Vec3,
         w_f: Vec3,
     ) -> Decision:
-        planner_tracks = [
-            Track(o.position_ned, o.velocity_ned, id=o.id, time_s=o.time_s) for o in tracks
-        ]
-        return self.resolver.update(time_s, ownship, planner_tracks, w_s, w_f)
+        return self.resolver.update(time_s, ownship, planner_tracks(tracks), w_s, w_f)
 
 
 def make_planner(
