@@ -6,23 +6,13 @@ uses too (so that the types need no import of this module).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
-from encounters.motion import closest_pass
+from encounters.motion import Pass, closest_pass
 from encounters.types import Encounter, Geometry
 
 
-@dataclass(frozen=True)
-class NominalPass:
-    """One intruder's nominal closest approach (by horizontal range) within the duration."""
-
-    t_cpa_s: float
-    hmd_m: float
-    vmd_m: float  # intruder altitude minus ownship altitude at t_cpa_s
-    approach_angle_deg: float
-    climb_rate_mps: float  # the intruder's, at t_cpa_s
-    nmac: bool  # inside the NMAC volume at any time of the duration
-    min_range_m: float  # smallest horizontal range at any time
+class NominalPass(Pass):
+    """One intruder's nominal closest approach (by horizontal range) within the duration: the
+    figures of `encounters.motion.Pass` and the `Geometry` they give."""
 
     def geometry(self) -> Geometry:
         return Geometry(self.t_cpa_s, self.hmd_m, self.vmd_m, self.approach_angle_deg)

@@ -407,8 +407,7 @@ def wrap_rad(angle_rad: float) -> float:
 
 
 class Pass(NamedTuple):
-    """An intruder's nominal closest approach (by horizontal range) within a duration: the
-    figures of `encounters.geometry.NominalPass`."""
+    """An intruder's nominal closest approach (by horizontal range) within a duration."""
 
     t_cpa_s: float
     hmd_m: float
