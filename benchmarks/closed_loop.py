@@ -4,8 +4,9 @@ steps per wall second, against a bare JSBSim executive of the same aircraft.
     python benchmarks/closed_loop.py          # a readable table
     python benchmarks/closed_loop.py --json   # one JSON line
 
-Per repeat, in rotating order (so all three see the same machine load): the encounter
-(default: the paper's three intruders) with equipage "none", with "local-level", and a bare
+Per repeat, in rotating order (so all see the same machine load): the encounter (default:
+the paper's three intruders) with each equipage (default "none" and "local-level"; --equipage
+names others), and a bare
 executive (benchmarks/loop_throughput.time_bare: the same model, trim point, wind, rate and
 JSBSim seed as the loop's, calling only `run()`) for as many JSBSim steps as the
 encounter's simulated duration.
@@ -43,13 +44,16 @@ PAPER_FILE = (Path(__file__).resolve().parent.parent
               / "encounters" / "library" / "paper-three-intruders.toml")
 PAPER_TABLE2_MS = {"total": 370.3, "max": 132.6, "mean": 20.6}
 PAPER_PATH_LENGTH_M = 1955.0
+DEFAULT_BENCHED = ("none", "local-level")  # the unequipped and equipped figures
 
 
 def _median(values: list[float]) -> float:
     return float(statistics.median(values))
 
 
-def measure(path: Path, repeats: int, seed: int) -> dict[str, Any]:
+def measure(
+    path: Path, repeats: int, seed: int, equipages: tuple[str, ...] = DEFAULT_BENCHED
+) -> dict[str, Any]:
     enc = encounters.load(path)
     cfg = LoopConfig()
     own = enc.ownship
@@ -59,13 +63,13 @@ def measure(path: Path, repeats: int, seed: int) -> dict[str, Any]:
         "wind_ned": enc.environment.wind_ned, "turbulence": enc.environment.turbulence,
         "model": cfg.model, "dt_s": cfg.dt_s,
     }
-    rates: dict[str, list[float]] = {name: [] for name in (*EQUIPAGES, "bare", "bare_setup")}
-    enc_wall: dict[str, list[float]] = {name: [] for name in EQUIPAGES}
-    ratios: dict[str, list[float]] = {name: [] for name in EQUIPAGES}
-    ratios_setup: dict[str, list[float]] = {name: [] for name in EQUIPAGES}
+    rates: dict[str, list[float]] = {name: [] for name in (*equipages, "bare", "bare_setup")}
+    enc_wall: dict[str, list[float]] = {name: [] for name in equipages}
+    ratios: dict[str, list[float]] = {name: [] for name in equipages}
+    ratios_setup: dict[str, list[float]] = {name: [] for name in equipages}
     table: dict[str, list[float]] = {"cycles": [], "total": [], "mean": [], "max": [],
                                      "p50": [], "p99": []}
-    statuses: dict[str, set[str]] = {name: set() for name in EQUIPAGES}
+    statuses: dict[str, set[str]] = {name: set() for name in equipages}
     path_length: list[float] = []
     # Warm-up (not timed): loads the model files and imports, and gives the step count.
     warm = run_encounter(enc, "none", cfg, seed=seed)
@@ -73,8 +77,8 @@ def measure(path: Path, repeats: int, seed: int) -> dict[str, Any]:
     steps = round(sim_s / cfg.dt_s)
     time_bare(steps // 10, bare_kwargs)
     for i in range(repeats):
-        order: tuple[str, ...] = ("none", "local-level", "bare")
-        order = order[i % 3:] + order[: i % 3]
+        order: tuple[str, ...] = (*equipages, "bare")
+        order = order[i % len(order):] + order[: i % len(order)]
         flown: dict[str, Any] = {}
         for name in order:
             if name == "bare":
@@ -95,6 +99,8 @@ def measure(path: Path, repeats: int, seed: int) -> dict[str, Any]:
             rates[name].append(rate)
             ratios[name].append(rate / bare_rate)
             ratios_setup[name].append(rate / bare_setup_rate)
+        if "local-level" not in flown:
+            continue
         eq = flown["local-level"]
         table["cycles"].append(eq.planner_cycles)
         table["total"].append(eq.latency_total_ms)
@@ -113,9 +119,10 @@ def measure(path: Path, repeats: int, seed: int) -> dict[str, Any]:
         "dt_s": cfg.dt_s,
         "guidance_rate_hz": cfg.guidance_rate_hz,
         "surveillance_rate_hz": cfg.surveillance.rate_hz,
+        "equipages": list(equipages),
         "status": {name: sorted(s) for name, s in statuses.items()},
     }
-    for name in EQUIPAGES:
+    for name in equipages:
         key = name.replace("-", "_")
         out[f"{key}_steps_per_s"] = round(_median(rates[name]), 1)
         out[f"{key}_ratio"] = round(_median(ratios[name]), 4)
@@ -125,6 +132,8 @@ def measure(path: Path, repeats: int, seed: int) -> dict[str, Any]:
         out[f"{key}_encounter_wall_s_max"] = round(max(enc_wall[name]), 4)
     out["bare_steps_per_s"] = round(_median(rates["bare"]), 1)
     out["bare_steps_per_s_with_setup"] = round(_median(rates["bare_setup"]), 1)
+    if not table["cycles"]:
+        return _environment(out)
     out["table2"] = {
         "planner_cycles": int(_median(table["cycles"])),
         "planner_cycles_min": int(min(table["cycles"])),
@@ -139,6 +148,10 @@ def measure(path: Path, repeats: int, seed: int) -> dict[str, Any]:
     }
     out["path_length_m"] = round(_median(path_length), 1)
     out["paper_path_length_m"] = PAPER_PATH_LENGTH_M
+    return _environment(out)
+
+
+def _environment(out: dict[str, Any]) -> dict[str, Any]:
     out["load_average_1min"] = round(os.getloadavg()[0], 2)
     out["python"] = platform.python_version()
     out["jsbsim"] = jsbsim.__version__
@@ -150,13 +163,15 @@ def print_table(r: dict[str, Any]) -> None:
           f"at dt {r['dt_s']:.5f} s, {r['repeats']} repeats (medians), "
           f"load average {r['load_average_1min']}")
     print(f"  {'':<14}{'steps/s':>12}{'x bare':>9}{'x bare+setup':>14}{'wall s':>9}  status")
-    for name in EQUIPAGES:
+    for name in r["equipages"]:
         key = name.replace("-", "_")
         print(f"  {name:<14}{r[f'{key}_steps_per_s']:>12.1f}{r[f'{key}_ratio']:>9.4f}"
               f"{r[f'{key}_ratio_with_setup']:>14.4f}{r[f'{key}_encounter_wall_s']:>9.4f}  "
               f"{','.join(r['status'][name])}")
     print(f"  {'bare JSBSim':<14}{r['bare_steps_per_s']:>12.1f}   (with setup "
           f"{r['bare_steps_per_s_with_setup']:.1f})")
+    if "table2" not in r:
+        return
     t = r["table2"]
     paper = t["paper_matlab_ms"]
     print("\n  Table 2 (equipped)      here      paper (Matlab)")
@@ -174,15 +189,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=9, help="repeats (default 9)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--encounter", type=Path, default=PAPER_FILE, help="encounter TOML")
+    parser.add_argument("--equipage", default=",".join(DEFAULT_BENCHED),
+                        help=f"comma-separated equipages (default {','.join(DEFAULT_BENCHED)}; "
+                        f"known: {','.join(EQUIPAGES)})")
     args = parser.parse_args(argv)
     if args.repeats < 1:
         parser.error("--repeats must be positive")
-    result = measure(args.encounter, args.repeats, args.seed)
+    equipages = tuple(e.strip() for e in args.equipage.split(",") if e.strip())
+    if not equipages or not set(equipages) <= set(EQUIPAGES):
+        parser.error(f"--equipage must name some of {','.join(EQUIPAGES)}")
+    result = measure(args.encounter, args.repeats, args.seed, equipages)
     if args.json:
         print(json.dumps(result))
     else:
         print_table(result)
-    bad = {s for name in EQUIPAGES for s in result["status"][name]} - {"ok"}
+    bad = {s for name in equipages for s in result["status"][name]} - {"ok"}
     if bad:
         print(f"closed_loop: runs ended with status {sorted(bad)}", file=sys.stderr)
         return 1

@@ -215,12 +215,16 @@ class LocalPool(_Executor):
 class DaskExecutor(_Executor):
     """A Dask distributed cluster: at a scheduler address, or a LocalCluster started here.
 
-    address: "tcp://HOST:PORT" of a running scheduler; None starts a
+    address: "tcp://HOST:PORT" or "tls://HOST:PORT" of a running scheduler; None starts a
     ``distributed.LocalCluster(processes=True, threads_per_worker=1)`` with `workers` workers.
-    A chunk whose worker is lost is recomputed by Dask on another worker.
+    security: the client's `distributed.security.Security` for a tls:// address
+    (harness.batch.security.cluster_security). A chunk whose worker is lost is recomputed by
+    Dask on another worker.
     """
 
-    def __init__(self, address: str | None = None, workers: int | None = None) -> None:
+    def __init__(
+        self, address: str | None = None, workers: int | None = None, security: Any = None
+    ) -> None:
         import dask
         from distributed import Client, LocalCluster
 
@@ -247,7 +251,7 @@ class DaskExecutor(_Executor):
             self.description = f"Dask LocalCluster, {self.workers} worker processes"
         else:
             try:
-                self._client = Client(address, timeout="15s")
+                self._client = Client(address, timeout="15s", security=security)
             except (OSError, TimeoutError, ValueError) as exc:
                 raise SchedulerUnreachable(address, str(exc)) from None
             self.workers = len(self._client.scheduler_info().get("workers", {}))
@@ -318,12 +322,16 @@ class DaskExecutor(_Executor):
 
 
 def make_executor(
-    workers: int | None = None, scheduler: str | None = None, local_cluster: bool = False
+    workers: int | None = None,
+    scheduler: str | None = None,
+    local_cluster: bool = False,
+    security: Any = None,
 ) -> LocalPool | DaskExecutor:
-    """The executor asked for: the Dask scheduler at `scheduler`, a Dask LocalCluster of
-    `workers` processes started here, or (the default) a local pool of `workers` processes."""
+    """The executor asked for: the Dask scheduler at `scheduler` (with `security` on tls://),
+    a Dask LocalCluster of `workers` processes started here, or (the default) a local pool of
+    `workers` processes."""
     if scheduler is not None:
-        return DaskExecutor(address=scheduler)
+        return DaskExecutor(address=scheduler, security=security)
     if local_cluster:
         return DaskExecutor(address=None, workers=workers)
     return LocalPool(workers)

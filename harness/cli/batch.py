@@ -12,7 +12,9 @@ One process writes OUT at a time: a second one is refused, naming the holder; th
 killed one is taken over. A directory that `wellclear run` wrote is refused.
 
 Executors: a local process pool (--workers W, default: the cores), a Dask cluster
-(--scheduler tcp://HOST:PORT), or a Dask LocalCluster started here (--cluster local).
+(--scheduler tcp://HOST:PORT, or tls://HOST:PORT with --tls-ca/--tls-cert/--tls-key or Dask's
+configuration distributed.comm.tls.*), or a Dask LocalCluster started here (--cluster local).
+A tcp:// scheduler off this machine gets a warning: whoever reaches it runs code on it.
 """
 
 from __future__ import annotations
@@ -49,6 +51,12 @@ if TYPE_CHECKING:
     from harness.batch.store import RunStore
 
 HELP = "fly a Monte Carlo batch of encounters (unequipped and equipped) and report"
+TLS_FLAGS = {
+    "--tls-ca": "the cluster's CA certificate (PEM)",
+    "--tls-cert": "this client's certificate (PEM)",
+    "--tls-key": "this client's private key (PEM; default: in --tls-cert's file)",
+}
+TLS_ROLES = {"ca": "--tls-ca", "cert": "--tls-cert", "key": "--tls-key"}
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -74,8 +82,15 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="worker processes of the local pool or of --cluster local (default: the cores)",
     )
     ex = parser.add_mutually_exclusive_group()
-    ex.add_argument("--scheduler", default=None, metavar="ADDRESS", help="Dask tcp://HOST:PORT")
+    ex.add_argument(
+        "--scheduler", default=None, metavar="ADDRESS", help="Dask tcp://HOST:PORT or tls://..."
+    )
     ex.add_argument("--cluster", choices=["local"], default=None, help="start a Dask LocalCluster")
+    for flag, what in TLS_FLAGS.items():
+        parser.add_argument(
+            flag, default=None, metavar="FILE",
+            help=f"{what} for a tls:// --scheduler (default: Dask's configuration)",
+        )
     parser.add_argument("--resume", action="store_true", help="continue the batch in --out")
     parser.add_argument("--first", type=int, default=0, help="index of the first encounter")
     parser.add_argument("--chunk", type=int, default=None, help="encounters per work unit")
@@ -96,6 +111,9 @@ def build_spec(args: argparse.Namespace) -> Any:
     positive("--workers", args.workers)
     if args.workers is not None and args.scheduler is not None:
         raise argument_error("--workers", "the cluster at --scheduler has its own workers")
+    for role, flag in TLS_ROLES.items():
+        if getattr(args, f"tls_{role}") is not None and args.scheduler is None:
+            raise argument_error(flag, "only for a tls:// --scheduler")
     if not 0 <= args.first <= MAX_FIRST:
         raise argument_error("--first", f"must be in [0, 2**62], got {args.first}")
     equipages = tuple(e.strip() for e in args.equipage.split(",") if e.strip())
@@ -205,11 +223,14 @@ def main(args: argparse.Namespace) -> int:
     spec = build_spec(args)
     if args.out.exists() and not args.out.is_dir():
         raise InputError(str(args.out), "--out", "exists and is not a directory")
+    security = scheduler_security(args)
     try:
         # The store's lock is held from opening to the report; the executor closes first,
         # so that Ctrl-C while the report is written interrupts as usual.
         with ExitStack() as held:
-            with make_executor(args.workers, args.scheduler, args.cluster == "local") as executor:
+            with make_executor(
+                args.workers, args.scheduler, args.cluster == "local", security
+            ) as executor:
                 prepare_out(args.out)
                 store = held.enter_context(
                     RunStore.open(args.out, manifest(spec, args), resume=args.resume)
@@ -225,6 +246,33 @@ def main(args: argparse.Namespace) -> int:
         raise scheduler_error(exc) from None
     print(f"wellclear batch: {summary_line(summary)} -> {args.out}")
     return 0
+
+
+def scheduler_security(args: argparse.Namespace) -> Any:
+    """The Security of a tls:// --scheduler (its files checked; None otherwise); a warning on
+    stderr for a plain tcp:// one off this machine."""
+    from harness.batch.security import (
+        ClusterSecurityError,
+        NoClientCertificate,
+        cluster_security,
+        plaintext_risk,
+    )
+
+    if args.scheduler is None:
+        return None
+    risk = plaintext_risk(args.scheduler)
+    if risk is not None:
+        print(f"wellclear batch: warning: {risk}", file=sys.stderr)
+    try:
+        return cluster_security(args.scheduler, args.tls_ca, args.tls_cert, args.tls_key)
+    except NoClientCertificate as exc:
+        raise InputError(
+            exc.path, "--scheduler", "a tls:// scheduler needs --tls-ca and --tls-cert (or "
+            "Dask's configuration distributed.comm.tls.ca-file and .client.cert)",
+        ) from None
+    except ClusterSecurityError as exc:
+        field = exc.config_key or TLS_ROLES[exc.role]
+        raise InputError(exc.path, field, exc.problem) from None
 
 
 def _fly(spec: Any, args: argparse.Namespace, executor: Any, store: RunStore) -> int:
