@@ -27,8 +27,8 @@ def test_help_lists_every_command() -> None:
     ).stdout
     # The commands README's table documents, in its order: the help lists exactly those.
     documented = re.findall(r"^\| `wellclear (\w+)", README.read_text(), re.MULTILINE)
-    assert documented == ["run", "batch", "report", "validate", "sample", "models", "bench",
-                          "export", "import"]
+    assert documented == ["run", "batch", "sweep", "report", "validate", "sample", "models",
+                          "bench", "export", "import"]
     assert _listed_commands(out) == documented
     assert list(COMMANDS) == documented
 

@@ -52,7 +52,7 @@ TRACKS = "tracks"
 LOCK = ".lock"
 TMP_PREFIX = ".tmp-"
 SCHEMA_VERSION = 2
-KINDS = ("batch", "run")  # the commands that write a run directory
+KINDS = ("batch", "run", "sweep")  # the commands that write a run directory
 
 # ---- the one file writer -------------------------------------------------------------------
 

@@ -10,12 +10,24 @@ from types import ModuleType
 
 from encounters.errors import InputError
 from harness.batch.errors import ExecutorError, RunDirError
-from harness.cli import batch, bench, export, import_, models, report, run, sample, validate
+from harness.cli import (
+    batch,
+    bench,
+    export,
+    import_,
+    models,
+    report,
+    run,
+    sample,
+    sweep,
+    validate,
+)
 
 # name -> module; each module has HELP, configure(parser) and main(args) -> exit code.
 COMMANDS: dict[str, ModuleType] = {
     "run": run,
     "batch": batch,
+    "sweep": sweep,
     "report": report,
     "validate": validate,
     "sample": sample,

@@ -1,0 +1,203 @@
+"""`wellclear sweep` flown for real (JSBSim, a process pool, short encounters): a point's rows
+are a plain batch's with the point's config file (common random numbers, the shared unequipped
+runs included); a sweep SIGKILLed mid-point and resumed gives the rows of one never stopped;
+another grid or spec is refused naming the field; the other commands keep off a sweep's
+directory; sweep.csv holds each point's summary.json figures with the Pareto front."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from harness.batch import rundir
+from harness.cli.main import main
+
+SHORT_MODEL = """\
+name = "short"
+t_cpa_s = [14.0, 18.0]
+duration_after_cpa_s = 14.0
+mission_ends_before_s = 2.0
+"""
+N = 6
+VALUES = "equipage.local-level.c_z=2,200"
+POINTS = ("p000", "p001")
+VOLATILE = ("wall_", "latency_")  # measured times: the only columns that may differ
+
+
+def sweep_argv(model: Path, out: Path, *extra: str) -> list[str]:
+    return ["sweep", "--model", str(model), "--n", str(N), "--seed", "3", "--out", str(out),
+            "--set", VALUES, "--workers", "2", "--chunk", "1", "--no-progress", *extra]
+
+
+def stable(rows: pd.DataFrame) -> pd.DataFrame:
+    return rows[[c for c in rows.columns if not c.startswith(VOLATILE)]].reset_index(drop=True)
+
+
+@pytest.fixture(scope="module")
+def flown(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """An uninterrupted sweep, and a plain batch of its point p001's config file."""
+    root = tmp_path_factory.mktemp("sweep")
+    model = root / "short.toml"
+    model.write_text(SHORT_MODEL)
+    out = root / "whole"
+    assert main(sweep_argv(model, out)) == 0
+    plain = root / "plain"
+    assert main(["batch", "--model", str(model), "--n", str(N), "--seed", "3", "--out",
+                 str(plain), "--config", str(out / "configs" / "p001.toml"), "--workers", "2",
+                 "--no-progress"]) == 0  # fmt: skip
+    return {"root": root, "model": model, "whole": out, "plain": plain}
+
+
+def test_the_layout_and_a_point_is_a_plain_batch(flown: dict[str, Path]) -> None:
+    out = flown["whole"]
+    sweep = json.loads((out / "sweep.json").read_text())
+    assert sweep["grid"] == {"equipage.local-level.c_z": [2, 200]}
+    assert sweep["shared_baseline"] is True
+    assert [p["name"] for p in sweep["points"]] == list(POINTS)
+    assert rundir.read_manifest(out).kind == "sweep"
+    assert sorted(rundir.read_parts(out / "baseline")["equipage"].unique()) == ["none"]
+    # The point's rows and tracks are those of `wellclear batch` with its config file: the same
+    # encounter ids, seeds and outcomes, the unequipped rows coming from the shared baseline.
+    point, plain = out / "p001", flown["plain"]
+    assert len(rundir.read_parts(point)) == 2 * N
+    pd.testing.assert_frame_equal(stable(rundir.read_parts(point)),
+                                  stable(rundir.read_parts(plain)))  # fmt: skip
+    pd.testing.assert_frame_equal(rundir.read_tracks(point), rundir.read_tracks(plain))
+    assert read_spec(point) == read_spec(plain)
+    # The points differ only in their settings: another c_z flies other equipped paths.
+    paths = {p: rundir.read_parts(out / p).query("equipage == 'local-level'")["path_length_m"]
+             for p in POINTS}  # fmt: skip
+    assert not np.allclose(paths["p000"].to_numpy(float), paths["p001"].to_numpy(float))
+    # Each point is a batch run directory `wellclear report` rebuilds.
+    before = (point / "summary.json").read_bytes()
+    assert main(["report", str(point)]) == 0
+    assert (point / "summary.json").read_bytes() == before
+
+
+def read_spec(run_dir: Path) -> dict[str, object]:
+    return rundir.read_manifest(run_dir).spec.to_dict()
+
+
+def test_the_table_is_each_points_summary(flown: dict[str, Path]) -> None:
+    out = flown["whole"]
+    table = pd.read_csv(out / "sweep.csv")
+    assert list(table["point"]) == list(POINTS)
+    assert list(table["equipage.local-level.c_z"]) == [2, 200]
+    for _, row in table.iterrows():
+        summary = json.loads((out / str(row["run_dir"]) / "summary.json").read_text())
+        c = summary["comparison"]["against_none"]["local-level"]
+        for metric in ("nmac", "lowc"):
+            lo, hi = c[f"{metric}_ratio_ci95"]
+            assert row[f"{metric}_ratio"] == pytest.approx(c[f"{metric}_ratio"], rel=1e-12)
+            assert (row[f"{metric}_ratio_lo95"], row[f"{metric}_ratio_hi95"]) == pytest.approx(
+                (lo, hi), rel=1e-12)
+        assert row["extra_path_m_p50"] == pytest.approx(c["paired_extra_path_m"]["p50"])
+        assert row["extra_path_pct_p50"] == pytest.approx(c["paired_extra_path_pct"]["p50"])
+        assert row["extra_path_m_p50_lo95"] <= row["extra_path_m_p50"]
+        assert row["extra_path_m_p50"] <= row["extra_path_m_p50_hi95"]
+    assert table["pareto"].any()
+    page = (out / "sweep.html").read_text()
+    assert page.count('<tr class="front">') == int(table["pareto"].sum())
+    assert "http://" not in page and "https://" not in page
+    assert 'src="data:image/png;base64,' in page
+    for name in POINTS:
+        assert f'href="{name}/report.html"' in page
+
+
+def _parts(run_dir: Path) -> int:
+    return len(list((run_dir / "parts").glob("part-*.parquet")))
+
+
+def test_killed_mid_point_and_resumed_gives_the_same_rows(flown: dict[str, Path]) -> None:
+    out = flown["root"] / "killed"
+    argv = [sys.executable, "-m", "harness.cli", *sweep_argv(flown["model"], out)]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            start_new_session=True)  # fmt: skip
+    deadline = time.monotonic() + 300
+    try:
+        while not 0 < _parts(out / "p001") < N:
+            assert proc.poll() is None, "the sweep ended before p001 was half flown"
+            assert time.monotonic() < deadline
+            time.sleep(0.01)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the driver and its workers, no cleanup
+        proc.communicate()
+    assert _parts(out / "baseline") == N and _parts(out / "p000") == N  # flown before the kill
+    assert 0 < _parts(out / "p001") < N
+    finished = {p: p.stat().st_mtime_ns for p in (out / "p000").rglob("*") if p.is_file()
+                and p.name != ".lock"}  # fmt: skip
+
+    done = subprocess.run([*argv, "--resume"], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert "took over the run directory's lock" in done.stderr
+    # The flown point is left as it was (its report added); the half one continued (its
+    # resume recorded).
+    assert {p: p.stat().st_mtime_ns for p in finished} == finished
+    assert rundir.read_manifest(out / "p000").resumes == ()
+    assert len(rundir.read_manifest(out / "p001").resumes) == 1
+    assert len(rundir.read_manifest(out).resumes) == 1
+    for name in ("baseline", *POINTS):
+        pd.testing.assert_frame_equal(stable(rundir.read_parts(out / name)),
+                                      stable(rundir.read_parts(flown["whole"] / name)))
+    whole = pd.read_csv(flown["whole"] / "sweep.csv")
+    again = pd.read_csv(out / "sweep.csv")
+    pd.testing.assert_frame_equal(stable(again), stable(whole))
+
+
+def _snapshot(out: Path) -> dict[Path, bytes]:
+    return {p: p.read_bytes() for p in out.rglob("*") if p.is_file() and p.name != ".lock"}
+
+
+@pytest.mark.parametrize(("change", "field"), [
+    (["--set", "equipage.local-level.c_z=2,300"], "grid.equipage.local-level.c_z"),
+    (["--set", "equipage.local-level.c_z=2,200", "--set", "equipage.local-level.d_s=300"],
+     "grid.equipage.local-level.d_s"),
+    (["--seed", "4"], "spec.seed"),
+    (["--config", "noisy-adsb"], "spec.loop.surveillance"),
+])  # fmt: skip
+def test_a_resume_asking_for_another_sweep_is_refused(
+    flown: dict[str, Path], capsys: pytest.CaptureFixture[str], change: list[str], field: str
+) -> None:
+    out = flown["whole"]
+    before = _snapshot(out)
+    argv = sweep_argv(flown["model"], out, "--resume")
+    i = argv.index("--set")
+    del argv[i:i + 2]
+    if "--seed" in change:
+        j = argv.index("--seed")
+        del argv[j:j + 2]
+    if "--set" not in change:
+        argv += ["--set", VALUES]
+    assert main([*argv, *change]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "resume needs the same spec" in err, err
+    assert f": {field}" in err, err
+    assert _snapshot(out) == before
+
+
+def test_no_other_command_writes_into_a_sweep(flown: dict[str, Path],
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    out, model = flown["whole"], flown["model"]
+    before = _snapshot(out)
+    assert main(sweep_argv(model, out)) == 2  # again, without --resume
+    assert "already holds a sweep; pass --resume" in capsys.readouterr().err
+    assert main(["batch", "--model", str(model), "--n", "1", "--out", str(out),
+                 "--no-progress"]) == 2  # fmt: skip
+    assert "holds the output of `wellclear sweep`" in capsys.readouterr().err
+    assert main(["report", str(out)]) == 2
+    assert "written by `wellclear sweep`" in capsys.readouterr().err
+    assert _snapshot(out) == before
+    plain = flown["plain"]
+    kept = _snapshot(plain)
+    assert main(sweep_argv(model, plain, "--resume")) == 2
+    assert "holds the output of `wellclear batch`" in capsys.readouterr().err
+    assert _snapshot(plain) == kept
