@@ -26,7 +26,7 @@ from harness.flight.guidance import GuidanceConfig, PathManager
 from harness.flight.metrics import intruder_metrics, latency_ms, path_metrics
 from harness.flight.mission import GuidedOwnship
 from harness.flight.ownship import Ownship
-from harness.flight.planners import Planner, planner_for, sensor_range_for
+from harness.flight.planners import NoAvoidance, Planner, planner_for, sensor_range_for
 from harness.flight.results import EncounterResult, IntruderMetrics, PlanRecord
 from harness.flight.surveillance import make_surveillance
 from planner import Decision
@@ -69,23 +69,6 @@ def run_seeds(seed: int) -> tuple[int, np.random.Generator]:
 
 def _vec(v: Sequence[float]) -> Vec3:
     return (float(v[0]), float(v[1]), float(v[2]))
-
-
-class _TruthAt:
-    """An intruder's closed-form states evaluated once at all the surveillance instants."""
-
-    def __init__(self, spec: Any, times_s: np.ndarray) -> None:
-        self.id = spec.id
-        self._spec = spec
-        self._pos, self._vel = spec.states_at(times_s)
-        self._row = {round(float(t), 6): i for i, t in enumerate(times_s)}
-
-    def states_at(self, times_s: Any) -> tuple[np.ndarray, np.ndarray]:
-        t = np.asarray(times_s, dtype=float).reshape(-1)
-        i = self._row.get(round(float(t[0]), 6)) if len(t) == 1 else None
-        if i is None:
-            return self._spec.states_at(times_s)  # type: ignore[no-any-return]
-        return self._pos[i : i + 1], self._vel[i : i + 1]
 
 
 class _MissionProgress:
@@ -153,7 +136,7 @@ def run_encounter(
     rec_times = np.arange(n_rec) * (rec_every * dt_g)
     jsbsim_seed, rng = run_seeds(seed)
 
-    run = _Run(encounter, planner, cfg, jsbsim_seed, rng, n_rec)
+    run = _Run(encounter, planner, cfg, jsbsim_seed, rng)
     wall0 = time.perf_counter()
     status, error = "ok", ""
     try:
@@ -182,15 +165,13 @@ class _Run:
         cfg: LoopConfig,
         jsbsim_seed: int,
         rng: np.random.Generator,
-        n_rec: int,
     ) -> None:
         self.encounter = encounter
         self.planner = planner
         self.cfg = cfg
         self.jsbsim_seed = jsbsim_seed
         self.rng = rng
-        self.own_rec = np.full((n_rec, 3), np.nan)
-        self.n_recorded = 0
+        self.own_rec: list[Vec3] = []  # the ownship's position at each record instant
         self.plans: list[PlanRecord] = []
         self.latencies: list[float] = []
         self.avoid_time_s = 0.0
@@ -238,50 +219,66 @@ class _Run:
         surveillance = make_surveillance(
             cfg.surveillance, self.rng, sensor_range_for(self.planner, cfg)
         )
+        # Unequipped: no planner reads tracks, so there is no surveillance to run.
+        equipped = not isinstance(self.planner, NoAvoidance)
         surv_period = surv_every * dt_g
+        # Every intruder's closed-form state at every surveillance instant, evaluated at once.
         measured = np.arange(0, n_ticks, surv_every) * dt_g - cfg.surveillance.latency_s
-        intruders = [_TruthAt(spec, measured) for spec in enc.intruders]
+        ids = [str(s.id) for s in enc.intruders]
+        truth = [s.states_at(measured) for s in enc.intruders] if equipped else []
+        shape = (len(measured), len(ids), 3)
+        truth_pos = np.stack([p for p, _ in truth], axis=1) if truth else np.zeros(shape)
+        truth_vel = np.stack([v for _, v in truth], axis=1) if truth else np.zeros(shape)
+        observe = surveillance.observe_states
+        update = self.planner.update
+        clock = time.perf_counter
+        budget_s = cfg.wall_time_budget_s
         avoiding = False
-        own_rec = self.own_rec
+        record = self.own_rec.append
         state = guided.state
-        for k in range(n_ticks + 1):
-            if k % rec_every == 0:
-                own_rec[k // rec_every] = state.position_ned
-                self.n_recorded = k // rec_every + 1
-            self.sim_time_s = k * dt_g
-            if k == n_ticks:
-                break
-            if k % surv_every == 0:
-                t = k * dt_g
-                if time.perf_counter() - wall0 > cfg.wall_time_budget_s:
-                    raise _OverBudget(
-                        f"over the wall-time budget of {cfg.wall_time_budget_s} s at t = {t:.1f} s"
-                    )
-                mission.sync(pm.remaining_waypoints)
-                tracks = surveillance.observe(t, state.position_ned, intruders)
-                w_s, w_f = mission.leg()
-                try:
-                    decision = self.planner.update(t, state, tracks, w_s, w_f)
-                except Exception as exc:
-                    raise _PlannerFailed() from exc
-                if decision.waypoints_ned is not None:
-                    guided.replace_ahead(_flyable([*decision.waypoints_ned, *mission.ahead()]))
-                    avoiding = True
-                    self._record_plan(t, decision)
-                elif avoiding:
-                    guided.replace_ahead(mission.ahead())
-                    avoiding = False
-                if avoiding:
-                    self.avoid_time_s += surv_period
-            state = step()
-            if pm.leg_number != leg_number and self.t_reached is None:  # a switch or replan
-                leg_number = pm.leg_number
-                mission.sync(pm.remaining_waypoints)
-                if mission.complete:
-                    passed = pm.passed
-                    last = mission.waypoints[-1]
-                    hits = [p.time_s for p in passed if p.waypoint_ned == last]
-                    self.t_reached = hits[-1] if hits else state.time_s
+        k = 0
+        try:
+            for k in range(n_ticks + 1):
+                if k % rec_every == 0:
+                    record(state.position_ned)
+                if k == n_ticks:
+                    break
+                if k % surv_every == 0:
+                    t = k * dt_g
+                    if clock() - wall0 > budget_s:
+                        raise _OverBudget(
+                            f"over the wall-time budget of {budget_s} s at t = {t:.1f} s"
+                        )
+                    if equipped:
+                        mission.sync(pm.remaining_waypoints)
+                        j = k // surv_every
+                        tracks = observe(t, state.position_ned, ids, truth_pos[j], truth_vel[j])
+                        w_s, w_f = mission.leg()
+                        try:
+                            decision = update(t, state, tracks, w_s, w_f)
+                        except Exception as exc:
+                            raise _PlannerFailed() from exc
+                        if decision.waypoints_ned is not None:
+                            ahead = _flyable([*decision.waypoints_ned, *mission.ahead()])
+                            guided.replace_ahead(ahead)
+                            avoiding = True
+                            self._record_plan(t, decision)
+                        elif avoiding:
+                            guided.replace_ahead(mission.ahead())
+                            avoiding = False
+                        if avoiding:
+                            self.avoid_time_s += surv_period
+                state = step()
+                if pm.leg_number != leg_number and self.t_reached is None:  # switch or replan
+                    leg_number = pm.leg_number
+                    mission.sync(pm.remaining_waypoints)
+                    if mission.complete:
+                        passed = pm.passed
+                        last = mission.waypoints[-1]
+                        hits = [p.time_s for p in passed if p.waypoint_ned == last]
+                        self.t_reached = hits[-1] if hits else state.time_s
+        finally:
+            self.sim_time_s = k * dt_g  # the tick reached (kept when a step fails)
 
     def _record_plan(self, t: float, decision: Decision) -> None:
         latency = decision.latency_s if decision.latency_s is not None else math.nan
@@ -304,12 +301,13 @@ def _result(
     wall_s: float,
     cfg: LoopConfig,
 ) -> EncounterResult:
-    n = run.n_recorded
-    finite = np.isfinite(run.own_rec[:n]).all(axis=1)
+    recorded = np.array(run.own_rec, dtype=np.float64).reshape(-1, 3)
+    n = len(recorded)
+    finite = np.isfinite(recorded).all(axis=1)
     if not finite.all():
         n = int(np.argmin(finite))
     t = rec_times[:n]
-    own = run.own_rec[:n]
+    own = recorded[:n]
     intr_pos = [spec.states_at(t)[0] if n else np.zeros((0, 3)) for spec in encounter.intruders]
     frames = [_long(t, "ownship", own)]
     frames += [_long(t, str(s.id), p) for s, p in zip(encounter.intruders, intr_pos, strict=True)]

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from itertools import repeat, starmap
+from operator import call
 from pathlib import Path
 from typing import NamedTuple
 
@@ -97,6 +99,7 @@ class OwnshipSnapshot:
 
 
 _new_object = object.__new__
+_sin, _cos, _sqrt = math.sin, math.cos, math.sqrt
 
 
 def _closed() -> bool:
@@ -361,16 +364,15 @@ class Ownship:
         step = self._step
         block = self._check_steps
         due = block - self._since_check
+        # The steps are called from C (starmap), all() stopping at the first False return.
         while n >= due:
-            for _ in range(due):
-                if not step():
-                    self._terminated()
+            if not all(starmap(step, repeat((), due))):
+                self._terminated()
             n -= due
             due = block
             self._check()
-        for _ in range(n):
-            if not step():
-                self._terminated()
+        if n and not all(starmap(step, repeat((), n))):
+            self._terminated()
         self._since_check = block - due + n
 
     def _terminated(self) -> None:
@@ -378,7 +380,7 @@ class Ownship:
         raise Diverged("nan", "JSBSim terminated the run", self._time())
 
     def _check(self) -> None:
-        h_agl_ft, vt_fps, alpha, wow = [read() for read in self._check_reads]
+        h_agl_ft, vt_fps, alpha, wow = map(call, self._check_reads)
         if not (math.isfinite(h_agl_ft) and math.isfinite(vt_fps) and math.isfinite(alpha)):
             raise Diverged("nan", "non-finite state", self._time())
         if wow > 0.0 or h_agl_ft * FT < GROUND_FLOOR_M:
@@ -394,10 +396,8 @@ class Ownship:
     @property
     def state(self) -> OwnshipSnapshot:
         """The current state, read from cached property nodes."""
-        t, lat, lon, h, vn, ve, vd, vt, chi, psi, phi, theta = [
-            read() for read in self._state_reads
-        ]
-        n_lat = WGS84_A_M / math.sqrt(1.0 - WGS84_E2 * math.sin(lat) ** 2)
+        t, lat, lon, h, vn, ve, vd, vt, chi, psi, phi, theta = map(call, self._state_reads)
+        n_lat = WGS84_A_M / _sqrt(1.0 - WGS84_E2 * _sin(lat) ** 2)
         if chi > math.pi:
             chi -= 2.0 * math.pi
         if psi > math.pi:
@@ -406,7 +406,7 @@ class Ownship:
         snap = _new_object(OwnshipSnapshot)
         snap.__dict__.update(
             time_s=t,
-            position_ned=(M0_M * lat, n_lat * math.cos(lat) * lon, -h),
+            position_ned=(M0_M * lat, n_lat * _cos(lat) * lon, -h),
             velocity_ned=(vn * FT, ve * FT, vd * FT),
             airspeed_mps=vt * FT,
             course_rad=chi,

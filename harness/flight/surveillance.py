@@ -41,13 +41,28 @@ class Observation:
 
 
 class Surveillance(Protocol):
-    """Turns intruder truth into the tracks the ownship knows of at time_s."""
+    """Turns intruder truth into the tracks the ownship knows of at time_s.
+
+    `observe` evaluates the intruders itself; `observe_states` takes their states already
+    evaluated at the measurement time (`measurement_time`), as the loop does once for all its
+    surveillance instants, and gives the same tracks."""
 
     def observe(
         self,
         time_s: float,
         ownship_position_ned: ArrayLike,
         intruders: Sequence[IntruderTruth],
+    ) -> tuple[Observation, ...]: ...
+
+    def measurement_time(self, time_s: float) -> float: ...
+
+    def observe_states(
+        self,
+        time_s: float,
+        ownship_position_ned: Sequence[float],
+        ids: Sequence[str],
+        positions: FloatArray,
+        velocities: FloatArray,
     ) -> tuple[Observation, ...]: ...
 
 
@@ -60,8 +75,37 @@ def _truth(intruders: Sequence[IntruderTruth], time_s: float) -> tuple[FloatArra
     return pos, vel
 
 
-def _in_range(own: ArrayLike, pos: FloatArray, range_m: float) -> NDArray[np.bool_]:
-    return np.asarray(np.linalg.norm(pos - np.asarray(own, dtype=float), axis=1) <= range_m)
+def _in_range(own: Sequence[float], pos: Sequence[Sequence[float]], range_m: float) -> list[bool]:
+    """|pos_i - own| <= range_m for each row, as numpy's norm rounds it (the squares summed
+    left to right, then the square root), in plain floats: a few intruders, 1 Hz."""
+    on, oe, od = float(own[0]), float(own[1]), float(own[2])
+    seen = []
+    for n, e, d in pos:
+        dn, de, dd = n - on, e - oe, d - od
+        seen.append(math.sqrt(dn * dn + de * de + dd * dd) <= range_m)
+    return seen
+
+
+_new_object = object.__new__
+
+
+def _observation(
+    id: str, time_s: float, pos: Sequence[float], vel: Sequence[float]
+) -> Observation:
+    # Built without the frozen dataclass __init__ (its fields are plain floats already)
+    obs = _new_object(Observation)
+    obs.__dict__.update(id=id, time_s=time_s, position_ned=(pos[0], pos[1], pos[2]),
+                        velocity_ned=(vel[0], vel[1], vel[2]))  # fmt: skip
+    return obs
+
+
+def _observations(
+    time_s: float, ids: Sequence[str], seen: Sequence[bool], pos: FloatArray, vel: FloatArray
+) -> tuple[Observation, ...]:
+    rows_p, rows_v = pos.tolist(), vel.tolist()  # Python floats, as float(pos[i, j]) gives
+    return tuple(
+        _observation(ids[i], time_s, rows_p[i], rows_v[i]) for i in range(len(ids)) if seen[i]
+    )
 
 
 class TruthSurveillance:
@@ -79,12 +123,23 @@ class TruthSurveillance:
         intruders: Sequence[IntruderTruth],
     ) -> tuple[Observation, ...]:
         pos, vel = _truth(intruders, time_s)
-        seen = _in_range(ownship_position_ned, pos, self.range_m)
-        return tuple(
-            Observation(str(intr.id), float(time_s), _t3(pos[i]), _t3(vel[i]))
-            for i, intr in enumerate(intruders)
-            if seen[i]
-        )
+        own = np.asarray(ownship_position_ned, dtype=float).tolist()
+        ids = [str(intr.id) for intr in intruders]
+        return self.observe_states(time_s, own, ids, pos, vel)
+
+    def measurement_time(self, time_s: float) -> float:
+        return time_s
+
+    def observe_states(
+        self,
+        time_s: float,
+        ownship_position_ned: Sequence[float],
+        ids: Sequence[str],
+        positions: FloatArray,
+        velocities: FloatArray,
+    ) -> tuple[Observation, ...]:
+        seen = _in_range(ownship_position_ned, positions.tolist(), self.range_m)
+        return _observations(float(time_s), ids, seen, positions, velocities)
 
 
 class SensorSurveillance:
@@ -112,23 +167,45 @@ class SensorSurveillance:
         ownship_position_ned: ArrayLike,
         intruders: Sequence[IntruderTruth],
     ) -> tuple[Observation, ...]:
+        t_meas = self.measurement_time(time_s)
+        if t_meas < 0 or not intruders:
+            return self._empty(len(intruders))
+        pos, vel = _truth(intruders, t_meas)
+        own = np.asarray(ownship_position_ned, dtype=float).tolist()
+        ids = [str(intr.id) for intr in intruders]
+        return self.observe_states(time_s, own, ids, pos, vel)
+
+    def measurement_time(self, time_s: float) -> float:
+        return time_s - self.config.latency_s
+
+    def _draw(self, n: int) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
         cfg = self.config
-        n = len(intruders)
         pos_noise = self.rng.normal(0.0, 1.0, (n, 3)) * cfg.position_sigma_m
         vel_noise = self.rng.normal(0.0, 1.0, (n, 3)) * cfg.velocity_sigma_mps
         kept = self.rng.random(n) >= cfg.dropout_probability
-        t_meas = time_s - cfg.latency_s
+        return pos_noise, vel_noise, kept
+
+    def _empty(self, n: int) -> tuple[Observation, ...]:
+        self._draw(n)  # the variates of this update are drawn whatever is seen
+        return ()
+
+    def observe_states(
+        self,
+        time_s: float,
+        ownship_position_ned: Sequence[float],
+        ids: Sequence[str],
+        positions: FloatArray,
+        velocities: FloatArray,
+    ) -> tuple[Observation, ...]:
+        n = len(ids)
+        t_meas = self.measurement_time(time_s)
         if t_meas < 0 or n == 0:
-            return ()
-        pos, vel = _truth(intruders, t_meas)
-        seen = _in_range(ownship_position_ned, pos, self.range_m) & kept
-        pos = pos + pos_noise
-        vel = vel + vel_noise
-        return tuple(
-            Observation(str(intr.id), float(t_meas), _t3(pos[i]), _t3(vel[i]))
-            for i, intr in enumerate(intruders)
-            if seen[i]
-        )
+            return self._empty(n)
+        pos_noise, vel_noise, kept = self._draw(n)
+        in_range = _in_range(ownship_position_ned, positions.tolist(), self.range_m)
+        seen = [bool(r and k) for r, k in zip(in_range, kept.tolist(), strict=True)]
+        return _observations(float(t_meas), ids, seen, positions + pos_noise,
+                             velocities + vel_noise)  # fmt: skip
 
 
 def make_surveillance(
@@ -139,7 +216,3 @@ def make_surveillance(
     if config.is_truth:
         return TruthSurveillance(range_m)
     return SensorSurveillance(config, rng, range_m)
-
-
-def _t3(v: FloatArray) -> tuple[float, float, float]:
-    return (float(v[0]), float(v[1]), float(v[2]))
