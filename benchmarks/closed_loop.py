@@ -14,6 +14,9 @@ Closed-loop steps/s = steps / the result's wall_time_s (which includes building 
 the executive, as the bare figure with `_with_setup` does; `bare_steps_per_s` is the run
 alone). Ratios are closed / bare, per repeat; all figures are medians over the repeats.
 `encounter_wall_s` is the wall time of the whole run_encounter call (metrics included).
+`ratio_cpu` is the same comparison in this thread's CPU time (robust when other processes
+take the cores): the bare run's CPU seconds over the whole run_encounter call's (setup and
+metrics included, so it is the stricter figure).
 
 `table2` holds the equipped run's planner figures as the paper's Table 2 gives them (number
 of cycles, total, mean and max cycle time, ms; medians over the repeats), next to the paper's
@@ -67,6 +70,8 @@ def measure(
     enc_wall: dict[str, list[float]] = {name: [] for name in equipages}
     ratios: dict[str, list[float]] = {name: [] for name in equipages}
     ratios_setup: dict[str, list[float]] = {name: [] for name in equipages}
+    ratios_cpu: dict[str, list[float]] = {name: [] for name in equipages}
+    enc_cpu: dict[str, list[float]] = {name: [] for name in equipages}
     table: dict[str, list[float]] = {"cycles": [], "total": [], "mean": [], "max": [],
                                      "p50": [], "p99": []}
     statuses: dict[str, set[str]] = {name: set() for name in equipages}
@@ -84,9 +89,10 @@ def measure(
             if name == "bare":
                 bare = time_bare(steps, bare_kwargs)
                 continue
-            start = time.perf_counter()
+            start, start_cpu = time.perf_counter(), time.thread_time()
             flown[name] = run_encounter(enc, name, cfg, seed=seed)
             enc_wall[name].append(time.perf_counter() - start)
+            enc_cpu[name].append(time.thread_time() - start_cpu)
         bare_rate = steps / bare.run_s
         bare_setup_rate = steps / (bare.setup_s + bare.run_s)
         rates["bare"].append(bare_rate)
@@ -99,6 +105,7 @@ def measure(
             rates[name].append(rate)
             ratios[name].append(rate / bare_rate)
             ratios_setup[name].append(rate / bare_setup_rate)
+            ratios_cpu[name].append(bare.run_cpu_s / enc_cpu[name][-1])
         if "local-level" not in flown:
             continue
         eq = flown["local-level"]
@@ -127,6 +134,7 @@ def measure(
         out[f"{key}_steps_per_s"] = round(_median(rates[name]), 1)
         out[f"{key}_ratio"] = round(_median(ratios[name]), 4)
         out[f"{key}_ratio_with_setup"] = round(_median(ratios_setup[name]), 4)
+        out[f"{key}_ratio_cpu"] = round(_median(ratios_cpu[name]), 4)
         out[f"{key}_encounter_wall_s"] = round(_median(enc_wall[name]), 4)
         out[f"{key}_encounter_wall_s_min"] = round(min(enc_wall[name]), 4)
         out[f"{key}_encounter_wall_s_max"] = round(max(enc_wall[name]), 4)
@@ -162,11 +170,13 @@ def print_table(r: dict[str, Any]) -> None:
     print(f"closed loop, {r['encounter']}: {r['sim_s']} s simulated, {r['steps']} JSBSim steps "
           f"at dt {r['dt_s']:.5f} s, {r['repeats']} repeats (medians), "
           f"load average {r['load_average_1min']}")
-    print(f"  {'':<14}{'steps/s':>12}{'x bare':>9}{'x bare+setup':>14}{'wall s':>9}  status")
+    print(f"  {'':<14}{'steps/s':>12}{'x bare':>9}{'x bare+setup':>14}{'x bare cpu':>12}"
+          f"{'wall s':>9}  status")
     for name in r["equipages"]:
         key = name.replace("-", "_")
         print(f"  {name:<14}{r[f'{key}_steps_per_s']:>12.1f}{r[f'{key}_ratio']:>9.4f}"
-              f"{r[f'{key}_ratio_with_setup']:>14.4f}{r[f'{key}_encounter_wall_s']:>9.4f}  "
+              f"{r[f'{key}_ratio_with_setup']:>14.4f}{r[f'{key}_ratio_cpu']:>12.4f}"
+              f"{r[f'{key}_encounter_wall_s']:>9.4f}  "
               f"{','.join(r['status'][name])}")
     print(f"  {'bare JSBSim':<14}{r['bare_steps_per_s']:>12.1f}   (with setup "
           f"{r['bare_steps_per_s_with_setup']:.1f})")

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import platform
 import statistics
 import sys
@@ -45,26 +46,31 @@ def _ownship() -> Ownship:
 
 
 class BareTiming(NamedTuple):
-    """A bare JSBSim executive: seconds to build and trim it, and to run `steps` steps."""
+    """A bare JSBSim executive: seconds to build and trim it, and to run `steps` steps (wall,
+    and this thread's CPU time)."""
 
     steps: int
     setup_s: float
     run_s: float
+    setup_cpu_s: float = math.nan
+    run_cpu_s: float = math.nan
 
 
 def time_bare(steps: int, ownship_kwargs: dict[str, Any] | None = None) -> BareTiming:
     """Build an `Ownship` (model, trim, engaged autopilot; default: this benchmark's) and
     call only its executive's `run()` `steps` times, nothing around it. Used by
     benchmarks/closed_loop.py for the bare side of its comparison."""
-    start = time.perf_counter()
+    start, start_cpu = time.perf_counter(), time.thread_time()
     ship = Ownship(**ownship_kwargs) if ownship_kwargs is not None else _ownship()
     run: Callable[[], bool] = ship._fdm.run  # the executive itself, nothing around it
-    built = time.perf_counter()
+    built, built_cpu = time.perf_counter(), time.thread_time()
     for _ in range(steps):
         run()
-    done = time.perf_counter()
+    done, done_cpu = time.perf_counter(), time.thread_time()
     ship.close()
-    return BareTiming(steps, built - start, done - built)
+    return BareTiming(
+        steps, built - start, done - built, built_cpu - start_cpu, done_cpu - built_cpu
+    )
 
 
 class PairTiming(NamedTuple):
