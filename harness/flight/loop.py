@@ -4,9 +4,10 @@ JSBSim steps the ownship at 1/dt_s (120 Hz) inside `Ownship.run`; around it, in 
 guidance at ~20 Hz (path manager -> autopilot commands), surveillance at 1 Hz by default,
 each update handed to the equipage's planner (planner.Avoidance when equipped): while it
 avoids, its waypoints replace the mission's ahead; when it stops, the ownship rejoins its
-mission at the next mission waypoint. Intruders are closed-form and evaluated only at
-surveillance and record instants. States are recorded at ~10 Hz; metrics are computed
-afterwards.
+mission at the next mission waypoint. Intruders are closed-form, evaluated once for all the
+surveillance instants (and the record instants, for the metrics); the unequipped ownship has
+no planner to read tracks, so no surveillance runs for it. Positions are recorded at ~10 Hz;
+metrics are computed afterwards.
 """
 
 from __future__ import annotations
