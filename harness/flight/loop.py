@@ -189,7 +189,8 @@ class _Run:
         self.cfg = cfg
         self.jsbsim_seed = jsbsim_seed
         self.rng = rng
-        self.own_rec = np.full((n_rec, 3), np.nan)
+        # NED position (m), then JSBSim's Euler angles phi, theta, psi (rad) for the exports
+        self.own_rec = np.full((n_rec, 6), np.nan)
         self.n_recorded = 0
         self.plans: list[PlanRecord] = []
         self.latencies: list[float] = []
@@ -246,7 +247,8 @@ class _Run:
         state = guided.state
         for k in range(n_ticks + 1):
             if k % rec_every == 0:
-                own_rec[k // rec_every] = state.position_ned
+                own_rec[k // rec_every] = (*state.position_ned, state.roll_rad, state.pitch_rad,
+                                           state.heading_rad)  # fmt: skip
                 self.n_recorded = k // rec_every + 1
             self.sim_time_s = k * dt_g
             if k == n_ticks:
@@ -305,13 +307,15 @@ def _result(
     cfg: LoopConfig,
 ) -> EncounterResult:
     n = run.n_recorded
-    finite = np.isfinite(run.own_rec[:n]).all(axis=1)
+    finite = np.isfinite(run.own_rec[:n, :3]).all(axis=1)
     if not finite.all():
         n = int(np.argmin(finite))
     t = rec_times[:n]
-    own = run.own_rec[:n]
+    own = np.ascontiguousarray(run.own_rec[:n, :3])
     intr_pos = [spec.states_at(t)[0] if n else np.zeros((0, 3)) for spec in encounter.intruders]
-    frames = [_long(t, "ownship", own)]
+    attitude = run.own_rec[:n, 3:]
+    frames = [_long(t, "ownship", own).assign(roll_rad=attitude[:, 0], pitch_rad=attitude[:, 1],
+                                              heading_rad=attitude[:, 2])]  # fmt: skip
     frames += [_long(t, str(s.id), p) for s, p in zip(encounter.intruders, intr_pos, strict=True)]
     trajectory = pd.concat(frames, ignore_index=True)
     nmac = (encounter.nmac.horizontal_m, encounter.nmac.vertical_m)

@@ -247,7 +247,8 @@ def test_row_has_the_contract_columns(paper: Encounter) -> None:
     assert (str(row["nmac"].dtype), str(row["lowc"].dtype)) == ("boolean", "boolean")
     assert bool(row.loc[0, "nmac"]) == r.nmac and isinstance(r.summary()["nmac"], bool)
     traj = r.trajectory
-    assert list(traj.columns) == ["t_s", "object", "north_m", "east_m", "down_m"]
+    assert list(traj.columns) == ["t_s", "object", "north_m", "east_m", "down_m", "roll_rad",
+                                  "pitch_rad", "heading_rad"]  # JSBSim's Euler angles, ownship
     assert set(traj.object) == {"ownship", "intruder-1", "intruder-2", "intruder-3"}
     own = traj[traj.object == "ownship"]
     assert len(own) == 301 and np.allclose(np.diff(own.t_s), 0.1)
