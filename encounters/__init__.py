@@ -24,6 +24,7 @@ from encounters.types import (
     IntruderSpec,
     Maneuver,
     OwnshipSpec,
+    Reference,
     StateTable,
     Volume,
 )
@@ -44,6 +45,7 @@ __all__ = [
     "Maneuver",
     "NominalPass",
     "OwnshipSpec",
+    "Reference",
     "RandomEncounterModel",
     "RandomModelConfig",
     "StateTable",

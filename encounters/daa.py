@@ -11,7 +11,9 @@ fpm (vz, vs), deg (lat, lon, trk), s (time).
 
 `read_daa` returns the states in SI NED; `encounter_from_daa` builds the encounter: the
 ownship's first state, a mission along its flown track, each intruder a tabulated track
-(`encounters.types.StateTable`, times shifted to start at 0). numpy only.
+(`encounters.types.StateTable`, times shifted to start at 0); a lat/lon file's encounter
+keeps the point it is mapped about as its `reference` (so an export maps it back). numpy
+only.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from encounters.errors import InputError
-from encounters.types import Encounter, IntruderSpec, OwnshipSpec, StateTable, Vec3
+from encounters.types import Encounter, IntruderSpec, OwnshipSpec, Reference, StateTable, Vec3
 from encounters.validation import MIN_SPACING_TURN_RADII, OWNSHIP_AIRSPEED_MPS, turn_radius_m
 
 # Unit name -> factor to SI (m, m/s, rad, s); the names DAIDALUS's unit strings use.
@@ -358,6 +360,9 @@ def encounter_from_daa(
             ownship=ownship,
             intruders=tuple(intruders),
             description=described,
+            # a lat/lon file's NED origin is its ownship's first position, altitude 0 = sea level
+            reference=(Reference(*states.origin_lat_lon_deg, 0.0)
+                       if states.origin_lat_lon_deg is not None else None),  # fmt: skip
         ),
         states,
     )

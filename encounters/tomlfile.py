@@ -28,7 +28,10 @@ some decimal degree value converts back to the same radians bit for bit, else in
 
 Optional: description, weight (1.0), expect_nmac, [environment] wind_ned_mps and turbulence
 ("none", "light", "moderate", "severe"), [nmac] and [well_clear] horizontal_m / vertical_m,
-[geometry] t_cpa_s / hmd_m / vmd_m / approach_angle_deg (also per intruder), an intruder's
+[geometry] t_cpa_s / hmd_m / vmd_m / approach_angle_deg (also per intruder), [reference]
+latitude_deg / longitude_deg (WGS84) and altitude_m (the ground's above mean sea level, 0.0):
+where the NED origin is on the earth, which `wellclear export` maps positions about (the
+flight itself does not use it; latitude within 89 deg of the equator), an intruder's
 vertical_rate_mps (0.0) and maneuvers (vertical_speed_mps + target_altitude_m,
 acceleration_mps2 + target_speed_mps).
 
@@ -71,6 +74,7 @@ from encounters.types import (
     IntruderSpec,
     Maneuver,
     OwnshipSpec,
+    Reference,
     StateTable,
     Vec3,
     Volume,
@@ -200,6 +204,7 @@ _TOP = {
     "nmac",
     "well_clear",
     "geometry",
+    "reference",
 }
 _OWNSHIP = {"position_ned_m", "airspeed_mps", "waypoints_ned_m"} | _angles("heading")
 _INTRUDER = {
@@ -222,6 +227,7 @@ _MANEUVER = (
 _VOLUME = {"horizontal_m", "vertical_m"}
 _GEOMETRY = {"t_cpa_s", "hmd_m", "vmd_m", "approach_angle_deg"}
 _ENVIRONMENT = {"wind_ned_mps", "turbulence"}
+_REFERENCE = {"latitude_deg", "longitude_deg", "altitude_m"}
 
 
 def encounter_from_dict(data: object, source: str = "<encounter>") -> Encounter:
@@ -264,6 +270,7 @@ def encounter_from_dict(data: object, source: str = "<encounter>") -> Encounter:
         weight=weight,
         description=description,
         expect_nmac=expect_nmac,
+        reference=_reference(top.table("reference", _REFERENCE)),
     )
     validate(encounter, source)
     return encounter
@@ -334,6 +341,13 @@ def _volume(t: _Table | None, default: Volume) -> Volume:
     if t is None:
         return default
     return Volume(t.number("horizontal_m"), t.number("vertical_m"))
+
+
+def _reference(t: _Table | None) -> Reference | None:
+    if t is None:
+        return None
+    return Reference(t.number("latitude_deg"), t.number("longitude_deg"),
+                     t.number("altitude_m", 0.0))  # fmt: skip
 
 
 def _geometry(t: _Table | None) -> Geometry | None:
@@ -433,6 +447,10 @@ def encounter_to_dict(encounter: Encounter) -> dict[str, Any]:
         out["well_clear"] = _volume_dict(e.well_clear)
     if e.geometry is not None:
         out["geometry"] = _geometry_dict(e.geometry)
+    if e.reference is not None:
+        out["reference"] = {"latitude_deg": float(e.reference.latitude_deg),
+                            "longitude_deg": float(e.reference.longitude_deg),
+                            "altitude_m": float(e.reference.altitude_m)}  # fmt: skip
     out["intruders"] = [_intruder_dict(i) for i in e.intruders]
     return out
 

@@ -257,12 +257,25 @@ def track_start(track: StateTable) -> tuple[Vec3, float, float, float]:
 
 
 @dataclass(frozen=True)
+class Reference:
+    """Where the NED origin is on the earth: latitude and longitude (deg, WGS84) and the
+    altitude of the ground there (m above mean sea level). The flight does not use it (the
+    ownship flies the same NED metres anywhere); exports map NED onto latitude/longitude
+    about it."""
+
+    latitude_deg: float
+    longitude_deg: float
+    altitude_m: float = 0.0
+
+
+@dataclass(frozen=True)
 class Encounter:
     """Everything that happens to the ownship in one run.
 
     geometry is the nominal CPA geometry of a sampled encounter (that of intruders[0]), None
     for a scripted one. expect_nmac says whether the unequipped ownship flying its nominal
-    mission has an NMAC (None: not stated). weight is an importance weight.
+    mission has an NMAC (None: not stated). weight is an importance weight. reference places
+    the NED origin on the earth for exports (None: not stated).
     """
 
     id: str
@@ -276,6 +289,7 @@ class Encounter:
     weight: float = 1.0
     description: str = ""
     expect_nmac: bool | None = None
+    reference: Reference | None = None
 
     def geometry_columns(self) -> dict[str, object]:
         """Columns for result rows: geom_t_cpa_s, geom_hmd_m, geom_vmd_m, geom_approach_deg

@@ -31,12 +31,18 @@ from encounters.types import (
     IntruderSpec,
     Maneuver,
     OwnshipSpec,
+    Reference,
     StateTable,
     Volume,
     track_start,
 )
 
 G_MPS2 = 9.80665
+# Object names the recorded tracks give other rows (the ownship's; each planning cycle's
+# avoidance waypoints, harness.batch.rundir.WAYPOINT_OBJECT): an intruder may not take one.
+RESERVED_IDS = ("ownship", "avoidance waypoint")
+# The ground's altitude at the reference point: the Dead Sea shore to above Everest's summit.
+REFERENCE_ALTITUDE_M = (-500.0, 9000.0)
 BANK_RAD = math.radians(30.0)
 MIN_SPACING_TURN_RADII = 2.0
 MIN_TURN_RATE_RAD_S = 1e-4
@@ -129,6 +135,8 @@ def validate(encounter: Encounter, source: str = "<encounter>") -> None:
         )
     _volume(c, "nmac", encounter.nmac)
     _volume(c, "well_clear", encounter.well_clear)
+    if encounter.reference is not None:
+        _reference(c, encounter.reference)
     if encounter.geometry is not None:
         _geometry(c, "geometry", encounter.geometry, encounter.duration_s)
     wind_h = math.hypot(env.wind_ned[0], env.wind_ned[1])
@@ -201,11 +209,30 @@ def _ownship(c: _Checker, own: OwnshipSpec, wind_h_mps: float) -> None:
         prev = wp
 
 
+def check_reference(reference: Reference, source: str, field: str = "reference") -> None:
+    """InputError(source, field.key, problem) unless reference is a point the exports can map
+    about."""
+    _reference(_Checker(source), reference, field)
+
+
+def _reference(c: _Checker, ref: Reference, field: str = "reference") -> None:
+    """The flat-earth mapping of the exports needs a latitude off the poles."""
+    bounds = (("latitude_deg", ref.latitude_deg, -89.0, 89.0, "deg"),
+              ("longitude_deg", ref.longitude_deg, -180.0, 180.0, "deg"),
+              ("altitude_m", ref.altitude_m, *REFERENCE_ALTITUDE_M, "m"))  # fmt: skip
+    for key, value, low, high, unit in bounds:
+        name = f"{field}.{key}"
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise c.fail(name, f"expected a number, got {value!r}")
+        if not (low <= value <= high):  # NaN fails too
+            raise c.fail(name, f"{value} {unit} is outside [{low:g}, {high:g}] {unit}")
+
+
 def _intruder(c: _Checker, path: str, intr: IntruderSpec, duration_s: float) -> None:
     if not isinstance(intr.id, str) or not intr.id.strip():
         raise c.fail(f"{path}.id", "must be a non-empty string")
-    if intr.id == "ownship":
-        raise c.fail(f"{path}.id", "'ownship' is reserved")
+    if intr.id in RESERVED_IDS:
+        raise c.fail(f"{path}.id", f"{intr.id!r} is reserved (the tracks name other rows so)")
     if intr.intruder_class not in INTRUDER_CLASSES:
         raise c.fail(
             f"{path}.class",

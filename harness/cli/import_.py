@@ -5,7 +5,8 @@ still) and flies a mission along its flown track (waypoints within 25 m of it, a
 turn radii apart); each intruder flies its rows as a tabulated track, times shifted to start
 at 0. Unit lines and the column variants (sx sy sz or lat lon alt; vx vy vz or trk gs vs) are
 honoured; without a units line the DAIDALUS defaults hold (nmi, ft, knot, fpm, deg, s). A
-lat/lon file is mapped about the ownship's first position. A file without an ownship, with
+lat/lon file is mapped about the ownship's first position, which the encounter file keeps as
+its [reference] (`wellclear export` maps back about it). A file without an ownship, with
 time going back, unknown units or a malformed row is refused with one line naming its line
 number (exit 2); so is an encounter wellclear cannot fly (e.g. an ownship faster than the
 Aerosonde's 14..28 m/s). --out must not exist: import never replaces a file.
@@ -38,7 +39,7 @@ def main(args: argparse.Namespace) -> int:
     encounter, states = encounter_from_daa(args.daa, args.id)
     encounters.validate(encounter, str(args.daa))
     origin = (
-        f"lat/lon mapped flat-earth about the ownship's first position {states.origin_lat_lon_deg}"
+        "lat/lon mapped flat-earth about the ownship's first position (the [reference])"
         if states.origin_lat_lon_deg is not None
         else "x east, y north, z up as the file gives them"
     )
