@@ -246,6 +246,8 @@ def _worst_headline(w: pd.Series) -> str:
             f"{html.format_value(w['unequipped_min_horizontal_m'])} m")
 
 
+# What opens each export of a worst encounter (tables.EXPORT_FORMATS).
+EXPORT_TOOLS = {"daa": "DAIDALUS", "acmi": "Tacview"}
 # (column of tables.worst_encounters, header)
 WORST_COLUMNS = (
     ("encounter_id", "encounter"), ("batch_index", "index"), ("nmac", "NMAC equipped"),
@@ -264,7 +266,7 @@ def report_context(run: RunData, summary: Mapping[str, Any]) -> dict[str, Any]:
     budget_ms, budget_source = planning_budget_ms(run.manifest)
     volumes = conditions.volumes(run.manifest)
     nmac, well_clear = volumes
-    worst = tables.worst_encounters(rows, run.manifest, N_WORST, equipped)
+    worst = tables.worst_encounters(rows, run.manifest, N_WORST, equipped, str(run.run_dir))
     failures = tables.failures_table(rows)
     ids = [str(i) for i in worst["encounter_id"]]
     worst_tracks = run.tracks if not run.tracks.empty else read_tracks(run.run_dir, ids)
@@ -276,6 +278,8 @@ def report_context(run: RunData, summary: Mapping[str, Any]) -> dict[str, Any]:
             "encounter_id": eid, "anchor": f"worst-{k}", "headline": _worst_headline(w),
             "cells": [html.format_value(w[c]) for c, _ in WORST_COLUMNS],
             "command": str(w["command"]), "run_command": str(w["run_command"]),
+            "exports": [(EXPORT_TOOLS[f], str(w[f"export_{f}"])) for f in tables.EXPORT_FORMATS
+                        if w[f"export_{f}"]],
             "view": drawn[0] if drawn else None, "separation": drawn[1] if drawn else None,
         })
     return {

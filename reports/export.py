@@ -7,16 +7,25 @@ at the ends), so velocities agree with positions. The intruders' states come fro
 encounter the manifest records (`states_at`: exact for kinematic and tabulated intruders);
 when it cannot be rebuilt, from their stored positions as the ownship's.
 
+The ownship's attitude is JSBSim's Euler angles (phi, theta, psi) as the loop recorded them;
+a run directory written before the loop recorded them gives the track's instead (see
+`attitude_deg`), as do the intruders (point masses). A batch's tracks hold each planning
+cycle's avoidance waypoints (object rundir.WAYPOINT_OBJECT): `Flight.waypoints`.
+
 `to_csv` is the tidy per-time table the other two are built from; `to_daa` writes DAIDALUS's
 local Euclidean columns in SI units (x east, y north, z up, the ownship first in every time
-step); `to_acmi` writes Tacview's text format about a reference point (default: latitude 0,
-longitude 0, the point the JSBSim ownship itself flies about, see harness.flight.ownship).
+step); `to_acmi` writes Tacview's text format about a reference point: the one given, else the
+encounter's `[reference]`, else latitude 0, longitude 0, altitude 0 (the point the JSBSim
+ownship itself flies about, see harness.flight.ownship); `acmi_zip` wraps it as Tacview's
+`.zip.acmi`.
 """
 
 from __future__ import annotations
 
+import io
 import math
 import os
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -25,6 +34,7 @@ import numpy as np
 import pandas as pd
 
 from encounters.errors import InputError
+from encounters.types import Reference
 from harness.batch import rundir
 
 if TYPE_CHECKING:
@@ -32,9 +42,13 @@ if TYPE_CHECKING:
     from harness.batch.rundir import Manifest
 
 OWNSHIP = "ownship"
-CSV_COLUMNS = ("t_s", "object", "north_m", "east_m", "down_m",
-               "v_north_mps", "v_east_mps", "v_down_mps")  # fmt: skip
-DEFAULT_REFERENCE = (0.0, 0.0)  # latitude, longitude (deg): the JSBSim ownship's own reference
+CSV_COLUMNS = ("t_s", "object", "north_m", "east_m", "down_m", "v_north_mps", "v_east_mps",
+               "v_down_mps", "roll_deg", "pitch_deg", "heading_deg")  # fmt: skip
+# The JSBSim ownship's own reference point (harness.flight.ownship flies about latitude 0,
+# longitude 0, the ground at sea level).
+DEFAULT_REFERENCE = Reference(0.0, 0.0, 0.0)
+# The loop's recorded ownship attitude (JSBSim's phi, theta, psi), in the tracks since it has it.
+ATTITUDE_COLUMNS = ("roll_rad", "pitch_rad", "heading_rad")
 REFERENCE_TIME = "2026-01-01T00:00:00Z"  # ACMI's ReferenceTime: the encounter's t = 0
 BATCH_RATE_HZ = 1.0  # a batch stores its tracks at 1 Hz (harness.batch.runner.TRACK_RATE_HZ)
 RUN_RATE_HZ = 10.0  # `wellclear run`'s trajectory.csv records at ~10 Hz
@@ -50,8 +64,10 @@ class ExportError(InputError):
 @dataclass(frozen=True)
 class Flight:
     """One encounter flown under one equipage: states is CSV_COLUMNS, sorted by time with the
-    ownship first at every time; waypoints: the avoidance waypoints planned (n x 3 NED), when
-    the run directory holds them (it does not today: empty)."""
+    ownship first at every time; attitude_flown: the ownship's attitude is JSBSim's (else its
+    track's); waypoints (t_s, north_m, east_m, down_m): each planning cycle's avoidance
+    waypoints at the cycle's time, in order, when the directory stores them (a batch's tracks;
+    none for a `wellclear run` directory)."""
 
     run_dir: Path
     encounter_id: str
@@ -62,6 +78,13 @@ class Flight:
     encounter: Encounter | None
     intruders_exact: bool
     rerun: str = ""
+    attitude_flown: bool = False
+    waypoints: pd.DataFrame | None = None
+
+    @property
+    def reference(self) -> Reference | None:
+        """The encounter's own reference point, if it states one."""
+        return self.encounter.reference if self.encounter is not None else None
 
 
 def load_flight(
@@ -108,8 +131,11 @@ def load_flight(
         raise ExportError(str(root), "equipage", f"{equipage!r} was not flown here "
                           f"(flown: {', '.join(flown)})")  # fmt: skip
     frame = frame[frame["equipage"] == equipage]
-    states, exact = _states(frame, encounter, rate_hz)
-    return Flight(root, eid, equipage, manifest.kind, rate_hz, states, encounter, exact, rerun)
+    is_waypoint = frame["object"].astype(str) == rundir.WAYPOINT_OBJECT
+    waypoints = frame.loc[is_waypoint, ["t_s", "north_m", "east_m", "down_m"]]
+    states, exact, euler = _states(frame[~is_waypoint], encounter, rate_hz)
+    return Flight(root, eid, equipage, manifest.kind, rate_hz, states, encounter, exact, rerun,
+                  euler, waypoints.reset_index(drop=True))  # fmt: skip
 
 
 def _run_frame(root: Path, manifest: Manifest) -> tuple[pd.DataFrame, Encounter | None]:
@@ -182,12 +208,14 @@ def _seed_of(root: Path, index: int) -> int | None:
 
 def _states(
     frame: pd.DataFrame, encounter: Encounter | None, rate_hz: float
-) -> tuple[pd.DataFrame, bool]:
+) -> tuple[pd.DataFrame, bool, bool]:
+    """(states on the rate_hz grid, intruders exact, the ownship's attitude JSBSim's)."""
     step = 1.0 / rate_hz
     out = []
     specs = {str(i.id): i for i in encounter.intruders} if encounter is not None else {}
     objects = [OWNSHIP, *sorted(o for o in frame["object"].astype(str).unique() if o != OWNSHIP)]
     exact = bool(specs)
+    flown = False
     for obj in objects:
         rows = frame[frame["object"].astype(str) == obj].sort_values("t_s")
         t = rows["t_s"].to_numpy(dtype=float)
@@ -201,15 +229,23 @@ def _states(
         else:
             exact = exact and obj == OWNSHIP
             vel = _derivative(t_grid, pos)
-        out.append(pd.DataFrame({
+        table = pd.DataFrame({
             "t_s": t_grid, "object": obj, "north_m": pos[:, 0], "east_m": pos[:, 1],
             "down_m": pos[:, 2], "v_north_mps": vel[:, 0], "v_east_mps": vel[:, 1],
             "v_down_mps": vel[:, 2],
-        }))  # fmt: skip
+        })  # fmt: skip
+        roll, pitch, heading = attitude_deg(table)
+        if obj == OWNSHIP and set(ATTITUDE_COLUMNS) <= set(rows.columns):
+            euler = rows[list(ATTITUDE_COLUMNS)].to_numpy(dtype=float)[on]
+            if len(euler) and np.isfinite(euler).all():
+                flown = True
+                roll, pitch = np.degrees(euler[:, 0]), np.degrees(euler[:, 1])
+                heading = np.mod(np.degrees(euler[:, 2]), 360.0)
+        out.append(table.assign(roll_deg=roll, pitch_deg=pitch, heading_deg=heading))
     states = pd.concat(out, ignore_index=True)
     states["_own"] = states["object"] != OWNSHIP
     states = states.sort_values(["t_s", "_own"], kind="stable").drop(columns="_own")
-    return states.reset_index(drop=True), exact
+    return states.reset_index(drop=True), exact, flown
 
 
 def _derivative(t: np.ndarray, pos: np.ndarray) -> np.ndarray:
@@ -224,7 +260,7 @@ def _derivative(t: np.ndarray, pos: np.ndarray) -> np.ndarray:
 
 def to_csv(flight: Flight) -> str:
     """The tidy table: one row per object and time, the ownship first at every time."""
-    return flight.states.to_csv(index=False, float_format="%.4f")
+    return flight.states[list(CSV_COLUMNS)].to_csv(index=False, float_format="%.4f")
 
 
 def to_daa(flight: Flight) -> str:
@@ -253,7 +289,7 @@ def _daa_name(name: str) -> str:
 
 
 def lat_lon_deg(
-    north_m: np.ndarray, east_m: np.ndarray, reference: tuple[float, float]
+    north_m: np.ndarray, east_m: np.ndarray, reference: tuple[float, ...]
 ) -> tuple[np.ndarray, np.ndarray]:
     """Flat-earth north/east (m) about reference (lat, lon deg) -> latitude, longitude (deg):
     WGS84 meridian and prime vertical radii at the reference latitude."""
@@ -268,8 +304,8 @@ def lat_lon_deg(
 
 def attitude_deg(states: pd.DataFrame) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(roll, pitch, yaw) in degrees from an object's track: yaw the course, pitch the flight
-    path angle, roll the coordinated-turn bank atan(V chi_dot / g). The run directory stores
-    no JSBSim Euler angles, so these are the track's, not the airframe's."""
+    path angle, roll the coordinated-turn bank atan(V chi_dot / g): the track's, not an
+    airframe's (the intruders', and the ownship's when its Euler angles are not stored)."""
     t = states["t_s"].to_numpy(dtype=float)
     vn, ve, vd = (states[c].to_numpy(dtype=float) for c in
                   ("v_north_mps", "v_east_mps", "v_down_mps"))  # fmt: skip
@@ -282,42 +318,59 @@ def attitude_deg(states: pd.DataFrame) -> tuple[np.ndarray, np.ndarray, np.ndarr
     return roll, pitch, yaw
 
 
-def to_acmi(flight: Flight, reference: tuple[float, float] = DEFAULT_REFERENCE) -> str:
-    """Tacview ACMI 2.2 text: the ownship (blue, with roll/pitch/yaw from its track and the
-    well-clear volume as its engagement range), each intruder (red), the avoidance waypoints
-    as waypoint markers, and an NMAC message event at each NMAC."""
+def to_acmi(flight: Flight, reference: Reference | None = None) -> str:
+    """Tacview ACMI 2.2 text about reference (else the encounter's, else DEFAULT_REFERENCE):
+    the ownship (blue; roll, pitch and yaw JSBSim's, or its track's; the well-clear volume as
+    its engagement range and the NMAC volume as its second one), each intruder (red), each
+    planning cycle's avoidance waypoints as linked waypoint markers (green, replaced by the
+    next cycle's), and a message event where an intruder enters the well-clear and the NMAC
+    volume."""
+    ref = reference or flight.reference or DEFAULT_REFERENCE
+    origin = (ref.latitude_deg, ref.longitude_deg)
     s = flight.states
+    attitude = "JSBSim's Euler angles" if flight.attitude_flown else "its track's"
     lines = [
         "FileType=text/acmi/tacview",
         "FileVersion=2.2",
         f"0,ReferenceTime={REFERENCE_TIME}",
-        f"0,ReferenceLatitude={reference[0]:.6f},ReferenceLongitude={reference[1]:.6f}",
-        f"0,Title=wellclear {flight.encounter_id} ({flight.equipage})",
+        f"0,ReferenceLatitude={origin[0]:.6f},ReferenceLongitude={origin[1]:.6f}",
+        f"0,Title=wellclear {_acmi_text(flight.encounter_id)} ({_acmi_text(flight.equipage)})",
         "0,DataSource=wellclear,DataRecorder=wellclear export",
-        f"0,Comments=NED metres about latitude {reference[0]:g}\\, longitude {reference[1]:g}"
-        f"; states at {flight.rate_hz:g} Hz",
+        f"0,Comments=NED metres about latitude {origin[0]:g}\\, longitude {origin[1]:g}\\, "
+        f"ground altitude {ref.altitude_m:g} m; states at {flight.rate_hz:g} Hz; the ownship's "
+        f"attitude {attitude}; the volumes (cylinders) drawn as Tacview's engagement ovoids",
     ]
     objects = list(dict.fromkeys(s["object"].astype(str)))
     ids = {obj: format(0x100 + i, "x") for i, obj in enumerate(objects)}
     per: dict[str, pd.DataFrame] = {o: s[s["object"].astype(str) == o] for o in objects}
     text: dict[str, dict[float, str]] = {}
     for obj, rows in per.items():
-        lat, lon = lat_lon_deg(rows["north_m"].to_numpy(float), rows["east_m"].to_numpy(float),
-                               reference)  # fmt: skip
-        lat, lon = lat - reference[0], lon - reference[1]  # T= is relative to the reference
-        alt = -rows["down_m"].to_numpy(dtype=float)
-        roll, pitch, yaw = attitude_deg(rows)
+        lon, lat, alt = _acmi_position(rows, ref)
+        if {"roll_deg", "pitch_deg", "heading_deg"} <= set(rows.columns):
+            roll, pitch, yaw = (rows[c].to_numpy(dtype=float)
+                                for c in ("roll_deg", "pitch_deg", "heading_deg"))  # fmt: skip
+        else:  # states built without them
+            roll, pitch, yaw = attitude_deg(rows)
         t = rows["t_s"].to_numpy(dtype=float)
         text[obj] = {
             float(t[k]): f"T={lon[k]:.7f}|{lat[k]:.7f}|{alt[k]:.2f}|{roll[k]:.1f}|"
             f"{pitch[k]:.1f}|{yaw[k]:.1f}"
             for k in range(len(t))
         }
-    volume = flight.encounter.well_clear if flight.encounter is not None else None
-    nmac = flight.encounter.nmac if flight.encounter is not None else None
-    events = _nmac_events(per, nmac) if nmac is not None else {}
+    enc = flight.encounter
+    volumes = (enc.well_clear, enc.nmac) if enc is not None else None
+    events: dict[float, list[str]] = {}
+    if enc is not None:
+        for label, volume in (("loss of well clear", enc.well_clear), ("NMAC", enc.nmac)):
+            for t_event, intruders in _entry_events(per, volume).items():
+                events.setdefault(t_event, []).extend(
+                    f"0,Event=Message|{ids[OWNSHIP]}|{ids[i]}|{label} with {_acmi_text(i)}"
+                    for i in intruders
+                )
+    markers = _waypoint_markers(flight.waypoints, ref)
     first: set[str] = set()
-    for now in sorted({float(x) for x in s["t_s"]}):
+    times = {float(x) for x in s["t_s"]} | set(markers)
+    for now in sorted(times):
         lines.append(f"#{now:g}")
         for obj in objects:
             if now not in text[obj]:
@@ -325,31 +378,75 @@ def to_acmi(flight: Flight, reference: tuple[float, float] = DEFAULT_REFERENCE) 
             line = f"{ids[obj]},{text[obj][now]}"
             if obj not in first:
                 first.add(obj)
-                line += "," + _acmi_props(obj, flight.equipage, volume)
+                line += "," + _acmi_props(obj, flight.equipage, volumes)
             lines.append(line)
-        for intruder in events.get(now, []):
-            lines.append(f"0,Event=Message|{ids[OWNSHIP]}|{ids[intruder]}|NMAC with "
-                         f"{_acmi_text(intruder)}")  # fmt: skip
+        lines += markers.get(now, [])
+        lines += events.get(now, [])
     return "\n".join(lines) + "\n"
+
+
+def _acmi_position(
+    rows: pd.DataFrame, ref: Reference
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """T='s longitude, latitude (relative to the reference, as ACMI adds it back) and altitude
+    (m above mean sea level) of NED rows."""
+    origin = (ref.latitude_deg, ref.longitude_deg)
+    lat, lon = lat_lon_deg(rows["north_m"].to_numpy(dtype=float),
+                           rows["east_m"].to_numpy(dtype=float), origin)  # fmt: skip
+    alt = ref.altitude_m - rows["down_m"].to_numpy(dtype=float)
+    return lon - origin[1], lat - origin[0], alt
+
+
+WAYPOINT_ID0 = 0x10000  # the markers' object ids, one a marker, never reused
+
+
+def _waypoint_markers(waypoints: pd.DataFrame | None, ref: Reference) -> dict[float, list[str]]:
+    """time -> the lines that replace the last planning cycle's markers by this cycle's (a
+    cycle that plans the same waypoints again leaves them)."""
+    if waypoints is None or waypoints.empty:
+        return {}
+    out: dict[float, list[str]] = {}
+    shown: list[str] = []
+    last: np.ndarray | None = None
+    next_id = WAYPOINT_ID0
+    for t_cycle, cycle in waypoints.groupby("t_s", sort=True):
+        ned = cycle[["north_m", "east_m", "down_m"]].to_numpy(dtype=float)
+        if last is not None and last.shape == ned.shape and np.allclose(last, ned, atol=0.01):
+            continue
+        last = ned
+        lines = [f"-{old}" for old in shown]
+        lon, lat, alt = _acmi_position(cycle, ref)
+        shown = [format(next_id + k, "x") for k in range(len(cycle))]
+        next_id += len(cycle)
+        for k, oid in enumerate(shown):
+            link = f",Next={shown[k + 1]}" if k + 1 < len(shown) else ""
+            lines.append(f"{oid},T={lon[k]:.7f}|{lat[k]:.7f}|{alt[k]:.2f},"
+                         f"Type=Navaid+Static+Waypoint,Name=avoidance waypoint {k + 1},"
+                         f"Color=Green{link}")  # fmt: skip
+        out[float(t_cycle)] = lines  # type: ignore[arg-type]
+    return out
 
 
 def _acmi_text(value: str) -> str:
     return value.replace("\\", "\\\\").replace(",", "\\,")
 
 
-def _acmi_props(obj: str, equipage: str, well_clear: Any) -> str:
+def _acmi_props(obj: str, equipage: str, volumes: tuple[Any, Any] | None) -> str:
     if obj == OWNSHIP:
         props = [f"Name=Aerosonde ({_acmi_text(equipage)})", "Type=Air+FixedWing",
                  "Color=Blue", "CallSign=ownship"]  # fmt: skip
-        if well_clear is not None:
-            props += [f"EngagementRange={well_clear.horizontal_m:g}",
-                      f"VerticalEngagementRange={well_clear.vertical_m:g}"]  # fmt: skip
+        if volumes is not None:
+            well_clear, nmac = volumes
+            props += ["EngagementMode=1", f"EngagementRange={well_clear.horizontal_m:g}",
+                      f"VerticalEngagementRange={well_clear.vertical_m:g}", "EngagementMode2=1",
+                      f"EngagementRange2={nmac.horizontal_m:g}",
+                      f"VerticalEngagementRange2={nmac.vertical_m:g}"]  # fmt: skip
         return ",".join(props)
     return f"Name={_acmi_text(obj)},Type=Air+FixedWing,Color=Red,CallSign={_acmi_text(obj)}"
 
 
-def _nmac_events(per: dict[str, pd.DataFrame], nmac: Any) -> dict[float, list[str]]:
-    """time -> the intruders entering the NMAC volume at that time."""
+def _entry_events(per: dict[str, pd.DataFrame], volume: Any) -> dict[float, list[str]]:
+    """time -> the intruders entering the volume (about the ownship) at that time."""
     own = per[OWNSHIP][["t_s", "north_m", "east_m", "down_m"]]
     out: dict[float, list[str]] = {}
     for obj, rows in per.items():
@@ -359,19 +456,30 @@ def _nmac_events(per: dict[str, pd.DataFrame], nmac: Any) -> dict[float, list[st
         h = np.hypot((joined["north_m"] - joined["north_m_own"]).to_numpy(dtype=float),
                      (joined["east_m"] - joined["east_m_own"]).to_numpy(dtype=float))  # fmt: skip
         v = (joined["down_m"] - joined["down_m_own"]).to_numpy()
-        inside = (np.abs(h) < nmac.horizontal_m) & (np.abs(v) < nmac.vertical_m)
+        inside = (np.abs(h) < volume.horizontal_m) & (np.abs(v) < volume.vertical_m)
         entering = inside & ~np.concatenate([[False], inside[:-1]])
         for t in joined.index.to_numpy(dtype=float)[entering]:
             out.setdefault(float(t), []).append(obj)
     return out
 
 
+def acmi_zip(text: str, member: str) -> bytes:
+    """Tacview's zipped ACMI (`.zip.acmi`): a zip archive holding the text as one file named
+    member (deflated; dated the ACMI's reference time, so the same flight gives the same
+    bytes)."""
+    info = zipfile.ZipInfo(member, date_time=(2026, 1, 1, 0, 0, 0))
+    info.compress_type = zipfile.ZIP_DEFLATED
+    info.external_attr = 0o644 << 16
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w") as archive:
+        archive.writestr(info, text.encode("utf-8"))
+    return buffer.getvalue()
+
+
 FORMATS = {"csv": to_csv, "daa": to_daa}
 
 
-def export_text(
-    flight: Flight, fmt: str, reference: tuple[float, float] = DEFAULT_REFERENCE
-) -> str:
+def export_text(flight: Flight, fmt: str, reference: Reference | None = None) -> str:
     """The flight in format fmt (csv, daa or acmi)."""
     if fmt == "acmi":
         return to_acmi(flight, reference)

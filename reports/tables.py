@@ -380,21 +380,38 @@ def run_file_command(manifest: Manifest | None, row: Mapping[str, Any]) -> str:
     return manifest.rerun_file_command(index, int(seed))
 
 
+EXPORT_FORMATS = ("daa", "acmi")  # DAIDALUS, Tacview
+
+
+def export_commands(manifest: Manifest | None, row: Mapping[str, Any], equipage: str,
+                    run_dir: str | None) -> dict[str, str]:  # fmt: skip
+    """{format: the command that writes the row's encounter flown under equipage from run_dir}
+    for the report's formats (the manifest's export template filled in); {} when the manifest
+    has no template (written before it had one) or run_dir is not known."""
+    index = _index(row)
+    if manifest is None or index is None or run_dir is None or not manifest.export:
+        return {}
+    eid = str(row["encounter_id"])
+    return {f: manifest.export_command(run_dir, index, eid, equipage, f) for f in EXPORT_FORMATS}
+
+
 def _slug(text: str) -> str:
     slug = "".join(c if c.isalnum() or c in "-_" else "-" for c in text).strip("-")
     return slug[:40] or "encounter"
 
 
 def worst_encounters(frame: pd.DataFrame, manifest: Manifest | None = None, n: int = 10,
-                     equipped: str | None = None) -> pd.DataFrame:
+                     equipped: str | None = None, run_dir: str | None = None) -> pd.DataFrame:
     """The equipped runs with NMACs first, then the smallest minimum horizontal separation.
 
     Each row carries the unequipped run's separation beside it and, given the run's manifest
-    (`reports.load_run(...).manifest`), the commands that re-run it.
+    (`reports.load_run(...).manifest`), the commands that re-run it; given the run directory
+    too, the commands that export its equipped flight (export_daa, export_acmi; "" without).
     """
     cols = ["encounter_id", "batch_index", "nmac", "min_horizontal_m", "vertical_at_min_m",
             "unequipped_nmac", "unequipped_min_horizontal_m", "intruder_class",
-            "geom_approach_deg", "geom_vertical", "path_ratio", "command", "run_command"]
+            "geom_approach_deg", "geom_vertical", "path_ratio", "command", "run_command",
+            *(f"export_{f}" for f in EXPORT_FORMATS)]
     equipped = equipped or equipped_name(frame)
     rows = ok_rows(frame)
     eq = rows[rows["equipage"] == equipped]
@@ -409,7 +426,10 @@ def worst_encounters(frame: pd.DataFrame, manifest: Manifest | None = None, n: i
         b = base.loc[eid] if eid in base.index else None
         if isinstance(b, pd.DataFrame):
             b = b.iloc[0]
+        exports = export_commands(manifest, cast("dict[str, Any]", row.to_dict()), equipped,
+                                  run_dir)  # fmt: skip
         records.append({
+            **{f"export_{f}": exports.get(f, "") for f in EXPORT_FORMATS},
             "encounter_id": eid,
             "batch_index": row.get("batch_index"),
             "nmac": bool(_flag(pd.Series([row["nmac"]]))[0]),

@@ -64,7 +64,8 @@ def test_both_writes_summary_per_equipage(both: tuple[Path, int, str]) -> None:
 def test_trajectory_csv(both: tuple[Path, int, str]) -> None:
     out, _, _ = both
     traj = pd.read_csv(out / "trajectory.csv")
-    assert list(traj.columns) == ["equipage", "t_s", "object", "north_m", "east_m", "down_m"]
+    assert list(traj.columns) == ["equipage", "t_s", "object", "north_m", "east_m", "down_m",
+                                  "roll_rad", "pitch_rad", "heading_rad"]
     assert set(traj.equipage) == {"none", "local-level"}
     own = traj[(traj.object == "ownship") & (traj.equipage == "none")]
     duration_s = encounters.load(PAPER).duration_s  # recorded at 10 Hz from t = 0

@@ -425,7 +425,9 @@ class Manifest:
     rerun and rerun_file are command-line templates (argv, str.format fields, literal braces
     doubled) that the writing command fills in from its spec: rerun flies encounter {index}
     alone with the same rows; rerun_file flies the file of encounter {index} ({file}) with the
-    run seed {seed}. Empty when there is none.
+    run seed {seed}; export writes encounter {encounter} flown under {equipage} from the run
+    directory {run_dir} as a {format} file ({stem}: a file name of the two). Empty when there is
+    none (export: a manifest written before it had one).
     """
 
     kind: str
@@ -435,6 +437,7 @@ class Manifest:
     versions: dict[str, str | None]
     rerun: tuple[str, ...] = ()
     rerun_file: tuple[str, ...] = ()
+    export: tuple[str, ...] = ()
     resumes: tuple[Resume, ...] = ()
     schema_version: int = SCHEMA_VERSION
 
@@ -448,6 +451,7 @@ class Manifest:
             "versions": dict(self.versions),
             "rerun": list(self.rerun),
             "rerun_file": list(self.rerun_file),
+            "export": list(self.export),
             "resumes": [dataclasses.asdict(r) for r in self.resumes],
         }
 
@@ -477,11 +481,13 @@ class Manifest:
         manifest = cls(
             kind=kind, command=f.get("command", str), time=f.get("time", str),
             spec=Spec._from(f.sub("spec")), versions=versions, rerun=f.strings("rerun", []),
-            rerun_file=f.strings("rerun_file", []), resumes=tuple(resumes),
+            rerun_file=f.strings("rerun_file", []), export=f.strings("export", []),
+            resumes=tuple(resumes),
         )  # fmt: skip
-        for name in ("rerun", "rerun_file"):
+        for name in ("rerun", "rerun_file", "export"):
             try:
-                manifest._fill(getattr(manifest, name), 0, 0)
+                fields = _EXPORT_FIELDS if name == "export" else {}
+                manifest._fill(getattr(manifest, name), 0, 0, **fields)
             except (KeyError, IndexError, ValueError) as exc:
                 raise ManifestError(path, name, f"not a command template: {exc}") from None
         return manifest
@@ -489,11 +495,11 @@ class Manifest:
     def resumed(self, command: str, at: str) -> Manifest:
         return dataclasses.replace(self, resumes=(*self.resumes, Resume(command, at)))
 
-    def _fill(self, template: Sequence[str], index: int, seed: int) -> str:
+    def _fill(self, template: Sequence[str], index: int, seed: int, **fields: str) -> str:
         if not template:
             return ""
         file = self.spec.file_of(index) or ""
-        return shlex.join(t.format(index=index, file=file, seed=seed) for t in template)
+        return shlex.join(t.format(index=index, file=file, seed=seed, **fields) for t in template)
 
     def rerun_command(self, index: int) -> str:
         """The command that flies encounter `index` alone, its rows identical; "" if none."""
@@ -504,6 +510,23 @@ class Manifest:
         if self.spec.file_of(index) is None:
             return ""
         return self._fill(self.rerun_file, index, seed)
+
+    def export_command(
+        self, run_dir: str, index: int, encounter_id: str, equipage: str, fmt: str
+    ) -> str:
+        """The command that writes encounter `index` (`encounter_id`) flown under `equipage`
+        from `run_dir` as a `fmt` file; "" if the manifest has no export template."""
+        safe = "".join(c if c.isalnum() or c in "-_." else "-" for c in
+                       f"{encounter_id}-{equipage}")  # fmt: skip
+        stem = safe.strip("-.") or "encounter"  # no option-like or hidden file name
+        if run_dir.startswith("-"):
+            run_dir = f"./{run_dir}"
+        return self._fill(self.export, index, 0, run_dir=run_dir, encounter=encounter_id,
+                          equipage=equipage, format=fmt, stem=stem)  # fmt: skip
+
+
+_EXPORT_FIELDS = {"run_dir": "run", "encounter": "e", "equipage": "none", "format": "daa",
+                  "stem": "e-none"}  # fmt: skip
 
 
 def _from_format_1(f: _Fields) -> Manifest:

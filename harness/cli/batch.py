@@ -168,6 +168,12 @@ def rerun_templates(spec: Any, args: argparse.Namespace) -> tuple[list[str], lis
     return rerun, rerun_file
 
 
+# `wellclear export` of one flown encounter of this directory, which the report fills in.
+# --encounter=ID: an id may begin with a dash.
+EXPORT_TEMPLATE = ("wellclear", "export", "{run_dir}", "--encounter={encounter}",
+                   "--equipage", "{equipage}", "--format", "{format}", "--out", "{stem}.{format}")
+
+
 def manifest(spec: Any, args: argparse.Namespace) -> Manifest:
     from harness.batch.rundir import Manifest, utc_now
 
@@ -180,6 +186,7 @@ def manifest(spec: Any, args: argparse.Namespace) -> Manifest:
         versions=versions(),
         rerun=tuple(rerun),
         rerun_file=tuple(rerun_file),
+        export=EXPORT_TEMPLATE,
     )
 
 

@@ -4,10 +4,14 @@ RUN_DIR is a batch's directory (its tracks: 1 Hz states) or a `wellclear run` di
 trajectory.csv: ~10 Hz). --format:
   daa    DAIDALUS's state file (NAME, sx, sy, sz, vx, vy, vz, time; x east, y north, z up,
          m, m/s, s), the ownship first in every time step: DAIDALUS and DAA-Displays open it
-  acmi   Tacview ACMI 2.2 text: the ownship (blue; roll, pitch and yaw from its track, the
-         well-clear volume as its engagement range) and the intruders (red) about the
-         reference point --reference LAT,LON (default 0,0: the point the JSBSim ownship flies
-         about), an NMAC message event where an intruder enters the NMAC volume
+  acmi   Tacview ACMI 2.2 text: the ownship (blue; roll, pitch and yaw JSBSim's; the
+         well-clear and the NMAC volume as its two engagement ranges), the intruders (red),
+         each planning cycle's avoidance waypoints (green markers; a batch stores them), a
+         message event where an intruder enters the well-clear and the NMAC volume; NED
+         metres mapped onto latitude/longitude about the reference point: --reference
+         LAT,LON[,ALT] (deg, deg, m: the ground's altitude), else the encounter file's
+         [reference], else 0,0,0 (the point the JSBSim ownship flies about). An --out
+         ending in .zip.acmi is written zipped (Tacview opens both)
   csv    the tidy per-time table the other two are built from (t_s, object, NED position and
          velocity)
 The ownship's velocity is the central difference of its flown positions; the intruders' states
@@ -21,13 +25,18 @@ from __future__ import annotations
 import argparse
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from encounters.errors import InputError
 from harness.batch.errors import RunDirError
 from harness.cli.common import argument_error, run_dir_error
 
+if TYPE_CHECKING:
+    from encounters.types import Reference
+
 HELP = "write a flown encounter as a DAIDALUS .daa, a Tacview .acmi or a csv file"
 FORMATS = ("daa", "acmi", "csv")
+ZIPPED_ACMI = ".zip.acmi"  # Tacview's name for a zip archive holding one text .acmi
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -37,16 +46,20 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--format", choices=FORMATS, required=True)
     parser.add_argument("--out", type=Path, required=True, metavar="FILE")
     parser.add_argument("--rate", type=float, default=1.0, metavar="HZ", help="default: 1")
-    parser.add_argument("--reference", metavar="LAT,LON", help="acmi's reference point, deg")
+    parser.add_argument("--reference", metavar="LAT,LON[,ALT]",
+                        help="acmi's reference point (deg, deg, m); default: the encounter's")
 
 
 def main(args: argparse.Namespace) -> int:
-    from reports.export import DEFAULT_REFERENCE, export_text, load_flight
+    from reports.export import acmi_zip, export_text, load_flight
 
-    reference = _reference(args.reference) if args.reference else DEFAULT_REFERENCE
+    reference = _reference(args.reference) if args.reference else None
     out: Path = args.out
     if out.exists():
         raise argument_error("--out", f"{out} exists: export never replaces a file")
+    zipped = out.name.lower().endswith(ZIPPED_ACMI)
+    if zipped and args.format != "acmi":
+        raise argument_error("--out", f"{out}: a {ZIPPED_ACMI} file holds --format acmi")
     try:
         flight = load_flight(args.run_dir, args.encounter, args.equipage, args.rate)
     except RunDirError as exc:
@@ -55,25 +68,36 @@ def main(args: argparse.Namespace) -> int:
         flag = {"encounter": "--encounter", "equipage": "--equipage", "rate": "--rate"}
         raise InputError(exc.source, flag.get(exc.field, exc.field), exc.problem) from None
     text = export_text(flight, args.format, reference)
-    _write_new(out, text)
+    member = out.name[: -len(ZIPPED_ACMI)] + ".acmi"
+    _write_new(out, acmi_zip(text, member) if zipped else text.encode("utf-8"))
     n = flight.states["t_s"].nunique()
     print(f"wrote {out}: {flight.encounter_id} ({flight.equipage}), {n} time steps at "
           f"{flight.rate_hz:g} Hz, {flight.states['object'].nunique()} aircraft")  # fmt: skip
     return 0
 
 
-def _reference(text: str) -> tuple[float, float]:
+def _reference(text: str) -> Reference:
+    """The encounters.Reference of LAT,LON[,ALT], checked as an encounter file's is."""
+    from encounters.types import Reference
+    from encounters.validation import check_reference
+
     try:
-        lat, lon = (float(x) for x in text.split(","))
+        values = [float(x) for x in text.split(",")]
     except ValueError:
-        raise argument_error("--reference", f"expected LAT,LON in degrees, got {text!r}") from None
-    if not (-90.0 < lat < 90.0 and -180.0 <= lon <= 180.0):
-        raise argument_error("--reference", f"latitude in (-90, 90), longitude in [-180, 180]: "
+        values = []
+    if len(values) not in (2, 3):
+        raise argument_error("--reference", f"expected LAT,LON or LAT,LON,ALT (deg, deg, m), "
                              f"got {text!r}")  # fmt: skip
-    return lat, lon
+    reference = Reference(*values)
+    try:
+        check_reference(reference, "--reference")
+    except InputError as exc:
+        key = exc.field.rsplit(".", 1)[-1]
+        raise argument_error("--reference", f"{text!r}: {key}: {exc.problem}") from None
+    return reference
 
 
-def _write_new(path: Path, text: str) -> None:
+def _write_new(path: Path, data: bytes) -> None:
     """Create path (never replacing one) and write text; nothing left behind on failure."""
     try:
         fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
@@ -82,8 +106,8 @@ def _write_new(path: Path, text: str) -> None:
     except OSError as exc:
         raise argument_error("--out", f"cannot create {path}: {exc.strerror or exc}") from None
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
     except BaseException:
         path.unlink(missing_ok=True)
         raise

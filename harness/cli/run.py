@@ -7,7 +7,10 @@ Writes into DIR:
                    failed (status not "ok") has NMAC / LoWC null (not flown to its end),
                    its closest approaches measured over the part it flew
   trajectory.csv   the recorded states (~10 Hz), long format:
-                   equipage, t_s, object (ownship | intruder id), north_m, east_m, down_m
+                   equipage, t_s, object (ownship | intruder id), north_m, east_m, down_m,
+                   and the ownship's JSBSim Euler angles roll_rad, pitch_rad, heading_rad;
+                   each planning cycle's avoidance waypoints as object "avoidance waypoint"
+                   rows at the cycle's time (what `wellclear export` shows)
   encounter.png    top and side views: tracks, avoidance waypoints, the NMAC and
                    well-clear volumes at each closest approach
   separation.png   horizontal range and relative altitude over time against the volumes
@@ -177,8 +180,14 @@ def _command(args: argparse.Namespace) -> str:
 
 def trajectory_frame(results: Sequence[EncounterResult]) -> pd.DataFrame:
     frames = [r.trajectory.assign(equipage=r.equipage) for r in results]
+    for r in results:  # each planning cycle's waypoints, as a batch's tracks hold them
+        planned = [(p.time_s, *w) for p in r.plans for w in p.waypoints_ned]
+        if planned:
+            frames.append(pd.DataFrame(planned, columns=["t_s", "north_m", "east_m", "down_m"])
+                          .assign(object=rundir.WAYPOINT_OBJECT, equipage=r.equipage))
     frame = pd.concat(frames, ignore_index=True)
-    return frame[["equipage", "t_s", "object", "north_m", "east_m", "down_m"]]
+    return frame[["equipage", "t_s", "object", "north_m", "east_m", "down_m", "roll_rad",
+                  "pitch_rad", "heading_rad"]]
 
 
 def _f(value: float, fmt: str = ".1f") -> str:

@@ -119,7 +119,8 @@ def test_csv_is_the_table_the_others_are_built_from(flown: dict[str, Path]) -> N
     flight = load_flight(flown["paper-three-intruders"])
     table = pd.read_csv(io.StringIO(to_csv(flight)))
     assert list(table.columns) == ["t_s", "object", "north_m", "east_m", "down_m",
-                                   "v_north_mps", "v_east_mps", "v_down_mps"]  # fmt: skip
+                                   "v_north_mps", "v_east_mps", "v_down_mps", "roll_deg",
+                                   "pitch_deg", "heading_deg"]  # fmt: skip
     assert set(table["object"]) == {OWNSHIP, "intruder-1", "intruder-2", "intruder-3"}
     firsts = table.groupby("t_s", sort=True)["object"].first()
     assert (firsts == OWNSHIP).all()
@@ -137,7 +138,7 @@ ACMI_T = re.compile(r"^(\w+),T=([^,|]+)\|([^,|]+)\|([^,|]+)\|([^,|]+)\|([^,|]+)\
 def test_acmi_positions_map_back_and_nmac_is_an_event(flown: dict[str, Path]) -> None:
     flight = load_flight(flown["head-on-none"])
     reference = (45.5, -73.6)
-    text = to_acmi(flight, reference)
+    text = to_acmi(flight, encounters.Reference(*reference, 120.0))
     lines = text.splitlines()
     assert lines[:2] == ["FileType=text/acmi/tacview", "FileVersion=2.2"]
     assert any(line.startswith("0,ReferenceTime=") for line in lines)
@@ -160,13 +161,20 @@ def test_acmi_positions_map_back_and_nmac_is_an_event(flown: dict[str, Path]) ->
     np.testing.assert_allclose(arr[:, 0], own["t_s"])
     np.testing.assert_allclose(arr[:, 2] + reference[0], lat, atol=2e-7)  # ~2 cm
     np.testing.assert_allclose(arr[:, 1] + reference[1], lon, atol=2e-7)
-    np.testing.assert_allclose(arr[:, 3], -own["down_m"], atol=0.01)
+    np.testing.assert_allclose(arr[:, 3], 120.0 - own["down_m"], atol=0.01)  # above sea level
     # 1 degree of latitude is ~111 km: the mapping has the scale of the earth
     north1, _ = lat_lon_deg(np.array([111_132.0]), np.array([0.0]), (0.0, 0.0))
     assert north1[0] == pytest.approx(1.0, abs=0.01)
-    # head-on unequipped is an NMAC (the library says so): one event, when it begins
+    # head-on unequipped is an NMAC (the library says so): one event, when it begins, after
+    # the one where the intruder comes within well clear
     events = [line for line in lines if "Event=Message" in line]
-    assert len(events) == 1 and "NMAC with intruder-1" in events[0]
+    assert [e.rsplit("|", 1)[1] for e in events] == ["loss of well clear with intruder-1",
+                                                     "NMAC with intruder-1"]  # fmt: skip
+    # both volumes are the ownship's engagement ranges (Tacview draws them about it)
+    (own_props,) = [line for line in lines if "CallSign=ownship" in line]
+    for prop in ("EngagementRange=609.6", "VerticalEngagementRange=76.2",
+                 "EngagementRange2=152.4", "VerticalEngagementRange2=30.48"):
+        assert f",{prop}," in f"{own_props},", prop
 
 
 def test_refusals_name_what_is_wrong(flown: dict[str, Path], batch_dir: Path) -> None:
@@ -214,4 +222,169 @@ def test_an_nmac_event_needs_both_horizontal_and_vertical(vertical_m: float, eve
     encounter = encounters.load(LIBRARY / "head-on.toml")
     flight = Flight(Path("."), "x", "none", "run", 1.0, states, encounter, True)
     text = to_acmi(flight)
-    assert sum("Event=Message" in line for line in text.splitlines()) == events
+    assert sum("|NMAC with" in line for line in text.splitlines()) == events
+
+
+def _acmi_rows(text: str, object_id: str) -> np.ndarray:
+    """(time, lon, lat, alt, roll, pitch, yaw) of every T= line of one ACMI object."""
+    now, got = 0.0, []
+    for line in text.splitlines():
+        if line.startswith("#"):
+            now = float(line[1:])
+        m = ACMI_T.match(line)
+        if m and m.group(1) == object_id:
+            got.append((now, *(float(m.group(k)) for k in range(2, 8))))
+    return np.array(got)
+
+
+def test_the_ownship_attitude_is_jsbsims_euler_angles(
+    flown: dict[str, Path], tmp_path: Path
+) -> None:
+    import shutil
+
+    run = flown["late-turn"]
+    flight = load_flight(run, rate_hz=10.0)
+    assert flight.attitude_flown
+    traj = pd.read_csv(run / "trajectory.csv")
+    own = traj[traj["object"] == OWNSHIP].set_index(np.round(traj["t_s"], 3)[traj["object"]
+                                                                             == OWNSHIP])
+    mine = flight.states[flight.states["object"] == OWNSHIP]
+    jsbsim = own.loc[np.round(mine["t_s"], 3)]
+    np.testing.assert_allclose(mine["roll_deg"], np.degrees(jsbsim["roll_rad"]), atol=1e-9)
+    np.testing.assert_allclose(mine["pitch_deg"], np.degrees(jsbsim["pitch_rad"]), atol=1e-9)
+    np.testing.assert_allclose(mine["heading_deg"],
+                               np.mod(np.degrees(jsbsim["heading_rad"]), 360.0), atol=1e-9)
+    acmi = _acmi_rows(to_acmi(flight), "100")
+    np.testing.assert_allclose(acmi[:, 4], mine["roll_deg"], atol=0.051)  # 0.1 deg written
+    np.testing.assert_allclose(acmi[:, 5], mine["pitch_deg"], atol=0.051)
+    # the airframe's bank is the turn's: where the track turns hard, the same side and size
+    derived = _derived_roll(mine)
+    turning = np.abs(derived) > 10.0
+    assert turning.sum() >= 20
+    assert (np.sign(mine["roll_deg"].to_numpy()[turning]) == np.sign(derived[turning])).all()
+    assert np.median(np.abs(mine["roll_deg"].to_numpy()[turning] - derived[turning])) < 5.0
+    # a directory written before the loop recorded the angles exports its track's
+    old = Path(shutil.copytree(run, tmp_path / "old"))
+    traj.drop(columns=["roll_rad", "pitch_rad", "heading_rad"]).to_csv(old / "trajectory.csv",
+                                                                       index=False)
+    # a `wellclear run` directory stores the planning cycles' waypoints too
+    assert flight.waypoints is not None and len(flight.waypoints) > 0
+    before = load_flight(old, rate_hz=10.0)
+    assert not before.attitude_flown
+    mine_old = before.states[before.states["object"] == OWNSHIP]
+    np.testing.assert_allclose(mine_old["roll_deg"], derived, atol=1e-9)
+    assert "the ownship's attitude its track's" in to_acmi(before)
+
+
+def _derived_roll(states: pd.DataFrame) -> np.ndarray:
+    from reports.export import attitude_deg
+
+    return attitude_deg(states)[0]
+
+
+@pytest.fixture(scope="module")
+def placed_batch(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A real one-encounter batch of the paper's scenario, its file placing the NED origin at
+    45.5 N, 73.6 W, the ground 120 m above sea level."""
+    import dataclasses
+
+    from tests.reports.conftest import run_batch
+
+    tmp = tmp_path_factory.mktemp("placed")
+    paper = encounters.load(LIBRARY / "paper-three-intruders.toml")
+    placed = dataclasses.replace(paper, reference=encounters.Reference(45.5, -73.6, 120.0))
+    path = encounters.dump(placed, tmp / "placed.toml")
+    out = tmp / "run"
+    run_batch(out, "--encounters", str(path), "--n", "1")
+    return out
+
+
+def test_avoidance_waypoints_are_markers_not_an_aircraft(placed_batch: Path) -> None:
+    from harness.batch import rundir
+
+    stored = rundir.read_tracks(placed_batch)
+    stored = stored[(stored["equipage"] == "local-level")
+                    & (stored["object"] == rundir.WAYPOINT_OBJECT)]  # fmt: skip
+    assert len(stored) > 0  # the equipped flight planned
+    flight = load_flight(placed_batch, equipage="local-level")
+    assert rundir.WAYPOINT_OBJECT not in set(flight.states["object"])
+    assert flight.waypoints is not None and len(flight.waypoints) == len(stored)
+    text = to_acmi(flight)
+    lines = text.splitlines()
+    marks = [line for line in lines if "Type=Navaid+Static+Waypoint" in line]
+    cycles = [c[["north_m", "east_m", "down_m"]].to_numpy()
+              for _, c in flight.waypoints.groupby("t_s", sort=True)]  # fmt: skip
+    changed = [c for k, c in enumerate(cycles)
+               if k == 0 or c.shape != cycles[k - 1].shape or not np.allclose(c, cycles[k - 1],
+                                                                              atol=0.01)]
+    assert len(marks) == sum(len(c) for c in changed)
+    # each cycle's markers replace the last one's: every id shown before is removed once
+    removed = [line[1:] for line in lines if line.startswith("-")]
+    created = [line.split(",", 1)[0] for line in marks]
+    assert len(set(created)) == len(created)
+    assert removed == created[: len(created) - len(changed[-1])]
+    # linked in order, and where the planner put them, about the encounter's reference
+    first = [line for line in marks[: len(changed[0])]]
+    assert all(f",Next={created[k + 1]}" in line for k, line in enumerate(first[:-1]))
+    assert ",Next=" not in first[-1]
+    assert "0,ReferenceLatitude=45.500000,ReferenceLongitude=-73.600000" in lines
+    ned = changed[0]
+    lat, lon = lat_lon_deg(ned[:, 0], ned[:, 1], (45.5, -73.6))
+    for k, line in enumerate(first):
+        lon_k, lat_k, alt_k = (float(x) for x in line.split("T=", 1)[1].split(",")[0].split("|"))
+        assert lon_k + (-73.6) == pytest.approx(lon[k], abs=2e-7)
+        assert lat_k + 45.5 == pytest.approx(lat[k], abs=2e-7)
+        assert alt_k == pytest.approx(120.0 - ned[k, 2], abs=0.01)
+    # the unequipped flight planned nothing
+    assert load_flight(placed_batch, equipage="none").waypoints.empty  # type: ignore[union-attr]
+
+
+def test_zipped_acmi_holds_the_text_acmi(placed_batch: Path, tmp_path: Path,
+                                         capsys: pytest.CaptureFixture[str]) -> None:  # fmt: skip
+    import zipfile
+
+    plain, zipped = tmp_path / "paper.acmi", tmp_path / "paper.zip.acmi"
+    assert main(["export", str(placed_batch), "--format", "acmi", "--out", str(plain)]) == 0
+    assert main(["export", str(placed_batch), "--format", "acmi", "--out", str(zipped)]) == 0
+    assert zipfile.is_zipfile(zipped)
+    with zipfile.ZipFile(zipped) as archive:
+        assert archive.testzip() is None
+        (info,) = archive.infolist()
+        assert info.filename == "paper.acmi" and info.compress_type == zipfile.ZIP_DEFLATED
+        text = archive.read(info).decode("utf-8")
+    assert text == plain.read_text(encoding="utf-8")
+    assert text.startswith("FileType=text/acmi/tacview\nFileVersion=2.2\n")
+    assert len(_acmi_rows(text, "100")) == load_flight(placed_batch).states["t_s"].nunique()
+    assert zipped.stat().st_size < plain.stat().st_size / 3
+    capsys.readouterr()
+    bad = tmp_path / "paper-daa.zip.acmi"
+    assert main(["export", str(placed_batch), "--format", "daa", "--out", str(bad)]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and "--out" in err[0] and "holds --format acmi" in err[0]
+    assert not bad.exists()
+
+
+def test_the_reference_flag_overrides_the_encounters(
+    placed_batch: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "elsewhere.acmi"
+    # a southern latitude takes the = form (argparse reads "-33.9,..." as an option)
+    assert main(["export", str(placed_batch), "--format", "acmi", "--reference=-33.9,151.2,5",
+                 "--out", str(out)]) == 0  # fmt: skip
+    lines = out.read_text().splitlines()
+    assert "0,ReferenceLatitude=-33.900000,ReferenceLongitude=151.200000" in lines
+    flight = load_flight(placed_batch)
+    own = flight.states[flight.states["object"] == OWNSHIP]
+    np.testing.assert_allclose(_acmi_rows("\n".join(lines), "100")[:, 3],
+                               5.0 - own["down_m"], atol=0.01)  # fmt: skip
+    capsys.readouterr()
+    for bad in ("95,10", "1,2,3,4", "north", "45,10,20000"):
+        assert main(["export", str(placed_batch), "--format", "acmi", "--reference", bad,
+                     "--out", str(tmp_path / "x.acmi")]) == 2  # fmt: skip
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 4 and all(line.startswith("wellclear: error: ") and "--reference: " in line
+                                 and "Traceback" not in line for line in err)  # fmt: skip
+    assert "latitude_deg: 95.0 deg is outside [-89, 89] deg" in err[0]
+    assert "expected LAT,LON or LAT,LON,ALT" in err[1] and "'north'" in err[2]
+    assert "altitude_m: 20000.0 m is outside [-500, 9000] m" in err[3]
+    assert not (tmp_path / "x.acmi").exists()
