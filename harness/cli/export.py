@@ -6,14 +6,15 @@ trajectory.csv: ~10 Hz). --format:
          m, m/s, s), the ownship first in every time step: DAIDALUS and DAA-Displays open it
   acmi   Tacview ACMI 2.2 text: the ownship (blue; roll, pitch and yaw JSBSim's; the
          well-clear and the NMAC volume as its two engagement ranges), the intruders (red),
-         each planning cycle's avoidance waypoints (green markers; a batch stores them), a
-         message event where an intruder enters the well-clear and the NMAC volume; NED
-         metres mapped onto latitude/longitude about the reference point: --reference
-         LAT,LON[,ALT] (deg, deg, m: the ground's altitude), else the encounter file's
-         [reference], else 0,0,0 (the point the JSBSim ownship flies about). An --out
-         ending in .zip.acmi is written zipped (Tacview opens both)
+         each planning cycle's avoidance waypoints (green markers, each cycle's replacing
+         the last's), a message event where an intruder enters the well-clear and the NMAC
+         volume; NED metres mapped onto latitude/longitude about the reference point:
+         --reference LAT,LON[,ALT] (deg, deg, m: the ground's altitude), else the encounter
+         file's [reference], else 0,0,0 (the point the JSBSim ownship flies about); a
+         southern latitude takes the = form, --reference=-33.9,151.2. An --out ending in
+         .zip.acmi is written zipped (Tacview opens both)
   csv    the tidy per-time table the other two are built from (t_s, object, NED position and
-         velocity)
+         velocity, roll, pitch and heading in degrees)
 The ownship's velocity is the central difference of its flown positions; the intruders' states
 are the encounter's own (from the manifest). --rate 10 needs 10 Hz states: a batch stores 1 Hz,
 so fly the encounter again with `wellclear run` (the report's re-run command) and export that.
