@@ -172,7 +172,8 @@ class _Run:
         self.cfg = cfg
         self.jsbsim_seed = jsbsim_seed
         self.rng = rng
-        self.own_rec: list[Vec3] = []  # the ownship's position at each record instant
+        # NED position (m), then JSBSim's Euler angles phi, theta, psi (rad) for the exports
+        self.own_rec: list[tuple[float, ...]] = []
         self.plans: list[PlanRecord] = []
         self.latencies: list[float] = []
         self.avoid_time_s = 0.0
@@ -241,7 +242,8 @@ class _Run:
         try:
             for k in range(n_ticks + 1):
                 if k % rec_every == 0:
-                    record(state.position_ned)
+                    record((*state.position_ned, state.roll_rad, state.pitch_rad,
+                            state.heading_rad))  # fmt: skip
                 if k == n_ticks:
                     break
                 if k % surv_every == 0:
@@ -302,15 +304,17 @@ def _result(
     wall_s: float,
     cfg: LoopConfig,
 ) -> EncounterResult:
-    recorded = np.array(run.own_rec, dtype=np.float64).reshape(-1, 3)
+    recorded = np.array(run.own_rec, dtype=np.float64).reshape(-1, 6)
     n = len(recorded)
-    finite = np.isfinite(recorded).all(axis=1)
+    finite = np.isfinite(recorded[:, :3]).all(axis=1)
     if not finite.all():
         n = int(np.argmin(finite))
     t = rec_times[:n]
-    own = recorded[:n]
+    own = np.ascontiguousarray(recorded[:n, :3])
     intr_pos = [spec.states_at(t)[0] if n else np.zeros((0, 3)) for spec in encounter.intruders]
-    frames = [_long(t, "ownship", own)]
+    attitude = recorded[:n, 3:]
+    frames = [_long(t, "ownship", own).assign(roll_rad=attitude[:, 0], pitch_rad=attitude[:, 1],
+                                              heading_rad=attitude[:, 2])]  # fmt: skip
     frames += [_long(t, str(s.id), p) for s, p in zip(encounter.intruders, intr_pos, strict=True)]
     trajectory = pd.concat(frames, ignore_index=True)
     nmac = (encounter.nmac.horizontal_m, encounter.nmac.vertical_m)
