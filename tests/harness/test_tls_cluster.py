@@ -9,6 +9,7 @@ import logging
 import socket
 import subprocess
 import sys
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -129,15 +130,26 @@ def _refused(done: subprocess.CompletedProcess[str], out: Path) -> str:
 
 
 def test_a_client_with_another_cas_certificate_is_refused_by_the_scheduler(
-    pki: Pki, tls_address: str, model_file: Path, tmp_path: Path
+    pki: Pki, tls_address: str, model_file: Path, tmp_path: Path, caplog: pytest.LogCaptureFixture
 ) -> None:
     out = tmp_path / "rogue"
-    done = wellclear("--model", str(model_file), "--n", "1", "--out", str(out),
-                     "--scheduler", tls_address, "--no-progress",
-                     *pki.client_flags(pki.rogue))  # fmt: skip
-    line = _refused(done, out)
-    assert f"{tls_address}: --scheduler: cannot connect:" in line
-    assert "unknown ca" in line.lower()  # the scheduler's TLS alert: it refused the client
+    with caplog.at_level(logging.WARNING, logger="distributed.comm"):
+        done = wellclear("--model", str(model_file), "--n", "1", "--out", str(out),
+                         "--scheduler", tls_address, "--no-progress",
+                         *pki.client_flags(pki.rogue))  # fmt: skip
+        line = _refused(done, out)
+        assert f"{tls_address}: --scheduler: cannot connect:" in line
+        # The scheduler (in this process) refused the handshake: the client sees its alert or
+        # just the closed connection, whichever arrives first.
+        deadline = time.monotonic() + 10.0
+        while not _handshake_refusals(caplog) and time.monotonic() < deadline:
+            time.sleep(0.1)
+    refusals = _handshake_refusals(caplog)
+    assert refusals and all("certificate verify failed" in m for m in refusals), refusals
+
+
+def _handshake_refusals(caplog: pytest.LogCaptureFixture) -> list[str]:
+    return [r.getMessage() for r in caplog.records if "TLS handshake failed" in r.getMessage()]
 
 
 def test_a_client_without_any_certificate_is_refused(
