@@ -42,7 +42,7 @@
     <ixx unit="KG*M2"> 0.8244 </ixx>
     <iyy unit="KG*M2"> 1.135 </iyy>
     <izz unit="KG*M2"> 1.759 </izz>
-    <ixz unit="KG*M2"> 0.1204 </ixz>
+    <ixz unit="KG*M2"> -0.1204 </ixz>
     <emptywt unit="KG"> 11.0 </emptywt>
     <location name="CG" unit="M"> <x> 0.0 </x> <y> 0.0 </y> <z> 0.0 </z> </location>
   </mass_balance>
@@ -67,22 +67,20 @@
     </contact>
   </ground_reactions>
 
-  <propulsion>
-    <engine file="aerosonde_motor">
-      <feed> 0 </feed>
-      <thruster file="aerosonde_prop">
-        <location unit="M"> <x> -0.50 </x> <y> 0.0 </y> <z> 0.0 </z> </location>
-        <orient unit="DEG"> <roll> 0 </roll> <pitch> 0 </pitch> <yaw> 0 </yaw> </orient>
-        <sense> 1 </sense>
-        <p_factor> 0.0 </p_factor>
-      </thruster>
-    </engine>
-    <tank type="FUEL">
+  <external_reactions>
+    <!-- The propeller's thrust along the body x axis and its torque on the airframe (the
+         book's -Q_p in the rolling moment), from the motor model in the FCS's Throttle
+         channel (fcs/motor-thrust-lbs, fcs/motor-torque-lbsft). -->
+    <force name="propeller" frame="BODY" unit="LBS">
+      <function> <property> fcs/motor-thrust-lbs </property> </function>
       <location unit="M"> <x> 0.0 </x> <y> 0.0 </y> <z> 0.0 </z> </location>
-      <capacity unit="LBS"> 0.001 </capacity>
-      <contents unit="LBS"> 0.0 </contents>
-    </tank>
-  </propulsion>
+      <direction> <x> 1 </x> <y> 0 </y> <z> 0 </z> </direction>
+    </force>
+    <moment name="propeller-torque" frame="BODY" unit="LBSFT">
+      <function> <property> fcs/motor-torque-lbsft </property> </function>
+      <direction> <x> -1 </x> <y> 0 </y> <z> 0 </z> </direction>
+    </moment>
+  </external_reactions>
 
   <system file="aerosonde_autopilot"/>
 
@@ -91,6 +89,8 @@
          The trim (the -cmd-norm inputs times the travel limit, set by harness.flight.trim)
          is static; the autopilot increment (radians) goes through a servo:
          first-order lag (25 ms) and rate limit (5 rad/s). -->
+    <!-- the trim's throttle (no JSBSim engine declares it: the motor is in the Throttle channel) -->
+    <property value="0.0"> fcs/throttle-cmd-norm </property>
     <property value="0.7854"> fcs/elevator-max-rad </property>
     <property value="0.4363"> fcs/aileron-max-rad </property>
     <property value="0.4363"> fcs/rudder-max-rad </property>
@@ -153,7 +153,18 @@
     </channel>
 
     <channel name="Throttle">
-      <!-- electric motor: no servo dynamics -->
+      <!-- The motor and propeller of Beard & McLain's supplement (ch. 4, eqs. 4.19-4.21
+           of the 2nd-edition update): throttle = V_in / V_max (44.4 V); the propeller speed
+           Omega solves Q_motor = Q_prop,
+             a Omega^2 + b Omega + c = 0,  a = rho D^5 C_Q0 / (2 pi)^2,
+             b = rho D^4 C_Q1 Va / (2 pi) + K_Q^2 / R,
+             c = rho D^3 C_Q2 Va^2 - K_Q V_in / R + K_Q i0,
+           and thrust T = rho D^4 C_T0 Omega^2/(4 pi^2) + rho D^3 C_T1 Va Omega/(2 pi)
+           + rho D^2 C_T2 Va^2 (torque Q likewise with C_Q).  KV 145 rpm/V (K_V = K_Q =
+           0.0658572 V s/rad), R 0.042 ohm, i0 1.5 A, D 20 in; C_T = 0.09357 - 0.06044 J
+           - 0.1079 J^2, C_Q = 0.005230 + 0.004970 J - 0.01664 J^2 (J = 2 pi Va / (Omega D)).
+           The propeller is at its steady speed (no spin-up state), as in the book; Omega is
+           kept >= 0 and the discriminant >= 0 (no real root: the propeller stands). -->
       <fcs_function name="fcs/throttle-sum-norm">
         <function>
           <sum>
@@ -163,6 +174,102 @@
         </function>
         <clipto> <min> 0.0 </min> <max> 1.0 </max> </clipto>
         <output> fcs/throttle-pos-norm </output>
+      </fcs_function>
+      <fcs_function name="fcs/motor-airspeed-mps">
+        <function> <product> <property> velocities/vt-fps </property> <value> 0.3048 </value> </product> </function>
+      </fcs_function>
+      <fcs_function name="fcs/motor-rho-kgm3">
+        <function> <product> <property> atmosphere/rho-slugs_ft3 </property> <value> 515.3788 </value> </product> </function>
+      </fcs_function>
+      <fcs_function name="fcs/motor-a">
+        <!-- rho D^5 C_Q0 / (2 pi)^2 -->
+        <function> <product> <property> fcs/motor-rho-kgm3 </property> <value> 4.48188e-6 </value> </product> </function>
+      </fcs_function>
+      <fcs_function name="fcs/motor-b">
+        <!-- rho D^4 C_Q1 Va / (2 pi) + K_Q^2 / R -->
+        <function>
+          <sum>
+            <product> <property> fcs/motor-rho-kgm3 </property> <property> fcs/motor-airspeed-mps </property> <value> 5.26783e-5 </value> </product>
+            <value> 0.103266 </value>
+          </sum>
+        </function>
+      </fcs_function>
+      <fcs_function name="fcs/motor-c">
+        <!-- rho D^3 C_Q2 Va^2 - K_Q V_in / R + K_Q i0 (V_in = 44.4 V x throttle) -->
+        <function>
+          <sum>
+            <product> <property> fcs/motor-rho-kgm3 </property> <property> fcs/motor-airspeed-mps </property> <property> fcs/motor-airspeed-mps </property> <value> -2.18145e-3 </value> </product>
+            <product> <property> fcs/throttle-pos-norm </property> <value> -69.6205 </value> </product>
+            <value> 0.0987858 </value>
+          </sum>
+        </function>
+      </fcs_function>
+      <fcs_function name="fcs/motor-omega-rad_sec">
+        <function>
+          <max>
+            <value> 0.0 </value>
+            <quotient>
+              <difference>
+                <pow>
+                  <max>
+                    <value> 0.0 </value>
+                    <difference>
+                      <product> <property> fcs/motor-b </property> <property> fcs/motor-b </property> </product>
+                      <product> <value> 4.0 </value> <property> fcs/motor-a </property> <property> fcs/motor-c </property> </product>
+                    </difference>
+                  </max>
+                  <value> 0.5 </value>
+                </pow>
+                <property> fcs/motor-b </property>
+              </difference>
+              <product> <value> 2.0 </value> <property> fcs/motor-a </property> </product>
+            </quotient>
+          </max>
+        </function>
+      </fcs_function>
+      <fcs_function name="fcs/motor-thrust-n">
+        <!-- rho (D^4 C_T0 Omega^2 / (4 pi^2) + D^3 C_T1 Va Omega / (2 pi) + D^2 C_T2 Va^2) -->
+        <function>
+          <product>
+            <property> fcs/motor-rho-kgm3 </property>
+            <sum>
+              <product> <value> 1.57844e-4 </value> <property> fcs/motor-omega-rad_sec </property> <property> fcs/motor-omega-rad_sec </property> </product>
+              <product> <value> -1.26108e-3 </value> <property> fcs/motor-airspeed-mps </property> <property> fcs/motor-omega-rad_sec </property> </product>
+              <product> <value> -2.78451e-2 </value> <property> fcs/motor-airspeed-mps </property> <property> fcs/motor-airspeed-mps </property> </product>
+            </sum>
+          </product>
+        </function>
+      </fcs_function>
+      <fcs_function name="fcs/motor-torque-nm">
+        <!-- rho (D^5 C_Q0 Omega^2 / (4 pi^2) + D^4 C_Q1 Va Omega / (2 pi) + D^3 C_Q2 Va^2) -->
+        <function>
+          <product>
+            <property> fcs/motor-rho-kgm3 </property>
+            <sum>
+              <product> <value> 4.48188e-6 </value> <property> fcs/motor-omega-rad_sec </property> <property> fcs/motor-omega-rad_sec </property> </product>
+              <product> <value> 5.26783e-5 </value> <property> fcs/motor-airspeed-mps </property> <property> fcs/motor-omega-rad_sec </property> </product>
+              <product> <value> -2.18145e-3 </value> <property> fcs/motor-airspeed-mps </property> <property> fcs/motor-airspeed-mps </property> </product>
+            </sum>
+          </product>
+        </function>
+      </fcs_function>
+      <fcs_function name="fcs/motor-current-a">
+        <!-- (V_in - K_V Omega) / R: the battery current (negative: the propeller windmills) -->
+        <function>
+          <quotient>
+            <difference>
+              <product> <property> fcs/throttle-pos-norm </property> <value> 44.4 </value> </product>
+              <product> <property> fcs/motor-omega-rad_sec </property> <value> 0.0658572 </value> </product>
+            </difference>
+            <value> 0.042 </value>
+          </quotient>
+        </function>
+      </fcs_function>
+      <fcs_function name="fcs/motor-thrust-lbs">
+        <function> <quotient> <property> fcs/motor-thrust-n </property> <value> 4.4482216 </value> </quotient> </function>
+      </fcs_function>
+      <fcs_function name="fcs/motor-torque-lbsft">
+        <function> <quotient> <property> fcs/motor-torque-nm </property> <value> 1.3558179 </value> </quotient> </function>
       </fcs_function>
     </channel>
   </flight_control>

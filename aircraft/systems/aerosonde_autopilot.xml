@@ -9,7 +9,11 @@
     ap/airspeed-cmd-mps     true airspeed, m/s
   Settings:
     ap/bank-limit-rad       bank angle limit (default 30 deg; the command stays 3 % inside)
-    ap/climb-rate-limit-mps climb/descent rate limit of the altitude loop
+    ap/climb-rate-limit-mps   climb rate limit of the altitude loop (7 m/s: the sustained
+                              full-throttle climb at 22 m/s is ~7, aircraft/book.py)
+    ap/descent-rate-limit-mps descent rate limit (4 m/s: idle propeller drag holds the
+                              airspeed within ~1 m/s of its command, also in turbulence)
+    ap/pitch-limit-rad        pitch command limit (0.45 rad: a 7 m/s climb needs ~0.4)
     ap/theta-trim-rad       pitch attitude at trim (set by the Ownship after its trim)
   Outputs (increments on the trimmed surfaces, read by the FCS; zero while disengaged):
     ap/aileron-rad, ap/elevator-rad, ap/rudder-rad, ap/throttle-delta-norm
@@ -19,6 +23,8 @@
     conditional integration + roll-rate damping);
     yaw damper (washed-out yaw rate) + sideslip -> rudder;
     altitude -> climb rate (P, rate limited) -> pitch (flight-path feed-forward + PI);
+    (tuned on a +50 m step at 22 m/s: 90 % in 6.6 s, < 1 % overshoot, airspeed within
+    1.1 m/s: tests/aircraft/test_vertical_channel.py, docs/fidelity.md)
     pitch -> elevator (PI + pitch-rate damping);
     airspeed -> throttle (PI, anti-windup at the throttle stops, climb-rate feed-forward).
   The inner-loop gains are scheduled with qbar_ref / qbar (qbar_ref: 22 m/s at 200 m) so
@@ -30,8 +36,10 @@
   <property value="200"> ap/altitude-cmd-m </property>
   <property value="22"> ap/airspeed-cmd-mps </property>
   <property value="0.5236"> ap/bank-limit-rad </property>
-  <property value="3.0"> ap/climb-rate-limit-mps </property>
+  <property value="7.0"> ap/climb-rate-limit-mps </property>
+  <property value="4.0"> ap/descent-rate-limit-mps </property>
   <property value="0.0"> ap/theta-trim-rad </property>
+  <property value="0.45"> ap/pitch-limit-rad </property>
   <property value="6.2"> ap/qbar-ref-psf </property>
 
   <!-- gains -->
@@ -42,15 +50,15 @@
   <property value="0.05"> ap/gain/roll-kd </property>
   <property value="0.4"> ap/gain/yaw-damper </property>
   <property value="0.5"> ap/gain/sideslip-kp </property>
-  <property value="0.25"> ap/gain/altitude-kp </property>
-  <property value="0.03"> ap/gain/climb-kp </property>
-  <property value="0.01"> ap/gain/climb-ki </property>
+  <property value="0.7"> ap/gain/altitude-kp </property>
+  <property value="0.08"> ap/gain/climb-kp </property>
+  <property value="0.04"> ap/gain/climb-ki </property>
   <property value="1.0"> ap/gain/pitch-kp </property>
   <property value="0.5"> ap/gain/pitch-ki </property>
   <property value="0.25"> ap/gain/pitch-kd </property>
-  <property value="0.2"> ap/gain/speed-kp </property>
-  <property value="0.03"> ap/gain/speed-ki </property>
-  <property value="0.15"> ap/gain/throttle-climb-ff </property>
+  <property value="0.08"> ap/gain/speed-kp </property>
+  <property value="0.015"> ap/gain/speed-ki </property>
+  <property value="0.05"> ap/gain/throttle-climb-ff </property>
 
   <channel name="AP common">
     <!-- -1 resets the integrators while disengaged, 0 lets them run -->
@@ -157,7 +165,7 @@
     <fcs_function name="ap/climb-rate-cmd-mps">
       <function>
         <max>
-          <product> <value> -1 </value> <property> ap/climb-rate-limit-mps </property> </product>
+          <product> <value> -1 </value> <property> ap/descent-rate-limit-mps </property> </product>
           <min>
             <property> ap/climb-rate-limit-mps </property>
             <product>
@@ -194,7 +202,7 @@
           <property> ap/climb-pi </property>
         </sum>
       </function>
-      <clipto> <min> -0.35 </min> <max> 0.35 </max> </clipto>
+      <clipto> <min> -ap/pitch-limit-rad </min> <max> ap/pitch-limit-rad </max> </clipto>
     </fcs_function>
     <summer name="ap/pitch-error-rad">
       <input> ap/pitch-cmd-rad </input>

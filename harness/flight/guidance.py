@@ -52,13 +52,13 @@ class GuidanceConfig:
     tangent by atan(Va Vg / (g R)) / course_kp (turn feed-forward, Vg the ground speed); None
     leaves the lead out. The aircraft takes time to roll in and out, so the fillet's entry and
     exit half-planes are crossed `transition_lead_s` of flight (at the ground speed) early.
-    Likewise the altitude loop is proportional (climb rate = k_h * error, k_h 0.25 /s), so a
+    Likewise the altitude loop is proportional (climb rate = k_h * error, k_h 0.7 /s), so a
     climb along a leg would lag by rate / k_h: the altitude command is read from the leg's
     profile `altitude_lead_s` (1 / k_h) of flight ahead.
 
     The defaults were tuned in flight against the Aerosonde autopilot
     (aircraft/systems/aerosonde_autopilot.xml: ap/gain/course-kp 1.2, bank limit 30 degrees,
-    ap/gain/altitude-kp 0.25): on the legs of an 800 m square, 150 m past each corner, the
+    ap/gain/altitude-kp 0.7): on the legs of an 800 m square, 150 m past each corner, the
     cross-track error stays near 1 m in still air and under 5 m in moderate turbulence or a
     5 m/s wind (tests/harness/test_mission.py). `course_kp` 1.0, below the autopilot's 1.2,
     is the tuned value: the extra lead makes up for the roll-in lag. Retune these when the
@@ -73,7 +73,7 @@ class GuidanceConfig:
     design_wind_mps: float = 0.0  # fillets are sized for a ground speed of airspeed + this
     course_kp: float | None = 1.0  # roll per rad of course error assumed by the feed-forward
     transition_lead_s: float = 1.0  # fillet half-planes are crossed this much time early
-    altitude_lead_s: float = 4.0  # the altitude profile is read this much flight time ahead
+    altitude_lead_s: float = 1.43  # the altitude profile is read this much flight time ahead
     max_fillet_fraction: float = 0.5  # a fillet uses at most this share of each adjacent leg
     min_fillet_radius_fraction: float = 0.25  # below this share of R a corner gets no fillet
     min_corner_rad: float = math.radians(1.0)  # turns smaller than this get no fillet

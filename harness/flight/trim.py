@@ -50,7 +50,8 @@ _PROBE_ALPHA_RAD = 0.05  # lift and moment slopes are probed between alpha 0 and
 _PROBE_ELEVATOR_NORM = 0.1  # and the elevator's moment between 0 and this command
 _MIN_SLOPE = 1e-6  # a probed slope below this is none (rounding, not aerodynamics)
 # The start for the throttle: engine models give thrust no closed form, the solver finds it.
-_THROTTLE_GUESS = 0.3
+# 0.7: the Aerosonde's motor (V_in / 44.4 V) trims at 0.66-0.75 from 16 to 28 m/s.
+_THROTTLE_GUESS = 0.7
 # The flights recorded in tests/data/expected_rows started from a guess in SI units with
 # this 6-digit density conversion (exact: 515.3788) and sea-level density; the trim stops at
 # the first point inside TOLERANCE, so that point, and the rows, depend on the guess to

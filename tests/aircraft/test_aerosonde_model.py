@@ -45,7 +45,9 @@ def test_trim_is_plausible(airspeed_mps: float) -> None:
     assert trim.airspeed_mps == pytest.approx(airspeed_mps, abs=0.01)
     assert 0.02 <= trim.alpha_rad <= 0.12  # 1..7 deg
     assert trim.pitch_rad == pytest.approx(trim.alpha_rad, abs=1e-6)  # level flight
-    assert 0.1 <= trim.throttle_norm <= 0.6
+    # the throttle is the motor's voltage share (V_in / 44.4 V): the book trims at 0.68 at 25 m/s
+    # with no parasitic drag, our C_D_p 0.043 needs a few more volts
+    assert 0.6 <= trim.throttle_norm <= 0.85
     assert abs(trim.elevator_rad) < 0.35
     assert abs(trim.aileron_rad) < 0.02 and abs(trim.rudder_rad) < 0.02
 
@@ -65,14 +67,15 @@ def test_stall_speed_well_below_cruise() -> None:
     assert Ownship((0.0, 0.0, -200.0), 0.0, 14.0).trim.alpha_rad < 0.3
 
 
-def test_full_throttle_climb_rate_is_a_few_mps() -> None:
-    """Excess power at full throttle: climb rate = (T_full - D) V / W at 22 m/s."""
+def test_full_throttle_climb_rate_is_that_of_the_book_s_motor() -> None:
+    """Excess power at full throttle: climb rate = (T_full - D) V / W at 22 m/s, with the
+    book's motor (tests/aircraft/test_book_figures.py has the book's own figure)."""
     ship = Ownship((0.0, 0.0, -200.0), 0.0, 22.0)
-    drag_lbs = ship.get("propulsion/engine/thrust-lbs")  # thrust = drag in trim
+    drag_n = ship.get("fcs/motor-thrust-n")  # thrust = drag in trim
     ship.set("ap/engage", 0.0)
     ship.set("fcs/throttle-cmd-norm", 1.0)
-    ship.run(1.5)  # propeller spin-up at the new power (time constant ~0.5 s)
-    thrust_lbs = ship.get("propulsion/engine/thrust-lbs")
-    weight_lbs = ship.get("inertia/weight-lbs")
-    climb_mps = (thrust_lbs - drag_lbs) * ship.state.airspeed_mps / weight_lbs
-    assert 2.0 <= climb_mps <= 6.0
+    ship.run(ship.dt_s)  # the propeller is at its steady speed: one step
+    thrust_n = ship.get("fcs/motor-thrust-n")
+    weight_n = ship.get("inertia/weight-lbs") * 4.4482216
+    climb_mps = (thrust_n - drag_n) * ship.state.airspeed_mps / weight_n
+    assert 6.0 <= climb_mps <= 8.0

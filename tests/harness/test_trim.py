@@ -27,7 +27,6 @@ START = (0.0, 0.0, -200.0)
 def aircraft_copy(tmp_path: Path, name: str, old: str, new: str) -> Path:
     """aircraft/ copied to tmp_path/aircraft, the model renamed `name`, `old` -> `new` once."""
     root = tmp_path / "aircraft"
-    shutil.copytree(AIRCRAFT_DIR / "engine", root / "engine")
     shutil.copytree(AIRCRAFT_DIR / "systems", root / "systems")
     text = XML.read_text()
     assert text.count(old) == 1, f"{old!r} is not once in {XML}"
@@ -134,7 +133,7 @@ def test_a_model_without_what_the_trim_needs_is_refused(
     ("old", "new"),
     [
         ("<metrics>", "<metrics"),  # XML that does not parse
-        ('<engine file="aerosonde_motor">', '<engine file="no_motor">'),  # a missing engine
+        ('<system file="aerosonde_autopilot"/>', '<system file="no_autopilot"/>'),  # missing file
     ],
 )
 def test_a_model_jsbsim_cannot_load_is_refused(tmp_path: Path, old: str, new: str) -> None:
