@@ -215,6 +215,10 @@ class _Segment:
     sn: float = 0.0  # x - c: the exit's side of the centre (exit needs (p - c) . (x - c) >= 0)
     se: float = 0.0
     s_dot: float = 0.0  # c . (x - c)
+    next_h1: float = 0.0  # the next leg's end altitude and length: the orbit already reads
+    next_length_m: float = 1.0  # the next leg's altitude profile, so that it goes on smoothly
+    arc_start_rad: float = 0.0  # the bearing of the fillet's entry from its centre
+    arc_rad: float = 1.0  # the fillet's turn
 
 
 def _point(value: object, field: str, source: str) -> tuple[float, float, float]:
@@ -303,6 +307,12 @@ def _segments(
                 sn=xn - cn,
                 se=xe - ce,
                 s_dot=cn * (xn - cn) + ce * (xe - ce),
+                next_h1=-path[k + 2][2],
+                next_length_m=out_length,
+                arc_start_rad=math.atan2(
+                    end[1] - tangent * qe - ce, end[0] - tangent * qn - cn
+                ),
+                arc_rad=turn,
             )
         )
     return tuple(segs)
@@ -524,7 +534,26 @@ class PathManager:
             if offset > math.pi:  # the feed-forward never points past the centre
                 offset = math.pi
             course = chi + math.remainder(math.atan2(oe, on) + seg.lam * offset - chi, _TWO_PI)
-            altitude = seg.h1
+            # the altitude profile read ahead along the path, this leg's then the next one's,
+            # at the path coordinate of the fillet's share of the turn: from the entry, a
+            # tangent before the corner, to the exit, a tangent past it; the command goes on
+            # with no step where the orbit takes over from a line or hands over to the next
+            # (the orbit starts transition_lead_s early: before its entry, as on the line)
+            share = math.remainder(seg.lam * (math.atan2(oe, on) - seg.arc_start_rad), _TWO_PI)
+            if share < 0.0:
+                ahead = along + self._altitude_lead_s * ground_speed
+            else:
+                share = 1.0 if share > seg.arc_rad else share / seg.arc_rad
+                ahead = (
+                    seg.length_m
+                    + (2.0 * share - 1.0) * seg.tangent_m
+                    + self._altitude_lead_s * ground_speed
+                )
+            if ahead <= seg.length_m:
+                altitude = seg.h0 + ahead / seg.length_m * (seg.h1 - seg.h0)
+            else:
+                frac = (ahead - seg.length_m) / seg.next_length_m
+                altitude = seg.h1 + (frac if frac < 1.0 else 1.0) * (seg.next_h1 - seg.h1)
         else:  # alg. 3: straight-line vector field
             course = chi + math.remainder(
                 seg.chi_q - self._field_gain * math.atan(self._k_path * e_py) - chi, _TWO_PI

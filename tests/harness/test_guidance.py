@@ -369,7 +369,31 @@ def test_altitude_climbs_along_the_leg(lead_s: float) -> None:
     assert altitude_at(-50.0 - ahead_m) == 200.0
     assert altitude_at(250.0 - ahead_m) == pytest.approx(225.0)
     assert altitude_at(500.0 - ahead_m) == pytest.approx(250.0)
-    assert altitude_at(990.0) == 300.0
+    # in the corner's fillet the profile goes on to the corner's altitude (no step where the
+    # orbit takes over: test_the_altitude_command_has_no_step_through_a_fillet)
+    assert 299.0 < altitude_at(990.0 - ahead_m) <= 300.0
+    assert altitude_at(1000.0) == 300.0
+
+
+def test_the_altitude_command_has_no_step_through_a_fillet() -> None:
+    """A climb into a corner and a descent out of it, flown through the fillet (the course
+    command followed exactly, 0.5 m apart: ~20 m inside the arc). The orbit used to hold the
+    corner's altitude: a 7 m step where it took over. Now the command goes on along the
+    profile; where the next line takes over early (transition_lead_s) it moves by < 1.5 m."""
+    waypoints = [(500.0, 0.0, -230.0), (500.0, 500.0, -200.0), (1000.0, 500.0, -200.0)]
+    pm = PathManager(waypoints, (0.0, 0.0, -200.0), 22.0)
+    modes, altitudes = set(), []
+    pos, course = np.array([0.0, 0.0]), 0.0
+    for i in range(4000):  # 2000 m of path at 0.5 m per update
+        cmd = pm.update(FieldPoint(i * 0.025, (pos[0], pos[1], -200.0), course, 20.0))
+        modes.add(pm.mode)
+        altitudes.append(cmd.altitude_m)
+        course = cmd.course_rad
+        pos = pos + 0.5 * np.array([math.cos(course), math.sin(course)])
+    assert {"line", "orbit"} <= modes
+    steps = np.abs(np.diff(altitudes))
+    assert steps.max() < 1.5
+    assert np.sort(steps)[-3] < 0.5 * 30.0 / 500.0 * 1.5  # else the profiles' slope, 0.5 m
 
 
 def test_the_course_command_is_on_the_current_course_branch() -> None:
