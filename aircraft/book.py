@@ -135,24 +135,46 @@ class Book:
         bp, br = B_M * p / (2 * va), B_M * r / (2 * va)
         fx = qs * (-cd * ca + cl * sa) + thrust - MASS_KG * G * math.sin(theta)
         fz = qs * (-cd * sa - cl * ca) + MASS_KG * G * math.cos(theta) * math.cos(phi)
-        fy = qs * (CY["beta"] * beta + CY["p"] * bp + CY["r"] * br + CY["da"] * da
-                   + CY["dr"] * dr) + MASS_KG * G * math.cos(theta) * math.sin(phi)
-        roll = qs * B_M * (CL_ROLL["beta"] * beta + CL_ROLL["p"] * bp + CL_ROLL["r"] * br
-                           + CL_ROLL["da"] * da + CL_ROLL["dr"] * dr) - torque
+        fy = qs * (
+            CY["beta"] * beta + CY["p"] * bp + CY["r"] * br + CY["da"] * da + CY["dr"] * dr
+        ) + MASS_KG * G * math.cos(theta) * math.sin(phi)
+        roll = (
+            qs
+            * B_M
+            * (
+                CL_ROLL["beta"] * beta
+                + CL_ROLL["p"] * bp
+                + CL_ROLL["r"] * br
+                + CL_ROLL["da"] * da
+                + CL_ROLL["dr"] * dr
+            )
+            - torque
+        )
         pitch = qs * C_M * (CM0 + CMA * alpha + CMQ * C_M * q / (2 * va) + CMDE * de)
-        yaw = qs * B_M * (CN["beta"] * beta + self.cn_p * bp + CN["r"] * br + CN["da"] * da
-                          + CN["dr"] * dr)
-        return np.array([
-            r * v - q * w + fx / MASS_KG,
-            p * w - r * u + fy / MASS_KG,
-            q * u - p * v + fz / MASS_KG,
-            G1 * p * q - G2 * q * r + G3 * roll + G4 * yaw,
-            G5 * p * r - G6 * (p * p - r * r) + pitch / JY,
-            G7 * p * q - G1 * q * r + G4 * roll + G8 * yaw,
-        ])
+        yaw = (
+            qs
+            * B_M
+            * (CN["beta"] * beta + self.cn_p * bp + CN["r"] * br + CN["da"] * da + CN["dr"] * dr)
+        )
+        return np.array(
+            [
+                r * v - q * w + fx / MASS_KG,
+                p * w - r * u + fy / MASS_KG,
+                q * u - p * v + fz / MASS_KG,
+                G1 * p * q - G2 * q * r + G3 * roll + G4 * yaw,
+                G5 * p * r - G6 * (p * p - r * r) + pitch / JY,
+                G7 * p * q - G1 * q * r + G4 * roll + G8 * yaw,
+            ]
+        )
 
-    def trim(self, airspeed_mps: float, roll_rad: float = 0.0, altitude_m: float = 0.0,
-             throttle: float | None = None, sideslip_rad: float = 0.0) -> Trim:
+    def trim(
+        self,
+        airspeed_mps: float,
+        roll_rad: float = 0.0,
+        altitude_m: float = 0.0,
+        throttle: float | None = None,
+        sideslip_rad: float = 0.0,
+    ) -> Trim:
         """Level flight (a turn at roll_rad, at sideslip_rad: 0 is coordinated) at
         airspeed_mps; with `throttle` given, the flight path is free instead of level (the
         climb: `climb_rate`)."""
@@ -164,16 +186,20 @@ class Book:
             cb = math.cos(sideslip_rad)
             u, w = airspeed_mps * math.cos(alpha) * cb, airspeed_mps * math.sin(alpha) * cb
             v = airspeed_mps * math.sin(sideslip_rad)
-            pqr = turn * np.array([-math.sin(theta), math.sin(phi) * math.cos(theta),
-                                   math.cos(phi) * math.cos(theta)])
+            pqr = turn * np.array(
+                [-math.sin(theta), math.sin(phi) * math.cos(theta), math.cos(phi) * math.cos(theta)]
+            )
             return np.array([u, v, w, *pqr, phi, theta]), (de, da, dr, dt)
 
         def equations(z: np.ndarray) -> np.ndarray:
             x, controls = state(z)
             acc = self.derivatives(x, controls, rho)
             theta = x[7]
-            h_dot = (x[0] * math.sin(theta) - x[1] * math.sin(phi) * math.cos(theta)
-                     - x[2] * math.cos(phi) * math.cos(theta))
+            h_dot = (
+                x[0] * math.sin(theta)
+                - x[1] * math.sin(phi) * math.cos(theta)
+                - x[2] * math.cos(phi) * math.cos(theta)
+            )
             # level: h' = 0; a climb: the throttle given, the flight path free
             last = h_dot if throttle is None else z[5] - throttle
             return np.array([*acc, last])
@@ -185,8 +211,18 @@ class Book:
         if not sol.success or np.abs(equations(sol.x)).max() > 1e-8:
             raise RuntimeError(f"the book's model has no trim at {airspeed_mps} m/s: {sol.message}")
         x, (de, da, dr, dt) = state(sol.x)
-        return Trim(airspeed_mps, float(sol.x[0]), float(x[7]), phi, de, da, dr, dt,
-                    float(sol.x[6]), propeller(dt, airspeed_mps, rho)[0])
+        return Trim(
+            airspeed_mps,
+            float(sol.x[0]),
+            float(x[7]),
+            phi,
+            de,
+            da,
+            dr,
+            dt,
+            float(sol.x[6]),
+            propeller(dt, airspeed_mps, rho)[0],
+        )
 
     def climb_rate(self, airspeed_mps: float, altitude_m: float = 0.0) -> float:
         """Steady full-throttle climb rate at airspeed_mps, m/s (a trim with the throttle 1)."""
@@ -195,18 +231,33 @@ class Book:
 
     def max_level_speed(self, altitude_m: float = 0.0) -> float:
         """The airspeed at which the level trim needs the full throttle, m/s."""
-        return float(scipy.optimize.brentq(
-            lambda v: self.trim(v, altitude_m=altitude_m).throttle_norm - 1.0, 25.0, 60.0,
-            xtol=1e-6))
+        return float(
+            scipy.optimize.brentq(
+                lambda v: self.trim(v, altitude_m=altitude_m).throttle_norm - 1.0,
+                25.0,
+                60.0,
+                xtol=1e-6,
+            )
+        )
 
-    def aileron_yaw_acceleration(self, airspeed_mps: float, aileron_step_rad: float,
-                                 altitude_m: float = 0.0) -> float:
+    def aileron_yaw_acceleration(
+        self, airspeed_mps: float, aileron_step_rad: float, altitude_m: float = 0.0
+    ) -> float:
         """r' (rad/s^2) just after an aileron step from the level trim (eq. 3.17)."""
         t = self.trim(airspeed_mps, altitude_m=altitude_m)
-        x = np.array([airspeed_mps * math.cos(t.alpha_rad), 0.0,
-                      airspeed_mps * math.sin(t.alpha_rad), 0.0, 0.0, 0.0, 0.0, t.pitch_rad])
-        controls = (t.elevator_rad, t.aileron_rad + aileron_step_rad, t.rudder_rad,
-                    t.throttle_norm)
+        x = np.array(
+            [
+                airspeed_mps * math.cos(t.alpha_rad),
+                0.0,
+                airspeed_mps * math.sin(t.alpha_rad),
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+                t.pitch_rad,
+            ]
+        )
+        controls = (t.elevator_rad, t.aileron_rad + aileron_step_rad, t.rudder_rad, t.throttle_norm)
         return float(self.derivatives(x, controls, density(altitude_m))[5])
 
 

@@ -46,16 +46,29 @@ def fly_turn(airspeed_mps: float, bank_rad: float) -> dict[str, float]:
         s = ship.state
         ship.command(course_rad=s.course_rad + math.pi / 2)  # always a quarter turn to go
         ship.run(0.1)
-        rows.append((ship.state.time_s, ship.state.course_rad, ship.state.roll_rad,
-                     ship.get("aero/alpha-rad"), ship.get("fcs/elevator-pos-rad"),
-                     ship.get("fcs/throttle-pos-norm"), ship.get("aero/beta-rad")))
+        rows.append(
+            (
+                ship.state.time_s,
+                ship.state.course_rad,
+                ship.state.roll_rad,
+                ship.get("aero/alpha-rad"),
+                ship.get("fcs/elevator-pos-rad"),
+                ship.get("fcs/throttle-pos-norm"),
+                ship.get("aero/beta-rad"),
+            )
+        )
     r = np.array(rows)
     steady = r[:, 0] >= 10.0
     course = np.unwrap(r[:, 1])
     rate = np.polyfit(r[steady, 0], course[steady], 1)[0]
-    return {"turn_rate": float(rate), "roll": float(r[steady, 2].mean()),
-            "alpha": float(r[steady, 3].mean()), "elevator": float(r[steady, 4].mean()),
-            "throttle": float(r[steady, 5].mean()), "beta": float(r[steady, 6].mean())}
+    return {
+        "turn_rate": float(rate),
+        "roll": float(r[steady, 2].mean()),
+        "alpha": float(r[steady, 3].mean()),
+        "elevator": float(r[steady, 4].mean()),
+        "throttle": float(r[steady, 5].mean()),
+        "beta": float(r[steady, 6].mean()),
+    }
 
 
 def test_a_30_degree_turn_is_the_book_s() -> None:
@@ -119,8 +132,10 @@ def test_an_aileron_step_yaws_the_airframe_the_book_s_way() -> None:
     ship = Ownship((0.0, 0.0, -ALTITUDE_M), 0.0, 22.0)
     ship.set("ap/engage", 0.0)
     step = math.radians(5.0)
-    ship.set("fcs/aileron-cmd-norm",
-             ship.get("fcs/aileron-cmd-norm") + step / ship.get("fcs/aileron-max-rad"))
+    ship.set(
+        "fcs/aileron-cmd-norm",
+        ship.get("fcs/aileron-cmd-norm") + step / ship.get("fcs/aileron-max-rad"),
+    )
     ship.run(ship.dt_s)  # one step: accelerations of the new aileron at the trimmed rates
     r_dot = ship.get("accelerations/rdot-rad_sec2")
     ref = SAME.aileron_yaw_acceleration(22.0, step, altitude_m=ALTITUDE_M)

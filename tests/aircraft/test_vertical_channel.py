@@ -18,8 +18,13 @@ START_M = 200.0
 SAMPLE_S = 0.05
 
 
-def fly_step(step_m: float, turbulence: str | None, seed: int = 0, airspeed_mps: float = 22.0,
-             seconds: float = 40.0) -> np.ndarray:
+def fly_step(
+    step_m: float,
+    turbulence: str | None,
+    seed: int = 0,
+    airspeed_mps: float = 22.0,
+    seconds: float = 40.0,
+) -> np.ndarray:
     """Rows (t, altitude, climb rate, airspeed) every SAMPLE_S after an altitude command step."""
     ship = Ownship((0.0, 0.0, -START_M), 0.0, airspeed_mps, seed=seed, turbulence=turbulence)
     ship.command(altitude_m=START_M + step_m)
