@@ -1,4 +1,5 @@
-"""JSBSim data for the ownship: models, engines and autopilot systems as XML."""
+"""JSBSim data for the ownship (models and autopilot systems as XML) and the book's model it is
+checked against (aircraft.book)."""
 
 from pathlib import Path
 

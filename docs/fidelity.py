@@ -15,8 +15,10 @@ from __future__ import annotations
 import argparse
 import io
 import math
+import shutil
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import jsbsim
@@ -123,14 +125,30 @@ def altitude_step(turbulence: str | None = None) -> dict[str, float]:
     }
 
 
-def course_step_sideslip() -> float:
-    ship = Ownship((0.0, 0.0, -ALTITUDE_M), 0.0, 22.0)
+def course_step_sideslip(aircraft_dir: Path = AIRCRAFT_DIR) -> float:
+    """The sideslip's peak, deg, in a 90 deg course step at 22 m/s."""
+    ship = Ownship((0.0, 0.0, -ALTITUDE_M), 0.0, 22.0, aircraft_dir=aircraft_dir)
     ship.command(course_rad=math.pi / 2)
     peak = 0.0
     for _ in range(400):
         ship.run(0.05)
         peak = max(peak, abs(ship.get("aero/beta-rad")))
     return math.degrees(peak)
+
+
+def with_change(old: str, new: str) -> Path:
+    """A copy of aircraft/ with one text of the model changed (for what-if flights)."""
+    root = Path(tempfile.mkdtemp()) / "aircraft"
+    shutil.copytree(AIRCRAFT_DIR, root, ignore=shutil.ignore_patterns("*.py", "__pycache__"))
+    xml = root / "aerosonde" / "aerosonde.xml"
+    text = xml.read_text()
+    assert text.count(old) == 1, old
+    xml.write_text(text.replace(old, new))
+    return root
+
+
+CN_P = "<value> -0.069 </value> <property> aero/bi2vel </property> <property> velocities/p-aero"
+OLD_IXZ = '<ixz unit="KG*M2"> -0.1204 </ixz>'
 
 
 def aileron_rdot() -> float:
@@ -273,6 +291,8 @@ def figures_table() -> str:
     rdot = aileron_rdot()
     b_rdot = own.aileron_yaw_acceleration(22.0, math.radians(5.0), ALTITUDE_M)
     beta90 = course_step_sideslip()
+    beta90_cnp = course_step_sideslip(with_change(CN_P, CN_P.replace("-0.069", "0.069")))
+    beta90_ixz = course_step_sideslip(with_change(OLD_IXZ, OLD_IXZ.replace("-", "")))
     ib = ISSUE_BEFORE
     d = math.degrees
     lines = [
@@ -322,6 +342,11 @@ def figures_table() -> str:
         f"(a steady climb trim; the excess-power figure of the same model is "
         f"{b_excess:.2f}). "
         f"Shaft power at 22 m/s cruise: {shaft:.0f} W.",
+        "",
+        f"The sideslip in a 90 deg course step is C_n_p's, not the cross inertia's: the same "
+        f"flight with the book's C_n_p +0.069 peaks at {beta90_cnp:.2f} deg, with the old "
+        f"+0.1204 ixz at {beta90_ixz:.2f} deg (copies of the model, flown here). The model "
+        "keeps its C_n_p -0.069 (see Expected differences).",
     ]
     return "\n".join(lines + notes)
 
@@ -372,6 +397,39 @@ def rows_comparison(before_rev: str) -> str:
                 f"{o['min horizontal m (median)']:.1f} -> {n['min horizontal m (median)']:.1f} | "
                 f"{o['vertical at min m (median)']:.1f} -> {n['vertical at min m (median)']:.1f} |"
             )
+    return "\n".join(out)
+
+
+# README.md's five-equipage table of the main job, measured on the old model (b922ec8)
+MAIN_JOB_BEFORE = {
+    "none": (87, 300),
+    "local-level": (0, 299),
+    "local-level-wc": (0, 83),
+    "mvp": (1, 45),
+    "bands": (0, 26),
+}
+
+
+def main_job(run_dir: Path) -> str:
+    """The main job's five equipages (wellclear batch --n 300 --seed 1 --equipage ...)."""
+    new = summary(pd.read_csv(run_dir / "encounters.csv"))
+    out = [
+        "\n## The main job, before and after\n",
+        "`wellclear batch --n 300 --seed 1 --equipage none,local-level,local-level-wc,mvp,bands`;"
+        " before: README.md's table (the old model; LoWC counts from its ratios x 300),",
+        "after: this model.\n",
+        "| equipage | NMAC before -> after | LoWC before -> after | not ok | extra path m, mean "
+        "| min horizontal m, median | vertical at min m, median |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for eq in new.index:
+        n = new.loc[eq]
+        nmac, lowc = MAIN_JOB_BEFORE.get(eq, (-1, -1))
+        out.append(
+            f"| {eq} | {nmac} -> {int(n['NMAC'])} | ~{lowc} -> {int(n['LoWC'])} | "
+            f"{int(n['not ok'])} | {n['extra path m (mean)']:.1f} | "
+            f"{n['min horizontal m (median)']:.1f} | {n['vertical at min m (median)']:.1f} |"
+        )
     return "\n".join(out)
 
 

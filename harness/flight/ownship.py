@@ -39,7 +39,7 @@ TURBULENCE_LEVELS: dict[str, tuple[float, int]] = {
 KT = 1852.0 / 3600.0
 
 CHECK_INTERVAL_S = 0.1  # divergence check period inside run()
-STALL_AIRSPEED_MPS = 12.0  # below this the Aerosonde is stalled (1 g stall ~10.6 m/s)
+STALL_AIRSPEED_MPS = 12.0  # below this the Aerosonde is stalled (1 g stall ~11.5 m/s)
 STALL_ALPHA_RAD = 0.42  # the lift curve peaks at ~0.44 rad
 GROUND_FLOOR_M = 1.0  # height above ground that counts as ground contact
 
