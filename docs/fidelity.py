@@ -3,6 +3,7 @@ measured again), and the stored batch rows before and after the physics changed.
 
     python docs/fidelity.py            # figures and rows, ~1 min
     python docs/fidelity.py --readme   # and aircraft/README.md's figures section
+    python docs/fidelity.py --main-job RUN_DIR   # and the main job's five equipages
     python docs/fidelity.py --before REV   # the rows' "before" from git revision REV
 
 Every "wellclear" figure is measured in JSBSim here; every "book" figure is computed by
@@ -401,33 +402,38 @@ def rows_comparison(before_rev: str) -> str:
 
 
 # README.md's five-equipage table of the main job, measured on the old model (b922ec8)
+# README.md's five-equipage table of the main job, measured on the old model (b922ec8):
+# NMACs, LoWC (its ratio x 300 unequipped losses), paired extra path median, m
 MAIN_JOB_BEFORE = {
-    "none": (87, 300),
-    "local-level": (0, 299),
-    "local-level-wc": (0, 83),
-    "mvp": (1, 45),
-    "bands": (0, 26),
+    "none": (87, 300, 0.0),
+    "local-level": (0, 299, 4.5),
+    "local-level-wc": (0, 83, 219.0),
+    "mvp": (1, 45, 244.0),
+    "bands": (0, 26, 36.0),
 }
 
 
 def main_job(run_dir: Path) -> str:
     """The main job's five equipages (wellclear batch --n 300 --seed 1 --equipage ...)."""
-    new = summary(pd.read_csv(run_dir / "encounters.csv"))
+    rows = pd.read_csv(run_dir / "encounters.csv")
+    new = summary(rows)
+    path = rows.pivot(index="encounter_id", columns="equipage", values="path_length_m")
     out = [
         "\n## The main job, before and after\n",
         "`wellclear batch --n 300 --seed 1 --equipage none,local-level,local-level-wc,mvp,bands`;"
         " before: README.md's table (the old model; LoWC counts from its ratios x 300),",
         "after: this model.\n",
-        "| equipage | NMAC before -> after | LoWC before -> after | not ok | extra path m, mean "
-        "| min horizontal m, median | vertical at min m, median |",
+        "| equipage | NMAC before -> after | LoWC before -> after | paired extra path m, median "
+        "before -> after | not ok | min horizontal m, median | vertical at min m, median |",
         "|---|---|---|---|---|---|---|",
     ]
     for eq in new.index:
         n = new.loc[eq]
-        nmac, lowc = MAIN_JOB_BEFORE.get(eq, (-1, -1))
+        nmac, lowc, extra = MAIN_JOB_BEFORE.get(eq, (-1, -1, math.nan))
+        paired = float((path[eq] - path["none"]).median())
         out.append(
             f"| {eq} | {nmac} -> {int(n['NMAC'])} | ~{lowc} -> {int(n['LoWC'])} | "
-            f"{int(n['not ok'])} | {n['extra path m (mean)']:.1f} | "
+            f"{extra:.1f} -> {paired:.1f} | {int(n['not ok'])} | "
             f"{n['min horizontal m (median)']:.1f} | {n['vertical at min m (median)']:.1f} |"
         )
     return "\n".join(out)
@@ -437,6 +443,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--before", default=BEFORE_REV, help="git revision of the old rows")
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "fidelity.md")
+    parser.add_argument("--main-job", type=Path, help="a run directory of the main job")
     parser.add_argument(
         "--readme", action="store_true", help="also rewrite aircraft/README.md's figures section"
     )
@@ -460,6 +467,7 @@ def main() -> int:
             "",
             f"Before: git revision {args.before} (the old model); after: the rows stored now.",
             rows_comparison(args.before),
+            main_job(args.main_job) if args.main_job else "",
             "",
         ]
     )
