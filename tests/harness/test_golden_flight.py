@@ -13,7 +13,7 @@ autopilot, trim, guidance), and say why in the commit:
 Flight is deterministic on one machine. The tolerances absorb the CSV's 10 significant
 digits and another platform's floating-point round-off (a 1e-9 m shift of the start moves
 no column by more than the CSV's rounding, 2 % of its tolerance) and catch a change of the
-flight code: ap/gain/pitch-kp 1.0 -> 1.01 fails at t = 16 s in elevator_rad, the path
+flight code: ap/gain/pitch-kp 1.0 -> 1.01 fails at t = 16 s in pitch_rad, the path
 manager's k_path_per_m 0.04 -> 0.041 at t = 1.25 s in roll_rad. A trim moved within its own
 tolerance passes; tests/test_expected_rows.py sees that. The turbulence comes from JSBSim's
 generator (std::normal_distribution): another build of JSBSim may draw other numbers, and
