@@ -45,7 +45,7 @@ OBJECTIVES = ("lowc_ratio", "nmac_ratio", "extra_path_pct_p50")
 def median_interval(values: Sequence[float] | np.ndarray,
                     alpha: float = 0.05) -> tuple[float, float]:
     """A distribution-free interval of the median: the order statistics x_(l) and x_(n+1-l),
-    l the largest rank with P(B <= l - 1) <= alpha / 2, B ~ Binomial(n, 1/2), so that it covers
+    l the largest rank with P(B <= l - 1) < alpha / 2, B ~ Binomial(n, 1/2), so that it covers
     the median with probability at least 1 - alpha; (nan, nan) when n is too small for that
     (n < 6 at 95 %). NaN values are left out."""
     x = np.sort(np.asarray(values, dtype=float))
@@ -53,10 +53,8 @@ def median_interval(values: Sequence[float] | np.ndarray,
     n = x.size
     if n == 0:
         return (math.nan, math.nan)
-    # cdf(k) = P(B <= k); the lower rank l (1-based) has cdf(l - 1) <= alpha / 2
+    # ppf: the least k with P(B <= k) >= alpha / 2, so P(B <= k - 1) < alpha / 2: l = k
     l_rank = int(sps.binom.ppf(alpha / 2, n, 0.5))
-    if sps.binom.cdf(l_rank - 1, n, 0.5) > alpha / 2:  # ppf gives the first k with cdf >= q
-        l_rank -= 1
     if l_rank < 1:
         return (math.nan, math.nan)
     return (float(x[l_rank - 1]), float(x[n - l_rank]))
