@@ -191,8 +191,7 @@ def trade_off_figure(table: pd.DataFrame) -> Figure:
             for xi, yi, name in zip(x, y, shown["point"].astype(str), strict=True):
                 ax.annotate(name, (xi, yi), xytext=(4, 4), textcoords="offset points",
                             fontsize="x-small")
-        ax.set_ylim(bottom=0.0)
-        ax.legend(loc="upper right", fontsize="x-small", framealpha=0.9)
+        ax.legend(loc="best", fontsize="x-small", framealpha=0.9)
     return fig
 
 
