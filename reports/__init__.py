@@ -13,19 +13,21 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
+    from harness.batch.rundir import Location
     from reports.build import RunData
 
 __all__ = ["build_report", "load_run"]
 
 
-def build_report(run_dir: str | os.PathLike[str]) -> Path:
-    """Rebuild DIR/encounters.csv, summary.json, summary.csv and report.html; returns the HTML."""
+def build_report(run_dir: str | os.PathLike[str] | Location) -> Path | str:
+    """Rebuild DIR/encounters.csv, summary.json, summary.csv and report.html; returns the HTML
+    (its path, or its URL when DIR is an object store's)."""
     from reports.build import build_report as build
 
     return build(run_dir)
 
 
-def load_run(run_dir: str | os.PathLike[str]) -> RunData:
+def load_run(run_dir: str | os.PathLike[str] | Location) -> RunData:
     """A run directory's manifest, rows and 1 Hz tracks (`reports.build.RunData`)."""
     from reports.build import load_run as load
 

@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import datetime as dt
 import math
-import os
 import shlex
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,27 +35,34 @@ class RunData:
     """What a batch's run directory holds: its manifest, its rows and (when asked for) its 1 Hz
     tracks; `read_tracks` reads the tracks of a few encounters without loading them all."""
 
-    run_dir: Path
+    run_dir: Any  # a Path; an object store's run directory: its rundir.Location
     manifest: Manifest
     rows: pd.DataFrame
     tracks: pd.DataFrame
 
 
-def read_tracks(run_dir: str | os.PathLike[str], encounter_ids: list[str]) -> pd.DataFrame:
-    """The stored 1 Hz tracks of these encounters (every equipage), long format."""
-    return rundir.read_tracks(run_dir, encounter_ids)
+def read_tracks(
+    run_dir: rundir.Where, encounter_ids: list[str], indices: Iterable[Any] | None = None
+) -> pd.DataFrame:
+    """The stored 1 Hz tracks of these encounters (every equipage), long format; given their
+    batch indices, only the parts that hold them are read."""
+    known = None if indices is None else [int(i) for i in indices if not pd.isna(i)]
+    if known is not None and len(known) < len(encounter_ids):
+        known = None  # an encounter without its index: look in every part
+    return rundir.read_tracks(run_dir, encounter_ids, known)
 
 
-def load_run(run_dir: str | os.PathLike[str], tracks: bool = True) -> RunData:
+def load_run(run_dir: rundir.Where, tracks: bool = True) -> RunData:
     """Read a batch's run directory (with every track, unless tracks=False).
 
     Raises harness.batch.errors' RunDirError kinds: NotARunDir (missing, no manifest.json),
     ManifestError, ForeignRunDir (written by `wellclear run`), PartError (a damaged part),
     DuplicateRuns (a run stored twice)."""
-    root = Path(run_dir)
-    manifest = rundir.read_manifest(root)
+    where = rundir.Location.of(run_dir)
+    root: Any = where if where.remote else where.local()
+    manifest = rundir.read_manifest(where)
     if manifest.kind != "batch":
-        raise ForeignRunDir(root / rundir.MANIFEST, manifest.kind, "batch")
+        raise ForeignRunDir(where.child(rundir.MANIFEST), manifest.kind, "batch")
     rows = rundir.read_parts(root)
     track_frame = rundir.read_tracks(root) if tracks else read_tracks(root, [])
     return RunData(root, manifest, sort_rows(rows), track_frame)
@@ -110,8 +116,8 @@ def _text(value: Any) -> str:
 
 def _elapsed_s(run: RunData) -> float | None:
     """The batch's wall time: from the manifest's start time to the last part written."""
-    parts = rundir.part_files(run.run_dir)
-    if not parts:
+    last = rundir.last_commit_time(run.run_dir)
+    if last is None:
         return None
     try:
         t0 = dt.datetime.fromisoformat(run.manifest.time.replace("Z", "+00:00"))
@@ -119,7 +125,6 @@ def _elapsed_s(run: RunData) -> float | None:
         return None
     if t0.tzinfo is None:
         t0 = t0.replace(tzinfo=dt.UTC)
-    last = max(p.stat().st_mtime for p in parts)
     return max(0.0, last - t0.timestamp())
 
 
@@ -267,7 +272,8 @@ def report_context(run: RunData, summary: Mapping[str, Any]) -> dict[str, Any]:
     worst = tables.worst_encounters(rows, run.manifest, N_WORST, equipped)
     failures = tables.failures_table(rows)
     ids = [str(i) for i in worst["encounter_id"]]
-    worst_tracks = run.tracks if not run.tracks.empty else read_tracks(run.run_dir, ids)
+    worst_tracks = run.tracks if not run.tracks.empty else read_tracks(
+        run.run_dir, ids, worst["batch_index"] if "batch_index" in worst else None)
     worst_ctx = []
     for k, (_, w) in enumerate(worst.iterrows(), start=1):
         eid = str(w["encounter_id"])
@@ -279,7 +285,7 @@ def report_context(run: RunData, summary: Mapping[str, Any]) -> dict[str, Any]:
             "view": drawn[0] if drawn else None, "separation": drawn[1] if drawn else None,
         })
     return {
-        "title": f"wellclear safety report: {run.run_dir.resolve().name}",
+        "title": f"wellclear safety report: {rundir.Location.of(run.run_dir).name}",
         "generated_utc": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M:%S UTC"),
         "run_dir": str(run.run_dir),
         "notices": notices(rows),
@@ -328,16 +334,16 @@ def summary_csv(summary: Mapping[str, Any]) -> pd.DataFrame:
     return table
 
 
-def build_report(run_dir: str | os.PathLike[str]) -> Path:
-    """Rebuild encounters.csv, summary.json, summary.csv and report.html; returns report.html.
+def build_report(run_dir: rundir.Where) -> Path | str:
+    """Rebuild encounters.csv, summary.json, summary.csv and report.html in the run directory
+    (an object store's too); returns report.html's Path (its URL, for an object store).
     The caller holds the directory's lock (`wellclear batch` and `wellclear report` do)."""
     run = load_run(run_dir, tracks=False)
     root = run.run_dir
     summary = _json_clean(summarize(run.rows))
-    rundir.write_json(root / "summary.json", summary)
-    rundir.write_atomic(root / "encounters.csv", run.rows.to_csv(index=False, lineterminator="\n"))
-    rundir.write_atomic(root / "summary.csv",
-                        summary_csv(summary).to_csv(index=False, lineterminator="\n"))
-    out = root / "report.html"
-    rundir.write_atomic(out, html.render(report_context(run, summary)))
-    return out
+    rundir.store_file(root, "summary.json", rundir.json_text(summary))
+    rundir.store_file(root, "encounters.csv", run.rows.to_csv(index=False, lineterminator="\n"))
+    rundir.store_file(root, "summary.csv",
+                      summary_csv(summary).to_csv(index=False, lineterminator="\n"))
+    out = rundir.store_file(root, "report.html", html.render(report_context(run, summary)))
+    return Path(out) if isinstance(root, Path) else out

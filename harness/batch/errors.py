@@ -89,6 +89,19 @@ class RunDirLocked(RunDirError):
         super().__init__(path, "lock", f"in use by {who}")
 
 
+class StoreURLError(RunDirError):
+    """--out names no store that can be opened: a malformed URL, an unknown protocol, one
+    whose package is not installed, or credentials written into the URL."""
+
+
+class StoreUnreachable(RunDirError):
+    """The store named by a URL does not answer (endpoint down, bucket refused, no access)."""
+
+
+class LockLost(RunDirError):
+    """Another process took over the run directory's lock: this writer must not commit."""
+
+
 class ExecutorError(Exception):
     """The executor cannot be started or reached."""
 

@@ -111,6 +111,13 @@ class _Executor(ABC):
 
 
 Lost = Callable[[list[int], str], Any]
+# Of some encounters, those not stored yet: a worker that stores its own parts may have
+# committed some before it died, and they must not be flown (and stored) again.
+Unstored = Callable[[list[int]], list[int]]
+
+
+def _keep(unstored: Unstored | None, indices: list[int]) -> list[int]:
+    return indices if unstored is None else unstored(indices)
 LOST_WORKER = "the worker process died while flying this encounter"
 
 
@@ -146,6 +153,7 @@ class LocalPool(_Executor):
         spec: Any,
         chunks: list[list[int]],
         lost: Lost | None = None,
+        unstored: Unstored | None = None,
     ) -> Iterator[Any]:
         todo = deque(chunks)
         running: dict[Future[Any], list[int]] = {}
@@ -176,7 +184,7 @@ class LocalPool(_Executor):
                     self._pool.shutdown(wait=False)
                     self._pool = self._new_pool(self.workers)
                     assert lost is not None
-                    yield from self._isolate(fn, spec, sorted(suspects), lost)
+                    yield from self._isolate(fn, spec, _keep(unstored, sorted(suspects)), lost)
         except BaseException:
             self._stop()
             raise
@@ -260,6 +268,7 @@ class DaskExecutor(_Executor):
         spec: Any,
         chunks: list[list[int]],
         lost: Lost | None = None,
+        unstored: Unstored | None = None,
     ) -> Iterator[Any]:
         """Chunks as Dask tasks. A chunk whose workers keep dying (KilledWorker, after Dask's
         own retries) is split into single encounters; a single one is lost(...)."""
@@ -294,11 +303,14 @@ class DaskExecutor(_Executor):
                     except KilledWorker:
                         if lost is None:
                             raise
-                        if len(chunk) > 1:
-                            for index in chunk:
+                        left = _keep(unstored, chunk)
+                        if len(left) > 1 or (left and len(chunk) > 1):
+                            for index in left:
                                 remaining.add(submit([index]))
                             continue
-                        result = lost(chunk, LOST_WORKER)
+                        if not left:
+                            continue  # its worker stored it all before it died
+                        result = lost(left, LOST_WORKER)
                     fut.release()
                     yield result
                     self._check()

@@ -23,7 +23,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
-from harness.batch.rundir import WAYPOINT_OBJECT, Source, Spec, normalize_rows
+from harness.batch import rundir
+from harness.batch.rundir import WAYPOINT_OBJECT, Location, Source, Spec, normalize_rows
 from harness.batch.store import RunStore
 from harness.equipages import DEFAULT_EQUIPAGES
 
@@ -32,6 +33,7 @@ if TYPE_CHECKING:
     from harness.flight.config import LoopConfig
 
 TRACK_RATE_HZ = 1.0
+PART_SIZE = 250  # encounters a part holds at most (a million encounters: 4,000 parts)
 
 
 @dataclass(frozen=True)
@@ -227,9 +229,53 @@ def chunked(indices: Sequence[int], size: int) -> list[list[int]]:
     return [list(indices[k : k + size]) for k in range(0, len(indices), size)]
 
 
-def default_chunk(n_todo: int, workers: int) -> int:
-    """About 8 chunks a worker (smooth progress, balanced ends), 1..25 encounters each."""
-    return max(1, min(25, -(-n_todo // max(1, 8 * workers))))
+def default_chunk(n_todo: int, workers: int, part_size: int = 25) -> int:
+    """About 8 chunks a worker (smooth progress, balanced ends), 1..part_size encounters each."""
+    return max(1, min(part_size, -(-n_todo // max(1, 8 * workers))))
+
+
+@dataclass(frozen=True)
+class StoredChunk:
+    """What a worker that stores its own parts returns: a few bytes, whatever the chunk's size.
+
+    indices: the encounters now stored; parts: the names of the parts holding them; nmac:
+    their NMACs per equipage (the progress bar's)."""
+
+    indices: tuple[int, ...]
+    parts: tuple[str, ...]
+    nmac: dict[str, int]
+
+
+def _nmac(rows: pd.DataFrame) -> dict[str, int]:
+    return nmac_counts([rows])
+
+
+@dataclass(frozen=True)
+class FlyAndStore:
+    """The worker function of a batch whose workers write: fly a chunk, storing a part every
+    part_size encounters straight into the run directory at `where` under the lock's `token`.
+
+    A part already stored under its name (the same chunk run again, as Dask does when a worker
+    is lost) is not flown again: running a chunk twice stores it once."""
+
+    where: Location
+    token: str | None
+    part_size: int = PART_SIZE
+
+    def __call__(self, spec: BatchSpec, indices: Sequence[int]) -> StoredChunk:
+        parts: list[str] = []
+        nmac: dict[str, int] = {}
+        for piece in chunked(list(indices), self.part_size):
+            name = rundir.part_name(piece)
+            if rundir.committed(self.where, name):
+                parts.append(name)
+                continue
+            result = fly_chunk(spec, piece)
+            parts.append(rundir.write_part(self.where, piece, result.rows, result.tracks,
+                                           writer=self.token))  # fmt: skip
+            for eq, k in _nmac(result.rows).items():
+                nmac[eq] = nmac.get(eq, 0) + k
+        return StoredChunk(tuple(int(i) for i in indices), tuple(parts), nmac)
 
 
 class WorkerLost(RuntimeError):
@@ -259,27 +305,54 @@ def run_batch(
     store: RunStore,
     map_chunks: MapChunks,
     chunk: int,
-    on_chunk: Callable[[ChunkResult], None] | None = None,
+    on_chunk: Callable[[StoredChunk], None] | None = None,
+    workers_write: bool = True,
+    part_size: int = PART_SIZE,
 ) -> int:
-    """Fly every encounter of spec not yet in store; store each chunk as it comes back.
+    """Fly every encounter of spec not yet in store; each chunk is stored as it is flown.
 
-    map_chunks(fn, spec, chunks, lost=...) yields ChunkResults in any order (an executor's
-    method; lost(indices, reason) gives the failure rows of encounters whose worker died).
-    Returns the number of encounters flown by this call.
+    workers_write: the workers store their own parts (`FlyAndStore`) and return a
+    `StoredChunk`; otherwise they return rows and tracks (`ChunkResult`), stored here (a
+    local directory flown by a cluster whose workers cannot reach it). Either way a part holds
+    at most part_size encounters, and on_chunk gets a StoredChunk.
+
+    map_chunks(fn, spec, chunks, lost=..., unstored=...) yields the results in any order (an
+    executor's method; lost(indices, reason) gives the failure rows of encounters whose worker
+    died, stored here; unstored(indices) keeps those not stored yet, so that what a dying
+    worker committed is not flown again). Returns the number of encounters stored by this call.
     """
     done = store.stored_indices()
     todo = [i for i in spec.indices if i not in done]
     flown = 0
+    size = chunk if workers_write else min(chunk, part_size)
+    fn: Callable[..., Any] = (
+        FlyAndStore(store.location, store.token, part_size) if workers_write else fly_chunk
+    )
 
     def lost(indices: list[int], reason: str) -> ChunkResult:
         return lost_chunk(spec, indices, reason)
 
-    for result in map_chunks(fly_chunk, spec, chunked(todo, chunk), lost=lost):
-        store.write_part(result.indices, result.rows, result.tracks)
+    def unstored(indices: list[int]) -> list[int]:
+        stored = store.stored_indices()
+        return [i for i in indices if i not in stored]
+
+    for result in map_chunks(fn, spec, chunked(todo, size), lost=lost, unstored=unstored):
+        if isinstance(result, ChunkResult):  # flown here or lost: stored by the driver
+            parts = tuple(store.write_part(piece, result.rows[result.rows["batch_index"]
+                                                              .isin(piece)],
+                                           _tracks_of(result.tracks, piece))
+                          for piece in chunked(list(result.indices), part_size))  # fmt: skip
+            result = StoredChunk(result.indices, parts, _nmac(result.rows))
         flown += len(result.indices)
         if on_chunk is not None:
             on_chunk(result)
     return flown
+
+
+def _tracks_of(tracks: pd.DataFrame, indices: list[int]) -> pd.DataFrame:
+    if tracks.empty or "batch_index" not in tracks:
+        return tracks
+    return tracks[tracks["batch_index"].isin(indices)].reset_index(drop=True)
 
 
 def nmac_counts(rows: Iterable[pd.DataFrame]) -> dict[str, int]:

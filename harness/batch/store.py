@@ -5,6 +5,10 @@
 ``batch_index`` values, deletes what an interrupted write left (temporary files, tracks without
 their part) and flies the rest; a resume that asks for another spec than the stored one is
 refused, naming the first field that differs (`SpecMismatch`). `RunStore(path)` alone reads.
+
+The directory is a local folder or an object store's prefix (`rundir.Location`: a path or an
+fsspec URL). Workers store their parts themselves through `target` (the location and the
+lock's token, a few bytes to pickle); the driver writes the manifest and coordinates.
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ from harness.batch.errors import (
     RunDirUnwritable,
     SpecMismatch,
 )
-from harness.batch.rundir import MANIFEST, Manifest, RunDirLock, normalize_rows
+from harness.batch.rundir import MANIFEST, Location, Manifest, normalize_rows
 
 __all__ = ["RunStore", "normalize_rows"]
 
@@ -68,16 +72,28 @@ class RunStore:
     """A batch's run directory (see the module docstring). Opened with `open`, it holds the
     directory's lock until `close` (or the end of a with block)."""
 
-    def __init__(self, run_dir: Path | str) -> None:
-        self.run_dir = Path(run_dir)
-        self.parts_dir = self.run_dir / rundir.PARTS
-        self.tracks_dir = self.run_dir / rundir.TRACKS
-        self.manifest_path = self.run_dir / MANIFEST
-        self._lock: RunDirLock | None = None
+    def __init__(self, run_dir: Path | str | Location) -> None:
+        self.location = Location.of(run_dir)
+        # The local folder (or, for an object store, its URL) as the readers name it.
+        self.run_dir: Any = self.location.path if self.location.path is not None else self.location
+        self._lock: rundir.Lock | None = None
+        if self.location.path is not None:  # a local directory's folders, by path
+            self.parts_dir = self.location.path / rundir.PARTS
+            self.tracks_dir = self.location.path / rundir.TRACKS
+            self.manifest_path = self.location.path / MANIFEST
+
+    @property
+    def remote(self) -> bool:
+        return self.location.remote
+
+    @property
+    def token(self) -> str | None:
+        """The lock's token while open: parts committed under it belong to this batch."""
+        return self._lock.token if self._lock is not None else None
 
     # ---- opening -------------------------------------------------------------------------
     @classmethod
-    def open(cls, run_dir: Path | str, manifest: Manifest, resume: bool) -> RunStore:
+    def open(cls, run_dir: Path | str | Location, manifest: Manifest, resume: bool) -> RunStore:
         """Lock the run dir and create it (or, with resume, reopen one holding the same spec).
 
         The manifest is written on creation; a resume appends its command to the stored one's
@@ -86,12 +102,13 @@ class RunStore:
         (`RunDirLocked`) and one it cannot write (`RunDirUnwritable`).
         """
         store = cls(run_dir)
-        try:
-            store.run_dir.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise RunDirUnwritable(store.run_dir, "run directory", str(exc)) from None
+        if not store.remote:
+            try:
+                store.location.local().mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise RunDirUnwritable(store.run_dir, "run directory", str(exc)) from None
         store._check(manifest, resume)  # a refusal leaves the directory as it was, lock file too
-        lock = rundir.claim(store.run_dir, manifest.kind, manifest.command)
+        lock = rundir.claim(store.location, manifest.kind, manifest.command)
         try:
             store._write(manifest, store._check(manifest, resume))
         except BaseException:
@@ -102,33 +119,35 @@ class RunStore:
 
     def _check(self, manifest: Manifest, resume: bool) -> Manifest | None:
         """Refuse what cannot be opened as asked; the stored manifest of a batch to resume."""
-        rundir.refuse_foreign(self.run_dir, manifest.kind)
-        if not self.manifest_path.exists():
-            if rundir.part_files(self.run_dir):
-                raise PartsWithoutManifest(self.run_dir, MANIFEST, "parts but no manifest.json")
+        loc = self.location
+        rundir.refuse_foreign(loc, manifest.kind)
+        manifest_path = loc.child(MANIFEST)
+        if not rundir.has_manifest(loc):
+            if rundir.stored_parts(loc):
+                raise PartsWithoutManifest(loc.url, MANIFEST, "parts but no manifest.json")
             return None
         if not resume:
-            raise RunDirExists(self.manifest_path, "manifest", "holds a batch already")
+            raise RunDirExists(manifest_path, "manifest", "holds a batch already")
         stored = self.read_manifest()
         want = _json(manifest.spec.to_dict())
         have = _json(stored.spec.to_dict())
         diff = _first_difference(have, want)
         if diff:
-            raise SpecMismatch(self.manifest_path, diff, _lookup(have, diff), _lookup(want, diff))
-        rundir.stored_indices(self.run_dir)  # parts holding an encounter twice: DuplicateRuns
+            raise SpecMismatch(manifest_path, diff, _lookup(have, diff), _lookup(want, diff))
+        rundir.stored_indices(loc)  # parts holding an encounter twice: DuplicateRuns
         return stored
 
     def _write(self, manifest: Manifest, stored: Manifest | None) -> None:
         """Under the lock: clean up, then write the manifest (or append this resume)."""
+        loc = self.location
         try:
-            self.parts_dir.mkdir(parents=True, exist_ok=True)
-            self.tracks_dir.mkdir(parents=True, exist_ok=True)
-            rundir.clean(self.run_dir)
-            if stored is None:
-                rundir.write_json(self.manifest_path, manifest.to_dict())
-            else:
-                resumed = stored.resumed(manifest.command, manifest.time)
-                rundir.write_json(self.manifest_path, resumed.to_dict())
+            if not loc.remote:
+                (loc.local() / rundir.PARTS).mkdir(parents=True, exist_ok=True)
+                (loc.local() / rundir.TRACKS).mkdir(parents=True, exist_ok=True)
+            rundir.clean(loc)
+            written = manifest if stored is None else stored.resumed(manifest.command,
+                                                                     manifest.time)
+            rundir.store_file(loc, MANIFEST, rundir.json_text(written.to_dict()))
         except OSError as exc:
             raise RunDirUnwritable(self.run_dir, "run directory", str(exc)) from None
 
@@ -155,24 +174,34 @@ class RunStore:
         return self._lock.stale if self._lock is not None else None
 
     def read_manifest(self) -> Manifest:
-        return rundir.read_manifest(self.run_dir)
+        return rundir.read_manifest(self.location)
 
     # ---- parts ---------------------------------------------------------------------------
     def part_files(self) -> list[Path]:
-        return rundir.part_files(self.run_dir)
+        """The part files of a local directory."""
+        return rundir.part_files(self.location.local())
+
+    def stored_parts(self) -> list[str]:
+        """The names of the stored (committed) parts."""
+        return rundir.stored_parts(self.location)
 
     def stored_indices(self) -> set[int]:
         """batch_index values of every stored encounter."""
-        return rundir.stored_indices(self.run_dir)
+        return rundir.stored_indices(self.location)
 
-    def write_part(self, indices: Iterable[int], rows: pd.DataFrame, tracks: pd.DataFrame) -> Path:
-        """Store one chunk: its tracks, then its rows (the part is the commit)."""
-        return rundir.write_part(self.run_dir, indices, rows, tracks)
+    def stored_nmac(self) -> dict[str, int]:
+        """NMACs stored so far per equipage."""
+        return rundir.stored_nmac(self.location)
+
+    def write_part(self, indices: Iterable[int], rows: pd.DataFrame, tracks: pd.DataFrame) -> str:
+        """Store one chunk: its tracks, then its rows (then its commit record, on an object
+        store), committed only while this store holds the lock; the part's name."""
+        return rundir.write_part(self.location, indices, rows, tracks, writer=self.token)
 
     def read_rows(self) -> pd.DataFrame:
         """Every stored row, sorted by (batch_index, equipage)."""
-        return rundir.read_parts(self.run_dir)
+        return rundir.read_parts(self.location)
 
     def read_tracks(self) -> pd.DataFrame:
-        return rundir.read_tracks(self.run_dir)
+        return rundir.read_tracks(self.location)
 

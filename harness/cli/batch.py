@@ -6,7 +6,11 @@ models` lists them, or a settings TOML whose kind selects the model) or from fil
 drawn from SeedSequence(S, spawn_key=(i,)), so `--seed S --first i --n 1` re-runs it.
 
 Writes OUT/manifest.json, OUT/parts/*.parquet (rows), OUT/tracks/*.parquet (1 Hz tracks),
-then OUT/encounters.csv, OUT/summary.json, OUT/summary.csv and OUT/report.html.
+then OUT/encounters.csv, OUT/summary.json, OUT/summary.csv and OUT/report.html. OUT is a
+folder or an fsspec URL (s3://BUCKET/PREFIX, credentials from the AWS_* environment
+variables), where the parts also get commit records (OUT/commits/*.json); the workers store
+their parts themselves (a local OUT flown by --scheduler: the driver does, as the workers may
+not see the folder).
 --resume continues an interrupted batch in OUT (same spec), flying only what is missing.
 One process writes OUT at a time: a second one is refused, naming the holder; the lock of a
 killed one is taken over. A directory that `wellclear run` wrote is refused.
@@ -37,6 +41,7 @@ from harness.cli.common import (
     literal,
     loop_config,
     note_takeover,
+    out_location,
     positive,
     prepare_out,
     run_dir_error,
@@ -61,7 +66,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     src.add_argument("--encounters", nargs="+", type=Path, metavar="FILE", help="encounter files")
     parser.add_argument("--n", type=int, default=None, help="number of encounters (at most 10M)")
     parser.add_argument("--seed", type=int, default=0, help="batch seed, >= 0 (default 0)")
-    parser.add_argument("--out", type=Path, required=True, help="run directory")
+    parser.add_argument(
+        "--out", required=True, help="run directory: a folder, or a URL such as s3://BUCKET/PREFIX"
+    )
     parser.add_argument(
         "--equipage",
         default="none,local-level",
@@ -79,6 +86,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--resume", action="store_true", help="continue the batch in --out")
     parser.add_argument("--first", type=int, default=0, help="index of the first encounter")
     parser.add_argument("--chunk", type=int, default=None, help="encounters per work unit")
+    parser.add_argument(
+        "--part-size", type=int, default=None, help="encounters a stored part holds at most (250)"
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_config_flag(parser)
 
@@ -93,6 +103,7 @@ def build_spec(args: argparse.Namespace) -> Any:
     check_seed(args.seed)
     config = loop_config(args.config)
     positive("--chunk", args.chunk)
+    positive("--part-size", args.part_size)
     positive("--workers", args.workers)
     if args.workers is not None and args.scheduler is not None:
         raise argument_error("--workers", "the cluster at --scheduler has its own workers")
@@ -188,13 +199,14 @@ def _in_batch(indices: set[int], spec: Any) -> set[int]:
     return {i for i in indices if spec.first <= i < spec.first + spec.n}
 
 
-def finish(run_dir: Path) -> dict[str, Any]:
+def finish(run_dir: Any) -> dict[str, Any]:
     """encounters.csv, summary.json, summary.csv and report.html from the parts
     (reports.build_report), and the summary."""
+    from harness.batch import rundir
     from reports import build_report
 
     build_report(run_dir)
-    summary: dict[str, Any] = json.loads((run_dir / "summary.json").read_text())
+    summary: dict[str, Any] = json.loads(rundir.load_file(run_dir, "summary.json"))
     return summary
 
 
@@ -203,16 +215,18 @@ def main(args: argparse.Namespace) -> int:
     from harness.batch.store import RunStore
 
     spec = build_spec(args)
-    if args.out.exists() and not args.out.is_dir():
+    out = out_location(args.out)
+    if out.path is not None and out.path.exists() and not out.path.is_dir():
         raise InputError(str(args.out), "--out", "exists and is not a directory")
     try:
         # The store's lock is held from opening to the report; the executor closes first,
         # so that Ctrl-C while the report is written interrupts as usual.
         with ExitStack() as held:
             with make_executor(args.workers, args.scheduler, args.cluster == "local") as executor:
-                prepare_out(args.out)
+                if out.path is not None:
+                    prepare_out(out.path)
                 store = held.enter_context(
-                    RunStore.open(args.out, manifest(spec, args), resume=args.resume)
+                    RunStore.open(out, manifest(spec, args), resume=args.resume)
                 )
                 note_takeover("batch", store.took_over)
                 code = _fly(spec, args, executor, store)
@@ -231,12 +245,15 @@ def _fly(spec: Any, args: argparse.Namespace, executor: Any, store: RunStore) ->
     """Fly what the store lacks; 130 when interrupted (what is done stays stored)."""
     from tqdm import tqdm
 
-    from harness.batch.runner import ChunkResult, default_chunk, nmac_counts, run_batch
+    from harness.batch.runner import PART_SIZE, StoredChunk, default_chunk, run_batch
 
     done = _in_batch(store.stored_indices(), spec)
     n_todo = spec.n - len(done)
-    counts = nmac_counts([store.read_rows()]) if done else {}
-    chunk = args.chunk or default_chunk(n_todo, executor.workers)
+    counts = store.stored_nmac() if done else {}
+    part_size = args.part_size or PART_SIZE
+    chunk = args.chunk or default_chunk(n_todo, executor.workers, part_size)
+    # A local folder and a cluster elsewhere: its workers may not see the folder.
+    workers_write = store.remote or args.scheduler is None
     bar = tqdm(
         total=spec.n,
         initial=len(done),
@@ -246,15 +263,15 @@ def _fly(spec: Any, args: argparse.Namespace, executor: Any, store: RunStore) ->
         dynamic_ncols=True,
     )
 
-    def on_chunk(result: ChunkResult) -> None:
-        for eq, k in nmac_counts([result.rows]).items():
+    def on_chunk(result: StoredChunk) -> None:
+        for eq, k in result.nmac.items():
             counts[eq] = counts.get(eq, 0) + k
         bar.update(len(result.indices))
         bar.set_postfix({f"nmac[{eq}]": counts.get(eq, 0) for eq in spec.equipages})
 
     try:
         bar.set_postfix({f"nmac[{eq}]": counts.get(eq, 0) for eq in spec.equipages})
-        run_batch(spec, store, executor.map_chunks, chunk, on_chunk)
+        run_batch(spec, store, executor.map_chunks, chunk, on_chunk, workers_write, part_size)
     except KeyboardInterrupt:
         bar.close()
         stored = len(_in_batch(store.stored_indices(), spec))

@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from encounters.errors import InputError
 from harness.batch.errors import (
@@ -19,7 +19,12 @@ from harness.batch.errors import (
     RunDirUnwritable,
     SchedulerUnreachable,
     SpecMismatch,
+    StoreUnreachable,
+    StoreURLError,
 )
+
+if TYPE_CHECKING:
+    from harness.batch.rundir import Location
 
 ARGUMENTS = "arguments"  # the InputError source of a bad command-line value
 MAX_N = 10_000_000  # encounters in one batch command (more: several --first ranges)
@@ -91,6 +96,16 @@ def prepare_out(out: Path) -> None:
         raise InputError(str(out), "--out", "is not writable")
 
 
+def out_location(text: str, option: str = "--out") -> Location:
+    """The run directory a path or an fsspec URL names (s3://BUCKET/PREFIX...)."""
+    from harness.batch.rundir import Location
+
+    try:
+        return Location.of(text)
+    except StoreURLError as exc:
+        raise InputError(exc.path, option, exc.problem) from None
+
+
 def versions() -> dict[str, str | None]:
     """The versions a result depends on (manifest.json's "versions", of batch and run)."""
     import platform
@@ -135,6 +150,9 @@ def run_dir_error(exc: RunDirError, option: str | None = "--out") -> InputError:
         then = "wait until it ends" + (", or choose another --out" if option else "")
         return InputError(exc.path, option or "lock", f"in use by {holder}; one writer at a "
                           f"time: {then}")  # fmt: skip
+    if isinstance(exc, StoreUnreachable):
+        return InputError(exc.path, option or exc.field, f"cannot reach the store ({exc.field}): "
+                          f"{exc.problem}")  # fmt: skip
     if isinstance(exc, RunDirUnwritable) and option is not None:
         return InputError(exc.path, option, f"cannot write: {exc.problem}")
     return InputError(exc.path, exc.field, exc.problem)

@@ -1,7 +1,8 @@
 """Rebuild the report of a batch's run directory from what it stores.
 
 Reads DIR/parts/*.parquet (the rows), DIR/tracks/*.parquet (1 Hz tracks) and DIR/manifest.json,
-and writes:
+and writes (into DIR itself, also when DIR is a URL such as s3://BUCKET/PREFIX: the report
+stays beside its parts):
   encounters.csv  one row per encounter and equipage, keyed by encounter_id and equipage, with
                   the encounter's geometry columns (sorted by the key)
   summary.json    the batch statistics (reports.stats.summarize)
@@ -16,29 +17,31 @@ from __future__ import annotations
 
 import argparse
 import shlex
-from pathlib import Path
 
 from encounters.errors import InputError
 from harness.batch import rundir
 from harness.batch.errors import ForeignRunDir, RunDirError
-from harness.cli.common import note_takeover, run_dir_error
+from harness.cli.common import note_takeover, out_location, run_dir_error
 
 HELP = "rebuild a batch's report.html, summary.json/.csv and encounters.csv from its run dir"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("run_dir", type=Path, metavar="DIR", help="a batch's run directory")
+    parser.add_argument(
+        "run_dir", metavar="DIR", help="a batch's run directory (a folder or a URL: s3://...)"
+    )
 
 
 def main(args: argparse.Namespace) -> int:
     from reports import build_report
 
     command = shlex.join(["wellclear", "report", str(args.run_dir)])
+    where = out_location(args.run_dir, "DIR")
     try:
-        rundir.read_manifest(args.run_dir)  # a missing or bad one: before any lock file
-        with rundir.claim(args.run_dir, "batch", command) as lock:
+        rundir.read_manifest(where)  # a missing or bad one: before any lock file
+        with rundir.claim(where, "batch", command) as lock:
             note_takeover("report", lock.stale)
-            path = build_report(args.run_dir)
+            path = build_report(where if where.remote else where.local())
     except ForeignRunDir as exc:
         raise InputError(exc.path, exc.field, f"written by `wellclear {exc.written_by}`, not by "
                          "`wellclear batch`: `wellclear report` rebuilds only a batch's run "

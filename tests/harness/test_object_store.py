@@ -1,0 +1,291 @@
+"""A batch into an object store, for real: moto's S3 server on 127.0.0.1 (a process of its
+own), a Dask LocalCluster whose workers write the parts, a driver SIGKILLed mid-batch and
+resumed; the rows equal a local batch's of the same seed. Credentials come from the AWS_*
+environment variables only, and reach neither the manifest nor the logs."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pandas as pd
+import psutil
+import pytest
+
+from harness.batch import rundir
+from harness.batch.errors import LockLost, RunDirLocked
+from harness.batch.store import RunStore
+
+pytest.importorskip("moto")
+s3fs = pytest.importorskip("s3fs")
+
+N = 6
+SEED = 11
+BUCKET = "wellclear-test"
+SECRET = "not-a-real-secret-Zq8w3"  # must appear in no stored object and no log line
+SHORT_MODEL = """\
+name = "short"
+t_cpa_s = [14.0, 18.0]
+duration_after_cpa_s = 14.0
+mission_ends_before_s = 2.0
+"""
+
+
+def comparable(rows: pd.DataFrame) -> pd.DataFrame:
+    """Rows without the wall-clock columns, sorted, index reset."""
+    keep = [c for c in rows.columns if not c.startswith(("wall_", "latency_"))]
+    out = rows[keep].sort_values(["batch_index", "equipage"]).reset_index(drop=True)
+    return out[sorted(out.columns)]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@pytest.fixture(scope="module")
+def s3_env() -> Iterator[dict[str, str]]:
+    """moto's server mode in a process of its own; the environment that reaches it."""
+    port = free_port()
+    log = open(os.devnull, "w")  # noqa: SIM115 - closed below
+    server = subprocess.Popen(
+        [sys.executable, "-m", "moto.server", "-H", "127.0.0.1", "-p", str(port)],
+        stdout=log, stderr=log, start_new_session=True,
+    )  # fmt: skip
+    env = {
+        "AWS_ACCESS_KEY_ID": "wellclear-test-key",
+        "AWS_SECRET_ACCESS_KEY": SECRET,
+        "AWS_ENDPOINT_URL": f"http://127.0.0.1:{port}",
+        "AWS_DEFAULT_REGION": "us-east-1",
+    }
+    saved = {k: os.environ.get(k) for k in env}
+    os.environ.update(env)
+    try:
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                socket.create_connection(("127.0.0.1", port), timeout=1).close()
+                break
+            except OSError:
+                assert server.poll() is None, "moto's server did not start"
+                assert time.monotonic() < deadline, "moto's server did not listen in time"
+                time.sleep(0.2)
+        fs().mkdir(BUCKET)
+        yield {**os.environ, **env}
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+        server.terminate()
+        server.wait(timeout=30)
+        log.close()
+
+
+def fs() -> object:
+    return s3fs.S3FileSystem(skip_instance_cache=True)
+
+
+@pytest.fixture(scope="module")
+def model_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("model") / "short.toml"
+    path.write_text(SHORT_MODEL)
+    return path
+
+
+def batch_args(model_file: Path, out: str) -> list[str]:
+    return ["batch", "--model", str(model_file), "--n", str(N), "--seed", str(SEED),
+            "--out", out, "--no-progress"]  # fmt: skip
+
+
+def wellclear(*args: str, env: dict[str, str]) -> subprocess.CompletedProcess[str]:
+    cmd = [sys.executable, "-m", "harness.cli", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
+
+
+@pytest.fixture(scope="module")
+def reference(model_file: Path, tmp_path_factory: pytest.TempPathFactory,
+              s3_env: dict[str, str]) -> Path:  # fmt: skip
+    """An uninterrupted local batch; chunks of 3 stored as parts of at most 2."""
+    out = tmp_path_factory.mktemp("ref") / "run"
+    done = wellclear(*batch_args(model_file, str(out)), "--workers", "2", "--chunk", "3",
+                     "--part-size", "2", env=s3_env)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    return out
+
+
+def test_parts_hold_part_size_encounters_whatever_the_chunk(reference: Path) -> None:
+    names = [p.name for p in RunStore(reference).part_files()]
+    assert names == ["part-00000000-00000001.parquet", "part-00000002-00000002.parquet",
+                     "part-00000003-00000004.parquet", "part-00000005-00000005.parquet"]
+
+
+def committed(prefix: str) -> list[str]:
+    try:
+        return sorted(fs().ls(f"{BUCKET}/{prefix}/commits", refresh=True))  # type: ignore[attr-defined]
+    except FileNotFoundError:
+        return []
+
+
+def test_a_killed_s3_batch_resumed_on_a_dask_cluster_equals_the_local_batch(
+    model_file: Path, reference: Path, s3_env: dict[str, str], tmp_path: Path
+) -> None:
+    url = f"s3://{BUCKET}/killed"
+    args = [*batch_args(model_file, url), "--cluster", "local", "--workers", "2", "--chunk", "1"]
+    logs = tmp_path / "first.log"
+    with logs.open("w") as log:
+        first = subprocess.Popen([sys.executable, "-m", "harness.cli", *args], env=s3_env,
+                                 stdout=log, stderr=log, start_new_session=True)  # fmt: skip
+        deadline = time.monotonic() + 400
+        while len(committed("killed")) < 2:
+            assert first.poll() is None, logs.read_text()
+            assert time.monotonic() < deadline, "no part committed in time"
+            time.sleep(0.1)
+        workers = psutil.Process(first.pid).children(recursive=True)
+        os.kill(first.pid, signal.SIGKILL)  # the driver, mid-batch
+        first.wait(timeout=60)
+        psutil.wait_procs(workers, timeout=30)
+    stored = RunStore(url).stored_indices()
+    assert 2 <= len(stored) < N, "killed too late: the test proves nothing"
+    again = wellclear(*args, "--resume", env=s3_env)
+    assert again.returncode == 0, again.stderr
+    assert "took over the run directory's lock" in again.stderr
+    assert f"pid {first.pid}" in again.stderr
+    rows = RunStore(url).read_rows()
+    assert rows["batch_index"].tolist() == sorted(list(range(N)) * 2)  # none lost, none twice
+    pd.testing.assert_frame_equal(comparable(rows), comparable(RunStore(reference).read_rows()))
+    assert len(RunStore(url).read_tracks()) == len(RunStore(reference).read_tracks())
+    # Every part once, each with its commit record, and the lock released.
+    store = fs()
+    names = {p.rsplit("/", 1)[-1].removesuffix(".parquet")
+             for p in store.ls(f"{BUCKET}/killed/parts", refresh=True)}  # type: ignore[attr-defined]
+    assert names == {p.rsplit("/", 1)[-1].removesuffix(".json") for p in committed("killed")}
+    assert not store.exists(f"{BUCKET}/killed/{rundir.OBJECT_LOCK}")  # type: ignore[attr-defined]
+    # No credential in the manifest, any stored object, or the logs.
+    manifest = json.loads(store.cat_file(f"{BUCKET}/killed/manifest.json"))  # type: ignore[attr-defined]
+    assert manifest["command"].count(url) == 1 and len(manifest["resumes"]) == 1
+    for key in store.find(f"{BUCKET}/killed"):  # type: ignore[attr-defined]
+        data = store.cat_file(key)  # type: ignore[attr-defined]
+        assert SECRET.encode() not in data and b"wellclear-test-key" not in data, key
+    for text in (logs.read_text(), again.stdout, again.stderr):
+        assert SECRET not in text and "wellclear-test-key" not in text
+    # The report reads the s3:// run, and writes beside its parts.
+    report = wellclear("report", url, env=s3_env)
+    assert report.returncode == 0, report.stderr
+    assert report.stdout.strip() == f"{url}/report.html"
+    html = store.cat_file(f"{BUCKET}/killed/report.html").decode()  # type: ignore[attr-defined]
+    assert f"{N} encounters" in html or str(N) in html
+    local = json.loads((reference / "summary.json").read_text())
+    remote = json.loads(store.cat_file(f"{BUCKET}/killed/summary.json"))  # type: ignore[attr-defined]
+    assert remote["n_encounters"] == local["n_encounters"] == N
+    assert remote["equipages"].keys() == local["equipages"].keys()
+    for eq in local["equipages"]:
+        assert remote["equipages"][eq]["n_nmac"] == local["equipages"][eq]["n_nmac"]
+
+
+def test_readers_ignore_a_part_without_its_commit_record(
+    reference: Path, s3_env: dict[str, str]
+) -> None:
+    url = f"s3://{BUCKET}/uncommitted"
+    store = fs()
+    manifest = (reference / "manifest.json").read_bytes()
+    store.pipe_file(f"{BUCKET}/uncommitted/manifest.json", manifest)  # type: ignore[attr-defined]
+    rows = RunStore(reference).read_rows()
+    tracks = RunStore(reference).read_tracks()
+    with rundir.claim(url, "batch", "test") as lock:
+        rundir.write_part(url, [0, 1], rows[rows["batch_index"] <= 1],
+                          tracks[tracks["batch_index"] <= 1], writer=lock.token)  # fmt: skip
+    # What a worker killed between the part and its commit record leaves.
+    part = rows[rows["batch_index"] == 2]
+    store.pipe_file(f"{BUCKET}/uncommitted/parts/part-00000002-00000002.parquet",  # type: ignore[attr-defined]
+                    rundir._parquet_bytes(part))  # fmt: skip
+    # And what one of a killed batch leaves when it commits after the next holder cleaned up:
+    # a record without its part.
+    orphan = rundir.Commit("part-00000003-00000003.parquet", (3,), 2, {}, "killed-token")
+    store.pipe_file(f"{BUCKET}/uncommitted/commits/part-00000003-00000003.json",  # type: ignore[attr-defined]
+                    rundir.json_text(orphan.to_dict()).encode())  # fmt: skip
+    assert RunStore(url).stored_indices() == {0, 1}
+    assert set(RunStore(url).read_rows()["batch_index"]) == {0, 1}
+    with rundir.claim(url, "batch", "test") as lock:
+        rundir.clean(url)
+        left = {p.rsplit("/", 1)[-1] for p in store.ls(f"{BUCKET}/uncommitted/parts", refresh=True)}  # type: ignore[attr-defined]
+        assert left == {"part-00000000-00000001.parquet"}
+        assert not store.exists(f"{BUCKET}/uncommitted/commits/part-00000002-00000002.json")  # type: ignore[attr-defined]
+        # The holder flies encounter 3 again: its record replaces one the killed batch made.
+        store.pipe_file(f"{BUCKET}/uncommitted/commits/part-00000003-00000003.json",  # type: ignore[attr-defined]
+                        rundir.json_text(orphan.to_dict()).encode())  # fmt: skip
+        rundir.write_part(url, [3], rows[rows["batch_index"] == 3],
+                          tracks[tracks["batch_index"] == 3], writer=lock.token)  # fmt: skip
+        with pytest.raises(RuntimeError, match="stored twice"):  # but never its own
+            rundir.write_part(url, [3], rows[rows["batch_index"] == 3],
+                              tracks[tracks["batch_index"] == 3], writer=lock.token)  # fmt: skip
+    assert RunStore(url).stored_indices() == {0, 1, 3}
+    assert set(RunStore(url).read_rows()["batch_index"]) == {0, 1, 3}
+
+
+def test_one_writer_at_a_time_on_s3(model_file: Path, s3_env: dict[str, str]) -> None:
+    url = f"s3://{BUCKET}/locked"
+    with rundir.claim(url, "batch", "wellclear batch A") as lock:
+        with pytest.raises(RunDirLocked) as err:
+            rundir.claim(url, "batch", "wellclear batch B")
+        assert err.value.holder is not None and err.value.holder.command == "wellclear batch A"
+        refused = wellclear(*batch_args(model_file, url), "--workers", "1", env=s3_env)
+        assert refused.returncode == 2
+        assert "in use by pid" in refused.stderr and "wellclear batch A" in refused.stderr
+        assert len(refused.stderr.strip().splitlines()) == 1
+        # A part is committed only under the holder's token.
+        empty = pd.DataFrame({"batch_index": [0], "encounter_id": ["e"], "equipage": ["none"],
+                              "status": ["ok"]})  # fmt: skip
+        with pytest.raises(LockLost):
+            rundir.write_part(url, [0], empty, pd.DataFrame(), writer="not-the-token")
+        assert lock.token and rundir.holder_token(url) == lock.token
+    assert rundir.holder_token(url) is None  # released
+    # A record left by a process of this host that is gone is stale: taken over.
+    dead = {"pid": 2**22 + 12345, "host": socket.gethostname(), "started_utc": "then",
+            "command": "old", "token": "t0", "renewed": time.time()}  # fmt: skip
+    fs().pipe_file(f"{BUCKET}/locked/{rundir.OBJECT_LOCK}", json.dumps(dead).encode())  # type: ignore[attr-defined]
+    with rundir.claim(url, "batch", "new") as lock:
+        assert lock.stale is not None and lock.stale.command == "old"
+    # One of another host, renewed just now, is not.
+    alive = {**dead, "host": "elsewhere.invalid"}
+    fs().pipe_file(f"{BUCKET}/locked/{rundir.OBJECT_LOCK}", json.dumps(alive).encode())  # type: ignore[attr-defined]
+    with pytest.raises(RunDirLocked):
+        rundir.claim(url, "batch", "new")
+
+
+@pytest.mark.parametrize(
+    ("out", "says"),
+    [
+        ("nosuchproto://bucket/prefix", "unknown protocol 'nosuchproto'"),
+        ("s3://KEY:SECRET@bucket/prefix", "holds credentials"),
+        ("s3://no-such-bucket-here/prefix", "no such bucket"),
+        ("s3://", "expected PROTOCOL://BUCKET/PREFIX"),
+    ],
+)
+def test_a_bad_store_url_is_one_line_and_exit_2(
+    out: str, says: str, model_file: Path, s3_env: dict[str, str]
+) -> None:
+    done = wellclear(*batch_args(model_file, out), "--workers", "1", env=s3_env)
+    assert done.returncode == 2
+    assert len(done.stderr.strip().splitlines()) == 1 and says in done.stderr, done.stderr
+    assert "KEY:SECRET" not in done.stderr and "Traceback" not in done.stderr
+
+
+def test_an_unreachable_endpoint_is_one_line_and_exit_2(
+    model_file: Path, s3_env: dict[str, str]
+) -> None:
+    env = {**s3_env, "AWS_ENDPOINT_URL": f"http://127.0.0.1:{free_port()}"}
+    done = wellclear(*batch_args(model_file, f"s3://{BUCKET}/x"), "--workers", "1", env=env)
+    assert done.returncode == 2
+    assert len(done.stderr.strip().splitlines()) == 1, done.stderr
+    assert "cannot reach the store" in done.stderr and "--out" in done.stderr
+    assert SECRET not in done.stderr
