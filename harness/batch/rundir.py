@@ -529,8 +529,12 @@ def read_parts(run_dir: Where, columns: Sequence[str] | None = None) -> pd.DataF
     if columns is not None:
         wanted = list(dict.fromkeys([*REQUIRED_COLUMNS, "batch_index", *columns]))
     frames = []
-    for name in stored_parts(loc):
-        frame = _part_frame(loc, PARTS, name, columns=_present(loc, PARTS, name, wanted))
+
+    def read(name: str) -> pd.DataFrame:
+        return _part_frame(loc, PARTS, name, columns=_present(loc, PARTS, name, wanted))
+
+    names = stored_parts(loc)
+    for name, frame in zip(names, _each(loc, read, names), strict=True):
         for col in REQUIRED_COLUMNS:
             if col not in frame:
                 raise PartError(loc.child(PARTS, name), col, "column missing from the part")
@@ -610,6 +614,19 @@ def last_commit_time(run_dir: Where) -> float | None:
     return max(times) if times else None
 
 
+READ_THREADS = 8  # parts of an object store read at once (each read waits on the network)
+
+
+def _each(loc: Location, read: Any, names: list[str]) -> list[pd.DataFrame]:
+    """read(name) of every part, in order; an object store's several at a time."""
+    if not loc.remote or len(names) < 2:
+        return [read(n) for n in names]
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(min(READ_THREADS, len(names))) as pool:
+        return list(pool.map(read, names))
+
+
 def _empty_tracks() -> pd.DataFrame:
     return pd.DataFrame({c: pd.Series(dtype=object) for c in TRACK_COLUMNS})
 
@@ -640,14 +657,16 @@ def read_tracks(
     loc = Location.of(run_dir)
     wanted = None if indices is None else [int(i) for i in indices]
     frames = []
-    for name in (n for n in stored_parts(loc) if _may_hold(n, wanted)):
+
+    def read(name: str) -> pd.DataFrame:
         if encounter_ids is None:
-            frames.append(_part_frame(loc, TRACKS, name))
-            continue
-        if "encounter_id" in (_present(loc, TRACKS, name, ["encounter_id"]) or ()):
-            # a chunk of failures only has no tracks
-            frames.append(_part_frame(loc, TRACKS, name,
-                                      filters=[("encounter_id", "in", list(encounter_ids))]))
+            return _part_frame(loc, TRACKS, name)
+        if "encounter_id" not in (_present(loc, TRACKS, name, ["encounter_id"]) or ()):
+            return _empty_tracks()  # a chunk of failures only has no tracks
+        return _part_frame(loc, TRACKS, name, filters=[("encounter_id", "in",
+                                                        list(encounter_ids))])  # fmt: skip
+
+    frames = _each(loc, read, [n for n in stored_parts(loc) if _may_hold(n, wanted)])
     frames = [f for f in frames if not f.empty]
     if not frames:
         return _empty_tracks()

@@ -4,7 +4,9 @@ The benchmarks live in the source tree's benchmarks/ folder (they are not timed 
 planner latency against a plain per-edge reference, loop throughput against bare JSBSim on
 the same aircraft, the closed loop (a whole encounter, unequipped and equipped, against bare
 JSBSim, with the paper's Table 2 figures), and batch scaling over 1 and 2 workers with the
-memory of 2,000 encounters in sequence. Each prints one JSON line; with --json this command
+memory of 2,000 encounters in sequence, and the run store (a 1,000-encounter batch into a
+local folder and into a local S3 server: rate, driver CPU, memory, store size, report time).
+Each prints one JSON line; with --json this command
 prints one JSON object holding all of them.
 
 With the defaults batch_scaling's memory run (2,000 full encounters) takes minutes on one
@@ -28,7 +30,7 @@ HELP = (
 )
 
 BENCHMARKS = ("planner_latency", "loop_throughput", "closed_loop", "batch_scaling",
-              "mitll_sampling")
+              "mitll_sampling", "store_scaling")
 # Smaller sizes for --quick (the full defaults take minutes, mostly batch_scaling's memory run).
 QUICK_ARGS: dict[str, tuple[str, ...]] = {
     "planner_latency": ("--cycles", "1000"),
@@ -36,6 +38,7 @@ QUICK_ARGS: dict[str, tuple[str, ...]] = {
     "closed_loop": ("--repeats", "3"),
     "batch_scaling": ("--n", "8", "--memory-n", "100"),
     "mitll_sampling": ("--quick",),
+    "store_scaling": ("--n", "24"),
 }
 
 
