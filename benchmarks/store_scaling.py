@@ -11,8 +11,9 @@ its own; credentials from throwaway AWS_* variables). For each target:
 * encounters_per_s: N over the wall time of `run_batch` (the pool started and warmed first);
 * driver_cpu_ms_per_encounter: this process's CPU time (it is the driver: it opens the store,
   hands out chunks, counts the results) over run_batch, per encounter;
-* driver_peak_rss_mb: this process's RSS sampled every 0.2 s during run_batch (its peak), and
-  worker_peak_rss_mb: the largest worker's;
+* driver_peak_rss_mb: this process's RSS sampled every 0.5 s during run_batch (its peak), and
+  worker_peak_rss_mb: the largest worker's (the sampling thread's own CPU time is taken off
+  the driver's);
 * store_bytes_per_encounter: the bytes of every part, track and commit record, over N;
 * report_s, report_peak_rss_mb: `wellclear report TARGET` as a process of its own (wall time,
   and its peak RSS from the kernel's accounting).
@@ -89,12 +90,14 @@ class Peaks:
     def __init__(self) -> None:
         self.driver = 0.0
         self.worker = 0.0
+        self.cpu_s = 0.0  # the sampling's own CPU time, taken off the driver's
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
 
     def _run(self) -> None:
         me = psutil.Process()
-        while not self._stop.wait(0.2):
+        while not self._stop.wait(0.5):
+            self.cpu_s = time.thread_time()
             self.driver = max(self.driver, me.memory_info().rss / 2**20)
             for child in me.children(recursive=True):
                 try:
@@ -103,6 +106,7 @@ class Peaks:
                     self.worker = max(self.worker, child.memory_info().rss / 2**20)
                 except psutil.Error:
                     pass
+        self.cpu_s = time.thread_time()
 
     def __enter__(self) -> Peaks:
         self._thread.start()
@@ -145,6 +149,7 @@ def one(target: str, model: Any, n: int, workers: int, part_size: int) -> dict[s
             run_batch(spec, store, pool.map_chunks, chunk, None, True, part_size)
             wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
             parts = len(store.stored_parts())
+        cpu -= peaks.cpu_s
     t0 = time.perf_counter()
     report = subprocess.Popen([sys.executable, "-m", "harness.cli", "report", target],
                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)  # fmt: skip

@@ -140,13 +140,14 @@ def test_a_killed_s3_batch_resumed_on_a_dask_cluster_equals_the_local_batch(
     model_file: Path, reference: Path, s3_env: dict[str, str], tmp_path: Path
 ) -> None:
     url = f"s3://{BUCKET}/killed"
-    args = [*batch_args(model_file, url), "--cluster", "local", "--workers", "2", "--chunk", "1"]
+    # One worker, one encounter a part: killed at the first commit, most are still to fly.
+    args = [*batch_args(model_file, url), "--cluster", "local", "--workers", "1", "--chunk", "1"]
     logs = tmp_path / "first.log"
     with logs.open("w") as log:
         first = subprocess.Popen([sys.executable, "-m", "harness.cli", *args], env=s3_env,
                                  stdout=log, stderr=log, start_new_session=True)  # fmt: skip
         deadline = time.monotonic() + 400
-        while len(committed("killed")) < 2:
+        while len(committed("killed")) < 1:
             assert first.poll() is None, logs.read_text()
             assert time.monotonic() < deadline, "no part committed in time"
             time.sleep(0.1)
@@ -155,7 +156,7 @@ def test_a_killed_s3_batch_resumed_on_a_dask_cluster_equals_the_local_batch(
         first.wait(timeout=60)
         psutil.wait_procs(workers, timeout=30)
     stored = RunStore(url).stored_indices()
-    assert 2 <= len(stored) < N, "killed too late: the test proves nothing"
+    assert 1 <= len(stored) < N, "killed too late: the test proves nothing"
     again = wellclear(*args, "--resume", env=s3_env)
     assert again.returncode == 0, again.stderr
     assert "took over the run directory's lock" in again.stderr
@@ -190,6 +191,31 @@ def test_a_killed_s3_batch_resumed_on_a_dask_cluster_equals_the_local_batch(
     assert remote["equipages"].keys() == local["equipages"].keys()
     for eq in local["equipages"]:
         assert remote["equipages"][eq]["n_nmac"] == local["equipages"][eq]["n_nmac"]
+
+
+def test_a_worker_killed_mid_batch_loses_nothing_and_stores_nothing_twice(
+    model_file: Path, reference: Path, s3_env: dict[str, str], tmp_path: Path
+) -> None:
+    url = f"s3://{BUCKET}/worker-killed"
+    args = [*batch_args(model_file, url), "--workers", "2", "--chunk", "1"]
+    logs = tmp_path / "batch.log"
+    with logs.open("w") as log:
+        batch = subprocess.Popen([sys.executable, "-m", "harness.cli", *args], env=s3_env,
+                                 stdout=log, stderr=log, start_new_session=True)  # fmt: skip
+        deadline = time.monotonic() + 400
+        while len(committed("worker-killed")) < 1:
+            assert batch.poll() is None, logs.read_text()
+            assert time.monotonic() < deadline, "no part committed in time"
+            time.sleep(0.1)
+        # A pool worker (the forkserver's child), killed while it flies or writes a part.
+        pool = [p for p in psutil.Process(batch.pid).children(recursive=True)
+                if "forkserver" in " ".join(p.cmdline()) and p.parent().pid != batch.pid]
+        assert pool, "no worker process found"
+        pool[0].send_signal(signal.SIGKILL)
+        assert batch.wait(timeout=600) == 0, logs.read_text()
+    rows = RunStore(url).read_rows()
+    assert rows["batch_index"].tolist() == sorted(list(range(N)) * 2)
+    pd.testing.assert_frame_equal(comparable(rows), comparable(RunStore(reference).read_rows()))
 
 
 def test_readers_ignore_a_part_without_its_commit_record(
