@@ -129,9 +129,10 @@ def test_parts_hold_part_size_encounters_whatever_the_chunk(reference: Path) -> 
                      "part-00000003-00000004.parquet", "part-00000005-00000005.parquet"]
 
 
-def committed(prefix: str) -> list[str]:
+def committed(prefix: str, store: object = None) -> list[str]:
+    """The commit records under prefix (store: an S3FileSystem to reuse, when polling fast)."""
     try:
-        return sorted(fs().ls(f"{BUCKET}/{prefix}/commits", refresh=True))  # type: ignore[attr-defined]
+        return sorted((store or fs()).ls(f"{BUCKET}/{prefix}/commits", refresh=True))  # type: ignore[attr-defined]
     except FileNotFoundError:
         return []
 
@@ -143,11 +144,12 @@ def test_a_killed_s3_batch_resumed_on_a_dask_cluster_equals_the_local_batch(
     # One worker, one encounter a part: killed at the first commit, most are still to fly.
     args = [*batch_args(model_file, url), "--cluster", "local", "--workers", "1", "--chunk", "1"]
     logs = tmp_path / "first.log"
+    poll = fs()  # one client: a new one a poll would be slower than the encounters
     with logs.open("w") as log:
         first = subprocess.Popen([sys.executable, "-m", "harness.cli", *args], env=s3_env,
                                  stdout=log, stderr=log, start_new_session=True)  # fmt: skip
         deadline = time.monotonic() + 400
-        while len(committed("killed")) < 1:
+        while len(committed("killed", poll)) < 1:
             assert first.poll() is None, logs.read_text()
             assert time.monotonic() < deadline, "no part committed in time"
             time.sleep(0.1)
@@ -203,7 +205,8 @@ def test_a_worker_killed_mid_batch_loses_nothing_and_stores_nothing_twice(
         batch = subprocess.Popen([sys.executable, "-m", "harness.cli", *args], env=s3_env,
                                  stdout=log, stderr=log, start_new_session=True)  # fmt: skip
         deadline = time.monotonic() + 400
-        while len(committed("worker-killed")) < 1:
+        poll = fs()
+        while len(committed("worker-killed", poll)) < 1:
             assert batch.poll() is None, logs.read_text()
             assert time.monotonic() < deadline, "no part committed in time"
             time.sleep(0.1)
