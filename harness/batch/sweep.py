@@ -42,7 +42,7 @@ import pandas as pd
 from encounters.errors import InputError
 from harness.batch import rundir
 from harness.batch.errors import LockHolder, RunDirExists, RunDirUnwritable, SpecMismatch
-from harness.batch.rundir import Manifest, RunDirLock
+from harness.batch.rundir import Lock, Manifest
 from harness.batch.runner import (
     BatchSpec,
     ChunkResult,
@@ -258,9 +258,9 @@ class SweepDir:
     """A sweep directory opened by its one writer (the module docstring): it holds the lock
     of the sweep directory until `close`."""
 
-    def __init__(self, out: Path, lock: RunDirLock) -> None:
+    def __init__(self, out: Path, lock: Lock) -> None:
         self.out = out
-        self._lock: RunDirLock | None = lock
+        self._lock: Lock | None = lock
 
     @classmethod
     def open(cls, out: str | Path, plan: SweepPlan, manifest: Manifest,

@@ -41,6 +41,7 @@ from harness.cli.common import (
     ARGUMENTS,
     argument_error,
     note_takeover,
+    out_location,
     prepare_out,
     run_dir_error,
     scheduler_error,
@@ -177,11 +178,19 @@ def main(args: argparse.Namespace) -> int:
     from harness.batch.sweep import SweepDir
 
     plan = build_plan(args)
+    location = out_location(args.out)
+    if location.path is None:
+        raise InputError(str(args.out), "--out", "a sweep is written to a local folder (an "
+                         "object store takes single batches)")  # fmt: skip
+    args.out = location.path
     if args.out.exists() and not args.out.is_dir():
         raise InputError(str(args.out), "--out", "exists and is not a directory")
+    security = batch.scheduler_security(args)
     try:
         with ExitStack() as held:
-            with make_executor(args.workers, args.scheduler, args.cluster == "local") as executor:
+            with make_executor(
+                args.workers, args.scheduler, args.cluster == "local", security
+            ) as executor:
                 prepare_out(args.out)
                 sweep = held.enter_context(
                     SweepDir.open(args.out, plan, sweep_manifest(plan, args), args.resume)
