@@ -20,6 +20,7 @@ from planner.state import OwnshipState, Track
 from planner.validation import vector3
 
 FloatArray = NDArray[np.float64]
+SCALAR_ROWS = 16  # up to this many rows, linear_conflicts loops over plain floats
 
 
 @dataclass(frozen=True)
@@ -76,38 +77,95 @@ def detect_threats(ownship: OwnshipState, tracks: Sequence[Track],
     if not math.isfinite(horizon) or horizon < 0.0:
         raise PlannerInputError("look_ahead_s", f"must be finite and >= 0, got {horizon!r}")
     if ownship_velocity_ned is None:
-        own_vel = np.array([ownship.speed_mps * math.cos(ownship.heading_rad),
-                            ownship.speed_mps * math.sin(ownship.heading_rad), 0.0])
+        ovx = ownship.speed_mps * math.cos(ownship.heading_rad)
+        ovy = ownship.speed_mps * math.sin(ownship.heading_rad)
+        ovz = 0.0
     else:
-        own_vel = np.array(vector3("ownship_velocity_ned", ownship_velocity_ned))
-    n = len(tracks)
-    pos = np.array([t.position_ned for t in tracks], dtype=np.float64).reshape(n, 3)
-    vel = np.array([t.velocity_ned for t in tracks], dtype=np.float64).reshape(n, 3)
-    p = pos - np.asarray(ownship.position_ned)
-    v = vel - own_vel
-    speed2 = v[:, 0] ** 2 + v[:, 1] ** 2
-    closing = -(p[:, 0] * v[:, 0] + p[:, 1] * v[:, 1])
-    safe = np.where(speed2 > 0.0, speed2, 1.0)
-    t_cpa = np.where(speed2 > 0.0, closing / safe, 0.0)
-    miss = p + v * t_cpa[:, None]
-    horizontal = np.hypot(miss[:, 0], miss[:, 1])
-    vertical = np.abs(miss[:, 2])
+        ovx, ovy, ovz = vector3("ownship_velocity_ned", ownship_velocity_ned)
+    ox, oy, oz = ownship.position_ned
     radius = cfg.d_s + cfg.threat_buffer_horizontal_m
     half_height = 0.5 * cfg.h_s + cfg.threat_buffer_vertical_m
-    threat = ((t_cpa >= 0.0) & (t_cpa <= horizon)
-              & (horizontal < radius) & (vertical < half_height))
-    entering = linear_conflicts(p, v, horizon, radius, half_height)
-    for array in (t_cpa, horizontal, vertical, threat, entering):
+    # Plain floats per track (a handful of tracks: numpy's per-call cost would dominate);
+    # the same IEEE operations in the same order as the array form, so the same bits.
+    t_cpa: list[float] = []
+    miss_x: list[float] = []
+    miss_y: list[float] = []
+    vertical: list[float] = []
+    entering: list[bool] = []
+    for track in tracks:
+        tp, tv = track.position_ned, track.velocity_ned
+        px, py, pz = tp[0] - ox, tp[1] - oy, tp[2] - oz
+        vx, vy, vz = tv[0] - ovx, tv[1] - ovy, tv[2] - ovz
+        speed2 = vx * vx + vy * vy
+        t = -(px * vx + py * vy) / speed2 if speed2 > 0.0 else 0.0
+        t_cpa.append(t)
+        miss_x.append(px + vx * t)
+        miss_y.append(py + vy * t)
+        vertical.append(abs(pz + vz * t))
+        entering.append(_enters(px, py, pz, vx, vy, vz, horizon, radius, half_height))
+    t_arr = np.array(t_cpa, dtype=np.float64)
+    # np.hypot, not math.hypot: the two can round differently
+    horizontal = np.hypot(np.array(miss_x, dtype=np.float64), np.array(miss_y, dtype=np.float64))
+    vertical_arr = np.array(vertical, dtype=np.float64)
+    threat = ((t_arr >= 0.0) & (t_arr <= horizon)
+              & (horizontal < radius) & (vertical_arr < half_height))
+    entering_arr = np.array(entering, dtype=np.bool_)
+    for array in (t_arr, horizontal, vertical_arr, threat, entering_arr):
         array.flags.writeable = False
-    return ThreatReport(tuple(t.id for t in tracks), t_cpa, horizontal, vertical, threat,
-                        entering, float(horizon))
+    return ThreatReport(tuple(t.id for t in tracks), t_arr, horizontal, vertical_arr, threat,
+                        entering_arr, float(horizon))
 
 
 def linear_conflicts(p: FloatArray, v: FloatArray, horizon_s: float, radius_m: float,
                      half_height_m: float) -> NDArray[np.bool_]:
     """For relative positions p (n, 3) moving at v (n, 3): is |p_h + v_h t| < radius_m and
     |p_z + v_z t| < half_height_m at some t in [0, horizon_s]? (The horizontal and the
-    vertical interval of t, intersected.)"""
+    vertical interval of t, intersected.) A few rows go through plain floats, many through
+    numpy; both give the same answer."""
+    if p.shape[0] <= SCALAR_ROWS:
+        return np.array([_enters(pr[0], pr[1], pr[2], vr[0], vr[1], vr[2], horizon_s, radius_m,
+                                 half_height_m)
+                         for pr, vr in zip(np.asarray(p, dtype=np.float64).tolist(),
+                                           np.asarray(v, dtype=np.float64).tolist(),
+                                           strict=True)],
+                        dtype=np.bool_).reshape(p.shape[0])
+    return linear_conflicts_array(p, v, horizon_s, radius_m, half_height_m)
+
+
+def _enters(px: float, py: float, pz: float, vx: float, vy: float, vz: float,
+            horizon_s: float, radius_m: float, half_height_m: float) -> bool:
+    """linear_conflicts for one row, in plain floats (the array form's operations, in its
+    order)."""
+    a = vx * vx + vy * vy
+    b = 2.0 * (px * vx + py * vy)
+    c = px * px + py * py - radius_m**2
+    if a > 1e-12:
+        disc = b * b - 4.0 * a * c
+        if disc <= 0.0:
+            return False  # the array form's h_hi = -inf
+        root = math.sqrt(disc)
+        h_lo = (-b - root) / (2.0 * a)
+        h_hi = (-b + root) / (2.0 * a)
+    elif c < 0.0:
+        h_lo, h_hi = 0.0, math.inf
+    else:
+        return False
+    if abs(vz) > 1e-12:
+        r1 = (-half_height_m - pz) / vz
+        r2 = (half_height_m - pz) / vz
+        v_lo, v_hi = (r1, r2) if r1 < r2 else (r2, r1)
+    elif abs(pz) < half_height_m:
+        v_lo, v_hi = 0.0, math.inf
+    else:
+        return False
+    lo = max(h_lo, v_lo, 0.0)
+    hi = min(h_hi, v_hi, horizon_s)
+    return lo < hi
+
+
+def linear_conflicts_array(p: FloatArray, v: FloatArray, horizon_s: float, radius_m: float,
+                           half_height_m: float) -> NDArray[np.bool_]:
+    """linear_conflicts over numpy arrays (any number of rows)."""
     a = v[:, 0] ** 2 + v[:, 1] ** 2
     b = 2.0 * (p[:, 0] * v[:, 0] + p[:, 1] * v[:, 1])
     c = p[:, 0] ** 2 + p[:, 1] ** 2 - radius_m**2

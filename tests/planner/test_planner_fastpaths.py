@@ -1,0 +1,95 @@
+"""The planner's plain-float paths give the same bits as the numpy forms they replace.
+
+The references below are the array forms as they were before the plain-float paths (kept
+here verbatim, so a change of either side shows): random cases, plus the special ones
+(no horizontal or vertical relative motion, inside now, a tangent pass).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from numpy.typing import NDArray
+
+from planner import OwnshipState, PlannerConfig, Track, detect_threats
+from planner.detection import SCALAR_ROWS, linear_conflicts, linear_conflicts_array
+
+FloatArray = NDArray[np.float64]
+
+
+def reference_detect(ownship: OwnshipState, tracks: list[Track], cfg: PlannerConfig,
+                     horizon: float, own_vel: FloatArray) -> tuple[FloatArray, ...]:
+    """detect_threats' arrays as the numpy form computed them."""
+    n = len(tracks)
+    pos = np.array([t.position_ned for t in tracks], dtype=np.float64).reshape(n, 3)
+    vel = np.array([t.velocity_ned for t in tracks], dtype=np.float64).reshape(n, 3)
+    p = pos - np.asarray(ownship.position_ned)
+    v = vel - own_vel
+    speed2 = v[:, 0] ** 2 + v[:, 1] ** 2
+    closing = -(p[:, 0] * v[:, 0] + p[:, 1] * v[:, 1])
+    safe = np.where(speed2 > 0.0, speed2, 1.0)
+    t_cpa = np.where(speed2 > 0.0, closing / safe, 0.0)
+    miss = p + v * t_cpa[:, None]
+    horizontal = np.hypot(miss[:, 0], miss[:, 1])
+    vertical = np.abs(miss[:, 2])
+    radius = cfg.d_s + cfg.threat_buffer_horizontal_m
+    half_height = 0.5 * cfg.h_s + cfg.threat_buffer_vertical_m
+    threat = ((t_cpa >= 0.0) & (t_cpa <= horizon)
+              & (horizontal < radius) & (vertical < half_height))
+    entering = linear_conflicts_array(p, v, horizon, radius, half_height)
+    return t_cpa, horizontal, vertical, threat, entering
+
+
+def random_motion(rng: np.random.Generator, n: int) -> tuple[FloatArray, FloatArray]:
+    p = rng.uniform(-900.0, 900.0, (n, 3)) * np.array([1.0, 1.0, 0.2])
+    v = rng.uniform(-60.0, 60.0, (n, 3)) * np.array([1.0, 1.0, 0.1])
+    k = n // 8
+    v[:k, :2] = 0.0  # no horizontal relative motion
+    p[: k // 2, :2] = rng.uniform(-240.0, 240.0, (k // 2, 2))  # ... inside horizontally
+    v[k:2 * k, 2] = 0.0  # level
+    p[k:k + k // 2, 2] = rng.uniform(-60.0, 60.0, k // 2)  # ... inside vertically
+    # passes tangent to the cylinder: miss distance exactly the radius
+    t = 3 * k
+    v[2 * k:t] = np.array([0.0, 20.0, 0.0])
+    p[2 * k:t] = np.array([350.0, -400.0, 0.0])
+    return p, v
+
+
+def test_the_plain_float_entry_test_equals_the_array_form() -> None:
+    rng = np.random.default_rng(11)
+    p, v = random_motion(rng, 4000)
+    want = linear_conflicts_array(p, v, 60.0, 350.0, 65.0)
+    assert 0 < want.sum() < len(want)
+    got = np.concatenate([linear_conflicts(p[i:i + SCALAR_ROWS], v[i:i + SCALAR_ROWS],
+                                           60.0, 350.0, 65.0)
+                          for i in range(0, len(p), SCALAR_ROWS)])
+    np.testing.assert_array_equal(got, want)
+    assert linear_conflicts(np.zeros((0, 3)), np.zeros((0, 3)), 60.0, 350.0, 65.0).shape == (0,)
+
+
+@pytest.mark.parametrize("own_velocity", [None, "given"])
+def test_detect_threats_gives_the_array_forms_bits(own_velocity: str | None) -> None:
+    rng = np.random.default_rng(12)
+    cfg = PlannerConfig()
+    for case in range(400):
+        n = int(rng.integers(0, 6))
+        p, v = random_motion(rng, 8)
+        own = OwnshipState(tuple(rng.uniform(-500.0, 500.0, 3)), float(rng.uniform(-4.0, 4.0)),
+                           float(rng.uniform(10.0, 40.0)))
+        tracks = [Track(tuple(p[i] + own.position_ned), tuple(v[i]), id=i) for i in range(n)]
+        if own_velocity is None:
+            vel = np.array([own.speed_mps * math.cos(own.heading_rad),
+                            own.speed_mps * math.sin(own.heading_rad), 0.0])
+            report = detect_threats(own, tracks, cfg)
+        else:
+            vel = rng.uniform(-30.0, 30.0, 3)
+            report = detect_threats(own, tracks, cfg, ownship_velocity_ned=vel)
+        want = reference_detect(own, tracks, cfg, report.look_ahead_s, vel)
+        got = (report.t_cpa_s, report.horizontal_miss_m, report.vertical_miss_m,
+               report.is_threat, report.enters_volume)
+        for g, w in zip(got, want, strict=True):
+            assert g.dtype == w.dtype and g.shape == w.shape, case
+            np.testing.assert_array_equal(g, w)  # NaN-free: exact equality, bit for bit
+            assert g.tobytes() == w.tobytes(), case
