@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -56,9 +57,7 @@ class LocalLevelPlanner:
     def __init__(self, config: PlannerConfig | None = None) -> None:
         self.config = config if config is not None else PlannerConfig()
         cfg = self.config
-        self.graph = ManeuverGraph(*cfg.graph_key)
-        self._model = CostModel(self.graph, cfg)
-        self._search = GraphSearch(self.graph, cfg.search)
+        self.graph, self._model, self._search = _built(cfg)
 
     def edge_cost_terms(self, ownship: OwnshipState, tracks: Sequence[Track],
                         w_s: ArrayLike, w_f: ArrayLike) -> EdgeCostTerms:
@@ -103,3 +102,21 @@ class LocalLevelPlanner:
         ends = frame.to_local(np.array((point3("w_s", w_s), point3("w_f", w_f))))
         level_time = cfg.r / ownship.speed_mps
         return model.evaluate(pos, vel, level_time, ends[0], ends[1]), frame, level_time
+
+
+@lru_cache(maxsize=16)
+def _graph(key: tuple[float, int, int, float, float]) -> ManeuverGraph:
+    return ManeuverGraph(*key)
+
+
+@lru_cache(maxsize=16)
+def _built(config: PlannerConfig) -> tuple[ManeuverGraph, CostModel, GraphSearch]:
+    """The per-config structures, shared by planners of equal configs (every flight builds
+    one; none changes them after construction)."""
+    graph = _graph(config.graph_key)
+    model, search = CostModel(graph, config), GraphSearch(graph, config.search)
+    for holder in (model, model.samples, search):
+        for value in vars(holder).values():
+            if isinstance(value, np.ndarray):
+                value.flags.writeable = False  # shared: a write would change other flights
+    return graph, model, search

@@ -56,6 +56,10 @@ def vector3(field: str, value: object) -> Vector3:
     if type(value) is tuple and len(value) == 3 and all(type(v) is float for v in value):
         if math.isfinite(value[0] + value[1] + value[2]):  # fast path: already clean
             return (value[0], value[1], value[2])
+    if type(value) is np.ndarray and value.shape == (3,) and value.dtype == np.float64:
+        x, y, z = value.tolist()
+        if math.isfinite(x + y + z):  # fast path: a clean float array
+            return (x, y, z)
     try:
         items = list(value) if isinstance(value, Iterable) else None
     except TypeError:

@@ -93,3 +93,20 @@ def test_detect_threats_gives_the_array_forms_bits(own_velocity: str | None) -> 
             assert g.dtype == w.dtype and g.shape == w.shape, case
             np.testing.assert_array_equal(g, w)  # NaN-free: exact equality, bit for bit
             assert g.tobytes() == w.tobytes(), case
+
+
+def test_planners_of_equal_configs_share_their_structures() -> None:
+    from planner import LocalLevelPlanner
+    from planner.validation import vector3
+
+    cfg = PlannerConfig()
+    a, b = LocalLevelPlanner(cfg), LocalLevelPlanner(cfg.replace())
+    smaller = LocalLevelPlanner(cfg.replace(d_s=200.0, h_s=80.0))
+    assert a.graph is b.graph is smaller.graph and a._model is b._model
+    assert smaller._model is not a._model and smaller._model.radius2 != a._model.radius2
+    with pytest.raises(ValueError):
+        a._model.static[0] = 1.0  # shared, so read-only
+    # the numpy fast path of vector3 gives the tuple path's floats
+    v = np.array([1.5, -2.25, 1e-300])
+    assert vector3("v", v) == vector3("v", tuple(v.tolist())) == (1.5, -2.25, 1e-300)
+    assert all(type(x) is float for x in vector3("v", v))
