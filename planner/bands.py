@@ -65,6 +65,8 @@ class KinematicBands(Resolver):
         # from the mission heading
         self.offsets: FloatArray = ((np.arange(n) - n // 2) * (2 * math.pi / n)).astype(np.float64)
         self.times = np.arange(0.0, cfg.look_ahead_s + 1e-9, cfg.time_step_s)
+        self._cost: FloatArray = np.abs(self.offsets)[:, None] + np.array([0.0, 1.0, 1.0])[None] * (
+            cfg.vertical_cost_rad)  # (k, v): heading change, plus a climb's or descent's cost
 
     def resolve(self, position: FloatArray, own_vel: FloatArray, course_rad: float,
                 rel: FloatArray, intr_vel: FloatArray, ahead: NDArray[np.bool_],
@@ -83,15 +85,20 @@ class KinematicBands(Resolver):
         h_sep = np.hypot(dh[..., 0], dh[..., 1]) / cfg.protected_horizontal_m  # (k, n, t)
         own_z = rates[:, None] * t[None, :]  # (v, t)
         v_sep = np.abs(intr[None, :, :, 2] - own_z[:, None, :]) / cfg.protected_vertical_m
-        sep = np.maximum(h_sep[:, None], v_sep[None])  # (k, v, n, t); < 1 inside
-        closest = sep.min(axis=2)  # (k, v, t) over the intruders
-        inside = closest < 1.0
-        violates = inside.any(axis=2)
-        cost = np.abs(self.offsets)[:, None] + np.array([0.0, 1.0, 1.0])[None] * (
-            cfg.vertical_cost_rad)
+        cost = self._cost
+        # A candidate is in a band when, for some intruder and instant, both separations are
+        # under 1: counted as a product of 0/1 matrices (exact integers), without the
+        # (k, v, n, t) array the recovery below needs.
+        k_all = h_sep.shape[0]
+        h_in = (h_sep < 1.0).reshape(k_all, -1).astype(np.float64)
+        v_in = (v_sep < 1.0).reshape(rates.shape[0], -1).astype(np.float64)
+        violates = (h_in @ v_in.T) > 0.0  # (k, v)
         if not violates.all():
             k, v = np.unravel_index(np.argmin(np.where(violates, np.inf, cost)), cost.shape)
             return float(headings[k]), self._target(position, float(rates[v])), True
+        sep = np.maximum(h_sep[:, None], v_sep[None])  # (k, v, n, t); < 1 inside
+        closest = sep.min(axis=2)  # (k, v, t) over the intruders
+        inside = closest < 1.0
         first = np.where(inside, t[None, None, :], np.inf).min(axis=2)
         depth = closest.min(axis=2)
         order = np.lexsort((cost.ravel(), -depth.ravel(), -first.ravel()))

@@ -14,7 +14,9 @@ import pytest
 from numpy.typing import NDArray
 
 from planner import OwnshipState, PlannerConfig, Track, detect_threats
+from planner.bands import KinematicBands, project_turns
 from planner.detection import SCALAR_ROWS, linear_conflicts, linear_conflicts_array
+from planner.resolution import GRAVITY_MPS2
 
 FloatArray = NDArray[np.float64]
 
@@ -110,3 +112,58 @@ def test_planners_of_equal_configs_share_their_structures() -> None:
     v = np.array([1.5, -2.25, 1e-300])
     assert vector3("v", v) == vector3("v", tuple(v.tolist())) == (1.5, -2.25, 1e-300)
     assert all(type(x) is float for x in vector3("v", v))
+
+
+def reference_bands(bands: KinematicBands, position: FloatArray, own_vel: FloatArray,
+                    course_rad: float, rel: FloatArray, intr_vel: FloatArray,
+                    back: FloatArray) -> tuple[float, float, bool]:
+    """KinematicBands.resolve as the (k, v, n, t) array form computed it."""
+    cfg = bands.config
+    speed = max(math.hypot(own_vel[0], own_vel[1]), 1.0)
+    mission_course = math.atan2(back[1], back[0])
+    rates = np.array([float(back[2]), -cfg.climb_rate_mps, cfg.climb_rate_mps])
+    headings = (mission_course + bands.offsets).astype(np.float64)
+    turn_rate = GRAVITY_MPS2 * math.tan(cfg.bank_limit_rad) / speed
+    horiz = project_turns(course_rad, speed, headings, turn_rate, bands.times)
+    t = bands.times
+    intr = rel[:, None, :] + intr_vel[:, None, :] * t[None, :, None]
+    dh = intr[None, :, :, :2] - horiz[:, None, :, :]
+    h_sep = np.hypot(dh[..., 0], dh[..., 1]) / cfg.protected_horizontal_m
+    own_z = rates[:, None] * t[None, :]
+    v_sep = np.abs(intr[None, :, :, 2] - own_z[:, None, :]) / cfg.protected_vertical_m
+    sep = np.maximum(h_sep[:, None], v_sep[None])
+    closest = sep.min(axis=2)
+    inside = closest < 1.0
+    violates = inside.any(axis=2)
+    cost = np.abs(bands.offsets)[:, None] + np.array([0.0, 1.0, 1.0])[None] * (
+        cfg.vertical_cost_rad)
+    target = position[2] + rates * cfg.look_ahead_s
+    if not violates.all():
+        k, v = np.unravel_index(np.argmin(np.where(violates, np.inf, cost)), cost.shape)
+        return float(headings[k]), float(target[v]), True
+    first = np.where(inside, t[None, None, :], np.inf).min(axis=2)
+    depth = closest.min(axis=2)
+    order = np.lexsort((cost.ravel(), -depth.ravel(), -first.ravel()))
+    k, v = np.unravel_index(order[0], cost.shape)
+    return float(headings[k]), float(target[v]), False
+
+
+def test_bands_resolve_as_the_array_form_did() -> None:
+    rng = np.random.default_rng(13)
+    bands = KinematicBands()
+    recoveries = resolved = 0
+    for _ in range(150):
+        n = int(rng.integers(1, 6))
+        position = np.array([0.0, 0.0, -float(rng.uniform(150.0, 400.0))])
+        own_vel = np.array([*rng.uniform(-25.0, 25.0, 2), rng.uniform(-2.0, 2.0)])
+        spread = float(rng.choice([300.0, 1500.0, 4000.0]))
+        rel = rng.uniform(-spread, spread, (n, 3)) * np.array([1.0, 1.0, 0.05])
+        intr_vel = rng.uniform(-30.0, 30.0, (n, 3)) * np.array([1.0, 1.0, 0.1])
+        back = np.array([*rng.uniform(-25.0, 25.0, 2), rng.uniform(-3.0, 3.0)])
+        course = float(rng.uniform(-math.pi, math.pi))
+        got = bands.resolve(position, own_vel, course, rel, intr_vel, np.ones(n, bool), back)
+        want = reference_bands(bands, position, own_vel, course, rel, intr_vel, back)
+        assert got == want
+        recoveries += not got[2]
+        resolved += got[2]
+    assert recoveries > 5 and resolved > 5  # both branches checked
