@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from planner.config import PlannerConfig
 from planner.core import LocalLevelPlanner
-from planner.detection import ThreatReport, detect_threats
+from planner.detection import ThreatReport, detect_threats, entry_conflicts
 from planner.errors import PlannerInputError
 from planner.state import OwnshipState, Track
 
@@ -168,10 +168,8 @@ class Avoidance:
         if self._avoiding:
             back = np.asarray(w_f, dtype=float) - np.asarray(own.position_ned)
             rejoin = back * (own.speed_mps / max(math.hypot(back[0], back[1]), 1.0))
-            threats = threats | detect_threats(
-                own, tracks, self.config, look_ahead_s=report.look_ahead_s,
-                ownship_velocity_ned=rejoin,
-            ).enters_volume
+            threats = threats | entry_conflicts(own, tracks, self.config, report.look_ahead_s,
+                                                rejoin)
         return threats
 
     def predicted(self, time_s: float, tracks: Sequence[Track]) -> list[Track]:

@@ -116,6 +116,22 @@ def detect_threats(ownship: OwnshipState, tracks: Sequence[Track],
                         entering_arr, float(horizon))
 
 
+def entry_conflicts(ownship: OwnshipState, tracks: Sequence[Track], config: PlannerConfig,
+                    look_ahead_s: float, ownship_velocity_ned: ArrayLike) -> NDArray[np.bool_]:
+    """detect_threats(...).enters_volume alone (the same computation, without the CPA
+    test), for a look-ahead already checked."""
+    ovx, ovy, ovz = vector3("ownship_velocity_ned", ownship_velocity_ned)
+    ox, oy, oz = ownship.position_ned
+    radius = config.d_s + config.threat_buffer_horizontal_m
+    half_height = 0.5 * config.h_s + config.threat_buffer_vertical_m
+    entering = []
+    for track in tracks:
+        tp, tv = track.position_ned, track.velocity_ned
+        entering.append(_enters(tp[0] - ox, tp[1] - oy, tp[2] - oz, tv[0] - ovx, tv[1] - ovy,
+                                tv[2] - ovz, look_ahead_s, radius, half_height))
+    return np.array(entering, dtype=np.bool_)
+
+
 def linear_conflicts(p: FloatArray, v: FloatArray, horizon_s: float, radius_m: float,
                      half_height_m: float) -> NDArray[np.bool_]:
     """For relative positions p (n, 3) moving at v (n, 3): is |p_h + v_h t| < radius_m and

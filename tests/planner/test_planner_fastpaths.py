@@ -167,3 +167,25 @@ def test_bands_resolve_as_the_array_form_did() -> None:
         recoveries += not got[2]
         resolved += got[2]
     assert recoveries > 5 and resolved > 5  # both branches checked
+
+
+def test_the_entry_test_alone_equals_detect_threats_entry_flags() -> None:
+    from planner.detection import entry_conflicts
+
+    rng = np.random.default_rng(14)
+    cfg = PlannerConfig()
+    flagged = 0
+    for _ in range(300):
+        n = int(rng.integers(0, 6))
+        p, v = random_motion(rng, 8)
+        own = OwnshipState(tuple(rng.uniform(-500.0, 500.0, 3)), 0.0, 22.0)
+        tracks = [Track(tuple(p[i] + own.position_ned), tuple(v[i]), id=i) for i in range(n)]
+        vel = rng.uniform(-30.0, 30.0, 3)
+        horizon = float(rng.uniform(0.0, 90.0))
+        want = detect_threats(own, tracks, cfg, look_ahead_s=horizon,
+                              ownship_velocity_ned=vel).enters_volume
+        got = entry_conflicts(own, tracks, cfg, horizon, vel)
+        assert got.dtype == want.dtype and got.shape == want.shape
+        np.testing.assert_array_equal(got, want)
+        flagged += int(got.sum())
+    assert flagged > 20
