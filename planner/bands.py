@@ -39,12 +39,15 @@ def project_turns(course_rad: float, speed_mps: float, targets_rad: FloatArray,
     in_turn = np.minimum(t, turn_s[:, None])
     omega = (sign * turn_rate_rps)[:, None]
     # the arc: displacement of a turn at omega for in_turn seconds (straight when omega = 0)
-    safe = np.where(omega != 0.0, omega, 1.0)
+    turning = omega[:, 0] != 0.0
+    safe = np.where(turning[:, None], omega, 1.0)
     heading = course_rad + omega * in_turn
-    arc_n = np.where(omega != 0.0, speed_mps * (np.sin(heading) - math.sin(course_rad)) / safe,
-                     speed_mps * in_turn * math.cos(course_rad))
-    arc_e = np.where(omega != 0.0, -speed_mps * (np.cos(heading) - math.cos(course_rad)) / safe,
-                     speed_mps * in_turn * math.sin(course_rad))
+    arc_n = speed_mps * (np.sin(heading) - math.sin(course_rad)) / safe
+    arc_e = -speed_mps * (np.cos(heading) - math.cos(course_rad)) / safe
+    if not turning.all():  # the straight rows (elementwise, so a subset gives the same bits)
+        still = in_turn[~turning]
+        arc_n[~turning] = speed_mps * still * math.cos(course_rad)
+        arc_e[~turning] = speed_mps * still * math.sin(course_rad)
     straight = t - in_turn
     final = course_rad + omega * turn_s[:, None]
     north = arc_n + speed_mps * straight * np.cos(final)

@@ -189,3 +189,42 @@ def test_the_entry_test_alone_equals_detect_threats_entry_flags() -> None:
         np.testing.assert_array_equal(got, want)
         flagged += int(got.sum())
     assert flagged > 20
+
+
+def reference_turns(course_rad: float, speed_mps: float, targets_rad: FloatArray,
+                    turn_rate_rps: float, times_s: FloatArray) -> FloatArray:
+    """project_turns as the two-branch np.where form computed it."""
+    delta = (targets_rad - course_rad + math.pi) % (2 * math.pi) - math.pi
+    turn_s = np.abs(delta) / turn_rate_rps
+    sign = np.sign(delta)
+    t = times_s[None, :]
+    in_turn = np.minimum(t, turn_s[:, None])
+    omega = (sign * turn_rate_rps)[:, None]
+    safe = np.where(omega != 0.0, omega, 1.0)
+    heading = course_rad + omega * in_turn
+    arc_n = np.where(omega != 0.0, speed_mps * (np.sin(heading) - math.sin(course_rad)) / safe,
+                     speed_mps * in_turn * math.cos(course_rad))
+    arc_e = np.where(omega != 0.0, -speed_mps * (np.cos(heading) - math.cos(course_rad)) / safe,
+                     speed_mps * in_turn * math.sin(course_rad))
+    straight = t - in_turn
+    final = course_rad + omega * turn_s[:, None]
+    north = arc_n + speed_mps * straight * np.cos(final)
+    east = arc_e + speed_mps * straight * np.sin(final)
+    return np.stack([north, east], axis=-1)
+
+
+def test_project_turns_gives_the_two_branch_forms_bits() -> None:
+    rng = np.random.default_rng(15)
+    times = np.arange(0.0, 60.0 + 1e-9, 1.0)
+    for case in range(200):
+        course = float(rng.uniform(-math.pi, math.pi))
+        targets = course + rng.uniform(-4.0, 4.0, 40)
+        targets[:3] = course  # no turn: the straight rows
+        speed, rate = float(rng.uniform(10.0, 40.0)), float(rng.uniform(0.1, 0.6))
+        got = project_turns(course, speed, targets, rate, times)
+        want = reference_turns(course, speed, targets, rate, times)
+        assert got.shape == want.shape and got.tobytes() == want.tobytes(), case
+    # all rows straight, and none
+    for targets in (np.full(5, 0.3), np.array([1.0, 2.0])):
+        assert (project_turns(0.3, 20.0, targets, 0.3, times).tobytes()
+                == reference_turns(0.3, 20.0, targets, 0.3, times).tobytes())
