@@ -139,12 +139,14 @@ def linear_conflicts(p: FloatArray, v: FloatArray, horizon_s: float, radius_m: f
     vertical interval of t, intersected.) A few rows go through plain floats, many through
     numpy; both give the same answer."""
     if p.shape[0] <= SCALAR_ROWS:
-        return np.array([_enters(pr[0], pr[1], pr[2], vr[0], vr[1], vr[2], horizon_s, radius_m,
-                                 half_height_m)
-                         for pr, vr in zip(np.asarray(p, dtype=np.float64).tolist(),
-                                           np.asarray(v, dtype=np.float64).tolist(),
-                                           strict=True)],
-                        dtype=np.bool_).reshape(p.shape[0])
+        rows_p = np.asarray(p, dtype=np.float64).tolist()
+        rows_v = np.asarray(v, dtype=np.float64).tolist()
+        # NaN or inf (a diverged ownship): numpy's NaN rules, not max()'s, decide
+        if math.isfinite(sum(map(sum, rows_p)) + sum(map(sum, rows_v))):
+            return np.array([_enters(pr[0], pr[1], pr[2], vr[0], vr[1], vr[2], horizon_s,
+                                     radius_m, half_height_m)
+                             for pr, vr in zip(rows_p, rows_v, strict=True)],
+                            dtype=np.bool_).reshape(p.shape[0])
     return linear_conflicts_array(p, v, horizon_s, radius_m, half_height_m)
 
 

@@ -228,3 +228,13 @@ def test_project_turns_gives_the_two_branch_forms_bits() -> None:
     for targets in (np.full(5, 0.3), np.array([1.0, 2.0])):
         assert (project_turns(0.3, 20.0, targets, 0.3, times).tobytes()
                 == reference_turns(0.3, 20.0, targets, 0.3, times).tobytes())
+
+
+def test_a_non_finite_row_is_judged_as_the_array_form_judges_it() -> None:
+    # a NaN height: numpy's maximum propagates it (no conflict); max() would drop it
+    p = np.array([[100.0, 0.0, math.nan], [5000.0, 0.0, 0.0], [100.0, 0.0, 0.0]])
+    v = np.array([[-10.0, 0.0, 1.0], [-math.inf, 0.0, 0.0], [math.nan, 0.0, math.nan]])
+    with np.errstate(invalid="ignore"):
+        want = linear_conflicts_array(p, v, 60.0, 350.0, 65.0)
+        np.testing.assert_array_equal(linear_conflicts(p, v, 60.0, 350.0, 65.0), want)
+    assert not want[0] and not want[1]
