@@ -198,19 +198,26 @@ def headline_table(summary: Mapping[str, Any], equipped: str = "local-level") ->
     return pd.DataFrame.from_records(records).set_index("key")
 
 
+PERCENTILE_COLUMNS = ["equipage", "quantity", "n", *(f"p{q}" for q in PERCENTILES), "mean", "max"]
+
+
+def _percentile_record(equipage: object, quantity: str, column: pd.Series) -> dict[str, Any]:
+    """One row of a percentile table: the column's finite numbers' percentiles, mean and max."""
+    values = pd.to_numeric(column, errors="coerce").dropna().to_numpy(float)
+    rec: dict[str, Any] = {"equipage": equipage, "quantity": quantity, "n": int(values.size)}
+    for q in PERCENTILES:
+        rec[f"p{q}"] = float(np.percentile(values, q)) if values.size else math.nan
+    rec["mean"] = float(values.mean()) if values.size else math.nan
+    rec["max"] = float(values.max()) if values.size else math.nan
+    return rec
+
+
 def _percentile_rows(frame: pd.DataFrame, columns: Sequence[str]) -> pd.DataFrame:
     records = []
     for eq, group in analysed_rows(frame).groupby("equipage", sort=True):
         for col in columns:
-            values = pd.to_numeric(group[col], errors="coerce").dropna().to_numpy(float)
-            rec: dict[str, Any] = {"equipage": eq, "quantity": col, "n": int(values.size)}
-            for q in PERCENTILES:
-                rec[f"p{q}"] = float(np.percentile(values, q)) if values.size else math.nan
-            rec["mean"] = float(values.mean()) if values.size else math.nan
-            rec["max"] = float(values.max()) if values.size else math.nan
-            records.append(rec)
-    cols = ["equipage", "quantity", "n", *(f"p{q}" for q in PERCENTILES), "mean", "max"]
-    return pd.DataFrame.from_records(records, columns=cols)
+            records.append(_percentile_record(eq, col, group[col]))
+    return pd.DataFrame.from_records(records, columns=PERCENTILE_COLUMNS)
 
 
 def path_length_percentiles(frame: pd.DataFrame) -> pd.DataFrame:
@@ -252,15 +259,8 @@ def paired_path_percentiles(frame: pd.DataFrame, equipped: str | None = None) ->
         paired = paired_paths(frame, eq)
         for col, label in (("path_ratio", "equipped / unequipped flown path"),
                            ("extra_path_m", "equipped - unequipped flown path (m)")):
-            values = pd.to_numeric(paired[col], errors="coerce").dropna().to_numpy(float)
-            rec: dict[str, Any] = {"equipage": eq, "quantity": label, "n": int(values.size)}
-            for q in PERCENTILES:
-                rec[f"p{q}"] = float(np.percentile(values, q)) if values.size else math.nan
-            rec["mean"] = float(values.mean()) if values.size else math.nan
-            rec["max"] = float(values.max()) if values.size else math.nan
-            records.append(rec)
-    cols = ["equipage", "quantity", "n", *(f"p{q}" for q in PERCENTILES), "mean", "max"]
-    return pd.DataFrame.from_records(records, columns=cols)
+            records.append(_percentile_record(eq, label, paired[col]))
+    return pd.DataFrame.from_records(records, columns=PERCENTILE_COLUMNS)
 
 
 def latency_percentiles(frame: pd.DataFrame) -> pd.DataFrame:
