@@ -50,10 +50,16 @@ POLL_S = 0.2
 DASK_MIN_WINDOW = 64
 
 
+TERMINATE_WAIT_S = 10.0
+
+
 def _terminate(pool: ProcessPoolExecutor) -> None:
     processes = dict(getattr(pool, "_processes", None) or {})
     for proc in processes.values():
         proc.terminate()
+    # Gone before this returns: the caller may then clean what they left half-written.
+    for proc in processes.values():
+        proc.join(TERMINATE_WAIT_S)
     pool.shutdown(wait=False)
 
 

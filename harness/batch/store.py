@@ -152,6 +152,11 @@ class RunStore:
         except OSError as exc:
             raise RunDirUnwritable(self.run_dir, "run directory", str(exc)) from None
 
+    def clean(self) -> None:
+        """Delete what stopped writers left half-written (temporary files, tracks without
+        their part): call it only once those writers are gone."""
+        rundir.clean(self.location)
+
     def close(self) -> None:
         """Release the directory's lock."""
         if self._lock is not None:

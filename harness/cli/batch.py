@@ -270,6 +270,10 @@ def main(args: argparse.Namespace) -> int:
                 )
                 note_takeover("batch", store.took_over)
                 code = _fly(spec, args, executor, store)
+            if code == 130 and args.scheduler is None:
+                # Our workers are stopped (a scheduler's may still be writing): what they
+                # left half-done goes now rather than at the next opening.
+                store.clean()
             if code != 0:
                 return code
             summary = finish(store.run_dir)
