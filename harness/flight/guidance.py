@@ -195,9 +195,9 @@ class Fillet:
     exit_ne: tuple[float, float]
 
 
-@dataclass(frozen=True, slots=True)
-class _Segment:
-    """One leg with its precomputed switching geometry (plain floats for update())."""
+class _Segment(NamedTuple):
+    """One leg with its precomputed switching geometry (plain floats for update()). A tuple:
+    a replan builds a path's worth of them, and a tuple is built in a tenth of the time."""
 
     start: tuple[float, float, float]
     end: tuple[float, float, float]
@@ -214,7 +214,7 @@ class _Segment:
     r_dot: float  # start . q and start x q: along- and cross-track offsets of the start
     r_cross: float
     z_dot: float  # z . q: the half-plane's offset
-    fillet: bool
+    fillet: bool = False
     cn: float = 0.0  # fillet orbit: centre, radius, direction (+1 clockwise seen from above)
     ce: float = 0.0
     radius_m: float = 0.0
@@ -233,6 +233,9 @@ class _Segment:
     next_length_m: float = 1.0  # the next leg's altitude profile, so that it goes on smoothly
     arc_start_rad: float = 0.0  # the bearing of the fillet's entry from its centre
     arc_rad: float = 1.0  # the fillet's turn
+
+
+_new_segment = _Segment
 
 
 def _point(value: object, field: str, source: str) -> tuple[float, float, float]:
@@ -264,26 +267,16 @@ def _segments(
     for k in range(n_legs):
         qn, qe, length = dirs[k]
         start, end = path[k], path[k + 1]
-        base = _Segment(
-            start=start,
-            end=end,
-            rn=start[0],
-            re=start[1],
-            qn=qn,
-            qe=qe,
-            chi_q=math.atan2(qe, qn),
-            length_m=length,
-            h0=-start[2],
-            h1=-end[2],
-            zn=end[0],
-            ze=end[1],
-            r_dot=start[0] * qn + start[1] * qe,
-            r_cross=qn * start[1] - qe * start[0],
-            z_dot=end[0] * qn + end[1] * qe,
-            fillet=False,
-        )  # the last waypoint, or a corner without fillet: switch on passing the waypoint
+        # the last waypoint, or a corner without fillet: switch on passing the waypoint
+        line = (
+            start, end, start[0], start[1], qn, qe, math.atan2(qe, qn), length,
+            -start[2], -end[2], end[0], end[1],
+            start[0] * qn + start[1] * qe,  # r_dot
+            qn * start[1] - qe * start[0],  # r_cross
+            end[0] * qn + end[1] * qe,  # z_dot
+        )  # fmt: skip
         if k == n_legs - 1:
-            segs.append(base)
+            segs.append(_new_segment(*line))
             continue
         on, oe, out_length = dirs[k + 1]
         turn = math.acos(max(-1.0, min(1.0, qn * on + qe * oe)))  # heading change, pi - rho
@@ -292,7 +285,7 @@ def _segments(
         if turn >= config.min_corner_rad and tangent > limit:
             radius, tangent = limit / math.tan(0.5 * turn), limit
         if turn < config.min_corner_rad or radius < config.min_fillet_radius_fraction * radius_m:
-            segs.append(base)
+            segs.append(_new_segment(*line))
             continue
         bn, be = qn - on, qe - oe  # towards the centre, from the corner: -(q_in - q_out)
         norm = math.hypot(bn, be)
@@ -300,33 +293,34 @@ def _segments(
         kp = config.course_kp
         cn, ce = end[0] - centre * bn / norm, end[1] - centre * be / norm
         xn, xe = end[0] + tangent * on, end[1] + tangent * oe
+        zn, ze = end[0] - tangent * qn, end[1] - tangent * qe
         segs.append(
-            replace(
-                base,
-                zn=end[0] - tangent * qn,
-                ze=end[1] - tangent * qe,
-                z_dot=(end[0] - tangent * qn) * qn + (end[1] - tangent * qe) * qe,
-                fillet=True,
-                cn=cn,
-                ce=ce,
-                radius_m=radius,
-                lam=1.0 if qn * oe - qe * on > 0.0 else -1.0,
-                ff_per_mps=0.0 if kp is None else airspeed_mps / (GRAVITY_MPS2 * radius),
-                tangent_m=tangent,
-                xn=xn,
-                xe=xe,
-                xqn=on,
-                xqe=oe,
-                x_dot=xn * on + xe * oe,
-                sn=xn - cn,
-                se=xe - ce,
-                s_dot=cn * (xn - cn) + ce * (xe - ce),
-                next_h1=-path[k + 2][2],
-                next_length_m=out_length,
-                arc_start_rad=math.atan2(
-                    end[1] - tangent * qe - ce, end[0] - tangent * qn - cn
-                ),
-                arc_rad=turn,
+            _new_segment(
+                *line[:10],
+                zn,
+                ze,
+                line[12],
+                line[13],
+                zn * qn + ze * qe,  # z_dot
+                True,
+                cn,
+                ce,
+                radius,
+                1.0 if qn * oe - qe * on > 0.0 else -1.0,  # lam
+                0.0 if kp is None else airspeed_mps / (GRAVITY_MPS2 * radius),  # ff_per_mps
+                tangent,
+                xn,
+                xe,
+                on,
+                oe,
+                xn * on + xe * oe,  # x_dot
+                xn - cn,  # sn, se
+                xe - ce,
+                cn * (xn - cn) + ce * (xe - ce),  # s_dot
+                -path[k + 2][2],  # next_h1
+                out_length,
+                math.atan2(ze - ce, zn - cn),  # arc_start_rad
+                turn,
             )
         )
     return tuple(segs)

@@ -16,7 +16,7 @@ import math
 import time
 import traceback
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -115,6 +115,27 @@ class _MissionProgress:
         return list(self.route[min(self.next, len(self.waypoints)) :])
 
 
+class _Clock(NamedTuple):
+    """The loop's ticks: n_ticks guidance periods of dt_g s; records and surveillance every
+    rec_every and surv_every ticks."""
+
+    n_ticks: int
+    dt_g: float
+    rec_every: int
+    surv_every: int
+
+
+def _clock(encounter: Any, cfg: LoopConfig) -> _Clock:
+    g_every = _ratio(1.0 / cfg.dt_s, cfg.guidance_rate_hz)
+    dt_g = g_every * cfg.dt_s
+    return _Clock(
+        int(math.floor(encounter.duration_s / dt_g + 1e-9)),
+        dt_g,
+        _ratio(cfg.guidance_rate_hz, cfg.record_rate_hz),
+        _ratio(cfg.guidance_rate_hz, cfg.surveillance.rate_hz),
+    )
+
+
 def run_encounter(
     encounter: Any, equipage: str | Planner, config: LoopConfig | None = None, seed: int = 0
 ) -> EncounterResult:
@@ -132,20 +153,15 @@ def run_encounter(
         cfg = cfg.flying(aircraft_of(encounter))
     planner = planner_for(equipage, cfg)
     name = planner.name
-    g_every = _ratio(1.0 / cfg.dt_s, cfg.guidance_rate_hz)
-    rec_every = _ratio(cfg.guidance_rate_hz, cfg.record_rate_hz)
-    surv_every = _ratio(cfg.guidance_rate_hz, cfg.surveillance.rate_hz)
-    dt_g = g_every * cfg.dt_s
-    n_ticks = int(math.floor(encounter.duration_s / dt_g + 1e-9))
-    n_rec = n_ticks // rec_every + 1
-    rec_times = np.arange(n_rec) * (rec_every * dt_g)
+    clock = _clock(encounter, cfg)
+    rec_times = np.arange(clock.n_ticks // clock.rec_every + 1) * (clock.rec_every * clock.dt_g)
     jsbsim_seed, rng = run_seeds(seed)
 
     run = _Run(encounter, planner, cfg, jsbsim_seed, rng)
     wall0 = time.perf_counter()
     status, error = "ok", ""
     try:
-        run.fly(n_ticks, dt_g, rec_every, surv_every, wall0)
+        run.fly(*clock, wall0)
     except Diverged as exc:
         status, error = "diverged", str(exc)
     except _PlannerFailed as exc:

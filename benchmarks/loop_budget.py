@@ -1,0 +1,254 @@
+"""Where the closed loop's time goes beyond bare JSBSim, and the best ratio each design allows.
+
+    python benchmarks/loop_budget.py            # a readable table
+    python benchmarks/loop_budget.py --json     # one JSON line
+
+The encounter (default: the paper's three intruders) is flown in thread CPU time (robust to
+other processes on the cores), each stage on a fresh executive of the same aircraft, trim,
+wind and JSBSim seed, the stages in rotating order per repeat; figures are medians:
+
+  setup        building and trimming the executive (`Ownship(...)`)
+  bare         the executive's `run()` called once per JSBSim step, nothing else
+  blocks       `Ownship.run(period)` per guidance period: + the divergence checks (10 Hz)
+  state        + reading the state (`Ownship.state`) every period, as guidance must
+  replay       + the commands the unequipped loop sent, replayed period by period: JSBSim
+               flying the loop's own manoeuvres, with the least Python a 20 Hz loop can do
+  loop none    the unequipped loop's flight (`_Run.fly`: setup included)
+  loop EQ      the equipped loop's flight; `planner` is the sum of its planning cycles
+
+From these: `checks` = blocks - bare, `state read` = state - blocks, `commands and
+manoeuvres` = replay - state, `guidance and loop` = loop none - setup - replay (path manager,
+mission tracking, recording, the loop's own bookkeeping), `equipped extra` = loop EQ - loop
+none - planner (surveillance, detection, the planner's Python around its cycles, replanning).
+
+`ceiling` is bare / (setup + replay) for unequipped: the ratio a 20 Hz Python loop would reach
+if its path manager, recorder and bookkeeping cost nothing. For the equipped loop it is bare /
+(setup + replay + planner): the same, with only the planning cycles added. `ratio` is the
+measured one, bare / the loop's flight (both in CPU time, as closed_loop.py's `x bare cpu`
+but over the flight alone, without the metrics).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import jsbsim
+
+import encounters
+from encounters.validation import aircraft_of
+from harness.flight.config import LoopConfig
+from harness.flight.loop import _clock, _Run, run_seeds
+from harness.flight.ownship import Ownship
+from harness.flight.planners import EQUIPAGES, planner_for
+
+PAPER_FILE = (Path(__file__).resolve().parent.parent
+              / "encounters" / "library" / "paper-three-intruders.toml")
+CPU = time.thread_time
+
+
+@contextmanager
+def _commands_sent(into: list[tuple[float, float, float]]) -> Iterator[None]:
+    """Keep every (course, altitude, airspeed) Ownship.command receives, for the replay."""
+    original = Ownship.command
+
+    def command(self: Ownship, course_rad: Any = None, altitude_m: Any = None,
+                airspeed_mps: Any = None) -> None:
+        into.append((course_rad, altitude_m, airspeed_mps))
+        original(self, course_rad, altitude_m, airspeed_mps)
+
+    Ownship.command = command  # type: ignore[method-assign]
+    try:
+        yield
+    finally:
+        Ownship.command = original  # type: ignore[method-assign]
+
+
+def measure(path: Path, repeats: int, seed: int, equipage: str) -> dict[str, Any]:
+    enc = encounters.load(path)
+    cfg = LoopConfig().flying(aircraft_of(enc))
+    clock = _clock(enc, cfg)
+    jsbsim_seed, _ = run_seeds(seed)
+    own = enc.ownship
+    kwargs = {
+        "position_ned": tuple(own.position_ned), "heading_rad": own.heading_rad,
+        "airspeed_mps": own.airspeed_mps, "seed": jsbsim_seed,
+        "wind_ned": enc.environment.wind_ned, "turbulence": enc.environment.turbulence,
+        "aircraft": cfg.aircraft, "dt_s": cfg.dt_s,
+    }
+    n, period = clock.n_ticks, clock.dt_g
+    steps = round(n * period / cfg.dt_s)
+
+    def fly(name: str) -> tuple[float, _Run]:
+        _, rng = run_seeds(seed)
+        run = _Run(enc, planner_for(name, cfg), cfg, jsbsim_seed, rng)
+        start = CPU()
+        run.fly(*clock, time.perf_counter())
+        return CPU() - start, run
+
+    sent: list[tuple[float, float, float]] = []
+    with _commands_sent(sent):
+        _, flown = fly("none")
+    first, replayed = sent[0], sent[1:]  # the constructor's, then one per period
+    if len(replayed) != n:
+        raise RuntimeError(f"the loop sent {len(replayed)} commands for {n} periods")
+    # The replay stands for the loop only if JSBSim flies the same flight under it.
+    ship = Ownship(**kwargs)
+    ship.command(*first)
+    track = [ship.state.position_ned]
+    for k, cmd in enumerate(replayed, start=1):
+        ship.run(period)
+        if k % clock.rec_every == 0:
+            track.append(ship.state.position_ned)
+        ship.command(*cmd)
+    ship.close()
+    loop_track = [tuple(rec[:3]) for rec in flown.own_rec]
+    if track != loop_track:
+        pairs = enumerate(zip(track, loop_track, strict=False))
+        differ = next((i for i, (a, b) in pairs if a != b), min(len(track), len(loop_track)))
+        raise RuntimeError(f"the replay left the loop's flight at record {differ}")
+
+    def staged(stage: Callable[[Ownship], None]) -> Callable[[], float]:
+        def timed() -> float:
+            ship = Ownship(**kwargs)
+            ship.command(*first)
+            start = CPU()
+            stage(ship)
+            spent = CPU() - start
+            ship.close()
+            return spent
+        return timed
+
+    def setup() -> float:
+        start = CPU()
+        ship = Ownship(**kwargs)
+        spent = CPU() - start
+        ship.close()
+        return spent
+
+    def bare(ship: Ownship) -> None:
+        run = ship._fdm.run
+        for _ in range(steps):
+            run()
+
+    def blocks(ship: Ownship) -> None:
+        run = ship.run
+        for _ in range(n):
+            run(period)
+
+    def state(ship: Ownship) -> None:
+        run = ship.run
+        for _ in range(n):
+            run(period)
+            ship.state  # noqa: B018 - the read is what is timed
+
+    def replay(ship: Ownship) -> None:
+        run, command = ship.run, ship.command
+        for cmd in replayed:
+            run(period)
+            ship.state  # noqa: B018
+            command(*cmd)
+
+    planner_ms: list[float] = []
+
+    def loop_equipped() -> float:
+        spent, run = fly(equipage)
+        planner_ms.append(sum(run.latencies) * 1e3)
+        return spent
+
+    stages: dict[str, Callable[[], float]] = {
+        "setup": setup, "bare": staged(bare), "blocks": staged(blocks),
+        "state": staged(state), "replay": staged(replay),
+        "loop_none": lambda: fly("none")[0], "loop_equipped": loop_equipped,
+    }
+    cpu: dict[str, list[float]] = {name: [] for name in stages}
+    names = list(stages)
+    for i in range(repeats):
+        for name in names[i % len(names):] + names[: i % len(names)]:
+            cpu[name].append(stages[name]())
+    ms = {name: 1e3 * statistics.median(v) for name, v in cpu.items()}
+    planner = statistics.median(planner_ms)
+    parts = {
+        "setup": ms["setup"],
+        "checks": ms["blocks"] - ms["bare"],
+        "state_read": ms["state"] - ms["blocks"],
+        "commands_and_manoeuvres": ms["replay"] - ms["state"],
+        "guidance_and_loop": ms["loop_none"] - ms["setup"] - ms["replay"],
+        "planner_cycles": planner,
+        "equipped_extra": ms["loop_equipped"] - ms["loop_none"] - planner,
+    }
+    bare_ms = ms["bare"]
+    out: dict[str, Any] = {
+        "benchmark": "loop_budget",
+        "encounter": enc.id,
+        "equipage": equipage,
+        "repeats": repeats,
+        "steps": steps,
+        "periods": n,
+        "cpu_ms": {k: round(v, 3) for k, v in ms.items()},
+        "parts_ms": {k: round(v, 3) for k, v in parts.items()},
+        "parts_share_of_bare": {k: round(v / bare_ms, 4) for k, v in parts.items()},
+        "per_period_us": {
+            k: round(1e3 * parts[k] / n, 3)
+            for k in ("checks", "state_read", "commands_and_manoeuvres", "guidance_and_loop")
+        },
+        "ratio_none": round(bare_ms / ms["loop_none"], 4),
+        "ratio_equipped": round(bare_ms / ms["loop_equipped"], 4),
+        "ceiling_none": round(bare_ms / (ms["setup"] + ms["replay"]), 4),
+        "ceiling_equipped": round(bare_ms / (ms["setup"] + ms["replay"] + planner), 4),
+        "load_average_1min": round(os.getloadavg()[0], 2),
+        "python": platform.python_version(),
+        "jsbsim": jsbsim.__version__,
+    }
+    return out
+
+
+def print_table(r: dict[str, Any]) -> None:
+    c, p, s = r["cpu_ms"], r["parts_ms"], r["parts_share_of_bare"]
+    print(f"loop budget, {r['encounter']}: {r['steps']} JSBSim steps, {r['periods']} guidance "
+          f"periods, {r['repeats']} repeats (medians, thread CPU), load average "
+          f"{r['load_average_1min']}")
+    print(f"  bare JSBSim {c['bare']:.2f} ms; loop none {c['loop_none']:.2f} ms; "
+          f"loop {r['equipage']} {c['loop_equipped']:.2f} ms")
+    print(f"  {'beyond bare':<26}{'ms':>9}{'x bare':>9}{'us/period':>11}")
+    for key, value in p.items():
+        per = r["per_period_us"].get(key)
+        per_text = f"{per:>11.3f}" if per is not None else ""
+        print(f"  {key.replace('_', ' '):<26}{value:>9.2f}{s[key]:>9.4f}{per_text}")
+    print(f"  ratio none {r['ratio_none']:.4f} (ceiling {r['ceiling_none']:.4f}); "
+          f"ratio {r['equipage']} {r['ratio_equipped']:.4f} (ceiling {r['ceiling_equipped']:.4f})")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true", help="print one JSON line")
+    parser.add_argument("--repeats", type=int, default=9, help="repeats (default 9)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--encounter", type=Path, default=PAPER_FILE, help="encounter TOML")
+    parser.add_argument("--equipage", default="local-level",
+                        help=f"the equipped side (default local-level; known: "
+                        f"{','.join(e for e in EQUIPAGES if e != 'none')})")
+    args = parser.parse_args(argv)
+    if args.repeats < 1:
+        parser.error("--repeats must be positive")
+    if args.equipage not in EQUIPAGES or args.equipage == "none":
+        parser.error("--equipage must name an avoiding equipage")
+    result = measure(args.encounter, args.repeats, args.seed, args.equipage)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print_table(result)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
