@@ -14,17 +14,15 @@ import math
 import sys
 from pathlib import Path
 
-import jsbsim
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from aircraft import AIRCRAFT_DIR  # noqa: E402
 from aircraft import x8_reference as ref  # noqa: E402
+from harness.flight import maneuvers  # noqa: E402
 from harness.flight.ownship import Ownship  # noqa: E402
 
-FT = 0.3048
 ALTITUDE_M = 200.0
 TRIM_SPEEDS = (16.0, 18.0, 22.0, 25.0, 28.0)
 
@@ -55,61 +53,33 @@ def trim_table() -> list[str]:
 
 def flown_turn(airspeed_mps: float, bank_rad: float) -> tuple[float, float]:
     """(turn rate rad/s, mean sideslip rad) of the autopilot holding bank_rad, 10 s to 25 s."""
-    s = ship(airspeed_mps)
-    s.set("ap/bank-limit-rad", bank_rad / 0.97)  # the command stays 3 % inside the limit
-    rows = []
-    for _ in range(250):
-        s.command(course_rad=s.state.course_rad + math.pi / 2)
-        s.run(0.1)
-        rows.append((s.state.time_s, s.state.course_rad, s.get("aero/beta-rad")))
-    s.close()
-    r = np.array(rows)
-    steady = r[:, 0] >= 10.0
-    rate = float(np.polyfit(r[steady, 0], np.unwrap(r[:, 1])[steady], 1)[0])
-    return rate, float(r[steady, 2].mean())
+    r = maneuvers.steady_turn("x8", airspeed_mps, bank_rad)
+    return maneuvers.turn_rate(r), float(r[r[:, 0] >= 10.0, 3].mean())
 
 
 def altitude_step(airspeed_mps: float, step_m: float) -> dict[str, float]:
     """The autopilot's altitude step from the level trim: 10-90 % rise, overshoot, airspeed."""
-    s = ship(airspeed_mps)
-    s.run(2.0)
-    s.command(altitude_m=ALTITUDE_M + step_m)
-    rows = []
-    for _ in range(1200):
-        s.run(0.05)
-        st = s.state
-        rows.append((st.time_s - 2.0, (-st.position_ned[2] - ALTITUDE_M) / step_m,
-                     st.airspeed_mps, -st.velocity_ned[2]))  # fmt: skip
-    s.close()
-    r = np.array(rows)
-    t10, t90 = r[np.argmax(r[:, 1] >= 0.1), 0], r[np.argmax(r[:, 1] >= 0.9), 0]
+    r = maneuvers.step_response("x8", airspeed_mps, altitude_m=ALTITUDE_M + step_m, seconds=60.0)
+    rise = (r[:, 4] - ALTITUDE_M) / step_m
+    t10, t90 = r[np.argmax(rise >= 0.1), 0], r[np.argmax(rise >= 0.9), 0]
     return {
         "t90": float(t90),
         "rise": float(t90 - t10),
-        "overshoot": float(100.0 * max(0.0, r[:, 1].max() - 1.0)),
-        "airspeed": float(np.abs(r[:, 2] - airspeed_mps).max()),
-        "climb": float(np.abs(r[:, 3]).max()),
+        "overshoot": float(100.0 * max(0.0, rise.max() - 1.0)),
+        "airspeed": float(np.abs(r[:, 5] - airspeed_mps).max()),
+        "climb": float(np.abs(r[:, 6]).max()),
     }
 
 
 def course_step(airspeed_mps: float) -> dict[str, float]:
     """A 90 deg course change: time to 85 deg, overshoot, peak bank and sideslip."""
-    s = ship(airspeed_mps)
-    s.run(2.0)
-    s.command(course_rad=math.pi / 2)
-    rows = []
-    for _ in range(400):
-        s.run(0.05)
-        st = s.state
-        rows.append((st.time_s - 2.0, math.degrees(st.course_rad), math.degrees(st.roll_rad),
-                     math.degrees(s.get("aero/beta-rad"))))  # fmt: skip
-    s.close()
-    r = np.array(rows)
+    r = maneuvers.step_response("x8", airspeed_mps, course_rad=math.pi / 2)
+    course = np.degrees(r[:, 1])
     return {
-        "t85": float(r[np.argmax(r[:, 1] >= 85.0), 0]),
-        "overshoot": float(max(0.0, r[:, 1].max() - 90.0)),
-        "bank": float(np.abs(r[:, 2]).max()),
-        "beta": float(np.abs(r[:, 3]).max()),
+        "t85": float(r[np.argmax(course >= 85.0), 0]),
+        "overshoot": float(max(0.0, course.max() - 90.0)),
+        "bank": float(np.degrees(np.abs(r[:, 2])).max()),
+        "beta": float(np.degrees(np.abs(r[:, 3])).max()),
     }
 
 
@@ -125,27 +95,8 @@ def max_level_speed() -> float:
 
 def measured_trimmed_lift_maximum() -> tuple[float, float]:
     """(C_L, alpha) at the peak of JSBSim's lift with the elevator zeroing its pitching moment."""
-    jsbsim.FGJSBBase().debug_lvl = 0
-    fdm = jsbsim.FGFDMExec(None)
-    fdm.set_debug_level(0)
-    fdm.set_aircraft_path(str(AIRCRAFT_DIR))
-    fdm.load_model("x8")
-    best = (-math.inf, 0.0)
-    for alpha in np.arange(0.15, 0.30, 0.0005):
-        fdm["ic/h-sl-ft"] = ALTITUDE_M / FT
-        fdm["ic/vt-fps"] = 15.0 / FT
-        fdm["ic/alpha-rad"] = float(alpha)
-        fdm["ic/q-rad_sec"] = 0.0
-        moments = []
-        for cmd in (0.0, -0.5):
-            fdm["fcs/elevator-cmd-norm"] = cmd
-            fdm.run_ic()
-            moments.append(fdm["moments/m-aero-lbsft"])
-        fdm["fcs/elevator-cmd-norm"] = 0.5 * moments[0] / (moments[1] - moments[0])
-        fdm.run_ic()
-        cl = fdm["forces/fwz-aero-lbs"] / (fdm["aero/qbar-psf"] * fdm["metrics/Sw-sqft"])
-        best = max(best, (cl, float(alpha)))
-    return best
+    peak = maneuvers.trimmed_lift_maximum("x8")
+    return peak.cl, peak.alpha_rad
 
 
 def dutch_roll(airspeed_mps: float) -> tuple[float, float]:

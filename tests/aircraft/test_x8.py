@@ -15,7 +15,6 @@ import math
 import shutil
 from pathlib import Path
 
-import jsbsim
 import numpy as np
 import pytest
 
@@ -23,13 +22,13 @@ import encounters
 from aircraft import AIRCRAFT_DIR
 from aircraft import x8_reference as ref
 from aircraft.data import load_aircraft
+from harness.flight import maneuvers
 from harness.flight.config import LoopConfig
 from harness.flight.loop import run_encounter
 from harness.flight.ownship import Ownship
 from harness.flight.results import EncounterResult
 
 ALTITUDE_M = 200.0
-FT = 0.3048
 
 
 def rel(a: float, b: float) -> float:
@@ -83,19 +82,10 @@ def test_a_rudderless_trim_does_not_step_on_round_off(tmp_path: Path) -> None:
 def fly_turn(airspeed_mps: float, bank_rad: float) -> dict[str, float]:
     """The autopilot turning at its bank limit, set so that it holds bank_rad; the means over
     the steady part (10 s to 25 s of the turn)."""
-    ship = x8(airspeed_mps)
-    ship.set("ap/bank-limit-rad", bank_rad / 0.97)  # the command stays 3 % inside the limit
-    rows = []
-    for _ in range(250):
-        ship.command(course_rad=ship.state.course_rad + math.pi / 2)  # a quarter turn to go
-        ship.run(0.1)
-        s = ship.state
-        rows.append((s.time_s, s.course_rad, s.roll_rad, ship.get("aero/beta-rad")))
-    r = np.array(rows)
+    r = maneuvers.steady_turn("x8", airspeed_mps, bank_rad)
     steady = r[:, 0] >= 10.0
-    rate = np.polyfit(r[steady, 0], np.unwrap(r[:, 1])[steady], 1)[0]
     return {
-        "turn_rate": float(rate),
+        "turn_rate": maneuvers.turn_rate(r),
         "roll": float(r[steady, 2].mean()),
         "beta": float(r[steady, 3].mean()),
     }
@@ -114,41 +104,9 @@ def test_a_30_degree_turn_is_the_reference_s() -> None:
     assert want.turn_rate_rps < 0.95 * coordinated
 
 
-def load_model() -> jsbsim.FGFDMExec:
-    jsbsim.FGJSBBase().debug_lvl = 0
-    fdm = jsbsim.FGFDMExec(None)
-    fdm.set_debug_level(0)
-    fdm.set_aircraft_path(str(AIRCRAFT_DIR))
-    assert fdm.load_model("x8")
-    return fdm
-
-
-def measured_trimmed_lift_maximum() -> tuple[float, float]:
-    """(C_L, alpha) at the peak of JSBSim's lift with the elevator that zeroes its pitching
-    moment (no pitch rate), alphas 0.15..0.30 rad."""
-    fdm = load_model()
-    best = (-math.inf, 0.0)
-    for alpha in np.arange(0.15, 0.30, 0.0005):
-        fdm["ic/h-sl-ft"] = ALTITUDE_M / FT
-        fdm["ic/vt-fps"] = 15.0 / FT
-        fdm["ic/alpha-rad"] = float(alpha)
-        fdm["ic/q-rad_sec"] = 0.0
-        moments = []
-        for cmd in (0.0, -0.5):
-            fdm["fcs/elevator-cmd-norm"] = cmd
-            fdm.run_ic()
-            moments.append(fdm["moments/m-aero-lbsft"])
-        cmd = 0.5 * moments[0] / (moments[1] - moments[0])  # the moment is linear in it
-        fdm["fcs/elevator-cmd-norm"] = cmd
-        fdm.run_ic()
-        assert abs(fdm["moments/m-aero-lbsft"]) < 1e-9
-        cl = fdm["forces/fwz-aero-lbs"] / (fdm["aero/qbar-psf"] * fdm["metrics/Sw-sqft"])
-        best = max(best, (cl, float(alpha)))
-    return best
-
-
 def test_the_stall_speed_is_the_reference_s() -> None:
-    cl_max, alpha_max = measured_trimmed_lift_maximum()
+    cl_max, alpha_max, residual = maneuvers.trimmed_lift_maximum("x8")
+    assert residual < 1e-9  # the elevator found zeroes the pitching moment
     want_cl, want_alpha = ref.trimmed_lift_coefficient_max()
     assert rel(cl_max, want_cl) < 0.01
     assert alpha_max == pytest.approx(want_alpha, abs=0.002)
@@ -160,37 +118,20 @@ def test_the_stall_speed_is_the_reference_s() -> None:
 def test_the_altitude_step() -> None:
     """+50 m at 22 m/s: 90 % within 10 s (the 5 m/s climb limit allows 8 s for the last 40 m),
     overshoot under 2 %, the airspeed within 1 m/s, the climb rate within 1 m/s of the limit."""
-    ship = x8(22.0)
-    ship.run(2.0)
-    ship.command(altitude_m=ALTITUDE_M + 50.0)
-    rows = []
-    for _ in range(600):
-        ship.run(0.05)
-        s = ship.state
-        rows.append((s.time_s - 2.0, -s.position_ned[2] - ALTITUDE_M, s.airspeed_mps,
-                     -s.velocity_ned[2]))  # fmt: skip
-    r = np.array(rows)
-    t90 = r[np.argmax(r[:, 1] >= 45.0), 0]
+    r = maneuvers.step_response("x8", 22.0, altitude_m=ALTITUDE_M + 50.0, seconds=30.0)
+    rise = r[:, 4] - ALTITUDE_M
+    t90 = r[np.argmax(rise >= 45.0), 0]
     assert t90 <= 10.0
-    assert r[:, 1].max() < 51.0
-    assert np.abs(r[:, 2] - 22.0).max() < 1.0
-    assert r[:, 3].max() < 6.0
-    assert abs(r[-1, 1] - 50.0) < 0.5
+    assert rise.max() < 51.0
+    assert np.abs(r[:, 5] - 22.0).max() < 1.0
+    assert r[:, 6].max() < 6.0
+    assert abs(rise[-1] - 50.0) < 0.5
 
 
 def test_the_course_change() -> None:
     """90 deg at 22 m/s: within 5 deg of the new course in 10 s, overshoot under 5 deg, the bank
     within 31 deg, the sideslip (no rudder) within 4 deg, the altitude within 1 m."""
-    ship = x8(22.0)
-    ship.run(2.0)
-    ship.command(course_rad=math.pi / 2)
-    rows = []
-    for _ in range(400):
-        ship.run(0.05)
-        s = ship.state
-        rows.append((s.time_s - 2.0, s.course_rad, s.roll_rad, ship.get("aero/beta-rad"),
-                     -s.position_ned[2]))  # fmt: skip
-    r = np.array(rows)
+    r = maneuvers.step_response("x8", 22.0, course_rad=math.pi / 2)
     course = np.degrees(r[:, 1])
     assert r[np.argmax(course >= 85.0), 0] <= 10.0
     assert course.max() < 95.0

@@ -22,6 +22,7 @@ import pytest
 from harness.batch import rundir
 from harness.batch.errors import LockLost, RunDirLocked
 from harness.batch.store import RunStore
+from tests.short_model import comparable
 
 pytest.importorskip("moto")
 s3fs = pytest.importorskip("s3fs")
@@ -30,20 +31,6 @@ N = 6
 SEED = 11
 BUCKET = "wellclear-test"
 SECRET = "not-a-real-secret-Zq8w3"  # must appear in no stored object and no log line
-SHORT_MODEL = """\
-name = "short"
-t_cpa_s = [14.0, 18.0]
-duration_after_cpa_s = 14.0
-mission_ends_before_s = 2.0
-"""
-
-
-def comparable(rows: pd.DataFrame) -> pd.DataFrame:
-    """Rows without the wall-clock columns, sorted, index reset."""
-    keep = [c for c in rows.columns if not c.startswith(("wall_", "latency_"))]
-    out = rows[keep].sort_values(["batch_index", "equipage"]).reset_index(drop=True)
-    return out[sorted(out.columns)]
-
 
 def free_port() -> int:
     with socket.socket() as s:
@@ -93,13 +80,6 @@ def s3_env() -> Iterator[dict[str, str]]:
 
 def fs() -> object:
     return s3fs.S3FileSystem(skip_instance_cache=True)
-
-
-@pytest.fixture(scope="module")
-def model_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    path = tmp_path_factory.mktemp("model") / "short.toml"
-    path.write_text(SHORT_MODEL)
-    return path
 
 
 def batch_args(model_file: Path, out: str) -> list[str]:
