@@ -30,6 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from aircraft import AIRCRAFT_DIR, book  # noqa: E402
+from harness.flight import maneuvers  # noqa: E402
 from harness.flight.ownship import Ownship  # noqa: E402
 
 FT = 0.3048
@@ -54,13 +55,7 @@ BOOK_STEP_RISE_S, BOOK_STEP_PEAK_MPS, BOOK_BETA90_DEG = 4.45, 9.2, 2.9
 
 
 def load() -> jsbsim.FGFDMExec:
-    jsbsim.FGJSBBase().debug_lvl = 0
-    fdm = jsbsim.FGFDMExec(None)
-    fdm.set_debug_level(0)
-    fdm.set_aircraft_path(str(AIRCRAFT_DIR))
-    fdm.set_systems_path(str(AIRCRAFT_DIR / "aerosonde" / "Systems"))
-    fdm.load_model("aerosonde")
-    return fdm
+    return maneuvers.bare_model("aerosonde")
 
 
 def max_level_speed() -> float:

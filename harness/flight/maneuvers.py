@@ -81,6 +81,19 @@ def turn_rate(turn: np.ndarray, from_s: float = 10.0) -> float:
     return float(np.polyfit(turn[steady, 0], np.unwrap(turn[:, 1])[steady], 1)[0])
 
 
+def bare_model(aircraft: str) -> jsbsim.FGFDMExec:
+    """A quiet JSBSim executive with a shipped aircraft's model loaded, its systems from its
+    folder's Systems/; no trim, no autopilot engaged (for evaluations at set conditions)."""
+    jsbsim.FGJSBBase().debug_lvl = 0
+    fdm = jsbsim.FGFDMExec(None)
+    fdm.set_debug_level(0)
+    fdm.set_aircraft_path(str(AIRCRAFT_DIR))
+    fdm.set_systems_path(str(AIRCRAFT_DIR / aircraft / "Systems"))
+    if not fdm.load_model(aircraft):
+        raise RuntimeError(f"JSBSim could not load {aircraft}")
+    return fdm
+
+
 class LiftPeak(NamedTuple):
     cl: float
     alpha_rad: float
@@ -96,12 +109,7 @@ def trimmed_lift_maximum(
     """The peak of JSBSim's lift coefficient over `alphas` (default 0.15..0.30 rad), each with
     the elevator that zeroes its pitching moment at no pitch rate: the moment is linear in the
     elevator, so two evaluations give that elevator."""
-    jsbsim.FGJSBBase().debug_lvl = 0
-    fdm = jsbsim.FGFDMExec(None)
-    fdm.set_debug_level(0)
-    fdm.set_aircraft_path(str(AIRCRAFT_DIR))
-    if not fdm.load_model(aircraft):
-        raise RuntimeError(f"JSBSim could not load {aircraft}")
+    fdm = bare_model(aircraft)
     best = (-math.inf, 0.0)
     residual = 0.0
     for alpha in np.arange(0.15, 0.30, 0.0005) if alphas is None else alphas:

@@ -15,7 +15,8 @@ import jsbsim
 import numpy as np
 import pytest
 
-from aircraft import AIRCRAFT_DIR, book
+from aircraft import book
+from harness.flight import maneuvers
 from harness.flight.ownship import Ownship
 
 ALTITUDE_M = 200.0
@@ -117,13 +118,7 @@ def measured_lift_maximum() -> tuple[float, float]:
 
 
 def load_model() -> jsbsim.FGFDMExec:
-    jsbsim.FGJSBBase().debug_lvl = 0
-    fdm = jsbsim.FGFDMExec(None)
-    fdm.set_debug_level(0)
-    fdm.set_aircraft_path(str(AIRCRAFT_DIR))
-    fdm.set_systems_path(str(AIRCRAFT_DIR / "aerosonde" / "Systems"))
-    assert fdm.load_model("aerosonde")
-    return fdm
+    return maneuvers.bare_model("aerosonde")
 
 
 def test_an_aileron_step_yaws_the_airframe_the_book_s_way() -> None:
