@@ -42,6 +42,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from aircraft.data import AircraftData
 from encounters.errors import InputError
 from encounters.geometry import nominal_pass
 from encounters.model_config import RandomModelConfig, check_config, config_from_dict, load_config
@@ -56,7 +57,7 @@ from encounters.types import (
     OwnshipSpec,
     Vec3,
 )
-from encounters.validation import validate
+from encounters.validation import outside_envelope, validate
 
 MAX_REDRAWS = 200
 MODELS_DIR = Path(__file__).resolve().parent / "models"
@@ -75,6 +76,11 @@ class EncounterModel(Protocol):
 
     def to_dict(self) -> dict[str, Any]:
         """What the model is, for a run's manifest (JSON-ready)."""
+        ...
+
+    def check_aircraft(self, aircraft: AircraftData, source: str) -> None:
+        """Refuse (InputError: source, the model's key) an aircraft whose envelope the model's
+        ownship would leave: its airspeed, or its lowest altitude."""
         ...
 
 
@@ -103,6 +109,14 @@ class RandomEncounterModel:
 
     def __repr__(self) -> str:
         return f"RandomEncounterModel(name={self.name!r})"
+
+    def check_aircraft(self, aircraft: AircraftData, source: str) -> None:
+        cfg = self.config
+        out = outside_envelope(aircraft, cfg.ownship_airspeed_mps, cfg.ownship_altitude_m[0])
+        if out is not None:
+            kind, problem = out
+            key = "ownship_airspeed_mps" if kind == "airspeed" else "ownship_altitude_m"
+            raise InputError(source, key, problem)
 
     def sample(self, rng: np.random.Generator, *, encounter_id: str | None = None) -> Encounter:
         cfg = self.config
@@ -245,13 +259,22 @@ def model_from_name(name_or_toml: str | os.PathLike[str]) -> EncounterModel:
     text = str(name_or_toml)
     if text == "default":
         return RandomEncounterModel()
-    path = Path(text)
-    if not path.suffix and (MODELS_DIR / f"{text}.toml").is_file():
-        path = MODELS_DIR / f"{text}.toml"
+    path = Path(model_source(text))
     if not path.is_file():
         known = ", ".join(sorted(p.stem for p in MODELS_DIR.glob("*.toml")))
         raise InputError(text, "<model>", f"no such model name or file (names: {known})")
     return model_from_toml(path)
+
+
+def model_source(name_or_toml: str | os.PathLike[str]) -> str:
+    """Where a model named so is read from: a shipped settings file, the file given, or
+    "<model default>" (built in); what its errors name."""
+    text = str(name_or_toml)
+    if text == "default":
+        return "<model default>"
+    if not Path(text).suffix and (MODELS_DIR / f"{text}.toml").is_file():
+        return str(MODELS_DIR / f"{text}.toml")
+    return text
 
 
 def model_from_toml(path: str | os.PathLike[str]) -> EncounterModel:

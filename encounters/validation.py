@@ -418,3 +418,19 @@ def _maneuver(c: _Checker, path: str, m: Maneuver) -> None:
         if m.target_speed_mps <= 0:
             raise c.fail(f"{path}.target_speed_mps", f"must be > 0, got {m.target_speed_mps}")
         c.at_most(f"{path}.target_speed_mps", m.target_speed_mps, MAX_INTRUDER_SPEED_MPS, "m/s")
+
+
+def outside_envelope(
+    aircraft: AircraftData, airspeed_mps: float, lowest_altitude_m: float
+) -> tuple[str, str] | None:
+    """("airspeed" | "altitude", the problem) when a model's ownship leaves the aircraft's
+    envelope; None when it stays inside."""
+    env = aircraft.envelope
+    lo, hi = env.airspeed_mps
+    if not lo <= airspeed_mps <= hi:
+        return "airspeed", (f"{airspeed_mps:g} m/s is outside the {aircraft.name}'s airspeeds "
+                            f"[{lo:g}, {hi:g}] m/s")  # fmt: skip
+    if lowest_altitude_m < env.min_altitude_m:
+        return "altitude", (f"{lowest_altitude_m:g} m is below the {aircraft.name}'s altitude "
+                            f"floor of {env.min_altitude_m:g} m")  # fmt: skip
+    return None

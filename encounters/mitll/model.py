@@ -60,6 +60,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import special  # type: ignore[import-untyped]
 
+from aircraft.data import AircraftData
 from encounters.errors import InputError
 from encounters.geometry import nominal_pass
 from encounters.mitll.files import DATA_DIR
@@ -90,7 +91,7 @@ from encounters.motion import (
 )
 from encounters.scene import Scene, draw_scene, random_sign, uniform_in
 from encounters.types import NMAC_VOLUME, Encounter, Geometry, IntruderSpec, StateTable
-from encounters.validation import validate
+from encounters.validation import outside_envelope, validate
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -242,6 +243,14 @@ class MitllEncounterModel:
     @classmethod
     def from_toml(cls, path: str | os.PathLike[str]) -> MitllEncounterModel:
         return cls(load_settings(path), base_dir=Path(path).resolve().parent, source=str(path))
+
+    def check_aircraft(self, aircraft: AircraftData, source: str) -> None:
+        s = self.settings
+        out = outside_envelope(aircraft, s.ownship_airspeed_mps, s.ownship_altitude_ft[0] * FT_M)
+        if out is not None:
+            kind, problem = out
+            raise InputError(source, f"ownship.{kind}_{'mps' if kind == 'airspeed' else 'ft'}",
+                             problem)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], path: str | os.PathLike[str]) -> MitllEncounterModel:

@@ -161,6 +161,7 @@ def build_spec(args: argparse.Namespace) -> Any:
         raise argument_error("--n", "required with --model (the number of encounters)")
     model = encounters.model_from_name(args.model or "default")
     config = config.flying(flown_aircraft(override, (), ()))
+    model.check_aircraft(config.aircraft, encounters.model_source(args.model or "default"))
     return BatchSpec(seed=args.seed, n=args.n, first=args.first, equipages=equipages, model=model,
                      loop_config=config)
 

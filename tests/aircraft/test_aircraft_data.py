@@ -22,6 +22,7 @@ from aircraft.data import (
     shipped_aircraft,
 )
 from encounters.errors import InputError
+from encounters.random_model import MODELS_DIR
 from harness.cli.main import main
 from harness.flight.config import LoopConfig
 from harness.flight.configfile import loop_config_from_dict
@@ -213,6 +214,36 @@ def test_an_encounter_naming_a_missing_aircraft_exits_2(
     assert main(["batch", "--encounters", str(path), "--out", str(tmp_path / "b"),
                  "--aircraft", "nowhere"]) == 2  # fmt: skip
     assert "arguments: --aircraft: nowhere: no such aircraft" in one_line(capsys)
+
+
+def test_a_model_outside_the_aircraft_s_envelope_is_refused_up_front(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A model whose ownship the Aerosonde flies but the X8 cannot (15 m/s; 16-28 m/s), or
+    that starts below the aircraft's floor: one line naming the model file and its key, and
+    nothing written (before, each encounter became an error row)."""
+    slow = tmp_path / "slow.toml"
+    slow.write_text('name = "slow"\nownship_airspeed_mps = 15.0\n')
+    out = tmp_path / "b"
+    assert main(["batch", "--model", str(slow), "--n", "2", "--out", str(out), "--aircraft",
+                 "x8"]) == 2  # fmt: skip
+    assert one_line(capsys).endswith(f"{slow}: ownship_airspeed_mps: 15 m/s is outside the "
+                                     "Skywalker X8's airspeeds [16, 28] m/s")  # fmt: skip
+    assert not out.exists()
+    mitll = (MODELS_DIR / "mitll.toml").read_text()
+    assert "airspeed_mps = 22.0" in mitll
+    slow_mitll = tmp_path / "mitll-slow.toml"
+    slow_mitll.write_text(mitll.replace("airspeed_mps = 22.0", "airspeed_mps = 15.0"))
+    assert main(["batch", "--model", str(slow_mitll), "--n", "2", "--out", str(out),
+                 "--aircraft", "x8"]) == 2  # fmt: skip
+    assert one_line(capsys).endswith(f"{slow_mitll}: ownship.airspeed_mps: 15 m/s is outside "
+                                     "the Skywalker X8's airspeeds [16, 28] m/s")  # fmt: skip
+    high_floor = copy(tmp_path, "high", **{"envelope.min_altitude_m": 250.0})
+    assert main(["batch", "--model", "default", "--n", "2", "--out", str(out), "--aircraft",
+                 str(high_floor)]) == 2  # fmt: skip
+    assert one_line(capsys).endswith("<model default>: ownship_altitude_m: 200 m is below the "
+                                     "Aerosonde's altitude floor of 250 m")  # fmt: skip
+    assert not out.exists()
 
 
 def test_a_batch_flies_one_aircraft(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
