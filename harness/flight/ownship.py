@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass
 from itertools import repeat, starmap
 from operator import call
 from typing import NamedTuple
@@ -83,9 +82,10 @@ def geodetic_to_ned(lat_rad: float, lon_rad: float) -> tuple[float, float]:
     return M0_M * lat_rad, n_lat * math.cos(lat_rad) * lon_rad
 
 
-@dataclass(frozen=True)
-class OwnshipSnapshot:
-    """The ownship's state; NED metres and m/s, angles in rad (course, heading in [-pi, pi])."""
+class OwnshipSnapshot(NamedTuple):
+    """The ownship's state; NED metres and m/s, angles in rad (course, heading in [-pi, pi]).
+    A NamedTuple: the loop reads one every guidance period, and a tuple is the cheapest
+    immutable record to build."""
 
     time_s: float
     position_ned: tuple[float, float, float]
@@ -97,7 +97,7 @@ class OwnshipSnapshot:
     pitch_rad: float
 
 
-_new_object = object.__new__
+_new_tuple = tuple.__new__
 _sin, _cos, _sqrt = math.sin, math.cos, math.sqrt
 
 
@@ -408,19 +408,20 @@ class Ownship:
             chi -= 2.0 * math.pi
         if psi > math.pi:
             psi -= 2.0 * math.pi
-        # Built without the frozen dataclass __init__ (2x faster; the guidance rate reads it)
-        snap = _new_object(OwnshipSnapshot)
-        snap.__dict__.update(
-            time_s=t,
-            position_ned=(M0_M * lat, n_lat * _cos(lat) * lon, -h),
-            velocity_ned=(vn * FT, ve * FT, vd * FT),
-            airspeed_mps=vt * FT,
-            course_rad=chi,
-            heading_rad=psi,
-            roll_rad=phi,
-            pitch_rad=theta,
+        # tuple.__new__ rather than the NamedTuple's own __new__ (a Python call): same fields
+        return _new_tuple(
+            OwnshipSnapshot,
+            (
+                t,
+                (M0_M * lat, n_lat * _cos(lat) * lon, -h),  # position_ned
+                (vn * FT, ve * FT, vd * FT),  # velocity_ned
+                vt * FT,  # airspeed_mps
+                chi,  # course_rad
+                psi,  # heading_rad
+                phi,  # roll_rad
+                theta,  # pitch_rad
+            ),
         )
-        return snap
 
     def get(self, prop: str) -> float:
         """Any JSBSim property (for diagnostics and tests)."""
