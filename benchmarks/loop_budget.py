@@ -14,16 +14,18 @@ wind and JSBSim seed, the stages in rotating order per repeat; figures are media
   replay       + the commands the unequipped loop sent, replayed period by period: JSBSim
                flying the loop's own manoeuvres, with the least Python a 20 Hz loop can do
   loop none    the unequipped loop's flight (`_Run.fly`: setup included)
-  loop EQ      the equipped loop's flight; `planner` is the sum of its planning cycles
+  loop EQ      the equipped loop's flight; `planner updates` is the CPU time of its calls to
+               the planner's update() (prediction, detection, the planning cycles), timed
+               around each call; `planning cycles (wall)` the planner's own latencies, summed
 
 From these: `checks` = blocks - bare, `state read` = state - blocks, `commands and
 manoeuvres` = replay - state, `guidance and loop` = loop none - setup - replay (path manager,
 mission tracking, recording, the loop's own bookkeeping), `equipped extra` = loop EQ - loop
-none - planner (surveillance, detection, the planner's Python around its cycles, replanning).
+none - planner updates (surveillance, the loop's handling of a decision, replanning).
 
 `ceiling` is bare / (setup + replay) for unequipped: the ratio a 20 Hz Python loop would reach
 if its path manager, recorder and bookkeeping cost nothing. For the equipped loop it is bare /
-(setup + replay + planner): the same, with only the planning cycles added. `ratio` is the
+(setup + replay + planner updates): the same, with only the planner's own work added. `ratio` is the
 measured one, bare / the loop's flight (both in CPU time, as closed_loop.py's `x bare cpu`
 but over the flight alone, without the metrics).
 """
@@ -88,9 +90,23 @@ def measure(path: Path, repeats: int, seed: int, equipage: str) -> dict[str, Any
     n, period = clock.n_ticks, clock.dt_g
     steps = round(n * period / cfg.dt_s)
 
+    update_cpu = [0.0]
+
     def fly(name: str) -> tuple[float, _Run]:
         _, rng = run_seeds(seed)
-        run = _Run(enc, planner_for(name, cfg), cfg, jsbsim_seed, rng)
+        planner = planner_for(name, cfg)
+        update = planner.update
+
+        def timed_update(*args: Any) -> Any:
+            start = CPU()
+            try:
+                return update(*args)
+            finally:
+                update_cpu[0] += CPU() - start
+
+        planner.update = timed_update  # type: ignore[method-assign]
+        update_cpu[0] = 0.0
+        run = _Run(enc, planner, cfg, jsbsim_seed, rng)
         start = CPU()
         run.fly(*clock, time.perf_counter())
         return CPU() - start, run
@@ -159,10 +175,12 @@ def measure(path: Path, repeats: int, seed: int, equipage: str) -> dict[str, Any
             command(*cmd)
 
     planner_ms: list[float] = []
+    updates_ms: list[float] = []
 
     def loop_equipped() -> float:
         spent, run = fly(equipage)
         planner_ms.append(sum(run.latencies) * 1e3)
+        updates_ms.append(update_cpu[0] * 1e3)
         return spent
 
     stages: dict[str, Callable[[], float]] = {
@@ -176,14 +194,15 @@ def measure(path: Path, repeats: int, seed: int, equipage: str) -> dict[str, Any
         for name in names[i % len(names):] + names[: i % len(names)]:
             cpu[name].append(stages[name]())
     ms = {name: 1e3 * statistics.median(v) for name, v in cpu.items()}
-    planner = statistics.median(planner_ms)
+    cycles_wall = statistics.median(planner_ms)
+    planner = statistics.median(updates_ms)
     parts = {
         "setup": ms["setup"],
         "checks": ms["blocks"] - ms["bare"],
         "state_read": ms["state"] - ms["blocks"],
         "commands_and_manoeuvres": ms["replay"] - ms["state"],
         "guidance_and_loop": ms["loop_none"] - ms["setup"] - ms["replay"],
-        "planner_cycles": planner,
+        "planner_updates": planner,
         "equipped_extra": ms["loop_equipped"] - ms["loop_none"] - planner,
     }
     bare_ms = ms["bare"]
@@ -205,6 +224,7 @@ def measure(path: Path, repeats: int, seed: int, equipage: str) -> dict[str, Any
         "ratio_equipped": round(bare_ms / ms["loop_equipped"], 4),
         "ceiling_none": round(bare_ms / (ms["setup"] + ms["replay"]), 4),
         "ceiling_equipped": round(bare_ms / (ms["setup"] + ms["replay"] + planner), 4),
+        "planning_cycles_wall_ms": round(cycles_wall, 3),
         "load_average_1min": round(os.getloadavg()[0], 2),
         "python": platform.python_version(),
         "jsbsim": jsbsim.__version__,
@@ -224,6 +244,7 @@ def print_table(r: dict[str, Any]) -> None:
         per = r["per_period_us"].get(key)
         per_text = f"{per:>11.3f}" if per is not None else ""
         print(f"  {key.replace('_', ' '):<26}{value:>9.2f}{s[key]:>9.4f}{per_text}")
+    print(f"  the planner's own latencies, summed (wall): {r['planning_cycles_wall_ms']:.2f} ms")
     print(f"  ratio none {r['ratio_none']:.4f} (ceiling {r['ceiling_none']:.4f}); "
           f"ratio {r['equipage']} {r['ratio_equipped']:.4f} (ceiling {r['ceiling_equipped']:.4f})")
 

@@ -41,7 +41,9 @@ def test_the_parts_add_up_to_the_loops(budget: dict[str, object]) -> None:
                            "guidance_and_loop")
     )  # fmt: skip
     assert unequipped == pytest.approx(cpu["loop_none"], abs=0.01)
-    equipped = cpu["loop_none"] + parts["planner_cycles"] + parts["equipped_extra"]
+    equipped = cpu["loop_none"] + parts["planner_updates"] + parts["equipped_extra"]
     assert equipped == pytest.approx(cpu["loop_equipped"], abs=0.01)
     assert budget["ratio_none"] == pytest.approx(cpu["bare"] / cpu["loop_none"], abs=1e-4)
-    assert parts["planner_cycles"] > 0
+    # the planner's update calls hold its planning cycles, and take less than the whole flight
+    assert 0 < budget["planning_cycles_wall_ms"]
+    assert 0 < parts["planner_updates"] < cpu["loop_equipped"] - cpu["bare"]
