@@ -6,6 +6,10 @@ each pair of equipped equipages against each other, on the same encounters.
 `analysed` holds the rows that enter the analysis (encounters flown "ok" under every
 equipage), `key` the encounter column. The ratio and interval methods are handed in by the
 caller (reports.stats), so both modules state one method each and neither imports the other.
+For an importance-weighted batch (the MIT LL model's proposal) the caller hands in its weighted
+methods too (`Weighted`): each equipage against none then carries the weighted estimates beside
+the sample's (p_nmac_weighted, nmac_ratio_weighted, ... with their _ci95), as summary.json's top
+does for the batch's equipped equipage. The pairwise tests stay on the sample's encounters.
 
 Against "none", per equipped equipage: P(NMAC), P(LoWC) with intervals, the NMAC and LoWC
 ratios with paired intervals, induced / resolved counts, the paired extra path (flown minus
@@ -26,7 +30,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -38,9 +42,18 @@ IntervalFn = Callable[[float, float], tuple[float, float]]
 METRICS = ("nmac", "lowc")
 
 
+class Weighted(NamedTuple):
+    """The weighted methods (reports.stats): P(event), its interval, the paired ratio."""
+
+    proportion: Callable[[np.ndarray, np.ndarray], float]
+    interval: Callable[[np.ndarray, np.ndarray], tuple[float, float]]
+    ratio: Callable[[np.ndarray, np.ndarray, np.ndarray], dict[str, Any]]
+
+
 def compare_equipages(analysed: pd.DataFrame, key: str, ratio: RatioFn,
-                      interval: IntervalFn) -> dict[str, Any]:
-    """{"against_none": {equipage: {...}}, "pairwise": [{...}], "methods": {...}}."""
+                      interval: IntervalFn, weighted: Weighted | None = None) -> dict[str, Any]:
+    """{"against_none": {equipage: {...}}, "pairwise": [{...}], "methods": {...}};
+    `weighted` for a weighted batch (its rows' `weight` column)."""
     by_eq = {str(eq): rows.set_index(key).sort_index()
              for eq, rows in analysed.groupby(analysed["equipage"].astype(str))}
     equipped = sorted(e for e in by_eq if e != BASELINE)
@@ -58,7 +71,7 @@ def compare_equipages(analysed: pd.DataFrame, key: str, ratio: RatioFn,
     for eq in equipped:
         rows = by_eq[eq]
         out["against_none"][eq] = _against(rows, base.loc[rows.index] if base is not None
-                                           else None, ratio, interval)
+                                           else None, ratio, interval, weighted)
     for a, b in itertools.combinations(equipped, 2):
         ra, rb = by_eq[a], by_eq[b]
         common = ra.index.intersection(rb.index)
@@ -90,15 +103,19 @@ def mcnemar(y_a: np.ndarray, y_b: np.ndarray) -> dict[str, Any]:
 
 
 def _against(rows: pd.DataFrame, base: pd.DataFrame | None, ratio: RatioFn,
-             interval: IntervalFn) -> dict[str, Any]:
+             interval: IntervalFn, weighted: Weighted | None = None) -> dict[str, Any]:
     n = len(rows)
     res: dict[str, Any] = {"n": n}
+    w = _num(rows, "weight") if weighted is not None else None  # one weight per encounter
     for metric in METRICS:
         y = _flag(rows, metric)
         k = int(y.sum())
         res[f"n_{metric}"] = k
         res[f"p_{metric}"] = k / n if n else None
         res[f"p_{metric}_ci95"] = list(interval(k, n))
+        if weighted is not None and w is not None:
+            res[f"p_{metric}_weighted"] = weighted.proportion(y, w)
+            res[f"p_{metric}_weighted_ci95"] = list(weighted.interval(y, w))
         if base is None:
             continue
         y_base = _flag(base, metric)
@@ -106,6 +123,11 @@ def _against(rows: pd.DataFrame, base: pd.DataFrame | None, ratio: RatioFn,
         res[f"{metric}_ratio"] = r["ratio"]
         res[f"{metric}_ratio_ci95"] = r["ci95"]
         res[f"{metric}_ratio_note"] = r["note"]
+        if weighted is not None and w is not None:
+            rw = weighted.ratio(y, y_base, w)
+            res[f"{metric}_ratio_weighted"] = rw["ratio"]
+            res[f"{metric}_ratio_weighted_ci95"] = rw["ci95"]
+            res[f"{metric}_ratio_weighted_note"] = rw["note"]
         res[f"induced_{metric}"] = int(np.sum(y & ~y_base))
         res[f"resolved_{metric}"] = int(np.sum(~y & y_base))
     if base is not None:

@@ -119,10 +119,8 @@ def _ratio_row(summary: Mapping[str, Any], equipages: list[str], metric: str,
         if eq == BASELINE:
             cells.append(_baseline_cell(eq))
             continue
-        path = _ratio_path(summary, eq, metric, "ratio")
-        if weighted:
-            path = path + "_weighted" if eq == summary.get("equipped") else ""
-        if not path or not _has(summary, path):
+        path = _ratio_path(summary, eq, metric, "ratio") + ("_weighted" if weighted else "")
+        if not _has(summary, path):
             cells.append([_t(DASH)])
             continue
         parts = [_n(summary, path), _t(" "), _ci(summary, f"{path}_ci95")]

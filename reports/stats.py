@@ -508,9 +508,11 @@ def summarize(frame: pd.DataFrame | Rows, equipped: str = "local-level") -> dict
         out["methods"]["p_nmac_weighted_ci95"] = WEIGHTED_P_METHOD
         out["methods"]["risk_ratio_weighted_ci95"] = (
             WEIGHTED_RATIO_METHOD + "; Bonferroni bound at 97.5 % when no equipped event")
-    from reports.compare import compare_equipages  # many equipages: each against none, pairs
+    from reports.compare import Weighted, compare_equipages  # each against none, and pairs
     compared = rows.frame([*FLAG_COLUMNS, *COMPARE_COLUMNS]).reset_index(drop=True)[mask]
-    out["comparison"] = compare_equipages(compared, key, paired_ratio, wilson_interval)
+    out["comparison"] = compare_equipages(
+        compared, key, paired_ratio, wilson_interval,
+        Weighted(weighted_proportion, weighted_interval, weighted_ratio) if weighted else None)
     del compared
     wall = _column(rows, "wall_time_s")
     out["wall_time_s"] = _percentiles(wall if wall is not None else pd.Series(dtype=float),

@@ -74,3 +74,35 @@ def test_pairs_of_three_and_no_baseline() -> None:
                              paired_ratio, wilson_interval)
     assert [(p["a"], p["b"]) for p in comp["pairwise"]] == [("a", "b"), ("a", "c"), ("b", "c")]
     assert "nmac_ratio" not in comp["against_none"]["a"]  # no "none": no ratio
+
+
+def test_a_weighted_batch_compares_every_equipage_weighted_too() -> None:
+    """Importance weights (the MIT LL proposal's): each equipage against none carries the
+    weighted P and ratio beside the sample's; for the batch's equipped equipage they are
+    summary.json's own weighted figures, for another its own; unweighted, there are none."""
+    from tests.reports.test_stats_weighted import batch_rows
+
+    rng = np.random.default_rng(3)
+    n = 200
+    base = rng.random(n) < 0.3
+    eq = base & (rng.random(n) < 0.4)
+    weights = np.where(rng.random(n) < 0.5, 0.4, 1.6)
+    frame = batch_rows(base, eq, base | (rng.random(n) < 0.5), eq, weights)
+    other = frame[frame.equipage == "local-level"].copy()
+    other["equipage"] = "other"
+    other["nmac"] = other["nmac"].to_numpy() | (rng.random(n) < 0.1) & base
+    s = summarize(pd.concat([frame, other], ignore_index=True), equipped="local-level")
+    against = s["comparison"]["against_none"]
+    ll = against["local-level"]
+    assert ll["nmac_ratio_weighted"] == pytest.approx(s["risk_ratio_weighted"])
+    assert ll["nmac_ratio_weighted_ci95"] == pytest.approx(s["risk_ratio_weighted_ci95"])
+    assert ll["p_nmac_weighted"] == pytest.approx(s["equipages"]["local-level"]["p_nmac_weighted"])
+    y_other = other["nmac"].to_numpy(dtype=bool)
+    want = np.sum(weights * y_other) / np.sum(weights * base)
+    assert against["other"]["nmac_ratio_weighted"] == pytest.approx(want)
+    assert against["other"]["nmac_ratio_weighted"] != pytest.approx(against["other"]["nmac_ratio"])
+    lo, hi = against["other"]["nmac_ratio_weighted_ci95"]
+    assert lo < want < hi
+    plain = summarize(pd.concat([batch_rows(base, eq, base, eq), other.assign(weight=1.0)],
+                                ignore_index=True), equipped="local-level")
+    assert not [k for k in plain["comparison"]["against_none"]["other"] if "weighted" in k]

@@ -142,6 +142,10 @@ def required_paths(summary: dict[str, Any]) -> list[str]:
             paths += [f"comparison/against_none/{eq}/{k}" for k in (
                 "nmac_ratio", "nmac_ratio_ci95", "lowc_ratio", "lowc_ratio_ci95", "induced_nmac",
                 "resolved_nmac", "induced_lowc", "resolved_lowc")]
+            if summary.get("weighted"):
+                paths += [f"comparison/against_none/{eq}/{k}" for k in (
+                    "nmac_ratio_weighted", "nmac_ratio_weighted_ci95", "lowc_ratio_weighted",
+                    "lowc_ratio_weighted_ci95")]
     return paths
 
 
@@ -379,7 +383,7 @@ def test_all_failure_batch_renders_and_says_so(failed_batch: Path) -> None:
 @pytest.fixture(scope="session")
 def weighted_batch(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A real importance-sampled batch: the default model with half its intruders drawn from
-    the NMAC core, so that the encounters carry unequal weights."""
+    the NMAC core, so that the encounters carry unequal weights; two equipped equipages."""
     tmp = tmp_path_factory.mktemp("weighted")
     model = tmp / "core.toml"
     text = (LIBRARY.parent / "models" / "default.toml").read_text()
@@ -387,7 +391,8 @@ def weighted_batch(tmp_path_factory: pytest.TempPathFactory) -> Path:
     model.write_text(text.replace('name = "default"', 'name = "core-half"').replace(
         "importance_core_fraction = 0.0", "importance_core_fraction = 0.5"))
     out = tmp / "run"
-    run_batch(out, "--model", str(model), "--n", "4", "--seed", "3")
+    run_batch(out, "--model", str(model), "--n", "4", "--seed", "3", "--equipage",
+              "none,local-level,mvp")
     return out
 
 
@@ -402,6 +407,9 @@ def test_a_weighted_batch_shows_its_weighted_rows_and_its_effective_size(
     for eq in summary["equipages"]:
         assert f"equipages/{eq}/p_nmac_weighted" in shown
         assert f"equipages/{eq}/p_nmac_weighted_ci95" in shown
+    # the second equipped equipage's ratios are weighted too (reports.compare)
+    assert "comparison/against_none/mvp/lowc_ratio_weighted" in shown
+    assert "comparison/against_none/mvp/lowc_ratio_weighted_ci95" in shown
     labels = [row[0] for row in page.tables["headline-table"]]
     assert "P(NMAC), importance-weighted" in labels
     n_eff = summary.get("n_effective") or min(
