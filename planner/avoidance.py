@@ -23,9 +23,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from planner.config import PlannerConfig
 from planner.core import LocalLevelPlanner
-from planner.detection import ThreatReport, detect_threats, entry_conflicts
+from planner.detection import conflict_flags, entry_flags
 from planner.errors import PlannerInputError
-from planner.state import OwnshipState, Track
+from planner.state import OwnshipState, Track, trusted_track
+from planner.validation import is_clean3
 
 Vec3 = tuple[float, float, float]
 COAST_S = 3.0  # how long a track that drops out is predicted on (at least threat_hold_s)
@@ -127,16 +128,12 @@ class Avoidance:
             self._avoiding = False
             return Decision()
         start = time.perf_counter()
-        vel = np.asarray(ownship.velocity_ned, dtype=float)
+        vel = _velocity(ownship.velocity_ned)
         speed = max(math.hypot(vel[0], vel[1]), 1.0)
-        own = OwnshipState(
-            tuple(float(x) for x in np.asarray(ownship.position_ned)),  # type: ignore[arg-type]
-            float(ownship.course_rad),
-            speed,
-        )
-        report = detect_threats(own, current, self.config, ownship_velocity_ned=vel)
-        threats = self._threats(own, current, report, w_f)
-        if threats.any():
+        own = OwnshipState(_position(ownship.position_ned), float(ownship.course_rad), speed)
+        look_ahead = self.config.look_ahead_s(speed)
+        threats = self._threats(own, current, look_ahead, vel, w_f)
+        if any(threats):
             self._last_threat_s = time_s
         elif time_s - self._last_threat_s > self.threat_hold_s:
             self._avoiding = False
@@ -148,28 +145,30 @@ class Avoidance:
             plan = smaller.plan(own, current, w_s, w_f)
         latency = time.perf_counter() - start
         self._avoiding = True
+        waypoints: list[Vec3] = plan.waypoints_ned.tolist()
         return Decision(
             threat_ids=tuple(
-                str(i) for i, flag in zip(report.track_ids, threats, strict=True) if flag
+                str(t.id) for t, flag in zip(current, threats, strict=True) if flag
             ),
-            waypoints_ned=tuple(
-                (float(w[0]), float(w[1]), float(w[2])) for w in plan.waypoints_ned
-            ),
+            waypoints_ned=tuple((w[0], w[1], w[2]) for w in waypoints),
             latency_s=latency,
             collision_free=bool(plan.collision_free),
         )
 
     def _threats(
-        self, own: OwnshipState, tracks: Sequence[Track], report: ThreatReport, w_f: Vec3
-    ) -> NDArray[np.bool_]:
-        """Which tracks are threats: either test of `report`, and while avoiding the entry
-        test on the way straight back to w_f."""
-        threats = report.conflicts
+        self, own: OwnshipState, tracks: Sequence[Track], look_ahead_s: float,
+        velocity_ned: ArrayLike, w_f: Vec3,
+    ) -> list[bool]:
+        """Which tracks are threats: either test of detect_threats at the ownship's velocity,
+        and while avoiding the entry test on the way straight back to w_f."""
+        threats = conflict_flags(own, tracks, self.config, look_ahead_s, velocity_ned)
         if self._avoiding:
-            back = np.asarray(w_f, dtype=float) - np.asarray(own.position_ned)
-            rejoin = back * (own.speed_mps / max(math.hypot(back[0], back[1]), 1.0))
-            threats = threats | entry_conflicts(own, tracks, self.config, report.look_ahead_s,
-                                                rejoin)
+            p = own.position_ned
+            back = (float(w_f[0]) - p[0], float(w_f[1]) - p[1], float(w_f[2]) - p[2])
+            scale = own.speed_mps / max(math.hypot(back[0], back[1]), 1.0)
+            rejoin = (back[0] * scale, back[1] * scale, back[2] * scale)
+            entering = entry_flags(own, tracks, self.config, look_ahead_s, rejoin)
+            threats = [a or b for a, b in zip(threats, entering, strict=True)]
         return threats
 
     def predicted(self, time_s: float, tracks: Sequence[Track]) -> list[Track]:
@@ -181,6 +180,20 @@ class Avoidance:
         return [_predict(track, measured, time_s) for measured, track in seen.values()]
 
 
+def _velocity(value: ArrayLike) -> Vec3 | NDArray[np.float64]:
+    """The ownship's velocity as update reads it: a clean tuple as it is, else an array."""
+    if is_clean3(value):
+        return value  # type: ignore[return-value]
+    return np.asarray(value, dtype=float)
+
+
+def _position(value: ArrayLike) -> Vec3:
+    """The ownship's position as three floats (OwnshipState checks them)."""
+    if is_clean3(value):
+        return value  # type: ignore[return-value]
+    return tuple(float(x) for x in np.asarray(value))  # type: ignore[return-value]
+
+
 def _predict(track: Track, measured_s: float, time_s: float) -> Track:
     """The track moved along its velocity from measured_s to time_s."""
     age = time_s - measured_s
@@ -188,4 +201,6 @@ def _predict(track: Track, measured_s: float, time_s: float) -> Track:
         return track
     p, v = track.position_ned, track.velocity_ned
     moved = (p[0] + v[0] * age, p[1] + v[1] * age, p[2] + v[2] * age)
+    if type(time_s) is float and math.isfinite(moved[0] + moved[1] + moved[2] + time_s):
+        return trusted_track(moved, v, track.id, time_s)  # a checked track, moved finitely
     return Track(moved, v, id=track.id, time_s=time_s)

@@ -16,7 +16,7 @@ from planner.frame import LocalFrame
 from planner.graph import ManeuverGraph
 from planner.search import GraphSearch
 from planner.state import OwnshipState, Track
-from planner.validation import point3
+from planner.validation import is_clean3, point3
 
 FloatArray = NDArray[np.float64]
 
@@ -100,12 +100,20 @@ class LocalLevelPlanner:
         vel = frame.vectors_to_local(np.array([t.velocity_ned for t in tracks]).reshape(n, 3))
         if cfg.intruder_velocity == "relative":
             vel[:, 0] -= ownship.speed_mps
-        ends = frame.to_local(np.array((point3("w_s", w_s), point3("w_f", w_f))))
+        ends = frame.to_local(_ends(w_s, w_f))
         level_time = cfg.r / ownship.speed_mps
         # A node's NED down is the ownship's plus its local z (the frame does not tilt).
         floor_z = (-cfg.min_height_m - frame.origin_ned[2]) if cfg.min_height_m > 0 else math.inf
         terms = model.evaluate(pos, vel, level_time, ends[0], ends[1], float(floor_z))
         return terms, frame, level_time
+
+
+def _ends(w_s: ArrayLike, w_f: ArrayLike) -> FloatArray:
+    """(w_s, w_f) as a (2, 3) array, each checked as point3 checks it (quick for tuples of
+    finite floats, the loop's waypoints)."""
+    if is_clean3(w_s) and is_clean3(w_f):
+        return np.array((w_s, w_f), dtype=np.float64)
+    return np.array((point3("w_s", w_s), point3("w_f", w_f)))
 
 
 @lru_cache(maxsize=16)

@@ -87,10 +87,15 @@ def deviation(points: FloatArray, w_s: FloatArray, w_f: FloatArray) -> FloatArra
     if leg2 < 1e-12:  # a leg under a micrometre: the distance to w_s
         result: FloatArray = np.sqrt(np.einsum("ij,ij->i", rel, rel))
         return result
-    rho = np.clip((rel @ leg) * (1.0 / leg2), 0.0, 1.0)
+    # rho clipped to [0, 1] by maximum and minimum (np.clip's Python wrapper costs more than
+    # the arithmetic at these sizes; the values are the same, -0.0 for 0.0 at most, which
+    # the squares below do not see)
+    rho = np.multiply(rel @ leg, 1.0 / leg2)
+    np.maximum(rho, 0.0, out=rho)
+    np.minimum(rho, 1.0, out=rho)
     # |rel - rho leg| directly: the expanded form cancels for points on the leg (~1e-5 m)
-    diff = rel - rho[:, None] * leg
-    result = np.sqrt(np.einsum("ij,ij->i", diff, diff))
+    rel -= rho[:, None] * leg
+    result = np.sqrt(np.einsum("ij,ij->i", rel, rel))
     return result
 
 
@@ -119,10 +124,6 @@ class CostModel:
         self.half_height = 0.5 * config.h_s
         self.radius2 = config.d_s**2
         self.min_distance2 = config.threat_min_distance_m**2
-        # Component-major layouts (3, 1, E') for broadcasting against (3, n, 1) intruders.
-        self.edge_start = np.ascontiguousarray(smp.start.T)[:, None, :]
-        self.edge_step = np.ascontiguousarray(smp.step.T)[:, None, :]
-        self.edge_t0 = smp.start_fraction[None, None, :]
         self.limits2 = np.array([self.radius2, self.half_height**2])[:, None, None]
         # Weight of each table row in E21 (the total row's own weight is 1).
         self.weights = np.ones(TOTAL + 1)
@@ -132,6 +133,25 @@ class CostModel:
         end_z = graph.positions[graph.edges[:flight, 1], 2]
         self.descent_edges = np.flatnonzero(end_z > 0.0)
         self.descent_end_z = end_z[self.descent_edges]
+        # Fixed per graph: the floor matters only above the lowest descent end.
+        self.descent_z_max = (float(self.descent_end_z.max()) if self.descent_edges.size
+                              else -math.inf)
+        # A cycle's table starts as a copy of this one (the per-graph rows filled in).
+        self.blank = np.zeros((TOTAL + 1, graph.num_edges))
+        self.blank[LENGTH] = self.length
+        self.blank[MANEUVER] = self.maneuver
+        self.no_hit = np.zeros(graph.num_edges, dtype=np.bool_)
+        self.sample_points = smp.points_xyz[:, None, :]  # (3, 1, E' S)
+        # The swept check's columns after the samples' (E' S, then E' edge starts, then E'
+        # edge steps), so that one broadcast gives p_q - c_q, A and B (see _swept): the
+        # point, whether the intruder's position is subtracted, the multiple of T.
+        samples, edges = smp.points_xyz.shape[1], flight
+        self.stacked_points = np.concatenate((smp.points_xyz, smp.start.T, smp.step.T),
+                                             axis=1)[:, None, :]
+        self.stacked_mask = np.concatenate((np.ones(samples + edges), np.zeros(edges)))
+        self.stacked_fraction = np.concatenate((smp.sample_fraction, smp.start_fraction,
+                                                np.ones(edges)))
+        self.columns = (samples, samples + edges)
 
     def evaluate(self, intruder_pos: FloatArray, intruder_vel: FloatArray, level_time_s: float,
                  w_s: FloatArray, w_f: FloatArray, floor_z: float = math.inf) -> EdgeCostTerms:
@@ -141,44 +161,43 @@ class CostModel:
         path's collisions (min_height_m)."""
         cfg = self.config
         flight = self.num_flight
-        out = np.zeros((TOTAL + 1, self.num_edges))
-        out[LENGTH] = self.length
-        out[MANEUVER] = self.maneuver
-        hit = np.zeros(self.num_edges, dtype=np.bool_)
+        out = self.blank.copy()
+        hit = self.no_hit.copy()
         n = intruder_pos.shape[0]
         if n:
             smp = self.samples
             pos = intruder_pos.T[:, :, None]
             vel = intruder_vel.T[:, :, None]
-            # E10, E11: p_q - c_q with c_q = p_int + v_int tau_q, (3, n, E' S).
-            diff = smp.points_xyz[:, None, :] - pos
-            diff -= vel * (smp.sample_fraction * level_time_s)
-            sq = diff * diff
-            horizontal2 = sq[0] + sq[1]
-            distance2 = horizontal2 + sq[2]
             shape = (n, flight, smp.samples_per_edge)
             if cfg.collision_check == "samples":
+                # E10, E11: p_q - c_q with c_q = p_int + v_int tau_q, (3, n, E' S).
+                diff = self.sample_points - pos
+                diff -= vel * (smp.sample_fraction * level_time_s)
+                sq = diff * diff
+                horizontal2 = sq[0] + sq[1]
+                distance2 = horizontal2 + sq[2]
                 inside = (horizontal2 <= self.radius2) & (np.abs(diff[2]) <= self.half_height)
                 hits = inside.reshape(shape).any(axis=2)  # E12
             else:
-                hits = self._swept_hits(pos, vel, level_time_s)
-            out[COLLISION, :flight] = hits.sum(axis=0)
-            out[COLLISION, :flight] *= cfg.C_max  # E13
-            hit[:flight] = hits.any(axis=0)
+                distance2, hits = self._swept(pos, vel, level_time_s)
+            collision = out[COLLISION, :flight]
+            np.multiply(hits.sum(axis=0), cfg.C_max, out=collision)  # E13
+            np.logical_or.reduce(hits, axis=0, out=hit[:flight])
             np.maximum(distance2, self.min_distance2, out=distance2)
             np.sqrt(distance2, out=distance2)
             np.divide(1.0, distance2, out=distance2)
             out[THREAT, :flight] = distance2.reshape(shape).sum(axis=(0, 2))  # E14, E15
-        if self.descent_end_z.size and floor_z < self.descent_end_z.max():
+        if floor_z < self.descent_z_max:
             below = self.descent_edges[self.descent_end_z > floor_z]
             # More than any path's collision costs (m edges, n intruders each): the ground
             # is worse than any intruder's volume.
             out[COLLISION, below] += cfg.C_max * self.graph.m * (n + 1)
             hit[below] = True
-        out[DEVIATION, :flight] = deviation(self.node_points, w_s, w_f)[self.deviation_node]  # E18
+        np.take(deviation(self.node_points, w_s, w_f), self.deviation_node,
+                out=out[DEVIATION, :flight])  # E18
         if cfg.destination_cost == "distance":
             rest = w_f - self.final_points
-            out[DESTINATION, flight:] = np.sqrt(np.einsum("ij,ij->i", rest, rest))
+            np.sqrt(np.einsum("ij,ij->i", rest, rest), out=out[DESTINATION, flight:])
         total = out[TOTAL]
         np.multiply(out[THREAT], cfg.k1, out=total)  # E21
         total += self.static
@@ -187,24 +206,31 @@ class CostModel:
         total += out[DESTINATION]
         return EdgeCostTerms(out, hit)
 
-    def _swept_hits(self, pos: FloatArray, vel: FloatArray, level_time_s: float
-                    ) -> NDArray[np.bool_]:
-        """Whether each (intruder, flight edge) pair enters the cylinder at some instant of
-        the edge interval. On an edge the relative position is A + s B, s in [0, 1]; the
-        horizontal and the vertical condition are each a quadratic |.|^2 <= limit^2 in s,
-        solved together: rows 0 (horizontal) and 1 (vertical) of (2, n, E') arrays."""
-        a = self.edge_start - pos - vel * (self.edge_t0 * level_time_s)  # (3, n, E')
-        b = self.edge_step - vel * level_time_s
-        ab = a * b
-        bb = b * b
-        aa = a * a
-        qa = bb[1:]
-        qa[0] += bb[0]
+    def _swept(self, pos: FloatArray, vel: FloatArray, level_time_s: float
+               ) -> tuple[FloatArray, NDArray[np.bool_]]:
+        """The samples' squared distances (n, E' S) to intruders at pos moving at vel
+        ((3, n, 1) each; E10, E11), and whether each (intruder, flight edge) pair enters the
+        cylinder at some instant of the edge interval.
+
+        On an edge the relative position is A + s B, s in [0, 1]; the horizontal and the
+        vertical condition are each a quadratic |.|^2 <= limit^2 in s, solved together: rows
+        0 (horizontal) and 1 (vertical) of (2, n, E') arrays. p_q - c_q, A and B are the
+        columns of one (3, n, E' S + 2 E') array: point - pos - vel (fraction T), pos left
+        out of B (times 0)."""
+        samples, starts = self.columns
+        d = self.stacked_points - pos * self.stacked_mask
+        d -= vel * (self.stacked_fraction * level_time_s)
+        dd = d * d
+        ab = d[:, :, starts:] * d[:, :, samples:starts]  # A B, (3, n, E')
+        # x^2 + y^2 in row 0, z^2 in row 1, of every column
+        sums = dd[1:]
+        sums[0] += dd[0]
+        distance2 = sums[0, :, :samples] + sums[1, :, :samples]  # (x^2 + y^2) + z^2
+        qa = sums[:, :, starts:]  # B.B
         qa += 1e-12  # no relative motion: roots at +-inf when inside, none when outside
         hb = ab[1:]
         hb[0] += ab[0]
-        qc = aa[1:]
-        qc[0] += aa[0]
+        qc = sums[:, :, samples:starts]  # A.A - limit^2
         qc -= self.limits2
         disc = hb * hb
         disc -= qa * qc
@@ -216,7 +242,11 @@ class CostModel:
         lo -= root
         lo /= qa
         hi /= qa
-        first = np.maximum(np.maximum(lo[0], lo[1]), 0.0)
-        last = np.minimum(np.minimum(hi[0], hi[1]), 1.0)
-        result: NDArray[np.bool_] = (first <= last) & real[0] & real[1]
-        return result
+        first = np.maximum(lo[0], lo[1])
+        np.maximum(first, 0.0, out=first)
+        last = np.minimum(hi[0], hi[1])
+        np.minimum(last, 1.0, out=last)
+        hits: NDArray[np.bool_] = first <= last
+        hits &= real[0]
+        hits &= real[1]
+        return distance2, hits

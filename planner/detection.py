@@ -74,6 +74,52 @@ def detect_threats(ownship: OwnshipState, tracks: Sequence[Track],
     """
     cfg = config if config is not None else PlannerConfig()
     horizon = cfg.look_ahead_s(ownship.speed_mps) if look_ahead_s is None else look_ahead_s
+    t_cpa, miss_x, miss_y, vertical, entering = _cpa_rows(ownship, tracks, cfg, horizon,
+                                                          ownship_velocity_ned)
+    radius = cfg.d_s + cfg.threat_buffer_horizontal_m
+    half_height = 0.5 * cfg.h_s + cfg.threat_buffer_vertical_m
+    t_arr = np.array(t_cpa, dtype=np.float64)
+    # np.hypot, not math.hypot: the two can round differently
+    horizontal = np.hypot(np.array(miss_x, dtype=np.float64), np.array(miss_y, dtype=np.float64))
+    vertical_arr = np.array(vertical, dtype=np.float64)
+    threat = ((t_arr >= 0.0) & (t_arr <= horizon)
+              & (horizontal < radius) & (vertical_arr < half_height))
+    entering_arr = np.array(entering, dtype=np.bool_)
+    for array in (t_arr, horizontal, vertical_arr, threat, entering_arr):
+        array.flags.writeable = False
+    return ThreatReport(tuple(t.id for t in tracks), t_arr, horizontal, vertical_arr, threat,
+                        entering_arr, float(horizon))
+
+
+def conflict_flags(ownship: OwnshipState, tracks: Sequence[Track], config: PlannerConfig,
+                   look_ahead_s: float, ownship_velocity_ned: ArrayLike) -> list[bool]:
+    """detect_threats(...).conflicts as plain bools (the same tests on the same floats,
+    without the report's arrays): for avoidance at each update."""
+    t_cpa, miss_x, miss_y, vertical, entering = _cpa_rows(ownship, tracks, config,
+                                                          look_ahead_s, ownship_velocity_ned)
+    radius = config.d_s + config.threat_buffer_horizontal_m
+    half_height = 0.5 * config.h_s + config.threat_buffer_vertical_m
+    return [entered or (0.0 <= t <= look_ahead_s and v < half_height
+                        and _inside_radius(mx, my, radius))
+            for t, mx, my, v, entered in zip(t_cpa, miss_x, miss_y, vertical, entering,
+                                             strict=True)]
+
+
+def _inside_radius(x: float, y: float, radius: float) -> bool:
+    """np.hypot(x, y) < radius. math.hypot decides unless it lies within 1e-9 radius of the
+    radius: both are within an ulp or so of the exact value, so they can disagree only
+    there, and there np.hypot decides."""
+    h = math.hypot(x, y)
+    if abs(h - radius) > 1e-9 * radius:
+        return h < radius
+    return bool(np.hypot(x, y) < radius)
+
+
+def _cpa_rows(ownship: OwnshipState, tracks: Sequence[Track], cfg: PlannerConfig,
+              horizon: float, ownship_velocity_ned: ArrayLike | None
+              ) -> tuple[list[float], list[float], list[float], list[float], list[bool]]:
+    """Per track: t_cpa, the horizontal miss's x and y, the vertical miss, and the entry
+    test (detect_threats' tests before their arrays)."""
     if not math.isfinite(horizon) or horizon < 0.0:
         raise PlannerInputError("look_ahead_s", f"must be finite and >= 0, got {horizon!r}")
     if ownship_velocity_ned is None:
@@ -103,33 +149,27 @@ def detect_threats(ownship: OwnshipState, tracks: Sequence[Track],
         miss_y.append(py + vy * t)
         vertical.append(abs(pz + vz * t))
         entering.append(_enters(px, py, pz, vx, vy, vz, horizon, radius, half_height))
-    t_arr = np.array(t_cpa, dtype=np.float64)
-    # np.hypot, not math.hypot: the two can round differently
-    horizontal = np.hypot(np.array(miss_x, dtype=np.float64), np.array(miss_y, dtype=np.float64))
-    vertical_arr = np.array(vertical, dtype=np.float64)
-    threat = ((t_arr >= 0.0) & (t_arr <= horizon)
-              & (horizontal < radius) & (vertical_arr < half_height))
-    entering_arr = np.array(entering, dtype=np.bool_)
-    for array in (t_arr, horizontal, vertical_arr, threat, entering_arr):
-        array.flags.writeable = False
-    return ThreatReport(tuple(t.id for t in tracks), t_arr, horizontal, vertical_arr, threat,
-                        entering_arr, float(horizon))
+    return t_cpa, miss_x, miss_y, vertical, entering
 
 
 def entry_conflicts(ownship: OwnshipState, tracks: Sequence[Track], config: PlannerConfig,
                     look_ahead_s: float, ownship_velocity_ned: ArrayLike) -> NDArray[np.bool_]:
     """detect_threats(...).enters_volume alone (the same computation, without the CPA
     test), for a look-ahead already checked."""
+    return np.array(entry_flags(ownship, tracks, config, look_ahead_s, ownship_velocity_ned),
+                    dtype=np.bool_).reshape(len(tracks))
+
+
+def entry_flags(ownship: OwnshipState, tracks: Sequence[Track], config: PlannerConfig,
+                look_ahead_s: float, ownship_velocity_ned: ArrayLike) -> list[bool]:
+    """entry_conflicts as plain bools."""
     ovx, ovy, ovz = vector3("ownship_velocity_ned", ownship_velocity_ned)
     ox, oy, oz = ownship.position_ned
     radius = config.d_s + config.threat_buffer_horizontal_m
     half_height = 0.5 * config.h_s + config.threat_buffer_vertical_m
-    entering = []
-    for track in tracks:
-        tp, tv = track.position_ned, track.velocity_ned
-        entering.append(_enters(tp[0] - ox, tp[1] - oy, tp[2] - oz, tv[0] - ovx, tv[1] - ovy,
-                                tv[2] - ovz, look_ahead_s, radius, half_height))
-    return np.array(entering, dtype=np.bool_)
+    return [_enters(tp[0] - ox, tp[1] - oy, tp[2] - oz, tv[0] - ovx, tv[1] - ovy, tv[2] - ovz,
+                    look_ahead_s, radius, half_height)
+            for tp, tv in ((t.position_ned, t.velocity_ned) for t in tracks)]
 
 
 def linear_conflicts(p: FloatArray, v: FloatArray, horizon_s: float, radius_m: float,

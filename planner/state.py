@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
-from planner.validation import Vector3, finite_float, positive_float, vector3
+from planner.validation import Vector3, finite_float, is_clean3, positive_float, vector3
 
 
 @dataclass(frozen=True)
@@ -47,3 +48,27 @@ class Track:
                                                          self.velocity_ned))
         if self.time_s is not None:
             object.__setattr__(self, "time_s", finite_float(f"{name}.time_s", self.time_s))
+
+
+_new_object = object.__new__
+
+
+def track_of(position_ned: object, velocity_ned: object, id: str | int,
+             time_s: object) -> Track:
+    """Track(position_ned, velocity_ned, id=id, time_s=time_s), quicker when the values are
+    already clean (tuples of three finite floats, a finite float time or None); anything
+    else goes through the checks."""
+    if is_clean3(position_ned) and is_clean3(velocity_ned) and (
+            time_s is None or (type(time_s) is float and math.isfinite(time_s))):
+        return trusted_track(position_ned, velocity_ned, id, time_s)  # type: ignore[arg-type]
+    return Track(position_ned, velocity_ned, id=id, time_s=time_s)  # type: ignore[arg-type]
+
+
+def trusted_track(position_ned: Vector3, velocity_ned: Vector3, id: str | int,
+                  time_s: float | None) -> Track:
+    """A Track from values already checked (tuples of three finite floats, a finite time or
+    None), without the checks: for the planner's own per-update copies of tracks it took."""
+    track: Track = _new_object(Track)
+    track.__dict__.update(position_ned=position_ned, velocity_ned=velocity_ned, id=id,
+                          time_s=time_s)  # fmt: skip
+    return track

@@ -17,6 +17,8 @@ Vector3 = tuple[float, float, float]
 
 def finite_float(field: str, value: object) -> float:
     """`value` as a finite float, else PlannerInputError naming `field`."""
+    if type(value) is float and math.isfinite(value):  # fast path: already clean
+        return value
     if isinstance(value, bool) or not isinstance(value, Real):
         raise PlannerInputError(field, f"must be a real number, got {value!r}")
     number = float(value)
@@ -68,6 +70,14 @@ def vector3(field: str, value: object) -> Vector3:
         raise PlannerInputError(field, f"must be 3 numbers (north, east, down), got {value!r}")
     x, y, z = (finite_float(f"{field}[{i}]", _scalar(item)) for i, item in enumerate(items))
     return (x, y, z)
+
+
+def is_clean3(value: object) -> bool:
+    """Whether `value` is a tuple of three finite Python floats (what vector3 gives): the
+    hot paths take such values as they are."""
+    return (type(value) is tuple and len(value) == 3 and type(value[0]) is float
+            and type(value[1]) is float and type(value[2]) is float
+            and math.isfinite(value[0] + value[1] + value[2]))
 
 
 def point3(field: str, value: object) -> NDArray[np.float64]:

@@ -28,6 +28,7 @@ from planner.avoidance import COAST_S, OwnshipMotion, Vec3
 from planner.bands import KinematicBands
 from planner.mvp import ModifiedVoltagePotential
 from planner.resolution import Resolver
+from planner.state import track_of
 
 if TYPE_CHECKING:
     from harness.flight.config import LoopConfig
@@ -37,7 +38,7 @@ __all__ = ["EQUIPAGES", "Decision", "Planner", "make_planner", "planner_for", "s
 
 def planner_tracks(observations: Sequence[Observation]) -> list[Track]:
     """Surveillance observations as planner tracks (each keeps its measurement time)."""
-    return [Track(o.position_ned, o.velocity_ned, id=o.id, time_s=o.time_s) for o in observations]
+    return [track_of(o.position_ned, o.velocity_ned, o.id, o.time_s) for o in observations]
 
 
 class Planner(Protocol):
