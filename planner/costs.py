@@ -152,6 +152,7 @@ class CostModel:
         self.stacked_fraction = np.concatenate((smp.sample_fraction, smp.start_fraction,
                                                 np.ones(edges)))
         self.columns = (samples, samples + edges)
+        self.minus_plus = np.array([-1.0, 1.0])[:, None, None, None]
 
     def evaluate(self, intruder_pos: FloatArray, intruder_vel: FloatArray, level_time_s: float,
                  w_s: FloatArray, w_f: FloatArray, floor_z: float = math.inf) -> EdgeCostTerms:
@@ -181,7 +182,8 @@ class CostModel:
             else:
                 distance2, hits = self._swept(pos, vel, level_time_s)
             collision = out[COLLISION, :flight]
-            np.multiply(hits.sum(axis=0), cfg.C_max, out=collision)  # E13
+            np.add.reduce(hits, axis=0, dtype=np.float64, out=collision)  # counts, exact
+            collision *= cfg.C_max  # E13
             np.logical_or.reduce(hits, axis=0, out=hit[:flight])
             np.maximum(distance2, self.min_distance2, out=distance2)
             np.sqrt(distance2, out=distance2)
@@ -237,14 +239,13 @@ class CostModel:
         real = disc >= 0.0
         np.maximum(disc, 0.0, out=disc)
         root = np.sqrt(disc, out=disc)
-        lo = -hb
-        hi = lo + root
-        lo -= root
-        lo /= qa
-        hi /= qa
-        first = np.maximum(lo[0], lo[1])
+        # the roots (-hb -+ root) / qa, lo in row 0 and hi in row 1 of (2, 2, n, E')
+        lo_hi = self.minus_plus * root
+        lo_hi -= hb
+        lo_hi /= qa
+        first = np.maximum(lo_hi[0, 0], lo_hi[0, 1])
         np.maximum(first, 0.0, out=first)
-        last = np.minimum(hi[0], hi[1])
+        last = np.minimum(lo_hi[1, 0], lo_hi[1, 1])
         np.minimum(last, 1.0, out=last)
         hits: NDArray[np.bool_] = first <= last
         hits &= real[0]

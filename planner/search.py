@@ -36,6 +36,10 @@ class GraphSearch:
         self.indices = dst.astype(np.int32)
         self._indptr = self.indptr.tolist()
         self._targets = dst.tolist()
+        # Each node's (edge, target) pairs, for the Python Dijkstra.
+        self._out_edges = [[(e, self._targets[e]) for e in range(self._indptr[node],
+                                                                 self._indptr[node + 1])]
+                           for node in range(n)]
         self._sources = src.tolist()
         self._source_array = src
         self.edge_of = np.full((n, n), -1, dtype=np.int64)
@@ -59,27 +63,27 @@ class GraphSearch:
         return self._dijkstra(costs.tolist())
 
     def _dijkstra(self, costs: list[float]) -> tuple[list[int], list[int], float]:
-        indptr, targets = self._indptr, self._targets
+        out_edges = self._out_edges
         goal = self.target_node
         dist = [math.inf] * self.num_nodes
         pred_edge = [-1] * self.num_nodes
         done = [False] * self.num_nodes
         dist[self.source_node] = 0.0
         heap = [(0.0, self.source_node)]
+        pop, push = heapq.heappop, heapq.heappush
         while heap:
-            d, node = heapq.heappop(heap)
+            d, node = pop(heap)
             if done[node]:
                 continue
             done[node] = True
             if node == goal:
                 break
-            for e in range(indptr[node], indptr[node + 1]):
+            for e, t in out_edges[node]:  # in edge order, as the CSR rows give them
                 nd = d + costs[e]
-                t = targets[e]
                 if nd < dist[t]:
                     dist[t] = nd
                     pred_edge[t] = e
-                    heapq.heappush(heap, (nd, t))
+                    push(heap, (nd, t))
         if not math.isfinite(dist[goal]):
             raise NoPath("no finite-cost path to the destination")
         edge_path: list[int] = []

@@ -102,7 +102,17 @@ def _observation(
 def _observations(
     time_s: float, ids: Sequence[str], seen: Sequence[bool], pos: FloatArray, vel: FloatArray
 ) -> tuple[Observation, ...]:
-    rows_p, rows_v = pos.tolist(), vel.tolist()  # Python floats, as float(pos[i, j]) gives
+    # Python floats, as float(pos[i, j]) gives
+    return _observed_rows(time_s, ids, seen, pos.tolist(), vel.tolist())
+
+
+def _observed_rows(
+    time_s: float,
+    ids: Sequence[str],
+    seen: Sequence[bool],
+    rows_p: Sequence[Sequence[float]],
+    rows_v: Sequence[Sequence[float]],
+) -> tuple[Observation, ...]:
     return tuple(
         _observation(ids[i], time_s, rows_p[i], rows_v[i]) for i in range(len(ids)) if seen[i]
     )
@@ -138,8 +148,9 @@ class TruthSurveillance:
         positions: FloatArray,
         velocities: FloatArray,
     ) -> tuple[Observation, ...]:
-        seen = _in_range(ownship_position_ned, positions.tolist(), self.range_m)
-        return _observations(float(time_s), ids, seen, positions, velocities)
+        rows_p = positions.tolist()  # once, for the range test and the tracks
+        seen = _in_range(ownship_position_ned, rows_p, self.range_m)
+        return _observed_rows(float(time_s), ids, seen, rows_p, velocities.tolist())
 
 
 class SensorSurveillance:
