@@ -23,7 +23,7 @@ import reports.trajectory_plots as trajectory_plots
 from harness.batch import rundir
 from harness.batch.errors import ForeignRunDir
 from harness.batch.rundir import Manifest
-from harness.batch.scan import PartScan
+from harness.batch.scan import PartScan, system_memory
 from reports.columns import Rows, rows_of
 from reports.stats import LATENCY_COLUMNS, summarize, summary_table
 
@@ -431,14 +431,16 @@ def build_report(run_dir: rundir.Where) -> Path | str:
     The caller holds the directory's lock (`wellclear batch` and `wellclear report` do).
 
     The rows are never read whole: `PartScan` reads the keys once, then each statistic, table
-    and figure reads only its columns; encounters.csv is written a part at a time."""
+    and figure reads only its columns; encounters.csv is written a part at a time. Arrow
+    allocates from the C allocator meanwhile (`system_memory`)."""
     root, manifest = _batch_dir(run_dir)
-    scan = PartScan(root)
-    run = RunData(root, manifest, scan, read_tracks(root, []))
-    summary = _json_clean(summarize(scan))
-    rundir.store_file(root, "summary.json", rundir.json_text(summary))
-    store_lines(root, "encounters.csv", encounters_csv(scan))
-    rundir.store_file(root, "summary.csv",
-                      summary_csv(summary).to_csv(index=False, lineterminator="\n"))
-    out = rundir.store_file(root, "report.html", html.render(report_context(run, summary)))
+    with system_memory():
+        scan = PartScan(root)
+        run = RunData(root, manifest, scan, read_tracks(root, []))
+        summary = _json_clean(summarize(scan))
+        rundir.store_file(root, "summary.json", rundir.json_text(summary))
+        store_lines(root, "encounters.csv", encounters_csv(scan))
+        rundir.store_file(root, "summary.csv",
+                          summary_csv(summary).to_csv(index=False, lineterminator="\n"))
+        out = rundir.store_file(root, "report.html", html.render(report_context(run, summary)))
     return Path(out) if isinstance(root, Path) else out

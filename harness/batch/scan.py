@@ -14,6 +14,7 @@ column read here equals the same column of `read_parts`.
 
 from __future__ import annotations
 
+import contextlib
 import shutil
 import tempfile
 import weakref
@@ -35,6 +36,21 @@ CSV_ROWS = 8_192  # encounters.csv is written this many rows (or one part) at a 
 # Arrow's types as the row columns' pandas dtypes (then typed_frame has nothing to convert).
 _ARROW_DTYPES = {pa.large_string(): pd.StringDtype(), pa.string(): pd.StringDtype(),
                  pa.bool_(): pd.BooleanDtype(), pa.int64(): pd.Int64Dtype()}  # fmt: skip
+
+
+@contextlib.contextmanager
+def system_memory() -> Iterator[None]:
+    """Arrow's allocations from the C allocator (its system pool) while the block runs: the
+    reads here and every arrow-backed pandas string column. Arrow's default pool (mimalloc)
+    keeps what it frees for Arrow alone, so each projection's transient arrays stayed in the
+    report's RSS (about 25 MB more at 10,000 encounters than at 1,000); what glibc keeps, the
+    figures drawn next reuse."""
+    previous = pa.default_memory_pool()
+    pa.set_memory_pool(pa.system_memory_pool())
+    try:
+        yield
+    finally:
+        pa.set_memory_pool(previous)
 
 
 def _typed(values: pd.Series | None, dtype: str, n: int) -> pd.Series:
