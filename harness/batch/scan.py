@@ -1,15 +1,17 @@
-"""A batch's rows read a few columns at a time: a pyarrow dataset over the committed parts.
+"""A batch's rows read a few columns at a time from the committed parts' Parquet files.
 
 `PartScan(run_dir)` lists the parts that count (`rundir.stored_parts`: on an object store, those
-with their commit record) and reads each through a `pyarrow.dataset` of its own (an object
-store's parts are first copied, once, into a temporary folder: the many projections then read
-local files, not the network again). Nothing holds the whole table: opening
-reads the keys of every row once (`keys`: encounter_id, equipage, batch_index, status), refusing
-a part without them and a run stored twice, as `rundir.read_parts` does; `frame(columns)` then
-reads only the columns asked for, part by part and record batch by record batch, in the keys'
-order (batch_index, then equipage, as `read_parts` sorts); `batches(columns)` yields them part by
-part for writers that stream. Each column has the dtype `rundir.ROW_COLUMNS` gives it, so a
-column read here equals the same column of `read_parts`.
+with their commit record) and reads each through a `pyarrow.parquet.ParquetFile` of its own,
+only the columns asked (a pyarrow dataset of one file cost three times as much a read, in its
+discovery and scanner; an object store's parts are first copied, once, into a temporary folder:
+the many projections then read local files, not the network again). Nothing holds the whole
+table: opening reads the keys of every row once (`keys`: encounter_id, equipage, batch_index,
+status), refusing a part without them and a run stored twice, as `rundir.read_parts` does;
+`frame(columns)` then reads only the columns asked for, part by part, in the keys' order
+(batch_index, then equipage, as `read_parts` sorts); `batches(columns)` yields them a few parts
+at a time for writers that stream. Each column has the dtype `rundir.ROW_COLUMNS` gives it, so a
+column read here equals the same column of `read_parts`. `system_memory()`: Arrow allocating
+from the C allocator meanwhile (why: its docstring).
 """
 
 from __future__ import annotations
@@ -24,15 +26,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pyarrow as pa
-import pyarrow.dataset as ds
+import pyarrow.parquet as pq
 
 from harness.batch import rundir
 from harness.batch.errors import DuplicateRuns, PartError, StoreUnreachable
 from harness.batch.rundir import PARTS, REQUIRED_COLUMNS, ROW_COLUMNS, SORT_KEYS, Location
 
 KEY_COLUMNS = ("encounter_id", "equipage", "batch_index", "status")
-BATCH_ROWS = 65_536  # rows of one record batch read at a time
-CSV_ROWS = 8_192  # encounters.csv is written this many rows (or one part) at a time
+CSV_ROWS = 1_024  # encounters.csv is written this many rows (or one part) at a time
 # Arrow's types as the row columns' pandas dtypes (then typed_frame has nothing to convert).
 _ARROW_DTYPES = {pa.large_string(): pd.StringDtype(), pa.string(): pd.StringDtype(),
                  pa.bool_(): pd.BooleanDtype(), pa.int64(): pd.Int64Dtype()}  # fmt: skip
@@ -96,13 +97,13 @@ class PartScan:
         else:
             self._paths = [str(loc.local() / PARTS / n) for n in self.names]
         # Each part's column names (parts written alike share one tuple). No part's metadata
-        # is kept open: a dataset of one part is opened for each read and dropped after it.
+        # is kept open: a part's file is opened for each read and dropped after it.
         shared: dict[tuple[str, ...], tuple[str, ...]] = {}
         self._schemas = []
         tables = []
         for k in range(len(self.names)):  # one read a part: its column names and its keys
             dataset = self._dataset(k)
-            names = tuple(dataset.schema.names)
+            names = tuple(dataset.schema_arrow.names)
             self._schemas.append(shared.setdefault(names, names))
             for col in REQUIRED_COLUMNS:
                 if col not in names:
@@ -158,10 +159,10 @@ class PartScan:
             raise DuplicateRuns(self.location.child(PARTS), ", ".join(cols),
                                 f"{label} is stored twice (in {', '.join(where)})")
 
-    def _dataset(self, k: int) -> ds.Dataset:
-        """A pyarrow dataset of part k alone (PartError when it cannot be read)."""
+    def _dataset(self, k: int) -> pq.ParquetFile:
+        """Part k's Parquet file, opened (PartError when it cannot be read)."""
         try:
-            return ds.dataset(self._paths[k], format="parquet")
+            return pq.ParquetFile(self._paths[k])
         except StoreUnreachable:
             raise
         except (OSError, pa.ArrowException) as exc:
@@ -176,13 +177,12 @@ class PartScan:
     def __len__(self) -> int:
         return len(self.keys)
 
-    def _table(self, k: int, columns: list[str], dataset: ds.Dataset | None = None
+    def _table(self, k: int, columns: list[str], dataset: pq.ParquetFile | None = None
                ) -> pa.Table:  # fmt: skip
         """Part k's rows, only these columns (those it holds), as stored."""
         present = [c for c in columns if c in self._schemas[k]]
         try:
-            return (dataset or self._dataset(k)).to_table(columns=present, batch_size=BATCH_ROWS,
-                                                          use_threads=False)  # fmt: skip
+            return (dataset or self._dataset(k)).read(columns=present, use_threads=False)
         except StoreUnreachable:
             raise
         except (OSError, pa.ArrowException) as exc:
