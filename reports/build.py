@@ -288,7 +288,7 @@ READS: dict[str, tuple[str, ...]] = {
     "latency": LATENCY_COLUMNS,
     "misses": ("min_horizontal_m", "vertical_at_min_m", "nmac", "lowc"),
     "geometry": ("geom_approach_deg", "intruder_class", "geom_vertical", "weight", "nmac"),
-    "geometry_drawn": ("geom_hmd_m", "geom_vmd_m"),
+    "geometry_drawn": conditions.READS,
 }
 
 

@@ -398,6 +398,10 @@ def counts_text(manifest: Manifest, summary: Mapping[str, Any]) -> str:
     return text
 
 
+# The columns conditions() reads of the rows (beside the keys).
+READS = ("geom_hmd_m", "geom_vmd_m")
+
+
 def conditions(manifest: Manifest, summary: Mapping[str, Any],
                rows: pd.DataFrame) -> list[tuple[str, str]]:
     """(label, text) of the conditions box: what the numbers are conditional on."""

@@ -32,14 +32,18 @@ from matplotlib.figure import Figure
 from scipy import stats as sps  # type: ignore[import-untyped]
 
 from harness.batch import rundir
+from harness.batch.scan import PartScan
 from harness.batch.sweep import read_sweep
 from reports import conditions, html
 from reports.compare import compare_equipages
 from reports.figures import COLOURS
-from reports.stats import paired_ratio, wilson_interval
+from reports.stats import COMPARE_COLUMNS, FLAG_COLUMNS, paired_ratio, wilson_interval
 from reports.tables import BASELINE, analysed_rows
 
 OBJECTIVES = ("lowc_ratio", "nmac_ratio", "extra_path_pct_p50")
+# What a point's row reads beside the keys: compare_equipages' columns (paired_extra_path's
+# among them).
+POINT_COLUMNS = (*FLAG_COLUMNS, *COMPARE_COLUMNS)
 
 
 def median_interval(values: Sequence[float] | np.ndarray,
@@ -97,8 +101,9 @@ def _pair(value: Any) -> tuple[Any, Any]:
 
 
 def point_rows(run_dir: Path, name: str, settings: Mapping[str, Any]) -> list[dict[str, Any]]:
-    """The table's rows of one point: one per equipped equipage."""
-    analysed = analysed_rows(rundir.read_parts(run_dir))
+    """The table's rows of one point: one per equipped equipage. Only the keys and
+    POINT_COLUMNS of its parts are read (`PartScan`)."""
+    analysed = analysed_rows(PartScan(run_dir).frame(POINT_COLUMNS))
     out: list[dict[str, Any]] = []
     if analysed.empty:
         return out
@@ -234,7 +239,8 @@ def sweep_context(out: Path, table: pd.DataFrame) -> dict[str, Any]:
     if first is not None:
         summary = json.loads((first / "summary.json").read_text(encoding="utf-8"))
         boxes = [(label, text) for label, text in conditions.conditions(
-            manifest, summary, rundir.read_parts(first)) if label != "Encounters"]
+            manifest, summary, PartScan(first).frame(conditions.READS))
+            if label != "Encounters"]
         boxes.append(("Encounters", conditions.counts_text(manifest, summary)
                       + "; the same encounters and run seeds at every point"))
     grid_text = "; ".join(f"{k} = {', '.join(html.format_value(v) for v in values)}"

@@ -47,3 +47,35 @@ def test_build_report_reads_and_computes_in_the_system_pool(
     build.build_report(run_copy)
     assert seen == ["system"]
     assert pa.default_memory_pool().backend_name == before
+
+
+def test_a_sweep_point_reads_only_its_columns_and_gives_the_whole_tables_rows(
+    batch_dir: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from harness.batch import rundir
+    from harness.batch import scan as scan_module
+    from reports import sweep
+
+    read: set[str] = set()
+    table = scan_module.PartScan._table
+
+    def spying(self: scan_module.PartScan, k: int, columns: list[str],
+               *rest: Any) -> pa.Table:  # fmt: skip
+        read.update(columns)
+        return table(self, k, columns, *rest)
+
+    monkeypatch.setattr(scan_module.PartScan, "_table", spying)
+    got = sweep.point_rows(batch_dir, "p", {"k": 1})
+    assert read == {*scan_module.KEY_COLUMNS, *sweep.POINT_COLUMNS}
+    assert len(read) < len(rundir.read_parts(batch_dir).columns)
+
+    class Whole:  # the whole table, as point_rows read it before
+        def __init__(self, run_dir: Path) -> None:
+            self.run_dir = run_dir
+
+        def frame(self, columns: Any) -> Any:
+            return rundir.read_parts(self.run_dir)
+
+    monkeypatch.setattr(sweep, "PartScan", Whole)
+    expected = sweep.point_rows(batch_dir, "p", {"k": 1})
+    assert got and got == expected
