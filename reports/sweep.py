@@ -15,6 +15,10 @@ equipage of the point (as summary.json's statistics):
 * the Pareto front: a row is on it when no other row has a LoWC ratio, an NMAC ratio and a
   median extra path (%) each at most its own and one of them lower (point estimates; a row
   whose ratio is undefined, no unequipped event, is on no front).
+
+An importance-weighted sweep (the MIT LL model's proposal: weights not all 1) adds the weighted
+ratios (`*_ratio_weighted`, the summary's weighted methods) beside the sample's; they estimate
+the model's airspace, so they are the front's objectives, the figure's and the page's ratios.
 """
 
 from __future__ import annotations
@@ -35,12 +39,21 @@ from harness.batch import rundir
 from harness.batch.scan import PartScan
 from harness.batch.sweep import read_sweep
 from reports import conditions, html
-from reports.compare import compare_equipages
+from reports.compare import Weighted, compare_equipages
 from reports.figures import COLOURS
-from reports.stats import COMPARE_COLUMNS, FLAG_COLUMNS, paired_ratio, wilson_interval
+from reports.stats import (
+    COMPARE_COLUMNS,
+    FLAG_COLUMNS,
+    paired_ratio,
+    weighted_interval,
+    weighted_proportion,
+    weighted_ratio,
+    wilson_interval,
+)
 from reports.tables import BASELINE, analysed_rows
 
 OBJECTIVES = ("lowc_ratio", "nmac_ratio", "extra_path_pct_p50")
+WEIGHTED_OBJECTIVES = ("lowc_ratio_weighted", "nmac_ratio_weighted", "extra_path_pct_p50")
 # What a point's row reads beside the keys: compare_equipages' columns (paired_extra_path's
 # among them).
 POINT_COLUMNS = (*FLAG_COLUMNS, *COMPARE_COLUMNS)
@@ -107,8 +120,11 @@ def point_rows(run_dir: Path, name: str, settings: Mapping[str, Any]) -> list[di
     out: list[dict[str, Any]] = []
     if analysed.empty:
         return out
-    against = compare_equipages(analysed, "batch_index", paired_ratio,
-                                wilson_interval)["against_none"]  # fmt: skip
+    weights = pd.to_numeric(analysed["weight"], errors="coerce")
+    weighted = bool(((weights - 1.0).abs() > 0).any())  # as reports.stats.summarize tells
+    methods = Weighted(weighted_proportion, weighted_interval, weighted_ratio)
+    against = compare_equipages(analysed, "batch_index", paired_ratio, wilson_interval,
+                                methods if weighted else None)["against_none"]  # fmt: skip
     for eq, c in against.items():
         extra, pct = paired_extra_path(analysed, eq)
         row: dict[str, Any] = {"point": name, **settings, "equipage": eq, "n_analysed": c["n"]}
@@ -118,6 +134,11 @@ def point_rows(run_dir: Path, name: str, settings: Mapping[str, Any]) -> list[di
                         c.get(f"{metric}_ratio"), f"{metric}_ratio_lo95": lo,
                         f"{metric}_ratio_hi95": hi,
                         f"induced_{metric}": c.get(f"induced_{metric}")})  # fmt: skip
+            if weighted:
+                lo, hi = _pair(c.get(f"{metric}_ratio_weighted_ci95"))
+                row.update({f"{metric}_ratio_weighted": c.get(f"{metric}_ratio_weighted"),
+                            f"{metric}_ratio_weighted_lo95": lo,
+                            f"{metric}_ratio_weighted_hi95": hi})  # fmt: skip
         for name_, values in (("extra_path_m", extra), ("extra_path_pct", pct)):
             finite = values[np.isfinite(values)]
             lo, hi = median_interval(finite)
@@ -143,11 +164,16 @@ def sweep_table(out: str | Path) -> pd.DataFrame:
     table = pd.DataFrame(rows)
     if table.empty:
         return table
-    for col in OBJECTIVES:
+    for col in objectives(table):
         table[col] = pd.to_numeric(table[col], errors="coerce")
-    front = pareto_front(table[list(OBJECTIVES)].to_numpy(dtype=float))
+    front = pareto_front(table[list(objectives(table))].to_numpy(dtype=float))
     table.insert(list(table.columns).index("run_dir"), "pareto", front)
     return table
+
+
+def objectives(table: pd.DataFrame) -> tuple[str, str, str]:
+    """The front's objectives: the weighted ratios when the sweep is weighted."""
+    return WEIGHTED_OBJECTIVES if "lowc_ratio_weighted" in table else OBJECTIVES
 
 
 def _errors(table: pd.DataFrame, col: str) -> np.ndarray:
@@ -166,8 +192,12 @@ def trade_off_figure(table: pd.DataFrame) -> Figure:
     intervals; the Pareto front filled and joined, the other points open."""
     fig = Figure(figsize=(12.0, 4.6), layout="constrained")
     axes = fig.subplots(1, 2)
-    for ax, metric, label in ((axes[0], "lowc_ratio", "LoWC ratio (equipped / unequipped)"),
-                              (axes[1], "nmac_ratio", "NMAC risk ratio (equipped / unequipped)")):
+    lowc, nmac, _ = objectives(table)
+    weighted = ", importance-weighted" if lowc.endswith("_weighted") else ""
+    for ax, metric, label in (
+        (axes[0], lowc, f"LoWC ratio (equipped / unequipped){weighted}"),
+        (axes[1], nmac, f"NMAC risk ratio (equipped / unequipped){weighted}"),
+    ):
         ax.set_xlabel("paired extra path, median (% of the nominal path)")
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
@@ -213,9 +243,21 @@ DISPLAY = (
 )
 
 
-def _cells(row: Mapping[str, Any], keys: Sequence[str]) -> list[str]:
+WEIGHTED_DISPLAY = (("nmac_ratio_weighted", "NMAC ratio, importance-weighted [95 %]"),
+                    ("lowc_ratio_weighted", "LoWC ratio, importance-weighted [95 %]"))
+
+
+def display(table: pd.DataFrame) -> tuple[tuple[str, str], ...]:
+    """The page table's columns: DISPLAY, and the weighted ratios first when weighted."""
+    if "lowc_ratio_weighted" not in table:
+        return DISPLAY
+    return (*DISPLAY[:3], *WEIGHTED_DISPLAY, *DISPLAY[3:])
+
+
+def _cells(row: Mapping[str, Any], keys: Sequence[str],
+           columns: Sequence[tuple[str, str]] = DISPLAY) -> list[str]:
     cells = []
-    for col, _ in DISPLAY:
+    for col, _ in columns:
         if col == "point":
             cells.append(str(row["point"]))
             cells += [html.format_value(row.get(k)) for k in keys]
@@ -251,9 +293,10 @@ def sweep_context(out: Path, table: pd.DataFrame) -> dict[str, Any]:
     boxes.insert(0, ("Grid", f"{grid_text} ({len(points)} points); the unequipped runs "
                      f"{baseline}"))
     boxes.insert(1, ("Aircraft", conditions.aircraft_text(manifest)))
-    header = ["point", *keys, *[h for c, h in DISPLAY if c != "point"], "Pareto front"]
+    columns = display(table)
+    header = ["point", *keys, *[h for c, h in columns if c != "point"], "Pareto front"]
     records = [{str(k): v for k, v in r.items()} for r in table.to_dict("records")]
-    rows = [{"cells": [*_cells(r, keys), "yes" if r["pareto"] else "no"],
+    rows = [{"cells": [*_cells(r, keys, columns), "yes" if r["pareto"] else "no"],
              "front": bool(r["pareto"]), "link": f"{r['run_dir']}/report.html"}
             for r in records]
     front = [r for r in records if r["pareto"]]
@@ -267,6 +310,7 @@ def sweep_context(out: Path, table: pd.DataFrame) -> dict[str, Any]:
         "rows": rows,
         "n_front": len(front),
         "front_text": ", ".join(f"{r['point']} ({r['equipage']})" for r in front) or "none",
+        "weighted": "lowc_ratio_weighted" in table,
         "figure": html.figure_data_uri(trade_off_figure(table), dpi=90),
         "points": [{"name": str(p["name"]), "link": f"{p['run_dir']}/report.html",
                     "config": str(p.get("config", "")),

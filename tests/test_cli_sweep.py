@@ -20,6 +20,7 @@ import pytest
 
 from harness.batch import rundir
 from harness.cli.main import main
+from reports.sweep import pareto_front
 from tests.short_model import VOLATILE, write_short_model
 
 N = 6
@@ -98,6 +99,7 @@ def test_the_table_is_each_points_summary(flown: dict[str, Path]) -> None:
         assert row["extra_path_m_p50_lo95"] <= row["extra_path_m_p50"]
         assert row["extra_path_m_p50"] <= row["extra_path_m_p50_hi95"]
     assert table["pareto"].any()
+    assert not [c for c in table.columns if "weighted" in c]  # equal weights: none
     page = (out / "sweep.html").read_text()
     assert page.count('<tr class="front">') == int(table["pareto"].sum())
     assert "http://" not in page and "https://" not in page
@@ -105,6 +107,35 @@ def test_the_table_is_each_points_summary(flown: dict[str, Path]) -> None:
     assert "Aerosonde (Beard &amp; McLain (2012)" in page  # the aircraft flown
     for name in POINTS:
         assert f'href="{name}/report.html"' in page
+
+
+def test_a_weighted_sweep_ranks_its_points_by_the_weighted_ratios(
+    tmp_path: Path,
+) -> None:
+    """Importance-sampled encounters (half the intruders from the NMAC core): sweep.csv adds
+    each point's weighted ratios, its summary.json's, and the Pareto front is theirs."""
+    from tests.short_model import SHORT_MODEL
+
+    model = tmp_path / "core.toml"
+    model.write_text(SHORT_MODEL.replace('name = "short"', 'name = "short-core"')
+                     + "importance_core_fraction = 0.5\n")  # fmt: skip
+    out = tmp_path / "weighted"
+    assert main(sweep_argv(model, out)) == 0
+    table = pd.read_csv(out / "sweep.csv")
+    for _, row in table.iterrows():
+        summary = json.loads((out / str(row["run_dir"]) / "summary.json").read_text())
+        assert summary["weighted"], "equal weights: the test proves nothing"
+        c = summary["comparison"]["against_none"]["local-level"]
+        assert row["lowc_ratio_weighted"] == pytest.approx(c["lowc_ratio_weighted"], rel=1e-12)
+        want = tuple(np.inf if v is None else v for v in c["lowc_ratio_weighted_ci95"])
+        assert (row["lowc_ratio_weighted_lo95"], row["lowc_ratio_weighted_hi95"]) == (
+            pytest.approx(want, rel=1e-12))  # summary.json writes an unbounded end as null
+        assert row["lowc_ratio_weighted"] == pytest.approx(summary["lowc_ratio_weighted"])
+    weighted = table[["lowc_ratio_weighted", "nmac_ratio_weighted", "extra_path_pct_p50"]]
+    assert list(table["pareto"]) == list(pareto_front(weighted.to_numpy(dtype=float)))
+    page = (out / "sweep.html").read_text()
+    assert "LoWC ratio, importance-weighted [95 %]" in page
+    assert "weighted ratios, which estimate the model's airspace" in page
 
 
 def _parts(run_dir: Path) -> int:
