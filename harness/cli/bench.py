@@ -1,8 +1,9 @@
 """Run the performance benchmarks and print their figures.
 
 The benchmarks live in the source tree's benchmarks/ folder (they are not timed tests):
-planner latency against a plain per-edge reference, loop throughput against bare JSBSim on
-the same aircraft, the closed loop (a whole encounter, unequipped and equipped, against bare
+planner latency against a plain per-edge reference, the planner's updates recorded from the
+library's equipped flights and replayed (time per update, a digest of every decision's bits),
+loop throughput against bare JSBSim on the same aircraft, the closed loop (a whole encounter, unequipped and equipped, against bare
 JSBSim, with the paper's Table 2 figures), the loop's budget (its time beyond bare JSBSim
 part by part, and the best ratio a 20 Hz Python loop allows), batch scaling over 1 and 2
 workers with the memory of 2,000 encounters in sequence, and the run store (a 1,000-encounter
@@ -32,11 +33,12 @@ HELP = (
     "run the performance benchmarks (planner latency, loop throughput, closed loop, batch scaling)"
 )
 
-BENCHMARKS = ("planner_latency", "loop_throughput", "closed_loop", "loop_budget",
-              "batch_scaling", "mitll_sampling", "store_scaling")
+BENCHMARKS = ("planner_latency", "planner_replay", "loop_throughput", "closed_loop",
+              "loop_budget", "batch_scaling", "mitll_sampling", "store_scaling")
 # Smaller sizes for --quick (the full defaults take minutes, mostly batch_scaling's memory run).
 QUICK_ARGS: dict[str, tuple[str, ...]] = {
     "planner_latency": ("--cycles", "1000"),
+    "planner_replay": ("--repeats", "3"),
     "loop_throughput": ("--repeats", "3"),
     "closed_loop": ("--repeats", "3"),
     "loop_budget": ("--repeats", "3"),
