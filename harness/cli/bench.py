@@ -3,14 +3,14 @@
 The benchmarks live in the source tree's benchmarks/ folder (they are not timed tests):
 planner latency against a plain per-edge reference, the planner's updates recorded from the
 library's equipped flights and replayed (time per update, a digest of every decision's bits),
-loop throughput against bare JSBSim on the same aircraft, the closed loop (a whole encounter, unequipped and equipped, against bare
-JSBSim, with the paper's Table 2 figures), the loop's budget (its time beyond bare JSBSim
-part by part, and the best ratio a 20 Hz Python loop allows), batch scaling over 1 and 2
-workers with the memory of 2,000 encounters in sequence, and the run store (a 1,000-encounter
-batch into a local folder and into a local S3 server: rate, driver and worker CPU, memory,
-store size, report time; --n sets its size, --n 10000 gives the README's figures, over an
-hour a target here; --keep DIR keeps its runs, for `benchmarks/store_scaling.py
---report-only DIR`).
+loop throughput against bare JSBSim on the same aircraft, the closed loop (a whole encounter,
+unequipped and equipped, against bare JSBSim, with the paper's Table 2 figures), the loop's
+budget (its time beyond bare JSBSim part by part, and the best ratio a 20 Hz Python loop
+allows), batch scaling over 1 and 2 workers with the memory of 2,000 encounters in sequence,
+and the run store (a 1,000-encounter batch into a local folder and into a local S3 server:
+rate, driver and worker CPU, memory, store size, report time; --n sets its size, --n 10000
+gives the README's figures, over an hour a target here; --keep DIR keeps its runs, for
+`benchmarks/store_scaling.py --report-only DIR`).
 Each prints one JSON line; with --json this command prints one JSON object holding all of them.
 
 With the defaults batch_scaling's memory run (2,000 full encounters) takes minutes on one
