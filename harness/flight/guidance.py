@@ -249,81 +249,95 @@ def _point(value: object, field: str, source: str) -> tuple[float, float, float]
     return (n, e, d)
 
 
+def _directions(path: Sequence[tuple[float, float, float]]) -> list[tuple[float, float, float]]:
+    """Per leg path[k] -> path[k+1]: the unit horizontal direction and the horizontal length."""
+    dirs = []
+    for k in range(1, len(path)):
+        dn = path[k][0] - path[k - 1][0]
+        de = path[k][1] - path[k - 1][1]
+        length = math.hypot(dn, de)
+        dirs.append((dn / length, de / length, length))
+    return dirs
+
+
+def _segment(
+    k: int,
+    path: Sequence[tuple[float, float, float]],
+    dirs: Sequence[tuple[float, float, float]],
+    radius_m: float,
+    airspeed_mps: float,
+    config: GuidanceConfig,
+) -> _Segment:
+    """Leg k, path[k] -> path[k+1], with the fillet of its corner into leg k + 1 (alg. 6).
+    Built when the path manager reaches it: a replan's later legs are often never flown."""
+    n_legs = len(path) - 1
+    qn, qe, length = dirs[k]
+    start, end = path[k], path[k + 1]
+    # the last waypoint, or a corner without fillet: switch on passing the waypoint
+    line = (
+        start, end, start[0], start[1], qn, qe, math.atan2(qe, qn), length,
+        -start[2], -end[2], end[0], end[1],
+        start[0] * qn + start[1] * qe,  # r_dot
+        qn * start[1] - qe * start[0],  # r_cross
+        end[0] * qn + end[1] * qe,  # z_dot
+    )  # fmt: skip
+    if k == n_legs - 1:
+        return _new_segment(*line)
+    on, oe, out_length = dirs[k + 1]
+    turn = math.acos(max(-1.0, min(1.0, qn * on + qe * oe)))  # heading change, pi - rho
+    radius, tangent = radius_m, radius_m * math.tan(0.5 * turn)  # R / tan(rho/2)
+    limit = config.max_fillet_fraction * min(length, out_length)
+    if turn >= config.min_corner_rad and tangent > limit:
+        radius, tangent = limit / math.tan(0.5 * turn), limit
+    if turn < config.min_corner_rad or radius < config.min_fillet_radius_fraction * radius_m:
+        return _new_segment(*line)
+    bn, be = qn - on, qe - oe  # towards the centre, from the corner: -(q_in - q_out)
+    norm = math.hypot(bn, be)
+    centre = radius / math.cos(0.5 * turn)  # R / sin(rho/2)
+    kp = config.course_kp
+    cn, ce = end[0] - centre * bn / norm, end[1] - centre * be / norm
+    xn, xe = end[0] + tangent * on, end[1] + tangent * oe
+    zn, ze = end[0] - tangent * qn, end[1] - tangent * qe
+    return _new_segment(
+        *line[:10],
+        zn,
+        ze,
+        line[12],
+        line[13],
+        zn * qn + ze * qe,  # z_dot
+        True,
+        cn,
+        ce,
+        radius,
+        1.0 if qn * oe - qe * on > 0.0 else -1.0,  # lam
+        0.0 if kp is None else airspeed_mps / (GRAVITY_MPS2 * radius),  # ff_per_mps
+        tangent,
+        xn,
+        xe,
+        on,
+        oe,
+        xn * on + xe * oe,  # x_dot
+        xn - cn,  # sn, se
+        xe - ce,
+        cn * (xn - cn) + ce * (xe - ce),  # s_dot
+        -path[k + 2][2],  # next_h1
+        out_length,
+        math.atan2(ze - ce, zn - cn),  # arc_start_rad
+        turn,
+    )
+
+
 def _segments(
     path: list[tuple[float, float, float]],
     radius_m: float,
     airspeed_mps: float,
     config: GuidanceConfig,
 ) -> tuple[_Segment, ...]:
-    """Legs path[k-1] -> path[k] with the fillet of each corner (alg. 6)."""
-    n_legs = len(path) - 1
-    dirs = []
-    for k in range(1, n_legs + 1):
-        dn = path[k][0] - path[k - 1][0]
-        de = path[k][1] - path[k - 1][1]
-        length = math.hypot(dn, de)
-        dirs.append((dn / length, de / length, length))
-    segs = []
-    for k in range(n_legs):
-        qn, qe, length = dirs[k]
-        start, end = path[k], path[k + 1]
-        # the last waypoint, or a corner without fillet: switch on passing the waypoint
-        line = (
-            start, end, start[0], start[1], qn, qe, math.atan2(qe, qn), length,
-            -start[2], -end[2], end[0], end[1],
-            start[0] * qn + start[1] * qe,  # r_dot
-            qn * start[1] - qe * start[0],  # r_cross
-            end[0] * qn + end[1] * qe,  # z_dot
-        )  # fmt: skip
-        if k == n_legs - 1:
-            segs.append(_new_segment(*line))
-            continue
-        on, oe, out_length = dirs[k + 1]
-        turn = math.acos(max(-1.0, min(1.0, qn * on + qe * oe)))  # heading change, pi - rho
-        radius, tangent = radius_m, radius_m * math.tan(0.5 * turn)  # R / tan(rho/2)
-        limit = config.max_fillet_fraction * min(length, out_length)
-        if turn >= config.min_corner_rad and tangent > limit:
-            radius, tangent = limit / math.tan(0.5 * turn), limit
-        if turn < config.min_corner_rad or radius < config.min_fillet_radius_fraction * radius_m:
-            segs.append(_new_segment(*line))
-            continue
-        bn, be = qn - on, qe - oe  # towards the centre, from the corner: -(q_in - q_out)
-        norm = math.hypot(bn, be)
-        centre = radius / math.cos(0.5 * turn)  # R / sin(rho/2)
-        kp = config.course_kp
-        cn, ce = end[0] - centre * bn / norm, end[1] - centre * be / norm
-        xn, xe = end[0] + tangent * on, end[1] + tangent * oe
-        zn, ze = end[0] - tangent * qn, end[1] - tangent * qe
-        segs.append(
-            _new_segment(
-                *line[:10],
-                zn,
-                ze,
-                line[12],
-                line[13],
-                zn * qn + ze * qe,  # z_dot
-                True,
-                cn,
-                ce,
-                radius,
-                1.0 if qn * oe - qe * on > 0.0 else -1.0,  # lam
-                0.0 if kp is None else airspeed_mps / (GRAVITY_MPS2 * radius),  # ff_per_mps
-                tangent,
-                xn,
-                xe,
-                on,
-                oe,
-                xn * on + xe * oe,  # x_dot
-                xn - cn,  # sn, se
-                xe - ce,
-                cn * (xn - cn) + ce * (xe - ce),  # s_dot
-                -path[k + 2][2],  # next_h1
-                out_length,
-                math.atan2(ze - ce, zn - cn),  # arc_start_rad
-                turn,
-            )
-        )
-    return tuple(segs)
+    """Every leg of path with its fillet (`_segment`)."""
+    dirs = _directions(path)
+    return tuple(
+        _segment(k, path, dirs, radius_m, airspeed_mps, config) for k in range(len(path) - 1)
+    )
 
 
 class PathManager:
@@ -409,13 +423,16 @@ class PathManager:
                     f"waypoints_ned[{i}]",
                     f"is horizontally within {min_leg} m of the waypoint before it",
                 )
-        self._segs = _segments(
-            [anchor, *points], self.fillet_radius_m, self.airspeed_mps, self.config
-        )
-        self._ends = tuple(seg.end for seg in self._segs)
+        self._path = path = [anchor, *points]
+        self._dirs = _directions(path)
+        self._ends = tuple(points)
         self._index = 0
-        self._seg = self._segs[0]
+        self._seg = self._segment(0)
         self.mode = LINE
+
+    def _segment(self, k: int) -> _Segment:
+        return _segment(k, self._path, self._dirs, self.fillet_radius_m, self.airspeed_mps,
+                        self.config)  # fmt: skip
 
     def replace_ahead(self, waypoints_ned: Sequence[Sequence[float]]) -> None:
         """Replace every waypoint ahead with `waypoints_ned`.
@@ -458,12 +475,12 @@ class PathManager:
     @property
     def path_ned(self) -> tuple[tuple[float, float, float], ...]:
         """The current path: its start (the anchor) and every waypoint."""
-        return (self._segs[0].start, *self._ends)
+        return (self._path[0], *self._ends)
 
     @property
     def fillets(self) -> tuple[Fillet | None, ...]:
         """The fillet of each corner of the current path (None: a sharp or straight corner)."""
-        segs = self._segs
+        segs = _segments(self._path, self.fillet_radius_m, self.airspeed_mps, self.config)
         return tuple(
             Fillet(
                 (s.cn, s.ce),
@@ -486,9 +503,9 @@ class PathManager:
     def _advance(self, time_s: float) -> None:
         seg = self._seg
         self._passed.append(PassedWaypoint(seg.end, float(time_s), self.leg_number))
-        if self._index + 1 < len(self._segs):
+        if self._index + 1 < len(self._dirs):
             self._index += 1
-            self._seg = self._segs[self._index]
+            self._seg = self._segment(self._index)
             self.mode = LINE
             self.leg_number += 1
         else:
