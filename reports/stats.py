@@ -94,6 +94,22 @@ def clopper_pearson_interval(successes: int, n: int, alpha: float = 0.05) -> tup
     return (float(ci.low), float(ci.high))
 
 
+def is_weighted(weights: pd.Series | None) -> bool:
+    """Whether importance weights make a batch weighted: any weight not 1 (NaN is none)."""
+    return weights is not None and bool(((weights - 1.0).abs() > 0).any())
+
+
+def equipage_comparison(analysed: pd.DataFrame, key: str, weighted: bool) -> dict[str, Any]:
+    """Every equipped equipage against none, and each pair (`reports.compare`), with this
+    module's methods: the paired ratio, Wilson's interval, and the weighted ones when
+    `weighted`."""
+    from reports.compare import Weighted, compare_equipages  # compare imports nothing of stats
+
+    methods = Weighted(weighted_proportion, weighted_interval, weighted_ratio)
+    return compare_equipages(analysed, key, paired_ratio, wilson_interval,
+                             methods if weighted else None)  # fmt: skip
+
+
 def kish_effective_size(weights: np.ndarray) -> float:
     """Kish's effective sample size (sum w)^2 / sum w^2 (n when all weights are equal)."""
     w = np.asarray(weights, dtype=float)
@@ -472,7 +488,7 @@ def summarize(frame: pd.DataFrame | Rows, equipped: str = "local-level") -> dict
     mask = analysed_mask(flags)
     analysed = flags[mask]
     weights = pd.to_numeric(flags["weight"], errors="coerce") if "weight" in flags else None
-    weighted = weights is not None and bool(((weights - 1.0).abs() > 0).any())
+    weighted = is_weighted(weights)
     failed = flags[~ok]
     out: dict[str, Any] = {
         "n_encounters": int(flags[key].nunique()),
@@ -508,11 +524,8 @@ def summarize(frame: pd.DataFrame | Rows, equipped: str = "local-level") -> dict
         out["methods"]["p_nmac_weighted_ci95"] = WEIGHTED_P_METHOD
         out["methods"]["risk_ratio_weighted_ci95"] = (
             WEIGHTED_RATIO_METHOD + "; Bonferroni bound at 97.5 % when no equipped event")
-    from reports.compare import Weighted, compare_equipages  # each against none, and pairs
     compared = rows.frame([*FLAG_COLUMNS, *COMPARE_COLUMNS]).reset_index(drop=True)[mask]
-    out["comparison"] = compare_equipages(
-        compared, key, paired_ratio, wilson_interval,
-        Weighted(weighted_proportion, weighted_interval, weighted_ratio) if weighted else None)
+    out["comparison"] = equipage_comparison(compared, key, weighted)
     del compared
     wall = _column(rows, "wall_time_s")
     out["wall_time_s"] = _percentiles(wall if wall is not None else pd.Series(dtype=float),

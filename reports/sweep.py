@@ -7,8 +7,8 @@ One row per grid point and equipped equipage, on the encounters flown "ok" under
 equipage of the point (as summary.json's statistics):
 
 * the NMAC and LoWC ratios against the unequipped runs of the same encounters, with their
-  paired intervals: `reports.compare.compare_equipages` with `reports.stats.paired_ratio`, the
-  figures of the point's summary.json ``comparison``;
+  paired intervals: `reports.stats.equipage_comparison` (reports.compare with the summary's
+  methods), the figures of the point's summary.json ``comparison``;
 * the paired extra path: per encounter, the equipped flown path minus the unequipped flown path
   (metres, and % of the nominal path); its median with a distribution-free 95 % interval from
   the order statistics (`median_interval`);
@@ -39,17 +39,8 @@ from harness.batch import rundir
 from harness.batch.scan import PartScan
 from harness.batch.sweep import read_sweep
 from reports import conditions, html
-from reports.compare import Weighted, compare_equipages
 from reports.figures import COLOURS
-from reports.stats import (
-    COMPARE_COLUMNS,
-    FLAG_COLUMNS,
-    paired_ratio,
-    weighted_interval,
-    weighted_proportion,
-    weighted_ratio,
-    wilson_interval,
-)
+from reports.stats import COMPARE_COLUMNS, FLAG_COLUMNS, equipage_comparison, is_weighted
 from reports.tables import BASELINE, analysed_rows
 
 OBJECTIVES = ("lowc_ratio", "nmac_ratio", "extra_path_pct_p50")
@@ -120,11 +111,8 @@ def point_rows(run_dir: Path, name: str, settings: Mapping[str, Any]) -> list[di
     out: list[dict[str, Any]] = []
     if analysed.empty:
         return out
-    weights = pd.to_numeric(analysed["weight"], errors="coerce")
-    weighted = bool(((weights - 1.0).abs() > 0).any())  # as reports.stats.summarize tells
-    methods = Weighted(weighted_proportion, weighted_interval, weighted_ratio)
-    against = compare_equipages(analysed, "batch_index", paired_ratio, wilson_interval,
-                                methods if weighted else None)["against_none"]  # fmt: skip
+    weighted = is_weighted(pd.to_numeric(analysed["weight"], errors="coerce"))
+    against = equipage_comparison(analysed, "batch_index", weighted)["against_none"]
     for eq, c in against.items():
         extra, pct = paired_extra_path(analysed, eq)
         row: dict[str, Any] = {"point": name, **settings, "equipage": eq, "n_analysed": c["n"]}

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any, cast
 import numpy as np
 import pandas as pd
 
-from reports.stats import weighted_interval, wilson_interval
+from reports.stats import is_weighted, weighted_interval, wilson_interval
 
 if TYPE_CHECKING:
     from harness.batch.rundir import Manifest
@@ -311,7 +311,7 @@ def risk_by_geometry(frame: pd.DataFrame) -> pd.DataFrame:
     given = rows["weight"] if "weight" in rows else pd.Series(1.0, index=rows.index)
     weight = pd.to_numeric(given, errors="coerce").fillna(1.0)
     rows["_w"] = weight
-    weighted = bool(((weight - 1.0).abs() > 0).any())
+    weighted = is_weighted(weight)
     rows["_nmac"] = _flag(rows["nmac"])
     records = []
     for factor in ("approach angle", "intruder class", "vertical geometry"):
