@@ -55,9 +55,8 @@ def integer(field: str, value: object, minimum: int) -> int:
 
 def vector3(field: str, value: object) -> Vector3:
     """`value` (any length-3 sequence or array) as a tuple of three finite floats."""
-    if type(value) is tuple and len(value) == 3 and all(type(v) is float for v in value):
-        if math.isfinite(value[0] + value[1] + value[2]):  # fast path: already clean
-            return (value[0], value[1], value[2])
+    if is_clean3(value):  # fast path: already clean
+        return value  # type: ignore[return-value]
     if type(value) is np.ndarray and value.shape == (3,) and value.dtype == np.float64:
         x, y, z = value.tolist()
         if math.isfinite(x + y + z):  # fast path: a clean float array
