@@ -57,7 +57,7 @@ from encounters.types import (
     OwnshipSpec,
     Vec3,
 )
-from encounters.validation import outside_envelope, validate
+from encounters.validation import check_envelope, validate
 
 MAX_REDRAWS = 200
 MODELS_DIR = Path(__file__).resolve().parent / "models"
@@ -112,11 +112,8 @@ class RandomEncounterModel:
 
     def check_aircraft(self, aircraft: AircraftData, source: str) -> None:
         cfg = self.config
-        out = outside_envelope(aircraft, cfg.ownship_airspeed_mps, cfg.ownship_altitude_m[0])
-        if out is not None:
-            kind, problem = out
-            key = "ownship_airspeed_mps" if kind == "airspeed" else "ownship_altitude_m"
-            raise InputError(source, key, problem)
+        check_envelope(aircraft, source, cfg.ownship_airspeed_mps, "ownship_airspeed_mps",
+                       cfg.ownship_altitude_m[0], "ownship_altitude_m")  # fmt: skip
 
     def sample(self, rng: np.random.Generator, *, encounter_id: str | None = None) -> Encounter:
         cfg = self.config

@@ -420,17 +420,22 @@ def _maneuver(c: _Checker, path: str, m: Maneuver) -> None:
         c.at_most(f"{path}.target_speed_mps", m.target_speed_mps, MAX_INTRUDER_SPEED_MPS, "m/s")
 
 
-def outside_envelope(
-    aircraft: AircraftData, airspeed_mps: float, lowest_altitude_m: float
-) -> tuple[str, str] | None:
-    """("airspeed" | "altitude", the problem) when a model's ownship leaves the aircraft's
-    envelope; None when it stays inside."""
+def check_envelope(
+    aircraft: AircraftData,
+    source: str,
+    airspeed_mps: float,
+    airspeed_key: str,
+    lowest_altitude_m: float,
+    altitude_key: str,
+) -> None:
+    """Refuse a model whose ownship leaves the aircraft's envelope: InputError naming source
+    and the model's key for its airspeed or its lowest altitude."""
     env = aircraft.envelope
     lo, hi = env.airspeed_mps
     if not lo <= airspeed_mps <= hi:
-        return "airspeed", (f"{airspeed_mps:g} m/s is outside the {aircraft.name}'s airspeeds "
-                            f"[{lo:g}, {hi:g}] m/s")  # fmt: skip
+        raise InputError(source, airspeed_key, f"{airspeed_mps:g} m/s is outside the "
+                         f"{aircraft.name}'s airspeeds [{lo:g}, {hi:g}] m/s")  # fmt: skip
     if lowest_altitude_m < env.min_altitude_m:
-        return "altitude", (f"{lowest_altitude_m:g} m is below the {aircraft.name}'s altitude "
-                            f"floor of {env.min_altitude_m:g} m")  # fmt: skip
-    return None
+        floor = env.min_altitude_m
+        raise InputError(source, altitude_key, f"{lowest_altitude_m:g} m is below the "
+                         f"{aircraft.name}'s altitude floor of {floor:g} m")  # fmt: skip

@@ -91,7 +91,7 @@ from encounters.motion import (
 )
 from encounters.scene import Scene, draw_scene, random_sign, uniform_in
 from encounters.types import NMAC_VOLUME, Encounter, Geometry, IntruderSpec, StateTable
-from encounters.validation import outside_envelope, validate
+from encounters.validation import check_envelope, validate
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -246,11 +246,8 @@ class MitllEncounterModel:
 
     def check_aircraft(self, aircraft: AircraftData, source: str) -> None:
         s = self.settings
-        out = outside_envelope(aircraft, s.ownship_airspeed_mps, s.ownship_altitude_ft[0] * FT_M)
-        if out is not None:
-            kind, problem = out
-            raise InputError(source, f"ownship.{kind}_{'mps' if kind == 'airspeed' else 'ft'}",
-                             problem)
+        check_envelope(aircraft, source, s.ownship_airspeed_mps, "ownship.airspeed_mps",
+                       s.ownship_altitude_ft[0] * FT_M, "ownship.altitude_ft")  # fmt: skip
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], path: str | os.PathLike[str]) -> MitllEncounterModel:
