@@ -235,9 +235,6 @@ class _Segment(NamedTuple):
     arc_rad: float = 1.0  # the fillet's turn
 
 
-_new_segment = _Segment
-
-
 def _point(value: object, field: str, source: str) -> tuple[float, float, float]:
     try:
         n, e, d = (float(v) for v in value)  # type: ignore[attr-defined]
@@ -282,7 +279,7 @@ def _segment(
         end[0] * qn + end[1] * qe,  # z_dot
     )  # fmt: skip
     if k == n_legs - 1:
-        return _new_segment(*line)
+        return _Segment(*line)
     on, oe, out_length = dirs[k + 1]
     turn = math.acos(max(-1.0, min(1.0, qn * on + qe * oe)))  # heading change, pi - rho
     radius, tangent = radius_m, radius_m * math.tan(0.5 * turn)  # R / tan(rho/2)
@@ -290,7 +287,7 @@ def _segment(
     if turn >= config.min_corner_rad and tangent > limit:
         radius, tangent = limit / math.tan(0.5 * turn), limit
     if turn < config.min_corner_rad or radius < config.min_fillet_radius_fraction * radius_m:
-        return _new_segment(*line)
+        return _Segment(*line)
     bn, be = qn - on, qe - oe  # towards the centre, from the corner: -(q_in - q_out)
     norm = math.hypot(bn, be)
     centre = radius / math.cos(0.5 * turn)  # R / sin(rho/2)
@@ -298,7 +295,7 @@ def _segment(
     cn, ce = end[0] - centre * bn / norm, end[1] - centre * be / norm
     xn, xe = end[0] + tangent * on, end[1] + tangent * oe
     zn, ze = end[0] - tangent * qn, end[1] - tangent * qe
-    return _new_segment(
+    return _Segment(
         *line[:10],
         zn,
         ze,
