@@ -95,8 +95,8 @@ def deviation(points: FloatArray, w_s: FloatArray, w_f: FloatArray) -> FloatArra
     np.minimum(rho, 1.0, out=rho)
     # |rel - rho leg| directly: the expanded form cancels for points on the leg (~1e-5 m)
     rel -= rho[:, None] * leg
-    result = np.sqrt(np.einsum("ij,ij->i", rel, rel))
-    return result
+    dist: FloatArray = np.sqrt(np.einsum("ij,ij->i", rel, rel))
+    return dist
 
 
 class CostModel:

@@ -139,7 +139,7 @@ def rejoin_velocity(position: FloatArray, speed_mps: float, w_f: Vec3,
     (at most the climb limit)."""
     back = np.asarray(w_f, dtype=float) - position
     horizontal = max(math.hypot(back[0], back[1]), 1.0)
-    v = back * (speed_mps / horizontal)
+    v: FloatArray = back * (speed_mps / horizontal)
     v[2] = float(np.clip(v[2], -climb_rate_mps, climb_rate_mps))
     return v
 
