@@ -1,11 +1,15 @@
-"""The README's "What it finds today" tables, printed as markdown from a run directory.
+"""The tables of docs/findings.md, printed as markdown from a run directory.
 
     python docs/findings.py RUN_DIR      # a batch: one row per equipped equipage
     python docs/findings.py SWEEP_DIR    # a sweep: one row per point and equipped equipage
+    python docs/findings.py --page docs/findings.md   # write every table of the page again
 
 A batch's table comes from its summary.json (`comparison.against_none`: the figures its
 report.html shows), a sweep's from its sweep.csv; nothing is computed here but the rounding
-(three significant digits). The README says which command made each run directory.
+(three significant digits). On the page each table sits between `<!-- findings.py RUN_DIR -->`
+and `<!-- /findings.py -->`, below the command that made RUN_DIR; `--page` replaces each with
+the table of its RUN_DIR (relative to the current directory), or, when one of them is not a
+finished batch or sweep, names it and leaves the page as it was.
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ import argparse
 import csv
 import json
 import math
+import re
 import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -100,16 +105,60 @@ def table(run_dir: Path) -> str:
     return batch_table(summary, manifest["spec"]["equipages"])
 
 
+# A table of the page: its run directory, then the table the script printed for it.
+BLOCK = re.compile(r"^<!-- findings\.py (\S+) -->\n(.*?)\n<!-- /findings\.py -->$",
+                   re.MULTILINE | re.DOTALL)  # fmt: skip
+
+
+def blocks(page: str) -> list[tuple[str, str]]:
+    """Each table of a findings page: (its run directory as written, the table)."""
+    return [(m.group(1), m.group(2)) for m in BLOCK.finditer(page)]
+
+
+def finished(run_dir: Path) -> bool:
+    return any((run_dir / name).is_file() for name in ("sweep.csv", "summary.json"))
+
+
+def not_finished(run_dir: Path) -> str:
+    return f"findings: {run_dir}: neither summary.json nor sweep.csv: not a finished batch or sweep"
+
+
+def fill(page: str, root: Path) -> str:
+    """The page with every table printed again from its run directory (under root)."""
+    return BLOCK.sub(lambda m: (f"<!-- findings.py {m.group(1)} -->\n{table(root / m.group(1))}"
+                                "\n<!-- /findings.py -->"), page)  # fmt: skip
+
+
+def write_page(page_file: Path, root: Path) -> int:
+    text = page_file.read_text(encoding="utf-8")
+    names = [name for name, _ in blocks(text)]
+    if not names:
+        print(f"findings: {page_file}: no <!-- findings.py RUN_DIR --> table", file=sys.stderr)
+        return 2
+    for name in names:
+        if not finished(root / name):
+            print(not_finished(root / name), file=sys.stderr)
+            return 2
+    new = fill(text, root)
+    if new != text:
+        page_file.write_text(new, encoding="utf-8")
+    print(f"findings: {page_file}: {len(names)} tables from {', '.join(names)}")
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("run_dir", type=Path, help="a batch's or a sweep's run directory")
+    parser.add_argument("run_dir", type=Path, nargs="?",
+                        help="a batch's or a sweep's run directory")  # fmt: skip
+    parser.add_argument("--page", type=Path, metavar="FILE.md",
+                        help="write the tables of a findings page from their run directories")
     args = parser.parse_args(argv)
-    for name in ("sweep.csv", "summary.json"):
-        if (args.run_dir / name).is_file():
-            break
-    else:
-        print(f"findings: {args.run_dir}: neither summary.json nor sweep.csv: not a finished "
-              "batch or sweep", file=sys.stderr)
+    if (args.run_dir is None) == (args.page is None):
+        parser.error("give a RUN_DIR or --page FILE.md")
+    if args.page is not None:
+        return write_page(args.page, Path.cwd())
+    if not finished(args.run_dir):
+        print(not_finished(args.run_dir), file=sys.stderr)
         return 2
     print(table(args.run_dir))
     return 0
