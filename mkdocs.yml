@@ -1,0 +1,30 @@
+site_name: wellclear
+site_description: Monte Carlo evaluation of small-UAS collision avoidance
+docs_dir: docs
+theme:
+  name: readthedocs
+# A broken link or anchor is a warning, and `mkdocs build --strict` (tests/test_docs.py) fails on it.
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
+exclude_docs: |
+  *.py
+  findings/
+nav:
+  - Home: index.md
+  - User guide: guide.md
+  - Command reference: cli.md
+  - Run directory and CSV columns: run-directory.md
+  - Encounter models: encounter-models.md
+  - Equipages: equipages.md
+  - Cluster and object storage: cluster.md
+  - DAIDALUS and Tacview: interop.md
+  - Performance: performance.md
+  - Findings: findings.md
+  - Design decisions: design.md
+  - Development: development.md
+  - Planner tuning: tuning.md
+  - Aerosonde fidelity: fidelity.md
+  - Skywalker X8: x8.md
