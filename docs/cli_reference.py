@@ -89,17 +89,24 @@ def notes(action: argparse.Action) -> list[str]:
         out.append("repeatable")
     default = action.default
     said = "default" in (action.help or "").lower()
-    if (action.option_strings and takes_value(action) and default is not None
-            and default is not argparse.SUPPRESS and not said):  # fmt: skip
+    if (
+        action.option_strings
+        and takes_value(action)
+        and default is not None
+        and default is not argparse.SUPPRESS
+        and not said
+    ):
         out.append(f"default `{default}`")
     return out
 
 
 def argument_line(action: argparse.Action) -> str:
-    help_text = " ".join((action.help or "").split())
+    words = [" ".join((action.help or "").split())]
     extra = notes(action)
-    tail = f" ({'; '.join(extra)})" if extra else ""
-    return f"- `{spelled(action)}`: {help_text}{tail}".rstrip(": ")
+    if extra:
+        words.append(f"({'; '.join(extra)})")
+    text = " ".join(w for w in words if w)
+    return f"- `{spelled(action)}`: {text}" if text else f"- `{spelled(action)}`"
 
 
 def exclusive_groups(parser: argparse.ArgumentParser) -> list[str]:
@@ -156,15 +163,18 @@ def page(parser: argparse.ArgumentParser | None = None) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--check", action="store_true",
-                        help="exit 1 if docs/cli.md is stale; write nothing")  # fmt: skip
+    parser.add_argument(
+        "--check", action="store_true", help="exit 1 if docs/cli.md is stale; write nothing"
+    )
     args = parser.parse_args(argv)
     text = page()
     current = PAGE.read_text(encoding="utf-8") if PAGE.is_file() else None
     if args.check:
         if current != text:
-            print(f"cli_reference: {PAGE.relative_to(ROOT)} is stale: run `{REGENERATE}`",
-                  file=sys.stderr)  # fmt: skip
+            print(
+                f"cli_reference: {PAGE.relative_to(ROOT)} is stale: run `{REGENERATE}`",
+                file=sys.stderr,
+            )
             return 1
         return 0
     if current != text:
