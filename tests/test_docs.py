@@ -117,7 +117,7 @@ def test_the_reference_script_checks_and_writes(
 
 # --- the commands the pages show -------------------------------------------------------------
 
-COMMAND = re.compile(r"(?:^|: )(wellclear (?:\S.*)?)$")
+COMMAND = re.compile(r"(?:^|: |&& )(wellclear (?:\S.*)?)$")
 
 
 def shown_commands(markdown: str) -> list[str]:
@@ -232,3 +232,22 @@ def test_a_broken_link_fails_the_build(tmp_path: Path) -> None:
     proc = mkdocs_build(tmp_path / "mkdocs.yml", tmp_path / "site")
     assert proc.returncode != 0
     assert "no-such-page.md" in proc.stderr and "no-such-section" in proc.stderr
+
+
+def test_the_citation_and_the_licence_agree_with_pyproject() -> None:
+    import tomllib
+
+    import yaml  # type: ignore[import-untyped]
+
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]
+    cff = yaml.safe_load((ROOT / "CITATION.cff").read_text(encoding="utf-8"))
+    assert cff["cff-version"] == "1.2.0"
+    assert {"message", "title", "authors"} <= set(cff)
+    assert cff["version"] == project["version"]
+    assert cff["license"] == project["license"]["text"] == "MIT"
+    licence = (ROOT / "LICENSE").read_text(encoding="utf-8")
+    assert licence.startswith("MIT License\n")
+    # the vendored data's own licences are named, and the file named is there
+    assert "BSD 2-Clause" in licence and "encounters/mitll/data/LICENSE" in licence
+    assert (ROOT / "encounters" / "mitll" / "data" / "LICENSE").is_file()
+    assert "NOSA 1.3" in licence

@@ -1,4 +1,8 @@
-"""README's command table lists every flag each command takes (and `wellclear --version`)."""
+"""The README is an entrance, and what it says of the commands is true: its command table has a
+row per command, each naming only flags the command takes and every argument it requires; the
+commands it shows parse; its set-up commands are the ones CI runs; it links only to files that
+exist, and stays under 200 lines. (Every flag of every command: docs/cli.md, which
+tests/test_docs.py holds to the parser.)"""
 
 from __future__ import annotations
 
@@ -11,18 +15,32 @@ from pathlib import Path
 import pytest
 
 from harness.cli.main import COMMANDS, build_parser, version
+from tests.test_docs import arguments, command_problems, named, shown_commands
 
-README = Path(__file__).parents[1] / "README.md"
+ROOT = Path(__file__).parents[1]
+README = ROOT / "README.md"
+INSTALL_AND_RUN = (
+    "python3 -m venv .venv && . .venv/bin/activate && pip install -e . && "
+    "wellclear batch --n 300 --seed 1 --out runs/demo"
+)
+INSTALL_AND_TEST = (
+    "python3 -m venv .venv && . .venv/bin/activate && pip install --require-hashes -r "
+    ".ci/lock.txt && pip install --no-deps --no-build-isolation -e . && pytest -q"
+)
+FLAG = re.compile(r"(?<![\w-])--[a-z][a-z-]*")
+
+
+def readme() -> str:
+    return README.read_text(encoding="utf-8")
 
 
 def commands_section() -> str:
-    text = README.read_text(encoding="utf-8")
-    return text.split("## The commands", 1)[1].split("\n## ", 1)[0]
+    return readme().split("## The commands", 1)[1].split("\n## ", 1)[0]
 
 
-def readme_row(name: str) -> str:
+def readme_row(name: str, section: str | None = None) -> str:
     """The command table's row of `wellclear NAME`."""
-    rows = re.findall(rf"^\| `wellclear {name}\b.*$", commands_section(), re.MULTILINE)
+    rows = re.findall(rf"^\| `wellclear {name}\b.*$", section or commands_section(), re.MULTILINE)
     assert len(rows) == 1, f"README's command table has {len(rows)} rows for {name}"
     return str(rows[0])
 
@@ -32,36 +50,72 @@ def subparsers() -> dict[str, argparse.ArgumentParser]:
     return dict(action.choices)
 
 
-def arguments(parser: argparse.ArgumentParser) -> list[str]:
-    """Every option string (but --help) and the metavar of every positional argument."""
-    names: list[str] = []
+def row_problems(name: str, row: str, parser: argparse.ArgumentParser) -> list[str]:
+    """A row names a flag the command does not take, or leaves out an argument it requires."""
+    takes = arguments(parser)
+    problems = [f"names {f}, which `wellclear {name}` does not take"
+                for f in FLAG.findall(row) if f not in takes]  # fmt: skip
+    usage = row.split("|")[1]  # the row's command cell: the arguments a run needs
     for action in parser._actions:
-        if isinstance(action, argparse._HelpAction):
-            continue
-        if action.option_strings:
-            names += action.option_strings
-        else:
-            names.append(str(action.metavar or action.dest))
-    return names
+        needed = action.required or (not action.option_strings and action.nargs != "?")
+        spelled = action.option_strings or [str(action.metavar or action.dest)]
+        if needed and not any(named(s, usage) for s in spelled):
+            problems.append(f"leaves out the required {spelled[-1]}")
+    return problems
 
 
 @pytest.mark.parametrize("name", list(COMMANDS))
-def test_readme_row_names_every_argument(name: str) -> None:
+def test_readme_row_is_true(name: str) -> None:
     row = readme_row(name)
-    missing = [a for a in arguments(subparsers()[name])
-               if not re.search(rf"(?<![\w-]){re.escape(a)}(?![\w-])", row)]
-    assert not missing, f"README's row of `wellclear {name}` does not name {missing}"
+    problems = row_problems(name, row, subparsers()[name])
+    assert not problems, f"README's row of `wellclear {name}`: {problems}"
 
 
-def test_the_check_sees_a_missing_flag() -> None:
-    parser = argparse.ArgumentParser()
-    parser.add_argument("--no-such-flag-in-readme")
-    row = readme_row("batch")
-    assert "--no-such-flag-in-readme" in arguments(parser)
-    assert not re.search(r"(?<![\w-])--no-such-flag-in-readme(?![\w-])", row)
-    # --chunk is in batch's row; a prefix of a flag (--no- of --no-progress) is not a match
-    assert re.search(r"(?<![\w-])--chunk(?![\w-])", row)
-    assert not re.search(r"(?<![\w-])--no(?![\w-])", row)
+def test_the_row_check_sees_a_false_row() -> None:
+    parser = subparsers()["export"]
+    good = "| `wellclear export RUN_DIR --format daa --out FILE` | one flown encounter |"
+    assert row_problems("export", good, parser) == []
+    flagless = "| `wellclear export RUN_DIR` | writes it with --no-such-flag |"
+    assert row_problems("export", flagless, parser) == [
+        "names --no-such-flag, which `wellclear export` does not take",
+        "leaves out the required --format",
+        "leaves out the required --out",
+    ]
+    # a prefix of a flag (--no- of --no-progress) is not the flag
+    assert row_problems("batch", "| `wellclear batch --n N --out D` | --no-progress |",
+                        subparsers()["batch"]) == []  # fmt: skip
+    assert "--no" not in arguments(subparsers()["batch"])
+
+
+def test_every_command_the_readme_shows_is_true() -> None:
+    shown = shown_commands(readme())
+    assert len(shown) == 2  # the main job and the paper scenario
+    bad = {c: p for c in shown if (p := command_problems(c))}
+    assert not bad, f"README: {bad}"
+
+
+def test_the_set_up_commands_are_cis() -> None:
+    """The README's two set-up commands, verbatim, and the test one installs as .ci/run does."""
+    lines = readme().splitlines()
+    assert f"    {INSTALL_AND_RUN}" in lines
+    assert f"    {INSTALL_AND_TEST}" in lines
+    ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
+    for step in ("pip install --require-hashes -r .ci/lock.txt",
+                 "pip install --no-deps --no-build-isolation -e ."):  # fmt: skip
+        assert step in INSTALL_AND_TEST
+        assert step.replace("pip install", "pip install -q") in ci, f".ci/run does not {step}"
+
+
+def test_the_readme_is_an_entrance() -> None:
+    text = readme()
+    assert len(text.splitlines()) < 200
+    links = re.findall(r"\]\(([^)#]+)(?:#[^)]*)?\)", text)
+    assert len(links) >= 10
+    missing = [link for link in links if not (ROOT / link).exists()]
+    assert not missing, f"README links to files that do not exist: {missing}"
+    # each page of the documentation site is linked from the entrance
+    pages = {f"docs/{p.name}" for p in (ROOT / "docs").glob("*.md") if p.name != "index.md"}
+    assert pages <= set(links), f"README does not link {sorted(pages - set(links))}"
 
 
 def test_version_is_printed_and_documented() -> None:
@@ -73,3 +127,4 @@ def test_version_is_printed_and_documented() -> None:
 
     assert version() == metadata.version("wellclear")
     assert "`wellclear --version`" in commands_section()
+    assert "`wellclear --version`" in (ROOT / "docs" / "cli.md").read_text(encoding="utf-8")
