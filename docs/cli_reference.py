@@ -85,7 +85,7 @@ def notes(action: argparse.Action) -> list[str]:
     out = []
     if action.required and action.option_strings:
         out.append("required")
-    if isinstance(action, argparse._AppendAction):
+    if isinstance(action, argparse._AppendAction) and "repeatable" not in (action.help or ""):
         out.append("repeatable")
     default = action.default
     said = "default" in (action.help or "").lower()
