@@ -183,13 +183,15 @@ def test_the_command_check_sees_a_bad_command() -> None:
 
 
 PAGES = sorted(p for p in DOCS.glob("*.md") if p != CLI_PAGE)
+# the pages that show commands (test_the_pages_show_the_commands says they are there)
+SHOWING = [p for p in PAGES if shown_commands(p.read_text(encoding="utf-8"))]
 
 
-@pytest.mark.parametrize("page", PAGES, ids=[p.name for p in PAGES])
+@pytest.mark.parametrize("page", SHOWING, ids=[p.name for p in SHOWING])
 def test_every_command_a_page_shows_is_true(page: Path) -> None:
-    bad = {
-        c: p for c in shown_commands(page.read_text(encoding="utf-8")) if (p := command_problems(c))
-    }
+    shown = shown_commands(page.read_text(encoding="utf-8"))
+    assert shown
+    bad = {c: p for c in shown if (p := command_problems(c))}
     assert not bad, f"{page.name}: {bad}"
 
 
@@ -197,6 +199,14 @@ def test_the_pages_show_the_commands() -> None:
     """The check above has commands to check: the pages moved out of the README show them."""
     shown = [c for p in PAGES for c in shown_commands(p.read_text(encoding="utf-8"))]
     assert len(shown) >= 12
+    assert {p.name for p in SHOWING} >= {
+        "guide.md",
+        "cluster.md",
+        "interop.md",
+        "findings.md",
+        "performance.md",
+        "encounter-models.md",
+    }
     assert {c.split()[1] for c in shown} >= {"run", "batch", "sweep", "export", "import", "bench"}
 
 
