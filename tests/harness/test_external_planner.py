@@ -220,6 +220,16 @@ def test_a_planner_flown_again_from_the_start_is_reset() -> None:
     assert passes[0] == passes[1]
 
 
+def test_the_documented_example_client_keeps_the_planner_contract(tmp_path: Path) -> None:
+    doc = (REPO / "docs" / "external-protocol.md").read_text()
+    block = doc.split("## Example client", 1)[1].split("```python\n", 1)[1].split("```", 1)[0]
+    client = tmp_path / "client.py"
+    client.write_text(block)
+    report = check_planner(lambda: build_external("example", ExternalSettings(
+        (sys.executable, str(client))), LoopConfig()))
+    assert report.plans > 0 and report.threats > 0
+
+
 def test_reference_keeps_the_planner_contract() -> None:
     report = check_planner(lambda: build_external("mvp-external", reference_settings("mvp"),
                                                   LoopConfig()))
