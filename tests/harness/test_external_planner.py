@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import pickle
 import signal
 import subprocess
 import sys
@@ -230,6 +231,21 @@ def test_the_documented_example_client_keeps_the_planner_contract(tmp_path: Path
     assert report.plans > 0 and report.threats > 0
 
 
+def test_a_pickled_planner_flies_with_a_process_of_its_own() -> None:
+    feed = scenario(2)
+    planner = build_external("mvp-external", reference_settings("mvp"), LoopConfig())
+    planner.update(feed[0].time_s, feed[0].ownship, feed[0].tracks, W_S, W_F)
+    copy = pickle.loads(pickle.dumps(planner))
+    assert copy.pid is None
+    # Both fed the whole feed, interleaved: the original's time goes back to 0 (a reset),
+    # the copy starts its own process; each decides as a fresh planner.
+    decided = [dataclasses.replace(p.update(u.time_s, u.ownship, u.tracks, W_S, W_F),
+                                   latency_s=None) for u in feed for p in (planner, copy)]
+    assert copy.pid is not None and copy.pid != planner.pid
+    assert any(d.waypoints_ned is not None for d in decided)
+    assert decided[0::2] == decided[1::2]
+
+
 def test_reference_keeps_the_planner_contract() -> None:
     report = check_planner(lambda: build_external("mvp-external", reference_settings("mvp"),
                                                   LoopConfig()))
@@ -256,10 +272,11 @@ WORKER = textwrap.dedent("""
 
 @pytest.mark.slow  # each worker loads the harness (JSBSim) in a new interpreter
 @pytest.mark.parametrize(("end", "script"), [
-    ("exit", [sys.executable, REFERENCE]),  # atexit: EOF on its stdin, it exits
-    ("SIGTERM", [sys.executable, BROKEN, "hang"]),  # no atexit; the child reads no EOF
+    ("exit", [sys.executable, REFERENCE]),  # EOF on its stdin: it exits
+    ("exit", [sys.executable, BROKEN, "hang"]),  # it ignores EOF: killed after the grace
+    ("SIGTERM", [sys.executable, BROKEN, "hang"]),  # no atexit runs
     ("SIGKILL", [sys.executable, BROKEN, "hang"]),
-])
+], ids=["exit-reference", "exit-hang", "SIGTERM-hang", "SIGKILL-hang"])
 def test_the_process_ends_with_the_worker(end: str, script: list[str]) -> None:
     worker = subprocess.Popen([sys.executable, "-c", WORKER, end, *script],
                               stdout=subprocess.PIPE, text=True,
@@ -272,7 +289,9 @@ def test_the_process_ends_with_the_worker(end: str, script: list[str]) -> None:
         time.sleep(0.5)  # the worker is waiting on the hung third update
         worker.send_signal(signal.SIGTERM if end == "SIGTERM" else signal.SIGKILL)
     worker.wait(30)
-    gone, alive = psutil.wait_procs([child], timeout=10)
+    _, alive = psutil.wait_procs([child], timeout=10)
+    for orphan in alive:  # the test's own process, not left behind when it fails
+        orphan.kill()
     assert not alive, f"the planner process {pid} outlived its worker ({end})"
 
 

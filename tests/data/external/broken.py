@@ -2,7 +2,8 @@
 first argument says:
 
 crash   exits with status 3 after a traceback on stderr;
-hang    stops answering and ignores SIGTERM and its stdin's EOF (only SIGKILL ends it);
+hang    stops answering; it ignores SIGTERM and its stdin's EOF throughout (only SIGKILL
+        ends it);
 garbage answers a line that is not JSON;
 schema  answers JSON of the wrong shape (waypoints as a string);
 slow    answers correctly, but 3 s late.
@@ -27,6 +28,8 @@ def answer(msg: dict[str, object], **fields: object) -> None:
 
 
 def main() -> None:
+    if MODE == "hang":
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
     updates = 0
     for line in sys.stdin:
         msg = json.loads(line)
@@ -42,9 +45,7 @@ def main() -> None:
             if MODE == "crash":
                 raise RuntimeError("the logic fell over")
             if MODE == "hang":
-                signal.signal(signal.SIGTERM, signal.SIG_IGN)
-                while True:
-                    time.sleep(60)
+                break
             if MODE == "garbage":
                 sys.stdout.write("this is not json\n")
                 sys.stdout.flush()
@@ -57,6 +58,8 @@ def main() -> None:
             if MODE == "slow":
                 time.sleep(3.0)
         answer({"type": "decision", "seq": msg["seq"]}, waypoints_ned=None, threat_ids=[])
+    while MODE == "hang":  # at update 3, or at EOF
+        time.sleep(60)
 
 
 if __name__ == "__main__":
