@@ -479,6 +479,13 @@ class ExternalPlanner:
         self._updates = 0  # since the last reset
         self.last_round_trip_s = math.nan
 
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickled (sent to a worker) without its process: the copy starts or takes one of
+        its worker's."""
+        state = dict(self.__dict__)
+        state.update(_proc=None, _finalizer=None, _last_time_s=-math.inf, _updates=0)
+        return state
+
     @property
     def pid(self) -> int | None:
         """The process this planner is flying with (None before its first update)."""
