@@ -58,6 +58,7 @@ MAX_LINE_BYTES = 1 << 20  # an answer line longer than this is malformed
 STDERR_TAIL_BYTES = 1 << 16  # how much of stderr's end is read for its last lines
 STDERR_KEEP_BYTES = 1 << 20  # stderr is emptied at a reset once it is this long
 CLOSE_GRACE_S = 1.0  # after EOF on its stdin, how long a process has to exit
+KILL_WAIT_S = 5.0  # how long a SIGKILLed process is waited for
 _LINE_CHARS = 300  # each stderr line quoted is cut to this many characters
 
 
@@ -251,7 +252,28 @@ class _Process:
         return self.popen.pid
 
     def alive(self) -> bool:
-        return self.owner == os.getpid() and self.popen.poll() is None
+        return self.owner == os.getpid() and self._status() is None
+
+    def _status(self) -> int | None:
+        """The exit status (negative: the signal), None while it runs, without reaping it:
+        a zombie keeps its pid, and so its process group's id, from being reused before
+        `kill` has signalled the group."""
+        if self.popen.returncode is not None:
+            return self.popen.returncode
+        try:
+            info = os.waitid(os.P_PID, self.pid, os.WEXITED | os.WNOHANG | os.WNOWAIT)
+        except ChildProcessError:  # reaped elsewhere
+            return self.popen.poll()
+        if info is None or info.si_pid == 0:
+            return None
+        killed = info.si_code in (os.CLD_KILLED, os.CLD_DUMPED)
+        return -info.si_status if killed else info.si_status
+
+    def _wait_status(self, timeout_s: float) -> int | None:
+        deadline = time.monotonic() + timeout_s
+        while (code := self._status()) is None and time.monotonic() < deadline:
+            time.sleep(0.005)
+        return code
 
     def call(self, message: dict[str, Any], timeout_s: float, what: str) -> dict[str, Any]:
         """Send `message` (its seq set) and read the one answer, within timeout_s; `what`
@@ -323,9 +345,8 @@ class _Process:
             buf += chunk
 
     def _ended(self) -> str:
-        try:
-            code = self.popen.wait(0.5)
-        except subprocess.TimeoutExpired:
+        code = self._wait_status(0.5)
+        if code is None:
             return "closed its stdout"
         if code < 0:
             return f"crashed: killed by signal {signal.Signals(-code).name}"
@@ -353,14 +374,20 @@ class _Process:
         the process has written all it will)."""
         if self.owner != os.getpid():
             return []
-        # The group, even when its leader has exited: what it started may still run (a
-        # group's id is not reused while it has members).
+        # The group, even when its leader has exited (what it started may still run); its
+        # id is still ours while the leader is not reaped (_status never reaps).
+        if self.popen.returncode is None:
+            try:
+                os.killpg(self.popen.pid, signal.SIGKILL)
+            except OSError:
+                try:
+                    self.popen.kill()
+                except OSError:
+                    pass
         try:
-            os.killpg(self.popen.pid, signal.SIGKILL)
-        except (ProcessLookupError, PermissionError):
-            if self.popen.poll() is None:
-                self.popen.kill()
-        self.popen.wait()
+            self.popen.wait(KILL_WAIT_S)
+        except subprocess.TimeoutExpired:  # unkillable (not ours to signal): not waited on
+            pass
         tail = self.stderr_tail(stderr_lines)
         self._release_files()
         return tail
@@ -374,10 +401,7 @@ class _Process:
             self.popen.stdin.close()
         except OSError:
             pass
-        try:
-            self.popen.wait(grace_s)
-        except subprocess.TimeoutExpired:
-            pass
+        self._wait_status(grace_s)
         self.kill()
 
     def _release_files(self) -> None:

@@ -8,6 +8,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import pickle
+import shlex
 import signal
 import subprocess
 import sys
@@ -68,9 +69,10 @@ def flown(encounter_name: str) -> tuple[encounters.Encounter, LoopConfig]:
 
 
 def ours(command_part: str) -> list[psutil.Process]:
-    """The living processes started below this one whose command line names command_part."""
+    """The living processes whose command line names command_part (a path of this
+    worktree): this test's, its children's or orphans it left."""
     out = []
-    for child in psutil.Process().children(recursive=True):
+    for child in psutil.process_iter():
         try:
             if child.status() != psutil.STATUS_ZOMBIE and any(
                 command_part in a for a in child.cmdline()
@@ -207,6 +209,30 @@ def test_a_new_encounter_after_a_failure_restarts_the_process() -> None:
                     planner.update(u.time_s, u.ownship, u.tracks, W_S, W_F)
                 break
     assert pids[0] == pids[1] and pids[2] == pids[3] and pids[0] != pids[2]
+
+
+def feed_until_it_fails(planner: ExternalPlanner, updates: int = 6) -> ExternalPlannerError:
+    for u in scenario(0, updates=updates):
+        try:
+            planner.update(u.time_s, u.ownship, u.tracks, W_S, W_F)
+        except ExternalPlannerError as exc:
+            return exc
+    raise AssertionError("it did not fail")
+
+
+def test_a_process_killed_by_a_signal_is_named() -> None:
+    exc = feed_until_it_fails(build_external("b", broken("signal"), LoopConfig()))
+    assert exc.problem == "crashed: killed by signal SIGSEGV before answering update 3 (t = 2 s)"
+    assert exc.stderr_tail[-1] == "broken planner: signal at update 3"
+
+
+def test_what_the_command_started_is_killed_with_it() -> None:
+    # A shell that runs the planner as its child (not exec'ed): the timeout kills the group.
+    script = f"{shlex.quote(sys.executable)} {shlex.quote(BROKEN)} hang; echo unreachable"
+    settings = ExternalSettings(("sh", "-c", script), timeout_s=0.5)
+    exc = feed_until_it_fails(build_external("b", settings, LoopConfig()))
+    assert exc.problem.startswith("timeout: no answer to update 3")
+    assert not ours(BROKEN)
 
 
 def test_a_planner_flown_again_from_the_start_is_reset() -> None:

@@ -6,7 +6,8 @@ hang    stops answering; it ignores SIGTERM and its stdin's EOF throughout (only
         ends it);
 garbage answers a line that is not JSON;
 schema  answers JSON of the wrong shape (waypoints as a string);
-slow    answers correctly, but 3 s late.
+slow    answers correctly, but 3 s late;
+signal  kills itself with SIGSEGV.
 
 Before breaking it writes "broken planner: MODE at update 3" to stderr, which the harness's
 error must quote.
@@ -15,6 +16,7 @@ error must quote.
 from __future__ import annotations
 
 import json
+import os
 import signal
 import sys
 import time
@@ -57,6 +59,8 @@ def main() -> None:
                 continue
             if MODE == "slow":
                 time.sleep(3.0)
+            if MODE == "signal":
+                os.kill(os.getpid(), signal.SIGSEGV)
         answer({"type": "decision", "seq": msg["seq"]}, waypoints_ned=None, threat_ids=[])
     while MODE == "hang":  # at update 3, or at EOF
         time.sleep(60)
