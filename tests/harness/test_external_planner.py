@@ -97,7 +97,10 @@ def same_flight(a: EncounterResult, b: EncounterResult) -> None:
 def _no_process_left() -> object:
     yield
     close_all()
-    assert not ours(str(DATA)), "an external planner process outlived close_all()"
+    left = ours(str(DATA))
+    for orphan in left:  # not left behind when the test fails
+        orphan.kill()
+    assert not left, "an external planner process outlived close_all()"
 
 
 @pytest.mark.slow
@@ -232,7 +235,10 @@ def test_what_the_command_started_is_killed_with_it() -> None:
     settings = ExternalSettings(("sh", "-c", script), timeout_s=0.5)
     exc = feed_until_it_fails(build_external("b", settings, LoopConfig()))
     assert exc.problem.startswith("timeout: no answer to update 3")
-    assert not ours(BROKEN)
+    left = ours(BROKEN)
+    for orphan in left:
+        orphan.kill()
+    assert not left
 
 
 def test_a_planner_flown_again_from_the_start_is_reset() -> None:
