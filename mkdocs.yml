@@ -19,6 +19,7 @@ nav:
   - Run directory and CSV columns: run-directory.md
   - Encounter models: encounter-models.md
   - Equipages: equipages.md
+  - External planners (protocol): external-protocol.md
   - Cluster and object storage: cluster.md
   - DAIDALUS and Tacview: interop.md
   - Performance: performance.md
