@@ -62,3 +62,14 @@ class FlightConfigError(ValueError):
         self.field = field
         self.problem = problem
         super().__init__(f"{field}: {problem}")
+
+
+class DaidalusUnavailable(InputError):
+    """The `daidalus` equipage cannot run here: Java or JPype is missing, or the JVM did not
+    start. ``field`` is what is missing ("java", "jpype", "jvm"), ``install`` what to install;
+    the message is one line, "daidalus: field: problem" (an `InputError`, so the command line
+    prints it and exits 2)."""
+
+    def __init__(self, field: str, problem: str, install: str) -> None:
+        self.install = install
+        super().__init__("daidalus", field, f"{problem}; install it: {install}")
