@@ -9,8 +9,10 @@ with `daidalus`, every surveillance update's inputs recorded; the recorded updat
 fed to fresh planners `--repeats` times (the first replay warms the JVM's compiler up and is
 not counted). Each update is timed whole (setting the states, reading the bands and the
 preferred resolution, building the waypoints), updates that return no avoidance included.
-The headline is the median over the warm replays; `cold_median_ms` is the median of the
-flight itself, the JVM's first minute in the process. The aim (issue 22): at most 2 ms.
+The headline is the median over the warm replays; beside it the median of the updates that
+avoid and of those that fly DAIDALUS's recovery bands (the scenario starts inside well clear
+of intruder-3, 500 m abeam); `cold_median_ms` is the median of the flight itself, the JVM's
+first minute in the process. The aim (issue 22): at most 2 ms.
 """
 
 from __future__ import annotations
@@ -101,18 +103,25 @@ def measure(configuration: str, repeats: int) -> dict[str, Any]:
     recording = _Recording(build_daidalus(settings, loop))
     result = run_encounter(enc, recording, loop)
     warm: list[float] = []
+    avoiding: list[float] = []  # the updates that returned avoidance waypoints
+    recovering: list[float] = []  # those that flew DAIDALUS's recovery bands
     counts: dict[str, int] = {}
     for k in range(repeats + 1):
         planner = build_daidalus(settings, loop)
-        times = []
         for t, own, tracks, w_s, w_f in recording.updates:
+            recoveries = planner.counts["recovery"]
             start = time.perf_counter()
-            planner.update(t, own, tracks, w_s, w_f)
-            times.append(time.perf_counter() - start)
-        if k > 0:  # the first replay warms the compiler up
-            warm += times
+            decision = planner.update(t, own, tracks, w_s, w_f)
+            took = (time.perf_counter() - start) * 1e3
+            if k == 0:  # the first replay warms the compiler up
+                continue
+            warm.append(took)
+            if decision.waypoints_ned is not None:
+                avoiding.append(took)
+            if planner.counts["recovery"] > recoveries:
+                recovering.append(took)
         counts = planner.counts
-    ms = sorted(x * 1e3 for x in warm)
+    ms = sorted(warm)
     return {
         "benchmark": "daidalus_latency",
         "scenario": PAPER,
@@ -126,6 +135,9 @@ def measure(configuration: str, repeats: int) -> dict[str, Any]:
         "median_ms": statistics.median(ms),
         "p90_ms": ms[int(0.9 * (len(ms) - 1))],
         "max_ms": ms[-1],
+        "avoiding_updates": len(avoiding) // repeats,
+        "avoiding_median_ms": statistics.median(avoiding) if avoiding else None,
+        "recovery_median_ms": statistics.median(recovering) if recovering else None,
         "cold_median_ms": statistics.median(recording.times_s) * 1e3,
         "aim_ms": AIM_MS,
         "counts": counts,
@@ -153,6 +165,9 @@ def main(argv: Sequence[str] | None = None) -> int:
               f"{out['max_ms']:.3f}) over {out['repeats']} warm replays of {out['updates']} "
               f"updates; the flight itself (cold JVM) {out['cold_median_ms']:.3f} ms; aim "
               f"{AIM_MS} ms")
+        print(f"the {out['avoiding_updates']} updates that avoid: median "
+              f"{out['avoiding_median_ms']:.3f} ms; those on recovery bands: median "
+              f"{out['recovery_median_ms']:.3f} ms")
         print(f"flight: {out['status']}, NMAC {out['nmac']}, LoWC {out['lowc']}; counts "
               f"{out['counts']}")
         print(f"{out['date_utc']} UTC, commit {out['commit']}, load {' '.join(out['loadavg'])}, "
