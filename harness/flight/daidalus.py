@@ -431,8 +431,10 @@ class DaidalusPlanner:
         self._set_states(daa, time_s, position, velocity, current)
         back = rejoin_velocity(position, speed, w_f, cfg.climb_rate_mps)
         now, mission = dim.values(position, velocity, back, w_f)
-        now_free = bool(dim.region(now).isResolutionBand())
-        mission_free = bool(dim.region(mission).isResolutionBand())
+        # In a band: FAR, MID or NEAR; NONE, RECOVERY and UNKNOWN (outside the configured
+        # range: no conflict DAIDALUS can resolve) are not.
+        now_free = not dim.region(now).isConflictBand()
+        mission_free = not dim.region(mission).isConflictBand()
         if not (now_free and mission_free):
             self._last_conflict_s = time_s
         elif time_s - self._last_conflict_s > self.settings.threat_hold_s or self._held is None:

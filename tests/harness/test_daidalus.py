@@ -233,6 +233,17 @@ def test_no_conflict_no_avoidance() -> None:
     assert planner.counts == {"resolution": 0, "recovery": 0, "no_resolution": 0}
 
 
+def test_outside_the_configured_range_is_no_conflict() -> None:
+    """Below the configuration's min_alt (200 ft) DAIDALUS's altitude region is UNKNOWN: no
+    band, so no avoidance (and nothing counted) without a conflict."""
+    planner = _planner(maneuver="altitude")
+    low = _Own((0.0, 0.0, -40.0), (22.0, 0.0, 0.0), 0.0)
+    far = Observation("i1", 0.0, (0.0, 3000.0, -40.0), (22.0, 0.0, 0.0))
+    assert planner.update(0.0, low, [far], W_S, (3000.0, 0.0, -40.0)) == Decision()
+    assert str(planner._daa.regionOfAltitude(40.0)) == "UNKNOWN"
+    assert planner.counts == {"resolution": 0, "recovery": 0, "no_resolution": 0}
+
+
 def test_inside_well_clear_it_takes_the_recovery_direction() -> None:
     planner = _planner()
     own = _north(0.0)
@@ -429,3 +440,15 @@ def test_head_on_flown_with_daidalus_avoids() -> None:
     again = run_encounter(enc, build_daidalus(DaidalusSettings(), loop), loop)
     assert again.intruders[0].min_horizontal_m == own.min_horizontal_m
     assert [p.waypoints_ned for p in again.plans] == [p.waypoints_ned for p in equipped.plans]
+
+
+@pytest.mark.slow
+def test_every_library_encounter_flown_with_daidalus_ends_ok_without_nmac() -> None:
+    results = {}
+    for path in encounters.library_files():
+        enc = encounters.load(path)
+        loop = LoopConfig().flying(aircraft_of(enc))
+        results[enc.id] = run_encounter(enc, build_daidalus(DaidalusSettings(), loop), loop)
+    assert len(results) >= 10
+    assert {k: r.error for k, r in results.items() if r.status != "ok"} == {}
+    assert [k for k, r in results.items() if r.nmac] == []
