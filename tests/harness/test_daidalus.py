@@ -13,6 +13,7 @@ import os
 import subprocess
 import sys
 import textwrap
+import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -149,6 +150,18 @@ def test_the_version_read_from_the_jar_is_the_jvms() -> None:
 def test_the_licence_ships_beside_the_jar() -> None:
     assert dd.JAR.is_file() and dd.LICENCE.is_file()
     assert dd.LICENCE.read_bytes()[:5] == b"%PDF-"
+
+
+def test_pyproject_ships_the_jar_its_licence_and_the_configurations() -> None:
+    """pyproject.toml's package-data patterns match every file of daidalus_data (a built
+    wheel's listing was checked by hand: pip wheel . --no-deps)."""
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    patterns = config["tool"]["setuptools"]["package-data"]["harness"]
+    root = ROOT / "harness"
+    shipped = {p for pattern in patterns for p in root.glob(pattern)}
+    files = {p for p in dd.DATA_DIR.rglob("*") if p.is_file()}
+    assert {dd.JAR, dd.LICENCE} | {dd.configuration_path(c) for c in CONFIGURATIONS} <= files
+    assert files <= shipped
 
 
 def test_a_configuration_path_is_read(tmp_path: Path) -> None:
