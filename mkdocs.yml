@@ -20,6 +20,7 @@ nav:
   - Encounter models: encounter-models.md
   - Equipages: equipages.md
   - External planners (protocol): external-protocol.md
+  - NASA DAIDALUS equipage: daidalus.md
   - Cluster and object storage: cluster.md
   - DAIDALUS and Tacview: interop.md
   - Performance: performance.md
