@@ -51,7 +51,7 @@ from encounters.validation import aircraft_of
 from harness.flight.config import LoopConfig
 from harness.flight.loop import _clock, _Run, run_seeds
 from harness.flight.ownship import Ownship
-from harness.flight.planners import EQUIPAGES, planner_for
+from harness.flight.planners import EQUIPAGES, planner_for, sensor_range_of
 
 PAPER_FILE = (Path(__file__).resolve().parent.parent
               / "encounters" / "library" / "paper-three-intruders.toml")
@@ -106,7 +106,7 @@ def measure(path: Path, repeats: int, seed: int, equipage: str) -> dict[str, Any
 
         planner.update = timed_update  # type: ignore[method-assign]
         update_cpu[0] = 0.0
-        run = _Run(enc, planner, cfg, jsbsim_seed, rng)
+        run = _Run(enc, planner, cfg, jsbsim_seed, rng, sensor_range_of(name, planner, cfg))
         start = CPU()
         run.fly(*clock, time.perf_counter())
         return CPU() - start, run

@@ -5,12 +5,13 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 from harness.flight.errors import FlightConfigError
 
 if TYPE_CHECKING:
     from aircraft.data import AircraftData, Limits
+    from harness.equipages import EquipageSpec
     from planner import PlannerConfig
     from planner.resolution import ResolutionConfig
 
@@ -144,50 +145,100 @@ def resolver_limits(config: ResolutionConfig, limits: Limits) -> ResolutionConfi
     return dataclasses.replace(config, climb_rate_mps=rate, bank_limit_rad=limits.bank_rad)
 
 
+def record_resolution(config: ResolutionConfig) -> dict[str, object]:
+    return config.to_dict()
+
+
 @dataclass(frozen=True)
-class LoopConfig:
-    """The closed loop's settings.
+class LocalLevelSettings:
+    """The settings of a local-level equipage: the planner's parameters (planner.PlannerConfig)
+    and the (d_s, h_s) planning volumes, m, to plan again with, in turn, when the path does not
+    clear the planner's own (planner.Avoidance)."""
 
-    planner: the planner's parameters (default: LOOP_PLANNER_PARAMETERS, a padded planning
-        volume and weights tuned on JSBSim flights; docs/tuning.md has the flights). Its
-        threat buffers and graph also set threat detection and the sensor range m * r.
-    surveillance: how intruder truth becomes tracks (SurveillanceConfig).
-    guidance_rate_hz: path manager -> autopilot command rate; divides 1 / dt_s.
-    record_rate_hz: rate of the recorded states the metrics use; divides guidance_rate_hz.
-    dt_s: JSBSim's time step, s.
-    fallback_volumes_m: (d_s, h_s) planning volumes, m, to plan again with, in turn, when
-        the path does not clear the planner's own (planner.Avoidance).
-    threat_hold_s: avoidance goes on this long, s, after the last update that found a
-        threat (planner.Avoidance).
-    wall_time_budget_s: a run taking longer (wall clock, s) ends with status "timeout".
-    aircraft: the aircraft flown (aircraft.data.AircraftData); None: each encounter's own
-        (its `aircraft`, the Aerosonde when it names none). When set, mvp's and bands'
-        climb_rate_mps and bank_limit_rad are its limits (`resolver_limits`).
-    planner_wc, fallback_volumes_wc_m: the planner and fallback volumes of "local-level-wc"
-        (WC_PLANNER_PARAMETERS, WC_FALLBACK_VOLUMES_M).
-    mvp, bands: the settings of "mvp" and "bands" (planner.resolution.ResolutionConfig).
-    mvp_mode: "both", "horizontal" or "vertical": the dimensions MVP resolves in.
-    """
+    planner: PlannerConfig
+    fallback_volumes_m: tuple[tuple[float, float], ...] = ()
 
-    planner: PlannerConfig = field(default_factory=default_planner_config)
-    surveillance: SurveillanceConfig = field(default_factory=SurveillanceConfig)
-    guidance_rate_hz: float = 20.0
-    record_rate_hz: float = 10.0
-    dt_s: float = 1.0 / 120.0
-    fallback_volumes_m: tuple[tuple[float, float], ...] = ((200.0, 80.0), (152.4, 61.0))
-    threat_hold_s: float = 3.0
-    wall_time_budget_s: float = 300.0
-    aircraft: AircraftData | None = None
-    planner_wc: PlannerConfig = field(default_factory=wc_planner_config)
-    fallback_volumes_wc_m: tuple[tuple[float, float], ...] = WC_FALLBACK_VOLUMES_M
-    mvp: ResolutionConfig = field(default_factory=default_mvp_config)
-    bands: ResolutionConfig = field(default_factory=default_resolution_config)
-    mvp_mode: str = "both"
+
+def local_level_defaults() -> LocalLevelSettings:
+    """local-level: LOOP_PLANNER_PARAMETERS, two smaller fallback volumes."""
+    return LocalLevelSettings(default_planner_config(), ((200.0, 80.0), (152.4, 61.0)))
+
+
+def local_level_wc_defaults() -> LocalLevelSettings:
+    """local-level-wc: WC_PLANNER_PARAMETERS and WC_FALLBACK_VOLUMES_M."""
+    return LocalLevelSettings(wc_planner_config(), WC_FALLBACK_VOLUMES_M)
+
+
+@dataclass(frozen=True)
+class MvpSettings:
+    """The settings of mvp: the resolver's (ResolutionConfig), and mode: "both",
+    "horizontal" or "vertical", the dimensions MVP resolves in."""
+
+    resolution: ResolutionConfig
+    mode: str = "both"
 
     def __post_init__(self) -> None:
         from planner.mvp import MVP_MODES
 
-        _require("mvp_mode", self.mvp_mode in MVP_MODES, f"must be one of {MVP_MODES}")
+        _require("mode", self.mode in MVP_MODES, f"must be one of {MVP_MODES}")
+
+
+def mvp_defaults() -> MvpSettings:
+    return MvpSettings(default_mvp_config())
+
+
+def fit_mvp(settings: MvpSettings, limits: Limits) -> MvpSettings:
+    return dataclasses.replace(settings, resolution=resolver_limits(settings.resolution, limits))
+
+
+def record_mvp(settings: MvpSettings) -> dict[str, object]:
+    return {"resolution": settings.resolution.to_dict(), "mode": settings.mode}
+
+
+def _built_in_settings() -> tuple[tuple[str, Any], ...]:
+    """The built-ins' default settings, held by every LoopConfig (what the manifest's
+    built-in keys record)."""
+    return (("local-level", local_level_defaults()), ("local-level-wc", local_level_wc_defaults()),
+            ("mvp", mvp_defaults()), ("bands", default_resolution_config()))
+
+
+@dataclass(frozen=True)
+class LoopConfig:
+    """The closed loop's settings.
+
+    surveillance: how intruder truth becomes tracks (SurveillanceConfig).
+    guidance_rate_hz: path manager -> autopilot command rate; divides 1 / dt_s.
+    record_rate_hz: rate of the recorded states the metrics use; divides guidance_rate_hz.
+    dt_s: JSBSim's time step, s.
+    threat_hold_s: avoidance goes on this long, s, after the last update that found a
+        threat (planner.Avoidance, for the local-level equipages).
+    wall_time_budget_s: a run taking longer (wall clock, s) ends with status "timeout".
+    aircraft: the aircraft flown (aircraft.data.AircraftData); None: each encounter's own
+        (its `aircraft`, the Aerosonde when it names none). An equipage with a `fit`
+        (mvp, bands: `resolver_limits`) flies within its limits.
+    equipage_settings: (equipage name, settings) pairs; an equipage not named takes its
+        defaults (harness.equipages.EquipageSpec). The built-ins' are always held:
+        local-level and local-level-wc a LocalLevelSettings (LOOP_PLANNER_PARAMETERS,
+        WC_PLANNER_PARAMETERS; docs/tuning.md has the flights), mvp an MvpSettings, bands a
+        planner.resolution.ResolutionConfig.
+    equipages: equipages the config itself defines (an [equipage.NAME] table with a
+        command: the external-process bridge).
+
+    `planner` (local-level's planner parameters) also sets the loop's default sensor range
+    (m * r) and the mission's look-ahead.
+    """
+
+    surveillance: SurveillanceConfig = field(default_factory=SurveillanceConfig)
+    guidance_rate_hz: float = 20.0
+    record_rate_hz: float = 10.0
+    dt_s: float = 1.0 / 120.0
+    threat_hold_s: float = 3.0
+    wall_time_budget_s: float = 300.0
+    aircraft: AircraftData | None = None
+    equipage_settings: tuple[tuple[str, Any], ...] = field(default_factory=_built_in_settings)
+    equipages: tuple[EquipageSpec, ...] = ()
+
+    def __post_init__(self) -> None:
         _require("threat_hold_s", self.threat_hold_s >= 0, "must be >= 0")
         for name in ("guidance_rate_hz", "record_rate_hz", "dt_s", "wall_time_budget_s"):
             value = getattr(self, name)
@@ -199,10 +250,68 @@ class LoopConfig:
         ):
             n = round(fast / slow)
             _require(name, n >= 1 and abs(n - fast / slow) < 1e-6, f"must divide {fast:g} Hz")
-        if self.aircraft is not None:  # the resolvers fly within the aircraft's limits
-            for name in ("mvp", "bands"):
-                limited = resolver_limits(getattr(self, name), self.aircraft.limits)
-                object.__setattr__(self, name, limited)
+        names = [n for n, _ in self.equipage_settings]
+        _require("equipage_settings", len(set(names)) == len(names), "names an equipage twice")
+
+    def spec(self, name: str) -> EquipageSpec:
+        """The equipage called `name` (harness.equipages.equipage_spec, with this config's)."""
+        from harness.equipages import equipage_spec
+
+        return equipage_spec(name, self.equipages)
+
+    def stored_settings(self, name: str) -> Any:
+        """The settings this config holds for `name` (None: it holds none, the defaults)."""
+        for held, value in self.equipage_settings:
+            if held == name:
+                return value
+        return None
+
+    def settings(self, name: str) -> Any:
+        """The settings `name` flies with: held here or its defaults, within the flown
+        aircraft's limits when it has a `fit`."""
+        value = self.stored_settings(name)
+        spec = self.spec(name) if value is None or self.aircraft is not None else None
+        if value is None and spec is not None:
+            value = spec.default_settings()
+        fit = spec.function("fit") if spec is not None and self.aircraft is not None else None
+        if fit is not None and self.aircraft is not None:
+            value = fit(value, self.aircraft.limits)
+        return value
+
+    def with_settings(self, name: str, value: Any) -> LoopConfig:
+        """This config with `name`'s settings `value`."""
+        held = [(n, v) for n, v in self.equipage_settings if n != name]
+        return dataclasses.replace(self, equipage_settings=(*held, (name, value)))
+
+    # The built-ins' settings as their own names (the keys manifests have always held).
+    @property
+    def planner(self) -> PlannerConfig:
+        """local-level's planner parameters."""
+        return cast("LocalLevelSettings", self.settings("local-level")).planner
+
+    @property
+    def fallback_volumes_m(self) -> tuple[tuple[float, float], ...]:
+        return cast("LocalLevelSettings", self.settings("local-level")).fallback_volumes_m
+
+    @property
+    def planner_wc(self) -> PlannerConfig:
+        return cast("LocalLevelSettings", self.settings("local-level-wc")).planner
+
+    @property
+    def fallback_volumes_wc_m(self) -> tuple[tuple[float, float], ...]:
+        return cast("LocalLevelSettings", self.settings("local-level-wc")).fallback_volumes_m
+
+    @property
+    def mvp(self) -> ResolutionConfig:
+        return cast("MvpSettings", self.settings("mvp")).resolution
+
+    @property
+    def mvp_mode(self) -> str:
+        return cast("MvpSettings", self.settings("mvp")).mode
+
+    @property
+    def bands(self) -> ResolutionConfig:
+        return cast("ResolutionConfig", self.settings("bands"))
 
     def flying(self, aircraft: AircraftData) -> LoopConfig:
         """This config flying `aircraft`."""
@@ -210,16 +319,33 @@ class LoopConfig:
 
     def to_dict(self) -> dict[str, Any]:
         """The settings as a manifest records them: with aircraft None, those of the default
-        aircraft (what an encounter that names none flies)."""
+        aircraft (what an encounter that names none flies). The built-ins' under the keys
+        manifests have always had; any other equipage's this config holds under
+        "equipage_settings"."""
         if self.aircraft is None:
             from aircraft.data import load_aircraft
 
             return self.flying(load_aircraft()).to_dict()
-        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
-        out["surveillance"] = dataclasses.asdict(self.surveillance)
-        out["planner"] = self.planner.to_dict()
-        out["planner_wc"] = self.planner_wc.to_dict()
-        out["mvp"] = self.mvp.to_dict()
-        out["bands"] = self.bands.to_dict()
-        out["aircraft"] = self.aircraft.record()
+        out: dict[str, Any] = {
+            "planner": self.planner.to_dict(),
+            "surveillance": dataclasses.asdict(self.surveillance),
+            "guidance_rate_hz": self.guidance_rate_hz,
+            "record_rate_hz": self.record_rate_hz,
+            "dt_s": self.dt_s,
+            "fallback_volumes_m": self.fallback_volumes_m,
+            "threat_hold_s": self.threat_hold_s,
+            "wall_time_budget_s": self.wall_time_budget_s,
+            "aircraft": self.aircraft.record(),
+            "planner_wc": self.planner_wc.to_dict(),
+            "fallback_volumes_wc_m": self.fallback_volumes_wc_m,
+            "mvp": self.mvp.to_dict(),
+            "bands": self.bands.to_dict(),
+            "mvp_mode": self.mvp_mode,
+        }
+        from harness.equipages import EQUIPAGES, record_settings
+
+        others = {name: record_settings(self.spec(name), self.settings(name))
+                  for name, _ in self.equipage_settings if name not in EQUIPAGES}
+        if others:
+            out["equipage_settings"] = others
         return out

@@ -16,6 +16,10 @@ The file (every key optional; what is left out keeps LoopConfig's default):
     [equipage.local-level-wc]    # the same, for local-level-wc
     [equipage.mvp]               # ResolutionConfig's fields, and mode
     [equipage.bands]             # ResolutionConfig's fields
+    [equipage.NAME]              # a plugin's settings (its EquipageSpec's `configure`, else
+                                 # the fields of its settings dataclass)
+    [equipage.NAME]              # NAME not registered: an external process (harness.flight.
+    command = ["./my-daa"]       # external), the other keys its ExternalSettings
 
 The shipped examples (harness/flight/configs/): truth, noisy-adsb, radar-short-range.
 """
@@ -29,7 +33,16 @@ from pathlib import Path
 from typing import Any
 
 from encounters.errors import InputError
-from harness.flight.config import LoopConfig, SurveillanceConfig
+from harness.equipages import (
+    EXTERNAL_KEY,
+    EquipageError,
+    EquipageSpec,
+    equipage_spec,
+    external_spec,
+    is_reference,
+    known_names,
+)
+from harness.flight.config import LocalLevelSettings, LoopConfig, MvpSettings, SurveillanceConfig
 from harness.flight.errors import FlightConfigError
 from planner import PlannerConfig, PlannerInputError
 from planner.config import OPTIONS
@@ -38,9 +51,6 @@ from planner.resolution import ResolutionConfig
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 LOOP_KEYS = ("guidance_rate_hz", "record_rate_hz", "dt_s", "threat_hold_s",
              "wall_time_budget_s")
-PLANNER_EQUIPAGES = {"local-level": ("planner", "fallback_volumes_m"),
-                     "local-level-wc": ("planner_wc", "fallback_volumes_wc_m")}
-RESOLVER_EQUIPAGES = ("mvp", "bands")
 AIRCRAFT_LIMITED = ("climb_rate_mps", "bank_limit_rad")  # the resolvers' (resolver_limits)
 
 
@@ -78,20 +88,25 @@ def loop_config_from_dict(data: dict[str, Any], source: str) -> LoopConfig:
     """The LoopConfig a parsed TOML document sets (`source` names it in errors)."""
     base = LoopConfig()
     changes: dict[str, Any] = {}
+    settings: list[tuple[str, Any]] = []
     for key, value in data.items():
         if key in LOOP_KEYS:
             changes[key] = _value(source, key, value, float)
         elif key == "surveillance":
             changes["surveillance"] = _surveillance(source, value)
         elif key == "equipage":
-            changes.update(_equipages(source, value, base))
+            settings, defined = _equipages(source, value, base)
+            changes["equipages"] = defined
         else:
             raise InputError(source, key, _unknown(key, (*LOOP_KEYS, "surveillance",
                                                          "equipage")))
     try:
-        return dataclasses.replace(base, **changes)
+        config = dataclasses.replace(base, **changes)
     except FlightConfigError as exc:
         raise InputError(source, exc.field, exc.problem) from None
+    for name, value in settings:
+        config = config.with_settings(name, value)
+    return config
 
 
 def _surveillance(source: str, table: object) -> SurveillanceConfig:
@@ -108,32 +123,104 @@ def _surveillance(source: str, table: object) -> SurveillanceConfig:
         raise InputError(source, f"surveillance.{exc.field}", exc.problem) from None
 
 
-def _equipages(source: str, table: object, base: LoopConfig) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for equipage, settings in _table(source, "equipage", table).items():
+def _equipages(
+    source: str, table: object, base: LoopConfig
+) -> tuple[list[tuple[str, Any]], tuple[EquipageSpec, ...]]:
+    """Each [equipage.NAME] table read by its registry entry's `configure`: the settings
+    (name, value), and the equipages the tables define (a `command`: an external process)."""
+    settings: list[tuple[str, Any]] = []
+    defined: list[EquipageSpec] = []
+    for equipage, body in _table(source, "equipage", table).items():
         prefix = f"equipage.{equipage}"
-        body = _table(source, prefix, settings)
-        if equipage in PLANNER_EQUIPAGES:
-            field, fallback_field = PLANNER_EQUIPAGES[equipage]
-            out.update(_planner(source, prefix, body, getattr(base, field), field,
-                                fallback_field))
-        elif equipage in RESOLVER_EQUIPAGES:
-            out.update(_resolver(source, prefix, body, equipage, getattr(base, equipage)))
+        body = _table(source, prefix, body)
+        try:
+            spec = equipage_spec(equipage)
+        except EquipageError as exc:
+            if EXTERNAL_KEY in body and not is_reference(equipage) and (
+                    equipage not in known_names()):
+                spec = external_spec(equipage, source)
+                defined.append(spec)
+            elif equipage in known_names() or is_reference(equipage):
+                raise InputError(source, prefix, exc.problem) from None
+            else:
+                raise InputError(source, prefix, _unknown(equipage, known_names())) from None
+        settings.append((equipage, _configure(source, prefix, spec, body, base)))
+    return settings, tuple(defined)
+
+
+def _configure(source: str, prefix: str, spec: EquipageSpec, body: dict[str, Any],
+               base: LoopConfig) -> Any:
+    try:
+        configure = spec.function("configure")
+        settings_type = spec.function("settings")
+        defaults = base.stored_settings(spec.name)
+        if defaults is None and spec.defaults is not None:
+            defaults = spec.default_settings()
+    except EquipageError as exc:
+        raise InputError(source, prefix, exc.problem) from None
+    if configure is not None:
+        return configure(defaults, body, source, prefix)
+    if settings_type is None:
+        if body:
+            raise InputError(source, f"{prefix}.{next(iter(body))}", "unknown key: "
+                             f"{spec.name} takes no settings")  # fmt: skip
+        return None
+    return dataclass_settings(settings_type, defaults, body, source, prefix)
+
+
+def dataclass_settings(settings_type: Any, defaults: Any, body: dict[str, Any], source: str,
+                       prefix: str) -> Any:
+    """Settings of a dataclass from a table: each key a field (a list becomes a tuple), the
+    rest its defaults (`defaults`, or the dataclass's own when None); the dataclass checks
+    the values (a ValueError or TypeError names the table)."""
+    fields = {f.name: f for f in dataclasses.fields(settings_type)}
+    values: dict[str, Any] = {}
+    for key, value in body.items():
+        name = f"{prefix}.{key}"
+        if key not in fields:
+            raise InputError(source, name, _unknown(key, tuple(fields)))
+        current = getattr(defaults, key, None) if defaults is not None else None
+        if isinstance(current, bool) or isinstance(value, bool):
+            if not isinstance(value, bool) or (current is not None
+                                               and not isinstance(current, bool)):
+                raise InputError(source, name, f"must be a {type(current).__name__}, got "
+                                 f"{value!r}")  # fmt: skip
+            values[key] = value
+        elif isinstance(current, float):
+            values[key] = _value(source, name, value, float)
+        elif isinstance(current, int):
+            values[key] = _value(source, name, value, int)
+        elif isinstance(current, str):
+            values[key] = _value(source, name, value, str)
         else:
-            raise InputError(source, prefix, _unknown(
-                equipage, (*PLANNER_EQUIPAGES, *RESOLVER_EQUIPAGES)))
-    return out
+            values[key] = _frozen(value)
+    try:
+        if defaults is not None:
+            return dataclasses.replace(defaults, **values)
+        return settings_type(**values)
+    except (FlightConfigError, PlannerInputError) as exc:
+        raise InputError(source, f"{prefix}.{exc.field}", exc.problem) from None
+    except (TypeError, ValueError) as exc:
+        raise InputError(source, prefix, str(exc)) from None
 
 
-def _planner(source: str, prefix: str, body: dict[str, Any], base: PlannerConfig,
-             field: str, fallback_field: str) -> dict[str, Any]:
+def _frozen(value: Any) -> Any:
+    if isinstance(value, list):
+        return tuple(_frozen(v) for v in value)
+    return value
+
+
+# The built-ins' `configure` (harness.equipages.BUILT_IN names them).
+def local_level(defaults: LocalLevelSettings, body: dict[str, Any], source: str,
+                prefix: str) -> LocalLevelSettings:
+    """PlannerConfig's fields, and fallback_volumes_m."""
     fields = {f.name for f in dataclasses.fields(PlannerConfig)}
     values: dict[str, Any] = {}
-    out: dict[str, Any] = {}
+    fallback = defaults.fallback_volumes_m
     for key, value in body.items():
         name = f"{prefix}.{key}"
         if key == "fallback_volumes_m":
-            out[fallback_field] = _volumes(source, name, value)
+            fallback = _volumes(source, name, value)
         elif key not in fields:
             raise InputError(source, name, _unknown(key, (*sorted(fields),
                                                           "fallback_volumes_m")))
@@ -144,34 +231,46 @@ def _planner(source: str, prefix: str, body: dict[str, Any], base: PlannerConfig
         else:
             values[key] = _value(source, name, value, float)
     try:
-        out[field] = base.replace(**values)
+        return LocalLevelSettings(defaults.planner.replace(**values), fallback)
     except PlannerInputError as exc:
         raise InputError(source, f"{prefix}.{exc.field}", exc.problem) from None
-    return out
 
 
-def _resolver(source: str, prefix: str, body: dict[str, Any], equipage: str,
-              base: ResolutionConfig) -> dict[str, Any]:
+def mvp(defaults: MvpSettings, body: dict[str, Any], source: str, prefix: str) -> MvpSettings:
+    """ResolutionConfig's fields, and mode."""
+    rest = {k: v for k, v in body.items() if k != "mode"}
+    resolution = _resolution(defaults.resolution, rest, source, prefix, ("mode",))
+    mode = _value(source, f"{prefix}.mode", body["mode"], str) if "mode" in body else (
+        defaults.mode)
+    try:
+        return MvpSettings(resolution, mode)
+    except FlightConfigError as exc:
+        raise InputError(source, f"{prefix}.{exc.field}", exc.problem) from None
+
+
+def resolver(defaults: ResolutionConfig, body: dict[str, Any], source: str,
+             prefix: str) -> ResolutionConfig:
+    """ResolutionConfig's fields."""
+    return _resolution(defaults, body, source, prefix, ())
+
+
+def _resolution(base: ResolutionConfig, body: dict[str, Any], source: str, prefix: str,
+                extra: tuple[str, ...]) -> ResolutionConfig:
     fields = {f.name for f in dataclasses.fields(ResolutionConfig)}
     values: dict[str, Any] = {}
-    out: dict[str, Any] = {}
     for key, value in body.items():
         name = f"{prefix}.{key}"
-        if equipage == "mvp" and key == "mode":
-            out["mvp_mode"] = _value(source, name, value, str)
-        elif key in AIRCRAFT_LIMITED:
+        if key in AIRCRAFT_LIMITED:
             raise InputError(source, name, "set by the flown aircraft's [limits] "
                              "(aircraft.toml), not here")  # fmt: skip
         elif key not in fields:
-            extra = ("mode",) if equipage == "mvp" else ()
             raise InputError(source, name, _unknown(key, (*sorted(fields), *extra)))
         else:
             values[key] = _value(source, name, value, float)
     try:
-        out[equipage] = dataclasses.replace(base, **values)
+        return dataclasses.replace(base, **values)
     except PlannerInputError as exc:
         raise InputError(source, f"{prefix}.{exc.field}", exc.problem) from None
-    return out
 
 
 def _volumes(source: str, name: str, value: object) -> tuple[tuple[float, float], ...]:

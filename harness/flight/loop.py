@@ -28,7 +28,7 @@ from harness.flight.guidance import GuidanceConfig, PathManager
 from harness.flight.metrics import intruder_metrics, latency_ms, path_metrics
 from harness.flight.mission import GuidedOwnship
 from harness.flight.ownship import Ownship
-from harness.flight.planners import NoAvoidance, Planner, planner_for, sensor_range_for
+from harness.flight.planners import NoAvoidance, Planner, planner_for, sensor_range_of
 from harness.flight.results import EncounterResult, IntruderMetrics, PlanRecord
 from harness.flight.surveillance import make_surveillance
 from planner import Decision
@@ -157,7 +157,7 @@ def run_encounter(
     rec_times = np.arange(clock.n_ticks // clock.rec_every + 1) * (clock.rec_every * clock.dt_g)
     jsbsim_seed, rng = run_seeds(seed)
 
-    run = _Run(encounter, planner, cfg, jsbsim_seed, rng)
+    run = _Run(encounter, planner, cfg, jsbsim_seed, rng, sensor_range_of(equipage, planner, cfg))
     wall0 = time.perf_counter()
     status, error = "ok", ""
     try:
@@ -186,8 +186,10 @@ class _Run:
         cfg: LoopConfig,
         jsbsim_seed: int,
         rng: np.random.Generator,
+        sensor_range_m: float,
     ) -> None:
         self.encounter = encounter
+        self.sensor_range_m = sensor_range_m  # how far the equipage needs to see
         self.planner = planner
         self.cfg = cfg
         self.jsbsim_seed = jsbsim_seed
@@ -241,7 +243,7 @@ class _Run:
         guided = GuidedOwnship(ownship, pm, 1.0 / dt_g)
         step = guided.step
         surveillance = make_surveillance(
-            cfg.surveillance, self.rng, sensor_range_for(self.planner, cfg)
+            cfg.surveillance, self.rng, self.sensor_range_m
         )
         # Unequipped: no planner reads tracks, so there is no surveillance to run.
         equipped = not isinstance(self.planner, NoAvoidance)

@@ -6,13 +6,14 @@ in planner/; the classes here only hand it the surveillance observations as plan
 
 - "none": never avoids;
 - "local-level": planner.Avoidance, the local-level planner of Sahawneh and Beard (2017),
-  with LoopConfig.planner (a planning volume about the NMAC volume);
-- "local-level-wc": the same planner with LoopConfig.planner_wc, sized to keep well clear;
+  with its LocalLevelSettings (a planning volume about the NMAC volume);
+- "local-level-wc": the same planner with its own, sized to keep well clear;
 - "mvp": planner.ModifiedVoltagePotential (Eby 1994; BlueSky's default resolution);
 - "bands": planner.KinematicBands (DAIDALUS / DO-365-style heading and vertical-rate bands).
 
-A planner may say how far it needs to see (`sensor_range_m`); the loop's surveillance then
-reaches that far (`sensor_range_for`).
+harness.equipages registers them (and plugins), naming the builders below. An equipage says
+how far it needs to see (its sensor_range, else its planner's `sensor_range_m`); the loop's
+surveillance then reaches that far (`sensor_range_of`).
 """
 
 from __future__ import annotations
@@ -20,20 +21,21 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Protocol
 
-from harness.equipages import EQUIPAGES
+from harness.equipages import EQUIPAGES, EquipageError, EquipageSpec, is_reference, known_names
 from harness.flight.errors import FlightConfigError
 from harness.flight.surveillance import Observation
 from planner import Avoidance, Decision, PlannerConfig, Track
 from planner.avoidance import COAST_S, OwnshipMotion, Vec3
 from planner.bands import KinematicBands
 from planner.mvp import ModifiedVoltagePotential
-from planner.resolution import Resolver
+from planner.resolution import ResolutionConfig, Resolver
 from planner.state import track_of
 
 if TYPE_CHECKING:
-    from harness.flight.config import LoopConfig
+    from harness.flight.config import LocalLevelSettings, LoopConfig, MvpSettings
 
-__all__ = ["EQUIPAGES", "Decision", "Planner", "make_planner", "planner_for", "sensor_range_for"]
+__all__ = ["EQUIPAGES", "Decision", "Planner", "make_planner", "planner_for", "sensor_range_for",
+           "sensor_range_of"]
 
 
 def planner_tracks(observations: Sequence[Observation]) -> list[Track]:
@@ -127,31 +129,60 @@ def make_planner(
     threat_hold_s: float = 0.0,
     coast_s: float = COAST_S,
 ) -> Planner:
-    """The planner of an equipage named in EQUIPAGES, or a Planner as it is (the settings
-    given are local-level's; the other equipages take LoopConfig's defaults)."""
+    """The planner of a registered equipage, or a Planner as it is (the settings given are
+    local-level's; the other equipages take LoopConfig's defaults)."""
     if not isinstance(equipage, str):
         return equipage
-    if equipage == "none":
-        return NoAvoidance()
     if equipage == "local-level":
         return LocalLevelAvoidance(config, fallback_volumes_m, threat_hold_s, coast_s)
-    if equipage in EQUIPAGES:  # the others with their LoopConfig defaults
-        from harness.flight.config import LoopConfig
+    from harness.flight.config import LoopConfig
 
-        return planner_for(equipage, LoopConfig())
-    raise FlightConfigError("equipage", f"must be one of {EQUIPAGES}, got {equipage!r}")
+    return planner_for(equipage, LoopConfig())
 
 
 def planner_for(equipage: str | Planner, config: LoopConfig) -> Planner:
-    """The planner the loop flies for `equipage` with `config`'s settings for it."""
-    if equipage == "local-level-wc":
-        return LocalLevelAvoidance(config.planner_wc, config.fallback_volumes_wc_m,
-                                   config.threat_hold_s, name="local-level-wc")
-    if equipage == "mvp":
-        return ResolverAvoidance(ModifiedVoltagePotential(config.mvp, config.mvp_mode))
-    if equipage == "bands":
-        return ResolverAvoidance(KinematicBands(config.bands))
-    return make_planner(equipage, config.planner, config.fallback_volumes_m, config.threat_hold_s)
+    """The planner the loop flies for `equipage` with `config`'s settings for it: the
+    registry's build(settings, config) (harness.equipages), named as the equipage is."""
+    if not isinstance(equipage, str):
+        return equipage
+    spec = _spec(equipage, config)
+    build = spec.function("build")
+    assert build is not None
+    planner: Planner = build(config.settings(equipage), config)
+    if not spec.built_in and getattr(planner, "name", None) != equipage:
+        planner = Named(planner, equipage)
+    return planner
+
+
+def _spec(equipage: str, config: LoopConfig) -> EquipageSpec:
+    try:
+        return config.spec(equipage)
+    except EquipageError as exc:
+        if equipage in EQUIPAGES or is_reference(equipage) or equipage in known_names():
+            raise FlightConfigError("equipage", f"{equipage}: {exc.problem}") from None
+        raise FlightConfigError("equipage", f"must be one of {known_names()}, got "
+                                f"{equipage!r}") from None  # fmt: skip
+
+
+class Named:
+    """A plugin's planner under the name it was registered by (the rows' equipage)."""
+
+    def __init__(self, planner: Planner, name: str) -> None:
+        self.planner = planner
+        self.name = name
+        own = getattr(planner, "sensor_range_m", None)
+        if isinstance(own, (int, float)):
+            self.sensor_range_m = float(own)
+
+    def update(
+        self,
+        time_s: float,
+        ownship: OwnshipMotion,
+        tracks: Sequence[Observation],
+        w_s: Vec3,
+        w_f: Vec3,
+    ) -> Decision:
+        return self.planner.update(time_s, ownship, tracks, w_s, w_f)
 
 
 def sensor_range_for(planner: Planner, config: LoopConfig) -> float:
@@ -160,3 +191,46 @@ def sensor_range_for(planner: Planner, config: LoopConfig) -> float:
     own = getattr(planner, "sensor_range_m", None)
     return float(own) if isinstance(own, (int, float)) else config.planner.sensor_range_m
 
+
+def sensor_range_of(equipage: str | Planner, planner: Planner, config: LoopConfig) -> float:
+    """How far `equipage` needs to see: its registry entry's sensor_range(settings), else as
+    `sensor_range_for` its planner."""
+    if isinstance(equipage, str):
+        sees = _spec(equipage, config).function("sensor_range")
+        if sees is not None:
+            return float(sees(config.settings(equipage)))
+    return sensor_range_for(planner, config)
+
+
+# The built-ins' builders and ranges (harness.equipages.BUILT_IN names them).
+def build_none(settings: None, loop: LoopConfig) -> Planner:
+    return NoAvoidance()
+
+
+def build_local_level(settings: LocalLevelSettings, loop: LoopConfig) -> Planner:
+    return LocalLevelAvoidance(settings.planner, settings.fallback_volumes_m, loop.threat_hold_s)
+
+
+def build_local_level_wc(settings: LocalLevelSettings, loop: LoopConfig) -> Planner:
+    return LocalLevelAvoidance(settings.planner, settings.fallback_volumes_m, loop.threat_hold_s,
+                               name="local-level-wc")
+
+
+def build_mvp(settings: MvpSettings, loop: LoopConfig) -> Planner:
+    return ResolverAvoidance(ModifiedVoltagePotential(settings.resolution, settings.mode))
+
+
+def build_bands(settings: ResolutionConfig, loop: LoopConfig) -> Planner:
+    return ResolverAvoidance(KinematicBands(settings))
+
+
+def local_level_range(settings: LocalLevelSettings) -> float:
+    return settings.planner.sensor_range_m
+
+
+def mvp_range(settings: MvpSettings) -> float:
+    return settings.resolution.sensor_range_m
+
+
+def bands_range(settings: ResolutionConfig) -> float:
+    return settings.sensor_range_m

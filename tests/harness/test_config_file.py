@@ -76,7 +76,7 @@ heading_step_rad = 0.1
     ("[equipage.local-level]\nradius = 1", "equipage.local-level.radius", "unknown key"),
     ("[equipage.local-level]\nfallback_volumes_m = [1, 2]",
      "equipage.local-level.fallback_volumes_m", "pairs"),
-    ("[equipage.mvp]\nmode = 'sideways'", "mvp_mode", "must be one of"),
+    ("[equipage.mvp]\nmode = 'sideways'", "equipage.mvp.mode", "must be one of"),
     ("[equipage.bands]\nmode = 'both'", "equipage.bands.mode", "unknown key"),
     ("[equipage.bands]\nlook_ahead_s = -5", "equipage.bands.look_ahead_s", "must be"),
     ("surveillance = 3", "surveillance", "must be a table"),

@@ -1,5 +1,6 @@
-"""Every library encounter flown by JSBSim with each equipage beyond the paper's tuning
-(local-level-wc, mvp, bands): no NMAC anywhere, the resolution flown by the same autopilot,
+"""Every library encounter flown by JSBSim with each registered equipage beyond the paper's
+tuning (the registry's, so a new one is flown here without editing this file; today
+local-level-wc, mvp, bands): no NMAC anywhere, the resolution flown by the same autopilot,
 and the planner contract kept."""
 
 from __future__ import annotations
@@ -7,14 +8,16 @@ from __future__ import annotations
 import pytest
 
 import encounters
-from harness.equipages import EQUIPAGES
+from harness.equipages import BUILT_IN, EQUIPAGES
 from harness.flight.config import LoopConfig
 from harness.flight.contract import check_equipages
 from harness.flight.loop import run_encounter
-from harness.flight.planners import planner_for, sensor_range_for
+from harness.flight.planners import planner_for, sensor_range_for, sensor_range_of
 from harness.flight.results import EncounterResult
 
-NEW = ("local-level-wc", "mvp", "bands")
+# Every built-in but the unequipped baseline and the paper's planner (tests/harness/
+# test_library_flights.py flies that one).
+NEW = tuple(s.name for s in BUILT_IN if s.name not in ("none", "local-level"))
 Flights = dict[str, dict[str, EncounterResult]]
 
 
@@ -28,7 +31,7 @@ def flights() -> Flights:
 
 
 def test_registered_and_contract_kept() -> None:
-    assert set(NEW) <= set(EQUIPAGES)
+    assert {"local-level-wc", "mvp", "bands"} <= set(NEW) and set(NEW) <= set(EQUIPAGES)
     reports = check_equipages()
     for eq in NEW:
         assert reports[eq].plans > 0 and reports[eq].threats > 0, eq
@@ -40,6 +43,10 @@ def test_surveillance_reaches_what_each_needs() -> None:
     assert sensor_range_for(planner_for("local-level-wc", cfg), cfg) == (
         cfg.planner_wc.sensor_range_m)
     assert sensor_range_for(planner_for("mvp", cfg), cfg) == cfg.mvp.sensor_range_m
+    # The registry's range (from the settings) is the one the planner says it needs.
+    for eq in EQUIPAGES:
+        planner = planner_for(eq, cfg)
+        assert sensor_range_of(eq, planner, cfg) == sensor_range_for(planner, cfg), eq
 
 
 @pytest.mark.parametrize("equipage", NEW)
