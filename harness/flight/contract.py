@@ -10,17 +10,33 @@ late, dropping tracks:
 - record its latency when it plans: latency_s is set whenever waypoints_ned is (the loop
   counts planning cycles and their latency from it);
 - be deterministic: a fresh instance fed the same updates gives the same decisions (the
-  latency values aside, which are wall time).
+  latency values aside, which are wall time);
+- leave the global random state alone (Python's `random` and numpy's legacy
+  `numpy.random`): drawing from it would couple the planner to everything else in the
+  process, and seeding it would change what others draw;
+- answer within the surveillance period (median wall time of an update, 1 s at the loop's
+  default 1 Hz);
+- on updates with no tracks, from a fresh instance: name no threat and plan nothing;
+- on an update with many tracks (30 about the ownship) and on a track at zero range
+  (co-located with the ownship, at its velocity and closing head-on): answer as above,
+  raising nothing.
 
-`check_planner(factory)` checks one; `check_equipages()` every registered equipage.
+A planner that raises breaks the contract here (the loop stores a "planner_error" row).
+`check_planner(factory)` checks one; `check_equipage(name)` a registered one as the loop
+builds it; `check_equipages()` every built-in.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+import random
+import statistics
+import time
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from functools import partial
+from typing import Any
 
 import numpy as np
 
@@ -46,14 +62,30 @@ class PlannerContractError(AssertionError):
         super().__init__(f"{planner}: {problem}")
 
 
+MANY_TRACKS = 30
+CHECKS = ("types", "determinism", "global random state", "latency", "no tracks",
+          f"{MANY_TRACKS} tracks", "a track at zero range")
+
+
 @dataclass(frozen=True)
 class ContractReport:
-    """What the check saw: updates fed, decisions that planned, that named a threat."""
+    """What the check saw: updates fed, decisions that planned, that named a threat, the
+    median and largest wall time of an update (ms) against the budget (ms)."""
 
     name: str
     updates: int
     plans: int
     threats: int
+    latency_p50_ms: float = math.nan
+    latency_max_ms: float = math.nan
+    budget_ms: float = math.nan
+
+    def summary(self) -> str:
+        """One line: what was checked and what was seen."""
+        return (f"{self.name}: contract kept ({', '.join(CHECKS)}): {self.updates} updates, "
+                f"{self.plans} planned, {self.threats} named a threat; update wall time median "
+                f"{self.latency_p50_ms:.3g} ms, max {self.latency_max_ms:.3g} ms (budget "
+                f"{self.budget_ms:.4g} ms)")
 
 
 @dataclass(frozen=True)
@@ -92,7 +124,7 @@ def scenario(seed: int, updates: int = 60) -> list[_Update]:
     out = []
     for k in range(updates):
         t = float(k)
-        own = _Ownship((SPEED_MPS * t, 0.0, ALTITUDE_DOWN_M), (SPEED_MPS, 0.0, 0.0), 0.0)
+        own = _own(t)
         late = rng.uniform(0.0, 0.5, len(p0))
         kept = (rng.random(len(p0)) >= 0.2) & (k % 15 != 14)
         pos = p0 + v * (t - late)[:, None] + rng.normal(0.0, 5.0, p0.shape)
@@ -107,54 +139,160 @@ def scenario(seed: int, updates: int = 60) -> list[_Update]:
 
 
 def check_planner(
-    factory: Callable[[], Planner], *, seed: int = 0, updates: int = 60
+    factory: Callable[[], Planner], *, seed: int = 0, updates: int = 60,
+    budget_s: float = 1.0,
 ) -> ContractReport:
-    """Check the planners `factory` makes (one a flight); PlannerContractError on a breach."""
+    """Check the planners `factory` makes (one a flight); PlannerContractError naming the
+    first problem. budget_s: the median wall time an update may take."""
     feed = scenario(seed, updates)
     first = factory()
     name = getattr(first, "name", None)
     if not isinstance(name, str) or not name:
         raise PlannerContractError(repr(first), f"name must be a non-empty str, got {name!r}")
-    decisions = _fly(first, name, feed)
-    again = _fly(factory(), name, feed)
-    for update, a, b in zip(feed, decisions, again, strict=True):
-        if _timeless(a) != _timeless(b):
-            raise PlannerContractError(
-                name, f"not deterministic: at t = {update.time_s:g} s a fresh instance fed the "
-                f"same updates decided {_timeless(b)} after {_timeless(a)}"
-            )
+    if not callable(getattr(first, "update", None)):
+        raise PlannerContractError(name, "has no update method")
+    with _global_random_state_kept(name):
+        walls: list[float] = []
+        decisions = _fly(first, name, feed, walls)
+        again = _fly(factory(), name, feed)
+        for update, a, b in zip(feed, decisions, again, strict=True):
+            if _timeless(a) != _timeless(b):
+                raise PlannerContractError(
+                    name, f"not deterministic: at t = {update.time_s:g} s a fresh instance fed "
+                    f"the same updates decided {_timeless(b)} after {_timeless(a)}"
+                )
+        p50 = statistics.median(walls)
+        if p50 > budget_s:
+            raise PlannerContractError(name, f"too slow: an update takes {p50 * 1e3:.4g} ms "
+                                       f"(median), over the budget of {budget_s * 1e3:.4g} ms "
+                                       "(the surveillance period)")  # fmt: skip
+        for decision, update in zip(_fly(factory(), name, empty_scenario(), case="no tracks"),
+                                    empty_scenario(), strict=True):  # fmt: skip
+            if decision.waypoints_ned is not None:
+                raise PlannerContractError(name, f"no tracks: at t = {update.time_s:g} s it "
+                                           "planned an avoidance with no traffic")  # fmt: skip
+        _fly(factory(), name, crowded_scenario(seed), case=f"{MANY_TRACKS} tracks")
+        _fly(factory(), name, zero_range_scenario(), case="a track at zero range")
     return ContractReport(
         name,
         len(feed),
         sum(d.waypoints_ned is not None for d in decisions),
         sum(bool(d.threat_ids) for d in decisions),
+        p50 * 1e3,
+        max(walls) * 1e3,
+        budget_s * 1e3,
     )
+
+
+def check_equipage(
+    equipage: str, config: LoopConfig | None = None, *, seed: int = 0
+) -> ContractReport:
+    """check_planner for a registered equipage as the loop builds it from `config`, its
+    latency budget the surveillance period."""
+    cfg = config if config is not None else LoopConfig()
+    budget = 1.0 / cfg.surveillance.rate_hz
+    report = check_planner(partial(planner_for, equipage, cfg), seed=seed, budget_s=budget)
+    if report.name != equipage:
+        raise PlannerContractError(equipage, f"registered as {equipage!r}, named "
+                                             f"{report.name!r}")
+    return report
 
 
 def check_equipages(
     config: LoopConfig | None = None, *, seed: int = 0
 ) -> dict[str, ContractReport]:
-    """check_planner for every registered equipage, as the loop builds it from `config`."""
-    cfg = config if config is not None else LoopConfig()
-    reports = {}
-    for equipage in EQUIPAGES:
-        report = check_planner(partial(planner_for, equipage, cfg), seed=seed)
-        if report.name != equipage:
-            raise PlannerContractError(equipage, f"registered as {equipage!r}, named "
-                                                 f"{report.name!r}")
-        reports[equipage] = report
-    return reports
+    """check_equipage for every built-in equipage."""
+    return {equipage: check_equipage(equipage, config, seed=seed) for equipage in EQUIPAGES}
 
 
-def _fly(planner: Planner, name: str, feed: Sequence[_Update]) -> list[Decision]:
+@contextmanager
+def _global_random_state_kept(name: str) -> Iterator[None]:
+    """Refuse a planner that draws from or seeds the global random state (and put it back)."""
+    py, legacy = random.getstate(), np.random.get_state()  # noqa: NPY002 - what it guards
+    try:
+        yield
+        touched = [what for what, same in (
+            ("Python's random", random.getstate() == py),
+            ("numpy.random's legacy global state",
+             _same_legacy(np.random.get_state(), legacy)),  # noqa: NPY002
+        ) if not same]  # fmt: skip
+        if touched:
+            raise PlannerContractError(name, f"touched the global random state ({touched[0]}): "
+                                       "draw from a generator of its own, seeded "
+                                       "(numpy.random.default_rng(seed))")  # fmt: skip
+    finally:
+        random.setstate(py)
+        np.random.set_state(legacy)  # noqa: NPY002
+
+
+def _same_legacy(a: Any, b: Any) -> bool:
+    return bool(a[0] == b[0] and np.array_equal(a[1], b[1]) and tuple(a[2:]) == tuple(b[2:]))
+
+
+def empty_scenario(updates: int = 10) -> list[_Update]:
+    """Updates with no tracks: the ownship flying its leg alone."""
+    return [_Update(float(k), _own(float(k)), ()) for k in range(updates)]
+
+
+def crowded_scenario(seed: int, updates: int = 5) -> list[_Update]:
+    """MANY_TRACKS intruders from 200 m to 3 km about the ownship, at random altitudes within
+    100 m of its own, flying towards it."""
+    rng = np.random.default_rng((seed, MANY_TRACKS))
+    bearing = rng.uniform(-math.pi, math.pi, MANY_TRACKS)
+    distance = rng.uniform(200.0, 3000.0, MANY_TRACKS)
+    speed = rng.uniform(15.0, 45.0, MANY_TRACKS)
+    up = rng.uniform(-100.0, 100.0, MANY_TRACKS)
+    out = []
+    for k in range(updates):
+        t = float(k)
+        own = _own(t)
+        tracks = []
+        for i in range(MANY_TRACKS):
+            inward = bearing[i] + math.pi
+            v = (speed[i] * math.cos(inward), speed[i] * math.sin(inward), 0.0)
+            p = (distance[i] * math.cos(bearing[i]) + v[0] * t,
+                 distance[i] * math.sin(bearing[i]) + v[1] * t, ALTITUDE_DOWN_M + up[i])
+            tracks.append(Observation(str(i + 1), t, _vec(p), v))
+        out.append(_Update(t, own, tuple(tracks)))
+    return out
+
+
+def zero_range_scenario(updates: int = 3) -> list[_Update]:
+    """A track co-located with the ownship at its velocity, and one at its position closing
+    head-on (range 0, and range rate 0 or -2 V)."""
+    out = []
+    for k in range(updates):
+        t = float(k)
+        own = _own(t)
+        tracks = (Observation("1", t, own.position_ned, own.velocity_ned),
+                  Observation("2", t, own.position_ned, (-SPEED_MPS, 0.0, 0.0)))
+        out.append(_Update(t, own, tracks))
+    return out
+
+
+def _own(t: float) -> _Ownship:
+    return _Ownship((SPEED_MPS * t, 0.0, ALTITUDE_DOWN_M), (SPEED_MPS, 0.0, 0.0), 0.0)
+
+
+def _fly(planner: Planner, name: str, feed: Sequence[_Update], walls: list[float] | None = None,
+         case: str = "") -> list[Decision]:
     seen: set[str] = set()
     out = []
+    where = f"{case}: " if case else ""
+    clock = time.perf_counter
     for update in feed:
         seen |= {o.id for o in update.tracks}
-        decision = planner.update(update.time_s, update.ownship, update.tracks, W_S, W_F)
+        start = clock()
+        try:
+            decision = planner.update(update.time_s, update.ownship, update.tracks, W_S, W_F)
+        except Exception as exc:  # noqa: BLE001 - a planner that raises breaks the contract
+            raise PlannerContractError(name, f"{where}at t = {update.time_s:g} s: raised "
+                                       f"{type(exc).__name__}: {exc}") from exc  # fmt: skip
+        if walls is not None:
+            walls.append(clock() - start)
         problem = _problem(decision, seen)
         if problem:
-            raise PlannerContractError(name, f"at t = {update.time_s:g} s: {problem}")
+            raise PlannerContractError(name, f"{where}at t = {update.time_s:g} s: {problem}")
         out.append(decision)
     return out
 

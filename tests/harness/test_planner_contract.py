@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import dataclasses
 import random
+import re
+import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
+import numpy as np
 import pytest
 
 from harness.flight.config import LoopConfig
@@ -127,3 +130,92 @@ def test_a_plug_in_keeping_the_contract_passes() -> None:
 
     factory: Callable[[], Planner] = Quiet
     assert check_planner(factory).plans == 0
+
+
+class _Quiet:
+    """Never avoids: keeps the contract (the cases below each break one part of it)."""
+
+    name = "quiet"
+
+    def update(self, time_s: float, ownship: Any, tracks: Sequence[Any], w_s: Any,
+               w_f: Any) -> Decision:
+        return Decision()
+
+
+def test_a_planner_touching_the_global_random_state_is_refused_and_it_is_put_back() -> None:
+    class SeedsRandom(_Quiet):
+        def update(self, *args: Any) -> Decision:
+            random.seed(7)  # deterministic, but it moves everyone else's draws
+            random.random()
+            return Decision()
+
+    class DrawsLegacyNumpy(_Quiet):
+        def update(self, *args: Any) -> Decision:
+            np.random.seed(7)  # noqa: NPY002 - what the check refuses
+            np.random.random()  # noqa: NPY002
+            return Decision()
+
+    random.seed(3)
+    before = random.random()
+    random.seed(3)
+    for planner, what in ((SeedsRandom, "Python's random"),
+                          (DrawsLegacyNumpy, "numpy.random's legacy global state")):
+        with pytest.raises(PlannerContractError, match=re.escape(
+                f"touched the global random state ({what})")):  # fmt: skip
+            check_planner(planner)
+    assert random.random() == before  # the check left the state as it found it
+    assert check_planner(_Quiet).plans == 0
+
+
+def test_a_planner_slower_than_the_budget_is_refused() -> None:
+    class Slow(_Quiet):
+        def update(self, *args: Any) -> Decision:
+            time.sleep(0.004)
+            return Decision()
+
+    with pytest.raises(PlannerContractError, match=r"too slow: an update takes [\d.]+ ms "
+                       r"\(median\), over the budget of 2 ms"):  # fmt: skip
+        check_planner(Slow, updates=5, budget_s=0.002)
+    assert check_planner(Slow, updates=5, budget_s=0.5).latency_p50_ms >= 4.0
+
+
+def test_a_planner_avoiding_nothing_is_refused() -> None:
+    class AlwaysTurns(_Quiet):
+        def update(self, time_s: float, ownship: Any, *args: Any) -> Decision:
+            n, e, d = ownship.position_ned
+            return Decision(waypoints_ned=((n + 500.0, e + 500.0, d),), latency_s=0.0)
+
+    with pytest.raises(PlannerContractError, match="no tracks: at t = 0 s it planned an "
+                       "avoidance with no traffic"):  # fmt: skip
+        check_planner(AlwaysTurns)
+
+
+@pytest.mark.parametrize(("breaks_on", "case"), [
+    (lambda tracks, own: len(tracks) > 20, "30 tracks"),
+    (lambda tracks, own: any(t.position_ned == own.position_ned for t in tracks),
+     "a track at zero range"),
+])
+def test_a_planner_raising_on_crowds_or_zero_range_is_refused(
+    breaks_on: Callable[[Sequence[Any], Any], bool], case: str
+) -> None:
+    class Fragile(_Quiet):
+        def update(self, time_s: float, ownship: Any, tracks: Sequence[Any], *args: Any
+                   ) -> Decision:
+            if breaks_on(tracks, ownship):
+                raise ZeroDivisionError("float division by zero")
+            return Decision()
+
+    with pytest.raises(PlannerContractError) as info:
+        check_planner(Fragile)
+    assert info.value.problem == (f"{case}: at t = 0 s: raised ZeroDivisionError: float "
+                                  "division by zero")
+
+
+def test_the_summary_says_what_was_checked_and_seen() -> None:
+    report = check_equipages()["local-level"]
+    line = report.summary()
+    assert line.startswith("local-level: contract kept (types, determinism, global random "
+                           "state, latency, no tracks, 30 tracks, a track at zero range): 60 "
+                           f"updates, {report.plans} planned, {report.threats} named a threat")
+    assert f"budget {report.budget_ms:.4g} ms" in line and report.budget_ms == 1000.0
+    assert 0 < report.latency_p50_ms <= report.latency_max_ms
