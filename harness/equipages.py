@@ -164,6 +164,9 @@ BUILT_IN: tuple[EquipageSpec, ...] = (
     ),
 )
 EQUIPAGES = tuple(s.name for s in BUILT_IN)
+# The built-ins whose settings the loop config's own keys hold (LoopConfig.to_dict: "planner",
+# "mvp", ...); any other's settings are recorded under its name.
+OWN_KEYS = ("none", "local-level", "local-level-wc", "mvp", "bands")
 
 # The external-process bridge: an [equipage.NAME] table with a `command` (NAME not
 # registered) defines an equipage flown by harness.flight.external.build_external(NAME, ...).
@@ -350,16 +353,13 @@ def equipage_record(spec: EquipageSpec, settings: Any) -> dict[str, Any]:
     source; a plugin's distribution, version and the sha256 of its files; the settings of
     one whose settings the loop config's built-in keys do not hold; its own provenance."""
     out: dict[str, Any] = {"label": spec.title, "source": spec.source.kind}
-    if spec.built_in:
-        if spec.provenance is not None:
-            out.update(resolve(spec.provenance, spec.name)(settings))
-        return out
-    out.update(distribution=spec.source.distribution, version=spec.source.version,
-               where=spec.source.where)  # fmt: skip
-    files = module_files(spec)
-    if files:
-        out["sha256"] = files_sha256(files)
-    if settings is not None:
+    if not spec.built_in:
+        out.update(distribution=spec.source.distribution, version=spec.source.version,
+                   where=spec.source.where)  # fmt: skip
+        files = module_files(spec)
+        if files:
+            out["sha256"] = files_sha256(files)
+    if settings is not None and spec.name not in OWN_KEYS:
         out["settings"] = record_settings(spec, settings)
     if spec.provenance is not None:
         out.update(resolve(spec.provenance, spec.name)(settings))

@@ -307,7 +307,8 @@ def _agrees(stored: Any, reference: Any) -> bool:
 
 def loop_config_name(loop: Mapping[str, Any]) -> str:
     """The loop's configuration in words: the defaults, a shipped config by name, or its own."""
-    loop = _json_like(loop)
+    # "equipages": what was flown (labels, plugins' sources), no setting of the loop
+    loop = {k: v for k, v in _json_like(loop).items() if k != "equipages"}
     if _agrees(loop, default_loop()):
         return "the closed loop's flight-tuned defaults (harness.flight.config.LoopConfig)"
     try:

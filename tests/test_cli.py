@@ -26,9 +26,9 @@ def test_help_lists_every_command() -> None:
         [sys.executable, "-m", "harness.cli", "--help"], capture_output=True, text=True, check=True
     ).stdout
     # The commands README's table documents, in its order: the help lists exactly those.
-    documented = re.findall(r"^\| `wellclear (\w+)", README.read_text(), re.MULTILINE)
+    documented = re.findall(r"^\| `wellclear ([\w-]+)", README.read_text(), re.MULTILINE)
     assert documented == ["run", "batch", "sweep", "report", "validate", "sample", "models",
-                          "bench", "export", "import"]
+                          "equipages", "check-equipage", "bench", "export", "import"]
     assert _listed_commands(out) == documented
     assert list(COMMANDS) == documented
 

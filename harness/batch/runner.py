@@ -77,13 +77,14 @@ class BatchSpec:
                 sha256=tuple(_sha256(Path(p)) for p in self.sources),
                 encounters=tuple(encounter_to_dict(e) for e in self.encounters),
             )
+        config = self._flown_config()
         return Spec(
             seed=int(self.seed),
             n=int(self.n),
             first=int(self.first),
             equipages=tuple(self.equipages),
             source=source,
-            loop=self._flown_config().to_dict(),
+            loop={**config.to_dict(), "equipages": flown_equipages(self.equipages, config)},
             seeding=SEEDING,
         )
 
@@ -100,6 +101,15 @@ class BatchSpec:
     def to_dict(self) -> dict[str, Any]:
         """`record()` as JSON."""
         return self.record().to_dict()
+
+
+def flown_equipages(equipages: Sequence[str], config: LoopConfig) -> dict[str, Any]:
+    """What the manifest records of each flown equipage (harness.equipages.equipage_record:
+    label and source; a plugin's distribution, version and files' sha256), under the loop's
+    "equipages", so that --resume refuses a changed plugin naming the field."""
+    from harness.equipages import equipage_record
+
+    return {eq: equipage_record(config.spec(eq), config.settings(eq)) for eq in equipages}
 
 
 SEEDING = (

@@ -116,7 +116,6 @@ def build_spec(args: argparse.Namespace) -> Any:
     """The BatchSpec the arguments ask for (all input checked here, before anything is written)."""
     import encounters
     from harness.batch.runner import BatchSpec
-    from harness.equipages import EQUIPAGES
 
     check_n(args.n)
     check_seed(args.seed)
@@ -137,9 +136,6 @@ def build_spec(args: argparse.Namespace) -> Any:
     equipages = tuple(e.strip() for e in args.equipage.split(",") if e.strip())
     if not equipages or len(set(equipages)) != len(equipages):
         raise argument_error("--equipage", f"bad list {args.equipage!r}")
-    for eq in equipages:
-        if eq not in EQUIPAGES:
-            raise argument_error("--equipage", f"unknown {eq!r} (known: {EQUIPAGES})")
     if args.encounters:
         files = tuple(args.encounters)
         for f in files:
@@ -148,6 +144,7 @@ def build_spec(args: argparse.Namespace) -> Any:
         loaded = tuple(encounters.load(f, override) for f in files)
         config = config.flying(flown_aircraft(override, loaded, files))
         n = args.n if args.n is not None else len(files)
+        check_equipages(equipages, config)
         return BatchSpec(
             seed=args.seed,
             n=n,
@@ -162,8 +159,28 @@ def build_spec(args: argparse.Namespace) -> Any:
     model = encounters.model_from_name(args.model or "default")
     config = config.flying(flown_aircraft(override, (), ()))
     model.check_aircraft(config.aircraft, encounters.model_source(args.model or "default"))
+    check_equipages(equipages, config)
     return BatchSpec(seed=args.seed, n=args.n, first=args.first, equipages=equipages, model=model,
                      loop_config=config)
+
+
+def check_equipages(equipages: tuple[str, ...], config: Any) -> None:
+    """Refuse an equipage that is not registered, and one not built in that breaks the
+    planner contract (harness.flight.contract: the check-equipage command's check)."""
+    from harness.equipages import EquipageError, is_reference, known_names
+
+    for eq in equipages:
+        try:
+            spec = config.spec(eq)
+        except EquipageError as exc:
+            if is_reference(eq) or eq in known_names():
+                raise argument_error("--equipage", f"{eq}: {exc.problem}") from None
+            raise argument_error("--equipage", f"unknown {eq!r} (known: "
+                                 f"{', '.join(known_names())})") from None  # fmt: skip
+        if not spec.built_in:
+            from harness.cli.check_equipage import check
+
+            check(eq, config, 0, "--equipage")
 
 
 def _command(args: argparse.Namespace) -> str:

@@ -14,6 +14,8 @@ from harness.batch.errors import ExecutorError, RunDirError
 from harness.cli import (
     batch,
     bench,
+    check_equipage,
+    equipages,
     export,
     import_,
     models,
@@ -33,6 +35,8 @@ COMMANDS: dict[str, ModuleType] = {
     "validate": validate,
     "sample": sample,
     "models": models,
+    "equipages": equipages,
+    "check-equipage": check_equipage,
     "bench": bench,
     "export": export,
     "import": import_,

@@ -342,10 +342,10 @@ class LoopConfig:
             "bands": self.bands.to_dict(),
             "mvp_mode": self.mvp_mode,
         }
-        from harness.equipages import EQUIPAGES, record_settings
+        from harness.equipages import OWN_KEYS, record_settings
 
         others = {name: record_settings(self.spec(name), self.settings(name))
-                  for name, _ in self.equipage_settings if name not in EQUIPAGES}
+                  for name, _ in self.equipage_settings if name not in OWN_KEYS}
         if others:
             out["equipage_settings"] = others
         return out

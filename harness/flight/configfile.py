@@ -156,6 +156,11 @@ def _configure(source: str, prefix: str, spec: EquipageSpec, body: dict[str, Any
         defaults = base.stored_settings(spec.name)
         if defaults is None and spec.defaults is not None:
             defaults = spec.default_settings()
+        elif defaults is None and settings_type is not None:
+            try:  # a dataclass whose every field has a default
+                defaults = settings_type()
+            except TypeError:
+                defaults = None
     except EquipageError as exc:
         raise InputError(source, prefix, exc.problem) from None
     if configure is not None:

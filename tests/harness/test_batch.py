@@ -82,7 +82,12 @@ def test_batch_outputs_and_manifest(reference: Path, model_file: Path) -> None:
     assert manifest["spec"]["seed"] == SEED and manifest["spec"]["n"] == N
     assert manifest["spec"]["source"]["model"]["config"]["t_cpa_s"] == [14.0, 18.0]
     # Flown with the loop's defaults, every value of them (JSON turns tuples into lists).
-    assert manifest["spec"]["loop"] == json.loads(json.dumps(LoopConfig().to_dict()))
+    loop = manifest["spec"]["loop"]
+    flown = loop.pop("equipages")  # each flown equipage's label and source (the registry's)
+    assert loop == json.loads(json.dumps(LoopConfig().to_dict()))
+    assert flown == {"none": {"label": "unequipped", "source": "built-in"},
+                     "local-level": {"label": "the local-level path planner of Sahawneh & "
+                                     "Beard (2017)", "source": "built-in"}}
     assert set(manifest["versions"]) >= {"wellclear", "jsbsim", "numpy", "python"}
     summary = json.loads((reference / "summary.json").read_text())
     assert summary["n_encounters"] == N
