@@ -36,7 +36,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # a source chec
 import encounters  # noqa: E402
 from encounters.random_model import sample  # noqa: E402
 from harness.batch.runner import encounter_seeds  # noqa: E402
-from harness.flight.config import LoopConfig, SurveillanceConfig  # noqa: E402
+from harness.flight.config import LocalLevelSettings, LoopConfig, SurveillanceConfig  # noqa: E402
 from harness.flight.loop import run_encounter  # noqa: E402
 from harness.flight.planners import LocalLevelAvoidance  # noqa: E402
 from planner import OwnshipState, ThreatReport, Track  # noqa: E402
@@ -73,14 +73,17 @@ def _config(changes: Sequence[str], noise: bool, equipage: str = "local-level") 
             planner["psi_d"] = math.radians(float(value))
         else:
             planner[name] = float(value)
-    if equipage in ("mvp", "bands"):  # ResolutionConfig fields
-        return dataclasses.replace(cfg, **{equipage: dataclasses.replace(
-            getattr(cfg, equipage), **planner)}, **loop)
-    if equipage == "local-level-wc":
-        if "fallback_volumes_m" in loop:
-            loop["fallback_volumes_wc_m"] = loop.pop("fallback_volumes_m")
-        return dataclasses.replace(cfg, planner_wc=cfg.planner_wc.replace(**planner), **loop)
-    return dataclasses.replace(cfg, planner=cfg.planner.replace(**planner), **loop)
+    fallback = loop.pop("fallback_volumes_m", None)
+    cfg = dataclasses.replace(cfg, **loop)
+    if equipage == "mvp":  # ResolutionConfig fields
+        mvp = cfg.settings("mvp")
+        return cfg.with_settings("mvp", dataclasses.replace(
+            mvp, resolution=dataclasses.replace(mvp.resolution, **planner)))
+    if equipage == "bands":
+        return cfg.with_settings("bands", dataclasses.replace(cfg.bands, **planner))
+    own = cfg.settings(equipage)  # local-level or local-level-wc
+    return cfg.with_settings(equipage, LocalLevelSettings(
+        own.planner.replace(**planner), own.fallback_volumes_m if fallback is None else fallback))
 
 
 def _fly(job: tuple[Any, int, LoopConfig, str, str]) -> dict[str, Any]:
