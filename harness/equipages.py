@@ -92,7 +92,8 @@ class EquipageSpec:
         key of the table is a field of the settings dataclass.
     fit: (settings, aircraft limits) -> the settings within the flown aircraft's limits.
     record: settings -> their JSON for the manifest (None: dataclasses.asdict).
-    provenance: settings -> more the manifest records (versions, file digests).
+    provenance: (settings, loop: LoopConfig) -> more the manifest records (versions, file
+        digests, the parameters the flown aircraft gave it).
     source: where it comes from.
     """
 
@@ -133,6 +134,7 @@ class EquipageSpec:
 _FLIGHT = "harness.flight.config"
 _PLANNERS = "harness.flight.planners"
 _CONFIGFILE = "harness.flight.configfile"
+_DAIDALUS = "harness.flight.daidalus"
 
 BUILT_IN: tuple[EquipageSpec, ...] = (
     EquipageSpec("none", f"{_PLANNERS}:build_none", label="unequipped"),
@@ -161,6 +163,12 @@ BUILT_IN: tuple[EquipageSpec, ...] = (
         defaults=f"{_FLIGHT}:default_resolution_config",
         sensor_range=f"{_PLANNERS}:bands_range", configure=f"{_CONFIGFILE}:resolver",
         fit=f"{_FLIGHT}:resolver_limits", record=f"{_FLIGHT}:record_resolution",
+    ),
+    EquipageSpec(
+        "daidalus", f"{_DAIDALUS}:build_daidalus",
+        label="NASA DAIDALUS v2.0.4 (its preferred resolution, flown as waypoints)",
+        settings=f"{_DAIDALUS}:DaidalusSettings", sensor_range=f"{_DAIDALUS}:sensor_range",
+        provenance=f"{_DAIDALUS}:provenance",
     ),
 )
 EQUIPAGES = tuple(s.name for s in BUILT_IN)
@@ -348,7 +356,7 @@ def files_sha256(files: list[Path]) -> str:
     return digest.hexdigest()
 
 
-def equipage_record(spec: EquipageSpec, settings: Any) -> dict[str, Any]:
+def equipage_record(spec: EquipageSpec, settings: Any, loop: Any = None) -> dict[str, Any]:
     """What the manifest records of a flown equipage (compared on --resume): its label and
     source; a plugin's distribution, version and the sha256 of its files; the settings of
     one whose settings the loop config's built-in keys do not hold; its own provenance."""
@@ -362,7 +370,7 @@ def equipage_record(spec: EquipageSpec, settings: Any) -> dict[str, Any]:
     if settings is not None and spec.name not in OWN_KEYS:
         out["settings"] = record_settings(spec, settings)
     if spec.provenance is not None:
-        out.update(resolve(spec.provenance, spec.name)(settings))
+        out.update(resolve(spec.provenance, spec.name)(settings, loop))
     return out
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import zlib
+
 import numpy as np
 import pandas as pd
 from matplotlib.axes import Axes
@@ -21,7 +23,10 @@ WELL_CLEAR_VOLUME_M = (609.6, 76.2)  # 2000 ft, 250 ft
 NMAC_COLOUR = "#d62728"
 WELL_CLEAR_COLOUR = "#ff7f0e"
 COLOURS = {BASELINE: "#7f7f7f", "local-level": "#1f77b4", "local-level-wc": "#17becf",
-           "mvp": "#9467bd", "bands": "#8c564b"}
+           "mvp": "#9467bd", "bands": "#8c564b", "daidalus": "#2ca02c"}
+# Equipages the table does not know (plugins, external processes): a colour picked by a stable
+# hash of the name, so a name keeps its colour from page to page.
+FALLBACK_COLOURS = ("#e377c2", "#bcbd22", "#393b79", "#637939", "#8c6d31", "#7b4173")
 LABELS = {BASELINE: "unequipped"}
 
 
@@ -30,7 +35,11 @@ def _label(equipage: str) -> str:
 
 
 def _colour(equipage: str) -> str:
-    return COLOURS.get(equipage, "#2ca02c")  # no red or orange: the volumes' colours
+    # no red or orange in either table: the volumes' colours
+    known = COLOURS.get(equipage)
+    if known is not None:
+        return known
+    return FALLBACK_COLOURS[zlib.crc32(equipage.encode()) % len(FALLBACK_COLOURS)]
 
 
 def _numeric(series: pd.Series) -> np.ndarray:

@@ -109,7 +109,7 @@ def flown_equipages(equipages: Sequence[str], config: LoopConfig) -> dict[str, A
     "equipages", so that --resume refuses a changed plugin naming the field."""
     from harness.equipages import equipage_record
 
-    return {eq: equipage_record(config.spec(eq), config.settings(eq)) for eq in equipages}
+    return {eq: equipage_record(config.spec(eq), config.settings(eq), config) for eq in equipages}
 
 
 SEEDING = (

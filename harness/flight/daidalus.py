@@ -491,6 +491,11 @@ def _resolution_config(settings: DaidalusSettings, limits: Limits) -> Resolution
                                             coast_s=settings.coast_s), limits)
 
 
+def sensor_range(settings: DaidalusSettings) -> float:
+    """How far, m, the `daidalus` equipage needs to see (the registry's sensor_range)."""
+    return settings.sensor_range_m
+
+
 def build_daidalus(settings: DaidalusSettings, loop: LoopConfig) -> DaidalusPlanner:
     """The `daidalus` planner for one flight with `loop`'s aircraft. Checks that DAIDALUS can
     run (DaidalusUnavailable) and that the configuration exists (InputError); the JVM starts
