@@ -199,6 +199,7 @@ def external_spec(name: str, config_file: str) -> EquipageSpec:
     return EquipageSpec(
         name, NamedBuild(f"{EXTERNAL_MODULE}:build_external", name),
         label=f"{name} (an external process)", settings=f"{EXTERNAL_MODULE}:ExternalSettings",
+        configure=f"{EXTERNAL_MODULE}:configure",
         source=EquipageSource("config", where=config_file),
     )
 

@@ -162,6 +162,20 @@ def _is_number(value: object) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
+def configure(defaults: object, table: Mapping[str, Any], source: str,
+              prefix: str) -> ExternalSettings:
+    """An ``[equipage.NAME]`` table with a ``command`` as settings (the registry's configure):
+    a bad key or value is an InputError naming the file and prefix.key."""
+    from encounters.errors import InputError
+
+    try:
+        return ExternalSettings.from_table(table)
+    except FlightConfigError as exc:
+        raise InputError(source, f"{prefix}.{exc.field}", exc.problem) from None
+    except (TypeError, ValueError) as exc:
+        raise InputError(source, prefix, str(exc)) from None
+
+
 def build_external(name: str, settings: ExternalSettings, loop: LoopConfig) -> ExternalPlanner:
     """The planner of the external equipage `name`, flown with `loop` (one per encounter, as
     the loop builds its planners; the process behind it is shared, see the module doc)."""
