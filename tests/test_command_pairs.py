@@ -1,7 +1,9 @@
 """No command overwrites what another command wrote: for every pair of the commands that write
-into one directory (run, batch, batch --resume, sample, report), the second one, given the
-directory the first left, either refuses with exit 2 and one line, changing nothing (bytes and
-mtimes), or works and leaves every file of the first as it was.
+into one directory (run, batch, batch --resume, sample, report, and run and batch with
+--force), the second one, given the directory the first left, either refuses with exit 2 and
+one line, changing nothing (bytes and mtimes), or works and leaves every file of the first as
+it was. run and batch own their folder: one sample wrote is not theirs (refused), and one they
+wrote before is replaced only with --force (docs/overwrite-and-import.md).
 
 The one planned exception is a batch's report: `wellclear batch` ends by writing it and
 `wellclear report` exists to rebuild it, so after batch or report, a report or a batch --resume
@@ -26,19 +28,23 @@ from tests.short_model import write_short_model
 
 REPORT_FILES = ("encounters.csv", "summary.json", "summary.csv")
 FIRSTS = ("run", "batch", "sample", "report")
-SECONDS = ("run", "batch", "batch --resume", "sample", "report")
+SECONDS = ("run", "run --force", "batch", "batch --force", "batch --resume", "sample", "report")
 
 # What the second command does with the directory the first left.
-REFUSED, WORKS, REBUILDS = "refused", "works", "rebuilds"
+REFUSED, WORKS, REBUILDS, REPLACES = "refused", "works", "rebuilds", "replaces"
 EXPECTED = {
-    ("run", "run"): WORKS, ("run", "batch"): REFUSED, ("run", "batch --resume"): REFUSED,
+    ("run", "run"): REFUSED, ("run", "run --force"): REPLACES, ("run", "batch"): REFUSED,
+    ("run", "batch --force"): REFUSED, ("run", "batch --resume"): REFUSED,
     ("run", "sample"): WORKS, ("run", "report"): REFUSED,
-    ("batch", "run"): REFUSED, ("batch", "batch"): REFUSED,
-    ("batch", "batch --resume"): REBUILDS, ("batch", "sample"): WORKS,
-    ("batch", "report"): REBUILDS,
-    ("sample", "run"): WORKS, ("sample", "batch"): WORKS, ("sample", "batch --resume"): WORKS,
-    ("sample", "sample"): WORKS, ("sample", "report"): REFUSED,
-    ("report", "run"): REFUSED, ("report", "batch"): REFUSED,
+    ("batch", "run"): REFUSED, ("batch", "run --force"): REFUSED, ("batch", "batch"): REFUSED,
+    ("batch", "batch --force"): REPLACES, ("batch", "batch --resume"): REBUILDS,
+    ("batch", "sample"): WORKS, ("batch", "report"): REBUILDS,
+    ("sample", "run"): REFUSED, ("sample", "run --force"): REFUSED,
+    ("sample", "batch"): REFUSED, ("sample", "batch --force"): REFUSED,
+    ("sample", "batch --resume"): REFUSED, ("sample", "sample"): WORKS,
+    ("sample", "report"): REFUSED,
+    ("report", "run"): REFUSED, ("report", "run --force"): REFUSED,
+    ("report", "batch"): REFUSED, ("report", "batch --force"): REPLACES,
     ("report", "batch --resume"): REBUILDS, ("report", "sample"): WORKS,
     ("report", "report"): REBUILDS,
 }  # fmt: skip
@@ -55,7 +61,10 @@ def argv(command: str, out: Path, inputs: Inputs) -> list[str]:
              "--equipage", "none", "--workers", "1", "--no-progress"]  # fmt: skip
     return {
         "run": ["run", str(inputs.encounter), "--out", str(out), "--equipage", "none"],
+        "run --force": ["run", str(inputs.encounter), "--out", str(out), "--equipage", "none",
+                        "--force"],
         "batch": batch,
+        "batch --force": [*batch, "--force"],
         "batch --resume": [*batch, "--resume"],
         "sample": ["sample", "--model", str(inputs.model), "--n", "1", "--seed", "5",
                    "--out", str(out)],  # fmt: skip
@@ -127,6 +136,11 @@ def test_the_second_command_refuses_or_leaves_the_first_ones_files(
     if expected == WORKS:
         if first != second:
             assert unchanged(before, after, lambda name: True) == []
+        return
+    if expected == REPLACES:  # the same command's output written anew: a new manifest
+        assert after["manifest.json"] != before["manifest.json"]
+        assert read_manifest(folder).resumes == ()
+        assert set(after) >= {name for name in before if not name.startswith("parts/")}
         return
 
     # REBUILDS: the store is left alone; the report's data files come out the same.

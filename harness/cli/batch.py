@@ -11,7 +11,10 @@ folder or an fsspec URL (s3://BUCKET/PREFIX, credentials from the AWS_* environm
 variables), where the parts also get commit records (OUT/commits/*.json); the workers store
 their parts themselves (a local OUT flown by --scheduler: the driver does, as the workers may
 not see the folder).
---resume continues an interrupted batch in OUT (same spec), flying only what is missing.
+--resume continues an interrupted batch in OUT (same spec), flying only what is missing; a
+missing OUT is then an error, not a new batch. OUT must be new or empty, or hold a batch:
+--force replaces an earlier batch (its files; a user's other files stay); a folder wellclear
+did not write is refused, naming the file it would replace.
 One process writes OUT at a time: a second one is refused, naming the holder; the lock of a
 killed one is taken over. A directory that `wellclear run` wrote is refused.
 
@@ -53,6 +56,7 @@ from harness.cli.common import (
     scheduler_error,
     versions,
 )
+from harness.cli.outdir import check_out, replace_batch
 
 if TYPE_CHECKING:
     from harness.batch.rundir import Manifest
@@ -102,6 +106,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
             help=f"{what} for a tls:// --scheduler (default: Dask's configuration)",
         )
     parser.add_argument("--resume", action="store_true", help="continue the batch in --out")
+    parser.add_argument("--force", action="store_true",
+                        help="replace an earlier batch in --out (never another command's)")
     parser.add_argument("--first", type=int, default=0, help="index of the first encounter")
     parser.add_argument("--chunk", type=int, default=None, help="encounters per work unit")
     parser.add_argument(
@@ -256,6 +262,7 @@ def main(args: argparse.Namespace) -> int:
     out = out_location(args.out)
     if out.path is not None and out.path.exists() and not out.path.is_dir():
         raise InputError(str(args.out), "--out", "exists and is not a directory")
+    force = check_out(out, "batch", args.force, args.resume)  # before any worker starts
     security = scheduler_security(args)
     try:
         # The store's lock is held from opening to the report; the executor closes first,
@@ -266,6 +273,8 @@ def main(args: argparse.Namespace) -> int:
             ) as executor:
                 if out.path is not None:
                     prepare_out(out.path)
+                if force:
+                    replace_batch(out, _command(args))
                 store = held.enter_context(
                     RunStore.open(out, manifest(spec, args), resume=args.resume)
                 )

@@ -20,9 +20,10 @@ Writes into DIR:
                    as `wellclear batch` writes it, kind "run"): the spec (the encounter file,
                    its sha256 and its encounter, the seed, the equipages, the loop config),
                    the command line and the versions
-and prints a short table. DIR may be new, or one `wellclear run` wrote before (its files are
-replaced); a directory another command wrote (a batch's) is refused, as is one that another
-process writes at the time. Exit 0 when every run ended "ok", diverged or timed out (those
+and prints a short table. DIR may be new or empty; one `wellclear run` wrote before is replaced
+only with --force; a folder wellclear did not write is refused, naming the file it would
+replace, as is a directory another command wrote (a batch's) and one that another process
+writes at the time. Exit 0 when every run ended "ok", diverged or timed out (those
 are results); 1 when a run failed with an internal error ("error", or "planner_error": the
 shipped planner raised); 2 on bad input (encounter file, --seed, --out), before anything
 is written.
@@ -56,6 +57,7 @@ from harness.cli.common import (
     run_dir_error,
     versions,
 )
+from harness.cli.outdir import check_out
 from harness.equipages import EQUIPAGES
 
 if TYPE_CHECKING:
@@ -76,6 +78,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--equipage", choices=CHOICES, default="local-level", help="default: local-level"
     )
     parser.add_argument("--seed", type=int, default=0, help="run seed, >= 0 (turbulence, sensors)")
+    parser.add_argument("--force", action="store_true",
+                        help="replace an earlier `wellclear run`'s output in --out")
     add_config_flag(parser)
     add_aircraft_flag(parser)
 
@@ -91,6 +95,7 @@ def main(args: argparse.Namespace) -> int:
     config = config.flying(aircraft)
     args.aircraft = None if override is None else override.source  # re-runs name it so
     out: Path = args.out
+    check_out(rundir.Location.of(out), "run", args.force)  # before anything is flown
     prepare_out(out)
     equipages = ("none", "local-level") if args.equipage == "both" else (args.equipage,)
     manifest = run_manifest(args, encounter, equipages, config.to_dict())

@@ -21,7 +21,9 @@ batch run directory, with its report: what `wellclear batch --config OUT/configs
 writes), then OUT/sweep.csv and OUT/sweep.html: per point and equipped equipage the NMAC and
 LoWC ratios against none and the paired extra path, each with its interval, the Pareto front
 marked. --resume continues a sweep that was stopped or killed: finished points are kept, a
-point half flown continues as `batch --resume` does; another grid or spec is refused.
+point half flown continues as `batch --resume` does; another grid or spec is refused. OUT must
+be new or empty, or hold a sweep (--force replaces it: its points' folders too); a folder
+wellclear did not write is refused, naming the file it would replace.
 """
 
 from __future__ import annotations
@@ -47,6 +49,7 @@ from harness.cli.common import (
     scheduler_error,
     versions,
 )
+from harness.cli.outdir import check_out, replace_sweep
 
 if TYPE_CHECKING:
     from harness.batch.rundir import Manifest
@@ -143,7 +146,8 @@ def build_plan(args: argparse.Namespace) -> SweepPlan:
 def _batch_args(args: argparse.Namespace, out: Path, equipages: tuple[str, ...],
                 config: str | None) -> argparse.Namespace:
     """The arguments of the `wellclear batch` that writes the same run directory."""
-    values = {k: v for k, v in vars(args).items() if k not in ("settings", "grid", "resume")}
+    skip = ("settings", "grid", "resume", "force")
+    values = {k: v for k, v in vars(args).items() if k not in skip}
     values.update(out=out, equipage=",".join(equipages), config=config)
     return argparse.Namespace(**values)
 
@@ -185,6 +189,7 @@ def main(args: argparse.Namespace) -> int:
     args.out = location.path
     if args.out.exists() and not args.out.is_dir():
         raise InputError(str(args.out), "--out", "exists and is not a directory")
+    force = check_out(location, "sweep", args.force, args.resume)  # before any worker starts
     security = batch.scheduler_security(args)
     try:
         with ExitStack() as held:
@@ -192,6 +197,8 @@ def main(args: argparse.Namespace) -> int:
                 args.workers, args.scheduler, args.cluster == "local", security
             ) as executor:
                 prepare_out(args.out)
+                if force:
+                    replace_sweep(args.out, _command(args))
                 sweep = held.enter_context(
                     SweepDir.open(args.out, plan, sweep_manifest(plan, args), args.resume)
                 )
