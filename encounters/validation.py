@@ -66,6 +66,9 @@ MAX_ACCELERATION_MPS2 = 20.0
 TRACK_COLUMNS = ("t_s", "north_m", "east_m", "down_m", "v_north_mps", "v_east_mps", "v_down_mps")
 MIN_TRACK_ROWS = 2
 TRACK_END_TOLERANCE_S = 1.0
+MAX_HEADING_RAD = 2.0 * math.pi  # a heading (or a target heading) lies in [-360, 360] deg
+GROUND_ALTITUDE_M = 0.0  # altitude 0 is the ground at the reference point: no intruder below
+CPA_STEP_S = 0.25  # the grid an intruder's nominal closest approach is found on (then refined)
 
 
 def turn_radius_m(speed_mps: float, bank_rad: float = BANK_RAD) -> float:
@@ -126,6 +129,17 @@ class _Checker:
                     f"{axis} {vals[i]} m is farther than {MAX_HORIZONTAL_M:.0f} m from the origin",
                 )
 
+    def heading(self, field: str, value_rad: float) -> None:
+        self.finite(field, value_rad)
+        if abs(value_rad) > MAX_HEADING_RAD * (1.0 + 1e-12):
+            raise self.fail(field, f"{math.degrees(value_rad):.6g} deg is outside [-360, 360] deg")
+
+    def above_ground(self, field: str, down_m: float, index: str = "[2]") -> None:
+        """An intruder at or above the ground (altitude 0 at the reference point)."""
+        if -down_m < GROUND_ALTITUDE_M:
+            raise self.fail(f"{field}{index}", f"altitude {-down_m:g} m (down = {down_m:g}) is "
+                            "below the ground (altitude 0)")  # fmt: skip
+
     def altitude_floor(self, field: str, down_m: float) -> None:
         floor = self.aircraft.envelope.min_altitude_m
         if -down_m < floor:
@@ -137,10 +151,15 @@ class _Checker:
 
 
 def validate(
-    encounter: Encounter, source: str = "<encounter>", aircraft: AircraftData | None = None
+    encounter: Encounter,
+    source: str = "<encounter>",
+    aircraft: AircraftData | None = None,
+    envelope: bool = True,
 ) -> None:
     """Raise InputError(source, field, problem) for the first thing wrong with encounter, as
-    `aircraft` flies it (None: the aircraft it names, `aircraft_of`)."""
+    `aircraft` flies it (None: the aircraft it names, `aircraft_of`). envelope=False checks
+    the file as data only (`wellclear import`): the ownship's airspeeds and altitude floor are
+    then left to `wellclear validate` and `run`."""
     if encounter.aircraft is not None and (
         not isinstance(encounter.aircraft, str) or not encounter.aircraft.strip()
     ):
@@ -167,7 +186,7 @@ def validate(
     if encounter.geometry is not None:
         _geometry(c, "geometry", encounter.geometry, encounter.duration_s)
     wind_h = math.hypot(env.wind_ned[0], env.wind_ned[1])
-    _ownship(c, encounter.ownship, wind_h)
+    _ownship(c, encounter.ownship, wind_h, envelope)
     seen: set[str] = set()
     for i, intr in enumerate(encounter.intruders):
         path = f"intruders[{i}]"
@@ -185,6 +204,46 @@ def validate(
                 f"{encounter.nmac.horizontal_m} m, vertical {abs(v):.1f} m < "
                 f"{encounter.nmac.vertical_m} m)",
             )
+    _run_length(c, encounter)
+
+
+def mission_time_s(own: OwnshipSpec, wind_ned: tuple[float, float, float]) -> float:
+    """How long the nominal mission takes: start to last waypoint at the airspeed, each leg at
+    its ground speed in the wind (`encounters.motion.mission_legs`)."""
+    from encounters.motion import mission_legs
+
+    legs = mission_legs(own, wind_ned)
+    last = own.waypoints_ned[-1]
+    length = math.dist(tuple(legs.start_ned[-1]), last)
+    return float(legs.t0_s[-1]) + length / float(legs.speed_mps[-1])
+
+
+def _run_length(c: _Checker, encounter: Encounter) -> None:
+    """The run covers the ownship's mission and every intruder's closest approach (a declared
+    geometry's t_cpa_s is checked against duration_s on its own; without one, the nominal
+    pass over the run must not fall at its end, the range still closing)."""
+    from encounters.motion import closest_pass
+
+    duration = encounter.duration_s
+    wind = encounter.environment.wind_ned
+    own = encounter.ownship
+    mission = mission_time_s(own, wind)
+    if duration < mission * (1.0 - 1e-9):
+        points = (own.position_ned, *own.waypoints_ned)
+        length = sum(math.dist(a[:2], b[:2]) for a, b in zip(points, points[1:], strict=False))
+        air = "in calm air" if math.hypot(wind[0], wind[1]) == 0 else "in the encounter's wind"
+        raise c.fail("duration_s", f"{duration:g} s ends before the ownship's mission does: "
+                     f"{length:.0f} m take {mission:.1f} s at {own.airspeed_mps:g} m/s "
+                     f"airspeed {air}")  # fmt: skip
+    nmac = (encounter.nmac.horizontal_m, encounter.nmac.vertical_m)
+    for i, intr in enumerate(encounter.intruders):
+        if intr.geometry is not None:
+            continue
+        cpa = closest_pass(own, intr, wind, duration, nmac, CPA_STEP_S)
+        if cpa.t_cpa_s >= duration - 1e-6:
+            raise c.fail("duration_s", f"{duration:g} s ends before intruders[{i}] "
+                         f"({intr.id}) passes its closest approach: the range is still closing "
+                         f"at the end ({cpa.hmd_m:.0f} m)")  # fmt: skip
 
 
 def _volume(c: _Checker, path: str, vol: Volume) -> None:
@@ -201,13 +260,14 @@ def _geometry(c: _Checker, path: str, g: Geometry, duration_s: float) -> None:
         raise c.fail(f"{path}.hmd_m", f"must be >= 0, got {g.hmd_m}")
 
 
-def _ownship(c: _Checker, own: OwnshipSpec, wind_h_mps: float) -> None:
+def _ownship(c: _Checker, own: OwnshipSpec, wind_h_mps: float, envelope: bool = True) -> None:
     c.position("ownship.position_ned_m", own.position_ned)
-    c.altitude_floor("ownship.position_ned_m", own.position_ned[2])
-    c.finite("ownship.heading_deg", own.heading_rad)
+    if envelope:
+        c.altitude_floor("ownship.position_ned_m", own.position_ned[2])
+    c.heading("ownship.heading_deg", own.heading_rad)
     c.positive("ownship.airspeed_mps", own.airspeed_mps)
     lo, hi = c.aircraft.envelope.airspeed_mps
-    if not lo <= own.airspeed_mps <= hi:
+    if envelope and not lo <= own.airspeed_mps <= hi:
         raise c.fail(
             "ownship.airspeed_mps",
             f"{own.airspeed_mps} m/s is outside the ownship's {lo}..{hi} m/s "
@@ -221,19 +281,22 @@ def _ownship(c: _Checker, own: OwnshipSpec, wind_h_mps: float) -> None:
     if len(own.waypoints_ned) == 0:
         raise c.fail("ownship.waypoints_ned_m", "empty mission: give at least one waypoint")
     bank = c.aircraft.limits.bank_rad
-    min_gap = MIN_SPACING_TURN_RADII * turn_radius_m(own.airspeed_mps + wind_h_mps, bank)
+    # as data only, the mission is spaced for the airspeed the aircraft can fly (the import's)
+    speed = own.airspeed_mps if envelope else min(max(own.airspeed_mps, lo), hi)
+    min_gap = MIN_SPACING_TURN_RADII * turn_radius_m(speed + wind_h_mps, bank)
     prev = own.position_ned
     for i, wp in enumerate(own.waypoints_ned):
         field = f"ownship.waypoints_ned_m[{i}]"
         c.position(field, wp)
-        c.altitude_floor(field, wp[2])
+        if envelope:
+            c.altitude_floor(field, wp[2])
         gap = math.hypot(wp[0] - prev[0], wp[1] - prev[1])
         if gap < min_gap:
             what = "the start position" if i == 0 else f"waypoint {i - 1}"
             raise c.fail(
                 field,
                 f"{gap:.1f} m from {what}, closer than a turn can fly ({min_gap:.1f} m = 2 turn "
-                f"radii at {own.airspeed_mps + wind_h_mps:.1f} m/s and a "
+                f"radii at {speed + wind_h_mps:.1f} m/s and a "
                 f"{math.degrees(bank):.4g} deg bank)",
             )
         prev = wp
@@ -293,7 +356,8 @@ def _intruder(c: _Checker, path: str, intr: IntruderSpec, duration_s: float) -> 
 
 def _start_state(c: _Checker, path: str, intr: IntruderSpec) -> None:
     c.position(f"{path}.position_ned_m", intr.position_ned)
-    c.finite(f"{path}.heading_deg", intr.heading_rad)
+    c.heading(f"{path}.heading_deg", intr.heading_rad)
+    c.above_ground(f"{path}.position_ned_m", intr.position_ned[2])
     c.positive(f"{path}.speed_mps", intr.speed_mps)
     c.at_most(f"{path}.speed_mps", intr.speed_mps, MAX_INTRUDER_SPEED_MPS, "m/s")
     c.finite(f"{path}.vertical_rate_mps", intr.vertical_rate_mps)
@@ -334,6 +398,7 @@ def _track(c: _Checker, path: str, track: StateTable, duration_s: float) -> None
                 f"t_s {t} is not after the previous row's {prev} (times must increase strictly)",
             )
         prev = t
+        c.above_ground(row, pos[2], "[3]")
         for j, axis in ((0, "north"), (1, "east")):
             if abs(pos[j]) > MAX_HORIZONTAL_M:
                 raise c.fail(
@@ -399,6 +464,7 @@ def _maneuver(c: _Checker, path: str, m: Maneuver) -> None:
             continue
         c.finite(f"{path}.{target_name}", target)
         if rate_name == "turn_rate_deg_s":
+            c.heading(f"{path}.{target_name}", target)
             c.finite(f"{path}.{rate_name}", rate)
             if abs(rate) < MIN_TURN_RATE_RAD_S:
                 raise c.fail(f"{path}.{rate_name}", "must be nonzero (> 0 right, < 0 left)")

@@ -249,6 +249,28 @@ class MitllEncounterModel:
         check_envelope(aircraft, source, s.ownship_airspeed_mps, "ownship.airspeed_mps",
                        s.ownship_altitude_ft[0] * FT_M, "ownship.altitude_ft")  # fmt: skip
 
+    def layer_band_ft(self) -> tuple[float, float] | None:
+        """The altitude band (ft AGL) of intruder.altitude_layer in this parameter file (its
+        L boundaries: a layer's band is the file's, not a fixed one); None without a layer."""
+        layer = self.settings.altitude_layer
+        if layer is None:
+            return None
+        edges = self.bayes_net.params.boundaries[self.bayes_net.labels.index(ALTITUDE)]
+        assert edges is not None  # L is numeric (checked on construction)
+        return float(edges[layer - 1]), float(edges[layer])
+
+    def layer_mismatch(self) -> str | None:
+        """Why the layer's band does not cover the ownship's altitudes (both bands named), or
+        None when it does: its tracks are then those of aircraft flying at other altitudes."""
+        band = self.layer_band_ft()
+        own_lo, own_hi = self.settings.ownship_altitude_ft
+        if band is None or band[0] <= own_lo and own_hi <= band[1]:
+            return None
+        return (f"layer {self.settings.altitude_layer} of {self.parameter_path.stem} is "
+                f"{band[0]:g}-{band[1]:g} ft AGL, which does not cover the ownship's "
+                f"{own_lo:g}-{own_hi:g} ft AGL (ownship.altitude_ft): the intruders fly the "
+                "tracks of aircraft seen in that layer, moved to the ownship's altitudes")
+
     @classmethod
     def from_dict(cls, data: dict[str, Any], path: str | os.PathLike[str]) -> MitllEncounterModel:
         """From a settings file's parsed table (encounters.model_from_name reads it once)."""

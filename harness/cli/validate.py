@@ -8,7 +8,10 @@ harness cannot fly: an ownship airspeed outside its envelope or an ownship below
 more than 100 km from the origin, durations over an hour, intruder speeds over 300 m/s.
 
 A model's settings file (one with a `kind` key, such as encounters/models/mitll.toml, or a copy
-of the default model's) is read as a model: every key checked, and one encounter drawn from it.
+of the default model's) is read as a model: every key checked, and one encounter drawn from it;
+an MIT LL model whose intruder.altitude_layer's band (the parameter file's) does not cover the
+ownship's altitudes gets one warning line naming both bands (the file is still ok: a study may
+move higher tracks down on purpose).
 
 Prints one line per bad file (file: field: problem) on stderr and exits 2 if any file is bad;
 prints "ok FILE" per good file (unless --quiet) and exits 0 if all are good.
@@ -22,6 +25,7 @@ from dataclasses import fields
 from typing import Any
 
 from encounters import InputError, RandomModelConfig, load
+from encounters.mitll.model import MitllEncounterModel
 from encounters.random_model import model_from_toml, sample
 from encounters.tomlfile import read_toml
 
@@ -53,6 +57,11 @@ def main(args: argparse.Namespace) -> int:
                 model = model_from_toml(path)
                 sample(0, 0, model)
                 what = f" (encounter model {model.name!r})"
+                mismatch = (model.layer_mismatch()
+                            if isinstance(model, MitllEncounterModel) else None)  # fmt: skip
+                if mismatch:
+                    print(f"wellclear: warning: {path}: intruder.altitude_layer: {mismatch}",
+                          file=sys.stderr)
             else:
                 load(path)
                 what = ""

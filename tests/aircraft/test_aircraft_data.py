@@ -62,9 +62,14 @@ def copy(tmp_path: Path, folder_name: str = "aerosonde", /, **changes: object) -
 
 
 def short_head_on(tmp_path: Path, aircraft: str | None = None, seconds: float = 8.0) -> Path:
-    """head-on.toml cut to `seconds` (a flight in a few seconds), naming `aircraft`."""
+    """head-on.toml cut to `seconds` (a flight in a few seconds), naming `aircraft`: a run
+    covers its mission and the closest approach, so the mission is cut to one waypoint 174 m
+    ahead (two turn radii at 22 m/s and 30 deg: 171 m, flown in 7.9 s) and the intruder starts
+    where it meets the ownship at three quarters of the run."""
     doc = tomllib.loads(HEAD_ON.read_text())
     doc["duration_s"] = seconds
+    doc["ownship"]["waypoints_ned_m"] = [[174.0, 0.0, -200.0]]
+    doc["intruders"][0]["position_ned_m"] = [(22.0 + 30.0) * 0.75 * seconds, -15.0, -210.0]
     if aircraft is not None:
         doc["aircraft"] = aircraft
     path = tmp_path / "encounters" / "head-on-short.toml"
@@ -342,7 +347,7 @@ def test_run_names_the_aircraft_its_file_names(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     folder = copy(tmp_path, "twin")
-    path = short_head_on(tmp_path, "../copies/twin", seconds=4.0)
+    path = short_head_on(tmp_path, "../copies/twin")
     out = tmp_path / "run"
     assert main(["run", str(path), "--out", str(out), "--equipage", "none"]) == 0
     manifest = json.loads((out / "manifest.json").read_text())

@@ -166,8 +166,8 @@ def test_envelope_edges_validate_and_match_the_ownship() -> None:
     enc = E.load(E.library_file("head-on"))
     own = enc.ownship
     low = -OWNSHIP_MIN_ALTITUDE_M
-    for airspeed in OWNSHIP_AIRSPEED_MPS:
-        E.validate(replace(enc, ownship=replace(own, airspeed_mps=airspeed)))
+    for airspeed in OWNSHIP_AIRSPEED_MPS:  # a run long enough for the mission at either
+        E.validate(replace(enc, duration_s=200.0, ownship=replace(own, airspeed_mps=airspeed)))
     start = (own.position_ned[0], own.position_ned[1], low)
     waypoints = tuple((n, e, low) for n, e, _ in own.waypoints_ned)
     E.validate(replace(enc, ownship=replace(own, position_ned=start, waypoints_ned=waypoints)))

@@ -275,7 +275,7 @@ def test_numpy_floats_are_written_as_plain_floats(tmp_path: Path) -> None:
     enc = E.load(E.library_file("head-on"))
     from dataclasses import replace
 
-    enc = replace(enc, duration_s=np.float64(100.0), nmac=E.Volume(np.float64(150.0), 30.0))
+    enc = replace(enc, duration_s=np.float64(130.0), nmac=E.Volume(np.float64(150.0), 30.0))
     assert E.load(E.dump(enc, tmp_path / "np.toml")) == enc
 
 

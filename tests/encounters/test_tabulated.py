@@ -234,7 +234,10 @@ def test_closest_pass_and_geometry_columns_read_the_track() -> None:
 
 def _tracked_encounter(track: StateTable) -> E.Encounter:
     enc = E.load(E.library_file("head-on"))
-    return replace(enc, duration_s=track.times_s[-1], intruders=(tabulated(track),))
+    end = track.times_s[-1]
+    # a mission the ownship flies within the track's time (the run covers its mission)
+    own = replace(enc.ownship, waypoints_ned=((min(2640.0, 0.9 * 22.0 * end), 0.0, -200.0),))
+    return replace(enc, duration_s=end, ownship=own, intruders=(tabulated(track),))
 
 
 def test_a_track_round_trips_exactly(tmp_path: Path) -> None:
