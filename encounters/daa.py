@@ -18,6 +18,7 @@ only.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import re
@@ -28,52 +29,83 @@ import numpy as np
 from numpy.typing import NDArray
 
 from encounters.errors import InputError
-from encounters.types import Encounter, IntruderSpec, OwnshipSpec, Reference, StateTable, Vec3
-from encounters.validation import MIN_SPACING_TURN_RADII, OWNSHIP_AIRSPEED_MPS, turn_radius_m
+from encounters.types import (
+    Encounter,
+    Environment,
+    IntruderSpec,
+    OwnshipSpec,
+    Reference,
+    StateTable,
+    Vec3,
+)
+from encounters.validation import (
+    MAX_DURATION_S,
+    MIN_SPACING_TURN_RADII,
+    OWNSHIP_AIRSPEED_MPS,
+    mission_time_s,
+    turn_radius_m,
+)
 
-# Unit name -> factor to SI (m, m/s, rad, s); the names DAIDALUS's unit strings use.
+# Unit name -> factor to SI (m, m/s, rad, s): the names DAIDALUS's unit strings use
+# (its user guide's table), and a few common spellings.
 LENGTH = {"m": 1.0, "ft": 0.3048, "nmi": 1852.0, "nm": 1852.0, "km": 1000.0, "mi": 1609.344}
-SPEED = {"m/s": 1.0, "mps": 1.0, "knot": 1852.0 / 3600.0, "kts": 1852.0 / 3600.0,
-         "kn": 1852.0 / 3600.0, "fpm": 0.3048 / 60.0, "ft/min": 0.3048 / 60.0,
-         "ft/s": 0.3048, "fps": 0.3048, "kph": 1000.0 / 3600.0, "km/h": 1000.0 / 3600.0,
-         "mph": 1609.344 / 3600.0}  # fmt: skip
+SPEED = {"m/s": 1.0, "mps": 1.0, "knot": 1852.0 / 3600.0, "knots": 1852.0 / 3600.0,
+         "kts": 1852.0 / 3600.0, "kn": 1852.0 / 3600.0, "fpm": 0.3048 / 60.0,
+         "ft/min": 0.3048 / 60.0, "ft/s": 0.3048, "fps": 0.3048, "kph": 1000.0 / 3600.0,
+         "km/h": 1000.0 / 3600.0, "mph": 1609.344 / 3600.0}  # fmt: skip
 ANGLE = {"deg": math.pi / 180.0, "rad": 1.0}
-TIME = {"s": 1.0, "sec": 1.0, "min": 60.0, "h": 3600.0, "hr": 3600.0}
-NONE = ("none", "unitless", "unspecified")
+TIME = {"s": 1.0, "sec": 1.0, "ms": 0.001, "min": 60.0, "h": 3600.0, "hr": 3600.0}
+# What a units line may give a column without units (the name, and the extra columns): "-"
+# is DAIDALUS's short form of unitless, "[]" an empty one.
+NONE = ("none", "unitless", "unspecified", "-", "")
+UNIT_NAMES = {*LENGTH, *SPEED, *ANGLE, *TIME, *NONE, "deg/s", "rad/s", "m/s^2", "g"}
 
-# Column aliases (lower case) -> the canonical name.
-ALIASES = {
-    "name": "name", "aircraft": "name", "id": "name",
-    "sx": "sx", "x": "sx", "sy": "sy", "y": "sy", "sz": "sz", "z": "sz",
-    "lat": "lat", "latitude": "lat", "lon": "lon", "long": "lon", "longitude": "lon",
-    "alt": "alt", "altitude": "alt",
-    "vx": "vx", "vy": "vy", "vz": "vz",
-    "trk": "trk", "track": "trk", "gs": "gs", "groundspeed": "gs", "vs": "vs",
-    "verticalspeed": "vs",
-    "time": "time", "tm": "time", "clock": "time", "st": "time",
-}  # fmt: skip
+# StateReader's columns: each slot is the first of its headings the header holds, in this
+# order (findHeading; x, y, z our own additions, last); lat/lon (any of lat, lon, long,
+# latitude in the header) makes the positions geodetic, trk or track the velocities polar.
+SLOTS = (
+    ("name", ("name", "aircraft", "id")),
+    ("x", ("sx", "lat", "latitude", "x")),
+    ("y", ("sy", "lon", "long", "longitude", "y")),
+    ("z", ("sz", "alt", "altitude", "z")),
+    ("v1", ("trk", "vx", "track")),
+    ("v2", ("gs", "vy", "groundspeed", "groundspd")),
+    ("v3", ("vs", "vz", "verticalspeed", "hdot")),
+    ("time", ("clock", "time", "tm", "st")),
+)
+GEODETIC = ("lat", "lon", "long", "latitude")
+POLAR = ("trk", "track")
 # canonical column -> (its unit table, DAIDALUS's default unit)
 KINDS: dict[str, tuple[dict[str, float], str]] = {
     "sx": (LENGTH, "nmi"), "sy": (LENGTH, "nmi"), "sz": (LENGTH, "ft"), "alt": (LENGTH, "ft"),
     "lat": (ANGLE, "deg"), "lon": (ANGLE, "deg"), "trk": (ANGLE, "deg"),
     "vx": (SPEED, "knot"), "vy": (SPEED, "knot"), "vz": (SPEED, "fpm"), "gs": (SPEED, "knot"),
-    "vs": (SPEED, "fpm"), "time": (TIME, "s"),
+    "vs": (SPEED, "fpm"), "time": (TIME, "s"), "clock": (TIME, "s"),
 }  # fmt: skip
 POSITIONS = (("sx", "sy", "sz"), ("lat", "lon", "alt"))
 VELOCITIES = (("vx", "vy", "vz"), ("trk", "gs", "vs"))
+REQUIRED = ("name", "time")  # and one position and one velocity group
 _SPLIT = re.compile(r"[,\s]+")
+# A comment that carries the wind, as DAIDALUS's tools write it: the direction it blows TO
+# (or comes FROM), its speed and its vertical speed, each with its unit.
+_WIND = re.compile(
+    r"^#+\s*wind\s*\(\s*(to|from)(?:\s+direction)?\s*\)\s*:\s*\(\s*(\S+)\s*\[([^\]]*)\]\s*,"
+    r"\s*(\S+)\s*\[([^\]]*)\]\s*,\s*(\S+)\s*\[([^\]]*)\]\s*\)\s*$", re.IGNORECASE)
+_IS_WIND = re.compile(r"^#+\s*wind\b", re.IGNORECASE)
 # WGS84, for lat/lon files mapped flat-earth about the ownship's first position.
 WGS84_A_M = 6378137.0
 WGS84_E2 = 6.69437999014e-3
 MISSION_TOLERANCE_M = 25.0  # the mission's waypoints stay this close to the flown track
+AFTER_CPA_S = 10.0  # an encounter extended past the file runs on this long after the last CPA
 
 
 @dataclass(frozen=True)
 class DaaStates:
     """A .daa file's states: names[k] flies rows where aircraft == k; times_s from the file's
     first time; NED metres and m/s; lines: each row's line number in the file. names[0] is the
-    ownship. origin_lat_lon_deg: the point
-    lat/lon files are mapped about (None for Euclidean files)."""
+    ownship. origin_lat_lon_deg: the point lat/lon files are mapped about (None for Euclidean
+    files). wind_ned: the wind a `## Wind` comment gives (NED m/s, the air's velocity), None
+    without one. extra_columns: the columns read past (heading, airspeed, alerter, ...)."""
 
     names: tuple[str, ...]
     aircraft: NDArray[np.int64]
@@ -83,6 +115,8 @@ class DaaStates:
     lines: NDArray[np.int64]
     start_time_s: float
     origin_lat_lon_deg: tuple[float, float] | None
+    wind_ned: Vec3 | None = None
+    extra_columns: tuple[str, ...] = ()
 
     def of(self, k: int) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Times, positions and velocities of aircraft k."""
@@ -95,24 +129,50 @@ def _tokens(line: str) -> list[str]:
 
 
 def _columns(source: str, number: int, line: str) -> list[str]:
-    names = []
-    for token in _tokens(line):
-        canonical = ALIASES.get(token.lower())
-        if canonical is None:
-            raise InputError(source, f"line {number}", f"unknown column {token!r}")
-        names.append(canonical)
-    if not names or names[0] != "name":
-        raise InputError(source, f"line {number}", "the header's first column must be NAME")
-    for group in (POSITIONS, VELOCITIES):
-        if not any(all(c in names for c in g) for g in group):
+    """The canonical name of each column as StateReader reads it (`SLOTS`: name, sx sy sz or
+    lat lon alt, vx vy vz or trk gs vs, time or clock); a column it reads as no state (heading,
+    airspeed, alerter, the uncertainties s_EW_std ...) keeps its own name, prefixed "+"."""
+    tokens = _tokens(line)
+    lower = [t.lower() for t in tokens]
+    geodetic = any(h in lower for h in GEODETIC)
+    polar = any(h in lower for h in POLAR)
+    canonical = {"name": "name", "time": "time",
+                 "x": "lat" if geodetic else "sx", "y": "lon" if geodetic else "sy",
+                 "z": "alt" if geodetic else "sz", "v1": "trk" if polar else "vx",
+                 "v2": "gs" if polar else "vy", "v3": "vs" if polar else "vz"}  # fmt: skip
+    names = ["+" + t for t in tokens]
+    missing = []
+    for slot, headings in SLOTS:
+        index = next((lower.index(h) for h in headings if h in lower), None)
+        if index is None:
+            missing.append(slot)
+        elif slot == "time" and lower[index] == "clock":
+            names[index] = "clock"
+        else:
+            names[index] = canonical[slot]
+    if "name" in missing:
+        raise InputError(source, f"line {number}", "the header needs a NAME column (name, "
+                         "aircraft or id)")  # fmt: skip
+    for group, slots in (((("sx", "sy", "sz"), ("lat", "lon", "alt")), ("x", "y", "z")),
+                         ((("vx", "vy", "vz"), ("trk", "gs", "vs")), ("v1", "v2", "v3"))):
+        if any(slot in missing for slot in slots):
             want = " or ".join(" ".join(g) for g in group)
             raise InputError(source, f"line {number}", f"the header needs the columns {want}")
-    if "time" not in names:
+    if "time" in missing:
         raise InputError(source, f"line {number}", "the header needs a time column")
-    twice = sorted({c for c in names if names.count(c) > 1})
-    if twice:
-        raise InputError(source, f"line {number}", f"column {twice[0]} given twice")
     return names
+
+
+def _is_units_line(line: str) -> bool:
+    """StateReader's test (SeparatedInput.process_units): the line after the header gives units
+    when at most half its fields are not units and not all of them are "none"; one opening
+    with a bracket is meant as one whatever it holds."""
+    if line.startswith("["):
+        return True
+    tokens = [t.strip("[]").lower() for t in _tokens(line)]
+    unknown = sum(t not in UNIT_NAMES for t in tokens)
+    empty = sum(t in NONE for t in tokens)
+    return unknown <= len(tokens) // 2 and unknown + empty < len(tokens)
 
 
 def _units(source: str, number: int, line: str, names: list[str]) -> list[float]:
@@ -121,10 +181,15 @@ def _units(source: str, number: int, line: str, names: list[str]) -> list[float]
         raise InputError(source, f"line {number}", f"{len(tokens)} units for {len(names)} columns")
     factors = []
     for name, unit in zip(names, tokens, strict=True):
-        if name not in KINDS:  # the name column, or an extra column read as is
+        if name not in KINDS:  # the name column, or an extra column: not read as a number
             factors.append(1.0)
             continue
-        table, _ = KINDS[name]
+        table, default = KINDS[name]
+        if unit == "unspecified" or (name == "clock" and unit in NONE):  # the default unit
+            unit = default
+        elif unit in NONE:  # DAIDALUS would read internal units (SI): say which instead
+            raise InputError(source, f"line {number}", f"column {name}: [{unit}] is no unit for "
+                             f"a number; give one, e.g. [{default}]")  # fmt: skip
         if unit not in table:
             raise InputError(source, f"line {number}", f"unknown unit [{unit}] for {name}")
         factors.append(table[unit])
@@ -135,8 +200,48 @@ def _default_units(names: list[str]) -> list[float]:
     return [KINDS[n][0][KINDS[n][1]] if n in KINDS else 1.0 for n in names]
 
 
+def _wind(source: str, number: int, line: str) -> Vec3:
+    """The wind of a `## Wind (TO direction): (DIR [deg], SPEED [kn], VS [fpm])` comment, NED
+    m/s (where the air goes); FROM: the direction it comes from."""
+    match = _WIND.match(line)
+    if match is None:
+        raise InputError(source, f"line {number}", "a wind comment, but not `## Wind (TO "
+                         "direction): (DIR [deg], SPEED [kn], VS [fpm])`")  # fmt: skip
+    sense, *pairs = match.groups()
+    values = []
+    for (text, unit), (table, what) in zip(zip(pairs[::2], pairs[1::2], strict=True),
+                                           ((ANGLE, "direction"), (SPEED, "speed"),
+                                            (SPEED, "vertical speed")), strict=True):  # fmt: skip
+        unit = unit.strip().lower()
+        if unit not in table:
+            raise InputError(source, f"line {number}", f"unknown unit [{unit}] for the wind's "
+                             f"{what}")  # fmt: skip
+        if not _is_number(text) or not math.isfinite(float(text)):
+            raise InputError(source, f"line {number}", f"the wind's {what} {text!r} is not a "
+                             "finite number")  # fmt: skip
+        values.append(float(text) * table[unit])
+    direction, speed, up = values
+    if sense.lower() == "from":
+        direction += math.pi
+    return (speed * math.cos(direction), speed * math.sin(direction), -up)
+
+
+def _clock(text: str) -> float:
+    """A clock column's time: seconds, or H:M:S (ValueError otherwise)."""
+    parts = text.split(":")
+    if len(parts) == 1:
+        return float(text)
+    if len(parts) > 3:
+        raise ValueError(text)
+    seconds = 0.0
+    for part in parts:
+        seconds = seconds * 60.0 + float(part)
+    return seconds
+
+
 def read_daa(path: str | os.PathLike[str]) -> DaaStates:
-    """The states of a .daa file; InputError naming the line for a file that is not one."""
+    """The states of a .daa file; InputError naming the line (and the column) for a file
+    that is not one."""
     source = str(path)
     try:
         text = Path(path).read_text(encoding="utf-8")
@@ -146,9 +251,21 @@ def read_daa(path: str | os.PathLike[str]) -> DaaStates:
     factors: list[float] = []
     rows: list[tuple[int, str, list[float]]] = []
     header_line = 0
+    wind: Vec3 | None = None
+    wind_line = 0
+    used: list[int] = []  # the columns read as numbers (not the name, not the extras)
+    name_at = 0
     for number, raw in enumerate(text.splitlines(), start=1):
         line = raw.strip()
-        if not line or line.startswith("#"):
+        if _IS_WIND.match(line):
+            given = _wind(source, number, line)
+            if wind is not None and given != wind:
+                raise InputError(source, f"line {number}", f"the wind changes (line {wind_line} "
+                                 "gave another): an encounter has one steady wind")  # fmt: skip
+            wind, wind_line = given, number
+            continue
+        line = line.split("#", 1)[0].strip()  # a comment ends the line (SeparatedInput)
+        if not line:
             continue
         if names is None:
             if "=" in line:  # a parameter line before the header (DAIDALUS configuration)
@@ -156,31 +273,43 @@ def read_daa(path: str | os.PathLike[str]) -> DaaStates:
             names = _columns(source, number, line)
             header_line = number
             factors = _default_units(names)
+            used = [i for i, n in enumerate(names) if n in KINDS]
+            name_at = names.index("name")
             continue
-        if line.startswith("["):
+        if line.startswith("[") or (not rows and _is_units_line(line)):
             if rows or number != _next_line(text, header_line):
                 raise InputError(source, f"line {number}", "a units line must follow the header")
             factors = _units(source, number, line, names)
             continue
         tokens = _tokens(line)
-        if len(tokens) != len(names):
-            raise InputError(source, f"line {number}",
-                             f"{len(tokens)} fields, the header names {len(names)}")  # fmt: skip
-        try:
-            values = [float(t) for t in tokens[1:]]
-        except ValueError:
-            bad = next(t for t in tokens[1:] if not _is_number(t))
-            raise InputError(source, f"line {number}", f"{bad!r} is not a number") from None
-        if not all(math.isfinite(v) for v in values):
-            raise InputError(source, f"line {number}", "a value is not finite")
-        rows.append((number, tokens[0], [v * f for v, f in zip(values, factors[1:], strict=True)]))
+        if len(tokens) > len(names) or len(tokens) <= max(*used, name_at):
+            lacking = [names[i] for i in sorted([*used, name_at]) if i >= len(tokens)]
+            missing = f" (no column {lacking[0]})" if lacking else ""
+            raise InputError(source, f"line {number}", f"{len(tokens)} fields, the header names "
+                             f"{len(names)}{missing}")  # fmt: skip
+        name = tokens[name_at]
+        values = [0.0] * len(names)
+        for i in used:
+            token = tokens[i]
+            try:
+                value = _clock(token) if names[i] == "clock" else float(token)
+            except ValueError:
+                raise InputError(source, f"line {number}", f"column {names[i]}: {token!r} is not "
+                                 "a number") from None  # fmt: skip
+            if not math.isfinite(value):
+                raise InputError(source, f"line {number}", f"column {names[i]}: a value is not "
+                                 f"finite ({token})")  # fmt: skip
+            values[i] = value * factors[i]
+        rows.append((number, name, values))
     end = f"line {len(text.splitlines())}"
     if names is None:
         raise InputError(source, end, "the file ends without a header line (NAME, position, "
                          "velocity, time)")  # fmt: skip
     if not rows:
         raise InputError(source, end, "the file ends without a state: it has no ownship")
-    return _states(source, names[1:], rows)
+    states = _states(source, ["time" if n == "clock" else n for n in names], rows)
+    extras = tuple(n[1:] for n in names if n.startswith("+"))
+    return dataclasses.replace(states, wind_ned=wind, extra_columns=extras)
 
 
 def _next_line(text: str, after: int) -> int:
@@ -269,13 +398,15 @@ def mission(
     positions_ned: NDArray[np.float64],
     airspeed_mps: float,
     tolerance_m: float = MISSION_TOLERANCE_M,
+    gap: float | None = None,
 ) -> tuple[Vec3, ...]:
     """Waypoints along a flown track: its Douglas-Peucker simplification (within tolerance_m,
-    horizontally), waypoints closer than two turn radii to the previous one dropped; the last
-    one is the track's end."""
+    horizontally), waypoints closer than `gap` (default: two turn radii at airspeed_mps in
+    still air) to the previous one dropped; the last one is the track's end."""
     xy = positions_ned[:, :2]
     keep = _simplify(xy, tolerance_m)
-    gap = MIN_SPACING_TURN_RADII * turn_radius_m(airspeed_mps) * 1.001
+    if gap is None:
+        gap = MIN_SPACING_TURN_RADII * turn_radius_m(airspeed_mps) * 1.001
     points: list[int] = []
     prev = xy[0]
     for i in keep[1:]:
@@ -319,26 +450,26 @@ def encounter_from_daa(
     path: str | os.PathLike[str], encounter_id: str | None = None
 ) -> tuple[Encounter, DaaStates]:
     """The encounter of a .daa file (and its states): the ownship starts at its first state
-    (heading and airspeed from its first velocity, the air taken as still) and flies a mission
-    along its flown track (`mission`); each intruder flies its rows as a track. The duration
-    is the file's span. The encounter is not validated here (`encounters.validate` is)."""
+    (heading and airspeed from its first velocity relative to the air: the file's wind, else
+    still air) and flies a mission along its flown track (`mission`); each intruder flies its
+    rows as a track. The duration is the file's span, extended (`_extended`) where the file
+    ends too soon: before the mission is two turn radii long, before an intruder's closest
+    approach (straight on, +AFTER_CPA_S), or before the mission at the first airspeed is
+    flown; past the file every aircraft flies on along its last velocity. The encounter is
+    not validated here (`encounters.validate` is: a file is data, the envelope is the
+    flight's)."""
     source = str(path)
     states = read_daa(path)
-    _, p_own, v_own = states.of(0)
-    duration = float(states.times_s.max())
-    if duration <= 0.0:
+    t_own, p_own, v_own = states.of(0)
+    span = float(states.times_s.max())
+    if span <= 0.0:
         raise InputError(source, "time", "the file spans no time: one time step only")
-    vn, ve, _ = v_own[0]
-    airspeed = math.hypot(vn, ve)
+    wind = states.wind_ned if states.wind_ned is not None else (0.0, 0.0, 0.0)
+    an, ae = v_own[0][0] - wind[0], v_own[0][1] - wind[1]  # the air-relative velocity
+    airspeed = math.hypot(an, ae)
     lo, hi = OWNSHIP_AIRSPEED_MPS
     mission_speed = min(max(airspeed, lo), hi)  # the turn radius the mission is spaced for
-    ownship = OwnshipSpec(
-        position_ned=_vec(p_own[0]),
-        heading_rad=math.atan2(ve, vn),
-        airspeed_mps=airspeed,
-        waypoints_ned=mission(p_own, mission_speed),
-    )
-    intruders = []
+    tracks = []
     for k, name in enumerate(states.names[1:], start=1):
         t, p, v = states.of(k)
         if t[0] != 0.0:
@@ -346,6 +477,29 @@ def encounter_from_daa(
             raise InputError(source, f"line {line}", f"{name!r} first appears at "
                              f"{t[0] + states.start_time_s:g} s, after the ownship's first "
                              "state: a track starts at the encounter's start")  # fmt: skip
+        tracks.append((name, t, p, v))
+    gap = MIN_SPACING_TURN_RADII * turn_radius_m(mission_speed + math.hypot(*wind[:2])) * 1.001
+    own_end = float(t_own[-1])
+    duration = _extended(own_end, span, p_own, v_own, tracks, gap)
+    p_flown = p_own
+    if duration > own_end:  # the ownship flies on along its last velocity
+        p_flown = np.vstack([p_own, p_own[-1] + v_own[-1] * (duration - own_end)])
+    ownship = OwnshipSpec(
+        position_ned=_vec(p_own[0]),
+        heading_rad=math.atan2(ae, an),
+        airspeed_mps=airspeed,
+        waypoints_ned=mission(p_flown, mission_speed, gap=gap),
+    )
+    if airspeed > math.hypot(*wind[:2]):  # the run covers the mission at its first airspeed
+        flown = mission_time_s(ownship, wind)
+        if flown > duration:
+            duration = flown
+    intruders = []
+    for name, t, p, v in tracks:
+        if duration > t[-1]:  # on along the last velocity to the end of the run
+            p = np.vstack([p, p[-1] + v[-1] * (duration - t[-1])])
+            v = np.vstack([v, v[-1]])
+            t = np.append(t, duration)
         track = StateTable(
             tuple(float(x) for x in t), tuple(map(_vec, p)), tuple(map(_vec, v))
         )
@@ -353,6 +507,8 @@ def encounter_from_daa(
         intruders.append(IntruderSpec.tabulated(name, intruder_class(speed), track))
     stem = Path(path).stem
     described = f"imported from the DAIDALUS state file {Path(path).name}"
+    if duration > span:
+        described += f" ({span:g} s), flown on along the last velocities to {duration:g} s"
     return (
         Encounter(
             id=encounter_id or stem,
@@ -360,12 +516,40 @@ def encounter_from_daa(
             ownship=ownship,
             intruders=tuple(intruders),
             description=described,
+            environment=Environment(wind_ned=wind),
             # a lat/lon file's NED origin is its ownship's first position, altitude 0 = sea level
             reference=(Reference(*states.origin_lat_lon_deg, 0.0)
                        if states.origin_lat_lon_deg is not None else None),  # fmt: skip
         ),
         states,
     )
+
+
+Track = tuple[str, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
+
+
+def _extended(own_end: float, span: float, p_own: NDArray[np.float64],
+              v_own: NDArray[np.float64], tracks: list[Track], gap_m: float) -> float:
+    """The run's length: the file's span, or longer where the file ends before the ownship's
+    track is two turn radii (`gap_m`) long or before an intruder's closest approach (both
+    flying straight on from their last states, then AFTER_CPA_S more); at most
+    MAX_DURATION_S (validation names what is still too short)."""
+    end = span
+    length = float(np.hypot(*(p_own[-1][:2] - p_own[0][:2])))
+    speed = float(np.hypot(*v_own[-1][:2]))
+    if length < gap_m and speed > 0.0:
+        end = max(end, own_end + (gap_m - length) / speed)
+    for _, t, p, v in tracks:
+        # relative motion from the later of the two ends, both straight on
+        t0 = max(float(t[-1]), own_end)
+        rel = (p[-1] + v[-1] * (t0 - t[-1])) - (p_own[-1] + v_own[-1] * (t0 - own_end))
+        vel = v[-1] - v_own[-1]
+        closing = float(vel[0] ** 2 + vel[1] ** 2)
+        if closing > 0.0:
+            t_cpa = t0 - float(rel[0] * vel[0] + rel[1] * vel[1]) / closing
+            if t_cpa > span - AFTER_CPA_S:
+                end = max(end, t_cpa + AFTER_CPA_S)
+    return min(end, MAX_DURATION_S)
 
 
 def _vec(row: NDArray[np.float64]) -> Vec3:

@@ -37,7 +37,7 @@ def main(args: argparse.Namespace) -> int:
     if out.exists():
         raise argument_error("--out", f"{out} exists: import never replaces a file")
     encounter, states = encounter_from_daa(args.daa, args.id)
-    encounters.validate(encounter, str(args.daa))
+    encounters.validate(encounter, str(args.daa), envelope=False)  # data: run checks the rest
     origin = (
         "lat/lon mapped flat-earth about the ownship's first position (the [reference])"
         if states.origin_lat_lon_deg is not None

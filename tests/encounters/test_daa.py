@@ -32,7 +32,6 @@ BAD_FILES = {
     "twice-in-step.daa": ("line 6", "'intr' twice at 0 s"),
     "units-count.daa": ("line 3", "7 units for 8 columns"),
     "units-late.daa": ("line 4", "a units line must follow the header"),
-    "unknown-column.daa": ("line 2", "unknown column 'heading'"),
     "unknown-unit.daa": ("line 3", "unknown unit [furlong] for sz"),
     "wrong-kind-unit.daa": ("line 3", "unknown unit [knot] for sx"),
 }
