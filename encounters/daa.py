@@ -1,19 +1,29 @@
 """DAIDALUS state files (.daa) in: read one, and turn it into an encounter.
 
-The format (as DAIDALUS's StateReader reads it): lines starting with '#' are comments; a header
-line names the columns (commas and/or blanks between them): the aircraft's name, a position
-(`sx sy sz`, local Euclidean: x east, y north, z up; or `lat lon alt`), a velocity
-(`vx vy vz`: east, north, up; or `trk gs vs`: track clockwise from north, ground speed,
-vertical speed) and the time; an optional units line in brackets follows it (`[none] [m] ...`);
-then one row per aircraft and time, rows grouped by time, the ownship first in every group.
-Without a units line the DAIDALUS defaults hold: nmi (sx, sy), ft (sz, alt), knot (vx, vy, gs),
-fpm (vz, vs), deg (lat, lon, trk), s (time).
+The format, as DAIDALUS's StateReader and SeparatedInput read it (../shared/data/daidalus/
+format/): '#' starts a comment (a `## Wind (TO direction): (...)` comment carries the wind);
+`key = value` lines before the header are parameters; the header names the columns (commas,
+blanks or tabs between them), each slot found by the first of its headings the header holds
+(`SLOTS`): the aircraft's name, a position (`sx sy sz`, local Euclidean: x east, y north, z
+up; or `lat lon alt` when any of lat, lon, long, latitude is there), a velocity (`vx vy vz`:
+east, north, up; or `trk gs vs` when trk or track is: track clockwise from north, ground
+speed, vertical speed) and the time (`time`, or `clock`: H:M:S); every other column is read
+past. An optional units line follows the header (brackets or none: SeparatedInput's test,
+`_is_units_line`); then one row per aircraft and time, rows grouped by time, the ownship first
+in every group. Without a units line the DAIDALUS defaults hold: nmi (sx, sy), ft (sz, alt),
+knot (vx, vy, gs), fpm (vz, vs), deg (lat, lon, trk), s (time).
+
+Stricter than DAIDALUS where it would read a wrong number without a word: a malformed value
+(DAIDALUS reads 0), an unknown unit or a number column given none (DAIDALUS falls back on its
+default or internal unit), a unit of another kind, a row short of a state column, an intruder
+that appears late, time going back: each refused in one line naming the line (and the
+column).
 
 `read_daa` returns the states in SI NED; `encounter_from_daa` builds the encounter: the
 ownship's first state, a mission along its flown track, each intruder a tabulated track
-(`encounters.types.StateTable`, times shifted to start at 0); a lat/lon file's encounter
-keeps the point it is mapped about as its `reference` (so an export maps it back). numpy
-only.
+(`encounters.types.StateTable`, times shifted to start at 0), flown on along the last
+velocities where the file ends too soon (`_extended`); a lat/lon file's encounter keeps the
+point it is mapped about as its `reference` (so an export maps it back). numpy only.
 """
 
 from __future__ import annotations

@@ -87,16 +87,22 @@ def test_import_and_export_never_replace_a_file(
     assert len(err) == 2 and all("--out" in line and "never replaces" in line for line in err)
 
 
-def test_import_refuses_an_encounter_the_ownship_cannot_fly(
+def test_an_encounter_the_ownship_cannot_fly_imports_and_run_refuses_it(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
+    """An encounter file is data: import writes it; run and validate refuse it for the
+    flown aircraft's envelope, in one line."""
     fast = tmp_path / "fast.daa"
     text = (DAA / "head-on.daa").read_text().replace(" 43.0 0.0 ", " 250.0 0.0 ")
     fast.write_text(text)
-    assert main(["import", str(fast), "--out", str(tmp_path / "f.toml")]) == 2
-    err = capsys.readouterr().err
-    assert "ownship.airspeed_mps" in err and "outside the ownship's" in err
-    assert not (tmp_path / "f.toml").exists()
+    toml = tmp_path / "f.toml"
+    assert main(["import", str(fast), "--out", str(toml)]) == 0
+    capsys.readouterr()
+    for argv in (["validate", str(toml)], ["run", str(toml), "--out", str(tmp_path / "r")]):
+        assert main(argv) == 2
+        (err,) = capsys.readouterr().err.strip().splitlines()
+        assert f"{toml}: ownship.airspeed_mps: " in err and "outside the ownship's" in err
+    assert not (tmp_path / "r").exists()
 
 
 def test_export_bad_arguments(run_dir: Path, tmp_path: Path,

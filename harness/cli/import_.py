@@ -1,15 +1,27 @@
 """Turn a DAIDALUS state file (.daa) into an encounter file.
 
-The ownship starts at its first state (heading and airspeed from its first velocity, the air
-still) and flies a mission along its flown track (waypoints within 25 m of it, at least two
-turn radii apart); each intruder flies its rows as a tabulated track, times shifted to start
-at 0. Unit lines and the column variants (sx sy sz or lat lon alt; vx vy vz or trk gs vs) are
-honoured; without a units line the DAIDALUS defaults hold (nmi, ft, knot, fpm, deg, s). A
-lat/lon file is mapped about the ownship's first position, which the encounter file keeps as
-its [reference] (`wellclear export` maps back about it). A file without an ownship, with
-time going back, unknown units or a malformed row is refused with one line naming its line
-number (exit 2); so is an encounter wellclear cannot fly (e.g. an ownship faster than the
-Aerosonde's 14..28 m/s). --out must not exist: import never replaces a file.
+Reads what DAIDALUS's StateReader reads (docs/overwrite-and-import.md): blanks, tabs or commas
+between the columns; a units line with or without brackets (`unitless`, `[none]` or `[]` for
+the name); the columns by any of StateReader's headings, in any order: sx sy sz or lat lon alt,
+vx vy vz or trk gs vs, time or clock (H:M:S), in every unit it names; extra columns (heading,
+airspeed, alerter, the uncertainties s_EW_std ...) read past; a `## Wind (TO direction): (DIR
+[deg], SPEED [kn], VS [fpm])` comment (or FROM) kept as the encounter's wind. Without a units
+line the DAIDALUS defaults hold (nmi, ft, knot, fpm, deg, s).
+
+The ownship starts at its first state (heading and airspeed from its first velocity through
+the air: the file's wind, else still air) and flies a mission along its flown track
+(waypoints within 25 m of it, at least two turn radii apart); each intruder flies its rows as
+a tabulated track, times shifted to start at 0. A file that ends before the ownship's track is
+two turn radii long or before an intruder's closest approach (a two-state file, say) runs on,
+every aircraft along its last velocity, to 10 s after the last closest approach. A lat/lon
+file is mapped about the ownship's first position, which the encounter file keeps as its
+[reference] (`wellclear export` maps back about it).
+
+A file without an ownship, with time going back, an unknown unit, a number column given no
+unit, a malformed value or wind comment is refused with one line naming its line (and the
+column), exit 2. An encounter file is data: one whose ownship the flown aircraft cannot fly
+(a 200 kt ownship for the Aerosonde) is written, and `wellclear validate` and `run` refuse it
+naming the envelope. --out must not exist: import never replaces a file.
 """
 
 from __future__ import annotations
