@@ -231,3 +231,31 @@ def test_sample_replaces_its_own_earlier_file_only_with_force(
     (out / "rnd-5-0.toml").write_text(sample_file(5, 0)[1])
     assert main(["sample", "--n", "1", "--seed", "5", "--out", str(out), "--force"]) == 2
     assert "edited since `wellclear sample` wrote it or not written by it" in one_line(capsys)
+
+
+def test_sweep_replaces_an_earlier_sweep_only_with_force(
+    short: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    model, _ = short
+    out = tmp_path / "sweep"
+
+    def argv(values: str) -> list[str]:
+        return ["sweep", "--model", str(model), "--n", "1", "--seed", "3", "--out", str(out),
+                "--set", f"equipage.local-level.c_z={values}", "--workers", "1",
+                "--no-progress"]  # fmt: skip
+
+    assert main(argv("50,150")) == 0
+    (out / "notes.txt").write_text("mine\n")
+    before = snapshot(out)
+    capsys.readouterr()
+    assert main(argv("500")) == 2
+    err = one_line(capsys)
+    assert f"{out / 'manifest.json'}: --out: the directory already holds a sweep; pass " in err
+    assert snapshot(out) == before
+    assert main([*argv("500"), "--force"]) == 0
+    grid = json.loads((out / "sweep.json").read_text())["grid"]
+    assert grid == {"equipage.local-level.c_z": [500]}, grid
+    points = sorted(p.name for p in out.iterdir() if p.name.startswith("p"))
+    assert points == ["p000"]  # the old p001 went with the old sweep
+    assert sorted(p.name for p in (out / "configs").iterdir()) == ["p000.toml"]
+    assert (out / "notes.txt").read_text() == "mine\n"
