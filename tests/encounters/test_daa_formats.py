@@ -11,17 +11,24 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import shutil
+import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import encounters
-from encounters.daa import encounter_from_daa, read_daa
+from encounters.daa import _flat_earth, encounter_from_daa, read_daa
 from encounters.errors import InputError
 from harness.cli.main import main
 
 NASA = Path(__file__).parents[1] / "data" / "daa_nasa"
+OURS = Path(__file__).parents[1] / "data" / "daa"  # the fixtures test_daa.py flies
+# NASA's jar (the shared data folder; DAIDALUS_JAR names another copy)
+JAR = Path(os.environ.get("DAIDALUS_JAR", "/work/shared/data/daidalus/DAIDALUSv2.0.4.jar"))
+DUMP = Path(__file__).with_name("DaaStates.java")  # DAIDALUS's StateReader, state by state
 KN = 1852.0 / 3600.0
 # The head-on every file of the first family holds (NED m, m/s at t = 0; straight lines).
 HEAD_ON_OWN = ((0.0, 0.0, -200.0), (22.0, 0.0, 0.0))
@@ -155,3 +162,47 @@ def test_what_the_readers_refuse_is_one_line_naming_the_line(
     (err,) = capsys.readouterr().err.strip().splitlines()
     assert err.startswith(f"wellclear: error: {NASA / 'bad' / name}: {line}: ")
     assert not out.exists()
+
+
+# -- against DAIDALUS's own reader ------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def daidalus() -> dict[str, list[list[str]]]:
+    """What DAIDALUS's StateReader (the jar) reads from every good file, by file: its lines
+    (aircraft, time, kind, three position and three velocity numbers; its buffer keeps the
+    last 10 states of an aircraft)."""
+    if shutil.which("java") is None or not JAR.is_file():
+        pytest.skip(f"needs java and DAIDALUS's jar ({JAR})")
+    files = sorted([*NASA.glob("*.daa"), *OURS.glob("*.daa")])
+    done = subprocess.run(["java", "-cp", str(JAR), str(DUMP), *map(str, files)],
+                          capture_output=True, text=True, timeout=300, check=True)  # fmt: skip
+    out: dict[str, list[list[str]]] = {}
+    for line in done.stdout.splitlines():
+        file, *fields = line.split("\t")
+        out.setdefault(file, []).append(fields)
+    return out
+
+
+@pytest.mark.parametrize("path", sorted([*NASA.glob("*.daa"), *OURS.glob("*.daa")]),
+                         ids=lambda p: p.name)  # fmt: skip
+def test_every_state_is_the_one_daidalus_reads(
+    path: Path, daidalus: dict[str, list[list[str]]]
+) -> None:
+    states = read_daa(path)
+    theirs = daidalus[str(path)]
+    assert theirs and theirs[0][0] != "error", theirs[:1]
+    assert sorted({row[0] for row in theirs}) == sorted(states.names)
+    for name, time, kind, *numbers in theirs:
+        t, p, v = states.of(states.names.index(name))
+        (k,) = np.flatnonzero(np.isclose(t + states.start_time_s, float(time), atol=1e-6))
+        a, b, c, ve, vn, vu = map(float, numbers)
+        if kind == "latlon":
+            assert states.origin_lat_lon_deg is not None
+            lat0, lon0 = (math.radians(x) for x in states.origin_lat_lon_deg)
+            north, east = _flat_earth(np.array(a), np.array(b), lat0, lon0)
+            where = (float(north), float(east), -c)
+        else:
+            where = (b, a, -c)  # x east, y north, z up
+        np.testing.assert_allclose(p[k], where, atol=1e-6)
+        np.testing.assert_allclose(v[k], (vn, ve, -vu), atol=1e-9)
