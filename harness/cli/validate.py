@@ -5,7 +5,10 @@ unknown, missing or mistyped keys, NaN and infinity, non-positive speeds and dur
 empty mission, waypoints closer than a turn can fly (two turn radii at the airspeed plus the
 wind speed and a 30 deg bank), intruders starting inside the collision volume, and what the
 harness cannot fly: an ownship airspeed outside its envelope or an ownship below 5 m, positions
-more than 100 km from the origin, durations over an hour, intruder speeds over 300 m/s.
+more than 100 km from the origin, durations over an hour, intruder speeds over 300 m/s; and
+what measures nothing: a run shorter than its mission, or ending while an intruder (one without
+a declared geometry) is still closing on the ownship, an intruder below the ground, a heading
+outside [-360, 360] deg.
 
 A model's settings file (one with a `kind` key, such as encounters/models/mitll.toml, or a copy
 of the default model's) is read as a model: every key checked, and one encounter drawn from it;
