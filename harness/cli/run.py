@@ -101,6 +101,7 @@ def main(args: argparse.Namespace) -> int:
     manifest = run_manifest(args, encounter, equipages, config.to_dict())
     try:
         with rundir.claim(out, "run", manifest.command) as lock:
+            check_out(rundir.Location.of(out), "run", args.force)  # again: another run since?
             note_takeover("run", lock.stale)
             return _fly(args, encounter, equipages, config, manifest)
     except RunDirError as exc:
