@@ -23,6 +23,7 @@ nav:
   - NASA DAIDALUS equipage: daidalus.md
   - Cluster and object storage: cluster.md
   - DAIDALUS and Tacview: interop.md
+  - What a command may replace; the .daa dialects: overwrite-and-import.md
   - Performance: performance.md
   - Findings: findings.md
   - Design decisions: design.md
