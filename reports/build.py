@@ -284,7 +284,7 @@ READS: dict[str, tuple[str, ...]] = {
     "worst": ("nmac", "min_horizontal_m", "vertical_at_min_m", "intruder_class",
               "geom_approach_deg", "geom_vertical", "path_ratio", "seed"),
     "failures": ("seed", "error"),
-    "paths": ("path_ratio", "extra_path_m", "path_length_m"),
+    "paths": ("path_ratio", "extra_path_m", "path_length_m", "mission_complete"),
     "latency": LATENCY_COLUMNS,
     "misses": ("min_horizontal_m", "vertical_at_min_m", "nmac", "lowc"),
     "geometry": ("geom_approach_deg", "intruder_class", "geom_vertical", "weight", "nmac"),

@@ -14,8 +14,9 @@ does for the batch's equipped equipage. The pairwise tests stay on the sample's 
 Against "none", per equipped equipage: P(NMAC), P(LoWC) with intervals, the NMAC and LoWC
 ratios with paired intervals, induced / resolved counts, the paired extra path (flown minus
 the unequipped path of the same encounter, in metres and in % of the nominal path) and the
-paired time lost, and planner latency (median of the per-run p50, 99th percentile of the
-per-run p99).
+paired time lost, over the encounters whose runs both completed their mission (the others'
+path cost is censored: n_path_censored counts them), and planner latency (median of the
+per-run p50, 99th percentile of the per-run p99).
 
 Between two equipped equipages A and B, for NMAC and for LoWC: the discordant encounters
 (b: event under A only, c: under B only), the paired difference P(A) - P(B) = (b - c) / n,
@@ -131,6 +132,8 @@ def _against(rows: pd.DataFrame, base: pd.DataFrame | None, ratio: RatioFn,
         res[f"induced_{metric}"] = int(np.sum(y & ~y_base))
         res[f"resolved_{metric}"] = int(np.sum(~y & y_base))
     if base is not None:
+        # a run stopped at the time limit has no path (NaN): its pair is left out, counted
+        res["n_path_censored"] = int(np.sum(_censored(rows) | _censored(base)))
         extra = _num(rows, "path_length_m") - _num(base, "path_length_m")
         nominal = _num(rows, "nominal_path_length_m")
         res["paired_extra_path_m"] = _spread(extra)
@@ -160,6 +163,15 @@ def _num(rows: pd.DataFrame, name: str) -> np.ndarray:
 
 def _finite(v: np.ndarray) -> np.ndarray:
     out: np.ndarray = v[np.isfinite(v)]
+    return out
+
+
+def _censored(rows: pd.DataFrame) -> np.ndarray:
+    """Runs whose path cost is censored: mission_complete false (stopped at the time limit)."""
+    if "mission_complete" not in rows:
+        return np.zeros(len(rows), dtype=bool)
+    out: np.ndarray = (rows["mission_complete"].astype("boolean") == False).fillna(  # noqa: E712
+        False).to_numpy(dtype=bool)
     return out
 
 

@@ -413,6 +413,7 @@ def _equipage_summary(rows: pd.DataFrame, n_runs: int, weighted: bool,
         "p_lowc_ci95": list(wilson_interval(k_lowc, n)),
         "path_ratio": spread["path_ratio"],
         "extra_path_m": spread["extra_path_m"],
+        "n_path_censored": spread["n_path_censored"],
         "latency_ms": spread["latency_ms"],
     }
     if weighted and n:
@@ -428,7 +429,7 @@ def _equipage_summary(rows: pd.DataFrame, n_runs: int, weighted: bool,
 FLAG_COLUMNS = ("nmac", "lowc", "weight")
 # What reports.compare reads of the analysed rows, beside the flags.
 COMPARE_COLUMNS = ("path_length_m", "nominal_path_length_m", "time_lost_s", "latency_p50_ms",
-                   "latency_p99_ms")  # fmt: skip
+                   "latency_p99_ms", "mission_complete")  # fmt: skip
 
 
 def analysed_mask(keys: pd.DataFrame) -> np.ndarray:
@@ -457,6 +458,12 @@ def _spreads(rows: Rows, mask: np.ndarray, equipage: np.ndarray, equipages: list
             picked = mask & (equipage == eq)
             out[eq][col] = _percentiles(values[picked] if values is not None
                                         else pd.Series(dtype=float), PATH_PERCENTILES)
+    # runs stopped at the time limit: their path cost is NaN (censored), counted here
+    complete = _column(rows, "mission_complete")
+    censored = (np.zeros(len(equipage), dtype=bool) if complete is None else
+                (complete.astype("boolean") == False).fillna(False).to_numpy(bool))  # noqa: E712
+    for eq in equipages:
+        out[eq]["n_path_censored"] = int(np.sum(mask & (equipage == eq) & censored))
     latency: dict[str, list[np.ndarray]] = {eq: [] for eq in equipages}
     for col in LATENCY_COLUMNS:
         values = _column(rows, col)

@@ -132,6 +132,7 @@ def point_rows(run_dir: Path, name: str, settings: Mapping[str, Any]) -> list[di
             lo, hi = median_interval(finite)
             row[f"{name_}_p50"] = float(np.median(finite)) if finite.size else math.nan
             row[f"{name_}_p50_lo95"], row[f"{name_}_p50_hi95"] = lo, hi
+        row["n_path_censored"] = c.get("n_path_censored")  # left out of the extra path
         row["latency_p50_ms"] = c["latency_ms"]["p50"]
         row["latency_p99_ms"] = c["latency_ms"]["p99"]
         row["run_dir"] = name

@@ -212,17 +212,32 @@ def _percentile_record(equipage: object, quantity: str, column: pd.Series) -> di
     return rec
 
 
-def _percentile_rows(frame: pd.DataFrame, columns: Sequence[str]) -> pd.DataFrame:
+def _percentile_rows(frame: pd.DataFrame, columns: Sequence[str],
+                     censored: bool = False) -> pd.DataFrame:
+    """censored: a column counting each equipage's runs whose path cost is censored (stopped
+    at the time limit, mission_complete false; left out of the percentiles)."""
     records = []
     for eq, group in analysed_rows(frame).groupby("equipage", sort=True):
         for col in columns:
-            records.append(_percentile_record(eq, col, group[col]))
-    return pd.DataFrame.from_records(records, columns=PERCENTILE_COLUMNS)
+            rec = _percentile_record(eq, col, group[col])
+            if censored:
+                rec["censored"] = int(_censored(group).sum())
+            records.append(rec)
+    return pd.DataFrame.from_records(
+        records, columns=[*PERCENTILE_COLUMNS, *(["censored"] if censored else [])])
+
+
+def _censored(rows: pd.DataFrame) -> pd.Series:
+    """Whether each run's path cost is censored (mission_complete false)."""
+    if "mission_complete" not in rows:
+        return pd.Series(False, index=rows.index)
+    return (rows["mission_complete"].astype("boolean") == False).fillna(False)  # noqa: E712
 
 
 def path_length_percentiles(frame: pd.DataFrame) -> pd.DataFrame:
-    """Percentiles of flown/nominal path length and of the extra distance, per equipage."""
-    return _percentile_rows(frame, ("path_ratio", "extra_path_m", "path_length_m"))
+    """Percentiles of flown/nominal path length and of the extra distance, per equipage, over
+    the runs that completed their mission (the censored ones counted beside)."""
+    return _percentile_rows(frame, ("path_ratio", "extra_path_m", "path_length_m"), True)
 
 
 def paired_paths(frame: pd.DataFrame, equipped: str | None = None) -> pd.DataFrame:
@@ -232,13 +247,13 @@ def paired_paths(frame: pd.DataFrame, equipped: str | None = None) -> pd.DataFra
             "path_ratio", "extra_path_m"]
     rows = analysed_rows(frame)
     if rows.empty or "path_length_m" not in rows:
-        return pd.DataFrame(columns=cols)
+        return pd.DataFrame(columns=[*cols, "censored"])
     equipped = equipped or equipped_name(frame)
     key = "batch_index" if "batch_index" in rows else "encounter_id"
     length = pd.to_numeric(rows["path_length_m"], errors="coerce")
-    rows = rows.assign(_m=length)
-    eq = rows.loc[rows["equipage"] == equipped, [key, "encounter_id", "_m"]]
-    base = rows.loc[rows["equipage"] == BASELINE, [key, "_m"]]
+    rows = rows.assign(_m=length, _c=_censored(rows))
+    eq = rows.loc[rows["equipage"] == equipped, [key, "encounter_id", "_m", "_c"]]
+    base = rows.loc[rows["equipage"] == BASELINE, [key, "_m", "_c"]]
     both = eq.merge(base, on=key, how="inner", suffixes=("", "_base"), sort=True)
     out = pd.DataFrame({
         "encounter_id": both["encounter_id"].astype(str).to_numpy(),
@@ -248,7 +263,9 @@ def paired_paths(frame: pd.DataFrame, equipped: str | None = None) -> pd.DataFra
     })
     out["path_ratio"] = out["equipped_path_m"] / out["unequipped_path_m"]
     out["extra_path_m"] = out["equipped_path_m"] - out["unequipped_path_m"]
-    return out[cols].reset_index(drop=True)
+    # either run stopped at the time limit: no path cost (NaN), censored
+    out["censored"] = (both["_c"] | both["_c_base"]).to_numpy(bool)
+    return out[[*cols, "censored"]].reset_index(drop=True)
 
 
 def paired_path_percentiles(frame: pd.DataFrame, equipped: str | None = None) -> pd.DataFrame:
@@ -259,8 +276,10 @@ def paired_path_percentiles(frame: pd.DataFrame, equipped: str | None = None) ->
         paired = paired_paths(frame, eq)
         for col, label in (("path_ratio", "equipped / unequipped flown path"),
                            ("extra_path_m", "equipped - unequipped flown path (m)")):
-            records.append(_percentile_record(eq, label, paired[col]))
-    return pd.DataFrame.from_records(records, columns=PERCENTILE_COLUMNS)
+            rec = _percentile_record(eq, label, paired[col])
+            rec["censored"] = int(paired["censored"].sum())
+            records.append(rec)
+    return pd.DataFrame.from_records(records, columns=[*PERCENTILE_COLUMNS, "censored"])
 
 
 def latency_percentiles(frame: pd.DataFrame) -> pd.DataFrame:

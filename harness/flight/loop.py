@@ -8,6 +8,13 @@ mission at the next mission waypoint. Intruders are closed-form, evaluated once 
 surveillance instants (and the record instants, for the metrics); the unequipped ownship has
 no planner to read tracks, so no surveillance runs for it. Positions are recorded at ~10 Hz;
 metrics are computed afterwards.
+
+A run lasts the encounter's duration_s, and longer while the ownship has not yet passed its
+mission's last waypoint: an avoidance that pushed it aside costs the path it takes to finish.
+It stops at `mission_time_limit_s` (twice the nominal mission's time + 120 s); a run stopped
+there has not completed its mission, and its path cost is censored (results.EncounterResult).
+The intruders fly on past duration_s as their motion does (closed form; a track straight on
+along its last velocity), and separations are measured over the whole run.
 """
 
 from __future__ import annotations
@@ -26,7 +33,7 @@ from harness.flight.config import LoopConfig
 from harness.flight.errors import Diverged
 from harness.flight.guidance import GuidanceConfig, PathManager
 from harness.flight.metrics import intruder_metrics, latency_ms, path_metrics
-from harness.flight.mission import GuidedOwnship
+from harness.flight.mission import GuidedOwnship, mission_length_m
 from harness.flight.ownship import Ownship
 from harness.flight.planners import NoAvoidance, Planner, planner_for, sensor_range_for
 from harness.flight.results import EncounterResult, IntruderMetrics, PlanRecord
@@ -115,24 +122,42 @@ class _MissionProgress:
         return list(self.route[min(self.next, len(self.waypoints)) :])
 
 
+# A run goes on past the encounter's end until the ownship completes its mission, at most
+# MISSION_TIME_FACTOR times the nominal mission's flight time plus MISSION_TIME_MARGIN_S.
+MISSION_TIME_FACTOR = 2.0
+MISSION_TIME_MARGIN_S = 120.0
+
+
+def mission_time_limit_s(encounter: Any) -> float:
+    """How long a run may fly: the encounter's duration, or longer for the ownship to finish
+    its mission (start -> waypoints at its airspeed) within twice the nominal time + 120 s."""
+    own = encounter.ownship
+    nominal_s = mission_length_m(own.position_ned, own.waypoints_ned) / own.airspeed_mps
+    return max(float(encounter.duration_s),
+               MISSION_TIME_FACTOR * nominal_s + MISSION_TIME_MARGIN_S)
+
+
 class _Clock(NamedTuple):
-    """The loop's ticks: n_ticks guidance periods of dt_g s; records and surveillance every
-    rec_every and surv_every ticks."""
+    """The loop's ticks: at most n_ticks guidance periods of dt_g s (the time limit), at least
+    min_ticks (the encounter's duration); records and surveillance every rec_every and
+    surv_every ticks."""
 
     n_ticks: int
     dt_g: float
     rec_every: int
     surv_every: int
+    min_ticks: int
 
 
 def _clock(encounter: Any, cfg: LoopConfig) -> _Clock:
     g_every = _ratio(1.0 / cfg.dt_s, cfg.guidance_rate_hz)
     dt_g = g_every * cfg.dt_s
     return _Clock(
-        int(math.floor(encounter.duration_s / dt_g + 1e-9)),
+        int(math.floor(mission_time_limit_s(encounter) / dt_g + 1e-9)),
         dt_g,
         _ratio(cfg.guidance_rate_hz, cfg.record_rate_hz),
         _ratio(cfg.guidance_rate_hz, cfg.surveillance.rate_hz),
+        int(math.floor(encounter.duration_s / dt_g + 1e-9)),
     )
 
 
@@ -200,7 +225,8 @@ class _Run:
         self.t_reached: float | None = None
         self.sim_time_s = 0.0
 
-    def fly(self, n_ticks: int, dt_g: float, rec_every: int, surv_every: int, wall0: float) -> None:
+    def fly(self, n_ticks: int, dt_g: float, rec_every: int, surv_every: int, min_ticks: int,
+            wall0: float) -> None:
         enc, cfg = self.encounter, self.cfg
         spec = enc.ownship
         env = enc.environment
@@ -215,7 +241,7 @@ class _Run:
             dt_s=cfg.dt_s,
         )
         try:
-            self._fly(ownship, n_ticks, dt_g, rec_every, surv_every, wall0)
+            self._fly(ownship, n_ticks, dt_g, rec_every, surv_every, min_ticks, wall0)
         finally:
             ownship.close()
 
@@ -226,6 +252,7 @@ class _Run:
         dt_g: float,
         rec_every: int,
         surv_every: int,
+        min_ticks: int,
         wall0: float,
     ) -> None:
         enc, cfg = self.encounter, self.cfg
@@ -266,7 +293,10 @@ class _Run:
                 if k % rec_every == 0:
                     record((*state.position_ned, state.roll_rad, state.pitch_rad,
                             state.heading_rad))  # fmt: skip
-                if k == n_ticks:
+                if k == n_ticks or (  # the limit; or the encounter's end, the mission complete
+                    k >= min_ticks and self.t_reached is not None
+                    and (k == min_ticks or k % rec_every == 0)
+                ):
                     break
                 if k % surv_every == 0:
                     t = k * dt_g

@@ -17,13 +17,16 @@ COLUMNS = (
     "encounter_id", "equipage", "seed", "status", "error", "nmac", "lowc", "n_nmac_intruders",
     "min_horizontal_m", "vertical_at_min_m", "t_min_s", "worst_intruder", "path_length_m",
     "nominal_path_length_m", "path_ratio", "extra_path_m", "max_deviation_m", "time_lost_s",
-    "planner_cycles", "avoid_time_s", "latency_p50_ms", "latency_p99_ms", "latency_max_ms",
-    "wall_time_s", "sim_time_s",
+    "mission_complete", "planner_cycles", "avoid_time_s", "latency_p50_ms", "latency_p99_ms",
+    "latency_max_ms", "wall_time_s", "sim_time_s",
 )  # fmt: skip
 
 NAN = float("nan")
 # Flags and counts that are missing (<NA>) in the row of a failed run.
-ROW_DTYPES = {"nmac": "boolean", "lowc": "boolean", "n_nmac_intruders": "Int64"}
+ROW_DTYPES = {"nmac": "boolean", "lowc": "boolean", "n_nmac_intruders": "Int64",
+              "mission_complete": "boolean"}
+# The path cost: unknown (censored) for a run that did not complete its mission.
+PATH_COST_COLUMNS = ("path_length_m", "path_ratio", "extra_path_m", "time_lost_s")
 
 
 @dataclass(frozen=True)
@@ -54,7 +57,10 @@ class EncounterResult:
     """Outcome of `harness.loop.run_encounter` for one encounter, equipage and seed.
 
     Path metrics run from the start to the mission's last waypoint (mission_complete_s, when
-    the path manager passed it; NaN if it was not reached) or to the end of the run.
+    the path manager passed it; NaN if it was not reached) or to the end of the run. An "ok"
+    run that ended at the time limit before its mission was complete has a censored path
+    cost: the rows and summary say `mission_complete` false and leave path_length_m,
+    path_ratio, extra_path_m and time_lost_s empty (the attributes keep what was flown).
 
     A failed run (status not "ok") was not flown to its end, so its outcome is unknown: the
     flags `nmac`, `lowc` and `n_nmac_intruders` are missing (None here, <NA> in rows, an empty
@@ -91,6 +97,19 @@ class EncounterResult:
     @property
     def ok(self) -> bool:
         return self.status == "ok"
+
+    @property
+    def mission_complete(self) -> bool | None:
+        """Whether the ownship passed its mission's last waypoint; None when a failed run
+        ended before it had."""
+        if math.isfinite(self.mission_complete_s):
+            return True
+        return False if self.ok else None
+
+    @property
+    def path_censored(self) -> bool:
+        """An "ok" run stopped at the time limit, its mission not complete."""
+        return self.mission_complete is False
 
     @property
     def nmac(self) -> bool | None:
@@ -152,6 +171,7 @@ class EncounterResult:
             "extra_path_m": self.path_length_m - nominal,
             "max_deviation_m": self.max_deviation_m,
             "time_lost_s": self.time_lost_s,
+            "mission_complete": _na(self.mission_complete),
             "planner_cycles": int(self.planner_cycles),
             "avoid_time_s": self.avoid_time_s,
             "latency_p50_ms": self.latency_p50_ms,
@@ -160,6 +180,8 @@ class EncounterResult:
             "wall_time_s": self.wall_time_s,
             "sim_time_s": self.sim_time_s,
         }
+        if self.path_censored:
+            row.update(dict.fromkeys(PATH_COST_COLUMNS, NAN))
         row.update(self.encounter.geometry_columns())
         frame = pd.DataFrame([row])
         # Nullable dtypes whatever the status, so ok and failed rows concatenate alike.
@@ -180,6 +202,7 @@ class EncounterResult:
             "max_deviation_m": _json(self.max_deviation_m),
             "time_lost_s": _json(self.time_lost_s),
             "mission_complete_s": _json(self.mission_complete_s),
+            "mission_complete": self.mission_complete,
             "intruders": [
                 {
                     "id": m.id,
@@ -205,6 +228,8 @@ class EncounterResult:
             "wall_time_s": _json(self.wall_time_s),
             "sim_time_s": _json(self.sim_time_s),
         }
+        if self.path_censored:
+            out.update(dict.fromkeys(set(PATH_COST_COLUMNS) & set(out)))
         return out
 
 

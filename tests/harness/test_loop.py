@@ -196,8 +196,8 @@ ROW_COLUMNS = [
     "encounter_id", "equipage", "seed", "status", "error", "nmac", "lowc", "n_nmac_intruders",
     "min_horizontal_m", "vertical_at_min_m", "t_min_s", "worst_intruder", "path_length_m",
     "nominal_path_length_m", "path_ratio", "extra_path_m", "max_deviation_m", "time_lost_s",
-    "planner_cycles", "avoid_time_s", "latency_p50_ms", "latency_p99_ms", "latency_max_ms",
-    "wall_time_s", "sim_time_s",
+    "mission_complete", "planner_cycles", "avoid_time_s", "latency_p50_ms", "latency_p99_ms",
+    "latency_max_ms", "wall_time_s", "sim_time_s",
 ]  # fmt: skip
 NOISY = SurveillanceConfig(
     position_sigma_m=15.0, velocity_sigma_mps=1.5, latency_s=0.5, dropout_probability=0.1
@@ -232,18 +232,25 @@ def test_same_seed_same_result_with_turbulence_and_noise(rough: Encounter) -> No
     pd.testing.assert_frame_equal(a.trajectory, b.trajectory)
     assert [p.waypoints_ned for p in a.plans] == [p.waypoints_ned for p in b.plans]
     own = [r.trajectory[r.trajectory.object == "ownship"] for r in (a, c)]
+    n = min(map(len, own))  # each run ends when its mission is complete: compare the common part
     assert not np.allclose(
-        own[0][["north_m", "east_m", "down_m"]], own[1][["north_m", "east_m", "down_m"]]
+        own[0][["north_m", "east_m", "down_m"]][:n], own[1][["north_m", "east_m", "down_m"]][:n]
     )
 
 
 def test_row_has_the_contract_columns(paper: Encounter) -> None:
-    r = run_encounter(dataclasses.replace(paper, duration_s=30.0), "local-level", seed=2)
+    # a 500 m mission: the avoidance delays it past the encounter's 30 s end, and the run
+    # goes on to the first record (10 Hz) at or after the mission's last waypoint
+    own = dataclasses.replace(paper.ownship, waypoints_ned=((500.0, 0.0, -200.0),))
+    r = run_encounter(dataclasses.replace(paper, ownship=own, duration_s=30.0), "local-level",
+                      seed=2)
     row = r.to_frame()
     assert len(row) == 1
     assert list(row.columns) == ROW_COLUMNS + list(paper.geometry_columns())
     assert row.loc[0, "equipage"] == "local-level" and row.loc[0, "seed"] == 2
-    assert row.loc[0, "sim_time_s"] == pytest.approx(30.0)
+    assert bool(row.loc[0, "mission_complete"]) and r.mission_complete_s > 30.0
+    end_s = math.ceil(r.mission_complete_s * 10.0 - 1e-6) / 10.0
+    assert row.loc[0, "sim_time_s"] == pytest.approx(end_s)
     assert row.loc[0, "planner_cycles"] == r.planner_cycles > 0
     assert r.status == "ok" and row.loc[0, "nmac"] is not pd.NA
     assert (str(row["nmac"].dtype), str(row["lowc"].dtype)) == ("boolean", "boolean")
@@ -253,7 +260,7 @@ def test_row_has_the_contract_columns(paper: Encounter) -> None:
                                   "pitch_rad", "heading_rad"]  # JSBSim's Euler angles, ownship
     assert set(traj.object) == {"ownship", "intruder-1", "intruder-2", "intruder-3"}
     own = traj[traj.object == "ownship"]
-    assert len(own) == 301 and np.allclose(np.diff(own.t_s), 0.1)
+    assert len(own) == round(end_s * 10.0) + 1 and np.allclose(np.diff(own.t_s), 0.1)
     s = r.summary()
     assert {"status", "equipage", "nmac", "lowc", "path_length_m", "nominal_path_length_m"} <= set(
         s

@@ -1,0 +1,122 @@
+"""What a flight measures: flown to the mission's end, rejoined ahead, resolved in its plane.
+
+Encounters from `encounters.random_model.sample(5, i)` (what `wellclear sample --n 50
+--seed 5` writes as rnd-5-i.toml) that showed each fault on JSBSim: rnd-5-20 (mvp pushes the
+ownship past its first waypoint), rnd-5-44 (mvp pushes it aside for 77 s: its mission ends
+at 167 s, the encounter at 73 s; mvp "horizontal" changed its altitude by 199 m before the
+fix) and rnd-5-23 (one level intruder: mvp's default mode changed the altitude by 165 m).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from encounters import Encounter
+from encounters.random_model import sample
+from harness.flight.config import LoopConfig
+from harness.flight.loop import mission_time_limit_s, run_encounter
+from harness.flight.metrics import _distance_to_polyline, closest_approach
+from harness.flight.results import EncounterResult
+from planner import Decision
+
+slow = pytest.mark.slow
+
+
+@dataclass(frozen=True)
+class OwnView:
+    """An ownship state as the loop hands it to a planner."""
+
+    position_ned: tuple[float, float, float]
+    velocity_ned: tuple[float, float, float]
+    course_rad: float
+
+
+def _own(result: EncounterResult) -> np.ndarray:
+    tr = result.trajectory
+    out: np.ndarray = tr[tr.object == "ownship"][["north_m", "east_m", "down_m"]].to_numpy()
+    return out
+
+
+def backtrack_m(encounter: Encounter, own: np.ndarray) -> float:
+    """How far the ownship flew back along its mission: the largest drop of its progress
+    (arc length of the nearest point of the nominal polyline) below the furthest reached."""
+    line = np.vstack([np.asarray(encounter.ownship.position_ned)[None, :2],
+                      np.asarray(encounter.ownship.waypoints_ned)[:, :2]])
+    _, arc = _distance_to_polyline(np.ascontiguousarray(own[:, :2]), line)
+    return float(np.max(np.maximum.accumulate(arc) - arc))
+
+
+# --- A: flown until the mission is complete ---------------------------------------------------
+
+
+@slow
+def test_pushed_aside_ownship_flies_until_its_mission_is_complete() -> None:
+    enc = sample(5, 44)
+    r = run_encounter(enc, "mvp", seed=0)
+    assert r.status == "ok"
+    # It did not finish by the encounter's end (70.3 s) before; now it flies on to finish.
+    assert math.isfinite(r.mission_complete_s) and r.mission_complete_s > enc.duration_s
+    assert r.sim_time_s == pytest.approx(r.mission_complete_s, abs=0.15)
+    assert r.sim_time_s < mission_time_limit_s(enc)
+    row = r.to_frame().iloc[0]
+    assert bool(row["mission_complete"]) is True
+    # The path is measured to the last waypoint, where the run ends, and is longer than any
+    # path the encounter's duration could hold (the cap the rows showed before).
+    assert row["path_length_m"] > enc.ownship.airspeed_mps * enc.duration_s + 1000.0
+    assert row["extra_path_m"] == pytest.approx(row["path_length_m"] - row["nominal_path_length_m"])
+    # Intruder metrics over the whole flight: the intruders are recorded as long as the
+    # ownship, and the closest approach is the one over every record.
+    tr = r.trajectory
+    times = {o: g.t_s.to_numpy() for o, g in tr.groupby("object")}
+    assert all(np.array_equal(times["ownship"], t) for t in times.values())
+    assert times["ownship"][-1] == pytest.approx(r.sim_time_s, abs=0.1)
+    intr = tr[tr.object == "intruder-1"][["north_m", "east_m", "down_m"]].to_numpy()
+    ca = closest_approach(times["ownship"], _own(r), intr)
+    (m,) = r.intruders
+    assert m.min_horizontal_m == ca.min_horizontal_m and m.t_min_s == ca.t_min_s
+    brute = np.hypot(*(_own(r)[:, :2] - intr[:, :2]).T).min()
+    assert m.min_horizontal_m <= brute + 1e-9 and brute - m.min_horizontal_m < 5.0
+
+
+@slow
+def test_unequipped_run_still_ends_at_the_encounters_end() -> None:
+    enc = sample(5, 20)
+    r = run_encounter(enc, "none", seed=0)
+    assert r.mission_complete_s < enc.duration_s
+    assert r.sim_time_s == pytest.approx(math.floor(enc.duration_s / 0.05 + 1e-9) * 0.05)
+
+
+class AlwaysAway:
+    """A planner that pushes the ownship east for ever: its mission is never complete."""
+
+    name = "always-away"
+
+    def update(self, time_s: float, ownship: OwnView, tracks: Sequence[object],
+               w_s: tuple[float, float, float], w_f: tuple[float, float, float]) -> Decision:
+        n, e, d = ownship.position_ned
+        return Decision(waypoints_ned=((n, e + 2000.0, d), (n, e + 4000.0, d)))
+
+
+@slow
+def test_a_run_that_hits_the_time_limit_is_censored() -> None:
+    enc = sample(5, 20)
+    short = dataclasses.replace(enc, ownship=dataclasses.replace(
+        enc.ownship, waypoints_ned=(enc.ownship.waypoints_ned[0],)))
+    limit = mission_time_limit_s(short)
+    nominal_s = math.hypot(*short.ownship.waypoints_ned[0][:2]) / short.ownship.airspeed_mps
+    assert limit == pytest.approx(max(short.duration_s, 2.0 * nominal_s + 120.0))
+    r = run_encounter(short, AlwaysAway(), LoopConfig(), seed=0)
+    assert r.status == "ok" and math.isnan(r.mission_complete_s)
+    assert r.sim_time_s == pytest.approx(limit, abs=0.05)
+    row = r.to_frame().iloc[0]
+    assert bool(row["mission_complete"]) is False
+    for col in ("path_length_m", "path_ratio", "extra_path_m", "time_lost_s"):
+        assert math.isnan(row[col]), col
+    s = r.summary()
+    assert s["mission_complete"] is False and s["path_length_m"] is None
