@@ -4,7 +4,8 @@ JSBSim steps the ownship at 1/dt_s (120 Hz) inside `Ownship.run`; around it, in 
 guidance at ~20 Hz (path manager -> autopilot commands), surveillance at 1 Hz by default,
 each update handed to the equipage's planner (planner.Avoidance when equipped): while it
 avoids, its waypoints replace the mission's ahead; when it stops, the ownship rejoins its
-mission at the next mission waypoint. Intruders are closed-form, evaluated once for all the
+mission at the next mission waypoint ahead of it (corners it was pushed past are skipped,
+`_MissionProgress.skip_passed`). Intruders are closed-form, evaluated once for all the
 surveillance instants (and the record instants, for the metrics); the unequipped ownship has
 no planner to read tracks, so no surveillance runs for it. Positions are recorded at ~10 Hz;
 metrics are computed afterwards.
@@ -98,6 +99,18 @@ class _MissionProgress:
         n, e = last[:2] + leg / max(float(np.linalg.norm(leg)), 1e-9) * reach_m
         self.beyond: Vec3 = (float(n), float(e), float(last[2]))
         self.route = (*self.waypoints, self.beyond)
+        self._corners = [self._corner(i) for i in range(len(self.waypoints) - 1)]
+
+    def _corner(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """(w_i, n_i): corner i horizontally and the bisector of its legs in and out (the leg
+        in alone where the mission turns straight back)."""
+        before = np.asarray(self.waypoints[i - 1] if i else self.start)[:2]
+        w, after = np.asarray(self.waypoints[i])[:2], np.asarray(self.waypoints[i + 1])[:2]
+        q_in = (w - before) / max(float(np.linalg.norm(w - before)), 1e-9)
+        q_out = (after - w) / max(float(np.linalg.norm(after - w)), 1e-9)
+        n = q_in + q_out
+        norm = float(np.linalg.norm(n))
+        return w, (n / norm if norm > 1e-6 else q_in)
 
     def sync(self, remaining: Sequence[Vec3]) -> None:
         """The route still ahead is the tail of the path manager's list."""
@@ -117,6 +130,19 @@ class _MissionProgress:
             return self.waypoints[-1], self.beyond
         w_s = self.start if self.next == 0 else self.waypoints[self.next - 1]
         return w_s, self.waypoints[self.next]
+
+    def skip_passed(self, position: Sequence[float]) -> None:
+        """Pass the mission's corners the ownship has gone beyond off the path manager's route
+        (pushed aside while avoiding), so that it rejoins at the next one ahead (the paper's
+        "next waypoint of its original path"), not one behind it. A corner is behind once the
+        ownship is across its half-plane H(w_i, n_i), n_i the bisector of the legs in and out
+        (the switching of Beard & McLain's straight-line paths). The last waypoint, the
+        mission's destination, is never skipped: the path manager must pass it."""
+        p = np.asarray(position, dtype=float)[:2]
+        while self.next < len(self.waypoints) - 1 and float(
+            np.dot(p - self._corners[self.next][0], self._corners[self.next][1])
+        ) >= 0.0:
+            self.next += 1
 
     def ahead(self) -> list[Vec3]:
         return list(self.route[min(self.next, len(self.waypoints)) :])
@@ -306,6 +332,7 @@ class _Run:
                         )
                     if equipped:
                         mission.sync(pm.remaining_waypoints)
+                        mission.skip_passed(state.position_ned)
                         j = k // surv_every
                         tracks = observe(t, state.position_ned, ids, truth_pos[j], truth_vel[j])
                         w_s, w_f = mission.leg()

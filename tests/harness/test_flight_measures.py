@@ -20,7 +20,7 @@ import pytest
 from encounters import Encounter
 from encounters.random_model import sample
 from harness.flight.config import LoopConfig
-from harness.flight.loop import mission_time_limit_s, run_encounter
+from harness.flight.loop import _MissionProgress, mission_time_limit_s, run_encounter
 from harness.flight.metrics import _distance_to_polyline, closest_approach
 from harness.flight.results import EncounterResult
 from planner import Decision
@@ -120,3 +120,27 @@ def test_a_run_that_hits_the_time_limit_is_censored() -> None:
         assert math.isnan(row[col]), col
     s = r.summary()
     assert s["mission_complete"] is False and s["path_length_m"] is None
+
+
+# --- B: the rejoin takes the next mission waypoint ahead ----------------------------------------
+
+DOGLEG = ((500.0, 0.0, -200.0), (500.0, 800.0, -200.0))  # north 500 m, then east 800 m
+
+
+def test_rejoin_skips_a_corner_the_ownship_was_pushed_past() -> None:
+    m = _MissionProgress((0.0, 0.0, -200.0), DOGLEG, 1000.0)
+    m.skip_passed((300.0, -50.0, -200.0))  # before the corner: it stays
+    assert m.next == 0 and m.ahead()[0] == DOGLEG[0]
+    m.skip_passed((450.0, 100.0, -200.0))  # pushed right, across the corner's bisector
+    assert m.next == 1 and m.ahead()[0] == DOGLEG[1] and m.leg() == (DOGLEG[0], DOGLEG[1])
+    m.skip_passed((900.0, 2000.0, -200.0))  # far past the last waypoint: it is never skipped
+    assert m.next == 1 and not m.complete
+
+
+@slow
+def test_after_avoiding_the_ownship_does_not_fly_back_along_its_mission() -> None:
+    enc = sample(5, 20)
+    r = run_encounter(enc, "mvp", seed=0)
+    assert r.status == "ok" and r.planner_cycles > 0
+    # before the fix it flew 660 m back to the first waypoint it had been pushed past
+    assert backtrack_m(enc, _own(r)) < 50.0
