@@ -23,7 +23,9 @@ from harness.flight.config import LoopConfig
 from harness.flight.loop import _MissionProgress, mission_time_limit_s, run_encounter
 from harness.flight.metrics import _distance_to_polyline, closest_approach
 from harness.flight.results import EncounterResult
-from planner import Decision
+from planner import Decision, Track
+from planner.mvp import ModifiedVoltagePotential
+from planner.resolution import ResolutionConfig
 
 slow = pytest.mark.slow
 
@@ -144,3 +146,48 @@ def test_after_avoiding_the_ownship_does_not_fly_back_along_its_mission() -> Non
     assert r.status == "ok" and r.planner_cycles > 0
     # before the fix it flew 660 m back to the first waypoint it had been pushed past
     assert backtrack_m(enc, _own(r)) < 50.0
+
+
+# --- C: mvp resolves in the plane it is asked to, from the commanded vertical rate --------------
+
+
+def test_mvp_horizontal_ignores_a_measured_sag() -> None:
+    cfg = ResolutionConfig(protected_horizontal_m=700.0, protected_vertical_m=90.0)
+    intruder = Track((2000.0, 100.0, -180.0), (-30.0, 0.0, 0.0), id="a", time_s=0.0)  # 20 m low
+    w_s, w_f = (0.0, 0.0, -200.0), (5000.0, 0.0, -200.0)
+    for mode in ("horizontal", "both"):
+        mvp = ModifiedVoltagePotential(cfg, mode=mode)
+        sagging = OwnView((0.0, 0.0, -199.0), (20.0, 0.0, 0.8), 0.0)  # 1 m low, sinking
+        d = mvp.update(0.0, sagging, [intruder], w_s, w_f)
+        assert d.waypoints_ned is not None
+        if mode == "horizontal":  # no altitude change at all: the mission's altitude
+            assert all(w[2] == pytest.approx(-200.0) for w in d.waypoints_ned)
+        else:  # it climbs to the volume's edge above the intruder, as from level flight
+            level = ModifiedVoltagePotential(cfg, mode=mode).update(
+                0.0, OwnView((0.0, 0.0, -200.0), (20.0, 0.0, 0.0), 0.0), [intruder], w_s, w_f)
+            assert level.waypoints_ned is not None
+            assert d.waypoints_ned[0][2] == pytest.approx(level.waypoints_ned[0][2])
+            assert d.waypoints_ned[0][2] == pytest.approx(-180.0 - 90.0)
+
+
+def _altitude_change_m(enc: Encounter, result: EncounterResult) -> float:
+    return float(np.max(np.abs(_own(result)[:, 2] - enc.ownship.position_ned[2])))
+
+
+@slow
+@pytest.mark.parametrize("index", [20, 44])
+def test_mvp_horizontal_holds_its_altitude_in_flight(index: int) -> None:
+    enc = sample(5, index)
+    r = run_encounter(enc, "mvp", LoopConfig(mvp_mode="horizontal"), seed=0)
+    assert r.status == "ok" and r.planner_cycles > 0
+    assert _altitude_change_m(enc, r) < 15.0  # 61 m and 199 m before the fix
+
+
+@slow
+def test_mvp_default_mode_moves_no_further_than_its_volume() -> None:
+    enc = sample(5, 23)  # one level intruder: MVP moves the vertical miss to the edge at most
+    assert len(enc.intruders) == 1 and enc.intruders[0].vertical_rate_mps == 0.0
+    cfg = LoopConfig()
+    r = run_encounter(enc, "mvp", cfg, seed=0)
+    assert r.status == "ok" and r.planner_cycles > 0
+    assert _altitude_change_m(enc, r) < cfg.mvp.protected_vertical_m + 10.0  # 165 m before
