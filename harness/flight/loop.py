@@ -4,10 +4,18 @@ JSBSim steps the ownship at 1/dt_s (120 Hz) inside `Ownship.run`; around it, in 
 guidance at ~20 Hz (path manager -> autopilot commands), surveillance at 1 Hz by default,
 each update handed to the equipage's planner (planner.Avoidance when equipped): while it
 avoids, its waypoints replace the mission's ahead; when it stops, the ownship rejoins its
-mission at the next mission waypoint. Intruders are closed-form, evaluated once for all the
+mission at the next mission waypoint ahead of it (corners it was pushed past are skipped,
+`_MissionProgress.skip_passed`). Intruders are closed-form, evaluated once for all the
 surveillance instants (and the record instants, for the metrics); the unequipped ownship has
 no planner to read tracks, so no surveillance runs for it. Positions are recorded at ~10 Hz;
 metrics are computed afterwards.
+
+A run lasts the encounter's duration_s, and longer while the ownship has not yet passed its
+mission's last waypoint: an avoidance that pushed it aside costs the path it takes to finish.
+It stops at `mission_time_limit_s` (twice the nominal mission's time + 120 s); a run stopped
+there has not completed its mission, and its path cost is censored (results.EncounterResult).
+The intruders fly on past duration_s as their motion does (closed form; a track straight on
+along its last velocity), and separations are measured over the whole run.
 """
 
 from __future__ import annotations
@@ -26,7 +34,7 @@ from harness.flight.config import LoopConfig
 from harness.flight.errors import Diverged
 from harness.flight.guidance import GuidanceConfig, PathManager
 from harness.flight.metrics import intruder_metrics, latency_ms, path_metrics
-from harness.flight.mission import GuidedOwnship
+from harness.flight.mission import GuidedOwnship, mission_length_m
 from harness.flight.ownship import Ownship
 from harness.flight.planners import NoAvoidance, Planner, planner_for, sensor_range_of
 from harness.flight.results import EncounterResult, IntruderMetrics, PlanRecord
@@ -91,6 +99,18 @@ class _MissionProgress:
         n, e = last[:2] + leg / max(float(np.linalg.norm(leg)), 1e-9) * reach_m
         self.beyond: Vec3 = (float(n), float(e), float(last[2]))
         self.route = (*self.waypoints, self.beyond)
+        self._corners = [self._corner(i) for i in range(len(self.waypoints) - 1)]
+
+    def _corner(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """(w_i, n_i): corner i horizontally and the bisector of its legs in and out (the leg
+        in alone where the mission turns straight back)."""
+        before = np.asarray(self.waypoints[i - 1] if i else self.start)[:2]
+        w, after = np.asarray(self.waypoints[i])[:2], np.asarray(self.waypoints[i + 1])[:2]
+        q_in = (w - before) / max(float(np.linalg.norm(w - before)), 1e-9)
+        q_out = (after - w) / max(float(np.linalg.norm(after - w)), 1e-9)
+        n = q_in + q_out
+        norm = float(np.linalg.norm(n))
+        return w, (n / norm if norm > 1e-6 else q_in)
 
     def sync(self, remaining: Sequence[Vec3]) -> None:
         """The route still ahead is the tail of the path manager's list."""
@@ -111,28 +131,59 @@ class _MissionProgress:
         w_s = self.start if self.next == 0 else self.waypoints[self.next - 1]
         return w_s, self.waypoints[self.next]
 
+    def skip_passed(self, position: Sequence[float]) -> None:
+        """Pass the mission's corners the ownship has gone beyond off the path manager's route
+        (pushed aside while avoiding), so that it rejoins at the next one ahead (the paper's
+        "next waypoint of its original path"), not one behind it. A corner is behind once the
+        ownship is across its half-plane H(w_i, n_i), n_i the bisector of the legs in and out
+        (the switching of Beard & McLain's straight-line paths). The last waypoint, the
+        mission's destination, is never skipped: the path manager must pass it."""
+        p = np.asarray(position, dtype=float)[:2]
+        while self.next < len(self.waypoints) - 1 and float(
+            np.dot(p - self._corners[self.next][0], self._corners[self.next][1])
+        ) >= 0.0:
+            self.next += 1
+
     def ahead(self) -> list[Vec3]:
         return list(self.route[min(self.next, len(self.waypoints)) :])
 
 
+# A run goes on past the encounter's end until the ownship completes its mission, at most
+# MISSION_TIME_FACTOR times the nominal mission's flight time plus MISSION_TIME_MARGIN_S.
+MISSION_TIME_FACTOR = 2.0
+MISSION_TIME_MARGIN_S = 120.0
+
+
+def mission_time_limit_s(encounter: Any) -> float:
+    """How long a run may fly: the encounter's duration, or longer for the ownship to finish
+    its mission (start -> waypoints at its airspeed) within twice the nominal time + 120 s."""
+    own = encounter.ownship
+    nominal_s = mission_length_m(own.position_ned, own.waypoints_ned) / own.airspeed_mps
+    return max(float(encounter.duration_s),
+               MISSION_TIME_FACTOR * nominal_s + MISSION_TIME_MARGIN_S)
+
+
 class _Clock(NamedTuple):
-    """The loop's ticks: n_ticks guidance periods of dt_g s; records and surveillance every
-    rec_every and surv_every ticks."""
+    """The loop's ticks: at most n_ticks guidance periods of dt_g s (the time limit), at least
+    min_ticks (the encounter's duration); records and surveillance every rec_every and
+    surv_every ticks."""
 
     n_ticks: int
     dt_g: float
     rec_every: int
     surv_every: int
+    min_ticks: int
 
 
 def _clock(encounter: Any, cfg: LoopConfig) -> _Clock:
     g_every = _ratio(1.0 / cfg.dt_s, cfg.guidance_rate_hz)
     dt_g = g_every * cfg.dt_s
     return _Clock(
-        int(math.floor(encounter.duration_s / dt_g + 1e-9)),
+        int(math.floor(mission_time_limit_s(encounter) / dt_g + 1e-9)),
         dt_g,
         _ratio(cfg.guidance_rate_hz, cfg.record_rate_hz),
         _ratio(cfg.guidance_rate_hz, cfg.surveillance.rate_hz),
+        int(math.floor(encounter.duration_s / dt_g + 1e-9)),
     )
 
 
@@ -202,7 +253,8 @@ class _Run:
         self.t_reached: float | None = None
         self.sim_time_s = 0.0
 
-    def fly(self, n_ticks: int, dt_g: float, rec_every: int, surv_every: int, wall0: float) -> None:
+    def fly(self, n_ticks: int, dt_g: float, rec_every: int, surv_every: int, min_ticks: int,
+            wall0: float) -> None:
         enc, cfg = self.encounter, self.cfg
         spec = enc.ownship
         env = enc.environment
@@ -217,7 +269,7 @@ class _Run:
             dt_s=cfg.dt_s,
         )
         try:
-            self._fly(ownship, n_ticks, dt_g, rec_every, surv_every, wall0)
+            self._fly(ownship, n_ticks, dt_g, rec_every, surv_every, min_ticks, wall0)
         finally:
             ownship.close()
 
@@ -228,6 +280,7 @@ class _Run:
         dt_g: float,
         rec_every: int,
         surv_every: int,
+        min_ticks: int,
         wall0: float,
     ) -> None:
         enc, cfg = self.encounter, self.cfg
@@ -268,7 +321,10 @@ class _Run:
                 if k % rec_every == 0:
                     record((*state.position_ned, state.roll_rad, state.pitch_rad,
                             state.heading_rad))  # fmt: skip
-                if k == n_ticks:
+                if k == n_ticks or (  # the limit; or the encounter's end, the mission complete
+                    k >= min_ticks and self.t_reached is not None
+                    and (k == min_ticks or k % rec_every == 0)
+                ):
                     break
                 if k % surv_every == 0:
                     t = k * dt_g
@@ -278,6 +334,7 @@ class _Run:
                         )
                     if equipped:
                         mission.sync(pm.remaining_waypoints)
+                        mission.skip_passed(state.position_ned)
                         j = k // surv_every
                         tracks = observe(t, state.position_ned, ids, truth_pos[j], truth_vel[j])
                         w_s, w_f = mission.leg()
