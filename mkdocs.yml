@@ -26,6 +26,7 @@ nav:
   - What a command may replace; the .daa dialects: overwrite-and-import.md
   - Performance: performance.md
   - Findings: findings.md
+  - What a flight measures (issue 23 A-C): flight-measures.md
   - Design decisions: design.md
   - Development: development.md
   - Planner tuning: tuning.md

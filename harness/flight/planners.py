@@ -8,7 +8,7 @@ in planner/; the classes here only hand it the surveillance observations as plan
 - "local-level": planner.Avoidance, the local-level planner of Sahawneh and Beard (2017),
   with its LocalLevelSettings (a planning volume about the NMAC volume);
 - "local-level-wc": the same planner with its own, sized to keep well clear;
-- "mvp": planner.ModifiedVoltagePotential (Eby 1994; BlueSky's default resolution);
+- "mvp": planner.ModifiedVoltagePotential (Eby 1994; the resolution method BlueSky uses);
 - "bands": planner.KinematicBands (DAIDALUS / DO-365-style heading and vertical-rate bands).
 
 harness.equipages registers them (and plugins), naming the builders below. An equipage says
