@@ -195,14 +195,14 @@ class Peaks:
 
 def store_size(target: str) -> tuple[int, int]:
     """The bytes and the number of the parts, tracks and commit records."""
-    from harness.batch import rundir
+    from reports.rundir.files import COMMITS, PARTS, TRACKS, Location
 
-    loc = rundir.Location.of(target)
+    loc = Location.of(target)
     if not loc.remote:
         root = loc.local()
-        files = [p for d in (rundir.PARTS, rundir.TRACKS) for p in (root / d).iterdir()]
+        files = [p for d in (PARTS, TRACKS) for p in (root / d).iterdir()]
         return sum(p.stat().st_size for p in files), len(files)
-    sizes = [int(i.get("size", 0)) for folder in (rundir.PARTS, rundir.TRACKS, rundir.COMMITS)
+    sizes = [int(i.get("size", 0)) for folder in (PARTS, TRACKS, COMMITS)
              for i in loc.listing(folder).values()]  # fmt: skip
     return sum(sizes), len(sizes)
 
@@ -244,9 +244,9 @@ def one(
     target: str, model: Any, n: int, workers: int, part_size: int, log: Path | None = None
 ) -> dict[str, Any]:
     from harness.batch.executors import LocalPool
-    from harness.batch.rundir import Manifest, utc_now
     from harness.batch.runner import BatchSpec, chunked, default_chunk, fly_chunk, run_batch
-    from harness.batch.store import RunStore
+    from reports.rundir.manifest import Manifest, utc_now
+    from reports.rundir.store import RunStore
 
     spec = BatchSpec(seed=1, n=n, equipages=("none", "local-level"), model=model)
     manifest = Manifest(kind="batch", command="benchmarks/store_scaling.py", time=utc_now(),

@@ -543,7 +543,7 @@ def dump(encounter: Encounter, path: str | os.PathLike[str], header: str | None 
 
 
 def write_text(path: Path, text: str) -> Path:
-    """Write text to path as the run directory's writer does (harness.batch.rundir, which
+    """Write text to path as the run directory's writer does (reports.rundir.files, which
     encounters may not import): a temporary file beside it created 0666 less the umask,
     fsync, os.replace, fsync of the folder; the temporary file removed on any error."""
     tmp = path.with_name(f".tmp-{path.name}-{os.getpid()}-{secrets.token_hex(4)}")

@@ -40,7 +40,7 @@ from encounters.types import (
 
 G_MPS2 = 9.80665
 # Object names the recorded tracks give other rows (the ownship's; each planning cycle's
-# avoidance waypoints, harness.batch.rundir.WAYPOINT_OBJECT): an intruder may not take one.
+# avoidance waypoints, reports.rundir.schema.WAYPOINT_OBJECT): an intruder may not take one.
 RESERVED_IDS = ("ownship", "avoidance waypoint")
 # The ground's altitude at the reference point: the Dead Sea shore to above Everest's summit.
 REFERENCE_ALTITUDE_M = (-500.0, 9000.0)

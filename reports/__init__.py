@@ -13,8 +13,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from harness.batch.rundir import Location
     from reports.build import RunData
+    from reports.rundir.files import Location
 
 __all__ = ["build_report", "load_run"]
 

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import datetime as dt
 import math
-import os
-import secrets
 import shlex
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
@@ -20,11 +18,21 @@ import reports.headline as headline
 import reports.html as html
 import reports.tables as tables
 import reports.trajectory_plots as trajectory_plots
-from harness.batch import rundir
-from harness.batch.errors import ForeignRunDir
-from harness.batch.rundir import Manifest
-from harness.batch.scan import PartScan, system_memory
 from reports.columns import Rows, rows_of
+from reports.rundir.errors import ForeignRunDir
+from reports.rundir.files import (
+    MANIFEST,
+    Location,
+    Where,
+    json_text,
+    store_file,
+    store_lines,
+)
+from reports.rundir.manifest import Manifest, read_manifest
+from reports.rundir.parts import last_commit_time, read_parts
+from reports.rundir.parts import read_tracks as read_stored_tracks
+from reports.rundir.scan import PartScan, system_memory
+from reports.rundir.schema import DTYPE_ORDER, ROW_COLUMNS, empty_rows
 from reports.stats import LATENCY_COLUMNS, summarize, summary_table
 
 KEY = ["encounter_id", "equipage"]
@@ -41,43 +49,43 @@ class RunData:
     rows: a DataFrame (`load_run`), or the parts read a few columns at a time (`PartScan`, as
     `build_report` reads them)."""
 
-    run_dir: Any  # a Path; an object store's run directory: its rundir.Location
+    run_dir: Any  # a Path; an object store's run directory: its files.Location
     manifest: Manifest
     rows: pd.DataFrame | Rows
     tracks: pd.DataFrame
 
 
 def read_tracks(
-    run_dir: rundir.Where, encounter_ids: list[str], indices: Iterable[Any] | None = None
+    run_dir: Where, encounter_ids: list[str], indices: Iterable[Any] | None = None
 ) -> pd.DataFrame:
     """The stored 1 Hz tracks of these encounters (every equipage), long format; given their
     batch indices, only the parts that hold them are read."""
     known = None if indices is None else [int(i) for i in indices if not pd.isna(i)]
     if known is not None and len(known) < len(encounter_ids):
         known = None  # an encounter without its index: look in every part
-    return rundir.read_tracks(run_dir, encounter_ids, known)
+    return read_stored_tracks(run_dir, encounter_ids, known)
 
 
-def load_run(run_dir: rundir.Where, tracks: bool = True) -> RunData:
+def load_run(run_dir: Where, tracks: bool = True) -> RunData:
     """Read a batch's run directory (with every track, unless tracks=False).
 
-    Raises harness.batch.errors' RunDirError kinds: NotARunDir (missing, no manifest.json),
+    Raises reports.rundir.errors' RunDirError kinds: NotARunDir (missing, no manifest.json),
     ManifestError, ForeignRunDir (written by `wellclear run`), PartError (a damaged part),
     DuplicateRuns (a run stored twice)."""
     root, manifest = _batch_dir(run_dir)
-    rows = rundir.read_parts(root)
-    track_frame = rundir.read_tracks(root) if tracks else read_tracks(root, [])
+    rows = read_parts(root)
+    track_frame = read_stored_tracks(root) if tracks else read_tracks(root, [])
     return RunData(root, manifest, sort_rows(rows), track_frame)
 
 
-def _batch_dir(run_dir: rundir.Where) -> tuple[Any, Manifest]:
+def _batch_dir(run_dir: Where) -> tuple[Any, Manifest]:
     """The run directory as the readers name it (a Path, or an object store's Location) and
     its manifest; ForeignRunDir when a batch did not write it."""
-    where = rundir.Location.of(run_dir)
+    where = Location.of(run_dir)
     root: Any = where if where.remote else where.local()
-    manifest = rundir.read_manifest(where)
+    manifest = read_manifest(where)
     if manifest.kind != "batch":
-        raise ForeignRunDir(where.child(rundir.MANIFEST), manifest.kind, "batch")
+        raise ForeignRunDir(where.child(MANIFEST), manifest.kind, "batch")
     return root, manifest
 
 
@@ -129,7 +137,7 @@ def _text(value: Any) -> str:
 
 def _elapsed_s(run: RunData) -> float | None:
     """The batch's wall time: from the manifest's start time to the last part written."""
-    last = rundir.last_commit_time(run.run_dir)
+    last = last_commit_time(run.run_dir)
     if last is None:
         return None
     try:
@@ -323,7 +331,7 @@ def report_context(run: RunData, summary: Mapping[str, Any]) -> dict[str, Any]:
     latency = rows.frame(READS["latency"])
     misses = rows.frame(READS["misses"])
     return {
-        "title": f"wellclear safety report: {rundir.Location.of(run.run_dir).name}",
+        "title": f"wellclear safety report: {Location.of(run.run_dir).name}",
         "generated_utc": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M:%S UTC"),
         "run_dir": str(run.run_dir),
         # the aircraft the manifest's loop config records (harness.flight.config.LoopConfig)
@@ -377,10 +385,10 @@ def summary_csv(summary: Mapping[str, Any]) -> pd.DataFrame:
 
 
 def csv_columns(scan: PartScan) -> list[str]:
-    """encounters.csv's columns: those of `sort_rows(rundir.read_parts(...))`, in its order
+    """encounters.csv's columns: those of `sort_rows(read_parts(...))`, in its order
     (the parts' columns as they first appear, then the row columns no part holds)."""
     held = scan.columns
-    missing = [c for dtype in rundir._DTYPE_ORDER for c, d in rundir.ROW_COLUMNS.items()
+    missing = [c for dtype in DTYPE_ORDER for c, d in ROW_COLUMNS.items()
                if d == dtype and c not in held]  # fmt: skip
     order = [*held, *missing]
     first = [c for c in (*KEY, "batch_index") if c in order]
@@ -397,35 +405,10 @@ def encounters_csv(scan: PartScan) -> Iterator[str]:
         yield rows.to_csv(index=False, header=header, lineterminator="\n")
         header = False
     if header:  # no rows: the header alone
-        yield rundir.empty_rows()[columns].to_csv(index=False, lineterminator="\n")
+        yield empty_rows()[columns].to_csv(index=False, lineterminator="\n")
 
 
-def store_lines(where: rundir.Where, name: str, chunks: Iterable[str]) -> str:
-    """Write a file of the run directory from its pieces, never holding it whole: locally a
-    temporary file renamed into place (as rundir.write_atomic), on an object store one
-    upload, which appears whole when it ends. Its path or URL."""
-    loc = rundir.Location.of(where)
-    if loc.remote:
-        with loc._call(name, loc.fs.open, loc.key(name), "wb") as fh:
-            for chunk in chunks:
-                fh.write(chunk.encode("utf-8"))
-        return loc.child(name)
-    target = loc.local() / name
-    tmp = target.with_name(f"{rundir.TMP_PREFIX}{name}-{os.getpid()}-{secrets.token_hex(4)}")
-    try:
-        with open(tmp, "xb") as fh:
-            for chunk in chunks:
-                fh.write(chunk.encode("utf-8"))
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return str(target)
-
-
-def build_report(run_dir: rundir.Where) -> Path | str:
+def build_report(run_dir: Where) -> Path | str:
     """Rebuild encounters.csv, summary.json, summary.csv and report.html in the run directory
     (an object store's too); returns report.html's Path (its URL, for an object store).
     The caller holds the directory's lock (`wellclear batch` and `wellclear report` do).
@@ -438,9 +421,9 @@ def build_report(run_dir: rundir.Where) -> Path | str:
         scan = PartScan(root)
         run = RunData(root, manifest, scan, read_tracks(root, []))
         summary = _json_clean(summarize(scan))
-        rundir.store_file(root, "summary.json", rundir.json_text(summary))
+        store_file(root, "summary.json", json_text(summary))
         store_lines(root, "encounters.csv", encounters_csv(scan))
-        rundir.store_file(root, "summary.csv",
+        store_file(root, "summary.csv",
                           summary_csv(summary).to_csv(index=False, lineterminator="\n"))
-        out = rundir.store_file(root, "report.html", html.render(report_context(run, summary)))
+        out = store_file(root, "report.html", html.render(report_context(run, summary)))
     return Path(out) if isinstance(root, Path) else out

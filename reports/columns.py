@@ -3,7 +3,7 @@
 `rows_of(x)` gives a `Rows`: `keys` (encounter_id, equipage, batch_index, status: whichever the
 rows have) and `frame(columns)`, the keys with these columns (those the rows have) in one fixed
 row order. A DataFrame is its own rows, in its order; a run directory's parts are read through
-`harness.batch.scan.PartScan`, a projection at a time, never the whole table. Every call of
+`reports.rundir.scan.PartScan`, a projection at a time, never the whole table. Every call of
 `frame` on one `Rows` gives the rows in the same order, so a mask over `keys` selects the same
 rows of every later projection.
 """
@@ -15,7 +15,7 @@ from typing import Protocol
 
 import pandas as pd
 
-from harness.batch.scan import KEY_COLUMNS, PartScan
+from reports.rundir.scan import KEY_COLUMNS, PartScan
 
 
 class Rows(Protocol):

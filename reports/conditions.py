@@ -19,8 +19,8 @@ from typing import Any
 import pandas as pd
 
 from encounters.types import NMAC_VOLUME, WELL_CLEAR_VOLUME
-from harness.batch.rundir import Manifest
 from reports.html import format_value
+from reports.rundir.manifest import Manifest
 
 BASELINE = "none"
 NMAC_VOLUME_M = (NMAC_VOLUME.horizontal_m, NMAC_VOLUME.vertical_m)

@@ -12,8 +12,8 @@ from collections.abc import Mapping
 from typing import Any
 
 import reports.conditions as conditions
-from harness.batch.rundir import Manifest
 from reports.html import environment, format_value
+from reports.rundir.manifest import Manifest
 from reports.trajectory_plots import ownship_label
 
 # The figures, in page order: (file name, alt text, caption).

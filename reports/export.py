@@ -10,7 +10,7 @@ when it cannot be rebuilt, from their stored positions as the ownship's.
 The ownship's attitude is JSBSim's Euler angles (phi, theta, psi) as the loop recorded them;
 a run directory written before the loop recorded them gives the track's instead (see
 `attitude_deg`), as do the intruders (point masses). A batch's tracks hold each planning
-cycle's avoidance waypoints (object rundir.WAYPOINT_OBJECT): `Flight.waypoints`.
+cycle's avoidance waypoints (object `reports.rundir.schema.WAYPOINT_OBJECT`): `Flight.waypoints`.
 
 `to_csv` is the tidy per-time table the other two are built from; `to_daa` writes DAIDALUS's
 local Euclidean columns in SI units (x east, y north, z up, the ownship first in every time
@@ -35,11 +35,13 @@ import pandas as pd
 
 from encounters.errors import InputError
 from encounters.types import Reference
-from harness.batch import rundir
+from reports.rundir.manifest import read_manifest
+from reports.rundir.parts import read_parts, read_tracks
+from reports.rundir.schema import WAYPOINT_OBJECT
 
 if TYPE_CHECKING:
     from encounters.types import Encounter
-    from harness.batch.rundir import Manifest
+    from reports.rundir.manifest import Manifest
 
 OWNSHIP = "ownship"
 CSV_COLUMNS = ("t_s", "object", "north_m", "east_m", "down_m", "v_north_mps", "v_east_mps",
@@ -99,7 +101,7 @@ def load_flight(
     the only one. ExportError naming what is wrong otherwise; RunDirError for a directory
     that is not one."""
     root = Path(run_dir)
-    manifest = rundir.read_manifest(root)
+    manifest = read_manifest(root)
     if not (rate_hz > 0 and math.isfinite(rate_hz)):
         raise ExportError(str(root), "rate", f"must be > 0, got {rate_hz}")
     if manifest.kind == "run":
@@ -131,7 +133,7 @@ def load_flight(
         raise ExportError(str(root), "equipage", f"{equipage!r} was not flown here "
                           f"(flown: {', '.join(flown)})")  # fmt: skip
     frame = frame[frame["equipage"] == equipage]
-    is_waypoint = frame["object"].astype(str) == rundir.WAYPOINT_OBJECT
+    is_waypoint = frame["object"].astype(str) == WAYPOINT_OBJECT
     waypoints = frame.loc[is_waypoint, ["t_s", "north_m", "east_m", "down_m"]]
     states, exact, euler = _states(frame[~is_waypoint], encounter, rate_hz)
     return Flight(root, eid, equipage, manifest.kind, rate_hz, states, encounter, exact, rerun,
@@ -158,7 +160,7 @@ def _run_frame(root: Path, manifest: Manifest) -> tuple[pd.DataFrame, Encounter 
 def _batch_frame(
     root: Path, manifest: Manifest, encounter_id: str | None
 ) -> tuple[pd.DataFrame, Encounter | None]:
-    tracks = rundir.read_tracks(root, [encounter_id] if encounter_id is not None else None)
+    tracks = read_tracks(root, [encounter_id] if encounter_id is not None else None)
     if tracks.empty:
         what = f"no track of {encounter_id!r}" if encounter_id else "no tracks"
         raise ExportError(str(root), "encounter", f"{what} stored (failed runs store none)")
@@ -199,7 +201,7 @@ def _sampled(manifest: Manifest, model: dict[str, Any], index: int) -> Encounter
 
 
 def _seed_of(root: Path, index: int) -> int | None:
-    rows = rundir.read_parts(root, columns=["seed"])  # the keys and the seeds, not every column
+    rows = read_parts(root, columns=["seed"])  # the keys and the seeds, not every column
     if "seed" not in rows or "batch_index" not in rows:
         return None
     hit = rows.loc[rows["batch_index"] == index, "seed"].dropna().to_list()

@@ -35,11 +35,12 @@ import pandas as pd
 from matplotlib.figure import Figure
 from scipy import stats as sps  # type: ignore[import-untyped]
 
-from harness.batch import rundir
-from harness.batch.scan import PartScan
-from harness.batch.sweep import read_sweep
 from reports import conditions, html
 from reports.figures import COLOURS
+from reports.rundir.files import MANIFEST, write_atomic
+from reports.rundir.manifest import read_manifest
+from reports.rundir.scan import PartScan
+from reports.rundir.sweepdir import read_sweep
 from reports.stats import COMPARE_COLUMNS, FLAG_COLUMNS, equipage_comparison, is_weighted
 from reports.tables import BASELINE, analysed_rows
 
@@ -147,7 +148,7 @@ def sweep_table(out: str | Path) -> pd.DataFrame:
     rows: list[dict[str, Any]] = []
     for point in sweep.get("points", []):
         run_dir = root / str(point["run_dir"])
-        if (run_dir / rundir.MANIFEST).is_file():
+        if (run_dir / MANIFEST).is_file():
             rows += point_rows(run_dir, str(point["name"]), point.get("settings", {}))
     table = pd.DataFrame(rows)
     if table.empty:
@@ -260,7 +261,7 @@ def _cells(row: Mapping[str, Any], keys: Sequence[str],
 def sweep_context(out: Path, table: pd.DataFrame) -> dict[str, Any]:
     """Everything sweep.html shows, as strings and a data URI."""
     sweep = read_sweep(out)
-    manifest = rundir.read_manifest(out)
+    manifest = read_manifest(out)
     keys = list(sweep.get("grid", {}))
     points = sweep.get("points", [])
     first = next((out / str(p["run_dir"]) for p in points
@@ -306,7 +307,7 @@ def sweep_context(out: Path, table: pd.DataFrame) -> dict[str, Any]:
                                           for k, v in p.get("settings", {}).items())}
                    for p in points],
         "missing": [str(p["name"]) for p in points
-                    if not (out / str(p["run_dir"]) / rundir.MANIFEST).is_file()],
+                    if not (out / str(p["run_dir"]) / MANIFEST).is_file()],
     }
 
 
@@ -315,9 +316,9 @@ def build_sweep_report(out: str | Path) -> Path:
     directory's lock (`wellclear sweep` does)."""
     root = Path(out)
     table = sweep_table(root)
-    rundir.write_atomic(root / "sweep.csv", table.to_csv(index=False, lineterminator="\n"))
+    write_atomic(root / "sweep.csv", table.to_csv(index=False, lineterminator="\n"))
     template = html.environment().get_template("sweep.html.j2")
     page = template.render(**sweep_context(root, table))
     path = root / "sweep.html"
-    rundir.write_atomic(path, page)
+    write_atomic(path, page)
     return path

@@ -16,7 +16,7 @@ import pandas as pd
 from reports.stats import is_weighted, weighted_interval, wilson_interval
 
 if TYPE_CHECKING:
-    from harness.batch.rundir import Manifest
+    from reports.rundir.manifest import Manifest
 
 BASELINE = "none"
 DEFAULT_EQUIPPED = "local-level"  # reports.stats.summarize's default comparison

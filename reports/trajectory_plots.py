@@ -1,7 +1,7 @@
 """Figures of one encounter from its trajectory frame (the paper's Figs 9 and 10).
 
 The frame is long format: ``t_s, object, north_m, east_m, down_m`` with object "ownship", an
-intruder id or `harness.batch.rundir.WAYPOINT_OBJECT` (a planning cycle's avoidance waypoint, as
+intruder id or `reports.rundir.schema.WAYPOINT_OBJECT` (a planning cycle's avoidance waypoint, as
 a batch stores them), and optionally ``equipage`` (several ownship tracks of the same encounter:
 the intruders, flown in closed form, are the same in each). Functions return
 `matplotlib.figure.Figure` objects (Agg canvas, no pyplot state): save them with
@@ -24,7 +24,7 @@ from matplotlib.patches import Circle, Patch, Rectangle
 from matplotlib.ticker import LogLocator, NullLocator, ScalarFormatter
 from numpy.typing import ArrayLike, NDArray
 
-from harness.batch.rundir import WAYPOINT_OBJECT
+from reports.rundir.schema import WAYPOINT_OBJECT
 
 OWNSHIP = "ownship"
 BASELINE = "none"

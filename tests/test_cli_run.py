@@ -17,12 +17,12 @@ import pytest
 
 import encounters
 from aircraft.data import load_aircraft
-from harness.batch.rundir import Manifest
 from harness.cli.common import versions
 from harness.cli.main import main
 from harness.cli.run import exit_code, trajectory_frame
 from harness.flight.config import LoopConfig
 from harness.flight.loop import run_encounter
+from reports.rundir.manifest import Manifest
 from reports.trajectory_plots import encounter_figure, separation_figure
 from tests.harness.failing_planner import Failing
 

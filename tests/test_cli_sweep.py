@@ -18,8 +18,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from harness.batch import rundir
 from harness.cli.main import main
+from reports.rundir.manifest import read_manifest
+from reports.rundir.parts import read_parts, read_tracks
 from reports.sweep import pareto_front
 from tests.short_model import VOLATILE, write_short_model
 
@@ -57,18 +58,18 @@ def test_the_layout_and_a_point_is_a_plain_batch(flown: dict[str, Path]) -> None
     assert sweep["grid"] == {"equipage.local-level.c_z": [2, 200]}
     assert sweep["shared_baseline"] is True
     assert [p["name"] for p in sweep["points"]] == list(POINTS)
-    assert rundir.read_manifest(out).kind == "sweep"
-    assert sorted(rundir.read_parts(out / "baseline")["equipage"].unique()) == ["none"]
+    assert read_manifest(out).kind == "sweep"
+    assert sorted(read_parts(out / "baseline")["equipage"].unique()) == ["none"]
     # The point's rows and tracks are those of `wellclear batch` with its config file: the same
     # encounter ids, seeds and outcomes, the unequipped rows coming from the shared baseline.
     point, plain = out / "p001", flown["plain"]
-    assert len(rundir.read_parts(point)) == 2 * N
-    pd.testing.assert_frame_equal(stable(rundir.read_parts(point)),
-                                  stable(rundir.read_parts(plain)))  # fmt: skip
-    pd.testing.assert_frame_equal(rundir.read_tracks(point), rundir.read_tracks(plain))
+    assert len(read_parts(point)) == 2 * N
+    pd.testing.assert_frame_equal(stable(read_parts(point)),
+                                  stable(read_parts(plain)))  # fmt: skip
+    pd.testing.assert_frame_equal(read_tracks(point), read_tracks(plain))
     assert read_spec(point) == read_spec(plain)
     # The points differ only in their settings: another c_z flies other equipped paths.
-    paths = {p: rundir.read_parts(out / p).query("equipage == 'local-level'")["path_length_m"]
+    paths = {p: read_parts(out / p).query("equipage == 'local-level'")["path_length_m"]
              for p in POINTS}  # fmt: skip
     assert not np.allclose(paths["p000"].to_numpy(float), paths["p001"].to_numpy(float))
     # Each point is a batch run directory `wellclear report` rebuilds.
@@ -78,7 +79,7 @@ def test_the_layout_and_a_point_is_a_plain_batch(flown: dict[str, Path]) -> None
 
 
 def read_spec(run_dir: Path) -> dict[str, object]:
-    return rundir.read_manifest(run_dir).spec.to_dict()
+    return read_manifest(run_dir).spec.to_dict()
 
 
 def test_the_table_is_each_points_summary(flown: dict[str, Path]) -> None:
@@ -167,12 +168,12 @@ def test_killed_mid_point_and_resumed_gives_the_same_rows(flown: dict[str, Path]
     # The flown point is left as it was (its report added); the half one continued (its
     # resume recorded).
     assert {p: p.stat().st_mtime_ns for p in finished} == finished
-    assert rundir.read_manifest(out / "p000").resumes == ()
-    assert len(rundir.read_manifest(out / "p001").resumes) == 1
-    assert len(rundir.read_manifest(out).resumes) == 1
+    assert read_manifest(out / "p000").resumes == ()
+    assert len(read_manifest(out / "p001").resumes) == 1
+    assert len(read_manifest(out).resumes) == 1
     for name in ("baseline", *POINTS):
-        pd.testing.assert_frame_equal(stable(rundir.read_parts(out / name)),
-                                      stable(rundir.read_parts(flown["whole"] / name)))
+        pd.testing.assert_frame_equal(stable(read_parts(out / name)),
+                                      stable(read_parts(flown["whole"] / name)))
     whole = pd.read_csv(flown["whole"] / "sweep.csv")
     again = pd.read_csv(out / "sweep.csv")
     pd.testing.assert_frame_equal(stable(again), stable(whole))

@@ -20,8 +20,8 @@ from pathlib import Path
 import pytest
 
 from encounters.random_model import sample_file
-from harness.batch.rundir import read_manifest
 from harness.cli.main import main
+from reports.rundir.manifest import read_manifest
 from tests.short_model import write_short_model
 
 REPORT_FILES = ("encounters.csv", "summary.json", "summary.csv")

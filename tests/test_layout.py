@@ -2,7 +2,7 @@
 
 - no import circle between modules of the shipped packages;
 - harness.flight knows nothing of batches or the CLI, harness.batch nothing of the CLI;
-- harness reaches reports only from its CLI;
+- harness reaches reports only from its CLI (below it: the run directory, reports.rundir);
 - the planner stays liftable: the standard library, numpy and scipy only;
 - the CLI is the only code that names a command-line flag.
 """
@@ -118,7 +118,13 @@ def test_flight_knows_no_batch_and_no_cli() -> None:
 
 
 def test_harness_reaches_reports_only_from_its_cli() -> None:
-    offenders = [e for e in _edges("harness", "reports") if not e.startswith("harness.cli")]
+    # Below the CLI the harness writes the run directory (reports.rundir), and reads nothing
+    # else of the reports.
+    offenders = [
+        e
+        for e in _edges("harness", "reports")
+        if not e.startswith("harness.cli") and not e.split(" -> ")[1].startswith("reports.rundir")
+    ]
     assert offenders == []
 
 

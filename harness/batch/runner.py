@@ -23,10 +23,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
-from harness.batch import rundir
-from harness.batch.rundir import WAYPOINT_OBJECT, Location, Source, Spec, normalize_rows
-from harness.batch.store import RunStore
 from harness.equipages import DEFAULT_EQUIPAGES
+from reports.rundir.commits import committed
+from reports.rundir.files import Location
+from reports.rundir.manifest import Source, Spec
+from reports.rundir.parts import part_name, write_part
+from reports.rundir.schema import WAYPOINT_OBJECT, normalize_rows
+from reports.rundir.store import RunStore
 
 if TYPE_CHECKING:
     from encounters.types import Encounter
@@ -276,12 +279,12 @@ class FlyAndStore:
         parts: list[str] = []
         nmac: dict[str, int] = {}
         for piece in chunked(list(indices), self.part_size):
-            name = rundir.part_name(piece)
-            if rundir.committed(self.where, name):
+            name = part_name(piece)
+            if committed(self.where, name):
                 parts.append(name)
                 continue
             result = fly_chunk(spec, piece)
-            parts.append(rundir.write_part(self.where, piece, result.rows, result.tracks,
+            parts.append(write_part(self.where, piece, result.rows, result.tracks,
                                            writer=self.token))  # fmt: skip
             for eq, k in _nmac(result.rows).items():
                 nmac[eq] = nmac.get(eq, 0) + k

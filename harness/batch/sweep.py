@@ -40,9 +40,6 @@ from typing import Any, Self
 import pandas as pd
 
 from encounters.errors import InputError
-from harness.batch import rundir
-from harness.batch.errors import LockHolder, RunDirExists, RunDirUnwritable, SpecMismatch
-from harness.batch.rundir import Lock, Manifest
 from harness.batch.runner import (
     BatchSpec,
     ChunkResult,
@@ -51,11 +48,17 @@ from harness.batch.runner import (
     fly_chunk,
     lost_chunk,
 )
-from harness.batch.store import RunStore, _first_difference, _lookup
 from harness.flight.configfile import config_path, loop_config_from_dict
+from reports.rundir.errors import LockHolder, RunDirExists, RunDirUnwritable, SpecMismatch
+from reports.rundir.files import MANIFEST, write_atomic, write_json
+from reports.rundir.locks import Lock, claim
+from reports.rundir.manifest import Manifest, read_manifest
+from reports.rundir.parts import read_parts, read_tracks, stored_indices
+from reports.rundir.schema import normalize_rows
+from reports.rundir.store import RunStore, _first_difference, _lookup
+from reports.rundir.sweepdir import SWEEP, read_sweep
 
 BASELINE = "none"
-SWEEP = "sweep.json"
 CONFIGS = "configs"
 BASELINE_DIR = "baseline"
 REPORT = "report.html"  # a point's report, written last: a point holding it is finished
@@ -241,18 +244,6 @@ def _json(value: Any) -> Any:
     return json.loads(json.dumps(value, allow_nan=False))
 
 
-def read_sweep(out: str | Path) -> dict[str, Any]:
-    """A sweep directory's sweep.json (ManifestError when it is unreadable)."""
-    path = Path(out) / SWEEP
-    try:
-        value: dict[str, Any] = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        from harness.batch.errors import ManifestError
-
-        raise ManifestError(path, "json", f"unreadable: {exc}") from None
-    return value
-
-
 # ---- the sweep directory ---------------------------------------------------------------------
 
 
@@ -274,7 +265,7 @@ class SweepDir:
             root.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise RunDirUnwritable(root, "run directory", str(exc)) from None
-        lock = rundir.claim(root, manifest.kind, manifest.command)
+        lock = claim(root, manifest.kind, manifest.command)
         try:
             stored = _check(root, plan, manifest, resume)
             try:
@@ -283,12 +274,12 @@ class SweepDir:
                     text = plan.config_text(point)
                     path = root / CONFIGS / f"{point.name}.toml"
                     if not path.is_file() or path.read_text(encoding="utf-8") != text:
-                        rundir.write_atomic(path, text)
+                        write_atomic(path, text)
                 # sweep.json first: a manifest.json is never without its grid
-                rundir.write_json(root / SWEEP, plan.record())
+                write_json(root / SWEEP, plan.record())
                 written = manifest if stored is None else stored.resumed(manifest.command,
                                                                          manifest.time)
-                rundir.write_json(root / rundir.MANIFEST, written.to_dict())
+                write_json(root / MANIFEST, written.to_dict())
             except OSError as exc:
                 raise RunDirUnwritable(root, "run directory", str(exc)) from None
         except BaseException:
@@ -326,12 +317,12 @@ class SweepDir:
 
 def _check(root: Path, plan: SweepPlan, manifest: Manifest, resume: bool) -> Manifest | None:
     """Under the lock: the stored manifest of a sweep to continue, None for a new one."""
-    path = root / rundir.MANIFEST
+    path = root / MANIFEST
     if not path.exists():
         return None
     if not resume:
         raise RunDirExists(path, "manifest", "holds a sweep already")
-    stored = rundir.read_manifest(root)
+    stored = read_manifest(root)
     have, want = _json(stored.spec.to_dict()), _json(manifest.spec.to_dict())
     diff = _first_difference(have, want)
     if diff:
@@ -362,9 +353,9 @@ def _grid_difference(stored: Any, wanted: dict[str, Any]) -> tuple[str, Any, Any
 
 def is_finished(run_dir: Path, spec: BatchSpec) -> bool:
     """Whether a point's run directory holds every encounter and its report."""
-    if not (run_dir / rundir.MANIFEST).is_file() or not (run_dir / REPORT).is_file():
+    if not (run_dir / MANIFEST).is_file() or not (run_dir / REPORT).is_file():
         return False
-    stored = rundir.stored_indices(run_dir)
+    stored = stored_indices(run_dir)
     return all(i in stored for i in spec.indices)
 
 
@@ -377,14 +368,14 @@ class Baseline:
 
     @classmethod
     def read(cls, run_dir: Path) -> Baseline:
-        return cls(rundir.read_parts(run_dir), rundir.read_tracks(run_dir))
+        return cls(read_parts(run_dir), read_tracks(run_dir))
 
     def add_to(self, result: ChunkResult) -> ChunkResult:
         """The chunk with the unequipped rows and tracks of its encounters."""
         keep = set(result.indices)
         rows = self.rows[self.rows["batch_index"].isin(keep)]
         frames = [f for f in (rows, result.rows) if not f.empty]
-        merged = rundir.normalize_rows(pd.concat(frames, ignore_index=True))
+        merged = normalize_rows(pd.concat(frames, ignore_index=True))
         tracks = result.tracks
         if not self.tracks.empty:
             mine = self.tracks[self.tracks["batch_index"].isin(keep)]

@@ -32,7 +32,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from encounters.errors import InputError
-from harness.batch.errors import RunDirError, SchedulerUnreachable
+from harness.batch.errors import SchedulerUnreachable
 from harness.cli.common import (
     MAX_FIRST,
     add_aircraft_flag,
@@ -53,10 +53,11 @@ from harness.cli.common import (
     scheduler_error,
     versions,
 )
+from reports.rundir.errors import RunDirError
 
 if TYPE_CHECKING:
-    from harness.batch.rundir import Manifest
-    from harness.batch.store import RunStore
+    from reports.rundir.manifest import Manifest
+    from reports.rundir.store import RunStore
 
 HELP = "fly a Monte Carlo batch of encounters (unequipped and equipped) and report"
 TLS_FLAGS = {
@@ -217,7 +218,7 @@ EXPORT_TEMPLATE = ("wellclear", "export", "{run_dir}", "--encounter={encounter}"
 
 
 def manifest(spec: Any, args: argparse.Namespace) -> Manifest:
-    from harness.batch.rundir import Manifest, utc_now
+    from reports.rundir.manifest import Manifest, utc_now
 
     rerun, rerun_file = rerun_templates(spec, args)
     return Manifest(
@@ -240,17 +241,17 @@ def _in_batch(indices: set[int], spec: Any) -> set[int]:
 def finish(run_dir: Any) -> dict[str, Any]:
     """encounters.csv, summary.json, summary.csv and report.html from the parts
     (reports.build_report), and the summary."""
-    from harness.batch import rundir
     from reports import build_report
+    from reports.rundir.files import load_file
 
     build_report(run_dir)
-    summary: dict[str, Any] = json.loads(rundir.load_file(run_dir, "summary.json"))
+    summary: dict[str, Any] = json.loads(load_file(run_dir, "summary.json"))
     return summary
 
 
 def main(args: argparse.Namespace) -> int:
     from harness.batch.executors import make_executor
-    from harness.batch.store import RunStore
+    from reports.rundir.store import RunStore
 
     spec = build_spec(args)
     out = out_location(args.out)

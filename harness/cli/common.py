@@ -9,7 +9,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from encounters.errors import InputError
-from harness.batch.errors import (
+from harness.batch.errors import SchedulerUnreachable
+from reports.rundir.errors import (
     ForeignRunDir,
     LockHolder,
     PartsWithoutManifest,
@@ -17,14 +18,13 @@ from harness.batch.errors import (
     RunDirExists,
     RunDirLocked,
     RunDirUnwritable,
-    SchedulerUnreachable,
     SpecMismatch,
     StoreUnreachable,
     StoreURLError,
 )
 
 if TYPE_CHECKING:
-    from harness.batch.rundir import Location
+    from reports.rundir.files import Location
 
 ARGUMENTS = "arguments"  # the InputError source of a bad command-line value
 MAX_N = 10_000_000  # encounters in one batch command (more: several --first ranges)
@@ -139,7 +139,7 @@ def prepare_out(out: Path) -> None:
 
 def out_location(text: str, option: str = "--out") -> Location:
     """The run directory a path or an fsspec URL names (s3://BUCKET/PREFIX...)."""
-    from harness.batch.rundir import Location
+    from reports.rundir.files import Location
 
     try:
         return Location.of(text)

@@ -29,8 +29,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from encounters.errors import InputError
-from harness.batch.errors import RunDirError
 from harness.cli.common import argument_error, run_dir_error
+from reports.rundir.errors import RunDirError
 
 if TYPE_CHECKING:
     from encounters.types import Reference

@@ -10,7 +10,7 @@ from types import ModuleType
 
 from aircraft.data import AircraftFileError
 from encounters.errors import InputError
-from harness.batch.errors import ExecutorError, RunDirError
+from harness.batch.errors import ExecutorError
 from harness.cli import (
     batch,
     bench,
@@ -23,6 +23,7 @@ from harness.cli import (
     sweep,
     validate,
 )
+from reports.rundir.errors import RunDirError
 
 # name -> module; each module has HELP, configure(parser) and main(args) -> exit code.
 COMMANDS: dict[str, ModuleType] = {

@@ -19,9 +19,10 @@ import argparse
 import shlex
 
 from encounters.errors import InputError
-from harness.batch import rundir
-from harness.batch.errors import ForeignRunDir, RunDirError
 from harness.cli.common import note_takeover, out_location, run_dir_error
+from reports.rundir.errors import ForeignRunDir, RunDirError
+from reports.rundir.locks import claim
+from reports.rundir.manifest import read_manifest
 
 HELP = "rebuild a batch's report.html, summary.json/.csv and encounters.csv from its run dir"
 
@@ -38,8 +39,8 @@ def main(args: argparse.Namespace) -> int:
     command = shlex.join(["wellclear", "report", str(args.run_dir)])
     where = out_location(args.run_dir, "DIR")
     try:
-        rundir.read_manifest(where)  # a missing or bad one: before any lock file
-        with rundir.claim(where, "batch", command) as lock:
+        read_manifest(where)  # a missing or bad one: before any lock file
+        with claim(where, "batch", command) as lock:
             note_takeover("report", lock.stale)
             path = build_report(where if where.remote else where.local())
     except ForeignRunDir as exc:

@@ -16,7 +16,7 @@ Writes into DIR:
   separation.png   horizontal range and relative altitude over time against the volumes
   encounter.html   one self-contained page: the conditions, the outcome per equipage and
                    intruder, and both figures (embedded, each openable full size)
-  manifest.json    what made them, in the run directory's one manifest (`harness.batch.rundir`,
+  manifest.json    what made them, in the run directory's one manifest (`reports.rundir`,
                    as `wellclear batch` writes it, kind "run"): the spec (the encounter file,
                    its sha256 and its encounter, the seed, the equipages, the loop config),
                    the command line and the versions
@@ -41,8 +41,6 @@ from typing import TYPE_CHECKING, Any
 
 import pandas as pd
 
-from harness.batch import rundir
-from harness.batch.errors import RunDirError
 from harness.cli.common import (
     add_aircraft_flag,
     add_config_flag,
@@ -57,12 +55,17 @@ from harness.cli.common import (
     versions,
 )
 from harness.equipages import EQUIPAGES
+from reports.rundir.errors import RunDirError
+from reports.rundir.files import MANIFEST, write_atomic, write_json
+from reports.rundir.locks import claim
+from reports.rundir.parts import clean
+from reports.rundir.schema import WAYPOINT_OBJECT
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from harness.batch.rundir import Manifest
     from harness.flight.results import EncounterResult
+    from reports.rundir.manifest import Manifest
 
 HELP = "fly one encounter file (unequipped, equipped or both) and plot it"
 CHOICES = (*EQUIPAGES, "both")  # both: none and local-level
@@ -95,7 +98,7 @@ def main(args: argparse.Namespace) -> int:
     equipages = ("none", "local-level") if args.equipage == "both" else (args.equipage,)
     manifest = run_manifest(args, encounter, equipages, config.to_dict())
     try:
-        with rundir.claim(out, "run", manifest.command) as lock:
+        with claim(out, "run", manifest.command) as lock:
             note_takeover("run", lock.stale)
             return _fly(args, encounter, equipages, config, manifest)
     except RunDirError as exc:
@@ -114,15 +117,15 @@ def _fly(
     from reports.trajectory_plots import encounter_figure, separation_figure
 
     out: Path = args.out
-    rundir.clean(out)
-    rundir.write_json(out / rundir.MANIFEST, manifest.to_dict())
+    clean(out)
+    write_json(out / MANIFEST, manifest.to_dict())
     results = [run_encounter(encounter, eq, config, seed=args.seed) for eq in equipages]
 
     summaries = {r.equipage: r.summary() for r in results}
     summary = summaries if len(results) > 1 else summaries[results[0].equipage]
-    rundir.write_json(out / "summary.json", summary)
+    write_json(out / "summary.json", summary)
     trajectory = trajectory_frame(results)
-    rundir.write_atomic(
+    write_atomic(
         out / "trajectory.csv", trajectory.to_csv(index=False, float_format="%.3f")
     )
 
@@ -137,9 +140,9 @@ def _fly(
                                                  well_clear_volume_m=well_clear)),
     }
     for name, data in pngs.items():
-        rundir.write_atomic(out / name, data)
+        write_atomic(out / name, data)
     page = encounter_page(manifest, summaries, pngs, f"wellclear run: {title}")
-    rundir.write_atomic(out / "encounter.html", page)
+    write_atomic(out / "encounter.html", page)
     print(table(results))
     print(f"wrote {out}/manifest.json, summary.json, trajectory.csv, encounter.png, "
           "separation.png, encounter.html")
@@ -158,7 +161,7 @@ def run_manifest(
     """manifest.json: what made the results, as a batch's manifest says it (one file, n = 1,
     seed: the run seed)."""
     import encounters
-    from harness.batch.rundir import Manifest, Source, Spec, utc_now
+    from reports.rundir.manifest import Manifest, Source, Spec, utc_now
 
     path = args.encounter.resolve()
     source = Source(
@@ -193,7 +196,7 @@ def trajectory_frame(results: Sequence[EncounterResult]) -> pd.DataFrame:
         planned = [(p.time_s, *w) for p in r.plans for w in p.waypoints_ned]
         if planned:
             frames.append(pd.DataFrame(planned, columns=["t_s", "north_m", "east_m", "down_m"])
-                          .assign(object=rundir.WAYPOINT_OBJECT, equipage=r.equipage))
+                          .assign(object=WAYPOINT_OBJECT, equipage=r.equipage))
     frame = pd.concat(frames, ignore_index=True)
     return frame[["equipage", "t_s", "object", "north_m", "east_m", "down_m", "roll_rad",
                   "pitch_rad", "heading_rad"]]

@@ -13,8 +13,8 @@ from pathlib import Path
 
 from encounters import model_from_name
 from encounters.random_model import sample_file
-from harness.batch.rundir import write_atomic
 from harness.cli.common import argument_error, check_n, check_seed, prepare_out
+from reports.rundir.files import write_atomic
 
 HELP = "write sampled encounters as TOML files (encounter i of seed S as DIR/rnd-S-i.toml)"
 

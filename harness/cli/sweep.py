@@ -35,7 +35,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from encounters.errors import InputError
-from harness.batch.errors import RunDirError, RunDirExists, SchedulerUnreachable
+from harness.batch.errors import SchedulerUnreachable
 from harness.cli import batch
 from harness.cli.common import (
     ARGUMENTS,
@@ -47,10 +47,11 @@ from harness.cli.common import (
     scheduler_error,
     versions,
 )
+from reports.rundir.errors import RunDirError, RunDirExists
 
 if TYPE_CHECKING:
-    from harness.batch.rundir import Manifest
     from harness.batch.sweep import SweepDir, SweepPlan
+    from reports.rundir.manifest import Manifest
 
 HELP = "fly a grid of planner settings over the same encounters and report the trade-off"
 
@@ -167,7 +168,7 @@ def _command(args: argparse.Namespace) -> str:
 
 
 def sweep_manifest(plan: SweepPlan, args: argparse.Namespace) -> Manifest:
-    from harness.batch.rundir import Manifest, utc_now
+    from reports.rundir.manifest import Manifest, utc_now
 
     return Manifest(kind="sweep", command=_command(args), time=utc_now(),
                     spec=plan.base.record(), versions=versions())  # fmt: skip
@@ -217,7 +218,7 @@ def main(args: argparse.Namespace) -> int:
 def _open_store(run_dir: Path, spec: Any, args: argparse.Namespace, config: str | None) -> Any:
     """The run store of a point (or of the shared baseline), opened as `wellclear batch`
     would open it: continued when it holds a manifest."""
-    from harness.batch.store import RunStore
+    from reports.rundir.store import RunStore
 
     resume = (run_dir / "manifest.json").exists()
     manifest = batch.manifest(spec, _batch_args(args, run_dir, spec.equipages, config))
@@ -231,14 +232,14 @@ def _fly(plan: SweepPlan, sweep: SweepDir, args: argparse.Namespace, executor: A
     stays stored)."""
     from tqdm import tqdm
 
-    from harness.batch import rundir
     from harness.batch.runner import default_chunk, run_batch
     from harness.batch.sweep import Baseline, fly_point, in_spec
+    from reports.rundir.parts import stored_indices
 
     n = plan.base.n
     dirs = ([sweep.baseline_dir] if plan.shared_baseline else []) + [
         sweep.point_dir(p) for p in plan.points]
-    done = {d: in_spec(rundir.stored_indices(d), plan.base) for d in dirs}
+    done = {d: in_spec(stored_indices(d), plan.base) for d in dirs}
     bar = tqdm(total=n * len(dirs), initial=sum(done.values()), unit="enc", desc="sweep",
                disable=args.no_progress, dynamic_ncols=True)  # fmt: skip
 
@@ -268,7 +269,7 @@ def _fly(plan: SweepPlan, sweep: SweepDir, args: argparse.Namespace, executor: A
     except KeyboardInterrupt:
         bar.close()
         flown = sum(1 for p in plan.points
-                    if in_spec(rundir.stored_indices(sweep.point_dir(p)), plan.base) == n)
+                    if in_spec(stored_indices(sweep.point_dir(p)), plan.base) == n)
         print(f"wellclear sweep: interrupted: {flown} of {len(plan.points)} points flown in "
               f"{args.out}; the same command with --resume continues", file=sys.stderr)
         return 130
@@ -279,15 +280,16 @@ def _fly(plan: SweepPlan, sweep: SweepDir, args: argparse.Namespace, executor: A
 
 def _reports(plan: SweepPlan, sweep: SweepDir) -> None:
     """Each point's report (batch's), unless the point holds one newer than its parts."""
-    from harness.batch import rundir
     from harness.batch.sweep import REPORT
+    from reports.rundir.locks import claim
+    from reports.rundir.parts import part_files
 
     for point in plan.points:
         run_dir = sweep.point_dir(point)
         report = run_dir / REPORT
-        parts = rundir.part_files(run_dir)
+        parts = part_files(run_dir)
         if report.is_file() and all(p.stat().st_mtime <= report.stat().st_mtime for p in parts):
             continue
         command = shlex.join(["wellclear", "sweep", "(point report)", str(run_dir)])
-        with rundir.claim(run_dir, "batch", command):
+        with claim(run_dir, "batch", command):
             batch.finish(run_dir)

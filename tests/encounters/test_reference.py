@@ -38,8 +38,8 @@ def test_a_lat_lon_import_keeps_its_origin_as_the_reference() -> None:
 
 
 def test_the_track_object_names_are_reserved() -> None:
-    from harness.batch.rundir import WAYPOINT_OBJECT
     from reports.export import OWNSHIP
+    from reports.rundir.schema import WAYPOINT_OBJECT
 
     assert {WAYPOINT_OBJECT, OWNSHIP} <= set(RESERVED_IDS)
     base = E.load(E.library_file("head-on"))

@@ -29,9 +29,9 @@ from harness.batch.runner import (
     lost_chunk,
     sample_encounter,
 )
-from harness.batch.store import RunStore
 from harness.cli.main import main as cli_main
 from harness.flight.config import LoopConfig
+from reports.rundir.store import RunStore
 from tests.short_model import comparable
 
 N = 6
@@ -510,7 +510,7 @@ def test_resume_into_a_different_spec_is_refused(
 
 def test_progress_nmac_counter_counts_only_measured_nmacs() -> None:
     from harness.batch.runner import nmac_counts
-    from harness.batch.store import normalize_rows
+    from reports.rundir.schema import normalize_rows
 
     rows = normalize_rows(
         pd.DataFrame(

@@ -19,9 +19,12 @@ import pandas as pd
 import psutil
 import pytest
 
-from harness.batch import rundir
-from harness.batch.errors import LockLost, RunDirLocked
-from harness.batch.store import RunStore
+from reports.rundir.commits import Commit
+from reports.rundir.errors import LockLost, RunDirLocked
+from reports.rundir.files import OBJECT_LOCK, json_text, parquet_bytes
+from reports.rundir.locks import claim, holder_token
+from reports.rundir.parts import clean, write_part
+from reports.rundir.store import RunStore
 from tests.short_model import comparable
 
 pytest.importorskip("moto")
@@ -152,7 +155,7 @@ def test_a_killed_s3_batch_resumed_on_a_dask_cluster_equals_the_local_batch(
     names = {p.rsplit("/", 1)[-1].removesuffix(".parquet")
              for p in store.ls(f"{BUCKET}/killed/parts", refresh=True)}  # type: ignore[attr-defined]
     assert names == {p.rsplit("/", 1)[-1].removesuffix(".json") for p in committed("killed")}
-    assert not store.exists(f"{BUCKET}/killed/{rundir.OBJECT_LOCK}")  # type: ignore[attr-defined]
+    assert not store.exists(f"{BUCKET}/killed/{OBJECT_LOCK}")  # type: ignore[attr-defined]
     # No credential in the manifest, any stored object, or the logs.
     manifest = json.loads(store.cat_file(f"{BUCKET}/killed/manifest.json"))  # type: ignore[attr-defined]
     assert manifest["command"].count(url) == 1 and len(manifest["resumes"]) == 1
@@ -210,32 +213,32 @@ def test_readers_ignore_a_part_without_its_commit_record(
     store.pipe_file(f"{BUCKET}/uncommitted/manifest.json", manifest)  # type: ignore[attr-defined]
     rows = RunStore(reference).read_rows()
     tracks = RunStore(reference).read_tracks()
-    with rundir.claim(url, "batch", "test") as lock:
-        rundir.write_part(url, [0, 1], rows[rows["batch_index"] <= 1],
+    with claim(url, "batch", "test") as lock:
+        write_part(url, [0, 1], rows[rows["batch_index"] <= 1],
                           tracks[tracks["batch_index"] <= 1], writer=lock.token)  # fmt: skip
     # What a worker killed between the part and its commit record leaves.
     part = rows[rows["batch_index"] == 2]
     store.pipe_file(f"{BUCKET}/uncommitted/parts/part-00000002-00000002.parquet",  # type: ignore[attr-defined]
-                    rundir._parquet_bytes(part))  # fmt: skip
+                    parquet_bytes(part))  # fmt: skip
     # And what one of a killed batch leaves when it commits after the next holder cleaned up:
     # a record without its part.
-    orphan = rundir.Commit("part-00000003-00000003.parquet", (3,), 2, {}, "killed-token")
+    orphan = Commit("part-00000003-00000003.parquet", (3,), 2, {}, "killed-token")
     store.pipe_file(f"{BUCKET}/uncommitted/commits/part-00000003-00000003.json",  # type: ignore[attr-defined]
-                    rundir.json_text(orphan.to_dict()).encode())  # fmt: skip
+                    json_text(orphan.to_dict()).encode())  # fmt: skip
     assert RunStore(url).stored_indices() == {0, 1}
     assert set(RunStore(url).read_rows()["batch_index"]) == {0, 1}
-    with rundir.claim(url, "batch", "test") as lock:
-        rundir.clean(url)
+    with claim(url, "batch", "test") as lock:
+        clean(url)
         left = {p.rsplit("/", 1)[-1] for p in store.ls(f"{BUCKET}/uncommitted/parts", refresh=True)}  # type: ignore[attr-defined]
         assert left == {"part-00000000-00000001.parquet"}
         assert not store.exists(f"{BUCKET}/uncommitted/commits/part-00000002-00000002.json")  # type: ignore[attr-defined]
         # The holder flies encounter 3 again: its record replaces one the killed batch made.
         store.pipe_file(f"{BUCKET}/uncommitted/commits/part-00000003-00000003.json",  # type: ignore[attr-defined]
-                        rundir.json_text(orphan.to_dict()).encode())  # fmt: skip
-        rundir.write_part(url, [3], rows[rows["batch_index"] == 3],
+                        json_text(orphan.to_dict()).encode())  # fmt: skip
+        write_part(url, [3], rows[rows["batch_index"] == 3],
                           tracks[tracks["batch_index"] == 3], writer=lock.token)  # fmt: skip
         with pytest.raises(RuntimeError, match="stored twice"):  # but never its own
-            rundir.write_part(url, [3], rows[rows["batch_index"] == 3],
+            write_part(url, [3], rows[rows["batch_index"] == 3],
                               tracks[tracks["batch_index"] == 3], writer=lock.token)  # fmt: skip
     assert RunStore(url).stored_indices() == {0, 1, 3}
     assert set(RunStore(url).read_rows()["batch_index"]) == {0, 1, 3}
@@ -243,9 +246,9 @@ def test_readers_ignore_a_part_without_its_commit_record(
 
 def test_one_writer_at_a_time_on_s3(model_file: Path, s3_env: dict[str, str]) -> None:
     url = f"s3://{BUCKET}/locked"
-    with rundir.claim(url, "batch", "wellclear batch A") as lock:
+    with claim(url, "batch", "wellclear batch A") as lock:
         with pytest.raises(RunDirLocked) as err:
-            rundir.claim(url, "batch", "wellclear batch B")
+            claim(url, "batch", "wellclear batch B")
         assert err.value.holder is not None and err.value.holder.command == "wellclear batch A"
         refused = wellclear(*batch_args(model_file, url), "--workers", "1", env=s3_env)
         assert refused.returncode == 2
@@ -255,20 +258,20 @@ def test_one_writer_at_a_time_on_s3(model_file: Path, s3_env: dict[str, str]) ->
         empty = pd.DataFrame({"batch_index": [0], "encounter_id": ["e"], "equipage": ["none"],
                               "status": ["ok"]})  # fmt: skip
         with pytest.raises(LockLost):
-            rundir.write_part(url, [0], empty, pd.DataFrame(), writer="not-the-token")
-        assert lock.token and rundir.holder_token(url) == lock.token
-    assert rundir.holder_token(url) is None  # released
+            write_part(url, [0], empty, pd.DataFrame(), writer="not-the-token")
+        assert lock.token and holder_token(url) == lock.token
+    assert holder_token(url) is None  # released
     # A record left by a process of this host that is gone is stale: taken over.
     dead = {"pid": 2**22 + 12345, "host": socket.gethostname(), "started_utc": "then",
             "command": "old", "token": "t0", "renewed": time.time()}  # fmt: skip
-    fs().pipe_file(f"{BUCKET}/locked/{rundir.OBJECT_LOCK}", json.dumps(dead).encode())  # type: ignore[attr-defined]
-    with rundir.claim(url, "batch", "new") as lock:
+    fs().pipe_file(f"{BUCKET}/locked/{OBJECT_LOCK}", json.dumps(dead).encode())  # type: ignore[attr-defined]
+    with claim(url, "batch", "new") as lock:
         assert lock.stale is not None and lock.stale.command == "old"
     # One of another host, renewed just now, is not.
     alive = {**dead, "host": "elsewhere.invalid"}
-    fs().pipe_file(f"{BUCKET}/locked/{rundir.OBJECT_LOCK}", json.dumps(alive).encode())  # type: ignore[attr-defined]
+    fs().pipe_file(f"{BUCKET}/locked/{OBJECT_LOCK}", json.dumps(alive).encode())  # type: ignore[attr-defined]
     with pytest.raises(RunDirLocked):
-        rundir.claim(url, "batch", "new")
+        claim(url, "batch", "new")
 
 
 @pytest.mark.parametrize(

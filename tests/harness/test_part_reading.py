@@ -8,10 +8,11 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from harness.batch import rundir
-from harness.batch.errors import PartError
-from harness.batch.store import RunStore
 from reports.build import read_tracks
+from reports.rundir.errors import PartError
+from reports.rundir.files import TRACKS
+from reports.rundir.parts import read_parts, stored_nmac
+from reports.rundir.store import RunStore
 from tests.harness.test_store import manifest, ok_rows
 
 
@@ -33,7 +34,7 @@ def store(tmp_path: Path) -> Path:
 
 def test_the_tracks_of_a_few_encounters_open_only_their_parts(store: Path) -> None:
     # A part that cannot be read: a reader that opens it fails.
-    (store / rundir.TRACKS / "part-00000002-00000003.parquet").write_bytes(b"not parquet")
+    (store / TRACKS / "part-00000002-00000003.parquet").write_bytes(b"not parquet")
     got = read_tracks(store, ["e-0", "e-5"], [0, 5])
     assert sorted(set(got["encounter_id"])) == ["e-0", "e-5"]
     assert len(got) == 2 * 2 * 2  # two encounters, two equipages, two samples
@@ -44,8 +45,8 @@ def test_the_tracks_of_a_few_encounters_open_only_their_parts(store: Path) -> No
 
 
 def test_rows_can_be_read_a_few_columns_at_a_time(store: Path) -> None:
-    few = rundir.read_parts(store, columns=["nmac"])
+    few = read_parts(store, columns=["nmac"])
     assert set(few.columns) == {"encounter_id", "equipage", "status", "batch_index", "nmac"}
-    full = rundir.read_parts(store)
+    full = read_parts(store)
     pd.testing.assert_frame_equal(few, full[few.columns])
-    assert rundir.stored_nmac(store) == {"local-level": 3, "none": 3}
+    assert stored_nmac(store) == {"local-level": 3, "none": 3}

@@ -1,4 +1,4 @@
-"""The run-directory contract (harness.batch.rundir): the one atomic writer, the manifest, the
+"""The run-directory contract (reports.rundir): the one atomic writer, the manifest, the
 re-run templates, the row schema and the lock's record."""
 
 from __future__ import annotations
@@ -14,9 +14,11 @@ import pandas as pd
 import pytest
 
 import encounters
-from harness.batch import rundir
-from harness.batch.errors import LockHolder, ManifestError, RunDirLocked
-from harness.batch.rundir import Manifest, Resume, Source, Spec
+from reports.rundir.errors import LockHolder, ManifestError, RunDirLocked
+from reports.rundir.files import write_atomic, write_json, write_parquet
+from reports.rundir.locks import RunDirLock
+from reports.rundir.manifest import Manifest, Resume, Source, Spec, read_manifest, written_by
+from reports.rundir.schema import ROW_COLUMNS, empty_rows, normalize_rows
 
 
 @pytest.fixture()
@@ -45,9 +47,9 @@ def _write_samples(path: Path) -> None:
 
 
 WRITERS = {
-    "write_atomic": lambda path: rundir.write_atomic(path, "text\n"),
-    "write_json": lambda path: rundir.write_json(path, {"a": 1}),
-    "write_parquet": lambda path: rundir.write_parquet(path, pd.DataFrame({"a": [1]})),
+    "write_atomic": lambda path: write_atomic(path, "text\n"),
+    "write_json": lambda path: write_json(path, {"a": 1}),
+    "write_parquet": lambda path: write_parquet(path, pd.DataFrame({"a": [1]})),
     "encounters.dump": _write_encounter,
     "encounters.write_samples": _write_samples,
 }
@@ -69,9 +71,9 @@ def test_every_writer_takes_its_permissions_from_the_umask(
 def test_write_atomic_replaces_the_whole_file(tmp_path: Path) -> None:
     target = tmp_path / "f.txt"
     target.write_text("old and longer\n")
-    assert rundir.write_atomic(target, "new\n") == target
+    assert write_atomic(target, "new\n") == target
     assert target.read_text() == "new\n"
-    rundir.write_atomic(target, b"\x00bytes")
+    write_atomic(target, b"\x00bytes")
     assert target.read_bytes() == b"\x00bytes"
 
 
@@ -81,7 +83,7 @@ def test_a_failed_write_leaves_the_old_file_and_no_temporary(tmp_path: Path) -> 
     target.mkdir()
     (target / "keep").write_text("keep me\n")
     with pytest.raises(OSError):
-        rundir.write_atomic(target, "new\n")
+        write_atomic(target, "new\n")
     assert (target / "keep").read_text() == "keep me\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["taken"]
 
@@ -111,13 +113,13 @@ def manifest(**changes: object) -> Manifest:
 
 def test_the_manifest_round_trips_through_json(tmp_path: Path) -> None:
     m = manifest()
-    rundir.write_json(tmp_path / "manifest.json", m.to_dict())
-    back = rundir.read_manifest(tmp_path)
+    write_json(tmp_path / "manifest.json", m.to_dict())
+    back = read_manifest(tmp_path)
     assert back == m
     assert json.loads((tmp_path / "manifest.json").read_text())["schema_version"] == 2
     model = manifest(spec=spec(source=Source("model", model={"name": "default"})))
     assert Manifest.from_dict(json.loads(json.dumps(model.to_dict()))) == model
-    assert rundir.written_by(tmp_path) == "batch" and rundir.written_by(tmp_path / "x") is None
+    assert written_by(tmp_path) == "batch" and written_by(tmp_path / "x") is None
 
 
 @pytest.mark.parametrize(
@@ -148,7 +150,7 @@ def test_a_bad_manifest_names_its_field(change: Callable[[dict], object], field:
 def test_an_unreadable_manifest_is_a_manifest_error(tmp_path: Path) -> None:
     (tmp_path / "manifest.json").write_text("{not json")
     with pytest.raises(ManifestError, match="manifest.json: json: unreadable"):
-        rundir.read_manifest(tmp_path)
+        read_manifest(tmp_path)
 
 
 def test_manifests_of_the_first_format_are_read() -> None:
@@ -185,36 +187,36 @@ def test_rerun_templates_fill_in_index_file_and_seed() -> None:
 
 
 def test_normalize_rows_gives_every_column_its_dtype() -> None:
-    rows = rundir.normalize_rows(pd.DataFrame({"encounter_id": ["a"], "nmac": [None],
+    rows = normalize_rows(pd.DataFrame({"encounter_id": ["a"], "nmac": [None],
                                                "extra": ["kept"]}))  # fmt: skip
-    for col, dtype in rundir.ROW_COLUMNS.items():
+    for col, dtype in ROW_COLUMNS.items():
         assert str(rows[col].dtype) == dtype, col
     assert rows["nmac"].isna().all() and rows["extra"].tolist() == ["kept"]
-    empty = rundir.empty_rows()
-    assert list(empty.columns) == list(rundir.ROW_COLUMNS)
-    assert empty.dtypes.astype(str).to_dict() == rundir.ROW_COLUMNS
+    empty = empty_rows()
+    assert list(empty.columns) == list(ROW_COLUMNS)
+    assert empty.dtypes.astype(str).to_dict() == ROW_COLUMNS
 
 
 def test_the_lock_records_its_holder_and_clears_it_on_release(tmp_path: Path) -> None:
-    with rundir.RunDirLock.acquire(tmp_path, "wellclear batch A") as lock:
+    with RunDirLock.acquire(tmp_path, "wellclear batch A") as lock:
         assert lock.stale is None
         record = json.loads((tmp_path / ".lock").read_text())
         assert record["pid"] == os.getpid() and record["command"] == "wellclear batch A"
         with pytest.raises(RunDirLocked) as err:
-            rundir.RunDirLock.acquire(tmp_path, "wellclear batch B")
+            RunDirLock.acquire(tmp_path, "wellclear batch B")
         assert err.value.holder == LockHolder(
             os.getpid(), record["host"], record["started_utc"], "wellclear batch A"
         )
         assert f"pid {os.getpid()}" in str(err.value)
     assert (tmp_path / ".lock").read_text() == ""
-    rundir.RunDirLock.acquire(tmp_path, "C").release()
+    RunDirLock.acquire(tmp_path, "C").release()
 
 
 def test_a_record_without_its_lock_is_stale_and_taken_over(tmp_path: Path) -> None:
     # What a killed holder leaves: its record, and no flock (the kernel dropped it).
     dead = {"pid": 999999, "host": "elsewhere", "started_utc": "then", "command": "old"}
     (tmp_path / ".lock").write_text(json.dumps(dead))
-    with rundir.RunDirLock.acquire(tmp_path, "new") as lock:
+    with RunDirLock.acquire(tmp_path, "new") as lock:
         assert lock.stale == LockHolder(999999, "elsewhere", "then", "old")
         assert json.loads((tmp_path / ".lock").read_text())["command"] == "new"
 

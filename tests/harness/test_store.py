@@ -9,7 +9,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from harness.batch.errors import (
+from reports.rundir.errors import (
     DuplicateRuns,
     ForeignRunDir,
     PartsWithoutManifest,
@@ -17,8 +17,9 @@ from harness.batch.errors import (
     RunDirLocked,
     SpecMismatch,
 )
-from harness.batch.rundir import Manifest, Source, Spec
-from harness.batch.store import RunStore, normalize_rows
+from reports.rundir.manifest import Manifest, Source, Spec
+from reports.rundir.schema import normalize_rows
+from reports.rundir.store import RunStore
 
 
 def manifest(seed: int = 1, n: int = 4, kind: str = "batch") -> Manifest:

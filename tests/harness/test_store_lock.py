@@ -16,7 +16,7 @@ from pathlib import Path
 import pandas as pd
 import psutil
 
-from harness.batch.store import RunStore
+from reports.rundir.store import RunStore
 
 N = 6
 SEED = 11

@@ -23,7 +23,7 @@ from harness.batch.security import (
     is_loopback,
     plaintext_risk,
 )
-from harness.batch.store import RunStore
+from reports.rundir.store import RunStore
 from tests.short_model import comparable
 
 from .tls_certs import Authority, Issued

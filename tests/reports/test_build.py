@@ -232,7 +232,7 @@ def test_cli_report_refuses_a_non_run_dir(tmp_path: Path, kind: str) -> None:
 
 
 def test_damaged_run_dir_is_bad_input(run_copy: Path) -> None:
-    from harness.batch.errors import ManifestError, PartError
+    from reports.rundir.errors import ManifestError, PartError
 
     part = sorted((run_copy / "parts").glob("*.parquet"))[0]
     part.write_bytes(b"not parquet")
@@ -265,7 +265,7 @@ def test_a_files_batch_names_the_run_command_of_each_file(
 
 
 def test_build_report_refuses_what_a_batch_did_not_write(run_copy: Path) -> None:
-    from harness.batch.errors import ForeignRunDir
+    from reports.rundir.errors import ForeignRunDir
 
     manifest = json.loads((run_copy / "manifest.json").read_text())
     manifest["kind"] = "run"  # as `wellclear run` marks its directory
@@ -278,7 +278,7 @@ def test_build_report_refuses_what_a_batch_did_not_write(run_copy: Path) -> None
 
 
 def test_a_batch_stores_the_avoidance_waypoints_its_figures_draw(built_report: Path) -> None:
-    from harness.batch.rundir import WAYPOINT_OBJECT
+    from reports.rundir.schema import WAYPOINT_OBJECT
     from reports.trajectory_plots import stored_waypoints
 
     run = load_run(built_report.parent)

@@ -11,9 +11,9 @@ from typing import Any
 import pandas as pd
 import pytest
 
-from harness.batch.rundir import Manifest
 from reports import conditions
 from reports.build import load_run
+from reports.rundir.manifest import Manifest
 
 EQUIPPED = "local-level"
 

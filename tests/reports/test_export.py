@@ -192,9 +192,9 @@ def test_refusals_name_what_is_wrong(flown: dict[str, Path], batch_dir: Path) ->
 def test_a_batch_exports_with_the_sampled_intruders(batch_dir: Path) -> None:
     flight = load_flight(batch_dir, "rnd-1-0", "none")
     assert flight.intruders_exact  # the encounter re-sampled from the manifest's model
-    from harness.batch import rundir
+    from reports.rundir.parts import read_tracks
 
-    tracks = rundir.read_tracks(batch_dir, ["rnd-1-0"])
+    tracks = read_tracks(batch_dir, ["rnd-1-0"])
     stored = tracks[(tracks["encounter_id"] == "rnd-1-0") & (tracks["equipage"] == "none")]
     for obj, rows in flight.states.groupby("object"):
         mine = rows.set_index("t_s")[["north_m", "east_m", "down_m"]]
@@ -300,14 +300,15 @@ def placed_batch(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_avoidance_waypoints_are_markers_not_an_aircraft(placed_batch: Path) -> None:
-    from harness.batch import rundir
+    from reports.rundir.parts import read_tracks
+    from reports.rundir.schema import WAYPOINT_OBJECT
 
-    stored = rundir.read_tracks(placed_batch)
+    stored = read_tracks(placed_batch)
     stored = stored[(stored["equipage"] == "local-level")
-                    & (stored["object"] == rundir.WAYPOINT_OBJECT)]  # fmt: skip
+                    & (stored["object"] == WAYPOINT_OBJECT)]  # fmt: skip
     assert len(stored) > 0  # the equipped flight planned
     flight = load_flight(placed_batch, equipage="local-level")
-    assert rundir.WAYPOINT_OBJECT not in set(flight.states["object"])
+    assert WAYPOINT_OBJECT not in set(flight.states["object"])
     assert flight.waypoints is not None and len(flight.waypoints) == len(stored)
     text = to_acmi(flight)
     lines = text.splitlines()

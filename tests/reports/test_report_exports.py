@@ -17,8 +17,10 @@ import pytest
 
 import encounters
 from encounters.daa import read_daa
-from harness.batch import rundir
 from reports import build_report
+from reports.rundir.errors import ManifestError
+from reports.rundir.files import MANIFEST
+from reports.rundir.manifest import Manifest, Source, Spec, read_manifest
 
 EXPORT_LINE = re.compile(r"into (DAIDALUS|Tacview): <code>([^<]*)</code>")
 
@@ -45,7 +47,7 @@ def test_the_printed_export_commands_run_and_read_back(
     assert exports, "the report prints no export command"
     tools = [tool for tool, _ in exports]
     assert tools == ["DAIDALUS", "Tacview"] * (len(tools) // 2)  # both, beside each re-run
-    manifest = rundir.read_manifest(run)
+    manifest = read_manifest(run)
     assert manifest.export  # the CLI stored the template
     (_, daa_argv), (_, acmi_argv) = exports[:2]
     for argv, fmt in ((daa_argv, "daa"), (acmi_argv, "acmi")):
@@ -80,11 +82,11 @@ def test_the_printed_export_commands_run_and_read_back(
 def test_a_manifest_without_the_export_template_reads_and_its_report_omits_it(
     run_copy: Path,
 ) -> None:
-    path = run_copy / rundir.MANIFEST
+    path = run_copy / MANIFEST
     value = json.loads(path.read_text())
     assert value.pop("export")  # as a batch wrote it before the template existed
     path.write_text(json.dumps(value))
-    manifest = rundir.read_manifest(run_copy)
+    manifest = read_manifest(run_copy)
     assert manifest.export == ()
     assert manifest.export_command(str(run_copy), 0, "x", "local-level", "daa") == ""
     report = build_report(run_copy)
@@ -95,22 +97,22 @@ def test_a_manifest_without_the_export_template_reads_and_its_report_omits_it(
 
 
 def test_a_bad_export_template_is_refused_naming_the_field(run_copy: Path) -> None:
-    path = run_copy / rundir.MANIFEST
+    path = run_copy / MANIFEST
     value = json.loads(path.read_text())
     value["export"] = ["wellclear", "export", "{run_dir}", "--out", "{nope}.daa"]
     path.write_text(json.dumps(value))
-    with pytest.raises(rundir.ManifestError) as info:
-        rundir.read_manifest(run_copy)
+    with pytest.raises(ManifestError) as info:
+        read_manifest(run_copy)
     assert info.value.field == "export" and "nope" in str(info.value)
 
 
 def test_export_command_fill_in() -> None:
     from harness.cli.batch import EXPORT_TEMPLATE
 
-    spec = rundir.Spec(seed=1, n=1, first=0, equipages=("none", "local-level"),
-                       source=rundir.Source("model", model={"model": "random"}), loop={},
+    spec = Spec(seed=1, n=1, first=0, equipages=("none", "local-level"),
+                       source=Source("model", model={"model": "random"}), loop={},
                        seeding="")  # fmt: skip
-    m = rundir.Manifest(kind="batch", command="", time="", spec=spec, versions={},
+    m = Manifest(kind="batch", command="", time="", spec=spec, versions={},
                         export=EXPORT_TEMPLATE)  # fmt: skip
     command = m.export_command("runs/my run", 3, "-odd <id>", "local-level", "acmi")
     assert shlex.split(command) == [

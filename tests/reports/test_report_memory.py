@@ -1,4 +1,4 @@
-"""The report's Arrow allocations come from the C allocator (harness.batch.scan.system_memory),
+"""The report's Arrow allocations come from the C allocator (reports.rundir.scan.system_memory),
 not Arrow's default pool, which keeps what it frees for Arrow alone."""
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ from typing import Any
 import pyarrow as pa
 import pytest
 
-from harness.batch.scan import PartScan, system_memory
 from reports import build
+from reports.rundir.scan import PartScan, system_memory
 
 
 def test_system_memory_switches_the_pool_and_restores_it() -> None:
@@ -52,9 +52,9 @@ def test_build_report_reads_and_computes_in_the_system_pool(
 def test_a_sweep_point_reads_only_its_columns_and_gives_the_whole_tables_rows(
     batch_dir: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from harness.batch import rundir
-    from harness.batch import scan as scan_module
     from reports import sweep
+    from reports.rundir import scan as scan_module
+    from reports.rundir.parts import read_parts
 
     read: set[str] = set()
     table = scan_module.PartScan._table
@@ -67,14 +67,14 @@ def test_a_sweep_point_reads_only_its_columns_and_gives_the_whole_tables_rows(
     monkeypatch.setattr(scan_module.PartScan, "_table", spying)
     got = sweep.point_rows(batch_dir, "p", {"k": 1})
     assert read == {*scan_module.KEY_COLUMNS, *sweep.POINT_COLUMNS}
-    assert len(read) < len(rundir.read_parts(batch_dir).columns)
+    assert len(read) < len(read_parts(batch_dir).columns)
 
     class Whole:  # the whole table, as point_rows read it before
         def __init__(self, run_dir: Path) -> None:
             self.run_dir = run_dir
 
         def frame(self, columns: Any) -> Any:
-            return rundir.read_parts(self.run_dir)
+            return read_parts(self.run_dir)
 
     monkeypatch.setattr(sweep, "PartScan", Whole)
     expected = sweep.point_rows(batch_dir, "p", {"k": 1})

@@ -1,4 +1,4 @@
-"""The report reads the parts a few columns at a time (harness.batch.scan.PartScan), and its
+"""The report reads the parts a few columns at a time (reports.rundir.scan.PartScan), and its
 numbers are those of the whole table; the Poisson bootstrap's state does not grow with N."""
 
 from __future__ import annotations
@@ -14,11 +14,12 @@ import pandas as pd
 import pytest
 from scipy import stats as sps  # type: ignore[import-untyped]
 
-from harness.batch import rundir
-from harness.batch import scan as scan_module
-from harness.batch.scan import CSV_ROWS, KEY_COLUMNS, PartScan
-from harness.batch.store import RunStore
 from reports import build
+from reports.rundir import scan as scan_module
+from reports.rundir.manifest import read_manifest
+from reports.rundir.parts import read_parts, read_tracks
+from reports.rundir.scan import CSV_ROWS, KEY_COLUMNS, PartScan
+from reports.rundir.store import RunStore
 from reports.stats import PoissonBootstrap, paired_ratio, summarize
 
 # The real batch re-stored in parts whose index ranges overlap (a resumed batch's can), with
@@ -29,13 +30,13 @@ FAILED = (1, "local-level")
 
 @pytest.fixture(scope="module")
 def restored(batch_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    rows = rundir.read_parts(batch_dir)
-    tracks = rundir.read_tracks(batch_dir)
+    rows = read_parts(batch_dir)
+    tracks = read_tracks(batch_dir)
     failed = (rows["batch_index"] == FAILED[0]) & (rows["equipage"] == FAILED[1])
     rows.loc[failed, ["status", "error"]] = ["error", "RuntimeError: made to fail"]
     rows.loc[failed, ["nmac", "lowc"]] = pd.NA
     out = tmp_path_factory.mktemp("restored") / "run"
-    with RunStore.open(out, rundir.read_manifest(batch_dir), resume=False) as store:
+    with RunStore.open(out, read_manifest(batch_dir), resume=False) as store:
         for piece in PIECES:
             store.write_part(piece, rows[rows["batch_index"].isin(piece)],
                              tracks[tracks["batch_index"].isin(piece)])  # fmt: skip
@@ -43,7 +44,7 @@ def restored(batch_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_a_scan_reads_the_columns_read_parts_reads(restored: Path) -> None:
-    whole = rundir.read_parts(restored)
+    whole = read_parts(restored)
     scan = PartScan(restored)
     assert scan.names == ["part-00000000-00000002.parquet", "part-00000001-00000003.parquet"]
     pd.testing.assert_frame_equal(scan.keys, whole[list(KEY_COLUMNS)])
@@ -63,7 +64,7 @@ def _percentiles(values: pd.Series, qs: tuple[int, ...]) -> list[float]:
 
 
 def test_streamed_statistics_are_those_of_the_whole_table(restored: Path) -> None:
-    whole = rundir.read_parts(restored)
+    whole = read_parts(restored)
     got = summarize(PartScan(restored))
     assert got == summarize(whole)
     # And by hand from the whole table: encounter 1 failed under local-level, so encounters
@@ -93,7 +94,7 @@ def test_encounters_csv_written_a_part_at_a_time_is_the_whole_table(
         restored: Path, monkeypatch: pytest.MonkeyPatch) -> None:  # fmt: skip
     # Parts not merged up to CSV_ROWS: the overlapping ones must still be read together.
     monkeypatch.setattr(scan_module, "CSV_ROWS", 1)
-    want = build.sort_rows(rundir.read_parts(restored)).to_csv(index=False, lineterminator="\n")
+    want = build.sort_rows(read_parts(restored)).to_csv(index=False, lineterminator="\n")
     assert "".join(build.encounters_csv(PartScan(restored))) == want
     # Parts that do not overlap are written one after the other, each on its own.
     scan = PartScan(restored)
@@ -136,7 +137,7 @@ def test_the_report_never_reads_the_whole_table(run_copy: Path,
     assert len(wide) == len(scan.names), (projections, widest)  # encounters.csv's reads
     assert all(c == n_all for c in wide)
     stored = json.loads((run_copy / "summary.json").read_text())
-    assert stored == json.loads(json.dumps(summarize(rundir.read_parts(run_copy))))
+    assert stored == json.loads(json.dumps(summarize(read_parts(run_copy))))
 
 
 # -- the Poisson bootstrap --------------------------------------------------------------------
@@ -235,7 +236,7 @@ def test_the_unweighted_interval_is_the_bootstrap_of_the_four_cells() -> None:
 
 @pytest.mark.parametrize("case", ["index twice", "id under two indices", "no key column"])
 def test_a_scan_refuses_what_read_parts_refuses(tmp_path: Path, case: str) -> None:
-    from harness.batch.errors import RunDirError
+    from reports.rundir.errors import RunDirError
     from tests.harness.test_store import manifest, ok_rows, tracks
 
     with RunStore.open(tmp_path, manifest(), resume=False) as store:
@@ -250,7 +251,7 @@ def test_a_scan_refuses_what_read_parts_refuses(tmp_path: Path, case: str) -> No
         ok_rows([3]).drop(columns="status").to_parquet(
             store.parts_dir / "part-00000003-00000003.parquet")
     with pytest.raises(RunDirError) as want:
-        rundir.read_parts(tmp_path)
+        read_parts(tmp_path)
     with pytest.raises(RunDirError) as got:
         PartScan(tmp_path)
     assert type(got.value) is type(want.value)

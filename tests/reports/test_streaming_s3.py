@@ -12,9 +12,11 @@ import pytest
 pytest.importorskip("moto")
 s3fs = pytest.importorskip("s3fs")
 
-from harness.batch import rundir  # noqa: E402
-from harness.batch.scan import KEY_COLUMNS, PartScan  # noqa: E402
-from harness.batch.store import RunStore  # noqa: E402
+from reports.rundir.files import parquet_bytes  # noqa: E402
+from reports.rundir.manifest import read_manifest  # noqa: E402
+from reports.rundir.parts import read_parts, read_tracks  # noqa: E402
+from reports.rundir.scan import KEY_COLUMNS, PartScan  # noqa: E402
+from reports.rundir.store import RunStore  # noqa: E402
 from reports.stats import summarize  # noqa: E402
 from tests.harness.test_object_store import BUCKET, fs, s3_env  # noqa: E402, F401
 
@@ -24,15 +26,15 @@ def test_a_scan_of_s3_reads_the_committed_parts_as_the_local_copy(
     # An S3 filesystem cached by an earlier module reaches that module's server, now stopped.
     s3fs.S3FileSystem.clear_instance_cache()
     url = f"s3://{BUCKET}/scanned"
-    rows = rundir.read_parts(batch_dir)
-    tracks = rundir.read_tracks(batch_dir)
-    with RunStore.open(url, rundir.read_manifest(batch_dir), resume=False) as store:
+    rows = read_parts(batch_dir)
+    tracks = read_tracks(batch_dir)
+    with RunStore.open(url, read_manifest(batch_dir), resume=False) as store:
         for piece in ([0, 1], [2, 3]):
             store.write_part(piece, rows[rows["batch_index"].isin(piece)],
                              tracks[tracks["batch_index"].isin(piece)])  # fmt: skip
     # A part without its commit record (a worker killed before it): it counts not.
     fs().pipe_file(f"{BUCKET}/scanned/parts/part-00000004-00000004.parquet",  # type: ignore[attr-defined]
-                   rundir._parquet_bytes(rows[rows["batch_index"] == 0].assign(batch_index=4)))
+                   parquet_bytes(rows[rows["batch_index"] == 0].assign(batch_index=4)))
     scan = PartScan(url)
     assert scan.names == ["part-00000000-00000001.parquet", "part-00000002-00000003.parquet"]
     columns = [c for c in rows.columns if c not in KEY_COLUMNS]

@@ -3,8 +3,8 @@ runs without an NMAC, and their partial separations never rank them among the wo
 
 import pandas as pd
 
-from harness.batch.store import normalize_rows
 from reports import tables
+from reports.rundir.schema import normalize_rows
 
 
 def _rows() -> pd.DataFrame:

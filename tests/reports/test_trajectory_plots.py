@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 from matplotlib.patches import Circle, Rectangle
 
-from harness.batch.rundir import WAYPOINT_OBJECT
+from reports.rundir.schema import WAYPOINT_OBJECT
 from reports.trajectory_plots import (
     closest_approaches,
     encounter_figure,

@@ -1,4 +1,4 @@
-"""The run store: a batch's run directory (`harness.batch.rundir`) opened by its one writer.
+"""The run store: a batch's run directory (`reports.rundir`) opened by its one writer.
 
 `RunStore.open` takes the directory's lock for the whole batch, so a second writer is refused
 (`RunDirLocked`) and the parts never hold an encounter twice. Resuming reads the stored
@@ -6,7 +6,7 @@
 their part) and flies the rest; a resume that asks for another spec than the stored one is
 refused, naming the first field that differs (`SpecMismatch`). `RunStore(path)` alone reads.
 
-The directory is a local folder or an object store's prefix (`rundir.Location`: a path or an
+The directory is a local folder or an object store's prefix (`files.Location`: a path or an
 fsspec URL). Workers store their parts themselves through `target` (the location and the
 lock's token, a few bytes to pickle); the driver writes the manifest and coordinates.
 """
@@ -21,18 +21,27 @@ from typing import Any, Self
 
 import pandas as pd
 
-from harness.batch import rundir
-from harness.batch.errors import (
+from reports.rundir.errors import (
     LockHolder,
     PartsWithoutManifest,
     RunDirExists,
     RunDirUnwritable,
     SpecMismatch,
 )
-from harness.batch.rundir import MANIFEST, Location, Manifest, normalize_rows
-from harness.batch.scan import PartScan
-
-__all__ = ["RunStore", "normalize_rows"]
+from reports.rundir.files import MANIFEST, PARTS, TRACKS, Location, json_text, store_file
+from reports.rundir.locks import Lock, claim
+from reports.rundir.manifest import Manifest, has_manifest, read_manifest, refuse_foreign
+from reports.rundir.parts import (
+    clean,
+    part_files,
+    read_parts,
+    read_tracks,
+    stored_indices,
+    stored_nmac,
+    stored_parts,
+    write_part,
+)
+from reports.rundir.scan import PartScan
 
 
 def _first_difference(stored: Any, wanted: Any, path: str = "spec") -> str | None:
@@ -77,10 +86,10 @@ class RunStore:
         self.location = Location.of(run_dir)
         # The local folder (or, for an object store, its URL) as the readers name it.
         self.run_dir: Any = self.location.path if self.location.path is not None else self.location
-        self._lock: rundir.Lock | None = None
+        self._lock: Lock | None = None
         if self.location.path is not None:  # a local directory's folders, by path
-            self.parts_dir = self.location.path / rundir.PARTS
-            self.tracks_dir = self.location.path / rundir.TRACKS
+            self.parts_dir = self.location.path / PARTS
+            self.tracks_dir = self.location.path / TRACKS
             self.manifest_path = self.location.path / MANIFEST
 
     @property
@@ -109,7 +118,7 @@ class RunStore:
             except OSError as exc:
                 raise RunDirUnwritable(store.run_dir, "run directory", str(exc)) from None
         store._check(manifest, resume)  # a refusal leaves the directory as it was, lock file too
-        lock = rundir.claim(store.location, manifest.kind, manifest.command)
+        lock = claim(store.location, manifest.kind, manifest.command)
         try:
             store._write(manifest, store._check(manifest, resume))
         except BaseException:
@@ -121,10 +130,10 @@ class RunStore:
     def _check(self, manifest: Manifest, resume: bool) -> Manifest | None:
         """Refuse what cannot be opened as asked; the stored manifest of a batch to resume."""
         loc = self.location
-        rundir.refuse_foreign(loc, manifest.kind)
+        refuse_foreign(loc, manifest.kind)
         manifest_path = loc.child(MANIFEST)
-        if not rundir.has_manifest(loc):
-            if rundir.stored_parts(loc):
+        if not has_manifest(loc):
+            if stored_parts(loc):
                 raise PartsWithoutManifest(loc.url, MANIFEST, "parts but no manifest.json")
             return None
         if not resume:
@@ -135,7 +144,7 @@ class RunStore:
         diff = _first_difference(have, want)
         if diff:
             raise SpecMismatch(manifest_path, diff, _lookup(have, diff), _lookup(want, diff))
-        rundir.stored_indices(loc)  # parts holding an encounter twice: DuplicateRuns
+        stored_indices(loc)  # parts holding an encounter twice: DuplicateRuns
         return stored
 
     def _write(self, manifest: Manifest, stored: Manifest | None) -> None:
@@ -143,19 +152,19 @@ class RunStore:
         loc = self.location
         try:
             if not loc.remote:
-                (loc.local() / rundir.PARTS).mkdir(parents=True, exist_ok=True)
-                (loc.local() / rundir.TRACKS).mkdir(parents=True, exist_ok=True)
-            rundir.clean(loc)
+                (loc.local() / PARTS).mkdir(parents=True, exist_ok=True)
+                (loc.local() / TRACKS).mkdir(parents=True, exist_ok=True)
+            clean(loc)
             written = manifest if stored is None else stored.resumed(manifest.command,
                                                                      manifest.time)
-            rundir.store_file(loc, MANIFEST, rundir.json_text(written.to_dict()))
+            store_file(loc, MANIFEST, json_text(written.to_dict()))
         except OSError as exc:
             raise RunDirUnwritable(self.run_dir, "run directory", str(exc)) from None
 
     def clean(self) -> None:
         """Delete what stopped writers left half-written (temporary files, tracks without
         their part): call it only once those writers are gone."""
-        rundir.clean(self.location)
+        clean(self.location)
 
     def close(self) -> None:
         """Release the directory's lock."""
@@ -180,39 +189,39 @@ class RunStore:
         return self._lock.stale if self._lock is not None else None
 
     def read_manifest(self) -> Manifest:
-        return rundir.read_manifest(self.location)
+        return read_manifest(self.location)
 
     # ---- parts ---------------------------------------------------------------------------
     def part_files(self) -> list[Path]:
         """The part files of a local directory."""
-        return rundir.part_files(self.location.local())
+        return part_files(self.location.local())
 
     def stored_parts(self) -> list[str]:
         """The names of the stored (committed) parts."""
-        return rundir.stored_parts(self.location)
+        return stored_parts(self.location)
 
     def stored_indices(self) -> set[int]:
         """batch_index values of every stored encounter."""
-        return rundir.stored_indices(self.location)
+        return stored_indices(self.location)
 
     def stored_nmac(self) -> dict[str, int]:
         """NMACs stored so far per equipage."""
-        return rundir.stored_nmac(self.location)
+        return stored_nmac(self.location)
 
     def write_part(self, indices: Iterable[int], rows: pd.DataFrame, tracks: pd.DataFrame) -> str:
         """Store one chunk: its tracks, then its rows (then its commit record, on an object
         store), committed only while this store holds the lock; the part's name."""
-        return rundir.write_part(self.location, indices, rows, tracks, writer=self.token)
+        return write_part(self.location, indices, rows, tracks, writer=self.token)
 
     def read_rows(self) -> pd.DataFrame:
         """Every stored row, sorted by (batch_index, equipage)."""
-        return rundir.read_parts(self.location)
+        return read_parts(self.location)
 
     def scan(self) -> PartScan:
-        """The stored rows read a few columns at a time (`harness.batch.scan.PartScan`): the
+        """The stored rows read a few columns at a time (`scan.PartScan`): the
         same committed parts as read_rows, never the whole table."""
         return PartScan(self.location)
 
     def read_tracks(self) -> pd.DataFrame:
-        return rundir.read_tracks(self.location)
+        return read_tracks(self.location)
 

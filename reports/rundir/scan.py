@@ -1,15 +1,15 @@
 """A batch's rows read a few columns at a time from the committed parts' Parquet files.
 
-`PartScan(run_dir)` lists the parts that count (`rundir.stored_parts`: on an object store, those
+`PartScan(run_dir)` lists the parts that count (`stored_parts`: on an object store, those
 with their commit record) and reads each through a `pyarrow.parquet.ParquetFile` of its own,
 only the columns asked (a pyarrow dataset of one file cost three times as much a read, in its
 discovery and scanner; an object store's parts are first copied, once, into a temporary folder:
 the many projections then read local files, not the network again). Nothing holds the whole
 table: opening reads the keys of every row once (`keys`: encounter_id, equipage, batch_index,
-status), refusing a part without them and a run stored twice, as `rundir.read_parts` does;
+status), refusing a part without them and a run stored twice, as `parts.read_parts` does;
 `frame(columns)` then reads only the columns asked for, part by part, in the keys' order
 (batch_index, then equipage, as `read_parts` sorts); `batches(columns)` yields them a few parts
-at a time for writers that stream. Each column has the dtype `rundir.ROW_COLUMNS` gives it, so a
+at a time for writers that stream. Each column has the dtype `schema.ROW_COLUMNS` gives it, so a
 column read here equals the same column of `read_parts`. `system_memory()`: Arrow allocating
 from the C allocator meanwhile (why: its docstring).
 """
@@ -28,9 +28,10 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from harness.batch import rundir
-from harness.batch.errors import DuplicateRuns, PartError, StoreUnreachable
-from harness.batch.rundir import PARTS, REQUIRED_COLUMNS, ROW_COLUMNS, SORT_KEYS, Location
+from reports.rundir.errors import DuplicateRuns, PartError, StoreUnreachable
+from reports.rundir.files import PARTS, Location, Where
+from reports.rundir.parts import READ_THREADS, span, stored_parts
+from reports.rundir.schema import REQUIRED_COLUMNS, RUN_KEYS, SORT_KEYS, typed_frame
 
 KEY_COLUMNS = ("encounter_id", "equipage", "batch_index", "status")
 CSV_ROWS = 1_024  # encounters.csv is written this many rows (or one part) at a time
@@ -54,44 +55,16 @@ def system_memory() -> Iterator[None]:
         pa.set_memory_pool(previous)
 
 
-def _typed(values: pd.Series | None, dtype: str, n: int) -> pd.Series:
-    """A column in its ROW_COLUMNS dtype (as rundir.normalize_rows converts it); all <NA>
-    when the part lacks it."""
-    if values is None:
-        values = pd.Series([pd.NA] * n, dtype=object)
-    elif str(values.dtype) == dtype:
-        return values
-    if dtype == "float64":
-        return pd.Series(pd.to_numeric(values, errors="coerce")).astype("float64")
-    if dtype == "Int64":
-        return pd.Series(pd.to_numeric(values, errors="coerce")).astype("Int64")
-    if dtype == "boolean":
-        return pd.Series(values).astype("boolean")
-    return pd.Series(values).astype("string")
-
-
-def typed_frame(frame: pd.DataFrame, columns: Sequence[str]) -> pd.DataFrame:
-    """These columns of a frame of rows, each in its ROW_COLUMNS dtype (missing: <NA>)."""
-    n = len(frame)
-    out = {}
-    for col in columns:
-        given = frame[col].reset_index(drop=True) if col in frame else None
-        dtype = ROW_COLUMNS.get(col)
-        out[col] = _typed(given, dtype, n) if dtype else (
-            given if given is not None else pd.Series([pd.NA] * n, dtype=object))
-    return pd.DataFrame(out, index=pd.RangeIndex(n))
-
-
 class PartScan:
     """The committed parts of a run directory, read column by column (the module docstring).
 
-    Raises harness.batch.errors' PartError (a damaged part, one without a key column),
+    Raises reports.rundir.errors' PartError (a damaged part, one without a key column),
     DuplicateRuns (a run stored twice) and StoreUnreachable."""
 
-    def __init__(self, run_dir: rundir.Where) -> None:
+    def __init__(self, run_dir: Where) -> None:
         loc = Location.of(run_dir)
         self.location = loc
-        self.names = rundir.stored_parts(loc)
+        self.names = stored_parts(loc)
         if loc.remote:
             self._paths = self._spool()
         else:
@@ -139,13 +112,13 @@ class PartScan:
             return [fetch(n) for n in self.names]
         from concurrent.futures import ThreadPoolExecutor
 
-        with ThreadPoolExecutor(min(rundir.READ_THREADS, len(self.names))) as pool:
+        with ThreadPoolExecutor(min(READ_THREADS, len(self.names))) as pool:
             return list(pool.map(fetch, self.names))
 
     def _refuse_duplicates(self, keys: pd.DataFrame, part_of: np.ndarray) -> None:
         """DuplicateRuns naming the first run stored twice (in one part or two), as
-        rundir.read_parts names it."""
-        for key in rundir.RUN_KEYS:
+        parts.read_parts names it."""
+        for key in RUN_KEYS:
             cols = list(key)
             twice = keys.duplicated(cols, keep=False).to_numpy(dtype=bool)
             if not twice.any():
@@ -231,7 +204,7 @@ class PartScan:
         ranges overlap together, and consecutive parts together up to CSV_ROWS rows."""
         wanted = list(dict.fromkeys([*KEY_COLUMNS, *(self.columns if columns is None
                                                      else columns)]))  # fmt: skip
-        spans = [rundir._span(n) for n in self.names]
+        spans = [span(n) for n in self.names]
         if any(s is None for s in spans):
             groups = [list(range(len(self.names)))]  # names without ranges: one group
         else:
