@@ -61,7 +61,7 @@ def compare_equipages(analysed: pd.DataFrame, key: str, ratio: RatioFn,
         "against_none": {},
         "pairwise": [],
         "methods": {
-            "ratios": "the caller's paired ratio (reports.stats.paired_ratio)",
+            "ratios": "the caller's paired ratio (reports.intervals.paired_ratio)",
             "pairwise": "McNemar's exact test on the discordant encounters "
                         "(scipy.stats.binomtest, two-sided); difference interval conditional "
                         "on the discordant count (Clopper-Pearson)",

@@ -10,7 +10,6 @@ per batch.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -281,45 +280,25 @@ def air(manifest: Manifest) -> tuple[str, bool | None]:
     return f"{wind_text}; {turb}", calm_wind and turb == "no turbulence"
 
 
-def _json_like(value: Any) -> Any:
-    """A value as manifest.json holds it (tuples as lists), to compare configs."""
-    return json.loads(json.dumps(value))
+def default_loop(manifest: Manifest) -> dict[str, Any] | None:
+    """The loop's default config when the directory was written, as its writer recorded it
+    (None: a manifest written before it recorded one)."""
+    defaults = manifest.config.get("defaults")
+    return defaults if isinstance(defaults, dict) else None
 
 
-def default_loop() -> dict[str, Any] | None:
-    """The closed loop's default config, as a manifest holds it (None without the harness)."""
-    try:
-        from harness.flight.config import LoopConfig
-    except ImportError:  # pragma: no cover - the harness ships with the reports
-        return None
-    value: dict[str, Any] = _json_like(LoopConfig().to_dict())
-    return value
-
-
-def _agrees(stored: Any, reference: Any) -> bool:
-    """Whether every setting a manifest stored has the reference's value (settings added to
-    the loop since the manifest was written are not held against it)."""
-    if isinstance(stored, Mapping):
-        return isinstance(reference, Mapping) and all(
-            k in reference and _agrees(v, reference[k]) for k, v in stored.items())
-    return bool(stored == reference)
-
-
-def loop_config_name(loop: Mapping[str, Any]) -> str:
-    """The loop's configuration in words: the defaults, a shipped config by name, or its own."""
-    loop = _json_like(loop)
-    if _agrees(loop, default_loop()):
+def loop_config_name(manifest: Manifest) -> str:
+    """The loop's configuration in words, as the writer named it (`Manifest.config`): the
+    defaults, a shipped config by name, or its own."""
+    kind, name = manifest.config.get("kind"), manifest.config.get("name")
+    if kind == "defaults":
         return "the closed loop's flight-tuned defaults (harness.flight.config.LoopConfig)"
-    try:
-        from harness.flight.configfile import load_loop_config, shipped_configs
-    except ImportError:  # pragma: no cover
-        shipped: tuple[str, ...] = ()
-    else:
-        shipped = shipped_configs()
-    for name in shipped:
-        if _agrees(loop, _json_like(load_loop_config(name).to_dict())):
-            return f"the shipped configuration {name!r} (harness/flight/configs/{name}.toml)"
-    return "a configuration of its own (the command's config file; every value under The run)"
+    if kind == "shipped":
+        return f"the shipped configuration {name!r} (harness/flight/configs/{name}.toml)"
+    if kind == "own":
+        return "a configuration of its own (the command's config file; every value under The run)"
+    return ("not named in the manifest (written before its writer named it; every value under "
+            "The run)")
 
 
 # equipage -> (what it is, the loop config's key of its settings)
@@ -375,9 +354,9 @@ def planner_text(manifest: Manifest) -> str:
     equipped = [e for e in spec.equipages if e != BASELINE]
     if not equipped:
         return "none: every run flew unequipped"
-    defaults = default_loop()
+    defaults = default_loop(manifest)
     each = "; ".join(equipage_text(spec.loop, eq, defaults) for eq in equipped)
-    return (f"configuration: {loop_config_name(spec.loop)}. {each}; unequipped {BASELINE!r} "
+    return (f"configuration: {loop_config_name(manifest)}. {each}; unequipped {BASELINE!r} "
             "flies the mission")
 
 

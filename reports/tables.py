@@ -13,7 +13,8 @@ from typing import TYPE_CHECKING, Any, cast
 import numpy as np
 import pandas as pd
 
-from reports.stats import is_weighted, weighted_interval, wilson_interval
+from reports.intervals import weighted_interval, wilson_interval
+from reports.stats import is_weighted
 
 if TYPE_CHECKING:
     from reports.rundir.manifest import Manifest
@@ -298,7 +299,7 @@ def _approach_bin(deg: pd.Series) -> pd.Series:
 def risk_by_geometry(frame: pd.DataFrame) -> pd.DataFrame:
     """P(NMAC) per equipage by approach-angle bin, intruder class and vertical geometry.
 
-    Weighted by the encounters' importance weights, with reports.stats.weighted_interval's
+    Weighted by the encounters' importance weights, with reports.intervals.weighted_interval's
     gamma interval; without weights (all 1) the Wilson interval on the counts.
     """
     rows = analysed_rows(frame).copy()

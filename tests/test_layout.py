@@ -3,6 +3,9 @@
 - no import circle between modules of the shipped packages;
 - harness.flight knows nothing of batches or the CLI, harness.batch nothing of the CLI;
 - harness reaches reports only from its CLI (below it: the run directory, reports.rundir);
+- reports never imports harness (the run directory, reports.rundir, sits below both);
+- nothing below the CLI imports the CLI;
+- no module over MAX_LINES lines (the soft cap) but those OVER_CAP names, each with its reason;
 - the planner stays liftable: the standard library, numpy and scipy only;
 - the CLI is the only code that names a command-line flag.
 """
@@ -126,6 +129,37 @@ def test_harness_reaches_reports_only_from_its_cli() -> None:
         if not e.startswith("harness.cli") and not e.split(" -> ")[1].startswith("reports.rundir")
     ]
     assert offenders == []
+
+
+def test_reports_never_import_harness() -> None:
+    assert _edges("reports", "harness") == []
+
+
+def test_nothing_below_the_cli_imports_it() -> None:
+    offenders = [
+        e
+        for pkg in PACKAGES
+        for e in _edges(pkg, "harness.cli")
+        if not e.startswith("harness.cli")
+    ]
+    assert offenders == []
+
+
+MAX_LINES = 600
+# Modules above the cap, each with why it is not split yet.
+OVER_CAP = {
+    "harness.flight.guidance": "its modes are being typed (issue 24, item 2) in another change; "
+    "split after that lands",
+}
+
+
+def test_no_module_is_over_the_soft_cap() -> None:
+    sizes = {name: len(path.read_text().splitlines()) for name, path in _sources().items()}
+    over = sorted(f"{name}: {n} lines" for name, n in sizes.items()
+                  if n > MAX_LINES and name not in OVER_CAP)
+    assert over == []
+    still = sorted(name for name in OVER_CAP if sizes[name] > MAX_LINES)
+    assert still == sorted(OVER_CAP)  # an exception that fits the cap now is struck off
 
 
 def test_planner_imports_only_numpy_scipy_and_the_standard_library() -> None:

@@ -218,18 +218,21 @@ EXPORT_TEMPLATE = ("wellclear", "export", "{run_dir}", "--encounter={encounter}"
 
 
 def manifest(spec: Any, args: argparse.Namespace) -> Manifest:
+    from harness.flight.config_record import config_record
     from reports.rundir.manifest import Manifest, utc_now
 
     rerun, rerun_file = rerun_templates(spec, args)
+    record = spec.record()
     return Manifest(
         kind="batch",
         command=_command(args),
         time=utc_now(),
-        spec=spec.record(),
+        spec=record,
         versions=versions(),
         rerun=tuple(rerun),
         rerun_file=tuple(rerun_file),
         export=EXPORT_TEMPLATE,
+        config=config_record(record.loop),
     )
 
 

@@ -161,6 +161,7 @@ def run_manifest(
     """manifest.json: what made the results, as a batch's manifest says it (one file, n = 1,
     seed: the run seed)."""
     import encounters
+    from harness.flight.config_record import config_record
     from reports.rundir.manifest import Manifest, Source, Spec, utc_now
 
     path = args.encounter.resolve()
@@ -173,7 +174,7 @@ def run_manifest(
     spec = Spec(seed=int(args.seed), n=1, first=0, equipages=tuple(equipages), source=source,
                 loop=loop, seeding="run seed: the seed given (turbulence, sensor noise)")
     return Manifest(kind="run", command=_command(args), time=utc_now(), spec=spec,
-                    versions=versions())  # fmt: skip
+                    versions=versions(), config=config_record(loop))  # fmt: skip
 
 
 def exit_code(results: Sequence[EncounterResult]) -> int:

@@ -168,10 +168,12 @@ def _command(args: argparse.Namespace) -> str:
 
 
 def sweep_manifest(plan: SweepPlan, args: argparse.Namespace) -> Manifest:
+    from harness.flight.config_record import config_record
     from reports.rundir.manifest import Manifest, utc_now
 
-    return Manifest(kind="sweep", command=_command(args), time=utc_now(),
-                    spec=plan.base.record(), versions=versions())  # fmt: skip
+    spec = plan.base.record()
+    return Manifest(kind="sweep", command=_command(args), time=utc_now(), spec=spec,
+                    versions=versions(), config=config_record(spec.loop))  # fmt: skip
 
 
 def main(args: argparse.Namespace) -> int:

@@ -8,7 +8,7 @@ import json
 import shlex
 import time
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from reports.rundir.errors import ForeignRunDir, ManifestError, NotARunDir
@@ -149,6 +149,11 @@ class Manifest:
     run seed {seed}; export writes encounter {encounter} flown under {equipage} from the run
     directory {run_dir} as a {format} file ({stem}: a file name of the two). Empty when there is
     none (export: a manifest written before it had one).
+
+    config: what the report says of the loop config, as the writer named it (the report reads
+    no flight code): "kind" ("defaults", "shipped" or "own"), "name" (a shipped config's, else
+    ""), "defaults" (the loop's default config when written, as spec.loop holds a config).
+    Empty in a manifest written before it had one.
     """
 
     kind: str
@@ -160,6 +165,7 @@ class Manifest:
     rerun_file: tuple[str, ...] = ()
     export: tuple[str, ...] = ()
     resumes: tuple[Resume, ...] = ()
+    config: dict[str, Any] = field(default_factory=dict)
     schema_version: int = SCHEMA_VERSION
 
     def to_dict(self) -> dict[str, Any]:
@@ -174,6 +180,7 @@ class Manifest:
             "rerun_file": list(self.rerun_file),
             "export": list(self.export),
             "resumes": [dataclasses.asdict(r) for r in self.resumes],
+            **({"config": dict(self.config)} if self.config else {}),
         }
 
     @classmethod
@@ -203,7 +210,7 @@ class Manifest:
             kind=kind, command=f.get("command", str), time=f.get("time", str),
             spec=Spec._from(f.sub("spec")), versions=versions, rerun=f.strings("rerun", []),
             rerun_file=f.strings("rerun_file", []), export=f.strings("export", []),
-            resumes=tuple(resumes),
+            resumes=tuple(resumes), config=_config(f),
         )  # fmt: skip
         for name in ("rerun", "rerun_file", "export"):
             try:
@@ -244,6 +251,24 @@ class Manifest:
             run_dir = f"./{run_dir}"
         return self._fill(self.export, index, 0, run_dir=run_dir, encounter=encounter_id,
                           equipage=equipage, format=fmt, stem=stem)  # fmt: skip
+
+
+CONFIG_KINDS = ("defaults", "shipped", "own")
+
+
+def _config(f: _Fields) -> dict[str, Any]:
+    """manifest.json's "config" ({} when it has none)."""
+    if "config" not in f.value:
+        return {}
+    c = f.sub("config")
+    c.refuse_unknown(("kind", "name", "defaults"))
+    kind = c.get("kind", str)
+    if kind not in CONFIG_KINDS:
+        raise ManifestError(c.path, "config.kind", f"expected one of {CONFIG_KINDS}, got {kind!r}")
+    name = c.get("name", str)
+    if (kind == "shipped") != bool(name):
+        raise ManifestError(c.path, "config.name", "a shipped config's name, and only its")
+    return {"kind": kind, "name": name, "defaults": c.get("defaults", dict)}
 
 
 _EXPORT_FIELDS = {"run_dir": "run", "encounter": "e", "equipage": "none", "format": "daa",

@@ -9,7 +9,8 @@ import pytest
 from scipy import stats as sps  # type: ignore[import-untyped]
 
 from reports.compare import compare_equipages, mcnemar
-from reports.stats import paired_ratio, summarize, wilson_interval
+from reports.intervals import paired_ratio, wilson_interval
+from reports.stats import summarize
 
 
 def _rows(outcomes: dict[str, list[tuple[bool, bool]]]) -> pd.DataFrame:

@@ -98,12 +98,15 @@ def test_wind_and_turbulence_of_the_model(manifest_dict: dict[str, Any]) -> None
 def test_the_planner_configuration_is_named_or_its_changes_listed(
     manifest_dict: dict[str, Any]
 ) -> None:
+    assert manifest_dict["config"]["kind"] == "defaults"  # as `wellclear batch` names it
     assert "flight-tuned defaults" in conditions.planner_text(manifest(manifest_dict))
-    older = copy.deepcopy(manifest_dict)  # written before the loop gained a setting
-    del older["spec"]["loop"]["threat_hold_s"]
-    assert "flight-tuned defaults" in conditions.planner_text(Manifest.from_dict(older))
     m = manifest(manifest_dict, spec__loop__planner__k1=5.0)
     assert "the loop's defaults changed in k1 = 5" in conditions.planner_text(m)
+    unnamed = copy.deepcopy(manifest_dict)  # written before the writer named its config
+    del unnamed["config"]
+    text = conditions.planner_text(manifest(unnamed, spec__loop__planner__k1=5.0))
+    assert text.startswith("configuration: not named in the manifest")
+    assert "defaults changed" not in text  # nothing recorded to compare with
     m = manifest(manifest_dict, spec__loop__planner__name="paper")
     assert "configuration 'paper'" in conditions.planner_text(m)
     m = manifest(manifest_dict, spec__equipages=["none"])
@@ -148,11 +151,19 @@ def test_a_shipped_loop_configuration_is_named(manifest_dict: dict[str, Any]) ->
     from harness.flight.configfile import load_loop_config
 
     noisy = json.loads(json.dumps(load_loop_config("noisy-adsb").to_dict()))
-    m = manifest(manifest_dict, spec__loop=noisy)
+    m = manifest(manifest_dict, spec__loop=noisy, config__kind="shipped",
+                 config__name="noisy-adsb")
     text = conditions.planner_text(m)
     assert text.startswith("configuration: the shipped configuration 'noisy-adsb'")
     assert conditions.surveillance_text(m.spec.loop).startswith("noisy tracks at 1 Hz")
-    own = copy.deepcopy(noisy)
-    own["surveillance"]["latency_s"] = 0.25
     assert "a configuration of its own" in conditions.planner_text(
-        manifest(manifest_dict, spec__loop=own))
+        manifest(manifest_dict, spec__loop=noisy, config__kind="own"))
+
+
+def test_a_bad_config_record_is_refused_naming_its_field(manifest_dict: dict[str, Any]) -> None:
+    from reports.rundir.errors import ManifestError
+
+    with pytest.raises(ManifestError, match="config.kind"):
+        manifest(manifest_dict, config__kind="tuned")
+    with pytest.raises(ManifestError, match="config.name"):
+        manifest(manifest_dict, config__kind="shipped", config__name="")

@@ -10,13 +10,8 @@ import pandas as pd
 import pytest
 from scipy import stats as sps  # type: ignore[import-untyped]
 
-from reports.stats import (
-    clopper_pearson_interval,
-    paired_ratio,
-    summarize,
-    summary_table,
-    wilson_interval,
-)
+from reports.intervals import clopper_pearson_interval, paired_ratio, wilson_interval
+from reports.stats import summarize, summary_table
 
 Z95 = 1.959963984540054
 Z2 = Z95**2

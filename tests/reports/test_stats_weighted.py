@@ -14,16 +14,15 @@ import pandas as pd
 import pytest
 from scipy import stats as sps  # type: ignore[import-untyped]
 
-from reports.stats import (
+from reports.intervals import (
     kish_effective_size,
     paired_ratio,
-    summarize,
-    summary_table,
     weighted_interval,
     weighted_proportion,
     weighted_ratio,
     wilson_interval,
 )
+from reports.stats import summarize, summary_table
 
 GOLDEN = Path(__file__).parents[1] / "data" / "summaries" / "unweighted.json"
 

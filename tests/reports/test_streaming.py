@@ -15,12 +15,13 @@ import pytest
 from scipy import stats as sps  # type: ignore[import-untyped]
 
 from reports import build
+from reports.intervals import PoissonBootstrap, paired_ratio
 from reports.rundir import scan as scan_module
 from reports.rundir.manifest import read_manifest
 from reports.rundir.parts import read_parts, read_tracks
 from reports.rundir.scan import CSV_ROWS, KEY_COLUMNS, PartScan
 from reports.rundir.store import RunStore
-from reports.stats import PoissonBootstrap, paired_ratio, summarize
+from reports.stats import summarize
 
 # The real batch re-stored in parts whose index ranges overlap (a resumed batch's can), with
 # one run failed, so that pairing, sorting and grouping all have work to do.
