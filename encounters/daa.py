@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 
 from encounters.errors import InputError
 from encounters.types import Encounter, IntruderSpec, OwnshipSpec, Reference, StateTable, Vec3
-from encounters.validation import MIN_SPACING_TURN_RADII, OWNSHIP_AIRSPEED_MPS, turn_radius_m
+from encounters.validation import MIN_SPACING_TURN_RADII, default_aircraft, turn_radius_m
 
 # Unit name -> factor to SI (m, m/s, rad, s); the names DAIDALUS's unit strings use.
 LENGTH = {"m": 1.0, "ft": 0.3048, "nmi": 1852.0, "nm": 1852.0, "km": 1000.0, "mi": 1609.344}
@@ -330,7 +330,7 @@ def encounter_from_daa(
         raise InputError(source, "time", "the file spans no time: one time step only")
     vn, ve, _ = v_own[0]
     airspeed = math.hypot(vn, ve)
-    lo, hi = OWNSHIP_AIRSPEED_MPS
+    lo, hi = default_aircraft().envelope.airspeed_mps
     mission_speed = min(max(airspeed, lo), hi)  # the turn radius the mission is spaced for
     ownship = OwnshipSpec(
         position_ned=_vec(p_own[0]),

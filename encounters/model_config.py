@@ -20,8 +20,7 @@ from encounters.validation import (
     MAX_INTRUDER_SPEED_MPS,
     MAX_TURN_RATE_RAD_S,
     MAX_VERTICAL_RATE_MPS,
-    OWNSHIP_AIRSPEED_MPS,
-    OWNSHIP_MIN_ALTITUDE_M,
+    default_aircraft,
 )
 
 Range = tuple[float, float]
@@ -172,7 +171,8 @@ def check_config(cfg: RandomModelConfig, source: str = "<config>") -> None:
     }
     for field, hi_max in limits.items():
         rng(field, getattr(cfg, field), positive=True, hi_max=hi_max)
-    rng("ownship_altitude_m", cfg.ownship_altitude_m, lo_min=OWNSHIP_MIN_ALTITUDE_M)
+    envelope = default_aircraft().envelope
+    rng("ownship_altitude_m", cfg.ownship_altitude_m, lo_min=envelope.min_altitude_m)
     rng("dogleg_turn_deg", cfg.dogleg_turn_deg, positive=True)
     rng("wind_speed_mps", cfg.wind_speed_mps, lo_min=0.0)
     for field in (
@@ -193,7 +193,7 @@ def check_config(cfg: RandomModelConfig, source: str = "<config>") -> None:
         v = getattr(cfg, field)
         if not _finite(v) or v < 0:
             raise fail(field, f"must be a finite number >= 0, got {v}")
-    lo, hi = OWNSHIP_AIRSPEED_MPS
+    lo, hi = envelope.airspeed_mps
     if not lo <= cfg.ownship_airspeed_mps <= hi:
         raise fail("ownship_airspeed_mps", f"must lie in [{lo}, {hi}] m/s (the ownship's range)")
     if cfg.t_cpa_s[1] + cfg.duration_after_cpa_s > MAX_DURATION_S:

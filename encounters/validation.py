@@ -19,6 +19,7 @@ on along the last velocity past the end).
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterable
 
@@ -51,12 +52,6 @@ BANK_RAD = math.radians(30.0)
 MIN_SPACING_TURN_RADII = 2.0
 MIN_TURN_RATE_RAD_S = 1e-4
 
-# The default aircraft's envelope (aircraft/aerosonde/aircraft.toml), which the encounter
-# models sample within: it trims from 14 m/s (elevator travel) and reaches 32.4 m/s level at
-# full throttle (aircraft/README.md); 28 m/s leaves the autopilot a margin to hold it.
-DEFAULT_AIRCRAFT = load_aircraft()
-OWNSHIP_AIRSPEED_MPS = DEFAULT_AIRCRAFT.envelope.airspeed_mps
-OWNSHIP_MIN_ALTITUDE_M = DEFAULT_AIRCRAFT.envelope.min_altitude_m  # start, every waypoint
 MAX_HORIZONTAL_M = 100_000.0  # |north| and |east| of every position and waypoint
 MAX_DURATION_S = 3600.0
 MAX_INTRUDER_SPEED_MPS = 300.0  # start speed and maneuver target speed
@@ -68,6 +63,15 @@ MIN_TRACK_ROWS = 2
 TRACK_END_TOLERANCE_S = 1.0
 
 
+@functools.cache
+def default_aircraft() -> AircraftData:
+    """The default aircraft (aircraft/aerosonde), read on first use, once. Its envelope is what
+    the encounter models sample within (airspeeds; the altitude floor of the start and every
+    waypoint): it trims from 14 m/s (elevator travel) and reaches 32.4 m/s level at full
+    throttle (aircraft/README.md); 28 m/s leaves the autopilot a margin to hold it."""
+    return load_aircraft()
+
+
 def turn_radius_m(speed_mps: float, bank_rad: float = BANK_RAD) -> float:
     return speed_mps * speed_mps / (G_MPS2 * math.tan(bank_rad))
 
@@ -76,7 +80,7 @@ def aircraft_of(encounter: Encounter, source: str = "<encounter>") -> AircraftDa
     """The aircraft an encounter names (a shipped name or an absolute folder path), the default
     one when it names none; a folder that cannot be loaded is an InputError naming it."""
     if encounter.aircraft is None:
-        return DEFAULT_AIRCRAFT
+        return default_aircraft()
     try:
         return load_aircraft(encounter.aircraft)
     except AircraftFileError as exc:
@@ -86,9 +90,9 @@ def aircraft_of(encounter: Encounter, source: str = "<encounter>") -> AircraftDa
 
 
 class _Checker:
-    def __init__(self, source: str, aircraft: AircraftData = DEFAULT_AIRCRAFT) -> None:
+    def __init__(self, source: str, aircraft: AircraftData | None = None) -> None:
         self.source = source
-        self.aircraft = aircraft
+        self.aircraft = aircraft if aircraft is not None else default_aircraft()
 
     def fail(self, field: str, problem: str) -> InputError:
         return InputError(self.source, field, problem)

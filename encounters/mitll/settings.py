@@ -30,7 +30,7 @@ from encounters.mitll.files import vendored_models, vendored_path
 from encounters.mitll.units import FT_M
 from encounters.tomlfile import read_toml
 from encounters.types import INTRUDER_CLASSES
-from encounters.validation import MAX_DURATION_S, OWNSHIP_AIRSPEED_MPS, OWNSHIP_MIN_ALTITUDE_M
+from encounters.validation import MAX_DURATION_S, default_aircraft
 
 KIND = "mitll"
 Range = tuple[float, float]
@@ -238,10 +238,11 @@ def check_settings(s: MitllSettings, source: str = "<settings>") -> None:
         if not getattr(s, key) > 0:
             raise fail(f"geometry.{key}", f"must be > 0, got {getattr(s, key)}")
     own_lo, own_hi = s.ownship_altitude_ft
-    if own_lo * FT_M < OWNSHIP_MIN_ALTITUDE_M:
+    envelope = default_aircraft().envelope
+    if own_lo * FT_M < envelope.min_altitude_m:
         raise fail("ownship.altitude_ft",
-                   f"lo must be >= {OWNSHIP_MIN_ALTITUDE_M / FT_M:.4g} ft (the ownship's floor)")
-    a_lo, a_hi = OWNSHIP_AIRSPEED_MPS
+                   f"lo must be >= {envelope.min_altitude_m / FT_M:.4g} ft (the ownship's floor)")
+    a_lo, a_hi = envelope.airspeed_mps
     if not a_lo <= s.ownship_airspeed_mps <= a_hi:
         raise fail("ownship.airspeed_mps", f"must lie in [{a_lo}, {a_hi}] m/s (the ownship's "
                    f"range), got {s.ownship_airspeed_mps}")

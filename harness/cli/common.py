@@ -72,7 +72,7 @@ def flown_aircraft(override: Any, flown: Any, sources: Any) -> Any:
     """The aircraft a command flies: --aircraft's (`override`, loaded), else the one the
     encounters `flown` (read from the files `sources`) name, which must agree: one run
     directory, one aircraft."""
-    from encounters.validation import DEFAULT_AIRCRAFT, aircraft_of
+    from encounters.validation import aircraft_of, default_aircraft
 
     if override is not None:
         return override
@@ -85,7 +85,7 @@ def flown_aircraft(override: Any, flown: Any, sources: Any) -> Any:
             raise InputError(str(source), "aircraft", f"{data.source}, but {first[1]} flies "
                              f"{first[0].source}: one batch flies one aircraft (or pass "
                              "--aircraft)")  # fmt: skip
-    return DEFAULT_AIRCRAFT if first is None else first[0]
+    return default_aircraft() if first is None else first[0]
 
 
 def loop_config(config: str | None) -> Any:

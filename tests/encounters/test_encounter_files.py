@@ -155,18 +155,15 @@ def test_validate_cli_exit_codes() -> None:
 
 
 def test_envelope_edges_validate_and_match_the_ownship() -> None:
-    from encounters.validation import (
-        MAX_DURATION_S,
-        MAX_HORIZONTAL_M,
-        OWNSHIP_AIRSPEED_MPS,
-        OWNSHIP_MIN_ALTITUDE_M,
-    )
+    from encounters.validation import MAX_DURATION_S, MAX_HORIZONTAL_M, default_aircraft
     from harness.flight.ownship import Ownship
+
+    envelope = default_aircraft().envelope
 
     enc = E.load(E.library_file("head-on"))
     own = enc.ownship
-    low = -OWNSHIP_MIN_ALTITUDE_M
-    for airspeed in OWNSHIP_AIRSPEED_MPS:
+    low = -envelope.min_altitude_m
+    for airspeed in envelope.airspeed_mps:
         E.validate(replace(enc, ownship=replace(own, airspeed_mps=airspeed)))
     start = (own.position_ned[0], own.position_ned[1], low)
     waypoints = tuple((n, e, low) for n, e, _ in own.waypoints_ned)
@@ -176,7 +173,7 @@ def test_envelope_edges_validate_and_match_the_ownship() -> None:
     E.validate(replace(enc, intruders=(replace(enc.intruders[0], position_ned=far),)))
     # harness.flight.ownship shares the limits: at both airspeed ends, 5 m up, it trims and flies;
     # just outside them it refuses.
-    lo, hi = OWNSHIP_AIRSPEED_MPS
+    lo, hi = envelope.airspeed_mps
     for airspeed in (lo, hi):
         with Ownship((0.0, 0.0, low), 0.0, airspeed) as edge:
             edge.run(2.0)
