@@ -1,6 +1,6 @@
 """The ownship's aircraft, one folder each (its JSBSim model, its autopilot, aircraft.toml),
-read by aircraft.data.load_aircraft, and the book's model the Aerosonde is checked against
-(aircraft.book)."""
+read by aircraft.data.load_aircraft. The published models they are checked against, rebuilt in
+numpy, are test oracles (tests/aircraft/oracles)."""
 
 from pathlib import Path
 

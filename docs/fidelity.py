@@ -7,8 +7,8 @@ measured again), and the stored batch rows before and after the physics changed.
     python docs/fidelity.py --before REV   # the rows' "before" from git revision REV
 
 Every "wellclear" figure is measured in JSBSim here; every "book" figure is computed by
-aircraft/book.py (the book's equations and values) except the two of its chapter 6 autopilot
-(the +50 m step), which are the issue's own rebuild and are marked so.
+tests/aircraft/oracles/book.py (the book's equations and values) except the two of its
+chapter 6 autopilot (the +50 m step), which are the issue's own rebuild and are marked so.
 """
 
 from __future__ import annotations
@@ -29,9 +29,10 @@ import pandas as pd
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from aircraft import AIRCRAFT_DIR, book  # noqa: E402
+from aircraft import AIRCRAFT_DIR  # noqa: E402
 from harness.flight import maneuvers  # noqa: E402
 from harness.flight.ownship import Ownship  # noqa: E402
+from tests.aircraft.oracles import book  # noqa: E402
 
 FT = 0.3048
 ALTITUDE_M = 200.0
@@ -451,8 +452,9 @@ def main() -> int:
             "# Fidelity: the JSBSim Aerosonde against Beard & McLain's model",
             "",
             "Written by `python docs/fidelity.py` (every figure measured in JSBSim, or computed",
-            "by aircraft/book.py, the book's model rebuilt). tests/aircraft/test_book_figures.py",
-            "and tests/aircraft/test_vertical_channel.py pin the same figures.",
+            "by tests/aircraft/oracles/book.py, the book's model rebuilt).",
+            "tests/aircraft/test_book_figures.py and tests/aircraft/test_vertical_channel.py pin",
+            "the same figures.",
             "",
             figures_table(),
             "",
@@ -484,7 +486,7 @@ EXPLANATIONS = """## What changed and why
 - **Expected differences from the book's own values:** C_D_p 0.043 (App. E's 0 gives an
   L/D of ~65): more throttle in trim (0.70 against 0.60 at 22 m/s) and a 7 m/s climb
   instead of 8.6; C_n_p -0.069; the elevator's drag C_D_de |de| (the book: C_D_de de). With
-  the three applied (aircraft.book.Book.wellclear()) the trims agree within 0.5 %.
+  the three applied (oracles.book.Book.wellclear()) the trims agree within 0.5 %.
 - **The vertical channel** is the same successive loop, retuned: altitude gain 0.25 -> 0.7 /s,
   climb limit 3 -> 7 m/s (the airframe's sustained full-throttle climb), descent limit 4 m/s
   (faster descents gain airspeed in updrafts: 5 m/s added 1.3 m/s in moderate turbulence),

@@ -4,7 +4,7 @@
 
 Every "JSBSim" figure is measured on aircraft/x8/x8.xml flown by harness.flight.ownship.Ownship
 (or, for the lift, evaluated by JSBSim at fixed alphas); every "reference" figure is computed by
-aircraft/x8_reference.py from Gryte et al.'s (2018) published coefficients.
+tests/aircraft/oracles/x8_reference.py from Gryte et al.'s (2018) published coefficients.
 """
 
 from __future__ import annotations
@@ -19,9 +19,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from aircraft import x8_reference as ref  # noqa: E402
 from harness.flight import maneuvers  # noqa: E402
 from harness.flight.ownship import Ownship  # noqa: E402
+from tests.aircraft.oracles import x8_reference as ref  # noqa: E402
 
 ALTITUDE_M = 200.0
 TRIM_SPEEDS = (16.0, 18.0, 22.0, 25.0, 28.0)
@@ -129,8 +129,9 @@ def document() -> str:
         "",
         "Measured by `python docs/x8.py` at 200 m, 3.364 kg. JSBSim: aircraft/x8/x8.xml flown by",
         "the Ownship and its autopilot (aircraft/x8/Systems/x8_autopilot.xml); reference:",
-        "aircraft/x8_reference.py, Gryte et al. (2018)'s coefficients (the authors' x8_param.mat)",
-        "in Beard & McLain's equations. tests/aircraft/test_x8.py holds the comparisons.",
+        "tests/aircraft/oracles/x8_reference.py, Gryte et al. (2018)'s coefficients (the",
+        "authors' x8_param.mat) in Beard & McLain's equations. tests/aircraft/test_x8.py holds",
+        "the comparisons.",
         "",
         "## Level trim",
         "",

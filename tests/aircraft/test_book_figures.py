@@ -1,6 +1,6 @@
-"""The JSBSim Aerosonde against Beard & McLain's model (aircraft/book.py), flown in JSBSim.
+"""The JSBSim Aerosonde, flown in JSBSim, against Beard & McLain's model (oracles/book.py).
 
-Where the physics is the same (aircraft.book.Book.wellclear(): the book's equations with the
+Where the physics is the same (oracles.book.Book.wellclear(): the book's equations with the
 model's three choices, C_D_p 0.043, C_n_p -0.069, elevator drag C_D_de |de|) the level and
 turning trims agree within 3 %, the turn rate within 2 %, the stall speed within 1 % and an
 aileron step yaws the airframe the book's way. The expected differences from the book's own
@@ -15,9 +15,9 @@ import jsbsim
 import numpy as np
 import pytest
 
-from aircraft import book
 from harness.flight import maneuvers
 from harness.flight.ownship import Ownship
+from tests.aircraft.oracles import book
 
 ALTITUDE_M = 200.0
 SAME = book.Book.wellclear()

@@ -76,6 +76,6 @@ def test_descents_do_not_overspeed_in_turbulence(seed: int) -> None:
 
 def test_the_climb_is_the_airframe_s_not_the_limiter_s() -> None:
     """The peak climb rate of the +50 m step is above the old 3 m/s limit and near the
-    sustained full-throttle climb (~7 m/s at 22 m/s, aircraft/book.py)."""
+    sustained full-throttle climb (~7 m/s at 22 m/s, tests/aircraft/oracles/book.py)."""
     rows = fly_step(50.0, None)
     assert 6.5 <= rows[:, 2].max() <= 10.0

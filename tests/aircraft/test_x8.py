@@ -1,6 +1,6 @@
 """The Skywalker X8 (aircraft/x8/) flown in JSBSim: against its reference, and through the library.
 
-aircraft/x8_reference.py rebuilds Gryte et al.'s (2018) model in numpy from the published
+oracles/x8_reference.py rebuilds Gryte et al.'s (2018) model in numpy from the published
 coefficients; here the JSBSim model's level trims (alpha, elevator, throttle within 3 %), a
 30 deg bank turn (turn rate within 2 %, its rudderless sideslip within 0.3 deg) and the 1 g
 stall speed (within 1 %) are checked against it. The autopilot's +50 m altitude step and 90 deg
@@ -20,13 +20,13 @@ import pytest
 
 import encounters
 from aircraft import AIRCRAFT_DIR
-from aircraft import x8_reference as ref
 from aircraft.data import load_aircraft
 from harness.flight import maneuvers
 from harness.flight.config import LoopConfig
 from harness.flight.loop import run_encounter
 from harness.flight.ownship import Ownship
 from harness.flight.results import EncounterResult
+from tests.aircraft.oracles import x8_reference as ref
 
 ALTITUDE_M = 200.0
 

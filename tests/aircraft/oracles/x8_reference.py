@@ -11,7 +11,7 @@ drag, the elevon travel). Pure numpy, no JSBSim: tests/aircraft/test_x8.py and d
 the JSBSim model and compare it with this.
 
 The X8 has no rudder, so a steady turn here leaves the sideslip free (it is what the trim
-finds), where aircraft.book's Aerosonde turn is coordinated by its rudder.
+finds), where book's Aerosonde turn is coordinated by its rudder.
 """
 
 from __future__ import annotations
@@ -20,10 +20,17 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.optimize  # type: ignore[import-untyped]
 
-from aircraft import rigid_body
-from aircraft.rigid_body import RHO_SL, G, RigidBody, density
+from tests.aircraft.oracles import rigid_body
+from tests.aircraft.oracles.rigid_body import (
+    RHO_SL,
+    G,
+    RigidBody,
+    density,
+    solve_trim,
+    steady_state,
+    vertical_speed,
+)
 
 MASS_KG = 3.364
 JX, JY, JZ, JXZ = 1.2290, 0.1702, 0.8808, 0.9343  # kg m^2; Beard's Jxz = integral of x z dm
@@ -127,43 +134,29 @@ def trim(
 
     def state(z: np.ndarray) -> tuple[np.ndarray, tuple[float, float, float]]:
         alpha, beta, theta, de, da, dt, turn = z
-        cb = math.cos(beta)
-        u, w = airspeed_mps * math.cos(alpha) * cb, airspeed_mps * math.sin(alpha) * cb
-        v = airspeed_mps * math.sin(beta)
-        pqr = turn * np.array(
-            [-math.sin(theta), math.sin(phi) * math.cos(theta), math.cos(phi) * math.cos(theta)]
-        )
-        return np.array([u, v, w, *pqr, phi, theta]), (de, da, dt)
+        return steady_state(airspeed_mps, alpha, beta, theta, phi, turn), (de, da, dt)
 
     def equations(z: np.ndarray) -> np.ndarray:
         x, controls = state(z)
         acc = derivatives(x, controls, rho)
-        theta = x[7]
-        h_dot = (
-            x[0] * math.sin(theta)
-            - x[1] * math.sin(phi) * math.cos(theta)
-            - x[2] * math.cos(phi) * math.cos(theta)
-        )
-        last = h_dot if throttle is None else z[5] - throttle
+        last = vertical_speed(x) if throttle is None else z[5] - throttle
         return np.array([*acc, last])
 
     z0 = np.array([0.05, 0.0, 0.05, 0.0, 0.0, 0.2, 0.0])
     if throttle is not None:
         z0[2] = 0.5
-    sol = scipy.optimize.root(equations, z0, method="hybr", options={"xtol": 1e-12})
-    if not sol.success or np.abs(equations(sol.x)).max() > 1e-8:
-        raise RuntimeError(f"the X8 reference has no trim at {airspeed_mps} m/s: {sol.message}")
-    x, (de, da, dt) = state(sol.x)
+    root = solve_trim(equations, z0, "the X8 reference", airspeed_mps)
+    x, (de, da, dt) = state(root)
     return Trim(
         airspeed_mps,
-        float(sol.x[0]),
-        float(sol.x[1]),
+        float(root[0]),
+        float(root[1]),
         float(x[7]),
         phi,
         de,
         da,
         dt,
-        float(sol.x[6]),
+        float(root[6]),
         thrust(dt, airspeed_mps, rho),
     )
 
@@ -176,10 +169,8 @@ def climb_rate(airspeed_mps: float, altitude_m: float = 0.0, throttle: float = 1
 
 def max_level_speed(altitude_m: float = 0.0) -> float:
     """The airspeed at which the level trim needs the full throttle, m/s."""
-    return float(
-        scipy.optimize.brentq(
-            lambda v: trim(v, altitude_m=altitude_m).throttle_norm - 1.0, 25.0, 39.0, xtol=1e-6
-        )
+    return rigid_body.max_level_speed(
+        lambda v: trim(v, altitude_m=altitude_m).throttle_norm, 25.0, 39.0
     )
 
 

@@ -17,10 +17,17 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
-import scipy.optimize  # type: ignore[import-untyped]
 
-from aircraft import rigid_body
-from aircraft.rigid_body import RHO_SL, G, RigidBody, density
+from tests.aircraft.oracles import rigid_body
+from tests.aircraft.oracles.rigid_body import (
+    RHO_SL,
+    G,
+    RigidBody,
+    density,
+    solve_trim,
+    steady_state,
+    vertical_speed,
+)
 
 MASS_KG = 11.0
 JX, JY, JZ, JXZ = 0.8244, 1.135, 1.759, 0.1204  # kg m^2, the book's Jxz = integral of x z dm
@@ -160,44 +167,31 @@ class Book:
 
         def state(z: np.ndarray) -> tuple[np.ndarray, tuple[float, float, float, float]]:
             alpha, theta, de, da, dr, dt, turn = z
-            cb = math.cos(sideslip_rad)
-            u, w = airspeed_mps * math.cos(alpha) * cb, airspeed_mps * math.sin(alpha) * cb
-            v = airspeed_mps * math.sin(sideslip_rad)
-            pqr = turn * np.array(
-                [-math.sin(theta), math.sin(phi) * math.cos(theta), math.cos(phi) * math.cos(theta)]
-            )
-            return np.array([u, v, w, *pqr, phi, theta]), (de, da, dr, dt)
+            x = steady_state(airspeed_mps, alpha, sideslip_rad, theta, phi, turn)
+            return x, (de, da, dr, dt)
 
         def equations(z: np.ndarray) -> np.ndarray:
             x, controls = state(z)
             acc = self.derivatives(x, controls, rho)
-            theta = x[7]
-            h_dot = (
-                x[0] * math.sin(theta)
-                - x[1] * math.sin(phi) * math.cos(theta)
-                - x[2] * math.cos(phi) * math.cos(theta)
-            )
             # level: h' = 0; a climb: the throttle given, the flight path free
-            last = h_dot if throttle is None else z[5] - throttle
+            last = vertical_speed(x) if throttle is None else z[5] - throttle
             return np.array([*acc, last])
 
         z0 = np.array([0.06, 0.06, -0.15, 0.0, 0.0, 0.7, 0.0])
         if throttle is not None:
             z0[1] = 0.3
-        sol = scipy.optimize.root(equations, z0, method="hybr", options={"xtol": 1e-12})
-        if not sol.success or np.abs(equations(sol.x)).max() > 1e-8:
-            raise RuntimeError(f"the book's model has no trim at {airspeed_mps} m/s: {sol.message}")
-        x, (de, da, dr, dt) = state(sol.x)
+        root = solve_trim(equations, z0, "the book's model", airspeed_mps)
+        x, (de, da, dr, dt) = state(root)
         return Trim(
             airspeed_mps,
-            float(sol.x[0]),
+            float(root[0]),
             float(x[7]),
             phi,
             de,
             da,
             dr,
             dt,
-            float(sol.x[6]),
+            float(root[6]),
             propeller(dt, airspeed_mps, rho)[0],
         )
 
@@ -208,13 +202,8 @@ class Book:
 
     def max_level_speed(self, altitude_m: float = 0.0) -> float:
         """The airspeed at which the level trim needs the full throttle, m/s."""
-        return float(
-            scipy.optimize.brentq(
-                lambda v: self.trim(v, altitude_m=altitude_m).throttle_norm - 1.0,
-                25.0,
-                60.0,
-                xtol=1e-6,
-            )
+        return rigid_body.max_level_speed(
+            lambda v: self.trim(v, altitude_m=altitude_m).throttle_norm, 25.0, 60.0
         )
 
     def aileron_yaw_acceleration(

@@ -1,12 +1,14 @@
-"""What the numpy reference models (aircraft.book, aircraft.x8_reference) share: Beard &
-McLain's (2012) rigid-body equations (eqs. 3.14-3.17, the Gamma constants of eq. 3.13), the
-stall blend (eqs. 4.9-4.10) and the standard atmosphere."""
+"""What the numpy reference models (`book`, `x8_reference`) share: Beard & McLain's (2012)
+rigid-body equations (eqs. 3.14-3.17, the Gamma constants of eq. 3.13), the stall blend
+(eqs. 4.9-4.10), the standard atmosphere, and the trim they both solve."""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
+import scipy.optimize  # type: ignore[import-untyped]
 
 G = 9.80665
 RHO_SL = 1.225
@@ -64,3 +66,47 @@ class RigidBody:
     def stall_speed(self, wing_area_m2: float, cl_max: float, rho: float = RHO_SL) -> float:
         """1 g stall speed, m/s, for a maximum lift coefficient."""
         return math.sqrt(2.0 * self.mass_kg * G / (rho * wing_area_m2 * cl_max))
+
+
+# ---- the trim both models solve: the same unknowns' state, climb and root -------------------
+
+
+def steady_state(
+    airspeed_mps: float, alpha: float, beta: float, theta: float, phi: float, turn_rps: float
+) -> np.ndarray:
+    """x = (u, v, w, p, q, r, phi, theta) of a steady flight: the body velocity at this
+    airspeed, angle of attack and sideslip, and the body rates of a turn at turn_rps about the
+    vertical (eq. 3.2's Euler-angle rates, phi' = theta' = 0)."""
+    cb = math.cos(beta)
+    u, w = airspeed_mps * math.cos(alpha) * cb, airspeed_mps * math.sin(alpha) * cb
+    v = airspeed_mps * math.sin(beta)
+    pqr = turn_rps * np.array(
+        [-math.sin(theta), math.sin(phi) * math.cos(theta), math.cos(phi) * math.cos(theta)]
+    )
+    return np.array([u, v, w, *pqr, phi, theta])
+
+
+def vertical_speed(x: np.ndarray) -> float:
+    """h' (m/s, up) of a state x = (u, v, w, p, q, r, phi, theta) (eq. 3.1's down row)."""
+    phi, theta = x[6], x[7]
+    return float(
+        x[0] * math.sin(theta)
+        - x[1] * math.sin(phi) * math.cos(theta)
+        - x[2] * math.cos(phi) * math.cos(theta)
+    )
+
+
+def solve_trim(
+    equations: Callable[[np.ndarray], np.ndarray], z0: np.ndarray, what: str, airspeed_mps: float
+) -> np.ndarray:
+    """The root of a trim's equations from z0 (RuntimeError naming `what` when it has none)."""
+    sol = scipy.optimize.root(equations, z0, method="hybr", options={"xtol": 1e-12})
+    if not sol.success or np.abs(equations(sol.x)).max() > 1e-8:
+        raise RuntimeError(f"{what} has no trim at {airspeed_mps} m/s: {sol.message}")
+    root: np.ndarray = sol.x
+    return root
+
+
+def max_level_speed(level_throttle: Callable[[float], float], lo: float, hi: float) -> float:
+    """The airspeed in [lo, hi] at which the level trim needs the full throttle, m/s."""
+    return float(scipy.optimize.brentq(lambda v: level_throttle(v) - 1.0, lo, hi, xtol=1e-6))
