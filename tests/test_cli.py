@@ -11,6 +11,8 @@ import pytest
 
 from harness.cli.main import COMMANDS, build_parser, main
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 README = Path(__file__).parents[1] / "README.md"
 
 

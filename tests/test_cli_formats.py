@@ -12,6 +12,8 @@ import pytest
 import encounters
 from harness.cli.main import main
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 DATA = Path(__file__).parent / "data"
 BAD = DATA / "bad_daa"
 DAA = DATA / "daa"

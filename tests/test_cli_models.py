@@ -12,6 +12,8 @@ from encounters import mitll
 from encounters.random_model import MODELS_DIR, shipped_models
 from harness.cli.main import main
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 FWSE = "uncor_1200only_fwse_v1p2"
 
 

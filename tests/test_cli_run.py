@@ -26,6 +26,8 @@ from reports.rundir.manifest import Manifest
 from reports.trajectory_plots import encounter_figure, separation_figure
 from tests.harness.failing_planner import Failing
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 PAPER = encounters.library_file("paper-three-intruders")
 
 

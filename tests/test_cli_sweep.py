@@ -24,6 +24,8 @@ from reports.rundir.parts import read_parts, read_tracks
 from reports.sweep import pareto_front
 from tests.short_model import VOLATILE, write_short_model
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 N = 6
 VALUES = "equipage.local-level.c_z=2,200"
 POINTS = ("p000", "p001")

@@ -6,6 +6,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 GRID = ["--n", "1", "--set", "equipage.local-level.c_z=5,20"]
 
 

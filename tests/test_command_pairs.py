@@ -24,6 +24,8 @@ from harness.cli.main import main
 from reports.rundir.manifest import read_manifest
 from tests.short_model import write_short_model
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 REPORT_FILES = ("encounters.csv", "summary.json", "summary.csv")
 FIRSTS = ("run", "batch", "sample", "report")
 SECONDS = ("run", "batch", "batch --resume", "sample", "report")

@@ -16,6 +16,8 @@ import pytest
 
 from harness.cli.main import main
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 DATA = Path(__file__).parent / "data" / "expected_rows"
 # The library as it was when the rows were stored (files added later are not in them).
 LIBRARY_NAMES = (

@@ -9,6 +9,10 @@ import sys
 from pathlib import Path
 from types import ModuleType
 
+import pytest
+
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 SCRIPT = Path(__file__).parents[1] / "docs" / "findings.py"
 
 

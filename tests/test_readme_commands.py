@@ -12,6 +12,8 @@ import pytest
 
 from harness.cli.main import COMMANDS, build_parser, version
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 README = Path(__file__).parents[1] / "README.md"
 
 

@@ -10,6 +10,8 @@ import pytest
 from aircraft import AIRCRAFT_DIR
 from harness.flight.ownship import Ownship
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 MASS_KG = 11.0
 G = 9.80665
 RHO_SL = 1.225

@@ -28,6 +28,8 @@ from harness.flight.config import LoopConfig
 from harness.flight.configfile import loop_config_from_dict
 from harness.flight.ownship import Ownship
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 AEROSONDE = AIRCRAFT_DIR / "aerosonde"
 LIBRARY = Path(__file__).parents[2] / "encounters" / "library"
 HEAD_ON = LIBRARY / "head-on.toml"

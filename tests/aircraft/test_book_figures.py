@@ -19,6 +19,8 @@ from harness.flight import maneuvers
 from harness.flight.ownship import Ownship
 from tests.aircraft.oracles import book
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 ALTITUDE_M = 200.0
 SAME = book.Book.wellclear()
 FT = 0.3048

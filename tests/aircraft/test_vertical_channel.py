@@ -14,6 +14,8 @@ import pytest
 
 from harness.flight.ownship import Ownship
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 START_M = 200.0
 SAMPLE_S = 0.05
 

@@ -28,6 +28,8 @@ from harness.flight.ownship import Ownship
 from harness.flight.results import EncounterResult
 from tests.aircraft.oracles import x8_reference as ref
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 ALTITUDE_M = 200.0
 
 

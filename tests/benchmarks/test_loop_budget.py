@@ -10,6 +10,8 @@ import sys
 
 import pytest
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 
 @pytest.fixture(scope="module")
 def budget() -> dict[str, object]:

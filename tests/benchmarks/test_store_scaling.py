@@ -15,6 +15,8 @@ import pytest
 
 from harness.cli.bench import benchmarks_dir
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 pytest.importorskip("moto")
 
 N = 3

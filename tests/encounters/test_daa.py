@@ -111,6 +111,7 @@ def test_the_mission_follows_the_track_corner() -> None:
     np.testing.assert_allclose(waypoints[1][:2], [leg[-1], leg[-1]])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["head-on.daa", "crossing-90.daa"])
 def test_a_fixture_imports_and_jsbsim_flies_it(name: str) -> None:
     from harness.flight.loop import run_encounter

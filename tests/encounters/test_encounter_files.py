@@ -133,6 +133,7 @@ def test_bad_file_is_refused_with_one_line(path: Path) -> None:
     assert str(err).startswith(f"{path}: {field}: ")
 
 
+@pytest.mark.slow
 def test_validate_cli_exit_codes() -> None:
     cmd = [sys.executable, "-m", "harness.cli", "validate"]
     good = subprocess.run(cmd + [str(p) for p in E.library_files()], capture_output=True, text=True)
@@ -154,6 +155,7 @@ def test_validate_cli_exit_codes() -> None:
     assert "/nonexistent/x.toml: <file>: cannot read" in missing.stderr
 
 
+@pytest.mark.slow
 def test_envelope_edges_validate_and_match_the_ownship() -> None:
     from encounters.validation import MAX_DURATION_S, MAX_HORIZONTAL_M, default_aircraft
     from harness.flight.ownship import Ownship

@@ -213,6 +213,7 @@ def test_sample_is_reproducible_and_order_free() -> None:
     assert e1 == type(e1)(**{**e2.__dict__, "id": e1.id})
 
 
+@pytest.mark.slow
 def test_sample_is_the_same_in_another_process() -> None:
     code = (
         "import encounters as E\n"

@@ -34,6 +34,8 @@ from harness.flight.config import LoopConfig
 from reports.rundir.store import RunStore
 from tests.short_model import comparable
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 N = 6
 SEED = 11
 

@@ -99,6 +99,7 @@ def _wellclear(*args: str) -> subprocess.CompletedProcess[str]:
                           text=True, timeout=600)
 
 
+@pytest.mark.slow
 def test_cli_refuses_a_bad_file_with_exit_2_and_writes_nothing(tmp_path: Path) -> None:
     f = tmp_path / "bad.toml"
     f.write_text("[surveillance]\nsigma = 3\n")
@@ -115,6 +116,7 @@ def test_cli_refuses_a_bad_file_with_exit_2_and_writes_nothing(tmp_path: Path) -
     assert p.returncode == 2 and "no such file or shipped config" in p.stderr
 
 
+@pytest.mark.slow
 def test_batch_and_run_record_the_config(tmp_path: Path) -> None:
     out = tmp_path / "b"
     p = _wellclear("batch", "--encounters", str(LIBRARY / "head-on.toml"), "--out", str(out),

@@ -14,6 +14,8 @@ from harness.flight.loop import run_encounter
 from harness.flight.planners import planner_for, sensor_range_for
 from harness.flight.results import EncounterResult
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 NEW = ("local-level-wc", "mvp", "bands")
 Flights = dict[str, dict[str, EncounterResult]]
 

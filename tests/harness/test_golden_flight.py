@@ -33,6 +33,8 @@ from harness.flight.guidance import PathManager
 from harness.flight.mission import GuidedOwnship
 from harness.flight.ownship import Ownship
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 DATA = Path(__file__).parents[1] / "data" / "golden_flight"
 
 START_NED = (0.0, 0.0, -200.0)

@@ -17,6 +17,8 @@ from harness.flight.config import LoopConfig, SurveillanceConfig
 from harness.flight.loop import run_encounter
 from harness.flight.results import EncounterResult
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 PAPER = "paper-three-intruders"
 NON_THREAT = "parallel-safe"
 TABULATED = "tabulated-weave"

@@ -29,6 +29,8 @@ from planner import OwnshipState, Track, detect_threats
 from planner.detection import linear_conflicts
 from tests.harness.failing_planner import Failing
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 HEAD_ON = IntruderSpec("1", "small-uas", (1000.0, 25.0, -225.0), math.pi, 41.0)
 FAR = IntruderSpec("far", "small-uas", (0.0, 3000.0, -200.0), 0.0, 22.0)
 

@@ -13,6 +13,8 @@ from harness.flight.guidance import PathManager
 from harness.flight.mission import TRAJECTORY_COLUMNS, GuidedOwnship, MissionResult, fly_mission
 from harness.flight.ownship import Ownship
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 START = (0.0, 0.0, -200.0)
 SQUARE = [(800.0, 0.0, -200.0), (800.0, 800.0, -200.0), (0.0, 800.0, -200.0), (0.0, 0.0, -200.0)]
 SETTLE_M = 150.0  # cross-track is judged on the legs from this far past each corner

@@ -27,6 +27,8 @@ from reports.rundir.parts import clean, write_part
 from reports.rundir.store import RunStore
 from tests.short_model import comparable
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 pytest.importorskip("moto")
 s3fs = pytest.importorskip("s3fs")
 

@@ -12,6 +12,8 @@ from encounters.errors import InputError
 from harness.flight.errors import Diverged, FlightParameterError, TrimFailed
 from harness.flight.ownship import Ownship, geodetic_to_ned, ned_to_geodetic
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 
 def fly(ship: Ownship, seconds: float, dt_s: float = 0.1) -> np.ndarray:
     """Rows of (t, north, east, alt, airspeed, course, roll) every dt_s."""

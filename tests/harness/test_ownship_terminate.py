@@ -7,6 +7,8 @@ import pytest
 from harness.flight.errors import Diverged
 from harness.flight.ownship import Ownship
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 
 def test_terminate_raises_diverged_at_the_step() -> None:
     ship = Ownship((0.0, 0.0, -200.0), 0.0, 22.0)

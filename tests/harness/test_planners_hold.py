@@ -20,6 +20,8 @@ from harness.flight.planners import LocalLevelAvoidance
 from harness.flight.surveillance import Observation, SensorSurveillance, TruthSurveillance
 from planner import Avoidance, Track
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 W_S, W_F = (0.0, 0.0, -200.0), (1500.0, 0.0, -200.0)
 HEAD_ON = IntruderSpec("1", "small-uas", (1000.0, 25.0, -225.0), math.pi, 41.0)
 

@@ -15,8 +15,11 @@ from pathlib import Path
 
 import pandas as pd
 import psutil
+import pytest
 
 from reports.rundir.store import RunStore
+
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
 
 N = 6
 SEED = 11

@@ -28,6 +28,8 @@ from tests.short_model import comparable
 
 from .tls_certs import Authority, Issued
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 N = 4
 SEED = 5
 

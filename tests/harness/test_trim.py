@@ -19,6 +19,8 @@ from harness.flight.errors import AircraftDataError, TrimFailed
 from harness.flight.ownship import Ownship
 from harness.flight.trim import FT, TOLERANCE
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 G = 9.80665
 XML = AIRCRAFT_DIR / "aerosonde" / "aerosonde.xml"
 START = (0.0, 0.0, -200.0)

@@ -35,6 +35,8 @@ from reports import build_report
 from reports.html import HEADLINE_RGB
 from tests.reports.test_html import shown_equals
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 needs_chromium = pytest.mark.skipif(
     CHROMIUM is None, reason="chromium is not installed (apt-get install chromium; CI does)"

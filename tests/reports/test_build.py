@@ -18,6 +18,8 @@ from reports import build_report, figures, tables
 from reports.build import load_run, planning_budget_ms
 from reports.stats import json_safe, summarize
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 BATCH_N, BATCH_SEED = 4, 1  # the conftest's batch: --model default --n 4 --seed 1
 OUTPUTS = ("encounters.csv", "summary.json", "summary.csv", "report.html")
 GEOMETRY = ("geom_t_cpa_s", "geom_hmd_m", "geom_vmd_m", "geom_approach_deg", "intruder_class",

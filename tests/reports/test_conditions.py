@@ -15,6 +15,8 @@ from reports import conditions
 from reports.build import load_run
 from reports.rundir.manifest import Manifest
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 EQUIPPED = "local-level"
 
 

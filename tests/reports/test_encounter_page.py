@@ -8,7 +8,11 @@ import json
 import struct
 from pathlib import Path
 
+import pytest
+
 from tests.reports.test_html import parse
+
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
 
 
 def test_the_page_embeds_the_pngs_and_is_self_contained(flown_run: Path) -> None:

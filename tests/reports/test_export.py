@@ -24,6 +24,8 @@ from reports.export import (
     to_daa,
 )
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 LIBRARY = encounters.LIBRARY_DIR
 
 

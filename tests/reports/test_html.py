@@ -20,6 +20,8 @@ from reports.headline import DASH, UNBOUNDED, lookup
 from reports.html import format_value
 from tests.reports.conftest import run_batch
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 LIBRARY = Path(__file__).parents[2] / "encounters" / "library"
 
 

@@ -22,6 +22,8 @@ from reports.rundir.errors import ManifestError
 from reports.rundir.files import MANIFEST
 from reports.rundir.manifest import Manifest, Source, Spec, read_manifest
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 EXPORT_LINE = re.compile(r"into (DAIDALUS|Tacview): <code>([^<]*)</code>")
 
 

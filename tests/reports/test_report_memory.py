@@ -12,6 +12,8 @@ import pytest
 from reports import build
 from reports.rundir.scan import PartScan, system_memory
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 
 def test_system_memory_switches_the_pool_and_restores_it() -> None:
     before = pa.default_memory_pool().backend_name

@@ -23,6 +23,8 @@ from reports.rundir.scan import CSV_ROWS, KEY_COLUMNS, PartScan
 from reports.rundir.store import RunStore
 from reports.stats import summarize
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 # The real batch re-stored in parts whose index ranges overlap (a resumed batch's can), with
 # one run failed, so that pairing, sorting and grouping all have work to do.
 PIECES = ([0, 2], [1, 3])
