@@ -51,7 +51,7 @@ from encounters.types import (
 from encounters.validation import (
     MAX_DURATION_S,
     MIN_SPACING_TURN_RADII,
-    OWNSHIP_AIRSPEED_MPS,
+    default_aircraft,
     mission_time_s,
     turn_radius_m,
 )
@@ -477,7 +477,7 @@ def encounter_from_daa(
     wind = states.wind_ned if states.wind_ned is not None else (0.0, 0.0, 0.0)
     an, ae = v_own[0][0] - wind[0], v_own[0][1] - wind[1]  # the air-relative velocity
     airspeed = math.hypot(an, ae)
-    lo, hi = OWNSHIP_AIRSPEED_MPS
+    lo, hi = default_aircraft().envelope.airspeed_mps
     mission_speed = min(max(airspeed, lo), hi)  # the turn radius the mission is spaced for
     tracks = []
     for k, name in enumerate(states.names[1:], start=1):

@@ -19,6 +19,7 @@ on along the last velocity past the end).
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterable
 
@@ -40,7 +41,7 @@ from encounters.types import (
 
 G_MPS2 = 9.80665
 # Object names the recorded tracks give other rows (the ownship's; each planning cycle's
-# avoidance waypoints, harness.batch.rundir.WAYPOINT_OBJECT): an intruder may not take one.
+# avoidance waypoints, reports.rundir.schema.WAYPOINT_OBJECT): an intruder may not take one.
 RESERVED_IDS = ("ownship", "avoidance waypoint")
 # The ground's altitude at the reference point: the Dead Sea shore to above Everest's summit.
 REFERENCE_ALTITUDE_M = (-500.0, 9000.0)
@@ -51,12 +52,6 @@ BANK_RAD = math.radians(30.0)
 MIN_SPACING_TURN_RADII = 2.0
 MIN_TURN_RATE_RAD_S = 1e-4
 
-# The default aircraft's envelope (aircraft/aerosonde/aircraft.toml), which the encounter
-# models sample within: it trims from 14 m/s (elevator travel) and reaches 32.4 m/s level at
-# full throttle (aircraft/README.md); 28 m/s leaves the autopilot a margin to hold it.
-DEFAULT_AIRCRAFT = load_aircraft()
-OWNSHIP_AIRSPEED_MPS = DEFAULT_AIRCRAFT.envelope.airspeed_mps
-OWNSHIP_MIN_ALTITUDE_M = DEFAULT_AIRCRAFT.envelope.min_altitude_m  # start, every waypoint
 MAX_HORIZONTAL_M = 100_000.0  # |north| and |east| of every position and waypoint
 MAX_DURATION_S = 3600.0
 MAX_INTRUDER_SPEED_MPS = 300.0  # start speed and maneuver target speed
@@ -71,6 +66,15 @@ GROUND_ALTITUDE_M = 0.0  # altitude 0 is the ground at the reference point: no i
 CPA_STEP_S = 0.25  # the grid an intruder's nominal closest approach is found on (then refined)
 
 
+@functools.cache
+def default_aircraft() -> AircraftData:
+    """The default aircraft (aircraft/aerosonde), read on first use, once. Its envelope is what
+    the encounter models sample within (airspeeds; the altitude floor of the start and every
+    waypoint): it trims from 14 m/s (elevator travel) and reaches 32.4 m/s level at full
+    throttle (aircraft/README.md); 28 m/s leaves the autopilot a margin to hold it."""
+    return load_aircraft()
+
+
 def turn_radius_m(speed_mps: float, bank_rad: float = BANK_RAD) -> float:
     return speed_mps * speed_mps / (G_MPS2 * math.tan(bank_rad))
 
@@ -79,7 +83,7 @@ def aircraft_of(encounter: Encounter, source: str = "<encounter>") -> AircraftDa
     """The aircraft an encounter names (a shipped name or an absolute folder path), the default
     one when it names none; a folder that cannot be loaded is an InputError naming it."""
     if encounter.aircraft is None:
-        return DEFAULT_AIRCRAFT
+        return default_aircraft()
     try:
         return load_aircraft(encounter.aircraft)
     except AircraftFileError as exc:
@@ -89,9 +93,9 @@ def aircraft_of(encounter: Encounter, source: str = "<encounter>") -> AircraftDa
 
 
 class _Checker:
-    def __init__(self, source: str, aircraft: AircraftData = DEFAULT_AIRCRAFT) -> None:
+    def __init__(self, source: str, aircraft: AircraftData | None = None) -> None:
         self.source = source
-        self.aircraft = aircraft
+        self.aircraft = aircraft if aircraft is not None else default_aircraft()
 
     def fail(self, field: str, problem: str) -> InputError:
         return InputError(self.source, field, problem)

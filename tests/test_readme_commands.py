@@ -118,6 +118,7 @@ def test_the_readme_is_an_entrance() -> None:
     assert pages <= set(links), f"README does not link {sorted(pages - set(links))}"
 
 
+@pytest.mark.slow  # starts the CLI
 def test_version_is_printed_and_documented() -> None:
     proc = subprocess.run([sys.executable, "-m", "harness.cli", "--version"],
                           capture_output=True, text=True, timeout=60)  # fmt: skip

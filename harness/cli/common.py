@@ -9,7 +9,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from encounters.errors import InputError
-from harness.batch.errors import (
+from harness.batch.errors import SchedulerUnreachable
+from reports.rundir.errors import (
     ForeignRunDir,
     LockHolder,
     PartsWithoutManifest,
@@ -17,14 +18,13 @@ from harness.batch.errors import (
     RunDirExists,
     RunDirLocked,
     RunDirUnwritable,
-    SchedulerUnreachable,
     SpecMismatch,
     StoreUnreachable,
     StoreURLError,
 )
 
 if TYPE_CHECKING:
-    from harness.batch.rundir import Location
+    from reports.rundir.files import Location
 
 ARGUMENTS = "arguments"  # the InputError source of a bad command-line value
 MAX_N = 10_000_000  # encounters in one batch command (more: several --first ranges)
@@ -72,7 +72,7 @@ def flown_aircraft(override: Any, flown: Any, sources: Any) -> Any:
     """The aircraft a command flies: --aircraft's (`override`, loaded), else the one the
     encounters `flown` (read from the files `sources`) name, which must agree: one run
     directory, one aircraft."""
-    from encounters.validation import DEFAULT_AIRCRAFT, aircraft_of
+    from encounters.validation import aircraft_of, default_aircraft
 
     if override is not None:
         return override
@@ -85,7 +85,7 @@ def flown_aircraft(override: Any, flown: Any, sources: Any) -> Any:
             raise InputError(str(source), "aircraft", f"{data.source}, but {first[1]} flies "
                              f"{first[0].source}: one batch flies one aircraft (or pass "
                              "--aircraft)")  # fmt: skip
-    return DEFAULT_AIRCRAFT if first is None else first[0]
+    return default_aircraft() if first is None else first[0]
 
 
 def loop_config(config: str | None) -> Any:
@@ -139,7 +139,7 @@ def prepare_out(out: Path) -> None:
 
 def out_location(text: str, option: str = "--out") -> Location:
     """The run directory a path or an fsspec URL names (s3://BUCKET/PREFIX...)."""
-    from harness.batch.rundir import Location
+    from reports.rundir.files import Location
 
     try:
         return Location.of(text)

@@ -14,8 +14,11 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from encounters.errors import InputError
-from harness.batch import rundir
-from harness.batch.errors import RunDirError
+from reports.rundir.files import COMMITS, LOCK, Location, MANIFEST, OBJECT_LOCK, PARTS, TMP_PREFIX, TRACKS
+from reports.rundir.locks import claim
+from reports.rundir.manifest import written_by
+from reports.rundir.parts import clean
+from reports.rundir.errors import RunDirError
 from harness.cli.common import argument_error, run_dir_error
 
 # What each command writes at the top of its folder (besides the bookkeeping below).
@@ -26,36 +29,36 @@ SWEEP_FILES = ("manifest.json", "sweep.json", "sweep.csv", "sweep.html")
 FILES = {"run": RUN_FILES, "batch": BATCH_FILES, "sweep": SWEEP_FILES}
 # The run directory's own bookkeeping (rundir): a lock, and a batch's stores (a batch refuses
 # parts without a manifest itself).
-BOOKKEEPING = (rundir.LOCK, rundir.OBJECT_LOCK, rundir.PARTS, rundir.TRACKS, rundir.COMMITS)
+BOOKKEEPING = (LOCK, OBJECT_LOCK, PARTS, TRACKS, COMMITS)
 
 
-def check_out(where: rundir.Location, kind: str, force: bool = False, resume: bool = False) -> bool:
+def check_out(where: Location, kind: str, force: bool = False, resume: bool = False) -> bool:
     """Refuse (InputError, one line) an --out the `kind` command may not write as asked; True
     when it holds an earlier output of the same command that --force replaces."""
     if force and resume:
         raise argument_error("--force", "replaces the earlier output, --resume continues it: "
                              "pass one of them")  # fmt: skip
     try:
-        writer = rundir.written_by(where)
+        writer = written_by(where)
     except RunDirError as exc:  # a manifest.json that cannot be read
         raise run_dir_error(exc) from None
     if writer is None:
         _refuse_unknown(where, kind, resume)
         return False
     if writer != kind:
-        raise InputError(where.child(rundir.MANIFEST), "--out", f"holds the output of "
+        raise InputError(where.child(MANIFEST), "--out", f"holds the output of "
                          f"`wellclear {writer}`, which `wellclear {kind}` never replaces; "
                          "choose another --out")  # fmt: skip
     if resume or force:
         return force
     what = {"run": "an earlier `wellclear run`", "batch": "a batch", "sweep": "a sweep"}[kind]
     cont = "" if kind == "run" else "--resume to continue it, "
-    raise InputError(where.child(rundir.MANIFEST), "--out", f"the directory already holds "
+    raise InputError(where.child(MANIFEST), "--out", f"the directory already holds "
                      f"{what}; pass {cont}--force to replace it, or choose another "
                      "--out")  # fmt: skip
 
 
-def _refuse_unknown(where: rundir.Location, kind: str, resume: bool) -> None:
+def _refuse_unknown(where: Location, kind: str, resume: bool) -> None:
     """A folder without a manifest: new or empty (bookkeeping aside), else not ours."""
     if where.remote:
         held = [name for name in FILES[kind] if where.exists(name)]
@@ -80,18 +83,18 @@ def _refuse_unknown(where: rundir.Location, kind: str, resume: bool) -> None:
 
 def _ours(path: Path) -> bool:
     """The bookkeeping a refused or killed command may have left (empty stores only)."""
-    if path.name.startswith(rundir.TMP_PREFIX) or path.name in (rundir.LOCK, rundir.OBJECT_LOCK):
+    if path.name.startswith(TMP_PREFIX) or path.name in (LOCK, OBJECT_LOCK):
         return True
     return path.name in BOOKKEEPING and path.is_dir() and not any(path.iterdir())
 
 
-def replace_batch(where: rundir.Location, command: str) -> None:
+def replace_batch(where: Location, command: str) -> None:
     """Delete an earlier batch's files (under its lock; --force): the manifest first, so that
     a folder left half-deleted is one no command resumes; a user's other files stay."""
     try:
-        with rundir.claim(where, "batch", command):
-            _delete(where, (rundir.MANIFEST, *BATCH_FILES[1:]), (rundir.COMMITS, rundir.PARTS,
-                                                                 rundir.TRACKS))  # fmt: skip
+        with claim(where, "batch", command):
+            _delete(where, (MANIFEST, *BATCH_FILES[1:]), (COMMITS, PARTS,
+                                                                 TRACKS))  # fmt: skip
     except RunDirError as exc:
         raise run_dir_error(exc) from None
 
@@ -100,13 +103,13 @@ def replace_sweep(root: Path, command: str) -> None:
     """Delete an earlier sweep's files (under its lock; --force): its manifest, grid, configs,
     report, and the batch folders of its points and baseline."""
     try:
-        with rundir.claim(root, "sweep", command):
-            _delete(rundir.Location.of(root), SWEEP_FILES, ())
+        with claim(root, "sweep", command):
+            _delete(Location.of(root), SWEEP_FILES, ())
             configs = root / "configs"
             for child in sorted(root.iterdir()):
-                if child.is_dir() and rundir.written_by(child) == "batch":
-                    rundir.clean(child)
-                    (child / rundir.MANIFEST).unlink()
+                if child.is_dir() and written_by(child) == "batch":
+                    clean(child)
+                    (child / MANIFEST).unlink()
                     shutil.rmtree(child)
             if configs.is_dir():
                 for config in configs.glob("*.toml"):
@@ -117,7 +120,7 @@ def replace_sweep(root: Path, command: str) -> None:
         raise run_dir_error(exc) from None
 
 
-def _delete(where: rundir.Location, files: Sequence[str], folders: Sequence[str]) -> None:
+def _delete(where: Location, files: Sequence[str], folders: Sequence[str]) -> None:
     for name in files:
         if where.remote:
             where.delete(name)

@@ -15,6 +15,8 @@ from harness.flight.loop import run_encounter
 from harness.flight.planners import planner_for, sensor_range_for, sensor_range_of
 from harness.flight.results import EncounterResult
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 # Every built-in but the unequipped baseline and the paper's planner (tests/harness/
 # test_library_flights.py flies that one).
 NEW = tuple(s.name for s in BUILT_IN if s.name not in ("none", "local-level"))

@@ -23,10 +23,12 @@ from harness.batch.security import (
     is_loopback,
     plaintext_risk,
 )
-from harness.batch.store import RunStore
+from reports.rundir.store import RunStore
 from tests.short_model import comparable
 
 from .tls_certs import Authority, Issued
+
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
 
 N = 4
 SEED = 5
