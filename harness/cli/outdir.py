@@ -14,12 +14,21 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from encounters.errors import InputError
-from reports.rundir.files import COMMITS, LOCK, Location, MANIFEST, OBJECT_LOCK, PARTS, TMP_PREFIX, TRACKS
+from harness.cli.common import argument_error, run_dir_error
+from reports.rundir.errors import RunDirError
+from reports.rundir.files import (
+    COMMITS,
+    LOCK,
+    MANIFEST,
+    OBJECT_LOCK,
+    PARTS,
+    TMP_PREFIX,
+    TRACKS,
+    Location,
+)
 from reports.rundir.locks import claim
 from reports.rundir.manifest import written_by
 from reports.rundir.parts import clean
-from reports.rundir.errors import RunDirError
-from harness.cli.common import argument_error, run_dir_error
 
 # What each command writes at the top of its folder (besides the bookkeeping below).
 RUN_FILES = ("manifest.json", "summary.json", "trajectory.csv", "encounter.png",
