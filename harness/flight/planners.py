@@ -160,8 +160,8 @@ def _spec(equipage: str, config: LoopConfig) -> EquipageSpec:
     except EquipageError as exc:
         if equipage in EQUIPAGES or is_reference(equipage) or equipage in known_names():
             raise FlightConfigError("equipage", f"{equipage}: {exc.problem}") from None
-        raise FlightConfigError("equipage", f"must be one of {known_names()}, got "
-                                f"{equipage!r}") from None  # fmt: skip
+        raise FlightConfigError("equipage", f"must be one of {', '.join(known_names())} or "
+                                f"package.module:Factory, got {equipage!r}") from None
 
 
 class Named:

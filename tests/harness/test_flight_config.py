@@ -36,7 +36,8 @@ from planner import PlannerInputError
         (lambda: LoopConfig(surveillance=SurveillanceConfig(rate_hz=3.0)),
          "surveillance.rate_hz", "must divide 20 Hz"),
         (lambda: make_planner("tcas"), "equipage",
-         "must be one of ('none', 'local-level', 'local-level-wc', 'mvp', 'bands'), got 'tcas'"),
+         "must be one of none, local-level, local-level-wc, mvp, bands, daidalus or "
+         "package.module:Factory, got 'tcas'"),
         (lambda: TruthSurveillance(0.0), "range_m", "must be positive, got 0.0"),
         (lambda: SensorSurveillance(SurveillanceConfig(), np.random.default_rng(0), -1.0),
          "range_m", "must be positive, got -1.0"),

@@ -74,13 +74,17 @@ def unweighted_cases() -> dict[str, pd.DataFrame]:
 def test_unweighted_batches_give_the_numbers_of_before() -> None:
     # Summaries written by reports.stats before the weighted statistics were added (commit
     # e8ead40): an unweighted batch keeps every figure, value for value.
-    # Added since: Kish's effective size (the analysed count here) and reports.compare's
-    # comparison of the equipages; every other figure is as it was.
+    # Added since: Kish's effective size (the analysed count here), reports.compare's
+    # comparison of the equipages, and each equipage's count of runs stopped at the time limit
+    # (n_path_censored: none here, the rows having no mission_complete); every other figure is
+    # as it was.
     want = json.loads(GOLDEN.read_text())
     for name, frame in unweighted_cases().items():
         got = summarize(frame)
         assert got.pop("n_effective") == got["n_analysed"], name
         assert isinstance(got.pop("comparison"), dict), name
+        for eq in got["equipages"].values():
+            assert eq.pop("n_path_censored") == 0, name
         assert got == want[name], name
 
 
