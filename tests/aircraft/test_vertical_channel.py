@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from harness.flight.ownship import Ownship
+from tests.crossing import first_time
 
 pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
 
@@ -47,7 +48,7 @@ def one_second_mean(x: np.ndarray) -> np.ndarray:
 def test_a_50_m_climb_reaches_90_percent_in_8_s(turbulence: str | None, seed: int) -> None:
     rows = fly_step(50.0, turbulence, seed)
     t, h, v = rows[:, 0], (rows[:, 1] - START_M) / 50.0, rows[:, 3]
-    assert t[np.argmax(h >= 0.9)] <= 8.0
+    assert first_time(t, h >= 0.9, "90 % of the climb") <= 8.0
     assert h.max() < 1.05
     speed = v if turbulence is None else one_second_mean(v)
     assert np.abs(speed - 22.0).max() <= 2.0

@@ -27,6 +27,7 @@ from harness.flight.loop import run_encounter
 from harness.flight.ownship import Ownship
 from harness.flight.results import EncounterResult
 from tests.aircraft.oracles import x8_reference as ref
+from tests.crossing import first_time
 
 pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
 
@@ -122,7 +123,7 @@ def test_the_altitude_step() -> None:
     overshoot under 2 %, the airspeed within 1 m/s, the climb rate within 1 m/s of the limit."""
     r = maneuvers.step_response("x8", 22.0, altitude_m=ALTITUDE_M + 50.0, seconds=30.0)
     rise = r[:, 4] - ALTITUDE_M
-    t90 = r[np.argmax(rise >= 45.0), 0]
+    t90 = first_time(r[:, 0], rise >= 45.0, "90 % of the step")
     assert t90 <= 10.0
     assert rise.max() < 51.0
     assert np.abs(r[:, 5] - 22.0).max() < 1.0
@@ -135,7 +136,7 @@ def test_the_course_change() -> None:
     within 31 deg, the sideslip (no rudder) within 4 deg, the altitude within 1 m."""
     r = maneuvers.step_response("x8", 22.0, course_rad=math.pi / 2)
     course = np.degrees(r[:, 1])
-    assert r[np.argmax(course >= 85.0), 0] <= 10.0
+    assert first_time(r[:, 0], course >= 85.0, "85 deg of the 90") <= 10.0
     assert course.max() < 95.0
     assert abs(course[-1] - 90.0) < 0.5
     assert np.degrees(np.abs(r[:, 2])).max() < 31.0
