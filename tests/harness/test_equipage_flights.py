@@ -80,3 +80,24 @@ def test_keeps_well_clear_in_most(flights: Flights, equipage: str) -> None:
 def test_non_threat_never_avoids(flights: Flights, equipage: str) -> None:
     r = flights["parallel-safe"][equipage]
     assert r.planner_cycles == 0 and not r.lowc and r.max_deviation_m < 10.0
+
+
+# Wall-clock columns: the only ones a second flight of the same seed may change.
+WALL = ("wall_time_s", "latency_p50_ms", "latency_p99_ms", "latency_max_ms")
+
+
+@pytest.mark.parametrize("equipage", EQUIPAGES)
+def test_the_same_seed_flies_the_same_rows(equipage: str) -> None:
+    """Every registered equipage, twice with one seed through noisy surveillance (the
+    shipped `noisy-adsb` config) on the paper's three intruders: the same rows, and the same
+    avoidance waypoints; another seed changes the flight."""
+    from harness.flight.configfile import load_loop_config
+
+    cfg = load_loop_config("noisy-adsb")
+    enc = encounters.load(encounters.library_file("paper-three-intruders"))
+    first, again, other = (run_encounter(enc, equipage, cfg, seed=s) for s in (7, 7, 8))
+    assert first.status == "ok", first.error
+    rows = [r.to_frame().drop(columns=list(WALL)) for r in (first, again, other)]
+    assert rows[0].equals(rows[1])
+    assert (first.avoidance_waypoints_ned == again.avoidance_waypoints_ned).all()
+    assert not rows[0].equals(rows[2])  # the seed reaches the flight (the sensor noise)
