@@ -11,6 +11,13 @@ Methods (all intervals 95 %, two-sided):
   from a **paired bootstrap over encounters** (4,000 resamples of whole encounters, i.e. of
   (unequipped, equipped) pairs, fixed seed, so deterministic; percentile interval; resamples
   with no NMAC at all (0/0) are dropped, resamples with no unequipped NMAC count as +inf).
+  Few discordant pairs (fewer than DISCORDANT_EXACT encounters with the event under one
+  equipage only): the bootstrap interval is too short (with none it is [1, 1]), so the
+  **exact conditional** interval instead: of the m encounters with the event under either,
+  a (under both) ~ Binomial(m, psi); given those, of the d discordant ones, b (equipped only)
+  ~ Binomial(d, phi); RR = (psi + (1 - psi) phi) / (psi + (1 - psi)(1 - phi)); Clopper-Pearson
+  intervals for psi and phi at 97.5 % each (Bonferroni: jointly at least 95 %) and RR at the
+  corners of their box (`conditional_ratio_interval`). With d = 0, phi is anything in [0, 1].
   Zero counts: 0 equipped NMACs -> RR = 0 and the bootstrap degenerates, so the upper bound is
   the exact conditional one (Clopper-Pearson on the discordant pairs: with no NMAC in both,
   b ~ Binomial(b + c, RR / (1 + RR))); 0 unequipped NMACs -> RR undefined: null, with a reason.
@@ -65,6 +72,11 @@ BASELINE = "none"
 N_BOOT = 4000
 BOOT_SEED = 20170101  # fixed: the same rows always give the same interval
 PATH_PERCENTILES = (5, 50, 95)
+# Below this many discordant encounters the bootstrap's interval is too short (it collapses to
+# [1, 1] with none): the exact conditional interval instead (tests/reports/test_stats.py).
+DISCORDANT_EXACT = 20
+CONDITIONAL_METHOD = ("exact conditional: Clopper-Pearson on the encounters with the event "
+                      "under both and on the discordant ones, Bonferroni-combined")
 WEIGHTED_P_METHOD = (
     "self-normalised weighted estimate; gamma interval (Fay-Feuer largest-weight correction on "
     "the linearised variance)"
@@ -291,13 +303,47 @@ def paired_ratio_of_cells(cells: tuple[int, int, int, int]) -> dict[str, Any]:
     out["ratio"] = num / den
     if num == 0.0:
         return _zero_equipped(out, base_only)
-    # Resampling encounters is a multinomial over the four paired cells.
-    rng = np.random.default_rng(BOOT_SEED)
-    counts = np.array([both, eq_only, base_only, neither], dtype=float)
-    draws = rng.multinomial(n, counts / n, size=N_BOOT)
-    out["ci95"] = list(_percentile_interval((draws[:, 0] + draws[:, 1]).astype(float),
-                                            (draws[:, 0] + draws[:, 2]).astype(float)))
+    if eq_only + base_only < DISCORDANT_EXACT:
+        out["ci95"] = list(conditional_ratio_interval(cells))
+        out["method"] = CONDITIONAL_METHOD
+        return out
+    out["ci95"] = list(bootstrap_ratio_interval(cells))
     return out
+
+
+def bootstrap_ratio_interval(cells: tuple[int, int, int, int]) -> tuple[float, float]:
+    """The paired bootstrap's percentile interval of the ratio: resampling encounters is a
+    multinomial over the four paired cells."""
+    counts = np.array([int(c) for c in cells], dtype=float)
+    n = int(counts.sum())
+    rng = np.random.default_rng(BOOT_SEED)
+    draws = rng.multinomial(n, counts / n, size=N_BOOT)
+    return _percentile_interval((draws[:, 0] + draws[:, 1]).astype(float),
+                                (draws[:, 0] + draws[:, 2]).astype(float))
+
+
+def _ratio_of(psi: float, phi: float) -> float:
+    """RR = (p11 + p10) / (p11 + p01) from psi = p11 / (p11 + p10 + p01), the share of the
+    encounters with an event that have it under both, and phi = p10 / (p10 + p01), the
+    equipped share of the discordant ones."""
+    num, den = psi + (1.0 - psi) * phi, psi + (1.0 - psi) * (1.0 - phi)
+    return math.inf if den <= 0.0 else num / den
+
+
+def conditional_ratio_interval(cells: tuple[int, int, int, int],
+                               alpha: float = 0.05) -> tuple[float, float]:
+    """The exact conditional interval of the paired ratio (module docstring): given the m
+    encounters with an event, both ~ Binomial(m, psi); given also the d discordant ones,
+    equipped-only ~ Binomial(d, phi); Clopper-Pearson for each at 1 - alpha/2 (Bonferroni),
+    and RR(psi, phi), increasing in phi and monotone in psi, at the box's corners."""
+    both, eq_only, base_only, _ = (int(c) for c in cells)
+    discordant = eq_only + base_only
+    psi_lo, psi_hi = clopper_pearson_interval(both, both + discordant, alpha / 2)
+    phi_lo, phi_hi = ((0.0, 1.0) if discordant == 0
+                      else clopper_pearson_interval(eq_only, discordant, alpha / 2))
+    low = min(_ratio_of(psi_lo, phi_lo), _ratio_of(psi_hi, phi_lo))
+    high = max(_ratio_of(psi_lo, phi_hi), _ratio_of(psi_hi, phi_hi))
+    return (low, high)
 
 
 def _zero_equipped(out: dict[str, Any], discordant: int) -> dict[str, Any]:
@@ -505,6 +551,11 @@ def summarize(frame: pd.DataFrame | Rows, equipped: str = "local-level") -> dict
             "risk_ratio_ci95": (
                 f"paired bootstrap over encounters ({N_BOOT} resamples, seed {BOOT_SEED}, "
                 "percentile); exact conditional Clopper-Pearson bound when no equipped NMAC"
+            ),
+            "few_discordant": (
+                f"with fewer than {DISCORDANT_EXACT} discordant encounters, a ratio's interval "
+                "is the exact conditional one (" + CONDITIONAL_METHOD.removeprefix(
+                    "exact conditional: ") + ")"
             ),
         },
     }

@@ -11,8 +11,12 @@ import pytest
 from scipy import stats as sps  # type: ignore[import-untyped]
 
 from reports.stats import (
+    CONDITIONAL_METHOD,
+    DISCORDANT_EXACT,
+    bootstrap_ratio_interval,
     clopper_pearson_interval,
     paired_ratio,
+    paired_ratio_of_cells,
     summarize,
     summary_table,
     wilson_interval,
@@ -101,7 +105,11 @@ def test_all_nmacs() -> None:
     assert s["equipages"]["none"]["p_nmac"] == 1.0
     assert s["equipages"]["local-level"]["p_nmac_ci95"] == pytest.approx([6 / (6 + Z2), 1.0])
     assert s["risk_ratio"] == 1.0
-    assert s["risk_ratio_ci95"] == [1.0, 1.0]
+    # No discordant encounter: 6 of 6 with the event under both bound psi, phi is anything,
+    # so the interval is [psi_lo, 1 / psi_lo] (it was [1, 1], the bootstrap's collapse).
+    psi_lo = 0.0125 ** (1 / 6)
+    assert s["risk_ratio_ci95"] == pytest.approx([psi_lo, 1 / psi_lo])
+    assert s["risk_ratio_method"] == CONDITIONAL_METHOD
     assert s["induced_nmac"] == 0 and s["resolved_nmac"] == 0 and s["both_nmac"] == 6
 
 
@@ -141,15 +149,13 @@ def _simulated_misses(
     P(unequipped only), P(neither)."""
     p = np.asarray(cells)
     true_ratio = (p[0] + p[1]) / (p[0] + p[2])
-    eq_of_cell = np.array([True, True, False, False])
-    base_of_cell = np.array([True, False, True, False])
     rng = np.random.default_rng(2024)
     above = below = 0
     for counts in rng.multinomial(n, p, size=runs):
-        cell = np.repeat(np.arange(4), counts)  # order does not matter to the estimate
-        r = paired_ratio(eq_of_cell[cell], base_of_cell[cell])
-        assert r["method"] == "paired bootstrap", r  # the case under test, not the exact bound
-        lo, hi = r["ci95"]
+        # The bootstrap's own coverage, in every draw (paired_ratio uses it from
+        # DISCORDANT_EXACT discordant encounters on, the exact interval below).
+        assert counts[0] + counts[1] > 0, counts  # the case under test, not the exact bound
+        lo, hi = bootstrap_ratio_interval(tuple(int(c) for c in counts))  # type: ignore[arg-type]
         above += true_ratio < lo
         below += hi < true_ratio
     return above, below
@@ -175,6 +181,47 @@ def test_risk_ratio_interval_covers_the_true_ratio_95_percent_of_the_time(
     tail_lo, tail_hi = sps.binom.ppf(0.0005, runs, 0.025), sps.binom.isf(0.0005, runs, 0.025)
     for side, misses in (("above", above), ("below", below)):
         assert tail_lo <= misses <= tail_hi, f"{misses} of {runs} intervals {side} the ratio"
+
+
+@pytest.mark.parametrize("discordant", [0, 1, 2, 5])
+@pytest.mark.parametrize(("both", "phi"), [(0.6, 0.2), (0.6, 0.5), (0.03, 0.1)])
+def test_ratio_interval_keeps_its_coverage_with_few_discordant_pairs(
+    discordant: int, both: float, phi: float
+) -> None:
+    # Batches of 1000 encounters drawn with a known ratio and a few discordant encounters
+    # expected (at least 1, so that the true ratio is not 1); of those drawn with exactly
+    # `discordant` of them, a 95 % interval covers the true ratio at least 95 % of the time,
+    # less three Monte Carlo standard errors. The bootstrap's [1, 1] at 0 covers none.
+    n, runs, rate = 1000, 1500, max(discordant, 1) / 1000
+    p = np.array([both, rate * phi, rate * (1 - phi), 1 - both - rate])
+    true_ratio = (p[0] + p[1]) / (p[0] + p[2])
+    rng = np.random.default_rng(1000 * discordant + int(100 * phi) + int(100 * both))
+    seen: dict[tuple[int, ...], bool] = {}
+    drawn = covered = 0
+    for counts in rng.multinomial(n, p, size=runs):
+        cells = tuple(int(c) for c in counts)
+        if cells[1] + cells[2] != discordant or cells[0] + cells[1] == 0:
+            continue
+        if cells not in seen:
+            r = paired_ratio_of_cells(cells)  # type: ignore[arg-type]
+            assert r["method"] == CONDITIONAL_METHOD, r
+            lo, hi = r["ci95"]
+            seen[cells] = lo <= true_ratio <= (math.inf if hi is None else hi)
+        drawn += 1
+        covered += seen[cells]
+    assert drawn >= 100, drawn  # enough batches with this many discordant pairs
+    margin = 3 * math.sqrt(0.95 * 0.05 / drawn)
+    assert covered / drawn >= 0.95 - margin, f"covered {covered} of {drawn}"
+
+
+def test_few_discordant_pairs_switch_to_the_exact_interval_at_the_stated_count() -> None:
+    # Below DISCORDANT_EXACT discordant encounters the exact conditional interval, from it on
+    # the bootstrap (whose coverage the tests above measure at ~30 and ~400).
+    few = paired_ratio_of_cells((600, 2, DISCORDANT_EXACT - 3, 380))
+    many = paired_ratio_of_cells((600, 2, DISCORDANT_EXACT - 2, 380))
+    assert few["method"] == CONDITIONAL_METHOD and many["method"] == "paired bootstrap"
+    lo, hi = few["ci95"]
+    assert lo < few["ratio"] < hi
 
 
 def test_bootstrap_interval_on_a_large_sample_is_the_delta_method_one() -> None:
