@@ -76,7 +76,9 @@ def test_unweighted_batches_give_the_numbers_of_before() -> None:
     # Summaries written by reports.stats before the weighted statistics were added (commit
     # e8ead40): an unweighted batch keeps every figure, value for value.
     # Added since: Kish's effective size (the analysed count here) and reports.compare's
-    # comparison of the equipages; every other figure is as it was.
+    # comparison of the equipages; every other figure is as it was, but for the intervals of
+    # the ratios with fewer than 20 discordant encounters (regenerated deliberately: the
+    # bootstrap had given n50-few's LoWC ratio [1, 1], now the exact conditional interval).
     want = json.loads(GOLDEN.read_text())
     for name, frame in unweighted_cases().items():
         got = summarize(frame)
