@@ -33,7 +33,7 @@ from reports.rundir.parts import last_commit_time, read_parts
 from reports.rundir.parts import read_tracks as read_stored_tracks
 from reports.rundir.scan import PartScan, system_memory
 from reports.rundir.schema import DTYPE_ORDER, ROW_COLUMNS, empty_rows
-from reports.stats import LATENCY_COLUMNS, summarize, summary_table
+from reports.stats import LATENCY_COLUMNS, against_baseline, summarize, summary_table
 
 KEY = ["encounter_id", "equipage"]
 N_WORST = 10
@@ -373,13 +373,15 @@ def summary_csv(summary: Mapping[str, Any]) -> pd.DataFrame:
     encounter counts; ratios sit on the equipped row."""
     table = summary_table(summary) if summary.get("equipages") else pd.DataFrame(
         {"equipage": pd.Series(dtype=str)})
-    is_eq = table["equipage"] == summary.get("equipped")
-    low, high = (summary.get("lowc_ratio_ci95") or [None, None])[:2]
-    extra = {"lowc_ratio": summary.get("lowc_ratio"), "lowc_ratio_lo95": low,
-             "lowc_ratio_hi95": high}
-    for col, value in extra.items():
+    lowc: dict[str, list[Any]] = {"lowc_ratio": [], "lowc_ratio_lo95": [], "lowc_ratio_hi95": []}
+    for eq in table["equipage"]:
+        paired = against_baseline(summary, str(eq))
+        low, high = (paired.get("lowc_ratio_ci95") or [None, None])[:2]
+        for col, value in zip(lowc, (paired.get("lowc_ratio"), low, high), strict=True):
+            lowc[col].append(value)
+    for col, values in lowc.items():
         if col not in table:
-            table[col] = [value if e else None for e in is_eq]
+            table[col] = values
     table.insert(1, "n_encounters", summary.get("n_encounters"))
     return table
 
@@ -420,7 +422,7 @@ def build_report(run_dir: Where) -> Path | str:
     with system_memory():
         scan = PartScan(root)
         run = RunData(root, manifest, scan, read_tracks(root, []))
-        summary = _json_clean(summarize(scan))
+        summary = _json_clean(summarize(scan, order=manifest.spec.equipages))
         store_file(root, "summary.json", json_text(summary))
         store_lines(root, "encounters.csv", encounters_csv(scan))
         store_file(root, "summary.csv",

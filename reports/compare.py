@@ -122,6 +122,7 @@ def _against(rows: pd.DataFrame, base: pd.DataFrame | None, ratio: RatioFn,
         r = ratio(y, y_base)
         res[f"{metric}_ratio"] = r["ratio"]
         res[f"{metric}_ratio_ci95"] = r["ci95"]
+        res[f"{metric}_ratio_method"] = r["method"]
         res[f"{metric}_ratio_note"] = r["note"]
         if weighted is not None and w is not None:
             rw = weighted.ratio(y, y_base, w)

@@ -72,23 +72,58 @@ def equipage_label(name: str) -> str:
     return f"unequipped ({name})" if name == BASELINE else f"equipped ({name})"
 
 
+SAMPLE_ONLY = " over this sample (not the airspace)"
+CI_LABEL = ", 95 % interval"
+FILES_LABEL = " over these files (counts, no population)"
+# A ratio's interval method (reports.stats) as the headline names it beside the interval.
+RATIO_METHODS = {
+    "paired bootstrap": "paired bootstrap",
+    "paired Poisson bootstrap": "paired bootstrap",
+    "exact conditional (Clopper-Pearson on discordant pairs)": "exact conditional bound",
+}
+
+
+def method_name(method: Any) -> str:
+    """A ratio interval's method in a few words (summary.json's *_method in full)."""
+    text = str(method or "")
+    if text in RATIO_METHODS:
+        return RATIO_METHODS[text]
+    if text.startswith("exact conditional"):
+        return "exact conditional"
+    if text.startswith("MOVER"):
+        return "MOVER"
+    if text.startswith("Bonferroni"):
+        return "Bonferroni bound"
+    return text
+
+
+def is_sampled(summary: Mapping[str, Any]) -> bool:
+    """Whether the encounters are a random sample of a model (so intervals mean something);
+    a batch of encounter files is not (summary.json's "sampled", true when absent)."""
+    return summary.get("sampled") is not False
+
+
 def _probability_row(summary: Mapping[str, Any], equipages: list[str], metric: str,
                      weighted: bool) -> dict[str, Any]:
-    """P(metric) per equipage: value, interval, and (unweighted) the count of analysed."""
+    """P(metric) per equipage: value, interval (not for a batch of files), and (unweighted)
+    the count of analysed."""
     name = "NMAC" if metric == "nmac" else "LoWC"
     suffix = "_weighted" if weighted else ""
+    sampled = is_sampled(summary)
     cells = []
     for eq in equipages:
         base = f"equipages/{eq}"
-        parts = [_n(summary, f"{base}/p_{metric}{suffix}"), _t(" "),
-                 _ci(summary, f"{base}/p_{metric}{suffix}_ci95")]
+        parts = [_n(summary, f"{base}/p_{metric}{suffix}")]
+        if sampled:
+            parts += [_t(" "), _ci(summary, f"{base}/p_{metric}{suffix}_ci95")]
         if not weighted:
             parts += [_t(" \u2014 "), _n(summary, f"{base}/n_{metric}"), _t(" of "),
                       _n(summary, f"{base}/n_analysed")]
         cells.append(parts)
     label = f"P({name})" + (", importance-weighted" if weighted else "")
     if not weighted and summary.get("weighted"):
-        label += " in the sample (the proposal's, not the airspace's)"
+        label += SAMPLE_ONLY
+    label += CI_LABEL if sampled else FILES_LABEL
     return {"key": f"p_{metric}{suffix}", "label": label, "cells": cells}
 
 
@@ -123,13 +158,21 @@ def _ratio_row(summary: Mapping[str, Any], equipages: list[str], metric: str,
         if not _has(summary, path):
             cells.append([_t(DASH)])
             continue
-        parts = [_n(summary, path), _t(" "), _ci(summary, f"{path}_ci95")]
+        parts = [_n(summary, path)]
+        if is_sampled(summary):
+            parts += [_t(" "), _ci(summary, f"{path}_ci95")]
+            method = f"{path}_method"
+            if _has(summary, method) and lookup(summary, f"{path}_ci95") is not None:
+                parts.append(_t(f" ({method_name(lookup(summary, method))})"))
         note = lookup(summary, f"{path}_note") if _has(summary, f"{path}_note") else ""
         if note and lookup(summary, path) is None:
             parts.append(_t(f" ({note})"))
         cells.append(parts)
     name = "NMAC ratio" if metric == "nmac" else "LoWC ratio"
     label = f"{name}, equipped / unequipped" + (", importance-weighted" if weighted else "")
+    if not weighted and summary.get("weighted"):
+        label += SAMPLE_ONLY
+    label += CI_LABEL if is_sampled(summary) else FILES_LABEL
     return {"key": f"{metric}_ratio{'_weighted' if weighted else ''}", "label": label,
             "cells": cells}
 

@@ -58,7 +58,7 @@ Methods (all intervals 95 %, two-sided):
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -520,17 +520,42 @@ def _column(rows: Rows, name: str) -> pd.Series | None:
     return got[name].reset_index(drop=True) if name in got else None
 
 
-def summarize(frame: pd.DataFrame | Rows, equipped: str = "local-level") -> dict[str, Any]:
+DEFAULT_EQUIPPED = "local-level"
+
+
+def ordered_equipages(flown: set[str], order: Sequence[str] | None = None) -> list[str]:
+    """The baseline first, then the equipages in the order asked for (`order`), then any
+    other flown, alphabetically."""
+    asked = [e for e in (order or ()) if e in flown and e != BASELINE]
+    rest = sorted(flown - set(asked) - {BASELINE})
+    return ([BASELINE] if BASELINE in flown else []) + list(dict.fromkeys(asked)) + rest
+
+
+def choose_equipped(equipages: Sequence[str], equipped: str | None = None) -> str | None:
+    """The equipage compared at summary.json's top: `equipped` when flown, else local-level
+    when flown, else the first equipped one; None when every run flew unequipped."""
+    others = [e for e in equipages if e != BASELINE]
+    for preferred in (equipped, DEFAULT_EQUIPPED):
+        if preferred in others:
+            return preferred
+    return others[0] if others else None
+
+
+def summarize(frame: pd.DataFrame | Rows, equipped: str | None = DEFAULT_EQUIPPED,
+              order: Sequence[str] | None = None) -> dict[str, Any]:
     """summary.json's content from result rows (one row per encounter and equipage): a
     DataFrame, or a run directory's parts (`reports.columns.PartScan`) read a few columns at a
-    time: the flags, then each percentile's column alone."""
+    time: the flags, then each percentile's column alone. order: the equipages as asked for
+    (the batch's --equipage), the order summary.json lists them in after the baseline;
+    equipped: the one compared at the top (`choose_equipped`; null with no equipped run)."""
     rows = rows_of(frame)
     flags = rows.frame(FLAG_COLUMNS).reset_index(drop=True)
     key = _key_column(flags)
     status = flags["status"].astype(str) if "status" in flags else pd.Series("ok", flags.index)
     ok = status == "ok"
     equipage = flags["equipage"].astype(str).to_numpy()
-    equipages = sorted(set(equipage), key=lambda e: (e != BASELINE, e))
+    equipages = ordered_equipages(set(equipage), order)
+    equipped = choose_equipped(equipages, equipped)
     mask = analysed_mask(flags)
     analysed = flags[mask]
     weights = pd.to_numeric(flags["weight"], errors="coerce") if "weight" in flags else None
@@ -585,7 +610,8 @@ def summarize(frame: pd.DataFrame | Rows, equipped: str = "local-level") -> dict
     return result
 
 
-def _paired(analysed: pd.DataFrame, key: str, equipped: str, weighted: bool) -> dict[str, Any]:
+def _paired(analysed: pd.DataFrame, key: str, equipped: str | None,
+            weighted: bool) -> dict[str, Any]:
     empty: dict[str, Any] = {
         "risk_ratio": None,
         "risk_ratio_ci95": None,
@@ -598,6 +624,9 @@ def _paired(analysed: pd.DataFrame, key: str, equipped: str, weighted: bool) -> 
         "induced_lowc": None,
         "resolved_lowc": None,
     }
+    if equipped is None:
+        empty["risk_ratio_note"] = "no equipped equipage flown: every run flew unequipped"
+        return empty
     eq_rows = analysed[analysed["equipage"] == equipped].set_index(key).sort_index()
     base_rows = analysed[analysed["equipage"] == BASELINE].set_index(key).sort_index()
     if eq_rows.empty or base_rows.empty:
@@ -660,21 +689,44 @@ def summary_table(summary: Mapping[str, Any]) -> pd.DataFrame:
             "latency_p50_ms": s["latency_ms"]["p50"],
             "latency_p99_ms": s["latency_ms"]["p99"],
         }
-        is_eq = eq == summary.get("equipped")
-        ci = summary.get("risk_ratio_ci95") or [None, None]
-        row["risk_ratio"] = summary.get("risk_ratio") if is_eq else None
-        row["risk_ratio_lo95"] = ci[0] if is_eq else None
-        row["risk_ratio_hi95"] = ci[1] if is_eq else None
-        row["induced_nmac"] = summary.get("induced_nmac") if is_eq else None
-        row["resolved_nmac"] = summary.get("resolved_nmac") if is_eq else None
+        paired = against_baseline(summary, eq)
+        ci = paired.get("risk_ratio_ci95") or [None, None]
+        row["risk_ratio"] = paired.get("risk_ratio")
+        row["risk_ratio_lo95"] = ci[0]
+        row["risk_ratio_hi95"] = ci[1]
+        row["induced_nmac"] = paired.get("induced_nmac")
+        row["resolved_nmac"] = paired.get("resolved_nmac")
         if summary.get("weighted"):
-            row.update(_weighted_columns(summary, s, is_eq))
+            row.update(_weighted_columns(paired, s))
         rows.append(row)
     return pd.DataFrame(rows)
 
 
-def _weighted_columns(summary: Mapping[str, Any], s: Mapping[str, Any],
-                      is_eq: bool) -> dict[str, Any]:
+# summary.json's names of the paired figures at its top, and comparison/against_none's.
+PAIRED_NAMES = {"risk_ratio": "nmac_ratio", "lowc_ratio": "lowc_ratio"}
+PAIRED_COUNTS = ("induced_nmac", "resolved_nmac", "induced_lowc", "resolved_lowc")
+
+
+def against_baseline(summary: Mapping[str, Any], equipage: str) -> dict[str, Any]:
+    """An equipage's paired figures against the baseline, named as summary.json's top names
+    the batch's equipped one's (risk_ratio, lowc_ratio, their _ci95, _weighted, induced_nmac,
+    ...): from the top for it, from comparison/against_none for the others; {} for the
+    baseline."""
+    if equipage == BASELINE:
+        return {}
+    if equipage == summary.get("equipped"):
+        return dict(summary)
+    against = (summary.get("comparison") or {}).get("against_none") or {}
+    c = against.get(equipage) or {}
+    out: dict[str, Any] = {k: c.get(k) for k in PAIRED_COUNTS}
+    for top, name in PAIRED_NAMES.items():
+        for tail in ("", "_ci95", "_method", "_note", "_weighted", "_weighted_ci95"):
+            if f"{name}{tail}" in c:
+                out[f"{top}{tail}"] = c[f"{name}{tail}"]
+    return out
+
+
+def _weighted_columns(paired: Mapping[str, Any], s: Mapping[str, Any]) -> dict[str, Any]:
     """summary.csv's importance-weighted columns (a weighted batch only)."""
     row: dict[str, Any] = {"n_effective": s.get("n_effective")}
     for metric in ("nmac", "lowc"):
@@ -683,8 +735,8 @@ def _weighted_columns(summary: Mapping[str, Any], s: Mapping[str, Any],
         row[f"p_{metric}_weighted_lo95"] = lo
         row[f"p_{metric}_weighted_hi95"] = hi
     for prefix in ("risk_ratio_weighted", "lowc_ratio_weighted"):
-        lo, hi = (summary.get(f"{prefix}_ci95") or [None, None]) if is_eq else [None, None]
-        row[prefix] = summary.get(prefix) if is_eq else None
+        lo, hi = paired.get(f"{prefix}_ci95") or [None, None]
+        row[prefix] = paired.get(prefix)
         row[f"{prefix}_lo95"] = lo
         row[f"{prefix}_hi95"] = hi
     return row

@@ -360,24 +360,44 @@ def _fly(spec: Any, args: argparse.Namespace, executor: Any, store: RunStore) ->
 
 
 def _num(value: Any) -> str:
-    return "null" if value is None else f"{value:.3g}"
+    return "\u2013" if value is None else f"{value:.3g}"
+
+
+def _ratio_text(summary: dict[str, Any], eq: str, w: str) -> str:
+    """One equipped equipage's NMAC ratio against none, named, with its 95 % interval; why
+    it is missing when it is."""
+    from reports.stats import against_baseline  # scipy: only once a batch is summarised
+
+    paired = against_baseline(summary, eq)
+    name = f"{'weighted ' if w else ''}NMAC ratio {eq}/none"
+    ratio = paired.get(f"risk_ratio{w}")
+    if ratio is None:
+        note = paired.get(f"risk_ratio{w}_note") or summary.get("risk_ratio_note") or "undefined"
+        return f"{name} undefined ({note})"
+    text = f"{name} {_num(ratio)}"
+    ci = paired.get(f"risk_ratio{w}_ci95")
+    if ci:
+        text += f" [{_num(ci[0])}, {_num(ci[1]) if ci[1] is not None else 'unbounded'}] (95 %)"
+    return text
 
 
 def summary_line(summary: dict[str, Any]) -> str:
-    """The batch's result in one line: NMACs per equipage, the risk ratio, failures."""
+    """The batch's result in one line: NMACs per equipage, each equipped equipage's NMAC
+    ratio against the unequipped runs (none without a baseline), failures."""
     parts = []
     w = "_weighted" if summary.get("weighted") else ""  # importance weights: the estimates
     for eq, s in summary["equipages"].items():
         lo, hi = s[f"p_nmac{w}_ci95"]
         p = f"{'weighted ' if w else ''}P {_num(s[f'p_nmac{w}'])} [{_num(lo)}, {_num(hi)}]"
         parts.append(f"{eq} {s['n_nmac']} NMAC, {p}")
-    rr = f"{'weighted ' if w else ''}risk ratio {_num(summary.get(f'risk_ratio{w}'))}"
-    ci = summary.get(f"risk_ratio{w}_ci95")
-    if ci:
-        rr += f" [{_num(ci[0])}, {_num(ci[1])}]"
+    equipped = [str(e) for e in summary["equipages"] if e != "none"]
+    if "none" in summary["equipages"]:
+        parts += [_ratio_text(summary, eq, w) for eq in equipped]
+    elif equipped:
+        parts.append("no NMAC ratio (no unequipped 'none' runs to compare with)")
     if w:
-        rr += f"; effective sample size {_num(summary.get('n_effective'))}"
+        parts.append(f"effective sample size {_num(summary.get('n_effective'))}")
     return (
-        f"{summary['n_encounters']} encounters; " + "; ".join(parts) + f"; {rr}; "
+        f"{summary['n_encounters']} encounters; " + "; ".join(parts) + "; "
         f"{summary['failed']} failed runs"
     )
