@@ -10,17 +10,16 @@ import pandas as pd
 import pytest
 from scipy import stats as sps  # type: ignore[import-untyped]
 
-from reports.stats import (
+from reports.intervals import (
     CONDITIONAL_METHOD,
     DISCORDANT_EXACT,
     bootstrap_ratio_interval,
     clopper_pearson_interval,
     paired_ratio,
     paired_ratio_of_cells,
-    summarize,
-    summary_table,
     wilson_interval,
 )
+from reports.stats import summarize, summary_table
 
 Z95 = 1.959963984540054
 Z2 = Z95**2
