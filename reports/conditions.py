@@ -292,7 +292,9 @@ def loop_config_name(manifest: Manifest) -> str:
     defaults, a shipped config by name, or its own."""
     kind, name = manifest.config.get("kind"), manifest.config.get("name")
     if kind == "defaults":
-        return "the closed loop's flight-tuned defaults (harness.flight.config.LoopConfig)"
+        text = "the closed loop's flight-tuned defaults (harness.flight.config.LoopConfig)"
+        flown = _mapping(manifest.spec.loop.get("aircraft")).get("name")
+        return text + (f", flying the {flown} within its own limits" if flown else "")
     if kind == "shipped":
         return f"the shipped configuration {name!r} (harness/flight/configs/{name}.toml)"
     if kind == "own":

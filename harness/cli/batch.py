@@ -136,11 +136,16 @@ def build_spec(args: argparse.Namespace) -> Any:
     if not 0 <= args.first <= MAX_FIRST:
         raise argument_error("--first", f"must be in [0, 2**62], got {args.first}")
     equipages = tuple(e.strip() for e in args.equipage.split(",") if e.strip())
-    if not equipages or len(set(equipages)) != len(equipages):
-        raise argument_error("--equipage", f"bad list {args.equipage!r}")
+    if not equipages:
+        raise argument_error("--equipage", f"bad list {args.equipage!r}: it names no equipage")
+    twice = sorted({e for e in equipages if equipages.count(e) > 1})
+    if twice:
+        raise argument_error("--equipage", f"bad list {args.equipage!r}: "
+                             f"{', '.join(map(repr, twice))} named twice")
     for eq in equipages:
         if eq not in EQUIPAGES:
-            raise argument_error("--equipage", f"unknown {eq!r} (known: {EQUIPAGES})")
+            raise argument_error("--equipage",
+                                 f"unknown {eq!r} (known: {', '.join(EQUIPAGES)})")
     if args.encounters:
         files = tuple(args.encounters)
         for f in files:
@@ -218,7 +223,6 @@ EXPORT_TEMPLATE = ("wellclear", "export", "{run_dir}", "--encounter={encounter}"
 
 
 def manifest(spec: Any, args: argparse.Namespace) -> Manifest:
-    from harness.flight.config_record import config_record
     from reports.rundir.manifest import Manifest, utc_now
 
     rerun, rerun_file = rerun_templates(spec, args)
@@ -232,8 +236,23 @@ def manifest(spec: Any, args: argparse.Namespace) -> Manifest:
         rerun=tuple(rerun),
         rerun_file=tuple(rerun_file),
         export=EXPORT_TEMPLATE,
-        config=config_record(record.loop),
+        config=loop_record(spec.loop_config, record.loop),
     )
+
+
+def loop_record(config: Any, loop: dict[str, Any]) -> dict[str, Any]:
+    """manifest.json's "config" (harness.flight.config_record): a loop that is the defaults
+    flying its aircraft (`--aircraft` without `--config`: the defaults with that aircraft's
+    limits) is recorded as the defaults, against those defaults."""
+    from harness.flight.config import LoopConfig
+    from harness.flight.config_record import config_record
+
+    record = config_record(loop)
+    if record["kind"] == "own" and config.aircraft is not None:
+        flown = json.loads(json.dumps(LoopConfig().flying(config.aircraft).to_dict()))
+        if json.loads(json.dumps(loop)) == flown:
+            record.update(kind="defaults", defaults=flown)
+    return record
 
 
 def _in_batch(indices: set[int], spec: Any) -> set[int]:

@@ -100,6 +100,9 @@ def test_the_planner_configuration_is_named_or_its_changes_listed(
 ) -> None:
     assert manifest_dict["config"]["kind"] == "defaults"  # as `wellclear batch` names it
     assert "flight-tuned defaults" in conditions.planner_text(manifest(manifest_dict))
+    flown = manifest_dict["spec"]["loop"]["aircraft"]["name"]
+    assert f"defaults (harness.flight.config.LoopConfig), flying the {flown} within its own " \
+        "limits." in conditions.planner_text(manifest(manifest_dict))
     m = manifest(manifest_dict, spec__loop__planner__k1=5.0)
     assert "the loop's defaults changed in k1 = 5" in conditions.planner_text(m)
     unnamed = copy.deepcopy(manifest_dict)  # written before the writer named its config
