@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.resolution import GRAVITY_MPS2, FloatArray, ResolutionConfig, Resolver
+from planner.volumes import protected_cylinder
 
 
 def project_turns(course_rad: float, speed_mps: float, targets_rad: FloatArray,
@@ -85,9 +86,10 @@ class KinematicBands(Resolver):
         # intruders relative to the ownship's start: (n, t, 3)
         intr = rel[:, None, :] + intr_vel[:, None, :] * t[None, :, None]
         dh = intr[None, :, :, :2] - horiz[:, None, :, :]  # (k, n, t, 2)
-        h_sep = np.hypot(dh[..., 0], dh[..., 1]) / cfg.protected_horizontal_m  # (k, n, t)
+        volume = protected_cylinder(cfg)
+        h_sep = np.hypot(dh[..., 0], dh[..., 1]) / volume.radius_m  # (k, n, t)
         own_z = rates[:, None] * t[None, :]  # (v, t)
-        v_sep = np.abs(intr[None, :, :, 2] - own_z[:, None, :]) / cfg.protected_vertical_m
+        v_sep = np.abs(intr[None, :, :, 2] - own_z[:, None, :]) / volume.half_height_m
         cost = self._cost
         # A candidate is in a band when, for some intruder and instant, both separations are
         # under 1: counted as a product of 0/1 matrices (exact integers), without the

@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 from planner.config import PlannerConfig
 from planner.graph import ManeuverGraph
 from planner.sampling import EdgeSamples
+from planner.volumes import planning_cylinder
 
 FloatArray = NDArray[np.float64]
 
@@ -121,8 +122,9 @@ class CostModel:
         self.final_nodes = graph.edges[flight:, 0]
         self.node_points = graph.positions[:-1]
         self.final_points = graph.positions[self.final_nodes]
-        self.half_height = 0.5 * config.h_s
-        self.radius2 = config.d_s**2
+        volume = planning_cylinder(config)
+        self.half_height = volume.half_height_m
+        self.radius2 = volume.radius_m**2
         self.min_distance2 = config.threat_min_distance_m**2
         self.limits2 = np.array([self.radius2, self.half_height**2])[:, None, None]
         # Weight of each table row in E21 (the total row's own weight is 1).

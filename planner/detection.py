@@ -18,6 +18,7 @@ from planner.config import PlannerConfig
 from planner.errors import PlannerInputError
 from planner.state import OwnshipState, Track
 from planner.validation import vector3
+from planner.volumes import planning_cylinder
 
 FloatArray = NDArray[np.float64]
 SCALAR_ROWS = 16  # up to this many rows, linear_conflicts loops over plain floats
@@ -76,8 +77,8 @@ def detect_threats(ownship: OwnshipState, tracks: Sequence[Track],
     horizon = cfg.look_ahead_s(ownship.speed_mps) if look_ahead_s is None else look_ahead_s
     t_cpa, miss_x, miss_y, vertical, entering = _cpa_rows(ownship, tracks, cfg, horizon,
                                                           ownship_velocity_ned)
-    radius = cfg.d_s + cfg.threat_buffer_horizontal_m
-    half_height = 0.5 * cfg.h_s + cfg.threat_buffer_vertical_m
+    radius = planning_cylinder(cfg).radius_m + cfg.threat_buffer_horizontal_m
+    half_height = planning_cylinder(cfg).half_height_m + cfg.threat_buffer_vertical_m
     t_arr = np.array(t_cpa, dtype=np.float64)
     # np.hypot, not math.hypot: the two can round differently
     horizontal = np.hypot(np.array(miss_x, dtype=np.float64), np.array(miss_y, dtype=np.float64))
@@ -97,8 +98,8 @@ def conflict_flags(ownship: OwnshipState, tracks: Sequence[Track], config: Plann
     without the report's arrays): for avoidance at each update."""
     t_cpa, miss_x, miss_y, vertical, entering = _cpa_rows(ownship, tracks, config,
                                                           look_ahead_s, ownship_velocity_ned)
-    radius = config.d_s + config.threat_buffer_horizontal_m
-    half_height = 0.5 * config.h_s + config.threat_buffer_vertical_m
+    radius = planning_cylinder(config).radius_m + config.threat_buffer_horizontal_m
+    half_height = planning_cylinder(config).half_height_m + config.threat_buffer_vertical_m
     return [entered or (0.0 <= t <= look_ahead_s and v < half_height
                         and _inside_radius(mx, my, radius))
             for t, mx, my, v, entered in zip(t_cpa, miss_x, miss_y, vertical, entering,
@@ -129,8 +130,8 @@ def _cpa_rows(ownship: OwnshipState, tracks: Sequence[Track], cfg: PlannerConfig
     else:
         ovx, ovy, ovz = vector3("ownship_velocity_ned", ownship_velocity_ned)
     ox, oy, oz = ownship.position_ned
-    radius = cfg.d_s + cfg.threat_buffer_horizontal_m
-    half_height = 0.5 * cfg.h_s + cfg.threat_buffer_vertical_m
+    radius = planning_cylinder(cfg).radius_m + cfg.threat_buffer_horizontal_m
+    half_height = planning_cylinder(cfg).half_height_m + cfg.threat_buffer_vertical_m
     # Plain floats per track (a handful of tracks: numpy's per-call cost would dominate);
     # the same IEEE operations in the same order as the array form, so the same bits.
     t_cpa: list[float] = []
@@ -165,8 +166,8 @@ def entry_flags(ownship: OwnshipState, tracks: Sequence[Track], config: PlannerC
     """entry_conflicts as plain bools."""
     ovx, ovy, ovz = vector3("ownship_velocity_ned", ownship_velocity_ned)
     ox, oy, oz = ownship.position_ned
-    radius = config.d_s + config.threat_buffer_horizontal_m
-    half_height = 0.5 * config.h_s + config.threat_buffer_vertical_m
+    radius = planning_cylinder(config).radius_m + config.threat_buffer_horizontal_m
+    half_height = planning_cylinder(config).half_height_m + config.threat_buffer_vertical_m
     return [_enters(tp[0] - ox, tp[1] - oy, tp[2] - oz, tv[0] - ovx, tv[1] - ovy, tv[2] - ovz,
                     look_ahead_s, radius, half_height)
             for tp, tv in ((t.position_ned, t.velocity_ned) for t in tracks)]

@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 
 from planner.errors import PlannerInputError
 from planner.resolution import FloatArray, ResolutionConfig, Resolver, conflicts
+from planner.volumes import protected_cylinder
 
 MvpMode = Literal["both", "horizontal", "vertical"]
 MVP_MODES: tuple[str, ...] = ("both", "horizontal", "vertical")
@@ -76,8 +77,9 @@ class ModifiedVoltagePotential(Resolver):
         cfg = self.config
         if not ahead.any():  # a conflict only on the way back: fly on as now
             return course_rad, float(position[2]), True
+        volume = protected_cylinder(cfg)
         dv_h, dv_z, t = mvp_velocity_change(rel[ahead], intr_vel[ahead], own_vel, course_rad,
-                                         cfg.protected_horizontal_m, cfg.protected_vertical_m,
+                                         volume.radius_m, volume.half_height_m,
                                          cfg.look_ahead_s)
         new = own_vel.copy()
         if self.mode != "vertical":

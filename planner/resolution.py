@@ -23,6 +23,7 @@ from planner.avoidance import Decision, OwnshipMotion, Vec3
 from planner.detection import linear_conflicts
 from planner.errors import PlannerInputError
 from planner.state import Track
+from planner.volumes import protected_cylinder
 
 FloatArray = NDArray[np.float64]
 GRAVITY_MPS2 = 9.80665
@@ -129,8 +130,9 @@ def conflicts(rel_pos: FloatArray, intr_vel: FloatArray, own_vel: FloatArray,
               cfg: ResolutionConfig) -> NDArray[np.bool_]:
     """Which intruders enter the protected volume within the look-ahead, both flying
     straight (planner.detection's entry test)."""
-    return linear_conflicts(rel_pos, intr_vel - own_vel, cfg.look_ahead_s,
-                            cfg.protected_horizontal_m, cfg.protected_vertical_m)
+    volume = protected_cylinder(cfg)
+    return linear_conflicts(rel_pos, intr_vel - own_vel, cfg.look_ahead_s, volume.radius_m,
+                            volume.half_height_m)
 
 
 def rejoin_velocity(position: FloatArray, speed_mps: float, w_f: Vec3,

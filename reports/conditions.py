@@ -18,6 +18,7 @@ from typing import Any
 import pandas as pd
 
 from encounters.types import NMAC_VOLUME, WELL_CLEAR_VOLUME
+from planner.volumes import settings_cylinder
 from reports.html import format_value
 from reports.rundir.manifest import Manifest
 
@@ -313,31 +314,45 @@ PLANNERS: dict[str, tuple[str, str]] = {
 }
 
 
+def flown_volume(manifest: Manifest, equipage: str) -> tuple[str, float, float] | None:
+    """("planning" | "protected", radius, half-height) of the volume the equipage protected:
+    as the writer recorded it (manifest.volumes, from planner.volumes' function the flight
+    uses), or, for a manifest written before it recorded them, that function on the recorded
+    settings; None for an equipage with no volume."""
+    recorded = manifest.volumes.get(equipage)
+    if isinstance(recorded, Mapping):
+        return (str(recorded["volume"]), float(recorded["radius_m"]),
+                float(recorded["half_height_m"]))
+    key = PLANNERS.get(equipage, ("", equipage))[1]
+    got = settings_cylinder(_mapping(manifest.spec.loop.get(key)))
+    return None if got is None else (got[0], got[1].radius_m, got[1].half_height_m)
+
+
+def volume_text(volume: tuple[str, float, float]) -> str:
+    kind, radius, half = volume
+    return f"{kind} volume radius {_g(radius)} m, \u00b1{_g(half)} m vertically"
+
+
 def _key_settings(settings: Mapping[str, Any]) -> list[str]:
     keys = []
-    if "d_s" in settings:
-        keys.append(f"planning volume {_g(settings.get('d_s'))} m, "
-                    f"\u00b1{_g(settings.get('h_s'))} m")
     if "r" in settings:
         keys.append(f"graph r {_g(settings.get('r'))} m, m {_g(settings.get('m'))}, "
                     f"k {_g(settings.get('k'))}")
     if "collision_check" in settings:
         keys.append(f"collision check {settings['collision_check']}")
-    if "protected_horizontal_m" in settings:
-        keys.append(f"protected volume {_g(settings.get('protected_horizontal_m'))} m, "
-                    f"\u00b1{_g(settings.get('protected_vertical_m'))} m")
     if "look_ahead_s" in settings:
         keys.append(f"look-ahead {_g(settings.get('look_ahead_s'))} s")
     return keys
 
 
 def equipage_text(loop: Mapping[str, Any], equipage: str,
-                  defaults: Mapping[str, Any] | None) -> str:
-    """One equipped equipage: what flies it, its key settings, how they differ from the
-    loop's defaults (or its configuration's name)."""
+                  defaults: Mapping[str, Any] | None,
+                  volume: tuple[str, float, float] | None = None) -> str:
+    """One equipped equipage: what flies it, the volume it protected (`flown_volume`), its key
+    settings, how they differ from the loop's defaults (or its configuration's name)."""
     what, key = PLANNERS.get(equipage, ("a planner of the harness", equipage))
     settings = _mapping(loop.get(key))
-    parts = _key_settings(settings)
+    parts = ([volume_text(volume)] if volume is not None else []) + _key_settings(settings)
     if settings.get("name"):
         parts.append(f"configuration {settings['name']!r}")
     elif defaults is not None and settings:
@@ -357,7 +372,8 @@ def planner_text(manifest: Manifest) -> str:
     if not equipped:
         return "none: every run flew unequipped"
     defaults = default_loop(manifest)
-    each = "; ".join(equipage_text(spec.loop, eq, defaults) for eq in equipped)
+    each = "; ".join(equipage_text(spec.loop, eq, defaults, flown_volume(manifest, eq))
+                     for eq in equipped)
     return (f"configuration: {loop_config_name(manifest)}. {each}; unequipped {BASELINE!r} "
             "flies the mission")
 
@@ -541,6 +557,26 @@ def _failure_caveat(summary: Mapping[str, Any]) -> list[Caveat]:
                    "(paired analysis); the failures table lists them.")]
 
 
+def _volume_caveats(manifest: Manifest) -> list[Caveat]:
+    """An equipage whose protected volume is smaller than well clear's does not try to keep
+    well clear: say so, naming both volumes and where the one is smaller."""
+    _, (wc_h, wc_v) = volumes(manifest)
+    out = []
+    for eq in manifest.spec.equipages:
+        volume = flown_volume(manifest, eq) if eq != BASELINE else None
+        if volume is None:
+            continue
+        kind, radius, half = volume
+        smaller = [w for w, flown, wc in (("radius", radius, wc_h), ("height", half, wc_v))
+                   if flown < wc]
+        if smaller:
+            out.append(Caveat(f"volume/{eq}",
+                              f"{eq!r} protects a {volume_text(volume)}, smaller than the "
+                              f"well-clear volume (radius {_g(wc_h)} m, \u00b1{_g(wc_v)} m) in "
+                              f"{' and '.join(smaller)}: it does not try to keep well clear."))
+    return out
+
+
 def _ideal_caveat(manifest: Manifest) -> list[Caveat]:
     truth = is_truth(manifest.spec.loop)
     calm = air(manifest)[1]
@@ -566,6 +602,7 @@ def caveats(manifest: Manifest, summary: Mapping[str, Any], equipped: str,
         return _failure_caveat(summary)
     return [
         *_lowc_caveats(summary, equipped, manifest),
+        *_volume_caveats(manifest),
         *_nmac_caveats(summary, equipped),
         *_weight_caveat(summary),
         *_failure_caveat(summary),

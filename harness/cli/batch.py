@@ -237,7 +237,26 @@ def manifest(spec: Any, args: argparse.Namespace) -> Manifest:
         rerun_file=tuple(rerun_file),
         export=EXPORT_TEMPLATE,
         config=loop_record(spec.loop_config, record.loop),
+        volumes=flown_volumes(spec.loop_config, spec.equipages),
     )
+
+
+def flown_volumes(config: Any, equipages: tuple[str, ...]) -> dict[str, Any]:
+    """manifest.json's "volumes": each equipped equipage's cylinder, by the function its
+    planner flies with (planner.volumes)."""
+    from planner.volumes import planning_cylinder, protected_cylinder
+    from reports.conditions import PLANNERS
+
+    out: dict[str, Any] = {}
+    for eq in equipages:
+        if eq not in PLANNERS:
+            continue
+        settings = getattr(config, PLANNERS[eq][1])
+        if hasattr(settings, "h_s"):
+            out[eq] = {"volume": "planning", **planning_cylinder(settings).to_dict()}
+        else:
+            out[eq] = {"volume": "protected", **protected_cylinder(settings).to_dict()}
+    return out
 
 
 def loop_record(config: Any, loop: dict[str, Any]) -> dict[str, Any]:

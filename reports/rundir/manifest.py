@@ -154,6 +154,11 @@ class Manifest:
     no flight code): "kind" ("defaults", "shipped" or "own"), "name" (a shipped config's, else
     ""), "defaults" (the loop's default config when written, as spec.loop holds a config).
     Empty in a manifest written before it had one.
+
+    volumes: the volume each equipped equipage protected, as the writer computed it with the
+    flight's own function (planner.volumes): {equipage: {"volume": "planning" | "protected",
+    "radius_m", "half_height_m"}}. Empty in a manifest written before it had one (the report
+    then computes them from spec.loop with the same function).
     """
 
     kind: str
@@ -166,6 +171,7 @@ class Manifest:
     export: tuple[str, ...] = ()
     resumes: tuple[Resume, ...] = ()
     config: dict[str, Any] = field(default_factory=dict)
+    volumes: dict[str, Any] = field(default_factory=dict)
     schema_version: int = SCHEMA_VERSION
 
     def to_dict(self) -> dict[str, Any]:
@@ -181,6 +187,7 @@ class Manifest:
             "export": list(self.export),
             "resumes": [dataclasses.asdict(r) for r in self.resumes],
             **({"config": dict(self.config)} if self.config else {}),
+            **({"volumes": dict(self.volumes)} if self.volumes else {}),
         }
 
     @classmethod
@@ -210,7 +217,7 @@ class Manifest:
             kind=kind, command=f.get("command", str), time=f.get("time", str),
             spec=Spec._from(f.sub("spec")), versions=versions, rerun=f.strings("rerun", []),
             rerun_file=f.strings("rerun_file", []), export=f.strings("export", []),
-            resumes=tuple(resumes), config=_config(f),
+            resumes=tuple(resumes), config=_config(f), volumes=_volumes(f),
         )  # fmt: skip
         for name in ("rerun", "rerun_file", "export"):
             try:
@@ -269,6 +276,26 @@ def _config(f: _Fields) -> dict[str, Any]:
     if (kind == "shipped") != bool(name):
         raise ManifestError(c.path, "config.name", "a shipped config's name, and only its")
     return {"kind": kind, "name": name, "defaults": c.get("defaults", dict)}
+
+
+VOLUME_KINDS = ("planning", "protected")
+
+
+def _volumes(f: _Fields) -> dict[str, Any]:
+    """manifest.json's "volumes" ({} when it has none)."""
+    if "volumes" not in f.value:
+        return {}
+    out: dict[str, Any] = {}
+    for equipage, entry in f.get("volumes", dict).items():
+        v = _Fields(f.path, entry, f"volumes.{equipage}")
+        v.refuse_unknown(("volume", "radius_m", "half_height_m"))
+        kind = v.get("volume", str)
+        if kind not in VOLUME_KINDS:
+            raise ManifestError(f.path, f"volumes.{equipage}.volume",
+                                f"expected one of {', '.join(VOLUME_KINDS)}, got {kind!r}")
+        sizes = {k: float(v.get(k, (int, float))) for k in ("radius_m", "half_height_m")}
+        out[str(equipage)] = {"volume": kind, **sizes}
+    return out
 
 
 _EXPORT_FIELDS = {"run_dir": "run", "encounter": "e", "equipage": "none", "format": "daa",

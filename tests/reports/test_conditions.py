@@ -170,3 +170,39 @@ def test_a_bad_config_record_is_refused_naming_its_field(manifest_dict: dict[str
         manifest(manifest_dict, config__kind="tuned")
     with pytest.raises(ManifestError, match="config.name"):
         manifest(manifest_dict, config__kind="shipped", config__name="")
+
+
+def test_the_stated_planning_volume_is_the_one_the_planner_flies(
+    manifest_dict: dict[str, Any]
+) -> None:
+    # The writer recorded the volume from planner.volumes; the planner's own threat test
+    # (detect_threats) flags an intruder just inside that half-height plus its buffer and
+    # not one just outside: the page's "±50 m" is the cylinder flown, not h_s.
+    import math
+
+    from harness.flight.config import LoopConfig
+    from planner.detection import detect_threats
+    from planner.state import OwnshipState, Track
+
+    flown = LoopConfig().planner
+    recorded = manifest_dict["volumes"]["local-level"]
+    assert recorded == {"volume": "planning", "radius_m": flown.d_s,
+                        "half_height_m": flown.h_s / 2}
+    m = manifest(manifest_dict)
+    half = recorded["half_height_m"]
+    assert f"planning volume radius {flown.d_s:g} m, \u00b1{half:g} m vertically" in \
+        conditions.planner_text(m)
+    edge = half + flown.threat_buffer_vertical_m
+    own = OwnshipState((0.0, 0.0, -100.0), math.pi / 2, 20.0)
+    tracks = [Track((0.0, 300.0, -100.0 - edge + 0.5), (0.0, -20.0, 0.0), id="inside"),
+              Track((0.0, 300.0, -100.0 - edge - 0.5), (0.0, -20.0, 0.0), id="outside")]
+    report = detect_threats(own, tracks, flown)
+    assert list(report.is_threat) == [True, False]
+    # An old manifest (no volumes recorded) states the same, from the same function.
+    old = copy.deepcopy(manifest_dict)
+    del old["volumes"]
+    assert conditions.planner_text(Manifest.from_dict(old)) == conditions.planner_text(m)
+    # A planner smaller than well clear is a caveat naming both volumes.
+    text = keys(m, summary())["volume/local-level"]
+    assert f"\u00b1{half:g} m vertically, smaller than the well-clear volume (radius 609.6 m, " \
+        "\u00b176.2 m) in radius and height: it does not try to keep well clear." in text
