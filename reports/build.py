@@ -12,6 +12,7 @@ from typing import Any
 
 import pandas as pd
 
+import reports.caveats as caveats
 import reports.conditions as conditions
 import reports.figures as figures
 import reports.headline as headline
@@ -224,6 +225,9 @@ def notices(rows: pd.DataFrame) -> list[str]:
 def headline_notes(summary: Mapping[str, Any], equipped: str) -> list[str]:
     """How to read the headline: the equipages, the paired counts, the methods, and why a
     figure is missing."""
+    if summary.get("equipped") is None:
+        return ["Every run flew unequipped ('none'): there is no equipped equipage and no "
+                "comparison; the headline gives the unequipped probabilities alone."]
     others = [e for e in (summary.get("equipages") or {}) if e not in ("none", equipped)]
     also = f" (and {', '.join(repr(e) for e in others)}, each compared the same way)" \
         if others else ""
@@ -233,11 +237,21 @@ def headline_notes(summary: Mapping[str, Any], equipped: str) -> list[str]:
              "over the same encounters; induced counts the encounters with the event equipped "
              "only, resolved those with it unequipped only."]
     methods = summary.get("methods") or {}
-    notes += [f"{k}: {v}." for k, v in methods.items()]
-    for key in ("risk_ratio_note", "lowc_ratio_note"):
+    notes += [f"{METHOD_LABELS.get(k, k)}: {v}." for k, v in methods.items()]
+    for key, name in (("risk_ratio_note", "NMAC ratio"), ("lowc_ratio_note", "LoWC ratio")):
         if summary.get(key):
-            notes.append(f"{key.removesuffix('_note').replace('_', ' ')}: {summary[key]}.")
+            notes.append(f"{name}: {summary[key]}.")
     return notes
+
+
+# summary.json's method keys as the page names them (all intervals 95 %).
+METHOD_LABELS = {
+    "p_nmac_ci95": "P(NMAC) and P(LoWC), 95 % interval",
+    "risk_ratio_ci95": "NMAC and LoWC ratios, 95 % interval",
+    "few_discordant": "Few discordant encounters",
+    "p_nmac_weighted_ci95": "Importance-weighted P(NMAC) and P(LoWC), 95 % interval",
+    "risk_ratio_weighted_ci95": "Importance-weighted ratios, 95 % interval",
+}
 
 
 def worst_figures(tracks: pd.DataFrame, encounter_id: str, title: str,
@@ -338,9 +352,8 @@ def report_context(run: RunData, summary: Mapping[str, Any]) -> dict[str, Any]:
         "aircraft": flown if isinstance(flown := run.manifest.spec.loop.get("aircraft"),
                                         Mapping) else None,
         "notices": notices(keys),
-        "conditions": conditions.conditions(run.manifest, summary,
-                                            rows.frame(READS["geometry_drawn"])),
-        "caveats": conditions.caveats(run.manifest, summary, equipped, budget_ms),
+        "conditions": conditions.conditions_parts(run.manifest, summary),
+        "caveats": caveats.caveats(run.manifest, summary, equipped, budget_ms),
         "run": run_facts(run),
         "run_sections": run_sections(run.manifest),
         "headline": headline.headline(summary, equipped),
@@ -423,6 +436,9 @@ def build_report(run_dir: Where) -> Path | str:
         scan = PartScan(root)
         run = RunData(root, manifest, scan, read_tracks(root, []))
         summary = _json_clean(summarize(scan, order=manifest.spec.equipages))
+        # a batch of chosen files is no random sample: its figures are counts, no intervals
+        summary["sampled"] = manifest.spec.source.kind != "files"
+        summary["drawn_geometry"] = conditions.drawn_geometry(scan.frame(conditions.READS))
         store_file(root, "summary.json", json_text(summary))
         store_lines(root, "encounters.csv", encounters_csv(scan))
         store_file(root, "summary.csv",

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import pandas as pd
@@ -25,16 +24,6 @@ from reports.rundir.manifest import Manifest
 BASELINE = "none"
 NMAC_VOLUME_M = (NMAC_VOLUME.horizontal_m, NMAC_VOLUME.vertical_m)
 WELL_CLEAR_VOLUME_M = (WELL_CLEAR_VOLUME.horizontal_m, WELL_CLEAR_VOLUME.vertical_m)
-# A caveat on the loss of well clear from this fraction of equipped encounters on.
-LOWC_MOST = 0.5
-
-
-@dataclass(frozen=True)
-class Caveat:
-    """One warning: a stable key (the page's data-caveat attribute) and its sentence."""
-
-    key: str
-    text: str
 
 
 def _num(value: Any) -> float | None:
@@ -47,15 +36,69 @@ def _g(value: Any) -> str:
     return format_value(value)
 
 
-def _range(pair: Any, unit: str) -> str:
-    """[lo, hi] as "lo-hi unit" (one value when lo == hi)."""
+# A number in a text, tagged with its source value: START source SEP path SEP of MID text END
+# (`tag`); `plain` drops the tags, `parts_of` splits a text into the page's parts.
+START, SEP, MID, END = "\ue000", "\ue003", "\ue001", "\ue002"
+Src = tuple[str, str]  # (file: "summary" | "manifest" | "constant", "/"-separated path)
+
+
+def tag(text: str, src: Src | None, of: str = "") -> str:
+    """text, tagged as the number at src (none: untagged)."""
+    if src is None:
+        return text
+    return f"{START}{src[0]}{SEP}{src[1]}{SEP}{of}{MID}{text}{END}"
+
+
+def num(value: Any, src: Src | None, of: str = "") -> str:
+    return tag(_g(value), src, of)
+
+
+def plain(text: str) -> str:
+    out, rest = [], text
+    while START in rest:
+        before, _, tagged = rest.partition(START)
+        inner, _, rest = tagged.partition(END)
+        out += [before, inner.partition(MID)[2]]
+    return "".join(out) + rest
+
+
+def parts_of(text: str) -> list[dict[str, str]]:
+    """A tagged text as parts: {"text"}, and for a number its "source", "path" ("of")."""
+    parts: list[dict[str, str]] = []
+    rest = text
+    while START in rest:
+        before, _, tagged = rest.partition(START)
+        inner, _, rest = tagged.partition(END)
+        head, _, shown = inner.partition(MID)
+        source, path, of = head.split(SEP)
+        if before:
+            parts.append({"text": before})
+        part = {"text": shown, "source": source, "path": path}
+        if of:
+            part["of"] = of
+        parts.append(part)
+    if rest:
+        parts.append({"text": rest})
+    return parts
+
+
+def _at(src: Src | None, key: str | int) -> Src | None:
+    return None if src is None else (src[0], f"{src[1]}/{key}")
+
+
+def _range(pair: Any, unit: str, src: Src | None = None, of: str = "") -> str:
+    """[lo, hi] as "lo-hi unit" (one value when lo == hi), tagged as src's items 0 and 1."""
     if isinstance(pair, Sequence) and not isinstance(pair, str) and len(pair) == 2:
         lo, hi = _num(pair[0]), _num(pair[1])
         if lo is not None and hi is not None:
+            def show(v: float) -> str:
+                return f"{v:.1f}" if of == "round1" else _g(v)
+
             if lo == hi:
-                return f"{_g(lo)} {unit}"
+                return f"{tag(show(lo), _at(src, 0), of)} {unit}"
             sep = " to " if lo < 0 else "\u2013"
-            return f"{_g(lo)}{sep}{_g(hi)} {unit}"
+            return (f"{tag(show(lo), _at(src, 0), of)}{sep}{tag(show(hi), _at(src, 1), of)} "
+                    f"{unit}")
     return "\u2013"
 
 
@@ -103,10 +146,32 @@ def _distinct_volumes(manifest: Manifest) -> int:
     return len({(str(e.get("nmac")), str(e.get("well_clear"))) for e in encounters})
 
 
+def volume_source(manifest: Manifest, name: str) -> Src:
+    """Where the batch's "nmac" or "well_clear" volume is held, as `volumes` reads it: the
+    first encounter file's, the model's (its top or config), or encounters.types' default
+    (source "constant": NMAC_VOLUME, WELL_CLEAR_VOLUME)."""
+    encounters = manifest.spec.source.encounters
+    if encounters:
+        if isinstance(encounters[0].get(name), Mapping):
+            return ("manifest", f"spec/source/encounters/0/{name}")
+    elif isinstance(_model(manifest).get(name), Mapping):
+        return ("manifest", f"spec/source/model/{name}")
+    elif isinstance(_model_config(manifest).get(name), Mapping):
+        return ("manifest", f"spec/source/model/config/{name}")
+    return ("constant", "NMAC_VOLUME" if name == "nmac" else "WELL_CLEAR_VOLUME")
+
+
 def volumes_text(manifest: Manifest) -> str:
+    return plain(_volumes_text(manifest))
+
+
+def _volumes_text(manifest: Manifest) -> str:
     (nh, nv), (wh, wv) = volumes(manifest)
-    text = (f"NMAC: horizontal < {_g(nh)} m and vertical < {_g(nv)} m at once; well clear "
-            f"lost: horizontal < {_g(wh)} m and vertical < {_g(wv)} m at once")
+    n, w = volume_source(manifest, "nmac"), volume_source(manifest, "well_clear")
+    text = (f"NMAC: horizontal < {num(nh, _at(n, 'horizontal_m'))} m and vertical < "
+            f"{num(nv, _at(n, 'vertical_m'))} m at once; well clear lost: horizontal < "
+            f"{num(wh, _at(w, 'horizontal_m'))} m and vertical < {num(wv, _at(w, 'vertical_m'))} "
+            "m at once")
     if _distinct_volumes(manifest) > 1:
         text += " (the first encounter file's; the files differ: see the manifest)"
     return text
@@ -135,8 +200,10 @@ def model_text(manifest: Manifest) -> str:
                                  strict=False)]
         if len(names) == 1:
             return f"the encounter file {names[0]}"
-        shown = "; ".join(names[:3]) + (f"; and {len(names) - 3} more" if len(names) > 3 else "")
-        return f"{len(names)} encounter files, flown in turn: {shown}"
+        shown = "; ".join(names[:3]) + ("; and the rest (every one under The run)"
+                                        if len(names) > 3 else "")
+        count = num(len(names), ("manifest", "spec/source/files"), "count")
+        return f"{count} encounter files, flown in turn: {shown}"
     name = _model_field(manifest, "name")
     kind = _model(manifest).get("model")
     text = f"{name!r}" if name else "unnamed"
@@ -152,28 +219,43 @@ def model_text(manifest: Manifest) -> str:
     return text
 
 
-def _probabilities(values: Any) -> str:
+def _probabilities(values: Any, src: Src | None = None) -> str:
     if isinstance(values, Sequence) and not isinstance(values, str):
-        return " / ".join(_g(v) for v in values)
+        return " / ".join(num(v, _at(src, i)) for i, v in enumerate(values))
     return "\u2013"
 
 
-def _observed_geometry(rows: pd.DataFrame) -> str:
-    """The nominal miss distances the batch actually drew (geometry columns of the rows)."""
-    if rows.empty or "geom_hmd_m" not in rows:
+def drawn_geometry(rows: pd.DataFrame) -> dict[str, list[float]]:
+    """The nominal miss distances the batch drew, [least, most] m, from the rows' geometry
+    columns (READS): summary.json's "drawn_geometry", which the conditions box states."""
+    out: dict[str, list[float]] = {}
+    for key, col in (("hmd_m", "geom_hmd_m"), ("vmd_m", "geom_vmd_m")):
+        if col in rows:
+            v = pd.to_numeric(rows[col], errors="coerce").dropna()
+            if not v.empty:
+                out[key] = [float(v.min()), float(v.max())]
+    return out
+
+
+def _observed_geometry(summary: Mapping[str, Any]) -> str:
+    """The nominal miss distances the batch drew (summary.json's drawn_geometry), to 0.1 m."""
+    drawn = _mapping(summary.get("drawn_geometry"))
+    if "hmd_m" not in drawn:
         return ""
-    hmd = pd.to_numeric(rows["geom_hmd_m"], errors="coerce").dropna()
-    vmd = pd.to_numeric(rows.get("geom_vmd_m", pd.Series(dtype=float)), errors="coerce").dropna()
-    if hmd.empty:
-        return ""
-    text = f"in this batch the nominal horizontal miss ran {_range([hmd.min(), hmd.max()], 'm')}"
-    if not vmd.empty:
-        text += f", the vertical miss {_range([vmd.min(), vmd.max()], 'm')}"
+    text = ("in this batch the nominal horizontal miss ran "
+            f"{_range(drawn['hmd_m'], 'm', ('summary', 'drawn_geometry/hmd_m'), 'round1')}")
+    if "vmd_m" in drawn:
+        text += (", the vertical miss "
+                 f"{_range(drawn['vmd_m'], 'm', ('summary', 'drawn_geometry/vmd_m'), 'round1')}")
     return text
 
 
-def encounter_text(manifest: Manifest, rows: pd.DataFrame) -> str:
+def encounter_text(manifest: Manifest, summary: Mapping[str, Any]) -> str:
     """What one "encounter" is, so that P(NMAC) reads as a probability per such encounter."""
+    return plain(_encounter_text(manifest, summary))
+
+
+def _encounter_text(manifest: Manifest, summary: Mapping[str, Any]) -> str:
     source = manifest.spec.source
     tail = (" P(NMAC) and P(LoWC) are probabilities per such encounter (conditional on the "
             "encounter happening), not rates per flight hour.")
@@ -184,23 +266,29 @@ def encounter_text(manifest: Manifest, rows: pd.DataFrame) -> str:
     if isinstance(described, str) and described:
         text = described.rstrip(".")
     elif "hmd_m" in cfg:
+        c: Src = ("manifest", "spec/source/model/config")
         n_p = cfg.get("n_intruders_p")
         n = len(n_p) if isinstance(n_p, Sequence) else 1
-        intruders = (f"1 to {n} intruders (P {_probabilities(n_p)})" if n > 1
+        intruders = (f"one to {num(n, _at(c, 'n_intruders_p'), 'count')} intruders (P "
+                     f"{_probabilities(n_p, _at(c, 'n_intruders_p'))})" if n > 1
                      else "one intruder")
         text = (f"A sampled close encounter: {intruders}, each passing the ownship's nominal "
-                f"mission at a horizontal miss of {_range(cfg.get('hmd_m'), 'm')} and a "
-                f"vertical miss of {_range(cfg.get('vmd_m'), 'm')} (intruder above positive), "
-                f"{_range(cfg.get('t_cpa_s'), 's')} after the start")
+                f"mission at a horizontal miss of {_range(cfg.get('hmd_m'), 'm', _at(c, 'hmd_m'))}"
+                f" and a vertical miss of {_range(cfg.get('vmd_m'), 'm', _at(c, 'vmd_m'))} "
+                f"(intruder above positive), {_range(cfg.get('t_cpa_s'), 's', _at(c, 't_cpa_s'))}"
+                " after the start")
         core = _num(cfg.get("importance_core_fraction"))
         if core:
-            text += (f"; importance-sampled: {_g(core)} of the intruders draw their miss from "
-                     f"the core [0, {_g(cfg.get('importance_core_hmd_m'))}] m x "
-                     f"\u00b1{_g(cfg.get('importance_core_vmd_m'))} m, weights undo it")
+            share = num(core, _at(c, "importance_core_fraction"))
+            core_h = num(cfg.get("importance_core_hmd_m"), _at(c, "importance_core_hmd_m"))
+            core_v = num(cfg.get("importance_core_vmd_m"), _at(c, "importance_core_vmd_m"))
+            text += (f"; importance-sampled: {share} of the intruders draw their miss "
+                     f"from the core (horizontal up to {core_h} m, \u00b1{core_v} m), weights "
+                     "undo it")
     else:
         name = _model_field(manifest, "name") or "the model"
         text = f"An encounter sampled from {name}"
-    observed = _observed_geometry(rows)
+    observed = _observed_geometry(summary)
     if observed:
         text += f" ({observed})"
     return text + "." + tail
@@ -208,7 +296,12 @@ def encounter_text(manifest: Manifest, rows: pd.DataFrame) -> str:
 
 def surveillance_text(loop: Mapping[str, Any]) -> str:
     """Truth, or the noise, latency, dropout and range of the tracks the planner saw."""
+    return plain(_surveillance_text(loop))
+
+
+def _surveillance_text(loop: Mapping[str, Any]) -> str:
     s = loop.get("surveillance")
+    sv: Src = ("manifest", "spec/loop/surveillance")
     if not isinstance(s, Mapping):
         return "not in the manifest's loop config"
     rate = _num(s.get("rate_hz"))
@@ -216,18 +309,22 @@ def surveillance_text(loop: Mapping[str, Any]) -> str:
     range_m = _num(s.get("range_m"))
     if range_m is None:
         m, r = _num(planner.get("m")), _num(planner.get("r"))
-        reach = f"{_g(m * r)} m, " if m is not None and r is not None else ""
+        pl: Src = ("manifest", "spec/loop/planner")
+        reach = (f"{num(m * r, pl, 'product')} m (m \u00d7 r = {num(m, _at(pl, 'm'))} \u00d7 "
+                 f"{num(r, _at(pl, 'r'))} m), " if m is not None and r is not None else "")
         where = f"detection range {reach}the planner graph's outer ring"
     else:
-        where = f"detection range {_g(range_m)} m"
-    at = f"at {_g(rate)} Hz" if rate is not None else "at an unknown rate"
+        where = f"detection range {num(range_m, _at(sv, 'range_m'))} m"
+    at = f"at {num(rate, _at(sv, 'rate_hz'))} Hz" if rate is not None else "at an unknown rate"
     pos, vel = _num(s.get("position_sigma_m")) or 0.0, _num(s.get("velocity_sigma_mps")) or 0.0
     latency, dropout = _num(s.get("latency_s")) or 0.0, _num(s.get("dropout_probability")) or 0.0
     if pos == vel == latency == dropout == 0.0:
         return (f"truth: exact intruder positions and velocities {at}, no noise, no latency, "
                 f"no dropout; {where}")
-    return (f"noisy tracks {at}: position \u03c3 {_g(pos)} m and velocity \u03c3 {_g(vel)} m/s "
-            f"per axis, latency {_g(latency)} s, dropout {_g(100.0 * dropout)} %; {where}")
+    return (f"noisy tracks {at}: position \u03c3 {num(pos, _at(sv, 'position_sigma_m'))} m and "
+            f"velocity \u03c3 {num(vel, _at(sv, 'velocity_sigma_mps'))} m/s per axis, latency "
+            f"{num(latency, _at(sv, 'latency_s'))} s, dropout "
+            f"{num(100.0 * dropout, _at(sv, 'dropout_probability'), 'percent')} %; {where}")
 
 
 def is_truth(loop: Mapping[str, Any]) -> bool:
@@ -238,13 +335,13 @@ def is_truth(loop: Mapping[str, Any]) -> bool:
         "position_sigma_m", "velocity_sigma_mps", "latency_s", "dropout_probability"))
 
 
-def _turbulence(levels: Any) -> str:
+def _turbulence(levels: Any, src: Src | None = None) -> str:
     if isinstance(levels, Mapping):
         shares = {str(k): _num(v) for k, v in levels.items() if _num(v)}
         if set(shares) <= {"none"}:
             return "no turbulence"
-        return "turbulence " + ", ".join(f"{k} {_g(100.0 * (v or 0.0))} %"
-                                         for k, v in shares.items())
+        return "turbulence " + ", ".join(
+            f"{k} {num(100.0 * (v or 0.0), _at(src, k), 'percent')} %" for k, v in shares.items())
     return "turbulence \u2013"
 
 
@@ -258,8 +355,10 @@ def _air_of_files(manifest: Manifest) -> tuple[str, bool]:
     if not winds:
         return "not in the manifest", False
     calm = winds == {0.0} and turbulence == {"none"}
-    wind_text = ("no wind" if winds == {0.0}
-                 else f"wind {_range([min(winds), max(winds)], 'm/s')}")
+    files: Src = ("manifest", "spec/source/encounters")
+    wind_text = ("no wind" if winds == {0.0} else
+                 f"wind {num(min(winds), files, 'wind_min')} to "
+                 f"{num(max(winds), files, 'wind_max')} m/s")
     turb_text = ("no turbulence" if turbulence == {"none"}
                  else "turbulence " + ", ".join(sorted(turbulence)))
     return f"{wind_text}; {turb_text} (from the encounter files)", calm
@@ -267,6 +366,17 @@ def _air_of_files(manifest: Manifest) -> tuple[str, bool]:
 
 def air(manifest: Manifest) -> tuple[str, bool | None]:
     """(wind and turbulence in words, whether the air was calm; None when unknown)."""
+    text, calm = _air(manifest)
+    return plain(text), calm
+
+
+def _model_src(manifest: Manifest, key: str) -> Src:
+    """Where `_model_field` finds key: the model's top or its config."""
+    top = key in _model(manifest)
+    return ("manifest", f"spec/source/model/{'' if top else 'config/'}{key}")
+
+
+def _air(manifest: Manifest) -> tuple[str, bool | None]:
     if manifest.spec.source.kind == "files":
         text, calm = _air_of_files(manifest)
         return text, calm if text != "not in the manifest" else None
@@ -274,10 +384,10 @@ def air(manifest: Manifest) -> tuple[str, bool | None]:
     turbulence = _model_field(manifest, "turbulence_p")
     if wind is None and turbulence is None:
         return "as the encounter model draws them (its parameters are under The run)", None
-    speed = _range(wind, "m/s")
-    calm_wind = speed in ("0 m/s", "\u2013")
+    speed = _range(wind, "m/s", _model_src(manifest, "wind_speed_mps"))
+    calm_wind = plain(speed) in ("0 m/s", "\u2013")
     wind_text = "no wind" if calm_wind else f"wind speed {speed}, direction uniform"
-    turb = _turbulence(turbulence)
+    turb = _turbulence(turbulence, _model_src(manifest, "turbulence_p"))
     return f"{wind_text}; {turb}", calm_wind and turb == "no turbulence"
 
 
@@ -328,31 +438,52 @@ def flown_volume(manifest: Manifest, equipage: str) -> tuple[str, float, float] 
     return None if got is None else (got[0], got[1].radius_m, got[1].half_height_m)
 
 
-def volume_text(volume: tuple[str, float, float]) -> str:
+def volume_text(volume: tuple[str, float, float], manifest: Manifest | None = None,
+                equipage: str = "") -> str:
+    """A volume in words; given its manifest and equipage, its numbers tagged with where the
+    manifest holds them (recorded, or the settings planner.volumes reads: h_s halved)."""
     kind, radius, half = volume
-    return f"{kind} volume radius {_g(radius)} m, \u00b1{_g(half)} m vertically"
+    r_src: Src | None = None
+    h_src: Src | None = None
+    of = ""
+    if manifest is not None and equipage in manifest.volumes:
+        r_src = ("manifest", f"volumes/{equipage}/radius_m")
+        h_src = ("manifest", f"volumes/{equipage}/half_height_m")
+    elif manifest is not None:
+        key = f"spec/loop/{PLANNERS.get(equipage, ('', equipage))[1]}"
+        if kind == "planning":
+            r_src, h_src, of = ("manifest", f"{key}/d_s"), ("manifest", f"{key}/h_s"), "half"
+        else:
+            r_src = ("manifest", f"{key}/protected_horizontal_m")
+            h_src = ("manifest", f"{key}/protected_vertical_m")
+    return (f"{kind} volume radius {num(radius, r_src)} m, \u00b1{num(half, h_src, of)} m "
+            "vertically")
 
 
-def _key_settings(settings: Mapping[str, Any]) -> list[str]:
+def _key_settings(settings: Mapping[str, Any], src: Src | None = None) -> list[str]:
     keys = []
     if "r" in settings:
-        keys.append(f"graph r {_g(settings.get('r'))} m, m {_g(settings.get('m'))}, "
-                    f"k {_g(settings.get('k'))}")
+        keys.append(f"graph r {num(settings.get('r'), _at(src, 'r'))} m, m "
+                    f"{num(settings.get('m'), _at(src, 'm'))}, k "
+                    f"{num(settings.get('k'), _at(src, 'k'))}")
     if "collision_check" in settings:
         keys.append(f"collision check {settings['collision_check']}")
     if "look_ahead_s" in settings:
-        keys.append(f"look-ahead {_g(settings.get('look_ahead_s'))} s")
+        keys.append(f"look-ahead {num(settings.get('look_ahead_s'), _at(src, 'look_ahead_s'))} s")
     return keys
 
 
 def equipage_text(loop: Mapping[str, Any], equipage: str,
                   defaults: Mapping[str, Any] | None,
-                  volume: tuple[str, float, float] | None = None) -> str:
+                  volume: tuple[str, float, float] | None = None,
+                  manifest: Manifest | None = None) -> str:
     """One equipped equipage: what flies it, the volume it protected (`flown_volume`), its key
     settings, how they differ from the loop's defaults (or its configuration's name)."""
     what, key = PLANNERS.get(equipage, ("a planner of the harness", equipage))
     settings = _mapping(loop.get(key))
-    parts = ([volume_text(volume)] if volume is not None else []) + _key_settings(settings)
+    src: Src = ("manifest", f"spec/loop/{key}")
+    parts = ([volume_text(volume, manifest, equipage)] if volume is not None else [])
+    parts += _key_settings(settings, src)
     if settings.get("name"):
         parts.append(f"configuration {settings['name']!r}")
     elif defaults is not None and settings:
@@ -360,252 +491,89 @@ def equipage_text(loop: Mapping[str, Any], equipage: str,
         changed = [k for k, v in settings.items() if k in default and default[k] != v]
         if changed:
             parts.append("the loop's defaults changed in " + ", ".join(
-                f"{k} = {_g(settings[k])}" for k in changed))
+                f"{k} = {num(settings[k], _at(src, k))}" for k in changed))
     return f"{equipage!r}: {what}" + (f" ({'; '.join(parts)})" if parts else "")
 
 
 def planner_text(manifest: Manifest) -> str:
     """The loop's configuration (its name, or that it is its own), then each equipped
     equipage: what flies it, its key settings and how they differ from the defaults."""
+    return plain(_planner_text(manifest))
+
+
+def _planner_text(manifest: Manifest) -> str:
     spec = manifest.spec
     equipped = [e for e in spec.equipages if e != BASELINE]
     if not equipped:
         return "none: every run flew unequipped"
     defaults = default_loop(manifest)
-    each = "; ".join(equipage_text(spec.loop, eq, defaults, flown_volume(manifest, eq))
-                     for eq in equipped)
+    each = "; ".join(equipage_text(spec.loop, eq, defaults, flown_volume(manifest, eq),
+                                   manifest) for eq in equipped)
     return (f"configuration: {loop_config_name(manifest)}. {each}; unequipped {BASELINE!r} "
             "flies the mission")
 
 
 def counts_text(manifest: Manifest, summary: Mapping[str, Any]) -> str:
+    return plain(_counts_text(manifest, summary))
+
+
+def _counts_text(manifest: Manifest, summary: Mapping[str, Any]) -> str:
     spec = manifest.spec
-    n = summary.get("n_encounters") or 0
-    analysed = summary.get("n_analysed") or 0
-    failed = summary.get("failed") or 0
-    by_status = summary.get("failed_by_status") or {}
-    text = (f"{n} of the {spec.n} asked for (batch seed {spec.seed}, indices {spec.first} to "
-            f"{spec.first + spec.n - 1}), each flown once per equipage; {analysed} analysed")
-    if failed:
-        statuses = ", ".join(f"{k} {v}" for k, v in sorted(by_status.items()))
-        text += (f"; {failed} run(s) failed ({statuses}) in {summary.get('failed_encounters')} "
+    s: Src = ("summary", "")
+
+    def sm(key: str) -> str:
+        return num(lookup_path(summary, key, 0), ("summary", key))
+
+    del s
+    text = (f"{sm('n_encounters')} of the {num(spec.n, ('manifest', 'spec/n'))} asked for "
+            f"(batch seed {num(spec.seed, ('manifest', 'spec/seed'))}, indices "
+            f"{num(spec.first, ('manifest', 'spec/first'))} to "
+            f"{num(spec.first + spec.n - 1, ('manifest', 'spec'), 'last')}), each flown once per "
+            f"equipage; {sm('n_analysed')} analysed")
+    if summary.get("failed"):
+        statuses = ", ".join(f"{k} {sm(f'failed_by_status/{k}')}"
+                             for k in sorted(summary.get("failed_by_status") or {}))
+        text += (f"; {sm('failed')} run(s) failed ({statuses}) in {sm('failed_encounters')} "
                  "encounter(s), excluded")
     else:
         text += "; no run failed"
     return text
 
 
+def lookup_path(document: Any, path: str, default: Any = None) -> Any:
+    """The value at a "/"-separated path (list items by index); default when absent."""
+    value = document
+    for key in path.split("/"):
+        try:
+            value = value[int(key)] if isinstance(value, list) else value[key]
+        except (KeyError, IndexError, TypeError, ValueError):
+            return default
+    return value
+
+
 # The columns conditions() reads of the rows (beside the keys).
 READS = ("geom_hmd_m", "geom_vmd_m")
 
 
-def conditions(manifest: Manifest, summary: Mapping[str, Any],
-               rows: pd.DataFrame) -> list[tuple[str, str]]:
+def conditions(manifest: Manifest, summary: Mapping[str, Any]) -> list[tuple[str, str]]:
     """(label, text) of the conditions box: what the numbers are conditional on."""
+    return [(label, plain(text)) for label, text in _tagged(manifest, summary)]
+
+
+def conditions_parts(manifest: Manifest, summary: Mapping[str, Any]
+                     ) -> list[tuple[str, list[dict[str, str]]]]:
+    """(label, parts) of the conditions box: each number tagged with the summary.json or
+    manifest.json value it states (`parts_of`)."""
+    return [(label, parts_of(text)) for label, text in _tagged(manifest, summary)]
+
+
+def _tagged(manifest: Manifest, summary: Mapping[str, Any]) -> list[tuple[str, str]]:
     return [
         ("Encounter model", model_text(manifest)),
-        ("One encounter", encounter_text(manifest, rows)),
-        ("Volumes", volumes_text(manifest)),
-        ("Surveillance", surveillance_text(manifest.spec.loop)),
-        ("Wind and turbulence", air(manifest)[0]),
-        ("Planner", planner_text(manifest)),
-        ("Encounters", counts_text(manifest, summary)),
-    ]
-
-
-# ---- caveats ---------------------------------------------------------------------------------
-
-
-def _eq(summary: Mapping[str, Any], name: str) -> Mapping[str, Any]:
-    value = (summary.get("equipages") or {}).get(name)
-    return value if isinstance(value, Mapping) else {}
-
-
-def _ci(value: Any) -> tuple[float | None, float | None]:
-    if isinstance(value, Sequence) and not isinstance(value, str) and len(value) == 2:
-        return _num(value[0]), _num(value[1])
-    return None, None
-
-
-def against_none(summary: Mapping[str, Any], equipage: str) -> dict[str, Any]:
-    """An equipped equipage's paired figures against the baseline, named as summary.json names
-    the batch's equipped one (risk_ratio, lowc_ratio, their _ci95, induced_nmac, ...): from the
-    top of summary.json for it, from comparison/against_none for the others."""
-    if equipage == summary.get("equipped"):
-        return dict(summary)
-    c = _mapping(_mapping(_mapping(summary.get("comparison")).get("against_none")).get(equipage))
-    out = {k: c.get(k) for k in ("induced_nmac", "induced_lowc", "resolved_nmac",
-                                 "resolved_lowc", "lowc_ratio", "lowc_ratio_ci95")}
-    out.update(risk_ratio=c.get("nmac_ratio"), risk_ratio_ci95=c.get("nmac_ratio_ci95"))
-    return out
-
-
-def _equipped(summary: Mapping[str, Any], equipped: str) -> list[tuple[str, str, str]]:
-    """(equipage, caveat key suffix, how the text names it) of every equipped equipage flown,
-    the batch's equipped one first; with one equipped equipage the text just says equipped."""
-    flown = [str(e) for e in (summary.get("equipages") or {}) if e != BASELINE]
-    order = ([equipped] if equipped in flown else []) + [e for e in flown if e != equipped]
-    if len(order) == 1:
-        return [(order[0], "", "")]
-    return [(eq, "" if eq == equipped else f"/{eq}", f" ({eq})") for eq in order]
-
-
-def _lowc_caveats(summary: Mapping[str, Any], equipped: str,
-                  manifest: Manifest) -> list[Caveat]:
-    out: list[Caveat] = []
-    for eq, suffix, named in _equipped(summary, equipped):
-        s, paired = _eq(summary, eq), against_none(summary, eq)
-        n, k = int(s.get("n_analysed") or 0), int(s.get("n_lowc") or 0)
-        if not (n and k / n >= LOWC_MOST):
-            continue
-        every = "every one" if k == n else f"{k}"
-        text = (f"The equipped ownship{named} lost well clear in {every} of {n} encounters "
-                f"(P(LoWC) {_g(s.get('p_lowc'))}): it keeps out of the NMAC volume far more "
-                "often than out of the well-clear volume")
-        ratio, (_, high) = _num(paired.get("lowc_ratio")), _ci(paired.get("lowc_ratio_ci95"))
-        if ratio is not None:
-            text += f"; the loss-of-well-clear ratio is {_g(ratio)}"
-            if high is not None and high >= 1.0:
-                text += f" and its interval reaches {_g(high)}: no measurable reduction"
-        out.append(Caveat(f"equipped_lowc{suffix}", text + "."))
-    base = _eq(summary, BASELINE)
-    nb, kb = int(base.get("n_analysed") or 0), int(base.get("n_lowc") or 0)
-    if nb and kb == nb:
-        (_, _), (wc_h, _) = volumes(manifest)
-        hmd = _model_config(manifest).get("hmd_m")
-        why = ""
-        if isinstance(hmd, Sequence) and len(hmd) == 2 and (_num(hmd[1]) or 0) < wc_h:
-            why = (f": the model's horizontal miss ({_range(hmd, 'm')}) lies inside the "
-                   f"well-clear distance ({_g(wc_h)} m), so the encounters are losses of well "
-                   "clear by construction")
-        out.append(Caveat("unequipped_lowc",
-                          f"Every one of the {nb} unequipped runs lost well clear{why}."))
-    return out
-
-
-def _no_nmac_text(n: int, named: str, paired: Mapping[str, Any], p_high: float | None) -> str:
-    _, high = _ci(paired.get("risk_ratio_ci95"))
-    text = f"No equipped NMAC{named} in {n} encounters: "
-    if high is not None and high < 1.0:
-        text += (f"the risk ratio's upper bound {_g(high)} is the statement, not its 0 "
-                 f"(the equipage leaves at most {_g(100.0 * high)} % of the unequipped "
-                 "NMAC risk, at 95 % confidence)")
-    elif high is not None:
-        text += (f"the risk ratio's upper bound {_g(high)} is the statement, not its 0: "
-                 "too few encounters to tell whether the equipage reduces the NMAC risk "
-                 "at all")
-    elif paired.get("risk_ratio") is None:
-        text += "the risk ratio is undefined (no unequipped NMAC either)"
-    else:
-        text += "the risk ratio is 0 and its upper bound is unbounded: too few encounters"
-    if p_high is not None:
-        text += f"; equipped P(NMAC) up to {_g(p_high)} is not excluded"
-    return text + "."
-
-
-def _nmac_caveats(summary: Mapping[str, Any], equipped: str) -> list[Caveat]:
-    out: list[Caveat] = []
-    base = _eq(summary, BASELINE)
-    if not base:
-        return out
-    for eq, suffix, named in _equipped(summary, equipped):
-        s, paired = _eq(summary, eq), against_none(summary, eq)
-        n = int(s.get("n_analysed") or 0)
-        if n and int(s.get("n_nmac") or 0) == 0:
-            _, p_high = _ci(s.get("p_nmac_ci95"))
-            out.append(Caveat(f"no_equipped_nmac{suffix}", _no_nmac_text(n, named, paired,
-                                                                         p_high)))
-        for metric, name in (("nmac", "NMAC"), ("lowc", "loss of well clear")):
-            induced = int(paired.get(f"induced_{metric}") or 0)
-            if induced:
-                plural = "s" if induced > 1 and metric == "nmac" else ""
-                out.append(Caveat(f"induced_{metric}{suffix}",
-                                  f"The equipage{named} induced {induced} {name}{plural} in "
-                                  "encounters that had none unequipped."))
-    if int(base.get("n_nmac") or 0) == 0 and int(base.get("n_analysed") or 0):
-        out.append(Caveat("no_unequipped_nmac",
-                          "No unequipped NMAC: the encounters are too benign to measure the "
-                          "risk ratio (undefined)."))
-    return out
-
-
-def _weight_caveat(summary: Mapping[str, Any]) -> list[Caveat]:
-    if not summary.get("weighted"):
-        return []
-    n_eff = _num(summary.get("n_effective"))
-    if n_eff is None:
-        sizes = [_num(e.get("n_effective")) for e in (summary.get("equipages") or {}).values()
-                 if isinstance(e, Mapping)]
-        n_eff = min((x for x in sizes if x is not None), default=None)
-    n = summary.get("n_analysed")
-    size = f"{_g(n_eff)} (of {n} encounters analysed)" if n_eff is not None else "unknown"
-    return [Caveat("weighted",
-                   f"Importance-weighted batch: the effective sample size is {size}; the "
-                   "weighted rows estimate the model's distribution, the counts describe the "
-                   "sample drawn.")]
-
-
-def _failure_caveat(summary: Mapping[str, Any]) -> list[Caveat]:
-    failed = int(summary.get("failed") or 0)
-    if not failed:
-        return []
-    statuses = ", ".join(f"{k} {v}" for k, v in sorted((summary.get("failed_by_status")
-                                                          or {}).items()))
-    return [Caveat("failed",
-                   f"{failed} run(s) failed ({statuses}) and are excluded with their "
-                   f"{summary.get('failed_encounters')} encounter(s) from every statistic "
-                   "(paired analysis); the failures table lists them.")]
-
-
-def _volume_caveats(manifest: Manifest) -> list[Caveat]:
-    """An equipage whose protected volume is smaller than well clear's does not try to keep
-    well clear: say so, naming both volumes and where the one is smaller."""
-    _, (wc_h, wc_v) = volumes(manifest)
-    out = []
-    for eq in manifest.spec.equipages:
-        volume = flown_volume(manifest, eq) if eq != BASELINE else None
-        if volume is None:
-            continue
-        kind, radius, half = volume
-        smaller = [w for w, flown, wc in (("radius", radius, wc_h), ("height", half, wc_v))
-                   if flown < wc]
-        if smaller:
-            out.append(Caveat(f"volume/{eq}",
-                              f"{eq!r} protects a {volume_text(volume)}, smaller than the "
-                              f"well-clear volume (radius {_g(wc_h)} m, \u00b1{_g(wc_v)} m) in "
-                              f"{' and '.join(smaller)}: it does not try to keep well clear."))
-    return out
-
-
-def _ideal_caveat(manifest: Manifest) -> list[Caveat]:
-    truth = is_truth(manifest.spec.loop)
-    calm = air(manifest)[1]
-    if truth and calm:
-        return [Caveat("ideal", "Flown with perfect surveillance (truth) in calm air: sensor "
-                                "noise, latency, dropouts, wind and turbulence would all "
-                                "make the figures worse.")]
-    return []
-
-
-def _latency_caveat(summary: Mapping[str, Any], equipped: str, budget_ms: float) -> list[Caveat]:
-    worst = _num((_eq(summary, equipped).get("latency_ms") or {}).get("max"))
-    if worst is not None and worst > budget_ms:
-        return [Caveat("latency", f"The worst planning cycle took {_g(worst)} ms, over the "
-                                  f"{_g(budget_ms)} ms budget of one surveillance period.")]
-    return []
-
-
-def caveats(manifest: Manifest, summary: Mapping[str, Any], equipped: str,
-            budget_ms: float) -> list[Caveat]:
-    """The warnings the batch's own numbers raise, most important first."""
-    if not summary.get("n_analysed"):
-        return _failure_caveat(summary)
-    return [
-        *_lowc_caveats(summary, equipped, manifest),
-        *_volume_caveats(manifest),
-        *_nmac_caveats(summary, equipped),
-        *_weight_caveat(summary),
-        *_failure_caveat(summary),
-        *_ideal_caveat(manifest),
-        *_latency_caveat(summary, equipped, budget_ms),
+        ("One encounter", _encounter_text(manifest, summary)),
+        ("Volumes", _volumes_text(manifest)),
+        ("Surveillance", _surveillance_text(manifest.spec.loop)),
+        ("Wind and turbulence", _air(manifest)[0]),
+        ("Planner", _planner_text(manifest)),
+        ("Encounters", _counts_text(manifest, summary)),
     ]

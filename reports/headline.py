@@ -22,10 +22,16 @@ Part = dict[str, str]
 
 
 def lookup(summary: Mapping[str, Any], path: str) -> Any:
-    """summary.json's value at a "/"-separated path (KeyError when it is not there)."""
+    """summary.json's value at a "/"-separated path, list items by their index (KeyError when
+    it is not there)."""
     value: Any = summary
     for key in path.split("/"):
-        value = value[key]
+        if isinstance(value, list):
+            if not key.isdigit() or int(key) >= len(value):
+                raise KeyError(path)
+            value = value[int(key)]
+        else:
+            value = value[key]
     return value
 
 

@@ -269,9 +269,8 @@ def sweep_context(out: Path, table: pd.DataFrame) -> dict[str, Any]:
     boxes: list[tuple[str, str]] = []
     if first is not None:
         summary = json.loads((first / "summary.json").read_text(encoding="utf-8"))
-        boxes = [(label, text) for label, text in conditions.conditions(
-            manifest, summary, PartScan(first).frame(conditions.READS))
-            if label != "Encounters"]
+        boxes = [(label, text) for label, text in conditions.conditions(manifest, summary)
+                 if label != "Encounters"]
         boxes.append(("Encounters", conditions.counts_text(manifest, summary)
                       + "; the same encounters and run seeds at every point"))
     grid_text = "; ".join(f"{k} = {', '.join(html.format_value(v) for v in values)}"

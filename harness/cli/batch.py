@@ -244,9 +244,11 @@ def manifest(spec: Any, args: argparse.Namespace) -> Manifest:
 def flown_volumes(config: Any, equipages: tuple[str, ...]) -> dict[str, Any]:
     """manifest.json's "volumes": each equipped equipage's cylinder, by the function its
     planner flies with (planner.volumes)."""
+    from harness.flight.config import LoopConfig
     from planner.volumes import planning_cylinder, protected_cylinder
     from reports.conditions import PLANNERS
 
+    config = config if config is not None else LoopConfig()  # the runner's default
     out: dict[str, Any] = {}
     for eq in equipages:
         if eq not in PLANNERS:
@@ -267,7 +269,7 @@ def loop_record(config: Any, loop: dict[str, Any]) -> dict[str, Any]:
     from harness.flight.config_record import config_record
 
     record = config_record(loop)
-    if record["kind"] == "own" and config.aircraft is not None:
+    if record["kind"] == "own" and config is not None and config.aircraft is not None:
         flown = json.loads(json.dumps(LoopConfig().flying(config.aircraft).to_dict()))
         if json.loads(json.dumps(loop)) == flown:
             record.update(kind="defaults", defaults=flown)

@@ -8,10 +8,9 @@ import json
 from pathlib import Path
 from typing import Any
 
-import pandas as pd
 import pytest
 
-from reports import conditions
+from reports import caveats, conditions
 from reports.build import load_run
 from reports.rundir.manifest import Manifest
 
@@ -57,7 +56,7 @@ def summary(**changes: Any) -> dict[str, Any]:
 
 
 def keys(m: Manifest, s: dict[str, Any], budget_ms: float = 1000.0) -> dict[str, str]:
-    return {c.key: c.text for c in conditions.caveats(m, s, EQUIPPED, budget_ms)}
+    return {c.key: c.text for c in caveats.caveats(m, s, EQUIPPED, budget_ms)}
 
 
 def test_the_model_box_names_a_parameter_file_and_its_sha256(manifest_dict: dict[str, Any]
@@ -124,7 +123,8 @@ def test_caveats_appear_when_the_numbers_call_for_them(manifest_dict: dict[str, 
     assert "horizontal miss (0\u2013400 m) lies inside the well-clear distance (609.6 m)" in base[
         "unequipped_lowc"]
     assert base["no_equipped_nmac"].startswith(
-        "No equipped NMAC in 100 encounters: the risk ratio's upper bound 0.12 is the statement")
+        "No equipped NMAC in 100 encounters: the NMAC ratio's 95 % upper bound 0.12 is the "
+        "statement")
     most = summary()
     most["equipages"][EQUIPPED].update(n_lowc=60, p_lowc=0.6)
     assert keys(m, most)["equipped_lowc"].startswith(
@@ -146,7 +146,7 @@ def test_the_files_batch_box(hostile_batch: Path) -> None:
     assert conditions.air(run.manifest) == ("no wind; no turbulence (from the encounter files)",
                                             True)
     assert conditions.volumes(run.manifest) == ((152.4, 30.48), (609.6, 76.2))
-    text = conditions.encounter_text(run.manifest, pd.DataFrame())
+    text = conditions.encounter_text(run.manifest, {})
     assert text.startswith("One flight of a scripted encounter file")
 
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import base64
 import json
+import re
 import struct
 from html.parser import HTMLParser
 from pathlib import Path
@@ -56,7 +57,7 @@ class Page(HTMLParser):
             self._in_conditions = True
         if tag in ("span", "li", "dt", "dd"):  # each pushes one entry; its end tag pops it
             kind, key = "other", ""
-            if a.get("data-summary"):
+            if a.get("data-summary") and not a.get("data-of"):  # data-of: check_boxes'
                 kind, key = "number", str(a["data-summary"])
             elif tag == "li" and a.get("data-caveat"):
                 kind, key = "caveat", str(a["data-caveat"])
@@ -129,13 +130,15 @@ def required_paths(summary: dict[str, Any]) -> list[str]:
     """The numbers the headline must show: absolute P(NMAC) and P(LoWC) of every equipage with
     their intervals and counts; with both equipages, the ratios and the paired counts."""
     paths = ["n_encounters", "n_analysed"]
+    sampled = summary.get("sampled") is not False  # a batch of files: counts, no intervals
     for eq in summary["equipages"]:
         paths += [f"equipages/{eq}/{k}" for k in (
             "p_nmac", "p_nmac_ci95", "n_nmac", "p_lowc", "p_lowc_ci95", "n_lowc", "n_analysed",
-            "n_failed", "n_runs")]
+            "n_failed", "n_runs") if sampled or not k.endswith("_ci95")]
     if {"none", summary["equipped"]} <= set(summary["equipages"]):
-        paths += ["risk_ratio", "risk_ratio_ci95", "lowc_ratio", "lowc_ratio_ci95",
-                  "induced_nmac", "resolved_nmac", "both_nmac", "induced_lowc", "resolved_lowc",
+        paths += [p for p in ("risk_ratio", "risk_ratio_ci95", "lowc_ratio", "lowc_ratio_ci95")
+                  if sampled or not p.endswith("_ci95")]
+        paths += ["induced_nmac", "resolved_nmac", "both_nmac", "induced_lowc", "resolved_lowc",
                   "both_lowc", "failed_encounters"]
     if "none" in summary["equipages"]:
         for eq in set(summary["equipages"]) - {"none", summary["equipped"]}:
@@ -178,11 +181,12 @@ def test_headline_shows_summary_json(built_report: Path) -> None:
     head = page.tables["headline-table"]
     assert head[0][1:] == ["unequipped (none)", "equipped (local-level)"]
     labels = [row[0] for row in head[1:]]
-    assert labels == ["Encounters", "P(NMAC)", "P(LoWC)", "NMAC ratio, equipped / unequipped",
-                      "LoWC ratio, equipped / unequipped", "NMACs, paired",
+    assert labels == ["Encounters", "P(NMAC), 95 % interval", "P(LoWC), 95 % interval",
+                      "NMAC ratio, equipped / unequipped, 95 % interval",
+                      "LoWC ratio, equipped / unequipped, 95 % interval", "NMACs, paired",
                       "Losses of well clear, paired", "Failed runs (excluded)"]
     # the row P(LoWC) shows each equipage's absolute probability and its count, first
-    lowc = head[1 + labels.index("P(LoWC)")]
+    lowc = head[1 + labels.index("P(LoWC), 95 % interval")]
     for cell, eq in zip(lowc[1:3], ("none", "local-level"), strict=True):
         s = summary["equipages"][eq]
         assert cell.startswith(f"{format_value(s['p_lowc'])} [")
@@ -232,7 +236,7 @@ def test_every_equipped_loss_of_well_clear_is_a_caveat_in_the_headline(
     assert page.caveats["equipped_lowc"].startswith(
         "The equipped ownship lost well clear in every one of 4 encounters")
     assert "no_equipped_nmac" in page.caveats  # 0 equipped NMACs in this batch
-    assert "the risk ratio's upper bound" in page.caveats["no_equipped_nmac"]
+    assert "the NMAC ratio's 95 % upper bound" in page.caveats["no_equipped_nmac"]
     assert page.caveats["ideal"].startswith("Flown with perfect surveillance (truth) in calm air")
     assert "failed" not in page.caveats and "weighted" not in page.caveats
     raw = built_report.read_text()
@@ -411,7 +415,10 @@ def test_a_weighted_batch_shows_its_weighted_rows_and_its_effective_size(
     assert "comparison/against_none/mvp/lowc_ratio_weighted" in shown
     assert "comparison/against_none/mvp/lowc_ratio_weighted_ci95" in shown
     labels = [row[0] for row in page.tables["headline-table"]]
-    assert "P(NMAC), importance-weighted" in labels
+    assert "P(NMAC), importance-weighted, 95 % interval" in labels
+    assert "P(NMAC) over this sample (not the airspace), 95 % interval" in labels
+    assert "NMAC ratio, equipped / unequipped over this sample (not the airspace), 95 % " \
+        "interval" in labels
     n_eff = summary.get("n_effective") or min(
         e["n_effective"] for e in summary["equipages"].values())
     assert page.caveats["weighted"].startswith(
@@ -435,7 +442,8 @@ def test_every_equipped_equipage_has_its_ratios_and_caveats(many_equipages_batch
     page = check_headline(report)  # with the comparison/against_none paths of mvp
     head = page.tables["headline-table"]
     assert head[0][1:] == ["unequipped (none)", "equipped (local-level)", "equipped (mvp)"]
-    ratio = {row[0]: row[1:] for row in head[1:]}["NMAC ratio, equipped / unequipped"]
+    rows = {row[0]: row[1:] for row in head[1:]}
+    ratio = rows["NMAC ratio, equipped / unequipped, 95 % interval"]
     assert ratio[0] == "the baseline"
     mvp = summary["comparison"]["against_none"]["mvp"]
     for key, name in (("equipped_lowc", "local-level"), ("no_equipped_nmac", "local-level")):
@@ -450,3 +458,159 @@ def test_every_equipped_equipage_has_its_ratios_and_caveats(many_equipages_batch
         assert set(shown) == expected, (key, shown)
     assert "'mvp': Modified Voltage Potential (Eby 1994)" in page.conditions["Planner"]
     assert mvp["n"] == summary["n_analysed"]
+
+
+# -- every number of the conditions box and the caveats names its source ----------------------
+
+# Numbers the text states as words of its own, not values of the batch: the cited papers'
+# years (Sahawneh & Beard 2017, Eby 1994) and the intervals' fixed confidence level.
+FIXED_NUMBERS = {"2017", "1994", "95"}
+NUMBER = re.compile(r"(?<![\w.\-/])\d+(?:\.\d+)?(?![\w.])")
+
+
+class Boxes(HTMLParser):
+    """The conditions box's dd and the caveats' li, each as a list of (tag attributes or None,
+    text): a tagged number's attributes, or None for untagged text."""
+
+    def __init__(self) -> None:
+        super().__init__(convert_charrefs=True)
+        self.boxes: dict[str, list[tuple[dict[str, str | None] | None, str]]] = {}
+        self._box: str | None = None
+        self._dt = ""
+        self._span: dict[str, str | None] | None = None
+        self._in_dl = False
+        self._in_dt = False
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        a = dict(attrs)
+        if tag == "dl" and a.get("id") == "conditions":
+            self._in_dl = True
+        elif tag == "dt" and self._in_dl:
+            self._in_dt, self._dt = True, ""
+        elif tag == "dd" and self._in_dl:
+            self._box = f"conditions/{self._dt}"
+        elif tag == "li" and a.get("data-caveat"):
+            self._box = f"caveat/{a['data-caveat']}"
+        elif tag == "span" and self._box is not None and "class" in a:
+            self._span = a
+        if self._box is not None:
+            self.boxes.setdefault(self._box, [])
+
+    def handle_endtag(self, tag: str) -> None:
+        if tag == "span":
+            self._span = None
+        elif tag == "dt":
+            self._in_dt = False
+        elif tag in ("dd", "li"):
+            self._box = None
+        elif tag == "dl":
+            self._in_dl = False
+
+    def handle_data(self, data: str) -> None:
+        if self._in_dt:
+            self._dt += data
+        elif self._box is not None:
+            self.boxes[self._box].append((self._span, data))
+
+
+def _constant(path: str) -> Any:
+    from encounters.types import NMAC_VOLUME, WELL_CLEAR_VOLUME
+
+    name, field = path.split("/")
+    volume = {"NMAC_VOLUME": NMAC_VOLUME, "WELL_CLEAR_VOLUME": WELL_CLEAR_VOLUME}[name]
+    return getattr(volume, field)
+
+
+def _source_value(documents: dict[str, Any], attrs: dict[str, str | None]) -> tuple[str, Any]:
+    for source in ("summary", "manifest", "constant"):
+        path = attrs.get(f"data-{source}")
+        if path is None:
+            continue
+        if source == "constant":
+            return path, _constant(path)
+        value = documents[source]
+        for key in path.split("/"):
+            value = value[int(key)] if isinstance(value, list) else value[key]
+        return path, value
+    raise AssertionError(f"a number tagged with no source: {attrs}")
+
+
+def _stated(value: Any, of: str | None) -> str:
+    """What the page must show of a source value (its data-of says how it is made)."""
+    import math
+
+    if of == "percent":
+        return format_value(100.0 * float(value))
+    if of == "half":
+        return format_value(0.5 * float(value))
+    if of == "period_ms":
+        return format_value(1000.0 / float(value))
+    if of == "product":
+        return format_value(float(value["m"]) * float(value["r"]))
+    if of == "count":
+        return str(len(value))
+    if of == "round1":
+        return f"{float(value):.1f}"
+    if of == "last":
+        return str(int(value["first"]) + int(value["n"]) - 1)
+    if of in ("wind_min", "wind_max"):
+        speeds = [math.hypot(*((e.get("environment") or {}).get("wind_ned_mps") or [0, 0, 0]))
+                  for e in value]
+        return format_value(min(speeds) if of == "wind_min" else max(speeds))
+    assert of is None, of
+    return format_value(value)
+
+
+def check_boxes(report: Path) -> dict[str, str]:
+    """Every number in the conditions box and the caveats: tagged, and equal to the value it
+    names (summary.json, manifest.json or encounters.types); no untagged number but the fixed
+    ones. Returns each box's text."""
+    documents = {name: json.loads((report.parent / f"{name}.json").read_text())
+                 for name in ("summary", "manifest")}
+    parser = Boxes()
+    parser.feed(report.read_text(encoding="utf-8"))
+    texts = {}
+    assert any(k.startswith("conditions/") for k in parser.boxes), "no conditions box"
+    for box, pieces in parser.boxes.items():
+        for attrs, text in pieces:
+            if attrs is None:
+                loose = set(NUMBER.findall(text)) - FIXED_NUMBERS
+                assert not loose, (box, loose, text)
+            else:
+                path, value = _source_value(documents, attrs)
+                assert text == _stated(value, attrs.get("data-of")), (box, path, text, value)
+        texts[box] = "".join(t for _, t in pieces)
+    return texts
+
+
+def test_every_number_of_the_conditions_and_the_caveats_names_its_source(
+    built_report: Path
+) -> None:
+    texts = check_boxes(built_report)
+    assert "conditions/Volumes" in texts and "conditions/Encounters" in texts
+    assert any(k.startswith("caveat/") for k in texts)
+
+
+def test_the_check_of_the_boxes_can_fail(built_report: Path, tmp_path: Path) -> None:
+    # A caveat or a condition whose number differs from its source, or a number left
+    # untagged, is caught.
+    raw = built_report.read_text()
+    for name in ("summary.json", "manifest.json"):
+        (tmp_path / name).write_text((built_report.parent / name).read_text())
+    shown = 'data-summary="n_encounters">'
+    at = raw.index(shown, raw.index('id="conditions"')) + len(shown)
+    forged = raw[:at] + "999" + raw[raw.index("<", at):]
+    (tmp_path / "report.html").write_text(forged)
+    with pytest.raises(AssertionError, match="n_encounters"):
+        check_boxes(tmp_path / "report.html")
+    at = raw.index("<li data-caveat=")
+    (tmp_path / "report.html").write_text(raw[:at] + "<li data-caveat=\"x\">lost in 42 of "
+                                          "them</li>" + raw[at:])
+    with pytest.raises(AssertionError, match="42"):
+        check_boxes(tmp_path / "report.html")
+
+
+def test_the_boxes_of_other_batches_name_their_sources(weighted_batch: Path,
+                                                       many_equipages_batch: Path) -> None:
+    for run in (weighted_batch, many_equipages_batch):
+        check_boxes(run / "report.html")
