@@ -358,6 +358,7 @@ def report_context(run: RunData, summary: Mapping[str, Any]) -> dict[str, Any]:
         "run_sections": run_sections(run.manifest),
         "headline": headline.headline(summary, equipped),
         "headline_notes": headline_notes(summary, equipped),
+        "pairwise": headline.pairwise(summary),
         "path_figure": html.figure_data_uri(figures.path_length_histogram(paths)),
         "paired_path_table": html.table_context(tables.paired_path_percentiles(paths, equipped)),
         "path_table": html.table_context(tables.path_length_percentiles(paths)),
@@ -435,10 +436,9 @@ def build_report(run_dir: Where) -> Path | str:
     with system_memory():
         scan = PartScan(root)
         run = RunData(root, manifest, scan, read_tracks(root, []))
-        summary = _json_clean(summarize(scan, order=manifest.spec.equipages))
         # a batch of chosen files is no random sample: its figures are counts, no intervals
-        summary["sampled"] = manifest.spec.source.kind != "files"
-        summary["drawn_geometry"] = conditions.drawn_geometry(scan.frame(conditions.READS))
+        summary = _json_clean(summarize(scan, order=manifest.spec.equipages,
+                                        sampled=manifest.spec.source.kind != "files"))
         store_file(root, "summary.json", json_text(summary))
         store_lines(root, "encounters.csv", encounters_csv(scan))
         store_file(root, "summary.csv",

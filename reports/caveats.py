@@ -134,13 +134,16 @@ def _lowc_caveats(summary: Mapping[str, Any], equipped: str,
         parts += [" of ", num(summary, "summary", f"{base}/n_analysed"), " encounters (P(LoWC) ",
                   num(summary, "summary", f"{base}/p_lowc"), "): it keeps out of the NMAC "
                   "volume far more often than out of the well-clear volume"]
-        ratio, (_, high) = _num(paired.get("lowc_ratio")), _ci(paired.get("lowc_ratio_ci95"))
+        w = "_weighted" if summary.get("weighted") else ""  # the airspace's, not the sample's
+        ratio = _num(paired.get(f"lowc_ratio{w}"))
+        _, high = _ci(paired.get(f"lowc_ratio{w}_ci95"))
         if ratio is not None:
-            parts += ["; the loss-of-well-clear ratio is ",
-                      num(summary, "summary", _paired_path(summary, eq, "lowc_ratio"))]
+            parts += [f"; the {'importance-weighted ' if w else ''}LoWC ratio is ",
+                      num(summary, "summary", _paired_path(summary, eq, f"lowc_ratio{w}"))]
             if high is not None and high >= 1.0 and _sampled(summary):
                 parts += [" and its 95 % interval reaches ",
-                          num(summary, "summary", _paired_path(summary, eq, "lowc_ratio_ci95/1")),
+                          num(summary, "summary",
+                              _paired_path(summary, eq, f"lowc_ratio{w}_ci95/1")),
                           ": no measurable reduction"]
         out.append(_caveat(f"equipped_lowc{suffix}", *parts, "."))
     base_s = _eq(summary, BASELINE)

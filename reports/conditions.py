@@ -14,8 +14,6 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-import pandas as pd
-
 from encounters.types import NMAC_VOLUME, WELL_CLEAR_VOLUME
 from planner.volumes import settings_cylinder
 from reports.html import format_value
@@ -223,18 +221,6 @@ def _probabilities(values: Any, src: Src | None = None) -> str:
     if isinstance(values, Sequence) and not isinstance(values, str):
         return " / ".join(num(v, _at(src, i)) for i, v in enumerate(values))
     return "\u2013"
-
-
-def drawn_geometry(rows: pd.DataFrame) -> dict[str, list[float]]:
-    """The nominal miss distances the batch drew, [least, most] m, from the rows' geometry
-    columns (READS): summary.json's "drawn_geometry", which the conditions box states."""
-    out: dict[str, list[float]] = {}
-    for key, col in (("hmd_m", "geom_hmd_m"), ("vmd_m", "geom_vmd_m")):
-        if col in rows:
-            v = pd.to_numeric(rows[col], errors="coerce").dropna()
-            if not v.empty:
-                out[key] = [float(v.min()), float(v.max())]
-    return out
 
 
 def _observed_geometry(summary: Mapping[str, Any]) -> str:

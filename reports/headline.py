@@ -251,3 +251,24 @@ def numbers(table: Mapping[str, Any]) -> list[Part]:
         for parts in [*row["cells"], row["span_parts"] or []]:
             found += [p for p in parts if "path" in p]
     return found
+
+
+def pairwise(summary: Mapping[str, Any]) -> list[list[Part]]:
+    """Each pair of equipped equipages compared on the same encounters (summary.json's
+    comparison/pairwise): per event, the encounters with it under one only, and McNemar's
+    exact two-sided p-value; tagged parts as the headline's."""
+    lines = []
+    entries = (summary.get("comparison") or {}).get("pairwise") or []
+    for i, entry in enumerate(entries):
+        a, b = str(entry.get("a")), str(entry.get("b"))
+        for metric, name in (("nmac", "NMAC"), ("lowc", "Loss of well clear")):
+            base = f"comparison/pairwise/{i}/{metric}"
+            if not _has(summary, base):
+                continue
+            lines.append([_t(f"{name}, {a!r} against {b!r} over "),
+                          _n(summary, f"comparison/pairwise/{i}/n"), _t(" encounters: "),
+                          _n(summary, f"{base}/a_only"), _t(f" with it under {a!r} only, "),
+                          _n(summary, f"{base}/b_only"), _t(f" under {b!r} only; McNemar's "
+                                                            "exact test, two-sided p = "),
+                          _n(summary, f"{base}/p_value"), _t(".")])
+    return lines

@@ -252,12 +252,14 @@ def choose_equipped(equipages: Sequence[str], equipped: str | None = None) -> st
 
 
 def summarize(frame: pd.DataFrame | Rows, equipped: str | None = DEFAULT_EQUIPPED,
-              order: Sequence[str] | None = None) -> dict[str, Any]:
+              order: Sequence[str] | None = None, sampled: bool = True) -> dict[str, Any]:
     """summary.json's content from result rows (one row per encounter and equipage): a
     DataFrame, or a run directory's parts (`reports.columns.PartScan`) read a few columns at a
     time: the flags, then each percentile's column alone. order: the equipages as asked for
     (the batch's --equipage), the order summary.json lists them in after the baseline;
-    equipped: the one compared at the top (`choose_equipped`; null with no equipped run)."""
+    equipped: the one compared at the top (`choose_equipped`; null with no equipped run);
+    sampled: False for a batch of chosen encounter files (its figures are counts, no
+    population: the report gives no intervals)."""
     rows = rows_of(frame)
     flags = rows.frame(FLAG_COLUMNS).reset_index(drop=True)
     key = _key_column(flags)
@@ -313,11 +315,25 @@ def summarize(frame: pd.DataFrame | Rows, equipped: str | None = DEFAULT_EQUIPPE
     compared = rows.frame([*FLAG_COLUMNS, *COMPARE_COLUMNS]).reset_index(drop=True)[mask]
     out["comparison"] = equipage_comparison(compared, key, weighted)
     del compared
+    out["sampled"] = sampled
+    out["drawn_geometry"] = _drawn_geometry(rows)
     wall = _column(rows, "wall_time_s")
     out["wall_time_s"] = _percentiles(wall if wall is not None else pd.Series(dtype=float),
                                       (50, 95))
     result: dict[str, Any] = json_safe(out)
     return result
+
+
+def _drawn_geometry(rows: Rows) -> dict[str, list[float]]:
+    """The nominal miss distances the batch drew, [least, most] m, over every row: what the
+    report's conditions box states."""
+    out: dict[str, list[float]] = {}
+    for key in ("hmd_m", "vmd_m"):
+        values = _column(rows, f"geom_{key}")
+        v = _finite(values) if values is not None else np.empty(0)
+        if v.size:
+            out[key] = [float(v.min()), float(v.max())]
+    return out
 
 
 def _paired(analysed: pd.DataFrame, key: str, equipped: str | None,

@@ -185,7 +185,7 @@ def trade_off_figure(table: pd.DataFrame) -> Figure:
     weighted = ", importance-weighted" if lowc.endswith("_weighted") else ""
     for ax, metric, label in (
         (axes[0], lowc, f"LoWC ratio (equipped / unequipped){weighted}"),
-        (axes[1], nmac, f"NMAC risk ratio (equipped / unequipped){weighted}"),
+        (axes[1], nmac, f"NMAC ratio (equipped / unequipped){weighted}"),
     ):
         ax.set_xlabel("paired extra path, median (% of the nominal path)")
         ax.set_ylabel(label)

@@ -226,12 +226,14 @@ def encounter_figure(
         top.plot(p[:, 1], p[:, 0], **style)
         side.plot(along(p), -p[:, 2], **style)
         top.plot(p[0, 1], p[0, 0], "o", color=style["color"], ms=5)
+        side.plot(float(along(p)[0]), -p[0, 2], "o", color=style["color"], ms=5)
     colours = {iid: _INTRUDER_COLOURS[j % 6] for j, iid in enumerate(intruders)}
     for iid, intr in intruders.items():
         p = _xyz(intr)
         label = intruder_label(iid)
         top.plot(p[:, 1], p[:, 0], color=colours[iid], lw=1.2, label=label)
         top.plot(p[0, 1], p[0, 0], "^", color=colours[iid], ms=5)
+        side.plot(float(along(p)[0]), -p[0, 2], "^", color=colours[iid], ms=5)  # as the legend
         side.plot(along(p), -p[:, 2], color=colours[iid], lw=1.2, label=label)
     _waypoints(top, side, avoidance_waypoints_ned, along)
     volumes = [(nmac_volume_m, NMAC_STYLE, "NMAC")]

@@ -83,6 +83,8 @@ def test_unweighted_batches_give_the_numbers_of_before() -> None:
         got = summarize(frame)
         assert got.pop("n_effective") == got["n_analysed"], name
         assert isinstance(got.pop("comparison"), dict), name
+        # added since too: whether the encounters are a sample, the geometry drawn (none here)
+        assert got.pop("sampled") is True and got.pop("drawn_geometry") == {}, name
         assert got == want[name], name
 
 

@@ -183,3 +183,11 @@ def test_stored_waypoints_are_drawn_and_every_line_is_in_the_legend(fixed_layout
 def test_an_equipped_run_without_waypoints_draws_none() -> None:
     fig = encounter_figure(frame(("none", "local-level")))
     assert not [ln for ln in fig.axes[0].lines if "waypoints" in ln.get_label()]
+
+
+def test_the_side_view_marks_each_start_the_legend_names() -> None:
+    # The legend lists an ownship start (o) and an intruder start (^): both views draw them.
+    fig = encounter_figure(frame(), title="t")
+    for view in fig.axes[:2]:
+        markers = {ln.get_marker() for ln in view.lines if len(ln.get_xdata()) == 1}
+        assert {"o", "^"} <= markers, (view, markers)
