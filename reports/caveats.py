@@ -255,10 +255,11 @@ def _files_caveat(summary: Mapping[str, Any], manifest: Manifest) -> list[Caveat
     if _sampled(summary):
         return []
     m = manifest.to_dict()
+    plural = "s" if len(manifest.spec.source.files) != 1 else ""
     return [_caveat("files", "A batch of ", num(m, "manifest", "spec/source/files", OF_COUNT),
-                    " chosen encounter files, not a random sample of a model: its figures are "
-                    "counts over these files, with no interval and no claim about any population "
-                    "of encounters.")]
+                    f" chosen encounter file{plural}, not a random sample of a model: its "
+                    "figures are counts over these files, with no interval and no claim about "
+                    "any population of encounters.")]
 
 
 def _incomplete_caveat(summary: Mapping[str, Any], manifest: Manifest) -> list[Caveat]:
@@ -267,9 +268,9 @@ def _incomplete_caveat(summary: Mapping[str, Any], manifest: Manifest) -> list[C
         return []
     return [_caveat("incomplete", "Incomplete batch: ", num(summary, "summary", "n_encounters"),
                     " of the ", num(manifest.to_dict(), "manifest", "spec/n"),
-                    " encounters asked for were flown (the batch stopped early; `wellclear batch "
-                    "--resume` with the same arguments flies the rest): every figure is over "
-                    "those flown only.")]
+                    " encounters asked for were flown (the batch stopped early; resumed in the "
+                    "same folder with the same arguments, it flies the rest): every figure is "
+                    "over those flown only.")]
 
 
 def _failure_caveat(summary: Mapping[str, Any]) -> list[Caveat]:

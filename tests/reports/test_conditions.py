@@ -206,3 +206,13 @@ def test_the_stated_planning_volume_is_the_one_the_planner_flies(
     text = keys(m, summary())["volume/local-level"]
     assert f"\u00b1{half:g} m vertically, smaller than the well-clear volume (radius 609.6 m, " \
         "\u00b176.2 m) in radius and height: it does not try to keep well clear." in text
+
+
+def test_an_incomplete_batch_is_a_caveat(manifest_dict: dict[str, Any]) -> None:
+    m = manifest(manifest_dict, spec__n=30)
+    got = keys(m, summary(n_encounters=4))
+    assert got["incomplete"] == (
+        "Incomplete batch: 4 of the 30 encounters asked for were flown (the batch stopped "
+        "early; resumed in the same folder with the same arguments, it flies the rest): every "
+        "figure is over those flown only.")
+    assert "incomplete" not in keys(m, summary(n_encounters=30))

@@ -614,3 +614,21 @@ def test_the_boxes_of_other_batches_name_their_sources(weighted_batch: Path,
                                                        many_equipages_batch: Path) -> None:
     for run in (weighted_batch, many_equipages_batch):
         check_boxes(run / "report.html")
+
+
+def test_a_batch_of_chosen_files_gives_counts_without_intervals(hostile_batch: Path) -> None:
+    # One hand-picked encounter file: no Wilson interval, no "95 % confidence", a caveat
+    # saying what the figures are; every number still names its source.
+    report = build_report(hostile_batch)
+    page = check_headline(report)
+    texts = check_boxes(report)
+    summary = json.loads((hostile_batch / "summary.json").read_text())
+    assert summary["sampled"] is False
+    assert page.caveats["files"].startswith(
+        "A batch of 1 chosen encounter file, not a random sample of a model: its figures are "
+        "counts over these files, with no interval")
+    labels = [row[0] for row in page.tables["headline-table"]]
+    assert "P(NMAC) over these files (counts, no population)" in labels
+    head = " ".join(" ".join(row) for row in page.tables["headline-table"])
+    assert "[" not in head and "95 %" not in head
+    assert not any("confidence" in t for k, t in texts.items() if k.startswith("caveat/"))
