@@ -178,7 +178,8 @@ def run_facts(run: RunData) -> list[tuple[str, str]]:
         ("Date", _text(m.time)),
         ("Wall time (s)", html.format_value(elapsed) + " (start to last part written)"
          if elapsed is not None else "\u2013"),
-        ("Runs stored", f"{len(rows)} rows, {rows['encounter_id'].nunique()} encounters, "
+        ("Runs stored", f"{html.counted(len(rows), 'row')}, "
+                        f"{html.counted(rows['encounter_id'].nunique(), 'encounter')}, "
                         f"equipages: {', '.join(sorted(map(str, pd.unique(rows['equipage']))))}"
                         if len(rows) else "none"),
     ]

@@ -29,6 +29,11 @@ def figure_data_uri(fig: Figure, dpi: int = 80) -> str:
     return "data:image/png;base64," + base64.b64encode(buffer.getvalue()).decode("ascii")
 
 
+def counted(n: int, word: str) -> str:
+    """ "1 point", "2 points": a count and its noun, plural but for one (word ends in no s)."""
+    return f"{n} {word}" if n == 1 else f"{n} {word}s"
+
+
 def format_value(value: Any) -> str:
     """A cell's text: counts as integers, other numbers to 4 significant digits, NaN as a dash."""
     if value is None:

@@ -278,8 +278,8 @@ def sweep_context(out: Path, table: pd.DataFrame) -> dict[str, Any]:
     baseline = ("flown once (baseline/) and paired with every point: every key is an "
                 "equipped equipage's setting" if sweep.get("shared_baseline") else
                 "flown again at every point")
-    boxes.insert(0, ("Grid", f"{grid_text} ({len(points)} points); the unequipped runs "
-                     f"{baseline}"))
+    n_points = html.counted(len(points), "point")
+    boxes.insert(0, ("Grid", f"{grid_text} ({n_points}); the unequipped runs {baseline}"))
     boxes.insert(1, ("Aircraft", conditions.aircraft_text(manifest)))
     columns = display(table)
     header = ["point", *keys, *[h for c, h in columns if c != "point"], "Pareto front"]

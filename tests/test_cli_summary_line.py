@@ -46,3 +46,8 @@ def test_a_batch_without_a_baseline_says_why_there_is_no_ratio() -> None:
     line = summary_line(s)
     assert line.endswith("; no NMAC ratio (no unequipped 'none' runs to compare with); 0 failed "
                          "runs")
+
+
+def test_one_encounter_is_said_in_the_singular() -> None:
+    line = summary_line(summarize(_rows({"none": [False], "mvp": [False]})))
+    assert line.startswith("1 encounter; none 0 NMAC")

@@ -427,6 +427,8 @@ def _ratio_text(summary: dict[str, Any], eq: str, w: str) -> str:
 def summary_line(summary: dict[str, Any]) -> str:
     """The batch's result in one line: NMACs per equipage, each equipped equipage's NMAC
     ratio against the unequipped runs (none without a baseline), failures."""
+    from reports.html import counted
+
     parts = []
     w = "_weighted" if summary.get("weighted") else ""  # importance weights: the estimates
     for eq, s in summary["equipages"].items():
@@ -441,6 +443,6 @@ def summary_line(summary: dict[str, Any]) -> str:
     if w:
         parts.append(f"effective sample size {_num(summary.get('n_effective'))}")
     return (
-        f"{summary['n_encounters']} encounters; " + "; ".join(parts) + "; "
+        f"{counted(summary['n_encounters'], 'encounter')}; " + "; ".join(parts) + "; "
         f"{summary['failed']} failed runs"
     )

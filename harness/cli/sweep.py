@@ -213,7 +213,10 @@ def main(args: argparse.Namespace) -> int:
         raise run_dir_error(exc) from None
     except SchedulerUnreachable as exc:
         raise scheduler_error(exc) from None
-    print(f"wellclear sweep: {len(plan.points)} points x {plan.base.n} encounters -> {html}")
+    from reports.html import counted
+
+    print(f"wellclear sweep: {counted(len(plan.points), 'point')} x "
+          f"{counted(plan.base.n, 'encounter')} -> {html}")
     return 0
 
 
