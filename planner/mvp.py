@@ -43,6 +43,7 @@ from planner.avoidance import Decision, OwnshipMotion, Vec3
 from planner.errors import PlannerInputError
 from planner.resolution import FloatArray, ResolutionConfig, Resolver, conflicts
 from planner.state import Track
+from planner.volumes import protected_cylinder
 
 MvpMode = Literal["both", "horizontal", "vertical"]
 MVP_MODES: tuple[str, ...] = ("both", "horizontal", "vertical")
@@ -129,8 +130,9 @@ class ModifiedVoltagePotential(Resolver):
         # the ownship where it is commanded to be vertically, at the rate commanded
         vel = np.array([own_vel[0], own_vel[1], rate_now])
         rel_c = rel + np.array([0.0, 0.0, float(position[2]) - down])
+        volume = protected_cylinder(cfg)
         dv_h, dv_z, t = mvp_velocity_change(rel_c[ahead], intr_vel[ahead], vel, course_rad,
-                                         cfg.protected_horizontal_m, cfg.protected_vertical_m,
+                                         volume.radius_m, volume.half_height_m,
                                          cfg.look_ahead_s)
         new = vel.copy()
         if self.mode != "vertical":

@@ -12,6 +12,7 @@ from typing import Any
 
 import pandas as pd
 
+import reports.caveats as caveats
 import reports.conditions as conditions
 import reports.figures as figures
 import reports.headline as headline
@@ -33,7 +34,7 @@ from reports.rundir.parts import last_commit_time, read_parts
 from reports.rundir.parts import read_tracks as read_stored_tracks
 from reports.rundir.scan import PartScan, system_memory
 from reports.rundir.schema import DTYPE_ORDER, ROW_COLUMNS, empty_rows
-from reports.stats import LATENCY_COLUMNS, summarize, summary_table
+from reports.stats import LATENCY_COLUMNS, against_baseline, summarize, summary_table
 
 KEY = ["encounter_id", "equipage"]
 N_WORST = 10
@@ -177,7 +178,8 @@ def run_facts(run: RunData) -> list[tuple[str, str]]:
         ("Date", _text(m.time)),
         ("Wall time (s)", html.format_value(elapsed) + " (start to last part written)"
          if elapsed is not None else "\u2013"),
-        ("Runs stored", f"{len(rows)} rows, {rows['encounter_id'].nunique()} encounters, "
+        ("Runs stored", f"{html.counted(len(rows), 'row')}, "
+                        f"{html.counted(rows['encounter_id'].nunique(), 'encounter')}, "
                         f"equipages: {', '.join(sorted(map(str, pd.unique(rows['equipage']))))}"
                         if len(rows) else "none"),
     ]
@@ -224,6 +226,9 @@ def notices(rows: pd.DataFrame) -> list[str]:
 def headline_notes(summary: Mapping[str, Any], equipped: str) -> list[str]:
     """How to read the headline: the equipages, the paired counts, the methods, and why a
     figure is missing."""
+    if summary.get("equipped") is None:
+        return ["Every run flew unequipped ('none'): there is no equipped equipage and no "
+                "comparison; the headline gives the unequipped probabilities alone."]
     others = [e for e in (summary.get("equipages") or {}) if e not in ("none", equipped)]
     also = f" (and {', '.join(repr(e) for e in others)}, each compared the same way)" \
         if others else ""
@@ -233,11 +238,21 @@ def headline_notes(summary: Mapping[str, Any], equipped: str) -> list[str]:
              "over the same encounters; induced counts the encounters with the event equipped "
              "only, resolved those with it unequipped only."]
     methods = summary.get("methods") or {}
-    notes += [f"{k}: {v}." for k, v in methods.items()]
-    for key in ("risk_ratio_note", "lowc_ratio_note"):
+    notes += [f"{METHOD_LABELS.get(k, k)}: {v}." for k, v in methods.items()]
+    for key, name in (("risk_ratio_note", "NMAC ratio"), ("lowc_ratio_note", "LoWC ratio")):
         if summary.get(key):
-            notes.append(f"{key.removesuffix('_note').replace('_', ' ')}: {summary[key]}.")
+            notes.append(f"{name}: {summary[key]}.")
     return notes
+
+
+# summary.json's method keys as the page names them (all intervals 95 %).
+METHOD_LABELS = {
+    "p_nmac_ci95": "P(NMAC) and P(LoWC), 95 % interval",
+    "risk_ratio_ci95": "NMAC and LoWC ratios, 95 % interval",
+    "few_discordant": "Few discordant encounters",
+    "p_nmac_weighted_ci95": "Importance-weighted P(NMAC) and P(LoWC), 95 % interval",
+    "risk_ratio_weighted_ci95": "Importance-weighted ratios, 95 % interval",
+}
 
 
 def worst_figures(tracks: pd.DataFrame, encounter_id: str, title: str,
@@ -338,13 +353,13 @@ def report_context(run: RunData, summary: Mapping[str, Any]) -> dict[str, Any]:
         "aircraft": flown if isinstance(flown := run.manifest.spec.loop.get("aircraft"),
                                         Mapping) else None,
         "notices": notices(keys),
-        "conditions": conditions.conditions(run.manifest, summary,
-                                            rows.frame(READS["geometry_drawn"])),
-        "caveats": conditions.caveats(run.manifest, summary, equipped, budget_ms),
+        "conditions": conditions.conditions_parts(run.manifest, summary),
+        "caveats": caveats.caveats(run.manifest, summary, equipped, budget_ms),
         "run": run_facts(run),
         "run_sections": run_sections(run.manifest),
         "headline": headline.headline(summary, equipped),
         "headline_notes": headline_notes(summary, equipped),
+        "pairwise": headline.pairwise(summary),
         "path_figure": html.figure_data_uri(figures.path_length_histogram(paths)),
         "paired_path_table": html.table_context(tables.paired_path_percentiles(paths, equipped)),
         "path_table": html.table_context(tables.path_length_percentiles(paths)),
@@ -373,13 +388,15 @@ def summary_csv(summary: Mapping[str, Any]) -> pd.DataFrame:
     encounter counts; ratios sit on the equipped row."""
     table = summary_table(summary) if summary.get("equipages") else pd.DataFrame(
         {"equipage": pd.Series(dtype=str)})
-    is_eq = table["equipage"] == summary.get("equipped")
-    low, high = (summary.get("lowc_ratio_ci95") or [None, None])[:2]
-    extra = {"lowc_ratio": summary.get("lowc_ratio"), "lowc_ratio_lo95": low,
-             "lowc_ratio_hi95": high}
-    for col, value in extra.items():
+    lowc: dict[str, list[Any]] = {"lowc_ratio": [], "lowc_ratio_lo95": [], "lowc_ratio_hi95": []}
+    for eq in table["equipage"]:
+        paired = against_baseline(summary, str(eq))
+        low, high = (paired.get("lowc_ratio_ci95") or [None, None])[:2]
+        for col, value in zip(lowc, (paired.get("lowc_ratio"), low, high), strict=True):
+            lowc[col].append(value)
+    for col, values in lowc.items():
         if col not in table:
-            table[col] = [value if e else None for e in is_eq]
+            table[col] = values
     table.insert(1, "n_encounters", summary.get("n_encounters"))
     return table
 
@@ -420,7 +437,9 @@ def build_report(run_dir: Where) -> Path | str:
     with system_memory():
         scan = PartScan(root)
         run = RunData(root, manifest, scan, read_tracks(root, []))
-        summary = _json_clean(summarize(scan))
+        # a batch of chosen files is no random sample: its figures are counts, no intervals
+        summary = _json_clean(summarize(scan, order=manifest.spec.equipages,
+                                        sampled=manifest.spec.source.kind != "files"))
         store_file(root, "summary.json", json_text(summary))
         store_lines(root, "encounters.csv", encounters_csv(scan))
         store_file(root, "summary.csv",

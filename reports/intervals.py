@@ -15,6 +15,11 @@ N_BOOT = 4000
 BOOT_SEED = 20170101  # fixed: the same rows always give the same interval
 WEIGHTED_RATIO_METHOD = "MOVER on the log scale from the two weighted gamma intervals"
 Z95 = float(sps.norm.ppf(0.975))
+# Below this many discordant encounters the bootstrap's interval is too short (it collapses to
+# [1, 1] with none): the exact conditional interval instead (tests/reports/test_stats.py).
+DISCORDANT_EXACT = 20
+CONDITIONAL_METHOD = ("exact conditional: Clopper-Pearson on the encounters with the event "
+                      "under both and on the discordant ones, Bonferroni-combined")
 
 def wilson_interval(successes: float, n: float, z: float = Z95) -> tuple[float, float]:
     """Wilson score interval for a binomial proportion; (nan, nan) when n == 0."""
@@ -219,13 +224,49 @@ def paired_ratio_of_cells(cells: tuple[int, int, int, int]) -> dict[str, Any]:
     out["ratio"] = num / den
     if num == 0.0:
         return _zero_equipped(out, base_only)
-    # Resampling encounters is a multinomial over the four paired cells.
-    rng = np.random.default_rng(BOOT_SEED)
-    counts = np.array([both, eq_only, base_only, neither], dtype=float)
-    draws = rng.multinomial(n, counts / n, size=N_BOOT)
-    out["ci95"] = list(_percentile_interval((draws[:, 0] + draws[:, 1]).astype(float),
-                                            (draws[:, 0] + draws[:, 2]).astype(float)))
+    if eq_only + base_only < DISCORDANT_EXACT:
+        out["ci95"] = list(conditional_ratio_interval(cells))
+        out["method"] = CONDITIONAL_METHOD
+        return out
+    out["ci95"] = list(bootstrap_ratio_interval(cells))
     return out
+
+
+def bootstrap_ratio_interval(cells: tuple[int, int, int, int]) -> tuple[float, float]:
+    """The paired bootstrap's percentile interval of the ratio: resampling encounters is a
+    multinomial over the four paired cells."""
+    counts = np.array([int(c) for c in cells], dtype=float)
+    n = int(counts.sum())
+    rng = np.random.default_rng(BOOT_SEED)
+    draws = rng.multinomial(n, counts / n, size=N_BOOT)
+    return _percentile_interval((draws[:, 0] + draws[:, 1]).astype(float),
+                                (draws[:, 0] + draws[:, 2]).astype(float))
+
+
+def _ratio_of(psi: float, phi: float) -> float:
+    """RR = (p11 + p10) / (p11 + p01) from psi = p11 / (p11 + p10 + p01), the share of the
+    encounters with an event that have it under both, and phi = p10 / (p10 + p01), the
+    equipped share of the discordant ones."""
+    num, den = psi + (1.0 - psi) * phi, psi + (1.0 - psi) * (1.0 - phi)
+    return math.inf if den <= 0.0 else num / den
+
+
+def conditional_ratio_interval(cells: tuple[int, int, int, int],
+                               alpha: float = 0.05) -> tuple[float, float]:
+    """The exact conditional interval of the paired ratio (module docstring): given the m
+    encounters with an event, both ~ Binomial(m, psi); given also the d discordant ones,
+    equipped-only ~ Binomial(d, phi); Clopper-Pearson for each at 1 - alpha/2 (Bonferroni),
+    and RR(psi, phi), increasing in phi and monotone in psi, at the box's corners."""
+    both, eq_only, base_only, _ = (int(c) for c in cells)
+    discordant = eq_only + base_only
+    psi_lo, psi_hi = clopper_pearson_interval(both, both + discordant, alpha / 2)
+    phi_lo, phi_hi = ((0.0, 1.0) if discordant == 0
+                      else clopper_pearson_interval(eq_only, discordant, alpha / 2))
+    low = min(_ratio_of(psi_lo, phi_lo), _ratio_of(psi_hi, phi_lo))
+    high = max(_ratio_of(psi_lo, phi_hi), _ratio_of(psi_hi, phi_hi))
+    return (low, high)
+
+
 
 
 def _zero_equipped(out: dict[str, Any], discordant: int) -> dict[str, Any]:

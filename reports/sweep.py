@@ -186,7 +186,7 @@ def trade_off_figure(table: pd.DataFrame) -> Figure:
     weighted = ", importance-weighted" if lowc.endswith("_weighted") else ""
     for ax, metric, label in (
         (axes[0], lowc, f"LoWC ratio (equipped / unequipped){weighted}"),
-        (axes[1], nmac, f"NMAC risk ratio (equipped / unequipped){weighted}"),
+        (axes[1], nmac, f"NMAC ratio (equipped / unequipped){weighted}"),
     ):
         ax.set_xlabel("paired extra path, median (% of the nominal path)")
         ax.set_ylabel(label)
@@ -270,9 +270,8 @@ def sweep_context(out: Path, table: pd.DataFrame) -> dict[str, Any]:
     boxes: list[tuple[str, str]] = []
     if first is not None:
         summary = json.loads((first / "summary.json").read_text(encoding="utf-8"))
-        boxes = [(label, text) for label, text in conditions.conditions(
-            manifest, summary, PartScan(first).frame(conditions.READS))
-            if label != "Encounters"]
+        boxes = [(label, text) for label, text in conditions.conditions(manifest, summary)
+                 if label != "Encounters"]
         boxes.append(("Encounters", conditions.counts_text(manifest, summary)
                       + "; the same encounters and run seeds at every point"))
     grid_text = "; ".join(f"{k} = {', '.join(html.format_value(v) for v in values)}"
@@ -280,8 +279,8 @@ def sweep_context(out: Path, table: pd.DataFrame) -> dict[str, Any]:
     baseline = ("flown once (baseline/) and paired with every point: every key is an "
                 "equipped equipage's setting" if sweep.get("shared_baseline") else
                 "flown again at every point")
-    boxes.insert(0, ("Grid", f"{grid_text} ({len(points)} points); the unequipped runs "
-                     f"{baseline}"))
+    n_points = html.counted(len(points), "point")
+    boxes.insert(0, ("Grid", f"{grid_text} ({n_points}); the unequipped runs {baseline}"))
     boxes.insert(1, ("Aircraft", conditions.aircraft_text(manifest)))
     columns = display(table)
     header = ["point", *keys, *[h for c, h in columns if c != "point"], "Pareto front"]

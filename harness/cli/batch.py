@@ -141,8 +141,12 @@ def build_spec(args: argparse.Namespace) -> Any:
     if not 0 <= args.first <= MAX_FIRST:
         raise argument_error("--first", f"must be in [0, 2**62], got {args.first}")
     equipages = tuple(e.strip() for e in args.equipage.split(",") if e.strip())
-    if not equipages or len(set(equipages)) != len(equipages):
-        raise argument_error("--equipage", f"bad list {args.equipage!r}")
+    if not equipages:
+        raise argument_error("--equipage", f"bad list {args.equipage!r}: it names no equipage")
+    twice = sorted({e for e in equipages if equipages.count(e) > 1})
+    if twice:
+        raise argument_error("--equipage", f"bad list {args.equipage!r}: "
+                             f"{', '.join(map(repr, twice))} named twice")
     if args.encounters:
         files = tuple(args.encounters)
         for f in files:
@@ -241,7 +245,6 @@ EXPORT_TEMPLATE = ("wellclear", "export", "{run_dir}", "--encounter={encounter}"
 
 
 def manifest(spec: Any, args: argparse.Namespace) -> Manifest:
-    from harness.flight.config_record import config_record
     from reports.rundir.manifest import Manifest, utc_now
 
     rerun, rerun_file = rerun_templates(spec, args)
@@ -255,8 +258,44 @@ def manifest(spec: Any, args: argparse.Namespace) -> Manifest:
         rerun=tuple(rerun),
         rerun_file=tuple(rerun_file),
         export=EXPORT_TEMPLATE,
-        config=config_record(record.loop),
+        config=loop_record(spec.loop_config, record.loop),
+        volumes=flown_volumes(spec.loop_config, spec.equipages),
     )
+
+
+def flown_volumes(config: Any, equipages: tuple[str, ...]) -> dict[str, Any]:
+    """manifest.json's "volumes": each equipped equipage's cylinder, by the function its
+    planner flies with (planner.volumes)."""
+    from harness.flight.config import LoopConfig
+    from planner.volumes import planning_cylinder, protected_cylinder
+    from reports.conditions import PLANNERS
+
+    config = config if config is not None else LoopConfig()  # the runner's default
+    out: dict[str, Any] = {}
+    for eq in equipages:
+        if eq not in PLANNERS:
+            continue
+        settings = getattr(config, PLANNERS[eq][1])
+        if hasattr(settings, "h_s"):
+            out[eq] = {"volume": "planning", **planning_cylinder(settings).to_dict()}
+        else:
+            out[eq] = {"volume": "protected", **protected_cylinder(settings).to_dict()}
+    return out
+
+
+def loop_record(config: Any, loop: dict[str, Any]) -> dict[str, Any]:
+    """manifest.json's "config" (harness.flight.config_record): a loop that is the defaults
+    flying its aircraft (`--aircraft` without `--config`: the defaults with that aircraft's
+    limits) is recorded as the defaults, against those defaults."""
+    from harness.flight.config import LoopConfig
+    from harness.flight.config_record import config_record
+
+    record = config_record(loop)
+    if record["kind"] == "own" and config is not None and config.aircraft is not None:
+        flown = json.loads(json.dumps(LoopConfig().flying(config.aircraft).to_dict()))
+        if json.loads(json.dumps(loop)) == flown:
+            record.update(kind="defaults", defaults=flown)
+    return record
 
 
 def _in_batch(indices: set[int], spec: Any) -> set[int]:
@@ -389,24 +428,46 @@ def _fly(spec: Any, args: argparse.Namespace, executor: Any, store: RunStore) ->
 
 
 def _num(value: Any) -> str:
-    return "null" if value is None else f"{value:.3g}"
+    return "\u2013" if value is None else f"{value:.3g}"
+
+
+def _ratio_text(summary: dict[str, Any], eq: str, w: str) -> str:
+    """One equipped equipage's NMAC ratio against none, named, with its 95 % interval; why
+    it is missing when it is."""
+    from reports.stats import against_baseline  # scipy: only once a batch is summarised
+
+    paired = against_baseline(summary, eq)
+    name = f"{'weighted ' if w else ''}NMAC ratio {eq}/none"
+    ratio = paired.get(f"risk_ratio{w}")
+    if ratio is None:
+        note = paired.get(f"risk_ratio{w}_note") or summary.get("risk_ratio_note") or "undefined"
+        return f"{name} undefined ({note})"
+    text = f"{name} {_num(ratio)}"
+    ci = paired.get(f"risk_ratio{w}_ci95")
+    if ci:
+        text += f" [{_num(ci[0])}, {_num(ci[1]) if ci[1] is not None else 'unbounded'}] (95 %)"
+    return text
 
 
 def summary_line(summary: dict[str, Any]) -> str:
-    """The batch's result in one line: NMACs per equipage, the risk ratio, failures."""
+    """The batch's result in one line: NMACs per equipage, each equipped equipage's NMAC
+    ratio against the unequipped runs (none without a baseline), failures."""
+    from reports.html import counted
+
     parts = []
     w = "_weighted" if summary.get("weighted") else ""  # importance weights: the estimates
     for eq, s in summary["equipages"].items():
         lo, hi = s[f"p_nmac{w}_ci95"]
         p = f"{'weighted ' if w else ''}P {_num(s[f'p_nmac{w}'])} [{_num(lo)}, {_num(hi)}]"
         parts.append(f"{eq} {s['n_nmac']} NMAC, {p}")
-    rr = f"{'weighted ' if w else ''}risk ratio {_num(summary.get(f'risk_ratio{w}'))}"
-    ci = summary.get(f"risk_ratio{w}_ci95")
-    if ci:
-        rr += f" [{_num(ci[0])}, {_num(ci[1])}]"
+    equipped = [str(e) for e in summary["equipages"] if e != "none"]
+    if "none" in summary["equipages"]:
+        parts += [_ratio_text(summary, eq, w) for eq in equipped]
+    elif equipped:
+        parts.append("no NMAC ratio (no unequipped 'none' runs to compare with)")
     if w:
-        rr += f"; effective sample size {_num(summary.get('n_effective'))}"
+        parts.append(f"effective sample size {_num(summary.get('n_effective'))}")
     return (
-        f"{summary['n_encounters']} encounters; " + "; ".join(parts) + f"; {rr}; "
+        f"{counted(summary['n_encounters'], 'encounter')}; " + "; ".join(parts) + "; "
         f"{summary['failed']} failed runs"
     )

@@ -8,10 +8,9 @@ import json
 from pathlib import Path
 from typing import Any
 
-import pandas as pd
 import pytest
 
-from reports import conditions
+from reports import caveats, conditions
 from reports.build import load_run
 from reports.rundir.manifest import Manifest
 
@@ -59,7 +58,7 @@ def summary(**changes: Any) -> dict[str, Any]:
 
 
 def keys(m: Manifest, s: dict[str, Any], budget_ms: float = 1000.0) -> dict[str, str]:
-    return {c.key: c.text for c in conditions.caveats(m, s, EQUIPPED, budget_ms)}
+    return {c.key: c.text for c in caveats.caveats(m, s, EQUIPPED, budget_ms)}
 
 
 def test_the_model_box_names_a_parameter_file_and_its_sha256(manifest_dict: dict[str, Any]
@@ -102,6 +101,9 @@ def test_the_planner_configuration_is_named_or_its_changes_listed(
 ) -> None:
     assert manifest_dict["config"]["kind"] == "defaults"  # as `wellclear batch` names it
     assert "flight-tuned defaults" in conditions.planner_text(manifest(manifest_dict))
+    flown = manifest_dict["spec"]["loop"]["aircraft"]["name"]
+    assert f"defaults (harness.flight.config.LoopConfig), flying the {flown} within its own " \
+        "limits." in conditions.planner_text(manifest(manifest_dict))
     m = manifest(manifest_dict, spec__loop__planner__k1=5.0)
     assert "the loop's defaults changed in k1 = 5" in conditions.planner_text(m)
     unnamed = copy.deepcopy(manifest_dict)  # written before the writer named its config
@@ -123,7 +125,8 @@ def test_caveats_appear_when_the_numbers_call_for_them(manifest_dict: dict[str, 
     assert "horizontal miss (0\u2013400 m) lies inside the well-clear distance (609.6 m)" in base[
         "unequipped_lowc"]
     assert base["no_equipped_nmac"].startswith(
-        "No equipped NMAC in 100 encounters: the risk ratio's upper bound 0.12 is the statement")
+        "No equipped NMAC in 100 encounters: the NMAC ratio's 95 % upper bound 0.12 is the "
+        "statement")
     most = summary()
     most["equipages"][EQUIPPED].update(n_lowc=60, p_lowc=0.6)
     assert keys(m, most)["equipped_lowc"].startswith(
@@ -145,7 +148,7 @@ def test_the_files_batch_box(hostile_batch: Path) -> None:
     assert conditions.air(run.manifest) == ("no wind; no turbulence (from the encounter files)",
                                             True)
     assert conditions.volumes(run.manifest) == ((152.4, 30.48), (609.6, 76.2))
-    text = conditions.encounter_text(run.manifest, pd.DataFrame())
+    text = conditions.encounter_text(run.manifest, {})
     assert text.startswith("One flight of a scripted encounter file")
 
 
@@ -169,3 +172,49 @@ def test_a_bad_config_record_is_refused_naming_its_field(manifest_dict: dict[str
         manifest(manifest_dict, config__kind="tuned")
     with pytest.raises(ManifestError, match="config.name"):
         manifest(manifest_dict, config__kind="shipped", config__name="")
+
+
+def test_the_stated_planning_volume_is_the_one_the_planner_flies(
+    manifest_dict: dict[str, Any]
+) -> None:
+    # The writer recorded the volume from planner.volumes; the planner's own threat test
+    # (detect_threats) flags an intruder just inside that half-height plus its buffer and
+    # not one just outside: the page's "±50 m" is the cylinder flown, not h_s.
+    import math
+
+    from harness.flight.config import LoopConfig
+    from planner.detection import detect_threats
+    from planner.state import OwnshipState, Track
+
+    flown = LoopConfig().planner
+    recorded = manifest_dict["volumes"]["local-level"]
+    assert recorded == {"volume": "planning", "radius_m": flown.d_s,
+                        "half_height_m": flown.h_s / 2}
+    m = manifest(manifest_dict)
+    half = recorded["half_height_m"]
+    assert f"planning volume radius {flown.d_s:g} m, \u00b1{half:g} m vertically" in \
+        conditions.planner_text(m)
+    edge = half + flown.threat_buffer_vertical_m
+    own = OwnshipState((0.0, 0.0, -100.0), math.pi / 2, 20.0)
+    tracks = [Track((0.0, 300.0, -100.0 - edge + 0.5), (0.0, -20.0, 0.0), id="inside"),
+              Track((0.0, 300.0, -100.0 - edge - 0.5), (0.0, -20.0, 0.0), id="outside")]
+    report = detect_threats(own, tracks, flown)
+    assert list(report.is_threat) == [True, False]
+    # An old manifest (no volumes recorded) states the same, from the same function.
+    old = copy.deepcopy(manifest_dict)
+    del old["volumes"]
+    assert conditions.planner_text(Manifest.from_dict(old)) == conditions.planner_text(m)
+    # A planner smaller than well clear is a caveat naming both volumes.
+    text = keys(m, summary())["volume/local-level"]
+    assert f"\u00b1{half:g} m vertically, smaller than the well-clear volume (radius 609.6 m, " \
+        "\u00b176.2 m) in radius and height: it does not try to keep well clear." in text
+
+
+def test_an_incomplete_batch_is_a_caveat(manifest_dict: dict[str, Any]) -> None:
+    m = manifest(manifest_dict, spec__n=30)
+    got = keys(m, summary(n_encounters=4))
+    assert got["incomplete"] == (
+        "Incomplete batch: 4 of the 30 encounters asked for were flown (the batch stopped "
+        "early; resumed in the same folder with the same arguments, it flies the rest): every "
+        "figure is over those flown only.")
+    assert "incomplete" not in keys(m, summary(n_encounters=30))

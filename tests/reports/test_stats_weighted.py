@@ -77,7 +77,9 @@ def test_unweighted_batches_give_the_numbers_of_before() -> None:
     # Added since: Kish's effective size (the analysed count here), reports.compare's
     # comparison of the equipages, and each equipage's count of runs stopped at the time limit
     # (n_path_censored: none here, the rows having no mission_complete); every other figure is
-    # as it was.
+    # as it was, but for the intervals of the ratios with fewer than 20 discordant encounters
+    # (regenerated deliberately: the bootstrap had given n50-few's LoWC ratio [1, 1], now the
+    # exact conditional interval).
     want = json.loads(GOLDEN.read_text())
     for name, frame in unweighted_cases().items():
         got = summarize(frame)
@@ -85,6 +87,8 @@ def test_unweighted_batches_give_the_numbers_of_before() -> None:
         assert isinstance(got.pop("comparison"), dict), name
         for eq in got["equipages"].values():
             assert eq.pop("n_path_censored") == 0, name
+        # added since too: whether the encounters are a sample, the geometry drawn (none here)
+        assert got.pop("sampled") is True and got.pop("drawn_geometry") == {}, name
         assert got == want[name], name
 
 
