@@ -465,13 +465,28 @@ def equipage_text(loop: Mapping[str, Any], equipage: str,
                   manifest: Manifest | None = None) -> str:
     """One equipped equipage: what flies it, the volume it protected (`flown_volume`), its key
     settings, how they differ from the loop's defaults (or its configuration's name)."""
-    what, key = PLANNERS.get(equipage, ("a planner of the harness", equipage))
-    settings = _mapping(loop.get(key))
-    src: Src = ("manifest", f"spec/loop/{key}")
+    # An equipage the loop config has no key of (daidalus, a plugin, an external process):
+    # what the writer recorded of it (harness.equipages.equipage_record), its label and source.
+    recorded = _mapping(_mapping(loop.get("equipages")).get(equipage))
+    if equipage in PLANNERS:
+        what, key = PLANNERS[equipage]
+        settings = _mapping(loop.get(key))
+        src: Src = ("manifest", f"spec/loop/{key}")
+    else:
+        what = str(recorded.get("label") or "an equipage the manifest does not describe")
+        source = recorded.get("source")
+        if source in ("plugin", "module", "config"):
+            origin = " ".join(str(recorded[k]) for k in ("distribution", "version", "where")
+                              if recorded.get(k))
+            what += f", {source} {origin}".rstrip()
+        settings = _mapping(recorded.get("settings"))
+        src = ("manifest", f"spec/loop/equipages/{equipage}/settings")
     parts = ([volume_text(volume, manifest, equipage)] if volume is not None else [])
     parts += _key_settings(settings, src)
     if settings.get("name"):
         parts.append(f"configuration {settings['name']!r}")
+    elif isinstance(settings.get("configuration"), str):
+        parts.append(f"configuration {settings['configuration']!r}")
     elif defaults is not None and settings:
         default = _mapping(defaults.get(key))
         changed = [k for k, v in settings.items() if k in default and default[k] != v]

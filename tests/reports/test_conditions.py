@@ -218,3 +218,21 @@ def test_an_incomplete_batch_is_a_caveat(manifest_dict: dict[str, Any]) -> None:
         "early; resumed in the same folder with the same arguments, it flies the rest): every "
         "figure is over those flown only.")
     assert "incomplete" not in keys(m, summary(n_encounters=30))
+
+
+def test_an_equipage_the_loop_has_no_key_of_is_named_by_its_record() -> None:
+    """daidalus, a plugin or an external process: the label and source the writer recorded
+    (spec.loop.equipages), never a generic phrase."""
+    from reports.conditions import equipage_text
+
+    loop = {"equipages": {
+        "daidalus": {"label": "NASA DAIDALUS v2.0.4", "source": "built-in",
+                     "settings": {"configuration": "sUAS"}},
+        "turn-right": {"label": "turn right from traffic", "source": "plugin",
+                       "distribution": "wellclear-example-plugin", "version": "0.3.1"},
+    }}
+    assert equipage_text(loop, "daidalus", None) == (
+        "'daidalus': NASA DAIDALUS v2.0.4 (configuration 'sUAS')")
+    assert equipage_text(loop, "turn-right", None) == (
+        "'turn-right': turn right from traffic, plugin wellclear-example-plugin 0.3.1")
+    assert "does not describe" in equipage_text({}, "unknown", None)
