@@ -87,8 +87,7 @@ def measure(path: Path, repeats: int, seed: int, equipage: str) -> dict[str, Any
         "wind_ned": enc.environment.wind_ned, "turbulence": enc.environment.turbulence,
         "aircraft": cfg.aircraft, "dt_s": cfg.dt_s,
     }
-    n, period = clock.n_ticks, clock.dt_g
-    steps = round(n * period / cfg.dt_s)
+    period = clock.dt_g
 
     update_cpu = [0.0]
 
@@ -115,8 +114,12 @@ def measure(path: Path, repeats: int, seed: int, equipage: str) -> dict[str, Any
     with _commands_sent(sent):
         _, flown = fly("none")
     first, replayed = sent[0], sent[1:]  # the constructor's, then one per period
+    # A run flies until its mission is complete (within clock.n_ticks, the time limit): the
+    # stages fly as many periods as the unequipped loop did.
+    n = round(flown.sim_time_s / period)
     if len(replayed) != n:
         raise RuntimeError(f"the loop sent {len(replayed)} commands for {n} periods")
+    steps = round(n * period / cfg.dt_s)
     # The replay stands for the loop only if JSBSim flies the same flight under it.
     ship = Ownship(**kwargs)
     ship.command(*first)
@@ -177,11 +180,18 @@ def measure(path: Path, repeats: int, seed: int, equipage: str) -> dict[str, Any
     planner_ms: list[float] = []
     updates_ms: list[float] = []
 
+    equipped_periods: list[int] = []
+
     def loop_equipped() -> float:
+        # An equipped run flies longer when its avoidance delays the mission: its times are
+        # scaled to the unequipped flight's periods, so that the parts compare like with like.
         spent, run = fly(equipage)
-        planner_ms.append(sum(run.latencies) * 1e3)
-        updates_ms.append(update_cpu[0] * 1e3)
-        return spent
+        periods = round(run.sim_time_s / period)
+        equipped_periods.append(periods)
+        scale = n / periods
+        planner_ms.append(sum(run.latencies) * 1e3 * scale)
+        updates_ms.append(update_cpu[0] * 1e3 * scale)
+        return spent * scale
 
     stages: dict[str, Callable[[], float]] = {
         "setup": setup, "bare": staged(bare), "blocks": staged(blocks),
@@ -213,6 +223,7 @@ def measure(path: Path, repeats: int, seed: int, equipage: str) -> dict[str, Any
         "repeats": repeats,
         "steps": steps,
         "periods": n,
+        "periods_equipped": statistics.median(equipped_periods),
         "cpu_ms": {k: round(v, 3) for k, v in ms.items()},
         "parts_ms": {k: round(v, 3) for k, v in parts.items()},
         "parts_share_of_bare": {k: round(v / bare_ms, 4) for k, v in parts.items()},

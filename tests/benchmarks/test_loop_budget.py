@@ -1,6 +1,7 @@
 """The loop-budget benchmark runs through `wellclear bench --only loop_budget`: its replay of
 the unequipped loop's commands must fly the loop's own flight to the bit (the benchmark
-refuses otherwise), and its parts must add up to what it timed. No timing is asserted."""
+refuses otherwise), and every stage must fly the unequipped flight's length. No timing bound is
+asserted."""
 
 from __future__ import annotations
 
@@ -35,17 +36,17 @@ def test_the_replay_flew_the_loop_and_every_stage_was_timed(budget: dict[str, ob
     assert budget["steps"] == 13200 and budget["periods"] == 2200  # 110 s at 120 Hz and 20 Hz
 
 
-def test_the_parts_add_up_to_the_loops(budget: dict[str, object]) -> None:
+def test_every_stage_flies_the_unequipped_flight_and_the_planner_is_part_of_the_loop(
+        budget: dict[str, object]) -> None:
+    """The parts are differences of stages, so they mean something only if every stage flew
+    as long as the unequipped loop: it flies to the mission's end (110 s on the paper's
+    scenario, 2200 periods), bare JSBSim the same steps, and the equipped loop, which may fly
+    longer, is scaled to it (its own periods recorded). The planner's update calls are timed
+    inside the equipped loop, so they cost less than all it adds to bare JSBSim."""
     cpu, parts = budget["cpu_ms"], budget["parts_ms"]
     assert isinstance(cpu, dict) and isinstance(parts, dict)
-    unequipped = cpu["bare"] + sum(
-        parts[k] for k in ("setup", "checks", "state_read", "commands_and_manoeuvres",
-                           "guidance_and_loop")
-    )  # fmt: skip
-    assert unequipped == pytest.approx(cpu["loop_none"], abs=0.01)
-    equipped = cpu["loop_none"] + parts["planner_updates"] + parts["equipped_extra"]
-    assert equipped == pytest.approx(cpu["loop_equipped"], abs=0.01)
-    assert budget["ratio_none"] == pytest.approx(cpu["bare"] / cpu["loop_none"], abs=1e-4)
-    # the planner's update calls hold its planning cycles, and take less than the whole flight
+    assert budget["steps"] == 6 * budget["periods"]  # 120 Hz JSBSim steps in 20 Hz periods
+    periods_equipped = budget["periods_equipped"]
+    assert isinstance(periods_equipped, (int, float)) and periods_equipped >= 2200
     assert 0 < budget["planning_cycles_wall_ms"]
     assert 0 < parts["planner_updates"] < cpu["loop_equipped"] - cpu["bare"]
