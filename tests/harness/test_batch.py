@@ -32,6 +32,7 @@ from harness.batch.runner import (
 from harness.cli.main import main as cli_main
 from harness.flight.config import LoopConfig
 from reports.rundir.store import RunStore
+from tests.harness.gate import Gate
 from tests.short_model import comparable
 
 N = 6
@@ -159,17 +160,19 @@ def test_sigkill_then_resume_equals_uninterrupted(
         "--no-progress",
     ]
     cmd = [sys.executable, "-m", "harness.cli", "batch", *args, "--workers", "1", "--chunk", "1"]
-    proc = subprocess.Popen(cmd, start_new_session=True, stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 180
-    while len(list((out / "parts").glob("part-*.parquet"))) < 2 and time.monotonic() < deadline:
-        time.sleep(0.05)
+    # Killed while its one worker waits at the gate after the second part: exactly 2 stored,
+    # whatever the load (proved 50 runs in a row under two busy loops: docs/faults.md).
+    gate = Gate(tmp_path / "gate", 2)
+    proc = subprocess.Popen(cmd, start_new_session=True, stderr=subprocess.DEVNULL,
+                            env=gate.env())  # fmt: skip
+    gate.reached(proc)
     workers = psutil.Process(proc.pid).children(recursive=True)
     os.kill(proc.pid, signal.SIGKILL)  # the driver, mid-batch
     proc.wait()
     _, alive = psutil.wait_procs(workers, timeout=15)
+    gate.close()
     assert not alive, "the workers outlived their driver"
-    stored = RunStore(out).stored_indices()
-    assert 2 <= len(stored) < N, "killed too late: the test proves nothing"
+    assert RunStore(out).stored_indices() == {0, 1}
     assert not (out / "summary.json").exists()
     again = wellclear(*args, "--resume", "--workers", "2")
     assert again.returncode == 0, again.stderr

@@ -25,6 +25,7 @@ from reports.rundir.files import OBJECT_LOCK, json_text, parquet_bytes
 from reports.rundir.locks import claim, holder_token
 from reports.rundir.parts import clean, write_part
 from reports.rundir.store import RunStore
+from tests.harness.gate import Gate
 from tests.short_model import comparable
 
 pytest.importorskip("moto")
@@ -127,21 +128,25 @@ def test_a_killed_s3_batch_resumed_on_a_dask_cluster_equals_the_local_batch(
     # One worker, one encounter a part: killed at the first commit, most are still to fly.
     args = [*batch_args(model_file, url), "--cluster", "local", "--workers", "1", "--chunk", "1"]
     logs = tmp_path / "first.log"
-    poll = fs()  # one client: a new one a poll would be slower than the encounters
+    # Killed while its one worker waits at the gate after its first commit: exactly 1 of N
+    # stored, whatever the load (proved 50 runs in a row under two busy loops:
+    # docs/faults.md).
+    gate = Gate(tmp_path / "gate", 1)
     with logs.open("w") as log:
-        first = subprocess.Popen([sys.executable, "-m", "harness.cli", *args], env=s3_env,
-                                 stdout=log, stderr=log, start_new_session=True)  # fmt: skip
-        deadline = time.monotonic() + 400
-        while len(committed("killed", poll)) < 1:
-            assert first.poll() is None, logs.read_text()
-            assert time.monotonic() < deadline, "no part committed in time"
-            time.sleep(0.1)
+        first = subprocess.Popen([sys.executable, "-m", "harness.cli", *args],
+                                 env=gate.env(s3_env), stdout=log, stderr=log,
+                                 start_new_session=True)  # fmt: skip
+        _, part = gate.reached(first)
         workers = psutil.Process(first.pid).children(recursive=True)
         os.kill(first.pid, signal.SIGKILL)  # the driver, mid-batch
         first.wait(timeout=60)
-        psutil.wait_procs(workers, timeout=30)
-    stored = RunStore(url).stored_indices()
-    assert 1 <= len(stored) < N, "killed too late: the test proves nothing"
+        index = int(part.split("-")[1])
+        assert RunStore(url).stored_indices() == {index}
+        gate.go()  # the gated worker goes on: it finds no scheduler, and stops
+        _, alive = psutil.wait_procs(workers, timeout=30)
+        for proc in alive:  # none should be; none may write during the resume
+            proc.kill()
+        gate.close()
     again = wellclear(*args, "--resume", env=s3_env)
     assert again.returncode == 0, again.stderr
     assert "took over the run directory's lock" in again.stderr

@@ -10,13 +10,13 @@ import signal
 import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pandas as pd
 import psutil
 
 from reports.rundir.store import RunStore
+from tests.harness.gate import Gate
 
 N = 6
 SEED = 11
@@ -32,21 +32,17 @@ def wellclear(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(cmd, capture_output=True, text=True, timeout=600)
 
 
-def start_batch(model_file: Path, out: Path, pipes: bool = True) -> subprocess.Popen[str]:
-    """A real batch, one encounter a part, in a process of its own (without pipes, when it is
-    to be killed: its worker processes would hold them open a while)."""
+def start_batch(
+    model_file: Path, out: Path, gate: Gate, pipes: bool = True
+) -> subprocess.Popen[str]:
+    """A real batch, one encounter a part, one worker, in a process of its own, stopped by
+    the gate after its gate.k-th part (without pipes, when it is to be killed: its worker
+    processes would hold them open a while)."""
     cmd = [sys.executable, "-m", "harness.cli", *batch_args(model_file, out),
            "--workers", "1", "--chunk", "1"]  # fmt: skip
     pipe = subprocess.PIPE if pipes else subprocess.DEVNULL
-    return subprocess.Popen(cmd, start_new_session=True, stdout=pipe, stderr=pipe, text=True)
-
-
-def wait_for_parts(out: Path, n: int, proc: subprocess.Popen[str]) -> None:
-    deadline = time.monotonic() + 300
-    while len(list((out / "parts").glob("part-*.parquet"))) < n:
-        assert proc.poll() is None, "the batch ended before the test could meet it"
-        assert time.monotonic() < deadline, "no part written in time"
-        time.sleep(0.05)
+    return subprocess.Popen(cmd, start_new_session=True, stdout=pipe, stderr=pipe, text=True,
+                            env=gate.env())  # fmt: skip
 
 
 def holder(out: Path) -> dict[str, object]:
@@ -55,22 +51,27 @@ def holder(out: Path) -> dict[str, object]:
 
 
 def test_a_second_writer_is_refused_naming_the_holder(model_file: Path, tmp_path: Path) -> None:
+    """The first batch's worker waits at the gate after its first part, the driver holding
+    the lock, while the second batch and the report are refused; no sleep decides it. Proved
+    50 runs in a row at 11:0x UTC with two `python -c 'while 1: pass'` loads (see
+    docs/faults.md)."""
     out = tmp_path / "run"
-    first = start_batch(model_file, out)
+    gate = Gate(tmp_path / "gate", 1)
+    first = start_batch(model_file, out, gate)
     try:
-        wait_for_parts(out, 1, first)
-        # Stopped (driver and workers), the first batch holds its lock for as long as the two
-        # commands take on a loaded machine; it finishes once continued.
-        os.killpg(first.pid, signal.SIGSTOP)
+        pid, part = gate.reached(first)
+        assert pid != first.pid and part == "part-00000000-00000000.parquet"  # a pool worker
         record = holder(out)
         assert record["pid"] == first.pid and record["host"] == socket.gethostname()
         before = {p: p.read_bytes() for p in (out / "parts").glob("part-*.parquet")}
+        assert [p.name for p in before] == [part]
         second = wellclear(*batch_args(model_file, out), "--resume", "--workers", "1")
         report = wellclear("report", str(out))
-        assert first.poll() is None, "the first batch ended: the test proves nothing"
+        assert first.poll() is None  # held at the gate, by construction
     finally:
-        os.killpg(first.pid, signal.SIGCONT)
+        gate.go()
         _, err = first.communicate(timeout=600)
+        gate.close()
     assert first.returncode == 0, err
     for proc in (second, report):
         assert proc.returncode == 2, proc.stderr
@@ -90,16 +91,21 @@ def test_a_second_writer_is_refused_naming_the_holder(model_file: Path, tmp_path
 
 
 def test_a_killed_writers_lock_is_taken_over(model_file: Path, tmp_path: Path) -> None:
+    """Killed while its worker waits at the gate after the second part: exactly 2 of N
+    stored. Proved 50 runs in a row under two busy loops, as above."""
     out = tmp_path / "run"
-    first = start_batch(model_file, out, pipes=False)
-    wait_for_parts(out, 2, first)
+    gate = Gate(tmp_path / "gate", 2)
+    first = start_batch(model_file, out, gate, pipes=False)
+    gate.reached(first)
     workers = psutil.Process(first.pid).children(recursive=True)
     os.kill(first.pid, signal.SIGKILL)  # the driver, mid-batch: no chance to release
     first.wait(timeout=60)
-    psutil.wait_procs(workers, timeout=15)
+    _, alive = psutil.wait_procs(workers, timeout=15)  # they stop themselves, gated or not
+    gate.close()
+    assert not alive, "the workers outlived their driver"
     stale = holder(out)
     assert stale["pid"] == first.pid  # its record is left behind
-    assert len(RunStore(out).stored_indices()) < N, "killed too late: the test proves nothing"
+    assert RunStore(out).stored_indices() == {0, 1}
     again = wellclear(*batch_args(model_file, out), "--resume", "--workers", "1")
     assert again.returncode == 0, again.stderr
     assert "took over the run directory's lock" in again.stderr

@@ -1,0 +1,44 @@
+"""A test gate in every Python process a gated command starts (this directory first on
+PYTHONPATH, tests/harness/gate.py sets it up): with WELLCLEAR_TEST_GATE="DIR:K", the K-th part
+a process stores is followed by "reached <pid> <part>" written to the FIFO DIR/reached, and the
+process blocks until a line arrives on DIR/go. The test then knows exactly how many parts are
+stored and that the batch (and its lock) is alive. Only the tests set the variable."""
+
+from __future__ import annotations
+
+import os
+import select
+import time
+
+_SPEC = os.environ.get("WELLCLEAR_TEST_GATE")
+WAIT_S = 900.0  # a forgotten gate lets go in the end: no process is left blocked for good
+
+
+def _install(folder: str, k: int) -> None:
+    from typing import Any
+
+    import reports.rundir.parts as parts
+
+    stored = [0]
+    write = parts.write_part
+
+    def gated(*args: Any, **kwargs: Any) -> str:
+        name = write(*args, **kwargs)
+        stored[0] += 1
+        if stored[0] == k:
+            # O_RDWR: the open never blocks, and no writer closing gives a false EOF (Linux).
+            go = os.open(os.path.join(folder, "go"), os.O_RDWR)
+            with open(os.path.join(folder, "reached"), "w") as reached:
+                reached.write(f"reached {os.getpid()} {name}\n")
+            deadline = time.monotonic() + WAIT_S
+            while time.monotonic() < deadline and not select.select([go], [], [], 1.0)[0]:
+                pass
+            os.close(go)
+        return name
+
+    parts.write_part = gated  # before harness.batch.runner and the store import it
+
+
+if _SPEC:
+    _folder, _k = _SPEC.rsplit(":", 1)
+    _install(_folder, int(_k))
