@@ -22,6 +22,7 @@ from harness.cli.main import main
 from reports.rundir.manifest import read_manifest
 from reports.rundir.parts import read_parts, read_tracks
 from reports.sweep import pareto_front
+from tests.harness.gate import Gate
 from tests.short_model import VOLATILE, write_short_model
 
 N = 6
@@ -177,6 +178,43 @@ def test_killed_mid_point_and_resumed_gives_the_same_rows(flown: dict[str, Path]
     whole = pd.read_csv(flown["whole"] / "sweep.csv")
     again = pd.read_csv(out / "sweep.csv")
     pd.testing.assert_frame_equal(stable(again), stable(whole))
+
+
+def test_sigterm_mid_point_stops_cleanly_and_the_resume_gives_the_same_rows(
+    flown: dict[str, Path],
+) -> None:
+    """SIGTERM to the driver alone (what `kill` and a container's stop send) while it stores
+    p001's third part, held there by the gate: it stops as Ctrl-C stops it, with exactly 3 of
+    p001's parts stored; the resume gives the uninterrupted sweep's rows."""
+    out = flown["root"] / "terminated"
+    argv = [sys.executable, "-m", "harness.cli", *sweep_argv(flown["model"], out)]
+    gate = Gate(flown["root"] / "gate-sigterm", 3, run="p001")
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True, env=gate.env())  # fmt: skip
+    try:
+        pid, _ = gate.reached(proc)
+        assert pid == proc.pid  # the driver stores a point's parts
+        os.kill(proc.pid, signal.SIGTERM)
+    finally:
+        gate.go()
+        _, err = proc.communicate(timeout=120)
+        gate.close()
+    assert proc.returncode == 143, err
+    assert err.strip().splitlines() == [
+        f"wellclear sweep: terminated (SIGTERM): 1 of 2 points flown in {out}; the same "
+        "command with --resume continues"
+    ]
+    assert _parts(out / "baseline") == N and _parts(out / "p000") == N and _parts(out / "p001") == 3
+    assert not list(out.rglob(".tmp-*"))
+    assert all(lock.read_text() == "" for lock in out.rglob(".lock"))  # every lock released
+    done = subprocess.run([*argv, "--resume"], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert "took over" not in done.stderr
+    for name in ("baseline", *POINTS):
+        pd.testing.assert_frame_equal(stable(read_parts(out / name)),
+                                      stable(read_parts(flown["whole"] / name)))
+    pd.testing.assert_frame_equal(stable(pd.read_csv(out / "sweep.csv")),
+                                  stable(pd.read_csv(flown["whole"] / "sweep.csv")))
 
 
 def _snapshot(out: Path) -> dict[Path, bytes]:

@@ -18,3 +18,19 @@ class SchedulerUnreachable(ExecutorError):
         self.address = address
         self.reason = reason
         super().__init__(f"{address}: cannot connect: {reason}")
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (a cluster's preemption, `kill`, `timeout`): the batch stops as Ctrl-C stops
+    it, at a safe point, keeping what is stored. A KeyboardInterrupt, so that every cleanup
+    Ctrl-C runs runs for it too."""
+
+    exit_code = 143  # 128 + SIGTERM, as a shell reports a process SIGTERM ended
+    word = "terminated (SIGTERM)"
+
+
+def interrupted_words(exc: KeyboardInterrupt) -> tuple[str, int]:
+    """What a command says, and exits with, when stopped by Ctrl-C or SIGTERM."""
+    if isinstance(exc, Terminated):
+        return exc.word, exc.exit_code
+    return "interrupted", 130

@@ -21,12 +21,16 @@ from concurrent.futures.process import BrokenProcessPool
 from types import FrameType, TracebackType
 from typing import Any, Self
 
-from harness.batch.errors import SchedulerUnreachable
+from harness.batch.errors import SchedulerUnreachable, Terminated
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)  # what stops a batch cleanly
 
 
 def _init_worker(driver_pid: int) -> None:
-    # Ctrl-C reaches the whole process group; the driver alone handles it.
+    # Ctrl-C reaches the whole process group, and so may SIGTERM (a cluster's preemption):
+    # the driver alone handles them, stopping the workers itself (SIGKILL) at a safe point.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     # A driver killed outright (SIGKILL) cannot stop its workers: they stop themselves.
     threading.Thread(target=_exit_with, args=(driver_pid,), daemon=True).start()
 
@@ -40,6 +44,22 @@ def _exit_with(driver_pid: int) -> None:
             os._exit(1)
         except PermissionError:
             pass
+
+
+def _start_forkserver() -> None:
+    """Start multiprocessing's forkserver with SIGTERM ignored (it, and the workers it forks,
+    inherit that), so that a SIGTERM sent to the whole process group stops the driver alone,
+    as Ctrl-C does: a forkserver killed by it would be started again, after the signal, by the
+    pool's machinery, and outlive the driver a while."""
+    from multiprocessing import forkserver
+
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, signal.SIG_IGN) if main else None
+    try:
+        forkserver.ensure_running()
+    finally:
+        if main:
+            signal.signal(signal.SIGTERM, previous)
 
 
 def default_workers() -> int:
@@ -56,7 +76,7 @@ TERMINATE_WAIT_S = 10.0
 def _terminate(pool: ProcessPoolExecutor) -> None:
     processes = dict(getattr(pool, "_processes", None) or {})
     for proc in processes.values():
-        proc.terminate()
+        proc.kill()  # they ignore SIGTERM (_init_worker); what they leave, clean() removes
     # Gone before this returns: the caller may then clean what they left half-written.
     for proc in processes.values():
         proc.join(TERMINATE_WAIT_S)
@@ -64,30 +84,35 @@ def _terminate(pool: ProcessPoolExecutor) -> None:
 
 
 class _Executor(ABC):
-    """The executors' common part. Defers Ctrl-C while the executor is open: SIGINT sets a
-    flag that map_chunks checks between waits, so KeyboardInterrupt is raised at a safe point
-    (never inside a lock of the pool's machinery or halfway through writing a part)."""
+    """The executors' common part. Defers Ctrl-C and SIGTERM while the executor is open: the
+    signal sets a flag that map_chunks checks between waits, so KeyboardInterrupt (Terminated
+    for SIGTERM) is raised at a safe point (never inside a lock of the pool's machinery or
+    halfway through writing a part)."""
 
     _interrupted: threading.Event
-    _previous: Any = None
+    _signal: int = signal.SIGINT
+    _previous: dict[int, Any] | None = None
 
     def _defer_sigint(self) -> None:
         self._interrupted = threading.Event()
         if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGINT, self._on_sigint)
+            self._previous = {s: signal.signal(s, self._on_sigint) for s in STOP_SIGNALS}
 
     def _on_sigint(self, signum: int, frame: FrameType | None) -> None:
-        del signum, frame
+        del frame
+        if not self._interrupted.is_set():
+            self._signal = signum
         self._interrupted.set()
 
     def _restore_sigint(self) -> None:
         if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
+            for s, handler in self._previous.items():
+                signal.signal(s, handler)
             self._previous = None
 
     def _check(self) -> None:
         if self._interrupted.is_set():
-            raise KeyboardInterrupt
+            raise Terminated if self._signal == signal.SIGTERM else KeyboardInterrupt
 
     # The context manager: close on a clean exit, stop on an error; Ctrl-C restored either way.
     @abstractmethod
@@ -141,6 +166,8 @@ class LocalPool(_Executor):
         self._method = (
             "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
         )
+        if self._method == "forkserver":
+            _start_forkserver()
         self._pool = self._new_pool(self.workers)
         self.description = f"local pool, {self.workers} worker processes ({self._method})"
         self._defer_sigint()
@@ -170,6 +197,7 @@ class LocalPool(_Executor):
                     chunk = todo.popleft()
                     running[self._pool.submit(fn, spec, chunk)] = chunk
                 done, _ = wait(running, timeout=POLL_S, return_when=FIRST_COMPLETED)
+                self._check()  # a signal that also reached the workers broke no encounter
                 suspects: list[int] = []
                 for fut in done:
                     chunk = running.pop(fut)

@@ -32,7 +32,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from encounters.errors import InputError
-from harness.batch.errors import SchedulerUnreachable
+from harness.batch.errors import SchedulerUnreachable, interrupted_words
 from harness.cli.common import (
     MAX_FIRST,
     add_aircraft_flag,
@@ -272,7 +272,7 @@ def main(args: argparse.Namespace) -> int:
                 )
                 note_takeover("batch", store.took_over)
                 code = _fly(spec, args, executor, store)
-            if code == 130 and args.scheduler is None:
+            if code in (130, 143) and args.scheduler is None:  # Ctrl-C, SIGTERM
                 # Our workers are stopped (a scheduler's may still be writing): what they
                 # left half-done goes now rather than at the next opening.
                 store.clean()
@@ -315,7 +315,8 @@ def scheduler_security(args: argparse.Namespace) -> Any:
 
 
 def _fly(spec: Any, args: argparse.Namespace, executor: Any, store: RunStore) -> int:
-    """Fly what the store lacks; 130 when interrupted (what is done stays stored)."""
+    """Fly what the store lacks; 130 when interrupted, 143 when
+    terminated (what is done stays stored)."""
     from tqdm import tqdm
 
     from harness.batch.runner import PART_SIZE, StoredChunk, default_chunk, run_batch
@@ -345,15 +346,16 @@ def _fly(spec: Any, args: argparse.Namespace, executor: Any, store: RunStore) ->
     try:
         bar.set_postfix({f"nmac[{eq}]": counts.get(eq, 0) for eq in spec.equipages})
         run_batch(spec, store, executor.map_chunks, chunk, on_chunk, workers_write, part_size)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         bar.close()
+        words, code = interrupted_words(exc)
         stored = len(_in_batch(store.stored_indices(), spec))
         print(
-            f"wellclear batch: interrupted: {stored} of {spec.n} encounters stored in "
+            f"wellclear batch: {words}: {stored} of {spec.n} encounters stored in "
             f"{args.out}; the same command with --resume continues",
             file=sys.stderr,
         )
-        return 130
+        return code
     finally:
         bar.close()
     return 0

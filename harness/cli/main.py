@@ -3,14 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 from collections.abc import Sequence
 from importlib import metadata
-from types import ModuleType
+from types import FrameType, ModuleType
 
 from aircraft.data import AircraftFileError
 from encounters.errors import InputError
-from harness.batch.errors import ExecutorError
+from harness.batch.errors import ExecutorError, Terminated, interrupted_words
 from harness.cli import (
     batch,
     bench,
@@ -71,8 +73,16 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _terminate(signum: int, frame: FrameType | None) -> None:
+    del signum, frame
+    raise Terminated
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    # SIGTERM stops a command as Ctrl-C does (an executor defers both to a safe point).
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminate) if main_thread else None
     try:
         code: int = args._main(args)
     except (InputError, AircraftFileError, RunDirError, ExecutorError) as exc:
@@ -80,9 +90,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         # reader's error (a damaged part, a run stored twice) names its file and field.
         print(f"wellclear: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("wellclear: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        words, code = interrupted_words(exc)
+        print(f"wellclear: {words}", file=sys.stderr)
+        return code
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)
     return code
 
 

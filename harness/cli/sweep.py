@@ -35,7 +35,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from encounters.errors import InputError
-from harness.batch.errors import SchedulerUnreachable
+from harness.batch.errors import SchedulerUnreachable, interrupted_words
 from harness.cli import batch
 from harness.cli.common import (
     ARGUMENTS,
@@ -228,8 +228,8 @@ def _open_store(run_dir: Path, spec: Any, args: argparse.Namespace, config: str 
 
 
 def _fly(plan: SweepPlan, sweep: SweepDir, args: argparse.Namespace, executor: Any) -> int:
-    """Fly the shared unequipped runs, then every point; 130 when interrupted (what is done
-    stays stored)."""
+    """Fly the shared unequipped runs, then every point; 130 when interrupted, 143 when
+    terminated (what is done stays stored)."""
     from tqdm import tqdm
 
     from harness.batch.runner import default_chunk, run_batch
@@ -266,13 +266,14 @@ def _fly(plan: SweepPlan, sweep: SweepDir, args: argparse.Namespace, executor: A
                 with _open_store(run_dir, point.spec, args, config) as store:
                     fly_point(plan, point, store, executor.map_chunks, chunk(run_dir),
                               baseline, on_chunk)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         bar.close()
+        words, code = interrupted_words(exc)
         flown = sum(1 for p in plan.points
                     if in_spec(stored_indices(sweep.point_dir(p)), plan.base) == n)
-        print(f"wellclear sweep: interrupted: {flown} of {len(plan.points)} points flown in "
+        print(f"wellclear sweep: {words}: {flown} of {len(plan.points)} points flown in "
               f"{args.out}; the same command with --resume continues", file=sys.stderr)
-        return 130
+        return code
     finally:
         bar.close()
     return 0

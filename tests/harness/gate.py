@@ -16,9 +16,10 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 class Gate:
-    def __init__(self, folder: Path, k: int) -> None:
+    def __init__(self, folder: Path, k: int, run: str = "") -> None:
+        """Gates the k-th part a process stores (into a run directory named `run`, if given)."""
         folder.mkdir(parents=True, exist_ok=True)
-        self.folder, self.k = folder, k
+        self.folder, self.k, self.run = folder, k, run
         for name in ("reached", "go"):
             os.mkfifo(folder / name)
         # Opened before the command starts, so the gated process's open never blocks.
@@ -28,7 +29,7 @@ class Gate:
         env = dict(os.environ if base is None else base)
         path = [str(GATED), str(REPO), *filter(None, [env.get("PYTHONPATH")])]
         env["PYTHONPATH"] = os.pathsep.join(path)
-        env["WELLCLEAR_TEST_GATE"] = f"{self.folder}:{self.k}"
+        env["WELLCLEAR_TEST_GATE"] = f"{self.folder}:{self.k}:{self.run}"
         return env
 
     def reached(self, proc: subprocess.Popen[str] | subprocess.Popen[bytes],

@@ -9,7 +9,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -184,27 +183,40 @@ def test_sigkill_then_resume_equals_uninterrupted(
     assert len(manifest["resumes"]) == 1
 
 
-def test_ctrl_c_stops_cleanly_and_keeps_what_is_done(model_file: Path, tmp_path: Path) -> None:
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
+def test_ctrl_c_or_sigterm_stops_cleanly_keeps_what_is_done_and_resumes(
+    reference: Path, model_file: Path, tmp_path: Path, sig: signal.Signals
+) -> None:
+    """Ctrl-C, and SIGTERM (a cluster preempting the job: sent, as Slurm does, to the driver
+    and its workers alike), while the one worker waits at the gate after its first part:
+    exactly 1 stored, the same one line, nothing half-written, the lock released; the resume
+    gives the uninterrupted batch's rows."""
     out = tmp_path / "interrupted"
-    cmd = [sys.executable, "-m", "harness.cli", "batch", "--model", str(model_file), "--n",
-           str(N), "--seed", str(SEED), "--out", str(out), "--no-progress", "--workers", "1",
-           "--chunk", "1"]  # fmt: skip
-    proc = subprocess.Popen(cmd, start_new_session=True, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 180
-    while not list((out / "parts").glob("part-*.parquet")) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does: the whole group
+    args = ["batch", "--model", str(model_file), "--n", str(N), "--seed", str(SEED), "--out",
+            str(out), "--no-progress", "--workers", "1", "--chunk", "1"]  # fmt: skip
+    gate = Gate(tmp_path / "gate", 1)
+    proc = subprocess.Popen([sys.executable, "-m", "harness.cli", *args], env=gate.env(),
+                            start_new_session=True, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    gate.reached(proc)
+    os.killpg(proc.pid, sig)  # what Ctrl-C in a terminal does: the whole group
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130
+    gate.close()
+    words, code = ("interrupted", 130) if sig == signal.SIGINT else ("terminated (SIGTERM)", 143)
+    assert proc.returncode == code, err
     store = RunStore(out)
-    stored = len(store.stored_indices())
-    assert 1 <= stored < N
+    assert store.stored_indices() == {0}
     assert err.strip().splitlines() == [
-        f"wellclear batch: interrupted: {stored} of {N} encounters stored in {out}; "
+        f"wellclear batch: {words}: 1 of {N} encounters stored in {out}; "
         "the same command with --resume continues"
     ]
     assert not list(out.rglob(".tmp-*"))
+    assert (out / ".lock").read_text() == ""  # released
     assert store.read_rows()["status"].notna().all()
+    again = wellclear(*args[1:], "--resume")
+    assert again.returncode == 0, again.stderr
+    pd.testing.assert_frame_equal(comparable(RunStore(out).read_rows()),
+                                  comparable(RunStore(reference).read_rows()))  # fmt: skip
+    assert len(RunStore(out).read_tracks()) == len(RunStore(reference).read_tracks())
 
 
 def test_one_encounter_rerun_alone_matches_its_batch_row(

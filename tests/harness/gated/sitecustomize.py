@@ -1,8 +1,9 @@
 """A test gate in every Python process a gated command starts (this directory first on
-PYTHONPATH, tests/harness/gate.py sets it up): with WELLCLEAR_TEST_GATE="DIR:K", the K-th part
-a process stores is followed by "reached <pid> <part>" written to the FIFO DIR/reached, and the
-process blocks until a line arrives on DIR/go. The test then knows exactly how many parts are
-stored and that the batch (and its lock) is alive. Only the tests set the variable."""
+PYTHONPATH; tests/harness/gate.py sets it up). With WELLCLEAR_TEST_GATE="DIR:K[:RUN]", the K-th
+part a process stores (into a run directory whose name ends with RUN, when given) is followed
+by "reached <pid> <part>" written to the FIFO DIR/reached, and the process blocks until a line
+arrives on DIR/go. The test then knows exactly how many parts are stored and that the batch
+(and its lock) is alive. Only the tests set the variable."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ _SPEC = os.environ.get("WELLCLEAR_TEST_GATE")
 WAIT_S = 900.0  # a forgotten gate lets go in the end: no process is left blocked for good
 
 
-def _install(folder: str, k: int) -> None:
+def _install(folder: str, k: int, run: str) -> None:
     from typing import Any
 
     import reports.rundir.parts as parts
@@ -24,6 +25,9 @@ def _install(folder: str, k: int) -> None:
 
     def gated(*args: Any, **kwargs: Any) -> str:
         name = write(*args, **kwargs)
+        where = args[0] if args else kwargs["run_dir"]
+        if not str(getattr(where, "url", where)).rstrip("/").endswith(run):
+            return name
         stored[0] += 1
         if stored[0] == k:
             # O_RDWR: the open never blocks, and no writer closing gives a false EOF (Linux).
@@ -40,5 +44,5 @@ def _install(folder: str, k: int) -> None:
 
 
 if _SPEC:
-    _folder, _k = _SPEC.rsplit(":", 1)
-    _install(_folder, int(_k))
+    _folder, _k, _run = (_SPEC.split(":") + [""])[:3]
+    _install(_folder, int(_k), _run)
