@@ -183,12 +183,13 @@ def test_killed_mid_point_and_resumed_gives_the_same_rows(flown: dict[str, Path]
 def test_sigterm_mid_point_stops_cleanly_and_the_resume_gives_the_same_rows(
     flown: dict[str, Path],
 ) -> None:
-    """SIGTERM to the driver alone (what `kill` and a container's stop send) while it stores
-    p001's third part, held there by the gate: it stops as Ctrl-C stops it, with exactly 3 of
-    p001's parts stored; the resume gives the uninterrupted sweep's rows."""
+    """SIGTERM to the driver alone (what `kill` and a container's stop send) as it is about
+    to store p001's third part, held there by the gate: it stores that part whole, then stops
+    as Ctrl-C stops it, with exactly 3 of p001's parts stored; the resume gives the
+    uninterrupted sweep's rows."""
     out = flown["root"] / "terminated"
     argv = [sys.executable, "-m", "harness.cli", *sweep_argv(flown["model"], out)]
-    gate = Gate(flown["root"] / "gate-sigterm", 3, run="p001")
+    gate = Gate(flown["root"] / "gate-sigterm", 3, run="p001", before=True)
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True, env=gate.env())  # fmt: skip
     try:

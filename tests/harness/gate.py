@@ -16,10 +16,11 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 class Gate:
-    def __init__(self, folder: Path, k: int, run: str = "") -> None:
-        """Gates the k-th part a process stores (into a run directory named `run`, if given)."""
+    def __init__(self, folder: Path, k: int, run: str = "", before: bool = False) -> None:
+        """Gates the k-th part a process stores (into a run directory named `run`, if given)
+        once stored, or (before) before it is written."""
         folder.mkdir(parents=True, exist_ok=True)
-        self.folder, self.k, self.run = folder, k, run
+        self.folder, self.k, self.run, self.before = folder, k, run, before
         for name in ("reached", "go"):
             os.mkfifo(folder / name)
         # Opened before the command starts, so the gated process's open never blocks.
@@ -29,7 +30,8 @@ class Gate:
         env = dict(os.environ if base is None else base)
         path = [str(GATED), str(REPO), *filter(None, [env.get("PYTHONPATH")])]
         env["PYTHONPATH"] = os.pathsep.join(path)
-        env["WELLCLEAR_TEST_GATE"] = f"{self.folder}:{self.k}:{self.run}"
+        when = "before" if self.before else "after"
+        env["WELLCLEAR_TEST_GATE"] = f"{self.folder}:{self.k}:{self.run}:{when}"
         return env
 
     def reached(self, proc: subprocess.Popen[str] | subprocess.Popen[bytes],
