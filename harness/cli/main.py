@@ -19,6 +19,7 @@ from harness.cli import (
     export,
     import_,
     models,
+    repair,
     report,
     run,
     sample,
@@ -39,6 +40,7 @@ COMMANDS: dict[str, ModuleType] = {
     "bench": bench,
     "export": export,
     "import": import_,
+    "repair": repair,
 }
 
 

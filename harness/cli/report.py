@@ -20,6 +20,7 @@ import shlex
 
 from encounters.errors import InputError
 from harness.cli.common import note_takeover, out_location, run_dir_error
+from reports.rundir.checks import check_parts
 from reports.rundir.errors import ForeignRunDir, RunDirError
 from reports.rundir.locks import claim
 from reports.rundir.manifest import read_manifest
@@ -42,6 +43,7 @@ def main(args: argparse.Namespace) -> int:
         read_manifest(where)  # a missing or bad one: before any lock file
         with claim(where, "batch", command) as lock:
             note_takeover("report", lock.stale)
+            check_parts(where)  # a damaged part: refused, named, rather than reported from
             path = build_report(where if where.remote else where.local())
     except ForeignRunDir as exc:
         raise InputError(exc.path, exc.field, f"written by `wellclear {exc.written_by}`, not by "

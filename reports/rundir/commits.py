@@ -1,5 +1,8 @@
-"""An object store's commit records: there a part counts only once its record
-(commits/part-I-J.json) exists, and the part too (the package's docstring)."""
+"""Commit records (commits/part-I-J.json): on an object store a part counts only once its
+record exists, and the part too (the package's docstring). A record carries the sha256 of the
+part's bytes and of its tracks', which `reports.rundir.checks` compares with what is stored; a
+local folder has them too (written before the part, so that every part has one), except one
+written before records carried checksums, which reads as before, unchecked."""
 
 from __future__ import annotations
 
@@ -21,7 +24,9 @@ class Commit:
 
     indices: the batch_index values it holds; rows: its row count; nmac: NMACs per equipage
     (the progress of a resumed batch, without reading the parts); writer: the lock token of
-    the batch that wrote it; mtime: when the record was stored (s since the epoch)."""
+    the batch that wrote it; mtime: when the record was stored (s since the epoch); sha256,
+    tracks_sha256: the hex digests of the part's and its tracks' bytes ("": a record written
+    before records carried them)."""
 
     part: str
     indices: tuple[int, ...]
@@ -29,10 +34,16 @@ class Commit:
     nmac: dict[str, int]
     writer: str
     mtime: float = 0.0
+    sha256: str = ""
+    tracks_sha256: str = ""
 
     def to_dict(self) -> dict[str, Any]:
-        return {"part": self.part, "indices": list(self.indices), "rows": self.rows,
-                "nmac": dict(self.nmac), "writer": self.writer}  # fmt: skip
+        value: dict[str, Any] = {"part": self.part, "indices": list(self.indices),
+                                 "rows": self.rows, "nmac": dict(self.nmac),
+                                 "writer": self.writer}  # fmt: skip
+        if self.sha256:
+            value |= {"sha256": self.sha256, "tracks_sha256": self.tracks_sha256}
+        return value
 
 
 def commit_of(loc: Location, name: str, raw: bytes, mtime: float) -> Commit:
@@ -41,7 +52,8 @@ def commit_of(loc: Location, name: str, raw: bytes, mtime: float) -> Commit:
         value = json.loads(raw.decode("utf-8"))
         commit = Commit(str(value["part"]), tuple(int(i) for i in value["indices"]),
                         int(value["rows"]), {str(k): int(v) for k, v in value["nmac"].items()},
-                        str(value["writer"]), mtime)  # fmt: skip
+                        str(value["writer"]), mtime, str(value.get("sha256", "")),
+                        str(value.get("tracks_sha256", "")))  # fmt: skip
     except (ValueError, KeyError, TypeError, AttributeError) as exc:
         raise PartError(where, "commit record", f"unreadable: {exc!r}") from None
     if commit_name(commit.part) != name or not commit.indices:

@@ -4,6 +4,7 @@ cleaned up."""
 
 from __future__ import annotations
 
+import hashlib
 import os
 from collections.abc import Iterable, Sequence
 from pathlib import Path
@@ -23,7 +24,7 @@ from reports.rundir.files import (
     Where,
     json_text,
     parquet_bytes,
-    write_parquet,
+    write_atomic,
 )
 from reports.rundir.locks import check_holder
 from reports.rundir.schema import (
@@ -40,6 +41,10 @@ from reports.rundir.schema import (
 def part_name(indices: Iterable[int]) -> str:
     idx = sorted(indices)
     return f"part-{idx[0]:08d}-{idx[-1]:08d}.parquet"
+
+
+def sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
 
 
 def part_files(run_dir: str | os.PathLike[str]) -> list[Path]:
@@ -73,19 +78,25 @@ def write_part(
         raise RuntimeError(f"{loc.child(PARTS, name)} exists: encounters {idx[0]}..{idx[-1]} "
                            "stored twice")  # fmt: skip
     rows = normalize_rows(rows)
+    track_bytes, part_bytes = parquet_bytes(tracks), parquet_bytes(rows)
+    record = json_text(Commit(name, tuple(idx), len(rows), nmac_by_equipage(rows), writer or "",
+                              sha256=sha256(part_bytes),
+                              tracks_sha256=sha256(track_bytes)).to_dict())  # fmt: skip
     if not loc.remote:
+        # Tracks, record, part: a part stored has its record (one left without its part,
+        # clean() removes).
         root = loc.local()
-        write_parquet(root / TRACKS / name, tracks)
+        write_atomic(root / TRACKS / name, track_bytes)
         if writer is not None:
             check_holder(loc, writer)
-        write_parquet(root / PARTS / name, rows)
+        (root / COMMITS).mkdir(exist_ok=True)
+        write_atomic(root / COMMITS / commit_name(name), record)
+        write_atomic(root / PARTS / name, part_bytes)
         return name
-    loc.write(parquet_bytes(tracks), TRACKS, name)
-    loc.write(parquet_bytes(rows), PARTS, name)
+    loc.write(track_bytes, TRACKS, name)
+    loc.write(part_bytes, PARTS, name)
     if writer is not None:
         check_holder(loc, writer)
-    record = json_text(Commit(name, tuple(idx), len(rows), nmac_by_equipage(rows),
-                              writer or "").to_dict())  # fmt: skip
     try:
         loc.write(record, COMMITS, commit_name(name), create=True)
     except FileExistsError:
@@ -314,7 +325,7 @@ def clean(run_dir: Where) -> None:
                     loc.delete(kind, name)
         return
     root = loc.local()
-    for folder in (root, root / PARTS, root / TRACKS):
+    for folder in (root, root / PARTS, root / TRACKS, root / COMMITS):
         if folder.is_dir():
             for tmp in folder.glob(f"{TMP_PREFIX}*"):
                 tmp.unlink()
@@ -322,3 +333,7 @@ def clean(run_dir: Where) -> None:
     for track in track_files(root):
         if track.name not in parts:
             track.unlink()
+    if (root / COMMITS).is_dir():
+        for record in (root / COMMITS).glob("part-*.json"):
+            if record.name.removesuffix(".json") + ".parquet" not in parts:
+                record.unlink()

@@ -21,6 +21,7 @@ from typing import Any, Self
 
 import pandas as pd
 
+from reports.rundir.checks import check_parts
 from reports.rundir.errors import (
     LockHolder,
     PartsWithoutManifest,
@@ -144,6 +145,7 @@ class RunStore:
         diff = _first_difference(have, want)
         if diff:
             raise SpecMismatch(manifest_path, diff, _lookup(have, diff), _lookup(want, diff))
+        check_parts(loc)  # a damaged part: DamagedPart, before any is read
         stored_indices(loc)  # parts holding an encounter twice: DuplicateRuns
         return stored
 
