@@ -306,3 +306,38 @@ def test_an_unreachable_endpoint_is_one_line_and_exit_2(
     assert len(done.stderr.strip().splitlines()) == 1, done.stderr
     assert "cannot reach the store" in done.stderr and "--out" in done.stderr
     assert SECRET not in done.stderr
+
+
+def test_a_damaged_s3_part_is_refused_by_name_and_set_aside_whole(s3_env: dict[str, str]) -> None:
+    """On moto: a part whose bytes were flipped, and one whose tracks are gone, are found by
+    their commit records' sha256; a resume is refused naming the first; set_aside moves both
+    (part, tracks, record) under damaged/, where they are kept byte for byte."""
+    from reports.rundir.checks import DamagedPart, damaged_parts, set_aside
+    from tests.harness.test_store import manifest, ok_rows, tracks
+
+    url = f"s3://{BUCKET}/damaged"
+    with RunStore.open(url, manifest(), resume=False) as store:
+        for i in range(3):
+            store.write_part([i], ok_rows([i]), tracks([i]))
+    store_fs = fs()
+    key = f"{BUCKET}/damaged/parts/part-00000000-00000000.parquet"
+    data = bytearray(store_fs.cat_file(key))  # type: ignore[attr-defined]
+    data[len(data) // 3] ^= 0xFF
+    store_fs.pipe_file(key, bytes(data))  # type: ignore[attr-defined]
+    store_fs.rm(f"{BUCKET}/damaged/tracks/part-00000002-00000002.parquet")  # type: ignore[attr-defined]
+    found = damaged_parts(url)
+    assert [d.part for d in found] == ["part-00000000-00000000.parquet",
+                                       "part-00000002-00000002.parquet"]  # fmt: skip
+    assert "truncated or altered" in found[0].problem and "missing" in found[1].problem
+    with pytest.raises(DamagedPart) as err:
+        RunStore.open(url, manifest(), resume=True)
+    assert err.value.path == f"{url}/parts/part-00000000-00000000.parquet"
+    assert "(and 1 more)" in err.value.problem and f"wellclear repair {url}" in err.value.problem
+    with claim(url, "batch", "test") as _:
+        aside = set_aside(url, found)
+    assert aside.startswith(f"{url}/damaged/")
+    prefix = aside.removeprefix("s3://")
+    assert store_fs.cat_file(f"{prefix}/parts/part-00000000-00000000.parquet") == bytes(data)  # type: ignore[attr-defined]
+    assert store_fs.exists(f"{prefix}/commits/part-00000002-00000002.json")  # type: ignore[attr-defined]
+    assert RunStore(url).stored_indices() == {1}  # the rest flies again on a resume
+    assert damaged_parts(url) == []
