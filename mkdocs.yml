@@ -22,6 +22,7 @@ nav:
   - External planners (protocol): external-protocol.md
   - NASA DAIDALUS equipage: daidalus.md
   - Cluster and object storage: cluster.md
+  - Faults and what survives them: faults.md
   - DAIDALUS and Tacview: interop.md
   - Performance: performance.md
   - Findings: findings.md

@@ -45,6 +45,15 @@ class RunDirUnwritable(RunDirError):
     """The directory (or a file in it) cannot be created or written."""
 
 
+class StoreFull(RunDirUnwritable):
+    """The file system holding the directory has no space left (or the user's quota is
+    used up): the batch stops, keeping what is stored whole, and resumes once space is freed.
+    Raised in a worker, it reaches the driver as itself (it pickles)."""
+
+    def __reduce__(self) -> tuple[type[StoreFull], tuple[str, str, str]]:
+        return (type(self), (self.path, self.field, self.problem))
+
+
 class ForeignRunDir(RunDirError):
     """The directory was written by another command (manifest.json's kind)."""
 

@@ -7,15 +7,17 @@ Every file the project writes whole goes through `write_atomic` (locally) or `st
 
 from __future__ import annotations
 
+import errno
 import io
 import json
 import os
 import secrets
+import shutil
 from collections.abc import Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from reports.rundir.errors import StoreUnreachable, StoreURLError
+from reports.rundir.errors import StoreFull, StoreUnreachable, StoreURLError
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -57,11 +59,24 @@ def write_atomic(path: str | os.PathLike[str], data: bytes | str | Iterable[str]
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, target)
-    except BaseException:
+    except BaseException as exc:
         tmp.unlink(missing_ok=True)
+        if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT):
+            raise _full(target, exc) from None
         raise
     _fsync_dir(target.parent)
     return target
+
+
+def _full(target: Path, exc: OSError) -> StoreFull:
+    """The one line of a full disk: the file not written, and the space left beside it."""
+    try:
+        free = f"{shutil.disk_usage(target.parent).free:,} bytes free"
+    except OSError:
+        free = "free space unknown"
+    return StoreFull(target, "disk", f"{os.strerror(exc.errno or errno.ENOSPC).lower()} "
+                     f"({free} on the file system of {target.parent}); the parts stored are whole: "
+                     "free some space, then the same command with --resume continues")
 
 
 def json_text(value: Any) -> str:
