@@ -104,7 +104,12 @@ class StoreURLError(RunDirError):
 
 
 class StoreUnreachable(RunDirError):
-    """The store named by a URL does not answer (endpoint down, bucket refused, no access)."""
+    """The store named by a URL does not answer (endpoint down, bucket refused, no access, a
+    fault that outlasts the retries: `reports.rundir.files.S3_ATTEMPTS`). Raised in a worker, it
+    reaches the driver as itself (it pickles)."""
+
+    def __reduce__(self) -> tuple[type[StoreUnreachable], tuple[str, str, str]]:
+        return (type(self), (self.path, self.field, self.problem))
 
 
 class LockLost(RunDirError):

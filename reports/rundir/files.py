@@ -100,6 +100,13 @@ def write_parquet(path: str | os.PathLike[str], frame: pd.DataFrame) -> Path:
 # ---- where a run directory lives -----------------------------------------------------------
 
 LOCAL_PROTOCOLS = ("file", "local")
+# An object store's transient faults (503 SlowDown, 500, a reset connection, a timeout) are
+# retried by botocore's "standard" mode alone (s3fs's own loop off, so that the bound is one
+# number): at most S3_ATTEMPTS attempts a request, waiting a random 0..2^k s (at most 20 s)
+# before retry k. A fault that outlasts them stops the batch (StoreUnreachable).
+S3_ATTEMPTS = 5
+_S3 = {"config_kwargs": {"retries": {"mode": "standard", "total_max_attempts": S3_ATTEMPTS}}}
+STORE_OPTIONS: dict[str, dict[str, Any]] = {"s3": _S3, "s3a": _S3}
 
 
 class Location:
@@ -137,7 +144,9 @@ class Location:
         try:
             import fsspec
 
-            fs, root = fsspec.core.url_to_fs(where)
+            fs, root = fsspec.core.url_to_fs(where, **STORE_OPTIONS.get(protocol, {}))
+            if protocol in STORE_OPTIONS:
+                fs.retries = 1  # s3fs's own retry loop (a class attribute): once, no retry
         except ImportError as exc:
             raise StoreURLError(where, "url", f"protocol {protocol!r} needs a package that is "
                                 f"not installed ({exc})") from None  # fmt: skip

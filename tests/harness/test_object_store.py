@@ -21,11 +21,12 @@ import pytest
 
 from reports.rundir.commits import Commit
 from reports.rundir.errors import LockLost, RunDirLocked
-from reports.rundir.files import OBJECT_LOCK, json_text, parquet_bytes
+from reports.rundir.files import OBJECT_LOCK, S3_ATTEMPTS, json_text, parquet_bytes
 from reports.rundir.locks import claim, holder_token
 from reports.rundir.parts import clean, write_part
 from reports.rundir.store import RunStore
 from tests.harness.gate import Gate
+from tests.harness.s3_faults import KINDS, FaultProxy
 from tests.short_model import comparable
 
 pytest.importorskip("moto")
@@ -341,3 +342,68 @@ def test_a_damaged_s3_part_is_refused_by_name_and_set_aside_whole(s3_env: dict[s
     assert store_fs.exists(f"{prefix}/commits/part-00000002-00000002.json")  # type: ignore[attr-defined]
     assert RunStore(url).stored_indices() == {1}  # the rest flies again on a resume
     assert damaged_parts(url) == []
+
+
+@pytest.fixture
+def proxy(s3_env: dict[str, str]) -> Iterator[FaultProxy]:
+    """A fault-injecting proxy (tests/harness/s3_faults.py) in front of the moto server."""
+    faults = FaultProxy(int(s3_env["AWS_ENDPOINT_URL"].rsplit(":", 1)[1]))
+    try:
+        yield faults
+    finally:
+        faults.close()
+
+
+def test_transient_s3_faults_are_retried_and_lose_nothing(
+    model_file: Path, reference: Path, s3_env: dict[str, str], proxy: FaultProxy
+) -> None:
+    """Every 4th request of the batch (driver and workers) answered 503 SlowDown, 500, a reset
+    connection or 1.5 s late: botocore's standard retries ride them out."""
+    url = f"s3://{BUCKET}/faulty"
+    env = {**s3_env, "AWS_ENDPOINT_URL": proxy.url}
+    done = wellclear(*batch_args(model_file, url), "--workers", "2", "--chunk", "3",
+                     "--part-size", "2", env=env)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "Traceback" not in done.stderr
+    assert all(proxy.tally[kind] >= 2 for kind in KINDS), proxy.tally  # each kind, and again
+    pd.testing.assert_frame_equal(comparable(RunStore(url).read_rows()),
+                                  comparable(RunStore(reference).read_rows()))  # fmt: skip
+    assert len(RunStore(url).read_tracks()) == len(RunStore(reference).read_tracks())
+
+
+def test_a_fault_outlasting_the_retries_stops_the_batch_in_one_line_and_resumes(
+    model_file: Path, reference: Path, s3_env: dict[str, str], proxy: FaultProxy,
+    tmp_path: Path,
+) -> None:  # fmt: skip
+    """Once the worker stored part 1 (held at the gate), every PUT of a part answers 503
+    SlowDown: the next part fails after S3_ATTEMPTS attempts, and the batch stops in one line
+    naming the store, keeping part 1 and releasing its lock; the resume, the store healed,
+    gives the reference rows."""
+    url = f"s3://{BUCKET}/outlasting"
+    proxy.every = 0
+    args = [*batch_args(model_file, url), "--workers", "1", "--chunk", "1"]
+    gate = Gate(tmp_path / "gate", 1)
+    env = {**s3_env, "AWS_ENDPOINT_URL": proxy.url}
+    proc = subprocess.Popen([sys.executable, "-m", "harness.cli", *args], env=gate.env(env),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)  # fmt: skip
+    try:
+        gate.reached(proc)
+        proxy.down = "/parts/"
+    finally:
+        gate.go()
+        _, err = proc.communicate(timeout=300)
+        gate.close()
+    assert proc.returncode == 2, err
+    (line,) = err.strip().splitlines()
+    assert line.startswith(f"wellclear: error: {url}: --out: cannot reach the store "
+                           "(parts/part-00000001-00000001.parquet): ")  # fmt: skip
+    assert line.endswith("Please reduce your request rate.")  # SlowDown's message
+    assert proxy.tally["503 SlowDown"] == S3_ATTEMPTS, proxy.faulted  # the bound, no more
+    proxy.down = None
+    assert RunStore(url).stored_indices() == {0}
+    assert not fs().exists(f"{BUCKET}/outlasting/{OBJECT_LOCK}")  # type: ignore[attr-defined]
+    again = wellclear(*args, "--resume", env=s3_env)
+    assert again.returncode == 0, again.stderr
+    pd.testing.assert_frame_equal(comparable(RunStore(url).read_rows()),
+                                  comparable(RunStore(reference).read_rows()))  # fmt: skip
