@@ -160,7 +160,8 @@ def test_sigkill_then_resume_equals_uninterrupted(
     ]
     cmd = [sys.executable, "-m", "harness.cli", "batch", *args, "--workers", "1", "--chunk", "1"]
     # Killed while its one worker waits at the gate after the second part: exactly 2 stored,
-    # whatever the load (proved 50 runs in a row under two busy loops: docs/faults.md).
+    # whatever the load (the gate the lock tests ran 50 times in a row under two busy loops;
+    # this test itself was run twice: docs/faults.md).
     gate = Gate(tmp_path / "gate", 2)
     proc = subprocess.Popen(cmd, start_new_session=True, stderr=subprocess.DEVNULL,
                             env=gate.env())  # fmt: skip

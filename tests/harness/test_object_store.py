@@ -130,8 +130,8 @@ def test_a_killed_s3_batch_resumed_on_a_dask_cluster_equals_the_local_batch(
     args = [*batch_args(model_file, url), "--cluster", "local", "--workers", "1", "--chunk", "1"]
     logs = tmp_path / "first.log"
     # Killed while its one worker waits at the gate after its first commit: exactly 1 of N
-    # stored, whatever the load (proved 50 runs in a row under two busy loops:
-    # docs/faults.md).
+    # stored, whatever the load (the gate the lock tests ran 50 times in a row under two busy
+    # loops; this test itself was run 3 times: docs/faults.md).
     gate = Gate(tmp_path / "gate", 1)
     with logs.open("w") as log:
         first = subprocess.Popen([sys.executable, "-m", "harness.cli", *args],

@@ -53,8 +53,9 @@ def holder(out: Path) -> dict[str, object]:
 def test_a_second_writer_is_refused_naming_the_holder(model_file: Path, tmp_path: Path) -> None:
     """The first batch's worker waits at the gate after its first part, the driver holding
     the lock, while the second batch and the report are refused; no sleep decides it. Proved
-    50 runs in a row at 11:0x UTC with two `python -c 'while 1: pass'` loads (see
-    docs/faults.md)."""
+    with the test below: both passed 50 runs in a row (fresh pytest processes, 10:36-11:36 UTC on
+    2026-12-25 at e9c4c89) beside two `python -c 'while 1: pass'` loads on the shared 2-core
+    machine, 1-minute load 4.2-10.7 (docs/faults.md)."""
     out = tmp_path / "run"
     gate = Gate(tmp_path / "gate", 1)
     first = start_batch(model_file, out, gate)
@@ -92,7 +93,7 @@ def test_a_second_writer_is_refused_naming_the_holder(model_file: Path, tmp_path
 
 def test_a_killed_writers_lock_is_taken_over(model_file: Path, tmp_path: Path) -> None:
     """Killed while its worker waits at the gate after the second part: exactly 2 of N
-    stored. Proved 50 runs in a row under two busy loops, as above."""
+    stored. Proved 50 runs in a row under two busy loops, with the test above."""
     out = tmp_path / "run"
     gate = Gate(tmp_path / "gate", 2)
     first = start_batch(model_file, out, gate, pipes=False)
