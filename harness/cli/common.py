@@ -19,6 +19,7 @@ from reports.rundir.errors import (
     RunDirLocked,
     RunDirUnwritable,
     SpecMismatch,
+    StoreFull,
     StoreUnreachable,
     StoreURLError,
 )
@@ -194,6 +195,9 @@ def run_dir_error(exc: RunDirError, option: str | None = "--out") -> InputError:
     if isinstance(exc, StoreUnreachable):
         return InputError(exc.path, option or exc.field, f"cannot reach the store ({exc.field}): "
                           f"{exc.problem}")  # fmt: skip
+    if isinstance(exc, StoreFull) and option is not None:
+        return InputError(exc.path, option, f"cannot write: {exc.problem}, then the same "
+                          "command with --resume continues")  # fmt: skip
     if isinstance(exc, RunDirUnwritable) and option is not None:
         return InputError(exc.path, option, f"cannot write: {exc.problem}")
     return InputError(exc.path, exc.field, exc.problem)

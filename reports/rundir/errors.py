@@ -45,6 +45,15 @@ class RunDirUnwritable(RunDirError):
     """The directory (or a file in it) cannot be created or written."""
 
 
+class StoreFull(RunDirUnwritable):
+    """The file system holding the directory has no space left (or the user's quota is
+    used up): the batch stops, keeping what is stored whole, and resumes once space is freed.
+    Raised in a worker, it reaches the driver as itself (it pickles)."""
+
+    def __reduce__(self) -> tuple[type[StoreFull], tuple[str, str, str]]:
+        return (type(self), (self.path, self.field, self.problem))
+
+
 class ForeignRunDir(RunDirError):
     """The directory was written by another command (manifest.json's kind)."""
 
@@ -95,7 +104,12 @@ class StoreURLError(RunDirError):
 
 
 class StoreUnreachable(RunDirError):
-    """The store named by a URL does not answer (endpoint down, bucket refused, no access)."""
+    """The store named by a URL does not answer (endpoint down, bucket refused, no access, a
+    fault that outlasts the retries: `reports.rundir.files.S3_ATTEMPTS`). Raised in a worker, it
+    reaches the driver as itself (it pickles)."""
+
+    def __reduce__(self) -> tuple[type[StoreUnreachable], tuple[str, str, str]]:
+        return (type(self), (self.path, self.field, self.problem))
 
 
 class LockLost(RunDirError):

@@ -7,15 +7,17 @@ Every file the project writes whole goes through `write_atomic` (locally) or `st
 
 from __future__ import annotations
 
+import errno
 import io
 import json
 import os
 import secrets
+import shutil
 from collections.abc import Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from reports.rundir.errors import StoreUnreachable, StoreURLError
+from reports.rundir.errors import StoreFull, StoreUnreachable, StoreURLError
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -57,11 +59,24 @@ def write_atomic(path: str | os.PathLike[str], data: bytes | str | Iterable[str]
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, target)
-    except BaseException:
+    except BaseException as exc:
         tmp.unlink(missing_ok=True)
+        if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT):
+            raise _full(target, exc) from None
         raise
     _fsync_dir(target.parent)
     return target
+
+
+def _full(target: Path, exc: OSError) -> StoreFull:
+    """The one line of a full disk: the file not written, and the space left beside it."""
+    try:
+        free = f"{shutil.disk_usage(target.parent).free:,} bytes free"
+    except OSError:
+        free = "free space unknown"
+    return StoreFull(target, "disk", f"{os.strerror(exc.errno or errno.ENOSPC).lower()} "
+                     f"({free} on the file system of {target.parent}); the parts stored are whole: "
+                     "free some space")
 
 
 def json_text(value: Any) -> str:
@@ -85,6 +100,13 @@ def write_parquet(path: str | os.PathLike[str], frame: pd.DataFrame) -> Path:
 # ---- where a run directory lives -----------------------------------------------------------
 
 LOCAL_PROTOCOLS = ("file", "local")
+# An object store's transient faults (503 SlowDown, 500, a reset connection, a timeout) are
+# retried by botocore's "standard" mode alone (s3fs's own loop off, so that the bound is one
+# number): at most S3_ATTEMPTS attempts a request, waiting a random 0..2^k s (at most 20 s)
+# before retry k. A fault that outlasts them stops the batch (StoreUnreachable).
+S3_ATTEMPTS = 5
+_S3 = {"config_kwargs": {"retries": {"mode": "standard", "total_max_attempts": S3_ATTEMPTS}}}
+STORE_OPTIONS: dict[str, dict[str, Any]] = {"s3": _S3, "s3a": _S3}
 
 
 class Location:
@@ -122,7 +144,9 @@ class Location:
         try:
             import fsspec
 
-            fs, root = fsspec.core.url_to_fs(where)
+            fs, root = fsspec.core.url_to_fs(where, **STORE_OPTIONS.get(protocol, {}))
+            if protocol in STORE_OPTIONS:
+                fs.retries = 1  # s3fs's own retry loop (a class attribute): once, no retry
         except ImportError as exc:
             raise StoreURLError(where, "url", f"protocol {protocol!r} needs a package that is "
                                 f"not installed ({exc})") from None  # fmt: skip

@@ -21,10 +21,12 @@ import pytest
 
 from reports.rundir.commits import Commit
 from reports.rundir.errors import LockLost, RunDirLocked
-from reports.rundir.files import OBJECT_LOCK, json_text, parquet_bytes
+from reports.rundir.files import OBJECT_LOCK, S3_ATTEMPTS, json_text, parquet_bytes
 from reports.rundir.locks import claim, holder_token
 from reports.rundir.parts import clean, write_part
 from reports.rundir.store import RunStore
+from tests.harness.gate import Gate
+from tests.harness.s3_faults import KINDS, FaultProxy
 from tests.short_model import comparable
 
 pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
@@ -129,21 +131,25 @@ def test_a_killed_s3_batch_resumed_on_a_dask_cluster_equals_the_local_batch(
     # One worker, one encounter a part: killed at the first commit, most are still to fly.
     args = [*batch_args(model_file, url), "--cluster", "local", "--workers", "1", "--chunk", "1"]
     logs = tmp_path / "first.log"
-    poll = fs()  # one client: a new one a poll would be slower than the encounters
+    # Killed while its one worker waits at the gate after its first commit: exactly 1 of N
+    # stored, whatever the load (the gate the lock tests ran 50 times in a row under two busy
+    # loops; this test itself was run 3 times: docs/faults.md).
+    gate = Gate(tmp_path / "gate", 1)
     with logs.open("w") as log:
-        first = subprocess.Popen([sys.executable, "-m", "harness.cli", *args], env=s3_env,
-                                 stdout=log, stderr=log, start_new_session=True)  # fmt: skip
-        deadline = time.monotonic() + 400
-        while len(committed("killed", poll)) < 1:
-            assert first.poll() is None, logs.read_text()
-            assert time.monotonic() < deadline, "no part committed in time"
-            time.sleep(0.1)
+        first = subprocess.Popen([sys.executable, "-m", "harness.cli", *args],
+                                 env=gate.env(s3_env), stdout=log, stderr=log,
+                                 start_new_session=True)  # fmt: skip
+        _, part = gate.reached(first)
         workers = psutil.Process(first.pid).children(recursive=True)
         os.kill(first.pid, signal.SIGKILL)  # the driver, mid-batch
         first.wait(timeout=60)
-        psutil.wait_procs(workers, timeout=30)
-    stored = RunStore(url).stored_indices()
-    assert 1 <= len(stored) < N, "killed too late: the test proves nothing"
+        index = int(part.split("-")[1])
+        assert RunStore(url).stored_indices() == {index}
+        gate.go()  # the gated worker goes on: it finds no scheduler, and stops
+        _, alive = psutil.wait_procs(workers, timeout=30)
+        for proc in alive:  # none should be; none may write during the resume
+            proc.kill()
+        gate.close()
     again = wellclear(*args, "--resume", env=s3_env)
     assert again.returncode == 0, again.stderr
     assert "took over the run directory's lock" in again.stderr
@@ -303,3 +309,103 @@ def test_an_unreachable_endpoint_is_one_line_and_exit_2(
     assert len(done.stderr.strip().splitlines()) == 1, done.stderr
     assert "cannot reach the store" in done.stderr and "--out" in done.stderr
     assert SECRET not in done.stderr
+
+
+def test_a_damaged_s3_part_is_refused_by_name_and_set_aside_whole(s3_env: dict[str, str]) -> None:
+    """On moto: a part whose bytes were flipped, and one whose tracks are gone, are found by
+    their commit records' sha256; a resume is refused naming the first; set_aside moves both
+    (part, tracks, record) under damaged/, where they are kept byte for byte."""
+    from reports.rundir.checks import DamagedPart, damaged_parts, set_aside
+    from tests.harness.test_store import manifest, ok_rows, tracks
+
+    url = f"s3://{BUCKET}/damaged"
+    with RunStore.open(url, manifest(), resume=False) as store:
+        for i in range(3):
+            store.write_part([i], ok_rows([i]), tracks([i]))
+    store_fs = fs()
+    key = f"{BUCKET}/damaged/parts/part-00000000-00000000.parquet"
+    data = bytearray(store_fs.cat_file(key))  # type: ignore[attr-defined]
+    data[len(data) // 3] ^= 0xFF
+    store_fs.pipe_file(key, bytes(data))  # type: ignore[attr-defined]
+    store_fs.rm(f"{BUCKET}/damaged/tracks/part-00000002-00000002.parquet")  # type: ignore[attr-defined]
+    found = damaged_parts(url)
+    assert [d.part for d in found] == ["part-00000000-00000000.parquet",
+                                       "part-00000002-00000002.parquet"]  # fmt: skip
+    assert "truncated or altered" in found[0].problem and "missing" in found[1].problem
+    with pytest.raises(DamagedPart) as err:
+        RunStore.open(url, manifest(), resume=True)
+    assert err.value.path == f"{url}/parts/part-00000000-00000000.parquet"
+    assert "(and 1 more)" in err.value.problem and f"wellclear repair {url}" in err.value.problem
+    with claim(url, "batch", "test") as _:
+        aside = set_aside(url, found)
+    assert aside.startswith(f"{url}/damaged/")
+    prefix = aside.removeprefix("s3://")
+    assert store_fs.cat_file(f"{prefix}/parts/part-00000000-00000000.parquet") == bytes(data)  # type: ignore[attr-defined]
+    assert store_fs.exists(f"{prefix}/commits/part-00000002-00000002.json")  # type: ignore[attr-defined]
+    assert RunStore(url).stored_indices() == {1}  # the rest flies again on a resume
+    assert damaged_parts(url) == []
+
+
+@pytest.fixture
+def proxy(s3_env: dict[str, str]) -> Iterator[FaultProxy]:
+    """A fault-injecting proxy (tests/harness/s3_faults.py) in front of the moto server."""
+    faults = FaultProxy(int(s3_env["AWS_ENDPOINT_URL"].rsplit(":", 1)[1]))
+    try:
+        yield faults
+    finally:
+        faults.close()
+
+
+def test_transient_s3_faults_are_retried_and_lose_nothing(
+    model_file: Path, reference: Path, s3_env: dict[str, str], proxy: FaultProxy
+) -> None:
+    """Every 4th request of the batch (driver and workers) answered 503 SlowDown, 500, a reset
+    connection or 1.5 s late: botocore's standard retries ride them out."""
+    url = f"s3://{BUCKET}/faulty"
+    env = {**s3_env, "AWS_ENDPOINT_URL": proxy.url}
+    done = wellclear(*batch_args(model_file, url), "--workers", "2", "--chunk", "3",
+                     "--part-size", "2", env=env)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "Traceback" not in done.stderr
+    assert all(proxy.tally[kind] >= 2 for kind in KINDS), proxy.tally  # each kind, and again
+    pd.testing.assert_frame_equal(comparable(RunStore(url).read_rows()),
+                                  comparable(RunStore(reference).read_rows()))  # fmt: skip
+    assert len(RunStore(url).read_tracks()) == len(RunStore(reference).read_tracks())
+
+
+def test_a_fault_outlasting_the_retries_stops_the_batch_in_one_line_and_resumes(
+    model_file: Path, reference: Path, s3_env: dict[str, str], proxy: FaultProxy,
+    tmp_path: Path,
+) -> None:  # fmt: skip
+    """Once the worker stored part 1 (held at the gate), every PUT of a part answers 503
+    SlowDown: the next part fails after S3_ATTEMPTS attempts, and the batch stops in one line
+    naming the store, keeping part 1 and releasing its lock; the resume, the store healed,
+    gives the reference rows."""
+    url = f"s3://{BUCKET}/outlasting"
+    proxy.every = 0
+    args = [*batch_args(model_file, url), "--workers", "1", "--chunk", "1"]
+    gate = Gate(tmp_path / "gate", 1)
+    env = {**s3_env, "AWS_ENDPOINT_URL": proxy.url}
+    proc = subprocess.Popen([sys.executable, "-m", "harness.cli", *args], env=gate.env(env),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)  # fmt: skip
+    try:
+        gate.reached(proc)
+        proxy.down = "/parts/"
+    finally:
+        gate.go()
+        _, err = proc.communicate(timeout=300)
+        gate.close()
+    assert proc.returncode == 2, err
+    (line,) = err.strip().splitlines()
+    assert line.startswith(f"wellclear: error: {url}: --out: cannot reach the store "
+                           "(parts/part-00000001-00000001.parquet): ")  # fmt: skip
+    assert line.endswith("Please reduce your request rate.")  # SlowDown's message
+    assert proxy.tally["503 SlowDown"] == S3_ATTEMPTS, proxy.faulted  # the bound, no more
+    proxy.down = None
+    assert RunStore(url).stored_indices() == {0}
+    assert not fs().exists(f"{BUCKET}/outlasting/{OBJECT_LOCK}")  # type: ignore[attr-defined]
+    again = wellclear(*args, "--resume", env=s3_env)
+    assert again.returncode == 0, again.stderr
+    pd.testing.assert_frame_equal(comparable(RunStore(url).read_rows()),
+                                  comparable(RunStore(reference).read_rows()))  # fmt: skip
