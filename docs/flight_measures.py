@@ -31,6 +31,11 @@ from harness.flight.metrics import _distance_to_polyline
 
 FLOWN = (("none", "both"), ("local-level", "both"), ("mvp", "both"), ("mvp", "horizontal"))
 
+def _mvp_mode(cfg: LoopConfig, mode: str) -> LoopConfig:
+    """`cfg` with mvp resolving in `mode` ("both", "horizontal", "vertical")."""
+    return cfg.with_settings("mvp", dataclasses.replace(cfg.settings("mvp"), mode=mode))
+
+
 
 def _backtrack(arc: np.ndarray) -> float:
     return float(np.max(np.maximum.accumulate(arc) - arc)) if arc.size else 0.0
@@ -44,7 +49,7 @@ def fly(index: int, extra_s: float) -> list[dict[str, Any]]:
                       np.asarray(enc.ownship.waypoints_ned)[:, :2]])
     out = []
     for equipage, mode in FLOWN:
-        r = run_encounter(enc, equipage, LoopConfig(mvp_mode=mode), seed=seed)
+        r = run_encounter(enc, equipage, _mvp_mode(LoopConfig(), mode), seed=seed)
         own = r.trajectory[r.trajectory.object == "ownship"]
         t = own.t_s.to_numpy()
         ned = own[["north_m", "east_m", "down_m"]].to_numpy()

@@ -29,6 +29,11 @@ from planner.resolution import ResolutionConfig
 
 slow = pytest.mark.slow
 
+def _mvp_mode(cfg: LoopConfig, mode: str) -> LoopConfig:
+    """`cfg` with mvp resolving in `mode` ("both", "horizontal", "vertical")."""
+    return cfg.with_settings("mvp", dataclasses.replace(cfg.settings("mvp"), mode=mode))
+
+
 
 @dataclass(frozen=True)
 class OwnView:
@@ -178,7 +183,7 @@ def _altitude_change_m(enc: Encounter, result: EncounterResult) -> float:
 @pytest.mark.parametrize("index", [20, 44])
 def test_mvp_horizontal_holds_its_altitude_in_flight(index: int) -> None:
     enc = sample(5, index)
-    r = run_encounter(enc, "mvp", LoopConfig(mvp_mode="horizontal"), seed=0)
+    r = run_encounter(enc, "mvp", _mvp_mode(LoopConfig(), "horizontal"), seed=0)
     assert r.status == "ok" and r.planner_cycles > 0
     assert _altitude_change_m(enc, r) < 15.0  # 61 m and 199 m before the fix
 
