@@ -473,6 +473,7 @@ def equipage_text(loop: Mapping[str, Any], equipage: str,
         settings = _mapping(loop.get(key))
         src: Src = ("manifest", f"spec/loop/{key}")
     else:
+        key = ""  # its settings are the record's; the loop's defaults hold none of them
         what = str(recorded.get("label") or "an equipage the manifest does not describe")
         source = recorded.get("source")
         if source in ("plugin", "module", "config"):
@@ -487,7 +488,7 @@ def equipage_text(loop: Mapping[str, Any], equipage: str,
         parts.append(f"configuration {settings['name']!r}")
     elif isinstance(settings.get("configuration"), str):
         parts.append(f"configuration {settings['configuration']!r}")
-    elif defaults is not None and settings:
+    elif defaults is not None and settings and equipage in PLANNERS:
         default = _mapping(defaults.get(key))
         changed = [k for k, v in settings.items() if k in default and default[k] != v]
         if changed:

@@ -236,3 +236,8 @@ def test_an_equipage_the_loop_has_no_key_of_is_named_by_its_record() -> None:
     assert equipage_text(loop, "turn-right", None) == (
         "'turn-right': turn right from traffic, plugin wellclear-example-plugin 0.3.1")
     assert "does not describe" in equipage_text({}, "unknown", None)
+    # with the loop's defaults at hand (as a report has them): the record's settings still
+    ext = {"equipages": {"ext": {"label": "ext (an external process)", "source": "config",
+                                 "where": "x.toml", "settings": {"timeout_s": 2.0}}}}
+    assert equipage_text(ext, "ext", {"planner": {"d_s": 250.0}}) == (
+        "'ext': ext (an external process), config x.toml")
