@@ -200,7 +200,9 @@ def store_size(target: str) -> tuple[int, int]:
     loc = Location.of(target)
     if not loc.remote:
         root = loc.local()
-        files = [p for d in (PARTS, TRACKS) for p in (root / d).iterdir()]
+        # a local folder has commit records too (each part's checksums)
+        files = [p for d in (PARTS, TRACKS, COMMITS) if (root / d).is_dir()
+                 for p in (root / d).iterdir()]
         return sum(p.stat().st_size for p in files), len(files)
     sizes = [int(i.get("size", 0)) for folder in (PARTS, TRACKS, COMMITS)
              for i in loc.listing(folder).values()]  # fmt: skip
