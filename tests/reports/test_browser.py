@@ -33,7 +33,7 @@ from matplotlib import image as mpimg
 
 from reports import build_report
 from reports.html import HEADLINE_RGB
-from tests.reports.test_html import shown_equals
+from tests.reports.test_html import check_boxes, shown_equals
 
 pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
 
@@ -299,7 +299,9 @@ def test_report_in_chromium(batch: str, request: pytest.FixtureRequest) -> None:
         )
         n_images = page.evaluate("document.images.length")
         numbers = page.evaluate(
-            "Array.from(document.querySelectorAll('[data-summary]')).map(e => ["
+            # the conditions box's and the caveats' numbers: check_boxes, below
+            "Array.from(document.querySelectorAll('[data-summary]'))"
+            ".filter(e => !e.closest('#conditions, #caveats')).map(e => ["
             "e.dataset.summary, e.innerText, e.closest('#headline-table') !== null,"
             " e.getBoundingClientRect().bottom])"
         )
@@ -317,6 +319,7 @@ def test_report_in_chromium(batch: str, request: pytest.FixtureRequest) -> None:
     top, bottom, left, right = rect
     summary = json.loads((report.parent / "summary.json").read_text())
     check_numbers(summary, numbers)
+    check_boxes(report)  # every number of the conditions box and the caveats, against its source
     assert conditions is not None, "no conditions box"
     text, conditions_top = conditions
     for label in ("Encounter model", "One encounter", "Surveillance", "Wind and turbulence",
@@ -345,17 +348,22 @@ def test_report_in_chromium(batch: str, request: pytest.FixtureRequest) -> None:
 
 
 def check_numbers(summary: dict[str, Any], numbers: list[list[Any]]) -> None:
-    """Every number the page tags with a summary.json path shows that value, in the headline
-    table, above the fold; P(LoWC) is there for every equipage."""
+    """Every number the page tags with a summary.json path outside the conditions box and the
+    caveats shows that value, in the headline table, above the fold; the headline shows every
+    equipage's counts, and for a sample their probabilities with intervals."""
     from reports.headline import lookup
 
     for path, text, in_headline, bottom in numbers:
         assert shown_equals(text, lookup(summary, path)), (path, text)
         assert in_headline and bottom <= WINDOW_HEIGHT_PX, (path, bottom)
     shown = {path for path, *_ in numbers}
+    # every equipage's counts; for a sample also P(NMAC) and P(LoWC) with its interval (a
+    # batch of chosen files states counts, no probabilities)
+    sampled = summary.get("sampled") is not False
     for eq in summary["equipages"]:
-        assert f"equipages/{eq}/p_lowc" in shown and f"equipages/{eq}/p_lowc_ci95" in shown, eq
-        assert f"equipages/{eq}/p_nmac" in shown, eq
+        want = ["n_nmac", "n_lowc", *(["p_nmac", "p_lowc", "p_lowc_ci95"] if sampled else [])]
+        missing = [k for k in want if f"equipages/{eq}/{k}" not in shown]
+        assert not missing, (eq, missing)
 
 
 def open_full_size(page: DevTools) -> tuple[int, float, str]:
@@ -376,9 +384,11 @@ def open_full_size(page: DevTools) -> tuple[int, float, str]:
 
 
 def test_the_number_check_can_fail() -> None:
-    summary = {"equipages": {"none": {"p_lowc": 0.5, "p_lowc_ci95": [0.2, 0.8], "p_nmac": 0.1}}}
+    summary = {"equipages": {"none": {"p_lowc": 0.5, "p_lowc_ci95": [0.2, 0.8], "p_nmac": 0.1,
+                                      "n_nmac": 1, "n_lowc": 5}}}
     good = [["equipages/none/p_lowc", "0.5", True, 100], ["equipages/none/p_lowc_ci95",
-            "[0.2, 0.8]", True, 100], ["equipages/none/p_nmac", "0.1", True, 100]]
+            "[0.2, 0.8]", True, 100], ["equipages/none/p_nmac", "0.1", True, 100],
+            ["equipages/none/n_nmac", "1", True, 100], ["equipages/none/n_lowc", "5", True, 100]]
     check_numbers(summary, good)
     for bad in (["equipages/none/p_lowc", "0.6", True, 100],
                 ["equipages/none/p_lowc", "0.5", False, 100],
@@ -387,6 +397,10 @@ def test_the_number_check_can_fail() -> None:
             check_numbers(summary, [bad, *good[1:]])
     with pytest.raises(AssertionError, match="none"):
         check_numbers(summary, good[1:])  # no P(LoWC) shown
+    files = {**summary, "sampled": False}  # a batch of chosen files: the counts suffice
+    check_numbers(files, good[3:])
+    with pytest.raises(AssertionError, match="n_lowc"):
+        check_numbers(files, good[3:4])
 
 
 @needs_chromium
