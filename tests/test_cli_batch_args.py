@@ -36,7 +36,10 @@ def test_an_aircraft_without_a_config_flies_the_defaults_with_its_limits() -> No
     record = manifest(spec, args).config
     assert record["kind"] == "defaults", record
     assert record["defaults"]["aircraft"]["name"] == spec.record().loop["aircraft"]["name"]
-    assert record["defaults"] == json.loads(json.dumps(spec.record().loop))
+    # the loop's settings (its "equipages" records what was flown: labels, sources)
+    loop = json.loads(json.dumps(spec.record().loop))
+    assert "equipages" in loop
+    assert record["defaults"] == {k: v for k, v in loop.items() if k != "equipages"}
 
 
 def test_a_changed_config_is_still_its_own(tmp_path: object) -> None:

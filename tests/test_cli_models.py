@@ -111,7 +111,7 @@ def test_a_batch_of_the_mitll_model_reports_weighted_and_names_its_file(
     assert figures[:5] == ["encounters", "p_nmac_weighted", "p_lowc_weighted", "p_nmac",
                            "p_lowc"]
     assert 'data-summary="n_effective"' in headline
-    assert "in the sample (the proposal" in headline
+    assert "over this sample (not the airspace)" in headline  # the sample's rows, labelled
     conditions = html[html.index('id="conditions"'):html.index('id="headline-table"')]
     assert f"parameter file {FWSE}.txt, sha256 {_sha(FWSE)}" in conditions
     assert "uniform in 0-4000 ft" in conditions  # what one encounter is

@@ -293,7 +293,9 @@ def loop_record(config: Any, loop: dict[str, Any]) -> dict[str, Any]:
     record = config_record(loop)
     if record["kind"] == "own" and config is not None and config.aircraft is not None:
         flown = json.loads(json.dumps(LoopConfig().flying(config.aircraft).to_dict()))
-        if json.loads(json.dumps(loop)) == flown:
+        # "equipages": what was flown (labels, sources), no setting of the loop
+        settings = {k: v for k, v in json.loads(json.dumps(loop)).items() if k != "equipages"}
+        if settings == flown:
             record.update(kind="defaults", defaults=flown)
     return record
 

@@ -40,9 +40,9 @@ def test_build_report_reads_and_computes_in_the_system_pool(
     seen: list[str] = []
     summarize = build.summarize
 
-    def recording(rows: Any) -> dict[str, Any]:
+    def recording(rows: Any, **kwargs: Any) -> dict[str, Any]:
         seen.append(pa.default_memory_pool().backend_name)
-        return summarize(rows)
+        return summarize(rows, **kwargs)
 
     before = pa.default_memory_pool().backend_name
     monkeypatch.setattr(build, "summarize", recording)
