@@ -171,6 +171,7 @@ def _equipage_summary(rows: pd.DataFrame, n_runs: int, weighted: bool,
         "extra_path_m": spread["extra_path_m"],
         "n_path_censored": spread["n_path_censored"],
         "latency_ms": spread["latency_ms"],
+        "planning": spread["planning"],
     }
     if weighted and n:
         w = rows["weight"].to_numpy(dtype=float)
@@ -203,6 +204,15 @@ def analysed_mask(keys: pd.DataFrame) -> np.ndarray:
     return mask
 
 
+def _counts(values: pd.Series | None, picked: np.ndarray) -> np.ndarray:
+    """A count column's values of the picked rows (missing as 0)."""
+    if values is None:
+        return np.zeros(int(picked.sum()), dtype=np.int64)
+    counts: np.ndarray = pd.to_numeric(values[picked], errors="coerce").fillna(0).to_numpy(
+        dtype=np.int64)
+    return counts
+
+
 def _spreads(rows: Rows, mask: np.ndarray, equipage: np.ndarray, equipages: list[str]
              ) -> dict[str, dict[str, Any]]:  # fmt: skip
     """Per equipage, the path percentiles and the latency figures over its analysed runs,
@@ -220,6 +230,16 @@ def _spreads(rows: Rows, mask: np.ndarray, equipage: np.ndarray, equipages: list
                 (complete.astype("boolean") == False).fillna(False).to_numpy(bool))  # noqa: E712
     for eq in equipages:
         out[eq]["n_path_censored"] = int(np.sum(mask & (equipage == eq) & censored))
+    # planning cycles, and those whose decision was not conflict-free (the logic's fallback)
+    cycles, unresolved = _column(rows, "planner_cycles"), _column(rows, "unresolved_cycles")
+    for eq in equipages:
+        picked = mask & (equipage == eq)
+        c = _counts(cycles, picked)
+        u = _counts(unresolved, picked)
+        out[eq]["planning"] = {
+            "cycles": int(c.sum()), "unresolved_cycles": int(u.sum()),
+            "runs_unresolved": int(np.sum(u > 0)),
+        } if unresolved is not None else None
     latency: dict[str, list[np.ndarray]] = {eq: [] for eq in equipages}
     for col in LATENCY_COLUMNS:
         values = _column(rows, col)

@@ -293,15 +293,23 @@ def latency_percentiles(frame: pd.DataFrame) -> pd.DataFrame:
 
 def latency_summary(summary: Mapping[str, Any]) -> pd.DataFrame:
     """summary.json's latency figures per equipage that planned: the median of the runs' median
-    cycle, the 99th percentile of the runs' p99, and the worst cycle (ms)."""
+    cycle, the 99th percentile of the runs' p99, and the worst cycle (ms); its planning cycles,
+    those whose decision was not conflict-free (the logic flew its fallback) and the runs with
+    one (empty for a batch stored before they were counted)."""
     records = []
     for eq, s in (summary.get("equipages") or {}).items():
         lat = s.get("latency_ms") or {}
         if all(lat.get(k) is None for k in ("p50", "p99", "max")):
             continue
+        planning = s.get("planning") or {}
         records.append({"equipage": eq, "p50_ms": _num(lat.get("p50")),
-                        "p99_ms": _num(lat.get("p99")), "max_ms": _num(lat.get("max"))})
-    return pd.DataFrame.from_records(records, columns=["equipage", "p50_ms", "p99_ms", "max_ms"])
+                        "p99_ms": _num(lat.get("p99")), "max_ms": _num(lat.get("max")),
+                        "cycles": planning.get("cycles"),
+                        "not_conflict_free": planning.get("unresolved_cycles"),
+                        "runs_not_conflict_free": planning.get("runs_unresolved")})
+    return pd.DataFrame.from_records(records, columns=[
+        "equipage", "p50_ms", "p99_ms", "max_ms", "cycles", "not_conflict_free",
+        "runs_not_conflict_free"])
 
 
 def _approach_bin(deg: pd.Series) -> pd.Series:

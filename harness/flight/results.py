@@ -17,8 +17,8 @@ COLUMNS = (
     "encounter_id", "equipage", "seed", "status", "error", "nmac", "lowc", "n_nmac_intruders",
     "min_horizontal_m", "vertical_at_min_m", "t_min_s", "worst_intruder", "path_length_m",
     "nominal_path_length_m", "path_ratio", "extra_path_m", "max_deviation_m", "time_lost_s",
-    "mission_complete", "planner_cycles", "avoid_time_s", "latency_p50_ms", "latency_p99_ms",
-    "latency_max_ms", "wall_time_s", "sim_time_s",
+    "mission_complete", "planner_cycles", "unresolved_cycles", "avoid_time_s", "latency_p50_ms",
+    "latency_p99_ms", "latency_max_ms", "wall_time_s", "sim_time_s",
 )  # fmt: skip
 
 NAN = float("nan")
@@ -99,6 +99,13 @@ class EncounterResult:
         return self.status == "ok"
 
     @property
+    def unresolved_cycles(self) -> int:
+        """Planning cycles whose decision was not conflict-free: the logic flew a fallback
+        (daidalus: no preferred resolution, or only recovery bands; a resolver: no conflict-free
+        heading or rate; the local-level planner: no collision-free path)."""
+        return sum(1 for p in self.plans if not p.collision_free)
+
+    @property
     def mission_complete(self) -> bool | None:
         """Whether the ownship passed its mission's last waypoint; None when a failed run
         ended before it had."""
@@ -173,6 +180,7 @@ class EncounterResult:
             "time_lost_s": self.time_lost_s,
             "mission_complete": _na(self.mission_complete),
             "planner_cycles": int(self.planner_cycles),
+            "unresolved_cycles": self.unresolved_cycles,
             "avoid_time_s": self.avoid_time_s,
             "latency_p50_ms": self.latency_p50_ms,
             "latency_p99_ms": self.latency_p99_ms,
@@ -216,6 +224,7 @@ class EncounterResult:
             ],
             "planner": {
                 "cycles": int(self.planner_cycles),
+                "unresolved_cycles": self.unresolved_cycles,
                 "avoid_time_s": _json(self.avoid_time_s),
                 "latency_ms": {
                     "p50": _json(self.latency_p50_ms),

@@ -16,7 +16,7 @@ ROW_COLUMNS: dict[str, str] = {
     "t_min_s": "float64", "worst_intruder": "string", "path_length_m": "float64",
     "nominal_path_length_m": "float64", "path_ratio": "float64", "extra_path_m": "float64",
     "max_deviation_m": "float64", "time_lost_s": "float64", "mission_complete": "boolean",
-    "planner_cycles": "Int64",
+    "planner_cycles": "Int64", "unresolved_cycles": "Int64",
     "avoid_time_s": "float64", "latency_p50_ms": "float64", "latency_p99_ms": "float64",
     "latency_max_ms": "float64", "wall_time_s": "float64", "sim_time_s": "float64",
     "geom_t_cpa_s": "float64", "geom_hmd_m": "float64", "geom_vmd_m": "float64",

@@ -465,3 +465,21 @@ def test_every_library_encounter_flown_with_daidalus_ends_ok_without_nmac() -> N
     assert len(results) >= 10
     assert {k: r.error for k, r in results.items() if r.status != "ok"} == {}
     assert [k for k, r in results.items() if r.nmac] == []
+
+
+@pytest.mark.slow
+def test_the_row_counts_the_updates_daidalus_could_not_resolve() -> None:
+    """The paper's scenario starts inside well clear of intruder-3: DAIDALUS answers with
+    recovery bands there. Each such update, and each without a preferred resolution, is a
+    planning cycle that is not conflict-free, and the row's unresolved_cycles counts them
+    (summary.json's planning and the report's latency table add them up)."""
+    enc = encounters.load(ROOT / "encounters" / "library" / "paper-three-intruders.toml")
+    loop = LoopConfig().flying(aircraft_of(enc))
+    planner = build_daidalus(DaidalusSettings(), loop)
+    result = run_encounter(enc, planner, loop)
+    assert result.status == "ok", result.error
+    fallback = planner.counts["recovery"] + planner.counts["no_resolution"]
+    assert fallback > 0
+    assert result.unresolved_cycles == fallback
+    assert int(result.to_frame()["unresolved_cycles"].iloc[0]) == fallback
+    assert result.summary()["planner"]["unresolved_cycles"] == fallback

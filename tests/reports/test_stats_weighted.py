@@ -87,6 +87,7 @@ def test_unweighted_batches_give_the_numbers_of_before() -> None:
         assert isinstance(got.pop("comparison"), dict), name
         for eq in got["equipages"].values():
             assert eq.pop("n_path_censored") == 0, name
+            assert eq.pop("planning") is None, name  # these rows hold no planner_cycles
         # added since too: whether the encounters are a sample, the geometry drawn (none here)
         assert got.pop("sampled") is True and got.pop("drawn_geometry") == {}, name
         assert got == want[name], name
