@@ -198,8 +198,8 @@ ROW_COLUMNS = [
     "encounter_id", "equipage", "seed", "status", "error", "nmac", "lowc", "n_nmac_intruders",
     "min_horizontal_m", "vertical_at_min_m", "t_min_s", "worst_intruder", "path_length_m",
     "nominal_path_length_m", "path_ratio", "extra_path_m", "max_deviation_m", "time_lost_s",
-    "mission_complete", "planner_cycles", "avoid_time_s", "latency_p50_ms", "latency_p99_ms",
-    "latency_max_ms", "wall_time_s", "sim_time_s",
+    "mission_complete", "planner_cycles", "unresolved_cycles", "avoid_time_s", "latency_p50_ms",
+    "latency_p99_ms", "latency_max_ms", "wall_time_s", "sim_time_s",
 ]  # fmt: skip
 NOISY = SurveillanceConfig(
     position_sigma_m=15.0, velocity_sigma_mps=1.5, latency_s=0.5, dropout_probability=0.1
