@@ -374,7 +374,8 @@ def report_context(run: RunData, summary: Mapping[str, Any]) -> dict[str, Any]:
         "nmac_volume": f"{nmac[0]:g} m, {nmac[1]:g} m",
         "well_clear_volume": f"{well_clear[0]:g} m, {well_clear[1]:g} m",
         "geometry_table": html.table_context(
-            tables.risk_by_geometry_wide(tables.risk_by_geometry(rows.frame(READS["geometry"])))),
+            tables.risk_by_geometry_wide(tables.risk_by_geometry(rows.frame(READS["geometry"])),
+                                         list(summary.get("equipages") or {}))),
         "worst_columns": [h for _, h in WORST_COLUMNS],
         "worst": worst_ctx,
         "failures": html.table_context(failures.head(N_FAILURES_SHOWN)),

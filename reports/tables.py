@@ -362,13 +362,17 @@ def risk_by_geometry(frame: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame.from_records(records, columns=cols)
 
 
-def risk_by_geometry_wide(geometry: pd.DataFrame) -> pd.DataFrame:
+def risk_by_geometry_wide(geometry: pd.DataFrame,
+                          order: Sequence[str] | None = None) -> pd.DataFrame:
     """risk_by_geometry's rows side by side: a row per factor level, per equipage its run count,
-    NMAC count and P(NMAC) with its interval as text."""
+    NMAC count and P(NMAC) with its interval as text. The equipages: the baseline first, then
+    in `order` (as the batch asked for them), then any other alphabetically."""
     if geometry.empty:
         return pd.DataFrame(columns=["factor", "level"])
     out = geometry[["factor", "level"]].drop_duplicates().reset_index(drop=True)
-    equipages = sorted(pd.unique(geometry["equipage"]), key=lambda e: (e != BASELINE, e))
+    asked = [e for e in (order or ()) if e != BASELINE]
+    equipages = sorted(pd.unique(geometry["equipage"]), key=lambda e: (
+        e != BASELINE, asked.index(e) if e in asked else len(asked), e))
     for eq in equipages:
         sub = geometry[geometry["equipage"] == eq].set_index(["factor", "level"])
         keys = list(zip(out["factor"], out["level"], strict=True))

@@ -29,3 +29,20 @@ def test_missing_weight_column_weighs_every_run_one() -> None:
     assert by_class.loc[("cessna", "none"), "n_nmac"] == 2
     assert by_class.loc[("cessna", "local-level"), "p_nmac"] == pytest.approx(0.5)
     assert by_class.loc[("quad", "none"), "p_nmac"] == 0.0
+
+
+def test_the_geometry_table_keeps_the_order_the_batch_asked_for() -> None:
+    """The baseline first, then the equipages as --equipage named them, not alphabetically."""
+    import pandas as pd
+
+    from reports.tables import risk_by_geometry_wide
+
+    geometry = pd.DataFrame([
+        {"factor": "approach", "level": "head-on", "equipage": eq, "n": 4, "n_nmac": 1,
+         "p_nmac": 0.25, "ci95_low": 0.05, "ci95_high": 0.7}
+        for eq in ("bands", "none", "mvp", "daidalus")])
+    wide = risk_by_geometry_wide(geometry, ["none", "mvp", "daidalus", "bands"])
+    labels = [c[: -len(" n")] for c in wide.columns if c.endswith(" n")]
+    assert labels == ["unequipped", "mvp", "daidalus", "bands"]
+    assert [c[: -len(" n")] for c in risk_by_geometry_wide(geometry).columns
+            if c.endswith(" n")] == ["unequipped", "bands", "daidalus", "mvp"]  # no order given
