@@ -57,7 +57,6 @@ from __future__ import annotations
 import math
 import os
 import re
-import secrets
 import tomllib
 from dataclasses import replace
 from pathlib import Path
@@ -82,6 +81,7 @@ from encounters.types import (
     Volume,
 )
 from encounters.validation import MIN_TRACK_ROWS, TRACK_COLUMNS, validate
+from reports.rundir.files import write_atomic
 
 _MISSING: Any = object()
 
@@ -543,23 +543,6 @@ def dump(encounter: Encounter, path: str | os.PathLike[str], header: str | None 
 
 
 def write_text(path: Path, text: str) -> Path:
-    """Write text to path as the run directory's writer does (reports.rundir.files, which
-    encounters may not import): a temporary file beside it created 0666 less the umask,
-    fsync, os.replace, fsync of the folder; the temporary file removed on any error."""
-    tmp = path.with_name(f".tmp-{path.name}-{os.getpid()}-{secrets.token_hex(4)}")
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    dir_fd = os.open(path.parent, os.O_RDONLY)
-    try:
-        os.fsync(dir_fd)
-    finally:
-        os.close(dir_fd)
-    return path
+    """Write text to path atomically: the run directory's one writer (fsync of the file and
+    of its folder), which imports nothing of the project but its errors."""
+    return write_atomic(path, text)

@@ -4,6 +4,7 @@
 - harness.flight knows nothing of batches or the CLI, harness.batch nothing of the CLI;
 - harness reaches reports only from its CLI (below it: the run directory, reports.rundir);
 - reports never imports harness (the run directory, reports.rundir, sits below both);
+- encounters reaches reports only for the one atomic writer (reports.rundir.files);
 - nothing below the CLI imports the CLI;
 - no module over MAX_LINES lines (the soft cap) but those OVER_CAP names, each with its reason;
 - the planner stays liftable: the standard library, numpy and scipy only;
@@ -136,6 +137,13 @@ def test_harness_reaches_reports_only_from_its_cli() -> None:
 
 def test_reports_never_import_harness() -> None:
     assert _edges("reports", "harness") == []
+
+
+def test_encounters_reach_reports_only_for_the_one_writer() -> None:
+    offenders = [e for e in _edges("encounters", "reports")
+                 if e.split(" -> ")[1] != "reports.rundir.files"]
+    assert offenders == []
+    assert "encounters.tomlfile -> reports.rundir.files" in _edges("encounters", "reports")
 
 
 def test_nothing_below_the_cli_imports_it() -> None:

@@ -24,7 +24,6 @@ so fly the encounter again with `wellclear run` (the report's re-run command) an
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -99,16 +98,13 @@ def _reference(text: str) -> Reference:
 
 
 def _write_new(path: Path, data: bytes) -> None:
-    """Create path (never replacing one) and write text; nothing left behind on failure."""
+    """Create path with data through the one atomic writer, never replacing a file (one made
+    meanwhile included); nothing left behind on failure."""
+    from reports.rundir.files import write_atomic
+
     try:
-        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        write_atomic(path, data, replace=False)
     except FileExistsError:
         raise argument_error("--out", f"{path} exists: export never replaces a file") from None
     except OSError as exc:
         raise argument_error("--out", f"cannot create {path}: {exc.strerror or exc}") from None
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-    except BaseException:
-        path.unlink(missing_ok=True)
-        raise

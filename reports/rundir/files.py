@@ -41,12 +41,16 @@ def _fsync_dir(path: Path) -> None:
         os.close(fd)
 
 
-def write_atomic(path: str | os.PathLike[str], data: bytes | str | Iterable[str]) -> Path:
+def write_atomic(
+    path: str | os.PathLike[str], data: bytes | str | Iterable[str], replace: bool = True
+) -> Path:
     """Write data (str as UTF-8; an iterable of str piece by piece, never held whole) to path:
     readers see the old file or the whole new one.
 
     A temporary file beside it (created 0666 less the umask, like any new file), fsync,
-    os.replace, fsync of the folder. On any error the temporary file is removed.
+    os.replace, fsync of the folder. On any error the temporary file is removed. With
+    replace=False the temporary file is linked to path instead, which fails (FileExistsError)
+    when path exists, even when another process creates it meanwhile.
     """
     target = Path(path)
     chunks: Iterable[bytes | str] = [data] if isinstance(data, bytes | str) else data
@@ -58,7 +62,11 @@ def write_atomic(path: str | os.PathLike[str], data: bytes | str | Iterable[str]
                 fh.write(chunk.encode("utf-8") if isinstance(chunk, str) else chunk)
             fh.flush()
             os.fsync(fh.fileno())
-        os.replace(tmp, target)
+        if replace:
+            os.replace(tmp, target)
+        else:
+            os.link(tmp, target)
+            tmp.unlink()
     except BaseException as exc:
         tmp.unlink(missing_ok=True)
         if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT):

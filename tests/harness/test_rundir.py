@@ -46,8 +46,16 @@ def _write_samples(path: Path) -> None:
     written.rename(path)
 
 
+def _export_new(path: Path) -> None:
+    from harness.cli.export import _write_new
+
+    _write_new(path, b"exported\n")
+
+
 WRITERS = {
     "write_atomic": lambda path: write_atomic(path, "text\n"),
+    "write_atomic(replace=False)": lambda path: write_atomic(path, "text\n", replace=False),
+    "export": _export_new,
     "write_json": lambda path: write_json(path, {"a": 1}),
     "write_parquet": lambda path: write_parquet(path, pd.DataFrame({"a": [1]})),
     "encounters.dump": _write_encounter,
@@ -66,6 +74,33 @@ def test_every_writer_takes_its_permissions_from_the_umask(
     WRITERS[writer](target)
     assert _mode(target) == 0o666 & ~mask, oct(_mode(target))
     assert [p.name for p in target.parent.iterdir()] == ["file"]  # no temporary file left
+
+
+@pytest.mark.parametrize("writer", sorted(WRITERS))
+def test_every_writer_fsyncs_the_file_and_its_folder(
+    writer: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    synced: list[str] = []
+    fsync = os.fsync
+
+    def record(fd: int) -> None:
+        synced.append("folder" if stat.S_ISDIR(os.fstat(fd).st_mode) else "file")
+        fsync(fd)
+
+    monkeypatch.setattr(os, "fsync", record)
+    target = tmp_path / "out" / "file"
+    target.parent.mkdir()
+    WRITERS[writer](target)
+    assert synced == ["file", "folder"]
+
+
+def test_write_atomic_without_replace_never_replaces(tmp_path: Path) -> None:
+    target = tmp_path / "f.txt"
+    assert write_atomic(target, "first\n", replace=False) == target
+    with pytest.raises(FileExistsError):
+        write_atomic(target, "second\n", replace=False)
+    assert target.read_text() == "first\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["f.txt"]  # no temporary file left
 
 
 def test_write_atomic_replaces_the_whole_file(tmp_path: Path) -> None:
