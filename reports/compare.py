@@ -21,9 +21,11 @@ per-run p50, 99th percentile of the per-run p99).
 Between two equipped equipages A and B, for NMAC and for LoWC: the discordant encounters
 (b: event under A only, c: under B only), the paired difference P(A) - P(B) = (b - c) / n,
 McNemar's exact test (two-sided binomial test of b against Binomial(b + c, 1/2),
-scipy.stats.binomtest) and an interval for the difference conditional on the b + c
-discordant encounters: (b + c) / n (2 phi - 1) over the Clopper-Pearson interval of
-phi = b / (b + c).
+scipy.stats.binomtest) and an exact conditional interval for the difference
+pi (2 phi - 1): Clopper-Pearson on the discordant share pi = (b + c) / n and on A's share
+phi = b / (b + c) of the discordant, Bonferroni-combined
+(`reports.intervals.paired_difference_interval`), which keeps its coverage with no discordant
+encounter (the interval is then [-pi_hi, pi_hi], not [0, 0]).
 """
 
 from __future__ import annotations
@@ -36,6 +38,8 @@ from typing import Any, NamedTuple
 import numpy as np
 import pandas as pd
 from scipy import stats as sps  # type: ignore[import-untyped]
+
+from reports.intervals import DIFFERENCE_METHOD, paired_difference_interval
 
 BASELINE = "none"
 RatioFn = Callable[[np.ndarray, np.ndarray], dict[str, Any]]
@@ -64,8 +68,8 @@ def compare_equipages(analysed: pd.DataFrame, key: str, ratio: RatioFn,
         "methods": {
             "ratios": "the caller's paired ratio (reports.intervals.paired_ratio)",
             "pairwise": "McNemar's exact test on the discordant encounters "
-                        "(scipy.stats.binomtest, two-sided); difference interval conditional "
-                        "on the discordant count (Clopper-Pearson)",
+                        "(scipy.stats.binomtest, two-sided); difference interval "
+                        f"{DIFFERENCE_METHOD}",
         },
     }
     base = by_eq.get(BASELINE)
@@ -90,16 +94,12 @@ def mcnemar(y_a: np.ndarray, y_b: np.ndarray) -> dict[str, Any]:
     b, c = int(np.sum(y_a & ~y_b)), int(np.sum(~y_a & y_b))
     res: dict[str, Any] = {"n_a": int(y_a.sum()), "n_b": int(y_b.sum()), "a_only": b,
                            "b_only": c, "difference": (b - c) / n if n else None,
-                           "difference_ci95": None, "p_value": None}
-    if b + c == 0:
-        res["p_value"] = 1.0
-        res["difference_ci95"] = [0.0, 0.0]
+                           "difference_ci95": None, "difference_method": DIFFERENCE_METHOD,
+                           "p_value": None}
+    if n == 0:
         return res
-    test = sps.binomtest(b, b + c, 0.5)
-    ci = test.proportion_ci(confidence_level=0.95, method="exact")
-    scale = (b + c) / n
-    res["p_value"] = float(test.pvalue)
-    res["difference_ci95"] = [scale * (2 * float(ci.low) - 1), scale * (2 * float(ci.high) - 1)]
+    res["difference_ci95"] = list(paired_difference_interval(b, c, n))
+    res["p_value"] = 1.0 if b + c == 0 else float(sps.binomtest(b, b + c, 0.5).pvalue)
     return res
 
 

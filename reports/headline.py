@@ -253,10 +253,16 @@ def numbers(table: Mapping[str, Any]) -> list[Part]:
     return found
 
 
+def _difference_method(summary: Mapping[str, Any], base: str) -> str:
+    return method_name(lookup(summary, f"{base}/difference_method")) \
+        if _has(summary, f"{base}/difference_method") else "method not recorded"
+
+
 def pairwise(summary: Mapping[str, Any]) -> list[list[Part]]:
     """Each pair of equipped equipages compared on the same encounters (summary.json's
-    comparison/pairwise): per event, the encounters with it under one only, and McNemar's
-    exact two-sided p-value; tagged parts as the headline's."""
+    comparison/pairwise): per event, the encounters with it under one only, McNemar's exact
+    two-sided p-value, and the paired difference with its interval and the interval's method
+    named; tagged parts as the headline's."""
     lines = []
     entries = (summary.get("comparison") or {}).get("pairwise") or []
     for i, entry in enumerate(entries):
@@ -270,5 +276,8 @@ def pairwise(summary: Mapping[str, Any]) -> list[list[Part]]:
                           _n(summary, f"{base}/a_only"), _t(f" with it under {a!r} only, "),
                           _n(summary, f"{base}/b_only"), _t(f" under {b!r} only; McNemar's "
                                                             "exact test, two-sided p = "),
-                          _n(summary, f"{base}/p_value"), _t(".")])
+                          _n(summary, f"{base}/p_value"),
+                          _t(f"; P({a!r}) \u2212 P({b!r}) = "), _n(summary, f"{base}/difference"),
+                          _t(", 95 % interval "), _ci(summary, f"{base}/difference_ci95"),
+                          _t(f" ({_difference_method(summary, base)}).")])
     return lines

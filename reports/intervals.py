@@ -267,6 +267,30 @@ def conditional_ratio_interval(cells: tuple[int, int, int, int],
     return (low, high)
 
 
+DIFFERENCE_METHOD = ("exact conditional: Clopper-Pearson on the discordant share of the "
+                     "encounters and on their split, Bonferroni-combined")
+
+
+def paired_difference_interval(a_only: int, b_only: int, n: int,
+                               alpha: float = 0.05) -> tuple[float, float]:
+    """An interval of P(A) - P(B) = p10 - p01 = pi (2 phi - 1) from n paired 0/1 outcomes,
+    a_only (p10) and b_only (p01) of them discordant: pi, the discordant share, from
+    d = a_only + b_only ~ Binomial(n, pi); phi, A's share of the discordant, from
+    a_only ~ Binomial(d, phi) given d. Clopper-Pearson for each at 1 - alpha/2 (Bonferroni:
+    the box covers (pi, phi) with probability >= 1 - alpha), and the difference, increasing in
+    phi and monotone in pi, at the box's corners. With no discordant pair phi is anything, so
+    the interval is [-pi_hi, pi_hi]: not [0, 0], which would cover only a difference of 0."""
+    discordant = a_only + b_only
+    if n <= 0:
+        return (math.nan, math.nan)
+    pi_lo, pi_hi = clopper_pearson_interval(discordant, n, alpha / 2)
+    phi_lo, phi_hi = ((0.0, 1.0) if discordant == 0
+                      else clopper_pearson_interval(a_only, discordant, alpha / 2))
+    low = min(pi_lo * (2 * phi_lo - 1), pi_hi * (2 * phi_lo - 1))
+    high = max(pi_lo * (2 * phi_hi - 1), pi_hi * (2 * phi_hi - 1))
+    return (low, high)
+
+
 
 
 def _zero_equipped(out: dict[str, Any], discordant: int) -> dict[str, Any]:

@@ -3,13 +3,15 @@ each pair, on the same encounters."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pandas as pd
 import pytest
 from scipy import stats as sps  # type: ignore[import-untyped]
 
 from reports.compare import compare_equipages, mcnemar
-from reports.intervals import paired_ratio, wilson_interval
+from reports.intervals import DIFFERENCE_METHOD, paired_ratio, wilson_interval
 from reports.stats import summarize
 
 
@@ -34,9 +36,56 @@ def test_mcnemar_counts_the_discordant_and_tests_them_exactly() -> None:
     assert r["p_value"] == pytest.approx(sps.binomtest(9, 11, 0.5).pvalue)
     assert r["p_value"] == pytest.approx(2 * sum(sps.binom.pmf(k, 11, 0.5) for k in range(9, 12)))
     lo, hi = r["difference_ci95"]
-    assert lo < 7 / 20 < hi and -1.0 <= lo and hi <= 11 / 20
+    assert lo < 7 / 20 < hi and -1.0 <= lo and hi <= 1.0
+    # The box's corners: Clopper-Pearson (97.5 %) on 11 discordant of 20 and on 9 of the 11.
+    pi = sps.binomtest(11, 20).proportion_ci(0.975, method="exact")
+    phi = sps.binomtest(9, 11).proportion_ci(0.975, method="exact")
+    assert lo == pytest.approx(min(pi.low * (2 * phi.low - 1), pi.high * (2 * phi.low - 1)))
+    assert hi == pytest.approx(pi.high * (2 * phi.high - 1))
+    assert r["difference_method"] == DIFFERENCE_METHOD
     same = mcnemar(a, a)
     assert same["p_value"] == 1.0 and same["difference"] == 0.0
+
+
+def test_no_discordant_pair_gives_an_interval_of_width_not_zero() -> None:
+    # 0 of 20 discordant: the difference is anything in [-pi_hi, pi_hi], not [0, 0].
+    a = np.array([1] * 5 + [0] * 15, dtype=bool)
+    lo, hi = mcnemar(a, a)["difference_ci95"]
+    pi_hi = 1 - 0.0125 ** (1 / 20)
+    assert (lo, hi) == pytest.approx((-pi_hi, pi_hi))
+
+
+@pytest.mark.parametrize("discordant", [0, 1, 2, 5])
+@pytest.mark.parametrize("phi", [0.1, 0.5, 0.9])
+def test_difference_interval_keeps_its_coverage_with_few_discordant_pairs(
+    discordant: int, phi: float
+) -> None:
+    # Paired batches of 400 encounters drawn with a known difference pi (2 phi - 1) and a few
+    # discordant encounters expected (at least 1, so that the difference is not 0 unless
+    # phi = 1/2); of those drawn with exactly `discordant` of them, the 95 % interval covers
+    # the true difference at least 95 % of the time, less three Monte Carlo standard errors.
+    # [0, 0] at 0 discordant pairs covers none where phi != 1/2.
+    n, runs, both = 400, 3000, 0.1
+    rate = max(discordant, 1) / n
+    p = np.array([both, rate * phi, rate * (1 - phi), 1 - both - rate])
+    true = p[1] - p[2]
+    rng = np.random.default_rng(100 * discordant + int(10 * phi))
+    seen: dict[tuple[int, int], bool] = {}
+    drawn = covered = 0
+    for counts in rng.multinomial(n, p, size=runs):
+        b, c = int(counts[1]), int(counts[2])
+        if b + c != discordant:
+            continue
+        if (b, c) not in seen:
+            y_a = np.array([1] * int(counts[0]) + [1] * b + [0] * c + [0] * int(counts[3]), bool)
+            y_b = np.array([1] * int(counts[0]) + [0] * b + [1] * c + [0] * int(counts[3]), bool)
+            lo, hi = mcnemar(y_a, y_b)["difference_ci95"]
+            seen[(b, c)] = lo <= true <= hi
+        drawn += 1
+        covered += seen[(b, c)]
+    assert drawn >= 200, drawn  # enough batches with this many discordant pairs
+    margin = 3 * math.sqrt(0.95 * 0.05 / drawn)
+    assert covered / drawn >= 0.95 - margin, f"covered {covered} of {drawn}"
 
 
 def test_summary_compares_every_equipped_equipage() -> None:

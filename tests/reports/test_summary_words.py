@@ -57,3 +57,20 @@ def test_the_headline_names_each_ratios_method_and_labels_95_percent() -> None:
     cell = "".join(p["text"] for p in rows["lowc_ratio"]["cells"][1])
     assert cell.endswith("(exact conditional)") and "[1, 1]" not in cell
     assert s["lowc_ratio_ci95"][0] < 1.0 < s["lowc_ratio_ci95"][1]
+
+
+def test_the_pairwise_line_gives_the_difference_interval_and_names_its_method() -> None:
+    # Two equipped equipages with the same outcomes: 0 discordant pairs, the interval is the
+    # exact conditional one (not [0, 0]), named, each number tagged with its summary path.
+    from reports.headline import format_interval, lookup, pairwise
+
+    flags = [True] * 4 + [False] * 16
+    s = summarize(_rows({"none": flags, "mvp": flags, "bands": flags}))
+    lines = pairwise(s)
+    nmac = next(line for line in lines if line[0]["text"].startswith("NMAC"))
+    text = "".join(p["text"] for p in nmac)
+    assert text.endswith("(exact conditional).") and "[0, 0]" not in text
+    ci = next(p for p in nmac if p.get("path", "").endswith("/difference_ci95"))
+    lo, hi = lookup(s, ci["path"])
+    assert ci["text"] == format_interval([lo, hi]) and lo < 0.0 < hi
+    assert any(p.get("path", "").endswith("nmac/difference") for p in nmac)
