@@ -4,8 +4,10 @@
 a batch's (its tracks, 1 Hz) or a `wellclear run`'s (trajectory.csv, ~10 Hz). The ownship is
 the flown (JSBSim) ownship; its velocity is the central difference of its positions (one-sided
 at the ends), so velocities agree with positions. The intruders' states come from the
-encounter the manifest records (`states_at`: exact for kinematic and tabulated intruders);
-when it cannot be rebuilt, from their stored positions as the ownship's.
+encounter the manifest records (`states_at`: exact for kinematic and tabulated intruders): a
+batch's files, or its model's encounter sampled again from the model's record, of either kind
+(`encounters.model_check.model_from_record`); when it cannot be rebuilt (an MIT LL parameter
+file moved or changed), from their stored positions as the ownship's.
 
 The ownship's attitude is JSBSim's Euler angles (phi, theta, psi) as the loop recorded them;
 a run directory written before the loop recorded them gives the track's instead (see
@@ -191,13 +193,13 @@ def _batch_encounter(manifest: Manifest, index: int, eid: str) -> Encounter | No
 
 
 def _sampled(manifest: Manifest, model: dict[str, Any], index: int) -> Encounter | None:
-    from encounters.model_config import config_from_dict
-    from encounters.random_model import RandomEncounterModel, sample
+    """Encounter `index` sampled again from the model the manifest records (either kind:
+    encounters.model_check.model_from_record; an MIT LL model's parameter file must have the
+    recorded sha256, else InputError)."""
+    from encounters.model_check import model_from_record
+    from encounters.random_model import sample
 
-    if model.get("model") != "random" or not isinstance(model.get("config"), dict):
-        return None
-    model_ = RandomEncounterModel(config_from_dict(model["config"]))
-    return sample(manifest.spec.seed, index, model_)
+    return sample(manifest.spec.seed, index, model_from_record(model, "manifest.json"))
 
 
 def _seed_of(root: Path, index: int) -> int | None:

@@ -391,3 +391,61 @@ def test_the_reference_flag_overrides_the_encounters(
     assert "expected LAT,LON or LAT,LON,ALT" in err[1] and "'north'" in err[2]
     assert "altitude_m: 20000.0 m is outside [-500, 9000] m" in err[3]
     assert not (tmp_path / "x.acmi").exists()
+
+
+@pytest.fixture(scope="module")
+def mitll_batch(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A real one-encounter batch of the shipped MIT LL model, flown unequipped."""
+    from tests.reports.conftest import run_batch
+
+    out = tmp_path_factory.mktemp("mitll") / "run"
+    run_batch(out, "--model", "mitll", "--n", "1", "--seed", "5", "--equipage", "none")
+    return out
+
+
+def test_a_mitll_batch_exports_its_encounter_rebuilt_from_the_manifest(
+    mitll_batch: Path, tmp_path: Path
+) -> None:
+    from reports.rundir.parts import read_parts, read_tracks
+
+    flight = load_flight(mitll_batch)
+    flown = encounters.sample(5, 0, "mitll")  # the batch's encounter 0, sampled again here
+    assert flight.encounter == flown
+    assert flight.intruders_exact and all(i.track is not None for i in flown.intruders)
+    (row,) = read_parts(mitll_batch).itertuples()
+    assert row.encounter_id == flight.encounter_id == flown.id
+    assert flown.geometry is not None and row.geom_hmd_m == pytest.approx(flown.geometry.hmd_m)
+    assert row.n_intruders == len(flown.intruders) and row.worst_intruder in \
+        {i.id for i in flown.intruders}
+    stored = read_tracks(mitll_batch)
+    paths = {}
+    for fmt in ("daa", "csv", "acmi"):
+        paths[fmt] = tmp_path / f"out.{fmt}"
+        assert main(["export", str(mitll_batch), "--format", fmt, "--out",
+                     str(paths[fmt])]) == 0
+    daa = read_daa(paths["daa"])
+    table = pd.read_csv(paths["csv"])
+    for k, name in enumerate(daa.names):
+        mine = daa.aircraft == k
+        t = daa.times_s[mine] + daa.start_time_s
+        flown_rows = stored[stored["object"] == name].set_index("t_s").loc[t]
+        want = flown_rows[["north_m", "east_m", "down_m"]].to_numpy(dtype=float)
+        assert np.abs(daa.positions_ned[mine] - want).max() < 1e-3, name  # the tracks' states
+        csv_rows = table[table["object"] == name]
+        assert np.abs(csv_rows[["north_m", "east_m", "down_m"]].to_numpy() - want).max() < 1e-3
+        if name == OWNSHIP:
+            continue
+        # the intruder's velocities are the model's own track's, not differences of positions
+        track = next(i.track for i in flown.intruders if i.id == name)
+        assert track is not None
+        rows = np.searchsorted(np.asarray(track.times_s), t)
+        assert np.asarray(track.times_s)[rows] == pytest.approx(t)
+        model_v = np.asarray(track.velocities_ned)[rows]
+        assert np.abs(daa.velocities_ned[mine] - model_v).max() < 1e-3, name
+    h = np.inf
+    for name in daa.names[1:]:
+        own, other = (table[table["object"] == n].set_index("t_s") for n in (OWNSHIP, name))
+        h = min(h, float(np.hypot(other.north_m - own.north_m, other.east_m - own.east_m).min()))
+    assert row.min_horizontal_m <= h + 1e-6  # the row's minimum, over every step, is below
+    acmi = paths["acmi"].read_text()
+    assert f"EngagementRange={flown.well_clear.horizontal_m:g}" in acmi  # the volumes it knows
