@@ -27,6 +27,7 @@ from planner.detection import conflict_flags, entry_flags
 from planner.errors import PlannerInputError
 from planner.state import OwnshipState, Track, trusted_track
 from planner.validation import is_clean3
+from planner.volumes import fallback_configs
 
 Vec3 = tuple[float, float, float]
 COAST_S = 3.0  # how long a track that drops out is predicted on (at least threat_hold_s)
@@ -107,8 +108,7 @@ class Avoidance:
         self.coast_s = max(float(coast_s), self.threat_hold_s)
         self.planner = LocalLevelPlanner(self.config)
         self.fallbacks = tuple(
-            LocalLevelPlanner(self.config.replace(d_s=float(d), h_s=float(h)))
-            for d, h in fallback_volumes_m
+            LocalLevelPlanner(c) for c in fallback_configs(self.config, fallback_volumes_m)
         )
         self._last_seen: dict[str | int, tuple[float, Track]] = {}  # id: (measured, track)
         self._last_threat_s = -math.inf

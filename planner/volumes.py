@@ -6,6 +6,9 @@ under the radius and its vertical distance under the half-height (|dz| < half_he
 
 - The local-level planner's collision volume (E12, E13): radius ``d_s`` and full height
   ``h_s``, so the half-height is ``h_s / 2`` (planner.config.PlannerConfig).
+- The local-level avoidance's fallback volumes: when a plan does not clear the planner's own,
+  it plans again with the planner's config given each (d_s, h_s) pair in turn
+  (`fallback_configs`), whose collision volumes are `fallback_cylinders`.
 - A tactical resolver's protected volume: radius ``protected_horizontal_m`` and half-height
   ``protected_vertical_m`` (planner.resolution.ResolutionConfig).
 
@@ -15,10 +18,10 @@ Volume: horizontal_m and vertical_m, a half-height too).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from types import SimpleNamespace
-from typing import Any, Protocol
+from typing import Any, Protocol, Self, TypeVar
 
 
 class _Planning(Protocol):
@@ -49,6 +52,26 @@ class Cylinder:
 def planning_cylinder(config: _Planning) -> Cylinder:
     """The local-level planner's collision volume: radius d_s, half-height h_s / 2."""
     return Cylinder(config.d_s, 0.5 * config.h_s)
+
+
+class _Replaceable(_Planning, Protocol):
+    def replace(self, **changes: Any) -> Self: ...
+
+
+_C = TypeVar("_C", bound=_Replaceable)
+
+
+def fallback_configs(config: _C, volumes_m: Sequence[tuple[float, float]]) -> tuple[_C, ...]:
+    """The configs the local-level avoidance plans again with, in turn, when a plan does not
+    clear config's volume: config with each (d_s, h_s) pair of volumes_m (metres)."""
+    return tuple(config.replace(d_s=float(d), h_s=float(h)) for d, h in volumes_m)
+
+
+def fallback_cylinders(volumes_m: Sequence[tuple[float, float]]) -> tuple[Cylinder, ...]:
+    """The collision volumes of `fallback_configs`: each pair's planning cylinder (radius d_s,
+    half-height h_s / 2)."""
+    return tuple(planning_cylinder(SimpleNamespace(d_s=float(d), h_s=float(h)))
+                 for d, h in volumes_m)
 
 
 def protected_cylinder(config: _Protected) -> Cylinder:

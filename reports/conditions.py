@@ -15,7 +15,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from encounters.types import NMAC_VOLUME, WELL_CLEAR_VOLUME
-from planner.volumes import settings_cylinder
+from planner.volumes import fallback_cylinders, settings_cylinder
 from reports.html import format_value
 from reports.rundir.manifest import Manifest
 
@@ -424,6 +424,50 @@ def flown_volume(manifest: Manifest, equipage: str) -> tuple[str, float, float] 
     return None if got is None else (got[0], got[1].radius_m, got[1].half_height_m)
 
 
+# A local-level equipage -> the loop config's key of its fallback (d_s, h_s) pairs.
+FALLBACK_KEYS = {"local-level": "fallback_volumes_m", "local-level-wc": "fallback_volumes_wc_m"}
+
+
+def fallback_volumes(manifest: Manifest, equipage: str) -> list[tuple[str, float, float]] | None:
+    """The planning volumes ("planning", radius, half-height) a local-level equipage plans
+    again with, in turn, when a plan does not clear its own: as the writer recorded them
+    (manifest.volumes' "fallbacks", from planner.volumes' fallback_configs, which the flight
+    builds its fallback planners with), or that module's fallback_cylinders on the recorded
+    pairs; None for an equipage with no fallback volumes."""
+    if equipage not in FALLBACK_KEYS:
+        return None
+    recorded = _mapping(manifest.volumes.get(equipage)).get("fallbacks")
+    if isinstance(recorded, Sequence):
+        return [("planning", float(c["radius_m"]), float(c["half_height_m"])) for c in recorded]
+    pairs = manifest.spec.loop.get(FALLBACK_KEYS[equipage])
+    if not isinstance(pairs, Sequence):
+        return None
+    return [("planning", c.radius_m, c.half_height_m)
+            for c in fallback_cylinders([(float(d), float(h)) for d, h in pairs])]
+
+
+def fallback_text(manifest: Manifest, equipage: str) -> str:
+    """The fallback volumes in words, each number tagged with where the manifest holds it;
+    "" for an equipage with none to state."""
+    found = fallback_volumes(manifest, equipage)
+    if found is None:
+        return ""
+    if not found:
+        return "no fallback volume: a plan that does not clear it is flown as it is"
+    if "fallbacks" in _mapping(manifest.volumes.get(equipage)):
+        srcs = [(("manifest", f"volumes/{equipage}/fallbacks/{i}/radius_m"),
+                 ("manifest", f"volumes/{equipage}/fallbacks/{i}/half_height_m"), "")
+                for i in range(len(found))]
+    else:
+        key = f"spec/loop/{FALLBACK_KEYS[equipage]}"
+        srcs = [(("manifest", f"{key}/{i}/0"), ("manifest", f"{key}/{i}/1"), "half")
+                for i in range(len(found))]
+    each = [f"radius {num(radius, r_src)} m, \u00b1{num(half, h_src, of)} m vertically"
+            for (_, radius, half), (r_src, h_src, of) in zip(found, srcs, strict=True)]
+    return ("when no plan clears it, the fallback planning volumes in turn: "
+            + ", then ".join(each))
+
+
 def volume_text(volume: tuple[str, float, float], manifest: Manifest | None = None,
                 equipage: str = "") -> str:
     """A volume in words; given its manifest and equipage, its numbers tagged with where the
@@ -483,6 +527,8 @@ def equipage_text(loop: Mapping[str, Any], equipage: str,
         settings = _mapping(recorded.get("settings"))
         src = ("manifest", f"spec/loop/equipages/{equipage}/settings")
     parts = ([volume_text(volume, manifest, equipage)] if volume is not None else [])
+    fallback = fallback_text(manifest, equipage) if manifest is not None else ""
+    parts += [fallback] if fallback else []
     parts += _key_settings(settings, src)
     if settings.get("name"):
         parts.append(f"configuration {settings['name']!r}")

@@ -265,9 +265,10 @@ def manifest(spec: Any, args: argparse.Namespace) -> Manifest:
 
 def flown_volumes(config: Any, equipages: tuple[str, ...]) -> dict[str, Any]:
     """manifest.json's "volumes": each equipped equipage's cylinder, by the function its
-    planner flies with (planner.volumes)."""
+    planner flies with (planner.volumes), and a local-level planner's fallback volumes (the
+    configs it plans again with, in turn, when a plan does not clear its own)."""
     from harness.flight.config import LoopConfig
-    from planner.volumes import planning_cylinder, protected_cylinder
+    from planner.volumes import fallback_configs, planning_cylinder, protected_cylinder
     from reports.conditions import PLANNERS
 
     config = config if config is not None else LoopConfig()  # the runner's default
@@ -277,7 +278,9 @@ def flown_volumes(config: Any, equipages: tuple[str, ...]) -> dict[str, Any]:
             continue
         settings = getattr(config, PLANNERS[eq][1])
         if hasattr(settings, "h_s"):
-            out[eq] = {"volume": "planning", **planning_cylinder(settings).to_dict()}
+            out[eq] = {"volume": "planning", **planning_cylinder(settings).to_dict(),
+                       "fallbacks": [planning_cylinder(c).to_dict() for c in fallback_configs(
+                           settings, config.settings(eq).fallback_volumes_m)]}
         else:
             out[eq] = {"volume": "protected", **protected_cylinder(settings).to_dict()}
     return out

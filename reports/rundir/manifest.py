@@ -157,8 +157,10 @@ class Manifest:
 
     volumes: the volume each equipped equipage protected, as the writer computed it with the
     flight's own function (planner.volumes): {equipage: {"volume": "planning" | "protected",
-    "radius_m", "half_height_m"}}. Empty in a manifest written before it had one (the report
-    then computes them from spec.loop with the same function).
+    "radius_m", "half_height_m"}}, a local-level planner's with "fallbacks" too: the volumes
+    ([{"radius_m", "half_height_m"}], in turn) it plans again with when a plan does not clear
+    its own. Empty in a manifest written before it had one (the report then computes them from
+    spec.loop with the same functions).
     """
 
     kind: str
@@ -288,14 +290,23 @@ def _volumes(f: _Fields) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for equipage, entry in f.get("volumes", dict).items():
         v = _Fields(f.path, entry, f"volumes.{equipage}")
-        v.refuse_unknown(("volume", "radius_m", "half_height_m"))
+        v.refuse_unknown(("volume", "radius_m", "half_height_m", "fallbacks"))
         kind = v.get("volume", str)
         if kind not in VOLUME_KINDS:
             raise ManifestError(f.path, f"volumes.{equipage}.volume",
                                 f"expected one of {', '.join(VOLUME_KINDS)}, got {kind!r}")
         sizes = {k: float(v.get(k, (int, float))) for k in ("radius_m", "half_height_m")}
         out[str(equipage)] = {"volume": kind, **sizes}
+        if "fallbacks" in v.value:
+            out[str(equipage)]["fallbacks"] = [
+                _cylinder(_Fields(f.path, item, f"volumes.{equipage}.fallbacks[{i}]"))
+                for i, item in enumerate(v.get("fallbacks", list))]
     return out
+
+
+def _cylinder(f: _Fields) -> dict[str, float]:
+    f.refuse_unknown(("radius_m", "half_height_m"))
+    return {k: float(f.get(k, (int, float))) for k in ("radius_m", "half_height_m")}
 
 
 _EXPORT_FIELDS = {"run_dir": "run", "encounter": "e", "equipage": "none", "format": "daa",

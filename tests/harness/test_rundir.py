@@ -275,3 +275,16 @@ def test_the_batch_command_writes_templates_that_keep_odd_file_names(tmp_path: P
     assert str(path.resolve()) in shlex.split(rerun)
     assert rerun.endswith("--seed 2 --first 2 --n 1 --out runs/rerun-2")
     assert m.rerun_file_command(2, 77).split()[-2:] == ["--seed", "77"]
+
+
+def test_the_manifest_reads_the_fallback_volumes_and_refuses_a_bad_one(tmp_path: Path) -> None:
+    volumes = {"local-level": {"volume": "planning", "radius_m": 250.0, "half_height_m": 50.0,
+                               "fallbacks": [{"radius_m": 200.0, "half_height_m": 40.0}]}}
+    m = manifest(volumes=volumes)
+    write_json(tmp_path / "manifest.json", m.to_dict())
+    assert read_manifest(tmp_path).volumes == volumes
+    bad = json.loads(json.dumps(m.to_dict()))
+    bad["volumes"]["local-level"]["fallbacks"][0]["h_s"] = 80.0
+    write_json(tmp_path / "manifest.json", bad)
+    with pytest.raises(ManifestError, match=r"volumes\.local-level\.fallbacks\[0\]\.h_s"):
+        read_manifest(tmp_path)

@@ -188,8 +188,8 @@ def test_the_stated_planning_volume_is_the_one_the_planner_flies(
 
     flown = LoopConfig().planner
     recorded = manifest_dict["volumes"]["local-level"]
-    assert recorded == {"volume": "planning", "radius_m": flown.d_s,
-                        "half_height_m": flown.h_s / 2}
+    own = {k: v for k, v in recorded.items() if k != "fallbacks"}  # those: the test below
+    assert own == {"volume": "planning", "radius_m": flown.d_s, "half_height_m": flown.h_s / 2}
     m = manifest(manifest_dict)
     half = recorded["half_height_m"]
     assert f"planning volume radius {flown.d_s:g} m, \u00b1{half:g} m vertically" in \
@@ -208,6 +208,41 @@ def test_the_stated_planning_volume_is_the_one_the_planner_flies(
     text = keys(m, summary())["volume/local-level"]
     assert f"\u00b1{half:g} m vertically, smaller than the well-clear volume (radius 609.6 m, " \
         "\u00b176.2 m) in radius and height: it does not try to keep well clear." in text
+
+
+@pytest.mark.parametrize("equipage", ["local-level", "local-level-wc"])
+def test_the_stated_fallback_volumes_are_the_ones_the_planner_flies(
+    manifest_dict: dict[str, Any], equipage: str
+) -> None:
+    # The planner the loop builds for the equipage: its fallback planners' own configs,
+    # through planner.volumes' planning_cylinder, are what the manifest records and the page
+    # states, in the order they are tried.
+    from harness.cli.batch import flown_volumes
+    from harness.flight.config import LoopConfig
+    from harness.flight.planners import planner_for
+    from planner.volumes import planning_cylinder
+
+    avoidance = planner_for(equipage, LoopConfig()).avoidance  # type: ignore[attr-defined]
+    flown = [planning_cylinder(p.config) for p in avoidance.fallbacks]
+    assert len(flown) >= 2 and flown[0].radius_m > flown[-1].radius_m
+    value = copy.deepcopy(manifest_dict)
+    value["spec"]["equipages"] = ["none", equipage]
+    value["volumes"] = flown_volumes(None, ("none", equipage))
+    if equipage == EQUIPPED:
+        assert value["volumes"] == manifest_dict["volumes"]  # as the batch's writer recorded
+    assert value["volumes"][equipage]["fallbacks"] == [c.to_dict() for c in flown]
+    m = Manifest.from_dict(value)
+    want = ", then ".join(f"radius {c.radius_m:g} m, \u00b1{c.half_height_m:g} m vertically"
+                          for c in flown)
+    assert f"when no plan clears it, the fallback planning volumes in turn: {want}" in \
+        conditions.planner_text(m)
+    # An old manifest (no volumes recorded) states the same, from the same function.
+    del value["volumes"]
+    assert conditions.planner_text(Manifest.from_dict(value)) == conditions.planner_text(m)
+    # No fallback volume configured: said so, not left out.
+    none = copy.deepcopy(value)
+    none["spec"]["loop"][conditions.FALLBACK_KEYS[equipage]] = []
+    assert "no fallback volume" in conditions.planner_text(Manifest.from_dict(none))
 
 
 def test_an_incomplete_batch_is_a_caveat(manifest_dict: dict[str, Any]) -> None:

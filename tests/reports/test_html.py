@@ -590,6 +590,7 @@ def test_every_number_of_the_conditions_and_the_caveats_names_its_source(
 ) -> None:
     texts = check_boxes(built_report)
     assert "conditions/Volumes" in texts and "conditions/Encounters" in texts
+    assert "the fallback planning volumes in turn: radius" in texts["conditions/Planner"]
     assert any(k.startswith("caveat/") for k in texts)
 
 
