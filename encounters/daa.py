@@ -39,6 +39,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from encounters.errors import InputError
+from encounters.geodesy import north_east_m
 from encounters.types import (
     Encounter,
     Environment,
@@ -102,9 +103,6 @@ _WIND = re.compile(
     r"^#+\s*wind\s*\(\s*(to|from)(?:\s+direction)?\s*\)\s*:\s*\(\s*(\S+)\s*\[([^\]]*)\]\s*,"
     r"\s*(\S+)\s*\[([^\]]*)\]\s*,\s*(\S+)\s*\[([^\]]*)\]\s*\)\s*$", re.IGNORECASE)
 _IS_WIND = re.compile(r"^#+\s*wind\b", re.IGNORECASE)
-# WGS84, for lat/lon files mapped flat-earth about the ownship's first position.
-WGS84_A_M = 6378137.0
-WGS84_E2 = 6.69437999014e-3
 MISSION_TOLERANCE_M = 25.0  # the mission's waypoints stay this close to the flown track
 AFTER_CPA_S = 10.0  # an encounter extended past the file runs on this long after the last CPA
 
@@ -370,7 +368,7 @@ def _states(source: str, columns: list[str], rows: list[tuple[int, str, list[flo
         lat, lon, up = (data[:, col[c]] for c in POSITIONS[1])
         lat0, lon0 = float(lat[0]), float(lon[0])
         origin = (math.degrees(lat0), math.degrees(lon0))
-        north, east = _flat_earth(lat, lon, lat0, lon0)
+        north, east = north_east_m(lat, lon, lat0, lon0)  # about the first ownship position
     if all(c in col for c in VELOCITIES[0]):
         ve, vn, vu = (data[:, col[c]] for c in VELOCITIES[0])
     else:
@@ -386,17 +384,6 @@ def _states(source: str, columns: list[str], rows: list[tuple[int, str, list[flo
         start_time_s=start,
         origin_lat_lon_deg=origin,
     )
-
-
-def _flat_earth(
-    lat: NDArray[np.float64], lon: NDArray[np.float64], lat0: float, lon0: float
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """North and east (m) of lat/lon (rad) about (lat0, lon0): WGS84 meridian and prime
-    vertical radii at lat0 (a flat earth: good to a few metres over tens of km)."""
-    w = 1.0 - WGS84_E2 * math.sin(lat0) ** 2
-    m = WGS84_A_M * (1.0 - WGS84_E2) / w**1.5
-    n = WGS84_A_M / math.sqrt(w)
-    return m * (lat - lat0), n * math.cos(lat0) * (lon - lon0)
 
 
 def intruder_class(speed_mps: float) -> str:

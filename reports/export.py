@@ -36,6 +36,7 @@ import numpy as np
 import pandas as pd
 
 from encounters.errors import InputError
+from encounters.geodesy import lat_lon_deg
 from encounters.types import Reference
 from reports.rundir.manifest import read_manifest
 from reports.rundir.parts import read_parts, read_tracks
@@ -57,8 +58,6 @@ REFERENCE_TIME = "2026-01-01T00:00:00Z"  # ACMI's ReferenceTime: the encounter's
 BATCH_RATE_HZ = 1.0  # a batch stores its tracks at 1 Hz (harness.batch.runner.TRACK_RATE_HZ)
 RUN_RATE_HZ = 10.0  # `wellclear run`'s trajectory.csv records at ~10 Hz
 G_MPS2 = 9.80665
-WGS84_A_M = 6378137.0
-WGS84_E2 = 6.69437999014e-3
 
 
 class ExportError(InputError):
@@ -290,20 +289,6 @@ def to_daa(flight: Flight) -> str:
 def _daa_name(name: str) -> str:
     """DAIDALUS splits fields on commas and blanks: a name holds neither."""
     return "".join("_" if c in ", \t" else c for c in name)
-
-
-def lat_lon_deg(
-    north_m: np.ndarray, east_m: np.ndarray, reference: tuple[float, ...]
-) -> tuple[np.ndarray, np.ndarray]:
-    """Flat-earth north/east (m) about reference (lat, lon deg) -> latitude, longitude (deg):
-    WGS84 meridian and prime vertical radii at the reference latitude."""
-    lat0 = math.radians(reference[0])
-    w = 1.0 - WGS84_E2 * math.sin(lat0) ** 2
-    m = WGS84_A_M * (1.0 - WGS84_E2) / w**1.5
-    n = WGS84_A_M / math.sqrt(w)
-    lat = reference[0] + np.degrees(north_m / m)
-    lon = reference[1] + np.degrees(east_m / (n * math.cos(lat0)))
-    return lat, lon
 
 
 def attitude_deg(states: pd.DataFrame) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

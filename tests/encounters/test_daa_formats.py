@@ -20,8 +20,9 @@ import numpy as np
 import pytest
 
 import encounters
-from encounters.daa import _flat_earth, encounter_from_daa, read_daa
+from encounters.daa import encounter_from_daa, read_daa
 from encounters.errors import InputError
+from encounters.geodesy import north_east_m
 from harness.cli.main import main
 
 NASA = Path(__file__).parents[1] / "data" / "daa_nasa"
@@ -200,7 +201,7 @@ def test_every_state_is_the_one_daidalus_reads(
         if kind == "latlon":
             assert states.origin_lat_lon_deg is not None
             lat0, lon0 = (math.radians(x) for x in states.origin_lat_lon_deg)
-            north, east = _flat_earth(np.array(a), np.array(b), lat0, lon0)
+            north, east = north_east_m(np.array(a), np.array(b), lat0, lon0)
             where = (float(north), float(east), -c)
         else:
             where = (b, a, -c)  # x east, y north, z up
