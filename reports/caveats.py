@@ -8,18 +8,17 @@ from dataclasses import dataclass
 from typing import Any
 
 from reports.conditions import (
-    BASELINE,
     PLANNERS,
-    _g,
     _model_config,
-    _num,
     air,
     flown_volume,
     is_truth,
     volumes,
 )
 from reports.rundir.manifest import Manifest
+from reports.rundir.schema import BASELINE
 from reports.stats import against_baseline
+from reports.tagging import _g, _num
 
 # A caveat on the loss of well clear from this fraction of equipped encounters on.
 LOWC_MOST = 0.5

@@ -40,8 +40,8 @@ import pandas as pd
 from scipy import stats as sps  # type: ignore[import-untyped]
 
 from reports.intervals import DIFFERENCE_METHOD, paired_difference_interval
+from reports.rundir.schema import BASELINE
 
-BASELINE = "none"
 RatioFn = Callable[[np.ndarray, np.ndarray], dict[str, Any]]
 IntervalFn = Callable[[float, float], tuple[float, float]]
 METRICS = ("nmac", "lowc")

@@ -10,16 +10,14 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
-from reports.tables import BASELINE, analysed_rows, equipped_name, equipped_names, paired_paths
+from reports.conditions import NMAC_VOLUME_M, WELL_CLEAR_VOLUME_M
+from reports.rundir.schema import BASELINE
+from reports.tables import analysed_rows, equipped_name, equipped_names, paired_paths
 
 # The paper's single scenario: the avoidance path flew 1955 m against the 1500 m mission.
 PAPER_PATH_M = 1955.0
 PAPER_NOMINAL_M = 1500.0
 PAPER_PATH_RATIO = PAPER_PATH_M / PAPER_NOMINAL_M
-NMAC_HORIZONTAL_M = 152.4
-NMAC_VERTICAL_M = 30.48
-NMAC_VOLUME_M = (NMAC_HORIZONTAL_M, NMAC_VERTICAL_M)  # 500 ft, 100 ft
-WELL_CLEAR_VOLUME_M = (609.6, 76.2)  # 2000 ft, 250 ft
 NMAC_COLOUR = "#d62728"
 WELL_CLEAR_COLOUR = "#ff7f0e"
 COLOURS = {BASELINE: "#7f7f7f", "local-level": "#1f77b4", "local-level-wc": "#17becf",

@@ -13,8 +13,8 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from reports.html import format_value
+from reports.rundir.schema import BASELINE
 
-BASELINE = "none"
 DASH = "\u2013"
 UNBOUNDED = "unbounded"
 

@@ -78,8 +78,8 @@ from reports.intervals import (
     weighted_ratio,
     wilson_interval,
 )
+from reports.rundir.schema import BASELINE
 
-BASELINE = "none"
 PATH_PERCENTILES = (5, 50, 95)
 WEIGHTED_P_METHOD = (
     "self-normalised weighted estimate; gamma interval (Fay-Feuer largest-weight correction on "

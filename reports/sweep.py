@@ -40,9 +40,10 @@ from reports.figures import COLOURS
 from reports.rundir.files import MANIFEST, write_atomic
 from reports.rundir.manifest import read_manifest
 from reports.rundir.scan import PartScan
+from reports.rundir.schema import BASELINE
 from reports.rundir.sweepdir import read_sweep
 from reports.stats import COMPARE_COLUMNS, FLAG_COLUMNS, equipage_comparison, is_weighted
-from reports.tables import BASELINE, analysed_rows
+from reports.tables import analysed_rows
 
 OBJECTIVES = ("lowc_ratio", "nmac_ratio", "extra_path_pct_p50")
 WEIGHTED_OBJECTIVES = ("lowc_ratio_weighted", "nmac_ratio_weighted", "extra_path_pct_p50")

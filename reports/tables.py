@@ -14,12 +14,12 @@ import numpy as np
 import pandas as pd
 
 from reports.intervals import weighted_interval, wilson_interval
+from reports.rundir.schema import BASELINE
 from reports.stats import is_weighted
 
 if TYPE_CHECKING:
     from reports.rundir.manifest import Manifest
 
-BASELINE = "none"
 DEFAULT_EQUIPPED = "local-level"  # reports.stats.summarize's default comparison
 SCRIPTED = "scripted (no geometry)"
 PERCENTILES = (5, 25, 50, 75, 95, 99)

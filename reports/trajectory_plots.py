@@ -24,12 +24,10 @@ from matplotlib.patches import Circle, Patch, Rectangle
 from matplotlib.ticker import LogLocator, NullLocator, ScalarFormatter
 from numpy.typing import ArrayLike, NDArray
 
-from reports.rundir.schema import WAYPOINT_OBJECT
+from reports.conditions import NMAC_VOLUME_M, WELL_CLEAR_VOLUME_M
+from reports.rundir.schema import BASELINE, WAYPOINT_OBJECT
 
 OWNSHIP = "ownship"
-BASELINE = "none"
-NMAC_VOLUME_M = (152.4, 30.48)  # (horizontal, vertical) half-sizes, metres: 500 ft, 100 ft
-WELL_CLEAR_VOLUME_M = (609.6, 76.2)  # 2000 ft, 250 ft
 # Figure sizes (inches): 1250 px wide at 100 dpi, legible at 100 % zoom.
 VIEW_SIZE_IN = (12.5, 5.6)
 SEPARATION_SIZE_IN = (12.5, 5.0)

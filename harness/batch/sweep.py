@@ -54,11 +54,10 @@ from reports.rundir.files import MANIFEST, write_atomic, write_json
 from reports.rundir.locks import Lock, claim
 from reports.rundir.manifest import Manifest, read_manifest
 from reports.rundir.parts import read_parts, read_tracks, stored_indices
-from reports.rundir.schema import normalize_rows
+from reports.rundir.schema import BASELINE, normalize_rows
 from reports.rundir.store import RunStore, _first_difference, _lookup
 from reports.rundir.sweepdir import SWEEP, read_sweep
 
-BASELINE = "none"
 CONFIGS = "configs"
 BASELINE_DIR = "baseline"
 REPORT = "report.html"  # a point's report, written last: a point holding it is finished

@@ -24,6 +24,8 @@ ROW_COLUMNS: dict[str, str] = {
     "n_intruders": "Int64", "weight": "float64",
 }  # fmt: skip
 REQUIRED_COLUMNS = ("encounter_id", "equipage", "status")
+# The rows' equipage of the unequipped runs: what every ratio and paired cost is against.
+BASELINE = "none"
 # One run: an encounter (by its index, and by its id) under one equipage.
 RUN_KEYS = (("batch_index", "equipage"), ("encounter_id", "equipage"))
 SORT_KEYS = ["batch_index", "equipage"]
