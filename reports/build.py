@@ -429,7 +429,13 @@ def encounters_csv(scan: PartScan) -> Iterator[str]:
 def build_report(run_dir: Where) -> Path | str:
     """Rebuild encounters.csv, summary.json, summary.csv and report.html in the run directory
     (an object store's too); returns report.html's Path (its URL, for an object store).
-    The caller holds the directory's lock (`wellclear batch` and `wellclear report` do).
+    The caller holds the directory's lock (`wellclear batch` and `wellclear report` do)."""
+    return build_report_with_summary(run_dir)[0]
+
+
+def build_report_with_summary(run_dir: Where) -> tuple[Path | str, dict[str, Any]]:
+    """`build_report`, and the summary it wrote to summary.json (JSON values), so that a
+    caller needs not read the file back.
 
     The rows are never read whole: `PartScan` reads the keys once, then each statistic, table
     and figure reads only its columns; encounters.csv is written a part at a time. Arrow
@@ -446,4 +452,4 @@ def build_report(run_dir: Where) -> Path | str:
         store_file(root, "summary.csv",
                           summary_csv(summary).to_csv(index=False, lineterminator="\n"))
         out = store_file(root, "report.html", html.render(report_context(run, summary)))
-    return Path(out) if isinstance(root, Path) else out
+    return (Path(out) if isinstance(root, Path) else out), summary

@@ -310,13 +310,10 @@ def _in_batch(indices: set[int], spec: Any) -> set[int]:
 
 def finish(run_dir: Any) -> dict[str, Any]:
     """encounters.csv, summary.json, summary.csv and report.html from the parts
-    (reports.build_report), and the summary."""
-    from reports import build_report
-    from reports.rundir.files import load_file
+    (reports.build_report), and the summary written."""
+    from reports.build import build_report_with_summary
 
-    build_report(run_dir)
-    summary: dict[str, Any] = json.loads(load_file(run_dir, "summary.json"))
-    return summary
+    return build_report_with_summary(run_dir)[1]
 
 
 def main(args: argparse.Namespace) -> int:

@@ -294,3 +294,12 @@ def test_a_batch_stores_the_avoidance_waypoints_its_figures_draw(built_report: P
         assert group["t_s"].nunique() == cycles  # each planning cycle's waypoints, at its time
     one = run.tracks[run.tracks["encounter_id"] == planned["encounter_id"].iloc[0]]
     assert list(stored_waypoints(one)) == ["local-level"]
+
+
+def test_the_batch_command_is_handed_the_summary_it_wrote(run_copy: Path) -> None:
+    # `wellclear batch` prints its line from the summary build_report wrote, not a re-read.
+    from harness.cli.batch import finish
+
+    summary = finish(run_copy)
+    assert summary == json.loads((run_copy / "summary.json").read_text())
+    assert summary["n_encounters"] == BATCH_N
