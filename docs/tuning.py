@@ -116,15 +116,17 @@ def _flag(value: Any) -> bool:
 
 
 def _nmac_margin(trajectory: Any) -> float:
-    """min over the records and intruders of max(horizontal / 152.4 m, vertical / 30.48 m):
-    below 1 is an NMAC, 1.5 means the closest pass was 1.5 times the NMAC volume away."""
+    """min over the records and intruders of max(horizontal / 152.4 m, vertical / 30.48 m),
+    the NMAC volume (encounters.NMAC_VOLUME): below 1 is an NMAC, 1.5 means the closest pass
+    was 1.5 times the NMAC volume away."""
     by = {name: g.sort_values("t_s")[["north_m", "east_m", "down_m"]].to_numpy()
           for name, g in trajectory.groupby("object")}
     own = by.pop("ownship")
     worst = math.inf
     for other in by.values():
         d = other - own
-        ratio = np.maximum(np.hypot(d[:, 0], d[:, 1]) / 152.4, np.abs(d[:, 2]) / 30.48)
+        ratio = np.maximum(np.hypot(d[:, 0], d[:, 1]) / encounters.NMAC_VOLUME.horizontal_m,
+                           np.abs(d[:, 2]) / encounters.NMAC_VOLUME.vertical_m)
         worst = min(worst, float(ratio.min()))
     return worst
 
