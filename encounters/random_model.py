@@ -38,7 +38,7 @@ import math
 import os
 from dataclasses import replace
 from pathlib import Path
-from typing import Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -53,6 +53,7 @@ from encounters.types import (
     Encounter,
     Geometry,
     IntruderSpec,
+    JsonObject,
     Maneuver,
     OwnshipSpec,
     Vec3,
@@ -74,7 +75,7 @@ class EncounterModel(Protocol):
         """One encounter; the same generator state gives the same encounter."""
         ...
 
-    def to_dict(self) -> dict[str, Any]:
+    def to_dict(self) -> JsonObject:
         """What the model is, for a run's manifest (JSON-ready)."""
         ...
 
@@ -104,7 +105,7 @@ class RandomEncounterModel:
     def from_toml(cls, path: str | os.PathLike[str]) -> RandomEncounterModel:
         return cls(load_config(path))
 
-    def to_dict(self) -> dict[str, Any]:
+    def to_dict(self) -> JsonObject:
         return {"model": "random", "name": self.name, "config": self.config.to_dict()}
 
     def __repr__(self) -> str:
@@ -247,6 +248,10 @@ class RandomEncounterModel:
 
 
 MODEL_KINDS = ("random", "mitll")
+if TYPE_CHECKING:  # mypy checks that each kind's model is an EncounterModel
+    from encounters.mitll.model import MitllEncounterModel
+
+    _MODELS: tuple[type[EncounterModel], ...] = (RandomEncounterModel, MitllEncounterModel)
 
 
 def model_from_name(name_or_toml: str | os.PathLike[str]) -> EncounterModel:

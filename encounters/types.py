@@ -30,6 +30,8 @@ from encounters.motion import (
 )
 
 Vec3 = tuple[float, float, float]
+# A JSON object as json or tomllib gives it, or as it is written: its values are the format's.
+JsonObject = dict[str, Any]
 Turbulence = Literal["light", "moderate", "severe"]
 TURBULENCE_LEVELS: tuple[str, ...] = get_args(Turbulence)
 

@@ -51,10 +51,9 @@ from __future__ import annotations
 import functools
 import math
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -90,7 +89,14 @@ from encounters.motion import (
     track_arrays,
 )
 from encounters.scene import Scene, draw_scene, random_sign, uniform_in
-from encounters.types import NMAC_VOLUME, Encounter, Geometry, IntruderSpec, StateTable
+from encounters.types import (
+    NMAC_VOLUME,
+    Encounter,
+    Geometry,
+    IntruderSpec,
+    JsonObject,
+    StateTable,
+)
 from encounters.validation import check_envelope, validate
 
 FloatArray = npt.NDArray[np.float64]
@@ -272,12 +278,12 @@ class MitllEncounterModel:
                 "tracks of aircraft seen in that layer, moved to the ownship's altitudes")
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any], path: str | os.PathLike[str]) -> MitllEncounterModel:
+    def from_dict(cls, data: JsonObject, path: str | os.PathLike[str]) -> MitllEncounterModel:
         """From a settings file's parsed table (encounters.model_from_name reads it once)."""
         return cls(settings_from_dict(data, str(path)), base_dir=Path(path).resolve().parent,
                    source=str(path))
 
-    def to_dict(self) -> dict[str, Any]:
+    def to_dict(self) -> JsonObject:
         return {
             "model": "mitll",
             "name": self.name,
@@ -310,7 +316,9 @@ class MitllEncounterModel:
     def __repr__(self) -> str:
         return f"MitllEncounterModel(name={self.name!r}, parameter_file={self.parameter_file!r})"
 
-    def __reduce__(self) -> tuple[Any, ...]:
+    def __reduce__(self) -> tuple[Callable[[MitllSettings, str | None, str, str],
+                                           MitllEncounterModel],
+                                  tuple[MitllSettings, str | None, str, str]]:
         # Workers read the parameter file themselves (once per process) rather than receive
         # its tables; the sha256 makes sure it is the same file.
         return (_rebuild, (self.settings, self.base_dir, self.source, self.parameter_sha256))
