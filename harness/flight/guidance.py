@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from typing import NamedTuple, Protocol
+from typing import Final, Literal, NamedTuple, Protocol, get_args
 
 from harness.flight.errors import FlightParameterError
 
@@ -35,9 +35,12 @@ _TWO_PI = 2.0 * math.pi
 # Fillets bank at least this much less than the autopilot's bank limit (transients, wind).
 FILLET_BANK_MARGIN_RAD = math.radians(10.0)
 
-LINE = "line"
-ORBIT = "orbit"
-DONE = "done"
+# The path manager's mode: on a line, in a fillet's orbit, or past the last waypoint.
+Mode = Literal["line", "orbit", "done"]
+MODES: tuple[Mode, ...] = get_args(Mode)
+LINE: Final[Mode] = "line"
+ORBIT: Final[Mode] = "orbit"
+DONE: Final[Mode] = "done"
 
 
 @dataclass(frozen=True)
@@ -593,12 +596,14 @@ class PathManager:
 __all__ = [
     "DONE",
     "LINE",
+    "MODES",
     "ORBIT",
     "Command",
     "Fillet",
     "GuidanceConfig",
     "GuidanceState",
     "Leg",
+    "Mode",
     "PassedWaypoint",
     "PathManager",
 ]

@@ -24,11 +24,12 @@ import math
 import time
 import traceback
 from collections.abc import Sequence
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
 
+from encounters.types import Encounter
 from encounters.validation import aircraft_of
 from harness.flight.config import LoopConfig
 from harness.flight.errors import Diverged
@@ -37,7 +38,7 @@ from harness.flight.metrics import intruder_metrics, latency_ms, path_metrics
 from harness.flight.mission import GuidedOwnship, mission_length_m
 from harness.flight.ownship import Ownship
 from harness.flight.planners import NoAvoidance, Planner, planner_for, sensor_range_of
-from harness.flight.results import EncounterResult, IntruderMetrics, PlanRecord
+from harness.flight.results import EncounterResult, IntruderMetrics, PlanRecord, Status
 from harness.flight.surveillance import make_surveillance
 from planner import Decision
 
@@ -154,7 +155,7 @@ MISSION_TIME_FACTOR = 2.0
 MISSION_TIME_MARGIN_S = 120.0
 
 
-def mission_time_limit_s(encounter: Any) -> float:
+def mission_time_limit_s(encounter: Encounter) -> float:
     """How long a run may fly: the encounter's duration, or longer for the ownship to finish
     its mission (start -> waypoints at its airspeed) within twice the nominal time + 120 s."""
     own = encounter.ownship
@@ -175,7 +176,7 @@ class _Clock(NamedTuple):
     min_ticks: int
 
 
-def _clock(encounter: Any, cfg: LoopConfig) -> _Clock:
+def _clock(encounter: Encounter, cfg: LoopConfig) -> _Clock:
     g_every = _ratio(1.0 / cfg.dt_s, cfg.guidance_rate_hz)
     dt_g = g_every * cfg.dt_s
     return _Clock(
@@ -188,7 +189,7 @@ def _clock(encounter: Any, cfg: LoopConfig) -> _Clock:
 
 
 def run_encounter(
-    encounter: Any, equipage: str | Planner, config: LoopConfig | None = None, seed: int = 0
+    encounter: Encounter, equipage: str | Planner, config: LoopConfig | None = None, seed: int = 0
 ) -> EncounterResult:
     """Fly `encounter` with `equipage` ("none" | "local-level", or any `Planner`, whose `name`
     becomes the result's equipage); failures come back as results.
@@ -210,6 +211,7 @@ def run_encounter(
 
     run = _Run(encounter, planner, cfg, jsbsim_seed, rng, sensor_range_of(equipage, planner, cfg))
     wall0 = time.perf_counter()
+    status: Status
     status, error = "ok", ""
     try:
         run.fly(*clock, wall0)
@@ -232,7 +234,7 @@ class _Run:
 
     def __init__(
         self,
-        encounter: Any,
+        encounter: Encounter,
         planner: Planner,
         cfg: LoopConfig,
         jsbsim_seed: int,
@@ -375,10 +377,10 @@ class _Run:
 
 
 def _result(
-    encounter: Any,
+    encounter: Encounter,
     equipage: str,
     seed: int,
-    status: str,
+    status: Status,
     error: str,
     run: _Run,
     rec_times: np.ndarray,

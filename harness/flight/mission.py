@@ -16,7 +16,7 @@ import pandas as pd
 
 from aircraft.data import AircraftData
 from harness.flight.errors import FlightParameterError
-from harness.flight.guidance import GuidanceConfig, PassedWaypoint, PathManager
+from harness.flight.guidance import GuidanceConfig, Mode, PassedWaypoint, PathManager
 from harness.flight.ownship import Ownship, OwnshipSnapshot
 
 TRAJECTORY_COLUMNS = (
@@ -77,7 +77,7 @@ class TrajectoryRecorder:
     """Appends ownship and guidance samples to plain lists; `frame()` builds the DataFrame."""
 
     def __init__(self) -> None:
-        self._rows: list[tuple[OwnshipSnapshot, float, float, int, str]] = []
+        self._rows: list[tuple[OwnshipSnapshot, float, float, int, Mode]] = []
 
     def record(self, state: OwnshipSnapshot, path_manager: PathManager) -> None:
         """Keep the (immutable) snapshot and the guidance figures; unpacked in `frame()`."""

@@ -4,13 +4,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Literal, get_args
 
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-STATUSES = ("ok", "diverged", "planner_error", "timeout", "error")
+if TYPE_CHECKING:
+    from encounters.types import Encounter, JsonObject
+
+# A run's (and its row's) status: how it ended (harness.flight.loop.run_encounter).
+Status = Literal["ok", "diverged", "planner_error", "timeout", "error"]
+STATUSES: tuple[Status, ...] = get_args(Status)
 
 # The row contract (common.md); encounter.geometry_columns() follows these.
 COLUMNS = (
@@ -68,10 +73,10 @@ class EncounterResult:
     per-intruder separations, path metrics) is kept; it is NaN when nothing was flown.
     """
 
-    encounter: Any
+    encounter: Encounter
     equipage: str
     seed: int
-    status: str
+    status: Status
     error: str
     intruders: tuple[IntruderMetrics, ...]
     trajectory: pd.DataFrame
@@ -88,7 +93,7 @@ class EncounterResult:
     wall_time_s: float = NAN
     sim_time_s: float = 0.0
     plans: tuple[PlanRecord, ...] = ()
-    config: dict[str, Any] = field(default_factory=dict)
+    config: JsonObject = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.status not in STATUSES:
@@ -195,9 +200,9 @@ class EncounterResult:
         # Nullable dtypes whatever the status, so ok and failed rows concatenate alike.
         return frame.astype(ROW_DTYPES)
 
-    def summary(self) -> dict[str, Any]:
+    def summary(self) -> JsonObject:
         """The run's summary.json (ARCHITECTURE.md), JSON-safe (NaN -> null)."""
-        out: dict[str, Any] = {
+        out: JsonObject = {
             "encounter_id": self.encounter.id,
             "seed": int(self.seed),
             "status": self.status,
