@@ -19,11 +19,20 @@ from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from types import FrameType, TracebackType
-from typing import Any, Self
+from typing import TYPE_CHECKING, Any, Protocol, Self, TypeVar
 
 from harness.batch.errors import SchedulerUnreachable, Terminated
 
+if TYPE_CHECKING:
+    from distributed import Future as DaskFuture
+    from distributed import LocalCluster
+    from distributed.security import Security
+
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)  # what stops a batch cleanly
+
+S = TypeVar("S")  # what a chunk function takes with the chunk's indices: the batch's spec
+R = TypeVar("R")  # what it returns for a chunk (harness.batch.runner: rows, or what it stored)
+ChunkFn = Callable[[S, list[int]], R]
 
 
 def _init_worker(driver_pid: int) -> None:
@@ -141,10 +150,41 @@ class _Executor(ABC):
             self._restore_sigint()
 
 
-Lost = Callable[[list[int], str], Any]
+Lost = Callable[[list[int], str], R]
 # Of some encounters, those not stored yet: a worker that stores its own parts may have
 # committed some before it died, and they must not be flown (and stored) again.
 Unstored = Callable[[list[int]], list[int]]
+
+
+class MapChunks(Protocol):
+    """An executor's `map_chunks`: fn(spec, chunk) for every chunk, the results in
+    completion order (lost: the result of a chunk whose worker keeps dying)."""
+
+    def __call__(self, fn: ChunkFn[S, R], spec: S, chunks: list[list[int]],
+                 lost: Lost[R] | None = None, unstored: Unstored | None = None
+                 ) -> Iterator[R]: ...  # fmt: skip
+
+
+class Executor(Protocol):
+    """Where a batch's chunks run (`LocalPool`, `DaskExecutor`): a context manager that
+    closes on a clean exit and stops its workers on an error."""
+
+    @property
+    def workers(self) -> int: ...
+
+    @property
+    def description(self) -> str: ...
+
+    def map_chunks(self, fn: ChunkFn[S, R], spec: S, chunks: list[list[int]],
+                   lost: Lost[R] | None = None, unstored: Unstored | None = None
+                   ) -> Iterator[R]: ...  # fmt: skip
+
+    def close(self) -> None: ...
+
+    def __enter__(self) -> Self: ...
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None: ...  # fmt: skip
 
 
 def _keep(unstored: Unstored | None, indices: list[int]) -> list[int]:
@@ -182,14 +222,14 @@ class LocalPool(_Executor):
 
     def map_chunks(
         self,
-        fn: Callable[..., Any],
-        spec: Any,
+        fn: ChunkFn[S, R],
+        spec: S,
         chunks: list[list[int]],
-        lost: Lost | None = None,
+        lost: Lost[R] | None = None,
         unstored: Unstored | None = None,
-    ) -> Iterator[Any]:
+    ) -> Iterator[R]:
         todo = deque(chunks)
-        running: dict[Future[Any], list[int]] = {}
+        running: dict[Future[R], list[int]] = {}
         try:
             while todo or running:
                 self._check()
@@ -224,8 +264,8 @@ class LocalPool(_Executor):
             raise
 
     def _isolate(
-        self, fn: Callable[..., Any], spec: Any, indices: list[int], lost: Lost
-    ) -> Iterator[Any]:
+        self, fn: ChunkFn[S, R], spec: S, indices: list[int], lost: Lost[R]
+    ) -> Iterator[R]:
         """Fly indices one at a time in a 1-process pool; an index that kills it is lost."""
         solo = self._new_pool(1)
         try:
@@ -265,12 +305,13 @@ class DaskExecutor(_Executor):
     """
 
     def __init__(
-        self, address: str | None = None, workers: int | None = None, security: Any = None
+        self, address: str | None = None, workers: int | None = None,
+        security: Security | None = None,
     ) -> None:
         import dask
         from distributed import Client, LocalCluster
 
-        self._cluster: Any = None
+        self._cluster: LocalCluster | None = None
         if address is None:
             self.workers = workers or default_workers()
             # Worker processes inherit an ignored SIGINT: Ctrl-C is the driver's to handle.
@@ -302,12 +343,12 @@ class DaskExecutor(_Executor):
 
     def map_chunks(
         self,
-        fn: Callable[..., Any],
-        spec: Any,
+        fn: ChunkFn[S, R],
+        spec: S,
         chunks: list[list[int]],
-        lost: Lost | None = None,
+        lost: Lost[R] | None = None,
         unstored: Unstored | None = None,
-    ) -> Iterator[Any]:
+    ) -> Iterator[R]:
         """Chunks as Dask tasks. A chunk whose workers keep dying (KilledWorker, after Dask's
         own retries) is split into single encounters; a single one is lost(...)."""
         from distributed import KilledWorker
@@ -317,9 +358,9 @@ class DaskExecutor(_Executor):
             return
         # The spec goes with every task (a few kB), not scattered: scattered data dies with
         # the workers holding it, and would take every pending chunk with it.
-        chunk_of: dict[Any, list[int]] = {}
+        chunk_of: dict[DaskFuture[R], list[int]] = {}
 
-        def submit(chunk: list[int]) -> Any:
+        def submit(chunk: list[int]) -> DaskFuture[R]:
             fut = self._client.submit(fn, spec, chunk, pure=False)
             chunk_of[fut] = chunk
             return fut
@@ -371,8 +412,8 @@ def make_executor(
     workers: int | None = None,
     scheduler: str | None = None,
     local_cluster: bool = False,
-    security: Any = None,
-) -> LocalPool | DaskExecutor:
+    security: Security | None = None,
+) -> Executor:
     """The executor asked for: the Dask scheduler at `scheduler` (with `security` on tls://),
     a Dask LocalCluster of `workers` processes started here, or (the default) a local pool of
     `workers` processes."""

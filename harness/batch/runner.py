@@ -15,10 +15,10 @@ import dataclasses
 import hashlib
 import time
 import traceback
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -32,7 +32,9 @@ from reports.rundir.schema import WAYPOINT_OBJECT, normalize_rows
 from reports.rundir.store import RunStore
 
 if TYPE_CHECKING:
-    from encounters.types import Encounter
+    from encounters.random_model import EncounterModel
+    from encounters.types import Encounter, JsonObject
+    from harness.batch.executors import MapChunks
     from harness.flight.config import LoopConfig
 
 TRACK_RATE_HZ = 1.0
@@ -43,7 +45,7 @@ PART_SIZE = 250  # encounters a part holds at most (a million encounters: 4,000 
 class BatchSpec:
     """What a batch flies: encounters [first, first + n) of a model or of a list of files.
 
-    model: an encounter model with ``.sample(rng)`` and ``.to_dict()``; or
+    model: an encounter model (encounters.EncounterModel); or
     encounters: encounters flown in turn (encounter i is ``encounters[i % len]``), from
     ``sources`` (their files, for the manifest).
     loop_config: the closed loop's config (None: the loop's default).
@@ -53,7 +55,7 @@ class BatchSpec:
     n: int
     first: int = 0
     equipages: tuple[str, ...] = DEFAULT_EQUIPAGES
-    model: Any = None
+    model: EncounterModel | None = None
     encounters: tuple[Encounter, ...] = ()
     sources: tuple[str, ...] = ()
     loop_config: LoopConfig | None = None
@@ -101,12 +103,12 @@ class BatchSpec:
             config = config.flying(aircraft_of(self.encounters[0]))
         return config
 
-    def to_dict(self) -> dict[str, Any]:
+    def to_dict(self) -> JsonObject:
         """`record()` as JSON."""
         return self.record().to_dict()
 
 
-def flown_equipages(equipages: Sequence[str], config: LoopConfig) -> dict[str, Any]:
+def flown_equipages(equipages: Sequence[str], config: LoopConfig) -> dict[str, JsonObject]:
     """What the manifest records of each flown equipage (harness.equipages.equipage_record:
     label and source; a plugin's distribution, version and files' sha256), under the loop's
     "equipages", so that --resume refuses a changed plugin naming the field."""
@@ -146,6 +148,7 @@ def sample_encounter(spec: BatchSpec, index: int) -> tuple[Encounter, int]:
     if spec.encounters:
         encounter = spec.encounters[index % len(spec.encounters)]
         return dataclasses.replace(encounter, id=encounter_id_of(spec, index)), run_seed
+    assert spec.model is not None  # a spec holds a model or encounters (__post_init__)
     return spec.model.sample(rng, encounter_id=encounter_id_of(spec, index)), run_seed
 
 
@@ -320,9 +323,6 @@ def lost_chunk(spec: BatchSpec, indices: Sequence[int], reason: str) -> ChunkRes
     return ChunkResult(tuple(int(i) for i in indices), frame, pd.DataFrame())
 
 
-MapChunks = Callable[..., Iterator[Any]]
-
-
 def run_batch(
     spec: BatchSpec,
     store: RunStore,
@@ -348,7 +348,7 @@ def run_batch(
     todo = [i for i in spec.indices if i not in done]
     flown = 0
     size = chunk if workers_write else min(chunk, part_size)
-    fn: Callable[..., Any] = (
+    fn: Callable[[BatchSpec, list[int]], ChunkResult | StoredChunk] = (
         FlyAndStore(store.location, store.token, part_size) if workers_write else fly_chunk
     )
 

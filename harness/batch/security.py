@@ -18,9 +18,12 @@ from __future__ import annotations
 import ipaddress
 import ssl
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
 
 from harness.batch.errors import ExecutorError
+
+if TYPE_CHECKING:
+    from distributed.security import Security
 
 # The client's three files, by role, and where Dask's configuration keeps each.
 CONFIG_KEYS = {
@@ -192,7 +195,7 @@ def _shown(value: str) -> str:
 
 def cluster_security(
     address: str, ca: str | None = None, cert: str | None = None, key: str | None = None
-) -> Any:
+) -> Security | None:
     """The `distributed.security.Security` a client of `address` needs: for tls://, the given
     files (the rest from Dask's configuration), checked, with encryption required; None for
     any other protocol (files given for one raise ClusterSecurityError: they would be

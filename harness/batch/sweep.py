@@ -35,7 +35,7 @@ from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
-from typing import Any, Self
+from typing import TYPE_CHECKING, Any, Self
 
 import pandas as pd
 
@@ -43,7 +43,6 @@ from encounters.errors import InputError
 from harness.batch.runner import (
     BatchSpec,
     ChunkResult,
-    MapChunks,
     chunked,
     fly_chunk,
     lost_chunk,
@@ -57,6 +56,9 @@ from reports.rundir.parts import read_parts, read_tracks, stored_indices
 from reports.rundir.schema import normalize_rows
 from reports.rundir.store import RunStore, _first_difference, _lookup
 from reports.rundir.sweepdir import SWEEP, read_sweep
+
+if TYPE_CHECKING:
+    from harness.batch.executors import MapChunks
 
 BASELINE = "none"
 CONFIGS = "configs"
