@@ -32,7 +32,7 @@ import shlex
 import sys
 from contextlib import ExitStack
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from encounters.errors import InputError
 from harness.batch.errors import SchedulerUnreachable, interrupted_words
@@ -60,6 +60,13 @@ from harness.cli.outdir import check_out, replace_batch
 from reports.rundir.errors import RunDirError
 
 if TYPE_CHECKING:
+    from distributed.security import Security
+
+    from encounters.types import JsonObject
+    from harness.batch.executors import Executor
+    from harness.batch.runner import BatchSpec
+    from harness.flight.config import LoopConfig
+    from reports.rundir.files import Where
     from reports.rundir.manifest import Manifest
     from reports.rundir.store import RunStore
 
@@ -119,7 +126,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     add_aircraft_flag(parser)
 
 
-def build_spec(args: argparse.Namespace) -> Any:
+def build_spec(args: argparse.Namespace) -> BatchSpec:
     """The BatchSpec the arguments ask for (all input checked here, before anything is written)."""
     import encounters
     from harness.batch.runner import BatchSpec
@@ -168,14 +175,15 @@ def build_spec(args: argparse.Namespace) -> Any:
     if args.n is None:
         raise argument_error("--n", "required with --model (the number of encounters)")
     model = encounters.model_from_name(args.model or "default")
-    config = config.flying(flown_aircraft(override, (), ()))
-    model.check_aircraft(config.aircraft, encounters.model_source(args.model or "default"))
+    aircraft = flown_aircraft(override, (), ())
+    config = config.flying(aircraft)
+    model.check_aircraft(aircraft, encounters.model_source(args.model or "default"))
     check_equipages(equipages, config)
     return BatchSpec(seed=args.seed, n=args.n, first=args.first, equipages=equipages, model=model,
                      loop_config=config)
 
 
-def check_equipages(equipages: tuple[str, ...], config: Any) -> None:
+def check_equipages(equipages: tuple[str, ...], config: LoopConfig) -> None:
     """Refuse an equipage that is not registered, and one not built in that breaks the
     planner contract (harness.flight.contract: the check-equipage command's check)."""
     from harness.equipages import EquipageError, is_reference, known_names
@@ -216,7 +224,7 @@ def _model_argument(name: str | None) -> str:
     return str(path.resolve()) if path.is_file() else text
 
 
-def rerun_templates(spec: Any, args: argparse.Namespace) -> tuple[list[str], list[str]]:
+def rerun_templates(spec: BatchSpec, args: argparse.Namespace) -> tuple[list[str], list[str]]:
     """The manifest's command templates, from the spec: encounter {index} alone (the same
     rows), and for encounter files, the file of encounter {index} flown by `wellclear run`."""
     if spec.model is not None:
@@ -244,7 +252,7 @@ EXPORT_TEMPLATE = ("wellclear", "export", "{run_dir}", "--encounter={encounter}"
                    "--equipage", "{equipage}", "--format", "{format}", "--out", "{stem}.{format}")
 
 
-def manifest(spec: Any, args: argparse.Namespace) -> Manifest:
+def manifest(spec: BatchSpec, args: argparse.Namespace) -> Manifest:
     from reports.rundir.manifest import Manifest, utc_now
 
     rerun, rerun_file = rerun_templates(spec, args)
@@ -263,7 +271,7 @@ def manifest(spec: Any, args: argparse.Namespace) -> Manifest:
     )
 
 
-def flown_volumes(config: Any, equipages: tuple[str, ...]) -> dict[str, Any]:
+def flown_volumes(config: LoopConfig | None, equipages: tuple[str, ...]) -> dict[str, JsonObject]:
     """manifest.json's "volumes": each equipped equipage's cylinder, by the function its
     planner flies with (planner.volumes)."""
     from harness.flight.config import LoopConfig
@@ -271,7 +279,7 @@ def flown_volumes(config: Any, equipages: tuple[str, ...]) -> dict[str, Any]:
     from reports.conditions import PLANNERS
 
     config = config if config is not None else LoopConfig()  # the runner's default
-    out: dict[str, Any] = {}
+    out: dict[str, JsonObject] = {}
     for eq in equipages:
         if eq not in PLANNERS:
             continue
@@ -283,7 +291,7 @@ def flown_volumes(config: Any, equipages: tuple[str, ...]) -> dict[str, Any]:
     return out
 
 
-def loop_record(config: Any, loop: dict[str, Any]) -> dict[str, Any]:
+def loop_record(config: LoopConfig | None, loop: JsonObject) -> JsonObject:
     """manifest.json's "config" (harness.flight.config_record): a loop that is the defaults
     flying its aircraft (`--aircraft` without `--config`: the defaults with that aircraft's
     limits) is recorded as the defaults, against those defaults."""
@@ -300,19 +308,19 @@ def loop_record(config: Any, loop: dict[str, Any]) -> dict[str, Any]:
     return record
 
 
-def _in_batch(indices: set[int], spec: Any) -> set[int]:
+def _in_batch(indices: set[int], spec: BatchSpec) -> set[int]:
     """The stored indices that belong to spec (no set of all of spec's indices is built)."""
     return {i for i in indices if spec.first <= i < spec.first + spec.n}
 
 
-def finish(run_dir: Any) -> dict[str, Any]:
+def finish(run_dir: Where) -> JsonObject:
     """encounters.csv, summary.json, summary.csv and report.html from the parts
     (reports.build_report), and the summary."""
     from reports import build_report
     from reports.rundir.files import load_file
 
     build_report(run_dir)
-    summary: dict[str, Any] = json.loads(load_file(run_dir, "summary.json"))
+    summary: JsonObject = json.loads(load_file(run_dir, "summary.json"))
     return summary
 
 
@@ -357,7 +365,7 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
-def scheduler_security(args: argparse.Namespace) -> Any:
+def scheduler_security(args: argparse.Namespace) -> Security | None:
     """The Security of a tls:// --scheduler (its files checked; None otherwise); a warning on
     stderr for a plain tcp:// one off this machine."""
     from harness.batch.security import (
@@ -384,7 +392,7 @@ def scheduler_security(args: argparse.Namespace) -> Any:
         raise InputError(exc.path, field, exc.problem) from None
 
 
-def _fly(spec: Any, args: argparse.Namespace, executor: Any, store: RunStore) -> int:
+def _fly(spec: BatchSpec, args: argparse.Namespace, executor: Executor, store: RunStore) -> int:
     """Fly what the store lacks; 130 when interrupted, 143 when
     terminated (what is done stays stored)."""
     from tqdm import tqdm
@@ -431,11 +439,11 @@ def _fly(spec: Any, args: argparse.Namespace, executor: Any, store: RunStore) ->
     return 0
 
 
-def _num(value: Any) -> str:
+def _num(value: float | None) -> str:
     return "\u2013" if value is None else f"{value:.3g}"
 
 
-def _ratio_text(summary: dict[str, Any], eq: str, w: str) -> str:
+def _ratio_text(summary: JsonObject, eq: str, w: str) -> str:
     """One equipped equipage's NMAC ratio against none, named, with its 95 % interval; why
     it is missing when it is."""
     from reports.stats import against_baseline  # scipy: only once a batch is summarised
@@ -453,7 +461,7 @@ def _ratio_text(summary: dict[str, Any], eq: str, w: str) -> str:
     return text
 
 
-def summary_line(summary: dict[str, Any]) -> str:
+def summary_line(summary: JsonObject) -> str:
     """The batch's result in one line: NMACs per equipage, each equipped equipage's NMAC
     ratio against the unequipped runs (none without a baseline), failures."""
     from reports.html import counted

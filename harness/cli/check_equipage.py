@@ -10,11 +10,12 @@ same check before it flies anything not built in.
 from __future__ import annotations
 
 import argparse
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from harness.cli.common import add_config_flag, argument_error, check_seed, loop_config
 
 if TYPE_CHECKING:
+    from harness.flight.config import LoopConfig
     from harness.flight.contract import ContractReport
 
 HELP = "check that an equipage (built-in, plugin or module:Factory) keeps the planner contract"
@@ -34,7 +35,7 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
-def check(name: str, config: Any, seed: int, flag: str) -> ContractReport:
+def check(name: str, config: LoopConfig, seed: int, flag: str) -> ContractReport:
     """The contract report of `name`; InputError ("arguments: FLAG: NAME: problem") when it
     cannot be built or breaks the contract."""
     from harness.flight.contract import PlannerContractError, check_equipage

@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from encounters.errors import InputError
 from harness.batch.errors import SchedulerUnreachable
@@ -25,6 +25,12 @@ from reports.rundir.errors import (
 )
 
 if TYPE_CHECKING:
+    import argparse
+    from collections.abc import Iterable
+
+    from aircraft.data import AircraftData
+    from encounters.types import Encounter
+    from harness.flight.config import LoopConfig
     from reports.rundir.files import Location
 
 ARGUMENTS = "arguments"  # the InputError source of a bad command-line value
@@ -37,7 +43,7 @@ def argument_error(flag: str, problem: str) -> InputError:
     return InputError(ARGUMENTS, flag, problem)
 
 
-def add_config_flag(parser: Any) -> None:
+def add_config_flag(parser: argparse.ArgumentParser) -> None:
     """--config FILE.toml (run and batch): the loop's settings."""
     from harness.equipages import SHIPPED_CONFIGS as SHIPPED
 
@@ -48,7 +54,7 @@ def add_config_flag(parser: Any) -> None:
     )
 
 
-def add_aircraft_flag(parser: Any) -> None:
+def add_aircraft_flag(parser: argparse.ArgumentParser) -> None:
     """--aircraft NAME|PATH (run, batch, sweep): the aircraft flown, over the files' own."""
     parser.add_argument(
         "--aircraft", default=None, metavar="NAME|PATH",
@@ -57,7 +63,7 @@ def add_aircraft_flag(parser: Any) -> None:
     )
 
 
-def aircraft_argument(text: str) -> Any:
+def aircraft_argument(text: str) -> AircraftData:
     """The AircraftData --aircraft names (a bad folder or aircraft.toml: InputError)."""
     from aircraft.data import AircraftFileError, load_aircraft
 
@@ -69,7 +75,8 @@ def aircraft_argument(text: str) -> Any:
         raise InputError(exc.source, exc.field, exc.problem) from None
 
 
-def flown_aircraft(override: Any, flown: Any, sources: Any) -> Any:
+def flown_aircraft(override: AircraftData | None, flown: Iterable[Encounter],
+                   sources: Iterable[str | os.PathLike[str]]) -> AircraftData:
     """The aircraft a command flies: --aircraft's (`override`, loaded), else the one the
     encounters `flown` (read from the files `sources`) name, which must agree: one run
     directory, one aircraft."""
@@ -77,7 +84,7 @@ def flown_aircraft(override: Any, flown: Any, sources: Any) -> Any:
 
     if override is not None:
         return override
-    first: Any = None
+    first: tuple[AircraftData, str | os.PathLike[str]] | None = None
     for encounter, source in zip(flown, sources, strict=True):
         data = aircraft_of(encounter, str(source))
         if first is None:
@@ -89,7 +96,7 @@ def flown_aircraft(override: Any, flown: Any, sources: Any) -> Any:
     return default_aircraft() if first is None else first[0]
 
 
-def loop_config(config: str | None) -> Any:
+def loop_config(config: str | None) -> LoopConfig:
     """The LoopConfig --config sets (the loop's default without it); bad keys are InputError
     ("file: key: problem")."""
     from harness.flight.config import LoopConfig

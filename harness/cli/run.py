@@ -38,7 +38,7 @@ import math
 import shlex
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import pandas as pd
 
@@ -66,12 +66,15 @@ from reports.rundir.schema import WAYPOINT_OBJECT
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from harness.flight.results import EncounterResult
+    from encounters.types import Encounter, JsonObject
+    from harness.flight.config import LoopConfig
+    from harness.flight.results import EncounterResult, Status
     from reports.rundir.manifest import Manifest
 
 HELP = "fly one encounter file (unequipped, equipped or both) and plot it"
 CHOICES = (*EQUIPAGES, "both")  # both: none and local-level
-FAILED = ("error", "planner_error")  # internal errors of shipped components: exit 1
+# Internal errors of shipped components: exit 1.
+FAILED: tuple[Status, ...] = ("error", "planner_error")
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -113,9 +116,9 @@ def main(args: argparse.Namespace) -> int:
 
 def _fly(
     args: argparse.Namespace,
-    encounter: Any,
+    encounter: Encounter,
     equipages: Sequence[str],
-    config: Any,
+    config: LoopConfig,
     manifest: Manifest,
 ) -> int:
     from harness.flight.loop import run_encounter
@@ -162,7 +165,7 @@ def _png(fig: Figure) -> bytes:
 
 
 def run_manifest(
-    args: argparse.Namespace, encounter: Any, equipages: Sequence[str], loop: dict[str, Any]
+    args: argparse.Namespace, encounter: Encounter, equipages: Sequence[str], loop: JsonObject
 ) -> Manifest:
     """manifest.json: what made the results, as a batch's manifest says it (one file, n = 1,
     seed: the run seed)."""

@@ -53,8 +53,11 @@ from harness.cli.outdir import check_out, replace_sweep
 from reports.rundir.errors import RunDirError, RunDirExists
 
 if TYPE_CHECKING:
+    from harness.batch.executors import Executor
+    from harness.batch.runner import BatchSpec, ChunkResult, StoredChunk
     from harness.batch.sweep import SweepDir, SweepPlan
     from reports.rundir.manifest import Manifest
+    from reports.rundir.store import RunStore
 
 HELP = "fly a grid of planner settings over the same encounters and report the trade-off"
 
@@ -227,7 +230,8 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
-def _open_store(run_dir: Path, spec: Any, args: argparse.Namespace, config: str | None) -> Any:
+def _open_store(run_dir: Path, spec: BatchSpec, args: argparse.Namespace,
+                config: str | None) -> RunStore:
     """The run store of a point (or of the shared baseline), opened as `wellclear batch`
     would open it: continued when it holds a manifest."""
     from reports.rundir.store import RunStore
@@ -239,7 +243,7 @@ def _open_store(run_dir: Path, spec: Any, args: argparse.Namespace, config: str 
     return store
 
 
-def _fly(plan: SweepPlan, sweep: SweepDir, args: argparse.Namespace, executor: Any) -> int:
+def _fly(plan: SweepPlan, sweep: SweepDir, args: argparse.Namespace, executor: Executor) -> int:
     """Fly the shared unequipped runs, then every point; 130 when interrupted, 143 when
     terminated (what is done stays stored)."""
     from tqdm import tqdm
@@ -255,7 +259,7 @@ def _fly(plan: SweepPlan, sweep: SweepDir, args: argparse.Namespace, executor: A
     bar = tqdm(total=n * len(dirs), initial=sum(done.values()), unit="enc", desc="sweep",
                disable=args.no_progress, dynamic_ncols=True)  # fmt: skip
 
-    def on_chunk(result: Any) -> None:
+    def on_chunk(result: StoredChunk | ChunkResult) -> None:
         bar.update(len(result.indices))
 
     def chunk(run_dir: Path) -> int:
