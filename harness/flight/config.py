@@ -5,12 +5,13 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, cast
+from typing import TYPE_CHECKING, cast
 
 from harness.flight.errors import FlightConfigError
 
 if TYPE_CHECKING:
     from aircraft.data import AircraftData, Limits
+    from encounters.types import JsonObject
     from harness.equipages import EquipageSpec
     from planner import PlannerConfig
     from planner.resolution import ResolutionConfig
@@ -195,7 +196,7 @@ def record_mvp(settings: MvpSettings) -> dict[str, object]:
     return {"resolution": settings.resolution.to_dict(), "mode": settings.mode}
 
 
-def _built_in_settings() -> tuple[tuple[str, Any], ...]:
+def _built_in_settings() -> tuple[tuple[str, object], ...]:
     """The built-ins' default settings, held by every LoopConfig (what the manifest's
     built-in keys record)."""
     return (("local-level", local_level_defaults()), ("local-level-wc", local_level_wc_defaults()),
@@ -235,7 +236,7 @@ class LoopConfig:
     threat_hold_s: float = 3.0
     wall_time_budget_s: float = 300.0
     aircraft: AircraftData | None = None
-    equipage_settings: tuple[tuple[str, Any], ...] = field(default_factory=_built_in_settings)
+    equipage_settings: tuple[tuple[str, object], ...] = field(default_factory=_built_in_settings)
     equipages: tuple[EquipageSpec, ...] = ()
 
     def __post_init__(self) -> None:
@@ -259,14 +260,14 @@ class LoopConfig:
 
         return equipage_spec(name, self.equipages)
 
-    def stored_settings(self, name: str) -> Any:
+    def stored_settings(self, name: str) -> object:
         """The settings this config holds for `name` (None: it holds none, the defaults)."""
         for held, value in self.equipage_settings:
             if held == name:
                 return value
         return None
 
-    def settings(self, name: str) -> Any:
+    def settings(self, name: str) -> object:
         """The settings `name` flies with: held here or its defaults, within the flown
         aircraft's limits when it has a `fit`."""
         value = self.stored_settings(name)
@@ -278,7 +279,7 @@ class LoopConfig:
             value = fit(value, self.aircraft.limits)
         return value
 
-    def with_settings(self, name: str, value: Any) -> LoopConfig:
+    def with_settings(self, name: str, value: object) -> LoopConfig:
         """This config with `name`'s settings `value`."""
         held = [(n, v) for n, v in self.equipage_settings if n != name]
         return dataclasses.replace(self, equipage_settings=(*held, (name, value)))
@@ -317,7 +318,7 @@ class LoopConfig:
         """This config flying `aircraft`."""
         return dataclasses.replace(self, aircraft=aircraft)
 
-    def to_dict(self) -> dict[str, Any]:
+    def to_dict(self) -> JsonObject:
         """The settings as a manifest records them: with aircraft None, those of the default
         aircraft (what an encounter that names none flies). The built-ins' under the keys
         manifests have always had; any other equipage's this config holds under
@@ -326,7 +327,7 @@ class LoopConfig:
             from aircraft.data import load_aircraft
 
             return self.flying(load_aircraft()).to_dict()
-        out: dict[str, Any] = {
+        out: JsonObject = {
             "planner": self.planner.to_dict(),
             "surveillance": dataclasses.asdict(self.surveillance),
             "guidance_rate_hz": self.guidance_rate_hz,
