@@ -58,6 +58,7 @@ from reports.rundir.store import RunStore, _first_difference, _lookup
 from reports.rundir.sweepdir import SWEEP, read_sweep
 
 if TYPE_CHECKING:
+    from encounters.types import JsonObject
     from harness.batch.executors import MapChunks
 
 BASELINE = "none"
@@ -67,7 +68,10 @@ REPORT = "report.html"  # a point's report, written last: a point holding it is 
 SWEEP_SCHEMA = 1
 MAX_POINTS = 1000
 
-Grid = dict[str, tuple[Any, ...]]
+# What TOML holds: a value (a grid key's, a setting's) as tomllib gives it, a config document.
+TomlValue = Any
+TomlDocument = dict[str, TomlValue]
+Grid = dict[str, tuple[TomlValue, ...]]
 
 
 # ---- the grid --------------------------------------------------------------------------------
@@ -96,7 +100,7 @@ def grid_from_toml(path: str | Path) -> Grid:
     return grid
 
 
-def _leaves(table: Mapping[str, Any], prefix: str) -> Iterator[tuple[str, Any]]:
+def _leaves(table: Mapping[str, TomlValue], prefix: str) -> Iterator[tuple[str, TomlValue]]:
     for key, value in table.items():
         name = f"{prefix}.{key}" if prefix else key
         if isinstance(value, dict):
@@ -105,7 +109,7 @@ def _leaves(table: Mapping[str, Any], prefix: str) -> Iterator[tuple[str, Any]]:
             yield name, value
 
 
-def base_document(config: str | None) -> dict[str, Any]:
+def base_document(config: str | None) -> TomlDocument:
     """The base config file's TOML document ({} for the loop's default). The file has been
     read and checked already (`harness.flight.configfile.load_loop_config`)."""
     if config is None:
@@ -113,7 +117,8 @@ def base_document(config: str | None) -> dict[str, Any]:
     return tomllib.loads(config_path(config).read_text(encoding="utf-8"))
 
 
-def with_settings(document: Mapping[str, Any], settings: Mapping[str, Any]) -> dict[str, Any]:
+def with_settings(document: Mapping[str, TomlValue], settings: Mapping[str, TomlValue]
+                  ) -> TomlDocument:
     """A copy of a config document with each dotted key set to its value."""
     out = copy.deepcopy(dict(document))
     for key, value in settings.items():
@@ -128,7 +133,8 @@ def with_settings(document: Mapping[str, Any], settings: Mapping[str, Any]) -> d
     return out
 
 
-def check_grid(grid: Grid, sources: Mapping[str, str], document: Mapping[str, Any]) -> None:
+def check_grid(grid: Grid, sources: Mapping[str, str], document: Mapping[str, TomlValue]
+               ) -> None:
     """Every key and value of the grid, each on its own on the base config, as the config file
     checks it: InputError(source, key, problem), the source the file or the arguments that
     named the key."""
@@ -146,11 +152,11 @@ def check_grid(grid: Grid, sources: Mapping[str, str], document: Mapping[str, An
                          f"{n} points, at most {MAX_POINTS}")  # fmt: skip
 
 
-def _same(a: Any, b: Any) -> bool:
+def _same(a: TomlValue, b: TomlValue) -> bool:
     return type(a) is type(b) and bool(a == b)
 
 
-def grid_points(grid: Grid) -> list[dict[str, Any]]:
+def grid_points(grid: Grid) -> list[dict[str, TomlValue]]:
     """Every combination of the grid's values, the first key varying slowest."""
     keys = list(grid)
     return [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*grid.values())]
@@ -175,8 +181,8 @@ class SweepPoint:
     """One grid point: its name (pNNN), its settings, its config document and batch spec."""
 
     name: str
-    settings: dict[str, Any]
-    document: dict[str, Any]
+    settings: dict[str, TomlValue]
+    document: TomlDocument
     spec: BatchSpec
 
 
@@ -191,7 +197,7 @@ class SweepPlan:
     shared_baseline: bool
 
     @classmethod
-    def build(cls, base: BatchSpec, grid: Grid, document: Mapping[str, Any],
+    def build(cls, base: BatchSpec, grid: Grid, document: Mapping[str, TomlValue],
               source: str) -> SweepPlan:
         """The plan of a checked grid (`check_grid`) over the base batch; a combination the
         loop refuses is InputError(source, key, problem)."""
@@ -230,9 +236,9 @@ class SweepPlan:
                 "this point's rows.\n")
         return head + tomli_w.dumps(point.document)
 
-    def record(self) -> dict[str, Any]:
+    def record(self) -> JsonObject:
         """sweep.json's content (JSON: a resume compares it with the stored one)."""
-        record: dict[str, Any] = _json({
+        record: JsonObject = _json({
             "schema_version": SWEEP_SCHEMA,
             "grid": {k: list(v) for k, v in self.grid.items()},
             "shared_baseline": self.shared_baseline,
@@ -242,8 +248,9 @@ class SweepPlan:
         return record
 
 
-def _json(value: Any) -> Any:
-    return json.loads(json.dumps(value, allow_nan=False))
+def _json(value: JsonObject) -> JsonObject:
+    loaded: JsonObject = json.loads(json.dumps(value, allow_nan=False))
+    return loaded
 
 
 # ---- the sweep directory ---------------------------------------------------------------------
@@ -335,7 +342,7 @@ def _check(root: Path, plan: SweepPlan, manifest: Manifest, resume: bool) -> Man
     return stored
 
 
-def _grid_difference(stored: Any, wanted: dict[str, Any]) -> tuple[str, Any, Any] | None:
+def _grid_difference(stored: object, wanted: JsonObject) -> tuple[str, object, object] | None:
     """(field, stored, wanted) where two grids first differ, in key order (the points'
     order); None when they are the same."""
     if not isinstance(stored, dict):

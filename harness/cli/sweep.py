@@ -34,7 +34,7 @@ import sys
 import tomllib
 from contextlib import ExitStack
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from encounters.errors import InputError
 from harness.batch.errors import SchedulerUnreachable, interrupted_words
@@ -55,7 +55,7 @@ from reports.rundir.errors import RunDirError, RunDirExists
 if TYPE_CHECKING:
     from harness.batch.executors import Executor
     from harness.batch.runner import BatchSpec, ChunkResult, StoredChunk
-    from harness.batch.sweep import SweepDir, SweepPlan
+    from harness.batch.sweep import Grid, SweepDir, SweepPlan, TomlValue
     from reports.rundir.manifest import Manifest
     from reports.rundir.store import RunStore
 
@@ -94,7 +94,7 @@ def _split_values(text: str) -> list[str]:
     return [p.strip() for p in parts]
 
 
-def _value(text: str) -> Any:
+def _value(text: str) -> TomlValue:
     """A TOML value, or the text itself when it is a bare word."""
     try:
         return tomllib.loads(f"v = {text}")["v"]
@@ -102,11 +102,11 @@ def _value(text: str) -> Any:
         return text
 
 
-def grid_of(args: argparse.Namespace) -> tuple[dict[str, tuple[Any, ...]], dict[str, str]]:
+def grid_of(args: argparse.Namespace) -> tuple[Grid, dict[str, str]]:
     """The grid --grid and --set name, and the source of each key (the file, or arguments)."""
     from harness.batch.sweep import grid_from_toml
 
-    grid: dict[str, tuple[Any, ...]] = {}
+    grid: Grid = {}
     sources: dict[str, str] = {}
     if args.grid is not None:
         grid = grid_from_toml(args.grid)
