@@ -30,6 +30,7 @@ nav:
   - What a flight measures (issue 23 A-C): flight-measures.md
   - Design decisions: design.md
   - Development: development.md
+  - The typed main path: typing.md
   - Planner tuning: tuning.md
   - Aerosonde fidelity: fidelity.md
   - Skywalker X8: x8.md
