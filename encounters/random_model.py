@@ -248,6 +248,7 @@ class RandomEncounterModel:
 
 
 MODEL_KINDS = ("random", "mitll")
+
 if TYPE_CHECKING:  # mypy checks that each kind's model is an EncounterModel
     from encounters.mitll.model import MitllEncounterModel
 
