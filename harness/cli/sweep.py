@@ -34,7 +34,7 @@ import sys
 import tomllib
 from contextlib import ExitStack
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from encounters.errors import InputError
 from harness.batch.errors import SchedulerUnreachable, interrupted_words
@@ -53,8 +53,11 @@ from harness.cli.outdir import check_out, replace_sweep
 from reports.rundir.errors import RunDirError, RunDirExists
 
 if TYPE_CHECKING:
-    from harness.batch.sweep import SweepDir, SweepPlan
+    from harness.batch.executors import Executor
+    from harness.batch.runner import BatchSpec, ChunkResult, StoredChunk
+    from harness.batch.sweep import Grid, SweepDir, SweepPlan, TomlValue
     from reports.rundir.manifest import Manifest
+    from reports.rundir.store import RunStore
 
 HELP = "fly a grid of planner settings over the same encounters and report the trade-off"
 
@@ -91,7 +94,7 @@ def _split_values(text: str) -> list[str]:
     return [p.strip() for p in parts]
 
 
-def _value(text: str) -> Any:
+def _value(text: str) -> TomlValue:
     """A TOML value, or the text itself when it is a bare word."""
     try:
         return tomllib.loads(f"v = {text}")["v"]
@@ -99,11 +102,11 @@ def _value(text: str) -> Any:
         return text
 
 
-def grid_of(args: argparse.Namespace) -> tuple[dict[str, tuple[Any, ...]], dict[str, str]]:
+def grid_of(args: argparse.Namespace) -> tuple[Grid, dict[str, str]]:
     """The grid --grid and --set name, and the source of each key (the file, or arguments)."""
     from harness.batch.sweep import grid_from_toml
 
-    grid: dict[str, tuple[Any, ...]] = {}
+    grid: Grid = {}
     sources: dict[str, str] = {}
     if args.grid is not None:
         grid = grid_from_toml(args.grid)
@@ -227,7 +230,8 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
-def _open_store(run_dir: Path, spec: Any, args: argparse.Namespace, config: str | None) -> Any:
+def _open_store(run_dir: Path, spec: BatchSpec, args: argparse.Namespace,
+                config: str | None) -> RunStore:
     """The run store of a point (or of the shared baseline), opened as `wellclear batch`
     would open it: continued when it holds a manifest."""
     from reports.rundir.store import RunStore
@@ -239,7 +243,7 @@ def _open_store(run_dir: Path, spec: Any, args: argparse.Namespace, config: str 
     return store
 
 
-def _fly(plan: SweepPlan, sweep: SweepDir, args: argparse.Namespace, executor: Any) -> int:
+def _fly(plan: SweepPlan, sweep: SweepDir, args: argparse.Namespace, executor: Executor) -> int:
     """Fly the shared unequipped runs, then every point; 130 when interrupted, 143 when
     terminated (what is done stays stored)."""
     from tqdm import tqdm
@@ -255,7 +259,7 @@ def _fly(plan: SweepPlan, sweep: SweepDir, args: argparse.Namespace, executor: A
     bar = tqdm(total=n * len(dirs), initial=sum(done.values()), unit="enc", desc="sweep",
                disable=args.no_progress, dynamic_ncols=True)  # fmt: skip
 
-    def on_chunk(result: Any) -> None:
+    def on_chunk(result: StoredChunk | ChunkResult) -> None:
         bar.update(len(result.indices))
 
     def chunk(run_dir: Path) -> int:
