@@ -4,8 +4,10 @@
 a batch's (its tracks, 1 Hz) or a `wellclear run`'s (trajectory.csv, ~10 Hz). The ownship is
 the flown (JSBSim) ownship; its velocity is the central difference of its positions (one-sided
 at the ends), so velocities agree with positions. The intruders' states come from the
-encounter the manifest records (`states_at`: exact for kinematic and tabulated intruders);
-when it cannot be rebuilt, from their stored positions as the ownship's.
+encounter the manifest records (`states_at`: exact for kinematic and tabulated intruders): a
+batch's files, or its model's encounter sampled again from the model's record, of either kind
+(`encounters.model_check.model_from_record`); when it cannot be rebuilt (an MIT LL parameter
+file moved or changed), from their stored positions as the ownship's.
 
 The ownship's attitude is JSBSim's Euler angles (phi, theta, psi) as the loop recorded them;
 a run directory written before the loop recorded them gives the track's instead (see
@@ -34,6 +36,7 @@ import numpy as np
 import pandas as pd
 
 from encounters.errors import InputError
+from encounters.geodesy import lat_lon_deg
 from encounters.types import Reference
 from reports.rundir.manifest import read_manifest
 from reports.rundir.parts import read_parts, read_tracks
@@ -55,8 +58,6 @@ REFERENCE_TIME = "2026-01-01T00:00:00Z"  # ACMI's ReferenceTime: the encounter's
 BATCH_RATE_HZ = 1.0  # a batch stores its tracks at 1 Hz (harness.batch.runner.TRACK_RATE_HZ)
 RUN_RATE_HZ = 10.0  # `wellclear run`'s trajectory.csv records at ~10 Hz
 G_MPS2 = 9.80665
-WGS84_A_M = 6378137.0
-WGS84_E2 = 6.69437999014e-3
 
 
 class ExportError(InputError):
@@ -191,13 +192,13 @@ def _batch_encounter(manifest: Manifest, index: int, eid: str) -> Encounter | No
 
 
 def _sampled(manifest: Manifest, model: dict[str, Any], index: int) -> Encounter | None:
-    from encounters.model_config import config_from_dict
-    from encounters.random_model import RandomEncounterModel, sample
+    """Encounter `index` sampled again from the model the manifest records (either kind:
+    encounters.model_check.model_from_record; an MIT LL model's parameter file must have the
+    recorded sha256, else InputError)."""
+    from encounters.model_check import model_from_record
+    from encounters.random_model import sample
 
-    if model.get("model") != "random" or not isinstance(model.get("config"), dict):
-        return None
-    model_ = RandomEncounterModel(config_from_dict(model["config"]))
-    return sample(manifest.spec.seed, index, model_)
+    return sample(manifest.spec.seed, index, model_from_record(model, "manifest.json"))
 
 
 def _seed_of(root: Path, index: int) -> int | None:
@@ -288,20 +289,6 @@ def to_daa(flight: Flight) -> str:
 def _daa_name(name: str) -> str:
     """DAIDALUS splits fields on commas and blanks: a name holds neither."""
     return "".join("_" if c in ", \t" else c for c in name)
-
-
-def lat_lon_deg(
-    north_m: np.ndarray, east_m: np.ndarray, reference: tuple[float, ...]
-) -> tuple[np.ndarray, np.ndarray]:
-    """Flat-earth north/east (m) about reference (lat, lon deg) -> latitude, longitude (deg):
-    WGS84 meridian and prime vertical radii at the reference latitude."""
-    lat0 = math.radians(reference[0])
-    w = 1.0 - WGS84_E2 * math.sin(lat0) ** 2
-    m = WGS84_A_M * (1.0 - WGS84_E2) / w**1.5
-    n = WGS84_A_M / math.sqrt(w)
-    lat = reference[0] + np.degrees(north_m / m)
-    lon = reference[1] + np.degrees(east_m / (n * math.cos(lat0)))
-    return lat, lon
 
 
 def attitude_deg(states: pd.DataFrame) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -32,7 +32,7 @@ import shlex
 import sys
 from contextlib import ExitStack
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 from encounters.errors import InputError
 from harness.batch.errors import SchedulerUnreachable, interrupted_words
@@ -273,9 +273,10 @@ def manifest(spec: BatchSpec, args: argparse.Namespace) -> Manifest:
 
 def flown_volumes(config: LoopConfig | None, equipages: tuple[str, ...]) -> dict[str, JsonObject]:
     """manifest.json's "volumes": each equipped equipage's cylinder, by the function its
-    planner flies with (planner.volumes)."""
-    from harness.flight.config import LoopConfig
-    from planner.volumes import planning_cylinder, protected_cylinder
+    planner flies with (planner.volumes), and a local-level planner's fallback volumes (the
+    configs it plans again with, in turn, when a plan does not clear its own)."""
+    from harness.flight.config import LocalLevelSettings, LoopConfig
+    from planner.volumes import fallback_configs, planning_cylinder, protected_cylinder
     from reports.conditions import PLANNERS
 
     config = config if config is not None else LoopConfig()  # the runner's default
@@ -285,7 +286,10 @@ def flown_volumes(config: LoopConfig | None, equipages: tuple[str, ...]) -> dict
             continue
         settings = getattr(config, PLANNERS[eq][1])
         if hasattr(settings, "h_s"):
-            out[eq] = {"volume": "planning", **planning_cylinder(settings).to_dict()}
+            local = cast(LocalLevelSettings, config.settings(eq))  # a planner's: local-level's
+            out[eq] = {"volume": "planning", **planning_cylinder(settings).to_dict(),
+                       "fallbacks": [planning_cylinder(c).to_dict() for c in fallback_configs(
+                           settings, local.fallback_volumes_m)]}
         else:
             out[eq] = {"volume": "protected", **protected_cylinder(settings).to_dict()}
     return out
@@ -315,13 +319,10 @@ def _in_batch(indices: set[int], spec: BatchSpec) -> set[int]:
 
 def finish(run_dir: Where) -> JsonObject:
     """encounters.csv, summary.json, summary.csv and report.html from the parts
-    (reports.build_report), and the summary."""
-    from reports import build_report
-    from reports.rundir.files import load_file
+    (reports.build_report), and the summary written."""
+    from reports.build import build_report_with_summary
 
-    build_report(run_dir)
-    summary: JsonObject = json.loads(load_file(run_dir, "summary.json"))
-    return summary
+    return build_report_with_summary(run_dir)[1]
 
 
 def main(args: argparse.Namespace) -> int:
