@@ -7,8 +7,10 @@ measured again), and the stored batch rows before and after the physics changed.
     python docs/fidelity.py --before REV   # the rows' "before" from git revision REV
 
 Every "wellclear" figure is measured in JSBSim here; every "book" figure is computed by
-tests/aircraft/oracles/book.py (the book's equations and values) except the two of its
-chapter 6 autopilot (the +50 m step), which are the issue's own rebuild and are marked so.
+tests/aircraft/oracles/book.py (the book's equations, and the values of the authors' current
+parameter file: App. E's with C_D_p 0.043, their 2025 correction of the printed 0) except the
++50 m step's (the book's chapter 6 autopilot flown independently: issue 26's figures, and issue
+14's peak climb rate) and the course step's sideslip (issue 14's), which are marked so.
 """
 
 from __future__ import annotations
@@ -51,8 +53,13 @@ ISSUE_BEFORE = {
     "rdot": -0.83,
     "beta90": 4.9,
 }
-# the book's chapter 6 successive-loop autopilot on the +50 m step (the issue's rebuild)
-BOOK_STEP_RISE_S, BOOK_STEP_PEAK_MPS, BOOK_BETA90_DEG = 4.45, 9.2, 2.9
+# the book's chapter 6 successive-loop design on the +50 m step with the airframe's 7 m/s climb
+# limit, flown independently (issue 26): 10-90 % rise and time to 90 %, ranges, s; issue 14's
+# 4.45 s rise is not what that design gives. The peak climb rate and the sideslip are issue 14's.
+BOOK_STEP_RISE_S, BOOK_STEP_T90_S = (5.0, 5.4), (6.1, 6.6)
+BOOK_STEP_PEAK_MPS, BOOK_BETA90_DEG = 9.2, 2.9
+# the authors' parameter files since their 2025 correction; App. E's printed table has 0
+CD_P_CURRENT = 0.043
 
 
 def load() -> jsbsim.FGFDMExec:
@@ -266,8 +273,16 @@ def ratio(a: float, b: float) -> str:
     return f"{a / b:.2f}"
 
 
+def ratio_range(a: float, b: tuple[float, float]) -> str:
+    """a against a range b: the ratio to its top, then to its bottom."""
+    return f"{a / b[1]:.2f}-{a / b[0]:.2f}"
+
+
 def figures_table() -> str:
-    own = book.Book()
+    # the book's model as the authors' parameter file has it now; App. E's printed C_D_p 0 in
+    # parentheses where it matters (the climb and the top speed)
+    own = book.Book().with_cd_p(CD_P_CURRENT)
+    printed = book.Book()
     same = book.Book.wellclear()
     trim22 = Ownship((0.0, 0.0, -ALTITUDE_M), 0.0, 22.0).trim
     b22 = own.trim(22.0, altitude_m=ALTITUDE_M)
@@ -277,11 +292,12 @@ def figures_table() -> str:
         25.0, roll_rad=math.radians(30.0), altitude_m=ALTITUDE_M, sideslip_rad=beta
     )
     climb, drag, full, shaft = excess_power_climb()
-    b_climb, b_climb_cdp = own.climb_rate(22.0, ALTITUDE_M), same.climb_rate(22.0, ALTITUDE_M)
+    b_climb = own.climb_rate(22.0, ALTITUDE_M)
+    b_climb_printed = printed.climb_rate(22.0, ALTITUDE_M)
     step = altitude_step()
     step_turb = altitude_step("moderate")
     vmax, b_vmax = max_level_speed(), own.max_level_speed(ALTITUDE_M)
-    b_vmax_cdp = same.max_level_speed(ALTITUDE_M)
+    b_vmax_printed = printed.max_level_speed(ALTITUDE_M)
     cl_max = lift_maximum()
     b_cl, b_alpha = book.lift_coefficient_max()
     stall, b_stall = book.stall_speed(cl_max), book.stall_speed(b_cl)
@@ -305,25 +321,28 @@ def figures_table() -> str:
         f"{d(b_turn_beta.turn_rate_rps):.2f} at the sideslip flown | "
         f"{ratio(rate, b_turn.turn_rate_rps)}, {ratio(rate, b_turn_beta.turn_rate_rps)} |",
         f"| full-throttle climb at 22 m/s | {ib['climb']} m/s | {climb:.2f} m/s | "
-        f"{b_climb:.2f} m/s ({b_climb_cdp:.2f} with C_D_p 0.043) | {ratio(climb, b_climb)} "
-        f"({ratio(climb, b_climb_cdp)}) |",
-        f"| +50 m altitude step: 10-90 % rise | {ib['rise']} s | {step['rise']:.2f} s "
-        f"(90 % at {step['t90']:.2f} s) | {BOOK_STEP_RISE_S} s (ch. 6 loop closure, the issue's) | "
-        f"{ratio(step['rise'], BOOK_STEP_RISE_S)} |",
+        f"{b_climb:.2f} m/s ({b_climb_printed:.2f} with App. E's superseded C_D_p 0) | "
+        f"{ratio(climb, b_climb)} ({ratio(climb, b_climb_printed)}) |",
+        f"| +50 m altitude step: 10-90 % rise (time to 90 %) | {ib['rise']} s | "
+        f"{step['rise']:.2f} s ({step['t90']:.2f} s) | "
+        f"{BOOK_STEP_RISE_S[0]}-{BOOK_STEP_RISE_S[1]} s ({BOOK_STEP_T90_S[0]}-{BOOK_STEP_T90_S[1]}"
+        " s): the ch. 6 design with the 7 m/s climb limit, flown independently (issue 26's) | "
+        f"{ratio_range(step['rise'], BOOK_STEP_RISE_S)} "
+        f"({ratio_range(step['t90'], BOOK_STEP_T90_S)}) |",
         f"| peak climb rate in that step | {ib['peak']} m/s | {step['peak']:.2f} m/s | "
-        f"{BOOK_STEP_PEAK_MPS} m/s (the issue's) | {ratio(step['peak'], BOOK_STEP_PEAK_MPS)} |",
+        f"{BOOK_STEP_PEAK_MPS} m/s (issue 14's) | {ratio(step['peak'], BOOK_STEP_PEAK_MPS)} |",
         f"| maximum level speed | {ib['vmax']} m/s | {vmax:.1f} m/s | {b_vmax:.1f} m/s "
-        f"({b_vmax_cdp:.1f} with C_D_p 0.043) | {ratio(vmax, b_vmax)} "
-        f"({ratio(vmax, b_vmax_cdp)}) |",
+        f"({b_vmax_printed:.1f} with App. E's superseded C_D_p 0) | {ratio(vmax, b_vmax)} "
+        f"({ratio(vmax, b_vmax_printed)}) |",
         f"| 1 g stall (sea level) | {ib['stall']} m/s | {stall:.2f} m/s (C_L,max {cl_max:.3f}) | "
         f"{b_stall:.2f} m/s (C_L,max {b_cl:.3f} at {b_alpha:.3f} rad) | {ratio(stall, b_stall)} |",
         f"| +5 deg aileron: r-dot | {ib['rdot']} rad/s^2 | {rdot:+.3f} rad/s^2 | "
         f"{b_rdot:+.3f} rad/s^2 | {ratio(rdot, b_rdot)} |",
         f"| sideslip peak in a 90 deg course step | {ib['beta90']} deg | {beta90:.2f} deg | "
-        f"{BOOK_BETA90_DEG} deg (the issue's) | {ratio(beta90, BOOK_BETA90_DEG)} |",
+        f"{BOOK_BETA90_DEG} deg (issue 14's) | {ratio(beta90, BOOK_BETA90_DEG)} |",
     ]
     b_full = book.propeller(1.0, 22.0, book.density(ALTITUDE_M))[0]
-    b_drag = same.trim(22.0, altitude_m=ALTITUDE_M).thrust_n
+    b_drag = own.trim(22.0, altitude_m=ALTITUDE_M).thrust_n
     b_excess = (b_full - b_drag) * 22.0 / (book.MASS_KG * book.G)
     notes = [
         "",
@@ -334,16 +353,17 @@ def figures_table() -> str:
         "",
         f"The climb: the motor is the book's (V_in = 44.4 V x throttle); at 22 m/s level the "
         f"propeller's thrust is {drag:.2f} N (the drag), at full throttle {full:.2f} N, so the "
-        f"excess power gives {climb:.2f} m/s. The book's 8.57 m/s is with App. E's C_D_p = 0 "
-        f"(an L/D of ~65); with our C_D_p 0.043 the book's model climbs {b_climb_cdp:.2f} m/s "
-        f"(a steady climb trim; the excess-power figure of the same model is "
-        f"{b_excess:.2f}). "
+        f"excess power gives {climb:.2f} m/s. The book's model with the authors' current "
+        f"C_D_p {CD_P_CURRENT} climbs {b_climb:.2f} m/s (a steady climb trim; the "
+        f"excess-power figure of the same model is {b_excess:.2f}); with App. E's printed "
+        f"C_D_p = 0 (an L/D of ~65, the parameter file before its 2025 correction) it would "
+        f"climb {b_climb_printed:.2f} m/s. "
         f"Shaft power at 22 m/s cruise: {shaft:.0f} W.",
         "",
         f"The sideslip in a 90 deg course step is C_n_p's, not the cross inertia's: the same "
         f"flight with the book's C_n_p +0.069 peaks at {beta90_cnp:.2f} deg, with the old "
         f"+0.1204 ixz at {beta90_ixz:.2f} deg (copies of the model, flown here). The model "
-        "keeps its C_n_p -0.069 (see Expected differences).",
+        "keeps its C_n_p -0.069 (see Differences).",
     ]
     return "\n".join(lines + notes)
 
@@ -483,10 +503,17 @@ EXPLANATIONS = """## What changed and why
   44.4 V, the 20 in propeller's C_T(J), C_Q(J)) in the FCS's Throttle channel, its thrust and
   torque applied as external forces; the throttle is V_in / V_max. JSBSim's electric engine
   (constant power x throttle, 1100 W) is gone.
-- **Expected differences from the book's own values:** C_D_p 0.043 (App. E's 0 gives an
-  L/D of ~65): more throttle in trim (0.70 against 0.60 at 22 m/s) and a 7 m/s climb
-  instead of 8.6; C_n_p -0.069; the elevator's drag C_D_de |de| (the book: C_D_de de). With
-  the three applied (oracles.book.Book.wellclear()) the trims agree within 0.5 %.
+- **C_D_p 0.043 is the book's value now.** The authors' parameter file was corrected from
+  App. E's printed C_D_p = 0 (an L/D of ~65) to 0.043 in 2025, so the table's "book's model"
+  is that file; against the printed 0 the climb and top-speed ratios would be the ones in
+  parentheses (more throttle in trim with 0.043: 0.70 against 0.60 at 22 m/s).
+- **Differences from the authors' files:** C_n_p -0.069, the sign of their MATLAB and
+  Simulink files; their Python file has +0.069. We follow the negative
+  sign: a roll rate yaws a wing against the roll (adverse yaw), and the usual wing estimate
+  C_n_p ~ -C_L/8 gives -0.08 at the 22 m/s trim's C_L of 0.67; the stored rows are flown with
+  it; the course step's sideslip above is its doing. And the elevator's drag C_D_de |de| (the
+  book: C_D_de de, which a negative trim elevator makes a thrust). With these applied
+  (oracles.book.Book.wellclear()) the trims agree within 0.5 %.
 - **The vertical channel** is the same successive loop, retuned: altitude gain 0.25 -> 0.7 /s,
   climb limit 3 -> 7 m/s (the airframe's sustained full-throttle climb), descent limit 4 m/s
   (faster descents gain airspeed in updrafts: 5 m/s added 1.3 m/s in moderate turbulence),

@@ -11,11 +11,15 @@
          s = sigma(alpha) the book's stall blend (M = 50, alpha0 = 0.47), tabulated below,
          plus CL_q q c/(2V) and CL_de de.
   Drag:  CD(alpha) = (1 - s) (CD_p + (CL0 + CLa alpha)^2 / (pi e AR)) + s (CD_p + 2 sin^2 alpha)
-         with CD_p = 0.043 (the book's C_D0): its table lists C_D_p = 0, which gives an
-         unrealistic L/D of about 65; plus CD_de |de|.
+         with CD_p = 0.043, the value of the authors' parameter files since their 2025
+         correction (App. E's printed table has C_D_p = 0, an L/D of about 65: superseded);
+         plus CD_de |de|.
   Surfaces (Beard's signs): de > 0 trailing edge down (nose down), da > 0 rolls right,
-  dr > 0 yaws left.  C_n_p = -0.069.  Travel: elevator +-45 deg (the book's trim needs
-  -12 deg at 22 m/s and ~-40 deg at 14 m/s), aileron and rudder +-25 deg.
+  dr > 0 yaws left.  C_n_p = -0.069 as in the authors' MATLAB and Simulink files (their
+  Python file has +0.069): the negative sign is the wing's adverse yaw in a roll,
+  C_n_p ~ -C_L/8 (-0.08 at the 22 m/s trim), and the stored rows are flown with it.
+  Travel: elevator +-45 deg (the book's trim needs -12 deg at 22 m/s and ~-40 deg at
+  14 m/s), aileron and rudder +-25 deg.
   Trim: harness.flight.trim trims the model itself (JSBSim's trim cannot start the electric
   propeller from rest), writing fcs/{elevator,aileron,rudder,throttle}-cmd-norm.
 -->

@@ -5,14 +5,16 @@
   Sources (SI units, angles in radians, body axes):
   [G]  K. Gryte, R. Hann, M. Alam, J. Rohac, T. A. Johansen, T. I. Fossen, "Aerodynamic
        modeling of the Skywalker X8 fixed-wing unmanned aerial vehicle", ICUAS 2018, Dallas.
-  [P]  x8_param.mat, the parameter file the authors published with [G] (github.com/krisgry/x8;
-       the same values are read by PyFly, github.com/eivindeb/pyfly).  Its README states the
+  [P]  x8_param.mat, the parameter file the authors published with [G] (github.com/krisgry/x8).
+       PyFly (github.com/eivindeb/pyfly) ships an x8_param.mat of its own that differs from
+       [P] in C_m_0, C_m_alpha, C_prop and k_motor; none of PyFly's values is used here
+       except [N]'s stall blend below.  [P]'s README states the
        file's three departures from [G]'s tables, kept here: C_n_r is six times XFLR5's
        value (-0.072: XFLR5 under-predicts the winglets), C_l_0 = C_n_0 = C_Y_0 = 0 (symmetry;
        the tunnel's offsets came from the mounting), and C_m_0 0.0227, C_m_alpha -0.4629,
        C_m_de -0.2292 (fitted to flight experience, see [G]'s discussion).
   [N]  [G]'s nonlinear lift model (Beard & McLain's stall blend, eq. 4.10, fitted to the
-       wind-tunnel data): M = 50, alpha_0 = 0.2670 rad (as PyFly quotes it).
+       wind-tunnel data): M = 50, alpha_0 = 0.2670 rad (as PyFly quotes it: [P] has no stall).
 
   Mass 3.364 kg, inertia [P]: Jx 1.2290, Jy 0.1702, Jz 0.8808, Jxz 0.9343 kg m^2 (Beard's
   Jxz = integral of x z dm; JSBSim's <ixz> is minus that: -0.9343).  [P]'s README calls the
