@@ -46,6 +46,12 @@ def _exit_with(driver_pid: int) -> None:
             pass
 
 
+# What a worker imports to fly (the flight, JSBSim, the rows' pandas and pyarrow): imported
+# once by the forkserver as the pool starts, beside the driver's own start-up, so that each
+# worker forked from it starts warm instead of importing them itself.
+WORKER_PRELOAD = ("harness.batch.runner", "harness.flight.loop")
+
+
 def _start_forkserver() -> None:
     """Start multiprocessing's forkserver with SIGTERM ignored (it, and the workers it forks,
     inherit that), so that a SIGTERM sent to the whole process group stops the driver alone,
@@ -56,6 +62,7 @@ def _start_forkserver() -> None:
     main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, signal.SIG_IGN) if main else None
     try:
+        forkserver.set_forkserver_preload(["__main__", *WORKER_PRELOAD])
         forkserver.ensure_running()
     finally:
         if main:

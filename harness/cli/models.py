@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 
-from encounters.mitll import vendored_descriptions, vendored_models
 from encounters.random_model import MODELS_DIR, shipped_models
 
 HELP = "list the encounter models shipped (the names --model takes) and the MIT LL files"
@@ -23,6 +22,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from encounters.mitll import vendored_descriptions, vendored_models
+
     del args
     models = shipped_models()
     width = max(len(name) for name, _, _ in models)

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from encounters.errors import InputError
 from harness.cli.common import argument_error, run_dir_error
+from reports.rundir.cleanup import clean
 from reports.rundir.errors import RunDirError
 from reports.rundir.files import (
     COMMITS,
@@ -28,7 +29,6 @@ from reports.rundir.files import (
 )
 from reports.rundir.locks import claim
 from reports.rundir.manifest import written_by
-from reports.rundir.parts import clean
 
 # What each command writes at the top of its folder (besides the bookkeeping below).
 RUN_FILES = ("manifest.json", "summary.json", "trajectory.csv", "encounter.png",

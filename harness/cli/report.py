@@ -20,7 +20,6 @@ import shlex
 
 from encounters.errors import InputError
 from harness.cli.common import note_takeover, out_location, run_dir_error
-from reports.rundir.checks import check_parts
 from reports.rundir.errors import ForeignRunDir, RunDirError
 from reports.rundir.locks import claim
 from reports.rundir.manifest import read_manifest
@@ -36,6 +35,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from reports import build_report
+    from reports.rundir.checks import check_parts  # pandas: only when a report is built
 
     command = shlex.join(["wellclear", "report", str(args.run_dir)])
     where = out_location(args.run_dir, "DIR")

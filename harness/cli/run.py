@@ -40,8 +40,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import pandas as pd
-
 from harness.cli.common import (
     add_aircraft_flag,
     add_config_flag,
@@ -60,10 +58,9 @@ from harness.equipages import EQUIPAGES
 from reports.rundir.errors import RunDirError
 from reports.rundir.files import MANIFEST, Location, write_atomic, write_json
 from reports.rundir.locks import claim
-from reports.rundir.parts import clean
-from reports.rundir.schema import WAYPOINT_OBJECT
 
 if TYPE_CHECKING:
+    import pandas as pd
     from matplotlib.figure import Figure
 
     from harness.flight.results import EncounterResult
@@ -118,14 +115,16 @@ def _fly(
     config: Any,
     manifest: Manifest,
 ) -> int:
+    # pandas, matplotlib and jinja2 load after the flight: it starts without them
     from harness.flight.loop import run_encounter
-    from reports.encounter_page import encounter_page
-    from reports.trajectory_plots import encounter_figure, separation_figure
+    from reports.rundir.cleanup import clean
 
     out: Path = args.out
     clean(out)
     write_json(out / MANIFEST, manifest.to_dict())
     results = [run_encounter(encounter, eq, config, seed=args.seed) for eq in equipages]
+    from reports.encounter_page import encounter_page
+    from reports.trajectory_plots import encounter_figure, separation_figure
 
     summaries = {r.equipage: r.summary() for r in results}
     summary = summaries if len(results) > 1 else summaries[results[0].equipage]
@@ -198,6 +197,9 @@ def _command(args: argparse.Namespace) -> str:
 
 
 def trajectory_frame(results: Sequence[EncounterResult]) -> pd.DataFrame:
+    import pandas as pd
+
+    from reports.rundir.schema import WAYPOINT_OBJECT
     frames = [r.trajectory.assign(equipage=r.equipage) for r in results]
     for r in results:  # each planning cycle's waypoints, as a batch's tracks hold them
         planned = [(p.time_s, *w) for p in r.plans for w in p.waypoints_ned]

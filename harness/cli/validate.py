@@ -28,7 +28,6 @@ from dataclasses import fields
 from typing import Any
 
 from encounters import InputError, RandomModelConfig, load
-from encounters.mitll.model import MitllEncounterModel
 from encounters.random_model import model_from_toml, sample
 from encounters.tomlfile import read_toml
 
@@ -50,6 +49,8 @@ def _is_model(data: dict[str, Any]) -> bool:
 
 
 def main(args: argparse.Namespace) -> int:
+    from encounters.mitll.model import MitllEncounterModel  # scipy: only here
+
     bad = 0
     for path in args.files:
         try:

@@ -24,10 +24,9 @@ import math
 import time
 import traceback
 from collections.abc import Sequence
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
-import pandas as pd
 
 from encounters.validation import aircraft_of
 from harness.flight.config import LoopConfig
@@ -40,6 +39,9 @@ from harness.flight.planners import NoAvoidance, Planner, planner_for, sensor_ra
 from harness.flight.results import EncounterResult, IntruderMetrics, PlanRecord
 from harness.flight.surveillance import make_surveillance
 from planner import Decision
+
+if TYPE_CHECKING:
+    import pandas as pd  # loaded after the flight, for its trajectory: it starts sooner
 
 Vec3 = tuple[float, float, float]
 
@@ -385,6 +387,8 @@ def _result(
     wall_s: float,
     cfg: LoopConfig,
 ) -> EncounterResult:
+    import pandas as pd
+
     recorded = np.array(run.own_rec, dtype=np.float64).reshape(-1, 6)
     n = len(recorded)
     finite = np.isfinite(recorded[:, :3]).all(axis=1)
@@ -445,6 +449,8 @@ def _result(
 
 
 def _long(t: np.ndarray, name: str, pos: np.ndarray) -> pd.DataFrame:
+    import pandas as pd
+
     return pd.DataFrame(
         {
             "t_s": t,

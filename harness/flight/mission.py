@@ -10,14 +10,17 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from aircraft.data import AircraftData
 from harness.flight.errors import FlightParameterError
 from harness.flight.guidance import GuidanceConfig, PassedWaypoint, PathManager
 from harness.flight.ownship import Ownship, OwnshipSnapshot
+
+if TYPE_CHECKING:
+    import pandas as pd  # loaded for the trajectory, after the flight
 
 TRAJECTORY_COLUMNS = (
     "t_s",
@@ -89,6 +92,8 @@ class TrajectoryRecorder:
         return float(self._rows[-1][0].time_s) if self._rows else -math.inf
 
     def frame(self) -> pd.DataFrame:
+        import pandas as pd
+
         rows = self._rows
         pos = np.array([r[0].position_ned for r in rows], dtype=np.float64).reshape(-1, 3)
         return pd.DataFrame(

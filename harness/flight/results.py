@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    import pandas as pd  # loaded when a row is made, after the flight
 
 STATUSES = ("ok", "diverged", "planner_error", "timeout", "error")
 
@@ -157,6 +159,8 @@ class EncounterResult:
 
     def to_frame(self) -> pd.DataFrame:
         """One row with the contract's columns plus the encounter's geometry columns."""
+        import pandas as pd
+
         worst = self.worst
         nominal = self.nominal_path_length_m
         row: dict[str, object] = {
@@ -243,6 +247,8 @@ class EncounterResult:
 
 
 def _na(value: object) -> object:
+    import pandas as pd
+
     return pd.NA if value is None else value
 
 

@@ -5,7 +5,6 @@ cleaned up."""
 from __future__ import annotations
 
 import hashlib
-import os
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -13,12 +12,15 @@ from typing import Any
 import pandas as pd
 import pyarrow.parquet as pq
 
-from reports.rundir.commits import Commit, commit_name, commit_of, commits, committed, valid_commits
+# moved (no pandas needed to clean a folder), re-exported
+from reports.rundir.cleanup import clean as clean
+from reports.rundir.cleanup import part_files as part_files
+from reports.rundir.cleanup import track_files as track_files
+from reports.rundir.commits import Commit, commit_name, commit_of, committed, valid_commits
 from reports.rundir.errors import DuplicateRuns, PartError, StoreUnreachable
 from reports.rundir.files import (
     COMMITS,
     PARTS,
-    TMP_PREFIX,
     TRACKS,
     Location,
     Where,
@@ -45,14 +47,6 @@ def part_name(indices: Iterable[int]) -> str:
 
 def sha256(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
-
-
-def part_files(run_dir: str | os.PathLike[str]) -> list[Path]:
-    return sorted((Path(run_dir) / PARTS).glob("part-*.parquet"))
-
-
-def track_files(run_dir: str | os.PathLike[str]) -> list[Path]:
-    return sorted((Path(run_dir) / TRACKS).glob("part-*.parquet"))
 
 
 def nmac_by_equipage(rows: pd.DataFrame) -> dict[str, int]:
@@ -307,33 +301,3 @@ def read_tracks(
     tracks = pd.concat(frames, ignore_index=True)
     keys = [k for k in TRACK_SORT_KEYS if k in tracks]
     return tracks.sort_values(keys, kind="stable").reset_index(drop=True)
-
-
-def clean(run_dir: Where) -> None:
-    """Delete what an interrupted write leaves: temporary files, tracks without their part
-    (object store: parts and tracks without their commit record). Only the lock holder may
-    call it."""
-    loc = Location.of(run_dir)
-    if loc.remote:
-        records = {c.part for c in commits(loc)}
-        parts = set(loc.listing(PARTS))
-        for name in sorted(records - parts):  # a record without its part
-            loc.delete(COMMITS, commit_name(name))
-        for kind in (PARTS, TRACKS):
-            for name in loc.listing(kind):
-                if name not in records or name not in parts:
-                    loc.delete(kind, name)
-        return
-    root = loc.local()
-    for folder in (root, root / PARTS, root / TRACKS, root / COMMITS):
-        if folder.is_dir():
-            for tmp in folder.glob(f"{TMP_PREFIX}*"):
-                tmp.unlink()
-    parts = {p.name for p in part_files(root)}
-    for track in track_files(root):
-        if track.name not in parts:
-            track.unlink()
-    if (root / COMMITS).is_dir():
-        for record in (root / COMMITS).glob("part-*.json"):
-            if record.name.removesuffix(".json") + ".parquet" not in parts:
-                record.unlink()
