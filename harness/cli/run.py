@@ -200,6 +200,7 @@ def trajectory_frame(results: Sequence[EncounterResult]) -> pd.DataFrame:
     import pandas as pd
 
     from reports.rundir.schema import WAYPOINT_OBJECT
+
     frames = [r.trajectory.assign(equipage=r.equipage) for r in results]
     for r in results:  # each planning cycle's waypoints, as a batch's tracks hold them
         planned = [(p.time_s, *w) for p in r.plans for w in p.waypoints_ned]
