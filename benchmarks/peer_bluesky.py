@@ -604,7 +604,8 @@ def markdown(result: dict[str, Any], command: str) -> str:
     ]  # fmt: skip
     out = [
         f"`{command}`: {n} encounters of `wellclear sample --n {n} --seed {result['seed']}`, "
-        f"{result['rounds']} rounds in alternating order, medians; BlueSky "
+        f"{result['rounds']} round{'s' if result['rounds'] != 1 else ''} in alternating order, "
+        f"medians; BlueSky "
         f"{result['bluesky']} (point masses, no performance envelope, {result['simdt_s']:g} s "
         f"steps). {result['date']}, commit {result['commit']}, load average "
         f"{result['load_before']} before and {result['load_after']} after.",

@@ -182,3 +182,28 @@ def test_without_bluesky_it_says_so_in_one_line_and_exits_0(python: str, tmp_pat
     assert done.returncode == 0, done.stderr
     assert done.stdout.splitlines() == [peer.skip_line(peer.default_venv())]
     assert "pip install bluesky-simulator" in done.stdout and done.stderr == ""
+
+
+def test_the_table_states_the_figures_it_is_given(peer: ModuleType) -> None:
+    runs = {"bluesky-single-off": (3.0, 2.0), "bluesky-single-mvp": (3.5, 2.5),
+            "bluesky-batched-off": (0.5, 0.2), "bluesky-batched-mvp": (0.6, 0.25),
+            "wellclear-none": (1.0, 0.1), "wellclear-mvp": (1.2, 0.3)}  # fmt: skip
+    same = {"n": 4, "nmac": {"agree": 4, "differ": [], "ours": 1, "theirs": 1},
+            "lowc": {"agree": 3, "differ": ["rnd-5-2"], "ours": 3, "theirs": 2}}  # fmt: skip
+    result = {
+        "medians": {k: {"start_s": s, "flight_s": f} for k, (s, f) in runs.items()},
+        "n": 4, "seed": 5, "rounds": 2, "workers": 1, "bluesky": "1.1.1", "simdt_s": 0.05,
+        "date": "D", "commit": "C", "load_before": "1.0", "load_after": "2.0", "skipped": [],
+        "verdicts_repeat": True,
+        "agreement": {"unequipped": {"single": same, "batched": same},
+                      "equipped": {"single": same, "batched": same}},
+    }  # fmt: skip
+    lines = peer.markdown(result, "cmd").splitlines()
+    assert "| BlueSky, the pairs in one sim (off / MVP) | 0.500 / 0.600 | 0.200 / 0.250 |" in lines
+    assert "| wellclear batch, none / mvp (1 worker) | 1.000 / 1.200 | 0.100 / 0.300 |" in lines
+    # 0.1 / 0.2 and 1.0 / 0.5
+    assert ("- wellclear none / BlueSky batched (unequipped): flight only 0.50, with start-up "
+            "2.00.") in lines  # fmt: skip
+    agree = [line for line in lines if line.startswith("- Unequipped")][0]
+    assert ("loss of well clear 3/4 (ours 3, BlueSky's 2; differ: rnd-5-2)") in agree
+    assert "NMAC 4/4 (ours 1, BlueSky's 1)" in agree
