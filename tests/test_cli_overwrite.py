@@ -131,6 +131,7 @@ def short(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     return model, folder / name
 
 
+@pytest.mark.slow  # flies JSBSim
 def test_run_replaces_an_earlier_run_only_with_force(
     short: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -151,6 +152,7 @@ def test_run_replaces_an_earlier_run_only_with_force(
     assert (out / "notes.txt").read_text() == "mine\n"
 
 
+@pytest.mark.slow  # flies JSBSim
 def test_batch_replaces_an_earlier_batch_only_with_force_and_never_a_run(
     short: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -233,6 +235,7 @@ def test_sample_replaces_its_own_earlier_file_only_with_force(
     assert "edited since `wellclear sample` wrote it or not written by it" in one_line(capsys)
 
 
+@pytest.mark.slow  # flies JSBSim
 def test_sweep_replaces_an_earlier_sweep_only_with_force(
     short: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

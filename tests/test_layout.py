@@ -7,7 +7,9 @@
 - nothing below the CLI imports the CLI;
 - no module over MAX_LINES lines (the soft cap) but those OVER_CAP names, each with its reason;
 - the planner stays liftable: the standard library, numpy and scipy only;
-- the CLI is the only code that names a command-line flag.
+- the CLI is the only code that names a command-line flag;
+- every test that flies JSBSim, starts the CLI in a process of its own or starts a server (moto's
+  S3, Dask) is marked slow, so that `pytest -m "not slow"` stays the quick loop.
 """
 
 from __future__ import annotations
@@ -217,3 +219,290 @@ def test_only_the_cli_names_a_flag() -> None:
         for flag in _flags_named(name, path)
     ]
     assert named == []
+
+
+# -- the test tiers -----------------------------------------------------------------------------
+# Read from the tests' own code: a test is heavy if it, a function it calls or a fixture it takes
+# (in its module, an imported tests module or a conftest.py above it) does one of these.
+
+TESTS = ROOT / "tests"
+HEAVY_PACKAGES = {"jsbsim": "imports jsbsim", "moto": "imports moto",
+                  "distributed": "imports Dask", "dask": "imports Dask"}  # fmt: skip
+FLIGHT_CALLS = {"run_encounter", "Ownship", "bare_model"}  # each flies JSBSim
+SERVER_CALLS = {"DaskExecutor"}
+EXECUTOR_SERVERS = {"scheduler", "local_cluster"}  # make_executor's keywords that start Dask
+PROCESS_TARGETS = {"harness.cli": "starts the CLI", "moto.server": "starts moto's server"}
+SUBPROCESS = {"run", "Popen", "check_call", "check_output", "call"}
+
+
+def _is_slow_mark(node: ast.expr, aliases: set[str]) -> bool:
+    """`pytest.mark.slow`, a name bound to it, or a list of marks holding it."""
+    if isinstance(node, (ast.List, ast.Tuple)):
+        return any(_is_slow_mark(e, aliases) for e in node.elts)
+    if isinstance(node, ast.Call):
+        node = node.func
+    if isinstance(node, ast.Name):
+        return node.id in aliases
+    return (isinstance(node, ast.Attribute) and node.attr == "slow"
+            and isinstance(node.value, ast.Attribute) and node.value.attr == "mark")  # fmt: skip
+
+
+def _is_fixture(fn: ast.FunctionDef) -> str | None:
+    """The fixture's name if fn is one."""
+    for dec in fn.decorator_list:
+        call = dec if isinstance(dec, ast.Call) else None
+        target = call.func if call else dec
+        if isinstance(target, ast.Attribute) and target.attr == "fixture":
+            for kw in call.keywords if call else []:
+                if kw.arg == "name" and isinstance(kw.value, ast.Constant):
+                    return str(kw.value.value)
+            return fn.name
+    return None
+
+
+class _TestModule:
+    """One file under tests/: its functions, fixtures, imported names and slow marks."""
+
+    def __init__(self, name: str, source: str) -> None:
+        self.name = name
+        self.tree = ast.parse(source)
+        self.functions: dict[str, ast.FunctionDef] = {}
+        self.fixtures: dict[str, str] = {}  # fixture name -> function name
+        self.imported: dict[str, tuple[str, str]] = {}  # bound name -> (module, attribute)
+        self.tests: dict[str, tuple[ast.FunctionDef, bool]] = {}  # id -> (test, marked slow)
+        package = name.rpartition(".")[0] if not name.endswith(".conftest") else name[:-9]
+        aliases: set[str] = set()
+        module_slow = False
+        for node in self.tree.body:
+            if isinstance(node, ast.Import):
+                for a in node.names:
+                    self.imported[a.asname or a.name.split(".")[0]] = (a.name, "")
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                if node.level:
+                    up = package.split(".")[: len(package.split(".")) - node.level + 1]
+                    base = ".".join([*up, base] if base else up)
+                for a in node.names:
+                    self.imported[a.asname or a.name] = (base, a.name)
+            elif isinstance(node, ast.Assign) and len(node.targets) == 1 and isinstance(
+                    node.targets[0], ast.Name):  # fmt: skip
+                if node.targets[0].id == "pytestmark":
+                    module_slow = _is_slow_mark(node.value, aliases)
+                elif _is_slow_mark(node.value, set()):
+                    aliases.add(node.targets[0].id)
+        # a heavy package imported at the top makes every test of the module heavy
+        self.module_reasons = [f"{HEAVY_PACKAGES[m.split('.')[0]]} (its module)"
+                               for m, _ in self.imported.values()
+                               if m.split(".")[0] in HEAVY_PACKAGES][:1]  # fmt: skip
+        for node in self.tree.body:
+            if isinstance(node, ast.FunctionDef):
+                self.functions[node.name] = node
+                fixture = _is_fixture(node)
+                if fixture:
+                    self.fixtures[fixture] = node.name
+                elif node.name.startswith("test"):
+                    slow = module_slow or any(_is_slow_mark(d, aliases)
+                                              for d in node.decorator_list)  # fmt: skip
+                    self.tests[node.name] = (node, slow)
+            elif isinstance(node, ast.ClassDef) and node.name.startswith("Test"):
+                cls_slow = module_slow or any(_is_slow_mark(d, aliases)
+                                              for d in node.decorator_list)  # fmt: skip
+                for fn in node.body:
+                    if isinstance(fn, ast.FunctionDef) and fn.name.startswith("test"):
+                        slow = cls_slow or any(_is_slow_mark(d, aliases)
+                                               for d in fn.decorator_list)  # fmt: skip
+                        self.tests[f"{node.name}::{fn.name}"] = (fn, slow)
+
+
+def _direct_reasons(module: _TestModule, fn: ast.FunctionDef) -> list[str]:
+    """What fn itself does that makes a test heavy."""
+    heavy_names = {bound: HEAVY_PACKAGES[mod.split(".")[0]]
+                   for bound, (mod, _) in module.imported.items()
+                   if mod.split(".")[0] in HEAVY_PACKAGES}  # fmt: skip
+    reasons: list[str] = []
+    strings: set[str] = set()
+    spawns = False
+    for node in ast.walk(fn):
+        if isinstance(node, (ast.Import, ast.ImportFrom)):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else [
+                node.module or ""]
+            reasons += [HEAVY_PACKAGES[n.split(".")[0]] for n in names
+                        if n.split(".")[0] in HEAVY_PACKAGES]  # fmt: skip
+        elif isinstance(node, ast.Name) and node.id in heavy_names:
+            reasons.append(heavy_names[node.id])
+        elif isinstance(node, ast.Constant) and isinstance(node.value, str):
+            strings.add(node.value)
+        elif isinstance(node, ast.Call):
+            f = node.func
+            called = f.id if isinstance(f, ast.Name) else f.attr if isinstance(
+                f, ast.Attribute) else ""  # fmt: skip
+            if called in FLIGHT_CALLS:
+                reasons.append(f"flies JSBSim ({called})")
+            elif called in SERVER_CALLS or called == "make_executor" and any(
+                    kw.arg in EXECUTOR_SERVERS for kw in node.keywords):  # fmt: skip
+                reasons.append(f"starts Dask ({called})")
+            origin = (module.imported.get(f.id, ("", ""))[0] if isinstance(f, ast.Name)
+                      else module.imported.get(f.value.id, ("", ""))[0]
+                      if isinstance(f, ast.Attribute) and isinstance(f.value, ast.Name)
+                      else "")  # fmt: skip
+            spawns |= origin == "subprocess" and called in SUBPROCESS
+    if spawns:
+        reasons += [why for target, why in PROCESS_TARGETS.items() if target in strings]
+    return reasons
+
+
+class _TestSuite:
+    """Every module under tests/, and which of their tests are heavy, and why."""
+
+    def __init__(self, sources: dict[str, str]) -> None:
+        self.modules = {name: _TestModule(name, text) for name, text in sources.items()}
+        self._memo: dict[tuple[str, str], list[tuple[str, tuple[str, ...]]]] = {}
+
+    def _fixture(self, module: str, name: str) -> tuple[str, str] | None:
+        """Where pytest finds fixture `name` for a test in module: the module (defined or
+        imported there), then each conftest.py up to tests/."""
+        mod = self.modules[module]
+        if name in mod.fixtures:
+            return module, mod.fixtures[name]
+        if name in mod.imported:
+            src, attr = mod.imported[name]
+            if src in self.modules and attr in self.modules[src].fixtures:
+                return src, self.modules[src].fixtures[attr]
+        package = module.rpartition(".")[0]
+        while package:
+            conftest = self.modules.get(f"{package}.conftest")
+            if conftest and name in conftest.fixtures:
+                return conftest.name, conftest.fixtures[name]
+            package = package.rpartition(".")[0]
+        return None
+
+    def reasons(self, module: str, function: str,
+                fn: ast.FunctionDef | None = None) -> list[tuple[str, tuple[str, ...]]]:
+        """Why the function is heavy, each with the functions and fixtures that lead to what
+        does it; [] if it is not."""
+        key = (module, function)
+        if key in self._memo:
+            return self._memo[key]
+        self._memo[key] = []  # a cycle adds nothing
+        mod = self.modules[module]
+        fn = fn or mod.functions[function]
+        is_test = function in mod.tests
+        takes_fixtures = is_test or function in mod.fixtures.values()  # a helper's are arguments
+        found = [(why, ()) for why in [*(mod.module_reasons if is_test else []),
+                                        *_direct_reasons(mod, fn)]]  # fmt: skip
+        uses: list[tuple[str, str]] = []
+        for node in ast.walk(fn):
+            if isinstance(node, ast.Name) and node.id != function:
+                if node.id in mod.functions:
+                    uses.append((module, node.id))
+                elif node.id in mod.imported:
+                    src, attr = mod.imported[node.id]
+                    if src in self.modules and attr in self.modules[src].functions:
+                        uses.append((src, attr))
+        for arg in [*fn.args.posonlyargs, *fn.args.args, *fn.args.kwonlyargs]:
+            where = self._fixture(module, arg.arg) if takes_fixtures else None
+            if where:
+                uses.append(where)
+        for dec in fn.decorator_list:  # @pytest.mark.usefixtures("name")
+            if isinstance(dec, ast.Call) and getattr(dec.func, "attr", "") == "usefixtures":
+                for a in dec.args:
+                    where = self._fixture(module, str(getattr(a, "value", "")))
+                    if where:
+                        uses.append(where)
+        for src, name in uses:
+            found += [(why, (name, *path)) for why, path in self.reasons(src, name)[:1]]
+        self._memo[key] = found
+        return found
+
+    def heavy_tests(self) -> dict[str, tuple[str, bool]]:
+        """test id -> (the first reason it is heavy, marked slow), for every heavy test."""
+        out = {}
+        for name, mod in self.modules.items():
+            for test, (fn, slow) in mod.tests.items():
+                found = self.reasons(name, test, fn)
+                if found:
+                    why, path = found[0]
+                    via = f" (via {' -> '.join(path)})" if path else ""
+                    out[f"{name.replace('.', '/')}.py::{test}"] = (why + via, slow)
+        return out
+
+
+@functools.cache
+def _suite() -> _TestSuite:
+    return _TestSuite({_module_name(p): p.read_text() for p in sorted(TESTS.rglob("*.py"))
+                       if "data" not in p.relative_to(TESTS).parts})  # fmt: skip
+
+
+def test_the_tier_check_sees_heavy_tests() -> None:
+    # Guards the check below against a reader that finds nothing: one test of each kind.
+    heavy = _suite().heavy_tests()
+    assert heavy["tests/harness/test_damaged_parts.py::test_a_run_directory_written_before_"
+                 "checksums_still_reads"][0] == "starts the CLI (via intact -> wellclear)"
+    assert heavy["tests/reports/test_build.py::test_build_report_writes_every_output"
+                 ][0] == "starts the CLI (via run_copy -> batch_dir -> run_batch)"
+    assert heavy["tests/aircraft/test_book_figures.py::test_the_stall_speed_is_the_book_s"
+                 ][0] == "imports jsbsim (its module)"
+    tls = _suite().reasons("tests.harness.test_tls_cluster",
+                           "test_a_batch_through_the_tls_cluster_gives_the_local_pool_rows")
+    assert ("imports Dask", ("tls_address",)) in tls
+    assert heavy["tests/harness/test_object_store.py::test_an_unreachable_endpoint_is_one_line_"
+                 "and_exit_2"][0] == "starts moto's server (via s3_env)"
+    assert heavy["tests/harness/test_plugins.py::test_a_plugin_flies_by_jsbsim_and_one_that_"
+                 "raises_is_a_planner_error"][0] == "flies JSBSim (run_encounter)"
+    assert "tests/test_layout.py::test_only_the_cli_names_a_flag" not in heavy
+
+
+def test_the_tier_check_reads_marks_and_fixtures() -> None:
+    conftest = """
+import subprocess, sys
+import pytest
+
+@pytest.fixture(scope="session")
+def flown():
+    return subprocess.run([sys.executable, "-m", "harness.cli", "batch"])
+"""
+    module = """
+import pytest
+from subprocess import Popen
+slow = pytest.mark.slow
+
+def start(tmp_path):
+    return Popen(["python", "-m", "moto.server"])
+
+def test_by_fixture(flown):
+    pass
+
+def test_by_helper():
+    start(None)
+
+@slow
+def test_marked_by_alias(flown):
+    pass
+
+@pytest.mark.slow
+def test_marked(flown):
+    pass
+
+def test_quick(tmp_path):
+    assert "harness.cli" in str(tmp_path)  # names the CLI, starts nothing
+"""
+    suite = _TestSuite({"tests.x.conftest": conftest, "tests.x.test_y": module})
+    assert suite.heavy_tests() == {
+        "tests/x/test_y.py::test_by_fixture": ("starts the CLI (via flown)", False),
+        "tests/x/test_y.py::test_by_helper": ("starts moto's server (via start)", False),
+        "tests/x/test_y.py::test_marked_by_alias": ("starts the CLI (via flown)", True),
+        "tests/x/test_y.py::test_marked": ("starts the CLI (via flown)", True),
+    }
+    marked = _TestSuite({"tests.x.conftest": conftest,
+                         "tests.x.test_y": "import pytest\npytestmark = [pytest.mark.slow]\n"
+                         + module}).heavy_tests()  # fmt: skip
+    assert len(marked) == 4 and all(slow for _, slow in marked.values())
+    flies = _TestSuite({"tests.test_z": "import jsbsim\ndef test_a():\n    pass\n"})
+    assert flies.heavy_tests() == {"tests/test_z.py::test_a": ("imports jsbsim (its module)",
+                                                                 False)}  # fmt: skip
+
+
+def test_every_heavy_test_is_in_the_slow_tier() -> None:
+    unmarked = sorted(f"{test}: {why}" for test, (why, slow) in _suite().heavy_tests().items()
+                      if not slow)  # fmt: skip
+    assert unmarked == []

@@ -109,6 +109,7 @@ def test_the_wind_comment_is_the_encounter_s_wind(
     assert encounters.load(out).environment.wind_ned == pytest.approx(wind)
 
 
+@pytest.mark.slow  # flies JSBSim
 def test_a_two_state_file_imports_and_flies_on_along_its_last_velocities(tmp_path: Path) -> None:
     encounter, states = encounter_from_daa(NASA / "short.daa")
     assert float(states.times_s.max()) == 1.0
@@ -184,6 +185,7 @@ def daidalus() -> dict[str, list[list[str]]]:
     return out
 
 
+@pytest.mark.slow  # starts Java (DAIDALUS's reader)
 @pytest.mark.parametrize("path", sorted([*NASA.glob("*.daa"), *OURS.glob("*.daa")]),
                          ids=lambda p: p.name)  # fmt: skip
 def test_every_state_is_the_one_daidalus_reads(

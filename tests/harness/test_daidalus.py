@@ -399,6 +399,7 @@ def test_without_jpype_one_line_and_exit_2() -> None:
         'install it: pip install "wellclear[daidalus]"']
 
 
+@pytest.mark.slow  # a new interpreter and its forkserver worker each load the harness and a JVM
 def test_the_jvm_starts_on_the_first_update_in_the_worker() -> None:
     """Building a planner starts no JVM; a forkserver worker's first update starts one there,
     and the driver has none after the batch."""

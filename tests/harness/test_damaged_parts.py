@@ -17,6 +17,8 @@ import pytest
 from reports.rundir.store import RunStore
 from tests.short_model import comparable
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 N = 4
 SEED = 5
 DAMAGED = "part-00000002-00000002.parquet"

@@ -9,6 +9,8 @@ from harness.batch.errors import SchedulerUnreachable
 from harness.batch.executors import make_executor
 from harness.cli.common import scheduler_error
 
+pytestmark = pytest.mark.slow  # waits out the Dask client's 15 s connect timeout (the slow tier)
+
 NOBODY = "tcp://127.0.0.1:9"  # the discard port: nothing listens there
 
 

@@ -20,6 +20,8 @@ from reports.rundir.store import RunStore
 from tests.harness.gate import Gate
 from tests.short_model import comparable
 
+pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
+
 N = 4
 SEED = 9
 

@@ -92,6 +92,7 @@ def test_a_config_table_sets_a_plugins_settings(on_path: None, tmp_path: Path) -
         assert problem in info.value.problem
 
 
+@pytest.mark.slow  # flies JSBSim
 def test_a_plugin_flies_by_jsbsim_and_one_that_raises_is_a_planner_error(
     on_path: None, tmp_path: Path
 ) -> None:
@@ -243,6 +244,7 @@ def test_an_installed_plugin_is_listed_checked_flown_and_pinned(tmp_path: Path) 
     assert _wellclear(python, "check-equipage", "turn-right").returncode == 0
 
 
+@pytest.mark.slow  # flies a batch (JSBSim in a worker)
 def test_a_run_directory_from_before_the_equipage_record_is_refused_on_resume(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
