@@ -226,13 +226,40 @@ def test_only_the_cli_names_a_flag() -> None:
 # (in its module, an imported tests module or a conftest.py above it) does one of these.
 
 TESTS = ROOT / "tests"
-HEAVY_PACKAGES = {"jsbsim": "imports jsbsim", "moto": "imports moto",
-                  "distributed": "imports Dask", "dask": "imports Dask"}  # fmt: skip
+HEAVY_PACKAGES = {
+    "jsbsim": "imports jsbsim",
+    "moto": "imports moto",
+    "distributed": "imports Dask",
+    "dask": "imports Dask",
+}
 FLIGHT_CALLS = {"run_encounter", "Ownship", "bare_model"}  # each flies JSBSim
 SERVER_CALLS = {"DaskExecutor"}
 EXECUTOR_SERVERS = {"scheduler", "local_cluster"}  # make_executor's keywords that start Dask
 PROCESS_TARGETS = {"harness.cli": "starts the CLI", "moto.server": "starts moto's server"}
 SUBPROCESS = {"run", "Popen", "check_call", "check_output", "call"}
+FLYING_COMMANDS = {"run", "batch", "sweep", "repair"}  # `main([...]) == 0` of one flies JSBSim
+
+
+def _first_word(
+    node: ast.expr, scope: dict[str, ast.FunctionDef], lists: dict[str, ast.expr], depth: int = 0
+) -> str | None:
+    """The command an argv expression starts with: a list, a name bound to one, a call of a
+    function returning one, or a list starting with one of those unpacked."""
+    if depth > 5:
+        return None
+    if isinstance(node, ast.List) and node.elts:
+        head = node.elts[0]
+        if isinstance(head, ast.Constant) and isinstance(head.value, str):
+            return head.value
+        if isinstance(head, ast.Starred):
+            return _first_word(head.value, scope, lists, depth + 1)
+    if isinstance(node, ast.Name) and node.id in lists:
+        return _first_word(lists[node.id], scope, lists, depth + 1)
+    if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id in scope:
+        for ret in ast.walk(scope[node.func.id]):
+            if isinstance(ret, ast.Return) and ret.value is not None:
+                return _first_word(ret.value, scope, lists, depth + 1)
+    return None
 
 
 def _is_slow_mark(node: ast.expr, aliases: set[str]) -> bool:
@@ -243,8 +270,12 @@ def _is_slow_mark(node: ast.expr, aliases: set[str]) -> bool:
         node = node.func
     if isinstance(node, ast.Name):
         return node.id in aliases
-    return (isinstance(node, ast.Attribute) and node.attr == "slow"
-            and isinstance(node.value, ast.Attribute) and node.value.attr == "mark")  # fmt: skip
+    return (
+        isinstance(node, ast.Attribute)
+        and node.attr == "slow"
+        and isinstance(node.value, ast.Attribute)
+        and node.value.attr == "mark"
+    )
 
 
 def _is_fixture(fn: ast.FunctionDef) -> str | None:
@@ -270,7 +301,7 @@ class _TestModule:
         self.fixtures: dict[str, str] = {}  # fixture name -> function name
         self.imported: dict[str, tuple[str, str]] = {}  # bound name -> (module, attribute)
         self.tests: dict[str, tuple[ast.FunctionDef, bool]] = {}  # id -> (test, marked slow)
-        package = name.rpartition(".")[0] if not name.endswith(".conftest") else name[:-9]
+        package = name.rpartition(".")[0]
         aliases: set[str] = set()
         module_slow = False
         for node in self.tree.body:
@@ -284,16 +315,21 @@ class _TestModule:
                     base = ".".join([*up, base] if base else up)
                 for a in node.names:
                     self.imported[a.asname or a.name] = (base, a.name)
-            elif isinstance(node, ast.Assign) and len(node.targets) == 1 and isinstance(
-                    node.targets[0], ast.Name):  # fmt: skip
+            elif (
+                isinstance(node, ast.Assign)
+                and len(node.targets) == 1
+                and isinstance(node.targets[0], ast.Name)
+            ):
                 if node.targets[0].id == "pytestmark":
                     module_slow = _is_slow_mark(node.value, aliases)
                 elif _is_slow_mark(node.value, set()):
                     aliases.add(node.targets[0].id)
         # a heavy package imported at the top makes every test of the module heavy
-        self.module_reasons = [f"{HEAVY_PACKAGES[m.split('.')[0]]} (its module)"
-                               for m, _ in self.imported.values()
-                               if m.split(".")[0] in HEAVY_PACKAGES][:1]  # fmt: skip
+        self.module_reasons = [
+            f"{HEAVY_PACKAGES[m.split('.')[0]]} (its module)"
+            for m, _ in self.imported.values()
+            if m.split(".")[0] in HEAVY_PACKAGES
+        ][:1]
         for node in self.tree.body:
             if isinstance(node, ast.FunctionDef):
                 self.functions[node.name] = node
@@ -301,50 +337,89 @@ class _TestModule:
                 if fixture:
                     self.fixtures[fixture] = node.name
                 elif node.name.startswith("test"):
-                    slow = module_slow or any(_is_slow_mark(d, aliases)
-                                              for d in node.decorator_list)  # fmt: skip
+                    slow = module_slow or any(
+                        _is_slow_mark(d, aliases) for d in node.decorator_list
+                    )
                     self.tests[node.name] = (node, slow)
             elif isinstance(node, ast.ClassDef) and node.name.startswith("Test"):
-                cls_slow = module_slow or any(_is_slow_mark(d, aliases)
-                                              for d in node.decorator_list)  # fmt: skip
+                cls_slow = module_slow or any(
+                    _is_slow_mark(d, aliases) for d in node.decorator_list
+                )
                 for fn in node.body:
                     if isinstance(fn, ast.FunctionDef) and fn.name.startswith("test"):
-                        slow = cls_slow or any(_is_slow_mark(d, aliases)
-                                               for d in fn.decorator_list)  # fmt: skip
+                        slow = cls_slow or any(_is_slow_mark(d, aliases) for d in fn.decorator_list)
                         self.tests[f"{node.name}::{fn.name}"] = (fn, slow)
 
 
 def _direct_reasons(module: _TestModule, fn: ast.FunctionDef) -> list[str]:
     """What fn itself does that makes a test heavy."""
-    heavy_names = {bound: HEAVY_PACKAGES[mod.split(".")[0]]
-                   for bound, (mod, _) in module.imported.items()
-                   if mod.split(".")[0] in HEAVY_PACKAGES}  # fmt: skip
+    heavy_names = {
+        bound: HEAVY_PACKAGES[mod.split(".")[0]]
+        for bound, (mod, _) in module.imported.items()
+        if mod.split(".")[0] in HEAVY_PACKAGES
+    }
     reasons: list[str] = []
     strings: set[str] = set()
     spawns = False
+    scope = {
+        **module.functions,
+        **{f.name: f for f in ast.walk(fn) if isinstance(f, ast.FunctionDef) and f is not fn},
+    }
+    lists = {
+        a.targets[0].id: a.value
+        for a in ast.walk(fn)
+        if isinstance(a, ast.Assign) and len(a.targets) == 1 and isinstance(a.targets[0], ast.Name)
+    }
+    cli_main = {
+        bound for bound, origin in module.imported.items() if origin == ("harness.cli.main", "main")
+    }
     for node in ast.walk(fn):
+        if (
+            isinstance(node, ast.Compare)
+            and isinstance(node.left, ast.Call)
+            and isinstance(node.left.func, ast.Name)
+            and node.left.func.id in cli_main
+            and node.left.args
+            and [type(o) for o in node.ops] == [ast.Eq]
+            and isinstance(node.comparators[0], ast.Constant)
+            and node.comparators[0].value == 0
+        ):
+            word = _first_word(node.left.args[0], scope, lists)
+            if word in FLYING_COMMANDS:
+                reasons.append(f"flies JSBSim (wellclear {word}, in process)")
         if isinstance(node, (ast.Import, ast.ImportFrom)):
-            names = [a.name for a in node.names] if isinstance(node, ast.Import) else [
-                node.module or ""]
-            reasons += [HEAVY_PACKAGES[n.split(".")[0]] for n in names
-                        if n.split(".")[0] in HEAVY_PACKAGES]  # fmt: skip
+            names = (
+                [a.name for a in node.names]
+                if isinstance(node, ast.Import)
+                else [node.module or ""]
+            )
+            reasons += [
+                HEAVY_PACKAGES[n.split(".")[0]] for n in names if n.split(".")[0] in HEAVY_PACKAGES
+            ]
         elif isinstance(node, ast.Name) and node.id in heavy_names:
             reasons.append(heavy_names[node.id])
         elif isinstance(node, ast.Constant) and isinstance(node.value, str):
             strings.add(node.value)
         elif isinstance(node, ast.Call):
             f = node.func
-            called = f.id if isinstance(f, ast.Name) else f.attr if isinstance(
-                f, ast.Attribute) else ""  # fmt: skip
+            called = (
+                f.id if isinstance(f, ast.Name) else f.attr if isinstance(f, ast.Attribute) else ""
+            )
             if called in FLIGHT_CALLS:
                 reasons.append(f"flies JSBSim ({called})")
-            elif called in SERVER_CALLS or called == "make_executor" and any(
-                    kw.arg in EXECUTOR_SERVERS for kw in node.keywords):  # fmt: skip
+            elif (
+                called in SERVER_CALLS
+                or called == "make_executor"
+                and any(kw.arg in EXECUTOR_SERVERS for kw in node.keywords)
+            ):
                 reasons.append(f"starts Dask ({called})")
-            origin = (module.imported.get(f.id, ("", ""))[0] if isinstance(f, ast.Name)
-                      else module.imported.get(f.value.id, ("", ""))[0]
-                      if isinstance(f, ast.Attribute) and isinstance(f.value, ast.Name)
-                      else "")  # fmt: skip
+            origin = (
+                module.imported.get(f.id, ("", ""))[0]
+                if isinstance(f, ast.Name)
+                else module.imported.get(f.value.id, ("", ""))[0]
+                if isinstance(f, ast.Attribute) and isinstance(f.value, ast.Name)
+                else ""
+            )
             spawns |= origin == "subprocess" and called in SUBPROCESS
     if spawns:
         reasons += [why for target, why in PROCESS_TARGETS.items() if target in strings]
@@ -376,8 +451,9 @@ class _TestSuite:
             package = package.rpartition(".")[0]
         return None
 
-    def reasons(self, module: str, function: str,
-                fn: ast.FunctionDef | None = None) -> list[tuple[str, tuple[str, ...]]]:
+    def reasons(
+        self, module: str, function: str, fn: ast.FunctionDef | None = None
+    ) -> list[tuple[str, tuple[str, ...]]]:
         """Why the function is heavy, each with the functions and fixtures that lead to what
         does it; [] if it is not."""
         key = (module, function)
@@ -387,9 +463,12 @@ class _TestSuite:
         mod = self.modules[module]
         fn = fn or mod.functions[function]
         is_test = function in mod.tests
-        takes_fixtures = is_test or function in mod.fixtures.values()  # a helper's are arguments
-        found = [(why, ()) for why in [*(mod.module_reasons if is_test else []),
-                                        *_direct_reasons(mod, fn)]]  # fmt: skip
+        # a test's or fixture's parameters are fixtures, a helper's are arguments
+        takes_fixtures = is_test or function in mod.fixtures.values()
+        found = [
+            (why, ())
+            for why in [*(mod.module_reasons if is_test else []), *_direct_reasons(mod, fn)]
+        ]
         uses: list[tuple[str, str]] = []
         for node in ast.walk(fn):
             if isinstance(node, ast.Name) and node.id != function:
@@ -429,26 +508,52 @@ class _TestSuite:
 
 @functools.cache
 def _suite() -> _TestSuite:
-    return _TestSuite({_module_name(p): p.read_text() for p in sorted(TESTS.rglob("*.py"))
-                       if "data" not in p.relative_to(TESTS).parts})  # fmt: skip
+    return _TestSuite(
+        {
+            _module_name(p): p.read_text()
+            for p in sorted(TESTS.rglob("*.py"))
+            if "data" not in p.relative_to(TESTS).parts
+        }
+    )
 
 
 def test_the_tier_check_sees_heavy_tests() -> None:
     # Guards the check below against a reader that finds nothing: one test of each kind.
     heavy = _suite().heavy_tests()
-    assert heavy["tests/harness/test_damaged_parts.py::test_a_run_directory_written_before_"
-                 "checksums_still_reads"][0] == "starts the CLI (via intact -> wellclear)"
-    assert heavy["tests/reports/test_build.py::test_build_report_writes_every_output"
-                 ][0] == "starts the CLI (via run_copy -> batch_dir -> run_batch)"
-    assert heavy["tests/aircraft/test_book_figures.py::test_the_stall_speed_is_the_book_s"
-                 ][0] == "imports jsbsim (its module)"
-    tls = _suite().reasons("tests.harness.test_tls_cluster",
-                           "test_a_batch_through_the_tls_cluster_gives_the_local_pool_rows")
+    assert (
+        heavy[
+            "tests/harness/test_damaged_parts.py::test_a_run_directory_written_before_"
+            "checksums_still_reads"
+        ][0]
+        == "starts the CLI (via intact -> wellclear)"
+    )
+    assert (
+        heavy["tests/reports/test_build.py::test_build_report_writes_every_output"][0]
+        == "starts the CLI (via run_copy -> batch_dir -> run_batch)"
+    )
+    assert (
+        heavy["tests/aircraft/test_book_figures.py::test_the_stall_speed_is_the_book_s"][0]
+        == "imports jsbsim (its module)"
+    )
+    tls = _suite().reasons(
+        "tests.harness.test_tls_cluster",
+        "test_a_batch_through_the_tls_cluster_gives_the_local_pool_rows",
+    )
     assert ("imports Dask", ("tls_address",)) in tls
-    assert heavy["tests/harness/test_object_store.py::test_an_unreachable_endpoint_is_one_line_"
-                 "and_exit_2"][0] == "starts moto's server (via s3_env)"
-    assert heavy["tests/harness/test_plugins.py::test_a_plugin_flies_by_jsbsim_and_one_that_"
-                 "raises_is_a_planner_error"][0] == "flies JSBSim (run_encounter)"
+    assert (
+        heavy[
+            "tests/harness/test_object_store.py::test_an_unreachable_endpoint_is_one_line_"
+            "and_exit_2"
+        ][0]
+        == "starts moto's server (via s3_env)"
+    )
+    assert (
+        heavy[
+            "tests/harness/test_plugins.py::test_a_plugin_flies_by_jsbsim_and_one_that_"
+            "raises_is_a_planner_error"
+        ][0]
+        == "flies JSBSim (run_encounter)"
+    )
     assert "tests/test_layout.py::test_only_the_cli_names_a_flag" not in heavy
 
 
@@ -464,10 +569,21 @@ def flown():
     module = """
 import pytest
 from subprocess import Popen
+from harness.cli.main import main
 slow = pytest.mark.slow
 
 def start(tmp_path):
     return Popen(["python", "-m", "moto.server"])
+
+def batch(out):
+    return ["batch", "--out", out]
+
+def test_flies_in_process():
+    argv = [*batch("x"), "--force"]
+    assert main(argv) == 0
+
+def test_refused_in_process():
+    assert main(["run", "x"]) == 2 and main(["validate", "x"]) == 0
 
 def test_by_fixture(flown):
     pass
@@ -490,19 +606,28 @@ def test_quick(tmp_path):
     assert suite.heavy_tests() == {
         "tests/x/test_y.py::test_by_fixture": ("starts the CLI (via flown)", False),
         "tests/x/test_y.py::test_by_helper": ("starts moto's server (via start)", False),
+        "tests/x/test_y.py::test_flies_in_process": (
+            "flies JSBSim (wellclear batch, in process)",
+            False,
+        ),
         "tests/x/test_y.py::test_marked_by_alias": ("starts the CLI (via flown)", True),
         "tests/x/test_y.py::test_marked": ("starts the CLI (via flown)", True),
     }
-    marked = _TestSuite({"tests.x.conftest": conftest,
-                         "tests.x.test_y": "import pytest\npytestmark = [pytest.mark.slow]\n"
-                         + module}).heavy_tests()  # fmt: skip
-    assert len(marked) == 4 and all(slow for _, slow in marked.values())
+    marked = _TestSuite(
+        {
+            "tests.x.conftest": conftest,
+            "tests.x.test_y": "import pytest\npytestmark = [pytest.mark.slow]\n" + module,
+        }
+    ).heavy_tests()
+    assert len(marked) == 5 and all(slow for _, slow in marked.values())
     flies = _TestSuite({"tests.test_z": "import jsbsim\ndef test_a():\n    pass\n"})
-    assert flies.heavy_tests() == {"tests/test_z.py::test_a": ("imports jsbsim (its module)",
-                                                                 False)}  # fmt: skip
+    assert flies.heavy_tests() == {
+        "tests/test_z.py::test_a": ("imports jsbsim (its module)", False)
+    }
 
 
 def test_every_heavy_test_is_in_the_slow_tier() -> None:
-    unmarked = sorted(f"{test}: {why}" for test, (why, slow) in _suite().heavy_tests().items()
-                      if not slow)  # fmt: skip
+    unmarked = sorted(
+        f"{test}: {why}" for test, (why, slow) in _suite().heavy_tests().items() if not slow
+    )
     assert unmarked == []
