@@ -147,6 +147,9 @@ class ObjectLock:
         except FileExistsError:
             pass
         current = _object_record(where)
+        if current is not None and current.get("token") == me["token"]:
+            # The create reached the store, its answer was lost and the retry met it: ours.
+            return cls(where, me, None)
         if current is not None and not _is_stale(current):
             raise RunDirLocked(where.url, _as_holder(current))
         where.write(json_text(me), OBJECT_LOCK)  # take it over, then make sure no one else did

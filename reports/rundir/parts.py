@@ -100,10 +100,15 @@ def write_part(
     try:
         loc.write(record, COMMITS, commit_name(name), create=True)
     except FileExistsError:
+        found = loc.read(COMMITS, commit_name(name))
+        if found == record.encode("utf-8"):
+            # This very record: the create reached the store but its answer was lost (a reset
+            # connection), and the retry met it. The part is committed, once.
+            return name
         # A record this writer did not make: one left without its part (above), or one that a
         # worker of a killed batch made just now for the part this holder wrote. Either way
         # the part is this writer's: its record replaces the other.
-        other = commit_of(loc, commit_name(name), loc.read(COMMITS, commit_name(name)), 0.0)
+        other = commit_of(loc, commit_name(name), found, 0.0)
         if writer is None or other.writer == writer:
             raise RuntimeError(f"{loc.child(COMMITS, commit_name(name))} exists: encounters "
                                f"{idx[0]}..{idx[-1]} stored twice") from None  # fmt: skip

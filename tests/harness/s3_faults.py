@@ -5,7 +5,9 @@ SlowDown, 500 InternalError, a reset connection (RST, nothing answered), and a s
 (`slow_s` late, then moto's). Faulted requests never reach moto, so each is a transient fault
 the client must retry. `down` (a substring of the path, e.g. "/parts/"): every PUT whose path
 holds it is answered 503 SlowDown, a fault that outlasts any retry. `tally` counts what was
-injected, by kind."""
+injected, by kind. `lose_answer` (a substring of the path): the next PUT whose path holds it
+reaches moto, and its answer is lost (the connection reset instead): the store did what the
+client then retries ("reset after the store" in the tally)."""
 
 from __future__ import annotations
 
@@ -28,6 +30,7 @@ class FaultProxy:
     def __init__(self, upstream_port: int, every: int = 4, slow_s: float = 1.5) -> None:
         self.upstream_port, self.every, self.slow_s = upstream_port, every, slow_s
         self.down: str | None = None
+        self.lose_answer: str | None = None
         self.tally: Counter[str] = Counter()
         self.faulted: list[tuple[str, str, str]] = []  # (kind, method, path)
         self.requests = 0
@@ -64,6 +67,9 @@ class FaultProxy:
             self.requests += 1
             if self.down and h.command == "PUT" and self.down in h.path:
                 kind: str | None = "503 SlowDown"
+            elif self.lose_answer and h.command == "PUT" and self.lose_answer in h.path:
+                self.lose_answer = None  # once
+                kind = "reset after the store"
             elif self.every and self.requests % self.every == 0:
                 kind = KINDS[(self.requests // self.every) % len(KINDS)]
             else:
@@ -78,9 +84,7 @@ class FaultProxy:
         body = h.rfile.read(length) if length else b""
         kind = self._fault(h)
         if kind == "reset":
-            h.connection.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
-            h.close_connection = True
-            h.connection.close()
+            _reset(h)
             return
         if kind in ("503 SlowDown", "500 InternalError"):
             status, code = kind.split(" ")
@@ -101,6 +105,9 @@ class FaultProxy:
             upstream.request(h.command, h.path, body=body, headers=headers)
             answer = upstream.getresponse()
             data = answer.read()
+            if kind == "reset after the store":
+                _reset(h)
+                return
             h.send_response(answer.status, answer.reason)
             for k, v in answer.getheaders():
                 if k.lower() not in HOP and (k.lower() != "content-length" or h.command == "HEAD"):
@@ -112,3 +119,10 @@ class FaultProxy:
                 h.wfile.write(data)
         finally:
             upstream.close()
+
+
+def _reset(h: BaseHTTPRequestHandler) -> None:
+    """Close the client's connection with an RST, nothing answered."""
+    h.connection.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+    h.close_connection = True
+    h.connection.close()

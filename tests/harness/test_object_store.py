@@ -409,3 +409,24 @@ def test_a_fault_outlasting_the_retries_stops_the_batch_in_one_line_and_resumes(
     assert again.returncode == 0, again.stderr
     pd.testing.assert_frame_equal(comparable(RunStore(url).read_rows()),
                                   comparable(RunStore(reference).read_rows()))  # fmt: skip
+
+
+@pytest.mark.parametrize("path", ["/commits/", f"/{OBJECT_LOCK}"])
+def test_a_conditional_create_whose_answer_is_lost_is_taken_for_its_own(
+    path: str, model_file: Path, reference: Path, s3_env: dict[str, str], proxy: FaultProxy
+) -> None:
+    """The first PUT of a commit record (or of the lock record) reaches moto, and its answer
+    is lost (a reset connection): botocore retries the create and meets the object it made
+    itself (412). The writer knows it for its own, so the batch goes on: nothing refused as
+    stored twice, no lock refused to its own holder."""
+    url = f"s3://{BUCKET}/lost-answer-{path.strip('/').split('.')[0]}"
+    proxy.every = 0
+    proxy.lose_answer = path
+    env = {**s3_env, "AWS_ENDPOINT_URL": proxy.url}
+    done = wellclear(*batch_args(model_file, url), "--workers", "2", "--chunk", "3",
+                     "--part-size", "2", env=env)  # fmt: skip
+    assert proxy.tally["reset after the store"] == 1, proxy.faulted
+    assert done.returncode == 0, done.stderr
+    pd.testing.assert_frame_equal(comparable(RunStore(url).read_rows()),
+                                  comparable(RunStore(reference).read_rows()))  # fmt: skip
+    assert not fs().exists(f"{url.removeprefix('s3://')}/{OBJECT_LOCK}")  # type: ignore[attr-defined]
