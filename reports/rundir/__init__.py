@@ -21,7 +21,8 @@ a part commits by a record of its own, written last:
                        and records without their part, are ignored by every reader and deleted
                        by the next lock holder
     lock.json          the holder record (`locks.ObjectLock`), created only if absent (S3's
-                       If-None-Match), renewed every HEARTBEAT_S seconds while held
+                       If-None-Match), renewed while held, stale once not renewed for the
+                       staleness it states (`stale_after_s`)
 
 The modules, one concept each, each importing only those above it here:
 

@@ -97,13 +97,36 @@ class RunDirLock:
         self.release()
 
 
+STALE_AFTER_S = 120.0  # an object store's lock record is taken over when not renewed this long
+STALE_ENV = "WELLCLEAR_LOCK_STALE_S"  # the holder's own staleness, if set (> 0 seconds)
+BEATS = 8  # renewals a staleness: a holder renews every stale_after_s / BEATS
+LEASE = 0.5  # and writes only while its record was renewed within LEASE * stale_after_s
+
+
+def stale_after_s() -> float:
+    """The staleness this process states in the lock records it writes."""
+    try:
+        value = float(os.environ.get(STALE_ENV, ""))
+    except ValueError:
+        return STALE_AFTER_S
+    return value if value > 0 else STALE_AFTER_S
+
+
 def _record(command: str) -> dict[str, Any]:
     return {"pid": os.getpid(), "host": socket.gethostname(), "started_utc": utc_now(),
-            "command": command, "token": secrets.token_hex(8), "renewed": time.time()}
+            "command": command, "token": secrets.token_hex(8), "renewed": time.time(),
+            "stale_after_s": stale_after_s()}  # fmt: skip
 
 
-HEARTBEAT_S = 15.0  # an object store's lock record is renewed this often while held
-STALE_AFTER_S = 120.0  # and taken over when not renewed for this long (or its pid is gone)
+def _stated(record: dict[str, Any]) -> float:
+    """The staleness a record states (a record from before records stated it: the default)."""
+    value = record.get("stale_after_s")
+    return float(value) if isinstance(value, int | float) and value > 0 else STALE_AFTER_S
+
+
+def _age(record: dict[str, Any]) -> float:
+    renewed = record.get("renewed")
+    return time.time() - renewed if isinstance(renewed, int | float) else float("inf")
 
 
 def _pid_alive(pid: int) -> bool:
@@ -121,13 +144,21 @@ class ObjectLock:
 
     What is guaranteed: on S3 (and stores with its conditional writes, If-None-Match) two
     writers cannot both create the record, so a second writer is refused naming the holder.
-    A record is stale when its holder ran on this host and its pid is gone, or when it has not
-    been renewed for STALE_AFTER_S (the holder renews it every HEARTBEAT_S); a stale record
-    is overwritten and read back, and the writer that reads its own token back holds the lock.
-    Two takers of one stale record within a second are not told apart on every store; a part
-    is committed only while its writer's token is the record's (`check_holder`), so a batch
-    whose lock was taken over commits nothing more. Without conditional writes (other fsspec
-    stores) the create is a check, then a write.
+    A record states its staleness S (`stale_after_s`: STALE_AFTER_S, or WELLCLEAR_LOCK_STALE_S
+    of the holder's environment). It is stale when its holder ran on this host and its pid is
+    gone, or when it has not been renewed for S, whatever the holder's state: one that hangs
+    (stopped, swapped out, its renewals failing) loses the lock after S. A stale record is
+    overwritten and read back, and the writer that reads its own token back holds the lock.
+
+    The holder renews every S / BEATS, but never once LEASE * S passed since its last
+    renewal: a holder that hung that long may be being taken over, and a renewal then could
+    land after a taker's read. Its writers (`check_holder`, before every object of a part)
+    write only while the record holds their token and was renewed within LEASE * S, so a
+    holder that hung stops writing before anyone may take its lock, and after it wakes it
+    writes nothing more. What no check can close: a writer stopped between its last check and
+    the PUT it then sends. Two takers of one stale record within a second are not told apart
+    on every store. Without conditional writes (other fsspec stores) the create is a check,
+    then a write.
     """
 
     def __init__(self, where: Location, record: dict[str, Any], stale: LockHolder | None):
@@ -160,12 +191,18 @@ class ObjectLock:
         return cls(where, me, _as_holder(current) if current else None)
 
     def _renew(self) -> None:
-        while not self._stop.wait(HEARTBEAT_S):
+        stale = _stated(self.record)
+        last = time.monotonic()  # of the last renewal's start (the monotonic clock runs on
+        while not self._stop.wait(stale / BEATS):  # while the process is stopped)
+            if time.monotonic() - last > LEASE * stale:
+                return  # lapsed: the writers stop (check_holder); a taker may be on its way
             try:
+                started = time.monotonic()
                 now = _object_record(self.where)
                 if now is None or now.get("token") != self.token:
                     return  # taken over: the record is another's now
                 self.where.write(json_text({**self.record, "renewed": time.time()}), OBJECT_LOCK)
+                last = started
             except (StoreUnreachable, OSError):
                 continue  # the next beat tries again
 
@@ -215,35 +252,45 @@ def _is_stale(record: dict[str, Any]) -> bool:
     holder = _as_holder(record)
     if holder is None:
         return True
-    if holder.host == socket.gethostname():
-        return not _pid_alive(holder.pid)
-    renewed = record.get("renewed")
-    return not isinstance(renewed, int | float) or time.time() - renewed > STALE_AFTER_S
+    if holder.host == socket.gethostname() and not _pid_alive(holder.pid):
+        return True
+    return _age(record) > _stated(record)
 
 
 Lock = RunDirLock | ObjectLock
 
 
+def _holder_record(loc: Location) -> dict[str, Any] | None:
+    if loc.remote:
+        return _object_record(loc)
+    try:
+        text = (loc.local() / LOCK).read_text(encoding="utf-8")
+        value = json.loads(text) if text.strip() else None
+    except (OSError, ValueError):
+        return None
+    return value if isinstance(value, dict) else None
+
+
 def holder_token(run_dir: Where) -> str | None:
     """The token of the lock's holder now (None: no one holds it)."""
-    loc = Location.of(run_dir)
-    if loc.remote:
-        record = _object_record(loc)
-    else:
-        try:
-            text = (loc.local() / LOCK).read_text(encoding="utf-8")
-            record = json.loads(text) if text.strip() else None
-        except (OSError, ValueError):
-            record = None
-    token = record.get("token") if isinstance(record, dict) else None
+    record = _holder_record(Location.of(run_dir))
+    token = record.get("token") if record is not None else None
     return str(token) if token else None
 
 
 def check_holder(run_dir: Where, token: str) -> None:
-    """LockLost unless the batch holding the token still holds the directory's lock."""
-    if holder_token(run_dir) != token:
-        raise LockLost(Location.of(run_dir).url, "lock", "another process holds the run "
-                       "directory now: this writer's batch was stopped and replaced")  # fmt: skip
+    """LockLost unless the batch holding the token still holds the directory's lock (on an
+    object store: and renewed it within LEASE of its staleness; see ObjectLock)."""
+    loc = Location.of(run_dir)
+    record = _holder_record(loc)
+    if record is None or record.get("token") != token:
+        raise LockLost(loc.url, "lock", "another process holds the run directory now: this "
+                       "writer's batch was stopped and replaced")  # fmt: skip
+    if loc.remote and _age(record) > LEASE * _stated(record):
+        raise LockLost(loc.url, "lock", f"not renewed for {_age(record):.0f} s (its holder "
+                       f"hung or lost the store; another may take it over after "
+                       f"{_stated(record):.0f} s): this writer stores nothing more; the same "
+                       "command with --resume continues")  # fmt: skip
 
 
 def claim(run_dir: Where, kind: str, command: str) -> Lock:

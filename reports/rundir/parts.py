@@ -93,8 +93,12 @@ def write_part(
         write_atomic(root / COMMITS / commit_name(name), record)
         write_atomic(root / PARTS / name, part_bytes)
         return name
-    loc.write(track_bytes, TRACKS, name)
-    loc.write(part_bytes, PARTS, name)
+    # Checked before every object: a writer whose batch hung and lost its lock (or hung
+    # long enough that it may) overwrites none of the next holder's objects.
+    for data, folder in ((track_bytes, TRACKS), (part_bytes, PARTS)):
+        if writer is not None:
+            check_holder(loc, writer)
+        loc.write(data, folder, name)
     if writer is not None:
         check_holder(loc, writer)
     try:

@@ -12,11 +12,16 @@ client then retries ("reset after the store" in the tally)."""
 from __future__ import annotations
 
 import http.client
+import os
 import socket
 import struct
+import subprocess
+import sys
 import threading
 import time
 from collections import Counter
+from collections.abc import Iterator
+from contextlib import contextmanager
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from typing import Any
 
@@ -126,3 +131,48 @@ def _reset(h: BaseHTTPRequestHandler) -> None:
     h.connection.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
     h.close_connection = True
     h.connection.close()
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@contextmanager
+def moto_server(bucket: str) -> Iterator[dict[str, str]]:
+    """moto's S3 server in a process of its own on 127.0.0.1, with `bucket` made: the
+    environment (os.environ and the AWS_* variables) that reaches it."""
+    import s3fs
+
+    port = _free_port()
+    with open(os.devnull, "w") as log:
+        server = subprocess.Popen(
+            [sys.executable, "-m", "moto.server", "-H", "127.0.0.1", "-p", str(port)],
+            stdout=log, stderr=log, start_new_session=True,
+        )  # fmt: skip
+    env = {**os.environ, "AWS_ACCESS_KEY_ID": "wellclear-test-key",
+           "AWS_SECRET_ACCESS_KEY": "not-a-real-secret", "AWS_DEFAULT_REGION": "us-east-1",
+           "AWS_ENDPOINT_URL": f"http://127.0.0.1:{port}"}  # fmt: skip
+    saved = {k: os.environ.get(k) for k in env if k.startswith("AWS_")}
+    try:
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                socket.create_connection(("127.0.0.1", port), timeout=1).close()
+                break
+            except OSError:
+                assert server.poll() is None, "moto's server did not start"
+                assert time.monotonic() < deadline, "moto's server did not listen in time"
+                time.sleep(0.2)
+        os.environ.update({k: env[k] for k in saved})
+        s3fs.S3FileSystem(skip_instance_cache=True).mkdir(bucket)
+        yield env
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+        server.terminate()
+        server.wait(timeout=30)
