@@ -161,6 +161,7 @@ def main(argv: list[str] | None = None) -> int:
 
     work = Path(tempfile.mkdtemp(prefix="kill-resume-"))
     model = write_short_model(work)
+    print(f"work folder: {work}", flush=True)
     started = time.monotonic()
     with moto_env() as env:
         reference = args.reference or work / "reference"
