@@ -54,5 +54,15 @@ class Gate:
         os.write(fd, b"go\n")
         os.close(fd)
 
+    def open_for_good(self) -> None:
+        """Lets every gated process go on, now and later (a process started since, such as a
+        Dask worker restarted by its nanny, passes its gate at once)."""
+        if getattr(self, "_go", None) is None:
+            self._go: int | None = os.open(self.folder / "go", os.O_RDWR)
+            os.write(self._go, b"go\n")  # never read: it stays, and every select sees it
+
     def close(self) -> None:
         os.close(self._reached)
+        if getattr(self, "_go", None) is not None:
+            os.close(self._go)  # type: ignore[arg-type]
+            self._go = None

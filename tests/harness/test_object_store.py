@@ -186,30 +186,44 @@ def test_a_killed_s3_batch_resumed_on_a_dask_cluster_equals_the_local_batch(
         assert remote["equipages"][eq]["n_nmac"] == local["equipages"][eq]["n_nmac"]
 
 
-def test_a_worker_killed_mid_batch_loses_nothing_and_stores_nothing_twice(
-    model_file: Path, reference: Path, s3_env: dict[str, str], tmp_path: Path
+@pytest.mark.parametrize("when", ["after", "before"])
+def test_a_dask_worker_killed_mid_chunk_loses_nothing_and_stores_nothing_twice(
+    when: str, model_file: Path, reference: Path, s3_env: dict[str, str], tmp_path: Path
 ) -> None:
-    url = f"s3://{BUCKET}/worker-killed"
-    args = [*batch_args(model_file, url), "--workers", "2", "--chunk", "1"]
+    """--cluster local, chunks of 3 stored as parts of 1: the first Dask worker to store its
+    first part (after) or to be about to (before) is held there by the gate, mid-chunk, and
+    SIGKILLed. Dask runs its chunk again on a worker alive; the part it committed is not
+    flown again, the others are; the rows equal the local pool's, none stored twice."""
+    url = f"s3://{BUCKET}/worker-killed-{when}"
+    args = [*batch_args(model_file, url), "--cluster", "local", "--workers", "2", "--chunk",
+            "3", "--part-size", "1"]  # fmt: skip
+    gate = Gate(tmp_path / "gate", 1, before=when == "before")
     logs = tmp_path / "batch.log"
     with logs.open("w") as log:
-        batch = subprocess.Popen([sys.executable, "-m", "harness.cli", *args], env=s3_env,
-                                 stdout=log, stderr=log, start_new_session=True)  # fmt: skip
-        deadline = time.monotonic() + 400
-        poll = fs()
-        while len(committed("worker-killed", poll)) < 1:
-            assert batch.poll() is None, logs.read_text()
-            assert time.monotonic() < deadline, "no part committed in time"
-            time.sleep(0.1)
-        # A pool worker (the forkserver's child), killed while it flies or writes a part.
-        pool = [p for p in psutil.Process(batch.pid).children(recursive=True)
-                if "forkserver" in " ".join(p.cmdline()) and p.parent().pid != batch.pid]
-        assert pool, "no worker process found"
-        pool[0].send_signal(signal.SIGKILL)
-        assert batch.wait(timeout=600) == 0, logs.read_text()
+        batch = subprocess.Popen([sys.executable, "-m", "harness.cli", *args],
+                                 env=gate.env(s3_env), stdout=log, stderr=log,
+                                 start_new_session=True)  # fmt: skip
+        try:
+            pid, part = gate.reached(batch)
+            worker = psutil.Process(pid)
+            # A worker process of the cluster (the nannies live in the driver), not the driver.
+            assert pid != batch.pid and worker.parent().pid == batch.pid
+            held = RunStore(url).stored_parts()
+            assert (part in held) == (when == "after")  # its chunk's first part, or none
+            worker.send_signal(signal.SIGKILL)
+            worker.wait(timeout=60)  # gone (reaped by the driver; TimeoutExpired if not)
+        finally:
+            gate.open_for_good()  # the other worker, and the one the nanny starts anew
+        assert batch.wait(timeout=900) == 0, logs.read_text()
+        gate.close()
     rows = RunStore(url).read_rows()
-    assert rows["batch_index"].tolist() == sorted(list(range(N)) * 2)
+    assert rows["batch_index"].tolist() == sorted(list(range(N)) * 2)  # none lost, none twice
     pd.testing.assert_frame_equal(comparable(rows), comparable(RunStore(reference).read_rows()))
+    assert len(RunStore(url).read_tracks()) == len(RunStore(reference).read_tracks())
+    records = committed(url.removeprefix(f"s3://{BUCKET}/"))
+    assert len(records) == N  # one record a part, one part an encounter
+    if when == "after":  # the killed worker's part was kept, not flown and stored again
+        assert part in RunStore(url).stored_parts()
 
 
 def test_readers_ignore_a_part_without_its_commit_record(
