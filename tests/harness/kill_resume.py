@@ -142,9 +142,10 @@ def moto_env() -> Iterator[dict[str, str]]:
         yield env
 
 
-def _batch_argv(model: Path, n: int, out: str, workers: int, extra: list[str]) -> list[str]:
+def _batch_argv(model: Path, n: int, out: str, workers: int, extra: list[str],
+                chunk: int = 1) -> list[str]:  # fmt: skip
     return ["batch", "--model", str(model), "--n", str(n), "--seed", str(SEED), "--out", out,
-            "--workers", str(workers), "--chunk", "1", "--no-progress", *extra]  # fmt: skip
+            "--workers", str(workers), "--chunk", str(chunk), "--no-progress", *extra]  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:
