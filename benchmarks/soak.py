@@ -123,7 +123,8 @@ def main(argv: list[str] | None = None) -> int:
                                 os.kill(proc.pid, signal.SIGKILL)
                             killed = True
                             tally["driver kills"] += 1
-                            tally[f"  of them {'the group' if group else 'the driver alone'}"] += 1
+                            whom = "the group" if group else "the driver alone"
+                            tally[f"driver kills, of them {whom}"] += 1
                 code = proc.wait()
             finally:
                 gate.open_for_good()
