@@ -36,7 +36,7 @@ s3fs = pytest.importorskip("s3fs")
 N = 6
 SEED = 13
 BUCKET = "wellclear-hung"
-STALE_S = 8.0  # the hung holder's stated staleness (WELLCLEAR_LOCK_STALE_S of its environment)
+STALE_S = 20.0  # the hung holder's stated staleness (WELLCLEAR_LOCK_STALE_S of its environment)
 
 
 @pytest.fixture(scope="module")
