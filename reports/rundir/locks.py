@@ -289,8 +289,8 @@ def check_holder(run_dir: Where, token: str) -> None:
     if loc.remote and _age(record) > LEASE * _stated(record):
         raise LockLost(loc.url, "lock", f"not renewed for {_age(record):.0f} s (its holder "
                        f"hung or lost the store; another may take it over after "
-                       f"{_stated(record):.0f} s): this writer stores nothing more; the same "
-                       "command with --resume continues")  # fmt: skip
+                       f"{_stated(record):.0f} s): this writer stores nothing more; a resume "
+                       "continues")  # fmt: skip
 
 
 def claim(run_dir: Where, kind: str, command: str) -> Lock:

@@ -162,3 +162,26 @@ def test_a_hung_local_holder_keeps_its_lock_until_it_wakes_and_finishes(
     assert proc.returncode == 0, err
     pd.testing.assert_frame_equal(comparable(RunStore(out).read_rows()),
                                   comparable(RunStore(reference).read_rows()))  # fmt: skip
+
+
+def test_a_holder_not_renewed_for_half_its_staleness_writes_nothing(
+    s3_env: dict[str, str],
+) -> None:
+    """The lease: the record still holds the writer's token, but was last renewed 61 s ago of
+    a stated 120 s (what a holder that hung 61 s, or whose renewals failed that long, leaves):
+    its writers store nothing, not even the tracks, though no one took the lock over."""
+    from reports.rundir.errors import LockLost
+    from reports.rundir.parts import write_part
+    from tests.harness.test_store import ok_rows, tracks
+
+    url = f"s3://{BUCKET}/lapsed"
+    prefix = url.removeprefix("s3://")
+    store = s3fs.S3FileSystem(skip_instance_cache=True)
+    with claim(url, "batch", "test") as lock:
+        write_part(url, [0], ok_rows([0]), tracks([0]), writer=lock.token)  # renewed just now
+        record = {**lock_record(prefix), "renewed": time.time() - 61.0, "stale_after_s": 120.0}
+        store.pipe_file(f"{prefix}/{OBJECT_LOCK}", json.dumps(record).encode())
+        before = objects(prefix)
+        with pytest.raises(LockLost, match=r"not renewed for 6\d s .* after 120 s"):
+            write_part(url, [1], ok_rows([1]), tracks([1]), writer=lock.token)
+        assert objects(prefix) == before
