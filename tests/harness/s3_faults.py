@@ -173,9 +173,13 @@ def moto_server(bucket: str) -> Iterator[dict[str, str]]:
                 assert time.monotonic() < deadline, "moto's server did not listen in time"
                 time.sleep(0.2)
         os.environ.update({k: env[k] for k in saved})
+        # fsspec caches its file systems whatever the endpoint: one made for another server
+        # (another test module's) would be reused here, and this one after it is gone.
+        s3fs.S3FileSystem.clear_instance_cache()
         s3fs.S3FileSystem(skip_instance_cache=True).mkdir(bucket)
         yield env
     finally:
+        s3fs.S3FileSystem.clear_instance_cache()
         for k, v in saved.items():
             if v is None:
                 os.environ.pop(k, None)
