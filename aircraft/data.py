@@ -13,9 +13,11 @@ Every key of aircraft.toml is checked; a bad one raises `AircraftFileError(file,
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 import os
+import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,7 +29,7 @@ DEFAULT_AIRCRAFT = "aerosonde"
 DATA_FILE = "aircraft.toml"
 SYSTEMS = "Systems"
 
-_TOP = ("name", "reference", "envelope", "limits")
+_TOP = ("name", "reference", "envelope", "limits", "flight")
 _ENVELOPE = ("airspeed_mps", "cruise_airspeed_mps", "min_altitude_m", "stall_airspeed_mps",
              "stall_alpha_rad")
 _LIMITS = ("bank_rad", "climb_rate_mps", "descent_rate_mps", "pitch_rad")
@@ -39,6 +41,20 @@ LIMIT_PROPERTIES = {
     "pitch_rad": "ap/pitch-limit-rad",
 }
 _HALF_PI = 0.5 * math.pi
+
+_FLIGHT = ("rate_hz", "integrators", "measured")
+# [flight.integrators]: JSBSim's simulation/integrator/<key with "/"> (FGPropagate's
+# eIntegrateType: 1 rectangular Euler, 2 trapezoidal, 3-5 Adams-Bashforth 2-4, 6 Buss 1,
+# 7 Buss 2, 8 local linearization, 9 Adams-Bashforth 5; 0 freezes the state).
+INTEGRATOR_KEYS = ("rate_rotational", "rate_translational", "position_rotational",
+                   "position_translational")
+INTEGRATOR_NAMES = {1: "Euler", 2: "trapezoidal", 3: "AB2", 4: "AB3", 5: "AB4", 6: "Buss1",
+                    7: "Buss2", 8: "local-linearization", 9: "AB5"}
+_QUATERNION_ONLY = (6, 7, 8)  # JSBSim integrates only the attitude quaternion with these
+_MEASURED = ("date", "commit", "reference", "encounters", "position_at_cpa_m", "position_m",
+             "min_separation_m", "verdicts_differing")
+# The flight rate's bounds: the Ownship steps at most 0.05 s (20 Hz), at least 0.1 ms.
+MIN_RATE_HZ, MAX_RATE_HZ = 20.0, 10000.0
 
 
 class AircraftFileError(ValueError):
@@ -78,6 +94,52 @@ class Limits:
 
 
 @dataclass(frozen=True)
+class Measured:
+    """The error measured of a flight setting against the reference flight
+    (benchmarks/error_budget.py, docs/error-budget.md): the largest over the encounters of
+    the ownship's position error at each intruder's closest approach and over the whole
+    flight, of the minimum separation's error (m), and how many NMAC or loss-of-well-clear
+    verdicts differ; when, at which commit, against which reference, on which encounters."""
+
+    date: str
+    commit: str
+    reference: str
+    encounters: str
+    position_at_cpa_m: float
+    position_m: float
+    min_separation_m: float
+    verdicts_differing: int
+
+
+@dataclass(frozen=True)
+class FlightSettings:
+    """How JSBSim integrates the aircraft: the rate (Hz, the step 1 / rate_hz) and the four
+    integrators (INTEGRATOR_KEYS order), with the error measured of them (None: not
+    measured)."""
+
+    rate_hz: float
+    integrators: tuple[int, int, int, int]
+    measured: Measured | None = None
+
+    @property
+    def dt_s(self) -> float:
+        return 1.0 / self.rate_hz
+
+    def properties(self) -> dict[str, int]:
+        """The JSBSim properties the integrators are set in."""
+        return {"simulation/integrator/" + key.replace("_", "/"): value
+                for key, value in zip(INTEGRATOR_KEYS, self.integrators, strict=True)}
+
+    def record(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"rate_hz": self.rate_hz,
+                               "integrators": dict(zip(INTEGRATOR_KEYS, self.integrators,
+                                                       strict=True))}
+        if self.measured is not None:
+            out["measured"] = dataclasses.asdict(self.measured)
+        return out
+
+
+@dataclass(frozen=True)
 class AircraftData:
     """One aircraft folder, read and checked.
 
@@ -93,6 +155,7 @@ class AircraftData:
     sha256: str
     envelope: Envelope
     limits: Limits
+    flight: FlightSettings
 
     @property
     def model(self) -> str:
@@ -106,7 +169,7 @@ class AircraftData:
     def record(self) -> dict[str, Any]:
         """What a manifest records of the aircraft that flew."""
         return {"source": self.source, "name": self.name, "reference": self.reference,
-                "sha256": self.sha256}  # fmt: skip
+                "sha256": self.sha256, "flight": self.flight.record()}  # fmt: skip
 
 
 def is_name(text: str) -> bool:
@@ -215,13 +278,45 @@ def _read(folder: Path, source: str, files: list[tuple[Path, os.stat_result]]) -
     return AircraftData(
         name=t.string("name"), reference=t.string("reference"), folder=folder, source=source,
         sha256=_digest(folder, files), envelope=envelope, limits=limits,
+        flight=_flight(t),
     )
+
+
+def _flight(t: _Table) -> FlightSettings:
+    flight = t.table("flight", _FLIGHT, optional=("measured",))
+    rate_hz = flight.number("rate_hz", MIN_RATE_HZ, MAX_RATE_HZ, low_open=False)
+    ints = flight.table("integrators", INTEGRATOR_KEYS)
+    integrators = tuple(ints.integer(key, 1, 9) for key in INTEGRATOR_KEYS)
+    for key, value in zip(INTEGRATOR_KEYS, integrators, strict=True):
+        if value in _QUATERNION_ONLY and key != "position_rotational":
+            raise ints.fail(key, f"{value} ({INTEGRATOR_NAMES[value]}) integrates only the "
+                            "attitude (position_rotational)")
+    measured = None
+    if "measured" in flight.data:
+        m = flight.table("measured", _MEASURED)
+        date = m.string("date")
+        if not re.fullmatch(r"\d{4}-\d{2}-\d{2}", date):
+            raise m.fail("date", f"expected YYYY-MM-DD, got {date!r}")
+        commit = m.string("commit")
+        if not re.fullmatch(r"[0-9a-f]{7,40}", commit):
+            raise m.fail("commit", f"expected a git commit (7-40 hex digits), got {commit!r}")
+        measured = Measured(
+            date=date, commit=commit, reference=m.string("reference"),
+            encounters=m.string("encounters"),
+            position_at_cpa_m=m.number("position_at_cpa_m", 0.0, math.inf, low_open=False),
+            position_m=m.number("position_m", 0.0, math.inf, low_open=False),
+            min_separation_m=m.number("min_separation_m", 0.0, math.inf, low_open=False),
+            verdicts_differing=m.integer("verdicts_differing", 0, 1 << 31),
+        )
+    a, b, c, d = integrators
+    return FlightSettings(rate_hz, (a, b, c, d), measured)
 
 
 class _Table:
     """A table of aircraft.toml: its keys exactly those given, each named in errors."""
 
-    def __init__(self, source: str, path: str, data: object, keys: tuple[str, ...]) -> None:
+    def __init__(self, source: str, path: str, data: object, keys: tuple[str, ...],
+                 optional: tuple[str, ...] = ()) -> None:
         self.source, self.path = source, path
         if not isinstance(data, dict):
             raise AircraftFileError(source, path, f"expected a table, got {_kind(data)}")
@@ -229,15 +324,25 @@ class _Table:
             if key not in keys:
                 raise self.fail(key, f"unknown key (allowed: {', '.join(keys)})")
         for key in keys:
-            if key not in data:
+            if key not in data and key not in optional:
                 raise self.fail(key, "missing key")
         self.data: dict[str, object] = data
 
     def fail(self, key: str, problem: str) -> AircraftFileError:
         return AircraftFileError(self.source, f"{self.path}.{key}" if self.path else key, problem)
 
-    def table(self, key: str, keys: tuple[str, ...]) -> _Table:
-        return _Table(self.source, key, self.data[key], keys)
+    def table(self, key: str, keys: tuple[str, ...], optional: tuple[str, ...] = ()) -> _Table:
+        path = f"{self.path}.{key}" if self.path else key
+        return _Table(self.source, path, self.data[key], keys, optional)
+
+    def integer(self, key: str, low: int, high: int) -> int:
+        """An integer in [low, high]."""
+        value = self.data[key]
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.fail(key, f"expected an integer, got {_kind(value)}")
+        if not low <= value <= high:
+            raise self.fail(key, f"{value} is outside [{low}, {high}]")
+        return value
 
     def string(self, key: str) -> str:
         value = self.data[key]

@@ -59,13 +59,13 @@ def measure(
     path: Path, repeats: int, seed: int, equipages: tuple[str, ...] = DEFAULT_BENCHED
 ) -> dict[str, Any]:
     enc = encounters.load(path)
-    cfg = LoopConfig()
+    cfg = LoopConfig().flying(aircraft_of(enc))
     own = enc.ownship
     bare_kwargs = {
         "position_ned": tuple(own.position_ned), "heading_rad": own.heading_rad,
         "airspeed_mps": own.airspeed_mps, "seed": run_seeds(seed)[0],
         "wind_ned": enc.environment.wind_ned, "turbulence": enc.environment.turbulence,
-        "aircraft": aircraft_of(enc), "dt_s": cfg.dt_s,
+        "aircraft": aircraft_of(enc), "dt_s": cfg.flight_dt_s,
     }
     rates: dict[str, list[float]] = {name: [] for name in (*equipages, "bare", "bare_setup")}
     enc_wall: dict[str, list[float]] = {name: [] for name in equipages}
@@ -80,7 +80,7 @@ def measure(
     # Warm-up (not timed): loads the model files and imports, and gives the step count.
     warm = run_encounter(enc, "none", cfg, seed=seed)
     sim_s = warm.sim_time_s
-    steps = round(sim_s / cfg.dt_s)
+    steps = round(sim_s / cfg.flight_dt_s)
     time_bare(steps // 10, bare_kwargs)
     for i in range(repeats):
         order: tuple[str, ...] = (*equipages, "bare")

@@ -85,7 +85,7 @@ def measure(path: Path, repeats: int, seed: int, equipage: str) -> dict[str, Any
         "position_ned": tuple(own.position_ned), "heading_rad": own.heading_rad,
         "airspeed_mps": own.airspeed_mps, "seed": jsbsim_seed,
         "wind_ned": enc.environment.wind_ned, "turbulence": enc.environment.turbulence,
-        "aircraft": cfg.aircraft, "dt_s": cfg.dt_s,
+        "aircraft": cfg.aircraft, "dt_s": cfg.flight_dt_s,
     }
     period = clock.dt_g
 
@@ -119,7 +119,7 @@ def measure(path: Path, repeats: int, seed: int, equipage: str) -> dict[str, Any
     n = round(flown.sim_time_s / period)
     if len(replayed) != n:
         raise RuntimeError(f"the loop sent {len(replayed)} commands for {n} periods")
-    steps = round(n * period / cfg.dt_s)
+    steps = round(n * period / cfg.flight_dt_s)
     # The replay stands for the loop only if JSBSim flies the same flight under it.
     ship = Ownship(**kwargs)
     ship.command(*first)

@@ -26,6 +26,7 @@ from typing import Any, NamedTuple
 
 import jsbsim
 
+from aircraft.data import load_aircraft
 from harness.flight.guidance import PathManager
 from harness.flight.mission import GuidedOwnship, TrajectoryRecorder
 from harness.flight.ownship import Ownship
@@ -172,8 +173,8 @@ def measure(
         "n": repeats,
         "sim_s": sim_s,
         "chunk_s": chunk_s,
-        "steps_per_repeat": round(sim_s * 120.0),
-        "dt_s": 1.0 / 120.0,
+        "steps_per_repeat": round(sim_s / load_aircraft().flight.dt_s),
+        "dt_s": load_aircraft().flight.dt_s,
         "guidance_rate_hz": guidance_rate_hz,
         "record_rate_hz": RECORD_RATE_HZ,
         "python": platform.python_version(),

@@ -209,7 +209,9 @@ class LoopConfig:
     surveillance: how intruder truth becomes tracks (SurveillanceConfig).
     guidance_rate_hz: path manager -> autopilot command rate; divides 1 / dt_s.
     record_rate_hz: rate of the recorded states the metrics use; divides guidance_rate_hz.
-    dt_s: JSBSim's time step, s.
+    dt_s: JSBSim's time step, s; None: the flown aircraft's (its aircraft.toml's [flight]
+        rate_hz, with its integrators: docs/error-budget.md), the default aircraft's while
+        `aircraft` is None.
     threat_hold_s: avoidance goes on this long, s, after the last update that found a
         threat (planner.Avoidance, for the local-level equipages).
     wall_time_budget_s: a run taking longer (wall clock, s) ends with status "timeout".
@@ -231,7 +233,7 @@ class LoopConfig:
     surveillance: SurveillanceConfig = field(default_factory=SurveillanceConfig)
     guidance_rate_hz: float = 20.0
     record_rate_hz: float = 10.0
-    dt_s: float = 1.0 / 120.0
+    dt_s: float | None = None
     threat_hold_s: float = 3.0
     wall_time_budget_s: float = 300.0
     aircraft: AircraftData | None = None
@@ -242,9 +244,11 @@ class LoopConfig:
         _require("threat_hold_s", self.threat_hold_s >= 0, "must be >= 0")
         for name in ("guidance_rate_hz", "record_rate_hz", "dt_s", "wall_time_budget_s"):
             value = getattr(self, name)
+            if value is None and name == "dt_s":
+                continue
             _require(name, math.isfinite(value) and value > 0, "must be positive")
         for name, fast, slow in (
-            ("guidance_rate_hz", 1.0 / self.dt_s, self.guidance_rate_hz),
+            ("guidance_rate_hz", 1.0 / self.flight_dt_s, self.guidance_rate_hz),
             ("record_rate_hz", self.guidance_rate_hz, self.record_rate_hz),
             ("surveillance.rate_hz", self.guidance_rate_hz, self.surveillance.rate_hz),
         ):
@@ -252,6 +256,18 @@ class LoopConfig:
             _require(name, n >= 1 and abs(n - fast / slow) < 1e-6, f"must divide {fast:g} Hz")
         names = [n for n, _ in self.equipage_settings]
         _require("equipage_settings", len(set(names)) == len(names), "names an equipage twice")
+
+    @property
+    def flight_dt_s(self) -> float:
+        """The JSBSim step flown: dt_s, else the aircraft's (the default aircraft's while
+        `aircraft` is None)."""
+        if self.dt_s is not None:
+            return self.dt_s
+        if self.aircraft is not None:
+            return self.aircraft.flight.dt_s
+        from aircraft.data import load_aircraft
+
+        return load_aircraft().flight.dt_s
 
     def spec(self, name: str) -> EquipageSpec:
         """The equipage called `name` (harness.equipages.equipage_spec, with this config's)."""
@@ -331,7 +347,7 @@ class LoopConfig:
             "surveillance": dataclasses.asdict(self.surveillance),
             "guidance_rate_hz": self.guidance_rate_hz,
             "record_rate_hz": self.record_rate_hz,
-            "dt_s": self.dt_s,
+            "dt_s": self.flight_dt_s,
             "fallback_volumes_m": self.fallback_volumes_m,
             "threat_hold_s": self.threat_hold_s,
             "wall_time_budget_s": self.wall_time_budget_s,

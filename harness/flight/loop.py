@@ -176,8 +176,8 @@ class _Clock(NamedTuple):
 
 
 def _clock(encounter: Any, cfg: LoopConfig) -> _Clock:
-    g_every = _ratio(1.0 / cfg.dt_s, cfg.guidance_rate_hz)
-    dt_g = g_every * cfg.dt_s
+    g_every = _ratio(1.0 / cfg.flight_dt_s, cfg.guidance_rate_hz)
+    dt_g = g_every * cfg.flight_dt_s
     return _Clock(
         int(math.floor(mission_time_limit_s(encounter) / dt_g + 1e-9)),
         dt_g,

@@ -1,4 +1,5 @@
-"""The JSBSim ownship: an aircraft folder's model flown by its autopilot (system XML) at 120 Hz.
+"""The JSBSim ownship: an aircraft folder's model flown by its autopilot (system XML) at the
+rate and with the integrators its aircraft.toml's [flight] records (docs/error-budget.md).
 
 Frames: NED metres relative to a fixed reference point at latitude 0, longitude 0, sea level
 ("Null Island"). At the equator meridians are parallel to first order, so the flat-earth
@@ -22,7 +23,13 @@ from typing import NamedTuple
 import jsbsim
 import numpy as np
 
-from aircraft.data import LIMIT_PROPERTIES, SYSTEMS, AircraftData, load_aircraft
+from aircraft.data import (
+    LIMIT_PROPERTIES,
+    SYSTEMS,
+    AircraftData,
+    FlightSettings,
+    load_aircraft,
+)
 from harness.flight.errors import Diverged, FlightParameterError
 from harness.flight.trim import FT, Aircraft, TrimPoint, trim_level_flight
 
@@ -178,10 +185,11 @@ def _checked(
     )
 
 
-def _load(aircraft: Aircraft, dt_s: float) -> jsbsim.FGFDMExec:
+def _load(aircraft: Aircraft, dt_s: float, flight: FlightSettings) -> jsbsim.FGFDMExec:
     """A JSBSim executive with the model loaded (its systems from the aircraft folder's
-    Systems/, which JSBSim searches first, the systems path pointing there too), quiet;
-    refuses a model without the autopilot's inputs."""
+    Systems/, which JSBSim searches first, the systems path pointing there too), quiet,
+    stepping dt_s with the integrators of `flight`; refuses a model without the autopilot's
+    inputs."""
     folder = aircraft.path.parent
     jsbsim.FGJSBBase().debug_lvl = 0  # no start-up banner on stdout
     fdm = jsbsim.FGFDMExec(None)
@@ -189,6 +197,8 @@ def _load(aircraft: Aircraft, dt_s: float) -> jsbsim.FGFDMExec:
     fdm.set_aircraft_path(str(folder.parent))
     fdm.set_engine_path(str(folder / "Engines"))
     fdm.set_systems_path(str(folder / SYSTEMS))
+    # Before the model: each FCS component (filters, PIDs, servos) takes its step at load.
+    fdm.set_dt(dt_s)
     try:
         loaded = fdm.load_model(aircraft.model)
     except jsbsim.BaseError as exc:  # XML that does not parse
@@ -200,7 +210,8 @@ def _load(aircraft: Aircraft, dt_s: float) -> jsbsim.FGFDMExec:
     for prop in _AUTOPILOT_PROPS:
         if pm.get_node(prop) is None:
             raise aircraft.error(prop, "not defined: the ownship commands its autopilot there")
-    fdm.set_dt(dt_s)
+    for prop, value in flight.properties().items():
+        fdm[prop] = value
     return fdm
 
 
@@ -214,6 +225,8 @@ class Ownship:
     or a folder's path to load it from: its envelope bounds the start, its limits are written
     into the autopilot (aircraft.data.LIMIT_PROPERTIES), its stall airspeed and alpha are the
     divergence floors; the trim reads what it needs from the model (harness.flight.trim).
+    JSBSim steps ``dt_s`` (None: the aircraft's [flight] rate) with the aircraft's [flight]
+    integrators.
     Raises ``FlightParameterError`` (an ``InputError``) on bad arguments,
     ``aircraft.data.AircraftFileError`` on a folder that cannot be loaded,
     ``AircraftDataError`` when the model lacks what the trim or the autopilot needs,
@@ -229,9 +242,11 @@ class Ownship:
         wind_ned: tuple[float, float, float] = (0.0, 0.0, 0.0),
         turbulence: str | None = None,
         aircraft: AircraftData | str | os.PathLike[str] = "aerosonde",
-        dt_s: float = 1.0 / 120.0,
+        dt_s: float | None = None,
     ) -> None:
         data = aircraft if isinstance(aircraft, AircraftData) else load_aircraft(aircraft)
+        if dt_s is None:
+            dt_s = data.flight.dt_s
         start = _checked(
             position_ned,
             heading_rad,
@@ -246,7 +261,7 @@ class Ownship:
         self._stall_mps = data.envelope.stall_airspeed_mps
         self._stall_alpha = data.envelope.stall_alpha_rad
         self.dt_s = start.dt
-        self._fdm = _load(start.aircraft, start.dt)
+        self._fdm = _load(start.aircraft, start.dt, data.flight)
         self._seed(start.seed)
         self._ground_velocity_fps = self._set_initial_conditions(start)
         self._set_targets(start)

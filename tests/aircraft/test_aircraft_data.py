@@ -317,7 +317,9 @@ def test_a_copied_folder_flies_and_the_manifest_and_report_name_it(
     flown = load_aircraft(folder)
     assert manifest["spec"]["loop"]["aircraft"] == {
         "source": str(folder), "name": "Aerosonde twin", "reference": "a copy for the test",
-        "sha256": flown.sha256}
+        "sha256": flown.sha256, "flight": flown.flight.record()}
+    # the manifest records the step flown, the aircraft's rate (the config sets none)
+    assert manifest["spec"]["loop"]["dt_s"] == 1.0 / flown.flight.rate_hz
     for template in (manifest["rerun"], manifest["rerun_file"]):  # the re-runs fly it too
         assert template[template.index("--aircraft") + 1] == str(folder), template
     report = (out / "report.html").read_text()
