@@ -65,7 +65,17 @@ REFERENCE_RATE_HZ = 1000.0
 REFERENCE_INTEGRATORS = "ab5"
 
 
+def codes(integrators: str) -> tuple[int, int, int, int]:
+    """The four integrator codes of a named set, or of "a,b,c,d"."""
+    if integrators in INTEGRATOR_SETS:
+        return INTEGRATOR_SETS[integrators]
+    a, b, c, d = (int(v) for v in integrators.split(","))
+    return a, b, c, d
+
+
 class Setting(NamedTuple):
+    """A JSBSim rate (Hz) and integrators (a set's name, or "a,b,c,d")."""
+
     rate_hz: float
     integrators: str
 
@@ -139,7 +149,7 @@ def fly(case: Case, aircraft: str, setting: Setting) -> Flight:
 
     data = load_aircraft(aircraft)
     flight = dataclasses.replace(data.flight, rate_hz=setting.rate_hz,
-                                 integrators=INTEGRATOR_SETS[setting.integrators],
+                                 integrators=codes(setting.integrators),
                                  measured=None)
     cfg = LoopConfig(aircraft=dataclasses.replace(data, flight=flight))
     enc = _encounter(case)
@@ -245,7 +255,7 @@ def summarize(results: Iterable[dict[str, Any]], candidates: Sequence[Setting]
         differ = [r["case"] for r, e in zip(results, errors, strict=True) if not e.verdict_same]
         rows.append({
             "rate_hz": setting.rate_hz, "integrators": setting.integrators,
-            "integrator_codes": list(INTEGRATOR_SETS[setting.integrators]),
+            "integrator_codes": list(codes(setting.integrators)),
             "steps_per_sim_s": setting.rate_hz, "flights": len(per), **worst,
             "verdicts_differing": len(differ), "differing": differ,
             "flights_over_budget": sum(not meets(e) for e in errors),
@@ -275,11 +285,20 @@ def _parse_rates(text: str) -> list[float]:
 
 
 def _parse_sets(text: str) -> list[str]:
-    names = [v for v in text.split(",") if v]
+    parts = text.split(",")
+    if "/" in text:
+        names = [v for v in text.split("/") if v]
+    elif len(parts) == 4 and all(v.strip().isdigit() for v in parts):
+        names = [text]
+    else:
+        names = [v for v in parts if v]
     for n in names:
-        if n not in INTEGRATOR_SETS:
+        try:
+            codes(n)
+        except ValueError:
             raise argparse.ArgumentTypeError(
-                f"{n!r}: not one of {', '.join(INTEGRATOR_SETS)}")
+                f"{n!r}: not one of {', '.join(INTEGRATOR_SETS)}, nor four codes a,b,c,d"
+            ) from None
     return names
 
 
@@ -312,7 +331,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rates", type=_parse_rates, default=[20.0, 40.0, 60.0, 120.0],
                         help="candidate rates, Hz, multiples of 20 (default 20,40,60,120)")
     parser.add_argument("--integrators", type=_parse_sets, default=["jsbsim", "ab2", "ab3"],
-                        help="candidate integrator sets (default jsbsim,ab2,ab3)")
+                        help="candidate integrator sets, comma-separated names (default "
+                        "jsbsim,ab2,ab3), or codes a,b,c,d separated by /")
     parser.add_argument("--reference-rate", type=_parse_rates,
                         default=[REFERENCE_RATE_HZ], help="the reference's rate, Hz")
     parser.add_argument("--reference-integrators", type=_parse_sets,

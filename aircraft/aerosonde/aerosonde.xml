@@ -48,23 +48,12 @@
   </mass_balance>
 
   <ground_reactions>
-    <!-- Nose and main skids: the ground is touched (and harness.flight.ownship raises at
-         1 m above it), never flown through.  Each contact costs ~5 % of a JSBSim step. -->
-    <contact type="STRUCTURE" name="NOSE_SKID">
-      <location unit="M"> <x> -0.40 </x> <y> 0.0 </y> <z> -0.20 </z> </location>
-      <static_friction> 0.8 </static_friction> <dynamic_friction> 0.5 </dynamic_friction>
-      <spring_coeff unit="N/M"> 3000 </spring_coeff> <damping_coeff unit="N/M/SEC"> 200 </damping_coeff>
-    </contact>
-    <contact type="STRUCTURE" name="LEFT_SKID">
-      <location unit="M"> <x> 0.05 </x> <y> -0.30 </y> <z> -0.20 </z> </location>
-      <static_friction> 0.8 </static_friction> <dynamic_friction> 0.5 </dynamic_friction>
-      <spring_coeff unit="N/M"> 3000 </spring_coeff> <damping_coeff unit="N/M/SEC"> 200 </damping_coeff>
-    </contact>
-    <contact type="STRUCTURE" name="RIGHT_SKID">
-      <location unit="M"> <x> 0.05 </x> <y> 0.30 </y> <z> -0.20 </z> </location>
-      <static_friction> 0.8 </static_friction> <dynamic_friction> 0.5 </dynamic_friction>
-      <spring_coeff unit="N/M"> 3000 </spring_coeff> <damping_coeff unit="N/M/SEC"> 200 </damping_coeff>
-    </contact>
+    <!-- No contacts: the aircraft never touches the ground in an encounter (harness.flight.
+         ownship ends a run "diverged" (ground) at 1 m above it, checked every 0.1 s), and
+         each contact costs JSBSim a ground query every step (without the three: 1.09-1.11x
+         the bare steps per CPU second, the airborne flight the same to the bit;
+         benchmarks/ground_contacts.py, docs/error-budget.md). JSBSim needs this element,
+         not a contact in it. -->
   </ground_reactions>
 
   <external_reactions>

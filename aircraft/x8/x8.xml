@@ -75,22 +75,12 @@
   </mass_balance>
 
   <ground_reactions>
-    <!-- Belly and wing-tip skids: the ground is touched (the Ownship raises at 1 m above it). -->
-    <contact type="STRUCTURE" name="BELLY_SKID">
-      <location unit="M"> <x> -0.20 </x> <y> 0.0 </y> <z> -0.10 </z> </location>
-      <static_friction> 0.8 </static_friction> <dynamic_friction> 0.5 </dynamic_friction>
-      <spring_coeff unit="N/M"> 1000 </spring_coeff> <damping_coeff unit="N/M/SEC"> 70 </damping_coeff>
-    </contact>
-    <contact type="STRUCTURE" name="LEFT_TIP">
-      <location unit="M"> <x> 0.30 </x> <y> -1.05 </y> <z> -0.05 </z> </location>
-      <static_friction> 0.8 </static_friction> <dynamic_friction> 0.5 </dynamic_friction>
-      <spring_coeff unit="N/M"> 1000 </spring_coeff> <damping_coeff unit="N/M/SEC"> 70 </damping_coeff>
-    </contact>
-    <contact type="STRUCTURE" name="RIGHT_TIP">
-      <location unit="M"> <x> 0.30 </x> <y> 1.05 </y> <z> -0.05 </z> </location>
-      <static_friction> 0.8 </static_friction> <dynamic_friction> 0.5 </dynamic_friction>
-      <spring_coeff unit="N/M"> 1000 </spring_coeff> <damping_coeff unit="N/M/SEC"> 70 </damping_coeff>
-    </contact>
+    <!-- No contacts: the aircraft never touches the ground in an encounter (harness.flight.
+         ownship ends a run "diverged" (ground) at 1 m above it, checked every 0.1 s), and
+         each contact costs JSBSim a ground query every step (without the three: 1.09-1.11x
+         the bare steps per CPU second, the airborne flight the same to the bit;
+         benchmarks/ground_contacts.py, docs/error-budget.md). JSBSim needs this element,
+         not a contact in it. -->
   </ground_reactions>
 
   <external_reactions>
