@@ -108,7 +108,9 @@ class Flight(NamedTuple):
 
 
 def cases(sets: Sequence[str], equipages: Sequence[str]) -> list[Case]:
-    out: list[Case] = []
+    """The sets' cases, taken in turn from each set (so that a run cut short, its --log, has
+    flown some of every set)."""
+    per_set: list[list[Case]] = []
     for text in sets:
         if text == "library":
             found = [Case("library", str(p), 0, e) for p in sorted(LIBRARY.glob("*.toml"))
@@ -119,8 +121,9 @@ def cases(sets: Sequence[str], equipages: Sequence[str]) -> list[Case]:
             model, n, seed = _model_set(text)
             found = [Case(model, f"{seed}:{i}", encounter_seeds(seed, i)[1], e)
                      for i in range(n) for e in equipages]
-        out.extend(found)
-    return out
+        per_set.append(found)
+    longest = max((len(f) for f in per_set), default=0)
+    return [f[i] for i in range(longest) for f in per_set if i < len(f)]
 
 
 def _model_set(text: str) -> tuple[str, int, int]:
@@ -226,18 +229,34 @@ def _job(args: tuple[Case, str, Setting, tuple[Setting, ...]]) -> dict[str, Any]
 
 
 def run(cases_: Sequence[Case], aircraft: str, reference: Setting,
-        candidates: Sequence[Setting], workers: int, progress: bool = False
-        ) -> list[dict[str, Any]]:
+        candidates: Sequence[Setting], workers: int, progress: bool = False,
+        log: Path | None = None) -> list[dict[str, Any]]:
+    """Each case's flights compared (in the cases' order); with `log`, each case's record is
+    appended to it as a JSON line as soon as it is flown."""
     jobs = [(c, aircraft, reference, tuple(candidates)) for c in cases_]
-    if workers <= 1:
-        results = []
-        for i, job in enumerate(jobs):
-            results.append(_job(job))
+    results: list[dict[str, Any]] = []
+    with ProcessPoolExecutor(workers) if workers > 1 else _Serial() as pool:
+        for i, result in enumerate(pool.map(_job, jobs)):
+            results.append(result)
+            if log is not None:
+                with log.open("a") as f:
+                    f.write(json.dumps(result, default=str) + "\n")
             if progress:
                 print(f"  {i + 1}/{len(jobs)}", file=sys.stderr, flush=True)
-        return results
-    with ProcessPoolExecutor(workers) as pool:
-        return list(pool.map(_job, jobs, chunksize=1))
+    return results
+
+
+class _Serial:
+    """map() in this process (the pool's interface, for --workers 1)."""
+
+    def __enter__(self) -> _Serial:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+    def map(self, fn: Any, items: Iterable[Any]) -> Iterable[Any]:
+        return map(fn, items)
 
 
 def summarize(results: Iterable[dict[str, Any]], candidates: Sequence[Setting]
@@ -330,6 +349,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="comma-separated equipages (default none)")
     parser.add_argument("--rates", type=_parse_rates, default=[20.0, 40.0, 60.0, 120.0],
                         help="candidate rates, Hz, multiples of 20 (default 20,40,60,120)")
+    parser.add_argument("--candidate", action="append", default=[], metavar="HZ:SET",
+                        help="a candidate more (repeatable): a rate and an integrator set")
     parser.add_argument("--integrators", type=_parse_sets, default=["jsbsim", "ab2", "ab3"],
                         help="candidate integrator sets, comma-separated names (default "
                         "jsbsim,ab2,ab3), or codes a,b,c,d separated by /")
@@ -339,11 +360,14 @@ def main(argv: list[str] | None = None) -> int:
                         default=[REFERENCE_INTEGRATORS])
     parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
     parser.add_argument("--json", type=Path, help="write the per-flight results and the "
-                        "table here (a file this command wrote, or a new one)")
+                        "table here (a new file)")
+    parser.add_argument("--log", type=Path, help="append each flight's comparison here as "
+                        "a JSON line as it is flown (a new file)")
     parser.add_argument("--progress", action="store_true")
     args = parser.parse_args(argv)
-    if args.json is not None and args.json.exists():
-        parser.error(f"{args.json}: exists (give a new file)")
+    for given in (args.json, args.log):
+        if given is not None and given.exists():
+            parser.error(f"{given}: exists (give a new file)")
     if len(args.reference_rate) != 1 or len(args.reference_integrators) != 1:
         parser.error("one reference rate and one reference integrator set")
     from aircraft.data import AircraftFileError, load_aircraft
@@ -360,10 +384,19 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(str(exc))
     reference = Setting(args.reference_rate[0], args.reference_integrators[0])
     candidates = [Setting(r, i) for r in args.rates for i in args.integrators]
+    for text in args.candidate:
+        rate, _, name = text.partition(":")
+        try:
+            more = Setting(_parse_rates(rate)[0], _parse_sets(name)[0])
+        except (argparse.ArgumentTypeError, ValueError, IndexError) as exc:
+            parser.error(f"--candidate {text!r}: {exc}")
+        if more not in candidates:
+            candidates.append(more)
     started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     load0 = _loadavg()
     wall0 = time.perf_counter()
-    results = run(todo, data.source, reference, candidates, args.workers, args.progress)
+    results = run(todo, data.source, reference, candidates, args.workers, args.progress,
+                  args.log)
     rows = summarize(results, candidates)
     chosen = choose(rows)
     meta = {"aircraft": data.name, "source": data.source, "sha256": data.sha256,
