@@ -52,7 +52,8 @@ INTEGRATOR_NAMES = {1: "Euler", 2: "trapezoidal", 3: "AB2", 4: "AB3", 5: "AB4", 
                     7: "Buss2", 8: "local-linearization", 9: "AB5"}
 _QUATERNION_ONLY = (6, 7, 8)  # JSBSim integrates only the attitude quaternion with these
 _MEASURED = ("date", "commit", "reference", "encounters", "position_at_cpa_m", "position_m",
-             "min_separation_m", "verdicts_differing")
+             "min_separation_m", "verdicts_differing", "equipped_position_at_cpa_m",
+             "equipped_position_m", "equipped_min_separation_m")
 # The flight rate's bounds: the Ownship steps at most 0.05 s (20 Hz), at least 0.1 ms.
 MIN_RATE_HZ, MAX_RATE_HZ = 20.0, 10000.0
 
@@ -96,10 +97,12 @@ class Limits:
 @dataclass(frozen=True)
 class Measured:
     """The error measured of a flight setting against the reference flight
-    (benchmarks/error_budget.py, docs/error-budget.md): the largest over the encounters of
-    the ownship's position error at each intruder's closest approach and over the whole
-    flight, of the minimum separation's error (m), and how many NMAC or loss-of-well-clear
-    verdicts differ; when, at which commit, against which reference, on which encounters."""
+    (benchmarks/error_budget.py, docs/error-budget.md): the largest over the unequipped
+    flights of the ownship's position error at each intruder's closest approach and over the
+    whole flight and of the minimum separation's error (m); the same over the equipped
+    flights (equipped_*: their equipage's decisions amplify it); how many NMAC or
+    loss-of-well-clear verdicts differ over all; when, at which commit, against which
+    reference, on which encounters."""
 
     date: str
     commit: str
@@ -109,6 +112,9 @@ class Measured:
     position_m: float
     min_separation_m: float
     verdicts_differing: int
+    equipped_position_at_cpa_m: float
+    equipped_position_m: float
+    equipped_min_separation_m: float
 
 
 @dataclass(frozen=True)
@@ -307,6 +313,9 @@ def _flight(t: _Table) -> FlightSettings:
             position_m=m.number("position_m", 0.0, math.inf, low_open=False),
             min_separation_m=m.number("min_separation_m", 0.0, math.inf, low_open=False),
             verdicts_differing=m.integer("verdicts_differing", 0, 1 << 31),
+            **{key: m.number(key, 0.0, math.inf, low_open=False) for key in (
+                "equipped_position_at_cpa_m", "equipped_position_m",
+                "equipped_min_separation_m")},
         )
     a, b, c, d = integrators
     return FlightSettings(rate_hz, (a, b, c, d), measured)

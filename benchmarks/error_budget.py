@@ -259,11 +259,12 @@ class _Serial:
         return map(fn, items)
 
 
-def summarize(results: Iterable[dict[str, Any]], candidates: Sequence[Setting]
-              ) -> list[dict[str, Any]]:
-    """Per candidate: the largest errors over the flights, the verdicts that differ, whether
-    it meets the budget, its JSBSim steps per simulated second."""
-    results = list(results)
+def summarize(results: Iterable[dict[str, Any]], candidates: Sequence[Setting],
+              equipages: Sequence[str] | None = None) -> list[dict[str, Any]]:
+    """Per candidate: the largest errors over the flights (of `equipages` only, when given),
+    the verdicts that differ, whether it meets the budget, its JSBSim steps per simulated
+    second."""
+    results = [r for r in results if equipages is None or r["case"]["equipage"] in equipages]
     rows = []
     for setting in candidates:
         per = [r["candidates"][setting.label] for r in results]
@@ -284,10 +285,14 @@ def summarize(results: Iterable[dict[str, Any]], candidates: Sequence[Setting]
     return rows
 
 
-def choose(rows: Sequence[dict[str, Any]]) -> dict[str, Any] | None:
-    """The cheapest candidate meeting the budget (fewest steps per simulated second), then
-    the smallest error relative to the budget."""
-    ok = [r for r in rows if r["meets_budget"]]
+def choose(rows: Sequence[dict[str, Any]], verdicts: Sequence[dict[str, Any]] | None = None
+           ) -> dict[str, Any] | None:
+    """The cheapest candidate meeting the budget in `rows` (fewest steps per simulated
+    second), and with no verdict differing in `verdicts` (the same candidates' rows over more
+    flights) when given; then the smallest error relative to the budget."""
+    same = {(r["rate_hz"], r["integrators"]) for r in (verdicts or rows)
+            if r["verdicts_differing"] == 0}
+    ok = [r for r in rows if r["meets_budget"] and (r["rate_hz"], r["integrators"]) in same]
     if not ok:
         return None
     return min(ok, key=lambda r: (r["steps_per_sim_s"], max(
@@ -336,6 +341,16 @@ def _loadavg() -> str:
         return "n/a"
 
 
+def _print_rows(rows: Sequence[dict[str, Any]]) -> None:
+    print(f"{'rate Hz':>8} {'integrators':<12} {'pos@CPA m':>10} {'pos m':>8} "
+          f"{'min sep m':>10} {'verdicts':>9} {'over':>5}  budget")
+    for r in rows:
+        print(f"{r['rate_hz']:>8g} {r['integrators']:<12} {r['position_at_cpa_m']:>10.3f} "
+              f"{r['position_m']:>8.3f} {r['min_separation_m']:>10.3f} "
+              f"{r['verdicts_differing']:>9d} {r['flights_over_budget']:>5d}  "
+              f"{'meets' if r['meets_budget'] else 'fails'}")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__.splitlines()[0] if __doc__ else None,
@@ -358,6 +373,9 @@ def main(argv: list[str] | None = None) -> int:
                         default=[REFERENCE_RATE_HZ], help="the reference's rate, Hz")
     parser.add_argument("--reference-integrators", type=_parse_sets,
                         default=[REFERENCE_INTEGRATORS])
+    parser.add_argument("--budget-equipage", dest="budget_equipages", type=lambda t: [
+        v for v in t.split(",") if v], help="choose by the position and separation budget "
+        "on these equipages' flights only (the verdicts on every flight)")
     parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
     parser.add_argument("--json", type=Path, help="write the per-flight results and the "
                         "table here (a new file)")
@@ -398,7 +416,8 @@ def main(argv: list[str] | None = None) -> int:
     results = run(todo, data.source, reference, candidates, args.workers, args.progress,
                   args.log)
     rows = summarize(results, candidates)
-    chosen = choose(rows)
+    scoped = summarize(results, candidates, args.budget_equipages)
+    chosen = choose(scoped, rows) if args.budget_equipages else choose(rows)
     meta = {"aircraft": data.name, "source": data.source, "sha256": data.sha256,
             "reference": reference.label, "sets": args.sets or ["library"],
             "equipages": equipages, "flights_per_candidate": len(todo),
@@ -409,13 +428,11 @@ def main(argv: list[str] | None = None) -> int:
     print(f"error budget: {data.name} against {reference.label}; {len(todo)} flights per "
           f"candidate ({', '.join(meta['sets'])}; {', '.join(equipages)}); {started}, "
           f"commit {meta['commit']}, load {load0} -> {meta['load_end']}")
-    print(f"{'rate Hz':>8} {'integrators':<12} {'pos@CPA m':>10} {'pos m':>8} "
-          f"{'min sep m':>10} {'verdicts':>9} {'over':>5}  budget")
-    for r in rows:
-        print(f"{r['rate_hz']:>8g} {r['integrators']:<12} {r['position_at_cpa_m']:>10.3f} "
-              f"{r['position_m']:>8.3f} {r['min_separation_m']:>10.3f} "
-              f"{r['verdicts_differing']:>9d} {r['flights_over_budget']:>5d}  "
-              f"{'meets' if r['meets_budget'] else 'fails'}")
+    _print_rows(rows)
+    if args.budget_equipages:
+        print(f"the position and separation budget on {', '.join(args.budget_equipages)} "
+              "alone (the verdicts on every flight):")
+        _print_rows(scoped)
     if chosen is None:
         print("choice: no candidate meets the budget")
     else:
@@ -423,7 +440,8 @@ def main(argv: list[str] | None = None) -> int:
               f"{tuple(chosen['integrator_codes'])}: {chosen['steps_per_sim_s']:g} JSBSim "
               "steps per simulated second")
     if args.json is not None:
-        args.json.write_text(json.dumps({"meta": meta, "table": rows, "choice": chosen,
+        args.json.write_text(json.dumps({"meta": meta, "table": rows, "scoped": scoped,
+                                         "choice": chosen,
                                          "flights": results}, indent=1, default=str))
     return 0
 
