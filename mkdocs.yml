@@ -33,3 +33,4 @@ nav:
   - Planner tuning: tuning.md
   - Aerosonde fidelity: fidelity.md
   - Skywalker X8: x8.md
+  - Flight error budget: error-budget.md
