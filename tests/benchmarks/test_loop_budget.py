@@ -11,6 +11,8 @@ import sys
 
 import pytest
 
+from aircraft.data import load_aircraft
+
 pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
 
 
@@ -33,7 +35,9 @@ def test_the_replay_flew_the_loop_and_every_stage_was_timed(budget: dict[str, ob
     assert set(cpu) == {"setup", "bare", "blocks", "state", "replay", "loop_none",
                         "loop_equipped"}  # fmt: skip
     assert all(v > 0 for v in cpu.values())
-    assert budget["steps"] == 13200 and budget["periods"] == 2200  # 110 s at 120 Hz and 20 Hz
+    # 110 s at the Aerosonde's recorded rate (aircraft.toml [flight]) and at 20 Hz
+    steps = round(110.0 * load_aircraft().flight.rate_hz)
+    assert budget["steps"] == steps and budget["periods"] == 2200
 
 
 def test_every_stage_flies_the_unequipped_flight_and_the_planner_is_part_of_the_loop(
@@ -45,7 +49,8 @@ def test_every_stage_flies_the_unequipped_flight_and_the_planner_is_part_of_the_
     inside the equipped loop, so they cost less than all it adds to bare JSBSim."""
     cpu, parts = budget["cpu_ms"], budget["parts_ms"]
     assert isinstance(cpu, dict) and isinstance(parts, dict)
-    assert budget["steps"] == 6 * budget["periods"]  # 120 Hz JSBSim steps in 20 Hz periods
+    # JSBSim steps at the recorded rate in 20 Hz periods
+    assert budget["steps"] == round(load_aircraft().flight.rate_hz / 20.0) * budget["periods"]
     periods_equipped = budget["periods_equipped"]
     assert isinstance(periods_equipped, (int, float)) and periods_equipped >= 2200
     assert 0 < budget["planning_cycles_wall_ms"]
