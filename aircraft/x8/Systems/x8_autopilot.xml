@@ -29,11 +29,14 @@
     the steady slip of a turn does not roll the aircraft further, fed back to the aileron
     (damping ratio > 0.5 from 14 to 28 m/s with the roll loop closed).  The lateral gains are
     not scheduled with qbar: scheduled, the sideslip loop is unstable at 14 m/s.
-    altitude -> climb rate (P, rate limited) -> pitch (flight-path feed-forward + PI);
+    altitude -> climb rate (P, limited 3 % inside the climb limit, slewed) -> pitch
+    (flight-path feed-forward + PI); the climb-rate and pitch integrators integrate only
+    near their targets and hold while the pitch command is at its limit, so that a step
+    stays within the climb and pitch limits (tests/aircraft/test_autopilot_limits.py);
     pitch -> elevator (PI + pitch-rate damping);
     airspeed -> throttle (PI, anti-windup at the throttle stops, climb-rate feed-forward).
   The pitch loop's gains are scheduled with qbar_ref / qbar (qbar_ref: 22 m/s at 200 m).
-  Measured (docs/x8.md): a +50 m step at 22 m/s reaches 90 % in 9.1 s (the 5 m/s climb
+  Measured (docs/x8.md): a +50 m step at 22 m/s reaches 90 % in 9.6 s (the 5 m/s climb
   limit), a 90 deg course change holds the sideslip within 3.4 deg at 22 m/s.
 -->
 <system name="x8_autopilot">
@@ -57,8 +60,12 @@
   <property value="1.5"> ap/gain/sideslip-aileron </property>
   <property value="1.0"> ap/gain/sideslip-washout </property>
     <property value="0.7"> ap/gain/altitude-kp </property>
-  <property value="0.08"> ap/gain/climb-kp </property>
+  <property value="0.12"> ap/gain/climb-kp </property>
   <property value="0.04"> ap/gain/climb-ki </property>
+  <property value="20.0"> ap/gain/climb-cmd-slew-mps2 </property>
+  <property value="0.25"> ap/gain/climb-integrate-band-mps </property>
+  <property value="0.97"> ap/gain/climb-limit-share </property>
+  <property value="0.05"> ap/gain/pitch-integrate-band-rad </property>
   <property value="1.0"> ap/gain/pitch-kp </property>
   <property value="0.5"> ap/gain/pitch-ki </property>
   <property value="0.25"> ap/gain/pitch-kd </property>
@@ -164,7 +171,8 @@
         <max>
           <product> <value> -1 </value> <property> ap/descent-rate-limit-mps </property> </product>
           <min>
-            <property> ap/climb-rate-limit-mps </property>
+            <!-- 5 % inside the limit: the climb loop overshoots its command by up to ~4 % -->
+            <product> <property> ap/gain/climb-limit-share </property> <property> ap/climb-rate-limit-mps </property> </product>
             <product>
               <property> ap/gain/altitude-kp </property>
               <difference> <property> ap/altitude-cmd-m </property> <property> position/h-sl-meters </property> </difference>
@@ -173,27 +181,52 @@
         </max>
       </function>
     </fcs_function>
+    <actuator name="ap/climb-rate-cmd-smooth-mps">
+      <!-- a step of the climb-rate command reaches the pitch loop as a ramp: stepped, the
+           pitch loop overshoots the pitch limit and the climb its rate limit -->
+      <input> ap/climb-rate-cmd-mps </input>
+      <rate_limit> ap/gain/climb-cmd-slew-mps2 </rate_limit>
+    </actuator>
     <fcs_function name="ap/climb-rate-error-mps">
       <function>
         <difference>
-          <property> ap/climb-rate-cmd-mps </property>
+          <property> ap/climb-rate-cmd-smooth-mps </property>
           <product> <property> velocities/h-dot-fps </property> <value> 0.3048 </value> </product>
         </difference>
       </function>
     </fcs_function>
+    <switch name="ap/climb-integrator-trigger">
+      <!-- anti-windup: -1 reset (disengaged); 1 hold while the climb-rate error is large
+           (the transient of a new command) or the pitch command is at its limit in the
+           error's direction -->
+      <default value="0"/>
+      <test value="-1"> ap/engage lt 0.5 </test>
+      <test logic="OR" value="1">
+        ap/climb-rate-error-mps gt ap/gain/climb-integrate-band-mps
+        ap/climb-rate-error-mps lt -ap/gain/climb-integrate-band-mps
+      </test>
+      <test logic="AND" value="1">
+        ap/pitch-cmd-rad ge ap/pitch-limit-rad
+        ap/climb-rate-error-mps gt 0.0
+      </test>
+      <test logic="AND" value="1">
+        ap/pitch-cmd-rad le -ap/pitch-limit-rad
+        ap/climb-rate-error-mps lt 0.0
+      </test>
+    </switch>
     <pid name="ap/climb-pi">
       <input> ap/climb-rate-error-mps </input>
       <kp> ap/gain/climb-kp </kp>
       <ki> ap/gain/climb-ki </ki>
       <kd> 0 </kd>
-      <trigger> ap/integrator-trigger </trigger>
+      <trigger> ap/climb-integrator-trigger </trigger>
     </pid>
     <fcs_function name="ap/pitch-cmd-rad">
       <function>
         <sum>
           <property> ap/theta-trim-rad </property>
           <quotient>
-            <property> ap/climb-rate-cmd-mps </property>
+            <property> ap/climb-rate-cmd-smooth-mps </property>
             <max> <property> ap/airspeed-mps </property> <value> 10 </value> </max>
           </quotient>
           <property> ap/climb-pi </property>
@@ -205,12 +238,21 @@
       <input> ap/pitch-cmd-rad </input>
       <input> -attitude/theta-rad </input>
     </summer>
+    <switch name="ap/pitch-integrator-trigger">
+      <!-- anti-windup: -1 reset (disengaged); 1 hold while the pitch error is large -->
+      <default value="0"/>
+      <test value="-1"> ap/engage lt 0.5 </test>
+      <test logic="OR" value="1">
+        ap/pitch-error-rad gt ap/gain/pitch-integrate-band-rad
+        ap/pitch-error-rad lt -ap/gain/pitch-integrate-band-rad
+      </test>
+    </switch>
     <pid name="ap/pitch-pi">
       <input> ap/pitch-error-rad </input>
       <kp> ap/gain/pitch-kp </kp>
       <ki> ap/gain/pitch-ki </ki>
       <kd> 0 </kd>
-      <trigger> ap/integrator-trigger </trigger>
+      <trigger> ap/pitch-integrator-trigger </trigger>
     </pid>
     <fcs_function name="ap/elevator-rad">
       <!-- de > 0 is nose down -->
@@ -262,7 +304,7 @@
         <product> <property> ap/engage </property>
         <sum>
           <property> ap/speed-pi </property>
-          <product> <property> ap/gain/throttle-climb-ff </property> <property> ap/climb-rate-cmd-mps </property> </product>
+          <product> <property> ap/gain/throttle-climb-ff </property> <property> ap/climb-rate-cmd-smooth-mps </property> </product>
         </sum>
         </product>
       </function>
