@@ -16,7 +16,10 @@ alone). Ratios are closed / bare, per repeat; all figures are medians over the r
 `encounter_wall_s` is the wall time of the whole run_encounter call (metrics included).
 `ratio_cpu` is the same comparison in this thread's CPU time (robust when other processes
 take the cores): the bare run's CPU seconds over the whole run_encounter call's (setup and
-metrics included, so it is the stricter figure).
+metrics included, so it is the stricter figure). `*_ratio_guided` and `*_ratio_cpu_guided`
+compare with a bare executive whose autopilot's guidance channel is engaged too (on a
+straight line: `time_bare(guided=True)`, docs/guidance.md): JSBSim doing the guidance's work
+as well, so that they measure what the Python around JSBSim costs.
 
 `table2` holds the equipped run's planner figures as the paper's Table 2 gives them (number
 of cycles, total, mean and max cycle time, ms; medians over the repeats), next to the paper's
@@ -67,11 +70,14 @@ def measure(
         "wind_ned": enc.environment.wind_ned, "turbulence": enc.environment.turbulence,
         "aircraft": aircraft_of(enc), "dt_s": cfg.dt_s,
     }
-    rates: dict[str, list[float]] = {name: [] for name in (*equipages, "bare", "bare_setup")}
+    rates: dict[str, list[float]] = {name: [] for name in (*equipages, "bare", "bare_setup",
+                                                           "bare_guided")}
     enc_wall: dict[str, list[float]] = {name: [] for name in equipages}
     ratios: dict[str, list[float]] = {name: [] for name in equipages}
     ratios_setup: dict[str, list[float]] = {name: [] for name in equipages}
     ratios_cpu: dict[str, list[float]] = {name: [] for name in equipages}
+    ratios_guided: dict[str, list[float]] = {name: [] for name in equipages}
+    ratios_cpu_guided: dict[str, list[float]] = {name: [] for name in equipages}
     enc_cpu: dict[str, list[float]] = {name: [] for name in equipages}
     table: dict[str, list[float]] = {"cycles": [], "total": [], "mean": [], "max": [],
                                      "p50": [], "p99": []}
@@ -83,12 +89,15 @@ def measure(
     steps = round(sim_s / cfg.dt_s)
     time_bare(steps // 10, bare_kwargs)
     for i in range(repeats):
-        order: tuple[str, ...] = (*equipages, "bare")
+        order: tuple[str, ...] = (*equipages, "bare", "bare_guided")
         order = order[i % len(order):] + order[: i % len(order)]
         flown: dict[str, Any] = {}
         for name in order:
             if name == "bare":
                 bare = time_bare(steps, bare_kwargs)
+                continue
+            if name == "bare_guided":
+                guided = time_bare(steps, bare_kwargs, guided=True)
                 continue
             start, start_cpu = time.perf_counter(), time.thread_time()
             flown[name] = run_encounter(enc, name, cfg, seed=seed)
@@ -98,6 +107,7 @@ def measure(
         bare_setup_rate = steps / (bare.setup_s + bare.run_s)
         rates["bare"].append(bare_rate)
         rates["bare_setup"].append(bare_setup_rate)
+        rates["bare_guided"].append(steps / guided.run_s)
         for name, res in flown.items():
             statuses[name].add(res.status)
             if round(res.sim_time_s / cfg.dt_s) != steps:
@@ -107,6 +117,8 @@ def measure(
             ratios[name].append(rate / bare_rate)
             ratios_setup[name].append(rate / bare_setup_rate)
             ratios_cpu[name].append(bare.run_cpu_s / enc_cpu[name][-1])
+            ratios_guided[name].append(rate * guided.run_s / steps)
+            ratios_cpu_guided[name].append(guided.run_cpu_s / enc_cpu[name][-1])
         if "local-level" not in flown:
             continue
         eq = flown["local-level"]
@@ -136,11 +148,14 @@ def measure(
         out[f"{key}_ratio"] = round(_median(ratios[name]), 4)
         out[f"{key}_ratio_with_setup"] = round(_median(ratios_setup[name]), 4)
         out[f"{key}_ratio_cpu"] = round(_median(ratios_cpu[name]), 4)
+        out[f"{key}_ratio_guided"] = round(_median(ratios_guided[name]), 4)
+        out[f"{key}_ratio_cpu_guided"] = round(_median(ratios_cpu_guided[name]), 4)
         out[f"{key}_encounter_wall_s"] = round(_median(enc_wall[name]), 4)
         out[f"{key}_encounter_wall_s_min"] = round(min(enc_wall[name]), 4)
         out[f"{key}_encounter_wall_s_max"] = round(max(enc_wall[name]), 4)
     out["bare_steps_per_s"] = round(_median(rates["bare"]), 1)
     out["bare_steps_per_s_with_setup"] = round(_median(rates["bare_setup"]), 1)
+    out["bare_guided_steps_per_s"] = round(_median(rates["bare_guided"]), 1)
     if not table["cycles"]:
         return _environment(out)
     out["table2"] = {
@@ -180,7 +195,8 @@ def print_table(r: dict[str, Any]) -> None:
               f"{r[f'{key}_encounter_wall_s']:>9.4f}  "
               f"{','.join(r['status'][name])}")
     print(f"  {'bare JSBSim':<14}{r['bare_steps_per_s']:>12.1f}   (with setup "
-          f"{r['bare_steps_per_s_with_setup']:.1f})")
+          f"{r['bare_steps_per_s_with_setup']:.1f}; guidance channel engaged "
+          f"{r['bare_guided_steps_per_s']:.1f})")
     if "table2" not in r:
         return
     t = r["table2"]

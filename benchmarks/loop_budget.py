@@ -9,23 +9,26 @@ wind and JSBSim seed, the stages in rotating order per repeat; figures are media
 
   setup        building and trimming the executive (`Ownship(...)`)
   bare         the executive's `run()` called once per JSBSim step, nothing else
-  blocks       `Ownship.run(period)` per guidance period: + the divergence checks (10 Hz)
-  state        + reading the state (`Ownship.state`) every period, as guidance must
-  replay       + the commands the unequipped loop sent, replayed period by period: JSBSim
-               flying the loop's own manoeuvres, with the least Python a 20 Hz loop can do
+  guided       the same with the autopilot's guidance channel engaged on the loop's first
+               segment: what flying the path inside JSBSim costs (docs/guidance.md)
+  blocks       `Ownship.run(period)` per loop tick, guided: + the divergence checks (10 Hz)
+  replay       + what the unequipped loop does in Python at its ticks, replayed: the
+               poll for a segment's end, the segments it wrote (at the ticks it wrote them)
+               and the recorded poses; JSBSim flies the loop's own flight under it (checked
+               to the bit), with the least Python the loop can do
   loop none    the unequipped loop's flight (`_Run.fly`: setup included)
   loop EQ      the equipped loop's flight; `planner updates` is the CPU time of its calls to
                the planner's update() (prediction, detection, the planning cycles), timed
                around each call; `planning cycles (wall)` the planner's own latencies, summed
 
-From these: `checks` = blocks - bare, `state read` = state - blocks, `commands and
-manoeuvres` = replay - state, `guidance and loop` = loop none - setup - replay (path manager,
-mission tracking, recording, the loop's own bookkeeping), `equipped extra` = loop EQ - loop
-none - planner updates (surveillance, the loop's handling of a decision, replanning).
+From these: `guidance channel` = guided - bare, `checks` = blocks - guided, `segments and
+records` = replay - blocks, `loop bookkeeping` = loop none - setup - replay (path manager,
+mission tracking, the loop's own bookkeeping), `equipped extra` = loop EQ - loop none -
+planner updates (surveillance, the loop's handling of a decision, replanning).
 
-`ceiling` is bare / (setup + replay) for unequipped: the ratio a 20 Hz Python loop would reach
-if its path manager, recorder and bookkeeping cost nothing. For the equipped loop it is bare /
-(setup + replay + planner updates): the same, with only the planner's own work added. `ratio` is the
+`ceiling` is bare / (setup + replay) for unequipped: the ratio the loop would reach if its
+path manager and bookkeeping cost nothing. For the equipped loop it is bare / (setup + replay
++ planner updates): the same, with only the planner's own work added. `ratio` is the
 measured one, bare / the loop's flight (both in CPU time, as closed_loop.py's `x bare cpu`
 but over the flight alone, without the metrics).
 """
@@ -58,21 +61,47 @@ PAPER_FILE = (Path(__file__).resolve().parent.parent
 CPU = time.thread_time
 
 
+Sent = tuple[float, str, tuple[float, ...]]  # (sim time, what, values)
+
+
 @contextmanager
-def _commands_sent(into: list[tuple[float, float, float]]) -> Iterator[None]:
-    """Keep every (course, altitude, airspeed) Ownship.command receives, for the replay."""
-    original = Ownship.command
+def _guidance_sent(into: list[Sent]) -> Iterator[None]:
+    """Keep every airspeed command, guidance engagement and segment the loop writes, with the
+    simulated time it wrote them at, for the replay."""
+    originals = (Ownship.command, Ownship.engage_guidance, Ownship.set_segment)
 
     def command(self: Ownship, course_rad: Any = None, altitude_m: Any = None,
                 airspeed_mps: Any = None) -> None:
-        into.append((course_rad, altitude_m, airspeed_mps))
-        original(self, course_rad, altitude_m, airspeed_mps)
+        into.append((self.state.time_s, "command", (course_rad, altitude_m, airspeed_mps)))
+        originals[0](self, course_rad, altitude_m, airspeed_mps)
+
+    def engage(self: Ownship, gains: tuple[float, ...]) -> None:
+        into.append((self.state.time_s, "engage", tuple(gains)))
+        originals[1](self, gains)
+
+    def segment(self: Ownship, values: tuple[float, ...]) -> None:
+        into.append((self.state.time_s, "segment", tuple(values)))
+        originals[2](self, values)
 
     Ownship.command = command  # type: ignore[method-assign]
+    Ownship.engage_guidance = engage  # type: ignore[method-assign]
+    Ownship.set_segment = segment  # type: ignore[method-assign]
     try:
         yield
     finally:
-        Ownship.command = original  # type: ignore[method-assign]
+        Ownship.command, Ownship.engage_guidance, Ownship.set_segment = (  # type: ignore[method-assign]
+            originals
+        )
+
+
+def _apply(ship: Ownship, sent: Sent) -> None:
+    _, what, values = sent
+    if what == "command":
+        ship.command(*values)
+    elif what == "engage":
+        ship.engage_guidance(values)
+    else:
+        ship.set_segment(values)
 
 
 def measure(path: Path, repeats: int, seed: int, equipage: str) -> dict[str, Any]:
@@ -110,36 +139,55 @@ def measure(path: Path, repeats: int, seed: int, equipage: str) -> dict[str, Any
         run.fly(*clock, time.perf_counter())
         return CPU() - start, run
 
-    sent: list[tuple[float, float, float]] = []
-    with _commands_sent(sent):
+    sent: list[Sent] = []
+    with _guidance_sent(sent):
         _, flown = fly("none")
-    first, replayed = sent[0], sent[1:]  # the constructor's, then one per period
     # A run flies until its mission is complete (within clock.n_ticks, the time limit): the
-    # stages fly as many periods as the unequipped loop did.
+    # stages fly as many ticks as the unequipped loop did.
     n = round(flown.sim_time_s / period)
-    if len(replayed) != n:
-        raise RuntimeError(f"the loop sent {len(replayed)} commands for {n} periods")
     steps = round(n * period / cfg.dt_s)
+    t0 = sent[0][0]
+    if [x[1] for x in sent[:3]] != ["command", "engage", "segment"]:
+        raise RuntimeError("the loop did not start its guidance as the replay expects")
+    start = sent[:3]
+    later = sent[3:]
+    half_step = 0.5 * cfg.dt_s
+
+    def begin(ship: Ownship) -> None:
+        for x in start:
+            _apply(ship, x)
+
+    def replay(ship: Ownship) -> list[tuple[float, ...]]:
+        run, poll, pose = ship.run, ship.segment_passed_s, ship.pose
+        track: list[tuple[float, ...]] = []
+        j = 0
+        for k in range(n):
+            t = k * period + t0
+            while j < len(later) and later[j][0] <= t + half_step:  # written at this tick
+                _apply(ship, later[j])
+                j += 1
+            if k % clock.rec_every == 0:
+                track.append(pose())
+            run(period)
+            poll()
+        return track
+
     # The replay stands for the loop only if JSBSim flies the same flight under it.
     ship = Ownship(**kwargs)
-    ship.command(*first)
-    track = [ship.state.position_ned]
-    for k, cmd in enumerate(replayed, start=1):
-        ship.run(period)
-        if k % clock.rec_every == 0:
-            track.append(ship.state.position_ned)
-        ship.command(*cmd)
+    begin(ship)
+    track = [rec[:3] for rec in replay(ship)]
     ship.close()
-    loop_track = [tuple(rec[:3]) for rec in flown.own_rec]
+    loop_track = [tuple(rec[:3]) for rec in flown.own_rec][: len(track)]
     if track != loop_track:
         pairs = enumerate(zip(track, loop_track, strict=False))
         differ = next((i for i, (a, b) in pairs if a != b), min(len(track), len(loop_track)))
         raise RuntimeError(f"the replay left the loop's flight at record {differ}")
 
-    def staged(stage: Callable[[Ownship], None]) -> Callable[[], float]:
+    def staged(stage: Callable[[Ownship], object], guided: bool = True) -> Callable[[], float]:
         def timed() -> float:
             ship = Ownship(**kwargs)
-            ship.command(*first)
+            if guided:
+                begin(ship)
             start = CPU()
             stage(ship)
             spent = CPU() - start
@@ -164,19 +212,6 @@ def measure(path: Path, repeats: int, seed: int, equipage: str) -> dict[str, Any
         for _ in range(n):
             run(period)
 
-    def state(ship: Ownship) -> None:
-        run = ship.run
-        for _ in range(n):
-            run(period)
-            ship.state  # noqa: B018 - the read is what is timed
-
-    def replay(ship: Ownship) -> None:
-        run, command = ship.run, ship.command
-        for cmd in replayed:
-            run(period)
-            ship.state  # noqa: B018
-            command(*cmd)
-
     planner_ms: list[float] = []
     updates_ms: list[float] = []
 
@@ -194,8 +229,8 @@ def measure(path: Path, repeats: int, seed: int, equipage: str) -> dict[str, Any
         return spent * scale
 
     stages: dict[str, Callable[[], float]] = {
-        "setup": setup, "bare": staged(bare), "blocks": staged(blocks),
-        "state": staged(state), "replay": staged(replay),
+        "setup": setup, "bare": staged(bare, guided=False), "guided": staged(bare),
+        "blocks": staged(blocks), "replay": staged(replay),
         "loop_none": lambda: fly("none")[0], "loop_equipped": loop_equipped,
     }
     cpu: dict[str, list[float]] = {name: [] for name in stages}
@@ -208,10 +243,10 @@ def measure(path: Path, repeats: int, seed: int, equipage: str) -> dict[str, Any
     planner = statistics.median(updates_ms)
     parts = {
         "setup": ms["setup"],
-        "checks": ms["blocks"] - ms["bare"],
-        "state_read": ms["state"] - ms["blocks"],
-        "commands_and_manoeuvres": ms["replay"] - ms["state"],
-        "guidance_and_loop": ms["loop_none"] - ms["setup"] - ms["replay"],
+        "guidance_channel": ms["guided"] - ms["bare"],
+        "checks": ms["blocks"] - ms["guided"],
+        "segments_and_records": ms["replay"] - ms["blocks"],
+        "loop_bookkeeping": ms["loop_none"] - ms["setup"] - ms["replay"],
         "planner_updates": planner,
         "equipped_extra": ms["loop_equipped"] - ms["loop_none"] - planner,
     }
@@ -229,7 +264,7 @@ def measure(path: Path, repeats: int, seed: int, equipage: str) -> dict[str, Any
         "parts_share_of_bare": {k: round(v / bare_ms, 4) for k, v in parts.items()},
         "per_period_us": {
             k: round(1e3 * parts[k] / n, 3)
-            for k in ("checks", "state_read", "commands_and_manoeuvres", "guidance_and_loop")
+            for k in ("checks", "segments_and_records", "loop_bookkeeping")
         },
         "ratio_none": round(bare_ms / ms["loop_none"], 4),
         "ratio_equipped": round(bare_ms / ms["loop_equipped"], 4),
@@ -245,12 +280,12 @@ def measure(path: Path, repeats: int, seed: int, equipage: str) -> dict[str, Any
 
 def print_table(r: dict[str, Any]) -> None:
     c, p, s = r["cpu_ms"], r["parts_ms"], r["parts_share_of_bare"]
-    print(f"loop budget, {r['encounter']}: {r['steps']} JSBSim steps, {r['periods']} guidance "
-          f"periods, {r['repeats']} repeats (medians, thread CPU), load average "
+    print(f"loop budget, {r['encounter']}: {r['steps']} JSBSim steps, {r['periods']} loop "
+          f"ticks, {r['repeats']} repeats (medians, thread CPU), load average "
           f"{r['load_average_1min']}")
     print(f"  bare JSBSim {c['bare']:.2f} ms; loop none {c['loop_none']:.2f} ms; "
           f"loop {r['equipage']} {c['loop_equipped']:.2f} ms")
-    print(f"  {'beyond bare':<26}{'ms':>9}{'x bare':>9}{'us/period':>11}")
+    print(f"  {'beyond bare':<26}{'ms':>9}{'x bare':>9}{'us/tick':>11}")
     for key, value in p.items():
         per = r["per_period_us"].get(key)
         per_text = f"{per:>11.3f}" if per is not None else ""

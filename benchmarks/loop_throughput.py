@@ -56,12 +56,22 @@ class BareTiming(NamedTuple):
     run_cpu_s: float = math.nan
 
 
-def time_bare(steps: int, ownship_kwargs: dict[str, Any] | None = None) -> BareTiming:
+def time_bare(
+    steps: int, ownship_kwargs: dict[str, Any] | None = None, guided: bool = False
+) -> BareTiming:
     """Build an `Ownship` (model, trim, engaged autopilot; default: this benchmark's) and
     call only its executive's `run()` `steps` times, nothing around it. Used by
-    benchmarks/closed_loop.py for the bare side of its comparison."""
+    benchmarks/closed_loop.py for the bare side of its comparison. `guided`: the autopilot's
+    guidance channel engaged too (docs/guidance.md), on a line straight ahead (100 km), so
+    that the executive does the guidance's work as well (the flight is the same straight
+    line as without it)."""
     start, start_cpu = time.perf_counter(), time.thread_time()
     ship = Ownship(**ownship_kwargs) if ownship_kwargs is not None else _ownship()
+    if guided:
+        s = ship.state
+        n, e, d = s.position_ned
+        ahead = (n + 1e5 * math.cos(s.heading_rad), e + 1e5 * math.sin(s.heading_rad), d)
+        GuidedOwnship(ship, PathManager([ahead], s.position_ned, s.airspeed_mps))
     run: Callable[[], bool] = ship._fdm.run  # the executive itself, nothing around it
     built, built_cpu = time.perf_counter(), time.thread_time()
     for _ in range(steps):
@@ -112,10 +122,10 @@ def time_pair(sim_s: float, guidance_rate_hz: float, chunk_s: float) -> PairTimi
         nonlocal k, loop_cpu
         start, start_cpu = clock(), cpu()
         for _ in range(periods_per_chunk):
-            state = step()
+            step()
             k += 1
             if k % every == 0:
-                record(state, pm)
+                record(guided.state, guided)
         loop_wall.append(clock() - start)
         loop_cpu += cpu() - start_cpu
 

@@ -207,7 +207,9 @@ class LoopConfig:
     """The closed loop's settings.
 
     surveillance: how intruder truth becomes tracks (SurveillanceConfig).
-    guidance_rate_hz: path manager -> autopilot command rate; divides 1 / dt_s.
+    guidance_rate_hz: the loop's tick: how often Python looks whether the autopilot's
+        guidance ended its segment (the autopilot flies the segments itself, at the
+        flight rate: docs/guidance.md); divides 1 / dt_s.
     record_rate_hz: rate of the recorded states the metrics use; divides guidance_rate_hz.
     dt_s: JSBSim's time step, s.
     threat_hold_s: avoidance goes on this long, s, after the last update that found a
@@ -229,7 +231,7 @@ class LoopConfig:
     """
 
     surveillance: SurveillanceConfig = field(default_factory=SurveillanceConfig)
-    guidance_rate_hz: float = 20.0
+    guidance_rate_hz: float = 10.0
     record_rate_hz: float = 10.0
     dt_s: float = 1.0 / 120.0
     threat_hold_s: float = 3.0

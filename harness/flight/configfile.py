@@ -7,7 +7,7 @@ budgets. Every key is checked; an unknown one is refused. Errors are
 
 The file (every key optional; what is left out keeps LoopConfig's default):
 
-    guidance_rate_hz = 20.0      # and record_rate_hz, dt_s, threat_hold_s,
+    guidance_rate_hz = 10.0      # and record_rate_hz, dt_s, threat_hold_s,
     wall_time_budget_s = 300.0
     [surveillance]               # SurveillanceConfig's fields
     position_sigma_m = 15.0

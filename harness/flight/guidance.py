@@ -15,8 +15,13 @@ there: far out it would leave the field without a steady heading), and it is, li
 line's, within pi of the current course: the turn meant is the one any course loop makes
 (the autopilot wraps its course error).
 
-`update()` runs at the guidance rate (~20 Hz) in Python, so it works on plain floats with
-`math` only: no numpy, no allocation beyond the returned `Command`.
+The field and the switching run inside JSBSim, at the flight rate, in the autopilot's "AP
+guidance" channel (aircraft/*/Systems/*_autopilot.xml; docs/guidance.md): `PathManager` builds
+the path's segments (a leg, its fillet, the line after it) and hands one at a time to the
+autopilot (`segment_values()`, written by harness.flight.mission.GuidedOwnship); the autopilot
+flies it through its switches and reports when it ends, and `advance()` then moves on to the
+next. tests/harness/guidance_reference.py keeps the same field in Python, to check the XML
+against.
 """
 
 from __future__ import annotations
@@ -29,9 +34,7 @@ from typing import NamedTuple, Protocol
 from harness.flight.errors import FlightParameterError
 
 GRAVITY_MPS2 = 9.80665
-_new_tuple = tuple.__new__  # builds a Command without its Python-level __new__
 _HALF_PI = 0.5 * math.pi
-_TWO_PI = 2.0 * math.pi
 # Fillets bank at least this much less than the autopilot's bank limit (transients, wind).
 FILLET_BANK_MARGIN_RAD = math.radians(10.0)
 
@@ -39,6 +42,32 @@ LINE = "line"
 ORBIT = "orbit"
 DONE = "done"
 
+
+# The autopilot's guidance channel (aircraft/*/Systems/*_autopilot.xml, "AP guidance"): the
+# segment flown, written by `PathManager.segment_values()` (the line, its fillet, the line
+# after it), and the field's settings (`gain_values()`). "next-*" is the line after the
+# segment (its length and end altitude are also what the fillet's altitude profile reads).
+SEGMENT_PROPERTIES = tuple(
+    f"ap/guidance/{name}"
+    for name in (
+        "qn", "qe", "chi-q-rad", "r-cross-m", "r-dot-m", "length-m", "h0-m", "h1-m", "z-dot-m",
+        "tangent-m", "fillet", "cn-m", "ce-m", "radius-m", "lam", "ff-per-fps", "xqn", "xqe",
+        "x-dot-m", "sn-m", "se-m", "s-dot-m", "arc-start-rad", "arc-rad",
+        "next-qn", "next-qe", "next-chi-q-rad", "next-r-cross-m", "next-r-dot-m",
+        "next-length-m", "next-h0-m", "next-h1-m",
+    )
+)  # fmt: skip
+GAIN_PROPERTIES = tuple(
+    f"ap/guidance/{name}"
+    for name in ("field-gain", "k-path-per-m", "k-orbit", "transition-lead-s-per-fps",
+                 "altitude-lead-s-per-fps", "inv-course-kp")
+)  # fmt: skip
+# The channel's state: 0 line, 1 fillet, 2 the segment ended (flying the line after it).
+MODE_PROPERTY = "ap/guidance/mode"
+PASSED_TIME_PROPERTY = "ap/guidance/passed-time-s"  # when the segment ended; -1 before
+ENGAGE_PROPERTY = "ap/guidance/engage"
+EAST_PER_RAD_PROPERTY = "ap/guidance/east-per-rad"  # east (m) per rad of longitude, N cos(lat)
+FT_M = 0.3048  # JSBSim's ground speed is in ft/s: the per-speed settings are per ft/s there
 
 @dataclass(frozen=True)
 class GuidanceConfig:
@@ -370,10 +399,11 @@ class PathManager:
         kp = self.config.course_kp
         self._inv_course_kp = 0.0 if kp is None else 1.0 / kp
         self._passed: list[PassedWaypoint] = []
-        # Read-only figures of the latest update(), plain attributes (the recorder reads
-        # them at 10 Hz): the mode ("line", "orbit" in a fillet, "done"), the active leg's
-        # number (0 for the first, +1 at each switch and each replan), and the position
-        # relative to the active leg's line (m; cross-track positive right of the line).
+        # Read-only figures, plain attributes (refreshed from the autopilot by
+        # GuidedOwnship.figures(), which the recorder calls at 10 Hz): the mode ("line",
+        # "orbit" in a fillet, "done"), the active leg's number (0 for the first, +1 at each
+        # switch and each replan), and the position relative to the line flown (m;
+        # cross-track positive right of the line).
         self.mode = LINE
         self.leg_number = 0
         self.cross_track_m = 0.0
@@ -508,90 +538,58 @@ class PathManager:
         else:
             self.mode = DONE
 
-    def update(self, state: GuidanceState) -> Command:
-        """Switch by half-planes, then the course, altitude and airspeed to fly now."""
+    def observe(self, state: GuidanceState, altitude_cmd_m: float | None) -> None:
+        """The ownship's latest state and commanded altitude: `replace_ahead` anchors there."""
         self._state = state
-        pn, pe, _ = state.position_ned
-        vn, ve, _ = state.velocity_ned
-        chi = state.course_rad
-        ground_speed = math.hypot(vn, ve)
-        lead_m = self._transition_lead_s * ground_speed  # roll in and out that much early
-        seg = self._seg
-        mode = self.mode
-        while True:  # alg. 6: may cross several half-planes after a replan
-            if mode == LINE:  # H(z, q): (p - z) . q >= 0, crossed `early` ahead
-                early = lead_m if lead_m < seg.tangent_m else seg.tangent_m
-                if pn * seg.qn + pe * seg.qe < seg.z_dot - early:
-                    break
-                if seg.fillet:
-                    mode = self.mode = ORBIT
-                    continue
-            elif mode == ORBIT:  # H(x, q_next), on the exit's side of the centre
-                early = lead_m if lead_m < seg.tangent_m else seg.tangent_m
-                if pn * seg.xqn + pe * seg.xqe < seg.x_dot - early:
-                    break
-                if pn * seg.sn + pe * seg.se < seg.s_dot:
-                    break  # past the line only across the centre: the arc is still ahead
-            else:
-                break
-            self._advance(state.time_s)
-            seg = self._seg
-            mode = self.mode
+        self._altitude_cmd_m = altitude_cmd_m
 
-        qn = seg.qn
-        qe = seg.qe
-        e_py = qn * pe - qe * pn - seg.r_cross  # cross-track, positive right of the line
-        along = qn * pn + qe * pe - seg.r_dot
-        self.cross_track_m = e_py
-        self.along_track_m = along
-        if mode == ORBIT:  # alg. 4: orbit vector field
-            on = pn - seg.cn
-            oe = pe - seg.ce
-            radius = seg.radius_m
-            offset = (  # from the bearing out of the centre: pi/2 on the circle, pi inwards
-                _HALF_PI
-                + math.atan(self._k_orbit * (math.hypot(on, oe) - radius) / radius)
-                + self._inv_course_kp * math.atan(seg.ff_per_mps * ground_speed)
-            )
-            if offset > math.pi:  # the feed-forward never points past the centre
-                offset = math.pi
-            course = chi + math.remainder(math.atan2(oe, on) + seg.lam * offset - chi, _TWO_PI)
-            # the altitude profile read ahead along the path, this leg's then the next one's,
-            # at the path coordinate of the fillet's share of the turn: from the entry, a
-            # tangent before the corner, to the exit, a tangent past it; the command goes on
-            # with no step where the orbit takes over from a line or hands over to the next
-            # (the orbit starts transition_lead_s early: before its entry, as on the line)
-            share = math.remainder(seg.lam * (math.atan2(oe, on) - seg.arc_start_rad), _TWO_PI)
-            if share < 0.0:
-                ahead = along + self._altitude_lead_s * ground_speed
-            else:
-                share = 1.0 if share > seg.arc_rad else share / seg.arc_rad
-                ahead = (
-                    seg.length_m
-                    + (2.0 * share - 1.0) * seg.tangent_m
-                    + self._altitude_lead_s * ground_speed
-                )
-            if ahead <= seg.length_m:
-                altitude = seg.h0 + ahead / seg.length_m * (seg.h1 - seg.h0)
-            else:
-                frac = (ahead - seg.length_m) / seg.next_length_m
-                altitude = seg.h1 + (frac if frac < 1.0 else 1.0) * (seg.next_h1 - seg.h1)
-        else:  # alg. 3: straight-line vector field
-            course = chi + math.remainder(
-                seg.chi_q - self._field_gain * math.atan(self._k_path * e_py) - chi, _TWO_PI
-            )
-            if mode == DONE:
-                altitude = seg.h1
-            else:
-                frac = (along + self._altitude_lead_s * ground_speed) / seg.length_m
-                frac = 0.0 if frac < 0.0 else 1.0 if frac > 1.0 else frac
-                altitude = seg.h0 + frac * (seg.h1 - seg.h0)
-        self._altitude_cmd_m = altitude
-        return _new_tuple(Command, (course, altitude, self.airspeed_mps))
+    def refresh(self, mode: str, cross_track_m: float, along_track_m: float) -> None:
+        """The read-only figures as the autopilot flies them now (a fillet's "orbit", the
+        position relative to the line); the booked "done" stays."""
+        if self.mode != DONE:
+            self.mode = mode
+        self.cross_track_m = cross_track_m
+        self.along_track_m = along_track_m
+
+    def advance(self, time_s: float) -> None:
+        """The active segment has ended at `time_s` (the autopilot switched past its
+        waypoint): the waypoint is passed, the next leg becomes active (or the path is done)."""
+        if self.mode != DONE:
+            self._advance(time_s)
+
+    def segment_values(self) -> tuple[float, ...]:
+        """The active segment and the line after it, in SEGMENT_PROPERTIES' order: what the
+        autopilot's guidance channel flies until the segment ends. After the last leg the
+        line after it is the last leg again, at its end's altitude (flown on once done)."""
+        seg = self._seg
+        if self._index + 1 < len(self._dirs):
+            nxt = self._segment(self._index + 1)
+            h0 = nxt.h0
+        else:
+            nxt, h0 = seg, seg.h1
+        return (
+            seg.qn, seg.qe, seg.chi_q, seg.r_cross, seg.r_dot, seg.length_m, seg.h0, seg.h1,
+            seg.z_dot, seg.tangent_m, 1.0 if seg.fillet else 0.0, seg.cn, seg.ce,
+            seg.radius_m if seg.fillet else 1.0, seg.lam, seg.ff_per_mps * FT_M, seg.xqn, seg.xqe,
+            seg.x_dot, seg.sn, seg.se, seg.s_dot, seg.arc_start_rad, seg.arc_rad,
+            nxt.qn, nxt.qe, nxt.chi_q, nxt.r_cross, nxt.r_dot, nxt.length_m, h0, nxt.h1,
+        )  # fmt: skip
+
+    def gain_values(self) -> tuple[float, ...]:
+        """The field's settings, in GAIN_PROPERTIES' order (written once per flight)."""
+        return (self._field_gain, self._k_path, self._k_orbit, self._transition_lead_s * FT_M,
+                self._altitude_lead_s * FT_M, self._inv_course_kp)  # fmt: skip
 
 
 __all__ = [
     "DONE",
+    "EAST_PER_RAD_PROPERTY",
+    "ENGAGE_PROPERTY",
+    "FT_M",
+    "GAIN_PROPERTIES",
+    "MODE_PROPERTY",
+    "PASSED_TIME_PROPERTY",
+    "SEGMENT_PROPERTIES",
     "LINE",
     "ORBIT",
     "Command",

@@ -1,7 +1,8 @@
 """The closed loop: fly one encounter, equipped or not, and measure it.
 
-JSBSim steps the ownship at 1/dt_s (120 Hz) inside `Ownship.run`; around it, in Python:
-guidance at ~20 Hz (path manager -> autopilot commands), surveillance at 1 Hz by default,
+JSBSim steps the ownship at 1/dt_s (120 Hz) inside `Ownship.run`, its autopilot flying the
+path manager's segments itself (docs/guidance.md); around it, in Python: at ~20 Hz one
+property read (has the segment ended? then the next goes in), surveillance at 1 Hz by default,
 each update handed to the equipage's planner (planner.Avoidance when equipped): while it
 avoids, its waypoints replace the mission's ahead; when it stops, the ownship rejoins its
 mission at the next mission waypoint ahead of it (corners it was pushed past are skipped,
@@ -314,13 +315,12 @@ class _Run:
         budget_s = cfg.wall_time_budget_s
         avoiding = False
         record = self.own_rec.append
-        state = guided.state
+        pose = ownship.pose
         k = 0
         try:
             for k in range(n_ticks + 1):
                 if k % rec_every == 0:
-                    record((*state.position_ned, state.roll_rad, state.pitch_rad,
-                            state.heading_rad))  # fmt: skip
+                    record(pose())
                 if k == n_ticks or (  # the limit; or the encounter's end, the mission complete
                     k >= min_ticks and self.t_reached is not None
                     and (k == min_ticks or k % rec_every == 0)
@@ -333,6 +333,7 @@ class _Run:
                             f"over the wall-time budget of {budget_s} s at t = {t:.1f} s"
                         )
                     if equipped:
+                        state = ownship.state
                         mission.sync(pm.remaining_waypoints)
                         mission.skip_passed(state.position_ned)
                         j = k // surv_every
@@ -352,7 +353,7 @@ class _Run:
                             avoiding = False
                         if avoiding:
                             self.avoid_time_s += surv_period
-                state = step()
+                step()  # the autopilot flies the segment; Python books its end
                 if pm.leg_number != leg_number and self.t_reached is None:  # switch or replan
                     leg_number = pm.leg_number
                     mission.sync(pm.remaining_waypoints)
@@ -360,7 +361,7 @@ class _Run:
                         passed = pm.passed
                         last = mission.waypoints[-1]
                         hits = [p.time_s for p in passed if p.waypoint_ned == last]
-                        self.t_reached = hits[-1] if hits else state.time_s
+                        self.t_reached = hits[-1] if hits else ownship.state.time_s
         finally:
             self.sim_time_s = k * dt_g  # the tick reached (kept when a step fails)
 

@@ -1,8 +1,8 @@
 """Flying a waypoint mission: the JSBSim ownship, its autopilot and the path manager.
 
-`GuidedOwnship` is the guidance step (run the ownship one guidance period, update the path
-manager, command the autopilot) that the closed loop reuses; `fly_mission` flies a whole
-mission with it and returns the recorded trajectory.
+`GuidedOwnship` is the guidance step (run the ownship one guidance period, hand the
+autopilot the next segment when one has ended) that the closed loop reuses; `fly_mission`
+flies a whole mission with it and returns the recorded trajectory.
 """
 
 from __future__ import annotations
@@ -16,7 +16,14 @@ import pandas as pd
 
 from aircraft.data import AircraftData
 from harness.flight.errors import FlightParameterError
-from harness.flight.guidance import GuidanceConfig, PassedWaypoint, PathManager
+from harness.flight.guidance import (
+    DONE,
+    LINE,
+    ORBIT,
+    GuidanceConfig,
+    PassedWaypoint,
+    PathManager,
+)
 from harness.flight.ownship import Ownship, OwnshipSnapshot
 
 TRAJECTORY_COLUMNS = (
@@ -37,9 +44,12 @@ TRAJECTORY_COLUMNS = (
 class GuidedOwnship:
     """An ownship flown by a path manager; one `step()` is one guidance period.
 
-    The path manager is updated with the state at the end of each period and its command
-    goes to the autopilot, so the 120 Hz JSBSim steps inside `Ownship.run` carry no Python
-    work. The constructor commands the first leg from the initial state.
+    The path manager's field and switching run in the autopilot's guidance channel at every
+    JSBSim step (docs/guidance.md): Python hands it one segment at a time (the leg, its
+    fillet, the line after it) and, once per guidance period, reads whether it has ended
+    (one property): if so, the path manager advances and the next segment goes in. The
+    channel flies on along the line after the segment meanwhile, so the period bounds only
+    how late a waypoint is booked, not the flight. The constructor loads the first segment.
     """
 
     def __init__(
@@ -51,26 +61,52 @@ class GuidedOwnship:
         self.path_manager = path_manager
         self.period_s = 1.0 / guidance_rate_hz
         self._run = ownship.run  # bound once: step() runs at the guidance rate
-        self._update = path_manager.update
-        self._command = ownship.command
-        self.state: OwnshipSnapshot = ownship.state
-        self._steer()
+        self._passed = ownship.segment_passed_s
+        ownship.command(airspeed_mps=path_manager.airspeed_mps)
+        ownship.engage_guidance(path_manager.gain_values())
+        ownship.set_segment(path_manager.segment_values())
 
-    def step(self) -> OwnshipSnapshot:
-        """Fly one guidance period, then update the guidance; the state at the period's end."""
+    @property
+    def state(self) -> OwnshipSnapshot:
+        """The ownship's state now."""
+        return self.ownship.state
+
+    def step(self) -> None:
+        """Fly one guidance period; then, if the segment has ended, load the next one."""
         self._run(self.period_s)
-        self.state = state = self.ownship.state
-        self._command(*self._update(state))  # (course, altitude, airspeed); inline: hot path
-        return state
+        if self._passed() >= 0.0:
+            self.sync()
+
+    def sync(self) -> None:
+        """Book a segment the autopilot has ended and load the next (none once done)."""
+        pm = self.path_manager
+        passed_s = self._passed()
+        if passed_s < 0.0 or pm.done:
+            return
+        pm.advance(passed_s)
+        if not pm.done:
+            self.ownship.set_segment(pm.segment_values())
 
     def replace_ahead(self, waypoints_ned: Sequence[Sequence[float]]) -> None:
-        """Replace the waypoints ahead (see `PathManager.replace_ahead`); takes effect now."""
-        self.path_manager.replace_ahead(waypoints_ned)
-        self._steer()
+        """Replace the waypoints ahead (see `PathManager.replace_ahead`), anchored at the
+        current position and commanded altitude; takes effect from the next JSBSim step."""
+        self.sync()
+        pm = self.path_manager
+        ship = self.ownship
+        pm.observe(ship.state, ship.get("ap/altitude-cmd-m"))
+        pm.replace_ahead(waypoints_ned)
+        ship.set_segment(pm.segment_values())
 
-    def _steer(self) -> None:
-        """Update the path manager with the current state and command the autopilot."""
-        self._command(*self._update(self.state))
+    def figures(self) -> tuple[float, float, int, str]:
+        """Cross- and along-track position (m) relative to the line flown, the leg's number
+        and the mode ("line", "orbit", "done"), as the path manager books them now (its
+        `mode`, `cross_track_m` and `along_track_m` are refreshed to them)."""
+        self.sync()
+        pm = self.path_manager
+        mode, cross, along = self.ownship.guidance_figures()
+        name = DONE if pm.done else ORBIT if mode == 1 else LINE
+        pm.refresh(name, cross, along)
+        return cross, along, pm.leg_number, name
 
 
 class TrajectoryRecorder:
@@ -79,10 +115,9 @@ class TrajectoryRecorder:
     def __init__(self) -> None:
         self._rows: list[tuple[OwnshipSnapshot, float, float, int, str]] = []
 
-    def record(self, state: OwnshipSnapshot, path_manager: PathManager) -> None:
+    def record(self, state: OwnshipSnapshot, guided: GuidedOwnship) -> None:
         """Keep the (immutable) snapshot and the guidance figures; unpacked in `frame()`."""
-        pm = path_manager
-        self._rows.append((state, pm.cross_track_m, pm.along_track_m, pm.leg_number, pm.mode))
+        self._rows.append((state, *guided.figures()))
 
     @property
     def last_time_s(self) -> float:
@@ -175,16 +210,16 @@ def fly_mission(
     )
     guided = GuidedOwnship(ownship, pm, guidance_rate_hz)
     recorder = TrajectoryRecorder()
-    recorder.record(guided.state, pm)
-    state = guided.state
+    recorder.record(guided.state, guided)
     for k in range(1, math.ceil(duration_s * guidance_rate_hz) + 1):
-        state = guided.step()
+        guided.step()
         if k % every == 0:
-            recorder.record(state, pm)
+            recorder.record(guided.state, guided)
         if pm.done:
             break
+    state = guided.state
     if recorder.last_time_s < state.time_s:
-        recorder.record(state, pm)
+        recorder.record(state, guided)
     return MissionResult(
         trajectory=recorder.frame(),
         passed=pm.passed,

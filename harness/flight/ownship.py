@@ -9,6 +9,9 @@ Autopilot command properties (aircraft/README.md; the Aerosonde's:
 aircraft/aerosonde/Systems/aerosonde_autopilot.xml): ``ap/course-cmd-rad`` (course over
 ground), ``ap/altitude-cmd-m`` (above sea level), ``ap/airspeed-cmd-mps`` (true airspeed);
 ``ap/engage`` switches the autopilot on; the aircraft's [limits] go into ``ap/*-limit-*``.
+The path manager's segments go into ``ap/guidance/*`` (harness.flight.guidance's
+SEGMENT_PROPERTIES): with ``ap/guidance/engage`` set, the autopilot's guidance channel flies
+them and writes the course and altitude commands itself (docs/guidance.md).
 """
 
 from __future__ import annotations
@@ -24,6 +27,14 @@ import numpy as np
 
 from aircraft.data import LIMIT_PROPERTIES, SYSTEMS, AircraftData, load_aircraft
 from harness.flight.errors import Diverged, FlightParameterError
+from harness.flight.guidance import (
+    EAST_PER_RAD_PROPERTY,
+    ENGAGE_PROPERTY,
+    GAIN_PROPERTIES,
+    MODE_PROPERTY,
+    PASSED_TIME_PROPERTY,
+    SEGMENT_PROPERTIES,
+)
 from harness.flight.trim import FT, Aircraft, TrimPoint, trim_level_flight
 
 WGS84_A_M = 6378137.0
@@ -56,6 +67,14 @@ _STATE_PROPS = (
     "attitude/phi-rad",
     "attitude/theta-rad",
 )
+_POSE_PROPS = (
+    "position/lat-geod-rad",
+    "position/long-gc-rad",
+    "position/h-sl-meters",
+    "attitude/phi-rad",
+    "attitude/theta-rad",
+    "attitude/psi-rad",
+)
 _CHECK_PROPS = ("position/h-agl-ft", "velocities/vt-fps", "aero/alpha-rad", "gear/wow")
 # What the ownship commands: a model must define these (JSBSim would create a missing one
 # silently, and the aircraft would fly without its autopilot).
@@ -66,7 +85,14 @@ _AUTOPILOT_PROPS = (
     "ap/airspeed-cmd-mps",
     "ap/theta-trim-rad",
     *LIMIT_PROPERTIES.values(),
+    ENGAGE_PROPERTY,
+    EAST_PER_RAD_PROPERTY,
+    MODE_PROPERTY,
+    PASSED_TIME_PROPERTY,
+    *SEGMENT_PROPERTIES,
+    *GAIN_PROPERTIES,
 )
+_TRACK_PROPS = ("ap/guidance/cross-track-m", "ap/guidance/along-track-m")
 
 
 def ned_to_geodetic(north_m: float, east_m: float) -> tuple[float, float]:
@@ -304,9 +330,16 @@ class Ownship:
         self._check_nodes = [_node(pm, p) for p in _CHECK_PROPS]
         self._state_reads = [node.get_double_value for node in self._state_nodes]
         self._check_reads = [node.get_double_value for node in self._check_nodes]
+        self._pose_reads = [self._state_reads[_STATE_PROPS.index(p)] for p in _POSE_PROPS]
         self._cmd_course = _node(pm, "ap/course-cmd-rad")
         self._cmd_altitude = _node(pm, "ap/altitude-cmd-m")
         self._cmd_airspeed = _node(pm, "ap/airspeed-cmd-mps")
+        self._segment_sets = [_node(pm, p).set_double_value for p in SEGMENT_PROPERTIES]
+        self._mode_node = _node(pm, MODE_PROPERTY)
+        self._east_per_rad_node = _node(pm, EAST_PER_RAD_PROPERTY)
+        self._passed_node = _node(pm, PASSED_TIME_PROPERTY)
+        self.segment_passed_s = self._passed_node.get_double_value
+        self._track_reads = [_node(pm, p).get_double_value for p in _TRACK_PROPS]
 
     def _engage(self, start: _Start) -> None:
         """From the trim: the autopilot on, the vertical wind and the turbulence in."""
@@ -356,6 +389,33 @@ class Ownship:
             if not math.isfinite(airspeed_mps):
                 raise FlightParameterError(src, "airspeed_mps", f"{airspeed_mps} not finite")
             self._cmd_airspeed.set_double_value(airspeed_mps)
+
+    def engage_guidance(self, gains: tuple[float, ...]) -> None:
+        """Switch the autopilot's guidance channel on, with its settings (GAIN_PROPERTIES'
+        order); from the next step it commands the course and altitude from the segment."""
+        for prop, value in zip(GAIN_PROPERTIES, gains, strict=True):
+            self._fdm[prop] = value
+        self._fdm[ENGAGE_PROPERTY] = 1.0
+
+    def set_segment(self, values: tuple[float, ...]) -> None:
+        """The segment for the guidance channel to fly (SEGMENT_PROPERTIES' order), from its
+        start: mode 0 (its line), not yet ended (`segment_passed_s()` is -1 until it ends)."""
+        for put, value in zip(self._segment_sets, values, strict=True):
+            put(value)
+        # the channel's east coordinate: longitude times N(lat) cos(lat) here (at lat 0 it
+        # changes by a relative 1e-6 over 10 km north)
+        lat = self._state_reads[1]()
+        self._east_per_rad_node.set_double_value(
+            WGS84_A_M / _sqrt(1.0 - WGS84_E2 * _sin(lat) ** 2) * _cos(lat)
+        )
+        self._mode_node.set_double_value(0.0)
+        self._passed_node.set_double_value(-1.0)
+
+    def guidance_figures(self) -> tuple[int, float, float]:
+        """The guidance channel's mode (0 line, 1 fillet, 2 ended), cross- and along-track
+        position (m) relative to the line it flies."""
+        cross, along = map(call, self._track_reads)
+        return round(self._mode_node.get_double_value()), cross, along
 
     def run(self, seconds: float) -> None:
         """Advance by ``seconds`` (whole JSBSim steps; fractions carry to the next call).
@@ -423,6 +483,15 @@ class Ownship:
             ),
         )
 
+    def pose(self) -> tuple[float, float, float, float, float, float]:
+        """(north, east, down, roll, pitch, heading): what the closed loop records at 10 Hz,
+        half the reads of `state` (heading in [-pi, pi])."""
+        lat, lon, h, phi, theta, psi = map(call, self._pose_reads)
+        n_lat = WGS84_A_M / _sqrt(1.0 - WGS84_E2 * _sin(lat) ** 2)
+        if psi > math.pi:
+            psi -= 2.0 * math.pi
+        return (M0_M * lat, n_lat * _cos(lat) * lon, -h, phi, theta, psi)
+
     def get(self, prop: str) -> float:
         """Any JSBSim property (for diagnostics and tests)."""
         return float(self._fdm[prop])
@@ -437,6 +506,9 @@ class Ownship:
         self._check_nodes = []
         self._state_reads = []
         self._check_reads = []
+        self._pose_reads = []
+        self._segment_sets = []
+        self._track_reads = []
         self._step = _closed
         self._fdm = None  # type: ignore[assignment]
 

@@ -1,7 +1,7 @@
 """The loop-budget benchmark runs through `wellclear bench --only loop_budget`: its replay of
-the unequipped loop's commands must fly the loop's own flight to the bit (the benchmark
-refuses otherwise), and every stage must fly the unequipped flight's length. No timing bound is
-asserted."""
+the unequipped loop's guidance (the segments it wrote, at the ticks it wrote them) must fly
+the loop's own flight to the bit (the benchmark refuses otherwise), and every stage must fly
+the unequipped flight's length. No timing bound is asserted."""
 
 from __future__ import annotations
 
@@ -30,23 +30,23 @@ def budget() -> dict[str, object]:
 def test_the_replay_flew_the_loop_and_every_stage_was_timed(budget: dict[str, object]) -> None:
     cpu = budget["cpu_ms"]
     assert isinstance(cpu, dict)
-    assert set(cpu) == {"setup", "bare", "blocks", "state", "replay", "loop_none",
+    assert set(cpu) == {"setup", "bare", "guided", "blocks", "replay", "loop_none",
                         "loop_equipped"}  # fmt: skip
     assert all(v > 0 for v in cpu.values())
-    assert budget["steps"] == 13200 and budget["periods"] == 2200  # 110 s at 120 Hz and 20 Hz
+    assert budget["steps"] == 13200 and budget["periods"] == 1100  # 110 s at 120 Hz and 10 Hz
 
 
 def test_every_stage_flies_the_unequipped_flight_and_the_planner_is_part_of_the_loop(
         budget: dict[str, object]) -> None:
     """The parts are differences of stages, so they mean something only if every stage flew
     as long as the unequipped loop: it flies to the mission's end (110 s on the paper's
-    scenario, 2200 periods), bare JSBSim the same steps, and the equipped loop, which may fly
+    scenario, 1100 ticks), bare JSBSim the same steps, and the equipped loop, which may fly
     longer, is scaled to it (its own periods recorded). The planner's update calls are timed
     inside the equipped loop, so they cost less than all it adds to bare JSBSim."""
     cpu, parts = budget["cpu_ms"], budget["parts_ms"]
     assert isinstance(cpu, dict) and isinstance(parts, dict)
-    assert budget["steps"] == 6 * budget["periods"]  # 120 Hz JSBSim steps in 20 Hz periods
+    assert budget["steps"] == 12 * budget["periods"]  # 120 Hz JSBSim steps in 10 Hz ticks
     periods_equipped = budget["periods_equipped"]
-    assert isinstance(periods_equipped, (int, float)) and periods_equipped >= 2200
+    assert isinstance(periods_equipped, (int, float)) and periods_equipped >= 1100
     assert 0 < budget["planning_cycles_wall_ms"]
     assert 0 < parts["planner_updates"] < cpu["loop_equipped"] - cpu["bare"]

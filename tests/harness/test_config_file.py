@@ -64,7 +64,7 @@ heading_step_rad = 0.1
 @pytest.mark.parametrize(("text", "key", "problem"), [
     ("speed = 3", "speed", "unknown key 'speed'"),
     ("[surveillance]\nsigma = 3", "surveillance.sigma", "unknown key 'sigma'"),
-    ("[surveillance]\nrate_hz = 3.0", "surveillance.rate_hz", "must divide 20 Hz"),
+    ("[surveillance]\nrate_hz = 3.0", "surveillance.rate_hz", "must divide 10 Hz"),
     ("[surveillance]\nlatency_s = -1", "surveillance.latency_s", "must be >= 0"),
     ("[surveillance]\nlatency_s = 'soon'", "surveillance.latency_s", "must be a number"),
     ("[surveillance]\nrange_m = true", "surveillance.range_m", "must be a number"),

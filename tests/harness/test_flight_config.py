@@ -32,9 +32,9 @@ from planner import PlannerInputError
          "must be positive"),
         (lambda: LoopConfig(dt_s=0.0), "dt_s", "must be positive"),
         (lambda: LoopConfig(guidance_rate_hz=7.0), "guidance_rate_hz", "must divide 120 Hz"),
-        (lambda: LoopConfig(record_rate_hz=3.0), "record_rate_hz", "must divide 20 Hz"),
+        (lambda: LoopConfig(record_rate_hz=3.0), "record_rate_hz", "must divide 10 Hz"),
         (lambda: LoopConfig(surveillance=SurveillanceConfig(rate_hz=3.0)),
-         "surveillance.rate_hz", "must divide 20 Hz"),
+         "surveillance.rate_hz", "must divide 10 Hz"),
         (lambda: make_planner("tcas"), "equipage",
          "must be one of none, local-level, local-level-wc, mvp, bands, daidalus or "
          "package.module:Factory, got 'tcas'"),

@@ -96,7 +96,8 @@ def test_unequipped_run_still_ends_at_the_encounters_end() -> None:
     enc = sample(5, 20)
     r = run_encounter(enc, "none", seed=0)
     assert r.mission_complete_s < enc.duration_s
-    assert r.sim_time_s == pytest.approx(math.floor(enc.duration_s / 0.05 + 1e-9) * 0.05)
+    tick = 1.0 / LoopConfig().guidance_rate_hz  # the loop's tick
+    assert r.sim_time_s == pytest.approx(math.floor(enc.duration_s / tick + 1e-9) * tick)
 
 
 class AlwaysAway:
@@ -120,7 +121,7 @@ def test_a_run_that_hits_the_time_limit_is_censored() -> None:
     assert limit == pytest.approx(max(short.duration_s, 2.0 * nominal_s + 120.0))
     r = run_encounter(short, AlwaysAway(), LoopConfig(), seed=0)
     assert r.status == "ok" and math.isnan(r.mission_complete_s)
-    assert r.sim_time_s == pytest.approx(limit, abs=0.05)
+    assert r.sim_time_s == pytest.approx(limit, abs=1.0 / LoopConfig().guidance_rate_hz)  # a tick
     row = r.to_frame().iloc[0]
     assert bool(row["mission_complete"]) is False
     for col in ("path_length_m", "path_ratio", "extra_path_m", "time_lost_s"):

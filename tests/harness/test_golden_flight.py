@@ -93,9 +93,11 @@ def fly(seed: int, turbulence: str | None) -> pd.DataFrame:
     state = guided.state
     for k in range(round(DURATION_S * GUIDANCE_RATE_HZ) + 1):
         if k > 0:
-            state = guided.step()
+            guided.step()
         if k % every:
             continue
+        state = guided.state
+        guided.figures()  # the path manager's cross-track, leg and mode from the autopilot
         rows.append(
             {
                 "t_s": state.time_s,

@@ -17,7 +17,8 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from harness.flight.errors import FlightParameterError
-from harness.flight.guidance import GRAVITY_MPS2, GuidanceConfig, PathManager
+from harness.flight.guidance import GRAVITY_MPS2, GuidanceConfig
+from tests.harness.guidance_reference import ReferencePathManager as PathManager
 
 
 class FieldPoint(NamedTuple):

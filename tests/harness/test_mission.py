@@ -33,7 +33,9 @@ def assert_square_flown(result: MissionResult) -> None:
     # every waypoint, in order, passed by half-plane switching (the path manager's record)
     assert [p.waypoint_ned for p in result.passed] == SQUARE
     times = [p.time_s for p in result.passed]
-    assert times == sorted(times) and times[-1] == pytest.approx(result.sim_time_s)
+    # booked at the JSBSim step the autopilot switched; the flight stops at the end of
+    # that guidance period (20 Hz)
+    assert times == sorted(times) and 0.0 <= result.sim_time_s - times[-1] < 0.05 + 1e-9
     tr = result.trajectory
     for p in result.passed:  # the aircraft was near the corner when it switched
         row = tr.iloc[int(np.argmin(np.abs(tr["t_s"].to_numpy() - p.time_s)))]
@@ -111,6 +113,7 @@ def test_guided_ownship_replaces_the_waypoints_ahead_in_flight() -> None:
     cross = []
     while not pm.done and guided.state.time_s < 150.0:
         guided.step()
+        guided.figures()  # the path manager's mode and track figures, from the autopilot
         if pm.mode == "line" and pm.active_leg.end_ned == new[1] and pm.along_track_m > SETTLE_M:
             cross.append(abs(pm.cross_track_m))
     assert [p.waypoint_ned for p in pm.passed] == new

@@ -19,6 +19,12 @@
   Outputs (increments on the trimmed surfaces, read by the FCS; zero while disengaged):
     ap/aileron-rad, ap/elevator-rad, ap/rudder-rad, ap/throttle-delta-norm
 
+  Guidance (channel "AP guidance", docs/guidance.md): with ap/guidance/engage set, the
+  path manager's segment in ap/guidance/* (a line, its fillet, the line after it; set by
+  harness.flight.mission.GuidedOwnship) is flown by the vector fields of Beard & McLain
+  ch. 10 (alg. 3, 4) with half-plane switching (alg. 6), which write ap/course-cmd-rad and
+  ap/altitude-cmd-m; ap/guidance/passed-time-s tells Python when the segment ended.
+
   Loops (Beard & McLain ch. 6 structure):
     course -> bank (P, limited, smoothed by a 0.33 s lag); bank -> aileron (PI with
     conditional integration + roll-rate damping);
@@ -46,6 +52,50 @@
   <property value="0.45"> ap/pitch-limit-rad </property>
   <property value="6.2"> ap/qbar-ref-psf </property>
 
+  <!-- guidance: the segment flown (set by harness.flight.mission.GuidedOwnship) -->
+  <property value="0"> ap/guidance/engage </property>
+  <property value="0"> ap/guidance/mode </property>
+  <property value="-1"> ap/guidance/passed-time-s </property>
+  <property value="0"> ap/guidance/east-per-rad </property>
+  <property value="0"> ap/guidance/field-gain </property>
+  <property value="0"> ap/guidance/k-path-per-m </property>
+  <property value="0"> ap/guidance/k-orbit </property>
+  <property value="0"> ap/guidance/transition-lead-s-per-fps </property>
+  <property value="0"> ap/guidance/altitude-lead-s-per-fps </property>
+  <property value="0"> ap/guidance/inv-course-kp </property>
+  <property value="0"> ap/guidance/qn </property>
+  <property value="0"> ap/guidance/qe </property>
+  <property value="0"> ap/guidance/chi-q-rad </property>
+  <property value="0"> ap/guidance/r-cross-m </property>
+  <property value="0"> ap/guidance/r-dot-m </property>
+  <property value="1"> ap/guidance/length-m </property>
+  <property value="0"> ap/guidance/h0-m </property>
+  <property value="0"> ap/guidance/h1-m </property>
+  <property value="0"> ap/guidance/z-dot-m </property>
+  <property value="0"> ap/guidance/tangent-m </property>
+  <property value="0"> ap/guidance/fillet </property>
+  <property value="0"> ap/guidance/cn-m </property>
+  <property value="0"> ap/guidance/ce-m </property>
+  <property value="1"> ap/guidance/radius-m </property>
+  <property value="0"> ap/guidance/lam </property>
+  <property value="0"> ap/guidance/ff-per-fps </property>
+  <property value="0"> ap/guidance/xqn </property>
+  <property value="0"> ap/guidance/xqe </property>
+  <property value="0"> ap/guidance/x-dot-m </property>
+  <property value="0"> ap/guidance/sn-m </property>
+  <property value="0"> ap/guidance/se-m </property>
+  <property value="0"> ap/guidance/s-dot-m </property>
+  <property value="0"> ap/guidance/arc-start-rad </property>
+  <property value="1"> ap/guidance/arc-rad </property>
+  <property value="0"> ap/guidance/next-h1-m </property>
+  <property value="1"> ap/guidance/next-length-m </property>
+  <property value="0"> ap/guidance/next-qn </property>
+  <property value="0"> ap/guidance/next-qe </property>
+  <property value="0"> ap/guidance/next-chi-q-rad </property>
+  <property value="0"> ap/guidance/next-r-cross-m </property>
+  <property value="0"> ap/guidance/next-r-dot-m </property>
+  <property value="0"> ap/guidance/next-h0-m </property>
+
   <!-- gains -->
   <property value="1.2"> ap/gain/course-kp </property>
   <property value="3.0"> ap/gain/roll-cmd-bandwidth </property>
@@ -67,6 +117,44 @@
   <property value="0.08"> ap/gain/speed-kp </property>
   <property value="0.015"> ap/gain/speed-ki </property>
   <property value="0.05"> ap/gain/throttle-climb-ff </property>
+
+  <channel name="AP guidance" execute="ap/guidance/engage" execrate="6">
+    <!-- the path manager's line and orbit following and its switching (harness/flight/guidance.py
+         builds the segments, docs/guidance.md): runs only while ap/guidance/engage is set,
+         and then writes ap/course-cmd-rad and ap/altitude-cmd-m -->
+    <fcs_function name="ap/guidance/pn-m">
+      <!-- the flat-earth NED position of harness/flight/ownship.py (east: N(lat) cos(lat) at the segment's start, within 1e-6 of it over 10 km) -->
+      <function> <product> <value> 6335439.327292829 </value> <property> position/lat-geod-rad </property> </product> </function>
+    </fcs_function>
+    <fcs_function name="ap/guidance/pe-m">
+      <function> <product> <property> ap/guidance/east-per-rad </property> <property> position/long-gc-rad </property> </product> </function>
+    </fcs_function>
+    <fcs_function name="ap/guidance/mode">
+      <!-- alg. 6: 0 the line up to H(z, q) (crossed the transition lead early), 1 the fillet up to H(x, q_next) on the exit's side of its centre, 2 the next line (the segment has ended: Python loads the next one); Python sets 0 with each segment -->
+      <function> <ifthen> <eq> <property> ap/guidance/mode </property> <value> 0 </value> </eq> <ifthen> <ge> <sum> <product> <property> ap/guidance/pn-m </property> <property> ap/guidance/qn </property> </product> <product> <property> ap/guidance/pe-m </property> <property> ap/guidance/qe </property> </product> </sum> <difference> <property> ap/guidance/z-dot-m </property> <min> <product> <property> ap/guidance/transition-lead-s-per-fps </property> <property> velocities/vg-fps </property> </product> <property> ap/guidance/tangent-m </property> </min> </difference> </ge> <ifthen> <property> ap/guidance/fillet </property> <value> 1 </value> <value> 2 </value> </ifthen> <value> 0 </value> </ifthen> <ifthen> <eq> <property> ap/guidance/mode </property> <value> 1 </value> </eq> <ifthen> <and> <ge> <sum> <product> <property> ap/guidance/pn-m </property> <property> ap/guidance/xqn </property> </product> <product> <property> ap/guidance/pe-m </property> <property> ap/guidance/xqe </property> </product> </sum> <difference> <property> ap/guidance/x-dot-m </property> <min> <product> <property> ap/guidance/transition-lead-s-per-fps </property> <property> velocities/vg-fps </property> </product> <property> ap/guidance/tangent-m </property> </min> </difference> </ge> <ge> <sum> <product> <property> ap/guidance/pn-m </property> <property> ap/guidance/sn-m </property> </product> <product> <property> ap/guidance/pe-m </property> <property> ap/guidance/se-m </property> </product> </sum> <property> ap/guidance/s-dot-m </property> </ge> </and> <value> 2 </value> <value> 1 </value> </ifthen> <property> ap/guidance/mode </property> </ifthen> </ifthen> </function>
+    </fcs_function>
+    <fcs_function name="ap/guidance/passed-time-s">
+      <!-- when the segment ended (-1 while it has not) -->
+      <function> <ifthen> <eq> <property> ap/guidance/mode </property> <value> 2 </value> </eq> <ifthen> <lt> <property> ap/guidance/passed-time-s </property> <value> 0 </value> </lt> <property> simulation/sim-time-sec </property> <property> ap/guidance/passed-time-s </property> </ifthen> <value> -1 </value> </ifthen> </function>
+    </fcs_function>
+    <fcs_function name="ap/guidance/cross-track-m">
+      <!-- position relative to the line flown: cross-track positive right of it, along-track from its start -->
+      <function> <difference> <product> <ifthen> <eq> <property> ap/guidance/mode </property> <value> 2 </value> </eq> <property> ap/guidance/next-qn </property> <property> ap/guidance/qn </property> </ifthen> <property> ap/guidance/pe-m </property> </product> <product> <ifthen> <eq> <property> ap/guidance/mode </property> <value> 2 </value> </eq> <property> ap/guidance/next-qe </property> <property> ap/guidance/qe </property> </ifthen> <property> ap/guidance/pn-m </property> </product> <ifthen> <eq> <property> ap/guidance/mode </property> <value> 2 </value> </eq> <property> ap/guidance/next-r-cross-m </property> <property> ap/guidance/r-cross-m </property> </ifthen> </difference> </function>
+    </fcs_function>
+    <fcs_function name="ap/guidance/along-track-m">
+      <function> <difference> <sum> <product> <ifthen> <eq> <property> ap/guidance/mode </property> <value> 2 </value> </eq> <property> ap/guidance/next-qn </property> <property> ap/guidance/qn </property> </ifthen> <property> ap/guidance/pn-m </property> </product> <product> <ifthen> <eq> <property> ap/guidance/mode </property> <value> 2 </value> </eq> <property> ap/guidance/next-qe </property> <property> ap/guidance/qe </property> </ifthen> <property> ap/guidance/pe-m </property> </product> </sum> <ifthen> <eq> <property> ap/guidance/mode </property> <value> 2 </value> </eq> <property> ap/guidance/next-r-dot-m </property> <property> ap/guidance/r-dot-m </property> </ifthen> </difference> </function>
+    </fcs_function>
+    <fcs_function name="ap/guidance/course-rad">
+      <!-- alg. 3 (line: chi_q - chi_inf 2/pi atan(k_path e_py)) or alg. 4 (orbit, its turn feed-forward, never past the centre); not wrapped: the course loop wraps its error -->
+      <function> <ifthen> <eq> <property> ap/guidance/mode </property> <value> 1 </value> </eq> <sum> <atan2> <difference> <property> ap/guidance/pe-m </property> <property> ap/guidance/ce-m </property> </difference> <difference> <property> ap/guidance/pn-m </property> <property> ap/guidance/cn-m </property> </difference> </atan2> <product> <property> ap/guidance/lam </property> <min> <value> 3.141592653589793 </value> <sum> <value> 1.5707963267948966 </value> <atan> <quotient> <product> <property> ap/guidance/k-orbit </property> <difference> <sqrt> <sum> <pow> <difference> <property> ap/guidance/pn-m </property> <property> ap/guidance/cn-m </property> </difference> <value> 2 </value> </pow> <pow> <difference> <property> ap/guidance/pe-m </property> <property> ap/guidance/ce-m </property> </difference> <value> 2 </value> </pow> </sum> </sqrt> <property> ap/guidance/radius-m </property> </difference> </product> <property> ap/guidance/radius-m </property> </quotient> </atan> <product> <property> ap/guidance/inv-course-kp </property> <atan> <product> <property> ap/guidance/ff-per-fps </property> <property> velocities/vg-fps </property> </product> </atan> </product> </sum> </min> </product> </sum> <difference> <ifthen> <eq> <property> ap/guidance/mode </property> <value> 2 </value> </eq> <property> ap/guidance/next-chi-q-rad </property> <property> ap/guidance/chi-q-rad </property> </ifthen> <product> <property> ap/guidance/field-gain </property> <atan> <product> <property> ap/guidance/k-path-per-m </property> <property> ap/guidance/cross-track-m </property> </product> </atan> </product> </difference> </ifthen> </function>
+      <output> ap/course-cmd-rad </output>
+    </fcs_function>
+    <fcs_function name="ap/guidance/altitude-m">
+      <!-- the leg's altitude profile read altitude_lead_s ahead (in a fillet: this leg's then the next one's) -->
+      <function> <ifthen> <eq> <property> ap/guidance/mode </property> <value> 1 </value> </eq> <ifthen> <le> <ifthen> <lt> <product> <property> ap/guidance/lam </property> <atan2> <sin> <difference> <atan2> <difference> <property> ap/guidance/pe-m </property> <property> ap/guidance/ce-m </property> </difference> <difference> <property> ap/guidance/pn-m </property> <property> ap/guidance/cn-m </property> </difference> </atan2> <property> ap/guidance/arc-start-rad </property> </difference> </sin> <cos> <difference> <atan2> <difference> <property> ap/guidance/pe-m </property> <property> ap/guidance/ce-m </property> </difference> <difference> <property> ap/guidance/pn-m </property> <property> ap/guidance/cn-m </property> </difference> </atan2> <property> ap/guidance/arc-start-rad </property> </difference> </cos> </atan2> </product> <value> 0 </value> </lt> <sum> <property> ap/guidance/along-track-m </property> <product> <property> ap/guidance/altitude-lead-s-per-fps </property> <property> velocities/vg-fps </property> </product> </sum> <sum> <property> ap/guidance/length-m </property> <product> <difference> <product> <value> 2 </value> <min> <value> 1 </value> <quotient> <product> <property> ap/guidance/lam </property> <atan2> <sin> <difference> <atan2> <difference> <property> ap/guidance/pe-m </property> <property> ap/guidance/ce-m </property> </difference> <difference> <property> ap/guidance/pn-m </property> <property> ap/guidance/cn-m </property> </difference> </atan2> <property> ap/guidance/arc-start-rad </property> </difference> </sin> <cos> <difference> <atan2> <difference> <property> ap/guidance/pe-m </property> <property> ap/guidance/ce-m </property> </difference> <difference> <property> ap/guidance/pn-m </property> <property> ap/guidance/cn-m </property> </difference> </atan2> <property> ap/guidance/arc-start-rad </property> </difference> </cos> </atan2> </product> <property> ap/guidance/arc-rad </property> </quotient> </min> </product> <value> 1 </value> </difference> <property> ap/guidance/tangent-m </property> </product> <product> <property> ap/guidance/altitude-lead-s-per-fps </property> <property> velocities/vg-fps </property> </product> </sum> </ifthen> <property> ap/guidance/length-m </property> </le> <sum> <property> ap/guidance/h0-m </property> <product> <quotient> <ifthen> <lt> <product> <property> ap/guidance/lam </property> <atan2> <sin> <difference> <atan2> <difference> <property> ap/guidance/pe-m </property> <property> ap/guidance/ce-m </property> </difference> <difference> <property> ap/guidance/pn-m </property> <property> ap/guidance/cn-m </property> </difference> </atan2> <property> ap/guidance/arc-start-rad </property> </difference> </sin> <cos> <difference> <atan2> <difference> <property> ap/guidance/pe-m </property> <property> ap/guidance/ce-m </property> </difference> <difference> <property> ap/guidance/pn-m </property> <property> ap/guidance/cn-m </property> </difference> </atan2> <property> ap/guidance/arc-start-rad </property> </difference> </cos> </atan2> </product> <value> 0 </value> </lt> <sum> <property> ap/guidance/along-track-m </property> <product> <property> ap/guidance/altitude-lead-s-per-fps </property> <property> velocities/vg-fps </property> </product> </sum> <sum> <property> ap/guidance/length-m </property> <product> <difference> <product> <value> 2 </value> <min> <value> 1 </value> <quotient> <product> <property> ap/guidance/lam </property> <atan2> <sin> <difference> <atan2> <difference> <property> ap/guidance/pe-m </property> <property> ap/guidance/ce-m </property> </difference> <difference> <property> ap/guidance/pn-m </property> <property> ap/guidance/cn-m </property> </difference> </atan2> <property> ap/guidance/arc-start-rad </property> </difference> </sin> <cos> <difference> <atan2> <difference> <property> ap/guidance/pe-m </property> <property> ap/guidance/ce-m </property> </difference> <difference> <property> ap/guidance/pn-m </property> <property> ap/guidance/cn-m </property> </difference> </atan2> <property> ap/guidance/arc-start-rad </property> </difference> </cos> </atan2> </product> <property> ap/guidance/arc-rad </property> </quotient> </min> </product> <value> 1 </value> </difference> <property> ap/guidance/tangent-m </property> </product> <product> <property> ap/guidance/altitude-lead-s-per-fps </property> <property> velocities/vg-fps </property> </product> </sum> </ifthen> <property> ap/guidance/length-m </property> </quotient> <difference> <property> ap/guidance/h1-m </property> <property> ap/guidance/h0-m </property> </difference> </product> </sum> <sum> <property> ap/guidance/h1-m </property> <product> <min> <value> 1 </value> <quotient> <difference> <ifthen> <lt> <product> <property> ap/guidance/lam </property> <atan2> <sin> <difference> <atan2> <difference> <property> ap/guidance/pe-m </property> <property> ap/guidance/ce-m </property> </difference> <difference> <property> ap/guidance/pn-m </property> <property> ap/guidance/cn-m </property> </difference> </atan2> <property> ap/guidance/arc-start-rad </property> </difference> </sin> <cos> <difference> <atan2> <difference> <property> ap/guidance/pe-m </property> <property> ap/guidance/ce-m </property> </difference> <difference> <property> ap/guidance/pn-m </property> <property> ap/guidance/cn-m </property> </difference> </atan2> <property> ap/guidance/arc-start-rad </property> </difference> </cos> </atan2> </product> <value> 0 </value> </lt> <sum> <property> ap/guidance/along-track-m </property> <product> <property> ap/guidance/altitude-lead-s-per-fps </property> <property> velocities/vg-fps </property> </product> </sum> <sum> <property> ap/guidance/length-m </property> <product> <difference> <product> <value> 2 </value> <min> <value> 1 </value> <quotient> <product> <property> ap/guidance/lam </property> <atan2> <sin> <difference> <atan2> <difference> <property> ap/guidance/pe-m </property> <property> ap/guidance/ce-m </property> </difference> <difference> <property> ap/guidance/pn-m </property> <property> ap/guidance/cn-m </property> </difference> </atan2> <property> ap/guidance/arc-start-rad </property> </difference> </sin> <cos> <difference> <atan2> <difference> <property> ap/guidance/pe-m </property> <property> ap/guidance/ce-m </property> </difference> <difference> <property> ap/guidance/pn-m </property> <property> ap/guidance/cn-m </property> </difference> </atan2> <property> ap/guidance/arc-start-rad </property> </difference> </cos> </atan2> </product> <property> ap/guidance/arc-rad </property> </quotient> </min> </product> <value> 1 </value> </difference> <property> ap/guidance/tangent-m </property> </product> <product> <property> ap/guidance/altitude-lead-s-per-fps </property> <property> velocities/vg-fps </property> </product> </sum> </ifthen> <property> ap/guidance/length-m </property> </difference> <property> ap/guidance/next-length-m </property> </quotient> </min> <difference> <property> ap/guidance/next-h1-m </property> <property> ap/guidance/h1-m </property> </difference> </product> </sum> </ifthen> <sum> <ifthen> <eq> <property> ap/guidance/mode </property> <value> 2 </value> </eq> <property> ap/guidance/next-h0-m </property> <property> ap/guidance/h0-m </property> </ifthen> <product> <max> <value> 0 </value> <min> <value> 1 </value> <quotient> <sum> <property> ap/guidance/along-track-m </property> <product> <property> ap/guidance/altitude-lead-s-per-fps </property> <property> velocities/vg-fps </property> </product> </sum> <ifthen> <eq> <property> ap/guidance/mode </property> <value> 2 </value> </eq> <property> ap/guidance/next-length-m </property> <property> ap/guidance/length-m </property> </ifthen> </quotient> </min> </max> <difference> <ifthen> <eq> <property> ap/guidance/mode </property> <value> 2 </value> </eq> <property> ap/guidance/next-h1-m </property> <property> ap/guidance/h1-m </property> </ifthen> <ifthen> <eq> <property> ap/guidance/mode </property> <value> 2 </value> </eq> <property> ap/guidance/next-h0-m </property> <property> ap/guidance/h0-m </property> </ifthen> </difference> </product> </sum> </ifthen> </function>
+      <output> ap/altitude-cmd-m </output>
+    </fcs_function>
+  </channel>
 
   <channel name="AP common">
     <!-- -1 resets the integrators while disengaged, 0 lets them run -->
