@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from typing import NamedTuple, Protocol
+from typing import Final, Literal, NamedTuple, Protocol, get_args
 
 from harness.flight.errors import FlightParameterError
 
@@ -38,9 +38,12 @@ _HALF_PI = 0.5 * math.pi
 # Fillets bank at least this much less than the autopilot's bank limit (transients, wind).
 FILLET_BANK_MARGIN_RAD = math.radians(10.0)
 
-LINE = "line"
-ORBIT = "orbit"
-DONE = "done"
+# The path manager's mode: on a line, in a fillet's orbit, or past the last waypoint.
+Mode = Literal["line", "orbit", "done"]
+MODES: tuple[Mode, ...] = get_args(Mode)
+LINE: Final[Mode] = "line"
+ORBIT: Final[Mode] = "orbit"
+DONE: Final[Mode] = "done"
 
 
 # The autopilot's guidance channel (aircraft/*/Systems/*_autopilot.xml, "AP guidance"): the
@@ -543,7 +546,7 @@ class PathManager:
         self._state = state
         self._altitude_cmd_m = altitude_cmd_m
 
-    def refresh(self, mode: str, cross_track_m: float, along_track_m: float) -> None:
+    def refresh(self, mode: Mode, cross_track_m: float, along_track_m: float) -> None:
         """The read-only figures as the autopilot flies them now (a fillet's "orbit", the
         position relative to the line); the booked "done" stays."""
         if self.mode != DONE:
@@ -591,12 +594,14 @@ __all__ = [
     "PASSED_TIME_PROPERTY",
     "SEGMENT_PROPERTIES",
     "LINE",
+    "MODES",
     "ORBIT",
     "Command",
     "Fillet",
     "GuidanceConfig",
     "GuidanceState",
     "Leg",
+    "Mode",
     "PassedWaypoint",
     "PathManager",
 ]

@@ -21,6 +21,7 @@ from harness.flight.guidance import (
     LINE,
     ORBIT,
     GuidanceConfig,
+    Mode,
     PassedWaypoint,
     PathManager,
 )
@@ -97,14 +98,14 @@ class GuidedOwnship:
         pm.replace_ahead(waypoints_ned)
         ship.set_segment(pm.segment_values())
 
-    def figures(self) -> tuple[float, float, int, str]:
+    def figures(self) -> tuple[float, float, int, Mode]:
         """Cross- and along-track position (m) relative to the line flown, the leg's number
         and the mode ("line", "orbit", "done"), as the path manager books them now (its
         `mode`, `cross_track_m` and `along_track_m` are refreshed to them)."""
         self.sync()
         pm = self.path_manager
         mode, cross, along = self.ownship.guidance_figures()
-        name = DONE if pm.done else ORBIT if mode == 1 else LINE
+        name: Mode = DONE if pm.done else ORBIT if mode == 1 else LINE
         pm.refresh(name, cross, along)
         return cross, along, pm.leg_number, name
 
@@ -113,7 +114,7 @@ class TrajectoryRecorder:
     """Appends ownship and guidance samples to plain lists; `frame()` builds the DataFrame."""
 
     def __init__(self) -> None:
-        self._rows: list[tuple[OwnshipSnapshot, float, float, int, str]] = []
+        self._rows: list[tuple[OwnshipSnapshot, float, float, int, Mode]] = []
 
     def record(self, state: OwnshipSnapshot, guided: GuidedOwnship) -> None:
         """Keep the (immutable) snapshot and the guidance figures; unpacked in `frame()`."""
