@@ -29,11 +29,11 @@
     course -> bank (P, limited, smoothed by a 0.33 s lag); bank -> aileron (PI with
     conditional integration + roll-rate damping);
     yaw damper (washed-out yaw rate) + sideslip -> rudder;
-    altitude -> climb rate (P, limited 3 % inside the climb limit, slewed) -> pitch
+    altitude -> climb rate (P, limited 4 % inside the climb limit, slewed) -> pitch
     (flight-path feed-forward + PI); the climb-rate and pitch integrators integrate only
     near their targets and hold while the pitch command is at its limit, so that a step
     stays within the climb and pitch limits (tests/aircraft/test_autopilot_limits.py);
-    (a +50 m step at 22 m/s: 90 % in 7.5 s, < 1 % overshoot, peak climb 6.97 m/s:
+    (a +50 m step at 22 m/s: 90 % in 7.6 s, < 1 % overshoot, peak climb 6.97 m/s:
     tests/aircraft/test_vertical_channel.py, docs/fidelity.md)
     pitch -> elevator (PI + pitch-rate damping);
     airspeed -> throttle (PI, anti-windup at the throttle stops, climb-rate feed-forward).
@@ -105,11 +105,11 @@
   <property value="0.4"> ap/gain/yaw-damper </property>
   <property value="0.5"> ap/gain/sideslip-kp </property>
   <property value="0.7"> ap/gain/altitude-kp </property>
-  <property value="0.16"> ap/gain/climb-kp </property>
+  <property value="0.08"> ap/gain/climb-kp </property>
   <property value="0.04"> ap/gain/climb-ki </property>
   <property value="20.0"> ap/gain/climb-cmd-slew-mps2 </property>
   <property value="0.25"> ap/gain/climb-integrate-band-mps </property>
-  <property value="0.97"> ap/gain/climb-limit-share </property>
+  <property value="0.96"> ap/gain/climb-limit-share </property>
   <property value="0.05"> ap/gain/pitch-integrate-band-rad </property>
   <property value="1.0"> ap/gain/pitch-kp </property>
   <property value="0.5"> ap/gain/pitch-ki </property>
@@ -263,7 +263,7 @@
         <max>
           <product> <value> -1 </value> <property> ap/descent-rate-limit-mps </property> </product>
           <min>
-            <!-- 5 % inside the limit: the climb loop overshoots its command by up to ~4 % -->
+            <!-- 4 % inside the limit: the climb loop overshoots its command by up to ~4 % -->
             <product> <property> ap/gain/climb-limit-share </property> <property> ap/climb-rate-limit-mps </property> </product>
             <product>
               <property> ap/gain/altitude-kp </property>

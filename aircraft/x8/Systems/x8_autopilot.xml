@@ -35,14 +35,14 @@
     the steady slip of a turn does not roll the aircraft further, fed back to the aileron
     (damping ratio > 0.5 from 14 to 28 m/s with the roll loop closed).  The lateral gains are
     not scheduled with qbar: scheduled, the sideslip loop is unstable at 14 m/s.
-    altitude -> climb rate (P, limited 3 % inside the climb limit, slewed) -> pitch
+    altitude -> climb rate (P, limited 4 % inside the climb limit, slewed) -> pitch
     (flight-path feed-forward + PI); the climb-rate and pitch integrators integrate only
     near their targets and hold while the pitch command is at its limit, so that a step
     stays within the climb and pitch limits (tests/aircraft/test_autopilot_limits.py);
     pitch -> elevator (PI + pitch-rate damping);
     airspeed -> throttle (PI, anti-windup at the throttle stops, climb-rate feed-forward).
   The pitch loop's gains are scheduled with qbar_ref / qbar (qbar_ref: 22 m/s at 200 m).
-  Measured (docs/x8.md): a +50 m step at 22 m/s reaches 90 % in 9.6 s (the 5 m/s climb
+  Measured (docs/x8.md): a +50 m step at 22 m/s reaches 90 % in 9.75 s (the 5 m/s climb
   limit), a 90 deg course change holds the sideslip within 3.4 deg at 22 m/s.
 -->
 <system name="x8_autopilot">
@@ -110,11 +110,11 @@
   <property value="1.5"> ap/gain/sideslip-aileron </property>
   <property value="1.0"> ap/gain/sideslip-washout </property>
     <property value="0.7"> ap/gain/altitude-kp </property>
-  <property value="0.12"> ap/gain/climb-kp </property>
+  <property value="0.08"> ap/gain/climb-kp </property>
   <property value="0.04"> ap/gain/climb-ki </property>
   <property value="20.0"> ap/gain/climb-cmd-slew-mps2 </property>
   <property value="0.25"> ap/gain/climb-integrate-band-mps </property>
-  <property value="0.97"> ap/gain/climb-limit-share </property>
+  <property value="0.96"> ap/gain/climb-limit-share </property>
   <property value="0.05"> ap/gain/pitch-integrate-band-rad </property>
   <property value="1.0"> ap/gain/pitch-kp </property>
   <property value="0.5"> ap/gain/pitch-ki </property>
@@ -259,7 +259,7 @@
         <max>
           <product> <value> -1 </value> <property> ap/descent-rate-limit-mps </property> </product>
           <min>
-            <!-- 5 % inside the limit: the climb loop overshoots its command by up to ~4 % -->
+            <!-- 4 % inside the limit: the climb loop overshoots its command by up to ~4 % -->
             <product> <property> ap/gain/climb-limit-share </property> <property> ap/climb-rate-limit-mps </property> </product>
             <product>
               <property> ap/gain/altitude-kp </property>
