@@ -15,93 +15,15 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from encounters.types import NMAC_VOLUME, WELL_CLEAR_VOLUME
-from planner.volumes import settings_cylinder
-from reports.html import format_value
+from planner.volumes import fallback_cylinders, settings_cylinder
 from reports.rundir.manifest import Manifest
+from reports.rundir.schema import BASELINE
+from reports.tagging import Src, _at, _mapping, _num, _range, num, parts_of, plain
 
-BASELINE = "none"
+# The default volumes (encounters.types) as (horizontal, vertical) half-sizes, metres: what the
+# report and the figures draw an encounter without its own against.
 NMAC_VOLUME_M = (NMAC_VOLUME.horizontal_m, NMAC_VOLUME.vertical_m)
 WELL_CLEAR_VOLUME_M = (WELL_CLEAR_VOLUME.horizontal_m, WELL_CLEAR_VOLUME.vertical_m)
-
-
-def _num(value: Any) -> float | None:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        return None
-    return float(value) if math.isfinite(value) else None
-
-
-def _g(value: Any) -> str:
-    return format_value(value)
-
-
-# A number in a text, tagged with its source value: START source SEP path SEP of MID text END
-# (`tag`); `plain` drops the tags, `parts_of` splits a text into the page's parts.
-START, SEP, MID, END = "\ue000", "\ue003", "\ue001", "\ue002"
-Src = tuple[str, str]  # (file: "summary" | "manifest" | "constant", "/"-separated path)
-
-
-def tag(text: str, src: Src | None, of: str = "") -> str:
-    """text, tagged as the number at src (none: untagged)."""
-    if src is None:
-        return text
-    return f"{START}{src[0]}{SEP}{src[1]}{SEP}{of}{MID}{text}{END}"
-
-
-def num(value: Any, src: Src | None, of: str = "") -> str:
-    return tag(_g(value), src, of)
-
-
-def plain(text: str) -> str:
-    out, rest = [], text
-    while START in rest:
-        before, _, tagged = rest.partition(START)
-        inner, _, rest = tagged.partition(END)
-        out += [before, inner.partition(MID)[2]]
-    return "".join(out) + rest
-
-
-def parts_of(text: str) -> list[dict[str, str]]:
-    """A tagged text as parts: {"text"}, and for a number its "source", "path" ("of")."""
-    parts: list[dict[str, str]] = []
-    rest = text
-    while START in rest:
-        before, _, tagged = rest.partition(START)
-        inner, _, rest = tagged.partition(END)
-        head, _, shown = inner.partition(MID)
-        source, path, of = head.split(SEP)
-        if before:
-            parts.append({"text": before})
-        part = {"text": shown, "source": source, "path": path}
-        if of:
-            part["of"] = of
-        parts.append(part)
-    if rest:
-        parts.append({"text": rest})
-    return parts
-
-
-def _at(src: Src | None, key: str | int) -> Src | None:
-    return None if src is None else (src[0], f"{src[1]}/{key}")
-
-
-def _range(pair: Any, unit: str, src: Src | None = None, of: str = "") -> str:
-    """[lo, hi] as "lo-hi unit" (one value when lo == hi), tagged as src's items 0 and 1."""
-    if isinstance(pair, Sequence) and not isinstance(pair, str) and len(pair) == 2:
-        lo, hi = _num(pair[0]), _num(pair[1])
-        if lo is not None and hi is not None:
-            def show(v: float) -> str:
-                return f"{v:.1f}" if of == "round1" else _g(v)
-
-            if lo == hi:
-                return f"{tag(show(lo), _at(src, 0), of)} {unit}"
-            sep = " to " if lo < 0 else "\u2013"
-            return (f"{tag(show(lo), _at(src, 0), of)}{sep}{tag(show(hi), _at(src, 1), of)} "
-                    f"{unit}")
-    return "\u2013"
-
-
-def _mapping(value: Any) -> Mapping[str, Any]:
-    return value if isinstance(value, Mapping) else {}
 
 
 def _model(manifest: Manifest) -> dict[str, Any]:
@@ -424,6 +346,50 @@ def flown_volume(manifest: Manifest, equipage: str) -> tuple[str, float, float] 
     return None if got is None else (got[0], got[1].radius_m, got[1].half_height_m)
 
 
+# A local-level equipage -> the loop config's key of its fallback (d_s, h_s) pairs.
+FALLBACK_KEYS = {"local-level": "fallback_volumes_m", "local-level-wc": "fallback_volumes_wc_m"}
+
+
+def fallback_volumes(manifest: Manifest, equipage: str) -> list[tuple[str, float, float]] | None:
+    """The planning volumes ("planning", radius, half-height) a local-level equipage plans
+    again with, in turn, when a plan does not clear its own: as the writer recorded them
+    (manifest.volumes' "fallbacks", from planner.volumes' fallback_configs, which the flight
+    builds its fallback planners with), or that module's fallback_cylinders on the recorded
+    pairs; None for an equipage with no fallback volumes."""
+    if equipage not in FALLBACK_KEYS:
+        return None
+    recorded = _mapping(manifest.volumes.get(equipage)).get("fallbacks")
+    if isinstance(recorded, Sequence):
+        return [("planning", float(c["radius_m"]), float(c["half_height_m"])) for c in recorded]
+    pairs = manifest.spec.loop.get(FALLBACK_KEYS[equipage])
+    if not isinstance(pairs, Sequence):
+        return None
+    return [("planning", c.radius_m, c.half_height_m)
+            for c in fallback_cylinders([(float(d), float(h)) for d, h in pairs])]
+
+
+def fallback_text(manifest: Manifest, equipage: str) -> str:
+    """The fallback volumes in words, each number tagged with where the manifest holds it;
+    "" for an equipage with none to state."""
+    found = fallback_volumes(manifest, equipage)
+    if found is None:
+        return ""
+    if not found:
+        return "no fallback volume: a plan that does not clear it is flown as it is"
+    if "fallbacks" in _mapping(manifest.volumes.get(equipage)):
+        srcs = [(("manifest", f"volumes/{equipage}/fallbacks/{i}/radius_m"),
+                 ("manifest", f"volumes/{equipage}/fallbacks/{i}/half_height_m"), "")
+                for i in range(len(found))]
+    else:
+        key = f"spec/loop/{FALLBACK_KEYS[equipage]}"
+        srcs = [(("manifest", f"{key}/{i}/0"), ("manifest", f"{key}/{i}/1"), "half")
+                for i in range(len(found))]
+    each = [f"radius {num(radius, r_src)} m, \u00b1{num(half, h_src, of)} m vertically"
+            for (_, radius, half), (r_src, h_src, of) in zip(found, srcs, strict=True)]
+    return ("when no plan clears it, the fallback planning volumes in turn: "
+            + ", then ".join(each))
+
+
 def volume_text(volume: tuple[str, float, float], manifest: Manifest | None = None,
                 equipage: str = "") -> str:
     """A volume in words; given its manifest and equipage, its numbers tagged with where the
@@ -483,6 +449,8 @@ def equipage_text(loop: Mapping[str, Any], equipage: str,
         settings = _mapping(recorded.get("settings"))
         src = ("manifest", f"spec/loop/equipages/{equipage}/settings")
     parts = ([volume_text(volume, manifest, equipage)] if volume is not None else [])
+    fallback = fallback_text(manifest, equipage) if manifest is not None else ""
+    parts += [fallback] if fallback else []
     parts += _key_settings(settings, src)
     if settings.get("name"):
         parts.append(f"configuration {settings['name']!r}")

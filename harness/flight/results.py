@@ -7,10 +7,11 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Literal, get_args
 
 import numpy as np
-import pandas as pd
 from numpy.typing import NDArray
 
 if TYPE_CHECKING:
+    import pandas as pd  # loaded when a row is made, after the flight
+
     from encounters.types import Encounter, JsonObject
 
 # A run's (and its row's) status: how it ended (harness.flight.loop.run_encounter).
@@ -162,6 +163,8 @@ class EncounterResult:
 
     def to_frame(self) -> pd.DataFrame:
         """One row with the contract's columns plus the encounter's geometry columns."""
+        import pandas as pd
+
         worst = self.worst
         nominal = self.nominal_path_length_m
         row: dict[str, object] = {
@@ -248,6 +251,8 @@ class EncounterResult:
 
 
 def _na(value: object) -> object:
+    import pandas as pd
+
     return pd.NA if value is None else value
 
 

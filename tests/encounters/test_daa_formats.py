@@ -20,8 +20,9 @@ import numpy as np
 import pytest
 
 import encounters
-from encounters.daa import _flat_earth, encounter_from_daa, read_daa
+from encounters.daa import encounter_from_daa, read_daa
 from encounters.errors import InputError
+from encounters.geodesy import north_east_m
 from harness.cli.main import main
 
 NASA = Path(__file__).parents[1] / "data" / "daa_nasa"
@@ -109,6 +110,7 @@ def test_the_wind_comment_is_the_encounter_s_wind(
     assert encounters.load(out).environment.wind_ned == pytest.approx(wind)
 
 
+@pytest.mark.slow  # flies JSBSim
 def test_a_two_state_file_imports_and_flies_on_along_its_last_velocities(tmp_path: Path) -> None:
     encounter, states = encounter_from_daa(NASA / "short.daa")
     assert float(states.times_s.max()) == 1.0
@@ -184,6 +186,7 @@ def daidalus() -> dict[str, list[list[str]]]:
     return out
 
 
+@pytest.mark.slow  # starts Java (DAIDALUS's reader)
 @pytest.mark.parametrize("path", sorted([*NASA.glob("*.daa"), *OURS.glob("*.daa")]),
                          ids=lambda p: p.name)  # fmt: skip
 def test_every_state_is_the_one_daidalus_reads(
@@ -200,7 +203,7 @@ def test_every_state_is_the_one_daidalus_reads(
         if kind == "latlon":
             assert states.origin_lat_lon_deg is not None
             lat0, lon0 = (math.radians(x) for x in states.origin_lat_lon_deg)
-            north, east = _flat_earth(np.array(a), np.array(b), lat0, lon0)
+            north, east = north_east_m(np.array(a), np.array(b), lat0, lon0)
             where = (float(north), float(east), -c)
         else:
             where = (b, a, -c)  # x east, y north, z up
