@@ -28,6 +28,7 @@ nav:
   - Performance: performance.md
   - Findings: findings.md
   - What a flight measures (issue 23 A-C): flight-measures.md
+  - Guidance inside the autopilot: guidance.md
   - Design decisions: design.md
   - Development: development.md
   - The typed main path: typing.md
