@@ -208,7 +208,9 @@ class LoopConfig:
     """The closed loop's settings.
 
     surveillance: how intruder truth becomes tracks (SurveillanceConfig).
-    guidance_rate_hz: path manager -> autopilot command rate; divides 1 / dt_s.
+    guidance_rate_hz: the loop's tick: how often Python looks whether the autopilot's
+        guidance ended its segment (the autopilot flies the segments itself, at the
+        flight rate: docs/guidance.md); divides 1 / dt_s.
     record_rate_hz: rate of the recorded states the metrics use; divides guidance_rate_hz.
     dt_s: JSBSim's time step, s; None: the flown aircraft's (its aircraft.toml's [flight]
         rate_hz, with its integrators: docs/error-budget.md), the default aircraft's while
@@ -232,7 +234,7 @@ class LoopConfig:
     """
 
     surveillance: SurveillanceConfig = field(default_factory=SurveillanceConfig)
-    guidance_rate_hz: float = 20.0
+    guidance_rate_hz: float = 10.0
     record_rate_hz: float = 10.0
     dt_s: float | None = None
     threat_hold_s: float = 3.0
