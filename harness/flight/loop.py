@@ -1,7 +1,8 @@
 """The closed loop: fly one encounter, equipped or not, and measure it.
 
-JSBSim steps the ownship at 1/dt_s (120 Hz) inside `Ownship.run`, its autopilot flying the
-path manager's segments itself (docs/guidance.md); around it, in Python: at ~20 Hz one
+JSBSim steps the ownship at the aircraft's rate (aircraft.toml [flight]) inside `Ownship.run`,
+its autopilot flying the path manager's segments itself (docs/guidance.md); around it, in
+Python: at the 10 Hz tick one
 property read (has the segment ended? then the next goes in), surveillance at 1 Hz by default,
 each update handed to the equipage's planner (planner.Avoidance when equipped): while it
 avoids, its waypoints replace the mission's ahead; when it stops, the ownship rejoins its

@@ -107,3 +107,22 @@ def test_the_ownship_flies_the_aircraft_s_rate_and_integrators(tmp_path: Path) -
         assert ship.state.time_s == pytest.approx(1.0)
     with Ownship((0.0, 0.0, -200.0), 0.0, 22.0, aircraft=folder, dt_s=0.01) as ship:
         assert ship.dt_s == 0.01
+
+
+GUIDANCE_RATE_HZ = 20.0  # the path manager's rate (docs/guidance.md)
+
+
+@pytest.mark.parametrize("name", shipped_aircraft())
+def test_the_guidance_channel_runs_at_20_hz_at_the_aircrafts_rate(name: str) -> None:
+    """The channel's execrate is fixed in the autopilot file; the aircraft's rate is not: a rate
+    changed without its execrate would fly the path manager at another rate."""
+    import xml.etree.ElementTree as ET
+
+    aircraft = load_aircraft(name)
+    channels = [ch for f in sorted((aircraft.folder / "Systems").glob("*.xml"))
+                for ch in ET.parse(f).getroot().iter("channel")
+                if ch.get("name") == "AP guidance"]
+    assert len(channels) == 1, f"{name}: {len(channels)} guidance channels"
+    execrate = int(channels[0].get("execrate", "1"))
+    assert aircraft.flight.rate_hz / execrate == GUIDANCE_RATE_HZ, (
+        f"{name}: {aircraft.flight.rate_hz:g} Hz / execrate {execrate}")
