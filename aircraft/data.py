@@ -30,8 +30,13 @@ DATA_FILE = "aircraft.toml"
 SYSTEMS = "Systems"
 
 _TOP = ("name", "reference", "envelope", "limits", "flight")
-_ENVELOPE = ("airspeed_mps", "cruise_airspeed_mps", "min_altitude_m", "stall_airspeed_mps",
-             "stall_alpha_rad")
+_ENVELOPE = (
+    "airspeed_mps",
+    "cruise_airspeed_mps",
+    "min_altitude_m",
+    "stall_airspeed_mps",
+    "stall_alpha_rad",
+)
 _LIMITS = ("bank_rad", "climb_rate_mps", "descent_rate_mps", "pitch_rad")
 # The autopilot property each [limits] key is written into when the ownship starts.
 LIMIT_PROPERTIES = {
@@ -46,14 +51,37 @@ _FLIGHT = ("rate_hz", "integrators", "measured")
 # [flight.integrators]: JSBSim's simulation/integrator/<key with "/"> (FGPropagate's
 # eIntegrateType: 1 rectangular Euler, 2 trapezoidal, 3-5 Adams-Bashforth 2-4, 6 Buss 1,
 # 7 Buss 2, 8 local linearization, 9 Adams-Bashforth 5; 0 freezes the state).
-INTEGRATOR_KEYS = ("rate_rotational", "rate_translational", "position_rotational",
-                   "position_translational")
-INTEGRATOR_NAMES = {1: "Euler", 2: "trapezoidal", 3: "AB2", 4: "AB3", 5: "AB4", 6: "Buss1",
-                    7: "Buss2", 8: "local-linearization", 9: "AB5"}
+INTEGRATOR_KEYS = (
+    "rate_rotational",
+    "rate_translational",
+    "position_rotational",
+    "position_translational",
+)
+INTEGRATOR_NAMES = {
+    1: "Euler",
+    2: "trapezoidal",
+    3: "AB2",
+    4: "AB3",
+    5: "AB4",
+    6: "Buss1",
+    7: "Buss2",
+    8: "local-linearization",
+    9: "AB5",
+}
 _QUATERNION_ONLY = (6, 7, 8)  # JSBSim integrates only the attitude quaternion with these
-_MEASURED = ("date", "commit", "reference", "encounters", "position_at_cpa_m", "position_m",
-             "min_separation_m", "verdicts_differing", "equipped_position_at_cpa_m",
-             "equipped_position_m", "equipped_min_separation_m")
+_MEASURED = (
+    "date",
+    "commit",
+    "reference",
+    "encounters",
+    "position_at_cpa_m",
+    "position_m",
+    "min_separation_m",
+    "verdicts_differing",
+    "equipped_position_at_cpa_m",
+    "equipped_position_m",
+    "equipped_min_separation_m",
+)
 # The flight rate's bounds: the Ownship steps at most 0.05 s (20 Hz), at least 0.1 ms.
 MIN_RATE_HZ, MAX_RATE_HZ = 20.0, 10000.0
 
@@ -133,13 +161,16 @@ class FlightSettings:
 
     def properties(self) -> dict[str, int]:
         """The JSBSim properties the integrators are set in."""
-        return {"simulation/integrator/" + key.replace("_", "/"): value
-                for key, value in zip(INTEGRATOR_KEYS, self.integrators, strict=True)}
+        return {
+            "simulation/integrator/" + key.replace("_", "/"): value
+            for key, value in zip(INTEGRATOR_KEYS, self.integrators, strict=True)
+        }
 
     def record(self) -> dict[str, Any]:
-        out: dict[str, Any] = {"rate_hz": self.rate_hz,
-                               "integrators": dict(zip(INTEGRATOR_KEYS, self.integrators,
-                                                       strict=True))}
+        out: dict[str, Any] = {
+            "rate_hz": self.rate_hz,
+            "integrators": dict(zip(INTEGRATOR_KEYS, self.integrators, strict=True)),
+        }
         if self.measured is not None:
             out["measured"] = dataclasses.asdict(self.measured)
         return out
@@ -174,8 +205,13 @@ class AircraftData:
 
     def record(self) -> dict[str, Any]:
         """What a manifest records of the aircraft that flew."""
-        return {"source": self.source, "name": self.name, "reference": self.reference,
-                "sha256": self.sha256, "flight": self.flight.record()}  # fmt: skip
+        return {
+            "source": self.source,
+            "name": self.name,
+            "reference": self.reference,
+            "sha256": self.sha256,
+            "flight": self.flight.record(),
+        }
 
 
 def is_name(text: str) -> bool:
@@ -211,8 +247,9 @@ def load_aircraft(
     if not folder.is_dir():
         if shipped:
             known = ", ".join(shipped_aircraft())
-            raise AircraftFileError(text, "aircraft", f"no such aircraft (shipped: {known}; or "
-                                    "give a folder's path)")  # fmt: skip
+            raise AircraftFileError(
+                text, "aircraft", f"no such aircraft (shipped: {known}; or give a folder's path)"
+            )
         raise AircraftFileError(str(folder), "aircraft", "no such folder")
     for part, problem in (
         (folder / f"{folder.name}.xml", "missing: the JSBSim model is named after its folder"),
@@ -282,8 +319,13 @@ def _read(folder: Path, source: str, files: list[tuple[Path, os.stat_result]]) -
         pitch_rad=lim.number("pitch_rad", 0.0, _HALF_PI),
     )
     return AircraftData(
-        name=t.string("name"), reference=t.string("reference"), folder=folder, source=source,
-        sha256=_digest(folder, files), envelope=envelope, limits=limits,
+        name=t.string("name"),
+        reference=t.string("reference"),
+        folder=folder,
+        source=source,
+        sha256=_digest(folder, files),
+        envelope=envelope,
+        limits=limits,
         flight=_flight(t),
     )
 
@@ -295,8 +337,11 @@ def _flight(t: _Table) -> FlightSettings:
     integrators = tuple(ints.integer(key, 1, 9) for key in INTEGRATOR_KEYS)
     for key, value in zip(INTEGRATOR_KEYS, integrators, strict=True):
         if value in _QUATERNION_ONLY and key != "position_rotational":
-            raise ints.fail(key, f"{value} ({INTEGRATOR_NAMES[value]}) integrates only the "
-                            "attitude (position_rotational)")
+            raise ints.fail(
+                key,
+                f"{value} ({INTEGRATOR_NAMES[value]}) integrates only the "
+                "attitude (position_rotational)",
+            )
     measured = None
     if "measured" in flight.data:
         m = flight.table("measured", _MEASURED)
@@ -307,15 +352,22 @@ def _flight(t: _Table) -> FlightSettings:
         if not re.fullmatch(r"[0-9a-f]{7,40}", commit):
             raise m.fail("commit", f"expected a git commit (7-40 hex digits), got {commit!r}")
         measured = Measured(
-            date=date, commit=commit, reference=m.string("reference"),
+            date=date,
+            commit=commit,
+            reference=m.string("reference"),
             encounters=m.string("encounters"),
             position_at_cpa_m=m.number("position_at_cpa_m", 0.0, math.inf, low_open=False),
             position_m=m.number("position_m", 0.0, math.inf, low_open=False),
             min_separation_m=m.number("min_separation_m", 0.0, math.inf, low_open=False),
             verdicts_differing=m.integer("verdicts_differing", 0, 1 << 31),
-            **{key: m.number(key, 0.0, math.inf, low_open=False) for key in (
-                "equipped_position_at_cpa_m", "equipped_position_m",
-                "equipped_min_separation_m")},
+            **{
+                key: m.number(key, 0.0, math.inf, low_open=False)
+                for key in (
+                    "equipped_position_at_cpa_m",
+                    "equipped_position_m",
+                    "equipped_min_separation_m",
+                )
+            },
         )
     a, b, c, d = integrators
     return FlightSettings(rate_hz, (a, b, c, d), measured)
@@ -324,8 +376,14 @@ def _flight(t: _Table) -> FlightSettings:
 class _Table:
     """A table of aircraft.toml: its keys exactly those given, each named in errors."""
 
-    def __init__(self, source: str, path: str, data: object, keys: tuple[str, ...],
-                 optional: tuple[str, ...] = ()) -> None:
+    def __init__(
+        self,
+        source: str,
+        path: str,
+        data: object,
+        keys: tuple[str, ...],
+        optional: tuple[str, ...] = (),
+    ) -> None:
         self.source, self.path = source, path
         if not isinstance(data, dict):
             raise AircraftFileError(source, path, f"expected a table, got {_kind(data)}")
@@ -366,9 +424,7 @@ class _Table:
             raise self.fail(key, f"must be finite, got {value}")
         return float(value)
 
-    def number(
-        self, key: str, low: float, high: float, low_open: bool = True
-    ) -> float:
+    def number(self, key: str, low: float, high: float, low_open: bool = True) -> float:
         """A number in (low, high] ([low, high] when not low_open)."""
         value = self._float(key, self.data[key])
         if value < low or (low_open and value == low) or value > high:

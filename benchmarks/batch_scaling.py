@@ -147,8 +147,12 @@ def main() -> None:
     parser.add_argument("--n", type=int, default=16, help="encounters for the throughput runs")
     parser.add_argument("--memory-n", type=int, default=2000, help="encounters in sequence")
     parser.add_argument("--memory-equipage", default="local-level")
-    parser.add_argument("--memory-duration-s", type=float, default=None,
-                        help="cut each memory-run encounter to this many s (default: full)")
+    parser.add_argument(
+        "--memory-duration-s",
+        type=float,
+        default=None,
+        help="cut each memory-run encounter to this many s (default: full)",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON line")
     args = parser.parse_args()
     load_before = os.getloadavg()[0]

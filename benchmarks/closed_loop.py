@@ -47,8 +47,9 @@ from harness.flight.config import LoopConfig
 from harness.flight.loop import run_encounter, run_seeds
 from harness.flight.planners import EQUIPAGES
 
-PAPER_FILE = (Path(__file__).resolve().parent.parent
-              / "encounters" / "library" / "paper-three-intruders.toml")
+PAPER_FILE = (
+    Path(__file__).resolve().parent.parent / "encounters" / "library" / "paper-three-intruders.toml"
+)
 PAPER_TABLE2_MS = {"total": 370.3, "max": 132.6, "mean": 20.6}
 PAPER_PATH_LENGTH_M = 1955.0
 DEFAULT_BENCHED = ("none", "local-level")  # the unequipped and equipped figures
@@ -65,13 +66,18 @@ def measure(
     cfg = LoopConfig().flying(aircraft_of(enc))
     own = enc.ownship
     bare_kwargs = {
-        "position_ned": tuple(own.position_ned), "heading_rad": own.heading_rad,
-        "airspeed_mps": own.airspeed_mps, "seed": run_seeds(seed)[0],
-        "wind_ned": enc.environment.wind_ned, "turbulence": enc.environment.turbulence,
-        "aircraft": aircraft_of(enc), "dt_s": cfg.flight_dt_s,
+        "position_ned": tuple(own.position_ned),
+        "heading_rad": own.heading_rad,
+        "airspeed_mps": own.airspeed_mps,
+        "seed": run_seeds(seed)[0],
+        "wind_ned": enc.environment.wind_ned,
+        "turbulence": enc.environment.turbulence,
+        "aircraft": aircraft_of(enc),
+        "dt_s": cfg.flight_dt_s,
     }
-    rates: dict[str, list[float]] = {name: [] for name in (*equipages, "bare", "bare_setup",
-                                                           "bare_guided")}
+    rates: dict[str, list[float]] = {
+        name: [] for name in (*equipages, "bare", "bare_setup", "bare_guided")
+    }
     enc_wall: dict[str, list[float]] = {name: [] for name in equipages}
     ratios: dict[str, list[float]] = {name: [] for name in equipages}
     ratios_setup: dict[str, list[float]] = {name: [] for name in equipages}
@@ -79,8 +85,14 @@ def measure(
     ratios_guided: dict[str, list[float]] = {name: [] for name in equipages}
     ratios_cpu_guided: dict[str, list[float]] = {name: [] for name in equipages}
     enc_cpu: dict[str, list[float]] = {name: [] for name in equipages}
-    table: dict[str, list[float]] = {"cycles": [], "total": [], "mean": [], "max": [],
-                                     "p50": [], "p99": []}
+    table: dict[str, list[float]] = {
+        "cycles": [],
+        "total": [],
+        "mean": [],
+        "max": [],
+        "p50": [],
+        "p99": [],
+    }
     statuses: dict[str, set[str]] = {name: set() for name in equipages}
     path_length: list[float] = []
     # Warm-up (not timed): loads the model files and imports, and gives the step count.
@@ -90,7 +102,7 @@ def measure(
     time_bare(steps // 10, bare_kwargs)
     for i in range(repeats):
         order: tuple[str, ...] = (*equipages, "bare", "bare_guided")
-        order = order[i % len(order):] + order[: i % len(order)]
+        order = order[i % len(order) :] + order[: i % len(order)]
         flown: dict[str, Any] = {}
         for name in order:
             if name == "bare":
@@ -183,27 +195,37 @@ def _environment(out: dict[str, Any]) -> dict[str, Any]:
 
 
 def print_table(r: dict[str, Any]) -> None:
-    print(f"closed loop, {r['encounter']}: {r['sim_s']} s simulated, {r['steps']} JSBSim steps "
-          f"at dt {r['dt_s']:.5f} s, {r['repeats']} repeats (medians), "
-          f"load average {r['load_average_1min']}")
-    print(f"  {'':<14}{'steps/s':>12}{'x bare':>9}{'x bare+setup':>14}{'x bare cpu':>12}"
-          f"{'wall s':>9}  status")
+    print(
+        f"closed loop, {r['encounter']}: {r['sim_s']} s simulated, {r['steps']} JSBSim steps "
+        f"at dt {r['dt_s']:.5f} s, {r['repeats']} repeats (medians), "
+        f"load average {r['load_average_1min']}"
+    )
+    print(
+        f"  {'':<14}{'steps/s':>12}{'x bare':>9}{'x bare+setup':>14}{'x bare cpu':>12}"
+        f"{'wall s':>9}  status"
+    )
     for name in r["equipages"]:
         key = name.replace("-", "_")
-        print(f"  {name:<14}{r[f'{key}_steps_per_s']:>12.1f}{r[f'{key}_ratio']:>9.4f}"
-              f"{r[f'{key}_ratio_with_setup']:>14.4f}{r[f'{key}_ratio_cpu']:>12.4f}"
-              f"{r[f'{key}_encounter_wall_s']:>9.4f}  "
-              f"{','.join(r['status'][name])}")
-    print(f"  {'bare JSBSim':<14}{r['bare_steps_per_s']:>12.1f}   (with setup "
-          f"{r['bare_steps_per_s_with_setup']:.1f}; guidance channel engaged "
-          f"{r['bare_guided_steps_per_s']:.1f})")
+        print(
+            f"  {name:<14}{r[f'{key}_steps_per_s']:>12.1f}{r[f'{key}_ratio']:>9.4f}"
+            f"{r[f'{key}_ratio_with_setup']:>14.4f}{r[f'{key}_ratio_cpu']:>12.4f}"
+            f"{r[f'{key}_encounter_wall_s']:>9.4f}  "
+            f"{','.join(r['status'][name])}"
+        )
+    print(
+        f"  {'bare JSBSim':<14}{r['bare_steps_per_s']:>12.1f}   (with setup "
+        f"{r['bare_steps_per_s_with_setup']:.1f}; guidance channel engaged "
+        f"{r['bare_guided_steps_per_s']:.1f})"
+    )
     if "table2" not in r:
         return
     t = r["table2"]
     paper = t["paper_matlab_ms"]
     print("\n  Table 2 (equipped)      here      paper (Matlab)")
-    print(f"  planner cycles    {t['planner_cycles']:>10d}   "
-          f"{t['paper_cycles_implied']:>10} (implied)")
+    print(
+        f"  planner cycles    {t['planner_cycles']:>10d}   "
+        f"{t['paper_cycles_implied']:>10} (implied)"
+    )
     print(f"  total ms          {t['total_ms']:>10.3f}   {paper['total']:>10.1f}")
     print(f"  mean ms / cycle   {t['mean_ms']:>10.4f}   {paper['mean']:>10.1f}")
     print(f"  max ms / cycle    {t['max_ms']:>10.4f}   {paper['max']:>10.1f}")
@@ -216,9 +238,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=9, help="repeats (default 9)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--encounter", type=Path, default=PAPER_FILE, help="encounter TOML")
-    parser.add_argument("--equipage", default=",".join(DEFAULT_BENCHED),
-                        help=f"comma-separated equipages (default {','.join(DEFAULT_BENCHED)}; "
-                        f"known: {','.join(EQUIPAGES)})")
+    parser.add_argument(
+        "--equipage",
+        default=",".join(DEFAULT_BENCHED),
+        help=f"comma-separated equipages (default {','.join(DEFAULT_BENCHED)}; "
+        f"known: {','.join(EQUIPAGES)})",
+    )
     args = parser.parse_args(argv)
     if args.repeats < 1:
         parser.error("--repeats must be positive")

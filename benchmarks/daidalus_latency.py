@@ -71,10 +71,17 @@ class _Recording:
         self.updates: list[Update] = []
         self.times_s: list[float] = []
 
-    def update(self, time_s: float, ownship: OwnshipMotion, tracks: Sequence[Observation],
-               w_s: Vec3, w_f: Vec3) -> Decision:
-        own = _Own(_vec(ownship.position_ned), _vec(ownship.velocity_ned),
-                   float(ownship.course_rad))
+    def update(
+        self,
+        time_s: float,
+        ownship: OwnshipMotion,
+        tracks: Sequence[Observation],
+        w_s: Vec3,
+        w_f: Vec3,
+    ) -> Decision:
+        own = _Own(
+            _vec(ownship.position_ned), _vec(ownship.velocity_ned), float(ownship.course_rad)
+        )
         self.updates.append((time_s, own, tuple(tracks), w_s, w_f))
         start = time.perf_counter()
         decision = self.planner.update(time_s, ownship, tracks, w_s, w_f)
@@ -88,8 +95,13 @@ def _vec(v: Any) -> Vec3:
 
 def _git_commit() -> str:
     try:
-        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                             text=True, check=True, cwd=Path(__file__).resolve().parent)
+        out = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"],
+            capture_output=True,
+            text=True,
+            check=True,
+            cwd=Path(__file__).resolve().parent,
+        )
         return out.stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
@@ -144,7 +156,8 @@ def measure(configuration: str, repeats: int) -> dict[str, Any]:
         "date_utc": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M"),
         "commit": _git_commit(),
         "loadavg": Path("/proc/loadavg").read_text().split()[:3]
-        if Path("/proc/loadavg").exists() else [],
+        if Path("/proc/loadavg").exists()
+        else [],
         "cpus": os.cpu_count(),
         "python": platform.python_version(),
     }
@@ -160,18 +173,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.json:
         print(json.dumps(out))
     else:
-        print(f"daidalus {out['daidalus_version']} ({out['configuration']}) on {PAPER}: "
-              f"median {out['median_ms']:.3f} ms per update (p90 {out['p90_ms']:.3f}, max "
-              f"{out['max_ms']:.3f}) over {out['repeats']} warm replays of {out['updates']} "
-              f"updates; the flight itself (cold JVM) {out['cold_median_ms']:.3f} ms; aim "
-              f"{AIM_MS} ms")
-        print(f"the {out['avoiding_updates']} updates that avoid: median "
-              f"{out['avoiding_median_ms']:.3f} ms; those on recovery bands: median "
-              f"{out['recovery_median_ms']:.3f} ms")
-        print(f"flight: {out['status']}, NMAC {out['nmac']}, LoWC {out['lowc']}; counts "
-              f"{out['counts']}")
-        print(f"{out['date_utc']} UTC, commit {out['commit']}, load {' '.join(out['loadavg'])}, "
-              f"{out['cpus']} CPUs")
+        print(
+            f"daidalus {out['daidalus_version']} ({out['configuration']}) on {PAPER}: "
+            f"median {out['median_ms']:.3f} ms per update (p90 {out['p90_ms']:.3f}, max "
+            f"{out['max_ms']:.3f}) over {out['repeats']} warm replays of {out['updates']} "
+            f"updates; the flight itself (cold JVM) {out['cold_median_ms']:.3f} ms; aim "
+            f"{AIM_MS} ms"
+        )
+        print(
+            f"the {out['avoiding_updates']} updates that avoid: median "
+            f"{out['avoiding_median_ms']:.3f} ms; those on recovery bands: median "
+            f"{out['recovery_median_ms']:.3f} ms"
+        )
+        print(
+            f"flight: {out['status']}, NMAC {out['nmac']}, LoWC {out['lowc']}; counts "
+            f"{out['counts']}"
+        )
+        print(
+            f"{out['date_utc']} UTC, commit {out['commit']}, load {' '.join(out['loadavg'])}, "
+            f"{out['cpus']} CPUs"
+        )
     return 0
 
 

@@ -113,14 +113,20 @@ def cases(sets: Sequence[str], equipages: Sequence[str]) -> list[Case]:
     per_set: list[list[Case]] = []
     for text in sets:
         if text == "library":
-            found = [Case("library", str(p), 0, e) for p in sorted(LIBRARY.glob("*.toml"))
-                     for e in equipages]
+            found = [
+                Case("library", str(p), 0, e)
+                for p in sorted(LIBRARY.glob("*.toml"))
+                for e in equipages
+            ]
         else:
             from harness.batch.runner import encounter_seeds
 
             model, n, seed = _model_set(text)
-            found = [Case(model, f"{seed}:{i}", encounter_seeds(seed, i)[1], e)
-                     for i in range(n) for e in equipages]
+            found = [
+                Case(model, f"{seed}:{i}", encounter_seeds(seed, i)[1], e)
+                for i in range(n)
+                for e in equipages
+            ]
         per_set.append(found)
     longest = max((len(f) for f in per_set), default=0)
     return [f[i] for i in range(longest) for f in per_set if i < len(f)]
@@ -151,17 +157,16 @@ def fly(case: Case, aircraft: str, setting: Setting) -> Flight:
     from harness.flight.loop import run_encounter
 
     data = load_aircraft(aircraft)
-    flight = dataclasses.replace(data.flight, rate_hz=setting.rate_hz,
-                                 integrators=codes(setting.integrators),
-                                 measured=None)
+    flight = dataclasses.replace(
+        data.flight, rate_hz=setting.rate_hz, integrators=codes(setting.integrators), measured=None
+    )
     cfg = LoopConfig(aircraft=dataclasses.replace(data, flight=flight))
     enc = _encounter(case)
     result = run_encounter(enc, case.equipage, cfg, seed=case.run_seed)
     traj = result.trajectory
     own = traj[traj["object"] == "ownship"]
     cols = ["north_m", "east_m", "down_m"]
-    intruders = tuple(traj[traj["object"] == str(s.id)][cols].to_numpy()
-                      for s in enc.intruders)
+    intruders = tuple(traj[traj["object"] == str(s.id)][cols].to_numpy() for s in enc.intruders)
     return Flight(
         status=result.status,
         t_s=own["t_s"].to_numpy(),
@@ -197,8 +202,9 @@ def compare(ref: Flight, cand: Flight) -> Errors:
             i = int(np.argmin(np.abs(ref.t_s - t_min)))
             at_cpa = max(at_cpa, float(diff[i]) if i < n else math.inf)
     sep = 0.0
-    for k, (h_ref, h_cand) in enumerate(zip(ref.min_horizontal_m, cand.min_horizontal_m,
-                                            strict=True)):
+    for k, (h_ref, h_cand) in enumerate(
+        zip(ref.min_horizontal_m, cand.min_horizontal_m, strict=True)
+    ):
         d3_ref = np.linalg.norm(ref.own_ned - ref.intruder_ned[k], axis=1).min()
         d3_cand = np.linalg.norm(cand.own_ned - cand.intruder_ned[k], axis=1).min()
         sep = max(sep, abs(h_ref - h_cand), abs(float(d3_ref - d3_cand)))
@@ -207,8 +213,12 @@ def compare(ref: Flight, cand: Flight) -> Errors:
 
 
 def meets(e: Errors) -> bool:
-    return (e.position_at_cpa_m <= POSITION_AT_CPA_M and e.position_m <= POSITION_M
-            and e.min_separation_m <= MIN_SEPARATION_M and e.verdict_same)
+    return (
+        e.position_at_cpa_m <= POSITION_AT_CPA_M
+        and e.position_m <= POSITION_M
+        and e.min_separation_m <= MIN_SEPARATION_M
+        and e.verdict_same
+    )
 
 
 def _job(args: tuple[Case, str, Setting, tuple[Setting, ...]]) -> dict[str, Any]:
@@ -216,21 +226,36 @@ def _job(args: tuple[Case, str, Setting, tuple[Setting, ...]]) -> dict[str, Any]
     start = time.perf_counter()
     ref = fly(case, aircraft, reference)
     ref_s = time.perf_counter() - start
-    out: dict[str, Any] = {"case": case._asdict(), "ref_status": ref.status,
-                           "ref_nmac": ref.nmac, "ref_lowc": ref.lowc, "ref_wall_s": ref_s,
-                           "candidates": {}}
+    out: dict[str, Any] = {
+        "case": case._asdict(),
+        "ref_status": ref.status,
+        "ref_nmac": ref.nmac,
+        "ref_lowc": ref.lowc,
+        "ref_wall_s": ref_s,
+        "candidates": {},
+    }
     for setting in candidates:
         start = time.perf_counter()
         cand = fly(case, aircraft, setting)
         wall = time.perf_counter() - start
-        out["candidates"][setting.label] = {**compare(ref, cand)._asdict(), "wall_s": wall,
-                                            "steps": cand.steps, "status": cand.status}
+        out["candidates"][setting.label] = {
+            **compare(ref, cand)._asdict(),
+            "wall_s": wall,
+            "steps": cand.steps,
+            "status": cand.status,
+        }
     return out
 
 
-def run(cases_: Sequence[Case], aircraft: str, reference: Setting,
-        candidates: Sequence[Setting], workers: int, progress: bool = False,
-        log: Path | None = None) -> list[dict[str, Any]]:
+def run(
+    cases_: Sequence[Case],
+    aircraft: str,
+    reference: Setting,
+    candidates: Sequence[Setting],
+    workers: int,
+    progress: bool = False,
+    log: Path | None = None,
+) -> list[dict[str, Any]]:
     """Each case's flights compared (in the cases' order); with `log`, each case's record is
     appended to it as a JSON line as soon as it is flown."""
     jobs = [(c, aircraft, reference, tuple(candidates)) for c in cases_]
@@ -259,8 +284,11 @@ class _Serial:
         return map(fn, items)
 
 
-def summarize(results: Iterable[dict[str, Any]], candidates: Sequence[Setting],
-              equipages: Sequence[str] | None = None) -> list[dict[str, Any]]:
+def summarize(
+    results: Iterable[dict[str, Any]],
+    candidates: Sequence[Setting],
+    equipages: Sequence[str] | None = None,
+) -> list[dict[str, Any]]:
     """Per candidate: the largest errors over the flights (of `equipages` only, when given),
     the verdicts that differ, whether it meets the budget, its JSBSim steps per simulated
     second."""
@@ -268,36 +296,58 @@ def summarize(results: Iterable[dict[str, Any]], candidates: Sequence[Setting],
     rows = []
     for setting in candidates:
         per = [r["candidates"][setting.label] for r in results]
-        errors = [Errors(p["position_at_cpa_m"], p["position_m"], p["min_separation_m"],
-                         p["verdict_same"]) for p in per]
-        worst = {f: max(getattr(e, f) for e in errors) for f in
-                 ("position_at_cpa_m", "position_m", "min_separation_m")}
+        errors = [
+            Errors(
+                p["position_at_cpa_m"], p["position_m"], p["min_separation_m"], p["verdict_same"]
+            )
+            for p in per
+        ]
+        worst = {
+            f: max(getattr(e, f) for e in errors)
+            for f in ("position_at_cpa_m", "position_m", "min_separation_m")
+        }
         differ = [r["case"] for r, e in zip(results, errors, strict=True) if not e.verdict_same]
-        rows.append({
-            "rate_hz": setting.rate_hz, "integrators": setting.integrators,
-            "integrator_codes": list(codes(setting.integrators)),
-            "steps_per_sim_s": setting.rate_hz, "flights": len(per), **worst,
-            "verdicts_differing": len(differ), "differing": differ,
-            "flights_over_budget": sum(not meets(e) for e in errors),
-            "meets_budget": all(meets(e) for e in errors),
-            "wall_s": sum(p["wall_s"] for p in per),
-        })
+        rows.append(
+            {
+                "rate_hz": setting.rate_hz,
+                "integrators": setting.integrators,
+                "integrator_codes": list(codes(setting.integrators)),
+                "steps_per_sim_s": setting.rate_hz,
+                "flights": len(per),
+                **worst,
+                "verdicts_differing": len(differ),
+                "differing": differ,
+                "flights_over_budget": sum(not meets(e) for e in errors),
+                "meets_budget": all(meets(e) for e in errors),
+                "wall_s": sum(p["wall_s"] for p in per),
+            }
+        )
     return rows
 
 
-def choose(rows: Sequence[dict[str, Any]], verdicts: Sequence[dict[str, Any]] | None = None
-           ) -> dict[str, Any] | None:
+def choose(
+    rows: Sequence[dict[str, Any]], verdicts: Sequence[dict[str, Any]] | None = None
+) -> dict[str, Any] | None:
     """The cheapest candidate meeting the budget in `rows` (fewest steps per simulated
     second), and with no verdict differing in `verdicts` (the same candidates' rows over more
     flights) when given; then the smallest error relative to the budget."""
-    same = {(r["rate_hz"], r["integrators"]) for r in (verdicts or rows)
-            if r["verdicts_differing"] == 0}
+    same = {
+        (r["rate_hz"], r["integrators"]) for r in (verdicts or rows) if r["verdicts_differing"] == 0
+    }
     ok = [r for r in rows if r["meets_budget"] and (r["rate_hz"], r["integrators"]) in same]
     if not ok:
         return None
-    return min(ok, key=lambda r: (r["steps_per_sim_s"], max(
-        r["position_at_cpa_m"] / POSITION_AT_CPA_M, r["position_m"] / POSITION_M,
-        r["min_separation_m"] / MIN_SEPARATION_M)))
+    return min(
+        ok,
+        key=lambda r: (
+            r["steps_per_sim_s"],
+            max(
+                r["position_at_cpa_m"] / POSITION_AT_CPA_M,
+                r["position_m"] / POSITION_M,
+                r["min_separation_m"] / MIN_SEPARATION_M,
+            ),
+        ),
+    )
 
 
 def _parse_rates(text: str) -> list[float]:
@@ -328,8 +378,13 @@ def _parse_sets(text: str) -> list[str]:
 
 def _commit() -> str:
     try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, text=True,
-                              capture_output=True, check=True).stdout.strip()
+        return subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"],
+            cwd=ROOT,
+            text=True,
+            capture_output=True,
+            check=True,
+        ).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
 
@@ -342,45 +397,80 @@ def _loadavg() -> str:
 
 
 def _print_rows(rows: Sequence[dict[str, Any]]) -> None:
-    print(f"{'rate Hz':>8} {'integrators':<12} {'pos@CPA m':>10} {'pos m':>8} "
-          f"{'min sep m':>10} {'verdicts':>9} {'over':>5}  budget")
+    print(
+        f"{'rate Hz':>8} {'integrators':<12} {'pos@CPA m':>10} {'pos m':>8} "
+        f"{'min sep m':>10} {'verdicts':>9} {'over':>5}  budget"
+    )
     for r in rows:
-        print(f"{r['rate_hz']:>8g} {r['integrators']:<12} {r['position_at_cpa_m']:>10.3f} "
-              f"{r['position_m']:>8.3f} {r['min_separation_m']:>10.3f} "
-              f"{r['verdicts_differing']:>9d} {r['flights_over_budget']:>5d}  "
-              f"{'meets' if r['meets_budget'] else 'fails'}")
+        print(
+            f"{r['rate_hz']:>8g} {r['integrators']:<12} {r['position_at_cpa_m']:>10.3f} "
+            f"{r['position_m']:>8.3f} {r['min_separation_m']:>10.3f} "
+            f"{r['verdicts_differing']:>9d} {r['flights_over_budget']:>5d}  "
+            f"{'meets' if r['meets_budget'] else 'fails'}"
+        )
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__.splitlines()[0] if __doc__ else None,
-        epilog="Integrator sets: " + "; ".join(f"{k} = {v}" for k, v in
-                                               INTEGRATOR_SETS.items()),
+        epilog="Integrator sets: " + "; ".join(f"{k} = {v}" for k, v in INTEGRATOR_SETS.items()),
     )
     parser.add_argument("--aircraft", default="aerosonde", help="a shipped name or a folder")
-    parser.add_argument("--set", action="append", dest="sets", metavar="SET",
-                        help="library, or MODEL:N:SEED (repeatable; default library)")
-    parser.add_argument("--equipage", default="none",
-                        help="comma-separated equipages (default none)")
-    parser.add_argument("--rates", type=_parse_rates, default=[20.0, 40.0, 60.0, 120.0],
-                        help="candidate rates, Hz, multiples of 20 (default 20,40,60,120)")
-    parser.add_argument("--candidate", action="append", default=[], metavar="HZ:SET",
-                        help="a candidate more (repeatable): a rate and an integrator set")
-    parser.add_argument("--integrators", type=_parse_sets, default=["jsbsim", "ab2", "ab3"],
-                        help="candidate integrator sets, comma-separated names (default "
-                        "jsbsim,ab2,ab3), or codes a,b,c,d separated by /")
-    parser.add_argument("--reference-rate", type=_parse_rates,
-                        default=[REFERENCE_RATE_HZ], help="the reference's rate, Hz")
-    parser.add_argument("--reference-integrators", type=_parse_sets,
-                        default=[REFERENCE_INTEGRATORS])
-    parser.add_argument("--budget-equipage", dest="budget_equipages", type=lambda t: [
-        v for v in t.split(",") if v], help="choose by the position and separation budget "
-        "on these equipages' flights only (the verdicts on every flight)")
+    parser.add_argument(
+        "--set",
+        action="append",
+        dest="sets",
+        metavar="SET",
+        help="library, or MODEL:N:SEED (repeatable; default library)",
+    )
+    parser.add_argument(
+        "--equipage", default="none", help="comma-separated equipages (default none)"
+    )
+    parser.add_argument(
+        "--rates",
+        type=_parse_rates,
+        default=[20.0, 40.0, 60.0, 120.0],
+        help="candidate rates, Hz, multiples of 20 (default 20,40,60,120)",
+    )
+    parser.add_argument(
+        "--candidate",
+        action="append",
+        default=[],
+        metavar="HZ:SET",
+        help="a candidate more (repeatable): a rate and an integrator set",
+    )
+    parser.add_argument(
+        "--integrators",
+        type=_parse_sets,
+        default=["jsbsim", "ab2", "ab3"],
+        help="candidate integrator sets, comma-separated names (default "
+        "jsbsim,ab2,ab3), or codes a,b,c,d separated by /",
+    )
+    parser.add_argument(
+        "--reference-rate",
+        type=_parse_rates,
+        default=[REFERENCE_RATE_HZ],
+        help="the reference's rate, Hz",
+    )
+    parser.add_argument(
+        "--reference-integrators", type=_parse_sets, default=[REFERENCE_INTEGRATORS]
+    )
+    parser.add_argument(
+        "--budget-equipage",
+        dest="budget_equipages",
+        type=lambda t: [v for v in t.split(",") if v],
+        help="choose by the position and separation budget "
+        "on these equipages' flights only (the verdicts on every flight)",
+    )
     parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
-    parser.add_argument("--json", type=Path, help="write the per-flight results and the "
-                        "table here (a new file)")
-    parser.add_argument("--log", type=Path, help="append each flight's comparison here as "
-                        "a JSON line as it is flown (a new file)")
+    parser.add_argument(
+        "--json", type=Path, help="write the per-flight results and the table here (a new file)"
+    )
+    parser.add_argument(
+        "--log",
+        type=Path,
+        help="append each flight's comparison here as a JSON line as it is flown (a new file)",
+    )
     parser.add_argument("--progress", action="store_true")
     args = parser.parse_args(argv)
     for given in (args.json, args.log):
@@ -413,36 +503,61 @@ def main(argv: list[str] | None = None) -> int:
     started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     load0 = _loadavg()
     wall0 = time.perf_counter()
-    results = run(todo, data.source, reference, candidates, args.workers, args.progress,
-                  args.log)
+    results = run(todo, data.source, reference, candidates, args.workers, args.progress, args.log)
     rows = summarize(results, candidates)
     scoped = summarize(results, candidates, args.budget_equipages)
     chosen = choose(scoped, rows) if args.budget_equipages else choose(rows)
-    meta = {"aircraft": data.name, "source": data.source, "sha256": data.sha256,
-            "reference": reference.label, "sets": args.sets or ["library"],
-            "equipages": equipages, "flights_per_candidate": len(todo),
-            "date": started, "commit": _commit(), "load_start": load0,
-            "load_end": _loadavg(), "wall_s": round(time.perf_counter() - wall0, 1),
-            "workers": args.workers, "python": platform.python_version(),
-            "cpus": os.cpu_count()}
-    print(f"error budget: {data.name} against {reference.label}; {len(todo)} flights per "
-          f"candidate ({', '.join(meta['sets'])}; {', '.join(equipages)}); {started}, "
-          f"commit {meta['commit']}, load {load0} -> {meta['load_end']}")
+    meta = {
+        "aircraft": data.name,
+        "source": data.source,
+        "sha256": data.sha256,
+        "reference": reference.label,
+        "sets": args.sets or ["library"],
+        "equipages": equipages,
+        "flights_per_candidate": len(todo),
+        "date": started,
+        "commit": _commit(),
+        "load_start": load0,
+        "load_end": _loadavg(),
+        "wall_s": round(time.perf_counter() - wall0, 1),
+        "workers": args.workers,
+        "python": platform.python_version(),
+        "cpus": os.cpu_count(),
+    }
+    print(
+        f"error budget: {data.name} against {reference.label}; {len(todo)} flights per "
+        f"candidate ({', '.join(meta['sets'])}; {', '.join(equipages)}); {started}, "
+        f"commit {meta['commit']}, load {load0} -> {meta['load_end']}"
+    )
     _print_rows(rows)
     if args.budget_equipages:
-        print(f"the position and separation budget on {', '.join(args.budget_equipages)} "
-              "alone (the verdicts on every flight):")
+        print(
+            f"the position and separation budget on {', '.join(args.budget_equipages)} "
+            "alone (the verdicts on every flight):"
+        )
         _print_rows(scoped)
     if chosen is None:
         print("choice: no candidate meets the budget")
     else:
-        print(f"choice: {chosen['rate_hz']:g} Hz {chosen['integrators']} "
-              f"{tuple(chosen['integrator_codes'])}: {chosen['steps_per_sim_s']:g} JSBSim "
-              "steps per simulated second")
+        print(
+            f"choice: {chosen['rate_hz']:g} Hz {chosen['integrators']} "
+            f"{tuple(chosen['integrator_codes'])}: {chosen['steps_per_sim_s']:g} JSBSim "
+            "steps per simulated second"
+        )
     if args.json is not None:
-        args.json.write_text(json.dumps({"meta": meta, "table": rows, "scoped": scoped,
-                                         "choice": chosen,
-                                         "flights": results}, indent=1, default=str))
+        args.json.write_text(
+            json.dumps(
+                {
+                    "meta": meta,
+                    "table": rows,
+                    "scoped": scoped,
+                    "choice": chosen,
+                    "flights": results,
+                },
+                indent=1,
+                default=str,
+            )
+        )
     return 0
 
 

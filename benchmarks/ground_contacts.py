@@ -37,8 +37,11 @@ SKIDS = tuple(
       <spring_coeff unit="N/M"> 3000 </spring_coeff>
       <damping_coeff unit="N/M/SEC"> 200 </damping_coeff>
     </contact>"""
-    for name, x, y in (("NOSE_SKID", -0.40, 0.0), ("LEFT_SKID", 0.05, -0.30),
-                       ("RIGHT_SKID", 0.05, 0.30))
+    for name, x, y in (
+        ("NOSE_SKID", -0.40, 0.0),
+        ("LEFT_SKID", 0.05, -0.30),
+        ("RIGHT_SKID", 0.05, 0.30),
+    )
 )
 
 
@@ -49,9 +52,13 @@ def variant(source: Path, folder: Path, keep: int) -> Path:
     dest = folder / f"contacts-{keep}" / name
     shutil.copytree(source, dest, ignore=shutil.ignore_patterns("__pycache__"))
     xml = dest / f"{name}.xml"
-    text = re.sub(r"<ground_reactions>.*?</ground_reactions>",
-                  "<ground_reactions>" + "".join(SKIDS[:keep]) + "</ground_reactions>",
-                  xml.read_text(), count=1, flags=re.S)
+    text = re.sub(
+        r"<ground_reactions>.*?</ground_reactions>",
+        "<ground_reactions>" + "".join(SKIDS[:keep]) + "</ground_reactions>",
+        xml.read_text(),
+        count=1,
+        flags=re.S,
+    )
     xml.write_text(text)
     return dest
 
@@ -63,14 +70,21 @@ def measure(aircraft: str, chunks: int, chunk_s: float) -> dict[str, Any]:
     data = load_aircraft(aircraft)
     keeps = [len(SKIDS), 1, 0]
     with tempfile.TemporaryDirectory() as tmp:
-        ships = {k: Ownship((0.0, 0.0, -200.0), 0.0, data.envelope.cruise_airspeed_mps,
-                            aircraft=variant(data.folder, Path(tmp), k)) for k in keeps}
+        ships = {
+            k: Ownship(
+                (0.0, 0.0, -200.0),
+                0.0,
+                data.envelope.cruise_airspeed_mps,
+                aircraft=variant(data.folder, Path(tmp), k),
+            )
+            for k in keeps
+        }
         units = {k: ship.get("gear/num-units") for k, ship in ships.items()}
         steps = max(1, round(chunk_s * data.flight.rate_hz))
         cpu: dict[int, list[float]] = {k: [] for k in keeps}
         wall: dict[int, list[float]] = {k: [] for k in keeps}
         for i in range(chunks):
-            order = keeps[i % len(keeps):] + keeps[: i % len(keeps)]
+            order = keeps[i % len(keeps) :] + keeps[: i % len(keeps)]
             for k in order:
                 run = ships[k]._fdm.run
                 w0, c0 = time.perf_counter(), time.thread_time()
@@ -83,19 +97,25 @@ def measure(aircraft: str, chunks: int, chunk_s: float) -> dict[str, Any]:
             ship.close()
     full = keeps[0]
     out: dict[str, Any] = {
-        "benchmark": "ground_contacts", "aircraft": data.name, "rate_hz": data.flight.rate_hz,
-        "steps_per_chunk": steps, "chunks": chunks, "sim_s_per_variant": chunks * chunk_s,
+        "benchmark": "ground_contacts",
+        "aircraft": data.name,
+        "rate_hz": data.flight.rate_hz,
+        "steps_per_chunk": steps,
+        "chunks": chunks,
+        "sim_s_per_variant": chunks * chunk_s,
         "variants": {},
         "same_flight": all(positions[k] == positions[full] for k in keeps),
-        "python": platform.python_version(), "jsbsim": jsbsim.__version__,
+        "python": platform.python_version(),
+        "jsbsim": jsbsim.__version__,
     }
     for k in keeps:
         out["variants"][str(k)] = {
             "contacts": int(units[k]),
             "cpu_steps_per_s": round(steps / statistics.median(cpu[k])),
             "wall_steps_per_s": round(steps / statistics.median(wall[k])),
-            "cpu_speedup": round(statistics.median(
-                a / b for a, b in zip(cpu[full], cpu[k], strict=True)), 4),
+            "cpu_speedup": round(
+                statistics.median(a / b for a, b in zip(cpu[full], cpu[k], strict=True)), 4
+            ),
         }
     return out
 

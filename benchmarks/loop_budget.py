@@ -56,8 +56,9 @@ from harness.flight.loop import _clock, _Run, run_seeds
 from harness.flight.ownship import Ownship
 from harness.flight.planners import EQUIPAGES, planner_for, sensor_range_of
 
-PAPER_FILE = (Path(__file__).resolve().parent.parent
-              / "encounters" / "library" / "paper-three-intruders.toml")
+PAPER_FILE = (
+    Path(__file__).resolve().parent.parent / "encounters" / "library" / "paper-three-intruders.toml"
+)
 CPU = time.thread_time
 
 
@@ -70,8 +71,9 @@ def _guidance_sent(into: list[Sent]) -> Iterator[None]:
     simulated time it wrote them at, for the replay."""
     originals = (Ownship.command, Ownship.engage_guidance, Ownship.set_segment)
 
-    def command(self: Ownship, course_rad: Any = None, altitude_m: Any = None,
-                airspeed_mps: Any = None) -> None:
+    def command(
+        self: Ownship, course_rad: Any = None, altitude_m: Any = None, airspeed_mps: Any = None
+    ) -> None:
         into.append((self.state.time_s, "command", (course_rad, altitude_m, airspeed_mps)))
         originals[0](self, course_rad, altitude_m, airspeed_mps)
 
@@ -111,10 +113,14 @@ def measure(path: Path, repeats: int, seed: int, equipage: str) -> dict[str, Any
     jsbsim_seed, _ = run_seeds(seed)
     own = enc.ownship
     kwargs = {
-        "position_ned": tuple(own.position_ned), "heading_rad": own.heading_rad,
-        "airspeed_mps": own.airspeed_mps, "seed": jsbsim_seed,
-        "wind_ned": enc.environment.wind_ned, "turbulence": enc.environment.turbulence,
-        "aircraft": cfg.aircraft, "dt_s": cfg.flight_dt_s,
+        "position_ned": tuple(own.position_ned),
+        "heading_rad": own.heading_rad,
+        "airspeed_mps": own.airspeed_mps,
+        "seed": jsbsim_seed,
+        "wind_ned": enc.environment.wind_ned,
+        "turbulence": enc.environment.turbulence,
+        "aircraft": cfg.aircraft,
+        "dt_s": cfg.flight_dt_s,
     }
     period = clock.dt_g
 
@@ -193,6 +199,7 @@ def measure(path: Path, repeats: int, seed: int, equipage: str) -> dict[str, Any
             spent = CPU() - start
             ship.close()
             return spent
+
         return timed
 
     def setup() -> float:
@@ -229,14 +236,18 @@ def measure(path: Path, repeats: int, seed: int, equipage: str) -> dict[str, Any
         return spent * scale
 
     stages: dict[str, Callable[[], float]] = {
-        "setup": setup, "bare": staged(bare, guided=False), "guided": staged(bare),
-        "blocks": staged(blocks), "replay": staged(replay),
-        "loop_none": lambda: fly("none")[0], "loop_equipped": loop_equipped,
+        "setup": setup,
+        "bare": staged(bare, guided=False),
+        "guided": staged(bare),
+        "blocks": staged(blocks),
+        "replay": staged(replay),
+        "loop_none": lambda: fly("none")[0],
+        "loop_equipped": loop_equipped,
     }
     cpu: dict[str, list[float]] = {name: [] for name in stages}
     names = list(stages)
     for i in range(repeats):
-        for name in names[i % len(names):] + names[: i % len(names)]:
+        for name in names[i % len(names) :] + names[: i % len(names)]:
             cpu[name].append(stages[name]())
     ms = {name: 1e3 * statistics.median(v) for name, v in cpu.items()}
     cycles_wall = statistics.median(planner_ms)
@@ -280,19 +291,25 @@ def measure(path: Path, repeats: int, seed: int, equipage: str) -> dict[str, Any
 
 def print_table(r: dict[str, Any]) -> None:
     c, p, s = r["cpu_ms"], r["parts_ms"], r["parts_share_of_bare"]
-    print(f"loop budget, {r['encounter']}: {r['steps']} JSBSim steps, {r['periods']} loop "
-          f"ticks, {r['repeats']} repeats (medians, thread CPU), load average "
-          f"{r['load_average_1min']}")
-    print(f"  bare JSBSim {c['bare']:.2f} ms; loop none {c['loop_none']:.2f} ms; "
-          f"loop {r['equipage']} {c['loop_equipped']:.2f} ms")
+    print(
+        f"loop budget, {r['encounter']}: {r['steps']} JSBSim steps, {r['periods']} loop "
+        f"ticks, {r['repeats']} repeats (medians, thread CPU), load average "
+        f"{r['load_average_1min']}"
+    )
+    print(
+        f"  bare JSBSim {c['bare']:.2f} ms; loop none {c['loop_none']:.2f} ms; "
+        f"loop {r['equipage']} {c['loop_equipped']:.2f} ms"
+    )
     print(f"  {'beyond bare':<26}{'ms':>9}{'x bare':>9}{'us/tick':>11}")
     for key, value in p.items():
         per = r["per_period_us"].get(key)
         per_text = f"{per:>11.3f}" if per is not None else ""
         print(f"  {key.replace('_', ' '):<26}{value:>9.2f}{s[key]:>9.4f}{per_text}")
     print(f"  the planner's own latencies, summed (wall): {r['planning_cycles_wall_ms']:.2f} ms")
-    print(f"  ratio none {r['ratio_none']:.4f} (ceiling {r['ceiling_none']:.4f}); "
-          f"ratio {r['equipage']} {r['ratio_equipped']:.4f} (ceiling {r['ceiling_equipped']:.4f})")
+    print(
+        f"  ratio none {r['ratio_none']:.4f} (ceiling {r['ceiling_none']:.4f}); "
+        f"ratio {r['equipage']} {r['ratio_equipped']:.4f} (ceiling {r['ceiling_equipped']:.4f})"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -301,9 +318,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=9, help="repeats (default 9)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--encounter", type=Path, default=PAPER_FILE, help="encounter TOML")
-    parser.add_argument("--equipage", default="local-level",
-                        help=f"the equipped side (default local-level; known: "
-                        f"{','.join(e for e in EQUIPAGES if e != 'none')})")
+    parser.add_argument(
+        "--equipage",
+        default="local-level",
+        help=f"the equipped side (default local-level; known: "
+        f"{','.join(e for e in EQUIPAGES if e != 'none')})",
+    )
     args = parser.parse_args(argv)
     if args.repeats < 1:
         parser.error("--repeats must be positive")

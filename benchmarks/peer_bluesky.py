@@ -72,8 +72,13 @@ BANK_LIMIT_DEG = 30.0  # the Aerosonde's (aircraft/aerosonde/aircraft.toml)
 SINGLE_REF = (52.0, 4.0)  # BlueSky's home area
 BATCH_SPACING_DEG = 0.5  # 55 km between pairs: far beyond any detection range
 BATCH_ROWS = 40  # pairs per column of latitudes (40 to 59.5 deg)
-RUNS = ("bluesky-single-off", "bluesky-single-mvp", "bluesky-batched-off",
-        "bluesky-batched-mvp", "wellclear")  # fmt: skip
+RUNS = (
+    "bluesky-single-off",
+    "bluesky-single-mvp",
+    "bluesky-batched-off",
+    "bluesky-batched-mvp",
+    "wellclear",
+)
 
 
 def default_venv() -> Path:
@@ -148,10 +153,15 @@ class Pair:
     speeds: tuple[tuple[str, float], ...]  # each aircraft's true airspeed, m/s, to check
 
     def to_dict(self) -> dict[str, Any]:
-        return {"encounter_id": self.encounter_id, "ownship": self.ownship,
-                "intruders": list(self.intruders), "ref": list(self.ref),
-                "duration_s": self.duration_s, "commands": [list(c) for c in self.commands],
-                "speeds": [list(s) for s in self.speeds]}  # fmt: skip
+        return {
+            "encounter_id": self.encounter_id,
+            "ownship": self.ownship,
+            "intruders": list(self.intruders),
+            "ref": list(self.ref),
+            "duration_s": self.duration_s,
+            "commands": [list(c) for c in self.commands],
+            "speeds": [list(s) for s in self.speeds],
+        }
 
 
 def rebuild(encounter: Encounter, prefix: str, ref: tuple[float, float]) -> Pair:
@@ -202,12 +212,20 @@ def rebuild(encounter: Encounter, prefix: str, ref: tuple[float, float]) -> Pair
         for m in intruder.maneuvers:
             timed.extend(maneuver_commands(encounter.id, acid, intruder, m))
     timed = [(0.0, c) for c in commands] + sorted(timed, key=lambda tc: tc[0])
-    return Pair(encounter.id, ownship, tuple(intruders), ref, encounter.duration_s,
-                tuple(timed), tuple(speeds))  # fmt: skip
+    return Pair(
+        encounter.id,
+        ownship,
+        tuple(intruders),
+        ref,
+        encounter.duration_s,
+        tuple(timed),
+        tuple(speeds),
+    )
 
 
-def maneuver_commands(encounter_id: str, acid: str, intruder: Any, m: Any
-                      ) -> list[tuple[float, str]]:  # fmt: skip
+def maneuver_commands(
+    encounter_id: str, acid: str, intruder: Any, m: Any
+) -> list[tuple[float, str]]:
     """One maneuver as timed commands, from the intruder's own state at its start (the
     encounter's closed-form motion): a turn as the bank giving its rate at that speed and
     the target heading (BlueSky turns the short way: a longer turn is not rebuilt), a climb
@@ -232,8 +250,7 @@ def maneuver_commands(encounter_id: str, acid: str, intruder: Any, m: Any
         delta = m.target_altitude_m - alt
         if abs(delta) > 1e-6:
             vs = math.copysign(m.vertical_speed_mps, delta)
-            out.append((m.start_s,
-                        f"ALT {acid} {m.target_altitude_m / FT:.4f} {vs / FPM:.4f}"))  # fmt: skip
+            out.append((m.start_s, f"ALT {acid} {m.target_altitude_m / FT:.4f} {vs / FPM:.4f}"))
     if m.acceleration_mps2 is not None and m.target_speed_mps is not None:
         out.append((m.start_s, f"{AX} {acid} {m.acceleration_mps2:.6f}"))
         cas = tas_to_cas(m.target_speed_mps, alt)
@@ -274,8 +291,10 @@ def single_ref() -> tuple[float, float]:
 
 
 def batched_ref(index: int) -> tuple[float, float]:
-    return (40.0 + BATCH_SPACING_DEG * (index % BATCH_ROWS),
-            SINGLE_REF[1] + BATCH_SPACING_DEG * (index // BATCH_ROWS))  # fmt: skip
+    return (
+        40.0 + BATCH_SPACING_DEG * (index % BATCH_ROWS),
+        SINGLE_REF[1] + BATCH_SPACING_DEG * (index // BATCH_ROWS),
+    )
 
 
 # --- the verdicts: pure --------------------------------------------------------------------
@@ -290,27 +309,30 @@ def verdicts(horizontal_m: Sequence[float], vertical_m: Sequence[float]) -> dict
     """NMAC and loss of well clear over one intruder's samples (the same instants)."""
     nmac = any(inside(h, v, NMAC_M) for h, v in zip(horizontal_m, vertical_m, strict=True))
     lowc = any(inside(h, v, WELL_CLEAR_M) for h, v in zip(horizontal_m, vertical_m, strict=True))
-    return {"nmac": bool(nmac), "lowc": bool(lowc),
-            "min_horizontal_m": float(min(horizontal_m))}  # fmt: skip
+    return {"nmac": bool(nmac), "lowc": bool(lowc), "min_horizontal_m": float(min(horizontal_m))}
 
 
 def combine(per_intruder: Sequence[dict[str, Any]]) -> dict[str, Any]:
     """An encounter's verdict: NMAC (LoWC) with any intruder."""
-    return {"nmac": any(v["nmac"] for v in per_intruder),
-            "lowc": any(v["lowc"] for v in per_intruder),
-            "min_horizontal_m": min(v["min_horizontal_m"] for v in per_intruder)}  # fmt: skip
+    return {
+        "nmac": any(v["nmac"] for v in per_intruder),
+        "lowc": any(v["lowc"] for v in per_intruder),
+        "min_horizontal_m": min(v["min_horizontal_m"] for v in per_intruder),
+    }
 
 
-def agreement(ours: dict[str, dict[str, Any]], theirs: dict[str, dict[str, Any]]
-              ) -> dict[str, Any]:  # fmt: skip
+def agreement(ours: dict[str, dict[str, Any]], theirs: dict[str, dict[str, Any]]) -> dict[str, Any]:
     """Per verdict: how many of the encounters both flew agree, and the ids that do not."""
     ids = sorted(set(ours) & set(theirs))
     out: dict[str, Any] = {"n": len(ids)}
     for key in ("nmac", "lowc"):
         differ = [i for i in ids if bool(ours[i][key]) != bool(theirs[i][key])]
-        out[key] = {"agree": len(ids) - len(differ), "differ": differ,
-                    "ours": sum(bool(ours[i][key]) for i in ids),
-                    "theirs": sum(bool(theirs[i][key]) for i in ids)}  # fmt: skip
+        out[key] = {
+            "agree": len(ids) - len(differ),
+            "differ": differ,
+            "ours": sum(bool(ours[i][key]) for i in ids),
+            "theirs": sum(bool(theirs[i][key]) for i in ids),
+        }
     return out
 
 
@@ -338,9 +360,18 @@ def worker(job_path: Path, result_path: Path) -> None:
         config.write_text(text)
     bs.init(mode="sim", detached=True, configfile=str(config), workdir=str(workdir))
     t_ready = time.perf_counter()
-    pairs = [Pair(p["encounter_id"], p["ownship"], tuple(p["intruders"]), tuple(p["ref"]),
-                  p["duration_s"], tuple((t, c) for t, c in p["commands"]),
-                  tuple((a, s) for a, s in p["speeds"])) for p in job["pairs"]]  # fmt: skip
+    pairs = [
+        Pair(
+            p["encounter_id"],
+            p["ownship"],
+            tuple(p["intruders"]),
+            tuple(p["ref"]),
+            p["duration_s"],
+            tuple((t, c) for t, c in p["commands"]),
+            tuple((a, s) for a, s in p["speeds"]),
+        )
+        for p in job["pairs"]
+    ]
     equipped = bool(job["equipped"])
     flight_s = 0.0
     results: dict[str, Any] = {}
@@ -373,8 +404,10 @@ def worker(job_path: Path, result_path: Path) -> None:
         ends = np.array([p.duration_s for p in group for _ in p.intruders])
         cos0 = np.cos(np.radians(refs[:, 0]))
         # the CAS given to CRE must come out as the encounter's true airspeed
-        tas_error = max([tas_error] + [abs(float(bs.traf.tas[index[a]]) - s)
-                                       for p in group for a, s in p.speeds])  # fmt: skip
+        tas_error = max(
+            [tas_error]
+            + [abs(float(bs.traf.tas[index[a]]) - s) for p in group for a, s in p.speeds]
+        )
         hs, vs = [], []
         end = max(p.duration_s for p in group)
         while True:
@@ -410,11 +443,18 @@ def worker(job_path: Path, result_path: Path) -> None:
         flight_s += fly(pairs)
     import importlib.metadata
 
-    result_path.write_text(json.dumps({
-        "verdicts": results, "flight_s": flight_s, "ready_s": t_ready - t_start,
-        "tas_error_mps": tas_error, "simdt_s": float(bs.sim.simdt),
-        "version": importlib.metadata.version("bluesky-simulator"),
-    }))  # fmt: skip
+    result_path.write_text(
+        json.dumps(
+            {
+                "verdicts": results,
+                "flight_s": flight_s,
+                "ready_s": t_ready - t_start,
+                "tas_error_mps": tas_error,
+                "simdt_s": float(bs.sim.simdt),
+                "version": importlib.metadata.version("bluesky-simulator"),
+            }
+        )
+    )
 
 
 # --- the driver ----------------------------------------------------------------------------
@@ -426,10 +466,15 @@ def bluesky_version(python: Path) -> str | None:
         return None
     try:
         done = subprocess.run(
-            [str(python), "-c", "import importlib.metadata as m, bluesky; "
-             "print(m.version('bluesky-simulator'))"],
-            capture_output=True, text=True, timeout=120,
-        )  # fmt: skip
+            [
+                str(python),
+                "-c",
+                "import importlib.metadata as m, bluesky; print(m.version('bluesky-simulator'))",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
     except (OSError, subprocess.TimeoutExpired):
         return None
     return done.stdout.strip() if done.returncode == 0 else None
@@ -437,8 +482,7 @@ def bluesky_version(python: Path) -> str | None:
 
 def install(venv: Path) -> None:
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
-    subprocess.run([str(venv / "bin" / "pip"), "install", "-q", "bluesky-simulator"],
-                   check=True)  # fmt: skip
+    subprocess.run([str(venv / "bin" / "pip"), "install", "-q", "bluesky-simulator"], check=True)
 
 
 def wellclear(*args: str) -> list[str]:
@@ -456,8 +500,11 @@ def run_bluesky(python: Path, job: dict[str, Any], work: Path, name: str) -> dic
     job_path.write_text(json.dumps(job))
     result_path.unlink(missing_ok=True)
     t0 = time.perf_counter()
-    done = subprocess.run([str(python), __file__, "--worker", str(job_path), str(result_path)],
-                          capture_output=True, text=True)  # fmt: skip
+    done = subprocess.run(
+        [str(python), __file__, "--worker", str(job_path), str(result_path)],
+        capture_output=True,
+        text=True,
+    )
     wall = time.perf_counter() - t0
     if done.returncode != 0 or not result_path.exists():
         tail = (done.stderr or done.stdout).strip().splitlines()[-5:]
@@ -467,14 +514,29 @@ def run_bluesky(python: Path, job: dict[str, Any], work: Path, name: str) -> dic
     return result
 
 
-def run_wellclear(files: Sequence[Path], ids: Sequence[str], out: Path, workers: int
-                  ) -> dict[str, Any]:  # fmt: skip
+def run_wellclear(
+    files: Sequence[Path], ids: Sequence[str], out: Path, workers: int
+) -> dict[str, Any]:
     t0 = time.perf_counter()
     done = subprocess.run(
-        wellclear("batch", "--encounters", *map(str, files), "--equipage", "none,mvp",
-                  "--workers", str(workers), "--out", str(out), "--force", "--no-progress"),
-        capture_output=True, text=True, cwd=ROOT, env=project_env(),
-    )  # fmt: skip
+        wellclear(
+            "batch",
+            "--encounters",
+            *map(str, files),
+            "--equipage",
+            "none,mvp",
+            "--workers",
+            str(workers),
+            "--out",
+            str(out),
+            "--force",
+            "--no-progress",
+        ),
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env=project_env(),
+    )
     wall = time.perf_counter() - t0
     if done.returncode != 0:
         raise RuntimeError(f"wellclear batch failed: {done.stderr.strip()[-500:]}")
@@ -485,15 +547,18 @@ def run_wellclear(files: Sequence[Path], ids: Sequence[str], out: Path, workers:
             eq = row["equipage"]
             flight[eq] += float(row["wall_time_s"])
             verdicts_by[eq][ids[int(row["batch_index"])]] = {
-                "nmac": row["nmac"] == "True", "lowc": row["lowc"] == "True",
-                "min_horizontal_m": float(row["min_horizontal_m"]), "status": row["status"],
-            }  # fmt: skip
+                "nmac": row["nmac"] == "True",
+                "lowc": row["lowc"] == "True",
+                "min_horizontal_m": float(row["min_horizontal_m"]),
+                "status": row["status"],
+            }
     return {"wall_s": wall, "flight_s": flight, "verdicts": verdicts_by}
 
 
 def git_commit() -> str:
-    done = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
-                          capture_output=True, text=True)  # fmt: skip
+    done = subprocess.run(
+        ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True
+    )
     return done.stdout.strip() or "unknown"
 
 
@@ -512,8 +577,11 @@ def measure(args: argparse.Namespace, python: Path, version: str) -> dict[str, A
     samples = work / "encounters"
     done = subprocess.run(
         wellclear("sample", "--n", str(args.n), "--seed", str(args.seed), "--out", str(samples)),
-        capture_output=True, text=True, cwd=ROOT, env=project_env(),
-    )  # fmt: skip
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env=project_env(),
+    )
     if done.returncode != 0:
         raise RuntimeError(f"wellclear sample failed: {done.stderr.strip()}")
     files = [samples / f"rnd-{args.seed}-{i}.toml" for i in range(args.n)]
@@ -535,10 +603,15 @@ def measure(args: argparse.Namespace, python: Path, version: str) -> dict[str, A
         raise RuntimeError("no encounter could be rebuilt")
     bs_work = str(default_venv().parent / "bluesky-work")
     jobs = {
-        f"bluesky-{mode}-{eq}": {"mode": mode, "equipped": eq == "mvp", "workdir": bs_work,
-                                 "pairs": [p.to_dict() for p in pairs]}
-        for mode, pairs in (("single", single), ("batched", batched)) for eq in ("off", "mvp")
-    }  # fmt: skip
+        f"bluesky-{mode}-{eq}": {
+            "mode": mode,
+            "equipped": eq == "mvp",
+            "workdir": bs_work,
+            "pairs": [p.to_dict() for p in pairs],
+        }
+        for mode, pairs in (("single", single), ("batched", batched))
+        for eq in ("off", "mvp")
+    }
     load_before = loadavg()
     rounds: list[dict[str, Any]] = []
     for r in range(args.rounds):
@@ -549,8 +622,10 @@ def measure(args: argparse.Namespace, python: Path, version: str) -> dict[str, A
                 figures[name] = run_wellclear(flown, ids, work / f"wellclear-{r}", args.workers)
             else:
                 figures[name] = run_bluesky(python, jobs[name], work, name)
-            print(f"round {r + 1}/{args.rounds}: {name} {figures[name]['wall_s']:.1f} s",
-                  file=sys.stderr)  # fmt: skip
+            print(
+                f"round {r + 1}/{args.rounds}: {name} {figures[name]['wall_s']:.1f} s",
+                file=sys.stderr,
+            )
         rounds.append(figures)
     load_after = loadavg()
     per: dict[str, dict[str, list[float]]] = {}
@@ -566,26 +641,41 @@ def measure(args: argparse.Namespace, python: Path, version: str) -> dict[str, A
                 d = per.setdefault(name, {"start": [], "flight": []})
                 d["start"].append(figures[name]["wall_s"] / n)
                 d["flight"].append(figures[name]["flight_s"] / n)
-    medians = {k: {"start_s": statistics.median(v["start"]),
-                   "flight_s": statistics.median(v["flight"])} for k, v in per.items()}  # fmt: skip
+    medians = {
+        k: {"start_s": statistics.median(v["start"]), "flight_s": statistics.median(v["flight"])}
+        for k, v in per.items()
+    }
     first = rounds[0]
     ours = first["wellclear"]["verdicts"]
     steady = all(f[name]["verdicts"] == first[name]["verdicts"] for f in rounds for name in RUNS)
     agree = {
-        "unequipped": {mode: agreement(ours["none"], first[f"bluesky-{mode}-off"]["verdicts"])
-                       for mode in ("single", "batched")},
-        "equipped": {mode: agreement(ours["mvp"], first[f"bluesky-{mode}-mvp"]["verdicts"])
-                     for mode in ("single", "batched")},
-    }  # fmt: skip
+        "unequipped": {
+            mode: agreement(ours["none"], first[f"bluesky-{mode}-off"]["verdicts"])
+            for mode in ("single", "batched")
+        },
+        "equipped": {
+            mode: agreement(ours["mvp"], first[f"bluesky-{mode}-mvp"]["verdicts"])
+            for mode in ("single", "batched")
+        },
+    }
     return {
         "date": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC"),
-        "commit": git_commit(), "load_before": load_before, "load_after": load_after,
-        "n": n, "seed": args.seed, "rounds": args.rounds, "workers": args.workers,
-        "skipped": skipped, "bluesky": version, "simdt_s": first["bluesky-single-off"]["simdt_s"],
+        "commit": git_commit(),
+        "load_before": load_before,
+        "load_after": load_after,
+        "n": n,
+        "seed": args.seed,
+        "rounds": args.rounds,
+        "workers": args.workers,
+        "skipped": skipped,
+        "bluesky": version,
+        "simdt_s": first["bluesky-single-off"]["simdt_s"],
         "tas_error_mps": max(first[k]["tas_error_mps"] for k in jobs),
-        "medians": medians, "agreement": agree, "verdicts_repeat": steady,
+        "medians": medians,
+        "agreement": agree,
+        "verdicts_repeat": steady,
         "ok": {eq: sum(v["status"] == "ok" for v in ours[eq].values()) for eq in ours},
-    }  # fmt: skip
+    }
 
 
 def ratio(a: float, b: float) -> str:
@@ -596,12 +686,19 @@ def markdown(result: dict[str, Any], command: str) -> str:
     m = result["medians"]
     n = result["n"]
     rows = [
-        ("BlueSky, one sim per encounter (CD&R off / MVP)", "bluesky-single-off",
-         "bluesky-single-mvp"),
+        (
+            "BlueSky, one sim per encounter (CD&R off / MVP)",
+            "bluesky-single-off",
+            "bluesky-single-mvp",
+        ),
         ("BlueSky, the pairs in one sim (off / MVP)", "bluesky-batched-off", "bluesky-batched-mvp"),
-        (f"wellclear batch, none / mvp ({result['workers']} worker"
-         f"{'s' if result['workers'] != 1 else ''})", "wellclear-none", "wellclear-mvp"),
-    ]  # fmt: skip
+        (
+            f"wellclear batch, none / mvp ({result['workers']} worker"
+            f"{'s' if result['workers'] != 1 else ''})",
+            "wellclear-none",
+            "wellclear-mvp",
+        ),
+    ]
     out = [
         f"`{command}`: {n} encounters of `wellclear sample --n {n} --seed {result['seed']}`, "
         f"{result['rounds']} round{'s' if result['rounds'] != 1 else ''} in alternating order, "
@@ -614,8 +711,10 @@ def markdown(result: dict[str, Any], command: str) -> str:
         "|---|---|---|",
     ]
     for label, a, b in rows:
-        out.append(f"| {label} | {m[a]['start_s']:.3f} / {m[b]['start_s']:.3f} | "
-                   f"{m[a]['flight_s']:.3f} / {m[b]['flight_s']:.3f} |")  # fmt: skip
+        out.append(
+            f"| {label} | {m[a]['start_s']:.3f} / {m[b]['start_s']:.3f} | "
+            f"{m[a]['flight_s']:.3f} / {m[b]['flight_s']:.3f} |"
+        )
     out.append("")
     for eq, other, label in (("none", "off", "unequipped"), ("mvp", "mvp", "equipped")):
         w = m[f"wellclear-{eq}"]
@@ -627,8 +726,10 @@ def markdown(result: dict[str, Any], command: str) -> str:
                 f"{ratio(w['start_s'], b['start_s'])}."
             )
     out.append("")
-    for label, key in (("Unequipped (none against CD&R off)", "unequipped"),
-                       ("Equipped (our mvp against BlueSky's MVP)", "equipped")):  # fmt: skip
+    for label, key in (
+        ("Unequipped (none against CD&R off)", "unequipped"),
+        ("Equipped (our mvp against BlueSky's MVP)", "equipped"),
+    ):
         parts = []
         for mode in ("single", "batched"):
             a = result["agreement"][key][mode]
@@ -656,8 +757,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--rounds", type=int, default=2, help="rounds, alternating (default 2)")
     parser.add_argument("--workers", type=int, default=1, help="wellclear's workers (default 1)")
     parser.add_argument("--bluesky-python", type=Path, help="an interpreter that has bluesky")
-    parser.add_argument("--install", action="store_true",
-                        help="create the default BlueSky venv if it is missing")  # fmt: skip
+    parser.add_argument(
+        "--install", action="store_true", help="create the default BlueSky venv if it is missing"
+    )
     parser.add_argument("--work", help="a folder for the samples, jobs and runs (default: new)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--markdown", action="store_true", help="print the table as Markdown")

@@ -48,8 +48,7 @@ def paper_situations(rng: np.random.Generator, n: int) -> list[Situation]:
     """The paper's scenario at random times in [0, 12] s, positions jittered by ~10 m."""
     out = []
     for t_s in rng.uniform(0.0, 12.0, n):
-        own = OwnshipState((SPEED_MPS * t_s, 0.0, -200.0), float(rng.normal(0.0, 0.02)),
-                           SPEED_MPS)
+        own = OwnshipState((SPEED_MPS * t_s, 0.0, -200.0), float(rng.normal(0.0, 0.02)), SPEED_MPS)
         tracks = []
         for number, (start, heading, speed) in enumerate(PAPER_INTRUDERS, start=1):
             vel = np.array([speed * math.cos(heading), speed * math.sin(heading), 0.0])
@@ -74,9 +73,12 @@ def random_situations(rng: np.random.Generator, n: int, n_intruders: int) -> lis
     return out
 
 
-def time_cycles(run: Callable[[OwnshipState, list[Track]], object],
-                situations: Sequence[Situation], warmup: int = 50,
-                cpu: list[float] | None = None) -> np.ndarray:
+def time_cycles(
+    run: Callable[[OwnshipState, list[Track]], object],
+    situations: Sequence[Situation],
+    warmup: int = 50,
+    cpu: list[float] | None = None,
+) -> np.ndarray:
     """Wall time of each call, in ms (after `warmup` untimed calls); the thread's CPU time
     of each call is appended to `cpu` when given (it leaves out time spent descheduled)."""
     for own, tracks in situations[:warmup]:
@@ -95,18 +97,21 @@ def time_cycles(run: Callable[[OwnshipState, list[Track]], object],
 
 
 def stats(times: np.ndarray, cpu: list[float] | None = None) -> dict[str, float]:
-    out = {"p50_ms": round(float(np.percentile(times, 50)), 4),
-           "p99_ms": round(float(np.percentile(times, 99)), 4),
-           "mean_ms": round(float(times.mean()), 4),
-           "max_ms": round(float(times.max()), 4)}
+    out = {
+        "p50_ms": round(float(np.percentile(times, 50)), 4),
+        "p99_ms": round(float(np.percentile(times, 99)), 4),
+        "mean_ms": round(float(times.mean()), 4),
+        "max_ms": round(float(times.max()), 4),
+    }
     if cpu:
         out["cpu_p50_ms"] = round(float(np.percentile(cpu, 50)), 4)
         out["cpu_p99_ms"] = round(float(np.percentile(cpu, 99)), 4)
     return out
 
 
-def timed(run: Callable[[OwnshipState, list[Track]], object],
-          situations: Sequence[Situation]) -> dict[str, float]:
+def timed(
+    run: Callable[[OwnshipState, list[Track]], object], situations: Sequence[Situation]
+) -> dict[str, float]:
     """Wall and CPU statistics of `run` over `situations`."""
     cpu: list[float] = []
     return stats(time_cycles(run, situations, cpu=cpu), cpu)
@@ -142,16 +147,15 @@ def measure(cycles: int, seed: int) -> dict[str, object]:
     by_search = {}
     for method in ("dijkstra", "scipy", "levels"):
         other = LocalLevelPlanner(cfg.replace(search=method))
-        by_search[method] = timed(lambda o, t, p=other: p.plan(o, t, W_S, W_F),
-                                  situations[: cycles // 2])
+        by_search[method] = timed(
+            lambda o, t, p=other: p.plan(o, t, W_S, W_F), situations[: cycles // 2]
+        )
 
     by_m = {}
     for m in range(2, 7):
         other = LocalLevelPlanner(cfg.replace(m=m))
-        row: dict[str, object] = {"nodes": other.graph.num_nodes,
-                                  "edges": other.graph.num_edges}
-        row.update(timed(lambda o, t, p=other: p.plan(o, t, W_S, W_F),
-                         situations[: cycles // 3]))
+        row: dict[str, object] = {"nodes": other.graph.num_nodes, "edges": other.graph.num_edges}
+        row.update(timed(lambda o, t, p=other: p.plan(o, t, W_S, W_F), situations[: cycles // 3]))
         by_m[str(m)] = row
 
     by_intruders = {}
@@ -161,8 +165,15 @@ def measure(cycles: int, seed: int) -> dict[str, object]:
 
     return {
         "benchmark": "planner_latency",
-        "graph": {"r": cfg.r, "m": cfg.m, "k": cfg.k, "psi_d": cfg.psi_d, "h_d": cfg.h_d,
-                  "nodes": graph.num_nodes, "edges": graph.num_edges},
+        "graph": {
+            "r": cfg.r,
+            "m": cfg.m,
+            "k": cfg.k,
+            "psi_d": cfg.psi_d,
+            "h_d": cfg.h_d,
+            "nodes": graph.num_nodes,
+            "edges": graph.num_edges,
+        },
         "intruders": 3,
         "cycles": cycles,
         **headline,
@@ -188,19 +199,29 @@ def measure(cycles: int, seed: int) -> dict[str, object]:
 
 
 def print_table(result: dict[str, object]) -> None:
-    print(f"local-level planner, one cycle, paper graph ({result['graph']}), 3 intruders, "
-          f"{result['cycles']} cycles")
-    print(f"  p50 {result['p50_ms']:.3f} ms   p99 {result['p99_ms']:.3f} ms   "
-          f"max {result['max_ms']:.3f} ms   (target p50 < 0.5, p99 < 2)")
-    print(f"  CPU time: p50 {result['cpu_p50_ms']:.3f} ms   p99 {result['cpu_p99_ms']:.3f} ms"
-          f"   (load average {result['load_average_1min']} on {result['cpus']} CPUs)")
-    print(f"  plain-Python reference p50 {result['reference_p50_ms']:.3f} ms "
-          f"(x{result['speedup_p50']}), same plan: {result['reference_same_plan']}")
+    print(
+        f"local-level planner, one cycle, paper graph ({result['graph']}), 3 intruders, "
+        f"{result['cycles']} cycles"
+    )
+    print(
+        f"  p50 {result['p50_ms']:.3f} ms   p99 {result['p99_ms']:.3f} ms   "
+        f"max {result['max_ms']:.3f} ms   (target p50 < 0.5, p99 < 2)"
+    )
+    print(
+        f"  CPU time: p50 {result['cpu_p50_ms']:.3f} ms   p99 {result['cpu_p99_ms']:.3f} ms"
+        f"   (load average {result['load_average_1min']} on {result['cpus']} CPUs)"
+    )
+    print(
+        f"  plain-Python reference p50 {result['reference_p50_ms']:.3f} ms "
+        f"(x{result['speedup_p50']}), same plan: {result['reference_same_plan']}"
+    )
     head = "p50 ms   p99 ms  cpu p50  cpu p99"
 
     def cells(row: dict[str, float]) -> str:
-        return (f"{row['p50_ms']:8.3f} {row['p99_ms']:8.3f} {row['cpu_p50_ms']:8.3f} "
-                f"{row['cpu_p99_ms']:8.3f}")
+        return (
+            f"{row['p50_ms']:8.3f} {row['p99_ms']:8.3f} {row['cpu_p50_ms']:8.3f} "
+            f"{row['cpu_p99_ms']:8.3f}"
+        )
 
     print(f"\n  search       {head}")
     for name, row in result["by_search"].items():  # type: ignore[attr-defined]
@@ -225,8 +246,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     else:
         print_table(result)
     if not result["reference_same_plan"]:
-        print(f"planner_latency: the reference disagrees on {result['reference_mismatches']} of "
-              f"{result['reference_cycles']} cycles", file=sys.stderr)
+        print(
+            f"planner_latency: the reference disagrees on {result['reference_mismatches']} of "
+            f"{result['reference_cycles']} cycles",
+            file=sys.stderr,
+        )
         return 1
     return 0
 

@@ -61,10 +61,14 @@ def record(paths: list[Path], seed: int) -> dict[str, list[Call]]:
     calls: dict[str, list[Call]] = {}
     original = LocalLevelAvoidance.update
 
-    def spy(self: LocalLevelAvoidance, time_s: float, ownship: Any,
-            tracks: Any, w_s: Vec3, w_f: Vec3) -> Decision:
-        motion = (tuple(float(x) for x in ownship.position_ned),
-                  tuple(float(x) for x in ownship.velocity_ned), float(ownship.course_rad))
+    def spy(
+        self: LocalLevelAvoidance, time_s: float, ownship: Any, tracks: Any, w_s: Vec3, w_f: Vec3
+    ) -> Decision:
+        motion = (
+            tuple(float(x) for x in ownship.position_ned),
+            tuple(float(x) for x in ownship.velocity_ned),
+            float(ownship.course_rad),
+        )
         current.append((time_s, motion, tuple(tracks), tuple(w_s), tuple(w_f)))
         return original(self, time_s, ownship, tracks, w_s, w_f)
 
@@ -118,12 +122,17 @@ def replay(calls: dict[str, list[Call]], repeats: int) -> dict[str, Any]:
         per_repeat.append(spent / n_calls)
         per_repeat_cpu.append(spent_cpu / n_calls)
         digest = h.hexdigest()
-    return {"encounters": len(calls), "updates": n_calls, "planning_cycles": planning,
-            "us_per_update": round(statistics.median(per_repeat) * 1e6, 2),
-            "us_per_update_min": round(min(per_repeat) * 1e6, 2),
-            "cpu_us_per_update": round(statistics.median(per_repeat_cpu) * 1e6, 2),
-            "cpu_us_per_update_min": round(min(per_repeat_cpu) * 1e6, 2), "digest": digest,
-            "load_average_1min": round(os.getloadavg()[0], 2)}
+    return {
+        "encounters": len(calls),
+        "updates": n_calls,
+        "planning_cycles": planning,
+        "us_per_update": round(statistics.median(per_repeat) * 1e6, 2),
+        "us_per_update_min": round(min(per_repeat) * 1e6, 2),
+        "cpu_us_per_update": round(statistics.median(per_repeat_cpu) * 1e6, 2),
+        "cpu_us_per_update_min": round(min(per_repeat_cpu) * 1e6, 2),
+        "digest": digest,
+        "load_average_1min": round(os.getloadavg()[0], 2),
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -148,10 +157,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps(out))
     else:
-        print(f"{out['encounters']} encounters, {out['updates']} updates "
-              f"({out['planning_cycles']} planned): {out['us_per_update']:.1f} us per update "
-              f"(min {out['us_per_update_min']:.1f}); CPU {out['cpu_us_per_update']:.1f} us "
-              f"(min {out['cpu_us_per_update_min']:.1f}); load {out['load_average_1min']}")
+        print(
+            f"{out['encounters']} encounters, {out['updates']} updates "
+            f"({out['planning_cycles']} planned): {out['us_per_update']:.1f} us per update "
+            f"(min {out['us_per_update_min']:.1f}); CPU {out['cpu_us_per_update']:.1f} us "
+            f"(min {out['cpu_us_per_update_min']:.1f}); load {out['load_average_1min']}"
+        )
         print(f"digest {out['digest']}")
     return 0
 

@@ -65,8 +65,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--n", type=int, default=2000)
     parser.add_argument("--kills", type=int, default=20, help="driver kills in all")
-    parser.add_argument("--every", type=int, default=25, help="one S3 request in this many "
-                        "faulted")  # fmt: skip
+    parser.add_argument("--every", type=int, default=25, help="one S3 request in this many faulted")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--rng", type=int, default=1)
     parser.add_argument("--reference", type=Path)
@@ -80,15 +79,24 @@ def main(argv: list[str] | None = None) -> int:
     with moto_server(BUCKET) as env:
         reference = args.reference or work / "reference"
         if args.reference is None:
-            done = subprocess.run([sys.executable, "-m", "harness.cli",
-                                   *_batch_argv(model, args.n, str(reference), args.workers, [])],
-                                  env=env, capture_output=True, text=True)  # fmt: skip
+            done = subprocess.run(
+                [
+                    sys.executable,
+                    "-m",
+                    "harness.cli",
+                    *_batch_argv(model, args.n, str(reference), args.workers, []),
+                ],
+                env=env,
+                capture_output=True,
+                text=True,
+            )
             assert done.returncode == 0, done.stderr
         proxy = FaultProxy(int(env["AWS_ENDPOINT_URL"].rsplit(":", 1)[1]), every=args.every)
         faulty = {**env, "AWS_ENDPOINT_URL": proxy.url}
         url = f"s3://{BUCKET}/soak"
-        run = _batch_argv(model, args.n, url, args.workers, ["--cluster", "local",
-                          "--part-size", "5"], chunk=5)  # fmt: skip
+        run = _batch_argv(
+            model, args.n, url, args.workers, ["--cluster", "local", "--part-size", "5"], chunk=5
+        )
         before: set[int] = set()
         i = 0
         while True:
@@ -98,8 +106,13 @@ def main(argv: list[str] | None = None) -> int:
             proxy.lose_answer = "/commits/"
             cmd = [sys.executable, "-m", "harness.cli", *run, *(["--resume"] if i else [])]
             with (work / f"run-{i}.log").open("w") as log:
-                proc = subprocess.Popen(cmd, env=gate.env(faulty) if killing else faulty,
-                                        stdout=log, stderr=log, start_new_session=True)  # fmt: skip
+                proc = subprocess.Popen(
+                    cmd,
+                    env=gate.env(faulty) if killing else faulty,
+                    stdout=log,
+                    stderr=log,
+                    start_new_session=True,
+                )
             i += 1
             tally["runs"] += 1
             family: list[psutil.Process] = []
@@ -157,8 +170,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  S3 {kind}: {count}")
     for kind in sorted(tally):
         print(f"  {kind}: {tally[kind]}")
-    print(f"survived: {stored} of {args.n} encounters stored, each once; rows equal the "
-          f"uninterrupted batch's: {equal}; tracks as many: {tracks}")
+    print(
+        f"survived: {stored} of {args.n} encounters stored, each once; rows equal the "
+        f"uninterrupted batch's: {equal}; tracks as many: {tracks}"
+    )
     print(f"rows lost: {missing} encounters missing, {differ} with rows differing")
     return 0 if equal and tracks and not missing and not differ else 1
 

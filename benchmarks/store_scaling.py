@@ -88,10 +88,15 @@ def start_s3(log: Path) -> tuple[subprocess.Popen[bytes], dict[str, str]]:
     with log.open("ab") as sink:
         server = subprocess.Popen(
             [sys.executable, "-m", "moto.server", "-H", "127.0.0.1", "-p", str(port)],
-            stdout=sink, stderr=sink,
-        )  # fmt: skip
-    env = {"AWS_ACCESS_KEY_ID": "bench", "AWS_SECRET_ACCESS_KEY": "bench-secret",
-           "AWS_ENDPOINT_URL": f"http://127.0.0.1:{port}", "AWS_DEFAULT_REGION": "us-east-1"}
+            stdout=sink,
+            stderr=sink,
+        )
+    env = {
+        "AWS_ACCESS_KEY_ID": "bench",
+        "AWS_SECRET_ACCESS_KEY": "bench-secret",
+        "AWS_ENDPOINT_URL": f"http://127.0.0.1:{port}",
+        "AWS_DEFAULT_REGION": "us-east-1",
+    }
     os.environ.update(env)
     deadline = time.monotonic() + 60
     while True:
@@ -201,19 +206,26 @@ def store_size(target: str) -> tuple[int, int]:
     if not loc.remote:
         root = loc.local()
         # a local folder has commit records too (each part's checksums)
-        files = [p for d in (PARTS, TRACKS, COMMITS) if (root / d).is_dir()
-                 for p in (root / d).iterdir()]
+        files = [
+            p for d in (PARTS, TRACKS, COMMITS) if (root / d).is_dir() for p in (root / d).iterdir()
+        ]
         return sum(p.stat().st_size for p in files), len(files)
-    sizes = [int(i.get("size", 0)) for folder in (PARTS, TRACKS, COMMITS)
-             for i in loc.listing(folder).values()]  # fmt: skip
+    sizes = [
+        int(i.get("size", 0))
+        for folder in (PARTS, TRACKS, COMMITS)
+        for i in loc.listing(folder).values()
+    ]
     return sum(sizes), len(sizes)
 
 
 def report(target: str) -> dict[str, float]:
     """`wellclear report TARGET` as a process of its own: its wall time and peak RSS."""
     t0 = time.perf_counter()
-    proc = subprocess.Popen([sys.executable, "-m", "harness.cli", "report", target],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)  # fmt: skip
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "harness.cli", "report", target],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - t0
     if os.waitstatus_to_exitcode(status) != 0:
@@ -251,8 +263,13 @@ def one(
     from reports.rundir.store import RunStore
 
     spec = BatchSpec(seed=1, n=n, equipages=("none", "local-level"), model=model)
-    manifest = Manifest(kind="batch", command="benchmarks/store_scaling.py", time=utc_now(),
-                        spec=spec.record(), versions={})  # fmt: skip
+    manifest = Manifest(
+        kind="batch",
+        command="benchmarks/store_scaling.py",
+        time=utc_now(),
+        spec=spec.record(),
+        versions={},
+    )
     with LocalPool(workers) as pool:
         warm = BatchSpec(seed=1, n=workers, equipages=("none",), model=model)
         list(pool.map_chunks(fly_chunk, warm, chunked(list(warm.indices), 1)))
@@ -320,8 +337,14 @@ def fly(args: argparse.Namespace, out: dict[str, Any]) -> None:
                 target = f"s3://{BUCKET}/run-{args.n}"
             else:
                 target = str(keep / "local" if keep is not None else folder / "run")
-            figures = one(target, _model(folder, args.model), args.n, args.workers,
-                          args.part_size, log if name == "s3" else None)  # fmt: skip
+            figures = one(
+                target,
+                _model(folder, args.model),
+                args.n,
+                args.workers,
+                args.part_size,
+                log if name == "s3" else None,
+            )
             figures["model"] = args.model
             figures["load_avg_1min_after"] = os.getloadavg()[0]
             if keep is not None:
@@ -357,10 +380,12 @@ def report_only(dirs: list[str], out: dict[str, Any]) -> None:
                 else:
                     where = str(kept / "local")
                 counted = report_counted(where, log if target == "s3" else None)
-                runs[target] = {"n": figures["n"], "model": figures.get("model", "short"),
-                                **counted}  # fmt: skip
-                print(f"{name} {target}: {json.dumps(runs[target])}", file=sys.stderr,
-                      flush=True)  # fmt: skip
+                runs[target] = {
+                    "n": figures["n"],
+                    "model": figures.get("model", "short"),
+                    **counted,
+                }
+                print(f"{name} {target}: {json.dumps(runs[target])}", file=sys.stderr, flush=True)
             if not runs:
                 raise SystemExit(f"{name}: no kept run (local/ or s3/) in it")
             out[name] = runs
@@ -377,18 +402,29 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--part-size", type=int, default=250)
     parser.add_argument("--targets", default="local,s3", help="comma-separated: local, s3")
-    parser.add_argument("--model", choices=("short", "default"), default="short",
-                        help="short: the default model cut short; default: at full length")
+    parser.add_argument(
+        "--model",
+        choices=("short", "default"),
+        default="short",
+        help="short: the default model cut short; default: at full length",
+    )
     parser.add_argument("--keep", metavar="DIR", help="keep each target's run in DIR")
-    parser.add_argument("--report-only", metavar="DIR", action="append",
-                        help="measure only the report on the runs kept in DIR (repeatable)")
+    parser.add_argument(
+        "--report-only",
+        metavar="DIR",
+        action="append",
+        help="measure only the report on the runs kept in DIR (repeatable)",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON line")
     args = parser.parse_args()
     unknown = set(args.targets.split(",")) - set(TARGETS)
     if unknown:
         parser.error(f"--targets: unknown {sorted(unknown)}; expected local, s3")
-    out: dict[str, Any] = {"benchmark": "store_scaling", "cpu_count": psutil.cpu_count(),
-                           "load_avg_1min_before": os.getloadavg()[0]}  # fmt: skip
+    out: dict[str, Any] = {
+        "benchmark": "store_scaling",
+        "cpu_count": psutil.cpu_count(),
+        "load_avg_1min_before": os.getloadavg()[0],
+    }
     if args.report_only:
         out["report_only"] = True
         report_only(args.report_only, out)

@@ -24,8 +24,14 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-BATCH_HEADER = ("equipage", "NMAC", "NMAC ratio [95 %]", "LoWC ratio [95 %]",
-                "paired extra path, median", "latency p50 / p99 ms")
+BATCH_HEADER = (
+    "equipage",
+    "NMAC",
+    "NMAC ratio [95 %]",
+    "LoWC ratio [95 %]",
+    "paired extra path, median",
+    "latency p50 / p99 ms",
+)
 
 
 def number(value: Any) -> str:
@@ -60,37 +66,54 @@ def batch_table(summary: Mapping[str, Any], equipages: Sequence[str]) -> str:
         metres = (c.get("paired_extra_path_m") or {}).get("p50")
         pct = (c.get("paired_extra_path_pct") or {}).get("p50")
         latency = c.get("latency_ms") or {}
-        rows.append([
-            eq, str(c.get("n_nmac")),
-            with_interval(c.get("nmac_ratio"), c.get("nmac_ratio_ci95")),
-            with_interval(c.get("lowc_ratio"), c.get("lowc_ratio_ci95")),
-            f"{number(metres)} m ({number(pct)} %)",
-            f"{number(latency.get('p50'))} / {number(latency.get('p99'))}",
-        ])
+        rows.append(
+            [
+                eq,
+                str(c.get("n_nmac")),
+                with_interval(c.get("nmac_ratio"), c.get("nmac_ratio_ci95")),
+                with_interval(c.get("lowc_ratio"), c.get("lowc_ratio_ci95")),
+                f"{number(metres)} m ({number(pct)} %)",
+                f"{number(latency.get('p50'))} / {number(latency.get('p99'))}",
+            ]
+        )
     none = summary.get("equipages", {}).get("none", {})
     analysed = summary.get("n_analysed")
-    head = (f"{summary.get('n_encounters')} encounters, {analysed} analysed (flown \"ok\" under "
-            f"every equipage); unequipped: {none.get('n_nmac')} NMACs, {none.get('n_lowc')} "
-            f"losses of well clear; {summary.get('failed')} failed runs")
+    head = (
+        f'{summary.get("n_encounters")} encounters, {analysed} analysed (flown "ok" under '
+        f"every equipage); unequipped: {none.get('n_nmac')} NMACs, {none.get('n_lowc')} "
+        f"losses of well clear; {summary.get('failed')} failed runs"
+    )
     return head + "\n\n" + markdown(BATCH_HEADER, rows)
 
 
 def sweep_table(rows: Sequence[Mapping[str, str]], keys: Sequence[str]) -> str:
     """The sweep's table from sweep.csv's rows: a row per point and equipped equipage."""
-    header = ["point", *(k.rsplit(".", 1)[-1] for k in keys), "equipage", "NMAC ratio [95 %]",
-              "LoWC ratio [95 %]", "extra path, median m [95 %]", "median %", "Pareto front"]
+    header = [
+        "point",
+        *(k.rsplit(".", 1)[-1] for k in keys),
+        "equipage",
+        "NMAC ratio [95 %]",
+        "LoWC ratio [95 %]",
+        "extra path, median m [95 %]",
+        "median %",
+        "Pareto front",
+    ]
     out = []
     for r in rows:
-        out.append([
-            r["point"], *(r[k] for k in keys),
-            r["equipage"],
-            with_interval(r["nmac_ratio"], (r["nmac_ratio_lo95"], r["nmac_ratio_hi95"])),
-            with_interval(r["lowc_ratio"], (r["lowc_ratio_lo95"], r["lowc_ratio_hi95"])),
-            with_interval(r["extra_path_m_p50"], (r["extra_path_m_p50_lo95"],
-                                                  r["extra_path_m_p50_hi95"])),
-            number(r["extra_path_pct_p50"]),
-            "**yes**" if r["pareto"] == "True" else "no",
-        ])
+        out.append(
+            [
+                r["point"],
+                *(r[k] for k in keys),
+                r["equipage"],
+                with_interval(r["nmac_ratio"], (r["nmac_ratio_lo95"], r["nmac_ratio_hi95"])),
+                with_interval(r["lowc_ratio"], (r["lowc_ratio_lo95"], r["lowc_ratio_hi95"])),
+                with_interval(
+                    r["extra_path_m_p50"], (r["extra_path_m_p50_lo95"], r["extra_path_m_p50_hi95"])
+                ),
+                number(r["extra_path_pct_p50"]),
+                "**yes**" if r["pareto"] == "True" else "no",
+            ]
+        )
     return markdown(header, out)
 
 
@@ -106,8 +129,9 @@ def table(run_dir: Path) -> str:
 
 
 # A table of the page: its run directory, then the table the script printed for it.
-BLOCK = re.compile(r"^<!-- findings\.py (\S+) -->\n(.*?)\n<!-- /findings\.py -->$",
-                   re.MULTILINE | re.DOTALL)  # fmt: skip
+BLOCK = re.compile(
+    r"^<!-- findings\.py (\S+) -->\n(.*?)\n<!-- /findings\.py -->$", re.MULTILINE | re.DOTALL
+)
 
 
 def blocks(page: str) -> list[tuple[str, str]]:
@@ -125,8 +149,12 @@ def not_finished(run_dir: Path) -> str:
 
 def fill(page: str, root: Path) -> str:
     """The page with every table printed again from its run directory (under root)."""
-    return BLOCK.sub(lambda m: (f"<!-- findings.py {m.group(1)} -->\n{table(root / m.group(1))}"
-                                "\n<!-- /findings.py -->"), page)  # fmt: skip
+    return BLOCK.sub(
+        lambda m: (
+            f"<!-- findings.py {m.group(1)} -->\n{table(root / m.group(1))}\n<!-- /findings.py -->"
+        ),
+        page,
+    )
 
 
 def write_page(page_file: Path, root: Path) -> int:
@@ -148,10 +176,15 @@ def write_page(page_file: Path, root: Path) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("run_dir", type=Path, nargs="?",
-                        help="a batch's or a sweep's run directory")  # fmt: skip
-    parser.add_argument("--page", type=Path, metavar="FILE.md",
-                        help="write the tables of a findings page from their run directories")
+    parser.add_argument(
+        "run_dir", type=Path, nargs="?", help="a batch's or a sweep's run directory"
+    )
+    parser.add_argument(
+        "--page",
+        type=Path,
+        metavar="FILE.md",
+        help="write the tables of a findings page from their run directories",
+    )
     args = parser.parse_args(argv)
     if (args.run_dir is None) == (args.page is None):
         parser.error("give a RUN_DIR or --page FILE.md")

@@ -31,10 +31,10 @@ from harness.flight.metrics import _distance_to_polyline
 
 FLOWN = (("none", "both"), ("local-level", "both"), ("mvp", "both"), ("mvp", "horizontal"))
 
+
 def _mvp_mode(cfg: LoopConfig, mode: str) -> LoopConfig:
     """`cfg` with mvp resolving in `mode` ("both", "horizontal", "vertical")."""
     return cfg.with_settings("mvp", dataclasses.replace(cfg.settings("mvp"), mode=mode))
-
 
 
 def _backtrack(arc: np.ndarray) -> float:
@@ -45,8 +45,12 @@ def fly(index: int, extra_s: float) -> list[dict[str, Any]]:
     enc = sample(5, index)
     enc = dataclasses.replace(enc, duration_s=enc.duration_s + extra_s)
     _, seed = encounter_seeds(5, index)
-    line = np.vstack([np.asarray(enc.ownship.position_ned)[None, :2],
-                      np.asarray(enc.ownship.waypoints_ned)[:, :2]])
+    line = np.vstack(
+        [
+            np.asarray(enc.ownship.position_ned)[None, :2],
+            np.asarray(enc.ownship.waypoints_ned)[:, :2],
+        ]
+    )
     out = []
     for equipage, mode in FLOWN:
         r = run_encounter(enc, equipage, _mvp_mode(LoopConfig(), mode), seed=seed)
@@ -56,13 +60,15 @@ def fly(index: int, extra_s: float) -> list[dict[str, Any]]:
         _, arc = _distance_to_polyline(np.ascontiguousarray(ned[:, :2]), line)
         last_plan = max((p.time_s for p in r.plans), default=math.inf)
         worst = min(r.intruders, key=lambda m: m.min_horizontal_m)
-        out.append({
-            "name": equipage if equipage != "mvp" else f"mvp {mode}",
-            "complete": math.isfinite(r.mission_complete_s),
-            "back_m": _backtrack(arc[t >= last_plan]),
-            "dalt_m": float(np.max(np.abs(ned[:, 2] - enc.ownship.position_ned[2]))),
-            "vmiss_m": worst.vertical_at_min_m,
-        })
+        out.append(
+            {
+                "name": equipage if equipage != "mvp" else f"mvp {mode}",
+                "complete": math.isfinite(r.mission_complete_s),
+                "back_m": _backtrack(arc[t >= last_plan]),
+                "dalt_m": float(np.max(np.abs(ned[:, 2] - enc.ownship.position_ned[2]))),
+                "vmiss_m": worst.vertical_at_min_m,
+            }
+        )
     return out
 
 
@@ -72,16 +78,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--extra-s", type=float, default=0.0)
     args = ap.parse_args(argv)
     runs = [row for i in range(args.n) for row in fly(i, args.extra_s)]
-    print("| equipage | mission complete | flew back > 100 m after the last plan "
-          "| altitude change, median (> 100 m) | vertical miss, median |")
+    print(
+        "| equipage | mission complete | flew back > 100 m after the last plan "
+        "| altitude change, median (> 100 m) | vertical miss, median |"
+    )
     print("|---|---|---|---|---|")
     for name in dict.fromkeys(r["name"] for r in runs):
         rows = [r for r in runs if r["name"] == name]
         dalt = [r["dalt_m"] for r in rows]
-        print(f"| {name} | {sum(r['complete'] for r in rows)} of {len(rows)} "
-              f"| {sum(r['back_m'] > 100.0 for r in rows)} "
-              f"| {statistics.median(dalt):.1f} m ({sum(d > 100.0 for d in dalt)}) "
-              f"| {statistics.median(r['vmiss_m'] for r in rows):.1f} m |")
+        print(
+            f"| {name} | {sum(r['complete'] for r in rows)} of {len(rows)} "
+            f"| {sum(r['back_m'] > 100.0 for r in rows)} "
+            f"| {statistics.median(dalt):.1f} m ({sum(d > 100.0 for d in dalt)}) "
+            f"| {statistics.median(r['vmiss_m'] for r in rows):.1f} m |"
+        )
     return 0
 
 

@@ -77,13 +77,19 @@ def _config(changes: Sequence[str], noise: bool, equipage: str = "local-level") 
     cfg = dataclasses.replace(cfg, **loop)
     if equipage == "mvp":  # ResolutionConfig fields
         mvp = cfg.settings("mvp")
-        return cfg.with_settings("mvp", dataclasses.replace(
-            mvp, resolution=dataclasses.replace(mvp.resolution, **planner)))
+        return cfg.with_settings(
+            "mvp",
+            dataclasses.replace(mvp, resolution=dataclasses.replace(mvp.resolution, **planner)),
+        )
     if equipage == "bands":
         return cfg.with_settings("bands", dataclasses.replace(cfg.bands, **planner))
     own = cfg.settings(equipage)  # local-level or local-level-wc
-    return cfg.with_settings(equipage, LocalLevelSettings(
-        own.planner.replace(**planner), own.fallback_volumes_m if fallback is None else fallback))
+    return cfg.with_settings(
+        equipage,
+        LocalLevelSettings(
+            own.planner.replace(**planner), own.fallback_volumes_m if fallback is None else fallback
+        ),
+    )
 
 
 def _fly(job: tuple[Any, int, LoopConfig, str, str]) -> dict[str, Any]:
@@ -99,11 +105,16 @@ def _fly(job: tuple[Any, int, LoopConfig, str, str]) -> dict[str, Any]:
         result = run_encounter(enc, equipage, cfg, seed=seed)
     row = result.to_frame().iloc[0]
     return {
-        "id": enc.id, "seed": seed, "status": row.status, "nmac": _flag(row.nmac),
-        "lowc": _flag(row.lowc), "bare_nmac": _flag(bare.to_frame().iloc[0].nmac),
+        "id": enc.id,
+        "seed": seed,
+        "status": row.status,
+        "nmac": _flag(row.nmac),
+        "lowc": _flag(row.lowc),
+        "bare_nmac": _flag(bare.to_frame().iloc[0].nmac),
         "bare_lowc": _flag(bare.to_frame().iloc[0].lowc),
         "margin": _nmac_margin(result.trajectory),
-        "path": float(row.path_length_m), "extra": float(row.extra_path_m),
+        "path": float(row.path_length_m),
+        "extra": float(row.extra_path_m),
         "cycles": int(row.planner_cycles),
         "lost_mission": math.isfinite(bare.mission_complete_s)
         and not math.isfinite(result.mission_complete_s),
@@ -119,20 +130,23 @@ def _nmac_margin(trajectory: Any) -> float:
     """min over the records and intruders of max(horizontal / 152.4 m, vertical / 30.48 m),
     the NMAC volume (encounters.NMAC_VOLUME): below 1 is an NMAC, 1.5 means the closest pass
     was 1.5 times the NMAC volume away."""
-    by = {name: g.sort_values("t_s")[["north_m", "east_m", "down_m"]].to_numpy()
-          for name, g in trajectory.groupby("object")}
+    by = {
+        name: g.sort_values("t_s")[["north_m", "east_m", "down_m"]].to_numpy()
+        for name, g in trajectory.groupby("object")
+    }
     own = by.pop("ownship")
     worst = math.inf
     for other in by.values():
         d = other - own
-        ratio = np.maximum(np.hypot(d[:, 0], d[:, 1]) / encounters.NMAC_VOLUME.horizontal_m,
-                           np.abs(d[:, 2]) / encounters.NMAC_VOLUME.vertical_m)
+        ratio = np.maximum(
+            np.hypot(d[:, 0], d[:, 1]) / encounters.NMAC_VOLUME.horizontal_m,
+            np.abs(d[:, 2]) / encounters.NMAC_VOLUME.vertical_m,
+        )
         worst = min(worst, float(ratio.min()))
     return worst
 
 
-def _jobs(args: argparse.Namespace, cfg: LoopConfig
-          ) -> list[tuple[Any, int, LoopConfig, str, str]]:
+def _jobs(args: argparse.Namespace, cfg: LoopConfig) -> list[tuple[Any, int, LoopConfig, str, str]]:
     if args.sampled:
         out = []
         for i in range(args.first, args.first + args.sampled):
@@ -161,8 +175,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--first", type=int, default=0, help="the first sampled index")
     parser.add_argument("--threat-test", choices=["full", "cpa"], default="full")
     parser.add_argument("--workers", type=int, default=1)
-    parser.add_argument("--equipage", default="local-level",
-                        choices=["local-level", "local-level-wc", "mvp", "bands"])
+    parser.add_argument(
+        "--equipage",
+        default="local-level",
+        choices=["local-level", "local-level-wc", "mvp", "bands"],
+    )
     parser.add_argument("--rows", action="store_true", help="print every run")
     args = parser.parse_args(argv)
     cfg = _config(args.set, args.noise, args.equipage)
@@ -174,30 +191,42 @@ def main(argv: Sequence[str] | None = None) -> int:
         rows = [_fly(j) for j in jobs]
     if args.rows:
         for r in rows:
-            print(f"{r['id']:<24} seed {r['seed']:>10}  {r['status']:<9} nmac {r['nmac']!s:<5}"
-                  f" (unequipped {r['bare_nmac']!s:<5}) margin {r['margin']:5.2f}"
-                  f"  path {r['path']:7.1f} m  cycles {r['cycles']:>3}")
+            print(
+                f"{r['id']:<24} seed {r['seed']:>10}  {r['status']:<9} nmac {r['nmac']!s:<5}"
+                f" (unequipped {r['bare_nmac']!s:<5}) margin {r['margin']:5.2f}"
+                f"  path {r['path']:7.1f} m  cycles {r['cycles']:>3}"
+            )
     ok = [r for r in rows if r["status"] == "ok"]
     nmacs = sorted(f"{r['id']} (seed {r['seed']})" for r in ok if r["nmac"])
     extra = [r["extra"] for r in ok if math.isfinite(r["extra"])]
     margins = sorted(r["margin"] for r in ok)
     lost = sorted({r["id"] for r in ok if r["lost_mission"]})
-    print(f"equipage {args.equipage}; settings: {' '.join(args.set) or 'as flown'}"
-          f"{' noise' if args.noise else ''}"
-          f"{' turbulence ' + args.turbulence if args.turbulence else ''}"
-          f"{' threat test ' + args.threat_test if args.threat_test != 'full' else ''}")
-    print(f"runs {len(rows)}, ok {len(ok)}; NMACs unequipped {sum(r['bare_nmac'] for r in ok)},"
-          f" equipped {len(nmacs)}{': ' + ', '.join(nmacs) if nmacs else ''}; LoWC unequipped "
-          f"{sum(r['bare_lowc'] for r in ok)}, equipped {sum(r['lowc'] for r in ok)}")
-    print(f"NMAC margin (closest pass / NMAC volume): min {margins[0]:.2f}, "
-          f"5th percentile {float(np.percentile(margins, 5)):.2f}")
-    print(f"extra path m: mean {statistics.fmean(extra):.1f}, median "
-          f"{statistics.median(extra):.1f}, p95 {float(np.percentile(extra, 95)):.1f}")
+    print(
+        f"equipage {args.equipage}; settings: {' '.join(args.set) or 'as flown'}"
+        f"{' noise' if args.noise else ''}"
+        f"{' turbulence ' + args.turbulence if args.turbulence else ''}"
+        f"{' threat test ' + args.threat_test if args.threat_test != 'full' else ''}"
+    )
+    print(
+        f"runs {len(rows)}, ok {len(ok)}; NMACs unequipped {sum(r['bare_nmac'] for r in ok)},"
+        f" equipped {len(nmacs)}{': ' + ', '.join(nmacs) if nmacs else ''}; LoWC unequipped "
+        f"{sum(r['bare_lowc'] for r in ok)}, equipped {sum(r['lowc'] for r in ok)}"
+    )
+    print(
+        f"NMAC margin (closest pass / NMAC volume): min {margins[0]:.2f}, "
+        f"5th percentile {float(np.percentile(margins, 5)):.2f}"
+    )
+    print(
+        f"extra path m: mean {statistics.fmean(extra):.1f}, median "
+        f"{statistics.median(extra):.1f}, p95 {float(np.percentile(extra, 95)):.1f}"
+    )
     print(f"mission completed unequipped but not equipped: {len(lost)} {', '.join(lost)}")
     paper = [r for r in ok if r["id"] == "paper-three-intruders"]
     if paper:
-        print("paper-three-intruders path m: "
-              + ", ".join(f"{r['path']:.1f} (seed {r['seed']})" for r in paper))
+        print(
+            "paper-three-intruders path m: "
+            + ", ".join(f"{r['path']:.1f} (seed {r['seed']})" for r in paper)
+        )
     return 0
 
 

@@ -103,8 +103,18 @@ def dutch_roll(airspeed_mps: float) -> tuple[float, float]:
     """(damping ratio, period s) of the reference's open-loop Dutch roll, linearised."""
     t = ref.trim(airspeed_mps, altitude_m=ALTITUDE_M)
     rho = ref.density(ALTITUDE_M)
-    x0 = np.array([airspeed_mps * math.cos(t.alpha_rad), 0.0, airspeed_mps * math.sin(t.alpha_rad),
-                   0.0, 0.0, 0.0, 0.0, t.pitch_rad])  # fmt: skip
+    x0 = np.array(
+        [
+            airspeed_mps * math.cos(t.alpha_rad),
+            0.0,
+            airspeed_mps * math.sin(t.alpha_rad),
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            t.pitch_rad,
+        ]
+    )
     controls = (t.elevator_rad, 0.0, t.throttle_norm)
 
     def f(x: np.ndarray) -> np.ndarray:

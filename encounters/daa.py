@@ -60,10 +60,21 @@ from encounters.validation import (
 # Unit name -> factor to SI (m, m/s, rad, s): the names DAIDALUS's unit strings use
 # (its user guide's table), and a few common spellings.
 LENGTH = {"m": 1.0, "ft": 0.3048, "nmi": 1852.0, "nm": 1852.0, "km": 1000.0, "mi": 1609.344}
-SPEED = {"m/s": 1.0, "mps": 1.0, "knot": 1852.0 / 3600.0, "knots": 1852.0 / 3600.0,
-         "kts": 1852.0 / 3600.0, "kn": 1852.0 / 3600.0, "fpm": 0.3048 / 60.0,
-         "ft/min": 0.3048 / 60.0, "ft/s": 0.3048, "fps": 0.3048, "kph": 1000.0 / 3600.0,
-         "km/h": 1000.0 / 3600.0, "mph": 1609.344 / 3600.0}  # fmt: skip
+SPEED = {
+    "m/s": 1.0,
+    "mps": 1.0,
+    "knot": 1852.0 / 3600.0,
+    "knots": 1852.0 / 3600.0,
+    "kts": 1852.0 / 3600.0,
+    "kn": 1852.0 / 3600.0,
+    "fpm": 0.3048 / 60.0,
+    "ft/min": 0.3048 / 60.0,
+    "ft/s": 0.3048,
+    "fps": 0.3048,
+    "kph": 1000.0 / 3600.0,
+    "km/h": 1000.0 / 3600.0,
+    "mph": 1609.344 / 3600.0,
+}
 ANGLE = {"deg": math.pi / 180.0, "rad": 1.0}
 TIME = {"s": 1.0, "sec": 1.0, "ms": 0.001, "min": 60.0, "h": 3600.0, "hr": 3600.0}
 # What a units line may give a column without units (the name, and the extra columns): "-"
@@ -88,11 +99,21 @@ GEODETIC = ("lat", "lon", "long", "latitude")
 POLAR = ("trk", "track")
 # canonical column -> (its unit table, DAIDALUS's default unit)
 KINDS: dict[str, tuple[dict[str, float], str]] = {
-    "sx": (LENGTH, "nmi"), "sy": (LENGTH, "nmi"), "sz": (LENGTH, "ft"), "alt": (LENGTH, "ft"),
-    "lat": (ANGLE, "deg"), "lon": (ANGLE, "deg"), "trk": (ANGLE, "deg"),
-    "vx": (SPEED, "knot"), "vy": (SPEED, "knot"), "vz": (SPEED, "fpm"), "gs": (SPEED, "knot"),
-    "vs": (SPEED, "fpm"), "time": (TIME, "s"), "clock": (TIME, "s"),
-}  # fmt: skip
+    "sx": (LENGTH, "nmi"),
+    "sy": (LENGTH, "nmi"),
+    "sz": (LENGTH, "ft"),
+    "alt": (LENGTH, "ft"),
+    "lat": (ANGLE, "deg"),
+    "lon": (ANGLE, "deg"),
+    "trk": (ANGLE, "deg"),
+    "vx": (SPEED, "knot"),
+    "vy": (SPEED, "knot"),
+    "vz": (SPEED, "fpm"),
+    "gs": (SPEED, "knot"),
+    "vs": (SPEED, "fpm"),
+    "time": (TIME, "s"),
+    "clock": (TIME, "s"),
+}
 POSITIONS = (("sx", "sy", "sz"), ("lat", "lon", "alt"))
 VELOCITIES = (("vx", "vy", "vz"), ("trk", "gs", "vs"))
 REQUIRED = ("name", "time")  # and one position and one velocity group
@@ -101,7 +122,9 @@ _SPLIT = re.compile(r"[,\s]+")
 # (or comes FROM), its speed and its vertical speed, each with its unit.
 _WIND = re.compile(
     r"^#+\s*wind\s*\(\s*(to|from)(?:\s+direction)?\s*\)\s*:\s*\(\s*(\S+)\s*\[([^\]]*)\]\s*,"
-    r"\s*(\S+)\s*\[([^\]]*)\]\s*,\s*(\S+)\s*\[([^\]]*)\]\s*\)\s*$", re.IGNORECASE)
+    r"\s*(\S+)\s*\[([^\]]*)\]\s*,\s*(\S+)\s*\[([^\]]*)\]\s*\)\s*$",
+    re.IGNORECASE,
+)
 _IS_WIND = re.compile(r"^#+\s*wind\b", re.IGNORECASE)
 MISSION_TOLERANCE_M = 25.0  # the mission's waypoints stay this close to the flown track
 AFTER_CPA_S = 10.0  # an encounter extended past the file runs on this long after the last CPA
@@ -144,10 +167,16 @@ def _columns(source: str, number: int, line: str) -> list[str]:
     lower = [t.lower() for t in tokens]
     geodetic = any(h in lower for h in GEODETIC)
     polar = any(h in lower for h in POLAR)
-    canonical = {"name": "name", "time": "time",
-                 "x": "lat" if geodetic else "sx", "y": "lon" if geodetic else "sy",
-                 "z": "alt" if geodetic else "sz", "v1": "trk" if polar else "vx",
-                 "v2": "gs" if polar else "vy", "v3": "vs" if polar else "vz"}  # fmt: skip
+    canonical = {
+        "name": "name",
+        "time": "time",
+        "x": "lat" if geodetic else "sx",
+        "y": "lon" if geodetic else "sy",
+        "z": "alt" if geodetic else "sz",
+        "v1": "trk" if polar else "vx",
+        "v2": "gs" if polar else "vy",
+        "v3": "vs" if polar else "vz",
+    }
     names = ["+" + t for t in tokens]
     missing = []
     for slot, headings in SLOTS:
@@ -159,10 +188,13 @@ def _columns(source: str, number: int, line: str) -> list[str]:
         else:
             names[index] = canonical[slot]
     if "name" in missing:
-        raise InputError(source, f"line {number}", "the header needs a NAME column (name, "
-                         "aircraft or id)")  # fmt: skip
-    for group, slots in (((("sx", "sy", "sz"), ("lat", "lon", "alt")), ("x", "y", "z")),
-                         ((("vx", "vy", "vz"), ("trk", "gs", "vs")), ("v1", "v2", "v3"))):
+        raise InputError(
+            source, f"line {number}", "the header needs a NAME column (name, aircraft or id)"
+        )
+    for group, slots in (
+        ((("sx", "sy", "sz"), ("lat", "lon", "alt")), ("x", "y", "z")),
+        ((("vx", "vy", "vz"), ("trk", "gs", "vs")), ("v1", "v2", "v3")),
+    ):
         if any(slot in missing for slot in slots):
             want = " or ".join(" ".join(g) for g in group)
             raise InputError(source, f"line {number}", f"the header needs the columns {want}")
@@ -196,8 +228,11 @@ def _units(source: str, number: int, line: str, names: list[str]) -> list[float]
         if unit == "unspecified" or (name == "clock" and unit in NONE):  # the default unit
             unit = default
         elif unit in NONE:  # DAIDALUS would read internal units (SI): say which instead
-            raise InputError(source, f"line {number}", f"column {name}: [{unit}] is no unit for "
-                             f"a number; give one, e.g. [{default}]")  # fmt: skip
+            raise InputError(
+                source,
+                f"line {number}",
+                f"column {name}: [{unit}] is no unit for a number; give one, e.g. [{default}]",
+            )
         if unit not in table:
             raise InputError(source, f"line {number}", f"unknown unit [{unit}] for {name}")
         factors.append(table[unit])
@@ -213,20 +248,27 @@ def _wind(source: str, number: int, line: str) -> Vec3:
     m/s (where the air goes); FROM: the direction it comes from."""
     match = _WIND.match(line)
     if match is None:
-        raise InputError(source, f"line {number}", "a wind comment, but not `## Wind (TO "
-                         "direction): (DIR [deg], SPEED [kn], VS [fpm])`")  # fmt: skip
+        raise InputError(
+            source,
+            f"line {number}",
+            "a wind comment, but not `## Wind (TO direction): (DIR [deg], SPEED [kn], VS [fpm])`",
+        )
     sense, *pairs = match.groups()
     values = []
-    for (text, unit), (table, what) in zip(zip(pairs[::2], pairs[1::2], strict=True),
-                                           ((ANGLE, "direction"), (SPEED, "speed"),
-                                            (SPEED, "vertical speed")), strict=True):  # fmt: skip
+    for (text, unit), (table, what) in zip(
+        zip(pairs[::2], pairs[1::2], strict=True),
+        ((ANGLE, "direction"), (SPEED, "speed"), (SPEED, "vertical speed")),
+        strict=True,
+    ):
         unit = unit.strip().lower()
         if unit not in table:
-            raise InputError(source, f"line {number}", f"unknown unit [{unit}] for the wind's "
-                             f"{what}")  # fmt: skip
+            raise InputError(
+                source, f"line {number}", f"unknown unit [{unit}] for the wind's {what}"
+            )
         if not _is_number(text) or not math.isfinite(float(text)):
-            raise InputError(source, f"line {number}", f"the wind's {what} {text!r} is not a "
-                             "finite number")  # fmt: skip
+            raise InputError(
+                source, f"line {number}", f"the wind's {what} {text!r} is not a finite number"
+            )
         values.append(float(text) * table[unit])
     direction, speed, up = values
     if sense.lower() == "from":
@@ -268,8 +310,12 @@ def read_daa(path: str | os.PathLike[str]) -> DaaStates:
         if _IS_WIND.match(line):
             given = _wind(source, number, line)
             if wind is not None and given != wind:
-                raise InputError(source, f"line {number}", f"the wind changes (line {wind_line} "
-                                 "gave another): an encounter has one steady wind")  # fmt: skip
+                raise InputError(
+                    source,
+                    f"line {number}",
+                    f"the wind changes (line {wind_line} "
+                    "gave another): an encounter has one steady wind",
+                )
             wind, wind_line = given, number
             continue
         line = line.split("#", 1)[0].strip()  # a comment ends the line (SeparatedInput)
@@ -293,8 +339,11 @@ def read_daa(path: str | os.PathLike[str]) -> DaaStates:
         if len(tokens) > len(names) or len(tokens) <= max(*used, name_at):
             lacking = [names[i] for i in sorted([*used, name_at]) if i >= len(tokens)]
             missing = f" (no column {lacking[0]})" if lacking else ""
-            raise InputError(source, f"line {number}", f"{len(tokens)} fields, the header names "
-                             f"{len(names)}{missing}")  # fmt: skip
+            raise InputError(
+                source,
+                f"line {number}",
+                f"{len(tokens)} fields, the header names {len(names)}{missing}",
+            )
         name = tokens[name_at]
         values = [0.0] * len(names)
         for i in used:
@@ -302,17 +351,20 @@ def read_daa(path: str | os.PathLike[str]) -> DaaStates:
             try:
                 value = _clock(token) if names[i] == "clock" else float(token)
             except ValueError:
-                raise InputError(source, f"line {number}", f"column {names[i]}: {token!r} is not "
-                                 "a number") from None  # fmt: skip
+                raise InputError(
+                    source, f"line {number}", f"column {names[i]}: {token!r} is not a number"
+                ) from None
             if not math.isfinite(value):
-                raise InputError(source, f"line {number}", f"column {names[i]}: a value is not "
-                                 f"finite ({token})")  # fmt: skip
+                raise InputError(
+                    source, f"line {number}", f"column {names[i]}: a value is not finite ({token})"
+                )
             values[i] = value * factors[i]
         rows.append((number, name, values))
     end = f"line {len(text.splitlines())}"
     if names is None:
-        raise InputError(source, end, "the file ends without a header line (NAME, position, "
-                         "velocity, time)")  # fmt: skip
+        raise InputError(
+            source, end, "the file ends without a header line (NAME, position, velocity, time)"
+        )
     if not rows:
         raise InputError(source, end, "the file ends without a state: it has no ownship")
     states = _states(source, ["time" if n == "clock" else n for n in names], rows)
@@ -345,12 +397,16 @@ def _states(source: str, columns: list[str], rows: list[tuple[int, str, list[flo
     for number, name, values in rows:
         t = values[col["time"]]
         if t < prev_t:
-            raise InputError(source, f"line {number}",
-                             f"time {t:g} s is before the previous row's {prev_t:g} s")  # fmt: skip
+            raise InputError(
+                source, f"line {number}", f"time {t:g} s is before the previous row's {prev_t:g} s"
+            )
         if t > prev_t:
             if name != ownship:
-                raise InputError(source, f"line {number}", f"the time step at {t:g} s starts with "
-                                 f"{name!r}, not the ownship {ownship!r}")  # fmt: skip
+                raise InputError(
+                    source,
+                    f"line {number}",
+                    f"the time step at {t:g} s starts with {name!r}, not the ownship {ownship!r}",
+                )
             seen_now = set()
         if name in seen_now:
             raise InputError(source, f"line {number}", f"{name!r} twice at {t:g} s")
@@ -471,9 +527,13 @@ def encounter_from_daa(
         t, p, v = states.of(k)
         if t[0] != 0.0:
             line = int(states.lines[states.aircraft == k][0])
-            raise InputError(source, f"line {line}", f"{name!r} first appears at "
-                             f"{t[0] + states.start_time_s:g} s, after the ownship's first "
-                             "state: a track starts at the encounter's start")  # fmt: skip
+            raise InputError(
+                source,
+                f"line {line}",
+                f"{name!r} first appears at "
+                f"{t[0] + states.start_time_s:g} s, after the ownship's first "
+                "state: a track starts at the encounter's start",
+            )
         tracks.append((name, t, p, v))
     gap = MIN_SPACING_TURN_RADII * turn_radius_m(mission_speed + math.hypot(*wind[:2])) * 1.001
     own_end = float(t_own[-1])
@@ -497,9 +557,7 @@ def encounter_from_daa(
             p = np.vstack([p, p[-1] + v[-1] * (duration - t[-1])])
             v = np.vstack([v, v[-1]])
             t = np.append(t, duration)
-        track = StateTable(
-            tuple(float(x) for x in t), tuple(map(_vec, p)), tuple(map(_vec, v))
-        )
+        track = StateTable(tuple(float(x) for x in t), tuple(map(_vec, p)), tuple(map(_vec, v)))
         speed = float(np.hypot(v[:, 0], v[:, 1]).max())
         intruders.append(IntruderSpec.tabulated(name, intruder_class(speed), track))
     stem = Path(path).stem
@@ -515,8 +573,11 @@ def encounter_from_daa(
             description=described,
             environment=Environment(wind_ned=wind),
             # a lat/lon file's NED origin is its ownship's first position, altitude 0 = sea level
-            reference=(Reference(*states.origin_lat_lon_deg, 0.0)
-                       if states.origin_lat_lon_deg is not None else None),  # fmt: skip
+            reference=(
+                Reference(*states.origin_lat_lon_deg, 0.0)
+                if states.origin_lat_lon_deg is not None
+                else None
+            ),
         ),
         states,
     )
@@ -525,8 +586,14 @@ def encounter_from_daa(
 Track = tuple[str, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
 
 
-def _extended(own_end: float, span: float, p_own: NDArray[np.float64],
-              v_own: NDArray[np.float64], tracks: list[Track], gap_m: float) -> float:
+def _extended(
+    own_end: float,
+    span: float,
+    p_own: NDArray[np.float64],
+    v_own: NDArray[np.float64],
+    tracks: list[Track],
+    gap_m: float,
+) -> float:
     """The run's length: the file's span, or longer where the file ends before the ownship's
     track is two turn radii (`gap_m`) long or before an intruder's closest approach (both
     flying straight on from their last states, then AFTER_CPA_S more); at most

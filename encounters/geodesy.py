@@ -36,5 +36,7 @@ def lat_lon_deg(
     in deg, then anything): the inverse of `north_east_m`."""
     lat0 = math.radians(reference[0])
     m, n = radii_m(lat0)
-    return (reference[0] + np.degrees(north_m / m),
-            reference[1] + np.degrees(east_m / (n * math.cos(lat0))))
+    return (
+        reference[0] + np.degrees(north_m / m),
+        reference[1] + np.degrees(east_m / (n * math.cos(lat0))),
+    )

@@ -52,8 +52,11 @@ def model_from_record(record: Mapping[str, Any], source: str = "<model record>")
         if not isinstance(settings, dict):
             raise InputError(source, "settings", "missing: the MIT LL model's settings")
         sha = record.get("sha256")
-        return MitllEncounterModel(settings_from_dict(settings, source), source=source,
-                                   expect_sha256=sha if isinstance(sha, str) else None)
+        return MitllEncounterModel(
+            settings_from_dict(settings, source),
+            source=source,
+            expect_sha256=sha if isinstance(sha, str) else None,
+        )
     raise InputError(source, "model", f"unknown model kind {kind!r} (known: random, mitll)")
 
 
@@ -62,8 +65,9 @@ def _global_state() -> tuple[object, object]:
     return random.getstate(), (legacy[0], legacy[1].tobytes(), *legacy[2:])  # type: ignore[index]
 
 
-def check_model(model: EncounterModel, seeds: Sequence[int] = SEEDS,
-                indices: Sequence[int] = INDICES) -> list[str]:
+def check_model(
+    model: EncounterModel, seeds: Sequence[int] = SEEDS, indices: Sequence[int] = INDICES
+) -> list[str]:
     """The problems of `model` against the contract (the module docstring); [] when none."""
     problems: list[str] = []
     before = _global_state()
@@ -92,8 +96,9 @@ def _without_id(encounter: Encounter) -> Encounter:
     return dataclasses.replace(encounter, id="")
 
 
-def _record_problems(model: EncounterModel,
-                     drawn: Mapping[tuple[int, int], Encounter]) -> list[str]:
+def _record_problems(
+    model: EncounterModel, drawn: Mapping[tuple[int, int], Encounter]
+) -> list[str]:
     record = model.to_dict()
     try:
         text = json.dumps(record, allow_nan=False, sort_keys=True)
@@ -108,6 +113,7 @@ def _record_problems(model: EncounterModel,
         problems.append("the model rebuilt from to_dict writes another record")
     for (s, i), enc in drawn.items():
         if sample(s, i, rebuilt) != enc:
-            problems.append(f"seed {s} index {i}: the model rebuilt from to_dict samples "
-                            "another encounter")
+            problems.append(
+                f"seed {s} index {i}: the model rebuilt from to_dict samples another encounter"
+            )
     return problems

@@ -113,8 +113,14 @@ class RandomEncounterModel:
 
     def check_aircraft(self, aircraft: AircraftData, source: str) -> None:
         cfg = self.config
-        check_envelope(aircraft, source, cfg.ownship_airspeed_mps, "ownship_airspeed_mps",
-                       cfg.ownship_altitude_m[0], "ownship_altitude_m")  # fmt: skip
+        check_envelope(
+            aircraft,
+            source,
+            cfg.ownship_airspeed_mps,
+            "ownship_airspeed_mps",
+            cfg.ownship_altitude_m[0],
+            "ownship_altitude_m",
+        )
 
     def sample(self, rng: np.random.Generator, *, encounter_id: str | None = None) -> Encounter:
         cfg = self.config
@@ -292,8 +298,9 @@ def model_from_toml(path: str | os.PathLike[str]) -> EncounterModel:
         from encounters.mitll.model import MitllEncounterModel
 
         return MitllEncounterModel.from_dict(data, path)
-    raise InputError(str(path), "kind", f"unknown model kind {kind!r} (known: "
-                     + ", ".join(MODEL_KINDS) + ")")
+    raise InputError(
+        str(path), "kind", f"unknown model kind {kind!r} (known: " + ", ".join(MODEL_KINDS) + ")"
+    )
 
 
 def shipped_models() -> list[tuple[str, str, str]]:
@@ -305,8 +312,14 @@ def shipped_models() -> list[tuple[str, str, str]]:
         kind = str(data.get("kind", "random"))
         text = data.get("description")
         if not isinstance(text, str) or not text:
-            text = (f"random encounter model: uniform distributions of the geometry at CPA "
-                    f"({path.name} documents them)") if kind == "random" else ""
+            text = (
+                (
+                    f"random encounter model: uniform distributions of the geometry at CPA "
+                    f"({path.name} documents them)"
+                )
+                if kind == "random"
+                else ""
+            )
         out.append((path.stem, kind, text))
     return out
 

@@ -56,9 +56,7 @@ def draw_scene(
         before = (min_leg_s, t_cpa - cfg.dogleg_clear_of_cpa_s)
         after = (t_cpa + cfg.dogleg_clear_of_cpa_s, total - min_leg_s)
         pick_before = rng.random() < 0.5
-        choices = [
-            r for r in ((before, after) if pick_before else (after, before)) if r[1] > r[0]
-        ]
+        choices = [r for r in ((before, after) if pick_before else (after, before)) if r[1] > r[0]]
         if choices:
             t_wp = uniform_in(rng, choices[0])
             legs = [(course, t_wp), (wrap_rad(course + turn), total - t_wp)]

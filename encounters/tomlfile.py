@@ -360,8 +360,9 @@ def _volume(t: _Table | None, default: Volume) -> Volume:
 def _reference(t: _Table | None) -> Reference | None:
     if t is None:
         return None
-    return Reference(t.number("latitude_deg"), t.number("longitude_deg"),
-                     t.number("altitude_m", 0.0))  # fmt: skip
+    return Reference(
+        t.number("latitude_deg"), t.number("longitude_deg"), t.number("altitude_m", 0.0)
+    )
 
 
 def _geometry(t: _Table | None) -> Geometry | None:
@@ -465,9 +466,11 @@ def encounter_to_dict(encounter: Encounter) -> dict[str, Any]:
     if e.geometry is not None:
         out["geometry"] = _geometry_dict(e.geometry)
     if e.reference is not None:
-        out["reference"] = {"latitude_deg": float(e.reference.latitude_deg),
-                            "longitude_deg": float(e.reference.longitude_deg),
-                            "altitude_m": float(e.reference.altitude_m)}  # fmt: skip
+        out["reference"] = {
+            "latitude_deg": float(e.reference.latitude_deg),
+            "longitude_deg": float(e.reference.longitude_deg),
+            "altitude_m": float(e.reference.altitude_m),
+        }
     out["intruders"] = [_intruder_dict(i) for i in e.intruders]
     return out
 

@@ -141,16 +141,17 @@ class _Checker:
     def above_ground(self, field: str, down_m: float, index: str = "[2]") -> None:
         """An intruder at or above the ground (altitude 0 at the reference point)."""
         if -down_m < GROUND_ALTITUDE_M:
-            raise self.fail(f"{field}{index}", f"altitude {-down_m:g} m (down = {down_m:g}) is "
-                            "below the ground (altitude 0)")  # fmt: skip
+            raise self.fail(
+                f"{field}{index}",
+                f"altitude {-down_m:g} m (down = {down_m:g}) is below the ground (altitude 0)",
+            )
 
     def altitude_floor(self, field: str, down_m: float) -> None:
         floor = self.aircraft.envelope.min_altitude_m
         if -down_m < floor:
             raise self.fail(
                 f"{field}[2]",
-                f"altitude {-down_m} m (down = {down_m}) is below the ownship's floor of "
-                f"{floor} m",
+                f"altitude {-down_m} m (down = {down_m}) is below the ownship's floor of {floor} m",
             )
 
 
@@ -236,18 +237,24 @@ def _run_length(c: _Checker, encounter: Encounter) -> None:
         points = (own.position_ned, *own.waypoints_ned)
         length = sum(math.dist(a[:2], b[:2]) for a, b in zip(points, points[1:], strict=False))
         air = "in calm air" if math.hypot(wind[0], wind[1]) == 0 else "in the encounter's wind"
-        raise c.fail("duration_s", f"{duration:g} s ends before the ownship's mission does: "
-                     f"{length:.0f} m take {mission:.1f} s at {own.airspeed_mps:g} m/s "
-                     f"airspeed {air}")  # fmt: skip
+        raise c.fail(
+            "duration_s",
+            f"{duration:g} s ends before the ownship's mission does: "
+            f"{length:.0f} m take {mission:.1f} s at {own.airspeed_mps:g} m/s "
+            f"airspeed {air}",
+        )
     nmac = (encounter.nmac.horizontal_m, encounter.nmac.vertical_m)
     for i, intr in enumerate(encounter.intruders):
         if intr.geometry is not None:
             continue
         cpa = closest_pass(own, intr, wind, duration, nmac, CPA_STEP_S)
         if cpa.t_cpa_s >= duration - 1e-6:
-            raise c.fail("duration_s", f"{duration:g} s ends before intruders[{i}] "
-                         f"({intr.id}) passes its closest approach: the range is still closing "
-                         f"at the end ({cpa.hmd_m:.0f} m)")  # fmt: skip
+            raise c.fail(
+                "duration_s",
+                f"{duration:g} s ends before intruders[{i}] "
+                f"({intr.id}) passes its closest approach: the range is still closing "
+                f"at the end ({cpa.hmd_m:.0f} m)",
+            )
 
 
 def _volume(c: _Checker, path: str, vol: Volume) -> None:
@@ -274,8 +281,7 @@ def _ownship(c: _Checker, own: OwnshipSpec, wind_h_mps: float, envelope: bool = 
     if envelope and not lo <= own.airspeed_mps <= hi:
         raise c.fail(
             "ownship.airspeed_mps",
-            f"{own.airspeed_mps} m/s is outside the ownship's {lo}..{hi} m/s "
-            f"({c.aircraft.name})",
+            f"{own.airspeed_mps} m/s is outside the ownship's {lo}..{hi} m/s ({c.aircraft.name})",
         )
     if wind_h_mps >= own.airspeed_mps:
         raise c.fail(
@@ -314,9 +320,11 @@ def check_reference(reference: Reference, source: str, field: str = "reference")
 
 def _reference(c: _Checker, ref: Reference, field: str = "reference") -> None:
     """The flat-earth mapping of the exports needs a latitude off the poles."""
-    bounds = (("latitude_deg", ref.latitude_deg, -89.0, 89.0, "deg"),
-              ("longitude_deg", ref.longitude_deg, -180.0, 180.0, "deg"),
-              ("altitude_m", ref.altitude_m, *REFERENCE_ALTITUDE_M, "m"))  # fmt: skip
+    bounds = (
+        ("latitude_deg", ref.latitude_deg, -89.0, 89.0, "deg"),
+        ("longitude_deg", ref.longitude_deg, -180.0, 180.0, "deg"),
+        ("altitude_m", ref.altitude_m, *REFERENCE_ALTITUDE_M, "m"),
+    )
     for key, value, low, high, unit in bounds:
         name = f"{field}.{key}"
         if isinstance(value, bool) or not isinstance(value, int | float):
@@ -503,9 +511,15 @@ def check_envelope(
     env = aircraft.envelope
     lo, hi = env.airspeed_mps
     if not lo <= airspeed_mps <= hi:
-        raise InputError(source, airspeed_key, f"{airspeed_mps:g} m/s is outside the "
-                         f"{aircraft.name}'s airspeeds [{lo:g}, {hi:g}] m/s")  # fmt: skip
+        raise InputError(
+            source,
+            airspeed_key,
+            f"{airspeed_mps:g} m/s is outside the {aircraft.name}'s airspeeds [{lo:g}, {hi:g}] m/s",
+        )
     if lowest_altitude_m < env.min_altitude_m:
         floor = env.min_altitude_m
-        raise InputError(source, altitude_key, f"{lowest_altitude_m:g} m is below the "
-                         f"{aircraft.name}'s altitude floor of {floor:g} m")  # fmt: skip
+        raise InputError(
+            source,
+            altitude_key,
+            f"{lowest_altitude_m:g} m is below the {aircraft.name}'s altitude floor of {floor:g} m",
+        )

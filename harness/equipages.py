@@ -139,35 +139,51 @@ _DAIDALUS = "harness.flight.daidalus"
 BUILT_IN: tuple[EquipageSpec, ...] = (
     EquipageSpec("none", f"{_PLANNERS}:build_none", label="unequipped"),
     EquipageSpec(
-        "local-level", f"{_PLANNERS}:build_local_level",
+        "local-level",
+        f"{_PLANNERS}:build_local_level",
         label="the local-level path planner of Sahawneh & Beard (2017)",
-        settings=f"{_FLIGHT}:LocalLevelSettings", defaults=f"{_FLIGHT}:local_level_defaults",
-        sensor_range=f"{_PLANNERS}:local_level_range", configure=f"{_CONFIGFILE}:local_level",
+        settings=f"{_FLIGHT}:LocalLevelSettings",
+        defaults=f"{_FLIGHT}:local_level_defaults",
+        sensor_range=f"{_PLANNERS}:local_level_range",
+        configure=f"{_CONFIGFILE}:local_level",
     ),
     EquipageSpec(
-        "local-level-wc", f"{_PLANNERS}:build_local_level_wc",
+        "local-level-wc",
+        f"{_PLANNERS}:build_local_level_wc",
         label="the local-level planner sized from the well-clear volume",
-        settings=f"{_FLIGHT}:LocalLevelSettings", defaults=f"{_FLIGHT}:local_level_wc_defaults",
-        sensor_range=f"{_PLANNERS}:local_level_range", configure=f"{_CONFIGFILE}:local_level",
+        settings=f"{_FLIGHT}:LocalLevelSettings",
+        defaults=f"{_FLIGHT}:local_level_wc_defaults",
+        sensor_range=f"{_PLANNERS}:local_level_range",
+        configure=f"{_CONFIGFILE}:local_level",
     ),
     EquipageSpec(
-        "mvp", f"{_PLANNERS}:build_mvp", label="Modified Voltage Potential (Eby 1994)",
-        settings=f"{_FLIGHT}:MvpSettings", defaults=f"{_FLIGHT}:mvp_defaults",
-        sensor_range=f"{_PLANNERS}:mvp_range", configure=f"{_CONFIGFILE}:mvp",
-        fit=f"{_FLIGHT}:fit_mvp", record=f"{_FLIGHT}:record_mvp",
+        "mvp",
+        f"{_PLANNERS}:build_mvp",
+        label="Modified Voltage Potential (Eby 1994)",
+        settings=f"{_FLIGHT}:MvpSettings",
+        defaults=f"{_FLIGHT}:mvp_defaults",
+        sensor_range=f"{_PLANNERS}:mvp_range",
+        configure=f"{_CONFIGFILE}:mvp",
+        fit=f"{_FLIGHT}:fit_mvp",
+        record=f"{_FLIGHT}:record_mvp",
     ),
     EquipageSpec(
-        "bands", f"{_PLANNERS}:build_bands",
+        "bands",
+        f"{_PLANNERS}:build_bands",
         label="DAIDALUS/DO-365-style heading and vertical-rate bands",
         settings="planner.resolution:ResolutionConfig",
         defaults=f"{_FLIGHT}:default_resolution_config",
-        sensor_range=f"{_PLANNERS}:bands_range", configure=f"{_CONFIGFILE}:resolver",
-        fit=f"{_FLIGHT}:resolver_limits", record=f"{_FLIGHT}:record_resolution",
+        sensor_range=f"{_PLANNERS}:bands_range",
+        configure=f"{_CONFIGFILE}:resolver",
+        fit=f"{_FLIGHT}:resolver_limits",
+        record=f"{_FLIGHT}:record_resolution",
     ),
     EquipageSpec(
-        "daidalus", f"{_DAIDALUS}:build_daidalus",
+        "daidalus",
+        f"{_DAIDALUS}:build_daidalus",
         label="NASA DAIDALUS v2.0.4 (its preferred resolution, flown as waypoints)",
-        settings=f"{_DAIDALUS}:DaidalusSettings", sensor_range=f"{_DAIDALUS}:sensor_range",
+        settings=f"{_DAIDALUS}:DaidalusSettings",
+        sensor_range=f"{_DAIDALUS}:sensor_range",
         provenance=f"{_DAIDALUS}:provenance",
     ),
 )
@@ -197,8 +213,10 @@ class NamedBuild:
 def external_spec(name: str, config_file: str) -> EquipageSpec:
     """The equipage an [equipage.NAME] table with a `command` defines."""
     return EquipageSpec(
-        name, NamedBuild(f"{EXTERNAL_MODULE}:build_external", name),
-        label=f"{name} (an external process)", settings=f"{EXTERNAL_MODULE}:ExternalSettings",
+        name,
+        NamedBuild(f"{EXTERNAL_MODULE}:build_external", name),
+        label=f"{name} (an external process)",
+        settings=f"{EXTERNAL_MODULE}:ExternalSettings",
         configure=f"{EXTERNAL_MODULE}:configure",
         source=EquipageSource("config", where=config_file),
     )
@@ -214,8 +232,9 @@ def resolve(ref: Ref, name: str = "") -> Any:
     try:
         module = importlib.import_module(module_name)
     except Exception as exc:  # noqa: BLE001 - any import failure is the plugin's problem
-        raise EquipageError(name or ref, f"cannot import {module_name}: "
-                            f"{type(exc).__name__}: {exc}") from None  # fmt: skip
+        raise EquipageError(
+            name or ref, f"cannot import {module_name}: {type(exc).__name__}: {exc}"
+        ) from None
     obj: Any = module
     for part in attribute.split("."):
         try:
@@ -250,11 +269,11 @@ def _plugin(name: str) -> EquipageSpec:
     if ep is None:
         raise EquipageError(name, f"unknown (known: {', '.join(known_names())})")
     dist = ep.dist
-    source = EquipageSource("plugin", dist.metadata["Name"] if dist else None,
-                            dist.version if dist else None, ep.value)  # fmt: skip
+    source = EquipageSource(
+        "plugin", dist.metadata["Name"] if dist else None, dist.version if dist else None, ep.value
+    )
     if name in EQUIPAGES:
-        raise EquipageError(name, f"{source.describe()} registers the name of a built-in "
-                            "equipage")  # fmt: skip
+        raise EquipageError(name, f"{source.describe()} registers the name of a built-in equipage")
     return spec_of(resolve(ep.value, name), name, source)
 
 
@@ -276,8 +295,9 @@ def spec_of(obj: Any, name: str, source: EquipageSource) -> EquipageSpec:
         except Exception as exc:  # noqa: BLE001 - the plugin's factory failed
             raise EquipageError(name, f"its factory raised {type(exc).__name__}: {exc}") from None
     if not isinstance(obj, EquipageSpec):
-        raise EquipageError(name, f"its factory gave a {type(obj).__name__}, not an "
-                            "EquipageSpec or a Planner class")  # fmt: skip
+        raise EquipageError(
+            name, f"its factory gave a {type(obj).__name__}, not an EquipageSpec or a Planner class"
+        )
     return dataclasses.replace(obj, name=name, label=obj.label or name, source=source)
 
 
@@ -363,8 +383,11 @@ def equipage_record(spec: EquipageSpec, settings: Any, loop: Any = None) -> dict
     one whose settings the loop config's built-in keys do not hold; its own provenance."""
     out: dict[str, Any] = {"label": spec.title, "source": spec.source.kind}
     if not spec.built_in:
-        out.update(distribution=spec.source.distribution, version=spec.source.version,
-                   where=spec.source.where)  # fmt: skip
+        out.update(
+            distribution=spec.source.distribution,
+            version=spec.source.version,
+            where=spec.source.where,
+        )
         files = module_files(spec)
         if files:
             out["sha256"] = files_sha256(files)

@@ -147,17 +147,19 @@ class Avoidance:
         self._avoiding = True
         waypoints: list[Vec3] = plan.waypoints_ned.tolist()
         return Decision(
-            threat_ids=tuple(
-                str(t.id) for t, flag in zip(current, threats, strict=True) if flag
-            ),
+            threat_ids=tuple(str(t.id) for t, flag in zip(current, threats, strict=True) if flag),
             waypoints_ned=tuple((w[0], w[1], w[2]) for w in waypoints),
             latency_s=latency,
             collision_free=bool(plan.collision_free),
         )
 
     def _threats(
-        self, own: OwnshipState, tracks: Sequence[Track], look_ahead_s: float,
-        velocity_ned: ArrayLike, w_f: Vec3,
+        self,
+        own: OwnshipState,
+        tracks: Sequence[Track],
+        look_ahead_s: float,
+        velocity_ned: ArrayLike,
+        w_f: Vec3,
     ) -> list[bool]:
         """Which tracks are threats: either test of detect_threats at the ownship's velocity,
         and while avoiding the entry test on the way straight back to w_f."""

@@ -29,8 +29,13 @@ from planner.resolution import GRAVITY_MPS2, FloatArray, ResolutionConfig, Resol
 from planner.volumes import protected_cylinder
 
 
-def project_turns(course_rad: float, speed_mps: float, targets_rad: FloatArray,
-                  turn_rate_rps: float, times_s: FloatArray) -> FloatArray:
+def project_turns(
+    course_rad: float,
+    speed_mps: float,
+    targets_rad: FloatArray,
+    turn_rate_rps: float,
+    times_s: FloatArray,
+) -> FloatArray:
     """Horizontal ownship displacement (k, t, 2) at `times_s` for each target heading, turning
     the short way at `turn_rate_rps` from `course_rad`, then straight."""
     delta = (targets_rad - course_rad + math.pi) % (2 * math.pi) - math.pi
@@ -70,11 +75,19 @@ class KinematicBands(Resolver):
         self.offsets: FloatArray = ((np.arange(n) - n // 2) * (2 * math.pi / n)).astype(np.float64)
         self.times = np.arange(0.0, cfg.look_ahead_s + 1e-9, cfg.time_step_s)
         self._cost: FloatArray = np.abs(self.offsets)[:, None] + np.array([0.0, 1.0, 1.0])[None] * (
-            cfg.vertical_cost_rad)  # (k, v): heading change, plus a climb's or descent's cost
+            cfg.vertical_cost_rad
+        )  # (k, v): heading change, plus a climb's or descent's cost
 
-    def resolve(self, position: FloatArray, own_vel: FloatArray, course_rad: float,
-                rel: FloatArray, intr_vel: FloatArray, ahead: NDArray[np.bool_],
-                back: FloatArray) -> tuple[float, float, bool]:
+    def resolve(
+        self,
+        position: FloatArray,
+        own_vel: FloatArray,
+        course_rad: float,
+        rel: FloatArray,
+        intr_vel: FloatArray,
+        ahead: NDArray[np.bool_],
+        back: FloatArray,
+    ) -> tuple[float, float, bool]:
         cfg = self.config
         speed = max(math.hypot(own_vel[0], own_vel[1]), 1.0)
         mission_course = math.atan2(back[1], back[0])

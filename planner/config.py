@@ -138,8 +138,17 @@ class PlannerConfig:
             ),
             "samples_per_edge": integer("samples_per_edge", self.samples_per_edge, 1),
         }
-        for name in ("k1", "k2", "k3", "c_L", "c_R", "c_z", "threat_buffer_horizontal_m",
-                     "threat_buffer_vertical_m", "min_height_m"):
+        for name in (
+            "k1",
+            "k2",
+            "k3",
+            "c_L",
+            "c_R",
+            "c_z",
+            "threat_buffer_horizontal_m",
+            "threat_buffer_vertical_m",
+            "min_height_m",
+        ):
             clean[name] = nonnegative_float(name, getattr(self, name))
         for name in OPTIONS:
             clean[name] = choice(name, getattr(self, name), get_args(OPTIONS[name]))

@@ -60,19 +60,22 @@ class LocalLevelPlanner:
         cfg = self.config
         self.graph, self._model, self._search = _built(cfg)
 
-    def edge_cost_terms(self, ownship: OwnshipState, tracks: Sequence[Track],
-                        w_s: ArrayLike, w_f: ArrayLike) -> EdgeCostTerms:
+    def edge_cost_terms(
+        self, ownship: OwnshipState, tracks: Sequence[Track], w_s: ArrayLike, w_f: ArrayLike
+    ) -> EdgeCostTerms:
         """Every term of every edge (unweighted) and the total (E21)."""
         return self._terms(ownship, tracks, w_s, w_f)[0]
 
-    def edge_costs(self, ownship: OwnshipState, tracks: Sequence[Track], w_s: ArrayLike,
-                   w_f: ArrayLike) -> tuple[NDArray[np.int64], FloatArray]:
+    def edge_costs(
+        self, ownship: OwnshipState, tracks: Sequence[Track], w_s: ArrayLike, w_f: ArrayLike
+    ) -> tuple[NDArray[np.int64], FloatArray]:
         """(edges E x 2, total cost of each edge), for checking the search against others."""
         terms = self._terms(ownship, tracks, w_s, w_f)[0]
         return self.graph.edges, terms.total
 
-    def plan(self, ownship: OwnshipState, tracks: Sequence[Track], w_s: ArrayLike,
-             w_f: ArrayLike) -> Plan:
+    def plan(
+        self, ownship: OwnshipState, tracks: Sequence[Track], w_s: ArrayLike, w_f: ArrayLike
+    ) -> Plan:
         """The least-cost avoidance path from the ownship toward w_f (from w_s), NED metres.
 
         Raises NoPath when no finite-cost path exists (it cannot with finite inputs: C_max is
@@ -84,14 +87,21 @@ class LocalLevelPlanner:
         edge_index = np.array(edges)
         sums = (terms.table[:, edge_index].sum(axis=1) * model.weights).tolist()
         local = graph.positions[nodes[1:-1]]
-        return Plan(waypoints_ned=frame.to_ned(local), node_path=tuple(nodes),
-                    edge_path=tuple(edges), times_s=model.level_numbers * level_time,
-                    cost=sums[TOTAL], cost_terms=dict(zip(TERMS, sums[:TOTAL], strict=True)),
-                    collision_free=not bool(terms.hit[edge_index].any()),
-                    waypoints_local=local, level_time_s=level_time)
+        return Plan(
+            waypoints_ned=frame.to_ned(local),
+            node_path=tuple(nodes),
+            edge_path=tuple(edges),
+            times_s=model.level_numbers * level_time,
+            cost=sums[TOTAL],
+            cost_terms=dict(zip(TERMS, sums[:TOTAL], strict=True)),
+            collision_free=not bool(terms.hit[edge_index].any()),
+            waypoints_local=local,
+            level_time_s=level_time,
+        )
 
-    def _terms(self, ownship: OwnshipState, tracks: Sequence[Track], w_s: ArrayLike,
-               w_f: ArrayLike) -> tuple[EdgeCostTerms, LocalFrame, float]:
+    def _terms(
+        self, ownship: OwnshipState, tracks: Sequence[Track], w_s: ArrayLike, w_f: ArrayLike
+    ) -> tuple[EdgeCostTerms, LocalFrame, float]:
         cfg = self.config
         model = self._model
         frame = LocalFrame(ownship.position_ned, ownship.heading_rad)  # E16

@@ -75,8 +75,9 @@ def maneuver_cost(direction: FloatArray, config: PlannerConfig) -> FloatArray:
     lateral = direction[:, 1]
     left = np.where(lateral <= 0.0, -lateral, 0.0)
     right = np.where(lateral > 0.0, lateral, 0.0)
-    result: FloatArray = (config.c_L * left**2 + config.c_R * right**2
-                          + config.c_z * direction[:, 2] ** 2)
+    result: FloatArray = (
+        config.c_L * left**2 + config.c_R * right**2 + config.c_z * direction[:, 2] ** 2
+    )
     return result
 
 
@@ -136,8 +137,9 @@ class CostModel:
         self.descent_edges = np.flatnonzero(end_z > 0.0)
         self.descent_end_z = end_z[self.descent_edges]
         # Fixed per graph: the floor matters only above the lowest descent end.
-        self.descent_z_max = (float(self.descent_end_z.max()) if self.descent_edges.size
-                              else -math.inf)
+        self.descent_z_max = (
+            float(self.descent_end_z.max()) if self.descent_edges.size else -math.inf
+        )
         # A cycle's table starts as a copy of this one (the per-graph rows filled in).
         self.blank = np.zeros((TOTAL + 1, graph.num_edges))
         self.blank[LENGTH] = self.length
@@ -148,16 +150,25 @@ class CostModel:
         # edge steps), so that one broadcast gives p_q - c_q, A and B (see _swept): the
         # point, whether the intruder's position is subtracted, the multiple of T.
         samples, edges = smp.points_xyz.shape[1], flight
-        self.stacked_points = np.concatenate((smp.points_xyz, smp.start.T, smp.step.T),
-                                             axis=1)[:, None, :]
+        self.stacked_points = np.concatenate((smp.points_xyz, smp.start.T, smp.step.T), axis=1)[
+            :, None, :
+        ]
         self.stacked_mask = np.concatenate((np.ones(samples + edges), np.zeros(edges)))
-        self.stacked_fraction = np.concatenate((smp.sample_fraction, smp.start_fraction,
-                                                np.ones(edges)))
+        self.stacked_fraction = np.concatenate(
+            (smp.sample_fraction, smp.start_fraction, np.ones(edges))
+        )
         self.columns = (samples, samples + edges)
         self.minus_plus = np.array([-1.0, 1.0])[:, None, None, None]
 
-    def evaluate(self, intruder_pos: FloatArray, intruder_vel: FloatArray, level_time_s: float,
-                 w_s: FloatArray, w_f: FloatArray, floor_z: float = math.inf) -> EdgeCostTerms:
+    def evaluate(
+        self,
+        intruder_pos: FloatArray,
+        intruder_vel: FloatArray,
+        level_time_s: float,
+        w_s: FloatArray,
+        w_f: FloatArray,
+        floor_z: float = math.inf,
+    ) -> EdgeCostTerms:
         """All terms for intruders at local positions (n, 3) moving at local velocities (n, 3)
         (already relative if so configured), T = `level_time_s`, local waypoints w_s, w_f;
         an edge ending below the start and below the local z `floor_z` costs more than any
@@ -197,8 +208,9 @@ class CostModel:
             # is worse than any intruder's volume.
             out[COLLISION, below] += cfg.C_max * self.graph.m * (n + 1)
             hit[below] = True
-        np.take(deviation(self.node_points, w_s, w_f), self.deviation_node,
-                out=out[DEVIATION, :flight])  # E18
+        np.take(
+            deviation(self.node_points, w_s, w_f), self.deviation_node, out=out[DEVIATION, :flight]
+        )  # E18
         if cfg.destination_cost == "distance":
             rest = w_f - self.final_points
             np.sqrt(np.einsum("ij,ij->i", rest, rest), out=out[DESTINATION, flight:])
@@ -210,8 +222,9 @@ class CostModel:
         total += out[DESTINATION]
         return EdgeCostTerms(out, hit)
 
-    def _swept(self, pos: FloatArray, vel: FloatArray, level_time_s: float
-               ) -> tuple[FloatArray, NDArray[np.bool_]]:
+    def _swept(
+        self, pos: FloatArray, vel: FloatArray, level_time_s: float
+    ) -> tuple[FloatArray, NDArray[np.bool_]]:
         """The samples' squared distances (n, E' S) to intruders at pos moving at vel
         ((3, n, 1) each; E10, E11), and whether each (intruder, flight edge) pair enters the
         cylinder at some instant of the edge interval.

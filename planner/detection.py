@@ -59,9 +59,14 @@ class ThreatReport:
         return len(self.track_ids)
 
 
-def detect_threats(ownship: OwnshipState, tracks: Sequence[Track],
-                   config: PlannerConfig | None = None, *, look_ahead_s: float | None = None,
-                   ownship_velocity_ned: ArrayLike | None = None) -> ThreatReport:
+def detect_threats(
+    ownship: OwnshipState,
+    tracks: Sequence[Track],
+    config: PlannerConfig | None = None,
+    *,
+    look_ahead_s: float | None = None,
+    ownship_velocity_ned: ArrayLike | None = None,
+) -> ThreatReport:
     """Both tests of each track against the ownship, both at constant velocity.
 
     The threat cylinder has radius d_s + threat_buffer_horizontal_m and half-height
@@ -75,35 +80,50 @@ def detect_threats(ownship: OwnshipState, tracks: Sequence[Track],
     """
     cfg = config if config is not None else PlannerConfig()
     horizon = cfg.look_ahead_s(ownship.speed_mps) if look_ahead_s is None else look_ahead_s
-    t_cpa, miss_x, miss_y, vertical, entering = _cpa_rows(ownship, tracks, cfg, horizon,
-                                                          ownship_velocity_ned)
+    t_cpa, miss_x, miss_y, vertical, entering = _cpa_rows(
+        ownship, tracks, cfg, horizon, ownship_velocity_ned
+    )
     radius = planning_cylinder(cfg).radius_m + cfg.threat_buffer_horizontal_m
     half_height = planning_cylinder(cfg).half_height_m + cfg.threat_buffer_vertical_m
     t_arr = np.array(t_cpa, dtype=np.float64)
     # np.hypot, not math.hypot: the two can round differently
     horizontal = np.hypot(np.array(miss_x, dtype=np.float64), np.array(miss_y, dtype=np.float64))
     vertical_arr = np.array(vertical, dtype=np.float64)
-    threat = ((t_arr >= 0.0) & (t_arr <= horizon)
-              & (horizontal < radius) & (vertical_arr < half_height))
+    threat = (
+        (t_arr >= 0.0) & (t_arr <= horizon) & (horizontal < radius) & (vertical_arr < half_height)
+    )
     entering_arr = np.array(entering, dtype=np.bool_)
     for array in (t_arr, horizontal, vertical_arr, threat, entering_arr):
         array.flags.writeable = False
-    return ThreatReport(tuple(t.id for t in tracks), t_arr, horizontal, vertical_arr, threat,
-                        entering_arr, float(horizon))
+    return ThreatReport(
+        tuple(t.id for t in tracks),
+        t_arr,
+        horizontal,
+        vertical_arr,
+        threat,
+        entering_arr,
+        float(horizon),
+    )
 
 
-def conflict_flags(ownship: OwnshipState, tracks: Sequence[Track], config: PlannerConfig,
-                   look_ahead_s: float, ownship_velocity_ned: ArrayLike) -> list[bool]:
+def conflict_flags(
+    ownship: OwnshipState,
+    tracks: Sequence[Track],
+    config: PlannerConfig,
+    look_ahead_s: float,
+    ownship_velocity_ned: ArrayLike,
+) -> list[bool]:
     """detect_threats(...).conflicts as plain bools (the same tests on the same floats,
     without the report's arrays): for avoidance at each update."""
-    t_cpa, miss_x, miss_y, vertical, entering = _cpa_rows(ownship, tracks, config,
-                                                          look_ahead_s, ownship_velocity_ned)
+    t_cpa, miss_x, miss_y, vertical, entering = _cpa_rows(
+        ownship, tracks, config, look_ahead_s, ownship_velocity_ned
+    )
     radius = planning_cylinder(config).radius_m + config.threat_buffer_horizontal_m
     half_height = planning_cylinder(config).half_height_m + config.threat_buffer_vertical_m
-    return [entered or (0.0 <= t <= look_ahead_s and v < half_height
-                        and _inside_radius(mx, my, radius))
-            for t, mx, my, v, entered in zip(t_cpa, miss_x, miss_y, vertical, entering,
-                                             strict=True)]
+    return [
+        entered or (0.0 <= t <= look_ahead_s and v < half_height and _inside_radius(mx, my, radius))
+        for t, mx, my, v, entered in zip(t_cpa, miss_x, miss_y, vertical, entering, strict=True)
+    ]
 
 
 def _inside_radius(x: float, y: float, radius: float) -> bool:
@@ -116,9 +136,13 @@ def _inside_radius(x: float, y: float, radius: float) -> bool:
     return bool(np.hypot(x, y) < radius)
 
 
-def _cpa_rows(ownship: OwnshipState, tracks: Sequence[Track], cfg: PlannerConfig,
-              horizon: float, ownship_velocity_ned: ArrayLike | None
-              ) -> tuple[list[float], list[float], list[float], list[float], list[bool]]:
+def _cpa_rows(
+    ownship: OwnshipState,
+    tracks: Sequence[Track],
+    cfg: PlannerConfig,
+    horizon: float,
+    ownship_velocity_ned: ArrayLike | None,
+) -> tuple[list[float], list[float], list[float], list[float], list[bool]]:
     """Per track: t_cpa, the horizontal miss's x and y, the vertical miss, and the entry
     test (detect_threats' tests before their arrays)."""
     if not math.isfinite(horizon) or horizon < 0.0:
@@ -153,28 +177,51 @@ def _cpa_rows(ownship: OwnshipState, tracks: Sequence[Track], cfg: PlannerConfig
     return t_cpa, miss_x, miss_y, vertical, entering
 
 
-def entry_conflicts(ownship: OwnshipState, tracks: Sequence[Track], config: PlannerConfig,
-                    look_ahead_s: float, ownship_velocity_ned: ArrayLike) -> NDArray[np.bool_]:
+def entry_conflicts(
+    ownship: OwnshipState,
+    tracks: Sequence[Track],
+    config: PlannerConfig,
+    look_ahead_s: float,
+    ownship_velocity_ned: ArrayLike,
+) -> NDArray[np.bool_]:
     """detect_threats(...).enters_volume alone (the same computation, without the CPA
     test), for a look-ahead already checked."""
-    return np.array(entry_flags(ownship, tracks, config, look_ahead_s, ownship_velocity_ned),
-                    dtype=np.bool_).reshape(len(tracks))
+    return np.array(
+        entry_flags(ownship, tracks, config, look_ahead_s, ownship_velocity_ned), dtype=np.bool_
+    ).reshape(len(tracks))
 
 
-def entry_flags(ownship: OwnshipState, tracks: Sequence[Track], config: PlannerConfig,
-                look_ahead_s: float, ownship_velocity_ned: ArrayLike) -> list[bool]:
+def entry_flags(
+    ownship: OwnshipState,
+    tracks: Sequence[Track],
+    config: PlannerConfig,
+    look_ahead_s: float,
+    ownship_velocity_ned: ArrayLike,
+) -> list[bool]:
     """entry_conflicts as plain bools."""
     ovx, ovy, ovz = vector3("ownship_velocity_ned", ownship_velocity_ned)
     ox, oy, oz = ownship.position_ned
     radius = planning_cylinder(config).radius_m + config.threat_buffer_horizontal_m
     half_height = planning_cylinder(config).half_height_m + config.threat_buffer_vertical_m
-    return [_enters(tp[0] - ox, tp[1] - oy, tp[2] - oz, tv[0] - ovx, tv[1] - ovy, tv[2] - ovz,
-                    look_ahead_s, radius, half_height)
-            for tp, tv in ((t.position_ned, t.velocity_ned) for t in tracks)]
+    return [
+        _enters(
+            tp[0] - ox,
+            tp[1] - oy,
+            tp[2] - oz,
+            tv[0] - ovx,
+            tv[1] - ovy,
+            tv[2] - ovz,
+            look_ahead_s,
+            radius,
+            half_height,
+        )
+        for tp, tv in ((t.position_ned, t.velocity_ned) for t in tracks)
+    ]
 
 
-def linear_conflicts(p: FloatArray, v: FloatArray, horizon_s: float, radius_m: float,
-                     half_height_m: float) -> NDArray[np.bool_]:
+def linear_conflicts(
+    p: FloatArray, v: FloatArray, horizon_s: float, radius_m: float, half_height_m: float
+) -> NDArray[np.bool_]:
     """For relative positions p (n, 3) moving at v (n, 3): is |p_h + v_h t| < radius_m and
     |p_z + v_z t| < half_height_m at some t in [0, horizon_s]? (The horizontal and the
     vertical interval of t, intersected.) A few rows go through plain floats, many through
@@ -184,15 +231,29 @@ def linear_conflicts(p: FloatArray, v: FloatArray, horizon_s: float, radius_m: f
         rows_v = np.asarray(v, dtype=np.float64).tolist()
         # NaN or inf (a diverged ownship): numpy's NaN rules, not max()'s, decide
         if math.isfinite(sum(map(sum, rows_p)) + sum(map(sum, rows_v))):
-            return np.array([_enters(pr[0], pr[1], pr[2], vr[0], vr[1], vr[2], horizon_s,
-                                     radius_m, half_height_m)
-                             for pr, vr in zip(rows_p, rows_v, strict=True)],
-                            dtype=np.bool_).reshape(p.shape[0])
+            return np.array(
+                [
+                    _enters(
+                        pr[0], pr[1], pr[2], vr[0], vr[1], vr[2], horizon_s, radius_m, half_height_m
+                    )
+                    for pr, vr in zip(rows_p, rows_v, strict=True)
+                ],
+                dtype=np.bool_,
+            ).reshape(p.shape[0])
     return linear_conflicts_array(p, v, horizon_s, radius_m, half_height_m)
 
 
-def _enters(px: float, py: float, pz: float, vx: float, vy: float, vz: float,
-            horizon_s: float, radius_m: float, half_height_m: float) -> bool:
+def _enters(
+    px: float,
+    py: float,
+    pz: float,
+    vx: float,
+    vy: float,
+    vz: float,
+    horizon_s: float,
+    radius_m: float,
+    half_height_m: float,
+) -> bool:
     """linear_conflicts for one row, in plain floats (the array form's operations, in its
     order)."""
     a = vx * vx + vy * vy
@@ -222,8 +283,9 @@ def _enters(px: float, py: float, pz: float, vx: float, vy: float, vz: float,
     return lo < hi
 
 
-def linear_conflicts_array(p: FloatArray, v: FloatArray, horizon_s: float, radius_m: float,
-                           half_height_m: float) -> NDArray[np.bool_]:
+def linear_conflicts_array(
+    p: FloatArray, v: FloatArray, horizon_s: float, radius_m: float, half_height_m: float
+) -> NDArray[np.bool_]:
     """linear_conflicts over numpy arrays (any number of rows)."""
     a = v[:, 0] ** 2 + v[:, 1] ** 2
     b = 2.0 * (p[:, 0] * v[:, 0] + p[:, 1] * v[:, 1])

@@ -45,8 +45,9 @@ class ManeuverGraph:
             reach = q * (2**level - 1)
             for j in range(-reach, reach + 1):
                 heading = j * self.psi_d / 2 ** (level - 1)
-                positions.append((level * self.r * math.cos(heading),
-                                  level * self.r * math.sin(heading), 0.0))
+                positions.append(
+                    (level * self.r * math.cos(heading), level * self.r * math.sin(heading), 0.0)
+                )
                 index[(level, HORIZONTAL, j)] = len(levels)
                 levels.append(level)
                 kinds.append(HORIZONTAL)

@@ -49,9 +49,15 @@ MvpMode = Literal["both", "horizontal", "vertical"]
 MVP_MODES: tuple[str, ...] = ("both", "horizontal", "vertical")
 
 
-def mvp_velocity_change(rel: FloatArray, intr_vel: FloatArray, own_vel: FloatArray,
-                        course_rad: float, radius_m: float, half_height_m: float,
-                        look_ahead_s: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+def mvp_velocity_change(
+    rel: FloatArray,
+    intr_vel: FloatArray,
+    own_vel: FloatArray,
+    course_rad: float,
+    radius_m: float,
+    half_height_m: float,
+    look_ahead_s: float,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Per intruder (rows of rel, intr_vel), the (horizontal (n, 2), vertical (n,)) velocity
     change that moves its CPA to the protected volume's edge (zero where it is outside), and
     the time it is resolved at (t_cpa within [1 s, look-ahead])."""
@@ -86,8 +92,9 @@ class ModifiedVoltagePotential(Resolver):
         # the vertical resolution being flown: (since, down then, rate, down aimed at), NED
         self._flying: tuple[float, float, float, float] | None = None
 
-    def update(self, time_s: float, ownship: OwnshipMotion, tracks: Sequence[Track],
-               w_s: Vec3, w_f: Vec3) -> Decision:
+    def update(
+        self, time_s: float, ownship: OwnshipMotion, tracks: Sequence[Track], w_s: Vec3, w_f: Vec3
+    ) -> Decision:
         self._time_s, self._leg = time_s, (w_s, w_f)
         decision = super().update(time_s, ownship, tracks, w_s, w_f)
         if decision.waypoints_ned is None:  # released: the mission's profile commands again
@@ -119,9 +126,16 @@ class ModifiedVoltagePotential(Resolver):
         rate = speed_mps * float(w_f[2] - w_s[2]) / math.sqrt(length2) if rho < 1.0 else 0.0
         return down, rate
 
-    def resolve(self, position: FloatArray, own_vel: FloatArray, course_rad: float,
-                rel: FloatArray, intr_vel: FloatArray, ahead: NDArray[np.bool_],
-                back: FloatArray) -> tuple[float, float, bool]:
+    def resolve(
+        self,
+        position: FloatArray,
+        own_vel: FloatArray,
+        course_rad: float,
+        rel: FloatArray,
+        intr_vel: FloatArray,
+        ahead: NDArray[np.bool_],
+        back: FloatArray,
+    ) -> tuple[float, float, bool]:
         cfg = self.config
         speed = math.hypot(own_vel[0], own_vel[1])
         down, rate_now = self.commanded_vertical(position, speed)
@@ -131,9 +145,15 @@ class ModifiedVoltagePotential(Resolver):
         vel = np.array([own_vel[0], own_vel[1], rate_now])
         rel_c = rel + np.array([0.0, 0.0, float(position[2]) - down])
         volume = protected_cylinder(cfg)
-        dv_h, dv_z, t = mvp_velocity_change(rel_c[ahead], intr_vel[ahead], vel, course_rad,
-                                         volume.radius_m, volume.half_height_m,
-                                         cfg.look_ahead_s)
+        dv_h, dv_z, t = mvp_velocity_change(
+            rel_c[ahead],
+            intr_vel[ahead],
+            vel,
+            course_rad,
+            volume.radius_m,
+            volume.half_height_m,
+            cfg.look_ahead_s,
+        )
         new = vel.copy()
         if self.mode != "vertical":
             new[:2] += dv_h.sum(axis=0)

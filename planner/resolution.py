@@ -73,9 +73,17 @@ class ResolutionConfig:
     min_height_m: float = 60.0
 
     def __post_init__(self) -> None:
-        for name in ("protected_horizontal_m", "protected_vertical_m", "look_ahead_s",
-                     "sensor_range_m", "climb_rate_mps", "leg_m", "heading_step_rad",
-                     "time_step_s", "min_height_m"):
+        for name in (
+            "protected_horizontal_m",
+            "protected_vertical_m",
+            "look_ahead_s",
+            "sensor_range_m",
+            "climb_rate_mps",
+            "leg_m",
+            "heading_step_rad",
+            "time_step_s",
+            "min_height_m",
+        ):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise PlannerInputError(name, f"must be a positive number, got {value!r}")
@@ -84,12 +92,24 @@ class ResolutionConfig:
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise PlannerInputError(name, f"must be a number >= 0, got {value!r}")
         if not 0.0 < self.bank_limit_rad < 0.5 * math.pi:
-            raise PlannerInputError("bank_limit_rad", f"must be in (0, pi/2), got "
-                                                      f"{self.bank_limit_rad!r}")
-        for name in ("protected_horizontal_m", "protected_vertical_m", "look_ahead_s",
-                     "sensor_range_m", "climb_rate_mps", "leg_m", "heading_step_rad",
-                     "time_step_s", "threat_hold_s", "coast_s", "vertical_cost_rad",
-                     "bank_limit_rad", "min_height_m"):
+            raise PlannerInputError(
+                "bank_limit_rad", f"must be in (0, pi/2), got {self.bank_limit_rad!r}"
+            )
+        for name in (
+            "protected_horizontal_m",
+            "protected_vertical_m",
+            "look_ahead_s",
+            "sensor_range_m",
+            "climb_rate_mps",
+            "leg_m",
+            "heading_step_rad",
+            "time_step_s",
+            "threat_hold_s",
+            "coast_s",
+            "vertical_cost_rad",
+            "bank_limit_rad",
+            "min_height_m",
+        ):
             object.__setattr__(self, name, float(getattr(self, name)))
 
     def to_dict(self) -> dict[str, object]:
@@ -117,8 +137,9 @@ class TrackMemory:
         return out
 
 
-def relative_states(own_position: FloatArray, tracks: Sequence[Track]
-                    ) -> tuple[FloatArray, FloatArray]:
+def relative_states(
+    own_position: FloatArray, tracks: Sequence[Track]
+) -> tuple[FloatArray, FloatArray]:
     """(positions relative to the ownship, intruder velocities), (n, 3) each."""
     n = len(tracks)
     pos = np.array([t.position_ned for t in tracks], dtype=np.float64).reshape(n, 3)
@@ -126,17 +147,20 @@ def relative_states(own_position: FloatArray, tracks: Sequence[Track]
     return pos - own_position, vel
 
 
-def conflicts(rel_pos: FloatArray, intr_vel: FloatArray, own_vel: FloatArray,
-              cfg: ResolutionConfig) -> NDArray[np.bool_]:
+def conflicts(
+    rel_pos: FloatArray, intr_vel: FloatArray, own_vel: FloatArray, cfg: ResolutionConfig
+) -> NDArray[np.bool_]:
     """Which intruders enter the protected volume within the look-ahead, both flying
     straight (planner.detection's entry test)."""
     volume = protected_cylinder(cfg)
-    return linear_conflicts(rel_pos, intr_vel - own_vel, cfg.look_ahead_s, volume.radius_m,
-                            volume.half_height_m)
+    return linear_conflicts(
+        rel_pos, intr_vel - own_vel, cfg.look_ahead_s, volume.radius_m, volume.half_height_m
+    )
 
 
-def rejoin_velocity(position: FloatArray, speed_mps: float, w_f: Vec3,
-                    climb_rate_mps: float) -> FloatArray:
+def rejoin_velocity(
+    position: FloatArray, speed_mps: float, w_f: Vec3, climb_rate_mps: float
+) -> FloatArray:
     """Straight back to w_f at the ground speed, climbing or descending toward its altitude
     (at most the climb limit)."""
     back = np.asarray(w_f, dtype=float) - position
@@ -146,8 +170,13 @@ def rejoin_velocity(position: FloatArray, speed_mps: float, w_f: Vec3,
     return v
 
 
-def resolution_waypoints(position: FloatArray, course_rad: float, target_down_m: float,
-                         speed_mps: float, cfg: ResolutionConfig) -> tuple[Vec3, ...]:
+def resolution_waypoints(
+    position: FloatArray,
+    course_rad: float,
+    target_down_m: float,
+    speed_mps: float,
+    cfg: ResolutionConfig,
+) -> tuple[Vec3, ...]:
     """Waypoints that fly `course_rad` to the altitude `target_down_m` (NED; never below
     min_height_m above the origin): one where the climb or descent ends at the climb
     limit (at least 10 s on), one a leg beyond at that altitude."""
@@ -183,8 +212,9 @@ class Resolver:
         self._last_conflict_s = -math.inf
         self._held: tuple[float, float] | None = None  # (course, target down) being flown
 
-    def update(self, time_s: float, ownship: OwnshipMotion, tracks: Sequence[Track],
-               w_s: Vec3, w_f: Vec3) -> Decision:
+    def update(
+        self, time_s: float, ownship: OwnshipMotion, tracks: Sequence[Track], w_s: Vec3, w_f: Vec3
+    ) -> Decision:
         cfg = self.config
         current = self.memory.predicted(time_s, tracks)
         if not current:
@@ -207,8 +237,9 @@ class Resolver:
         if self.holds and self._held is not None and not ahead.any():
             (course, target), resolved = self._held, True
         else:
-            course, target, resolved = self.resolve(position, own_vel, float(ownship.course_rad),
-                                                  rel, intr_vel, ahead, back)
+            course, target, resolved = self.resolve(
+                position, own_vel, float(ownship.course_rad), rel, intr_vel, ahead, back
+            )
         self._held = (course, target)
         waypoints = resolution_waypoints(position, course, target, speed, cfg)
         return Decision(
@@ -218,7 +249,14 @@ class Resolver:
             collision_free=bool(resolved),
         )
 
-    def resolve(self, position: FloatArray, own_vel: FloatArray, course_rad: float,
-                rel: FloatArray, intr_vel: FloatArray, ahead: NDArray[np.bool_],
-                back: FloatArray) -> tuple[float, float, bool]:
+    def resolve(
+        self,
+        position: FloatArray,
+        own_vel: FloatArray,
+        course_rad: float,
+        rel: FloatArray,
+        intr_vel: FloatArray,
+        ahead: NDArray[np.bool_],
+        back: FloatArray,
+    ) -> tuple[float, float, bool]:
         raise NotImplementedError

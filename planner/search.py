@@ -37,17 +37,19 @@ class GraphSearch:
         self._indptr = self.indptr.tolist()
         self._targets = dst.tolist()
         # Each node's (edge, target) pairs, for the Python Dijkstra.
-        self._out_edges = [[(e, self._targets[e]) for e in range(self._indptr[node],
-                                                                 self._indptr[node + 1])]
-                           for node in range(n)]
+        self._out_edges = [
+            [(e, self._targets[e]) for e in range(self._indptr[node], self._indptr[node + 1])]
+            for node in range(n)
+        ]
         self._sources = src.tolist()
         self._source_array = src
         self.edge_of = np.full((n, n), -1, dtype=np.int64)
         self.edge_of[src, dst] = np.arange(graph.num_edges)
         # For "levels": edges grouped by target level, sorted by target within a group.
         levels = graph.levels
-        self._groups: list[tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64],
-                                 NDArray[np.int64]]] = []
+        self._groups: list[
+            tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]
+        ] = []
         for level in range(1, graph.m + 2):
             edge_ids = np.flatnonzero(levels[dst] == level)
             edge_ids = edge_ids[np.argsort(dst[edge_ids], kind="stable")]
@@ -99,10 +101,12 @@ class GraphSearch:
         import scipy.sparse  # type: ignore[import-untyped]  # only this search needs scipy
         import scipy.sparse.csgraph  # type: ignore[import-untyped]
 
-        matrix = scipy.sparse.csr_matrix((costs, self.indices, self.indptr),
-                                         shape=(self.num_nodes, self.num_nodes))
-        dist, pred = scipy.sparse.csgraph.dijkstra(matrix, indices=self.source_node,
-                                                   return_predecessors=True)
+        matrix = scipy.sparse.csr_matrix(
+            (costs, self.indices, self.indptr), shape=(self.num_nodes, self.num_nodes)
+        )
+        dist, pred = scipy.sparse.csgraph.dijkstra(
+            matrix, indices=self.source_node, return_predecessors=True
+        )
         goal = self.target_node
         if not math.isfinite(float(dist[goal])):
             raise NoPath("no finite-cost path to the destination")

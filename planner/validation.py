@@ -74,9 +74,14 @@ def vector3(field: str, value: object) -> Vector3:
 def is_clean3(value: object) -> bool:
     """Whether `value` is a tuple of three finite Python floats (what vector3 gives): the
     hot paths take such values as they are."""
-    return (type(value) is tuple and len(value) == 3 and type(value[0]) is float
-            and type(value[1]) is float and type(value[2]) is float
-            and math.isfinite(value[0] + value[1] + value[2]))
+    return (
+        type(value) is tuple
+        and len(value) == 3
+        and type(value[0]) is float
+        and type(value[1]) is float
+        and type(value[2]) is float
+        and math.isfinite(value[0] + value[1] + value[2])
+    )
 
 
 def point3(field: str, value: object) -> NDArray[np.float64]:

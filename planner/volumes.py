@@ -70,8 +70,9 @@ def fallback_configs(config: _C, volumes_m: Sequence[tuple[float, float]]) -> tu
 def fallback_cylinders(volumes_m: Sequence[tuple[float, float]]) -> tuple[Cylinder, ...]:
     """The collision volumes of `fallback_configs`: each pair's planning cylinder (radius d_s,
     half-height h_s / 2)."""
-    return tuple(planning_cylinder(SimpleNamespace(d_s=float(d), h_s=float(h)))
-                 for d, h in volumes_m)
+    return tuple(
+        planning_cylinder(SimpleNamespace(d_s=float(d), h_s=float(h))) for d, h in volumes_m
+    )
 
 
 def protected_cylinder(config: _Protected) -> Cylinder:
@@ -84,10 +85,14 @@ def settings_cylinder(settings: Mapping[str, Any]) -> tuple[str, Cylinder] | Non
     """("planning" | "protected", its cylinder) of a planner's or a resolver's settings as a
     manifest holds them (their to_dict keys), by the functions above; None for neither."""
     if "d_s" in settings and "h_s" in settings:
-        return "planning", planning_cylinder(SimpleNamespace(
-            d_s=float(settings["d_s"]), h_s=float(settings["h_s"])))
+        return "planning", planning_cylinder(
+            SimpleNamespace(d_s=float(settings["d_s"]), h_s=float(settings["h_s"]))
+        )
     if "protected_horizontal_m" in settings and "protected_vertical_m" in settings:
-        return "protected", protected_cylinder(SimpleNamespace(
-            protected_horizontal_m=float(settings["protected_horizontal_m"]),
-            protected_vertical_m=float(settings["protected_vertical_m"])))
+        return "protected", protected_cylinder(
+            SimpleNamespace(
+                protected_horizontal_m=float(settings["protected_horizontal_m"]),
+                protected_vertical_m=float(settings["protected_vertical_m"]),
+            )
+        )
     return None

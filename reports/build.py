@@ -157,8 +157,7 @@ def _model_fact(manifest: Manifest) -> str:
     model = source.model or {}
     fact = ", ".join(f"{k} = {model[k]}" for k in ("name", "model") if k in model)
     if "parameter_file" in model:
-        fact += (f"; parameter file {model['parameter_file']} "
-                 f"(sha256 {model.get('sha256')})")
+        fact += f"; parameter file {model['parameter_file']} (sha256 {model.get('sha256')})"
     return fact + " (parameters below)"
 
 
@@ -176,12 +175,20 @@ def run_facts(run: RunData) -> list[tuple[str, str]]:
         ("Seeding", _text(spec.seeding)),
         ("Versions", _text(m.versions)),
         ("Date", _text(m.time)),
-        ("Wall time (s)", html.format_value(elapsed) + " (start to last part written)"
-         if elapsed is not None else "\u2013"),
-        ("Runs stored", f"{html.counted(len(rows), 'row')}, "
-                        f"{html.counted(rows['encounter_id'].nunique(), 'encounter')}, "
-                        f"equipages: {', '.join(sorted(map(str, pd.unique(rows['equipage']))))}"
-                        if len(rows) else "none"),
+        (
+            "Wall time (s)",
+            html.format_value(elapsed) + " (start to last part written)"
+            if elapsed is not None
+            else "\u2013",
+        ),
+        (
+            "Runs stored",
+            f"{html.counted(len(rows), 'row')}, "
+            f"{html.counted(rows['encounter_id'].nunique(), 'encounter')}, "
+            f"equipages: {', '.join(sorted(map(str, pd.unique(rows['equipage']))))}"
+            if len(rows)
+            else "none",
+        ),
     ]
     wall = rows_of(run.rows).frame(["wall_time_s"])
     if len(rows) and "wall_time_s" in wall:
@@ -212,31 +219,41 @@ def notices(rows: pd.DataFrame) -> list[str]:
     """What the reader must know first: an empty batch, a batch where every run failed (a few
     failures are a caveat of the headline)."""
     if rows.empty:
-        return ["This batch holds no encounters: parts/ has no rows, so nothing was flown and "
-                "there are no statistics."]
+        return [
+            "This batch holds no encounters: parts/ has no rows, so nothing was flown and "
+            "there are no statistics."
+        ]
     failed = rows[rows["status"] != "ok"]
     if len(failed) < len(rows):
         return []
-    statuses = ", ".join(f"{s} {n}" for s, n in failed["status"].value_counts().sort_index()
-                         .items())
-    return [f"Every one of the {len(rows)} runs failed ({statuses}): there are no "
-            "statistics. The failures table below gives each error."]
+    statuses = ", ".join(
+        f"{s} {n}" for s, n in failed["status"].value_counts().sort_index().items()
+    )
+    return [
+        f"Every one of the {len(rows)} runs failed ({statuses}): there are no "
+        "statistics. The failures table below gives each error."
+    ]
 
 
 def headline_notes(summary: Mapping[str, Any], equipped: str) -> list[str]:
     """How to read the headline: the equipages, the paired counts, the methods, and why a
     figure is missing."""
     if summary.get("equipped") is None:
-        return ["Every run flew unequipped ('none'): there is no equipped equipage and no "
-                "comparison; the headline gives the unequipped probabilities alone."]
+        return [
+            "Every run flew unequipped ('none'): there is no equipped equipage and no "
+            "comparison; the headline gives the unequipped probabilities alone."
+        ]
     others = [e for e in (summary.get("equipages") or {}) if e not in ("none", equipped)]
-    also = f" (and {', '.join(repr(e) for e in others)}, each compared the same way)" \
-        if others else ""
-    notes = [f"Unequipped means 'none'; the equipped equipage is {equipped!r}{also}. Statistics "
-             "count only the encounters whose runs all finished under every equipage, so that "
-             "every comparison is paired: a ratio is P(event | equipped) / P(event | unequipped) "
-             "over the same encounters; induced counts the encounters with the event equipped "
-             "only, resolved those with it unequipped only."]
+    also = (
+        f" (and {', '.join(repr(e) for e in others)}, each compared the same way)" if others else ""
+    )
+    notes = [
+        f"Unequipped means 'none'; the equipped equipage is {equipped!r}{also}. Statistics "
+        "count only the encounters whose runs all finished under every equipage, so that "
+        "every comparison is paired: a ratio is P(event | equipped) / P(event | unequipped) "
+        "over the same encounters; induced counts the encounters with the event equipped "
+        "only, resolved those with it unequipped only."
+    ]
     methods = summary.get("methods") or {}
     notes += [f"{METHOD_LABELS.get(k, k)}: {v}." for k, v in methods.items()]
     for key, name in (("risk_ratio_note", "NMAC ratio"), ("lowc_ratio_note", "LoWC ratio")):
@@ -255,9 +272,12 @@ METHOD_LABELS = {
 }
 
 
-def worst_figures(tracks: pd.DataFrame, encounter_id: str, title: str,
-                  volumes: tuple[tuple[float, float], tuple[float, float]]
-                  ) -> tuple[str, str] | None:
+def worst_figures(
+    tracks: pd.DataFrame,
+    encounter_id: str,
+    title: str,
+    volumes: tuple[tuple[float, float], tuple[float, float]],
+) -> tuple[str, str] | None:
     """One encounter's top and side view and its separation over time, from its stored tracks
     (with the avoidance waypoints they hold), as PNG data URIs 1250 px wide; None without
     tracks."""
@@ -268,44 +288,61 @@ def worst_figures(tracks: pd.DataFrame, encounter_id: str, title: str,
         return None
     nmac, well_clear = volumes
     view = trajectory_plots.encounter_figure(
-        sel, nmac_volume_m=nmac, well_clear_volume_m=well_clear, title=title,
-        fixed_layout=True)
+        sel, nmac_volume_m=nmac, well_clear_volume_m=well_clear, title=title, fixed_layout=True
+    )
     separation = trajectory_plots.separation_figure(
-        sel, nmac_volume_m=nmac, well_clear_volume_m=well_clear, title=title,
-        fixed_layout=True)
-    return (html.figure_data_uri(view, dpi=WORST_DPI),
-            html.figure_data_uri(separation, dpi=WORST_DPI))
+        sel, nmac_volume_m=nmac, well_clear_volume_m=well_clear, title=title, fixed_layout=True
+    )
+    return (
+        html.figure_data_uri(view, dpi=WORST_DPI),
+        html.figure_data_uri(separation, dpi=WORST_DPI),
+    )
 
 
 def _worst_headline(w: pd.Series) -> str:
     def yes(flag: Any) -> str:
         return "\u2013" if flag is None or pd.isna(flag) else ("yes" if flag else "no")
 
-    return (f"equipped NMAC {yes(w['nmac'])}, min horizontal "
-            f"{html.format_value(w['min_horizontal_m'])} m at vertical "
-            f"{html.format_value(w['vertical_at_min_m'])} m; unequipped NMAC "
-            f"{yes(w['unequipped_nmac'])}, min horizontal "
-            f"{html.format_value(w['unequipped_min_horizontal_m'])} m")
+    return (
+        f"equipped NMAC {yes(w['nmac'])}, min horizontal "
+        f"{html.format_value(w['min_horizontal_m'])} m at vertical "
+        f"{html.format_value(w['vertical_at_min_m'])} m; unequipped NMAC "
+        f"{yes(w['unequipped_nmac'])}, min horizontal "
+        f"{html.format_value(w['unequipped_min_horizontal_m'])} m"
+    )
 
 
 # What opens each export of a worst encounter (tables.EXPORT_FORMATS).
 EXPORT_TOOLS = {"daa": "DAIDALUS", "acmi": "Tacview"}
 # (column of tables.worst_encounters, header)
 WORST_COLUMNS = (
-    ("encounter_id", "encounter"), ("batch_index", "index"), ("nmac", "NMAC equipped"),
-    ("min_horizontal_m", "min horizontal m"), ("vertical_at_min_m", "vertical at min m"),
+    ("encounter_id", "encounter"),
+    ("batch_index", "index"),
+    ("nmac", "NMAC equipped"),
+    ("min_horizontal_m", "min horizontal m"),
+    ("vertical_at_min_m", "vertical at min m"),
     ("unequipped_nmac", "NMAC unequipped"),
     ("unequipped_min_horizontal_m", "unequipped min horizontal m"),
-    ("intruder_class", "intruder class"), ("geom_approach_deg", "approach deg"),
-    ("geom_vertical", "vertical"), ("path_ratio", "path ratio"),
+    ("intruder_class", "intruder class"),
+    ("geom_approach_deg", "approach deg"),
+    ("geom_vertical", "vertical"),
+    ("path_ratio", "path ratio"),
 )
 
 
 # The columns (beside the keys: encounter_id, equipage, batch_index, status) that each part of
 # report.html reads: one projection of the rows each, never the whole table.
 READS: dict[str, tuple[str, ...]] = {
-    "worst": ("nmac", "min_horizontal_m", "vertical_at_min_m", "intruder_class",
-              "geom_approach_deg", "geom_vertical", "path_ratio", "seed"),
+    "worst": (
+        "nmac",
+        "min_horizontal_m",
+        "vertical_at_min_m",
+        "intruder_class",
+        "geom_approach_deg",
+        "geom_vertical",
+        "path_ratio",
+        "seed",
+    ),
     "failures": ("seed", "error"),
     "paths": ("path_ratio", "extra_path_m", "path_length_m", "mission_complete"),
     "latency": LATENCY_COLUMNS,
@@ -324,24 +361,37 @@ def report_context(run: RunData, summary: Mapping[str, Any]) -> dict[str, Any]:
     budget_ms, budget_source = planning_budget_ms(run.manifest)
     volumes = conditions.volumes(run.manifest)
     nmac, well_clear = volumes
-    worst = tables.worst_encounters(rows.frame(READS["worst"]), run.manifest, N_WORST, equipped,
-                                    str(run.run_dir))  # fmt: skip
+    worst = tables.worst_encounters(
+        rows.frame(READS["worst"]), run.manifest, N_WORST, equipped, str(run.run_dir)
+    )
     failures = tables.failures_table(rows.frame(READS["failures"]))
     ids = [str(i) for i in worst["encounter_id"]]
-    worst_tracks = run.tracks if not run.tracks.empty else read_tracks(
-        run.run_dir, ids, worst["batch_index"] if "batch_index" in worst else None)
+    worst_tracks = (
+        run.tracks
+        if not run.tracks.empty
+        else read_tracks(run.run_dir, ids, worst["batch_index"] if "batch_index" in worst else None)
+    )
     worst_ctx = []
     for k, (_, w) in enumerate(worst.iterrows(), start=1):
         eid = str(w["encounter_id"])
         drawn = worst_figures(worst_tracks, eid, f"{k}. {eid}", volumes)
-        worst_ctx.append({
-            "encounter_id": eid, "anchor": f"worst-{k}", "headline": _worst_headline(w),
-            "cells": [html.format_value(w[c]) for c, _ in WORST_COLUMNS],
-            "command": str(w["command"]), "run_command": str(w["run_command"]),
-            "exports": [(EXPORT_TOOLS[f], str(w[f"export_{f}"])) for f in tables.EXPORT_FORMATS
-                        if w[f"export_{f}"]],
-            "view": drawn[0] if drawn else None, "separation": drawn[1] if drawn else None,
-        })
+        worst_ctx.append(
+            {
+                "encounter_id": eid,
+                "anchor": f"worst-{k}",
+                "headline": _worst_headline(w),
+                "cells": [html.format_value(w[c]) for c, _ in WORST_COLUMNS],
+                "command": str(w["command"]),
+                "run_command": str(w["run_command"]),
+                "exports": [
+                    (EXPORT_TOOLS[f], str(w[f"export_{f}"]))
+                    for f in tables.EXPORT_FORMATS
+                    if w[f"export_{f}"]
+                ],
+                "view": drawn[0] if drawn else None,
+                "separation": drawn[1] if drawn else None,
+            }
+        )
     paths = rows.frame(READS["paths"])
     latency = rows.frame(READS["latency"])
     misses = rows.frame(READS["misses"])
@@ -350,8 +400,9 @@ def report_context(run: RunData, summary: Mapping[str, Any]) -> dict[str, Any]:
         "generated_utc": dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M:%S UTC"),
         "run_dir": str(run.run_dir),
         # the aircraft the manifest's loop config records (harness.flight.config.LoopConfig)
-        "aircraft": flown if isinstance(flown := run.manifest.spec.loop.get("aircraft"),
-                                        Mapping) else None,
+        "aircraft": flown
+        if isinstance(flown := run.manifest.spec.loop.get("aircraft"), Mapping)
+        else None,
         "notices": notices(keys),
         "conditions": conditions.conditions_parts(run.manifest, summary),
         "caveats": caveats.caveats(run.manifest, summary, equipped, budget_ms),
@@ -374,8 +425,11 @@ def report_context(run: RunData, summary: Mapping[str, Any]) -> dict[str, Any]:
         "nmac_volume": f"{nmac[0]:g} m, {nmac[1]:g} m",
         "well_clear_volume": f"{well_clear[0]:g} m, {well_clear[1]:g} m",
         "geometry_table": html.table_context(
-            tables.risk_by_geometry_wide(tables.risk_by_geometry(rows.frame(READS["geometry"])),
-                                         list(summary.get("equipages") or {}))),
+            tables.risk_by_geometry_wide(
+                tables.risk_by_geometry(rows.frame(READS["geometry"])),
+                list(summary.get("equipages") or {}),
+            )
+        ),
         "worst_columns": [h for _, h in WORST_COLUMNS],
         "worst": worst_ctx,
         "failures": html.table_context(failures.head(N_FAILURES_SHOWN)),
@@ -387,8 +441,11 @@ def report_context(run: RunData, summary: Mapping[str, Any]) -> dict[str, Any]:
 def summary_csv(summary: Mapping[str, Any]) -> pd.DataFrame:
     """summary.csv: reports.stats.summary_table (a row per equipage) plus the LoWC ratio and the
     encounter counts; ratios sit on the equipped row."""
-    table = summary_table(summary) if summary.get("equipages") else pd.DataFrame(
-        {"equipage": pd.Series(dtype=str)})
+    table = (
+        summary_table(summary)
+        if summary.get("equipages")
+        else pd.DataFrame({"equipage": pd.Series(dtype=str)})
+    )
     lowc: dict[str, list[Any]] = {"lowc_ratio": [], "lowc_ratio_lo95": [], "lowc_ratio_hi95": []}
     for eq in table["equipage"]:
         paired = against_baseline(summary, str(eq))
@@ -406,8 +463,9 @@ def csv_columns(scan: PartScan) -> list[str]:
     """encounters.csv's columns: those of `sort_rows(read_parts(...))`, in its order
     (the parts' columns as they first appear, then the row columns no part holds)."""
     held = scan.columns
-    missing = [c for dtype in DTYPE_ORDER for c, d in ROW_COLUMNS.items()
-               if d == dtype and c not in held]  # fmt: skip
+    missing = [
+        c for dtype in DTYPE_ORDER for c, d in ROW_COLUMNS.items() if d == dtype and c not in held
+    ]
     order = [*held, *missing]
     first = [c for c in (*KEY, "batch_index") if c in order]
     return first + [c for c in order if c not in first]
@@ -445,11 +503,15 @@ def build_report_with_summary(run_dir: Where) -> tuple[Path | str, dict[str, Any
         scan = PartScan(root)
         run = RunData(root, manifest, scan, read_tracks(root, []))
         # a batch of chosen files is no random sample: its figures are counts, no intervals
-        summary = _json_clean(summarize(scan, order=manifest.spec.equipages,
-                                        sampled=manifest.spec.source.kind != "files"))
+        summary = _json_clean(
+            summarize(
+                scan, order=manifest.spec.equipages, sampled=manifest.spec.source.kind != "files"
+            )
+        )
         store_file(root, "summary.json", json_text(summary))
         store_lines(root, "encounters.csv", encounters_csv(scan))
-        store_file(root, "summary.csv",
-                          summary_csv(summary).to_csv(index=False, lineterminator="\n"))
+        store_file(
+            root, "summary.csv", summary_csv(summary).to_csv(index=False, lineterminator="\n")
+        )
         out = store_file(root, "report.html", html.render(report_context(run, summary)))
     return (Path(out) if isinstance(root, Path) else out), summary

@@ -55,12 +55,19 @@ class Weighted(NamedTuple):
     ratio: Callable[[np.ndarray, np.ndarray, np.ndarray], dict[str, Any]]
 
 
-def compare_equipages(analysed: pd.DataFrame, key: str, ratio: RatioFn,
-                      interval: IntervalFn, weighted: Weighted | None = None) -> dict[str, Any]:
+def compare_equipages(
+    analysed: pd.DataFrame,
+    key: str,
+    ratio: RatioFn,
+    interval: IntervalFn,
+    weighted: Weighted | None = None,
+) -> dict[str, Any]:
     """{"against_none": {equipage: {...}}, "pairwise": [{...}], "methods": {...}};
     `weighted` for a weighted batch (its rows' `weight` column)."""
-    by_eq = {str(eq): rows.set_index(key).sort_index()
-             for eq, rows in analysed.groupby(analysed["equipage"].astype(str))}
+    by_eq = {
+        str(eq): rows.set_index(key).sort_index()
+        for eq, rows in analysed.groupby(analysed["equipage"].astype(str))
+    }
     equipped = sorted(e for e in by_eq if e != BASELINE)
     out: dict[str, Any] = {
         "against_none": {},
@@ -68,15 +75,16 @@ def compare_equipages(analysed: pd.DataFrame, key: str, ratio: RatioFn,
         "methods": {
             "ratios": "the caller's paired ratio (reports.intervals.paired_ratio)",
             "pairwise": "McNemar's exact test on the discordant encounters "
-                        "(scipy.stats.binomtest, two-sided); difference interval "
-                        f"{DIFFERENCE_METHOD}",
+            "(scipy.stats.binomtest, two-sided); difference interval "
+            f"{DIFFERENCE_METHOD}",
         },
     }
     base = by_eq.get(BASELINE)
     for eq in equipped:
         rows = by_eq[eq]
-        out["against_none"][eq] = _against(rows, base.loc[rows.index] if base is not None
-                                           else None, ratio, interval, weighted)
+        out["against_none"][eq] = _against(
+            rows, base.loc[rows.index] if base is not None else None, ratio, interval, weighted
+        )
     for a, b in itertools.combinations(equipped, 2):
         ra, rb = by_eq[a], by_eq[b]
         common = ra.index.intersection(rb.index)
@@ -92,10 +100,16 @@ def mcnemar(y_a: np.ndarray, y_b: np.ndarray) -> dict[str, Any]:
     y_a, y_b = np.asarray(y_a, dtype=bool), np.asarray(y_b, dtype=bool)
     n = int(y_a.size)
     b, c = int(np.sum(y_a & ~y_b)), int(np.sum(~y_a & y_b))
-    res: dict[str, Any] = {"n_a": int(y_a.sum()), "n_b": int(y_b.sum()), "a_only": b,
-                           "b_only": c, "difference": (b - c) / n if n else None,
-                           "difference_ci95": None, "difference_method": DIFFERENCE_METHOD,
-                           "p_value": None}
+    res: dict[str, Any] = {
+        "n_a": int(y_a.sum()),
+        "n_b": int(y_b.sum()),
+        "a_only": b,
+        "b_only": c,
+        "difference": (b - c) / n if n else None,
+        "difference_ci95": None,
+        "difference_method": DIFFERENCE_METHOD,
+        "p_value": None,
+    }
     if n == 0:
         return res
     res["difference_ci95"] = list(paired_difference_interval(b, c, n))
@@ -103,8 +117,13 @@ def mcnemar(y_a: np.ndarray, y_b: np.ndarray) -> dict[str, Any]:
     return res
 
 
-def _against(rows: pd.DataFrame, base: pd.DataFrame | None, ratio: RatioFn,
-             interval: IntervalFn, weighted: Weighted | None = None) -> dict[str, Any]:
+def _against(
+    rows: pd.DataFrame,
+    base: pd.DataFrame | None,
+    ratio: RatioFn,
+    interval: IntervalFn,
+    weighted: Weighted | None = None,
+) -> dict[str, Any]:
     n = len(rows)
     res: dict[str, Any] = {"n": n}
     w = _num(rows, "weight") if weighted is not None else None  # one weight per encounter
@@ -138,12 +157,15 @@ def _against(rows: pd.DataFrame, base: pd.DataFrame | None, ratio: RatioFn,
         extra = _num(rows, "path_length_m") - _num(base, "path_length_m")
         nominal = _num(rows, "nominal_path_length_m")
         res["paired_extra_path_m"] = _spread(extra)
-        res["paired_extra_path_pct"] = _spread(100.0 * extra / np.where(nominal > 0, nominal,
-                                                                         np.nan))
+        res["paired_extra_path_pct"] = _spread(
+            100.0 * extra / np.where(nominal > 0, nominal, np.nan)
+        )
         res["paired_time_lost_s"] = _spread(_num(rows, "time_lost_s") - _num(base, "time_lost_s"))
     p50, p99 = _finite(_num(rows, "latency_p50_ms")), _finite(_num(rows, "latency_p99_ms"))
-    res["latency_ms"] = {"p50": float(np.median(p50)) if p50.size else None,
-                         "p99": float(np.percentile(p99, 99)) if p99.size else None}
+    res["latency_ms"] = {
+        "p50": float(np.median(p50)) if p50.size else None,
+        "p99": float(np.percentile(p99, 99)) if p99.size else None,
+    }
     return res
 
 
@@ -151,8 +173,7 @@ def _spread(values: np.ndarray) -> dict[str, float | None]:
     v = _finite(values)
     if not v.size:
         return {"mean": None, "p50": None, "p95": None}
-    return {"mean": float(v.mean()), "p50": float(np.median(v)),
-            "p95": float(np.percentile(v, 95))}
+    return {"mean": float(v.mean()), "p50": float(np.median(v)), "p95": float(np.percentile(v, 95))}
 
 
 def _num(rows: pd.DataFrame, name: str) -> np.ndarray:
@@ -171,8 +192,11 @@ def _censored(rows: pd.DataFrame) -> np.ndarray:
     """Runs whose path cost is censored: mission_complete false (stopped at the time limit)."""
     if "mission_complete" not in rows:
         return np.zeros(len(rows), dtype=bool)
-    out: np.ndarray = (rows["mission_complete"].astype("boolean") == False).fillna(  # noqa: E712
-        False).to_numpy(dtype=bool)
+    out: np.ndarray = (
+        (rows["mission_complete"].astype("boolean") == False)  # noqa: E712
+        .fillna(False)
+        .to_numpy(dtype=bool)
+    )
     return out
 
 

@@ -55,10 +55,14 @@ def volumes(manifest: Manifest) -> tuple[tuple[float, float], tuple[float, float
     encounters = manifest.spec.source.encounters
     if encounters:
         first = encounters[0]
-        return (_volume(first.get("nmac"), NMAC_VOLUME_M),
-                _volume(first.get("well_clear"), WELL_CLEAR_VOLUME_M))  # fmt: skip
-    return (_volume(_model_field(manifest, "nmac"), NMAC_VOLUME_M),
-            _volume(_model_field(manifest, "well_clear"), WELL_CLEAR_VOLUME_M))  # fmt: skip
+        return (
+            _volume(first.get("nmac"), NMAC_VOLUME_M),
+            _volume(first.get("well_clear"), WELL_CLEAR_VOLUME_M),
+        )
+    return (
+        _volume(_model_field(manifest, "nmac"), NMAC_VOLUME_M),
+        _volume(_model_field(manifest, "well_clear"), WELL_CLEAR_VOLUME_M),
+    )
 
 
 def _distinct_volumes(manifest: Manifest) -> int:
@@ -88,10 +92,12 @@ def volumes_text(manifest: Manifest) -> str:
 def _volumes_text(manifest: Manifest) -> str:
     (nh, nv), (wh, wv) = volumes(manifest)
     n, w = volume_source(manifest, "nmac"), volume_source(manifest, "well_clear")
-    text = (f"NMAC: horizontal < {num(nh, _at(n, 'horizontal_m'))} m and vertical < "
-            f"{num(nv, _at(n, 'vertical_m'))} m at once; well clear lost: horizontal < "
-            f"{num(wh, _at(w, 'horizontal_m'))} m and vertical < {num(wv, _at(w, 'vertical_m'))} "
-            "m at once")
+    text = (
+        f"NMAC: horizontal < {num(nh, _at(n, 'horizontal_m'))} m and vertical < "
+        f"{num(nv, _at(n, 'vertical_m'))} m at once; well clear lost: horizontal < "
+        f"{num(wh, _at(w, 'horizontal_m'))} m and vertical < {num(wv, _at(w, 'vertical_m'))} "
+        "m at once"
+    )
     if _distinct_volumes(manifest) > 1:
         text += " (the first encounter file's; the files differ: see the manifest)"
     return text
@@ -106,8 +112,10 @@ def aircraft_text(manifest: Manifest) -> str:
     flown = _mapping(manifest.spec.loop.get("aircraft"))
     if not flown:
         return "not recorded (a manifest written before aircraft were data)"
-    return (f"{flown.get('name')} ({flown.get('reference')}); model {flown.get('source')}, "
-            f"files {_short_sha(flown.get('sha256'))}")
+    return (
+        f"{flown.get('name')} ({flown.get('reference')}); model {flown.get('source')}, "
+        f"files {_short_sha(flown.get('sha256'))}"
+    )
 
 
 def model_text(manifest: Manifest) -> str:
@@ -115,13 +123,15 @@ def model_text(manifest: Manifest) -> str:
     or the encounter files flown."""
     source = manifest.spec.source
     if source.kind == "files":
-        names = [f"{p.rsplit('/', 1)[-1]} ({_short_sha(s)})" if s else p.rsplit("/", 1)[-1]
-                 for p, s in zip(source.files, source.sha256 or ("",) * len(source.files),
-                                 strict=False)]
+        names = [
+            f"{p.rsplit('/', 1)[-1]} ({_short_sha(s)})" if s else p.rsplit("/", 1)[-1]
+            for p, s in zip(source.files, source.sha256 or ("",) * len(source.files), strict=False)
+        ]
         if len(names) == 1:
             return f"the encounter file {names[0]}"
-        shown = "; ".join(names[:3]) + ("; and the rest (every one under The run)"
-                                        if len(names) > 3 else "")
+        shown = "; ".join(names[:3]) + (
+            "; and the rest (every one under The run)" if len(names) > 3 else ""
+        )
         count = num(len(names), ("manifest", "spec/source/files"), "count")
         return f"{count} encounter files, flown in turn: {shown}"
     name = _model_field(manifest, "name")
@@ -150,11 +160,15 @@ def _observed_geometry(summary: Mapping[str, Any]) -> str:
     drawn = _mapping(summary.get("drawn_geometry"))
     if "hmd_m" not in drawn:
         return ""
-    text = ("in this batch the nominal horizontal miss ran "
-            f"{_range(drawn['hmd_m'], 'm', ('summary', 'drawn_geometry/hmd_m'), 'round1')}")
+    text = (
+        "in this batch the nominal horizontal miss ran "
+        f"{_range(drawn['hmd_m'], 'm', ('summary', 'drawn_geometry/hmd_m'), 'round1')}"
+    )
     if "vmd_m" in drawn:
-        text += (", the vertical miss "
-                 f"{_range(drawn['vmd_m'], 'm', ('summary', 'drawn_geometry/vmd_m'), 'round1')}")
+        text += (
+            ", the vertical miss "
+            f"{_range(drawn['vmd_m'], 'm', ('summary', 'drawn_geometry/vmd_m'), 'round1')}"
+        )
     return text
 
 
@@ -165,10 +179,12 @@ def encounter_text(manifest: Manifest, summary: Mapping[str, Any]) -> str:
 
 def _encounter_text(manifest: Manifest, summary: Mapping[str, Any]) -> str:
     source = manifest.spec.source
-    tail = (" P(NMAC) and P(LoWC) are probabilities per such encounter (conditional on the "
-            "encounter happening), not rates per flight hour.")
+    tail = (
+        " P(NMAC) and P(LoWC) are probabilities per such encounter (conditional on the "
+        "encounter happening), not rates per flight hour."
+    )
     if source.kind == "files":
-        return ("One flight of a scripted encounter file (the files flown in turn)." + tail)
+        return "One flight of a scripted encounter file (the files flown in turn)." + tail
     described = _model_field(manifest, "encounter") or _model_field(manifest, "description")
     cfg = _model_config(manifest)
     if isinstance(described, str) and described:
@@ -177,22 +193,29 @@ def _encounter_text(manifest: Manifest, summary: Mapping[str, Any]) -> str:
         c: Src = ("manifest", "spec/source/model/config")
         n_p = cfg.get("n_intruders_p")
         n = len(n_p) if isinstance(n_p, Sequence) else 1
-        intruders = (f"one to {num(n, _at(c, 'n_intruders_p'), 'count')} intruders (P "
-                     f"{_probabilities(n_p, _at(c, 'n_intruders_p'))})" if n > 1
-                     else "one intruder")
-        text = (f"A sampled close encounter: {intruders}, each passing the ownship's nominal "
-                f"mission at a horizontal miss of {_range(cfg.get('hmd_m'), 'm', _at(c, 'hmd_m'))}"
-                f" and a vertical miss of {_range(cfg.get('vmd_m'), 'm', _at(c, 'vmd_m'))} "
-                f"(intruder above positive), {_range(cfg.get('t_cpa_s'), 's', _at(c, 't_cpa_s'))}"
-                " after the start")
+        intruders = (
+            f"one to {num(n, _at(c, 'n_intruders_p'), 'count')} intruders (P "
+            f"{_probabilities(n_p, _at(c, 'n_intruders_p'))})"
+            if n > 1
+            else "one intruder"
+        )
+        text = (
+            f"A sampled close encounter: {intruders}, each passing the ownship's nominal "
+            f"mission at a horizontal miss of {_range(cfg.get('hmd_m'), 'm', _at(c, 'hmd_m'))}"
+            f" and a vertical miss of {_range(cfg.get('vmd_m'), 'm', _at(c, 'vmd_m'))} "
+            f"(intruder above positive), {_range(cfg.get('t_cpa_s'), 's', _at(c, 't_cpa_s'))}"
+            " after the start"
+        )
         core = _num(cfg.get("importance_core_fraction"))
         if core:
             share = num(core, _at(c, "importance_core_fraction"))
             core_h = num(cfg.get("importance_core_hmd_m"), _at(c, "importance_core_hmd_m"))
             core_v = num(cfg.get("importance_core_vmd_m"), _at(c, "importance_core_vmd_m"))
-            text += (f"; importance-sampled: {share} of the intruders draw their miss "
-                     f"from the core (horizontal up to {core_h} m, \u00b1{core_v} m), weights "
-                     "undo it")
+            text += (
+                f"; importance-sampled: {share} of the intruders draw their miss "
+                f"from the core (horizontal up to {core_h} m, \u00b1{core_v} m), weights "
+                "undo it"
+            )
     else:
         name = _model_field(manifest, "name") or "the model"
         text = f"An encounter sampled from {name}"
@@ -218,8 +241,12 @@ def _surveillance_text(loop: Mapping[str, Any]) -> str:
     if range_m is None:
         m, r = _num(planner.get("m")), _num(planner.get("r"))
         pl: Src = ("manifest", "spec/loop/planner")
-        reach = (f"{num(m * r, pl, 'product')} m (m \u00d7 r = {num(m, _at(pl, 'm'))} \u00d7 "
-                 f"{num(r, _at(pl, 'r'))} m), " if m is not None and r is not None else "")
+        reach = (
+            f"{num(m * r, pl, 'product')} m (m \u00d7 r = {num(m, _at(pl, 'm'))} \u00d7 "
+            f"{num(r, _at(pl, 'r'))} m), "
+            if m is not None and r is not None
+            else ""
+        )
         where = f"detection range {reach}the planner graph's outer ring"
     else:
         where = f"detection range {num(range_m, _at(sv, 'range_m'))} m"
@@ -227,20 +254,26 @@ def _surveillance_text(loop: Mapping[str, Any]) -> str:
     pos, vel = _num(s.get("position_sigma_m")) or 0.0, _num(s.get("velocity_sigma_mps")) or 0.0
     latency, dropout = _num(s.get("latency_s")) or 0.0, _num(s.get("dropout_probability")) or 0.0
     if pos == vel == latency == dropout == 0.0:
-        return (f"truth: exact intruder positions and velocities {at}, no noise, no latency, "
-                f"no dropout; {where}")
-    return (f"noisy tracks {at}: position \u03c3 {num(pos, _at(sv, 'position_sigma_m'))} m and "
-            f"velocity \u03c3 {num(vel, _at(sv, 'velocity_sigma_mps'))} m/s per axis, latency "
-            f"{num(latency, _at(sv, 'latency_s'))} s, dropout "
-            f"{num(100.0 * dropout, _at(sv, 'dropout_probability'), 'percent')} %; {where}")
+        return (
+            f"truth: exact intruder positions and velocities {at}, no noise, no latency, "
+            f"no dropout; {where}"
+        )
+    return (
+        f"noisy tracks {at}: position \u03c3 {num(pos, _at(sv, 'position_sigma_m'))} m and "
+        f"velocity \u03c3 {num(vel, _at(sv, 'velocity_sigma_mps'))} m/s per axis, latency "
+        f"{num(latency, _at(sv, 'latency_s'))} s, dropout "
+        f"{num(100.0 * dropout, _at(sv, 'dropout_probability'), 'percent')} %; {where}"
+    )
 
 
 def is_truth(loop: Mapping[str, Any]) -> bool:
     s = loop.get("surveillance")
     if not isinstance(s, Mapping):
         return False
-    return all((_num(s.get(k)) or 0.0) == 0.0 for k in (
-        "position_sigma_m", "velocity_sigma_mps", "latency_s", "dropout_probability"))
+    return all(
+        (_num(s.get(k)) or 0.0) == 0.0
+        for k in ("position_sigma_m", "velocity_sigma_mps", "latency_s", "dropout_probability")
+    )
 
 
 def _turbulence(levels: Any, src: Src | None = None) -> str:
@@ -249,7 +282,8 @@ def _turbulence(levels: Any, src: Src | None = None) -> str:
         if set(shares) <= {"none"}:
             return "no turbulence"
         return "turbulence " + ", ".join(
-            f"{k} {num(100.0 * (v or 0.0), _at(src, k), 'percent')} %" for k, v in shares.items())
+            f"{k} {num(100.0 * (v or 0.0), _at(src, k), 'percent')} %" for k, v in shares.items()
+        )
     return "turbulence \u2013"
 
 
@@ -264,11 +298,15 @@ def _air_of_files(manifest: Manifest) -> tuple[str, bool]:
         return "not in the manifest", False
     calm = winds == {0.0} and turbulence == {"none"}
     files: Src = ("manifest", "spec/source/encounters")
-    wind_text = ("no wind" if winds == {0.0} else
-                 f"wind {num(min(winds), files, 'wind_min')} to "
-                 f"{num(max(winds), files, 'wind_max')} m/s")
-    turb_text = ("no turbulence" if turbulence == {"none"}
-                 else "turbulence " + ", ".join(sorted(turbulence)))
+    wind_text = (
+        "no wind"
+        if winds == {0.0}
+        else f"wind {num(min(winds), files, 'wind_min')} to "
+        f"{num(max(winds), files, 'wind_max')} m/s"
+    )
+    turb_text = (
+        "no turbulence" if turbulence == {"none"} else "turbulence " + ", ".join(sorted(turbulence))
+    )
     return f"{wind_text}; {turb_text} (from the encounter files)", calm
 
 
@@ -318,15 +356,15 @@ def loop_config_name(manifest: Manifest) -> str:
         return f"the shipped configuration {name!r} (harness/flight/configs/{name}.toml)"
     if kind == "own":
         return "a configuration of its own (the command's config file; every value under The run)"
-    return ("not named in the manifest (written before its writer named it; every value under "
-            "The run)")
+    return (
+        "not named in the manifest (written before its writer named it; every value under The run)"
+    )
 
 
 # equipage -> (what it is, the loop config's key of its settings)
 PLANNERS: dict[str, tuple[str, str]] = {
     "local-level": ("the local-level path planner of Sahawneh & Beard (2017)", "planner"),
-    "local-level-wc": ("the local-level planner sized from the well-clear volume",
-                       "planner_wc"),
+    "local-level-wc": ("the local-level planner sized from the well-clear volume", "planner_wc"),
     "mvp": ("Modified Voltage Potential (Eby 1994)", "mvp"),
     "bands": ("DAIDALUS/DO-365-style heading and vertical-rate bands", "bands"),
 }
@@ -339,8 +377,11 @@ def flown_volume(manifest: Manifest, equipage: str) -> tuple[str, float, float] 
     settings; None for an equipage with no volume."""
     recorded = manifest.volumes.get(equipage)
     if isinstance(recorded, Mapping):
-        return (str(recorded["volume"]), float(recorded["radius_m"]),
-                float(recorded["half_height_m"]))
+        return (
+            str(recorded["volume"]),
+            float(recorded["radius_m"]),
+            float(recorded["half_height_m"]),
+        )
     key = PLANNERS.get(equipage, ("", equipage))[1]
     got = settings_cylinder(_mapping(manifest.spec.loop.get(key)))
     return None if got is None else (got[0], got[1].radius_m, got[1].half_height_m)
@@ -364,8 +405,10 @@ def fallback_volumes(manifest: Manifest, equipage: str) -> list[tuple[str, float
     pairs = manifest.spec.loop.get(FALLBACK_KEYS[equipage])
     if not isinstance(pairs, Sequence):
         return None
-    return [("planning", c.radius_m, c.half_height_m)
-            for c in fallback_cylinders([(float(d), float(h)) for d, h in pairs])]
+    return [
+        ("planning", c.radius_m, c.half_height_m)
+        for c in fallback_cylinders([(float(d), float(h)) for d, h in pairs])
+    ]
 
 
 def fallback_text(manifest: Manifest, equipage: str) -> str:
@@ -377,21 +420,30 @@ def fallback_text(manifest: Manifest, equipage: str) -> str:
     if not found:
         return "no fallback volume: a plan that does not clear it is flown as it is"
     if "fallbacks" in _mapping(manifest.volumes.get(equipage)):
-        srcs = [(("manifest", f"volumes/{equipage}/fallbacks/{i}/radius_m"),
-                 ("manifest", f"volumes/{equipage}/fallbacks/{i}/half_height_m"), "")
-                for i in range(len(found))]
+        srcs = [
+            (
+                ("manifest", f"volumes/{equipage}/fallbacks/{i}/radius_m"),
+                ("manifest", f"volumes/{equipage}/fallbacks/{i}/half_height_m"),
+                "",
+            )
+            for i in range(len(found))
+        ]
     else:
         key = f"spec/loop/{FALLBACK_KEYS[equipage]}"
-        srcs = [(("manifest", f"{key}/{i}/0"), ("manifest", f"{key}/{i}/1"), "half")
-                for i in range(len(found))]
-    each = [f"radius {num(radius, r_src)} m, \u00b1{num(half, h_src, of)} m vertically"
-            for (_, radius, half), (r_src, h_src, of) in zip(found, srcs, strict=True)]
-    return ("when no plan clears it, the fallback planning volumes in turn: "
-            + ", then ".join(each))
+        srcs = [
+            (("manifest", f"{key}/{i}/0"), ("manifest", f"{key}/{i}/1"), "half")
+            for i in range(len(found))
+        ]
+    each = [
+        f"radius {num(radius, r_src)} m, \u00b1{num(half, h_src, of)} m vertically"
+        for (_, radius, half), (r_src, h_src, of) in zip(found, srcs, strict=True)
+    ]
+    return "when no plan clears it, the fallback planning volumes in turn: " + ", then ".join(each)
 
 
-def volume_text(volume: tuple[str, float, float], manifest: Manifest | None = None,
-                equipage: str = "") -> str:
+def volume_text(
+    volume: tuple[str, float, float], manifest: Manifest | None = None, equipage: str = ""
+) -> str:
     """A volume in words; given its manifest and equipage, its numbers tagged with where the
     manifest holds them (recorded, or the settings planner.volumes reads: h_s halved)."""
     kind, radius, half = volume
@@ -408,16 +460,17 @@ def volume_text(volume: tuple[str, float, float], manifest: Manifest | None = No
         else:
             r_src = ("manifest", f"{key}/protected_horizontal_m")
             h_src = ("manifest", f"{key}/protected_vertical_m")
-    return (f"{kind} volume radius {num(radius, r_src)} m, \u00b1{num(half, h_src, of)} m "
-            "vertically")
+    return f"{kind} volume radius {num(radius, r_src)} m, \u00b1{num(half, h_src, of)} m vertically"
 
 
 def _key_settings(settings: Mapping[str, Any], src: Src | None = None) -> list[str]:
     keys = []
     if "r" in settings:
-        keys.append(f"graph r {num(settings.get('r'), _at(src, 'r'))} m, m "
-                    f"{num(settings.get('m'), _at(src, 'm'))}, k "
-                    f"{num(settings.get('k'), _at(src, 'k'))}")
+        keys.append(
+            f"graph r {num(settings.get('r'), _at(src, 'r'))} m, m "
+            f"{num(settings.get('m'), _at(src, 'm'))}, k "
+            f"{num(settings.get('k'), _at(src, 'k'))}"
+        )
     if "collision_check" in settings:
         keys.append(f"collision check {settings['collision_check']}")
     if "look_ahead_s" in settings:
@@ -425,10 +478,13 @@ def _key_settings(settings: Mapping[str, Any], src: Src | None = None) -> list[s
     return keys
 
 
-def equipage_text(loop: Mapping[str, Any], equipage: str,
-                  defaults: Mapping[str, Any] | None,
-                  volume: tuple[str, float, float] | None = None,
-                  manifest: Manifest | None = None) -> str:
+def equipage_text(
+    loop: Mapping[str, Any],
+    equipage: str,
+    defaults: Mapping[str, Any] | None,
+    volume: tuple[str, float, float] | None = None,
+    manifest: Manifest | None = None,
+) -> str:
     """One equipped equipage: what flies it, the volume it protected (`flown_volume`), its key
     settings, how they differ from the loop's defaults (or its configuration's name)."""
     # An equipage the loop config has no key of (daidalus, a plugin, an external process):
@@ -443,12 +499,13 @@ def equipage_text(loop: Mapping[str, Any], equipage: str,
         what = str(recorded.get("label") or "an equipage the manifest does not describe")
         source = recorded.get("source")
         if source in ("plugin", "module", "config"):
-            origin = " ".join(str(recorded[k]) for k in ("distribution", "version", "where")
-                              if recorded.get(k))
+            origin = " ".join(
+                str(recorded[k]) for k in ("distribution", "version", "where") if recorded.get(k)
+            )
             what += f", {source} {origin}".rstrip()
         settings = _mapping(recorded.get("settings"))
         src = ("manifest", f"spec/loop/equipages/{equipage}/settings")
-    parts = ([volume_text(volume, manifest, equipage)] if volume is not None else [])
+    parts = [volume_text(volume, manifest, equipage)] if volume is not None else []
     fallback = fallback_text(manifest, equipage) if manifest is not None else ""
     parts += [fallback] if fallback else []
     parts += _key_settings(settings, src)
@@ -460,8 +517,10 @@ def equipage_text(loop: Mapping[str, Any], equipage: str,
         default = _mapping(defaults.get(key))
         changed = [k for k, v in settings.items() if k in default and default[k] != v]
         if changed:
-            parts.append("the loop's defaults changed in " + ", ".join(
-                f"{k} = {num(settings[k], _at(src, k))}" for k in changed))
+            parts.append(
+                "the loop's defaults changed in "
+                + ", ".join(f"{k} = {num(settings[k], _at(src, k))}" for k in changed)
+            )
     return f"{equipage!r}: {what}" + (f" ({'; '.join(parts)})" if parts else "")
 
 
@@ -477,10 +536,14 @@ def _planner_text(manifest: Manifest) -> str:
     if not equipped:
         return "none: every run flew unequipped"
     defaults = default_loop(manifest)
-    each = "; ".join(equipage_text(spec.loop, eq, defaults, flown_volume(manifest, eq),
-                                   manifest) for eq in equipped)
-    return (f"configuration: {loop_config_name(manifest)}. {each}; unequipped {BASELINE!r} "
-            "flies the mission")
+    each = "; ".join(
+        equipage_text(spec.loop, eq, defaults, flown_volume(manifest, eq), manifest)
+        for eq in equipped
+    )
+    return (
+        f"configuration: {loop_config_name(manifest)}. {each}; unequipped {BASELINE!r} "
+        "flies the mission"
+    )
 
 
 def counts_text(manifest: Manifest, summary: Mapping[str, Any]) -> str:
@@ -495,16 +558,22 @@ def _counts_text(manifest: Manifest, summary: Mapping[str, Any]) -> str:
         return num(lookup_path(summary, key, 0), ("summary", key))
 
     del s
-    text = (f"{sm('n_encounters')} of the {num(spec.n, ('manifest', 'spec/n'))} asked for "
-            f"(batch seed {num(spec.seed, ('manifest', 'spec/seed'))}, indices "
-            f"{num(spec.first, ('manifest', 'spec/first'))} to "
-            f"{num(spec.first + spec.n - 1, ('manifest', 'spec'), 'last')}), each flown once per "
-            f"equipage; {sm('n_analysed')} analysed")
+    text = (
+        f"{sm('n_encounters')} of the {num(spec.n, ('manifest', 'spec/n'))} asked for "
+        f"(batch seed {num(spec.seed, ('manifest', 'spec/seed'))}, indices "
+        f"{num(spec.first, ('manifest', 'spec/first'))} to "
+        f"{num(spec.first + spec.n - 1, ('manifest', 'spec'), 'last')}), each flown once per "
+        f"equipage; {sm('n_analysed')} analysed"
+    )
     if summary.get("failed"):
-        statuses = ", ".join(f"{k} {sm(f'failed_by_status/{k}')}"
-                             for k in sorted(summary.get("failed_by_status") or {}))
-        text += (f"; {sm('failed')} run(s) failed ({statuses}) in {sm('failed_encounters')} "
-                 "encounter(s), excluded")
+        statuses = ", ".join(
+            f"{k} {sm(f'failed_by_status/{k}')}"
+            for k in sorted(summary.get("failed_by_status") or {})
+        )
+        text += (
+            f"; {sm('failed')} run(s) failed ({statuses}) in {sm('failed_encounters')} "
+            "encounter(s), excluded"
+        )
     else:
         text += "; no run failed"
     return text
@@ -530,8 +599,9 @@ def conditions(manifest: Manifest, summary: Mapping[str, Any]) -> list[tuple[str
     return [(label, plain(text)) for label, text in _tagged(manifest, summary)]
 
 
-def conditions_parts(manifest: Manifest, summary: Mapping[str, Any]
-                     ) -> list[tuple[str, list[dict[str, str]]]]:
+def conditions_parts(
+    manifest: Manifest, summary: Mapping[str, Any]
+) -> list[tuple[str, list[dict[str, str]]]]:
     """(label, parts) of the conditions box: each number tagged with the summary.json or
     manifest.json value it states (`parts_of`)."""
     return [(label, parts_of(text)) for label, text in _tagged(manifest, summary)]

@@ -18,13 +18,19 @@ from reports.trajectory_plots import ownship_label
 
 # The figures, in page order: (file name, alt text, caption).
 FIGURES = (
-    ("encounter.png", "top and side view",
-     "Top view and side view: the ownship (unequipped and equipped), each intruder, the "
-     "avoidance waypoints of every planning cycle, and the NMAC and well-clear volumes at each "
-     "closest approach."),
-    ("separation.png", "separation over time",
-     "Horizontal range and relative altitude over time, against the NMAC and well-clear "
-     "limits (a volume is entered when both are broken at once)."),
+    (
+        "encounter.png",
+        "top and side view",
+        "Top view and side view: the ownship (unequipped and equipped), each intruder, the "
+        "avoidance waypoints of every planning cycle, and the NMAC and well-clear volumes at each "
+        "closest approach.",
+    ),
+    (
+        "separation.png",
+        "separation over time",
+        "Horizontal range and relative altitude over time, against the NMAC and well-clear "
+        "limits (a volume is entered when both are broken at once).",
+    ),
 )
 
 
@@ -37,20 +43,44 @@ def run_rows(summaries: Mapping[str, Mapping[str, Any]]) -> list[list[str]]:
     rows = []
     for eq, s in summaries.items():
         lat = (s.get("planner") or {}).get("latency_ms") or {}
-        rows.append([
-            ownship_label(eq), str(s.get("status")), _yes(s.get("nmac")), _yes(s.get("lowc")),
-            format_value(s.get("path_length_m")), format_value(s.get("nominal_path_length_m")),
-            format_value((s.get("planner") or {}).get("cycles")),
-            format_value(lat.get("p50")), format_value(lat.get("max")),
-            str(s.get("error") or ""),
-        ])
+        rows.append(
+            [
+                ownship_label(eq),
+                str(s.get("status")),
+                _yes(s.get("nmac")),
+                _yes(s.get("lowc")),
+                format_value(s.get("path_length_m")),
+                format_value(s.get("nominal_path_length_m")),
+                format_value((s.get("planner") or {}).get("cycles")),
+                format_value(lat.get("p50")),
+                format_value(lat.get("max")),
+                str(s.get("error") or ""),
+            ]
+        )
     return rows
 
 
-RUN_COLUMNS = ("ownship", "status", "NMAC", "lost well clear", "path flown m", "mission m",
-               "planner cycles", "cycle p50 ms", "cycle max ms", "error")
-INTRUDER_COLUMNS = ("ownship", "intruder", "min horizontal m", "vertical at min m", "at t s",
-                    "NMAC", "lost well clear")
+RUN_COLUMNS = (
+    "ownship",
+    "status",
+    "NMAC",
+    "lost well clear",
+    "path flown m",
+    "mission m",
+    "planner cycles",
+    "cycle p50 ms",
+    "cycle max ms",
+    "error",
+)
+INTRUDER_COLUMNS = (
+    "ownship",
+    "intruder",
+    "min horizontal m",
+    "vertical at min m",
+    "at t s",
+    "NMAC",
+    "lost well clear",
+)
 
 
 def intruder_rows(summaries: Mapping[str, Mapping[str, Any]]) -> list[list[str]]:
@@ -58,11 +88,17 @@ def intruder_rows(summaries: Mapping[str, Mapping[str, Any]]) -> list[list[str]]
     rows = []
     for eq, s in summaries.items():
         for m in s.get("intruders") or []:
-            rows.append([
-                ownship_label(eq), str(m.get("id")), format_value(m.get("min_horizontal_m")),
-                format_value(m.get("vertical_at_min_m")), format_value(m.get("t_min_s")),
-                _yes(m.get("nmac")), _yes(m.get("lowc")),
-            ])
+            rows.append(
+                [
+                    ownship_label(eq),
+                    str(m.get("id")),
+                    format_value(m.get("min_horizontal_m")),
+                    format_value(m.get("vertical_at_min_m")),
+                    format_value(m.get("t_min_s")),
+                    _yes(m.get("nmac")),
+                    _yes(m.get("lowc")),
+                ]
+            )
     return rows
 
 
@@ -81,18 +117,35 @@ def run_conditions(manifest: Manifest) -> list[tuple[str, str]]:
     ]
 
 
-def encounter_page(manifest: Manifest, summaries: Mapping[str, Mapping[str, Any]],
-                   pngs: Mapping[str, bytes], title: str) -> str:
+def encounter_page(
+    manifest: Manifest,
+    summaries: Mapping[str, Mapping[str, Any]],
+    pngs: Mapping[str, bytes],
+    title: str,
+) -> str:
     """encounter.html's text. summaries: {equipage: the run's summary()}; pngs: {file name:
     PNG bytes} of FIGURES (a missing one is left out)."""
-    figures = [{"id": name.removesuffix(".png"), "file": name, "alt": alt, "caption": caption,
-                "src": "data:image/png;base64," + base64.b64encode(pngs[name]).decode("ascii")}
-               for name, alt, caption in FIGURES if name in pngs]
+    figures = [
+        {
+            "id": name.removesuffix(".png"),
+            "file": name,
+            "alt": alt,
+            "caption": caption,
+            "src": "data:image/png;base64," + base64.b64encode(pngs[name]).decode("ascii"),
+        }
+        for name, alt, caption in FIGURES
+        if name in pngs
+    ]
     template = environment().get_template("encounter.html.j2")
     return template.render(
-        title=title, command=manifest.command, time=manifest.time,
+        title=title,
+        command=manifest.command,
+        time=manifest.time,
         conditions=run_conditions(manifest),
-        run_columns=RUN_COLUMNS, run_rows=run_rows(summaries),
-        intruder_columns=INTRUDER_COLUMNS, intruder_rows=intruder_rows(summaries),
-        figures=figures, versions=", ".join(f"{k} {v}" for k, v in manifest.versions.items()),
+        run_columns=RUN_COLUMNS,
+        run_rows=run_rows(summaries),
+        intruder_columns=INTRUDER_COLUMNS,
+        intruder_rows=intruder_rows(summaries),
+        figures=figures,
+        versions=", ".join(f"{k} {v}" for k, v in manifest.versions.items()),
     )

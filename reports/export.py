@@ -47,8 +47,19 @@ if TYPE_CHECKING:
     from reports.rundir.manifest import Manifest
 
 OWNSHIP = "ownship"
-CSV_COLUMNS = ("t_s", "object", "north_m", "east_m", "down_m", "v_north_mps", "v_east_mps",
-               "v_down_mps", "roll_deg", "pitch_deg", "heading_deg")  # fmt: skip
+CSV_COLUMNS = (
+    "t_s",
+    "object",
+    "north_m",
+    "east_m",
+    "down_m",
+    "v_north_mps",
+    "v_east_mps",
+    "v_down_mps",
+    "roll_deg",
+    "pitch_deg",
+    "heading_deg",
+)
 # The JSBSim ownship's own reference point (harness.flight.ownship flies about latitude 0,
 # longitude 0, the ground at sea level).
 DEFAULT_REFERENCE = Reference(0.0, 0.0, 0.0)
@@ -117,12 +128,20 @@ def load_flight(
         rerun = manifest.rerun_file_command(index, seed) if seed is not None else ""
     if rate_hz > stored + 1e-9:
         hint = f"; `{rerun}` flies it again at {RUN_RATE_HZ:g} Hz" if rerun else ""
-        raise ExportError(str(root), "rate", f"{rate_hz:g} Hz asked, the {manifest.kind} "
-                          f"directory stores {stored:g} Hz states{hint}")  # fmt: skip
+        raise ExportError(
+            str(root),
+            "rate",
+            f"{rate_hz:g} Hz asked, the {manifest.kind} "
+            f"directory stores {stored:g} Hz states{hint}",
+        )
     ids = sorted(frame["encounter_id"].astype(str).unique())
     if encounter_id is None and len(ids) > 1:
-        raise ExportError(str(root), "encounter", f"holds {len(ids)} encounters: name one "
-                          f"({', '.join(ids[:3])}{', ...' if len(ids) > 3 else ''})")  # fmt: skip
+        raise ExportError(
+            str(root),
+            "encounter",
+            f"holds {len(ids)} encounters: name one "
+            f"({', '.join(ids[:3])}{', ...' if len(ids) > 3 else ''})",
+        )
     eid = encounter_id if encounter_id is not None else ids[0]
     if eid not in ids:
         raise ExportError(str(root), "encounter", f"no encounter {eid!r} is stored here")
@@ -131,14 +150,26 @@ def load_flight(
     if equipage is None:
         equipage = "local-level" if "local-level" in flown else flown[0]
     if equipage not in flown:
-        raise ExportError(str(root), "equipage", f"{equipage!r} was not flown here "
-                          f"(flown: {', '.join(flown)})")  # fmt: skip
+        raise ExportError(
+            str(root), "equipage", f"{equipage!r} was not flown here (flown: {', '.join(flown)})"
+        )
     frame = frame[frame["equipage"] == equipage]
     is_waypoint = frame["object"].astype(str) == WAYPOINT_OBJECT
     waypoints = frame.loc[is_waypoint, ["t_s", "north_m", "east_m", "down_m"]]
     states, exact, euler = _states(frame[~is_waypoint], encounter, rate_hz)
-    return Flight(root, eid, equipage, manifest.kind, rate_hz, states, encounter, exact, rerun,
-                  euler, waypoints.reset_index(drop=True))  # fmt: skip
+    return Flight(
+        root,
+        eid,
+        equipage,
+        manifest.kind,
+        rate_hz,
+        states,
+        encounter,
+        exact,
+        rerun,
+        euler,
+        waypoints.reset_index(drop=True),
+    )
 
 
 def _run_frame(root: Path, manifest: Manifest) -> tuple[pd.DataFrame, Encounter | None]:
@@ -232,11 +263,18 @@ def _states(
         else:
             exact = exact and obj == OWNSHIP
             vel = _derivative(t_grid, pos)
-        table = pd.DataFrame({
-            "t_s": t_grid, "object": obj, "north_m": pos[:, 0], "east_m": pos[:, 1],
-            "down_m": pos[:, 2], "v_north_mps": vel[:, 0], "v_east_mps": vel[:, 1],
-            "v_down_mps": vel[:, 2],
-        })  # fmt: skip
+        table = pd.DataFrame(
+            {
+                "t_s": t_grid,
+                "object": obj,
+                "north_m": pos[:, 0],
+                "east_m": pos[:, 1],
+                "down_m": pos[:, 2],
+                "v_north_mps": vel[:, 0],
+                "v_east_mps": vel[:, 1],
+                "v_down_mps": vel[:, 2],
+            }
+        )
         roll, pitch, heading = attitude_deg(table)
         if obj == OWNSHIP and set(ATTITUDE_COLUMNS) <= set(rows.columns):
             euler = rows[list(ATTITUDE_COLUMNS)].to_numpy(dtype=float)[on]
@@ -276,13 +314,16 @@ def to_daa(flight: Flight) -> str:
         "[none], [m], [m], [m], [m/s], [m/s], [m/s], [s]",
     ]
     s = flight.states
-    cols = [s[c].to_numpy(dtype=float) for c in
-            ("east_m", "north_m", "down_m", "v_east_mps", "v_north_mps", "v_down_mps", "t_s")]
+    cols = [
+        s[c].to_numpy(dtype=float)
+        for c in ("east_m", "north_m", "down_m", "v_east_mps", "v_north_mps", "v_down_mps", "t_s")
+    ]
     names = s["object"].astype(str).map(_daa_name).to_numpy()
     for k in range(len(s)):
         x, y, d, vx, vy, vd, t = (c[k] for c in cols)
-        lines.append(f"{names[k]}, {x:.4f}, {y:.4f}, {-d:.4f}, {vx:.4f}, {vy:.4f}, {-vd:.4f}, "
-                     f"{t:.4f}")  # fmt: skip
+        lines.append(
+            f"{names[k]}, {x:.4f}, {y:.4f}, {-d:.4f}, {vx:.4f}, {vy:.4f}, {-vd:.4f}, {t:.4f}"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -296,8 +337,9 @@ def attitude_deg(states: pd.DataFrame) -> tuple[np.ndarray, np.ndarray, np.ndarr
     path angle, roll the coordinated-turn bank atan(V chi_dot / g): the track's, not an
     airframe's (the intruders', and the ownship's when its Euler angles are not stored)."""
     t = states["t_s"].to_numpy(dtype=float)
-    vn, ve, vd = (states[c].to_numpy(dtype=float) for c in
-                  ("v_north_mps", "v_east_mps", "v_down_mps"))  # fmt: skip
+    vn, ve, vd = (
+        states[c].to_numpy(dtype=float) for c in ("v_north_mps", "v_east_mps", "v_down_mps")
+    )
     ground = np.hypot(vn, ve)
     chi = np.unwrap(np.arctan2(ve, vn))
     chi_dot = np.gradient(chi, t) if len(t) > 1 else np.zeros_like(t)
@@ -336,8 +378,9 @@ def to_acmi(flight: Flight, reference: Reference | None = None) -> str:
     for obj, rows in per.items():
         lon, lat, alt = _acmi_position(rows, ref)
         if {"roll_deg", "pitch_deg", "heading_deg"} <= set(rows.columns):
-            roll, pitch, yaw = (rows[c].to_numpy(dtype=float)
-                                for c in ("roll_deg", "pitch_deg", "heading_deg"))  # fmt: skip
+            roll, pitch, yaw = (
+                rows[c].to_numpy(dtype=float) for c in ("roll_deg", "pitch_deg", "heading_deg")
+            )
         else:  # states built without them
             roll, pitch, yaw = attitude_deg(rows)
         t = rows["t_s"].to_numpy(dtype=float)
@@ -374,14 +417,13 @@ def to_acmi(flight: Flight, reference: Reference | None = None) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _acmi_position(
-    rows: pd.DataFrame, ref: Reference
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _acmi_position(rows: pd.DataFrame, ref: Reference) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """T='s longitude, latitude (relative to the reference, as ACMI adds it back) and altitude
     (m above mean sea level) of NED rows."""
     origin = (ref.latitude_deg, ref.longitude_deg)
-    lat, lon = lat_lon_deg(rows["north_m"].to_numpy(dtype=float),
-                           rows["east_m"].to_numpy(dtype=float), origin)  # fmt: skip
+    lat, lon = lat_lon_deg(
+        rows["north_m"].to_numpy(dtype=float), rows["east_m"].to_numpy(dtype=float), origin
+    )
     alt = ref.altitude_m - rows["down_m"].to_numpy(dtype=float)
     return lon - origin[1], lat - origin[0], alt
 
@@ -409,9 +451,11 @@ def _waypoint_markers(waypoints: pd.DataFrame | None, ref: Reference) -> dict[fl
         next_id += len(cycle)
         for k, oid in enumerate(shown):
             link = f",Next={shown[k + 1]}" if k + 1 < len(shown) else ""
-            lines.append(f"{oid},T={lon[k]:.7f}|{lat[k]:.7f}|{alt[k]:.2f},"
-                         f"Type=Navaid+Static+Waypoint,Name=avoidance waypoint {k + 1},"
-                         f"Color=Green{link}")  # fmt: skip
+            lines.append(
+                f"{oid},T={lon[k]:.7f}|{lat[k]:.7f}|{alt[k]:.2f},"
+                f"Type=Navaid+Static+Waypoint,Name=avoidance waypoint {k + 1},"
+                f"Color=Green{link}"
+            )
         out[float(t_cycle)] = lines  # type: ignore[arg-type]
     return out
 
@@ -422,14 +466,22 @@ def _acmi_text(value: str) -> str:
 
 def _acmi_props(obj: str, equipage: str, volumes: tuple[Any, Any] | None) -> str:
     if obj == OWNSHIP:
-        props = [f"Name=Aerosonde ({_acmi_text(equipage)})", "Type=Air+FixedWing",
-                 "Color=Blue", "CallSign=ownship"]  # fmt: skip
+        props = [
+            f"Name=Aerosonde ({_acmi_text(equipage)})",
+            "Type=Air+FixedWing",
+            "Color=Blue",
+            "CallSign=ownship",
+        ]
         if volumes is not None:
             well_clear, nmac = volumes
-            props += ["EngagementMode=1", f"EngagementRange={well_clear.horizontal_m:g}",
-                      f"VerticalEngagementRange={well_clear.vertical_m:g}", "EngagementMode2=1",
-                      f"EngagementRange2={nmac.horizontal_m:g}",
-                      f"VerticalEngagementRange2={nmac.vertical_m:g}"]  # fmt: skip
+            props += [
+                "EngagementMode=1",
+                f"EngagementRange={well_clear.horizontal_m:g}",
+                f"VerticalEngagementRange={well_clear.vertical_m:g}",
+                "EngagementMode2=1",
+                f"EngagementRange2={nmac.horizontal_m:g}",
+                f"VerticalEngagementRange2={nmac.vertical_m:g}",
+            ]
         return ",".join(props)
     return f"Name={_acmi_text(obj)},Type=Air+FixedWing,Color=Red,CallSign={_acmi_text(obj)}"
 
@@ -442,8 +494,10 @@ def _entry_events(per: dict[str, pd.DataFrame], volume: Any) -> dict[float, list
         if obj == OWNSHIP:
             continue
         joined = rows.merge(own, on="t_s", suffixes=("", "_own")).set_index("t_s")
-        h = np.hypot((joined["north_m"] - joined["north_m_own"]).to_numpy(dtype=float),
-                     (joined["east_m"] - joined["east_m_own"]).to_numpy(dtype=float))  # fmt: skip
+        h = np.hypot(
+            (joined["north_m"] - joined["north_m_own"]).to_numpy(dtype=float),
+            (joined["east_m"] - joined["east_m_own"]).to_numpy(dtype=float),
+        )
         v = (joined["down_m"] - joined["down_m_own"]).to_numpy()
         inside = (np.abs(h) < volume.horizontal_m) & (np.abs(v) < volume.vertical_m)
         entering = inside & ~np.concatenate([[False], inside[:-1]])

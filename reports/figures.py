@@ -20,8 +20,14 @@ PAPER_NOMINAL_M = 1500.0
 PAPER_PATH_RATIO = PAPER_PATH_M / PAPER_NOMINAL_M
 NMAC_COLOUR = "#d62728"
 WELL_CLEAR_COLOUR = "#ff7f0e"
-COLOURS = {BASELINE: "#7f7f7f", "local-level": "#1f77b4", "local-level-wc": "#17becf",
-           "mvp": "#9467bd", "bands": "#8c564b", "daidalus": "#2ca02c"}
+COLOURS = {
+    BASELINE: "#7f7f7f",
+    "local-level": "#1f77b4",
+    "local-level-wc": "#17becf",
+    "mvp": "#9467bd",
+    "bands": "#8c564b",
+    "daidalus": "#2ca02c",
+}
 # Equipages the table does not know (plugins, external processes): a colour picked by a stable
 # hash of the name, so a name keeps its colour from page to page.
 FALLBACK_COLOURS = ("#e377c2", "#bcbd22", "#393b79", "#637939", "#8c6d31", "#7b4173")
@@ -62,13 +68,22 @@ def path_length_histogram(frame: pd.DataFrame) -> Figure:
         bins = np.linspace(min(1.0, float(every.min())), top, 41).tolist()
         for k, (eq, r) in enumerate(ratios.items()):
             style = dict(histtype="bar") if k == 0 else dict(histtype="step", linewidth=1.6)
-            ax.hist(r, bins=bins, color=_colour(eq), **style,
-                    label=f"{_label(eq)} / unequipped, same encounter; n = {r.size}")
+            ax.hist(
+                r,
+                bins=bins,
+                color=_colour(eq),
+                **style,
+                label=f"{_label(eq)} / unequipped, same encounter; n = {r.size}",
+            )
     else:
         _no_data(ax, "no encounter flown to its end both unequipped and equipped")
-    ax.axvline(PAPER_PATH_RATIO, color="#d62728", linestyle="--",
-               label=f"paper, one scenario: {PAPER_PATH_M:.0f} m against its "
-               f"{PAPER_NOMINAL_M:.0f} m mission = {PAPER_PATH_RATIO:.2f}")
+    ax.axvline(
+        PAPER_PATH_RATIO,
+        color="#d62728",
+        linestyle="--",
+        label=f"paper, one scenario: {PAPER_PATH_M:.0f} m against its "
+        f"{PAPER_NOMINAL_M:.0f} m mission = {PAPER_PATH_RATIO:.2f}",
+    )
     ax.set_xlabel("equipped flown path / unequipped flown path (same encounter)")
     ax.set_ylabel("encounters")
     ax.legend(loc="upper right", fontsize="small")
@@ -92,8 +107,12 @@ def latency_histogram(frame: pd.DataFrame, budget_ms: float) -> Figure:
         ax.set_xscale("log")
     else:
         _no_data(ax, "no planner cycles")
-    ax.axvline(budget_ms, color="#d62728", linestyle="--",
-               label=f"budget: one planning cycle = {budget_ms:g} ms")
+    ax.axvline(
+        budget_ms,
+        color="#d62728",
+        linestyle="--",
+        label=f"budget: one planning cycle = {budget_ms:g} ms",
+    )
     ax.set_xlabel("planner cycle time (ms)")
     ax.set_ylabel("runs")
     ax.legend(loc="upper left", fontsize="small")
@@ -105,16 +124,37 @@ def _volume_label(name: str, volume: tuple[float, float]) -> str:
 
 
 def _draw_volumes(ax: Axes, nmac: tuple[float, float], well_clear: tuple[float, float]) -> None:
-    ax.add_patch(Rectangle((0.0, 0.0), *well_clear, fill=False, edgecolor=WELL_CLEAR_COLOUR,
-                           linestyle=":", linewidth=1.8,
-                           label=_volume_label("well-clear", well_clear)))
-    ax.add_patch(Rectangle((0.0, 0.0), *nmac, fill=True, facecolor=NMAC_COLOUR, alpha=0.15,
-                           edgecolor=NMAC_COLOUR, linestyle="--", linewidth=1.4,
-                           label=_volume_label("NMAC", nmac)))
+    ax.add_patch(
+        Rectangle(
+            (0.0, 0.0),
+            *well_clear,
+            fill=False,
+            edgecolor=WELL_CLEAR_COLOUR,
+            linestyle=":",
+            linewidth=1.8,
+            label=_volume_label("well-clear", well_clear),
+        )
+    )
+    ax.add_patch(
+        Rectangle(
+            (0.0, 0.0),
+            *nmac,
+            fill=True,
+            facecolor=NMAC_COLOUR,
+            alpha=0.15,
+            edgecolor=NMAC_COLOUR,
+            linestyle="--",
+            linewidth=1.4,
+            label=_volume_label("NMAC", nmac),
+        )
+    )
 
 
-def miss_scatter(frame: pd.DataFrame, nmac_volume_m: tuple[float, float] = NMAC_VOLUME_M,
-                 well_clear_volume_m: tuple[float, float] = WELL_CLEAR_VOLUME_M) -> Figure:
+def miss_scatter(
+    frame: pd.DataFrame,
+    nmac_volume_m: tuple[float, float] = NMAC_VOLUME_M,
+    well_clear_volume_m: tuple[float, float] = WELL_CLEAR_VOLUME_M,
+) -> Figure:
     """Horizontal against vertical miss at the closest approach, one panel per equipage, with
     the NMAC and well-clear volumes; each run marked NMAC, lost well clear, or well clear."""
     rows = analysed_rows(frame)
@@ -135,12 +175,24 @@ def miss_scatter(frame: pd.DataFrame, nmac_volume_m: tuple[float, float] = NMAC_
         lowc = sub["lowc"].astype("boolean").fillna(False).to_numpy(dtype=bool) & ~nmac
         clear = ~nmac & ~lowc
         _draw_volumes(ax, nmac_volume_m, well_clear_volume_m)
-        ax.scatter(h[clear], v[clear], s=14, facecolors="none", edgecolors=_colour(eq),
-                   label=f"stayed well clear ({int(clear.sum())})")
-        ax.scatter(h[lowc], v[lowc], s=12, color=_colour(eq),
-                   label=f"lost well clear, no NMAC ({int(lowc.sum())})")
-        ax.scatter(h[nmac], v[nmac], s=18, color=NMAC_COLOUR, marker="x",
-                   label=f"NMAC ({int(nmac.sum())})")
+        ax.scatter(
+            h[clear],
+            v[clear],
+            s=14,
+            facecolors="none",
+            edgecolors=_colour(eq),
+            label=f"stayed well clear ({int(clear.sum())})",
+        )
+        ax.scatter(
+            h[lowc],
+            v[lowc],
+            s=12,
+            color=_colour(eq),
+            label=f"lost well clear, no NMAC ({int(lowc.sum())})",
+        )
+        ax.scatter(
+            h[nmac], v[nmac], s=18, color=NMAC_COLOUR, marker="x", label=f"NMAC ({int(nmac.sum())})"
+        )
         ax.set_title(f"{_label(eq)}, n = {len(sub)}", fontsize="medium")
         ax.set_xlabel("min horizontal separation (m)")
         ax.set_xlim(0.0, h_top)
@@ -150,8 +202,11 @@ def miss_scatter(frame: pd.DataFrame, nmac_volume_m: tuple[float, float] = NMAC_
     return fig
 
 
-def separation_cdf(frame: pd.DataFrame, nmac_volume_m: tuple[float, float] = NMAC_VOLUME_M,
-                   well_clear_volume_m: tuple[float, float] = WELL_CLEAR_VOLUME_M) -> Figure:
+def separation_cdf(
+    frame: pd.DataFrame,
+    nmac_volume_m: tuple[float, float] = NMAC_VOLUME_M,
+    well_clear_volume_m: tuple[float, float] = WELL_CLEAR_VOLUME_M,
+) -> Figure:
     """Empirical CDFs of the minimum horizontal separation and of the vertical one at that time,
     against the NMAC and well-clear limits."""
     rows = analysed_rows(frame)
@@ -159,19 +214,35 @@ def separation_cdf(frame: pd.DataFrame, nmac_volume_m: tuple[float, float] = NMA
     ax_h, ax_v = fig.subplots(1, 2)
     for eq in [BASELINE, *sorted(set(map(str, rows["equipage"])) - {BASELINE})]:
         sub = rows[rows["equipage"] == eq]
-        for ax, col, absolute in ((ax_h, "min_horizontal_m", False),
-                                  (ax_v, "vertical_at_min_m", True)):
+        for ax, col, absolute in (
+            (ax_h, "min_horizontal_m", False),
+            (ax_v, "vertical_at_min_m", True),
+        ):
             values = np.sort(_numeric(sub[col]))
             if absolute:
                 values = np.sort(np.abs(values))
             if values.size:
-                ax.step(values, np.arange(1, values.size + 1) / values.size, where="post",
-                        color=_colour(eq), label=f"{_label(eq)}, n = {values.size}")
+                ax.step(
+                    values,
+                    np.arange(1, values.size + 1) / values.size,
+                    where="post",
+                    color=_colour(eq),
+                    label=f"{_label(eq)}, n = {values.size}",
+                )
     for ax, k in ((ax_h, 0), (ax_v, 1)):
-        ax.axvline(nmac_volume_m[k], color=NMAC_COLOUR, linestyle="--",
-                   label=f"NMAC {nmac_volume_m[k]:g} m")
-        ax.axvline(well_clear_volume_m[k], color=WELL_CLEAR_COLOUR, linestyle=":", linewidth=1.8,
-                   label=f"well clear {well_clear_volume_m[k]:g} m")
+        ax.axvline(
+            nmac_volume_m[k],
+            color=NMAC_COLOUR,
+            linestyle="--",
+            label=f"NMAC {nmac_volume_m[k]:g} m",
+        )
+        ax.axvline(
+            well_clear_volume_m[k],
+            color=WELL_CLEAR_COLOUR,
+            linestyle=":",
+            linewidth=1.8,
+            label=f"well clear {well_clear_volume_m[k]:g} m",
+        )
     ax_h.set_xlabel("min horizontal separation (m)")
     ax_v.set_xlabel("|vertical separation| at min horizontal (m)")
     for ax in (ax_h, ax_v):
@@ -179,4 +250,3 @@ def separation_cdf(frame: pd.DataFrame, nmac_volume_m: tuple[float, float] = NMA
         ax.set_ylim(0.0, 1.02)
         ax.legend(loc="lower right", fontsize="x-small")
     return fig
-

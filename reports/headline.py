@@ -109,8 +109,9 @@ def is_sampled(summary: Mapping[str, Any]) -> bool:
     return summary.get("sampled") is not False
 
 
-def _probability_row(summary: Mapping[str, Any], equipages: list[str], metric: str,
-                     weighted: bool) -> dict[str, Any]:
+def _probability_row(
+    summary: Mapping[str, Any], equipages: list[str], metric: str, weighted: bool
+) -> dict[str, Any]:
     """P(metric) per equipage: value, interval (not for a batch of files), and (unweighted)
     the count of analysed."""
     name = "NMAC" if metric == "nmac" else "LoWC"
@@ -123,8 +124,12 @@ def _probability_row(summary: Mapping[str, Any], equipages: list[str], metric: s
         if sampled:
             parts += [_t(" "), _ci(summary, f"{base}/p_{metric}{suffix}_ci95")]
         if not weighted:
-            parts += [_t(" \u2014 "), _n(summary, f"{base}/n_{metric}"), _t(" of "),
-                      _n(summary, f"{base}/n_analysed")]
+            parts += [
+                _t(" \u2014 "),
+                _n(summary, f"{base}/n_{metric}"),
+                _t(" of "),
+                _n(summary, f"{base}/n_analysed"),
+            ]
         cells.append(parts)
     label = f"P({name})" + (", importance-weighted" if weighted else "")
     if not weighted and summary.get("weighted"):
@@ -151,8 +156,9 @@ def _baseline_cell(eq: str) -> list[Part]:
     return [_t("the baseline")] if eq == BASELINE else []
 
 
-def _ratio_row(summary: Mapping[str, Any], equipages: list[str], metric: str,
-               weighted: bool) -> dict[str, Any]:
+def _ratio_row(
+    summary: Mapping[str, Any], equipages: list[str], metric: str, weighted: bool
+) -> dict[str, Any]:
     """Each equipped equipage's ratio P(equipped) / P(unequipped), paired, with its interval
     (and why it is missing, when it is)."""
     cells = []
@@ -179,8 +185,11 @@ def _ratio_row(summary: Mapping[str, Any], equipages: list[str], metric: str,
     if not weighted and summary.get("weighted"):
         label += SAMPLE_ONLY
     label += CI_LABEL if is_sampled(summary) else FILES_LABEL
-    return {"key": f"{metric}_ratio{'_weighted' if weighted else ''}", "label": label,
-            "cells": cells}
+    return {
+        "key": f"{metric}_ratio{'_weighted' if weighted else ''}",
+        "label": label,
+        "cells": cells,
+    }
 
 
 def _paired_row(summary: Mapping[str, Any], equipages: list[str], metric: str) -> dict[str, Any]:
@@ -191,8 +200,12 @@ def _paired_row(summary: Mapping[str, Any], equipages: list[str], metric: str) -
         if eq == BASELINE:
             cells.append(_baseline_cell(eq))
             continue
-        parts = [_t("induced "), _n(summary, _ratio_path(summary, eq, metric, "induced")),
-                 _t(", resolved "), _n(summary, _ratio_path(summary, eq, metric, "resolved"))]
+        parts = [
+            _t("induced "),
+            _n(summary, _ratio_path(summary, eq, metric, "induced")),
+            _t(", resolved "),
+            _n(summary, _ratio_path(summary, eq, metric, "resolved")),
+        ]
         both = _ratio_path(summary, eq, metric, "both")
         if _has(summary, both):
             parts += [_t(", both "), _n(summary, both)]
@@ -208,20 +221,30 @@ def headline(summary: Mapping[str, Any], equipped: str) -> dict[str, Any]:
     del equipped  # summary.json names its equipped equipage; every other one is compared too
     equipages = [str(e) for e in (summary.get("equipages") or {})]
     compared = BASELINE in equipages and len(equipages) > 1
-    encounters = [_n(summary, "n_encounters"), _t(" encounters, "),
-                  _n(summary, "n_analysed"), _t(" analysed (every run ok, paired)")]
+    encounters = [
+        _n(summary, "n_encounters"),
+        _t(" encounters, "),
+        _n(summary, "n_analysed"),
+        _t(" analysed (every run ok, paired)"),
+    ]
     is_weighted = bool(summary.get("weighted"))
     if is_weighted:  # importance weights: the weighted rows are the estimates, and come first
         encounters += [_t(", effective sample size "), _n(summary, "n_effective")]
     if _has(summary, "failed_encounters"):
-        encounters += [_t("; "), _n(summary, "failed_encounters"),
-                       _t(" with a failed run, excluded")]
+        encounters += [
+            _t("; "),
+            _n(summary, "failed_encounters"),
+            _t(" with a failed run, excluded"),
+        ]
     rows: list[dict[str, Any]] = [
         {"key": "encounters", "label": "Encounters", "cells": [], "span_parts": encounters},
     ]
     if equipages:
-        weighted = [m for m in ("nmac", "lowc") if any(
-            _has(summary, f"equipages/{eq}/p_{m}_weighted") for eq in equipages)]
+        weighted = [
+            m
+            for m in ("nmac", "lowc")
+            if any(_has(summary, f"equipages/{eq}/p_{m}_weighted") for eq in equipages)
+        ]
         order = (True, False) if is_weighted else (False, True)
 
         def metrics(w: bool) -> tuple[str, ...]:
@@ -234,11 +257,24 @@ def headline(summary: Mapping[str, Any], equipped: str) -> dict[str, Any]:
             for w in order:
                 for metric in metrics(w):
                     rows.append(_ratio_row(summary, equipages, metric, weighted=w))
-            rows += [_paired_row(summary, equipages, "nmac"),
-                     _paired_row(summary, equipages, "lowc")]
-        rows.append({"key": "failed", "label": "Failed runs (excluded)",
-                     "cells": [[_n(summary, f"equipages/{eq}/n_failed"), _t(" of "),
-                                _n(summary, f"equipages/{eq}/n_runs")] for eq in equipages]})
+            rows += [
+                _paired_row(summary, equipages, "nmac"),
+                _paired_row(summary, equipages, "lowc"),
+            ]
+        rows.append(
+            {
+                "key": "failed",
+                "label": "Failed runs (excluded)",
+                "cells": [
+                    [
+                        _n(summary, f"equipages/{eq}/n_failed"),
+                        _t(" of "),
+                        _n(summary, f"equipages/{eq}/n_runs"),
+                    ]
+                    for eq in equipages
+                ],
+            }
+        )
     for row in rows:
         row.setdefault("span_parts", None)
     return {"columns": [equipage_label(e) for e in equipages], "rows": rows}
@@ -254,8 +290,11 @@ def numbers(table: Mapping[str, Any]) -> list[Part]:
 
 
 def _difference_method(summary: Mapping[str, Any], base: str) -> str:
-    return method_name(lookup(summary, f"{base}/difference_method")) \
-        if _has(summary, f"{base}/difference_method") else "method not recorded"
+    return (
+        method_name(lookup(summary, f"{base}/difference_method"))
+        if _has(summary, f"{base}/difference_method")
+        else "method not recorded"
+    )
 
 
 def pairwise(summary: Mapping[str, Any]) -> list[list[Part]]:
@@ -271,13 +310,21 @@ def pairwise(summary: Mapping[str, Any]) -> list[list[Part]]:
             base = f"comparison/pairwise/{i}/{metric}"
             if not _has(summary, base):
                 continue
-            lines.append([_t(f"{name}, {a!r} against {b!r} over "),
-                          _n(summary, f"comparison/pairwise/{i}/n"), _t(" encounters: "),
-                          _n(summary, f"{base}/a_only"), _t(f" with it under {a!r} only, "),
-                          _n(summary, f"{base}/b_only"), _t(f" under {b!r} only; McNemar's "
-                                                            "exact test, two-sided p = "),
-                          _n(summary, f"{base}/p_value"),
-                          _t(f"; P({a!r}) \u2212 P({b!r}) = "), _n(summary, f"{base}/difference"),
-                          _t(", 95 % interval "), _ci(summary, f"{base}/difference_ci95"),
-                          _t(f" ({_difference_method(summary, base)}).")])
+            lines.append(
+                [
+                    _t(f"{name}, {a!r} against {b!r} over "),
+                    _n(summary, f"comparison/pairwise/{i}/n"),
+                    _t(" encounters: "),
+                    _n(summary, f"{base}/a_only"),
+                    _t(f" with it under {a!r} only, "),
+                    _n(summary, f"{base}/b_only"),
+                    _t(f" under {b!r} only; McNemar's exact test, two-sided p = "),
+                    _n(summary, f"{base}/p_value"),
+                    _t(f"; P({a!r}) \u2212 P({b!r}) = "),
+                    _n(summary, f"{base}/difference"),
+                    _t(", 95 % interval "),
+                    _ci(summary, f"{base}/difference_ci95"),
+                    _t(f" ({_difference_method(summary, base)})."),
+                ]
+            )
     return lines

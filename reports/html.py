@@ -85,8 +85,7 @@ def flatten(mapping: Any, prefix: str = "") -> list[tuple[str, str]]:
         for key, value in mapping.items():
             name = f"{prefix}.{key}" if prefix else str(key)
             pairs += flatten(value, name)
-    elif isinstance(mapping, list | tuple) and any(isinstance(v, Mapping | list)
-                                                   for v in mapping):
+    elif isinstance(mapping, list | tuple) and any(isinstance(v, Mapping | list) for v in mapping):
         for i, value in enumerate(mapping):
             pairs += flatten(value, f"{prefix}[{i}]")
     elif isinstance(mapping, list | tuple):

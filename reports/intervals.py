@@ -18,8 +18,11 @@ Z95 = float(sps.norm.ppf(0.975))
 # Below this many discordant encounters the bootstrap's interval is too short (it collapses to
 # [1, 1] with none): the exact conditional interval instead (tests/reports/test_stats.py).
 DISCORDANT_EXACT = 20
-CONDITIONAL_METHOD = ("exact conditional: Clopper-Pearson on the encounters with the event "
-                      "under both and on the discordant ones, Bonferroni-combined")
+CONDITIONAL_METHOD = (
+    "exact conditional: Clopper-Pearson on the encounters with the event "
+    "under both and on the discordant ones, Bonferroni-combined"
+)
+
 
 def wilson_interval(successes: float, n: float, z: float = Z95) -> tuple[float, float]:
     """Wilson score interval for a binomial proportion; (nan, nan) when n == 0."""
@@ -93,8 +96,7 @@ def weighted_ratio(
     eq = np.asarray(y_eq, dtype=bool)
     base = np.asarray(y_base, dtype=bool)
     w = np.asarray(weights, dtype=float)
-    out: dict[str, Any] = {"ratio": None, "ci95": None, "method": WEIGHTED_RATIO_METHOD,
-                           "note": ""}
+    out: dict[str, Any] = {"ratio": None, "ci95": None, "method": WEIGHTED_RATIO_METHOD, "note": ""}
     if eq.size == 0:
         out["note"] = "no paired encounters"
         return out
@@ -129,16 +131,24 @@ def paired_cells(y_eq: np.ndarray, y_base: np.ndarray) -> tuple[int, int, int, i
     """The paired outcomes' four cells: (event under both, equipped only, unequipped only,
     neither), the sufficient statistics of the unweighted paired ratio and its bootstrap."""
     eq, base = np.asarray(y_eq, dtype=bool), np.asarray(y_base, dtype=bool)
-    return (int(np.sum(eq & base)), int(np.sum(eq & ~base)), int(np.sum(~eq & base)),
-            int(np.sum(~eq & ~base)))  # fmt: skip
+    return (
+        int(np.sum(eq & base)),
+        int(np.sum(eq & ~base)),
+        int(np.sum(~eq & base)),
+        int(np.sum(~eq & ~base)),
+    )
 
 
 # Poisson(1) by the inverse transform of a 32-bit uniform u: k = the number of thresholds
 # floor(2^32 CDF(j)), j = 0, 1, ..., that u reaches. Each P(k) is exact to 2^-32; k stops at
 # 12 (P(k > 12) < 1e-10).
 _POISSON1_THRESHOLDS = np.array(
-    [math.floor(2.0**32 * sum(math.exp(-1.0) / math.factorial(i) for i in range(j + 1)))
-     for j in range(12)], dtype=np.uint32)  # fmt: skip
+    [
+        math.floor(2.0**32 * sum(math.exp(-1.0) / math.factorial(i) for i in range(j + 1)))
+        for j in range(12)
+    ],
+    dtype=np.uint32,
+)
 _U64 = np.uint64
 
 
@@ -179,7 +189,7 @@ class PoissonBootstrap:
             bits = _splitmix64(key[:, None] + pairs[None, :] * _U64(0xD1B54A32D192ED03))
         low = (bits & _U64(0xFFFFFFFF)).astype(np.uint32)
         high = (bits >> _U64(32)).astype(np.uint32)
-        uniform = np.concatenate([low, high], axis=1)[:, :self.replicates]
+        uniform = np.concatenate([low, high], axis=1)[:, : self.replicates]
         counts = np.zeros(uniform.shape, dtype=np.uint8)
         for threshold in _POISSON1_THRESHOLDS:
             counts += uniform >= threshold
@@ -191,9 +201,9 @@ class PoissonBootstrap:
         idx = np.asarray(indices)
         num, den = np.asarray(num, dtype=float), np.asarray(den, dtype=float)
         for start in range(0, idx.size, self.BLOCK):
-            k = self.counts(idx[start:start + self.BLOCK]).astype(float)  # exact small ints
-            self.nums += num[start:start + self.BLOCK] @ k
-            self.dens += den[start:start + self.BLOCK] @ k
+            k = self.counts(idx[start : start + self.BLOCK]).astype(float)  # exact small ints
+            self.nums += num[start : start + self.BLOCK] @ k
+            self.dens += den[start : start + self.BLOCK] @ k
 
     def interval(self) -> tuple[float, float]:
         """The percentile interval (95 %) of the resampled ratios, as paired_ratio's."""
@@ -239,8 +249,9 @@ def bootstrap_ratio_interval(cells: tuple[int, int, int, int]) -> tuple[float, f
     n = int(counts.sum())
     rng = np.random.default_rng(BOOT_SEED)
     draws = rng.multinomial(n, counts / n, size=N_BOOT)
-    return _percentile_interval((draws[:, 0] + draws[:, 1]).astype(float),
-                                (draws[:, 0] + draws[:, 2]).astype(float))
+    return _percentile_interval(
+        (draws[:, 0] + draws[:, 1]).astype(float), (draws[:, 0] + draws[:, 2]).astype(float)
+    )
 
 
 def _ratio_of(psi: float, phi: float) -> float:
@@ -251,8 +262,9 @@ def _ratio_of(psi: float, phi: float) -> float:
     return math.inf if den <= 0.0 else num / den
 
 
-def conditional_ratio_interval(cells: tuple[int, int, int, int],
-                               alpha: float = 0.05) -> tuple[float, float]:
+def conditional_ratio_interval(
+    cells: tuple[int, int, int, int], alpha: float = 0.05
+) -> tuple[float, float]:
     """The exact conditional interval of the paired ratio (module docstring): given the m
     encounters with an event, both ~ Binomial(m, psi); given also the d discordant ones,
     equipped-only ~ Binomial(d, phi); Clopper-Pearson for each at 1 - alpha/2 (Bonferroni),
@@ -260,19 +272,23 @@ def conditional_ratio_interval(cells: tuple[int, int, int, int],
     both, eq_only, base_only, _ = (int(c) for c in cells)
     discordant = eq_only + base_only
     psi_lo, psi_hi = clopper_pearson_interval(both, both + discordant, alpha / 2)
-    phi_lo, phi_hi = ((0.0, 1.0) if discordant == 0
-                      else clopper_pearson_interval(eq_only, discordant, alpha / 2))
+    phi_lo, phi_hi = (
+        (0.0, 1.0) if discordant == 0 else clopper_pearson_interval(eq_only, discordant, alpha / 2)
+    )
     low = min(_ratio_of(psi_lo, phi_lo), _ratio_of(psi_hi, phi_lo))
     high = max(_ratio_of(psi_lo, phi_hi), _ratio_of(psi_hi, phi_hi))
     return (low, high)
 
 
-DIFFERENCE_METHOD = ("exact conditional: Clopper-Pearson on the discordant share of the "
-                     "encounters and on their split, Bonferroni-combined")
+DIFFERENCE_METHOD = (
+    "exact conditional: Clopper-Pearson on the discordant share of the "
+    "encounters and on their split, Bonferroni-combined"
+)
 
 
-def paired_difference_interval(a_only: int, b_only: int, n: int,
-                               alpha: float = 0.05) -> tuple[float, float]:
+def paired_difference_interval(
+    a_only: int, b_only: int, n: int, alpha: float = 0.05
+) -> tuple[float, float]:
     """An interval of P(A) - P(B) = p10 - p01 = pi (2 phi - 1) from n paired 0/1 outcomes,
     a_only (p10) and b_only (p01) of them discordant: pi, the discordant share, from
     d = a_only + b_only ~ Binomial(n, pi); phi, A's share of the discordant, from
@@ -284,13 +300,12 @@ def paired_difference_interval(a_only: int, b_only: int, n: int,
     if n <= 0:
         return (math.nan, math.nan)
     pi_lo, pi_hi = clopper_pearson_interval(discordant, n, alpha / 2)
-    phi_lo, phi_hi = ((0.0, 1.0) if discordant == 0
-                      else clopper_pearson_interval(a_only, discordant, alpha / 2))
+    phi_lo, phi_hi = (
+        (0.0, 1.0) if discordant == 0 else clopper_pearson_interval(a_only, discordant, alpha / 2)
+    )
     low = min(pi_lo * (2 * phi_lo - 1), pi_hi * (2 * phi_lo - 1))
     high = max(pi_lo * (2 * phi_hi - 1), pi_hi * (2 * phi_hi - 1))
     return (low, high)
-
-
 
 
 def _zero_equipped(out: dict[str, Any], discordant: int) -> dict[str, Any]:
@@ -305,9 +320,11 @@ def _zero_equipped(out: dict[str, Any], discordant: int) -> dict[str, Any]:
 
 
 def paired_ratio(
-    y_eq: np.ndarray, y_base: np.ndarray, weights: np.ndarray | None = None,
+    y_eq: np.ndarray,
+    y_base: np.ndarray,
+    weights: np.ndarray | None = None,
     indices: np.ndarray | None = None,
-) -> dict[str, Any]:  # fmt: skip
+) -> dict[str, Any]:
     """Ratio sum(w y_eq) / sum(w y_base) over paired encounters with a 95 % interval.
 
     y_eq, y_base: 0/1 outcomes of the same encounters equipped and unequipped; without
@@ -321,8 +338,12 @@ def paired_ratio(
         return paired_ratio_of_cells(paired_cells(y_eq, y_base))
     n = y_eq.size
     w = np.asarray(weights, dtype=float)
-    out: dict[str, Any] = {"ratio": None, "ci95": None, "method": "paired Poisson bootstrap",
-                           "note": ""}
+    out: dict[str, Any] = {
+        "ratio": None,
+        "ci95": None,
+        "method": "paired Poisson bootstrap",
+        "note": "",
+    }
     if n == 0:
         out["note"] = "no paired encounters"
         return out

@@ -99,8 +99,9 @@ def equipage_comparison(analysed: pd.DataFrame, key: str, weighted: bool) -> dic
     from reports.compare import Weighted, compare_equipages  # compare imports nothing of stats
 
     methods = Weighted(weighted_proportion, weighted_interval, weighted_ratio)
-    return compare_equipages(analysed, key, paired_ratio, wilson_interval,
-                             methods if weighted else None)  # fmt: skip
+    return compare_equipages(
+        analysed, key, paired_ratio, wilson_interval, methods if weighted else None
+    )
 
 
 def _percentiles(values: pd.Series, qs: tuple[int, ...]) -> dict[str, float | None]:
@@ -149,8 +150,9 @@ def _key_column(frame: pd.DataFrame) -> str:
     return "batch_index" if "batch_index" in frame else "encounter_id"
 
 
-def _equipage_summary(rows: pd.DataFrame, n_runs: int, weighted: bool,
-                      spread: Mapping[str, Any]) -> dict[str, Any]:
+def _equipage_summary(
+    rows: pd.DataFrame, n_runs: int, weighted: bool, spread: Mapping[str, Any]
+) -> dict[str, Any]:
     """One equipage's counts and probabilities from its analysed rows (flags and weights);
     spread: its path and latency figures, computed a column at a time (`_spreads`)."""
     n = len(rows)
@@ -185,8 +187,14 @@ def _equipage_summary(rows: pd.DataFrame, n_runs: int, weighted: bool,
 # Read with the flags: what the counts, the pairing and the weighted figures need.
 FLAG_COLUMNS = ("nmac", "lowc", "weight")
 # What reports.compare reads of the analysed rows, beside the flags.
-COMPARE_COLUMNS = ("path_length_m", "nominal_path_length_m", "time_lost_s", "latency_p50_ms",
-                   "latency_p99_ms", "mission_complete")  # fmt: skip
+COMPARE_COLUMNS = (
+    "path_length_m",
+    "nominal_path_length_m",
+    "time_lost_s",
+    "latency_p50_ms",
+    "latency_p99_ms",
+    "mission_complete",
+)
 
 
 def analysed_mask(keys: pd.DataFrame) -> np.ndarray:
@@ -208,13 +216,15 @@ def _counts(values: pd.Series | None, picked: np.ndarray) -> np.ndarray:
     """A count column's values of the picked rows (missing as 0)."""
     if values is None:
         return np.zeros(int(picked.sum()), dtype=np.int64)
-    counts: np.ndarray = pd.to_numeric(values[picked], errors="coerce").fillna(0).to_numpy(
-        dtype=np.int64)
+    counts: np.ndarray = (
+        pd.to_numeric(values[picked], errors="coerce").fillna(0).to_numpy(dtype=np.int64)
+    )
     return counts
 
 
-def _spreads(rows: Rows, mask: np.ndarray, equipage: np.ndarray, equipages: list[str]
-             ) -> dict[str, dict[str, Any]]:  # fmt: skip
+def _spreads(
+    rows: Rows, mask: np.ndarray, equipage: np.ndarray, equipages: list[str]
+) -> dict[str, dict[str, Any]]:
     """Per equipage, the path percentiles and the latency figures over its analysed runs,
     each read as one column of the rows (only that column is held at a time)."""
     out: dict[str, dict[str, Any]] = {eq: {} for eq in equipages}
@@ -222,12 +232,16 @@ def _spreads(rows: Rows, mask: np.ndarray, equipage: np.ndarray, equipages: list
         values = _column(rows, col)
         for eq in equipages:
             picked = mask & (equipage == eq)
-            out[eq][col] = _percentiles(values[picked] if values is not None
-                                        else pd.Series(dtype=float), PATH_PERCENTILES)
+            out[eq][col] = _percentiles(
+                values[picked] if values is not None else pd.Series(dtype=float), PATH_PERCENTILES
+            )
     # runs stopped at the time limit: their path cost is NaN (censored), counted here
     complete = _column(rows, "mission_complete")
-    censored = (np.zeros(len(equipage), dtype=bool) if complete is None else
-                (complete.astype("boolean") == False).fillna(False).to_numpy(bool))  # noqa: E712
+    censored = (
+        np.zeros(len(equipage), dtype=bool)
+        if complete is None
+        else (complete.astype("boolean") == False).fillna(False).to_numpy(bool)  # noqa: E712
+    )
     for eq in equipages:
         out[eq]["n_path_censored"] = int(np.sum(mask & (equipage == eq) & censored))
     # planning cycles, and those whose decision was not conflict-free (the logic's fallback)
@@ -236,10 +250,15 @@ def _spreads(rows: Rows, mask: np.ndarray, equipage: np.ndarray, equipages: list
         picked = mask & (equipage == eq)
         c = _counts(cycles, picked)
         u = _counts(unresolved, picked)
-        out[eq]["planning"] = {
-            "cycles": int(c.sum()), "unresolved_cycles": int(u.sum()),
-            "runs_unresolved": int(np.sum(u > 0)),
-        } if unresolved is not None else None
+        out[eq]["planning"] = (
+            {
+                "cycles": int(c.sum()),
+                "unresolved_cycles": int(u.sum()),
+                "runs_unresolved": int(np.sum(u > 0)),
+            }
+            if unresolved is not None
+            else None
+        )
     latency: dict[str, list[np.ndarray]] = {eq: [] for eq in equipages}
     for col in LATENCY_COLUMNS:
         values = _column(rows, col)
@@ -278,8 +297,12 @@ def choose_equipped(equipages: Sequence[str], equipped: str | None = None) -> st
     return others[0] if others else None
 
 
-def summarize(frame: pd.DataFrame | Rows, equipped: str | None = DEFAULT_EQUIPPED,
-              order: Sequence[str] | None = None, sampled: bool = True) -> dict[str, Any]:
+def summarize(
+    frame: pd.DataFrame | Rows,
+    equipped: str | None = DEFAULT_EQUIPPED,
+    order: Sequence[str] | None = None,
+    sampled: bool = True,
+) -> dict[str, Any]:
     """summary.json's content from result rows (one row per encounter and equipage): a
     DataFrame, or a run directory's parts (`reports.columns.PartScan`) read a few columns at a
     time: the flags, then each percentile's column alone. order: the equipages as asked for
@@ -318,8 +341,9 @@ def summarize(frame: pd.DataFrame | Rows, equipped: str | None = DEFAULT_EQUIPPE
             ),
             "few_discordant": (
                 f"with fewer than {DISCORDANT_EXACT} discordant encounters, a ratio's interval "
-                "is the exact conditional one (" + CONDITIONAL_METHOD.removeprefix(
-                    "exact conditional: ") + ")"
+                "is the exact conditional one ("
+                + CONDITIONAL_METHOD.removeprefix("exact conditional: ")
+                + ")"
             ),
         },
     }
@@ -333,20 +357,23 @@ def summarize(frame: pd.DataFrame | Rows, equipped: str | None = DEFAULT_EQUIPPE
     first = analysed.drop_duplicates(key)
     out["n_effective"] = (
         kish_effective_size(pd.to_numeric(first["weight"]).to_numpy(dtype=float))
-        if weighted and len(first) else float(out["n_analysed"])
+        if weighted and len(first)
+        else float(out["n_analysed"])
     )
     if weighted:
         out["methods"]["p_nmac_weighted_ci95"] = WEIGHTED_P_METHOD
         out["methods"]["risk_ratio_weighted_ci95"] = (
-            WEIGHTED_RATIO_METHOD + "; Bonferroni bound at 97.5 % when no equipped event")
+            WEIGHTED_RATIO_METHOD + "; Bonferroni bound at 97.5 % when no equipped event"
+        )
     compared = rows.frame([*FLAG_COLUMNS, *COMPARE_COLUMNS]).reset_index(drop=True)[mask]
     out["comparison"] = equipage_comparison(compared, key, weighted)
     del compared
     out["sampled"] = sampled
     out["drawn_geometry"] = _drawn_geometry(rows)
     wall = _column(rows, "wall_time_s")
-    out["wall_time_s"] = _percentiles(wall if wall is not None else pd.Series(dtype=float),
-                                      (50, 95))
+    out["wall_time_s"] = _percentiles(
+        wall if wall is not None else pd.Series(dtype=float), (50, 95)
+    )
     result: dict[str, Any] = json_safe(out)
     return result
 
@@ -363,8 +390,9 @@ def _drawn_geometry(rows: Rows) -> dict[str, list[float]]:
     return out
 
 
-def _paired(analysed: pd.DataFrame, key: str, equipped: str | None,
-            weighted: bool) -> dict[str, Any]:
+def _paired(
+    analysed: pd.DataFrame, key: str, equipped: str | None, weighted: bool
+) -> dict[str, Any]:
     empty: dict[str, Any] = {
         "risk_ratio": None,
         "risk_ratio_ci95": None,

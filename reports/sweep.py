@@ -52,8 +52,9 @@ WEIGHTED_OBJECTIVES = ("lowc_ratio_weighted", "nmac_ratio_weighted", "extra_path
 POINT_COLUMNS = (*FLAG_COLUMNS, *COMPARE_COLUMNS)
 
 
-def median_interval(values: Sequence[float] | np.ndarray,
-                    alpha: float = 0.05) -> tuple[float, float]:
+def median_interval(
+    values: Sequence[float] | np.ndarray, alpha: float = 0.05
+) -> tuple[float, float]:
     """A distribution-free interval of the median: the order statistics x_(l) and x_(n+1-l),
     l the largest rank with P(B <= l - 1) < alpha / 2, B ~ Binomial(n, 1/2), so that it covers
     the median with probability at least 1 - alpha; (nan, nan) when n is too small for that
@@ -83,10 +84,12 @@ def pareto_front(objectives: np.ndarray) -> np.ndarray:
     return front
 
 
-def paired_extra_path(analysed: pd.DataFrame, equipage: str,
-                      key: str = "batch_index") -> tuple[np.ndarray, np.ndarray]:
+def paired_extra_path(
+    analysed: pd.DataFrame, equipage: str, key: str = "batch_index"
+) -> tuple[np.ndarray, np.ndarray]:
     """Per analysed encounter, equipped flown path minus the unequipped flown path: in metres
     and in % of the nominal path (as reports.compare's paired_extra_path)."""
+
     def by_key(eq: str) -> pd.DataFrame:
         rows = analysed[analysed["equipage"].astype(str) == eq]
         return rows.set_index(key).sort_index()
@@ -102,8 +105,11 @@ def paired_extra_path(analysed: pd.DataFrame, equipage: str,
 
 
 def _pair(value: Any) -> tuple[Any, Any]:
-    return (value[0], value[1]) if isinstance(value, list | tuple) and len(value) == 2 else (
-        None, None)
+    return (
+        (value[0], value[1])
+        if isinstance(value, list | tuple) and len(value) == 2
+        else (None, None)
+    )
 
 
 def point_rows(run_dir: Path, name: str, settings: Mapping[str, Any]) -> list[dict[str, Any]]:
@@ -120,15 +126,24 @@ def point_rows(run_dir: Path, name: str, settings: Mapping[str, Any]) -> list[di
         row: dict[str, Any] = {"point": name, **settings, "equipage": eq, "n_analysed": c["n"]}
         for metric in ("nmac", "lowc"):
             lo, hi = _pair(c.get(f"{metric}_ratio_ci95"))
-            row.update({f"n_{metric}": c[f"n_{metric}"], f"{metric}_ratio":
-                        c.get(f"{metric}_ratio"), f"{metric}_ratio_lo95": lo,
-                        f"{metric}_ratio_hi95": hi,
-                        f"induced_{metric}": c.get(f"induced_{metric}")})  # fmt: skip
+            row.update(
+                {
+                    f"n_{metric}": c[f"n_{metric}"],
+                    f"{metric}_ratio": c.get(f"{metric}_ratio"),
+                    f"{metric}_ratio_lo95": lo,
+                    f"{metric}_ratio_hi95": hi,
+                    f"induced_{metric}": c.get(f"induced_{metric}"),
+                }
+            )
             if weighted:
                 lo, hi = _pair(c.get(f"{metric}_ratio_weighted_ci95"))
-                row.update({f"{metric}_ratio_weighted": c.get(f"{metric}_ratio_weighted"),
-                            f"{metric}_ratio_weighted_lo95": lo,
-                            f"{metric}_ratio_weighted_hi95": hi})  # fmt: skip
+                row.update(
+                    {
+                        f"{metric}_ratio_weighted": c.get(f"{metric}_ratio_weighted"),
+                        f"{metric}_ratio_weighted_lo95": lo,
+                        f"{metric}_ratio_weighted_hi95": hi,
+                    }
+                )
         for name_, values in (("extra_path_m", extra), ("extra_path_pct", pct)):
             finite = values[np.isfinite(values)]
             lo, hi = median_interval(finite)
@@ -193,8 +208,9 @@ def trade_off_figure(table: pd.DataFrame) -> Figure:
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
         if table.empty:
-            ax.text(0.5, 0.5, "no point flown yet", ha="center", va="center",
-                    transform=ax.transAxes)
+            ax.text(
+                0.5, 0.5, "no point flown yet", ha="center", va="center", transform=ax.transAxes
+            )
             continue
         for eq, rows in table.groupby(table["equipage"].astype(str)):
             shown = rows[np.isfinite(rows[metric].to_numpy(dtype=float))]
@@ -204,38 +220,77 @@ def trade_off_figure(table: pd.DataFrame) -> Figure:
             x = shown["extra_path_pct_p50"].to_numpy(dtype=float)
             y = shown[metric].to_numpy(dtype=float)
             front = shown["pareto"].to_numpy(dtype=bool)
-            ax.errorbar(x, y, xerr=_errors(shown, "extra_path_pct_p50"),
-                        yerr=_errors(shown, metric), fmt="none", ecolor=colour, alpha=0.45,
-                        elinewidth=1.0, capsize=2)  # fmt: skip
-            ax.scatter(x[~front], y[~front], s=42, facecolors="white", edgecolors=colour,
-                       linewidths=1.5, zorder=3, label=f"{eq}, dominated")
-            ax.scatter(x[front], y[front], s=70, marker="D", color=colour, edgecolors="black",
-                       linewidths=0.8, zorder=4, label=f"{eq}, Pareto front")
+            ax.errorbar(
+                x,
+                y,
+                xerr=_errors(shown, "extra_path_pct_p50"),
+                yerr=_errors(shown, metric),
+                fmt="none",
+                ecolor=colour,
+                alpha=0.45,
+                elinewidth=1.0,
+                capsize=2,
+            )
+            ax.scatter(
+                x[~front],
+                y[~front],
+                s=42,
+                facecolors="white",
+                edgecolors=colour,
+                linewidths=1.5,
+                zorder=3,
+                label=f"{eq}, dominated",
+            )
+            ax.scatter(
+                x[front],
+                y[front],
+                s=70,
+                marker="D",
+                color=colour,
+                edgecolors="black",
+                linewidths=0.8,
+                zorder=4,
+                label=f"{eq}, Pareto front",
+            )
             order = np.argsort(x[front])
-            ax.plot(x[front][order], y[front][order], color=colour, linewidth=1.0, alpha=0.7,
-                    zorder=2)
+            ax.plot(
+                x[front][order], y[front][order], color=colour, linewidth=1.0, alpha=0.7, zorder=2
+            )
             for xi, yi, name in zip(x, y, shown["point"].astype(str), strict=True):
-                ax.annotate(name, (xi, yi), xytext=(4, 4), textcoords="offset points",
-                            fontsize="x-small")
+                ax.annotate(
+                    name, (xi, yi), xytext=(4, 4), textcoords="offset points", fontsize="x-small"
+                )
         if ax.get_legend_handles_labels()[0]:
             ax.legend(loc="best", fontsize="x-small", framealpha=0.9)
         else:  # every ratio undefined: the unequipped runs had no such event
-            ax.text(0.5, 0.5, "no ratio defined: no event unequipped", ha="center",
-                    va="center", transform=ax.transAxes)
+            ax.text(
+                0.5,
+                0.5,
+                "no ratio defined: no event unequipped",
+                ha="center",
+                va="center",
+                transform=ax.transAxes,
+            )
     return fig
 
 
 DISPLAY = (
-    ("point", "point"), ("equipage", "equipage"), ("n_analysed", "encounters"),
-    ("nmac_ratio", "NMAC ratio [95 %]"), ("lowc_ratio", "LoWC ratio [95 %]"),
+    ("point", "point"),
+    ("equipage", "equipage"),
+    ("n_analysed", "encounters"),
+    ("nmac_ratio", "NMAC ratio [95 %]"),
+    ("lowc_ratio", "LoWC ratio [95 %]"),
     ("extra_path_m_p50", "extra path, median (m) [95 %]"),
     ("extra_path_pct_p50", "extra path, median (%) [95 %]"),
-    ("induced_nmac", "induced NMAC"), ("latency_p99_ms", "latency p99 (ms)"),
+    ("induced_nmac", "induced NMAC"),
+    ("latency_p99_ms", "latency p99 (ms)"),
 )
 
 
-WEIGHTED_DISPLAY = (("nmac_ratio_weighted", "NMAC ratio, importance-weighted [95 %]"),
-                    ("lowc_ratio_weighted", "LoWC ratio, importance-weighted [95 %]"))
+WEIGHTED_DISPLAY = (
+    ("nmac_ratio_weighted", "NMAC ratio, importance-weighted [95 %]"),
+    ("lowc_ratio_weighted", "LoWC ratio, importance-weighted [95 %]"),
+)
 
 
 def display(table: pd.DataFrame) -> tuple[tuple[str, str], ...]:
@@ -245,8 +300,9 @@ def display(table: pd.DataFrame) -> tuple[tuple[str, str], ...]:
     return (*DISPLAY[:3], *WEIGHTED_DISPLAY, *DISPLAY[3:])
 
 
-def _cells(row: Mapping[str, Any], keys: Sequence[str],
-           columns: Sequence[tuple[str, str]] = DISPLAY) -> list[str]:
+def _cells(
+    row: Mapping[str, Any], keys: Sequence[str], columns: Sequence[tuple[str, str]] = DISPLAY
+) -> list[str]:
     cells = []
     for col, _ in columns:
         if col == "point":
@@ -266,29 +322,53 @@ def sweep_context(out: Path, table: pd.DataFrame) -> dict[str, Any]:
     manifest = read_manifest(out)
     keys = list(sweep.get("grid", {}))
     points = sweep.get("points", [])
-    first = next((out / str(p["run_dir"]) for p in points
-                  if (out / str(p["run_dir"]) / "summary.json").is_file()), None)
+    first = next(
+        (
+            out / str(p["run_dir"])
+            for p in points
+            if (out / str(p["run_dir"]) / "summary.json").is_file()
+        ),
+        None,
+    )
     boxes: list[tuple[str, str]] = []
     if first is not None:
         summary = json.loads((first / "summary.json").read_text(encoding="utf-8"))
-        boxes = [(label, text) for label, text in conditions.conditions(manifest, summary)
-                 if label != "Encounters"]
-        boxes.append(("Encounters", conditions.counts_text(manifest, summary)
-                      + "; the same encounters and run seeds at every point"))
-    grid_text = "; ".join(f"{k} = {', '.join(html.format_value(v) for v in values)}"
-                          for k, values in sweep.get("grid", {}).items())
-    baseline = ("flown once (baseline/) and paired with every point: every key is an "
-                "equipped equipage's setting" if sweep.get("shared_baseline") else
-                "flown again at every point")
+        boxes = [
+            (label, text)
+            for label, text in conditions.conditions(manifest, summary)
+            if label != "Encounters"
+        ]
+        boxes.append(
+            (
+                "Encounters",
+                conditions.counts_text(manifest, summary)
+                + "; the same encounters and run seeds at every point",
+            )
+        )
+    grid_text = "; ".join(
+        f"{k} = {', '.join(html.format_value(v) for v in values)}"
+        for k, values in sweep.get("grid", {}).items()
+    )
+    baseline = (
+        "flown once (baseline/) and paired with every point: every key is an "
+        "equipped equipage's setting"
+        if sweep.get("shared_baseline")
+        else "flown again at every point"
+    )
     n_points = html.counted(len(points), "point")
     boxes.insert(0, ("Grid", f"{grid_text} ({n_points}); the unequipped runs {baseline}"))
     boxes.insert(1, ("Aircraft", conditions.aircraft_text(manifest)))
     columns = display(table)
     header = ["point", *keys, *[h for c, h in columns if c != "point"], "Pareto front"]
     records = [{str(k): v for k, v in r.items()} for r in table.to_dict("records")]
-    rows = [{"cells": [*_cells(r, keys, columns), "yes" if r["pareto"] else "no"],
-             "front": bool(r["pareto"]), "link": f"{r['run_dir']}/report.html"}
-            for r in records]
+    rows = [
+        {
+            "cells": [*_cells(r, keys, columns), "yes" if r["pareto"] else "no"],
+            "front": bool(r["pareto"]),
+            "link": f"{r['run_dir']}/report.html",
+        }
+        for r in records
+    ]
     front = [r for r in records if r["pareto"]]
     return {
         "title": f"wellclear sweep: {out.resolve().name}",
@@ -302,13 +382,20 @@ def sweep_context(out: Path, table: pd.DataFrame) -> dict[str, Any]:
         "front_text": ", ".join(f"{r['point']} ({r['equipage']})" for r in front) or "none",
         "weighted": "lowc_ratio_weighted" in table,
         "figure": html.figure_data_uri(trade_off_figure(table), dpi=90),
-        "points": [{"name": str(p["name"]), "link": f"{p['run_dir']}/report.html",
-                    "config": str(p.get("config", "")),
-                    "settings": ", ".join(f"{k} = {html.format_value(v)}"
-                                          for k, v in p.get("settings", {}).items())}
-                   for p in points],
-        "missing": [str(p["name"]) for p in points
-                    if not (out / str(p["run_dir"]) / MANIFEST).is_file()],
+        "points": [
+            {
+                "name": str(p["name"]),
+                "link": f"{p['run_dir']}/report.html",
+                "config": str(p.get("config", "")),
+                "settings": ", ".join(
+                    f"{k} = {html.format_value(v)}" for k, v in p.get("settings", {}).items()
+                ),
+            }
+            for p in points
+        ],
+        "missing": [
+            str(p["name"]) for p in points if not (out / str(p["run_dir"]) / MANIFEST).is_file()
+        ],
     }
 
 

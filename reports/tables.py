@@ -64,8 +64,11 @@ def equipped_name(frame: pd.DataFrame, summary: Mapping[str, Any] | None = None)
 def equipped_names(frame: pd.DataFrame) -> list[str]:
     """Every equipage flown but the baseline: the batch's equipped one first, then the rest."""
     main = equipped_name(frame)
-    others = sorted({str(v) for v in pd.unique(frame["equipage"])} - {BASELINE, main}) \
-        if "equipage" in frame else []
+    others = (
+        sorted({str(v) for v in pd.unique(frame["equipage"])} - {BASELINE, main})
+        if "equipage" in frame
+        else []
+    )
     flown = "equipage" in frame and main in set(map(str, pd.unique(frame["equipage"])))
     return ([main] if flown else []) + others
 
@@ -162,8 +165,14 @@ HEADLINE_ROWS: tuple[tuple[str, str, bool], ...] = (
 
 # A weighted batch (importance sampling): the estimates for the model's airspace first; the
 # sample's own counts follow, named as such (they describe the proposal).
-_SAMPLE = {"p_nmac_unequipped", "p_nmac_equipped", "p_lowc_unequipped", "p_lowc_equipped",
-           "risk_ratio", "lowc_ratio"}
+_SAMPLE = {
+    "p_nmac_unequipped",
+    "p_nmac_equipped",
+    "p_lowc_unequipped",
+    "p_lowc_equipped",
+    "risk_ratio",
+    "lowc_ratio",
+}
 HEADLINE_ROWS_WEIGHTED: tuple[tuple[str, str, bool], ...] = (
     ("n_encounters", "Encounters", False),
     ("n_analysed", "Encounters analysed (every run ok, paired)", False),
@@ -175,8 +184,11 @@ HEADLINE_ROWS_WEIGHTED: tuple[tuple[str, str, bool], ...] = (
     ("p_lowc_weighted_equipped", "P(LoWC) equipped, importance-weighted", True),
     ("lowc_ratio_weighted", "Loss-of-well-clear ratio, importance-weighted", True),
     *(
-        (key, f"{label} in the sample (the proposal, not the airspace)" if key in _SAMPLE
-         else label, has_ci)
+        (
+            key,
+            f"{label} in the sample (the proposal, not the airspace)" if key in _SAMPLE else label,
+            has_ci,
+        )
         for key, label, has_ci in HEADLINE_ROWS
         if key not in ("n_encounters", "n_analysed") and "weighted" not in key
     ),
@@ -194,8 +206,9 @@ def headline_table(summary: Mapping[str, Any], equipped: str = "local-level") ->
             continue  # weighted rows only when the model gives weights
         low = figures.get(f"{key}_ci95_low", math.nan) if has_ci else math.nan
         high = figures.get(f"{key}_ci95_high", math.nan) if has_ci else math.nan
-        records.append({"key": key, "figure": label, "value": figures[key],
-                        "ci95_low": low, "ci95_high": high})
+        records.append(
+            {"key": key, "figure": label, "value": figures[key], "ci95_low": low, "ci95_high": high}
+        )
     return pd.DataFrame.from_records(records).set_index("key")
 
 
@@ -213,8 +226,9 @@ def _percentile_record(equipage: object, quantity: str, column: pd.Series) -> di
     return rec
 
 
-def _percentile_rows(frame: pd.DataFrame, columns: Sequence[str],
-                     censored: bool = False) -> pd.DataFrame:
+def _percentile_rows(
+    frame: pd.DataFrame, columns: Sequence[str], censored: bool = False
+) -> pd.DataFrame:
     """censored: a column counting each equipage's runs whose path cost is censored (stopped
     at the time limit, mission_complete false; left out of the percentiles)."""
     records = []
@@ -225,7 +239,8 @@ def _percentile_rows(frame: pd.DataFrame, columns: Sequence[str],
                 rec["censored"] = int(_censored(group).sum())
             records.append(rec)
     return pd.DataFrame.from_records(
-        records, columns=[*PERCENTILE_COLUMNS, *(["censored"] if censored else [])])
+        records, columns=[*PERCENTILE_COLUMNS, *(["censored"] if censored else [])]
+    )
 
 
 def _censored(rows: pd.DataFrame) -> pd.Series:
@@ -244,8 +259,14 @@ def path_length_percentiles(frame: pd.DataFrame) -> pd.DataFrame:
 def paired_paths(frame: pd.DataFrame, equipped: str | None = None) -> pd.DataFrame:
     """The avoidance cost per encounter, paired: the equipped flown path against the same
     encounter's unequipped flown path (both "ok"), as a ratio and a difference (m)."""
-    cols = ["encounter_id", "batch_index", "equipped_path_m", "unequipped_path_m",
-            "path_ratio", "extra_path_m"]
+    cols = [
+        "encounter_id",
+        "batch_index",
+        "equipped_path_m",
+        "unequipped_path_m",
+        "path_ratio",
+        "extra_path_m",
+    ]
     rows = analysed_rows(frame)
     if rows.empty or "path_length_m" not in rows:
         return pd.DataFrame(columns=[*cols, "censored"])
@@ -256,12 +277,14 @@ def paired_paths(frame: pd.DataFrame, equipped: str | None = None) -> pd.DataFra
     eq = rows.loc[rows["equipage"] == equipped, [key, "encounter_id", "_m", "_c"]]
     base = rows.loc[rows["equipage"] == BASELINE, [key, "_m", "_c"]]
     both = eq.merge(base, on=key, how="inner", suffixes=("", "_base"), sort=True)
-    out = pd.DataFrame({
-        "encounter_id": both["encounter_id"].astype(str).to_numpy(),
-        "batch_index": both[key].to_numpy() if key == "batch_index" else math.nan,
-        "equipped_path_m": both["_m"].to_numpy(float),
-        "unequipped_path_m": both["_m_base"].to_numpy(float),
-    })
+    out = pd.DataFrame(
+        {
+            "encounter_id": both["encounter_id"].astype(str).to_numpy(),
+            "batch_index": both[key].to_numpy() if key == "batch_index" else math.nan,
+            "equipped_path_m": both["_m"].to_numpy(float),
+            "unequipped_path_m": both["_m_base"].to_numpy(float),
+        }
+    )
     out["path_ratio"] = out["equipped_path_m"] / out["unequipped_path_m"]
     out["extra_path_m"] = out["equipped_path_m"] - out["unequipped_path_m"]
     # either run stopped at the time limit: no path cost (NaN), censored
@@ -275,8 +298,10 @@ def paired_path_percentiles(frame: pd.DataFrame, equipped: str | None = None) ->
     records = []
     for eq in [equipped] if equipped else equipped_names(frame):
         paired = paired_paths(frame, eq)
-        for col, label in (("path_ratio", "equipped / unequipped flown path"),
-                           ("extra_path_m", "equipped - unequipped flown path (m)")):
+        for col, label in (
+            ("path_ratio", "equipped / unequipped flown path"),
+            ("extra_path_m", "equipped - unequipped flown path (m)"),
+        ):
             rec = _percentile_record(eq, label, paired[col])
             rec["censored"] = int(paired["censored"].sum())
             records.append(rec)
@@ -302,14 +327,29 @@ def latency_summary(summary: Mapping[str, Any]) -> pd.DataFrame:
         if all(lat.get(k) is None for k in ("p50", "p99", "max")):
             continue
         planning = s.get("planning") or {}
-        records.append({"equipage": eq, "p50_ms": _num(lat.get("p50")),
-                        "p99_ms": _num(lat.get("p99")), "max_ms": _num(lat.get("max")),
-                        "cycles": planning.get("cycles"),
-                        "not_conflict_free": planning.get("unresolved_cycles"),
-                        "runs_not_conflict_free": planning.get("runs_unresolved")})
-    return pd.DataFrame.from_records(records, columns=[
-        "equipage", "p50_ms", "p99_ms", "max_ms", "cycles", "not_conflict_free",
-        "runs_not_conflict_free"])
+        records.append(
+            {
+                "equipage": eq,
+                "p50_ms": _num(lat.get("p50")),
+                "p99_ms": _num(lat.get("p99")),
+                "max_ms": _num(lat.get("max")),
+                "cycles": planning.get("cycles"),
+                "not_conflict_free": planning.get("unresolved_cycles"),
+                "runs_not_conflict_free": planning.get("runs_unresolved"),
+            }
+        )
+    return pd.DataFrame.from_records(
+        records,
+        columns=[
+            "equipage",
+            "p50_ms",
+            "p99_ms",
+            "max_ms",
+            "cycles",
+            "not_conflict_free",
+            "runs_not_conflict_free",
+        ],
+    )
 
 
 def _approach_bin(deg: pd.Series) -> pd.Series:
@@ -352,18 +392,27 @@ def risk_by_geometry(frame: pd.DataFrame) -> pd.DataFrame:
                 low, high = weighted_interval(hit, w)
             else:
                 n_eff = total**2 / float((w**2).sum()) if total > 0 else 0.0
-                low, high = wilson_interval(p * n_eff, n_eff) if total > 0 else (
-                    math.nan, math.nan)
+                low, high = wilson_interval(p * n_eff, n_eff) if total > 0 else (math.nan, math.nan)
             if not hit.any():
                 low = 0.0  # the Wilson bound is 0 exactly; drop float noise
-            records.append({"factor": factor, "level": level, "equipage": eq,
-                            "n": int(len(group)), "n_nmac": int(hit.sum()), "p_nmac": p,
-                            "ci95_low": low, "ci95_high": high})
+            records.append(
+                {
+                    "factor": factor,
+                    "level": level,
+                    "equipage": eq,
+                    "n": int(len(group)),
+                    "n_nmac": int(hit.sum()),
+                    "p_nmac": p,
+                    "ci95_low": low,
+                    "ci95_high": high,
+                }
+            )
     return pd.DataFrame.from_records(records, columns=cols)
 
 
-def risk_by_geometry_wide(geometry: pd.DataFrame,
-                          order: Sequence[str] | None = None) -> pd.DataFrame:
+def risk_by_geometry_wide(
+    geometry: pd.DataFrame, order: Sequence[str] | None = None
+) -> pd.DataFrame:
     """risk_by_geometry's rows side by side: a row per factor level, per equipage its run count,
     NMAC count and P(NMAC) with its interval as text. The equipages: the baseline first, then
     in `order` (as the batch asked for them), then any other alphabetically."""
@@ -371,8 +420,10 @@ def risk_by_geometry_wide(geometry: pd.DataFrame,
         return pd.DataFrame(columns=["factor", "level"])
     out = geometry[["factor", "level"]].drop_duplicates().reset_index(drop=True)
     asked = [e for e in (order or ()) if e != BASELINE]
-    equipages = sorted(pd.unique(geometry["equipage"]), key=lambda e: (
-        e != BASELINE, asked.index(e) if e in asked else len(asked), e))
+    equipages = sorted(
+        pd.unique(geometry["equipage"]),
+        key=lambda e: (e != BASELINE, asked.index(e) if e in asked else len(asked), e),
+    )
     for eq in equipages:
         sub = geometry[geometry["equipage"] == eq].set_index(["factor", "level"])
         keys = list(zip(out["factor"], out["level"], strict=True))
@@ -383,7 +434,8 @@ def risk_by_geometry_wide(geometry: pd.DataFrame,
         out[f"{label} P(NMAC)"] = picked["p_nmac"].to_numpy()
         out[f"{label} 95% interval"] = [
             f"[{lo:.3g}, {hi:.3g}]" if pd.notna(lo) else "\u2013"
-            for lo, hi in zip(picked["ci95_low"], picked["ci95_high"], strict=True)]
+            for lo, hi in zip(picked["ci95_low"], picked["ci95_high"], strict=True)
+        ]
     return out
 
 
@@ -415,8 +467,9 @@ def run_file_command(manifest: Manifest | None, row: Mapping[str, Any]) -> str:
 EXPORT_FORMATS = ("daa", "acmi")  # DAIDALUS, Tacview
 
 
-def export_commands(manifest: Manifest | None, row: Mapping[str, Any], equipage: str,
-                    run_dir: str | None) -> dict[str, str]:  # fmt: skip
+def export_commands(
+    manifest: Manifest | None, row: Mapping[str, Any], equipage: str, run_dir: str | None
+) -> dict[str, str]:
     """{format: the command that writes the row's encounter flown under equipage from run_dir}
     for the report's formats (the manifest's export template filled in); {} when the manifest
     has no template (written before it had one) or run_dir is not known."""
@@ -432,18 +485,35 @@ def _slug(text: str) -> str:
     return slug[:40] or "encounter"
 
 
-def worst_encounters(frame: pd.DataFrame, manifest: Manifest | None = None, n: int = 10,
-                     equipped: str | None = None, run_dir: str | None = None) -> pd.DataFrame:
+def worst_encounters(
+    frame: pd.DataFrame,
+    manifest: Manifest | None = None,
+    n: int = 10,
+    equipped: str | None = None,
+    run_dir: str | None = None,
+) -> pd.DataFrame:
     """The equipped runs with NMACs first, then the smallest minimum horizontal separation.
 
     Each row carries the unequipped run's separation beside it and, given the run's manifest
     (`reports.load_run(...).manifest`), the commands that re-run it; given the run directory
     too, the commands that export its equipped flight (export_daa, export_acmi; "" without).
     """
-    cols = ["encounter_id", "batch_index", "nmac", "min_horizontal_m", "vertical_at_min_m",
-            "unequipped_nmac", "unequipped_min_horizontal_m", "intruder_class",
-            "geom_approach_deg", "geom_vertical", "path_ratio", "command", "run_command",
-            *(f"export_{f}" for f in EXPORT_FORMATS)]
+    cols = [
+        "encounter_id",
+        "batch_index",
+        "nmac",
+        "min_horizontal_m",
+        "vertical_at_min_m",
+        "unequipped_nmac",
+        "unequipped_min_horizontal_m",
+        "intruder_class",
+        "geom_approach_deg",
+        "geom_vertical",
+        "path_ratio",
+        "command",
+        "run_command",
+        *(f"export_{f}" for f in EXPORT_FORMATS),
+    ]
     equipped = equipped or equipped_name(frame)
     rows = ok_rows(frame)
     eq = rows[rows["equipage"] == equipped]
@@ -458,24 +528,29 @@ def worst_encounters(frame: pd.DataFrame, manifest: Manifest | None = None, n: i
         b = base.loc[eid] if eid in base.index else None
         if isinstance(b, pd.DataFrame):
             b = b.iloc[0]
-        exports = export_commands(manifest, cast("dict[str, Any]", row.to_dict()), equipped,
-                                  run_dir)  # fmt: skip
-        records.append({
-            **{f"export_{f}": exports.get(f, "") for f in EXPORT_FORMATS},
-            "encounter_id": eid,
-            "batch_index": row.get("batch_index"),
-            "nmac": bool(_flag(pd.Series([row["nmac"]]))[0]),
-            "min_horizontal_m": row["min_horizontal_m"],
-            "vertical_at_min_m": row["vertical_at_min_m"],
-            "unequipped_nmac": bool(_flag(pd.Series([b["nmac"]]))[0]) if b is not None else None,
-            "unequipped_min_horizontal_m": b["min_horizontal_m"] if b is not None else math.nan,
-            "intruder_class": row.get("intruder_class"),
-            "geom_approach_deg": row.get("geom_approach_deg"),
-            "geom_vertical": row.get("geom_vertical"),
-            "path_ratio": row.get("path_ratio"),
-            "command": rerun_command(manifest, cast("dict[str, Any]", row.to_dict())),
-            "run_command": run_file_command(manifest, cast("dict[str, Any]", row.to_dict())),
-        })
+        exports = export_commands(
+            manifest, cast("dict[str, Any]", row.to_dict()), equipped, run_dir
+        )
+        records.append(
+            {
+                **{f"export_{f}": exports.get(f, "") for f in EXPORT_FORMATS},
+                "encounter_id": eid,
+                "batch_index": row.get("batch_index"),
+                "nmac": bool(_flag(pd.Series([row["nmac"]]))[0]),
+                "min_horizontal_m": row["min_horizontal_m"],
+                "vertical_at_min_m": row["vertical_at_min_m"],
+                "unequipped_nmac": bool(_flag(pd.Series([b["nmac"]]))[0])
+                if b is not None
+                else None,
+                "unequipped_min_horizontal_m": b["min_horizontal_m"] if b is not None else math.nan,
+                "intruder_class": row.get("intruder_class"),
+                "geom_approach_deg": row.get("geom_approach_deg"),
+                "geom_vertical": row.get("geom_vertical"),
+                "path_ratio": row.get("path_ratio"),
+                "command": rerun_command(manifest, cast("dict[str, Any]", row.to_dict())),
+                "run_command": run_file_command(manifest, cast("dict[str, Any]", row.to_dict())),
+            }
+        )
     return pd.DataFrame.from_records(records, columns=cols)
 
 

@@ -78,14 +78,14 @@ def _range(pair: Any, unit: str, src: Src | None = None, of: str = "") -> str:
     if isinstance(pair, Sequence) and not isinstance(pair, str) and len(pair) == 2:
         lo, hi = _num(pair[0]), _num(pair[1])
         if lo is not None and hi is not None:
+
             def show(v: float) -> str:
                 return f"{v:.1f}" if of == "round1" else _g(v)
 
             if lo == hi:
                 return f"{tag(show(lo), _at(src, 0), of)} {unit}"
             sep = " to " if lo < 0 else "\u2013"
-            return (f"{tag(show(lo), _at(src, 0), of)}{sep}{tag(show(hi), _at(src, 1), of)} "
-                    f"{unit}")
+            return f"{tag(show(lo), _at(src, 0), of)}{sep}{tag(show(hi), _at(src, 1), of)} {unit}"
     return "\u2013"
 
 

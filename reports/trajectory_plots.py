@@ -123,7 +123,7 @@ def closest_approaches(trajectory: pd.DataFrame) -> list[Closest]:
                     float(o[j, 2] - p[j, 2]),
                     _t3(o[j]),
                     _t3(p[j]),
-                )  # fmt: skip
+                )
             )
     return out
 
@@ -143,7 +143,7 @@ def _along_axis(owns: dict[str, pd.DataFrame]) -> tuple[NDArray[np.float64], NDA
 
 
 def ownship_label(eq: str) -> str:
-    """"ownship unequipped", "ownship equipped (local-level)", or "ownship" (no equipage)."""
+    """ "ownship unequipped", "ownship equipped (local-level)", or "ownship" (no equipage)."""
     if not eq:
         return "ownship"
     return "ownship unequipped" if eq == BASELINE else f"ownship equipped ({eq})"
@@ -159,8 +159,11 @@ def _own_styles(equipages: Sequence[str]) -> dict[str, dict[str, Any]]:
     equipped = [eq for eq in equipages if eq != BASELINE]
     for eq in equipages:
         i = equipped.index(eq) if eq in equipped else 0
-        styles[eq] = dict(UNEQUIPPED_STYLE) if eq == BASELINE else dict(
-            color=_OWN_COLOURS[i % 4], ls=("-", "-.", ":", (0, (3, 1, 1, 1)))[i % 4])
+        styles[eq] = (
+            dict(UNEQUIPPED_STYLE)
+            if eq == BASELINE
+            else dict(color=_OWN_COLOURS[i % 4], ls=("-", "-.", ":", (0, (3, 1, 1, 1)))[i % 4])
+        )
     return styles
 
 
@@ -209,8 +212,9 @@ def encounter_figure(
     FigureCanvasAgg(fig)
     top, side = fig.subplots(1, 2, width_ratios=(1.0, 1.4))
     if fixed_layout:
-        _place(fig, (top, side), (1.0, 1.4), rows=1, bottom_in=1.3 if legend else 0.6,
-               right_in=0.25)
+        _place(
+            fig, (top, side), (1.0, 1.4), rows=1, bottom_in=1.3 if legend else 0.6, right_in=0.25
+        )
     origin, axis = _along_axis(owns)
 
     def along(p: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -219,8 +223,9 @@ def encounter_figure(
     own_styles = _own_styles(list(owns))
     for eq, own in owns.items():
         p = _xyz(own)
-        style = dict(own_styles[eq], lw=1.8, label=ownship_label(eq),
-                     zorder=3 if eq == BASELINE else 2)  # dashed over the equipped track
+        style = dict(
+            own_styles[eq], lw=1.8, label=ownship_label(eq), zorder=3 if eq == BASELINE else 2
+        )  # dashed over the equipped track
         top.plot(p[:, 1], p[:, 0], **style)
         side.plot(along(p), -p[:, 2], **style)
         top.plot(p[0, 1], p[0, 0], "o", color=style["color"], ms=5)
@@ -273,14 +278,30 @@ def encounter_figure(
         handles += [
             Line2D([], [], ls="none", marker="o", color="0.3", label="ownship start"),
             Line2D([], [], ls="none", marker="^", color="0.3", label="intruder start"),
-            Line2D([], [], ls="none", marker="x", color="0.3",
-                   label="ownship at closest approach (side view)"),
+            Line2D(
+                [],
+                [],
+                ls="none",
+                marker="x",
+                color="0.3",
+                label="ownship at closest approach (side view)",
+            ),
         ]
-        handles += [Patch(fill=False, ec=st["color"], ls=st["ls"], lw=st["lw"],
-                          label=f"{name} volume ({_volume_text(vol)}) at closest approach")
-                    for vol, st, name in volumes]
-        where = (dict(loc="lower center", bbox_to_anchor=(0.5, 0.0)) if fixed_layout
-                 else dict(loc="outside lower center"))
+        handles += [
+            Patch(
+                fill=False,
+                ec=st["color"],
+                ls=st["ls"],
+                lw=st["lw"],
+                label=f"{name} volume ({_volume_text(vol)}) at closest approach",
+            )
+            for vol, st, name in volumes
+        ]
+        where = (
+            dict(loc="lower center", bbox_to_anchor=(0.5, 0.0))
+            if fixed_layout
+            else dict(loc="outside lower center")
+        )
         fig.legend(handles=handles, ncols=3, fontsize="small", **where)
     if title:
         fig.suptitle(title)
@@ -328,8 +349,9 @@ def separation_figure(
     FigureCanvasAgg(fig)
     rng_ax, alt_ax = fig.subplots(2, 1, sharex=True)
     if fixed_layout:
-        _place(fig, (rng_ax, alt_ax), (1.0, 1.0), rows=2, left_in=1.0,
-               right_in=4.0 if legend else 0.25)
+        _place(
+            fig, (rng_ax, alt_ax), (1.0, 1.0), rows=2, left_in=1.0, right_in=4.0 if legend else 0.25
+        )
     own_styles = _own_styles(list(owns))
     for eq, own in owns.items():
         for j, (iid, intr) in enumerate(intruders.items()):
@@ -361,17 +383,28 @@ def separation_figure(
         ax.grid(True, alpha=0.3)
     if legend:
         # One legend for both panels: they draw the same lines (each volume's limit in its own).
-        where = (dict(loc="upper right", bbox_to_anchor=(1.0, 1.0 - 0.5 / figsize[1]))
-                 if fixed_layout else dict(loc="outside right upper"))
+        where = (
+            dict(loc="upper right", bbox_to_anchor=(1.0, 1.0 - 0.5 / figsize[1]))
+            if fixed_layout
+            else dict(loc="outside right upper")
+        )
         fig.legend(handles=rng_ax.get_lines(), fontsize="small", **where)
     if title:
         fig.suptitle(title)
     return fig
 
 
-def _place(fig: Figure, axes: Sequence[Axes], ratios: tuple[float, float], rows: int,
-           left_in: float = 0.8, right_in: float = 0.25, bottom_in: float = 0.6,
-           top_in: float = 0.6, gap_in: float = 0.9) -> None:
+def _place(
+    fig: Figure,
+    axes: Sequence[Axes],
+    ratios: tuple[float, float],
+    rows: int,
+    left_in: float = 0.8,
+    right_in: float = 0.25,
+    bottom_in: float = 0.6,
+    top_in: float = 0.6,
+    gap_in: float = 0.9,
+) -> None:
     """Two axes side by side (rows=1, widths in `ratios`) or stacked (rows=2), by margins in
     inches: the fixed layout of encounter_figure and separation_figure."""
     width, height = fig.get_size_inches()

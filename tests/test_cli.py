@@ -29,8 +29,21 @@ def test_help_lists_every_command() -> None:
     ).stdout
     # The commands README's table documents, in its order: the help lists exactly those.
     documented = re.findall(r"^\| `wellclear ([\w-]+)", README.read_text(), re.MULTILINE)
-    assert documented == ["run", "batch", "sweep", "report", "validate", "sample", "models",
-                          "equipages", "check-equipage", "bench", "export", "import", "repair"]
+    assert documented == [
+        "run",
+        "batch",
+        "sweep",
+        "report",
+        "validate",
+        "sample",
+        "models",
+        "equipages",
+        "check-equipage",
+        "bench",
+        "export",
+        "import",
+        "repair",
+    ]
     assert _listed_commands(out) == documented
     assert list(COMMANDS) == documented
 

@@ -18,11 +18,14 @@ def _args(*argv: str) -> argparse.Namespace:
     return parser.parse_args(["--n", "2", "--out", "unused", *argv])
 
 
-@pytest.mark.parametrize(("given", "reason"), [
-    ("none,none", "bad list 'none,none': 'none' named twice"),
-    (",", "bad list ',': it names no equipage"),
-    ("none,zzz", "unknown 'zzz' (known: none, "),
-])
+@pytest.mark.parametrize(
+    ("given", "reason"),
+    [
+        ("none,none", "bad list 'none,none': 'none' named twice"),
+        (",", "bad list ',': it names no equipage"),
+        ("none,zzz", "unknown 'zzz' (known: none, "),
+    ],
+)
 def test_a_bad_equipage_list_says_why(given: str, reason: str) -> None:
     with pytest.raises(InputError) as caught:
         build_spec(_args("--equipage", given))

@@ -20,15 +20,17 @@ DAA = DATA / "daa"
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "harness.cli", *args], capture_output=True,
-                          text=True, timeout=300)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, "-m", "harness.cli", *args], capture_output=True, text=True, timeout=300
+    )
 
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("cli") / "run"
-    done = _cli("run", str(encounters.library_file("head-on")), "--out", str(out),
-                "--equipage", "both")  # fmt: skip
+    done = _cli(
+        "run", str(encounters.library_file("head-on")), "--out", str(out), "--equipage", "both"
+    )
     assert done.returncode == 0, done.stderr
     return out
 
@@ -40,8 +42,11 @@ def test_export_writes_each_format(run_dir: Path, tmp_path: Path, fmt: str) -> N
     assert done.returncode == 0, done.stderr
     assert done.stderr == ""
     text = out.read_text()
-    first = {"daa": "# wellclear export", "acmi": "FileType=text/acmi/tacview",
-             "csv": "t_s,object,"}[fmt]  # fmt: skip
+    first = {
+        "daa": "# wellclear export",
+        "acmi": "FileType=text/acmi/tacview",
+        "csv": "t_s,object,",
+    }[fmt]
     assert text.startswith(first)
     assert "head-on (none)" in done.stdout
 
@@ -107,15 +112,22 @@ def test_an_encounter_the_ownship_cannot_fly_imports_and_run_refuses_it(
     assert not (tmp_path / "r").exists()
 
 
-def test_export_bad_arguments(run_dir: Path, tmp_path: Path,
-                              capsys: pytest.CaptureFixture[str]) -> None:  # fmt: skip
+def test_export_bad_arguments(
+    run_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     out = tmp_path / "x.daa"
     assert main(["export", str(run_dir), "--format", "daa", "--rate", "20", "--out", str(out)]) == 2
-    assert main(["export", str(run_dir), "--format", "daa", "--encounter", "nope",
-                 "--out", str(out)]) == 2  # fmt: skip
+    assert (
+        main(["export", str(run_dir), "--format", "daa", "--encounter", "nope", "--out", str(out)])
+        == 2
+    )
     assert main(["export", str(tmp_path), "--format", "daa", "--out", str(out)]) == 2
-    assert main(["export", str(run_dir), "--format", "acmi", "--reference", "north",
-                 "--out", str(out)]) == 2  # fmt: skip
+    assert (
+        main(
+            ["export", str(run_dir), "--format", "acmi", "--reference", "north", "--out", str(out)]
+        )
+        == 2
+    )
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 4
     assert "--rate: 20 Hz asked, the run directory stores 10 Hz" in err[0]

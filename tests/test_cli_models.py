@@ -44,14 +44,17 @@ def test_validate_reads_model_files(capsys: pytest.CaptureFixture[str], tmp_path
     files = [str(MODELS_DIR / "mitll.toml"), str(MODELS_DIR / "default.toml")]
     assert main(["validate", *files]) == 0
     out = capsys.readouterr().out.splitlines()
-    assert out == [f"ok {files[0]} (encounter model 'mitll')",
-                   f"ok {files[1]} (encounter model 'default')"]
+    assert out == [
+        f"ok {files[0]} (encounter model 'mitll')",
+        f"ok {files[1]} (encounter model 'default')",
+    ]
     bad = tmp_path / "bad.toml"
     bad.write_text('kind = "mitll"\n[intruder]\naltitude_layer = 7\n')
     assert main(["validate", str(bad), files[0]]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == [f"wellclear: error: {bad}: intruder.altitude_layer: 7 is not a bin of L "
-                   "(1 to 4)"]
+    assert err == [
+        f"wellclear: error: {bad}: intruder.altitude_layer: 7 is not a bin of L (1 to 4)"
+    ]
 
 
 def test_batch_and_sample_refuse_a_bad_model_file(
@@ -60,17 +63,19 @@ def test_batch_and_sample_refuse_a_bad_model_file(
     bad = tmp_path / "bad.toml"
     bad.write_text('kind = "mitll"\n[proposal]\ncore_fraction = 1.0\n')
     out = tmp_path / "run"
-    for argv in (["batch", "--model", str(bad), "--n", "2", "--out", str(out)],
-                 ["sample", "--model", str(bad), "--n", "2", "--seed", "1", "--out", str(out)]):
+    for argv in (
+        ["batch", "--model", str(bad), "--n", "2", "--out", str(out)],
+        ["sample", "--model", str(bad), "--n", "2", "--seed", "1", "--out", str(out)],
+    ):
         assert main(argv) == 2
         err = capsys.readouterr().err.strip().splitlines()
-        assert len(err) == 1 and err[0].startswith(f"wellclear: error: {bad}: "
-                                                   "proposal.core_fraction: "), err
+        assert len(err) == 1 and err[0].startswith(
+            f"wellclear: error: {bad}: proposal.core_fraction: "
+        ), err
         assert not out.exists()
 
 
-def test_sampled_files_validate_and_fly(capsys: pytest.CaptureFixture[str],
-                                        tmp_path: Path) -> None:
+def test_sampled_files_validate_and_fly(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     # sample writes tabulated intruders; validate and run read them back; JSBSim flies them.
     d = tmp_path / "enc"
     assert main(["sample", "--model", "mitll", "--n", "2", "--seed", "3", "--out", str(d)]) == 0
@@ -92,8 +97,25 @@ def test_a_batch_of_the_mitll_model_reports_weighted_and_names_its_file(
 ) -> None:
     out = tmp_path / "batch"
     # two workers: the model travels to real processes, which read the file themselves
-    assert main(["batch", "--model", "mitll", "--n", "4", "--seed", "2", "--out", str(out),
-                 "--workers", "2", "--no-progress"]) == 0
+    assert (
+        main(
+            [
+                "batch",
+                "--model",
+                "mitll",
+                "--n",
+                "4",
+                "--seed",
+                "2",
+                "--out",
+                str(out),
+                "--workers",
+                "2",
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     line = capsys.readouterr().out
     assert "weighted P" in line and "effective sample size" in line
     manifest = json.loads((out / "manifest.json").read_text())
@@ -104,26 +126,45 @@ def test_a_batch_of_the_mitll_model_reports_weighted_and_names_its_file(
     assert summary["weighted"] is True and 0 < summary["n_effective"] <= 4
     assert "p_nmac_weighted" in summary["equipages"]["none"]
     html = (out / "report.html").read_text()
-    headline = html[html.index('id="headline-table"'):]
+    headline = html[html.index('id="headline-table"') :]
     headline = headline[: headline.index("</table>")]
     figures = re.findall(r'data-figure="([^"]+)"', headline)
     # the weighted estimates first, then the sample's own
-    assert figures[:5] == ["encounters", "p_nmac_weighted", "p_lowc_weighted", "p_nmac",
-                           "p_lowc"]
+    assert figures[:5] == ["encounters", "p_nmac_weighted", "p_lowc_weighted", "p_nmac", "p_lowc"]
     assert 'data-summary="n_effective"' in headline
     assert "over this sample (not the airspace)" in headline  # the sample's rows, labelled
-    conditions = html[html.index('id="conditions"'):html.index('id="headline-table"')]
+    conditions = html[html.index('id="conditions"') : html.index('id="headline-table"')]
     assert f"parameter file {FWSE}.txt, sha256 {_sha(FWSE)}" in conditions
     assert "uniform in 0-4000 ft" in conditions  # what one encounter is
 
 
 def test_a_settings_file_names_another_parameter_file(tmp_path: Path) -> None:
     settings = tmp_path / "standard.toml"
-    settings.write_text((MODELS_DIR / "mitll.toml").read_text().replace(
-        f'parameter_file = "{FWSE}"', 'parameter_file = "uncor_1200code_v2p1"'))
+    settings.write_text(
+        (MODELS_DIR / "mitll.toml")
+        .read_text()
+        .replace(f'parameter_file = "{FWSE}"', 'parameter_file = "uncor_1200code_v2p1"')
+    )
     out = tmp_path / "batch"
-    assert main(["batch", "--model", str(settings), "--n", "2", "--seed", "4", "--out",
-                 str(out), "--workers", "1", "--no-progress"]) == 0
+    assert (
+        main(
+            [
+                "batch",
+                "--model",
+                str(settings),
+                "--n",
+                "2",
+                "--seed",
+                "4",
+                "--out",
+                str(out),
+                "--workers",
+                "1",
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     model = json.loads((out / "manifest.json").read_text())["spec"]["source"]["model"]
     assert model["parameter_file"] == "uncor_1200code_v2p1.txt"
     assert model["sha256"] == _sha("uncor_1200code_v2p1")

@@ -23,8 +23,11 @@ Snapshot = dict[str, tuple[bytes, int]]
 
 
 def snapshot(folder: Path) -> Snapshot:
-    return {str(p.relative_to(folder)): (p.read_bytes(), p.stat().st_mtime_ns)
-            for p in sorted(folder.rglob("*")) if p.is_file()}  # fmt: skip
+    return {
+        str(p.relative_to(folder)): (p.read_bytes(), p.stat().st_mtime_ns)
+        for p in sorted(folder.rglob("*"))
+        if p.is_file()
+    }
 
 
 def one_line(capsys: pytest.CaptureFixture[str]) -> str:
@@ -43,13 +46,37 @@ def users_folder(tmp_path: Path, *names: str) -> Path:
 
 
 def batch_argv(out: Path, model: Path, seed: int = 5) -> list[str]:
-    return ["batch", "--model", str(model), "--n", "1", "--seed", str(seed), "--out", str(out),
-            "--equipage", "none", "--workers", "1", "--no-progress"]  # fmt: skip
+    return [
+        "batch",
+        "--model",
+        str(model),
+        "--n",
+        "1",
+        "--seed",
+        str(seed),
+        "--out",
+        str(out),
+        "--equipage",
+        "none",
+        "--workers",
+        "1",
+        "--no-progress",
+    ]
 
 
 def sweep_argv(out: Path) -> list[str]:
-    return ["sweep", "--n", "1", "--out", str(out), "--set", "equipage.local-level.c_z=50,150",
-            "--workers", "1", "--no-progress"]  # fmt: skip
+    return [
+        "sweep",
+        "--n",
+        "1",
+        "--out",
+        str(out),
+        "--set",
+        "equipage.local-level.c_z=50,150",
+        "--workers",
+        "1",
+        "--no-progress",
+    ]
 
 
 # -- a folder wellclear did not write ---------------------------------------------------------
@@ -82,12 +109,15 @@ def test_a_folder_of_other_files_is_refused_naming_one(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     folder = users_folder(tmp_path, "notes.txt")
-    for argv in (["run", str(HEAD_ON), "--out", str(folder)],
-                 ["batch", "--encounters", str(HEAD_ON), "--out", str(folder)],
-                 sweep_argv(folder)):  # fmt: skip
+    for argv in (
+        ["run", str(HEAD_ON), "--out", str(folder)],
+        ["batch", "--encounters", str(HEAD_ON), "--out", str(folder)],
+        sweep_argv(folder),
+    ):
         assert main(argv) == 2
         assert f"{folder / 'notes.txt'}: --out: the folder holds files wellclear did not " in (
-            one_line(capsys))
+            one_line(capsys)
+        )
     assert [p.name for p in folder.iterdir()] == ["notes.txt"]
 
 
@@ -114,7 +144,8 @@ def test_force_and_resume_together_are_refused(
     argv = ["batch", "--encounters", str(HEAD_ON), "--out", str(out), "--resume", "--force"]
     assert main(argv) == 2
     assert "arguments: --force: replaces the earlier output, --resume continues it" in (
-        one_line(capsys))
+        one_line(capsys)
+    )
     assert not out.exists()
 
 
@@ -243,9 +274,22 @@ def test_sweep_replaces_an_earlier_sweep_only_with_force(
     out = tmp_path / "sweep"
 
     def argv(values: str) -> list[str]:
-        return ["sweep", "--model", str(model), "--n", "1", "--seed", "3", "--out", str(out),
-                "--set", f"equipage.local-level.c_z={values}", "--workers", "1",
-                "--no-progress"]  # fmt: skip
+        return [
+            "sweep",
+            "--model",
+            str(model),
+            "--n",
+            "1",
+            "--seed",
+            "3",
+            "--out",
+            str(out),
+            "--set",
+            f"equipage.local-level.c_z={values}",
+            "--workers",
+            "1",
+            "--no-progress",
+        ]
 
     assert main(argv("50,150")) == 0
     (out / "notes.txt").write_text("mine\n")

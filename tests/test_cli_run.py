@@ -67,8 +67,17 @@ def test_both_writes_summary_per_equipage(both: tuple[Path, int, str]) -> None:
 def test_trajectory_csv(both: tuple[Path, int, str]) -> None:
     out, _, _ = both
     traj = pd.read_csv(out / "trajectory.csv")
-    assert list(traj.columns) == ["equipage", "t_s", "object", "north_m", "east_m", "down_m",
-                                  "roll_rad", "pitch_rad", "heading_rad"]
+    assert list(traj.columns) == [
+        "equipage",
+        "t_s",
+        "object",
+        "north_m",
+        "east_m",
+        "down_m",
+        "roll_rad",
+        "pitch_rad",
+        "heading_rad",
+    ]
     assert set(traj.equipage) == {"none", "local-level"}
     own = traj[(traj.object == "ownship") & (traj.equipage == "none")]
     duration_s = encounters.load(PAPER).duration_s  # recorded at 10 Hz from t = 0
@@ -121,8 +130,12 @@ def test_manifest_names_what_made_the_results(both: tuple[Path, int, str]) -> No
     assert (m.spec.n, m.spec.first) == (1, 0)
     flown = load_aircraft("aerosonde")  # the aircraft the file names by default
     assert m.spec.loop == json.loads(json.dumps(LoopConfig().flying(flown).to_dict()))
-    assert m.spec.loop["aircraft"] == {"source": "aerosonde", "name": "Aerosonde",
-                                       "reference": flown.reference, "sha256": flown.sha256}
+    assert m.spec.loop["aircraft"] == {
+        "source": "aerosonde",
+        "name": "Aerosonde",
+        "reference": flown.reference,
+        "sha256": flown.sha256,
+    }
     assert m.versions == versions() and m.versions["jsbsim"]
     assert m.command.startswith("wellclear run ") and "--seed 3" in m.command
 
@@ -132,8 +145,22 @@ def test_run_and_batch_write_manifests_of_one_shape(
 ) -> None:
     run_dir, _, _ = both
     batch_dir = tmp_path / "batch"
-    code = main(["batch", "--encounters", str(PAPER), "--n", "1", "--equipage", "none",
-                 "--out", str(batch_dir), "--workers", "1", "--no-progress"])  # fmt: skip
+    code = main(
+        [
+            "batch",
+            "--encounters",
+            str(PAPER),
+            "--n",
+            "1",
+            "--equipage",
+            "none",
+            "--out",
+            str(batch_dir),
+            "--workers",
+            "1",
+            "--no-progress",
+        ]
+    )
     assert code == 0
 
     def shape(value: object) -> object:
@@ -181,7 +208,6 @@ def test_out_that_cannot_be_created_exits_2_before_flying(
     assert buf.getvalue() == ""  # nothing flown, no table
     assert taken.read_text() == "keep me\n"
     assert list(tmp_path.iterdir()) == [taken]
-
 
 
 def test_internal_errors_exit_1_outcomes_exit_0() -> None:

@@ -13,15 +13,26 @@ def _rows(outcomes: dict[str, list[bool]]) -> pd.DataFrame:
     out = []
     for eq, flags in outcomes.items():
         for i, flag in enumerate(flags):
-            out.append({"batch_index": i, "encounter_id": f"e{i}", "equipage": eq,
-                        "status": "ok", "error": "", "nmac": flag, "lowc": flag})
+            out.append(
+                {
+                    "batch_index": i,
+                    "encounter_id": f"e{i}",
+                    "equipage": eq,
+                    "status": "ok",
+                    "error": "",
+                    "nmac": flag,
+                    "lowc": flag,
+                }
+            )
     return pd.DataFrame(out)
 
 
 def test_every_equipped_equipage_has_its_named_ratio() -> None:
     base = [True] * 8 + [False] * 12
-    s = summarize(_rows({"none": base, "mvp": [True] * 4 + [False] * 16,
-                         "local-level": [False] * 20}), order=["none", "mvp", "local-level"])
+    s = summarize(
+        _rows({"none": base, "mvp": [True] * 4 + [False] * 16, "local-level": [False] * 20}),
+        order=["none", "mvp", "local-level"],
+    )
     line = summary_line(s)
     assert list(s["equipages"]) == ["none", "mvp", "local-level"]  # the order asked for
     mvp = s["comparison"]["against_none"]["mvp"]
@@ -44,8 +55,9 @@ def test_a_batch_without_a_baseline_says_why_there_is_no_ratio() -> None:
     s = summarize(_rows({"mvp": [True, False]}))
     assert s["equipped"] == "mvp" and s["risk_ratio"] is None
     line = summary_line(s)
-    assert line.endswith("; no NMAC ratio (no unequipped 'none' runs to compare with); 0 failed "
-                         "runs")
+    assert line.endswith(
+        "; no NMAC ratio (no unequipped 'none' runs to compare with); 0 failed runs"
+    )
 
 
 def test_one_encounter_is_said_in_the_singular() -> None:

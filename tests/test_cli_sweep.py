@@ -33,8 +33,25 @@ POINTS = ("p000", "p001")
 
 
 def sweep_argv(model: Path, out: Path, *extra: str) -> list[str]:
-    return ["sweep", "--model", str(model), "--n", str(N), "--seed", "3", "--out", str(out),
-            "--set", VALUES, "--workers", "2", "--chunk", "1", "--no-progress", *extra]
+    return [
+        "sweep",
+        "--model",
+        str(model),
+        "--n",
+        str(N),
+        "--seed",
+        "3",
+        "--out",
+        str(out),
+        "--set",
+        VALUES,
+        "--workers",
+        "2",
+        "--chunk",
+        "1",
+        "--no-progress",
+        *extra,
+    ]
 
 
 def stable(rows: pd.DataFrame) -> pd.DataFrame:
@@ -49,9 +66,27 @@ def flown(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     out = root / "whole"
     assert main(sweep_argv(model, out)) == 0
     plain = root / "plain"
-    assert main(["batch", "--model", str(model), "--n", str(N), "--seed", "3", "--out",
-                 str(plain), "--config", str(out / "configs" / "p001.toml"), "--workers", "2",
-                 "--no-progress"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "batch",
+                "--model",
+                str(model),
+                "--n",
+                str(N),
+                "--seed",
+                "3",
+                "--out",
+                str(plain),
+                "--config",
+                str(out / "configs" / "p001.toml"),
+                "--workers",
+                "2",
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     return {"root": root, "model": model, "whole": out, "plain": plain}
 
 
@@ -67,13 +102,13 @@ def test_the_layout_and_a_point_is_a_plain_batch(flown: dict[str, Path]) -> None
     # encounter ids, seeds and outcomes, the unequipped rows coming from the shared baseline.
     point, plain = out / "p001", flown["plain"]
     assert len(read_parts(point)) == 2 * N
-    pd.testing.assert_frame_equal(stable(read_parts(point)),
-                                  stable(read_parts(plain)))  # fmt: skip
+    pd.testing.assert_frame_equal(stable(read_parts(point)), stable(read_parts(plain)))
     pd.testing.assert_frame_equal(read_tracks(point), read_tracks(plain))
     assert read_spec(point) == read_spec(plain)
     # The points differ only in their settings: another c_z flies other equipped paths.
-    paths = {p: read_parts(out / p).query("equipage == 'local-level'")["path_length_m"]
-             for p in POINTS}  # fmt: skip
+    paths = {
+        p: read_parts(out / p).query("equipage == 'local-level'")["path_length_m"] for p in POINTS
+    }
     assert not np.allclose(paths["p000"].to_numpy(float), paths["p001"].to_numpy(float))
     # Each point is a batch run directory `wellclear report` rebuilds.
     before = (point / "summary.json").read_bytes()
@@ -97,7 +132,8 @@ def test_the_table_is_each_points_summary(flown: dict[str, Path]) -> None:
             lo, hi = c[f"{metric}_ratio_ci95"]
             assert row[f"{metric}_ratio"] == pytest.approx(c[f"{metric}_ratio"], rel=1e-12)
             assert (row[f"{metric}_ratio_lo95"], row[f"{metric}_ratio_hi95"]) == pytest.approx(
-                (lo, hi), rel=1e-12)
+                (lo, hi), rel=1e-12
+            )
         assert row["extra_path_m_p50"] == pytest.approx(c["paired_extra_path_m"]["p50"])
         assert row["extra_path_pct_p50"] == pytest.approx(c["paired_extra_path_pct"]["p50"])
         assert row["extra_path_m_p50_lo95"] <= row["extra_path_m_p50"]
@@ -121,8 +157,10 @@ def test_a_weighted_sweep_ranks_its_points_by_the_weighted_ratios(
     from tests.short_model import SHORT_MODEL
 
     model = tmp_path / "core.toml"
-    model.write_text(SHORT_MODEL.replace('name = "short"', 'name = "short-core"')
-                     + "importance_core_fraction = 0.5\n")  # fmt: skip
+    model.write_text(
+        SHORT_MODEL.replace('name = "short"', 'name = "short-core"')
+        + "importance_core_fraction = 0.5\n"
+    )
     out = tmp_path / "weighted"
     assert main(sweep_argv(model, out)) == 0
     table = pd.read_csv(out / "sweep.csv")
@@ -133,7 +171,8 @@ def test_a_weighted_sweep_ranks_its_points_by_the_weighted_ratios(
         assert row["lowc_ratio_weighted"] == pytest.approx(c["lowc_ratio_weighted"], rel=1e-12)
         want = tuple(np.inf if v is None else v for v in c["lowc_ratio_weighted_ci95"])
         assert (row["lowc_ratio_weighted_lo95"], row["lowc_ratio_weighted_hi95"]) == (
-            pytest.approx(want, rel=1e-12))  # summary.json writes an unbounded end as null
+            pytest.approx(want, rel=1e-12)
+        )  # summary.json writes an unbounded end as null
         assert row["lowc_ratio_weighted"] == pytest.approx(summary["lowc_ratio_weighted"])
     weighted = table[["lowc_ratio_weighted", "nmac_ratio_weighted", "extra_path_pct_p50"]]
     assert list(table["pareto"]) == list(pareto_front(weighted.to_numpy(dtype=float)))
@@ -149,8 +188,9 @@ def _parts(run_dir: Path) -> int:
 def test_killed_mid_point_and_resumed_gives_the_same_rows(flown: dict[str, Path]) -> None:
     out = flown["root"] / "killed"
     argv = [sys.executable, "-m", "harness.cli", *sweep_argv(flown["model"], out)]
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            start_new_session=True)  # fmt: skip
+    proc = subprocess.Popen(
+        argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True
+    )
     deadline = time.monotonic() + 300
     try:
         while not 0 < _parts(out / "p001") < N:
@@ -162,8 +202,11 @@ def test_killed_mid_point_and_resumed_gives_the_same_rows(flown: dict[str, Path]
         proc.communicate()
     assert _parts(out / "baseline") == N and _parts(out / "p000") == N  # flown before the kill
     assert 0 < _parts(out / "p001") < N
-    finished = {p: p.stat().st_mtime_ns for p in (out / "p000").rglob("*") if p.is_file()
-                and p.name != ".lock"}  # fmt: skip
+    finished = {
+        p: p.stat().st_mtime_ns
+        for p in (out / "p000").rglob("*")
+        if p.is_file() and p.name != ".lock"
+    }
 
     done = subprocess.run([*argv, "--resume"], capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
@@ -175,8 +218,9 @@ def test_killed_mid_point_and_resumed_gives_the_same_rows(flown: dict[str, Path]
     assert len(read_manifest(out / "p001").resumes) == 1
     assert len(read_manifest(out).resumes) == 1
     for name in ("baseline", *POINTS):
-        pd.testing.assert_frame_equal(stable(read_parts(out / name)),
-                                      stable(read_parts(flown["whole"] / name)))
+        pd.testing.assert_frame_equal(
+            stable(read_parts(out / name)), stable(read_parts(flown["whole"] / name))
+        )
     whole = pd.read_csv(flown["whole"] / "sweep.csv")
     again = pd.read_csv(out / "sweep.csv")
     pd.testing.assert_frame_equal(stable(again), stable(whole))
@@ -192,8 +236,14 @@ def test_sigterm_mid_point_stops_cleanly_and_the_resume_gives_the_same_rows(
     out = flown["root"] / "terminated"
     argv = [sys.executable, "-m", "harness.cli", *sweep_argv(flown["model"], out)]
     gate = Gate(flown["root"] / "gate-sigterm", 3, run="p001", before=True)
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True, env=gate.env())  # fmt: skip
+    proc = subprocess.Popen(
+        argv,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        env=gate.env(),
+    )
     try:
         pid, _ = gate.reached(proc)
         assert pid == proc.pid  # the driver stores a point's parts
@@ -214,23 +264,30 @@ def test_sigterm_mid_point_stops_cleanly_and_the_resume_gives_the_same_rows(
     assert done.returncode == 0, done.stderr
     assert "took over" not in done.stderr
     for name in ("baseline", *POINTS):
-        pd.testing.assert_frame_equal(stable(read_parts(out / name)),
-                                      stable(read_parts(flown["whole"] / name)))
-    pd.testing.assert_frame_equal(stable(pd.read_csv(out / "sweep.csv")),
-                                  stable(pd.read_csv(flown["whole"] / "sweep.csv")))
+        pd.testing.assert_frame_equal(
+            stable(read_parts(out / name)), stable(read_parts(flown["whole"] / name))
+        )
+    pd.testing.assert_frame_equal(
+        stable(pd.read_csv(out / "sweep.csv")), stable(pd.read_csv(flown["whole"] / "sweep.csv"))
+    )
 
 
 def _snapshot(out: Path) -> dict[Path, bytes]:
     return {p: p.read_bytes() for p in out.rglob("*") if p.is_file() and p.name != ".lock"}
 
 
-@pytest.mark.parametrize(("change", "field"), [
-    (["--set", "equipage.local-level.c_z=2,300"], "grid.equipage.local-level.c_z"),
-    (["--set", "equipage.local-level.c_z=2,200", "--set", "equipage.local-level.d_s=300"],
-     "grid.equipage.local-level.d_s"),
-    (["--seed", "4"], "spec.seed"),
-    (["--config", "noisy-adsb"], "spec.loop.surveillance"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    ("change", "field"),
+    [
+        (["--set", "equipage.local-level.c_z=2,300"], "grid.equipage.local-level.c_z"),
+        (
+            ["--set", "equipage.local-level.c_z=2,200", "--set", "equipage.local-level.d_s=300"],
+            "grid.equipage.local-level.d_s",
+        ),
+        (["--seed", "4"], "spec.seed"),
+        (["--config", "noisy-adsb"], "spec.loop.surveillance"),
+    ],
+)
 def test_a_resume_asking_for_another_sweep_is_refused(
     flown: dict[str, Path], capsys: pytest.CaptureFixture[str], change: list[str], field: str
 ) -> None:
@@ -238,10 +295,10 @@ def test_a_resume_asking_for_another_sweep_is_refused(
     before = _snapshot(out)
     argv = sweep_argv(flown["model"], out, "--resume")
     i = argv.index("--set")
-    del argv[i:i + 2]
+    del argv[i : i + 2]
     if "--seed" in change:
         j = argv.index("--seed")
-        del argv[j:j + 2]
+        del argv[j : j + 2]
     if "--set" not in change:
         argv += ["--set", VALUES]
     assert main([*argv, *change]) == 2
@@ -251,14 +308,16 @@ def test_a_resume_asking_for_another_sweep_is_refused(
     assert _snapshot(out) == before
 
 
-def test_no_other_command_writes_into_a_sweep(flown: dict[str, Path],
-                                              capsys: pytest.CaptureFixture[str]) -> None:
+def test_no_other_command_writes_into_a_sweep(
+    flown: dict[str, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
     out, model = flown["whole"], flown["model"]
     before = _snapshot(out)
     assert main(sweep_argv(model, out)) == 2  # again, without --resume
     assert "already holds a sweep; pass --resume" in capsys.readouterr().err
-    assert main(["batch", "--model", str(model), "--n", "1", "--out", str(out),
-                 "--no-progress"]) == 2  # fmt: skip
+    assert (
+        main(["batch", "--model", str(model), "--n", "1", "--out", str(out), "--no-progress"]) == 2
+    )
     assert "holds the output of `wellclear sweep`" in capsys.readouterr().err
     assert main(["report", str(out)]) == 2
     assert "written by `wellclear sweep`" in capsys.readouterr().err

@@ -34,9 +34,11 @@ def test_a_layer_that_misses_the_ownship_s_altitudes_is_one_warning_naming_both_
     out, err = capsys.readouterr()
     assert out == f"ok {standard} (encounter model 'mitll')\n"
     (line,) = err.strip().splitlines()
-    assert line.startswith(f"wellclear: warning: {standard}: intruder.altitude_layer: layer 1 "
-                           "of uncor_1200code_v2p1 is 500-1200 ft AGL, which does not cover "
-                           "the ownship's 100-400 ft AGL (ownship.altitude_ft)"), line
+    assert line.startswith(
+        f"wellclear: warning: {standard}: intruder.altitude_layer: layer 1 "
+        "of uncor_1200code_v2p1 is 500-1200 ft AGL, which does not cover "
+        "the ownship's 100-400 ft AGL (ownship.altitude_ft)"
+    ), line
     # the shipped file: no warning
     assert main(["validate", str(SHIPPED)]) == 0
     assert capsys.readouterr().err == ""

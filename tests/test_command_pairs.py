@@ -35,21 +35,35 @@ SECONDS = ("run", "run --force", "batch", "batch --force", "batch --resume", "sa
 # What the second command does with the directory the first left.
 REFUSED, WORKS, REBUILDS, REPLACES = "refused", "works", "rebuilds", "replaces"
 EXPECTED = {
-    ("run", "run"): REFUSED, ("run", "run --force"): REPLACES, ("run", "batch"): REFUSED,
-    ("run", "batch --force"): REFUSED, ("run", "batch --resume"): REFUSED,
-    ("run", "sample"): WORKS, ("run", "report"): REFUSED,
-    ("batch", "run"): REFUSED, ("batch", "run --force"): REFUSED, ("batch", "batch"): REFUSED,
-    ("batch", "batch --force"): REPLACES, ("batch", "batch --resume"): REBUILDS,
-    ("batch", "sample"): WORKS, ("batch", "report"): REBUILDS,
-    ("sample", "run"): REFUSED, ("sample", "run --force"): REFUSED,
-    ("sample", "batch"): REFUSED, ("sample", "batch --force"): REFUSED,
-    ("sample", "batch --resume"): REFUSED, ("sample", "sample"): WORKS,
+    ("run", "run"): REFUSED,
+    ("run", "run --force"): REPLACES,
+    ("run", "batch"): REFUSED,
+    ("run", "batch --force"): REFUSED,
+    ("run", "batch --resume"): REFUSED,
+    ("run", "sample"): WORKS,
+    ("run", "report"): REFUSED,
+    ("batch", "run"): REFUSED,
+    ("batch", "run --force"): REFUSED,
+    ("batch", "batch"): REFUSED,
+    ("batch", "batch --force"): REPLACES,
+    ("batch", "batch --resume"): REBUILDS,
+    ("batch", "sample"): WORKS,
+    ("batch", "report"): REBUILDS,
+    ("sample", "run"): REFUSED,
+    ("sample", "run --force"): REFUSED,
+    ("sample", "batch"): REFUSED,
+    ("sample", "batch --force"): REFUSED,
+    ("sample", "batch --resume"): REFUSED,
+    ("sample", "sample"): WORKS,
     ("sample", "report"): REFUSED,
-    ("report", "run"): REFUSED, ("report", "run --force"): REFUSED,
-    ("report", "batch"): REFUSED, ("report", "batch --force"): REPLACES,
-    ("report", "batch --resume"): REBUILDS, ("report", "sample"): WORKS,
+    ("report", "run"): REFUSED,
+    ("report", "run --force"): REFUSED,
+    ("report", "batch"): REFUSED,
+    ("report", "batch --force"): REPLACES,
+    ("report", "batch --resume"): REBUILDS,
+    ("report", "sample"): WORKS,
     ("report", "report"): REBUILDS,
-}  # fmt: skip
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -59,17 +73,47 @@ class Inputs:
 
 
 def argv(command: str, out: Path, inputs: Inputs) -> list[str]:
-    batch = ["batch", "--model", str(inputs.model), "--n", "1", "--seed", "5", "--out", str(out),
-             "--equipage", "none", "--workers", "1", "--no-progress"]  # fmt: skip
+    batch = [
+        "batch",
+        "--model",
+        str(inputs.model),
+        "--n",
+        "1",
+        "--seed",
+        "5",
+        "--out",
+        str(out),
+        "--equipage",
+        "none",
+        "--workers",
+        "1",
+        "--no-progress",
+    ]
     return {
         "run": ["run", str(inputs.encounter), "--out", str(out), "--equipage", "none"],
-        "run --force": ["run", str(inputs.encounter), "--out", str(out), "--equipage", "none",
-                        "--force"],
+        "run --force": [
+            "run",
+            str(inputs.encounter),
+            "--out",
+            str(out),
+            "--equipage",
+            "none",
+            "--force",
+        ],
         "batch": batch,
         "batch --force": [*batch, "--force"],
         "batch --resume": [*batch, "--resume"],
-        "sample": ["sample", "--model", str(inputs.model), "--n", "1", "--seed", "5",
-                   "--out", str(out)],  # fmt: skip
+        "sample": [
+            "sample",
+            "--model",
+            str(inputs.model),
+            "--n",
+            "1",
+            "--seed",
+            "5",
+            "--out",
+            str(out),
+        ],
         "report": ["report", str(out)],
     }[command]
 
@@ -115,9 +159,13 @@ def unchanged(before: Snapshot, after: Snapshot, keep: Callable[[str], bool]) ->
 
 @pytest.mark.parametrize(("first", "second"), sorted(EXPECTED))
 def test_the_second_command_refuses_or_leaves_the_first_ones_files(
-    first: str, second: str, firsts: dict[str, Path], inputs: Inputs, tmp_path: Path,
+    first: str,
+    second: str,
+    firsts: dict[str, Path],
+    inputs: Inputs,
+    tmp_path: Path,
     capsys: pytest.CaptureFixture[str],
-) -> None:  # fmt: skip
+) -> None:
     folder = Path(shutil.copytree(firsts[first], tmp_path / "out"))  # copy2 keeps the mtimes
     before = snapshot(folder)
     manifest_before = read_manifest(folder) if (folder / "manifest.json").exists() else None

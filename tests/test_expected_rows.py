@@ -21,10 +21,21 @@ pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
 DATA = Path(__file__).parent / "data" / "expected_rows"
 # The library as it was when the rows were stored (files added later are not in them).
 LIBRARY_NAMES = (
-    "climbing-through", "crossing-left-135", "crossing-left-45", "crossing-left-90",
-    "crossing-right-135", "crossing-right-45", "crossing-right-90", "descending-through",
-    "head-on", "late-turn", "multi-intruder", "overtaken", "overtaking",
-    "paper-three-intruders", "parallel-safe",
+    "climbing-through",
+    "crossing-left-135",
+    "crossing-left-45",
+    "crossing-left-90",
+    "crossing-right-135",
+    "crossing-right-45",
+    "crossing-right-90",
+    "descending-through",
+    "head-on",
+    "late-turn",
+    "multi-intruder",
+    "overtaken",
+    "overtaking",
+    "paper-three-intruders",
+    "parallel-safe",
 )
 LIBRARY_DIR = Path(__file__).parents[1] / "encounters" / "library"
 LIBRARY = [LIBRARY_DIR / f"{n}.toml" for n in LIBRARY_NAMES]

@@ -22,17 +22,34 @@ print(json.dumps({"jsbsim": "jsbsim" in sys.modules,
 
 def _imported(module: str) -> dict[str, bool]:
     """What importing `module` alone did, in a fresh interpreter."""
-    done = subprocess.run([sys.executable, "-c", PROBE, module], cwd=ROOT, capture_output=True,
-                          text=True, timeout=120, check=True)
+    done = subprocess.run(
+        [sys.executable, "-c", PROBE, module],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=True,
+    )
     value: dict[str, bool] = json.loads(done.stdout.strip().splitlines()[-1])
     return value
 
 
-@pytest.mark.parametrize("module", [
-    "planner", "encounters", "aircraft", "harness", "harness.flight", "harness.flight.config",
-    "harness.flight.configfile", "reports", "reports.rundir.store", "reports.build",
-    "harness.cli.main",
-])
+@pytest.mark.parametrize(
+    "module",
+    [
+        "planner",
+        "encounters",
+        "aircraft",
+        "harness",
+        "harness.flight",
+        "harness.flight.config",
+        "harness.flight.configfile",
+        "reports",
+        "reports.rundir.store",
+        "reports.build",
+        "harness.cli.main",
+    ],
+)
 def test_importing_a_package_loads_no_jsbsim_and_reads_no_aircraft(module: str) -> None:
     assert _imported(module) == {"jsbsim": False, "aircraft_read": False}
 
@@ -65,8 +82,14 @@ main(["run", "encounters/library/paper-three-intruders.toml", "--out", sys.argv[
 
 
 def _loaded(code: str, first: str, names: tuple[str, ...]) -> list[str]:
-    done = subprocess.run([sys.executable, "-c", code, first, *names], cwd=ROOT,
-                          capture_output=True, text=True, timeout=300, check=True)  # fmt: skip
+    done = subprocess.run(
+        [sys.executable, "-c", code, first, *names],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=True,
+    )
     value: list[str] = json.loads(done.stdout.strip().splitlines()[-1])
     return value
 

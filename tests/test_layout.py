@@ -142,18 +142,16 @@ def test_reports_never_import_harness() -> None:
 
 
 def test_encounters_reach_reports_only_for_the_one_writer() -> None:
-    offenders = [e for e in _edges("encounters", "reports")
-                 if e.split(" -> ")[1] != "reports.rundir.files"]
+    offenders = [
+        e for e in _edges("encounters", "reports") if e.split(" -> ")[1] != "reports.rundir.files"
+    ]
     assert offenders == []
     assert "encounters.tomlfile -> reports.rundir.files" in _edges("encounters", "reports")
 
 
 def test_nothing_below_the_cli_imports_it() -> None:
     offenders = [
-        e
-        for pkg in PACKAGES
-        for e in _edges(pkg, "harness.cli")
-        if not e.startswith("harness.cli")
+        e for pkg in PACKAGES for e in _edges(pkg, "harness.cli") if not e.startswith("harness.cli")
     ]
     assert offenders == []
 
@@ -161,15 +159,19 @@ def test_nothing_below_the_cli_imports_it() -> None:
 MAX_LINES = 600
 # Modules above the cap, each with why it is not split yet.
 OVER_CAP = {
-    "harness.flight.guidance": "its modes are being typed (issue 24, item 2) in another change; "
-    "split after that lands",
+    "harness.flight.guidance": "ruff format took it to 685 lines; being split",
+    "encounters.daa": "ruff format took it to 620 lines; being split",
+    "harness.flight.daidalus": "ruff format took it to 620 lines; being split",
+    "harness.flight.external": "ruff format took it to 642 lines; being split",
+    "reports.conditions": "ruff format took it to 619 lines; being split",
 }
 
 
 def test_no_module_is_over_the_soft_cap() -> None:
     sizes = {name: len(path.read_text().splitlines()) for name, path in _sources().items()}
-    over = sorted(f"{name}: {n} lines" for name, n in sizes.items()
-                  if n > MAX_LINES and name not in OVER_CAP)
+    over = sorted(
+        f"{name}: {n} lines" for name, n in sizes.items() if n > MAX_LINES and name not in OVER_CAP
+    )
     assert over == []
     still = sorted(name for name in OVER_CAP if sizes[name] > MAX_LINES)
     assert still == sorted(OVER_CAP)  # an exception that fits the cap now is struck off

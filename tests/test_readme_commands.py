@@ -53,8 +53,11 @@ def subparsers() -> dict[str, argparse.ArgumentParser]:
 def row_problems(name: str, row: str, parser: argparse.ArgumentParser) -> list[str]:
     """A row names a flag the command does not take, or leaves out an argument it requires."""
     takes = arguments(parser)
-    problems = [f"names {f}, which `wellclear {name}` does not take"
-                for f in FLAG.findall(row) if f not in takes]  # fmt: skip
+    problems = [
+        f"names {f}, which `wellclear {name}` does not take"
+        for f in FLAG.findall(row)
+        if f not in takes
+    ]
     usage = row.split("|")[1]  # the row's command cell: the arguments a run needs
     for action in parser._actions:
         needed = action.required or (not action.option_strings and action.nargs != "?")
@@ -82,8 +85,12 @@ def test_the_row_check_sees_a_false_row() -> None:
         "leaves out the required --out",
     ]
     # a prefix of a flag (--no- of --no-progress) is not the flag
-    assert row_problems("batch", "| `wellclear batch --n N --out D` | --no-progress |",
-                        subparsers()["batch"]) == []  # fmt: skip
+    assert (
+        row_problems(
+            "batch", "| `wellclear batch --n N --out D` | --no-progress |", subparsers()["batch"]
+        )
+        == []
+    )
     assert "--no" not in arguments(subparsers()["batch"])
 
 
@@ -100,8 +107,10 @@ def test_the_set_up_commands_are_cis() -> None:
     assert f"    {INSTALL_AND_RUN}" in lines
     assert f"    {INSTALL_AND_TEST}" in lines
     ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
-    for step in ("pip install --require-hashes -r .ci/lock.txt",
-                 "pip install --no-deps --no-build-isolation -e ."):  # fmt: skip
+    for step in (
+        "pip install --require-hashes -r .ci/lock.txt",
+        "pip install --no-deps --no-build-isolation -e .",
+    ):
         assert step in INSTALL_AND_TEST
         assert step.replace("pip install", "pip install -q") in ci, f".ci/run does not {step}"
 
@@ -120,8 +129,12 @@ def test_the_readme_is_an_entrance() -> None:
 
 @pytest.mark.slow  # starts the CLI
 def test_version_is_printed_and_documented() -> None:
-    proc = subprocess.run([sys.executable, "-m", "harness.cli", "--version"],
-                          capture_output=True, text=True, timeout=60)  # fmt: skip
+    proc = subprocess.run(
+        [sys.executable, "-m", "harness.cli", "--version"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert proc.returncode == 0
     assert proc.stdout.strip() == f"wellclear {version()}"
     from importlib import metadata

@@ -23,26 +23,64 @@ PACKAGES = ("planner", "encounters", "aircraft", "harness", "reports")
 
 # module -> the functions and classes of the main path in it
 MAIN_PATH: dict[str, tuple[str, ...]] = {
-    "encounters.random_model": ("EncounterModel", "RandomEncounterModel", "model_from_name",
-                                "model_from_toml", "sample", "sample_seed_sequence"),
+    "encounters.random_model": (
+        "EncounterModel",
+        "RandomEncounterModel",
+        "model_from_name",
+        "model_from_toml",
+        "sample",
+        "sample_seed_sequence",
+    ),
     "encounters.mitll.model": ("MitllEncounterModel",),
     "harness.flight.loop": ("mission_time_limit_s", "_clock", "run_encounter", "_Run", "_result"),
     "harness.flight.results": ("EncounterResult",),
     "harness.flight.config": ("LoopConfig",),
     "harness.flight.guidance": ("PathManager",),
-    "harness.batch.runner": ("BatchSpec", "flown_equipages", "encounter_seeds",
-                             "sample_encounter", "encounter_id_of", "ChunkResult",
-                             "_failure_row", "fly_encounter", "fly_chunk", "StoredChunk",
-                             "FlyAndStore", "lost_chunk", "run_batch"),
-    "harness.batch.executors": ("MapChunks", "Executor", "LocalPool", "DaskExecutor",
-                                "make_executor"),
+    "harness.batch.runner": (
+        "BatchSpec",
+        "flown_equipages",
+        "encounter_seeds",
+        "sample_encounter",
+        "encounter_id_of",
+        "ChunkResult",
+        "_failure_row",
+        "fly_encounter",
+        "fly_chunk",
+        "StoredChunk",
+        "FlyAndStore",
+        "lost_chunk",
+        "run_batch",
+    ),
+    "harness.batch.executors": (
+        "MapChunks",
+        "Executor",
+        "LocalPool",
+        "DaskExecutor",
+        "make_executor",
+    ),
     "harness.batch.security": ("cluster_security",),
     "harness.batch.sweep": ("SweepPoint", "SweepPlan", "fly_point"),
-    "harness.cli.common": ("add_config_flag", "add_aircraft_flag", "aircraft_argument",
-                           "flown_aircraft", "loop_config"),
-    "harness.cli.batch": ("build_spec", "check_equipages", "rerun_templates", "manifest",
-                          "flown_volumes", "loop_record", "_in_batch", "finish", "main",
-                          "scheduler_security", "_fly", "summary_line"),
+    "harness.cli.common": (
+        "add_config_flag",
+        "add_aircraft_flag",
+        "aircraft_argument",
+        "flown_aircraft",
+        "loop_config",
+    ),
+    "harness.cli.batch": (
+        "build_spec",
+        "check_equipages",
+        "rerun_templates",
+        "manifest",
+        "flown_volumes",
+        "loop_record",
+        "_in_batch",
+        "finish",
+        "main",
+        "scheduler_security",
+        "_fly",
+        "summary_line",
+    ),
     "harness.cli.sweep": ("grid_of", "build_plan", "main", "_open_store", "_fly"),
     "harness.cli.run": ("main", "_fly", "run_manifest"),
     "harness.cli.check_equipage": ("check",),
@@ -70,10 +108,14 @@ def _mentions_any(node: ast.AST) -> bool:
             return True
         if isinstance(sub, ast.Attribute) and sub.attr == "Any":
             return True
-        if (isinstance(sub, ast.Subscript) and _name(sub.value) == "Callable"
-                and isinstance(sub.slice, ast.Tuple) and sub.slice.elts
-                and isinstance(sub.slice.elts[0], ast.Constant)
-                and sub.slice.elts[0].value is Ellipsis):
+        if (
+            isinstance(sub, ast.Subscript)
+            and _name(sub.value) == "Callable"
+            and isinstance(sub.slice, ast.Tuple)
+            and sub.slice.elts
+            and isinstance(sub.slice.elts[0], ast.Constant)
+            and sub.slice.elts[0].value is Ellipsis
+        ):
             return True
     return False
 
@@ -160,22 +202,25 @@ def test_no_any_on_the_main_path(module: str, name: str) -> None:
 
 def test_the_reader_sees_any() -> None:
     # Guards the check above against a reader that finds nothing: what it must refuse.
-    source = '''
+    source = """
 Loose = dict[str, Any]
 Calls = Callable[..., int]
 def f(a: Any, b: "list[Any]", c: typing.Any, d: Loose, e: Calls, g: JsonObject) -> int:
     x: dict[str, Any] = {}
     def inner(y: Loose) -> None: ...
     return 0
-'''
+"""
     tree = ast.parse(source)
-    aliases = {n.targets[0].id for n in tree.body
-               if isinstance(n, ast.Assign) and _is_type(n.value) and _mentions_any(n.value)}
+    aliases = {
+        n.targets[0].id
+        for n in tree.body
+        if isinstance(n, ast.Assign) and _is_type(n.value) and _mentions_any(n.value)
+    }
     assert aliases == {"Loose", "Calls"}
-    flagged = sorted(line.split(": ", 1)[1] for line in _untyped(tree.body[2],
-                                                                frozenset(aliases)))
-    assert flagged == sorted(["Any", "'list[Any]'", "typing.Any", "Loose", "Calls",
-                              "dict[str, Any]", "Loose"])  # JsonObject: not an alias here
+    flagged = sorted(line.split(": ", 1)[1] for line in _untyped(tree.body[2], frozenset(aliases)))
+    assert flagged == sorted(
+        ["Any", "'list[Any]'", "typing.Any", "Loose", "Calls", "dict[str, Any]", "Loose"]
+    )  # JsonObject: not an alias here
     assert "Ref" in _any_aliases()  # harness.equipages: str | Callable[..., Any]
     assert {"JsonObject", "TomlValue"} <= _any_aliases()  # the allowed ones are aliases too
 
@@ -184,8 +229,7 @@ def test_statuses_are_one_literal() -> None:
     from harness.cli.run import FAILED
     from harness.flight.results import STATUSES, Status
 
-    assert STATUSES == get_args(Status) == ("ok", "diverged", "planner_error", "timeout",
-                                            "error")
+    assert STATUSES == get_args(Status) == ("ok", "diverged", "planner_error", "timeout", "error")
     assert set(FAILED) <= set(STATUSES)
     # Defined once: no other module of the packages spells the list again.
     spelled = [
@@ -211,4 +255,3 @@ def test_both_models_are_encounter_models() -> None:
 
     for model in (RandomEncounterModel(), MitllEncounterModel()):
         assert isinstance(model, EncounterModel)
-

@@ -25,8 +25,11 @@ def vendored_path(name: str) -> Path:
     """The shipped parameter file of a name (with or without .txt)."""
     stem = name[:-4] if name.endswith(".txt") else name
     if stem not in vendored_models():
-        raise InputError(name, "model", "not a shipped MIT LL model (shipped: "
-                         + ", ".join(vendored_models()) + ")")
+        raise InputError(
+            name,
+            "model",
+            "not a shipped MIT LL model (shipped: " + ", ".join(vendored_models()) + ")",
+        )
     return DATA_DIR / f"{stem}.txt"
 
 

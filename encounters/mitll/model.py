@@ -122,8 +122,9 @@ def mean_relative_speed(v1: float, v2: float) -> float:
 @functools.lru_cache(maxsize=8)
 def _bayes_net(path: str, pseudo_initial: float, pseudo_transition: float) -> BayesNetModel:
     """A parameter file's model, read once per process (sampling does not change it)."""
-    return load(path, pseudo_count_initial=pseudo_initial,
-                pseudo_count_transition=pseudo_transition)
+    return load(
+        path, pseudo_count_initial=pseudo_initial, pseudo_count_transition=pseudo_transition
+    )
 
 
 @dataclass(frozen=True)
@@ -142,8 +143,10 @@ class Draw:
     core: bool
 
     def __str__(self) -> str:
-        return (f"t_cpa {self.t_cpa_s:.2f} s, hmd {self.hmd_m:.1f} m, vmd {self.vmd_m:.1f} m "
-                f"sampled{' (proposal core)' if self.core else ''}, weight {self.weight:.6g}")
+        return (
+            f"t_cpa {self.t_cpa_s:.2f} s, hmd {self.hmd_m:.1f} m, vmd {self.vmd_m:.1f} m "
+            f"sampled{' (proposal core)' if self.core else ''}, weight {self.weight:.6g}"
+        )
 
 
 class _Tracks:
@@ -163,54 +166,86 @@ class _Tracks:
 
     def _draw(self) -> Iterator[tuple[float, FloatArray, FloatArray, FloatArray]]:
         m = self._model
-        tracks = m.bayes_net.sample_tracks(TRACKS_PER_DRAW, self._steps, self._rng,
-                                           fixed=m.fixed_bins)
+        tracks = m.bayes_net.sample_tracks(
+            TRACKS_PER_DRAW, self._steps, self._rng, fixed=m.fixed_bins
+        )
         si = {label: np.asarray(tracks.values[label]) * UNITS[label].to_si for label in DYNAMICS}
         n = self._steps
         for j in range(len(tracks)):
-            yield (float(si[SPEED][j, 0]), si[TURN_RATE][j, :n], si[ACCELERATION][j, :n],
-                   si[VERTICAL_RATE][j, : n + 1])
+            yield (
+                float(si[SPEED][j, 0]),
+                si[TURN_RATE][j, :n],
+                si[ACCELERATION][j, :n],
+                si[VERTICAL_RATE][j, : n + 1],
+            )
 
 
 class MitllEncounterModel:
     """Samples encounters from an MIT LL encounter model (the module docstring)."""
 
-    def __init__(self, settings: MitllSettings | None = None, *,
-                 base_dir: str | os.PathLike[str] | None = None,
-                 source: str = "<mitll settings>", expect_sha256: str | None = None) -> None:
+    def __init__(
+        self,
+        settings: MitllSettings | None = None,
+        *,
+        base_dir: str | os.PathLike[str] | None = None,
+        source: str = "<mitll settings>",
+        expect_sha256: str | None = None,
+    ) -> None:
         self.settings = s = settings if settings is not None else MitllSettings()
         self.source = source
         self.base_dir = None if base_dir is None else str(base_dir)
         check_settings(s, source)
         self.parameter_path = resolve_parameter_file(
-            s, None if base_dir is None else Path(base_dir), source)
-        self.bayes_net = _bayes_net(str(self.parameter_path), s.pseudo_count_initial,
-                                    s.pseudo_count_transition)
+            s, None if base_dir is None else Path(base_dir), source
+        )
+        self.bayes_net = _bayes_net(
+            str(self.parameter_path), s.pseudo_count_initial, s.pseudo_count_transition
+        )
         if expect_sha256 is not None and self.bayes_net.sha256 != expect_sha256:
-            raise InputError(str(self.parameter_path), "sha256",
-                             f"{self.bayes_net.sha256} is not the {expect_sha256} asked for")
+            raise InputError(
+                str(self.parameter_path),
+                "sha256",
+                f"{self.bayes_net.sha256} is not the {expect_sha256} asked for",
+            )
         labels = self.bayes_net.labels
         missing = [v for v in DYNAMICS if v not in labels]
         if missing:
-            raise InputError(source, "parameter_file", f"{self.parameter_file} has no "
-                             + ", ".join(missing) + " (a model of conventional aircraft needs "
-                             + ", ".join(DYNAMICS) + ")")
+            raise InputError(
+                source,
+                "parameter_file",
+                f"{self.parameter_file} has no "
+                + ", ".join(missing)
+                + " (a model of conventional aircraft needs "
+                + ", ".join(DYNAMICS)
+                + ")",
+            )
         fixed = dict(s.fixed)
         if s.altitude_layer is not None:
             if ALTITUDE not in labels or self.bayes_net.categorical[labels.index(ALTITUDE)]:
-                raise InputError(source, "intruder.altitude_layer",
-                                 f"{self.parameter_file} has no altitude variable L")
+                raise InputError(
+                    source,
+                    "intruder.altitude_layer",
+                    f"{self.parameter_file} has no altitude variable L",
+                )
             fixed[ALTITUDE] = s.altitude_layer
         r = self.bayes_net.params.initial.r
         for label, b in fixed.items():
-            key = "intruder.altitude_layer" if label == ALTITUDE and s.altitude_layer else (
-                f"fixed.{label}")
+            key = (
+                "intruder.altitude_layer"
+                if label == ALTITUDE and s.altitude_layer
+                else (f"fixed.{label}")
+            )
             if label not in labels:
-                raise InputError(source, key, f"no variable {label!r} in {self.parameter_file}"
-                                 " (its variables: " + ", ".join(labels) + ")")
+                raise InputError(
+                    source,
+                    key,
+                    f"no variable {label!r} in {self.parameter_file}"
+                    " (its variables: " + ", ".join(labels) + ")",
+                )
             if not 1 <= b <= r[labels.index(label)]:
-                raise InputError(source, key, f"{b} is not a bin of {label} (1 to "
-                                 f"{r[labels.index(label)]})")
+                raise InputError(
+                    source, key, f"{b} is not a bin of {label} (1 to {r[labels.index(label)]})"
+                )
         self.fixed_bins = fixed
         self.scene_config = RandomModelConfig(
             name=s.name,
@@ -252,8 +287,14 @@ class MitllEncounterModel:
 
     def check_aircraft(self, aircraft: AircraftData, source: str) -> None:
         s = self.settings
-        check_envelope(aircraft, source, s.ownship_airspeed_mps, "ownship.airspeed_mps",
-                       s.ownship_altitude_ft[0] * FT_M, "ownship.altitude_ft")  # fmt: skip
+        check_envelope(
+            aircraft,
+            source,
+            s.ownship_airspeed_mps,
+            "ownship.airspeed_mps",
+            s.ownship_altitude_ft[0] * FT_M,
+            "ownship.altitude_ft",
+        )
 
     def layer_band_ft(self) -> tuple[float, float] | None:
         """The altitude band (ft AGL) of intruder.altitude_layer in this parameter file (its
@@ -272,16 +313,21 @@ class MitllEncounterModel:
         own_lo, own_hi = self.settings.ownship_altitude_ft
         if band is None or band[0] <= own_lo and own_hi <= band[1]:
             return None
-        return (f"layer {self.settings.altitude_layer} of {self.parameter_path.stem} is "
-                f"{band[0]:g}-{band[1]:g} ft AGL, which does not cover the ownship's "
-                f"{own_lo:g}-{own_hi:g} ft AGL (ownship.altitude_ft): the intruders fly the "
-                "tracks of aircraft seen in that layer, moved to the ownship's altitudes")
+        return (
+            f"layer {self.settings.altitude_layer} of {self.parameter_path.stem} is "
+            f"{band[0]:g}-{band[1]:g} ft AGL, which does not cover the ownship's "
+            f"{own_lo:g}-{own_hi:g} ft AGL (ownship.altitude_ft): the intruders fly the "
+            "tracks of aircraft seen in that layer, moved to the ownship's altitudes"
+        )
 
     @classmethod
     def from_dict(cls, data: JsonObject, path: str | os.PathLike[str]) -> MitllEncounterModel:
         """From a settings file's parsed table (encounters.model_from_name reads it once)."""
-        return cls(settings_from_dict(data, str(path)), base_dir=Path(path).resolve().parent,
-                   source=str(path))
+        return cls(
+            settings_from_dict(data, str(path)),
+            base_dir=Path(path).resolve().parent,
+            source=str(path),
+        )
 
     def to_dict(self) -> JsonObject:
         return {
@@ -301,24 +347,31 @@ class MitllEncounterModel:
         n = len(s.n_intruders_p)
         who = "one intruder" if n == 1 else f"1 to {n} intruders"
         layer = f", drawn in its altitude layer {s.altitude_layer}" if s.altitude_layer else ""
-        text = (f"The ownship on its mission at {s.ownship_altitude_ft[0]:g}-"
-                f"{s.ownship_altitude_ft[1]:g} ft AGL and {who} flying a track of "
-                f"{self.parameter_file}{layer}, each passing the ownship's nominal mission "
-                f"{s.t_cpa_s[0]:g}-{s.t_cpa_s[1]:g} s after the start at a horizontal miss "
-                f"uniform in 0-{s.hmd_max_ft:g} ft and a vertical miss uniform in "
-                f"+-{s.vmd_max_ft:g} ft above {s.min_altitude_ft:g} ft AGL, speeds and heading "
-                "in proportion to the relative speed")
+        text = (
+            f"The ownship on its mission at {s.ownship_altitude_ft[0]:g}-"
+            f"{s.ownship_altitude_ft[1]:g} ft AGL and {who} flying a track of "
+            f"{self.parameter_file}{layer}, each passing the ownship's nominal mission "
+            f"{s.t_cpa_s[0]:g}-{s.t_cpa_s[1]:g} s after the start at a horizontal miss "
+            f"uniform in 0-{s.hmd_max_ft:g} ft and a vertical miss uniform in "
+            f"+-{s.vmd_max_ft:g} ft above {s.min_altitude_ft:g} ft AGL, speeds and heading "
+            "in proportion to the relative speed"
+        )
         if s.core_fraction > 0:
-            text += (f"; importance-sampled: {s.core_fraction:g} of the misses in the core "
-                     f"[0, {s.core_hmd_ft:g}] ft x +-{s.core_vmd_ft:g} ft, weights undo it")
+            text += (
+                f"; importance-sampled: {s.core_fraction:g} of the misses in the core "
+                f"[0, {s.core_hmd_ft:g}] ft x +-{s.core_vmd_ft:g} ft, weights undo it"
+            )
         return text
 
     def __repr__(self) -> str:
         return f"MitllEncounterModel(name={self.name!r}, parameter_file={self.parameter_file!r})"
 
-    def __reduce__(self) -> tuple[Callable[[MitllSettings, str | None, str, str],
-                                           MitllEncounterModel],
-                                  tuple[MitllSettings, str | None, str, str]]:
+    def __reduce__(
+        self,
+    ) -> tuple[
+        Callable[[MitllSettings, str | None, str, str], MitllEncounterModel],
+        tuple[MitllSettings, str | None, str, str],
+    ]:
         # Workers read the parameter file themselves (once per process) rather than receive
         # its tables; the sha256 makes sure it is the same file.
         return (_rebuild, (self.settings, self.base_dir, self.source, self.parameter_sha256))
@@ -328,8 +381,9 @@ class MitllEncounterModel:
     def sample(self, rng: np.random.Generator, *, encounter_id: str | None = None) -> Encounter:
         return self.sample_with_draws(rng, encounter_id=encounter_id)[0]
 
-    def sample_with_draws(self, rng: np.random.Generator, *, encounter_id: str | None = None
-                          ) -> tuple[Encounter, tuple[Draw, ...]]:
+    def sample_with_draws(
+        self, rng: np.random.Generator, *, encounter_id: str | None = None
+    ) -> tuple[Encounter, tuple[Draw, ...]]:
         """An encounter and what was drawn for each intruder (the same as sample's)."""
         s = self.settings
         tag = int(rng.integers(0, 2**48))
@@ -352,15 +406,22 @@ class MitllEncounterModel:
             geometry=intruders[0].geometry,
             weight=math.prod(d.weight for d in draws),
             description=f"sampled from the MIT LL encounter model {s.name!r} "
-            f"({self.parameter_file}); " + "; ".join(
-                f"intruder-{k + 1}: {d}" for k, d in enumerate(draws)),
+            f"({self.parameter_file}); "
+            + "; ".join(f"intruder-{k + 1}: {d}" for k, d in enumerate(draws)),
         )
         enc = replace(enc, expect_nmac=any(nominal_pass(enc, i).nmac for i in range(n)))
         validate(enc, f"<model {s.name}>")
         return enc, tuple(draws)
 
-    def _intruder(self, rng: np.random.Generator, tracks: _Tracks, scene: Scene,
-                  duration: float, t_cpa: float, ident: str) -> tuple[IntruderSpec, Draw]:
+    def _intruder(
+        self,
+        rng: np.random.Generator,
+        tracks: _Tracks,
+        scene: Scene,
+        duration: float,
+        t_cpa: float,
+        ident: str,
+    ) -> tuple[IntruderSpec, Draw]:
         s = self.settings
         wind = scene.environment.wind_ned
         own_p, own_v = scene.ownship.nominal_states_at([0.0, t_cpa], wind)
@@ -398,9 +459,10 @@ class MitllEncounterModel:
             # vertical separation at t = 0: vmd + c (each one's altitude gained to t_cpa)
             c = own_climb_to_cpa - float(-p_c[0, 2])
             v_start = 0.0 if low <= -c <= vmd_max else min(abs(low + c), abs(vmd_max + c))
-            if (h_start < s.min_initial_horizontal_ft * FT_M
-                    and v_start < s.min_initial_vertical_ft * FT_M) or NMAC_VOLUME.contains(
-                        h_start, v_start):
+            if (
+                h_start < s.min_initial_horizontal_ft * FT_M
+                and v_start < s.min_initial_vertical_ft * FT_M
+            ) or NMAC_VOLUME.contains(h_start, v_start):
                 continue
             hmd, vmd, weight, core = self._miss(rng, low)
             side = random_sign(rng)
@@ -408,14 +470,23 @@ class MitllEncounterModel:
             cpa = complex(own_p[1, 0], own_p[1, 1]) + side * hmd * normal
             target = (cpa.real, cpa.imag, -(own_alt + vmd))
             spec = self._placed(ident, base, rot, moved, p_c[0, 2], target)
-            found = closest_pass(scene.ownship, spec, wind, duration,
-                                 (NMAC_VOLUME.horizontal_m, NMAC_VOLUME.vertical_m))
+            found = closest_pass(
+                scene.ownship,
+                spec,
+                wind,
+                duration,
+                (NMAC_VOLUME.horizontal_m, NMAC_VOLUME.vertical_m),
+            )
             geometry = Geometry(found.t_cpa_s, found.hmd_m, found.vmd_m, found.approach_angle_deg)
             draw = Draw(t_cpa, hmd, vmd, side, psi0, low, weight, core)
             return replace(spec, geometry=geometry), draw
-        raise InputError(self.source, "intruder", f"no valid intruder in "
-                         f"{MAX_TRACKS_PER_INTRUDER} tracks; loosen intruder.min_altitude_ft or "
-                         "the minimum initial separation")
+        raise InputError(
+            self.source,
+            "intruder",
+            f"no valid intruder in "
+            f"{MAX_TRACKS_PER_INTRUDER} tracks; loosen intruder.min_altitude_ft or "
+            "the minimum initial separation",
+        )
 
     def _keep_speeds(self, rng: np.random.Generator, si: float, so: float) -> bool:
         """Keep the pair with probability gbar(si, so) / (so + the intruders' speed bound)."""
@@ -425,8 +496,9 @@ class MitllEncounterModel:
             raise RuntimeError(f"intruder speed {si} m/s above the bound {bound - so} m/s")
         return bool(rng.random() * bound < g)
 
-    def _heading(self, rng: np.random.Generator, v_c: FloatArray, vo: FloatArray,
-                 bound: float) -> tuple[float, complex]:
+    def _heading(
+        self, rng: np.random.Generator, v_c: FloatArray, vo: FloatArray, bound: float
+    ) -> tuple[float, complex]:
         """Initial heading, uniform and kept with probability |v_rel| / bound; and v_rel (at
         t_cpa, north + i east)."""
         vc, own = complex(v_c[0], v_c[1]), complex(vo[0], vo[1])
@@ -458,8 +530,15 @@ class MitllEncounterModel:
         q_core = 1.0 / (core_h * (core_v - core_lo)) if inside else 0.0
         return hmd, vmd, p / ((1.0 - f) * p + f * q_core), core
 
-    def _placed(self, ident: str, base: TrackArrays, rot: complex, moved: complex, down_cpa: float,
-                target: tuple[float, float, float]) -> IntruderSpec:
+    def _placed(
+        self,
+        ident: str,
+        base: TrackArrays,
+        rot: complex,
+        moved: complex,
+        down_cpa: float,
+        target: tuple[float, float, float],
+    ) -> IntruderSpec:
         """The track turned by the heading and moved so that it passes target at t_cpa."""
         times, pos, vel = base
         z = rot * (pos[:, 0] + 1j * pos[:, 1])
@@ -467,14 +546,16 @@ class MitllEncounterModel:
         shift = complex(target[0], target[1]) - moved
         arrays = track_arrays(
             times,
-            np.column_stack([z.real + shift.real, z.imag + shift.imag,
-                             pos[:, 2] + (target[2] - down_cpa)]),
+            np.column_stack(
+                [z.real + shift.real, z.imag + shift.imag, pos[:, 2] + (target[2] - down_cpa)]
+            ),
             np.column_stack([vz.real, vz.imag, vel[:, 2]]),
         )
         table = StateTable.from_arrays(arrays)
         return IntruderSpec.tabulated(ident, self.settings.intruder_class, table)
 
 
-def _rebuild(settings: MitllSettings, base_dir: str | None, source: str,
-             sha256: str) -> MitllEncounterModel:
+def _rebuild(
+    settings: MitllSettings, base_dir: str | None, source: str, sha256: str
+) -> MitllEncounterModel:
     return MitllEncounterModel(settings, base_dir=base_dir, source=source, expect_sha256=sha256)

@@ -188,29 +188,36 @@ def _parse(path: Path, sha256: str, sec: dict[str, list[str]]) -> ParameterFile:
     for j in range(n_t):
         if j not in nexts and g_t[:, j].any():
             raise MitllFormatError(
-                path, "G_transition",
+                path,
+                "G_transition",
                 f"{_q(labels_t[j])} has parents; only (t+1) variables may have parents",
             )
     r_t = _bins(path, "r_transition", sec["r_transition"], n_t)
     for j, i in enumerate(initial_of):
         if r_t[j] != r_i[i]:
             raise MitllFormatError(
-                path, "r_transition",
+                path,
+                "r_transition",
                 f"{_q(labels_t[j])} has {r_t[j]} bins but {_q(labels_i[i])} has {r_i[i]}",
             )
-    counts_t = _tables(path, "N_transition", sec["N_transition"], labels_t, g_t, r_t,
-                       tuple(sorted(nexts)))
+    counts_t = _tables(
+        path, "N_transition", sec["N_transition"], labels_t, g_t, r_t, tuple(sorted(nexts))
+    )
     transition = Network(labels_t, _parents(g_t), r_t, counts_t, order_t)
 
     boundaries = _boundaries(path, sec["boundaries"], labels_i, r_i)
     rates = _numbers(path, "resample_rates", " ".join(sec["resample_rates"]).split())
     if rates.size != n_i:
-        raise MitllFormatError(path, "resample_rates",
-                               f"{_count(rates.size, 'number')}, expected {n_i} (one a variable)")
+        raise MitllFormatError(
+            path,
+            "resample_rates",
+            f"{_count(rates.size, 'number')}, expected {n_i} (one a variable)",
+        )
     if np.any((rates < 0) | (rates > 1)):
         bad = int(np.flatnonzero((rates < 0) | (rates > 1))[0])
-        raise MitllFormatError(path, "resample_rates",
-                               f"{_q(labels_i[bad])}: {rates[bad]:g} is not a probability")
+        raise MitllFormatError(
+            path, "resample_rates", f"{_q(labels_i[bad])}: {rates[bad]:g} is not a probability"
+        )
 
     _check_consistency(path, "N_initial", initial)
     _check_consistency(path, "N_transition", transition)
@@ -283,18 +290,21 @@ def _integers(path: Path, section: str, tokens: list[str]) -> npt.NDArray[np.int
     return values.astype(np.int64)
 
 
-def _graph(path: Path, section: str, lines: list[str],
-           labels: tuple[str, ...]) -> npt.NDArray[np.bool_]:
+def _graph(
+    path: Path, section: str, lines: list[str], labels: tuple[str, ...]
+) -> npt.NDArray[np.bool_]:
     n = len(labels)
     if len(lines) != n:
-        raise MitllFormatError(path, section,
-                               f"{_count(len(lines), 'row')}, expected {n} (one a variable)")
+        raise MitllFormatError(
+            path, section, f"{_count(len(lines), 'row')}, expected {n} (one a variable)"
+        )
     rows = []
     for k, line in enumerate(lines):
         row = _integers(path, section, line.split())
         if row.size != n:
-            raise MitllFormatError(path, section,
-                                   f"row {k + 1}: {_count(row.size, 'number')}, expected {n}")
+            raise MitllFormatError(
+                path, section, f"row {k + 1}: {_count(row.size, 'number')}, expected {n}"
+            )
         if np.any((row != 0) & (row != 1)):
             raise MitllFormatError(path, section, f"row {k + 1}: entries must be 0 or 1")
         rows.append(row)
@@ -304,22 +314,30 @@ def _graph(path: Path, section: str, lines: list[str],
 def _bins(path: Path, section: str, lines: list[str], n: int) -> tuple[int, ...]:
     r = _integers(path, section, _one_line(path, section, lines).split())
     if r.size != n:
-        raise MitllFormatError(path, section,
-                               f"{_count(r.size, 'number')}, expected {n} (one a variable)")
+        raise MitllFormatError(
+            path, section, f"{_count(r.size, 'number')}, expected {n} (one a variable)"
+        )
     if np.any(r < 1):
         raise MitllFormatError(path, section, "a variable with fewer than 1 bin")
     return tuple(int(x) for x in r)
 
 
-def _tables(path: Path, section: str, lines: list[str], labels: tuple[str, ...],
-            g: npt.NDArray[np.bool_], r: tuple[int, ...],
-            with_table: tuple[int, ...]) -> tuple[FloatArray | None, ...]:
+def _tables(
+    path: Path,
+    section: str,
+    lines: list[str],
+    labels: tuple[str, ...],
+    g: npt.NDArray[np.bool_],
+    r: tuple[int, ...],
+    with_table: tuple[int, ...],
+) -> tuple[FloatArray | None, ...]:
     sizes = {i: r[i] * math.prod(r[p] for p in np.flatnonzero(g[:, i])) for i in with_table}
     expected = sum(sizes.values())
     tokens = " ".join(lines).split()
     if len(tokens) != expected:
         raise MitllFormatError(
-            path, section,
+            path,
+            section,
             f"{_count(len(tokens), 'number')}, expected {expected} (the count tables of "
             f"{_count(len(with_table), 'variable')}; truncated?)",
         )
@@ -330,7 +348,7 @@ def _tables(path: Path, section: str, lines: list[str], labels: tuple[str, ...],
     out: list[FloatArray | None] = [None] * len(labels)
     start = 0
     for i in with_table:
-        table = values[start:start + sizes[i]].reshape(-1, r[i])  # row = configuration
+        table = values[start : start + sizes[i]].reshape(-1, r[i])  # row = configuration
         table.setflags(write=False)
         out[i] = table
         start += sizes[i]
@@ -341,8 +359,9 @@ def _parents(g: npt.NDArray[np.bool_]) -> tuple[tuple[int, ...], ...]:
     return tuple(tuple(int(p) for p in np.flatnonzero(g[:, i])) for i in range(g.shape[0]))
 
 
-def _topological(path: Path, section: str, labels: tuple[str, ...],
-                 parents: tuple[tuple[int, ...], ...]) -> tuple[int, ...]:
+def _topological(
+    path: Path, section: str, labels: tuple[str, ...], parents: tuple[tuple[int, ...], ...]
+) -> tuple[int, ...]:
     """Kahn's order (lowest index first among the ready); MitllFormatError on a cycle."""
     n = len(labels)
     waiting = [len(p) for p in parents]
@@ -361,8 +380,12 @@ def _topological(path: Path, section: str, labels: tuple[str, ...],
                 ready.append(j)
         ready.sort()
     if len(order) < n:
-        raise MitllFormatError(path, section, "a cycle: " + " -> ".join(
-            labels[i] for i in _a_cycle(parents, set(range(n)) - set(order))))
+        raise MitllFormatError(
+            path,
+            section,
+            "a cycle: "
+            + " -> ".join(labels[i] for i in _a_cycle(parents, set(range(n)) - set(order))),
+        )
     return tuple(order)
 
 
@@ -372,24 +395,27 @@ def _a_cycle(parents: tuple[tuple[int, ...], ...], left: set[int]) -> list[int]:
     while True:
         step = min(p for p in parents[walk[-1]] if p in left)
         if step in walk:
-            cycle = walk[walk.index(step):] + [step]
+            cycle = walk[walk.index(step) :] + [step]
             return cycle[::-1]  # parent -> child
         walk.append(step)
 
 
-def _temporal(path: Path, labels_t: tuple[str, ...], labels_i: tuple[str, ...]
-              ) -> tuple[tuple[int, ...], tuple[tuple[int, int], ...], set[int]]:
+def _temporal(
+    path: Path, labels_t: tuple[str, ...], labels_i: tuple[str, ...]
+) -> tuple[tuple[int, ...], tuple[tuple[int, int], ...], set[int]]:
     """(initial variable of each transition variable, temporal map, the (t+1) indices)."""
     section = "labels_transition"
     initial_of: list[int] = []
     copies: dict[str, dict[str, int]] = {"": {}, "(t)": {}, "(t+1)": {}}
     for j, label in enumerate(labels_t):
         m_t, m_t1 = _T.match(label), _T1.match(label)
-        base, kind = (m_t.group(1), "(t)") if m_t else (m_t1.group(1), "(t+1)") if m_t1 \
-            else (label, "")
+        base, kind = (
+            (m_t.group(1), "(t)") if m_t else (m_t1.group(1), "(t+1)") if m_t1 else (label, "")
+        )
         if base not in labels_i:
-            raise MitllFormatError(path, section,
-                                   f"{_q(label)}: no initial variable {_q(base)} in labels_initial")
+            raise MitllFormatError(
+                path, section, f"{_q(label)}: no initial variable {_q(base)} in labels_initial"
+            )
         if base in copies[kind]:
             raise MitllFormatError(path, section, f"{_q(label)}: {_q(base)} copied twice")
         copies[kind][base] = j
@@ -404,12 +430,15 @@ def _temporal(path: Path, labels_t: tuple[str, ...], labels_i: tuple[str, ...]
     return tuple(initial_of), tmap, set(nexts.values())
 
 
-def _boundaries(path: Path, lines: list[str], labels: tuple[str, ...],
-                r: tuple[int, ...]) -> tuple[FloatArray | None, ...]:
+def _boundaries(
+    path: Path, lines: list[str], labels: tuple[str, ...], r: tuple[int, ...]
+) -> tuple[FloatArray | None, ...]:
     if len(lines) != len(labels):
         raise MitllFormatError(
-            path, "boundaries", f"{_count(len(lines), 'line')}, expected {len(labels)} "
-                                "(one a variable)")
+            path,
+            "boundaries",
+            f"{_count(len(lines), 'line')}, expected {len(labels)} (one a variable)",
+        )
     out: list[FloatArray | None] = []
     for i, line in enumerate(lines):
         if line == "*":
@@ -417,8 +446,11 @@ def _boundaries(path: Path, lines: list[str], labels: tuple[str, ...],
             continue
         edges = _numbers(path, "boundaries", line.split())
         if edges.size != r[i] + 1:
-            raise MitllFormatError(path, "boundaries", f"{_q(labels[i])}: {edges.size} edges, "
-                                                       f"expected {r[i] + 1} ({r[i]} bins)")
+            raise MitllFormatError(
+                path,
+                "boundaries",
+                f"{_q(labels[i])}: {edges.size} edges, expected {r[i] + 1} ({r[i]} bins)",
+            )
         if np.any(np.diff(edges) <= 0):
             raise MitllFormatError(path, "boundaries", f"{_q(labels[i])}: edges not increasing")
         edges.setflags(write=False)
@@ -439,8 +471,7 @@ def _parent_marginals(net: Network, j: int) -> dict[int, FloatArray]:
     assert table is not None
     ps = net.parents[j]
     joint = table.sum(axis=1).reshape([net.r[p] for p in ps], order="F")  # axis a = ps[a]
-    return {p: joint.sum(axis=tuple(b for b in range(len(ps)) if b != a))
-            for a, p in enumerate(ps)}
+    return {p: joint.sum(axis=tuple(b for b in range(len(ps)) if b != a)) for a, p in enumerate(ps)}
 
 
 def _check_consistency(path: Path, section: str, net: Network) -> None:
@@ -452,11 +483,15 @@ def _check_consistency(path: Path, section: str, net: Network) -> None:
     for i in with_table[1:]:
         other = float(net.marginal_counts(i).sum())
         if not math.isclose(other, total, rel_tol=CONSISTENCY_RTOL):
-            raise MitllFormatError(path, section,
-                                   f"table totals differ: {_q(net.labels[first])} {total:.17g}, "
-                                   f"{_q(net.labels[i])} {other:.17g}")
+            raise MitllFormatError(
+                path,
+                section,
+                f"table totals differ: {_q(net.labels[first])} {total:.17g}, "
+                f"{_q(net.labels[i])} {other:.17g}",
+            )
     reference: dict[int, tuple[int, FloatArray]] = {
-        i: (i, net.marginal_counts(i)) for i in with_table}
+        i: (i, net.marginal_counts(i)) for i in with_table
+    }
     for j in with_table:
         for p, marginal in _parent_marginals(net, j).items():
             if p not in reference:
@@ -467,7 +502,8 @@ def _check_consistency(path: Path, section: str, net: Network) -> None:
                 k = int(np.argmax(np.abs(marginal - expected)))
                 whose = "its own table" if source == p else f"{_q(net.labels[source])}'s table"
                 raise MitllFormatError(
-                    path, section,
+                    path,
+                    section,
                     f"{_q(net.labels[j])}'s table gives {_q(net.labels[p])} bin {k + 1} a count "
                     f"of {marginal[k]:.17g}, {whose} {expected[k]:.17g}",
                 )

@@ -73,10 +73,17 @@ class _Table:
 class BayesNetModel:
     """An MIT LL encounter model: its parameter file and the samplers."""
 
-    def __init__(self, params: ParameterFile, *, pseudo_count_initial: float = 0.0,
-                 pseudo_count_transition: float = 0.0) -> None:
-        for name, a in (("pseudo_count_initial", pseudo_count_initial),
-                        ("pseudo_count_transition", pseudo_count_transition)):
+    def __init__(
+        self,
+        params: ParameterFile,
+        *,
+        pseudo_count_initial: float = 0.0,
+        pseudo_count_transition: float = 0.0,
+    ) -> None:
+        for name, a in (
+            ("pseudo_count_initial", pseudo_count_initial),
+            ("pseudo_count_transition", pseudo_count_transition),
+        ):
             if not (math.isfinite(a) and a >= 0.0):
                 raise InputError(params.path, name, f"{a!r} is not a non-negative number")
         self.params = params
@@ -85,8 +92,9 @@ class BayesNetModel:
         net = params.initial
         self.labels = net.labels
         self.categorical = tuple(b is None for b in params.boundaries)
-        self._initial = [_Table(_table(net, i), self.pseudo_count_initial)
-                         for i in range(len(net.labels))]
+        self._initial = [
+            _Table(_table(net, i), self.pseudo_count_initial) for i in range(len(net.labels))
+        ]
         self._lo: list[FloatArray] = []
         self._width: list[FloatArray] = []
         for i, edges in enumerate(params.boundaries):
@@ -101,8 +109,9 @@ class BayesNetModel:
             self._width.append(width)
         tr = params.transition
         self._next = [j for j in tr.order if tr.counts[j] is not None]
-        self._transition = {j: _Table(_table(tr, j), self.pseudo_count_transition)
-                            for j in self._next}
+        self._transition = {
+            j: _Table(_table(tr, j), self.pseudo_count_transition) for j in self._next
+        }
         self.limits = TrackLimits(self._span(SPEED), self._span(VERTICAL_RATE))
 
     # -- what the model is --------------------------------------------------------------
@@ -138,22 +147,25 @@ class BayesNetModel:
                 raise InputError(self.path, label, f"a categorical value is a bin from 1 to {r}")
             return x.astype(np.int64)
         if np.any((x < edges[0]) | (x > edges[-1])) or not np.all(np.isfinite(x)):
-            raise InputError(self.path, label,
-                             f"outside the model's range [{edges[0]:g}, {edges[-1]:g}]")
+            raise InputError(
+                self.path, label, f"outside the model's range [{edges[0]:g}, {edges[-1]:g}]"
+            )
         return np.clip(np.searchsorted(edges, x, side="right"), 1, r).astype(np.int64)
 
     # -- initial network -----------------------------------------------------------------
 
-    def sample_initial(self, n: int, rng: np.random.Generator,
-                       fixed: Mapping[str, int] | None = None) -> pd.DataFrame:
+    def sample_initial(
+        self, n: int, rng: np.random.Generator, fixed: Mapping[str, int] | None = None
+    ) -> pd.DataFrame:
         """n initial states: one column per initial variable, named as the file labels them,
         in the file's units (categorical variables as their 1-based bin). fixed: label ->
         1-based bin; the others are drawn from the model conditioned on them."""
         _, values = self._draw_initial(n, rng, self._fixed_bins(fixed))
         return self._frame(values)
 
-    def _draw_initial(self, n: int, rng: np.random.Generator,
-                      fixed: dict[int, int]) -> tuple[IntArray, FloatArray]:
+    def _draw_initial(
+        self, n: int, rng: np.random.Generator, fixed: dict[int, int]
+    ) -> tuple[IntArray, FloatArray]:
         """(n, variables) 0-based bins and values."""
         net = self.params.initial
         # Column-major: each variable's bins and values contiguous.
@@ -171,8 +183,9 @@ class BayesNetModel:
             values[:, i] = self._value(i, bins[:, i], rng)
         return bins, values
 
-    def _draw_closure(self, bins: IntArray, rng: np.random.Generator,
-                      fixed: dict[int, int]) -> set[int]:
+    def _draw_closure(
+        self, bins: IntArray, rng: np.random.Generator, fixed: dict[int, int]
+    ) -> set[int]:
         """Draw the fixed variables' ancestors jointly given the fixed bins; their indices."""
         net = self.params.initial
         closure: set[int] = set()
@@ -185,8 +198,11 @@ class BayesNetModel:
         members = sorted(closure)
         shape = [net.r[i] for i in members]
         if math.prod(shape) > MAX_JOINT_CELLS:
-            raise InputError(self.path, "fixed", "too many variables below the fixed ones "
-                                                 "to condition on them exactly")
+            raise InputError(
+                self.path,
+                "fixed",
+                "too many variables below the fixed ones to condition on them exactly",
+            )
         joint = np.ones(shape)
         for i in members:
             ps = net.parents[i]
@@ -236,8 +252,11 @@ class BayesNetModel:
 
     def _index(self, label: str, field: str = "variable") -> int:
         if label not in self.labels:
-            raise InputError(self.path, field, f"no variable {label!r} (the model's: "
-                                               + ", ".join(self.labels) + ")")
+            raise InputError(
+                self.path,
+                field,
+                f"no variable {label!r} (the model's: " + ", ".join(self.labels) + ")",
+            )
         return self.labels.index(label)
 
     def _frame(self, values: FloatArray) -> pd.DataFrame:
@@ -245,7 +264,7 @@ class BayesNetModel:
         categorical ones inserted as int64."""
         continuous = [i for i, cat in enumerate(self.categorical) if not cat]
         if continuous == list(range(continuous[0], continuous[-1] + 1)) if continuous else False:
-            block = values[:, continuous[0]:continuous[-1] + 1]
+            block = values[:, continuous[0] : continuous[-1] + 1]
         else:
             block = values[:, continuous]
         frame = pd.DataFrame(block, columns=[self.labels[i] for i in continuous], copy=False)
@@ -256,19 +275,31 @@ class BayesNetModel:
 
     # -- dynamic network and tracks -------------------------------------------------------
 
-    def sample_track(self, duration_s: float, rng: np.random.Generator,
-                     start: Mapping[str, float] | None = None, *,
-                     fixed: Mapping[str, int] | None = None,
-                     limits: bool = True) -> pd.DataFrame:
+    def sample_track(
+        self,
+        duration_s: float,
+        rng: np.random.Generator,
+        start: Mapping[str, float] | None = None,
+        *,
+        fixed: Mapping[str, int] | None = None,
+        limits: bool = True,
+    ) -> pd.DataFrame:
         """One track at 1 Hz, t_s = 0 .. duration_s, with t_s and a column per variable (the
         file's units). start: label -> initial value (the bins follow); the rest is drawn."""
-        return self.sample_tracks(1, duration_s, rng, start=start, fixed=fixed,
-                                  limits=limits).frame(0)
+        return self.sample_tracks(
+            1, duration_s, rng, start=start, fixed=fixed, limits=limits
+        ).frame(0)
 
-    def sample_tracks(self, n: int, duration_s: float, rng: np.random.Generator, *,
-                      start: Mapping[str, float] | None = None,
-                      fixed: Mapping[str, int] | None = None,
-                      limits: bool = True) -> TrackSet:
+    def sample_tracks(
+        self,
+        n: int,
+        duration_s: float,
+        rng: np.random.Generator,
+        *,
+        start: Mapping[str, float] | None = None,
+        fixed: Mapping[str, int] | None = None,
+        limits: bool = True,
+    ) -> TrackSet:
         """n tracks at once (see TrackSet); with limits, tracks leaving self.limits are
         redrawn until n stay within them."""
         steps = _steps(duration_s, self.path)
@@ -286,11 +317,13 @@ class BayesNetModel:
         while not parts or have < n:
             need = n - have
             if rejected > MAX_REFUSED_PER_TRACK * n + 10_000:
-                raise InputError(self.path, "limits",
-                                 f"{rejected} tracks left the limits ({self.limits}) before "
-                                 f"{n} stayed within them")
-            batch = need if rate >= 1.0 else min(int(need / max(rate, 0.01) * 1.1) + 8,
-                                                 50 * need)
+                raise InputError(
+                    self.path,
+                    "limits",
+                    f"{rejected} tracks left the limits ({self.limits}) before "
+                    f"{n} stayed within them",
+                )
+            batch = need if rate >= 1.0 else min(int(need / max(rate, 0.01) * 1.1) + 8, 50 * need)
             bins0, values0 = self._draw_initial(batch, rng, fixed_bins)
             for i, x in start_values.items():
                 values0[:, i] = x
@@ -302,8 +335,9 @@ class BayesNetModel:
             seen = int(keep[-1]) + 1 if 0 < keep.size == need else batch
             rejected += seen - keep.size
             rate = max(keep.size, 1) / max(seen, 1)
-            parts.append(({k: v[keep] for k, v in values.items()},
-                          {k: v[keep] for k, v in bins.items()}))
+            parts.append(
+                ({k: v[keep] for k, v in values.items()}, {k: v[keep] for k, v in bins.items()})
+            )
             have += keep.size
         return TrackSet(
             labels=self.labels,
@@ -315,8 +349,9 @@ class BayesNetModel:
             empty_columns=empty,
         )
 
-    def _start(self, start: Mapping[str, float] | None,
-               fixed_bins: dict[int, int]) -> dict[int, float]:
+    def _start(
+        self, start: Mapping[str, float] | None, fixed_bins: dict[int, int]
+    ) -> dict[int, float]:
         """The start's values by variable, adding their 0-based bins to fixed_bins."""
         out: dict[int, float] = {}
         for label, value in (start or {}).items():
@@ -328,15 +363,16 @@ class BayesNetModel:
             out[i] = float(value)
         return out
 
-    def _run_chain(self, bins0: IntArray, values0: FloatArray, steps: int,
-                   rng: np.random.Generator
-                   ) -> tuple[dict[str, FloatArray], dict[str, npt.NDArray[np.int16]], int]:
+    def _run_chain(
+        self, bins0: IntArray, values0: FloatArray, steps: int, rng: np.random.Generator
+    ) -> tuple[dict[str, FloatArray], dict[str, npt.NDArray[np.int16]], int]:
         """The Markov chain from the initial states: (values, 1-based bins, empty draws)."""
         params, tr = self.params, self.params.transition
         n = int(bins0.shape[0])
         state = bins0.copy(order="F")
-        current = {params.initial_of[j]: values0[:, params.initial_of[j]].copy()
-                   for j in self._next}
+        current = {
+            params.initial_of[j]: values0[:, params.initial_of[j]].copy() for j in self._next
+        }
         # Time-major while sampling (each second's row contiguous); (n, T+1) views at the end.
         dyn_values = {i: np.empty((steps + 1, n)) for i in current}
         dyn_bins = {i: np.empty((steps + 1, n), dtype=np.int16) for i in current}
@@ -346,9 +382,14 @@ class BayesNetModel:
         # Parent sources: ("next", j) for a (t+1) parent drawn this step, else the state.
         plans = []
         for j in self._next:
-            sources = [(p in self._transition, p if p in self._transition else
-                        params.initial_of[p], stride)
-                       for p, stride in zip(tr.parents[j], tr.strides(j), strict=True)]
+            sources = [
+                (
+                    p in self._transition,
+                    p if p in self._transition else params.initial_of[p],
+                    stride,
+                )
+                for p, stride in zip(tr.parents[j], tr.strides(j), strict=True)
+            ]
             plans.append((j, params.initial_of[j], sources))
         empty = 0
         for t in range(1, steps + 1):
@@ -380,13 +421,15 @@ class BayesNetModel:
                 values[label] = dyn_values[i].T
                 bins[label] = (dyn_bins[i] + np.int16(1)).T
             else:
-                values[label] = np.broadcast_to(values0[:, i:i + 1], (n, steps + 1))
-                bins[label] = np.broadcast_to((bins0[:, i:i + 1] + 1).astype(np.int16),
-                                              (n, steps + 1))
+                values[label] = np.broadcast_to(values0[:, i : i + 1], (n, steps + 1))
+                bins[label] = np.broadcast_to(
+                    (bins0[:, i : i + 1] + 1).astype(np.int16), (n, steps + 1)
+                )
         # The altitude and airspeed follow the rates (hdot in ft/min, 1 s steps).
         if ALTITUDE in values and VERTICAL_RATE in values and not self._is_cat(ALTITUDE):
-            values[ALTITUDE] = integrate(values0[:, self.labels.index(ALTITUDE)],
-                                         values[VERTICAL_RATE] / 60.0)
+            values[ALTITUDE] = integrate(
+                values0[:, self.labels.index(ALTITUDE)], values[VERTICAL_RATE] / 60.0
+            )
         if SPEED in values and ACCELERATION in values and not self._is_cat(SPEED):
             values[SPEED] = integrate(values0[:, self.labels.index(SPEED)], values[ACCELERATION])
         return values, bins, empty
@@ -415,13 +458,18 @@ def _table(net: Network, i: int) -> FloatArray:
 def _steps(duration_s: float, source: str) -> int:
     steps = round(float(duration_s))
     if steps < 0 or not math.isclose(steps, float(duration_s), abs_tol=1e-9):
-        raise InputError(source, "duration_s",
-                         f"{duration_s!r} is not a whole number of seconds >= 0 (1 Hz)")
+        raise InputError(
+            source, "duration_s", f"{duration_s!r} is not a whole number of seconds >= 0 (1 Hz)"
+        )
     return int(steps)
 
 
-def load(path: str | Path, *, pseudo_count_initial: float = 0.0,
-         pseudo_count_transition: float = 0.0) -> BayesNetModel:
+def load(
+    path: str | Path, *, pseudo_count_initial: float = 0.0, pseudo_count_transition: float = 0.0
+) -> BayesNetModel:
     """Read an MIT LL parameter file (MitllFormatError if it is not one) into a model."""
-    return BayesNetModel(read(path), pseudo_count_initial=pseudo_count_initial,
-                         pseudo_count_transition=pseudo_count_transition)
+    return BayesNetModel(
+        read(path),
+        pseudo_count_initial=pseudo_count_initial,
+        pseudo_count_transition=pseudo_count_transition,
+    )

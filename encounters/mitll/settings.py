@@ -168,8 +168,9 @@ def settings_from_dict(data: dict[str, Any], source: str = "<settings>") -> Mitl
     kwargs: dict[str, Any] = {}
     for key, value in data.items():
         if key not in TOP_LEVEL:
-            raise InputError(source, key, "unknown key (allowed: " + ", ".join(sorted(TOP_LEVEL))
-                             + ")")
+            raise InputError(
+                source, key, "unknown key (allowed: " + ", ".join(sorted(TOP_LEVEL)) + ")"
+            )
         if key in SCHEMA[""]:
             attr, kind_ = SCHEMA[""][key]
             kwargs[attr] = _value(source, key, kind_, value)
@@ -180,8 +181,11 @@ def settings_from_dict(data: dict[str, Any], source: str = "<settings>") -> Mitl
                 raise InputError(source, key, f"expected a table [{key}]")
             for sub, v in value.items():
                 if sub not in SCHEMA[key]:
-                    raise InputError(source, f"{key}.{sub}", "unknown key (allowed: "
-                                     + ", ".join(sorted(SCHEMA[key])) + ")")
+                    raise InputError(
+                        source,
+                        f"{key}.{sub}",
+                        "unknown key (allowed: " + ", ".join(sorted(SCHEMA[key])) + ")",
+                    )
                 attr, kind_ = SCHEMA[key][sub]
                 kwargs[attr] = _value(source, f"{key}.{sub}", kind_, v)
     settings = MitllSettings(**kwargs)
@@ -215,8 +219,10 @@ def check_settings(s: MitllSettings, source: str = "<settings>") -> None:
         if not getattr(s, key) >= 0:
             raise fail(key, f"must be >= 0, got {getattr(s, key)}")
     if s.intruder_class not in INTRUDER_CLASSES:
-        raise fail("intruder.class", f"unknown class {s.intruder_class!r} (one of "
-                   + ", ".join(INTRUDER_CLASSES) + ")")
+        raise fail(
+            "intruder.class",
+            f"unknown class {s.intruder_class!r} (one of " + ", ".join(INTRUDER_CLASSES) + ")",
+        )
     if s.altitude_layer is not None and s.altitude_layer < 1:
         raise fail("intruder.altitude_layer", f"a bin is >= 1, got {s.altitude_layer}")
     if s.altitude_layer is not None and any(label == "L" for label, _ in s.fixed):
@@ -228,27 +234,38 @@ def check_settings(s: MitllSettings, source: str = "<settings>") -> None:
     if lo <= 0:
         raise fail("geometry.t_cpa_s", f"must be > 0, got {list(s.t_cpa_s)}")
     if s.duration_after_cpa_s < MIN_AFTER_CPA_S:
-        raise fail("geometry.duration_after_cpa_s",
-                   f"must be >= {MIN_AFTER_CPA_S:g} s (the mission ends 10 s before the end, "
-                   f">= 10 s after the last CPA), got {s.duration_after_cpa_s}")
+        raise fail(
+            "geometry.duration_after_cpa_s",
+            f"must be >= {MIN_AFTER_CPA_S:g} s (the mission ends 10 s before the end, "
+            f">= 10 s after the last CPA), got {s.duration_after_cpa_s}",
+        )
     if hi + s.duration_after_cpa_s > MAX_DURATION_S:
-        raise fail("geometry.duration_after_cpa_s",
-                   f"t_cpa_s hi + this exceeds the {MAX_DURATION_S:g} s duration limit")
+        raise fail(
+            "geometry.duration_after_cpa_s",
+            f"t_cpa_s hi + this exceeds the {MAX_DURATION_S:g} s duration limit",
+        )
     for key in ("hmd_max_ft", "vmd_max_ft"):
         if not getattr(s, key) > 0:
             raise fail(f"geometry.{key}", f"must be > 0, got {getattr(s, key)}")
     own_lo, own_hi = s.ownship_altitude_ft
     envelope = default_aircraft().envelope
     if own_lo * FT_M < envelope.min_altitude_m:
-        raise fail("ownship.altitude_ft",
-                   f"lo must be >= {envelope.min_altitude_m / FT_M:.4g} ft (the ownship's floor)")
+        raise fail(
+            "ownship.altitude_ft",
+            f"lo must be >= {envelope.min_altitude_m / FT_M:.4g} ft (the ownship's floor)",
+        )
     a_lo, a_hi = envelope.airspeed_mps
     if not a_lo <= s.ownship_airspeed_mps <= a_hi:
-        raise fail("ownship.airspeed_mps", f"must lie in [{a_lo}, {a_hi}] m/s (the ownship's "
-                   f"range), got {s.ownship_airspeed_mps}")
+        raise fail(
+            "ownship.airspeed_mps",
+            f"must lie in [{a_lo}, {a_hi}] m/s (the ownship's range), got {s.ownship_airspeed_mps}",
+        )
     if s.min_altitude_ft >= own_hi + s.vmd_max_ft:
-        raise fail("intruder.min_altitude_ft", "no intruder fits between it and the ownship's "
-                   "highest altitude plus geometry.vmd_max_ft")
+        raise fail(
+            "intruder.min_altitude_ft",
+            "no intruder fits between it and the ownship's "
+            "highest altitude plus geometry.vmd_max_ft",
+        )
     if s.core_fraction >= 1.0:
         raise fail("proposal.core_fraction", "must be < 1 (the weights divide by 1 - f)")
     for key, limit in (("core_hmd_ft", "hmd_max_ft"), ("core_vmd_ft", "vmd_max_ft")):
@@ -273,6 +290,10 @@ def resolve_parameter_file(s: MitllSettings, base_dir: Path | None, source: str)
     if not path.is_absolute() and base_dir is not None:
         path = base_dir / path
     if not path.is_file():
-        raise InputError(source, "parameter_file", f"no such file {str(path)!r} and not a "
-                         "shipped model (shipped: " + ", ".join(vendored_models()) + ")")
+        raise InputError(
+            source,
+            "parameter_file",
+            f"no such file {str(path)!r} and not a "
+            "shipped model (shipped: " + ", ".join(vendored_models()) + ")",
+        )
     return path.resolve()

@@ -155,8 +155,9 @@ class TrackSet:
             out[label] = x.astype(np.int64) if cat else x.copy()
         return pd.DataFrame(out)
 
-    def to_ned(self, heading_rad: FloatArray | float = 0.0,
-               origin_ne_m: tuple[float, float] = (0.0, 0.0)) -> NedTracks:
+    def to_ned(
+        self, heading_rad: FloatArray | float = 0.0, origin_ne_m: tuple[float, float] = (0.0, 0.0)
+    ) -> NedTracks:
         """These tracks in SI (NED metres) from an initial heading (scalar or (n,))."""
         n, samples = len(self), self.t_s.size
 
@@ -170,5 +171,13 @@ class TrackSet:
                 return np.zeros(n)
             return np.asarray(self.values[label][:, 0]) * UNITS[label].to_si
 
-        return track_from_rates(first(ALTITUDE), first(SPEED), heading_rad, rate(ACCELERATION),
-                                rate(VERTICAL_RATE), rate(TURN_RATE), 1.0, origin_ne_m)
+        return track_from_rates(
+            first(ALTITUDE),
+            first(SPEED),
+            heading_rad,
+            rate(ACCELERATION),
+            rate(VERTICAL_RATE),
+            rate(TURN_RATE),
+            1.0,
+            origin_ne_m,
+        )

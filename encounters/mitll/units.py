@@ -38,13 +38,15 @@ class Unit:
     to_si: float
 
 
-UNITS: Mapping[str, Unit] = MappingProxyType({
-    ALTITUDE: Unit("ft", "altitude_m", "m", FT_M),
-    SPEED: Unit("kt", "airspeed_mps", "m/s", KT_MPS),
-    ACCELERATION: Unit("kt/s", "acceleration_mps2", "m/s^2", KT_MPS),
-    VERTICAL_RATE: Unit("ft/min", "vertical_rate_mps", "m/s", FT_M / 60.0),
-    TURN_RATE: Unit("deg/s", "turn_rate_rad_s", "rad/s", math.pi / 180.0),
-})
+UNITS: Mapping[str, Unit] = MappingProxyType(
+    {
+        ALTITUDE: Unit("ft", "altitude_m", "m", FT_M),
+        SPEED: Unit("kt", "airspeed_mps", "m/s", KT_MPS),
+        ACCELERATION: Unit("kt/s", "acceleration_mps2", "m/s^2", KT_MPS),
+        VERTICAL_RATE: Unit("ft/min", "vertical_rate_mps", "m/s", FT_M / 60.0),
+        TURN_RATE: Unit("deg/s", "turn_rate_rad_s", "rad/s", math.pi / 180.0),
+    }
+)
 # Columns that pass through to_si unchanged: the time and the categorical variables.
 PASS_THROUGH = frozenset({"t_s", "G", "A"})
 

@@ -167,9 +167,14 @@ class MapChunks(Protocol):
     """An executor's `map_chunks`: fn(spec, chunk) for every chunk, the results in
     completion order (lost: the result of a chunk whose worker keeps dying)."""
 
-    def __call__(self, fn: ChunkFn[S, R], spec: S, chunks: list[list[int]],
-                 lost: Lost[R] | None = None, unstored: Unstored | None = None
-                 ) -> Iterator[R]: ...  # fmt: skip
+    def __call__(
+        self,
+        fn: ChunkFn[S, R],
+        spec: S,
+        chunks: list[list[int]],
+        lost: Lost[R] | None = None,
+        unstored: Unstored | None = None,
+    ) -> Iterator[R]: ...
 
 
 class Executor(Protocol):
@@ -182,20 +187,31 @@ class Executor(Protocol):
     @property
     def description(self) -> str: ...
 
-    def map_chunks(self, fn: ChunkFn[S, R], spec: S, chunks: list[list[int]],
-                   lost: Lost[R] | None = None, unstored: Unstored | None = None
-                   ) -> Iterator[R]: ...  # fmt: skip
+    def map_chunks(
+        self,
+        fn: ChunkFn[S, R],
+        spec: S,
+        chunks: list[list[int]],
+        lost: Lost[R] | None = None,
+        unstored: Unstored | None = None,
+    ) -> Iterator[R]: ...
 
     def close(self) -> None: ...
 
     def __enter__(self) -> Self: ...
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None: ...  # fmt: skip
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None: ...
 
 
 def _keep(unstored: Unstored | None, indices: list[int]) -> list[int]:
     return indices if unstored is None else unstored(indices)
+
+
 LOST_WORKER = "the worker process died while flying this encounter"
 
 
@@ -312,7 +328,9 @@ class DaskExecutor(_Executor):
     """
 
     def __init__(
-        self, address: str | None = None, workers: int | None = None,
+        self,
+        address: str | None = None,
+        workers: int | None = None,
         security: Security | None = None,
     ) -> None:
         import dask

@@ -223,8 +223,9 @@ def fly_encounter(spec: BatchSpec, index: int) -> tuple[list[pd.DataFrame], list
                 track = decimate(result.trajectory)
                 waypoints = [(p.time_s, *w) for p in result.plans for w in p.waypoints_ned]
                 if waypoints:  # the report draws them on the worst encounters
-                    planned = pd.DataFrame(waypoints, columns=["t_s", "north_m", "east_m",
-                                                               "down_m"])  # fmt: skip
+                    planned = pd.DataFrame(
+                        waypoints, columns=["t_s", "north_m", "east_m", "down_m"]
+                    )
                     track = pd.concat([track, planned.assign(object=WAYPOINT_OBJECT)])
                 track = track.assign(encounter_id=encounter.id, equipage=equipage)
                 tracks.append(track.assign(batch_index=index))
@@ -297,8 +298,9 @@ class FlyAndStore:
                 parts.append(name)
                 continue
             result = fly_chunk(spec, piece)
-            parts.append(write_part(self.where, piece, result.rows, result.tracks,
-                                           writer=self.token))  # fmt: skip
+            parts.append(
+                write_part(self.where, piece, result.rows, result.tracks, writer=self.token)
+            )
             for eq, k in _nmac(result.rows).items():
                 nmac[eq] = nmac.get(eq, 0) + k
         return StoredChunk(tuple(int(i) for i in indices), tuple(parts), nmac)
@@ -361,10 +363,14 @@ def run_batch(
 
     for result in map_chunks(fn, spec, chunked(todo, size), lost=lost, unstored=unstored):
         if isinstance(result, ChunkResult):  # flown here or lost: stored by the driver
-            parts = tuple(store.write_part(piece, result.rows[result.rows["batch_index"]
-                                                              .isin(piece)],
-                                           _tracks_of(result.tracks, piece))
-                          for piece in chunked(list(result.indices), part_size))  # fmt: skip
+            parts = tuple(
+                store.write_part(
+                    piece,
+                    result.rows[result.rows["batch_index"].isin(piece)],
+                    _tracks_of(result.tracks, piece),
+                )
+                for piece in chunked(list(result.indices), part_size)
+            )
             result = StoredChunk(result.indices, parts, _nmac(result.rows))
         flown += len(result.indices)
         if on_chunk is not None:

@@ -55,7 +55,10 @@ class NoClientCertificate(ClusterSecurityError):
 
     def __init__(self, address: str) -> None:
         super().__init__(
-            address, "cert", None, "a tls:// scheduler needs a CA certificate and a client "
+            address,
+            "cert",
+            None,
+            "a tls:// scheduler needs a CA certificate and a client "
             "certificate; none is given, nor in Dask's configuration",
         )
 
@@ -183,7 +186,8 @@ def check_files(files: TlsFiles) -> None:
         role = "key" if files.key is not None and mismatch else "cert"
         path = files.key if role == "key" and files.key is not None else files.cert
         problem = (
-            "does not belong to the client certificate" if role == "key"
+            "does not belong to the client certificate"
+            if role == "key"
             else f"not a PEM certificate with its key ({exc.reason or exc})"
         )
         raise ClusterSecurityError(path, role, files.config_key(role), problem) from None

@@ -91,8 +91,7 @@ def grid_from_toml(path: str | Path) -> Grid:
     grid: Grid = {}
     for key, values in _leaves(data, ""):
         if not isinstance(values, list):
-            raise InputError(source, key, f"must be a list of the values to sweep, got "
-                             f"{values!r}")  # fmt: skip
+            raise InputError(source, key, f"must be a list of the values to sweep, got {values!r}")
         grid[key] = tuple(values)
     if not grid:
         raise InputError(source, "file", "names no setting to sweep")
@@ -116,8 +115,9 @@ def base_document(config: str | None) -> TomlDocument:
     return tomllib.loads(config_path(config).read_text(encoding="utf-8"))
 
 
-def with_settings(document: Mapping[str, TomlValue], settings: Mapping[str, TomlValue]
-                  ) -> TomlDocument:
+def with_settings(
+    document: Mapping[str, TomlValue], settings: Mapping[str, TomlValue]
+) -> TomlDocument:
     """A copy of a config document with each dotted key set to its value."""
     out = copy.deepcopy(dict(document))
     for key, value in settings.items():
@@ -132,8 +132,7 @@ def with_settings(document: Mapping[str, TomlValue], settings: Mapping[str, Toml
     return out
 
 
-def check_grid(grid: Grid, sources: Mapping[str, str], document: Mapping[str, TomlValue]
-               ) -> None:
+def check_grid(grid: Grid, sources: Mapping[str, str], document: Mapping[str, TomlValue]) -> None:
     """Every key and value of the grid, each on its own on the base config, as the config file
     checks it: InputError(source, key, problem), the source the file or the arguments that
     named the key."""
@@ -147,8 +146,9 @@ def check_grid(grid: Grid, sources: Mapping[str, str], document: Mapping[str, To
             loop_config_from_dict(with_settings(document, {key: value}), source)
     n = math.prod(len(v) for v in grid.values())
     if n > MAX_POINTS:
-        raise InputError(", ".join(sorted(set(sources.values()))), "grid",
-                         f"{n} points, at most {MAX_POINTS}")  # fmt: skip
+        raise InputError(
+            ", ".join(sorted(set(sources.values()))), "grid", f"{n} points, at most {MAX_POINTS}"
+        )
 
 
 def _same(a: TomlValue, b: TomlValue) -> bool:
@@ -196,8 +196,9 @@ class SweepPlan:
     shared_baseline: bool
 
     @classmethod
-    def build(cls, base: BatchSpec, grid: Grid, document: Mapping[str, TomlValue],
-              source: str) -> SweepPlan:
+    def build(
+        cls, base: BatchSpec, grid: Grid, document: Mapping[str, TomlValue], source: str
+    ) -> SweepPlan:
         """The plan of a checked grid (`check_grid`) over the base batch; a combination the
         loop refuses is InputError(source, key, problem)."""
         width = max(3, len(str(math.prod(len(v) for v in grid.values()) - 1)))
@@ -207,8 +208,11 @@ class SweepPlan:
             config = loop_config_from_dict(doc, source)
             if base.loop_config is not None and base.loop_config.aircraft is not None:
                 config = config.flying(base.loop_config.aircraft)  # every point flies it
-            points.append(SweepPoint(f"p{k:0{width}d}", settings, doc,
-                                     dataclasses.replace(base, loop_config=config)))
+            points.append(
+                SweepPoint(
+                    f"p{k:0{width}d}", settings, doc, dataclasses.replace(base, loop_config=config)
+                )
+            )
         shared = shares_baseline(grid) and BASELINE in base.equipages
         return cls(base, dict(grid), tuple(points), shared)
 
@@ -230,20 +234,31 @@ class SweepPlan:
         import tomli_w
 
         settings = ", ".join(f"{k} = {v!r}" for k, v in point.settings.items())
-        head = (f"# Sweep point {point.name}: the sweep's base loop config with {settings}.\n"
-                "# Flown with this file as its config, a batch of the sweep's encounters gives "
-                "this point's rows.\n")
+        head = (
+            f"# Sweep point {point.name}: the sweep's base loop config with {settings}.\n"
+            "# Flown with this file as its config, a batch of the sweep's encounters gives "
+            "this point's rows.\n"
+        )
         return head + tomli_w.dumps(point.document)
 
     def record(self) -> JsonObject:
         """sweep.json's content (JSON: a resume compares it with the stored one)."""
-        record: JsonObject = _json({
-            "schema_version": SWEEP_SCHEMA,
-            "grid": {k: list(v) for k, v in self.grid.items()},
-            "shared_baseline": self.shared_baseline,
-            "points": [{"name": p.name, "settings": p.settings, "run_dir": p.name,
-                        "config": f"{CONFIGS}/{p.name}.toml"} for p in self.points],
-        })  # fmt: skip
+        record: JsonObject = _json(
+            {
+                "schema_version": SWEEP_SCHEMA,
+                "grid": {k: list(v) for k, v in self.grid.items()},
+                "shared_baseline": self.shared_baseline,
+                "points": [
+                    {
+                        "name": p.name,
+                        "settings": p.settings,
+                        "run_dir": p.name,
+                        "config": f"{CONFIGS}/{p.name}.toml",
+                    }
+                    for p in self.points
+                ],
+            }
+        )
         return record
 
 
@@ -264,8 +279,7 @@ class SweepDir:
         self._lock: Lock | None = lock
 
     @classmethod
-    def open(cls, out: str | Path, plan: SweepPlan, manifest: Manifest,
-             resume: bool) -> SweepDir:
+    def open(cls, out: str | Path, plan: SweepPlan, manifest: Manifest, resume: bool) -> SweepDir:
         """Lock OUT and create the sweep (or, with resume, reopen one of the same grid and
         spec), writing each point's config file to configs/."""
         root = Path(out)
@@ -285,8 +299,9 @@ class SweepDir:
                         write_atomic(path, text)
                 # sweep.json first: a manifest.json is never without its grid
                 write_json(root / SWEEP, plan.record())
-                written = manifest if stored is None else stored.resumed(manifest.command,
-                                                                         manifest.time)
+                written = (
+                    manifest if stored is None else stored.resumed(manifest.command, manifest.time)
+                )
                 write_json(root / MANIFEST, written.to_dict())
             except OSError as exc:
                 raise RunDirUnwritable(root, "run directory", str(exc)) from None
@@ -318,8 +333,12 @@ class SweepDir:
     def __enter__(self) -> Self:
         return self
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
         self.close()
 
 
@@ -346,8 +365,9 @@ def _grid_difference(stored: object, wanted: JsonObject) -> tuple[str, object, o
     order); None when they are the same."""
     if not isinstance(stored, dict):
         return ("grid", stored, wanted)
-    for (a, va), (b, vb) in itertools.zip_longest(stored.items(), wanted.items(),
-                                                  fillvalue=(None, None)):
+    for (a, va), (b, vb) in itertools.zip_longest(
+        stored.items(), wanted.items(), fillvalue=(None, None)
+    ):
         if a != b:
             key = str(b if b is not None else a)
             return (f"grid.{key}", stored.get(key), wanted.get(key))
@@ -391,9 +411,15 @@ class Baseline:
         return ChunkResult(result.indices, merged, tracks)
 
 
-def fly_point(plan: SweepPlan, point: SweepPoint, store: RunStore, map_chunks: MapChunks,
-              chunk: int, baseline: Baseline | None,
-              on_chunk: Callable[[ChunkResult], None] | None = None) -> int:
+def fly_point(
+    plan: SweepPlan,
+    point: SweepPoint,
+    store: RunStore,
+    map_chunks: MapChunks,
+    chunk: int,
+    baseline: Baseline | None,
+    on_chunk: Callable[[ChunkResult], None] | None = None,
+) -> int:
     """Fly what the point's store lacks (the runner's `fly_chunk` on the executor); with a
     shared baseline the workers fly the equipped equipages and the driver adds the unequipped
     rows. Returns the number of encounters flown."""

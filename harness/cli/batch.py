@@ -110,12 +110,17 @@ def configure(parser: argparse.ArgumentParser) -> None:
     ex.add_argument("--cluster", choices=["local"], default=None, help="start a Dask LocalCluster")
     for flag, what in TLS_FLAGS.items():
         parser.add_argument(
-            flag, default=None, metavar="FILE",
+            flag,
+            default=None,
+            metavar="FILE",
             help=f"{what} for a tls:// --scheduler (default: Dask's configuration)",
         )
     parser.add_argument("--resume", action="store_true", help="continue the batch in --out")
-    parser.add_argument("--force", action="store_true",
-                        help="replace an earlier batch in --out (never another command's)")
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="replace an earlier batch in --out (never another command's)",
+    )
     parser.add_argument("--first", type=int, default=0, help="index of the first encounter")
     parser.add_argument("--chunk", type=int, default=None, help="encounters per work unit")
     parser.add_argument(
@@ -152,8 +157,9 @@ def build_spec(args: argparse.Namespace) -> BatchSpec:
         raise argument_error("--equipage", f"bad list {args.equipage!r}: it names no equipage")
     twice = sorted({e for e in equipages if equipages.count(e) > 1})
     if twice:
-        raise argument_error("--equipage", f"bad list {args.equipage!r}: "
-                             f"{', '.join(map(repr, twice))} named twice")
+        raise argument_error(
+            "--equipage", f"bad list {args.equipage!r}: {', '.join(map(repr, twice))} named twice"
+        )
     if args.encounters:
         files = tuple(args.encounters)
         for f in files:
@@ -179,8 +185,14 @@ def build_spec(args: argparse.Namespace) -> BatchSpec:
     config = config.flying(aircraft)
     model.check_aircraft(aircraft, encounters.model_source(args.model or "default"))
     check_equipages(equipages, config)
-    return BatchSpec(seed=args.seed, n=args.n, first=args.first, equipages=equipages, model=model,
-                     loop_config=config)
+    return BatchSpec(
+        seed=args.seed,
+        n=args.n,
+        first=args.first,
+        equipages=equipages,
+        model=model,
+        loop_config=config,
+    )
 
 
 def check_equipages(equipages: tuple[str, ...], config: LoopConfig) -> None:
@@ -194,8 +206,9 @@ def check_equipages(equipages: tuple[str, ...], config: LoopConfig) -> None:
         except EquipageError as exc:
             if is_reference(eq) or eq in known_names():
                 raise argument_error("--equipage", f"{eq}: {exc.problem}") from None
-            raise argument_error("--equipage", f"unknown {eq!r} (known: "
-                                 f"{', '.join(known_names())})") from None  # fmt: skip
+            raise argument_error(
+                "--equipage", f"unknown {eq!r} (known: {', '.join(known_names())})"
+            ) from None
         if not spec.built_in:
             from harness.cli.check_equipage import check
 
@@ -235,21 +248,55 @@ def rerun_templates(spec: BatchSpec, args: argparse.Namespace) -> tuple[list[str
         source += ["--config", config_argument(args.config)]
     if args.aircraft:
         source += ["--aircraft", args.aircraft]
-    rerun = ["wellclear", "batch", *map(literal, source),
-             "--equipage", literal(",".join(spec.equipages)), "--seed", str(spec.seed),
-             "--first", "{index}", "--n", "1", "--out", "runs/rerun-{index}"]  # fmt: skip
-    rerun_file = [] if spec.model is not None else [
-        "wellclear", "run", "{file}", "--out", "runs/run-{index}", "--equipage", "both",
-        "--seed", "{seed}",
-        *(["--config", literal(config_argument(args.config))] if args.config else []),
-        *(["--aircraft", literal(args.aircraft)] if args.aircraft else [])]  # fmt: skip
+    rerun = [
+        "wellclear",
+        "batch",
+        *map(literal, source),
+        "--equipage",
+        literal(",".join(spec.equipages)),
+        "--seed",
+        str(spec.seed),
+        "--first",
+        "{index}",
+        "--n",
+        "1",
+        "--out",
+        "runs/rerun-{index}",
+    ]
+    rerun_file = (
+        []
+        if spec.model is not None
+        else [
+            "wellclear",
+            "run",
+            "{file}",
+            "--out",
+            "runs/run-{index}",
+            "--equipage",
+            "both",
+            "--seed",
+            "{seed}",
+            *(["--config", literal(config_argument(args.config))] if args.config else []),
+            *(["--aircraft", literal(args.aircraft)] if args.aircraft else []),
+        ]
+    )
     return rerun, rerun_file
 
 
 # `wellclear export` of one flown encounter of this directory, which the report fills in.
 # --encounter=ID: an id may begin with a dash.
-EXPORT_TEMPLATE = ("wellclear", "export", "{run_dir}", "--encounter={encounter}",
-                   "--equipage", "{equipage}", "--format", "{format}", "--out", "{stem}.{format}")
+EXPORT_TEMPLATE = (
+    "wellclear",
+    "export",
+    "{run_dir}",
+    "--encounter={encounter}",
+    "--equipage",
+    "{equipage}",
+    "--format",
+    "{format}",
+    "--out",
+    "{stem}.{format}",
+)
 
 
 def manifest(spec: BatchSpec, args: argparse.Namespace) -> Manifest:
@@ -287,9 +334,14 @@ def flown_volumes(config: LoopConfig | None, equipages: tuple[str, ...]) -> dict
         settings = getattr(config, PLANNERS[eq][1])
         if hasattr(settings, "h_s"):
             local = cast(LocalLevelSettings, config.settings(eq))  # a planner's: local-level's
-            out[eq] = {"volume": "planning", **planning_cylinder(settings).to_dict(),
-                       "fallbacks": [planning_cylinder(c).to_dict() for c in fallback_configs(
-                           settings, local.fallback_volumes_m)]}
+            out[eq] = {
+                "volume": "planning",
+                **planning_cylinder(settings).to_dict(),
+                "fallbacks": [
+                    planning_cylinder(c).to_dict()
+                    for c in fallback_configs(settings, local.fallback_volumes_m)
+                ],
+            }
         else:
             out[eq] = {"volume": "protected", **protected_cylinder(settings).to_dict()}
     return out
@@ -385,7 +437,9 @@ def scheduler_security(args: argparse.Namespace) -> Security | None:
         return cluster_security(args.scheduler, args.tls_ca, args.tls_cert, args.tls_key)
     except NoClientCertificate as exc:
         raise InputError(
-            exc.path, "--scheduler", "a tls:// scheduler needs --tls-ca and --tls-cert (or "
+            exc.path,
+            "--scheduler",
+            "a tls:// scheduler needs --tls-ca and --tls-cert (or "
             "Dask's configuration distributed.comm.tls.ca-file and .client.cert)",
         ) from None
     except ClusterSecurityError as exc:

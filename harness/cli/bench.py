@@ -33,8 +33,16 @@ HELP = (
     "run the performance benchmarks (planner latency, loop throughput, closed loop, batch scaling)"
 )
 
-BENCHMARKS = ("planner_latency", "planner_replay", "loop_throughput", "closed_loop",
-              "loop_budget", "batch_scaling", "mitll_sampling", "store_scaling")
+BENCHMARKS = (
+    "planner_latency",
+    "planner_replay",
+    "loop_throughput",
+    "closed_loop",
+    "loop_budget",
+    "batch_scaling",
+    "mitll_sampling",
+    "store_scaling",
+)
 # Smaller sizes for --quick (the full defaults take minutes, mostly batch_scaling's memory run).
 QUICK_ARGS: dict[str, tuple[str, ...]] = {
     "planner_latency": ("--cycles", "1000"),

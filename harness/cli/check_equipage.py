@@ -49,5 +49,6 @@ def check(name: str, config: LoopConfig, seed: int, flag: str) -> ContractReport
         problem = exc.problem if exc.problem.startswith(f"{name}:") else f"{name}: {exc.problem}"
         raise argument_error(flag, problem) from None
     except Exception as exc:  # noqa: BLE001 - building the planner failed: the plugin's problem
-        raise argument_error(flag, f"{name}: building its planner raised "
-                             f"{type(exc).__name__}: {exc}") from None  # fmt: skip
+        raise argument_error(
+            flag, f"{name}: building its planner raised {type(exc).__name__}: {exc}"
+        ) from None

@@ -48,7 +48,9 @@ def add_config_flag(parser: argparse.ArgumentParser) -> None:
     from harness.equipages import SHIPPED_CONFIGS as SHIPPED
 
     parser.add_argument(
-        "--config", default=None, metavar="FILE.toml",
+        "--config",
+        default=None,
+        metavar="FILE.toml",
         help="loop settings (surveillance, rates, each equipage's planner, budgets): a TOML "
         f"file, or a shipped one by name ({', '.join(SHIPPED)})",
     )
@@ -57,7 +59,9 @@ def add_config_flag(parser: argparse.ArgumentParser) -> None:
 def add_aircraft_flag(parser: argparse.ArgumentParser) -> None:
     """--aircraft NAME|PATH (run, batch, sweep): the aircraft flown, over the files' own."""
     parser.add_argument(
-        "--aircraft", default=None, metavar="NAME|PATH",
+        "--aircraft",
+        default=None,
+        metavar="NAME|PATH",
         help="the ownship's aircraft: a shipped one by name (aircraft/NAME/) or an aircraft "
         "folder; default: the one the encounter files name, else aerosonde",
     )
@@ -75,8 +79,11 @@ def aircraft_argument(text: str) -> AircraftData:
         raise InputError(exc.source, exc.field, exc.problem) from None
 
 
-def flown_aircraft(override: AircraftData | None, flown: Iterable[Encounter],
-                   sources: Iterable[str | os.PathLike[str]]) -> AircraftData:
+def flown_aircraft(
+    override: AircraftData | None,
+    flown: Iterable[Encounter],
+    sources: Iterable[str | os.PathLike[str]],
+) -> AircraftData:
     """The aircraft a command flies: --aircraft's (`override`, loaded), else the one the
     encounters `flown` (read from the files `sources`) name, which must agree: one run
     directory, one aircraft."""
@@ -90,9 +97,13 @@ def flown_aircraft(override: AircraftData | None, flown: Iterable[Encounter],
         if first is None:
             first = (data, source)
         elif data.folder != first[0].folder:
-            raise InputError(str(source), "aircraft", f"{data.source}, but {first[1]} flies "
-                             f"{first[0].source}: one batch flies one aircraft (or pass "
-                             "--aircraft)")  # fmt: skip
+            raise InputError(
+                str(source),
+                "aircraft",
+                f"{data.source}, but {first[1]} flies "
+                f"{first[0].source}: one batch flies one aircraft (or pass "
+                "--aircraft)",
+            )
     return default_aircraft() if first is None else first[0]
 
 
@@ -184,27 +195,42 @@ def run_dir_error(exc: RunDirError, option: str | None = "--out") -> InputError:
     """The one line for a run directory that cannot be used as asked. option: the flag that
     named the directory (None: a positional DIR, as `wellclear report` takes)."""
     if isinstance(exc, RunDirExists):
-        return InputError(exc.path, "--out", "the directory already holds a batch; pass --resume "
-                          "to continue it, or choose another --out")  # fmt: skip
+        return InputError(
+            exc.path,
+            "--out",
+            "the directory already holds a batch; pass --resume "
+            "to continue it, or choose another --out",
+        )
     if isinstance(exc, SpecMismatch):
-        return InputError(exc.path, exc.field, f"stored {exc.stored!r}, this command "
-                          f"{exc.wanted!r}: resume needs the same spec")  # fmt: skip
+        return InputError(
+            exc.path,
+            exc.field,
+            f"stored {exc.stored!r}, this command {exc.wanted!r}: resume needs the same spec",
+        )
     if isinstance(exc, PartsWithoutManifest):
         return InputError(exc.path, "--out", "holds parts but no manifest.json")
     if isinstance(exc, ForeignRunDir) and option is not None:
-        return InputError(exc.path, option, f"holds the output of `wellclear {exc.written_by}`"
-                          "; choose another --out")  # fmt: skip
+        return InputError(
+            exc.path,
+            option,
+            f"holds the output of `wellclear {exc.written_by}`; choose another --out",
+        )
     if isinstance(exc, RunDirLocked):
         holder = exc.holder.describe() if exc.holder else "another process"
         then = "wait until it ends" + (", or choose another --out" if option else "")
-        return InputError(exc.path, option or "lock", f"in use by {holder}; one writer at a "
-                          f"time: {then}")  # fmt: skip
+        return InputError(
+            exc.path, option or "lock", f"in use by {holder}; one writer at a time: {then}"
+        )
     if isinstance(exc, StoreUnreachable):
-        return InputError(exc.path, option or exc.field, f"cannot reach the store ({exc.field}): "
-                          f"{exc.problem}")  # fmt: skip
+        return InputError(
+            exc.path, option or exc.field, f"cannot reach the store ({exc.field}): {exc.problem}"
+        )
     if isinstance(exc, StoreFull) and option is not None:
-        return InputError(exc.path, option, f"cannot write: {exc.problem}, then the same "
-                          "command with --resume continues")  # fmt: skip
+        return InputError(
+            exc.path,
+            option,
+            f"cannot write: {exc.problem}, then the same command with --resume continues",
+        )
     if isinstance(exc, RunDirUnwritable) and option is not None:
         return InputError(exc.path, option, f"cannot write: {exc.problem}")
     return InputError(exc.path, exc.field, exc.problem)
@@ -217,8 +243,11 @@ def scheduler_error(exc: SchedulerUnreachable) -> InputError:
 def note_takeover(command: str, holder: LockHolder | None) -> None:
     """Say on stderr that a lock left by a killed process was taken over."""
     if holder is not None:
-        print(f"wellclear {command}: took over the run directory's lock from a process that "
-              f"is gone ({holder.describe()})", file=sys.stderr)  # fmt: skip
+        print(
+            f"wellclear {command}: took over the run directory's lock from a process that "
+            f"is gone ({holder.describe()})",
+            file=sys.stderr,
+        )
 
 
 def literal(text: str) -> str:

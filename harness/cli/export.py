@@ -46,8 +46,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--format", choices=FORMATS, required=True)
     parser.add_argument("--out", type=Path, required=True, metavar="FILE")
     parser.add_argument("--rate", type=float, default=1.0, metavar="HZ", help="default: 1")
-    parser.add_argument("--reference", metavar="LAT,LON[,ALT]",
-                        help="acmi's reference point (deg, deg, m); default: the encounter's")
+    parser.add_argument(
+        "--reference",
+        metavar="LAT,LON[,ALT]",
+        help="acmi's reference point (deg, deg, m); default: the encounter's",
+    )
 
 
 def main(args: argparse.Namespace) -> int:
@@ -71,8 +74,10 @@ def main(args: argparse.Namespace) -> int:
     member = out.name[: -len(ZIPPED_ACMI)] + ".acmi"
     _write_new(out, acmi_zip(text, member) if zipped else text.encode("utf-8"))
     n = flight.states["t_s"].nunique()
-    print(f"wrote {out}: {flight.encounter_id} ({flight.equipage}), {n} time steps at "
-          f"{flight.rate_hz:g} Hz, {flight.states['object'].nunique()} aircraft")  # fmt: skip
+    print(
+        f"wrote {out}: {flight.encounter_id} ({flight.equipage}), {n} time steps at "
+        f"{flight.rate_hz:g} Hz, {flight.states['object'].nunique()} aircraft"
+    )
     return 0
 
 
@@ -86,8 +91,9 @@ def _reference(text: str) -> Reference:
     except ValueError:
         values = []
     if len(values) not in (2, 3):
-        raise argument_error("--reference", f"expected LAT,LON or LAT,LON,ALT (deg, deg, m), "
-                             f"got {text!r}")  # fmt: skip
+        raise argument_error(
+            "--reference", f"expected LAT,LON or LAT,LON,ALT (deg, deg, m), got {text!r}"
+        )
     reference = Reference(*values)
     try:
         check_reference(reference, "--reference")

@@ -69,6 +69,8 @@ def main(args: argparse.Namespace) -> int:
         raise argument_error("--out", f"{out} exists: import never replaces a file") from None
     except OSError as exc:
         raise argument_error("--out", f"cannot create {out}: {exc.strerror or exc}") from None
-    print(f"wrote {out}: {len(encounter.intruders)} intruders, {encounter.duration_s:g} s, "
-          f"{len(encounter.ownship.waypoints_ned)} mission waypoints")  # fmt: skip
+    print(
+        f"wrote {out}: {len(encounter.intruders)} intruders, {encounter.duration_s:g} s, "
+        f"{len(encounter.ownship.waypoints_ned)} mission waypoints"
+    )
     return 0

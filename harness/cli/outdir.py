@@ -31,8 +31,14 @@ from reports.rundir.locks import claim
 from reports.rundir.manifest import written_by
 
 # What each command writes at the top of its folder (besides the bookkeeping below).
-RUN_FILES = ("manifest.json", "summary.json", "trajectory.csv", "encounter.png",
-             "separation.png", "encounter.html")  # fmt: skip
+RUN_FILES = (
+    "manifest.json",
+    "summary.json",
+    "trajectory.csv",
+    "encounter.png",
+    "separation.png",
+    "encounter.html",
+)
 BATCH_FILES = ("manifest.json", "encounters.csv", "summary.json", "summary.csv", "report.html")
 SWEEP_FILES = ("manifest.json", "sweep.json", "sweep.csv", "sweep.html")
 FILES = {"run": RUN_FILES, "batch": BATCH_FILES, "sweep": SWEEP_FILES}
@@ -45,8 +51,9 @@ def check_out(where: Location, kind: str, force: bool = False, resume: bool = Fa
     """Refuse (InputError, one line) an --out the `kind` command may not write as asked; True
     when it holds an earlier output of the same command that --force replaces."""
     if force and resume:
-        raise argument_error("--force", "replaces the earlier output, --resume continues it: "
-                             "pass one of them")  # fmt: skip
+        raise argument_error(
+            "--force", "replaces the earlier output, --resume continues it: pass one of them"
+        )
     try:
         writer = written_by(where)
     except RunDirError as exc:  # a manifest.json that cannot be read
@@ -55,16 +62,24 @@ def check_out(where: Location, kind: str, force: bool = False, resume: bool = Fa
         _refuse_unknown(where, kind, resume)
         return False
     if writer != kind:
-        raise InputError(where.child(MANIFEST), "--out", f"holds the output of "
-                         f"`wellclear {writer}`, which `wellclear {kind}` never replaces; "
-                         "choose another --out")  # fmt: skip
+        raise InputError(
+            where.child(MANIFEST),
+            "--out",
+            f"holds the output of "
+            f"`wellclear {writer}`, which `wellclear {kind}` never replaces; "
+            "choose another --out",
+        )
     if resume or force:
         return force
     what = {"run": "an earlier `wellclear run`", "batch": "a batch", "sweep": "a sweep"}[kind]
     cont = "" if kind == "run" else "--resume to continue it, "
-    raise InputError(where.child(MANIFEST), "--out", f"the directory already holds "
-                     f"{what}; pass {cont}--force to replace it, or choose another "
-                     "--out")  # fmt: skip
+    raise InputError(
+        where.child(MANIFEST),
+        "--out",
+        f"the directory already holds "
+        f"{what}; pass {cont}--force to replace it, or choose another "
+        "--out",
+    )
 
 
 def _refuse_unknown(where: Location, kind: str, resume: bool) -> None:
@@ -77,17 +92,27 @@ def _refuse_unknown(where: Location, kind: str, resume: bool) -> None:
         exists = root.is_dir()
         held = sorted(p.name for p in root.iterdir() if not _ours(p)) if exists else []
     if resume:
-        problem = ("holds no batch to resume (no manifest.json)" if exists
-                   else "no such directory: nothing to resume")  # fmt: skip
-        raise InputError(str(where), "--resume", f"{problem}; drop --resume to start a new "
-                         f"{kind}, or name the directory it wrote")  # fmt: skip
+        problem = (
+            "holds no batch to resume (no manifest.json)"
+            if exists
+            else "no such directory: nothing to resume"
+        )
+        raise InputError(
+            str(where),
+            "--resume",
+            f"{problem}; drop --resume to start a new {kind}, or name the directory it wrote",
+        )
     if not held:
         return
     replaced = [name for name in held if name in FILES[kind]]
     name = (replaced or held)[0]
     would = f", which `wellclear {kind}` would replace" if replaced else ""
-    raise InputError(where.child(name), "--out", f"the folder holds files wellclear did not write "
-                     f"(no manifest.json){would}; choose a new or empty --out")  # fmt: skip
+    raise InputError(
+        where.child(name),
+        "--out",
+        f"the folder holds files wellclear did not write "
+        f"(no manifest.json){would}; choose a new or empty --out",
+    )
 
 
 def _ours(path: Path) -> bool:
@@ -102,8 +127,7 @@ def replace_batch(where: Location, command: str) -> None:
     a folder left half-deleted is one no command resumes; a user's other files stay."""
     try:
         with claim(where, "batch", command):
-            _delete(where, (MANIFEST, *BATCH_FILES[1:]), (COMMITS, PARTS,
-                                                                 TRACKS))  # fmt: skip
+            _delete(where, (MANIFEST, *BATCH_FILES[1:]), (COMMITS, PARTS, TRACKS))
     except RunDirError as exc:
         raise run_dir_error(exc) from None
 

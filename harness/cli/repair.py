@@ -53,8 +53,11 @@ def main(args: argparse.Namespace) -> int:
         raise run_dir_error(exc, option=None) from None
     if aside is not None:
         names = ", ".join(d.part for d in damage)
-        print(f"wellclear repair: {len(damage)} damaged part(s) moved to {aside} ({names}); "
-              "flying their encounters again", file=sys.stderr)  # fmt: skip
+        print(
+            f"wellclear repair: {len(damage)} damaged part(s) moved to {aside} ({names}); "
+            "flying their encounters again",
+            file=sys.stderr,
+        )
     else:
         print(f"wellclear repair: {args.run_dir}: no damaged part", file=sys.stderr)
     # The batch's own command, resumed, in a process of its own (the CLI's entry point is

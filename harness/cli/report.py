@@ -46,9 +46,13 @@ def main(args: argparse.Namespace) -> int:
             check_parts(where)  # a damaged part: refused, named, rather than reported from
             path = build_report(where if where.remote else where.local())
     except ForeignRunDir as exc:
-        raise InputError(exc.path, exc.field, f"written by `wellclear {exc.written_by}`, not by "
-                         "`wellclear batch`: `wellclear report` rebuilds only a batch's run "
-                         "directory, and leaves this one as it is") from None  # fmt: skip
+        raise InputError(
+            exc.path,
+            exc.field,
+            f"written by `wellclear {exc.written_by}`, not by "
+            "`wellclear batch`: `wellclear report` rebuilds only a batch's run "
+            "directory, and leaves this one as it is",
+        ) from None
     except RunDirError as exc:
         raise run_dir_error(exc, option=None) from None
     print(path)

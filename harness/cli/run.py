@@ -81,8 +81,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--equipage", choices=CHOICES, default="local-level", help="default: local-level"
     )
     parser.add_argument("--seed", type=int, default=0, help="run seed, >= 0 (turbulence, sensors)")
-    parser.add_argument("--force", action="store_true",
-                        help="replace an earlier `wellclear run`'s output in --out")
+    parser.add_argument(
+        "--force", action="store_true", help="replace an earlier `wellclear run`'s output in --out"
+    )
     add_config_flag(parser)
     add_aircraft_flag(parser)
 
@@ -133,27 +134,31 @@ def _fly(
     summary = summaries if len(results) > 1 else summaries[results[0].equipage]
     write_json(out / "summary.json", summary)
     trajectory = trajectory_frame(results)
-    write_atomic(
-        out / "trajectory.csv", trajectory.to_csv(index=False, float_format="%.3f")
-    )
+    write_atomic(out / "trajectory.csv", trajectory.to_csv(index=False, float_format="%.3f"))
 
     volume = (encounter.nmac.horizontal_m, encounter.nmac.vertical_m)
     well_clear = (encounter.well_clear.horizontal_m, encounter.well_clear.vertical_m)
     waypoints = {r.equipage: r.avoidance_waypoints_ned for r in results if r.plans}
     title = f"{encounter.id} (seed {args.seed})"
     pngs = {
-        "encounter.png": _png(encounter_figure(trajectory, waypoints or None, volume,
-                                               title=title, well_clear_volume_m=well_clear)),
-        "separation.png": _png(separation_figure(trajectory, volume, title=title,
-                                                 well_clear_volume_m=well_clear)),
+        "encounter.png": _png(
+            encounter_figure(
+                trajectory, waypoints or None, volume, title=title, well_clear_volume_m=well_clear
+            )
+        ),
+        "separation.png": _png(
+            separation_figure(trajectory, volume, title=title, well_clear_volume_m=well_clear)
+        ),
     }
     for name, data in pngs.items():
         write_atomic(out / name, data)
     page = encounter_page(manifest, summaries, pngs, f"wellclear run: {title}")
     write_atomic(out / "encounter.html", page)
     print(table(results))
-    print(f"wrote {out}/manifest.json, summary.json, trajectory.csv, encounter.png, "
-          "separation.png, encounter.html")
+    print(
+        f"wrote {out}/manifest.json, summary.json, trajectory.csv, encounter.png, "
+        "separation.png, encounter.html"
+    )
     return exit_code(results)
 
 
@@ -179,10 +184,23 @@ def run_manifest(
         sha256=(hashlib.sha256(path.read_bytes()).hexdigest(),),
         encounters=(encounters.encounter_to_dict(encounter),),
     )
-    spec = Spec(seed=int(args.seed), n=1, first=0, equipages=tuple(equipages), source=source,
-                loop=loop, seeding="run seed: the seed given (turbulence, sensor noise)")
-    return Manifest(kind="run", command=_command(args), time=utc_now(), spec=spec,
-                    versions=versions(), config=config_record(loop))  # fmt: skip
+    spec = Spec(
+        seed=int(args.seed),
+        n=1,
+        first=0,
+        equipages=tuple(equipages),
+        source=source,
+        loop=loop,
+        seeding="run seed: the seed given (turbulence, sensor noise)",
+    )
+    return Manifest(
+        kind="run",
+        command=_command(args),
+        time=utc_now(),
+        spec=spec,
+        versions=versions(),
+        config=config_record(loop),
+    )
 
 
 def exit_code(results: Sequence[EncounterResult]) -> int:
@@ -192,11 +210,20 @@ def exit_code(results: Sequence[EncounterResult]) -> int:
 
 def _command(args: argparse.Namespace) -> str:
     return shlex.join(
-        ["wellclear", "run", str(args.encounter), "--out", str(args.out),
-         "--equipage", args.equipage, "--seed", str(args.seed),
-         *(["--config", config_argument(args.config)] if args.config else []),
-         *(["--aircraft", args.aircraft] if args.aircraft else [])]
-    )  # fmt: skip
+        [
+            "wellclear",
+            "run",
+            str(args.encounter),
+            "--out",
+            str(args.out),
+            "--equipage",
+            args.equipage,
+            "--seed",
+            str(args.seed),
+            *(["--config", config_argument(args.config)] if args.config else []),
+            *(["--aircraft", args.aircraft] if args.aircraft else []),
+        ]
+    )
 
 
 def trajectory_frame(results: Sequence[EncounterResult]) -> pd.DataFrame:
@@ -208,11 +235,25 @@ def trajectory_frame(results: Sequence[EncounterResult]) -> pd.DataFrame:
     for r in results:  # each planning cycle's waypoints, as a batch's tracks hold them
         planned = [(p.time_s, *w) for p in r.plans for w in p.waypoints_ned]
         if planned:
-            frames.append(pd.DataFrame(planned, columns=["t_s", "north_m", "east_m", "down_m"])
-                          .assign(object=WAYPOINT_OBJECT, equipage=r.equipage))
+            frames.append(
+                pd.DataFrame(planned, columns=["t_s", "north_m", "east_m", "down_m"]).assign(
+                    object=WAYPOINT_OBJECT, equipage=r.equipage
+                )
+            )
     frame = pd.concat(frames, ignore_index=True)
-    return frame[["equipage", "t_s", "object", "north_m", "east_m", "down_m", "roll_rad",
-                  "pitch_rad", "heading_rad"]]
+    return frame[
+        [
+            "equipage",
+            "t_s",
+            "object",
+            "north_m",
+            "east_m",
+            "down_m",
+            "roll_rad",
+            "pitch_rad",
+            "heading_rad",
+        ]
+    ]
 
 
 def _f(value: float, fmt: str = ".1f") -> str:

@@ -34,8 +34,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
         default="default",
         help="encounter model: a name (default, mitll: see wellclear models) or a settings TOML",
     )
-    parser.add_argument("--force", action="store_true",
-                        help="replace files of those names that sample wrote (never edited ones)")
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="replace files of those names that sample wrote (never edited ones)",
+    )
 
 
 def main(args: argparse.Namespace) -> int:
@@ -80,16 +83,27 @@ def _may_write(path: Path, text: str, force: bool) -> bool:
     try:
         have = path.read_text(encoding="utf-8")
     except (OSError, UnicodeError) as exc:
-        raise InputError(str(path), "--out", f"exists and cannot be read ({exc}): sample "
-                         "never replaces it; choose another --out") from None  # fmt: skip
+        raise InputError(
+            str(path),
+            "--out",
+            f"exists and cannot be read ({exc}): sample never replaces it; choose another --out",
+        ) from None
     if have == text:
         return False
     if not sample_wrote(have):
-        raise InputError(str(path), "--out", "exists, edited since `wellclear sample` wrote it "
-                         "or not written by it: sample never replaces it; move it or choose "
-                         "another --out")  # fmt: skip
+        raise InputError(
+            str(path),
+            "--out",
+            "exists, edited since `wellclear sample` wrote it "
+            "or not written by it: sample never replaces it; move it or choose "
+            "another --out",
+        )
     if not force:
-        raise InputError(str(path), "--out", "exists, written by an earlier `wellclear sample` "
-                         "(another model or version): pass --force to replace it, or choose "
-                         "another --out")  # fmt: skip
+        raise InputError(
+            str(path),
+            "--out",
+            "exists, written by an earlier `wellclear sample` "
+            "(another model or version): pass --force to replace it, or choose "
+            "another --out",
+        )
     return True

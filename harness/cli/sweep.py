@@ -65,12 +65,19 @@ HELP = "fly a grid of planner settings over the same encounters and report the t
 def configure(parser: argparse.ArgumentParser) -> None:
     batch.configure(parser)
     parser.add_argument(
-        "--set", action="append", default=None, metavar="NAME=V1,V2,...", dest="settings",
+        "--set",
+        action="append",
+        default=None,
+        metavar="NAME=V1,V2,...",
+        dest="settings",
         help="a config key and the values it takes (repeatable), e.g. "
         "equipage.local-level.c_z=50,150,500",
     )
     parser.add_argument(
-        "--grid", type=Path, default=None, metavar="FILE.toml",
+        "--grid",
+        type=Path,
+        default=None,
+        metavar="FILE.toml",
         help="the grid as a TOML file: a config file's keys, each with the list of its values",
     )
 
@@ -122,8 +129,9 @@ def grid_of(args: argparse.Namespace) -> tuple[Grid, dict[str, str]]:
         grid[name] = tuple(_value(v) for v in _split_values(values))
         sources[name] = ARGUMENTS
     if not grid:
-        raise argument_error("--set", "a sweep needs a grid: --set NAME=V1,V2,... or --grid "
-                             "FILE.toml")  # fmt: skip
+        raise argument_error(
+            "--set", "a sweep needs a grid: --set NAME=V1,V2,... or --grid FILE.toml"
+        )
     return grid, sources
 
 
@@ -134,21 +142,24 @@ def build_plan(args: argparse.Namespace) -> SweepPlan:
     grid, sources = grid_of(args)
     spec = batch.build_spec(args)  # batch's checks: the encounters, --config, the executor
     if "none" not in spec.equipages:
-        raise argument_error("--equipage", "a sweep compares every point with the unequipped "
-                             "none: add none")  # fmt: skip
+        raise argument_error(
+            "--equipage", "a sweep compares every point with the unequipped none: add none"
+        )
     for eq in sorted(equipages_set(grid)):
         if eq not in spec.equipages:
             key = next(k for k in grid if k.startswith(f"equipage.{eq}."))
-            raise argument_error("--equipage", f"the grid sets {key}, but {eq} is not flown: "
-                                 f"add {eq}")  # fmt: skip
+            raise argument_error(
+                "--equipage", f"the grid sets {key}, but {eq} is not flown: add {eq}"
+            )
     document = base_document(args.config)
     check_grid(grid, sources, document)
     source = sources[next(iter(grid))]
     return SweepPlan.build(spec, grid, document, source)
 
 
-def _batch_args(args: argparse.Namespace, out: Path, equipages: tuple[str, ...],
-                config: str | None) -> argparse.Namespace:
+def _batch_args(
+    args: argparse.Namespace, out: Path, equipages: tuple[str, ...], config: str | None
+) -> argparse.Namespace:
     """The arguments of the `wellclear batch` that writes the same run directory."""
     skip = ("settings", "grid", "resume", "force")
     values = {k: v for k, v in vars(args).items() if k not in skip}
@@ -179,8 +190,14 @@ def sweep_manifest(plan: SweepPlan, args: argparse.Namespace) -> Manifest:
     from reports.rundir.manifest import Manifest, utc_now
 
     spec = plan.base.record()
-    return Manifest(kind="sweep", command=_command(args), time=utc_now(), spec=spec,
-                    versions=versions(), config=config_record(spec.loop))  # fmt: skip
+    return Manifest(
+        kind="sweep",
+        command=_command(args),
+        time=utc_now(),
+        spec=spec,
+        versions=versions(),
+        config=config_record(spec.loop),
+    )
 
 
 def main(args: argparse.Namespace) -> int:
@@ -190,8 +207,11 @@ def main(args: argparse.Namespace) -> int:
     plan = build_plan(args)
     location = out_location(args.out)
     if location.path is None:
-        raise InputError(str(args.out), "--out", "a sweep is written to a local folder (an "
-                         "object store takes single batches)")  # fmt: skip
+        raise InputError(
+            str(args.out),
+            "--out",
+            "a sweep is written to a local folder (an object store takes single batches)",
+        )
     args.out = location.path
     if args.out.exists() and not args.out.is_dir():
         raise InputError(str(args.out), "--out", "exists and is not a directory")
@@ -217,21 +237,28 @@ def main(args: argparse.Namespace) -> int:
 
             html = build_sweep_report(args.out)
     except RunDirExists as exc:
-        raise InputError(exc.path, "--out", "the directory already holds a sweep; pass --resume "
-                         "to continue it, or choose another --out") from None  # fmt: skip
+        raise InputError(
+            exc.path,
+            "--out",
+            "the directory already holds a sweep; pass --resume "
+            "to continue it, or choose another --out",
+        ) from None
     except RunDirError as exc:
         raise run_dir_error(exc) from None
     except SchedulerUnreachable as exc:
         raise scheduler_error(exc) from None
     from reports.html import counted
 
-    print(f"wellclear sweep: {counted(len(plan.points), 'point')} x "
-          f"{counted(plan.base.n, 'encounter')} -> {html}")
+    print(
+        f"wellclear sweep: {counted(len(plan.points), 'point')} x "
+        f"{counted(plan.base.n, 'encounter')} -> {html}"
+    )
     return 0
 
 
-def _open_store(run_dir: Path, spec: BatchSpec, args: argparse.Namespace,
-                config: str | None) -> RunStore:
+def _open_store(
+    run_dir: Path, spec: BatchSpec, args: argparse.Namespace, config: str | None
+) -> RunStore:
     """The run store of a point (or of the shared baseline), opened as `wellclear batch`
     would open it: continued when it holds a manifest."""
     from reports.rundir.store import RunStore
@@ -254,10 +281,17 @@ def _fly(plan: SweepPlan, sweep: SweepDir, args: argparse.Namespace, executor: E
 
     n = plan.base.n
     dirs = ([sweep.baseline_dir] if plan.shared_baseline else []) + [
-        sweep.point_dir(p) for p in plan.points]
+        sweep.point_dir(p) for p in plan.points
+    ]
     done = {d: in_spec(stored_indices(d), plan.base) for d in dirs}
-    bar = tqdm(total=n * len(dirs), initial=sum(done.values()), unit="enc", desc="sweep",
-               disable=args.no_progress, dynamic_ncols=True)  # fmt: skip
+    bar = tqdm(
+        total=n * len(dirs),
+        initial=sum(done.values()),
+        unit="enc",
+        desc="sweep",
+        disable=args.no_progress,
+        dynamic_ncols=True,
+    )
 
     def on_chunk(result: StoredChunk | ChunkResult) -> None:
         bar.update(len(result.indices))
@@ -272,23 +306,27 @@ def _fly(plan: SweepPlan, sweep: SweepDir, args: argparse.Namespace, executor: E
             run_dir = sweep.baseline_dir
             if done[run_dir] < n:
                 with _open_store(run_dir, plan.baseline, args, args.config) as store:
-                    run_batch(plan.baseline, store, executor.map_chunks, chunk(run_dir),
-                              on_chunk)
+                    run_batch(plan.baseline, store, executor.map_chunks, chunk(run_dir), on_chunk)
             baseline = Baseline.read(run_dir)
         for point in plan.points:
             run_dir = sweep.point_dir(point)
             if done[run_dir] < n:
                 config = str(sweep.config_file(point))
                 with _open_store(run_dir, point.spec, args, config) as store:
-                    fly_point(plan, point, store, executor.map_chunks, chunk(run_dir),
-                              baseline, on_chunk)
+                    fly_point(
+                        plan, point, store, executor.map_chunks, chunk(run_dir), baseline, on_chunk
+                    )
     except KeyboardInterrupt as exc:
         bar.close()
         words, code = interrupted_words(exc)
-        flown = sum(1 for p in plan.points
-                    if in_spec(stored_indices(sweep.point_dir(p)), plan.base) == n)
-        print(f"wellclear sweep: {words}: {flown} of {len(plan.points)} points flown in "
-              f"{args.out}; the same command with --resume continues", file=sys.stderr)
+        flown = sum(
+            1 for p in plan.points if in_spec(stored_indices(sweep.point_dir(p)), plan.base) == n
+        )
+        print(
+            f"wellclear sweep: {words}: {flown} of {len(plan.points)} points flown in "
+            f"{args.out}; the same command with --resume continues",
+            file=sys.stderr,
+        )
         return code
     finally:
         bar.close()

@@ -61,11 +61,14 @@ def main(args: argparse.Namespace) -> int:
                 model = model_from_toml(path)
                 sample(0, 0, model)
                 what = f" (encounter model {model.name!r})"
-                mismatch = (model.layer_mismatch()
-                            if isinstance(model, MitllEncounterModel) else None)  # fmt: skip
+                mismatch = (
+                    model.layer_mismatch() if isinstance(model, MitllEncounterModel) else None
+                )
                 if mismatch:
-                    print(f"wellclear: warning: {path}: intruder.altitude_layer: {mismatch}",
-                          file=sys.stderr)
+                    print(
+                        f"wellclear: warning: {path}: intruder.altitude_layer: {mismatch}",
+                        file=sys.stderr,
+                    )
             else:
                 load(path)
                 what = ""

@@ -199,8 +199,12 @@ def record_mvp(settings: MvpSettings) -> dict[str, object]:
 def _built_in_settings() -> tuple[tuple[str, object], ...]:
     """The built-ins' default settings, held by every LoopConfig (what the manifest's
     built-in keys record)."""
-    return (("local-level", local_level_defaults()), ("local-level-wc", local_level_wc_defaults()),
-            ("mvp", mvp_defaults()), ("bands", default_resolution_config()))
+    return (
+        ("local-level", local_level_defaults()),
+        ("local-level-wc", local_level_wc_defaults()),
+        ("mvp", mvp_defaults()),
+        ("bands", default_resolution_config()),
+    )
 
 
 @dataclass(frozen=True)
@@ -363,8 +367,11 @@ class LoopConfig:
         }
         from harness.equipages import OWN_KEYS, record_settings
 
-        others = {name: record_settings(self.spec(name), self.settings(name))
-                  for name, _ in self.equipage_settings if name not in OWN_KEYS}
+        others = {
+            name: record_settings(self.spec(name), self.settings(name))
+            for name, _ in self.equipage_settings
+            if name not in OWN_KEYS
+        }
         if others:
             out["equipage_settings"] = others
         return out

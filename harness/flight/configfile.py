@@ -49,8 +49,7 @@ from planner.config import OPTIONS
 from planner.resolution import ResolutionConfig
 
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
-LOOP_KEYS = ("guidance_rate_hz", "record_rate_hz", "dt_s", "threat_hold_s",
-             "wall_time_budget_s")
+LOOP_KEYS = ("guidance_rate_hz", "record_rate_hz", "dt_s", "threat_hold_s", "wall_time_budget_s")
 AIRCRAFT_LIMITED = ("climb_rate_mps", "bank_limit_rad")  # the resolvers' (resolver_limits)
 
 
@@ -98,8 +97,7 @@ def loop_config_from_dict(data: dict[str, Any], source: str) -> LoopConfig:
             settings, defined = _equipages(source, value, base)
             changes["equipages"] = defined
         else:
-            raise InputError(source, key, _unknown(key, (*LOOP_KEYS, "surveillance",
-                                                         "equipage")))
+            raise InputError(source, key, _unknown(key, (*LOOP_KEYS, "surveillance", "equipage")))
     try:
         config = dataclasses.replace(base, **changes)
     except FlightConfigError as exc:
@@ -136,8 +134,11 @@ def _equipages(
         try:
             spec = equipage_spec(equipage)
         except EquipageError as exc:
-            if EXTERNAL_KEY in body and not is_reference(equipage) and (
-                    equipage not in known_names()):
+            if (
+                EXTERNAL_KEY in body
+                and not is_reference(equipage)
+                and (equipage not in known_names())
+            ):
                 spec = external_spec(equipage, source)
                 defined.append(spec)
             elif equipage in known_names() or is_reference(equipage):
@@ -148,8 +149,9 @@ def _equipages(
     return settings, tuple(defined)
 
 
-def _configure(source: str, prefix: str, spec: EquipageSpec, body: dict[str, Any],
-               base: LoopConfig) -> Any:
+def _configure(
+    source: str, prefix: str, spec: EquipageSpec, body: dict[str, Any], base: LoopConfig
+) -> Any:
     try:
         configure = spec.function("configure")
         settings_type = spec.function("settings")
@@ -167,14 +169,18 @@ def _configure(source: str, prefix: str, spec: EquipageSpec, body: dict[str, Any
         return configure(defaults, body, source, prefix)
     if settings_type is None:
         if body:
-            raise InputError(source, f"{prefix}.{next(iter(body))}", "unknown key: "
-                             f"{spec.name} takes no settings")  # fmt: skip
+            raise InputError(
+                source,
+                f"{prefix}.{next(iter(body))}",
+                f"unknown key: {spec.name} takes no settings",
+            )
         return None
     return dataclass_settings(settings_type, defaults, body, source, prefix)
 
 
-def dataclass_settings(settings_type: Any, defaults: Any, body: dict[str, Any], source: str,
-                       prefix: str) -> Any:
+def dataclass_settings(
+    settings_type: Any, defaults: Any, body: dict[str, Any], source: str, prefix: str
+) -> Any:
     """Settings of a dataclass from a table: each key a field (a list becomes a tuple), the
     rest its defaults (`defaults`, or the dataclass's own when None); the dataclass checks
     the values (a ValueError or TypeError names the table)."""
@@ -186,10 +192,10 @@ def dataclass_settings(settings_type: Any, defaults: Any, body: dict[str, Any], 
             raise InputError(source, name, _unknown(key, tuple(fields)))
         current = getattr(defaults, key, None) if defaults is not None else None
         if isinstance(current, bool) or isinstance(value, bool):
-            if not isinstance(value, bool) or (current is not None
-                                               and not isinstance(current, bool)):
-                raise InputError(source, name, f"must be a {type(current).__name__}, got "
-                                 f"{value!r}")  # fmt: skip
+            if not isinstance(value, bool) or (
+                current is not None and not isinstance(current, bool)
+            ):
+                raise InputError(source, name, f"must be a {type(current).__name__}, got {value!r}")
             values[key] = value
         elif isinstance(current, float):
             values[key] = _value(source, name, value, float)
@@ -216,8 +222,9 @@ def _frozen(value: Any) -> Any:
 
 
 # The built-ins' `configure` (harness.equipages.BUILT_IN names them).
-def local_level(defaults: LocalLevelSettings, body: dict[str, Any], source: str,
-                prefix: str) -> LocalLevelSettings:
+def local_level(
+    defaults: LocalLevelSettings, body: dict[str, Any], source: str, prefix: str
+) -> LocalLevelSettings:
     """PlannerConfig's fields, and fallback_volumes_m."""
     fields = {f.name for f in dataclasses.fields(PlannerConfig)}
     values: dict[str, Any] = {}
@@ -227,8 +234,7 @@ def local_level(defaults: LocalLevelSettings, body: dict[str, Any], source: str,
         if key == "fallback_volumes_m":
             fallback = _volumes(source, name, value)
         elif key not in fields:
-            raise InputError(source, name, _unknown(key, (*sorted(fields),
-                                                          "fallback_volumes_m")))
+            raise InputError(source, name, _unknown(key, (*sorted(fields), "fallback_volumes_m")))
         elif key in OPTIONS:
             values[key] = _value(source, name, value, str)
         elif key in ("m", "k", "samples_per_edge"):
@@ -245,29 +251,33 @@ def mvp(defaults: MvpSettings, body: dict[str, Any], source: str, prefix: str) -
     """ResolutionConfig's fields, and mode."""
     rest = {k: v for k, v in body.items() if k != "mode"}
     resolution = _resolution(defaults.resolution, rest, source, prefix, ("mode",))
-    mode = _value(source, f"{prefix}.mode", body["mode"], str) if "mode" in body else (
-        defaults.mode)
+    mode = (
+        _value(source, f"{prefix}.mode", body["mode"], str) if "mode" in body else (defaults.mode)
+    )
     try:
         return MvpSettings(resolution, mode)
     except FlightConfigError as exc:
         raise InputError(source, f"{prefix}.{exc.field}", exc.problem) from None
 
 
-def resolver(defaults: ResolutionConfig, body: dict[str, Any], source: str,
-             prefix: str) -> ResolutionConfig:
+def resolver(
+    defaults: ResolutionConfig, body: dict[str, Any], source: str, prefix: str
+) -> ResolutionConfig:
     """ResolutionConfig's fields."""
     return _resolution(defaults, body, source, prefix, ())
 
 
-def _resolution(base: ResolutionConfig, body: dict[str, Any], source: str, prefix: str,
-                extra: tuple[str, ...]) -> ResolutionConfig:
+def _resolution(
+    base: ResolutionConfig, body: dict[str, Any], source: str, prefix: str, extra: tuple[str, ...]
+) -> ResolutionConfig:
     fields = {f.name for f in dataclasses.fields(ResolutionConfig)}
     values: dict[str, Any] = {}
     for key, value in body.items():
         name = f"{prefix}.{key}"
         if key in AIRCRAFT_LIMITED:
-            raise InputError(source, name, "set by the flown aircraft's [limits] "
-                             "(aircraft.toml), not here")  # fmt: skip
+            raise InputError(
+                source, name, "set by the flown aircraft's [limits] (aircraft.toml), not here"
+            )
         elif key not in fields:
             raise InputError(source, name, _unknown(key, (*sorted(fields), *extra)))
         else:
@@ -279,12 +289,11 @@ def _resolution(base: ResolutionConfig, body: dict[str, Any], source: str, prefi
 
 
 def _volumes(source: str, name: str, value: object) -> tuple[tuple[float, float], ...]:
-    if not isinstance(value, list) or not all(
-        isinstance(p, list) and len(p) == 2 for p in value
-    ):
+    if not isinstance(value, list) or not all(isinstance(p, list) and len(p) == 2 for p in value):
         raise InputError(source, name, f"must be a list of [d_s, h_s] pairs, got {value!r}")
-    pairs = tuple((_value(source, name, d, float), _value(source, name, h, float))
-                  for d, h in value)
+    pairs = tuple(
+        (_value(source, name, d, float), _value(source, name, h, float)) for d, h in value
+    )
     if not all(d > 0 and h > 0 for d, h in pairs):
         raise InputError(source, name, "every d_s and h_s must be positive")
     return pairs

@@ -63,8 +63,15 @@ class PlannerContractError(AssertionError):
 
 
 MANY_TRACKS = 30
-CHECKS = ("types", "determinism", "global random state", "latency", "no tracks",
-          f"{MANY_TRACKS} tracks", "a track at zero range")
+CHECKS = (
+    "types",
+    "determinism",
+    "global random state",
+    "latency",
+    "no tracks",
+    f"{MANY_TRACKS} tracks",
+    "a track at zero range",
+)
 
 
 @dataclass(frozen=True)
@@ -82,10 +89,12 @@ class ContractReport:
 
     def summary(self) -> str:
         """One line: what was checked and what was seen."""
-        return (f"{self.name}: contract kept ({', '.join(CHECKS)}): {self.updates} updates, "
-                f"{self.plans} planned, {self.threats} named a threat; update wall time median "
-                f"{self.latency_p50_ms:.3g} ms, max {self.latency_max_ms:.3g} ms (budget "
-                f"{self.budget_ms:.4g} ms)")
+        return (
+            f"{self.name}: contract kept ({', '.join(CHECKS)}): {self.updates} updates, "
+            f"{self.plans} planned, {self.threats} named a threat; update wall time median "
+            f"{self.latency_p50_ms:.3g} ms, max {self.latency_max_ms:.3g} ms (budget "
+            f"{self.budget_ms:.4g} ms)"
+        )
 
 
 @dataclass(frozen=True)
@@ -116,10 +125,16 @@ def scenario(seed: int, updates: int = 60) -> list[_Update]:
     for _ in range(int(rng.integers(1, 4))):
         bearing, heading = rng.uniform(-math.pi, math.pi, 2)
         distance, speed = rng.uniform(300.0, 1500.0), rng.uniform(15.0, 50.0)
-        starts.append((distance * math.cos(bearing), distance * math.sin(bearing),
-                       ALTITUDE_DOWN_M + rng.uniform(-60.0, 60.0)))
-        velocities.append((speed * math.cos(heading), speed * math.sin(heading),
-                           rng.uniform(-2.0, 2.0)))
+        starts.append(
+            (
+                distance * math.cos(bearing),
+                distance * math.sin(bearing),
+                ALTITUDE_DOWN_M + rng.uniform(-60.0, 60.0),
+            )
+        )
+        velocities.append(
+            (speed * math.cos(heading), speed * math.sin(heading), rng.uniform(-2.0, 2.0))
+        )
     p0, v = np.array(starts), np.array(velocities)
     out = []
     for k in range(updates):
@@ -139,7 +154,10 @@ def scenario(seed: int, updates: int = 60) -> list[_Update]:
 
 
 def check_planner(
-    factory: Callable[[], Planner], *, seed: int = 0, updates: int = 60,
+    factory: Callable[[], Planner],
+    *,
+    seed: int = 0,
+    updates: int = 60,
     budget_s: float = 1.0,
 ) -> ContractReport:
     """Check the planners `factory` makes (one a flight); PlannerContractError naming the
@@ -158,19 +176,27 @@ def check_planner(
         for update, a, b in zip(feed, decisions, again, strict=True):
             if _timeless(a) != _timeless(b):
                 raise PlannerContractError(
-                    name, f"not deterministic: at t = {update.time_s:g} s a fresh instance fed "
-                    f"the same updates decided {_timeless(b)} after {_timeless(a)}"
+                    name,
+                    f"not deterministic: at t = {update.time_s:g} s a fresh instance fed "
+                    f"the same updates decided {_timeless(b)} after {_timeless(a)}",
                 )
         p50 = statistics.median(walls)
         if p50 > budget_s:
-            raise PlannerContractError(name, f"too slow: an update takes {p50 * 1e3:.4g} ms "
-                                       f"(median), over the budget of {budget_s * 1e3:.4g} ms "
-                                       "(the surveillance period)")  # fmt: skip
-        for decision, update in zip(_fly(factory(), name, empty_scenario(), case="no tracks"),
-                                    empty_scenario(), strict=True):  # fmt: skip
+            raise PlannerContractError(
+                name,
+                f"too slow: an update takes {p50 * 1e3:.4g} ms "
+                f"(median), over the budget of {budget_s * 1e3:.4g} ms "
+                "(the surveillance period)",
+            )
+        for decision, update in zip(
+            _fly(factory(), name, empty_scenario(), case="no tracks"), empty_scenario(), strict=True
+        ):
             if decision.waypoints_ned is not None:
-                raise PlannerContractError(name, f"no tracks: at t = {update.time_s:g} s it "
-                                           "planned an avoidance with no traffic")  # fmt: skip
+                raise PlannerContractError(
+                    name,
+                    f"no tracks: at t = {update.time_s:g} s it "
+                    "planned an avoidance with no traffic",
+                )
         _fly(factory(), name, crowded_scenario(seed), case=f"{MANY_TRACKS} tracks")
         _fly(factory(), name, zero_range_scenario(), case="a track at zero range")
     return ContractReport(
@@ -193,8 +219,7 @@ def check_equipage(
     budget = 1.0 / cfg.surveillance.rate_hz
     report = check_planner(partial(planner_for, equipage, cfg), seed=seed, budget_s=budget)
     if report.name != equipage:
-        raise PlannerContractError(equipage, f"registered as {equipage!r}, named "
-                                             f"{report.name!r}")
+        raise PlannerContractError(equipage, f"registered as {equipage!r}, named {report.name!r}")
     return report
 
 
@@ -211,15 +236,21 @@ def _global_random_state_kept(name: str) -> Iterator[None]:
     py, legacy = random.getstate(), np.random.get_state()  # noqa: NPY002 - what it guards
     try:
         yield
-        touched = [what for what, same in (
-            ("Python's random", random.getstate() == py),
-            ("numpy.random's legacy global state",
-             _same_legacy(np.random.get_state(), legacy)),  # noqa: NPY002
-        ) if not same]  # fmt: skip
+        touched = [
+            what
+            for what, same in (
+                ("Python's random", random.getstate() == py),
+                ("numpy.random's legacy global state", _same_legacy(np.random.get_state(), legacy)),  # noqa: NPY002
+            )
+            if not same
+        ]
         if touched:
-            raise PlannerContractError(name, f"touched the global random state ({touched[0]}): "
-                                       "draw from a generator of its own, seeded "
-                                       "(numpy.random.default_rng(seed))")  # fmt: skip
+            raise PlannerContractError(
+                name,
+                f"touched the global random state ({touched[0]}): "
+                "draw from a generator of its own, seeded "
+                "(numpy.random.default_rng(seed))",
+            )
     finally:
         random.setstate(py)
         np.random.set_state(legacy)  # noqa: NPY002
@@ -250,8 +281,11 @@ def crowded_scenario(seed: int, updates: int = 5) -> list[_Update]:
         for i in range(MANY_TRACKS):
             inward = bearing[i] + math.pi
             v = (speed[i] * math.cos(inward), speed[i] * math.sin(inward), 0.0)
-            p = (distance[i] * math.cos(bearing[i]) + v[0] * t,
-                 distance[i] * math.sin(bearing[i]) + v[1] * t, ALTITUDE_DOWN_M + up[i])
+            p = (
+                distance[i] * math.cos(bearing[i]) + v[0] * t,
+                distance[i] * math.sin(bearing[i]) + v[1] * t,
+                ALTITUDE_DOWN_M + up[i],
+            )
             tracks.append(Observation(str(i + 1), t, _vec(p), v))
         out.append(_Update(t, own, tuple(tracks)))
     return out
@@ -264,8 +298,10 @@ def zero_range_scenario(updates: int = 3) -> list[_Update]:
     for k in range(updates):
         t = float(k)
         own = _own(t)
-        tracks = (Observation("1", t, own.position_ned, own.velocity_ned),
-                  Observation("2", t, own.position_ned, (-SPEED_MPS, 0.0, 0.0)))
+        tracks = (
+            Observation("1", t, own.position_ned, own.velocity_ned),
+            Observation("2", t, own.position_ned, (-SPEED_MPS, 0.0, 0.0)),
+        )
         out.append(_Update(t, own, tracks))
     return out
 
@@ -274,8 +310,13 @@ def _own(t: float) -> _Ownship:
     return _Ownship((SPEED_MPS * t, 0.0, ALTITUDE_DOWN_M), (SPEED_MPS, 0.0, 0.0), 0.0)
 
 
-def _fly(planner: Planner, name: str, feed: Sequence[_Update], walls: list[float] | None = None,
-         case: str = "") -> list[Decision]:
+def _fly(
+    planner: Planner,
+    name: str,
+    feed: Sequence[_Update],
+    walls: list[float] | None = None,
+    case: str = "",
+) -> list[Decision]:
     seen: set[str] = set()
     out = []
     where = f"{case}: " if case else ""
@@ -286,8 +327,9 @@ def _fly(planner: Planner, name: str, feed: Sequence[_Update], walls: list[float
         try:
             decision = planner.update(update.time_s, update.ownship, update.tracks, W_S, W_F)
         except Exception as exc:  # noqa: BLE001 - a planner that raises breaks the contract
-            raise PlannerContractError(name, f"{where}at t = {update.time_s:g} s: raised "
-                                       f"{type(exc).__name__}: {exc}") from exc  # fmt: skip
+            raise PlannerContractError(
+                name, f"{where}at t = {update.time_s:g} s: raised {type(exc).__name__}: {exc}"
+            ) from exc
         if walls is not None:
             walls.append(clock() - start)
         problem = _problem(decision, seen)

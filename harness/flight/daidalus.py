@@ -105,18 +105,24 @@ class DaidalusSettings:
 
     def __post_init__(self) -> None:
         if not isinstance(self.configuration, str) or not self.configuration:
-            raise FlightConfigError("daidalus.configuration", f"must be one of "
-                                    f"{CONFIGURATIONS} or a path, got {self.configuration!r}")
+            raise FlightConfigError(
+                "daidalus.configuration",
+                f"must be one of {CONFIGURATIONS} or a path, got {self.configuration!r}",
+            )
         if self.maneuver not in MANEUVERS:
-            raise FlightConfigError("daidalus.maneuver", f"must be one of {MANEUVERS}, got "
-                                                         f"{self.maneuver!r}")
+            raise FlightConfigError(
+                "daidalus.maneuver", f"must be one of {MANEUVERS}, got {self.maneuver!r}"
+            )
         for name in ("threat_hold_s", "coast_s", "sensor_range_m"):
             value = getattr(self, name)
             ok = isinstance(value, (int, float)) and math.isfinite(value) and value >= 0
             if not ok or (name == "sensor_range_m" and value == 0):
-                raise FlightConfigError(f"daidalus.{name}", f"must be a number "
-                                        f"{'> 0' if name == 'sensor_range_m' else '>= 0'}, "
-                                        f"got {value!r}")
+                raise FlightConfigError(
+                    f"daidalus.{name}",
+                    f"must be a number "
+                    f"{'> 0' if name == 'sensor_range_m' else '>= 0'}, "
+                    f"got {value!r}",
+                )
             object.__setattr__(self, name, float(value))
 
 
@@ -167,11 +173,16 @@ def configuration_path(configuration: str) -> Path:
     """The file of a configuration: a shipped name, else a path (a bad one: InputError)."""
     if configuration in CONFIGURATIONS:
         return CONFIGURATION_DIR / f"{configuration}.conf"
-    if "/" not in configuration and os.sep not in configuration and not configuration.endswith(
-        ".conf"
+    if (
+        "/" not in configuration
+        and os.sep not in configuration
+        and not configuration.endswith(".conf")
     ):
-        raise InputError("[equipage.daidalus]", "configuration", f"must be one of "
-                         f"{CONFIGURATIONS} or a path to a .conf file, got {configuration!r}")
+        raise InputError(
+            "[equipage.daidalus]",
+            "configuration",
+            f"must be one of {CONFIGURATIONS} or a path to a .conf file, got {configuration!r}",
+        )
     path = Path(configuration).expanduser()
     if not path.is_file():
         raise InputError(str(path), "configuration", "no such DAIDALUS configuration file")
@@ -197,20 +208,27 @@ def require_daidalus() -> Path:
     """Check (without starting a JVM) that DAIDALUS can run here: JPype importable and a
     `java`; the java found. DaidalusUnavailable, naming what to install, otherwise."""
     if importlib.util.find_spec("jpype") is None:
-        raise DaidalusUnavailable("jpype", "JPype (the Python-Java bridge) is not installed",
-                                  INSTALL_JPYPE)
+        raise DaidalusUnavailable(
+            "jpype", "JPype (the Python-Java bridge) is not installed", INSTALL_JPYPE
+        )
     java = java_executable()
     if java is None:
-        raise DaidalusUnavailable("java", "no Java runtime (no `java` on PATH or in JAVA_HOME)",
-                                  INSTALL_JAVA)
+        raise DaidalusUnavailable(
+            "java", "no Java runtime (no `java` on PATH or in JAVA_HOME)", INSTALL_JAVA
+        )
     return java
 
 
 def _jvm_library(java: Path) -> str | None:
     """libjvm of the runtime `java` belongs to (None: leave it to JPype's search)."""
     home = java.resolve().parent.parent
-    for rel in ("lib/server/libjvm.so", "lib/client/libjvm.so", "jre/lib/amd64/server/libjvm.so",
-                "lib/server/libjvm.dylib", "bin/server/jvm.dll"):
+    for rel in (
+        "lib/server/libjvm.so",
+        "lib/client/libjvm.so",
+        "jre/lib/amd64/server/libjvm.so",
+        "lib/server/libjvm.dylib",
+        "bin/server/jvm.dll",
+    ):
         if (home / rel).is_file():
             return str(home / rel)
     return None
@@ -242,8 +260,9 @@ def _java() -> Any:
         )
     except Exception as exc:  # JPype raises OSError, RuntimeError or SystemError
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise DaidalusUnavailable("jvm", f"the JVM of {java} did not start ({first})",
-                                  INSTALL_JAVA) from exc
+        raise DaidalusUnavailable(
+            "jvm", f"the JVM of {java} did not start ({first})", INSTALL_JAVA
+        ) from exc
     _jvm_pid = os.getpid()
     return jpype
 
@@ -261,8 +280,24 @@ def _constant_string(data: bytes, field: str) -> str:
     count = struct.unpack_from(">H", data, 8)[0]
     pool: dict[int, tuple[int, Any]] = {}
     at, i = 10, 1
-    sizes = {3: 4, 4: 4, 5: 8, 6: 8, 7: 2, 8: 2, 9: 4, 10: 4, 11: 4, 12: 4, 15: 3, 16: 2,
-             17: 4, 18: 4, 19: 2, 20: 2}
+    sizes = {
+        3: 4,
+        4: 4,
+        5: 8,
+        6: 8,
+        7: 2,
+        8: 2,
+        9: 4,
+        10: 4,
+        11: 4,
+        12: 4,
+        15: 3,
+        16: 2,
+        17: 4,
+        18: 4,
+        19: 2,
+        20: 2,
+    }
     while i < count:
         tag = data[at]
         if tag == 1:
@@ -315,19 +350,23 @@ class _Dimension:
             self.peripheral = daa.peripheralAltitudeBandsAircraft
         self.maneuver = maneuver
 
-    def values(self, position: FloatArray, velocity: FloatArray, back: FloatArray,
-               w_f: Vec3) -> tuple[float, float]:
+    def values(
+        self, position: FloatArray, velocity: FloatArray, back: FloatArray, w_f: Vec3
+    ) -> tuple[float, float]:
         """(the ownship's value now, the mission's): track (rad from north), vertical speed
         (m/s up) or altitude (m)."""
         if self.maneuver == "horizontal":
-            return (math.atan2(velocity[1], velocity[0]) % (2 * math.pi),
-                    math.atan2(back[1], back[0]) % (2 * math.pi))
+            return (
+                math.atan2(velocity[1], velocity[0]) % (2 * math.pi),
+                math.atan2(back[1], back[0]) % (2 * math.pi),
+            )
         if self.maneuver == "vertical_speed":
             return -float(velocity[2]), -float(back[2])
         return -float(position[2]), -float(w_f[2])
 
-    def flown(self, value: float, position: FloatArray, velocity: FloatArray,
-              look_ahead_s: float) -> tuple[float, float]:
+    def flown(
+        self, value: float, position: FloatArray, velocity: FloatArray, look_ahead_s: float
+    ) -> tuple[float, float]:
         """(course, target down) that fly `value`: a direction at the current altitude, or
         a vertical speed (over the look-ahead) or an altitude on the current course."""
         course = math.atan2(velocity[1], velocity[0])
@@ -350,8 +389,13 @@ class DaidalusPlanner:
 
     name = "daidalus"
 
-    def __init__(self, settings: DaidalusSettings, configuration: Path, kinematics: Kinematics,
-                 resolution: ResolutionConfig) -> None:
+    def __init__(
+        self,
+        settings: DaidalusSettings,
+        configuration: Path,
+        kinematics: Kinematics,
+        resolution: ResolutionConfig,
+    ) -> None:
         self.settings = settings
         self.configuration = configuration
         self.kinematics = kinematics
@@ -373,8 +417,9 @@ class DaidalusPlanner:
             jpype = _java()
             daa = jpype.JClass("gov.nasa.larcfm.ACCoRD.Daidalus")()
             if not daa.loadFromFile(str(self.configuration)) or daa.numberOfAlerters() < 1:
-                raise InputError(str(self.configuration), "configuration",
-                                 "DAIDALUS read no alerter from it")
+                raise InputError(
+                    str(self.configuration), "configuration", "DAIDALUS read no alerter from it"
+                )
             k = self.kinematics
             daa.setHorizontalAcceleration(k.horizontal_accel_mps2)
             daa.setVerticalAcceleration(k.vertical_accel_mps2)
@@ -398,24 +443,40 @@ class DaidalusPlanner:
         self._seen = seen
         return list(seen.values())
 
-    def _set_states(self, daa: Any, time_s: float, position: FloatArray, velocity: FloatArray,
-                    tracks: Sequence[Observation]) -> None:
+    def _set_states(
+        self,
+        daa: Any,
+        time_s: float,
+        position: FloatArray,
+        velocity: FloatArray,
+        tracks: Sequence[Observation],
+    ) -> None:
         """NED (north, east, down) to DAIDALUS's ENU (x east, y north, z up), metres."""
         assert self._position is not None and self._velocity is not None
         pos, vel = self._position, self._velocity
-        daa.setOwnshipState(OWNSHIP_ID, pos(float(position[1]), "m", float(position[0]), "m",
-                                            -float(position[2]), "m"),
-                            vel(float(velocity[1]), float(velocity[0]), "m/s",
-                                -float(velocity[2]), "m/s"), float(time_s))
+        daa.setOwnshipState(
+            OWNSHIP_ID,
+            pos(float(position[1]), "m", float(position[0]), "m", -float(position[2]), "m"),
+            vel(float(velocity[1]), float(velocity[0]), "m/s", -float(velocity[2]), "m/s"),
+            float(time_s),
+        )
         for o in tracks:
             p, v = o.position_ned, o.velocity_ned
-            daa.addTrafficState(str(o.id), pos(float(p[1]), "m", float(p[0]), "m",
-                                               -float(p[2]), "m"),
-                                vel(float(v[1]), float(v[0]), "m/s", -float(v[2]), "m/s"),
-                                float(o.time_s))
+            daa.addTrafficState(
+                str(o.id),
+                pos(float(p[1]), "m", float(p[0]), "m", -float(p[2]), "m"),
+                vel(float(v[1]), float(v[0]), "m/s", -float(v[2]), "m/s"),
+                float(o.time_s),
+            )
 
-    def update(self, time_s: float, ownship: OwnshipMotion, tracks: Sequence[Observation],
-               w_s: Vec3, w_f: Vec3) -> Decision:
+    def update(
+        self,
+        time_s: float,
+        ownship: OwnshipMotion,
+        tracks: Sequence[Observation],
+        w_s: Vec3,
+        w_f: Vec3,
+    ) -> Decision:
         current = self._tracks(time_s, tracks)
         if not current:
             self._held = None
@@ -441,8 +502,11 @@ class DaidalusPlanner:
             self._held = None
             return Decision()
         look_ahead = float(daa.getLookaheadTime())
-        hold = self._held if self._held is not None else (
-            math.atan2(velocity[1], velocity[0]), float(position[2]))
+        hold = (
+            self._held
+            if self._held is not None
+            else (math.atan2(velocity[1], velocity[0]), float(position[2]))
+        )
         free = True
         if now_free:
             flown = hold
@@ -486,9 +550,14 @@ def _limits(loop: LoopConfig) -> Limits:
 def _resolution_config(settings: DaidalusSettings, limits: Limits) -> ResolutionConfig:
     from harness.flight.config import resolver_limits
 
-    return resolver_limits(ResolutionConfig(sensor_range_m=settings.sensor_range_m,
-                                            threat_hold_s=settings.threat_hold_s,
-                                            coast_s=settings.coast_s), limits)
+    return resolver_limits(
+        ResolutionConfig(
+            sensor_range_m=settings.sensor_range_m,
+            threat_hold_s=settings.threat_hold_s,
+            coast_s=settings.coast_s,
+        ),
+        limits,
+    )
 
 
 def sensor_range(settings: DaidalusSettings) -> float:
@@ -503,8 +572,9 @@ def build_daidalus(settings: DaidalusSettings, loop: LoopConfig) -> DaidalusPlan
     require_daidalus()
     path = configuration_path(settings.configuration)
     limits = _limits(loop)
-    return DaidalusPlanner(settings, path, kinematics_for(limits),
-                           _resolution_config(settings, limits))
+    return DaidalusPlanner(
+        settings, path, kinematics_for(limits), _resolution_config(settings, limits)
+    )
 
 
 def provenance(settings: DaidalusSettings, loop: LoopConfig) -> dict[str, Any]:
@@ -539,8 +609,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (InputError, FlightConfigError) as exc:
         print(f"wellclear: error: {exc}", file=sys.stderr)
         return 2
-    print(f"DAIDALUS {version} runs here ({java_executable()}); configuration "
-          f"{settings.configuration}: {path} (sha256 {_sha256(path)[:12]})")
+    print(
+        f"DAIDALUS {version} runs here ({java_executable()}); configuration "
+        f"{settings.configuration}: {path} (sha256 {_sha256(path)[:12]})"
+    )
     return 0
 
 

@@ -71,16 +71,21 @@ class ExternalPlannerError(RuntimeError):
     lines of its stderr; the message names the equipage, the problem, the command and the
     tail."""
 
-    def __init__(self, name: str, command: Sequence[str], problem: str,
-                 stderr_tail: Sequence[str]) -> None:
+    def __init__(
+        self, name: str, command: Sequence[str], problem: str, stderr_tail: Sequence[str]
+    ) -> None:
         self.name = name
         self.problem = problem
         self.stderr_tail = tuple(stderr_tail)
         n = len(self.stderr_tail)
-        tail = (f"stderr's last {n} line{'s' if n > 1 else ''}: " + " | ".join(self.stderr_tail)
-                if n else "stderr: empty")
-        super().__init__(f"external planner {name!r}: {problem} (command: "
-                         f"{shlex.join(command)}); {tail}")
+        tail = (
+            f"stderr's last {n} line{'s' if n > 1 else ''}: " + " | ".join(self.stderr_tail)
+            if n
+            else "stderr: empty"
+        )
+        super().__init__(
+            f"external planner {name!r}: {problem} (command: {shlex.join(command)}); {tail}"
+        )
 
 
 @dataclass(frozen=True)
@@ -110,10 +115,8 @@ class ExternalSettings:
 
     def __post_init__(self) -> None:
         cmd = self.command
-        if not (isinstance(cmd, tuple) and cmd and all(isinstance(a, str) for a in cmd)
-                and cmd[0]):
-            raise FlightConfigError("command", f"must be a non-empty list of strings, got "
-                                               f"{cmd!r}")
+        if not (isinstance(cmd, tuple) and cmd and all(isinstance(a, str) for a in cmd) and cmd[0]):
+            raise FlightConfigError("command", f"must be a non-empty list of strings, got {cmd!r}")
         for name in ("timeout_s", "startup_timeout_s"):
             value = getattr(self, name)
             if not (_is_number(value) and math.isfinite(value) and value > 0):
@@ -123,16 +126,21 @@ class ExternalSettings:
             raise FlightConfigError("sensor_range_m", f"must be a positive number, got {r!r}")
         if self.cwd is not None and not isinstance(self.cwd, str):
             raise FlightConfigError("cwd", f"must be a path, got {self.cwd!r}")
-        if not (isinstance(self.stderr_lines, int) and not isinstance(self.stderr_lines, bool)
-                and self.stderr_lines >= 0):
-            raise FlightConfigError("stderr_lines", f"must be an integer >= 0, got "
-                                                    f"{self.stderr_lines!r}")
+        if not (
+            isinstance(self.stderr_lines, int)
+            and not isinstance(self.stderr_lines, bool)
+            and self.stderr_lines >= 0
+        ):
+            raise FlightConfigError(
+                "stderr_lines", f"must be an integer >= 0, got {self.stderr_lines!r}"
+            )
         try:
             keys = [k for k, _ in self.options]
             json.dumps(dict(self.options), allow_nan=False)
         except (TypeError, ValueError) as exc:
-            raise FlightConfigError("options", f"must be (key, value) pairs of JSON values: "
-                                               f"{exc}") from exc
+            raise FlightConfigError(
+                "options", f"must be (key, value) pairs of JSON values: {exc}"
+            ) from exc
         if not all(isinstance(k, str) for k in keys) or len(set(keys)) != len(keys):
             raise FlightConfigError("options", f"keys must be distinct strings, got {keys!r}")
 
@@ -141,12 +149,21 @@ class ExternalSettings:
         """The settings of a ``[equipage.NAME]`` table: ``command`` (a list of strings) and
         any of the other fields; ``options`` a table. An unknown key raises
         FlightConfigError naming it."""
-        known = {"command", "timeout_s", "startup_timeout_s", "sensor_range_m", "cwd",
-                 "options", "stderr_lines"}
+        known = {
+            "command",
+            "timeout_s",
+            "startup_timeout_s",
+            "sensor_range_m",
+            "cwd",
+            "options",
+            "stderr_lines",
+        }
         for key in table:
             if key not in known:
-                raise FlightConfigError(str(key), f"is not a setting of an external "
-                                                  f"equipage (those are {sorted(known)})")
+                raise FlightConfigError(
+                    str(key),
+                    f"is not a setting of an external equipage (those are {sorted(known)})",
+                )
         if "command" not in table:
             raise FlightConfigError("command", "is missing")
         kwargs = dict(table)
@@ -162,8 +179,9 @@ class ExternalSettings:
         return dict(self.options)
 
 
-def configure(defaults: object, table: Mapping[str, Any], source: str,
-              prefix: str) -> ExternalSettings:
+def configure(
+    defaults: object, table: Mapping[str, Any], source: str, prefix: str
+) -> ExternalSettings:
     """An ``[equipage.NAME]`` table with a ``command`` as settings (the registry's configure):
     a bad key or value is an InputError naming the file and prefix.key."""
     from encounters.errors import InputError
@@ -182,8 +200,9 @@ def build_external(name: str, settings: ExternalSettings, loop: LoopConfig) -> E
     return ExternalPlanner(name, settings, loop)
 
 
-def _settings_message(name: str, settings: ExternalSettings, loop: LoopConfig,
-                      sensor_range_m: float) -> dict[str, Any]:
+def _settings_message(
+    name: str, settings: ExternalSettings, loop: LoopConfig, sensor_range_m: float
+) -> dict[str, Any]:
     """The loop's settings a planner may need (the ``settings`` object of hello and reset)."""
     from encounters.types import NMAC_VOLUME, WELL_CLEAR_VOLUME
 
@@ -197,12 +216,16 @@ def _settings_message(name: str, settings: ExternalSettings, loop: LoopConfig,
         surveillance["range_m"] = sensor_range_m
     return {
         "equipage": name,
-        "aircraft": {"name": aircraft.name, "source": aircraft.source,
-                     "limits": asdict(aircraft.limits)},
-        "nmac": {"horizontal_m": NMAC_VOLUME.horizontal_m,
-                 "vertical_m": NMAC_VOLUME.vertical_m},
-        "well_clear": {"horizontal_m": WELL_CLEAR_VOLUME.horizontal_m,
-                       "vertical_m": WELL_CLEAR_VOLUME.vertical_m},
+        "aircraft": {
+            "name": aircraft.name,
+            "source": aircraft.source,
+            "limits": asdict(aircraft.limits),
+        },
+        "nmac": {"horizontal_m": NMAC_VOLUME.horizontal_m, "vertical_m": NMAC_VOLUME.vertical_m},
+        "well_clear": {
+            "horizontal_m": WELL_CLEAR_VOLUME.horizontal_m,
+            "vertical_m": WELL_CLEAR_VOLUME.vertical_m,
+        },
         "surveillance": surveillance,
         "guidance_rate_hz": loop.guidance_rate_hz,
         "options": settings.options_dict(),
@@ -242,14 +265,20 @@ class _Process:
         self.stderr: IO[bytes] = tempfile.TemporaryFile()
         try:
             self.popen = subprocess.Popen(
-                list(settings.command), stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                stderr=self.stderr, cwd=settings.cwd, bufsize=0, start_new_session=True,
+                list(settings.command),
+                stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE,
+                stderr=self.stderr,
+                cwd=settings.cwd,
+                bufsize=0,
+                start_new_session=True,
                 preexec_fn=_pdeathsig(),  # a prctl call before exec: no lock taken
             )
         except OSError as exc:
             self.stderr.close()
-            raise ExternalPlannerError(name, settings.command,
-                                       f"cannot start the command: {exc}", ()) from exc
+            raise ExternalPlannerError(
+                name, settings.command, f"cannot start the command: {exc}", ()
+            ) from exc
         assert self.popen.stdin is not None and self.popen.stdout is not None
         self._in = self.popen.stdin.fileno()
         self._out = self.popen.stdout.fileno()
@@ -300,17 +329,22 @@ class _Process:
         try:
             answer = json.loads(line)
         except (ValueError, UnicodeDecodeError):
-            raise _Failed(f"malformed output: the answer to {what} is not a JSON line: "
-                          f"{_quote(line)}") from None
+            raise _Failed(
+                f"malformed output: the answer to {what} is not a JSON line: {_quote(line)}"
+            ) from None
         if not isinstance(answer, dict):
-            raise _Failed(f"wrong schema: the answer to {what} is a JSON "
-                          f"{type(answer).__name__}, not an object: {_quote(line)}")
+            raise _Failed(
+                f"wrong schema: the answer to {what} is a JSON "
+                f"{type(answer).__name__}, not an object: {_quote(line)}"
+            )
         want = "decision" if message["type"] == "update" else message["type"]
         seq = answer.get("seq")
         if answer.get("type") != want or type(seq) is not int or seq != self.seq:
-            raise _Failed(f"wrong schema: the answer to {what} must have type {want!r} and "
-                          f"seq {self.seq}, got type {answer.get('type')!r} and seq "
-                          f"{seq!r}")
+            raise _Failed(
+                f"wrong schema: the answer to {what} must have type {want!r} and "
+                f"seq {self.seq}, got type {answer.get('type')!r} and seq "
+                f"{seq!r}"
+            )
         return answer
 
     def _write(self, data: bytes, deadline: float, what: str, timeout_s: float) -> None:
@@ -340,8 +374,10 @@ class _Process:
                 del buf[: end + 1]
                 return line
             if len(buf) > MAX_LINE_BYTES:
-                raise _Failed(f"malformed output: the answer to {what} runs past "
-                              f"{MAX_LINE_BYTES} bytes without a newline")
+                raise _Failed(
+                    f"malformed output: the answer to {what} runs past "
+                    f"{MAX_LINE_BYTES} bytes without a newline"
+                )
             if time.monotonic() >= deadline:
                 raise _Failed(f"timeout: no answer to {what} within {timeout_s:g} s")
             poller.poll(_left_ms(deadline))
@@ -503,8 +539,11 @@ class ExternalPlanner:
             raise FlightConfigError("equipage", f"must be a non-empty name, got {name!r}")
         self.name = name
         self.settings = settings
-        self.sensor_range_m = (settings.sensor_range_m if settings.sensor_range_m is not None
-                               else loop.planner.sensor_range_m)
+        self.sensor_range_m = (
+            settings.sensor_range_m
+            if settings.sensor_range_m is not None
+            else loop.planner.sensor_range_m
+        )
         self._message = _settings_message(name, settings, loop, self.sensor_range_m)
         self._key = _key(name, settings)
         self._proc: _Process | None = None
@@ -558,20 +597,32 @@ class ExternalPlanner:
             self._proc = proc
             self._finalizer = weakref.finalize(self, _release, self._key, proc)
         proc.trim_stderr()
-        proc.call({"type": "reset", "settings": self._message},
-                  self.settings.startup_timeout_s, "the reset")
+        proc.call(
+            {"type": "reset", "settings": self._message},
+            self.settings.startup_timeout_s,
+            "the reset",
+        )
         self._updates = 0
         return proc
 
     def _start(self) -> _Process:
         proc = _Process(self.name, self.settings)
         self._proc = proc
-        answer = proc.call({"type": "hello", "protocol": PROTOCOL_VERSION,
-                            "equipage": self.name, "settings": self._message},
-                           self.settings.startup_timeout_s, "the hello")
+        answer = proc.call(
+            {
+                "type": "hello",
+                "protocol": PROTOCOL_VERSION,
+                "equipage": self.name,
+                "settings": self._message,
+            },
+            self.settings.startup_timeout_s,
+            "the hello",
+        )
         if answer.get("protocol") != PROTOCOL_VERSION:
-            raise _Failed(f"wrong schema: the hello answer speaks protocol "
-                          f"{answer.get('protocol')!r}, the harness {PROTOCOL_VERSION}")
+            raise _Failed(
+                f"wrong schema: the hello answer speaks protocol "
+                f"{answer.get('protocol')!r}, the harness {PROTOCOL_VERSION}"
+            )
         proc.info = answer
         return proc
 

@@ -29,8 +29,9 @@ def _vec(v: Any) -> list[float]:
 _OWNSHIP_EXTRAS = ("time_s", "airspeed_mps", "heading_rad", "roll_rad", "pitch_rad")
 
 
-def update_message(time_s: float, ownship: OwnshipMotion, tracks: Sequence[Observation],
-                    w_s: Vec3, w_f: Vec3) -> dict[str, Any]:
+def update_message(
+    time_s: float, ownship: OwnshipMotion, tracks: Sequence[Observation], w_s: Vec3, w_f: Vec3
+) -> dict[str, Any]:
     own: dict[str, Any] = {
         "position_ned": _vec(ownship.position_ned),
         "velocity_ned": _vec(ownship.velocity_ned),
@@ -44,9 +45,15 @@ def update_message(time_s: float, ownship: OwnshipMotion, tracks: Sequence[Obser
         "type": "update",
         "time_s": float(time_s),
         "ownship": own,
-        "tracks": [{"id": str(o.id), "time_s": float(o.time_s),
-                    "position_ned": _vec(o.position_ned),
-                    "velocity_ned": _vec(o.velocity_ned)} for o in tracks],
+        "tracks": [
+            {
+                "id": str(o.id),
+                "time_s": float(o.time_s),
+                "position_ned": _vec(o.position_ned),
+                "velocity_ned": _vec(o.velocity_ned),
+            }
+            for o in tracks
+        ],
         "mission": {"w_s": _vec(w_s), "w_f": _vec(w_f)},
     }
 
@@ -59,29 +66,27 @@ def decision(answer: Mapping[str, Any], what: str, round_trip_s: float) -> Decis
     waypoints: tuple[Vec3, ...] | None = None
     if raw is not None:
         if not (isinstance(raw, list) and raw and all(_is_point(p) for p in raw)):
-            raise Failed(f"{where}: waypoints_ned must be null or a non-empty list of "
-                          f"[north, east, down] finite numbers, got {short(raw)}")
+            raise Failed(
+                f"{where}: waypoints_ned must be null or a non-empty list of "
+                f"[north, east, down] finite numbers, got {short(raw)}"
+            )
         waypoints = tuple((float(p[0]), float(p[1]), float(p[2])) for p in raw)
     ids = answer.get("threat_ids", [])
     if not (isinstance(ids, list) and all(isinstance(i, str) for i in ids)):
-        raise Failed(f"{where}: threat_ids must be a list of track ids (strings), got "
-                      f"{short(ids)}")
+        raise Failed(f"{where}: threat_ids must be a list of track ids (strings), got {short(ids)}")
     free = answer.get("collision_free", True)
     if not isinstance(free, bool):
         raise Failed(f"{where}: collision_free must be true or false, got {short(free)}")
     latency = answer.get("latency_s")
-    if latency is not None and not (is_number(latency) and math.isfinite(latency)
-                                    and latency >= 0):
-        raise Failed(f"{where}: latency_s must be null or a number >= 0, got "
-                      f"{short(latency)}")
+    if latency is not None and not (is_number(latency) and math.isfinite(latency) and latency >= 0):
+        raise Failed(f"{where}: latency_s must be null or a number >= 0, got {short(latency)}")
     if latency is None and waypoints is not None:
         latency = round_trip_s
     return Decision(tuple(ids), waypoints, None if latency is None else float(latency), free)
 
 
 def _is_point(p: object) -> bool:
-    return (isinstance(p, list) and len(p) == 3
-            and all(is_number(x) and math.isfinite(x) for x in p))
+    return isinstance(p, list) and len(p) == 3 and all(is_number(x) and math.isfinite(x) for x in p)
 
 
 def short(value: object) -> str:

@@ -53,24 +53,58 @@ DONE: Final[Mode] = "done"
 SEGMENT_PROPERTIES = tuple(
     f"ap/guidance/{name}"
     for name in (
-        "qn", "qe", "chi-q-rad", "r-cross-m", "r-dot-m", "length-m", "h0-m", "h1-m", "z-dot-m",
-        "tangent-m", "fillet", "cn-m", "ce-m", "radius-m", "lam", "ff-per-fps", "xqn", "xqe",
-        "x-dot-m", "sn-m", "se-m", "s-dot-m", "arc-start-rad", "arc-rad",
-        "next-qn", "next-qe", "next-chi-q-rad", "next-r-cross-m", "next-r-dot-m",
-        "next-length-m", "next-h0-m", "next-h1-m",
+        "qn",
+        "qe",
+        "chi-q-rad",
+        "r-cross-m",
+        "r-dot-m",
+        "length-m",
+        "h0-m",
+        "h1-m",
+        "z-dot-m",
+        "tangent-m",
+        "fillet",
+        "cn-m",
+        "ce-m",
+        "radius-m",
+        "lam",
+        "ff-per-fps",
+        "xqn",
+        "xqe",
+        "x-dot-m",
+        "sn-m",
+        "se-m",
+        "s-dot-m",
+        "arc-start-rad",
+        "arc-rad",
+        "next-qn",
+        "next-qe",
+        "next-chi-q-rad",
+        "next-r-cross-m",
+        "next-r-dot-m",
+        "next-length-m",
+        "next-h0-m",
+        "next-h1-m",
     )
-)  # fmt: skip
+)
 GAIN_PROPERTIES = tuple(
     f"ap/guidance/{name}"
-    for name in ("field-gain", "k-path-per-m", "k-orbit", "transition-lead-s-per-fps",
-                 "altitude-lead-s-per-fps", "inv-course-kp")
-)  # fmt: skip
+    for name in (
+        "field-gain",
+        "k-path-per-m",
+        "k-orbit",
+        "transition-lead-s-per-fps",
+        "altitude-lead-s-per-fps",
+        "inv-course-kp",
+    )
+)
 # The channel's state: 0 line, 1 fillet, 2 the segment ended (flying the line after it).
 MODE_PROPERTY = "ap/guidance/mode"
 PASSED_TIME_PROPERTY = "ap/guidance/passed-time-s"  # when the segment ended; -1 before
 ENGAGE_PROPERTY = "ap/guidance/engage"
 EAST_PER_RAD_PROPERTY = "ap/guidance/east-per-rad"  # east (m) per rad of longitude, N cos(lat)
 FT_M = 0.3048  # JSBSim's ground speed is in ft/s: the per-speed settings are per ft/s there
+
 
 @dataclass(frozen=True)
 class GuidanceConfig:
@@ -304,12 +338,22 @@ def _segment(
     start, end = path[k], path[k + 1]
     # the last waypoint, or a corner without fillet: switch on passing the waypoint
     line = (
-        start, end, start[0], start[1], qn, qe, math.atan2(qe, qn), length,
-        -start[2], -end[2], end[0], end[1],
+        start,
+        end,
+        start[0],
+        start[1],
+        qn,
+        qe,
+        math.atan2(qe, qn),
+        length,
+        -start[2],
+        -end[2],
+        end[0],
+        end[1],
         start[0] * qn + start[1] * qe,  # r_dot
         qn * start[1] - qe * start[0],  # r_cross
         end[0] * qn + end[1] * qe,  # z_dot
-    )  # fmt: skip
+    )
     if k == n_legs - 1:
         return _Segment(*line)
     on, oe, out_length = dirs[k + 1]
@@ -461,8 +505,9 @@ class PathManager:
         self.mode = LINE
 
     def _segment(self, k: int) -> _Segment:
-        return _segment(k, self._path, self._dirs, self.fillet_radius_m, self.airspeed_mps,
-                        self.config)  # fmt: skip
+        return _segment(
+            k, self._path, self._dirs, self.fillet_radius_m, self.airspeed_mps, self.config
+        )
 
     def replace_ahead(self, waypoints_ned: Sequence[Sequence[float]]) -> None:
         """Replace every waypoint ahead with `waypoints_ned`.
@@ -571,17 +616,50 @@ class PathManager:
         else:
             nxt, h0 = seg, seg.h1
         return (
-            seg.qn, seg.qe, seg.chi_q, seg.r_cross, seg.r_dot, seg.length_m, seg.h0, seg.h1,
-            seg.z_dot, seg.tangent_m, 1.0 if seg.fillet else 0.0, seg.cn, seg.ce,
-            seg.radius_m if seg.fillet else 1.0, seg.lam, seg.ff_per_mps * FT_M, seg.xqn, seg.xqe,
-            seg.x_dot, seg.sn, seg.se, seg.s_dot, seg.arc_start_rad, seg.arc_rad,
-            nxt.qn, nxt.qe, nxt.chi_q, nxt.r_cross, nxt.r_dot, nxt.length_m, h0, nxt.h1,
-        )  # fmt: skip
+            seg.qn,
+            seg.qe,
+            seg.chi_q,
+            seg.r_cross,
+            seg.r_dot,
+            seg.length_m,
+            seg.h0,
+            seg.h1,
+            seg.z_dot,
+            seg.tangent_m,
+            1.0 if seg.fillet else 0.0,
+            seg.cn,
+            seg.ce,
+            seg.radius_m if seg.fillet else 1.0,
+            seg.lam,
+            seg.ff_per_mps * FT_M,
+            seg.xqn,
+            seg.xqe,
+            seg.x_dot,
+            seg.sn,
+            seg.se,
+            seg.s_dot,
+            seg.arc_start_rad,
+            seg.arc_rad,
+            nxt.qn,
+            nxt.qe,
+            nxt.chi_q,
+            nxt.r_cross,
+            nxt.r_dot,
+            nxt.length_m,
+            h0,
+            nxt.h1,
+        )
 
     def gain_values(self) -> tuple[float, ...]:
         """The field's settings, in GAIN_PROPERTIES' order (written once per flight)."""
-        return (self._field_gain, self._k_path, self._k_orbit, self._transition_lead_s * FT_M,
-                self._altitude_lead_s * FT_M, self._inv_course_kp)  # fmt: skip
+        return (
+            self._field_gain,
+            self._k_path,
+            self._k_orbit,
+            self._transition_lead_s * FT_M,
+            self._altitude_lead_s * FT_M,
+            self._inv_course_kp,
+        )
 
 
 __all__ = [

@@ -144,9 +144,10 @@ class _MissionProgress:
         (the switching of Beard & McLain's straight-line paths). The last waypoint, the
         mission's destination, is never skipped: the path manager must pass it."""
         p = np.asarray(position, dtype=float)[:2]
-        while self.next < len(self.waypoints) - 1 and float(
-            np.dot(p - self._corners[self.next][0], self._corners[self.next][1])
-        ) >= 0.0:
+        while (
+            self.next < len(self.waypoints) - 1
+            and float(np.dot(p - self._corners[self.next][0], self._corners[self.next][1])) >= 0.0
+        ):
             self.next += 1
 
     def ahead(self) -> list[Vec3]:
@@ -164,8 +165,7 @@ def mission_time_limit_s(encounter: Encounter) -> float:
     its mission (start -> waypoints at its airspeed) within twice the nominal time + 120 s."""
     own = encounter.ownship
     nominal_s = mission_length_m(own.position_ned, own.waypoints_ned) / own.airspeed_mps
-    return max(float(encounter.duration_s),
-               MISSION_TIME_FACTOR * nominal_s + MISSION_TIME_MARGIN_S)
+    return max(float(encounter.duration_s), MISSION_TIME_FACTOR * nominal_s + MISSION_TIME_MARGIN_S)
 
 
 class _Clock(NamedTuple):
@@ -259,8 +259,15 @@ class _Run:
         self.t_reached: float | None = None
         self.sim_time_s = 0.0
 
-    def fly(self, n_ticks: int, dt_g: float, rec_every: int, surv_every: int, min_ticks: int,
-            wall0: float) -> None:
+    def fly(
+        self,
+        n_ticks: int,
+        dt_g: float,
+        rec_every: int,
+        surv_every: int,
+        min_ticks: int,
+        wall0: float,
+    ) -> None:
         enc, cfg = self.encounter, self.cfg
         spec = enc.ownship
         env = enc.environment
@@ -301,9 +308,7 @@ class _Run:
         # Period dt_g (whole JSBSim steps, the loop's clock); commands the first leg.
         guided = GuidedOwnship(ownship, pm, 1.0 / dt_g)
         step = guided.step
-        surveillance = make_surveillance(
-            cfg.surveillance, self.rng, self.sensor_range_m
-        )
+        surveillance = make_surveillance(cfg.surveillance, self.rng, self.sensor_range_m)
         # Unequipped: no planner reads tracks, so there is no surveillance to run.
         equipped = not isinstance(self.planner, NoAvoidance)
         surv_period = surv_every * dt_g
@@ -327,7 +332,8 @@ class _Run:
                 if k % rec_every == 0:
                     record(pose())
                 if k == n_ticks or (  # the limit; or the encounter's end, the mission complete
-                    k >= min_ticks and self.t_reached is not None
+                    k >= min_ticks
+                    and self.t_reached is not None
                     and (k == min_ticks or k % rec_every == 0)
                 ):
                     break
@@ -402,8 +408,11 @@ def _result(
     own = np.ascontiguousarray(recorded[:n, :3])
     intr_pos = [spec.states_at(t)[0] if n else np.zeros((0, 3)) for spec in encounter.intruders]
     attitude = recorded[:n, 3:]
-    frames = [_long(t, "ownship", own).assign(roll_rad=attitude[:, 0], pitch_rad=attitude[:, 1],
-                                              heading_rad=attitude[:, 2])]  # fmt: skip
+    frames = [
+        _long(t, "ownship", own).assign(
+            roll_rad=attitude[:, 0], pitch_rad=attitude[:, 1], heading_rad=attitude[:, 2]
+        )
+    ]
     frames += [_long(t, str(s.id), p) for s, p in zip(encounter.intruders, intr_pos, strict=True)]
     trajectory = pd.concat(frames, ignore_index=True)
     nmac = (encounter.nmac.horizontal_m, encounter.nmac.vertical_m)

@@ -27,8 +27,15 @@ def level(aircraft: str | Path, airspeed_mps: float, altitude_m: float = ALTITUD
     return Ownship((0.0, 0.0, -altitude_m), 0.0, airspeed_mps, aircraft=aircraft)
 
 
-STEP_COLUMNS = ("t_s", "course_rad", "roll_rad", "beta_rad", "altitude_m", "airspeed_mps",
-                "climb_mps")  # fmt: skip
+STEP_COLUMNS = (
+    "t_s",
+    "course_rad",
+    "roll_rad",
+    "beta_rad",
+    "altitude_m",
+    "airspeed_mps",
+    "climb_mps",
+)
 
 
 def step_response(
@@ -49,8 +56,17 @@ def step_response(
     for _ in range(round(seconds / every_s)):
         ship.run(every_s)
         s = ship.state
-        rows.append((s.time_s - SETTLE_S, s.course_rad, s.roll_rad, ship.get("aero/beta-rad"),
-                     -s.position_ned[2], s.airspeed_mps, -s.velocity_ned[2]))  # fmt: skip
+        rows.append(
+            (
+                s.time_s - SETTLE_S,
+                s.course_rad,
+                s.roll_rad,
+                ship.get("aero/beta-rad"),
+                -s.position_ned[2],
+                s.airspeed_mps,
+                -s.velocity_ned[2],
+            )
+        )
     ship.close()
     return np.array(rows)
 

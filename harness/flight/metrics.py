@@ -161,8 +161,11 @@ def path_metrics(
     nominal = polyline_length(line)
     # JSBSim's clock runs a few 1e-11 s off the records': a pass at the last record counts
     reached = t_reached_s is not None and t_reached_s <= t[-1] + 1e-6
-    t_end = min(float(t_reached_s), float(t[-1])) if reached and t_reached_s is not None \
+    t_end = (
+        min(float(t_reached_s), float(t[-1]))
+        if reached and t_reached_s is not None
         else float(t[-1])
+    )
     keep = t <= t_end
     pts = own[keep]
     if t_end > t[keep][-1] and keep.sum() < len(t):

@@ -34,8 +34,15 @@ from planner.state import track_of
 if TYPE_CHECKING:
     from harness.flight.config import LocalLevelSettings, LoopConfig, MvpSettings
 
-__all__ = ["EQUIPAGES", "Decision", "Planner", "make_planner", "planner_for", "sensor_range_for",
-           "sensor_range_of"]
+__all__ = [
+    "EQUIPAGES",
+    "Decision",
+    "Planner",
+    "make_planner",
+    "planner_for",
+    "sensor_range_for",
+    "sensor_range_of",
+]
 
 
 def planner_tracks(observations: Sequence[Observation]) -> list[Track]:
@@ -160,8 +167,11 @@ def _spec(equipage: str, config: LoopConfig) -> EquipageSpec:
     except EquipageError as exc:
         if equipage in EQUIPAGES or is_reference(equipage) or equipage in known_names():
             raise FlightConfigError("equipage", f"{equipage}: {exc.problem}") from None
-        raise FlightConfigError("equipage", f"must be one of {', '.join(known_names())} or "
-                                f"package.module:Factory, got {equipage!r}") from None
+        raise FlightConfigError(
+            "equipage",
+            f"must be one of {', '.join(known_names())} or "
+            f"package.module:Factory, got {equipage!r}",
+        ) from None
 
 
 class Named:
@@ -212,8 +222,9 @@ def build_local_level(settings: LocalLevelSettings, loop: LoopConfig) -> Planner
 
 
 def build_local_level_wc(settings: LocalLevelSettings, loop: LoopConfig) -> Planner:
-    return LocalLevelAvoidance(settings.planner, settings.fallback_volumes_m, loop.threat_hold_s,
-                               name="local-level-wc")
+    return LocalLevelAvoidance(
+        settings.planner, settings.fallback_volumes_m, loop.threat_hold_s, name="local-level-wc"
+    )
 
 
 def build_mvp(settings: MvpSettings, loop: LoopConfig) -> Planner:

@@ -20,17 +20,43 @@ STATUSES: tuple[Status, ...] = get_args(Status)
 
 # The row contract (common.md); encounter.geometry_columns() follows these.
 COLUMNS = (
-    "encounter_id", "equipage", "seed", "status", "error", "nmac", "lowc", "n_nmac_intruders",
-    "min_horizontal_m", "vertical_at_min_m", "t_min_s", "worst_intruder", "path_length_m",
-    "nominal_path_length_m", "path_ratio", "extra_path_m", "max_deviation_m", "time_lost_s",
-    "mission_complete", "planner_cycles", "unresolved_cycles", "avoid_time_s", "latency_p50_ms",
-    "latency_p99_ms", "latency_max_ms", "wall_time_s", "sim_time_s",
-)  # fmt: skip
+    "encounter_id",
+    "equipage",
+    "seed",
+    "status",
+    "error",
+    "nmac",
+    "lowc",
+    "n_nmac_intruders",
+    "min_horizontal_m",
+    "vertical_at_min_m",
+    "t_min_s",
+    "worst_intruder",
+    "path_length_m",
+    "nominal_path_length_m",
+    "path_ratio",
+    "extra_path_m",
+    "max_deviation_m",
+    "time_lost_s",
+    "mission_complete",
+    "planner_cycles",
+    "unresolved_cycles",
+    "avoid_time_s",
+    "latency_p50_ms",
+    "latency_p99_ms",
+    "latency_max_ms",
+    "wall_time_s",
+    "sim_time_s",
+)
 
 NAN = float("nan")
 # Flags and counts that are missing (<NA>) in the row of a failed run.
-ROW_DTYPES = {"nmac": "boolean", "lowc": "boolean", "n_nmac_intruders": "Int64",
-              "mission_complete": "boolean"}
+ROW_DTYPES = {
+    "nmac": "boolean",
+    "lowc": "boolean",
+    "n_nmac_intruders": "Int64",
+    "mission_complete": "boolean",
+}
 # The path cost: unknown (censored) for a run that did not complete its mission.
 PATH_COST_COLUMNS = ("path_length_m", "path_ratio", "extra_path_m", "time_lost_s")
 

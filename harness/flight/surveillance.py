@@ -89,13 +89,15 @@ def _in_range(own: Sequence[float], pos: Sequence[Sequence[float]], range_m: flo
 _new_object = object.__new__
 
 
-def _observation(
-    id: str, time_s: float, pos: Sequence[float], vel: Sequence[float]
-) -> Observation:
+def _observation(id: str, time_s: float, pos: Sequence[float], vel: Sequence[float]) -> Observation:
     # Built without the frozen dataclass __init__ (its fields are plain floats already)
     obs = _new_object(Observation)
-    obs.__dict__.update(id=id, time_s=time_s, position_ned=(pos[0], pos[1], pos[2]),
-                        velocity_ned=(vel[0], vel[1], vel[2]))  # fmt: skip
+    obs.__dict__.update(
+        id=id,
+        time_s=time_s,
+        position_ned=(pos[0], pos[1], pos[2]),
+        velocity_ned=(vel[0], vel[1], vel[2]),
+    )
     return obs
 
 
@@ -215,8 +217,9 @@ class SensorSurveillance:
         pos_noise, vel_noise, kept = self._draw(n)
         in_range = _in_range(ownship_position_ned, positions.tolist(), self.range_m)
         seen = [bool(r and k) for r, k in zip(in_range, kept.tolist(), strict=True)]
-        return _observations(float(t_meas), ids, seen, positions + pos_noise,
-                             velocities + vel_noise)  # fmt: skip
+        return _observations(
+            float(t_meas), ids, seen, positions + pos_noise, velocities + vel_noise
+        )
 
 
 def make_surveillance(

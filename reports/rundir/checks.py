@@ -71,15 +71,23 @@ def damaged_parts(where: Where) -> list[Damage]:
         part = _bytes(loc, PARTS, name)
         if part is None or _digest(part) != record.sha256:
             size = "missing" if part is None else f"{len(part)} bytes"
-            found.append(Damage(name, f"truncated or altered ({size}; sha256 differs from its "
-                                "commit record's)"))  # fmt: skip
+            found.append(
+                Damage(
+                    name, f"truncated or altered ({size}; sha256 differs from its commit record's)"
+                )
+            )
             continue
         tracks = _bytes(loc, TRACKS, name)
         if tracks is None:
             found.append(Damage(name, f"its tracks ({TRACKS}/{name}) are missing"))
         elif _digest(tracks) != record.tracks_sha256:
-            found.append(Damage(name, f"its tracks ({TRACKS}/{name}) are truncated or altered "
-                                "(sha256 differs from its commit record's)"))  # fmt: skip
+            found.append(
+                Damage(
+                    name,
+                    f"its tracks ({TRACKS}/{name}) are truncated or altered "
+                    "(sha256 differs from its commit record's)",
+                )
+            )
     return found
 
 
@@ -89,9 +97,12 @@ def check_parts(where: Where) -> None:
     found = damaged_parts(loc)
     if found:
         more = f" (and {len(found) - 1} more)" if len(found) > 1 else ""
-        raise DamagedPart(loc.child(PARTS, found[0].part), "sha256",
-                          f"{found[0].problem}{more}; not read: `wellclear repair {loc.url}` "
-                          "moves it aside and flies its encounters again")  # fmt: skip
+        raise DamagedPart(
+            loc.child(PARTS, found[0].part),
+            "sha256",
+            f"{found[0].problem}{more}; not read: `wellclear repair {loc.url}` "
+            "moves it aside and flies its encounters again",
+        )
 
 
 def set_aside(where: Where, damage: list[Damage]) -> str:

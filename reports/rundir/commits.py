@@ -38,9 +38,13 @@ class Commit:
     tracks_sha256: str = ""
 
     def to_dict(self) -> dict[str, Any]:
-        value: dict[str, Any] = {"part": self.part, "indices": list(self.indices),
-                                 "rows": self.rows, "nmac": dict(self.nmac),
-                                 "writer": self.writer}  # fmt: skip
+        value: dict[str, Any] = {
+            "part": self.part,
+            "indices": list(self.indices),
+            "rows": self.rows,
+            "nmac": dict(self.nmac),
+            "writer": self.writer,
+        }
         if self.sha256:
             value |= {"sha256": self.sha256, "tracks_sha256": self.tracks_sha256}
         return value
@@ -50,10 +54,16 @@ def commit_of(loc: Location, name: str, raw: bytes, mtime: float) -> Commit:
     where = loc.child(COMMITS, name)
     try:
         value = json.loads(raw.decode("utf-8"))
-        commit = Commit(str(value["part"]), tuple(int(i) for i in value["indices"]),
-                        int(value["rows"]), {str(k): int(v) for k, v in value["nmac"].items()},
-                        str(value["writer"]), mtime, str(value.get("sha256", "")),
-                        str(value.get("tracks_sha256", "")))  # fmt: skip
+        commit = Commit(
+            str(value["part"]),
+            tuple(int(i) for i in value["indices"]),
+            int(value["rows"]),
+            {str(k): int(v) for k, v in value["nmac"].items()},
+            str(value["writer"]),
+            mtime,
+            str(value.get("sha256", "")),
+            str(value.get("tracks_sha256", "")),
+        )
     except (ValueError, KeyError, TypeError, AttributeError) as exc:
         raise PartError(where, "commit record", f"unreadable: {exc!r}") from None
     if commit_name(commit.part) != name or not commit.indices:

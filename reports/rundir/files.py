@@ -82,9 +82,13 @@ def _full(target: Path, exc: OSError) -> StoreFull:
         free = f"{shutil.disk_usage(target.parent).free:,} bytes free"
     except OSError:
         free = "free space unknown"
-    return StoreFull(target, "disk", f"{os.strerror(exc.errno or errno.ENOSPC).lower()} "
-                     f"({free} on the file system of {target.parent}); the parts stored are whole: "
-                     "free some space")
+    return StoreFull(
+        target,
+        "disk",
+        f"{os.strerror(exc.errno or errno.ENOSPC).lower()} "
+        f"({free} on the file system of {target.parent}); the parts stored are whole: "
+        "free some space",
+    )
 
 
 def json_text(value: Any) -> str:
@@ -144,9 +148,13 @@ class Location:
         netloc = rest.split("/", 1)[0]
         if "@" in netloc:  # never echo what stands before the @
             shown = f"{protocol}://...@{rest.split('@', 1)[1]}"
-            raise StoreURLError(shown, "url", "holds credentials: give them in the environment "
-                                "(for s3://: AWS_ACCESS_KEY_ID, AWS_SECRET_ACCESS_KEY), never in "
-                                "the URL")  # fmt: skip
+            raise StoreURLError(
+                shown,
+                "url",
+                "holds credentials: give them in the environment "
+                "(for s3://: AWS_ACCESS_KEY_ID, AWS_SECRET_ACCESS_KEY), never in "
+                "the URL",
+            )
         if not protocol.isidentifier() or not netloc:
             raise StoreURLError(where, "url", "expected PROTOCOL://BUCKET/PREFIX or a path")
         try:
@@ -156,8 +164,9 @@ class Location:
             if protocol in STORE_OPTIONS:
                 fs.retries = 1  # s3fs's own retry loop (a class attribute): once, no retry
         except ImportError as exc:
-            raise StoreURLError(where, "url", f"protocol {protocol!r} needs a package that is "
-                                f"not installed ({exc})") from None  # fmt: skip
+            raise StoreURLError(
+                where, "url", f"protocol {protocol!r} needs a package that is not installed ({exc})"
+            ) from None
         except (ValueError, TypeError) as exc:
             raise StoreURLError(where, "url", f"unknown protocol {protocol!r} ({exc})") from None
         return cls(where, None, fs, str(root).rstrip("/"))

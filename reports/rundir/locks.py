@@ -29,8 +29,9 @@ from reports.rundir.manifest import refuse_foreign, utc_now
 def _holder(fd: int) -> LockHolder | None:
     try:
         value = json.loads(os.pread(fd, 65536, 0).decode("utf-8"))
-        return LockHolder(int(value["pid"]), str(value["host"]), str(value["started_utc"]),
-                          str(value["command"]))  # fmt: skip
+        return LockHolder(
+            int(value["pid"]), str(value["host"]), str(value["started_utc"]), str(value["command"])
+        )
     except (OSError, ValueError, KeyError, TypeError):
         return None
 
@@ -113,9 +114,15 @@ def stale_after_s() -> float:
 
 
 def _record(command: str) -> dict[str, Any]:
-    return {"pid": os.getpid(), "host": socket.gethostname(), "started_utc": utc_now(),
-            "command": command, "token": secrets.token_hex(8), "renewed": time.time(),
-            "stale_after_s": stale_after_s()}  # fmt: skip
+    return {
+        "pid": os.getpid(),
+        "host": socket.gethostname(),
+        "started_utc": utc_now(),
+        "command": command,
+        "token": secrets.token_hex(8),
+        "renewed": time.time(),
+        "stale_after_s": stale_after_s(),
+    }
 
 
 def _stated(record: dict[str, Any]) -> float:
@@ -242,8 +249,12 @@ def _object_record(where: Location) -> dict[str, Any] | None:
 
 def _as_holder(record: dict[str, Any]) -> LockHolder | None:
     try:
-        return LockHolder(int(record["pid"]), str(record["host"]), str(record["started_utc"]),
-                          str(record["command"]))  # fmt: skip
+        return LockHolder(
+            int(record["pid"]),
+            str(record["host"]),
+            str(record["started_utc"]),
+            str(record["command"]),
+        )
     except (KeyError, TypeError, ValueError):
         return None
 
@@ -284,13 +295,21 @@ def check_holder(run_dir: Where, token: str) -> None:
     loc = Location.of(run_dir)
     record = _holder_record(loc)
     if record is None or record.get("token") != token:
-        raise LockLost(loc.url, "lock", "another process holds the run directory now: this "
-                       "writer's batch was stopped and replaced")  # fmt: skip
+        raise LockLost(
+            loc.url,
+            "lock",
+            "another process holds the run directory now: this "
+            "writer's batch was stopped and replaced",
+        )
     if loc.remote and _age(record) > LEASE * _stated(record):
-        raise LockLost(loc.url, "lock", f"not renewed for {_age(record):.0f} s (its holder "
-                       f"hung or lost the store; another may take it over after "
-                       f"{_stated(record):.0f} s): this writer stores nothing more; a resume "
-                       "continues")  # fmt: skip
+        raise LockLost(
+            loc.url,
+            "lock",
+            f"not renewed for {_age(record):.0f} s (its holder "
+            f"hung or lost the store; another may take it over after "
+            f"{_stated(record):.0f} s): this writer stores nothing more; a resume "
+            "continues",
+        )
 
 
 def claim(run_dir: Where, kind: str, command: str) -> Lock:

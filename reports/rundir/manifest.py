@@ -69,8 +69,11 @@ class Source:
     def to_dict(self) -> dict[str, Any]:
         if self.kind == "model":
             return {"kind": "model", "model": self.model}
-        out: dict[str, Any] = {"kind": "files", "files": list(self.files),
-                               "sha256": list(self.sha256)}  # fmt: skip
+        out: dict[str, Any] = {
+            "kind": "files",
+            "files": list(self.files),
+            "sha256": list(self.sha256),
+        }
         if self.encounters:
             out["encounters"] = list(self.encounters)
         return out
@@ -87,8 +90,12 @@ class Source:
         encounters = f.get("encounters", list, [])
         if not all(isinstance(e, dict) for e in encounters):
             raise ManifestError(f.path, f._name("encounters"), "expected a list of objects")
-        return cls("files", files=f.strings("files"), sha256=f.strings("sha256"),
-                   encounters=tuple(encounters))  # fmt: skip
+        return cls(
+            "files",
+            files=f.strings("files"),
+            sha256=f.strings("sha256"),
+            encounters=tuple(encounters),
+        )
 
 
 @dataclass(frozen=True)
@@ -107,19 +114,27 @@ class Spec:
 
     def to_dict(self) -> dict[str, Any]:
         return {
-            "seed": self.seed, "n": self.n, "first": self.first,
-            "equipages": list(self.equipages), "source": self.source.to_dict(),
-            "loop": self.loop, "seeding": self.seeding,
-        }  # fmt: skip
+            "seed": self.seed,
+            "n": self.n,
+            "first": self.first,
+            "equipages": list(self.equipages),
+            "source": self.source.to_dict(),
+            "loop": self.loop,
+            "seeding": self.seeding,
+        }
 
     @classmethod
     def _from(cls, f: _Fields) -> Spec:
         f.refuse_unknown(("seed", "n", "first", "equipages", "source", "loop", "seeding"))
         return cls(
-            seed=f.get("seed", int), n=f.get("n", int), first=f.get("first", int),
-            equipages=f.strings("equipages"), source=Source._from(f.sub("source")),
-            loop=f.get("loop", dict), seeding=f.get("seeding", str),
-        )  # fmt: skip
+            seed=f.get("seed", int),
+            n=f.get("n", int),
+            first=f.get("first", int),
+            equipages=f.strings("equipages"),
+            source=Source._from(f.sub("source")),
+            loop=f.get("loop", dict),
+            seeding=f.get("seeding", str),
+        )
 
     def file_of(self, index: int) -> str | None:
         """The file encounter `index` comes from (files flown in turn), or None for a model."""
@@ -201,8 +216,11 @@ class Manifest:
             return _from_format_1(f)
         version = f.get("schema_version", int)
         if version != SCHEMA_VERSION:
-            raise ManifestError(path, "schema_version", f"{version} is not {SCHEMA_VERSION}: "
-                                "written by another version of wellclear")  # fmt: skip
+            raise ManifestError(
+                path,
+                "schema_version",
+                f"{version} is not {SCHEMA_VERSION}: written by another version of wellclear",
+            )
         f.refuse_unknown(d.name for d in dataclasses.fields(cls))
         kind = f.get("kind", str)
         if kind not in KINDS:
@@ -216,11 +234,18 @@ class Manifest:
             r.refuse_unknown(("command", "time"))
             resumes.append(Resume(r.get("command", str), r.get("time", str)))
         manifest = cls(
-            kind=kind, command=f.get("command", str), time=f.get("time", str),
-            spec=Spec._from(f.sub("spec")), versions=versions, rerun=f.strings("rerun", []),
-            rerun_file=f.strings("rerun_file", []), export=f.strings("export", []),
-            resumes=tuple(resumes), config=_config(f), volumes=_volumes(f),
-        )  # fmt: skip
+            kind=kind,
+            command=f.get("command", str),
+            time=f.get("time", str),
+            spec=Spec._from(f.sub("spec")),
+            versions=versions,
+            rerun=f.strings("rerun", []),
+            rerun_file=f.strings("rerun_file", []),
+            export=f.strings("export", []),
+            resumes=tuple(resumes),
+            config=_config(f),
+            volumes=_volumes(f),
+        )
         for name in ("rerun", "rerun_file", "export"):
             try:
                 fields = _EXPORT_FIELDS if name == "export" else {}
@@ -253,13 +278,22 @@ class Manifest:
     ) -> str:
         """The command that writes encounter `index` (`encounter_id`) flown under `equipage`
         from `run_dir` as a `fmt` file; "" if the manifest has no export template."""
-        safe = "".join(c if c.isalnum() or c in "-_." else "-" for c in
-                       f"{encounter_id}-{equipage}")  # fmt: skip
+        safe = "".join(
+            c if c.isalnum() or c in "-_." else "-" for c in f"{encounter_id}-{equipage}"
+        )
         stem = safe.strip("-.") or "encounter"  # no option-like or hidden file name
         if run_dir.startswith("-"):
             run_dir = f"./{run_dir}"
-        return self._fill(self.export, index, 0, run_dir=run_dir, encounter=encounter_id,
-                          equipage=equipage, format=fmt, stem=stem)  # fmt: skip
+        return self._fill(
+            self.export,
+            index,
+            0,
+            run_dir=run_dir,
+            encounter=encounter_id,
+            equipage=equipage,
+            format=fmt,
+            stem=stem,
+        )
 
 
 CONFIG_KINDS = ("defaults", "shipped", "own")
@@ -293,14 +327,18 @@ def _volumes(f: _Fields) -> dict[str, Any]:
         v.refuse_unknown(("volume", "radius_m", "half_height_m", "fallbacks"))
         kind = v.get("volume", str)
         if kind not in VOLUME_KINDS:
-            raise ManifestError(f.path, f"volumes.{equipage}.volume",
-                                f"expected one of {', '.join(VOLUME_KINDS)}, got {kind!r}")
+            raise ManifestError(
+                f.path,
+                f"volumes.{equipage}.volume",
+                f"expected one of {', '.join(VOLUME_KINDS)}, got {kind!r}",
+            )
         sizes = {k: float(v.get(k, (int, float))) for k in ("radius_m", "half_height_m")}
         out[str(equipage)] = {"volume": kind, **sizes}
         if "fallbacks" in v.value:
             out[str(equipage)]["fallbacks"] = [
                 _cylinder(_Fields(f.path, item, f"volumes.{equipage}.fallbacks[{i}]"))
-                for i, item in enumerate(v.get("fallbacks", list))]
+                for i, item in enumerate(v.get("fallbacks", list))
+            ]
     return out
 
 
@@ -309,14 +347,22 @@ def _cylinder(f: _Fields) -> dict[str, float]:
     return {k: float(f.get(k, (int, float))) for k in ("radius_m", "half_height_m")}
 
 
-_EXPORT_FIELDS = {"run_dir": "run", "encounter": "e", "equipage": "none", "format": "daa",
-                  "stem": "e-none"}  # fmt: skip
+_EXPORT_FIELDS = {
+    "run_dir": "run",
+    "encounter": "e",
+    "equipage": "none",
+    "format": "daa",
+    "stem": "e-none",
+}
 
 
 def _from_format_1(f: _Fields) -> Manifest:
     """A manifest of the first format: a batch's (with "spec") or a run's."""
-    common = {"command": f.get("command", str), "time": f.get("time", str),
-              "versions": f.get("versions", dict)}  # fmt: skip
+    common = {
+        "command": f.get("command", str),
+        "time": f.get("time", str),
+        "versions": f.get("versions", dict),
+    }
     resumes = tuple(
         Resume(str(r.get("command")), str(r.get("time")))
         for r in f.get("resumes", list, [])
@@ -324,11 +370,21 @@ def _from_format_1(f: _Fields) -> Manifest:
     )
     if "spec" in f.value:
         return Manifest(kind="batch", spec=Spec._from(f.sub("spec")), resumes=resumes, **common)
-    source = Source("files", files=(f.get("encounter_file", str),),
-                    sha256=(f.get("encounter_sha256", str),),
-                    encounters=(f.get("encounter", dict),))  # fmt: skip
-    spec = Spec(seed=f.get("seed", int), n=1, first=0, equipages=f.strings("equipages"),
-                source=source, loop=f.get("loop", dict), seeding="run seed: the seed given")
+    source = Source(
+        "files",
+        files=(f.get("encounter_file", str),),
+        sha256=(f.get("encounter_sha256", str),),
+        encounters=(f.get("encounter", dict),),
+    )
+    spec = Spec(
+        seed=f.get("seed", int),
+        n=1,
+        first=0,
+        equipages=f.strings("equipages"),
+        source=source,
+        loop=f.get("loop", dict),
+        seeding="run seed: the seed given",
+    )
     return Manifest(kind="run", spec=spec, **common)
 
 

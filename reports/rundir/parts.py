@@ -57,9 +57,12 @@ def nmac_by_equipage(rows: pd.DataFrame) -> dict[str, int]:
 
 
 def write_part(
-    run_dir: Where, indices: Iterable[int], rows: pd.DataFrame, tracks: pd.DataFrame,
+    run_dir: Where,
+    indices: Iterable[int],
+    rows: pd.DataFrame,
+    tracks: pd.DataFrame,
     writer: str | None = None,
-) -> str:  # fmt: skip
+) -> str:
     """Store one chunk: its tracks, then its rows, then (object store) its commit record.
 
     writer: the lock token of the batch this is part of; when given, the part is committed
@@ -69,13 +72,22 @@ def write_part(
     idx = sorted(indices)
     name = part_name(idx)
     if committed(loc, name):
-        raise RuntimeError(f"{loc.child(PARTS, name)} exists: encounters {idx[0]}..{idx[-1]} "
-                           "stored twice")  # fmt: skip
+        raise RuntimeError(
+            f"{loc.child(PARTS, name)} exists: encounters {idx[0]}..{idx[-1]} stored twice"
+        )
     rows = normalize_rows(rows)
     track_bytes, part_bytes = parquet_bytes(tracks), parquet_bytes(rows)
-    record = json_text(Commit(name, tuple(idx), len(rows), nmac_by_equipage(rows), writer or "",
-                              sha256=sha256(part_bytes),
-                              tracks_sha256=sha256(track_bytes)).to_dict())  # fmt: skip
+    record = json_text(
+        Commit(
+            name,
+            tuple(idx),
+            len(rows),
+            nmac_by_equipage(rows),
+            writer or "",
+            sha256=sha256(part_bytes),
+            tracks_sha256=sha256(track_bytes),
+        ).to_dict()
+    )
     if not loc.remote:
         # Tracks, record, part: a part stored has its record (one left without its part,
         # clean() removes).
@@ -108,8 +120,10 @@ def write_part(
         # the part is this writer's: its record replaces the other.
         other = commit_of(loc, commit_name(name), found, 0.0)
         if writer is None or other.writer == writer:
-            raise RuntimeError(f"{loc.child(COMMITS, commit_name(name))} exists: encounters "
-                               f"{idx[0]}..{idx[-1]} stored twice") from None  # fmt: skip
+            raise RuntimeError(
+                f"{loc.child(COMMITS, commit_name(name))} exists: encounters "
+                f"{idx[0]}..{idx[-1]} stored twice"
+            ) from None
         loc.write(record, COMMITS, commit_name(name))
     return name
 
@@ -226,9 +240,11 @@ def stored_indices(run_dir: Where) -> set[int]:
         if again:
             index = min(again)
             earlier = next(p for p, i in held[:k] if index in i)
-            raise DuplicateRuns(loc.child(PARTS), "batch_index",
-                                f"encounter {index} is stored twice (in {earlier}, "
-                                f"{name})")  # fmt: skip
+            raise DuplicateRuns(
+                loc.child(PARTS),
+                "batch_index",
+                f"encounter {index} is stored twice (in {earlier}, {name})",
+            )
         done |= here
     return done
 
@@ -282,9 +298,10 @@ def _may_hold(part: str, indices: Sequence[int] | None) -> bool:
 
 
 def read_tracks(
-    run_dir: Where, encounter_ids: Sequence[str] | None = None,
+    run_dir: Where,
+    encounter_ids: Sequence[str] | None = None,
     indices: Iterable[int] | None = None,
-) -> pd.DataFrame:  # fmt: skip
+) -> pd.DataFrame:
     """The stored 1 Hz tracks (of these encounters only, if given), long format, sorted.
 
     indices: the batch_index values of those encounters, when known: only the parts whose
@@ -300,8 +317,7 @@ def read_tracks(
             return _part_frame(loc, TRACKS, name)
         if "encounter_id" not in (_present(loc, TRACKS, name, ["encounter_id"]) or ()):
             return empty_tracks()  # a chunk of failures only has no tracks
-        return _part_frame(loc, TRACKS, name, filters=[("encounter_id", "in",
-                                                        list(encounter_ids))])  # fmt: skip
+        return _part_frame(loc, TRACKS, name, filters=[("encounter_id", "in", list(encounter_ids))])
 
     frames = _each(loc, read, [n for n in stored_parts(loc) if _may_hold(n, wanted)])
     frames = [f for f in frames if not f.empty]

@@ -36,8 +36,12 @@ from reports.rundir.schema import REQUIRED_COLUMNS, RUN_KEYS, SORT_KEYS, typed_f
 KEY_COLUMNS = ("encounter_id", "equipage", "batch_index", "status")
 CSV_ROWS = 1_024  # encounters.csv is written this many rows (or one part) at a time
 # Arrow's types as the row columns' pandas dtypes (then typed_frame has nothing to convert).
-_ARROW_DTYPES = {pa.large_string(): pd.StringDtype(), pa.string(): pd.StringDtype(),
-                 pa.bool_(): pd.BooleanDtype(), pa.int64(): pd.Int64Dtype()}  # fmt: skip
+_ARROW_DTYPES = {
+    pa.large_string(): pd.StringDtype(),
+    pa.string(): pd.StringDtype(),
+    pa.bool_(): pd.BooleanDtype(),
+    pa.int64(): pd.Int64Dtype(),
+}
 
 
 @contextlib.contextmanager
@@ -80,8 +84,9 @@ class PartScan:
             self._schemas.append(shared.setdefault(names, names))
             for col in REQUIRED_COLUMNS:
                 if col not in names:
-                    raise PartError(loc.child(PARTS, self.names[k]), col,
-                                    "column missing from the part")  # fmt: skip
+                    raise PartError(
+                        loc.child(PARTS, self.names[k]), col, "column missing from the part"
+                    )
             tables.append(self._table(k, list(KEY_COLUMNS), dataset))
         keys = self._frame_of(tables, list(KEY_COLUMNS))
         self._rows = [t.num_rows for t in tables]  # each part's
@@ -89,7 +94,8 @@ class PartScan:
         self._refuse_duplicates(keys, part_of)
         # The order read_parts gives: the parts in name order, then sorted stably by the keys.
         self._order = np.asarray(
-            keys.sort_values(SORT_KEYS, kind="stable").index.to_numpy(), dtype=np.int64)
+            keys.sort_values(SORT_KEYS, kind="stable").index.to_numpy(), dtype=np.int64
+        )
         self.keys = keys.take(self._order).reset_index(drop=True)
 
     def _spool(self) -> list[str]:
@@ -129,8 +135,11 @@ class PartScan:
             same = (first[cols[0]] == value[cols[0]]) & (first[cols[1]] == value[cols[1]])
             where = sorted(set(first.loc[same, "_part"]))
             label = " ".join(f"{k} {value[k]}" for k in cols)
-            raise DuplicateRuns(self.location.child(PARTS), ", ".join(cols),
-                                f"{label} is stored twice (in {', '.join(where)})")
+            raise DuplicateRuns(
+                self.location.child(PARTS),
+                ", ".join(cols),
+                f"{label} is stored twice (in {', '.join(where)})",
+            )
 
     def _dataset(self, k: int) -> pq.ParquetFile:
         """Part k's Parquet file, opened (PartError when it cannot be read)."""
@@ -139,8 +148,9 @@ class PartScan:
         except StoreUnreachable:
             raise
         except (OSError, pa.ArrowException) as exc:
-            raise PartError(self.location.child(PARTS, self.names[k]), "parquet",
-                            f"unreadable: {exc}") from None  # fmt: skip
+            raise PartError(
+                self.location.child(PARTS, self.names[k]), "parquet", f"unreadable: {exc}"
+            ) from None
 
     @property
     def columns(self) -> list[str]:
@@ -150,8 +160,7 @@ class PartScan:
     def __len__(self) -> int:
         return len(self.keys)
 
-    def _table(self, k: int, columns: list[str], dataset: pq.ParquetFile | None = None
-               ) -> pa.Table:  # fmt: skip
+    def _table(self, k: int, columns: list[str], dataset: pq.ParquetFile | None = None) -> pa.Table:
         """Part k's rows, only these columns (those it holds), as stored."""
         present = [c for c in columns if c in self._schemas[k]]
         try:
@@ -159,8 +168,9 @@ class PartScan:
         except StoreUnreachable:
             raise
         except (OSError, pa.ArrowException) as exc:
-            raise PartError(self.location.child(PARTS, self.names[k]), "parquet",
-                            f"unreadable: {exc}") from None  # fmt: skip
+            raise PartError(
+                self.location.child(PARTS, self.names[k]), "parquet", f"unreadable: {exc}"
+            ) from None
 
     def _part(self, k: int, columns: list[str]) -> pd.DataFrame:
         """Part k's rows, only these columns (typed), in its stored order."""
@@ -197,13 +207,13 @@ class PartScan:
         """One column of every row, in the keys' order."""
         return self.frame([name])[name]
 
-    def batches(self, columns: Sequence[str] | None = None
-                ) -> Iterator[pd.DataFrame]:  # fmt: skip
+    def batches(self, columns: Sequence[str] | None = None) -> Iterator[pd.DataFrame]:
         """The keys and these columns (all: None) of the rows, in groups sorted by
         (batch_index, equipage) that follow each other in that order: the parts whose index
         ranges overlap together, and consecutive parts together up to CSV_ROWS rows."""
-        wanted = list(dict.fromkeys([*KEY_COLUMNS, *(self.columns if columns is None
-                                                     else columns)]))  # fmt: skip
+        wanted = list(
+            dict.fromkeys([*KEY_COLUMNS, *(self.columns if columns is None else columns)])
+        )
         spans = [span(n) for n in self.names]
         if any(s is None for s in spans):
             groups = [list(range(len(self.names)))]  # names without ranges: one group

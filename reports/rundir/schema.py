@@ -10,19 +10,43 @@ import pandas as pd
 # The result row of one encounter under one equipage, in order, with its dtype. A failed
 # run's nmac / lowc / n_nmac_intruders are <NA> (not measured), never False.
 ROW_COLUMNS: dict[str, str] = {
-    "encounter_id": "string", "equipage": "string", "batch_index": "Int64", "seed": "Int64",
-    "status": "string", "error": "string", "nmac": "boolean", "lowc": "boolean",
-    "n_nmac_intruders": "Int64", "min_horizontal_m": "float64", "vertical_at_min_m": "float64",
-    "t_min_s": "float64", "worst_intruder": "string", "path_length_m": "float64",
-    "nominal_path_length_m": "float64", "path_ratio": "float64", "extra_path_m": "float64",
-    "max_deviation_m": "float64", "time_lost_s": "float64", "mission_complete": "boolean",
-    "planner_cycles": "Int64", "unresolved_cycles": "Int64",
-    "avoid_time_s": "float64", "latency_p50_ms": "float64", "latency_p99_ms": "float64",
-    "latency_max_ms": "float64", "wall_time_s": "float64", "sim_time_s": "float64",
-    "geom_t_cpa_s": "float64", "geom_hmd_m": "float64", "geom_vmd_m": "float64",
-    "geom_approach_deg": "float64", "intruder_class": "string", "geom_vertical": "string",
-    "n_intruders": "Int64", "weight": "float64",
-}  # fmt: skip
+    "encounter_id": "string",
+    "equipage": "string",
+    "batch_index": "Int64",
+    "seed": "Int64",
+    "status": "string",
+    "error": "string",
+    "nmac": "boolean",
+    "lowc": "boolean",
+    "n_nmac_intruders": "Int64",
+    "min_horizontal_m": "float64",
+    "vertical_at_min_m": "float64",
+    "t_min_s": "float64",
+    "worst_intruder": "string",
+    "path_length_m": "float64",
+    "nominal_path_length_m": "float64",
+    "path_ratio": "float64",
+    "extra_path_m": "float64",
+    "max_deviation_m": "float64",
+    "time_lost_s": "float64",
+    "mission_complete": "boolean",
+    "planner_cycles": "Int64",
+    "unresolved_cycles": "Int64",
+    "avoid_time_s": "float64",
+    "latency_p50_ms": "float64",
+    "latency_p99_ms": "float64",
+    "latency_max_ms": "float64",
+    "wall_time_s": "float64",
+    "sim_time_s": "float64",
+    "geom_t_cpa_s": "float64",
+    "geom_hmd_m": "float64",
+    "geom_vmd_m": "float64",
+    "geom_approach_deg": "float64",
+    "intruder_class": "string",
+    "geom_vertical": "string",
+    "n_intruders": "Int64",
+    "weight": "float64",
+}
 REQUIRED_COLUMNS = ("encounter_id", "equipage", "status")
 # The rows' equipage of the unequipped runs: what every ratio and paired cost is against.
 BASELINE = "none"
@@ -30,8 +54,15 @@ BASELINE = "none"
 RUN_KEYS = (("batch_index", "equipage"), ("encounter_id", "equipage"))
 SORT_KEYS = ["batch_index", "equipage"]
 TRACK_COLUMNS = (
-    "batch_index", "encounter_id", "equipage", "t_s", "object", "north_m", "east_m", "down_m",
-)  # fmt: skip
+    "batch_index",
+    "encounter_id",
+    "equipage",
+    "t_s",
+    "object",
+    "north_m",
+    "east_m",
+    "down_m",
+)
 TRACK_SORT_KEYS = ("batch_index", "equipage", "object", "t_s")
 # The object of track rows that hold avoidance waypoints (t_s: the planning cycle's time).
 WAYPOINT_OBJECT = "avoidance waypoint"

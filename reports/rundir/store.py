@@ -157,8 +157,9 @@ class RunStore:
                 (loc.local() / PARTS).mkdir(parents=True, exist_ok=True)
                 (loc.local() / TRACKS).mkdir(parents=True, exist_ok=True)
             clean(loc)
-            written = manifest if stored is None else stored.resumed(manifest.command,
-                                                                     manifest.time)
+            written = (
+                manifest if stored is None else stored.resumed(manifest.command, manifest.time)
+            )
             store_file(loc, MANIFEST, json_text(written.to_dict()))
         except OSError as exc:
             raise RunDirUnwritable(self.run_dir, "run directory", str(exc)) from None
@@ -226,4 +227,3 @@ class RunStore:
 
     def read_tracks(self) -> pd.DataFrame:
         return read_tracks(self.location)
-

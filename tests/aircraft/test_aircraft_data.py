@@ -149,8 +149,11 @@ def test_unknown_keys_and_a_broken_file_are_refused(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize(
     ("part", "field"),
-    [("aerosonde.xml", "aerosonde.xml"), ("aircraft.toml", "aircraft.toml"),
-     ("Systems", "Systems")],
+    [
+        ("aerosonde.xml", "aerosonde.xml"),
+        ("aircraft.toml", "aircraft.toml"),
+        ("Systems", "Systems"),
+    ],
 )
 def test_a_folder_without_one_of_its_three_parts_is_refused(
     tmp_path: Path, part: str, field: str
@@ -189,11 +192,17 @@ def test_the_digest_follows_every_file(tmp_path: Path) -> None:
 
 
 def test_an_encounter_is_checked_against_its_aircraft(tmp_path: Path) -> None:
-    slow = copy(tmp_path, "slow", **{"envelope.airspeed_mps": [14.0, 20.0],
-                                     "envelope.cruise_airspeed_mps": 18.0})
+    slow = copy(
+        tmp_path,
+        "slow",
+        **{"envelope.airspeed_mps": [14.0, 20.0], "envelope.cruise_airspeed_mps": 18.0},
+    )
     path = short_head_on(tmp_path, "../copies/slow")  # relative to the file
-    with pytest.raises(InputError, match=r"ownship.airspeed_mps: 22.0 m/s is outside the "
-                       r"ownship's 14.0..20.0 m/s \(Aerosonde\)"):  # fmt: skip
+    with pytest.raises(
+        InputError,
+        match=r"ownship.airspeed_mps: 22.0 m/s is outside the "
+        r"ownship's 14.0..20.0 m/s \(Aerosonde\)",
+    ):
         encounters.load(path)
     # the aircraft the caller flies it with decides, over the file's
     assert encounters.load(path, load_aircraft("aerosonde")).aircraft == str(slow)
@@ -216,10 +225,23 @@ def test_an_encounter_naming_a_missing_aircraft_exits_2(
     # --aircraft overrides the file's
     bad = copy(tmp_path, "bad", **{"limits.pitch_rad": -1.0})
     assert main(["run", str(path), "--out", str(tmp_path / "run"), "--aircraft", str(bad)]) == 2
-    assert one_line(capsys).endswith(f"{bad / 'aircraft.toml'}: limits.pitch_rad: -1.0 is "
-                                     "outside (0, 1.5708]")  # fmt: skip
-    assert main(["batch", "--encounters", str(path), "--out", str(tmp_path / "b"),
-                 "--aircraft", "nowhere"]) == 2  # fmt: skip
+    assert one_line(capsys).endswith(
+        f"{bad / 'aircraft.toml'}: limits.pitch_rad: -1.0 is outside (0, 1.5708]"
+    )
+    assert (
+        main(
+            [
+                "batch",
+                "--encounters",
+                str(path),
+                "--out",
+                str(tmp_path / "b"),
+                "--aircraft",
+                "nowhere",
+            ]
+        )
+        == 2
+    )
     assert "arguments: --aircraft: nowhere: no such aircraft" in one_line(capsys)
 
 
@@ -232,32 +254,58 @@ def test_a_model_outside_the_aircraft_s_envelope_is_refused_up_front(
     slow = tmp_path / "slow.toml"
     slow.write_text('name = "slow"\nownship_airspeed_mps = 15.0\n')
     out = tmp_path / "b"
-    assert main(["batch", "--model", str(slow), "--n", "2", "--out", str(out), "--aircraft",
-                 "x8"]) == 2  # fmt: skip
-    assert one_line(capsys).endswith(f"{slow}: ownship_airspeed_mps: 15 m/s is outside the "
-                                     "Skywalker X8's airspeeds [16, 28] m/s")  # fmt: skip
+    assert (
+        main(["batch", "--model", str(slow), "--n", "2", "--out", str(out), "--aircraft", "x8"])
+        == 2
+    )
+    assert one_line(capsys).endswith(
+        f"{slow}: ownship_airspeed_mps: 15 m/s is outside the Skywalker X8's airspeeds [16, 28] m/s"
+    )
     assert not out.exists()
     mitll = (MODELS_DIR / "mitll.toml").read_text()
     assert "airspeed_mps = 22.0" in mitll
     slow_mitll = tmp_path / "mitll-slow.toml"
     slow_mitll.write_text(mitll.replace("airspeed_mps = 22.0", "airspeed_mps = 15.0"))
-    assert main(["batch", "--model", str(slow_mitll), "--n", "2", "--out", str(out),
-                 "--aircraft", "x8"]) == 2  # fmt: skip
-    assert one_line(capsys).endswith(f"{slow_mitll}: ownship.airspeed_mps: 15 m/s is outside "
-                                     "the Skywalker X8's airspeeds [16, 28] m/s")  # fmt: skip
+    assert (
+        main(
+            ["batch", "--model", str(slow_mitll), "--n", "2", "--out", str(out), "--aircraft", "x8"]
+        )
+        == 2
+    )
+    assert one_line(capsys).endswith(
+        f"{slow_mitll}: ownship.airspeed_mps: 15 m/s is outside "
+        "the Skywalker X8's airspeeds [16, 28] m/s"
+    )
     high_floor = copy(tmp_path, "high", **{"envelope.min_altitude_m": 250.0})
-    assert main(["batch", "--model", "default", "--n", "2", "--out", str(out), "--aircraft",
-                 str(high_floor)]) == 2  # fmt: skip
-    assert one_line(capsys).endswith("<model default>: ownship_altitude_m: 200 m is below the "
-                                     "Aerosonde's altitude floor of 250 m")  # fmt: skip
+    assert (
+        main(
+            [
+                "batch",
+                "--model",
+                "default",
+                "--n",
+                "2",
+                "--out",
+                str(out),
+                "--aircraft",
+                str(high_floor),
+            ]
+        )
+        == 2
+    )
+    assert one_line(capsys).endswith(
+        "<model default>: ownship_altitude_m: 200 m is below the "
+        "Aerosonde's altitude floor of 250 m"
+    )
     assert not out.exists()
 
 
 def test_a_batch_flies_one_aircraft(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     other = copy(tmp_path, "other")
     mine = short_head_on(tmp_path, str(other))
-    assert main(["batch", "--encounters", str(HEAD_ON), str(mine), "--out",
-                 str(tmp_path / "b")]) == 2  # fmt: skip
+    assert (
+        main(["batch", "--encounters", str(HEAD_ON), str(mine), "--out", str(tmp_path / "b")]) == 2
+    )
     err = one_line(capsys)
     assert f"{mine}: aircraft: {other}, but {HEAD_ON} flies aerosonde: one batch" in err
 
@@ -290,9 +338,16 @@ def test_the_limits_reach_the_autopilot(tmp_path: Path) -> None:
 
 
 def test_the_resolvers_take_the_aircraft_s_limits(tmp_path: Path) -> None:
-    plane = load_aircraft(copy(tmp_path, **{"limits.climb_rate_mps": 5.0,
-                                            "limits.descent_rate_mps": 2.5,
-                                            "limits.bank_rad": 0.4}))  # fmt: skip
+    plane = load_aircraft(
+        copy(
+            tmp_path,
+            **{
+                "limits.climb_rate_mps": 5.0,
+                "limits.descent_rate_mps": 2.5,
+                "limits.bank_rad": 0.4,
+            },
+        )
+    )
     cfg = LoopConfig().flying(plane)
     for resolver in (cfg.mvp, cfg.bands):
         assert (resolver.climb_rate_mps, resolver.bank_limit_rad) == (2.5, 0.4)
@@ -308,16 +363,34 @@ def test_a_copied_folder_flies_and_the_manifest_and_report_name_it(
     folder = copy(tmp_path, "twin", name="Aerosonde twin", reference="a copy for the test")
     path = short_head_on(tmp_path)
     out = tmp_path / "batch"
-    argv = ["batch", "--encounters", str(path), "--n", "1", "--equipage", "none",
-            "--out", str(out), "--no-progress", "--workers", "1", "--aircraft", str(folder)]
+    argv = [
+        "batch",
+        "--encounters",
+        str(path),
+        "--n",
+        "1",
+        "--equipage",
+        "none",
+        "--out",
+        str(out),
+        "--no-progress",
+        "--workers",
+        "1",
+        "--aircraft",
+        str(folder),
+    ]
     assert main(argv) == 0, capsys.readouterr().err
     rows = (out / "encounters.csv").read_text()
     assert ",ok," in rows  # flown in JSBSim to its end
     manifest = json.loads((out / "manifest.json").read_text())
     flown = load_aircraft(folder)
     assert manifest["spec"]["loop"]["aircraft"] == {
-        "source": str(folder), "name": "Aerosonde twin", "reference": "a copy for the test",
-        "sha256": flown.sha256, "flight": flown.flight.record()}
+        "source": str(folder),
+        "name": "Aerosonde twin",
+        "reference": "a copy for the test",
+        "sha256": flown.sha256,
+        "flight": flown.flight.record(),
+    }
     # the manifest records the step flown, the aircraft's rate (the config sets none)
     assert manifest["spec"]["loop"]["dt_s"] == 1.0 / flown.flight.rate_hz
     for template in (manifest["rerun"], manifest["rerun_file"]):  # the re-runs fly it too
@@ -332,15 +405,18 @@ def test_a_copied_folder_flies_and_the_manifest_and_report_name_it(
     capsys.readouterr()
     assert main([*argv[:-1], str(other), "--resume"]) == 2
     err = one_line(capsys)
-    assert ("manifest.json: spec.loop.aircraft.name: stored 'Aerosonde twin', this command "
-            "'Aerosonde'") in err, err
+    assert (
+        "manifest.json: spec.loop.aircraft.name: stored 'Aerosonde twin', this command 'Aerosonde'"
+    ) in err, err
     (folder / "aircraft.toml").write_text(
-        (folder / "aircraft.toml").read_text().replace("a copy for the test", "changed"))
+        (folder / "aircraft.toml").read_text().replace("a copy for the test", "changed")
+    )
     assert main([*argv, "--resume"]) == 2
     assert "spec.loop.aircraft.reference: stored 'a copy for the test'" in one_line(capsys)
     autopilot = folder / "Systems" / "aerosonde_autopilot.xml"
     (folder / "aircraft.toml").write_text(
-        (folder / "aircraft.toml").read_text().replace("changed", "a copy for the test"))
+        (folder / "aircraft.toml").read_text().replace("changed", "a copy for the test")
+    )
     autopilot.write_text(autopilot.read_text() + "\n")
     assert main([*argv, "--resume"]) == 2
     assert "spec.loop.aircraft.sha256: stored" in one_line(capsys)
@@ -367,8 +443,20 @@ def test_every_point_of_a_sweep_flies_the_aircraft(tmp_path: Path) -> None:
 
     folder = copy(tmp_path, "twin")
     args = build_parser().parse_args(
-        ["sweep", "--encounters", str(HEAD_ON), "--n", "1", "--out", str(tmp_path / "s"),
-         "--set", "equipage.local-level.c_z=10,20", "--aircraft", str(folder)])  # fmt: skip
+        [
+            "sweep",
+            "--encounters",
+            str(HEAD_ON),
+            "--n",
+            "1",
+            "--out",
+            str(tmp_path / "s"),
+            "--set",
+            "equipage.local-level.c_z=10,20",
+            "--aircraft",
+            str(folder),
+        ]
+    )
     plan = sweep.build_plan(args)
     flown = load_aircraft(folder)
     for spec in (plan.base, *(p.spec for p in plan.points)):

@@ -27,8 +27,7 @@ def fly_step(aircraft: str, step_m: float, seconds: float = 40.0) -> np.ndarray:
     for _ in range(round(seconds / SAMPLE_S)):
         ship.run(SAMPLE_S)
         s = ship.state
-        rows.append((s.time_s, -s.position_ned[2], -s.velocity_ned[2], s.pitch_rad,
-                     s.airspeed_mps))  # fmt: skip
+        rows.append((s.time_s, -s.position_ned[2], -s.velocity_ned[2], s.pitch_rad, s.airspeed_mps))
     ship.close()
     return np.array(rows)
 

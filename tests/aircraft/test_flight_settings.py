@@ -18,16 +18,27 @@ from harness.flight.config import LoopConfig
 from harness.flight.errors import FlightConfigError
 from tests.aircraft.test_aircraft_data import AEROSONDE, copy
 
-REQUIRED = ["flight", "flight.rate_hz", "flight.integrators",
-            *(f"flight.integrators.{k}" for k in INTEGRATOR_KEYS)]
+REQUIRED = [
+    "flight",
+    "flight.rate_hz",
+    "flight.integrators",
+    *(f"flight.integrators.{k}" for k in INTEGRATOR_KEYS),
+]
 
 BAD = {
-    "flight.rate_hz": [(10.0, "is outside [20, 10000]"), ("60", "expected a number"),
-                       (float("inf"), "must be finite")],
-    "flight.integrators.rate_rotational": [(0, "is outside [1, 9]"),
-                                           (7, "integrates only the attitude")],
-    "flight.integrators.rate_translational": [(10, "is outside [1, 9]"),
-                                              (3.0, "expected an integer")],
+    "flight.rate_hz": [
+        (10.0, "is outside [20, 10000]"),
+        ("60", "expected a number"),
+        (float("inf"), "must be finite"),
+    ],
+    "flight.integrators.rate_rotational": [
+        (0, "is outside [1, 9]"),
+        (7, "integrates only the attitude"),
+    ],
+    "flight.integrators.rate_translational": [
+        (10, "is outside [1, 9]"),
+        (3.0, "expected an integer"),
+    ],
     "flight.integrators.position_rotational": [(True, "expected an integer")],
     "flight.integrators.position_translational": [(8, "integrates only the attitude")],
     "flight.measured.date": [("25 Dec", "expected YYYY-MM-DD")],
@@ -47,10 +58,12 @@ def test_the_rate_and_the_integrators_are_required(tmp_path: Path, dotted: str) 
     assert str(info.value) == f"{folder / 'aircraft.toml'}: {dotted}: missing key"
 
 
-@pytest.mark.parametrize(("dotted", "value", "problem"),
-                         [(d, v, p) for d, cases in BAD.items() for v, p in cases])
-def test_every_flight_key_is_checked(tmp_path: Path, dotted: str, value: object,
-                                     problem: str) -> None:
+@pytest.mark.parametrize(
+    ("dotted", "value", "problem"), [(d, v, p) for d, cases in BAD.items() for v, p in cases]
+)
+def test_every_flight_key_is_checked(
+    tmp_path: Path, dotted: str, value: object, problem: str
+) -> None:
     folder = copy(tmp_path, **{dotted: value})
     with pytest.raises(AircraftFileError) as info:
         load_aircraft(folder)
@@ -94,15 +107,25 @@ def test_the_loop_steps_at_the_aircraft_s_rate_unless_the_config_sets_one(tmp_pa
 def test_the_ownship_flies_the_aircraft_s_rate_and_integrators(tmp_path: Path) -> None:
     from harness.flight.ownship import Ownship
 
-    folder = copy(tmp_path, "ab", **{"flight.rate_hz": 200.0,
-                                     "flight.integrators.rate_rotational": 9,
-                                     "flight.integrators.position_rotational": 7})
+    folder = copy(
+        tmp_path,
+        "ab",
+        **{
+            "flight.rate_hz": 200.0,
+            "flight.integrators.rate_rotational": 9,
+            "flight.integrators.position_rotational": 7,
+        },
+    )
     with Ownship((0.0, 0.0, -200.0), 0.0, 22.0, aircraft=folder) as ship:
         assert ship.dt_s == 1.0 / 200.0
         assert ship.get("simulation/dt") == pytest.approx(1.0 / 200.0)
         got = [ship.get("simulation/integrator/" + k.replace("_", "/")) for k in INTEGRATOR_KEYS]
-        assert got == [9.0, *load_aircraft(AEROSONDE).flight.integrators[1:2], 7.0,
-                       load_aircraft(AEROSONDE).flight.integrators[3]]
+        assert got == [
+            9.0,
+            *load_aircraft(AEROSONDE).flight.integrators[1:2],
+            7.0,
+            load_aircraft(AEROSONDE).flight.integrators[3],
+        ]
         ship.run(1.0)
         assert ship.state.time_s == pytest.approx(1.0)
     with Ownship((0.0, 0.0, -200.0), 0.0, 22.0, aircraft=folder, dt_s=0.01) as ship:
@@ -119,10 +142,14 @@ def test_the_guidance_channel_runs_at_20_hz_at_the_aircrafts_rate(name: str) -> 
     import xml.etree.ElementTree as ET
 
     aircraft = load_aircraft(name)
-    channels = [ch for f in sorted((aircraft.folder / "Systems").glob("*.xml"))
-                for ch in ET.parse(f).getroot().iter("channel")
-                if ch.get("name") == "AP guidance"]
+    channels = [
+        ch
+        for f in sorted((aircraft.folder / "Systems").glob("*.xml"))
+        for ch in ET.parse(f).getroot().iter("channel")
+        if ch.get("name") == "AP guidance"
+    ]
     assert len(channels) == 1, f"{name}: {len(channels)} guidance channels"
     execrate = int(channels[0].get("execrate", "1"))
     assert aircraft.flight.rate_hz / execrate == GUIDANCE_RATE_HZ, (
-        f"{name}: {aircraft.flight.rate_hz:g} Hz / execrate {execrate}")
+        f"{name}: {aircraft.flight.rate_hz:g} Hz / execrate {execrate}"
+    )

@@ -19,10 +19,20 @@ pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
 @pytest.fixture(scope="module")
 def budget() -> dict[str, object]:
     proc = subprocess.run(
-        [sys.executable, "-m", "harness.cli", "bench", "--json", "--only", "loop_budget",
-         "--quick"],
-        capture_output=True, text=True, timeout=900,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "harness.cli",
+            "bench",
+            "--json",
+            "--only",
+            "loop_budget",
+            "--quick",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert proc.returncode == 0, proc.stderr
     figures = json.loads(proc.stdout.strip().splitlines()[-1])["loop_budget"]
     assert isinstance(figures, dict)
@@ -32,8 +42,7 @@ def budget() -> dict[str, object]:
 def test_the_replay_flew_the_loop_and_every_stage_was_timed(budget: dict[str, object]) -> None:
     cpu = budget["cpu_ms"]
     assert isinstance(cpu, dict)
-    assert set(cpu) == {"setup", "bare", "guided", "blocks", "replay", "loop_none",
-                        "loop_equipped"}  # fmt: skip
+    assert set(cpu) == {"setup", "bare", "guided", "blocks", "replay", "loop_none", "loop_equipped"}
     assert all(v > 0 for v in cpu.values())
     # 110 s at the Aerosonde's recorded rate (aircraft.toml [flight]) and at the 10 Hz tick
     steps = round(110.0 * load_aircraft().flight.rate_hz)
@@ -41,7 +50,8 @@ def test_the_replay_flew_the_loop_and_every_stage_was_timed(budget: dict[str, ob
 
 
 def test_every_stage_flies_the_unequipped_flight_and_the_planner_is_part_of_the_loop(
-        budget: dict[str, object]) -> None:
+    budget: dict[str, object],
+) -> None:
     """The parts are differences of stages, so they mean something only if every stage flew
     as long as the unequipped loop: it flies to the mission's end (110 s on the paper's
     scenario, 1100 ticks), bare JSBSim the same steps, and the equipped loop, which may fly

@@ -44,9 +44,13 @@ def test_the_ownship_and_intruders_start_where_the_encounter_puts_them(peer: Mod
     assert pair.ownship == "E7O" and pair.intruders == ("E7I1",)
     creates = [c for t, c in pair.commands if c.startswith("CRE ")]
     assert all(t == 0.0 for t, _ in pair.commands)  # no maneuver: everything at the start
-    specs = [(encounter.ownship.position_ned, encounter.ownship.heading_rad,
-              encounter.ownship.airspeed_mps)] + [
-        (i.position_ned, i.heading_rad, i.speed_mps) for i in encounter.intruders]  # fmt: skip
+    specs = [
+        (
+            encounter.ownship.position_ned,
+            encounter.ownship.heading_rad,
+            encounter.ownship.airspeed_mps,
+        )
+    ] + [(i.position_ned, i.heading_rad, i.speed_mps) for i in encounter.intruders]
     assert len(creates) == len(specs)
     for command, (position, heading, speed) in zip(creates, specs, strict=True):
         _, acid, _, lat, lon, hdg, alt_ft, cas_kt = _fields(command)
@@ -135,7 +139,7 @@ def test_sampled_encounters_are_rebuilt(peer: ModuleType) -> None:
 def test_batched_pairs_are_far_apart(peer: ModuleType) -> None:
     refs = [peer.batched_ref(i) for i in range(100)]
     assert len(set(refs)) == 100
-    near = min(math.dist(a, b) for k, a in enumerate(refs) for b in refs[k + 1:])
+    near = min(math.dist(a, b) for k, a in enumerate(refs) for b in refs[k + 1 :])
     assert near * 111e3 * math.cos(math.radians(60.0)) > 20e3  # beyond any detection range
 
 
@@ -155,18 +159,28 @@ def test_verdicts_need_both_distances_inside_at_once(peer: ModuleType) -> None:
     assert apart == {"nmac": False, "lowc": True, "min_horizontal_m": 100.0}
     assert peer.verdicts([152.3], [30.4])["nmac"] is True
     assert peer.verdicts([152.4], [0.0])["nmac"] is False  # strictly inside, as Volume
-    assert peer.verdicts([609.5], [-76.1]) == {"nmac": False, "lowc": True,
-                                               "min_horizontal_m": 609.5}  # fmt: skip
+    assert peer.verdicts([609.5], [-76.1]) == {
+        "nmac": False,
+        "lowc": True,
+        "min_horizontal_m": 609.5,
+    }
     assert peer.verdicts([700.0, 609.6], [0.0, 0.0])["lowc"] is False
     both = peer.combine([peer.verdicts([1000.0], [0.0]), peer.verdicts([100.0], [0.0])])
     assert both == {"nmac": True, "lowc": True, "min_horizontal_m": 100.0}
 
 
 def test_agreement_counts_each_verdict_and_names_the_differences(peer: ModuleType) -> None:
-    ours = {"a": {"nmac": True, "lowc": True}, "b": {"nmac": False, "lowc": True},
-            "c": {"nmac": False, "lowc": False}}  # fmt: skip
-    theirs = {"a": {"nmac": True, "lowc": True}, "b": {"nmac": True, "lowc": True},
-              "c": {"nmac": False, "lowc": True}, "d": {"nmac": True, "lowc": True}}  # fmt: skip
+    ours = {
+        "a": {"nmac": True, "lowc": True},
+        "b": {"nmac": False, "lowc": True},
+        "c": {"nmac": False, "lowc": False},
+    }
+    theirs = {
+        "a": {"nmac": True, "lowc": True},
+        "b": {"nmac": True, "lowc": True},
+        "c": {"nmac": False, "lowc": True},
+        "d": {"nmac": True, "lowc": True},
+    }
     got = peer.agreement(ours, theirs)
     assert got["n"] == 3  # d: flown by one side only
     assert got["nmac"] == {"agree": 2, "differ": ["b"], "ours": 1, "theirs": 2}
@@ -174,36 +188,62 @@ def test_agreement_counts_each_verdict_and_names_the_differences(peer: ModuleTyp
 
 
 @pytest.mark.parametrize("python", ["missing", "without-bluesky"])
-def test_without_bluesky_it_says_so_in_one_line_and_exits_0(python: str, tmp_path: Path,
-                                                            peer: ModuleType) -> None:
+def test_without_bluesky_it_says_so_in_one_line_and_exits_0(
+    python: str, tmp_path: Path, peer: ModuleType
+) -> None:
     interpreter = str(tmp_path / "nothing") if python == "missing" else sys.executable
-    done = subprocess.run([sys.executable, str(SCRIPT), "--bluesky-python", interpreter],
-                          capture_output=True, text=True, timeout=120, cwd=tmp_path)  # fmt: skip
+    done = subprocess.run(
+        [sys.executable, str(SCRIPT), "--bluesky-python", interpreter],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tmp_path,
+    )
     assert done.returncode == 0, done.stderr
     assert done.stdout.splitlines() == [peer.skip_line(peer.default_venv())]
     assert "pip install bluesky-simulator" in done.stdout and done.stderr == ""
 
 
 def test_the_table_states_the_figures_it_is_given(peer: ModuleType) -> None:
-    runs = {"bluesky-single-off": (3.0, 2.0), "bluesky-single-mvp": (3.5, 2.5),
-            "bluesky-batched-off": (0.5, 0.2), "bluesky-batched-mvp": (0.6, 0.25),
-            "wellclear-none": (1.0, 0.1), "wellclear-mvp": (1.2, 0.3)}  # fmt: skip
-    same = {"n": 4, "nmac": {"agree": 4, "differ": [], "ours": 1, "theirs": 1},
-            "lowc": {"agree": 3, "differ": ["rnd-5-2"], "ours": 3, "theirs": 2}}  # fmt: skip
+    runs = {
+        "bluesky-single-off": (3.0, 2.0),
+        "bluesky-single-mvp": (3.5, 2.5),
+        "bluesky-batched-off": (0.5, 0.2),
+        "bluesky-batched-mvp": (0.6, 0.25),
+        "wellclear-none": (1.0, 0.1),
+        "wellclear-mvp": (1.2, 0.3),
+    }
+    same = {
+        "n": 4,
+        "nmac": {"agree": 4, "differ": [], "ours": 1, "theirs": 1},
+        "lowc": {"agree": 3, "differ": ["rnd-5-2"], "ours": 3, "theirs": 2},
+    }
     result = {
         "medians": {k: {"start_s": s, "flight_s": f} for k, (s, f) in runs.items()},
-        "n": 4, "seed": 5, "rounds": 2, "workers": 1, "bluesky": "1.1.1", "simdt_s": 0.05,
-        "date": "D", "commit": "C", "load_before": "1.0", "load_after": "2.0", "skipped": [],
+        "n": 4,
+        "seed": 5,
+        "rounds": 2,
+        "workers": 1,
+        "bluesky": "1.1.1",
+        "simdt_s": 0.05,
+        "date": "D",
+        "commit": "C",
+        "load_before": "1.0",
+        "load_after": "2.0",
+        "skipped": [],
         "verdicts_repeat": True,
-        "agreement": {"unequipped": {"single": same, "batched": same},
-                      "equipped": {"single": same, "batched": same}},
-    }  # fmt: skip
+        "agreement": {
+            "unequipped": {"single": same, "batched": same},
+            "equipped": {"single": same, "batched": same},
+        },
+    }
     lines = peer.markdown(result, "cmd").splitlines()
     assert "| BlueSky, the pairs in one sim (off / MVP) | 0.500 / 0.600 | 0.200 / 0.250 |" in lines
     assert "| wellclear batch, none / mvp (1 worker) | 1.000 / 1.200 | 0.100 / 0.300 |" in lines
     # 0.1 / 0.2 and 1.0 / 0.5
-    assert ("- wellclear none / BlueSky batched (unequipped): flight only 0.50, with start-up "
-            "2.00.") in lines  # fmt: skip
+    assert (
+        "- wellclear none / BlueSky batched (unequipped): flight only 0.50, with start-up 2.00."
+    ) in lines
     agree = [line for line in lines if line.startswith("- Unequipped")][0]
     assert ("loss of well clear 3/4 (ours 3, BlueSky's 2; differ: rnd-5-2)") in agree
     assert "NMAC 4/4 (ours 1, BlueSky's 1)" in agree

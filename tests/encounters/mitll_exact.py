@@ -95,8 +95,9 @@ def two_step_joint(model: BayesNetModel, state: State) -> Joint:
     return out
 
 
-def observed_joint(model: BayesNetModel, bins: dict[str, npt.NDArray[np.int16]],
-                   t: int) -> dict[tuple[int, ...], int]:
+def observed_joint(
+    model: BayesNetModel, bins: dict[str, npt.NDArray[np.int16]], t: int
+) -> dict[tuple[int, ...], int]:
     """Counts of the sampled (t+1) bins at time t (TrackSet.bins, 1-based)."""
     labels = [model.labels[model.params.initial_of[j]] for j in next_variables(model)]
     cols = [bins[label][:, t].astype(np.int64) - 1 for label in labels]

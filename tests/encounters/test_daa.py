@@ -86,7 +86,8 @@ def test_time_starts_at_zero() -> None:
     text = (DAA / "head-on.daa").read_text()
     shifted = "\n".join(
         " ".join([*line.split()[:-1], str(float(line.split()[-1]) + 1000.0)])
-        if line.startswith(("own ", "intr ")) else line
+        if line.startswith(("own ", "intr "))
+        else line
         for line in text.splitlines()
     )
     path = Path(__file__).parent / "_shifted.daa"

@@ -34,8 +34,13 @@ KN = 1852.0 / 3600.0
 # The head-on every file of the first family holds (NED m, m/s at t = 0; straight lines).
 HEAD_ON_OWN = ((0.0, 0.0, -200.0), (22.0, 0.0, 0.0))
 HEAD_ON_INTR = ((2000.0, 20.0, -210.0), (-30.0, 0.0, 0.0))
-HEAD_ON = ("spaces-and-tabs.daa", "commas-unitless.daa", "empty-name-unit.daa",
-           "extra-columns.daa", "name-not-first.daa")  # fmt: skip
+HEAD_ON = (
+    "spaces-and-tabs.daa",
+    "commas-unitless.daa",
+    "empty-name-unit.daa",
+    "extra-columns.daa",
+    "name-not-first.daa",
+)
 # The crossing of the second family (the geodetic files, mapped about the ownship's start).
 CROSSING_OWN = ((0.0, 0.0, -213.36), (22.0, 0.0, 0.0))
 CROSSING_INTR = ((900.0, 1300.0, -231.0), (0.0, -25.0, 0.6))
@@ -58,8 +63,14 @@ def straight(start: tuple[tuple[float, ...], tuple[float, ...]], t: np.ndarray) 
 
 def test_the_corpus_is_the_tables() -> None:
     files = {p.name for p in NASA.glob("*.daa")}
-    assert files == {*HEAD_ON, *CROSSING, "wind-to.daa", "wind-from.daa", "short.daa",
-                     "airliner-envelope.daa"}  # fmt: skip
+    assert files == {
+        *HEAD_ON,
+        *CROSSING,
+        "wind-to.daa",
+        "wind-from.daa",
+        "short.daa",
+        "airliner-envelope.daa",
+    }
     assert {p.name for p in (NASA / "bad").glob("*.daa")} == set(BAD)
 
 
@@ -82,9 +93,19 @@ def test_each_dialect_reads_as_the_encounter_it_holds(name: str) -> None:
 
 def test_extra_columns_are_read_past() -> None:
     states = read_daa(NASA / "extra-columns.daa")
-    assert states.extra_columns == ("heading", "airspeed", "alerter", "s_EW_std", "s_NS_std",
-                                    "s_EN_std", "sz_std", "v_EW_std", "v_NS_std", "v_EN_std",
-                                    "vz_std")  # fmt: skip
+    assert states.extra_columns == (
+        "heading",
+        "airspeed",
+        "alerter",
+        "s_EW_std",
+        "s_NS_std",
+        "s_EN_std",
+        "sz_std",
+        "v_EW_std",
+        "v_NS_std",
+        "v_EN_std",
+        "vz_std",
+    )
     plain = read_daa(NASA / "spaces-and-tabs.daa")
     np.testing.assert_array_equal(states.positions_ned, plain.positions_ned)
     np.testing.assert_array_equal(states.velocities_ned, plain.velocities_ned)
@@ -92,10 +113,15 @@ def test_extra_columns_are_read_past() -> None:
 
 @pytest.mark.parametrize(
     ("name", "wind", "airspeed"),
-    [("wind-to.daa", (40 * KN * math.cos(math.radians(350)),
-                      40 * KN * math.sin(math.radians(350)), 0.0), 25.0),
-     ("wind-from.daa", (5.0, 0.0, 0.0), 22.0)],
-)  # fmt: skip
+    [
+        (
+            "wind-to.daa",
+            (40 * KN * math.cos(math.radians(350)), 40 * KN * math.sin(math.radians(350)), 0.0),
+            25.0,
+        ),
+        ("wind-from.daa", (5.0, 0.0, 0.0), 22.0),
+    ],
+)
 def test_the_wind_comment_is_the_encounter_s_wind(
     name: str, wind: tuple[float, float, float], airspeed: float, tmp_path: Path
 ) -> None:
@@ -121,7 +147,8 @@ def test_a_two_state_file_imports_and_flies_on_along_its_last_velocities(tmp_pat
     (intruder,) = encounter.intruders
     assert intruder.track is not None and intruder.track.times_s[-1] == encounter.duration_s
     assert intruder.track.positions_ned[-1] == pytest.approx(
-        (2000.0 - 30.0 * encounter.duration_s, 20.0, -210.0), abs=1e-6)
+        (2000.0 - 30.0 * encounter.duration_s, 20.0, -210.0), abs=1e-6
+    )
     path = tmp_path / "short.toml"
     assert main(["import", str(NASA / "short.daa"), "--out", str(path)]) == 0
     out = tmp_path / "run"
@@ -138,8 +165,10 @@ def test_an_encounter_outside_the_envelope_imports_and_validate_and_run_refuse_i
     text = path.read_text()
     assert "airspeed_mps = 102.88" in text  # 200 knots, as the file gives it
     capsys.readouterr()
-    expected = (f"{path}: ownship.airspeed_mps: 102.8888888888889 m/s is outside the "
-                "ownship's 14.0..28.0 m/s (Aerosonde)")  # fmt: skip
+    expected = (
+        f"{path}: ownship.airspeed_mps: 102.8888888888889 m/s is outside the "
+        "ownship's 14.0..28.0 m/s (Aerosonde)"
+    )
     assert main(["validate", str(path)]) == 2
     (line,) = capsys.readouterr().err.strip().splitlines()
     assert line == f"wellclear: error: {expected}"
@@ -177,8 +206,13 @@ def daidalus() -> dict[str, list[list[str]]]:
     if shutil.which("java") is None or not JAR.is_file():
         pytest.skip(f"needs java and DAIDALUS's jar ({JAR})")
     files = sorted([*NASA.glob("*.daa"), *OURS.glob("*.daa")])
-    done = subprocess.run(["java", "-cp", str(JAR), str(DUMP), *map(str, files)],
-                          capture_output=True, text=True, timeout=300, check=True)  # fmt: skip
+    done = subprocess.run(
+        ["java", "-cp", str(JAR), str(DUMP), *map(str, files)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=True,
+    )
     out: dict[str, list[list[str]]] = {}
     for line in done.stdout.splitlines():
         file, *fields = line.split("\t")
@@ -187,8 +221,9 @@ def daidalus() -> dict[str, list[list[str]]]:
 
 
 @pytest.mark.slow  # starts Java (DAIDALUS's reader)
-@pytest.mark.parametrize("path", sorted([*NASA.glob("*.daa"), *OURS.glob("*.daa")]),
-                         ids=lambda p: p.name)  # fmt: skip
+@pytest.mark.parametrize(
+    "path", sorted([*NASA.glob("*.daa"), *OURS.glob("*.daa")]), ids=lambda p: p.name
+)
 def test_every_state_is_the_one_daidalus_reads(
     path: Path, daidalus: dict[str, list[list[str]]]
 ) -> None:

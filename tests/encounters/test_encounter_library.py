@@ -62,8 +62,9 @@ def test_library_conventions(enc: E.Encounter) -> None:
 def test_paper_scenario_is_the_spec() -> None:
     enc = E.load(E.library_file("paper-three-intruders"))
     assert enc.ownship.waypoints_ned == ((1500.0, 0.0, -200.0),)
-    starts = [(i.position_ned, round(math.degrees(i.heading_rad)), i.speed_mps)
-              for i in enc.intruders]  # fmt: skip
+    starts = [
+        (i.position_ned, round(math.degrees(i.heading_rad)), i.speed_mps) for i in enc.intruders
+    ]
     assert starts == [
         ((1000.0, 25.0, -225.0), 180, 41.0),
         ((500.0, 1000.0, -180.0), -90, 63.0),
@@ -95,9 +96,15 @@ def test_geometry_columns_of_a_scripted_multi_intruder() -> None:
     assert cols["n_intruders"] == 3 and cols["weight"] == 1.0
     assert cols["intruder_class"] == "small-uas"  # intruder 3, nominally under 1 m away
     assert set(cols) == {
-        "geom_t_cpa_s", "geom_hmd_m", "geom_vmd_m", "geom_approach_deg", "intruder_class",
-        "geom_vertical", "n_intruders", "weight",
-    }  # fmt: skip
+        "geom_t_cpa_s",
+        "geom_hmd_m",
+        "geom_vmd_m",
+        "geom_approach_deg",
+        "intruder_class",
+        "geom_vertical",
+        "n_intruders",
+        "weight",
+    }
 
 
 def test_an_encounter_without_intruders_is_valid_and_has_columns() -> None:

@@ -15,8 +15,9 @@ def test_export_maps_back_what_the_reader_maps() -> None:
     north = np.array([-20_000.0, 0.0, 1234.5, 30_000.0])
     east = np.array([15_000.0, 0.0, -987.6, -30_000.0])
     lat, lon = lat_lon_deg(north, east, (lat0, lon0, 120.0))
-    back_n, back_e = north_east_m(np.radians(lat), np.radians(lon), math.radians(lat0),
-                                  math.radians(lon0))
+    back_n, back_e = north_east_m(
+        np.radians(lat), np.radians(lon), math.radians(lat0), math.radians(lon0)
+    )
     np.testing.assert_allclose(back_n, north, atol=1e-6)
     np.testing.assert_allclose(back_e, east, atol=1e-6)
 

@@ -41,13 +41,20 @@ def _draw(model: MitllEncounterModel, index: int, seed: int = 5) -> tuple:
 
 
 def _integrated(v1: float, v2: float) -> float:
-    value, _ = integrate.quad(lambda a: abs(v1 - v2 * complex(math.cos(a), math.sin(a))),
-                              0.0, 2.0 * math.pi, epsabs=1e-12, epsrel=1e-12, limit=200)
+    value, _ = integrate.quad(
+        lambda a: abs(v1 - v2 * complex(math.cos(a), math.sin(a))),
+        0.0,
+        2.0 * math.pi,
+        epsabs=1e-12,
+        epsrel=1e-12,
+        limit=200,
+    )
     return float(value / (2.0 * math.pi))
 
 
-@pytest.mark.parametrize(("v1", "v2"), [(150 * FT_S, 100 * FT_S), (22.0, 60.0), (22.0, 22.0),
-                                        (5.0, 120.0), (40.0, 0.0)])
+@pytest.mark.parametrize(
+    ("v1", "v2"), [(150 * FT_S, 100 * FT_S), (22.0, 60.0), (22.0, 22.0), (5.0, 120.0), (40.0, 0.0)]
+)
 def test_mean_relative_speed_is_the_integral_over_uniform_heading(v1: float, v2: float) -> None:
     assert mean_relative_speed(v1, v2) == pytest.approx(_integrated(v1, v2), rel=1e-9)
     assert mean_relative_speed(v2, v1) == pytest.approx(mean_relative_speed(v1, v2), rel=1e-12)
@@ -110,8 +117,9 @@ BAD_SETTINGS = [
 ]
 
 
-@pytest.mark.parametrize(("text", "field", "problem"), BAD_SETTINGS,
-                         ids=[f for _, f, _ in BAD_SETTINGS])
+@pytest.mark.parametrize(
+    ("text", "field", "problem"), BAD_SETTINGS, ids=[f for _, f, _ in BAD_SETTINGS]
+)
 def test_a_bad_setting_is_one_line_naming_file_and_key(
     tmp_path: Path, text: str, field: str, problem: str
 ) -> None:
@@ -127,15 +135,18 @@ def test_a_bad_setting_is_one_line_naming_file_and_key(
 def test_a_parameter_file_by_path_relative_to_the_settings(tmp_path: Path) -> None:
     shutil.copy(vendored_path("uncor_1200code_v2p1"), tmp_path / "standard.txt")
     path = tmp_path / "mine.toml"
-    path.write_text('kind = "mitll"\nname = "mine"\nparameter_file = "standard.txt"\n'
-                    "[intruder]\naltitude_layer = 1\n")
+    path.write_text(
+        'kind = "mitll"\nname = "mine"\nparameter_file = "standard.txt"\n'
+        "[intruder]\naltitude_layer = 1\n"
+    )
     m = model_from_toml(path)
     assert isinstance(m, MitllEncounterModel)
     d = m.to_dict()
     assert d["name"] == "mine" and d["parameter_file"] == "standard.txt"
     assert d["parameter_shipped"] is False
-    assert d["sha256"] == hashlib.sha256(
-        vendored_path("uncor_1200code_v2p1").read_bytes()).hexdigest()
+    assert (
+        d["sha256"] == hashlib.sha256(vendored_path("uncor_1200code_v2p1").read_bytes()).hexdigest()
+    )
     enc = m.sample(np.random.default_rng(3))
     validate(enc)
     unknown = tmp_path / "k.toml"
@@ -169,17 +180,27 @@ def test_encounters_validate_and_the_geometry_is_what_the_tables_give(
             rel, vrel = pi[0] - po[0], vi[0, :2] - vo[0, :2]
             assert math.hypot(rel[0], rel[1]) == pytest.approx(d.hmd_m, abs=1e-6)
             assert -rel[2] == pytest.approx(d.vmd_m, abs=1e-6)
-            assert float(np.dot(rel[:2], vrel)) == pytest.approx(0.0, abs=1e-6 * np.linalg.norm(
-                vrel) + 1e-9)
+            assert float(np.dot(rel[:2], vrel)) == pytest.approx(
+                0.0, abs=1e-6 * np.linalg.norm(vrel) + 1e-9
+            )
             cross = vrel[0] * rel[1] - vrel[1] * rel[0]  # > 0: left of the relative velocity
             assert cross * d.side >= 0 or d.hmd_m < 1e-9
             # The written geometry is the nominal closest pass of the flown table.
-            found = closest_pass(enc.ownship, intr, wind, enc.duration_s,
-                                 (NMAC_VOLUME.horizontal_m, NMAC_VOLUME.vertical_m))
+            found = closest_pass(
+                enc.ownship,
+                intr,
+                wind,
+                enc.duration_s,
+                (NMAC_VOLUME.horizontal_m, NMAC_VOLUME.vertical_m),
+            )
             g = intr.geometry
             assert g is not None
             assert (g.t_cpa_s, g.hmd_m, g.vmd_m, g.approach_angle_deg) == (
-                found.t_cpa_s, found.hmd_m, found.vmd_m, found.approach_angle_deg)
+                found.t_cpa_s,
+                found.hmd_m,
+                found.vmd_m,
+                found.approach_angle_deg,
+            )
             if abs(g.t_cpa_s - d.t_cpa_s) < 2e-3:
                 assert g.hmd_m == pytest.approx(d.hmd_m, abs=0.01)
                 assert g.vmd_m == pytest.approx(d.vmd_m, abs=0.01)
@@ -191,8 +212,9 @@ def test_encounters_validate_and_the_geometry_is_what_the_tables_give(
             p0, _ = intr.states_at([0.0])
             h0 = math.hypot(*(p0[0, :2] - enc.ownship.position_ned[:2]))
             v0 = abs(p0[0, 2] - enc.ownship.position_ned[2])
-            assert not (h0 < s.min_initial_horizontal_ft * FT_M
-                        and v0 < s.min_initial_vertical_ft * FT_M)
+            assert not (
+                h0 < s.min_initial_horizontal_ft * FT_M and v0 < s.min_initial_vertical_ft * FT_M
+            )
         assert enc.geometry == enc.intruders[0].geometry
     # Only a track that turns back passes closer at another time.
     assert agree >= 0.9 * n
@@ -216,14 +238,21 @@ def test_the_minimum_initial_vertical_separation_is_its_own_setting() -> None:
     # vertical one decides alone (for the worst vmd the proposal could draw, so the tracks
     # kept climb or descend 150 ft more than vmd_max relative to the ownship by t_cpa).
     far = 1e6
-    keep = MitllEncounterModel(replace(MitllSettings(), min_initial_horizontal_ft=far,
-                                       min_initial_vertical_ft=150.0, vmd_max_ft=100.0))
+    keep = MitllEncounterModel(
+        replace(
+            MitllSettings(),
+            min_initial_horizontal_ft=far,
+            min_initial_vertical_ft=150.0,
+            vmd_max_ft=100.0,
+        )
+    )
     for i in range(6):
         enc, _ = _draw(keep, i)
         p0, _ = enc.intruders[0].states_at([0.0])
         assert abs(p0[0, 2] - enc.ownship.position_ned[2]) >= 150.0 * FT_M
-    refuse_all = replace(MitllSettings(), min_initial_horizontal_ft=far,
-                         min_initial_vertical_ft=far)
+    refuse_all = replace(
+        MitllSettings(), min_initial_horizontal_ft=far, min_initial_vertical_ft=far
+    )
     with pytest.raises(InputError, match="no valid intruder"):
         _draw(MitllEncounterModel(refuse_all), 0)
 
@@ -244,12 +273,16 @@ def test_the_weights_undo_the_proposal_exactly(model: MitllEncounterModel, low_f
     draws = np.array([model._miss(rng, low)[:3] for _ in range(n)])
     h, v, w = draws.T
     assert np.all((h >= 0) & (h <= hmd_max) & (v >= low) & (v <= vmd_max))
-    cells = [(0.0, s.core_hmd_ft * FT_M, max(low, -s.core_vmd_ft * FT_M),
-              s.core_vmd_ft * FT_M)]  # the core (the NMAC volume)
+    cells = [
+        (0.0, s.core_hmd_ft * FT_M, max(low, -s.core_vmd_ft * FT_M), s.core_vmd_ft * FT_M)
+    ]  # the core (the NMAC volume)
     edges_h = np.linspace(0.0, hmd_max, 4)
     edges_v = np.linspace(low, vmd_max, 4)
-    cells += [(a, b, c, d) for a, b in zip(edges_h[:-1], edges_h[1:], strict=True)
-              for c, d in zip(edges_v[:-1], edges_v[1:], strict=True)]
+    cells += [
+        (a, b, c, d)
+        for a, b in zip(edges_h[:-1], edges_h[1:], strict=True)
+        for c, d in zip(edges_v[:-1], edges_v[1:], strict=True)
+    ]
     for h0, h1, v0, v1 in cells + [(0.0, hmd_max, low, vmd_max)]:
         if v1 <= v0:
             continue
@@ -280,8 +313,9 @@ def test_heading_is_accepted_in_proportion_to_the_relative_speed(
     def speed(a: float) -> float:
         return abs(complex(math.cos(a), math.sin(a)) * 30.0 - complex(15.0, 15.0))
 
-    mass = np.array([integrate.quad(speed, a, b)[0] for a, b in zip(edges[:-1], edges[1:],
-                                                                     strict=True)])
+    mass = np.array(
+        [integrate.quad(speed, a, b)[0] for a, b in zip(edges[:-1], edges[1:], strict=True)]
+    )
     expected = counts.sum() * mass / mass.sum()
     assert sps.chisquare(counts, expected).pvalue > 1e-3
     # a uniform heading (no acceptance) is far from it

@@ -22,8 +22,14 @@ from encounters.mitll import (
 BAD_DIR = Path(__file__).resolve().parents[1] / "data" / "bad_mitll"
 SHARED_DIR = Path("/work/shared/data/mitll")
 STANDARD = "uncor_1200code_v2p1"
-SHIPPED = ("balloon_v1", "glider_v1", "uncor_1200code_v2p1", "uncor_1200exclude_fwse_v1p2",
-           "uncor_1200only_fwse_v1p2", "weatherballoon_v1")
+SHIPPED = (
+    "balloon_v1",
+    "glider_v1",
+    "uncor_1200code_v2p1",
+    "uncor_1200exclude_fwse_v1p2",
+    "uncor_1200only_fwse_v1p2",
+    "weatherballoon_v1",
+)
 
 # Broken copies of balloon_v1.txt (the smallest complete file): name -> (section, fragment).
 BAD = {
@@ -37,7 +43,7 @@ BAD = {
     "unknown-section.txt": ("comments", "unexpected section header (after resample_rates)"),
     "labels_initial-unquoted.txt": ("labels_initial", "not a quoted variable name"),
     "labels_initial-duplicate.txt": ("labels_initial", '"L" named twice'),
-    "labels_transition-unknown-variable.txt": ("labels_transition", 'no initial variable'),
+    "labels_transition-unknown-variable.txt": ("labels_transition", "no initial variable"),
     "labels_transition-missing-copy.txt": ("labels_transition", "copy but no (t) copy"),
     "G_initial-cycle.txt": ("G_initial", "a cycle: L -> \\dot h -> L"),
     "G_initial-entry-2.txt": ("G_initial", "entries must be 0 or 1"),
@@ -117,7 +123,14 @@ def test_the_standard_model_as_the_readme_describes_it() -> None:
     # fully connected in index order
     assert p.initial.parents == tuple(tuple(range(i)) for i in range(7))
     assert [t.shape for t in p.initial.counts if t is not None] == [
-        (1, 4), (4, 4), (16, 4), (64, 8), (512, 5), (2560, 7), (17920, 7)]
+        (1, 4),
+        (4, 4),
+        (16, 4),
+        (64, 8),
+        (512, 5),
+        (2560, 7),
+        (17920, 7),
+    ]
     assert p.transition.labels[7:] == ("\\dot v(t+1)", "\\dot h(t+1)", "\\dot \\psi(t+1)")
     assert p.temporal_map == ((4, 7), (5, 8), (6, 9))
     assert p.initial_of == (0, 1, 2, 3, 4, 5, 6, 4, 5, 6)
@@ -127,7 +140,12 @@ def test_the_standard_model_as_the_readme_describes_it() -> None:
     assert sum(a * b for a, b in shapes) == 74_480
     names = p.transition.labels
     assert [names[q] for q in p.transition.parents[8]] == [
-        "A", "L", "\\dot v(t)", "\\dot h(t)", "\\dot \\psi(t)"]
+        "A",
+        "L",
+        "\\dot v(t)",
+        "\\dot h(t)",
+        "\\dot \\psi(t)",
+    ]
     assert all(t is None for t in p.transition.counts[:7])
     assert {float(t.sum()) for t in p.initial.counts if t is not None} == {486_848_502.0}
     assert p.boundaries[0] is None and p.boundaries[1] is None and p.boundaries[3] is not None
@@ -177,8 +195,7 @@ def _write(tmp_path: Path, name: str, text: str) -> Path:
 
 
 @pytest.mark.parametrize("fraction", [0.3, 0.9, 0.99])
-def test_a_truncated_copy_of_the_standard_model_is_refused(tmp_path: Path,
-                                                           fraction: float) -> None:
+def test_a_truncated_copy_of_the_standard_model_is_refused(tmp_path: Path, fraction: float) -> None:
     text = vendored_path(STANDARD).read_text()
     path = _write(tmp_path, "cut.txt", text[: int(len(text) * fraction)])
     # 30 % is inside N_initial's line, 90 % inside N_transition's, 99 % too

@@ -68,13 +68,14 @@ def test_marginals_of_every_shipped_model(name: str) -> None:
     frame = model.sample_initial(100_000, np.random.default_rng(2))
     assert list(frame.columns) == list(model.labels)
     for label in model.labels:
-        observed = np.bincount(bins_of(model, label, frame[label]),
-                               minlength=model.params.initial.r[model.labels.index(label)])
+        observed = np.bincount(
+            bins_of(model, label, frame[label]),
+            minlength=model.params.initial.r[model.labels.index(label)],
+        )
         assert chi2_p(observed, table(model, label).sum(axis=0)) > P_MIN, label
 
 
-def test_marginals_of_the_standard_model(standard: BayesNetModel,
-                                         initial: pd.DataFrame) -> None:
+def test_marginals_of_the_standard_model(standard: BayesNetModel, initial: pd.DataFrame) -> None:
     for label in standard.labels:
         r = standard.params.initial.r[standard.labels.index(label)]
         observed = np.bincount(bins_of(standard, label, initial[label]), minlength=r)
@@ -90,8 +91,9 @@ def test_marginals_of_the_standard_model(standard: BayesNetModel,
 
 
 @pytest.mark.parametrize("child", ["v", "\\dot v", "\\dot h"])
-def test_joints_of_the_standard_model(standard: BayesNetModel, initial: pd.DataFrame,
-                                      child: str) -> None:
+def test_joints_of_the_standard_model(
+    standard: BayesNetModel, initial: pd.DataFrame, child: str
+) -> None:
     """The network is fully connected, so a child's table, normalised, is the joint of the
     child and every variable before it: configuration = sum of bins, first variable fastest."""
     i = standard.labels.index(child)
@@ -125,8 +127,9 @@ def test_fixed_bins_condition_exactly(standard: BayesNetModel) -> None:
 
     frame = standard.sample_initial(100_000, rng, fixed={"v": 5})
     assert ((frame["v"] >= 120) & (frame["v"] <= 140)).all()
-    config = ((frame["G"] - 1) + 4 * (frame["A"] - 1)
-              + 16 * bins_of(standard, "L", frame["L"])).to_numpy()
+    config = (
+        (frame["G"] - 1) + 4 * (frame["A"] - 1) + 16 * bins_of(standard, "L", frame["L"])
+    ).to_numpy()
     observed_gal = np.bincount(config, minlength=64)
     assert chi2_p(observed_gal, table(standard, "v")[:, 4]) > P_MIN
     vdot = table(standard, "\\dot v")  # rows G + 4A + 16L + 64v
@@ -169,7 +172,8 @@ def test_the_dirichlet_pseudo_count() -> None:
 
 
 def test_dequantisation_uniform_in_the_bin_and_exactly_zero_in_the_zero_bin(
-        standard: BayesNetModel, initial: pd.DataFrame) -> None:
+    standard: BayesNetModel, initial: pd.DataFrame
+) -> None:
     for label in ("L", "v", "\\dot v", "\\dot h", "\\dot \\psi"):
         i = standard.labels.index(label)
         edges = standard.params.boundaries[i]
@@ -187,19 +191,25 @@ def test_dequantisation_uniform_in_the_bin_and_exactly_zero_in_the_zero_bin(
 
 # -- dynamic network --------------------------------------------------------------------------
 
-START = {"G": 1, "A": 4, "L": 2000.0, "v": 100.0, "\\dot v": 0.0, "\\dot h": 0.0,
-         "\\dot \\psi": 3.0}
+START = {
+    "G": 1,
+    "A": 4,
+    "L": 2000.0,
+    "v": 100.0,
+    "\\dot v": 0.0,
+    "\\dot h": 0.0,
+    "\\dot \\psi": 3.0,
+}
 
 
 @pytest.fixture(scope="module")
 def two_steps(standard: BayesNetModel) -> tuple[dict[str, npt.NDArray[np.int16]], int]:
-    tracks = standard.sample_tracks(200_000, 2, np.random.default_rng(5), start=START,
-                                    limits=False)
+    tracks = standard.sample_tracks(200_000, 2, np.random.default_rng(5), start=START, limits=False)
     return tracks.bins, len(tracks)
 
 
 def test_one_step_from_a_fixed_start_follows_the_counts_column(
-        standard: BayesNetModel, two_steps: tuple[dict[str, npt.NDArray[np.int16]], int]
+    standard: BayesNetModel, two_steps: tuple[dict[str, npt.NDArray[np.int16]], int]
 ) -> None:
     bins, _ = two_steps
     s0 = start_state(standard, START)
@@ -209,7 +219,7 @@ def test_one_step_from_a_fixed_start_follows_the_counts_column(
 
 
 def test_two_steps_on_are_a_markov_chain_not_the_fast_path(
-        standard: BayesNetModel, two_steps: tuple[dict[str, npt.NDArray[np.int16]], int]
+    standard: BayesNetModel, two_steps: tuple[dict[str, npt.NDArray[np.int16]], int]
 ) -> None:
     """Two steps: sum over the first step's states of its probability times the next step
     from there. The published fast path would give the first step's column again."""
@@ -225,8 +235,7 @@ def test_one_step_of_the_glider_draws_next_step_parents_first() -> None:
     """The glider's \\dot v(t+1) has \\dot h(t+1) and \\dot \\psi(t+1) as parents."""
     glider = vendored("glider_v1")
     start = {"L": 2000.0, "v": 40.0, "\\dot v": 0.3, "\\dot h": -300.0, "\\dot \\psi": 5.0}
-    tracks = glider.sample_tracks(100_000, 1, np.random.default_rng(6), start=start,
-                                  limits=False)
+    tracks = glider.sample_tracks(100_000, 1, np.random.default_rng(6), start=start, limits=False)
     s0 = start_state(glider, start)
     assert compare(observed_joint(glider, tracks.bins, 1), step_joint(glider, s0))[0] > P_MIN
 
@@ -274,10 +283,10 @@ def test_a_track_frame_and_its_start(standard: BayesNetModel) -> None:
     assert (track["G"] == 1).all() and (track["A"] == 4).all()
     for label, value in START.items():
         assert track[label].iloc[0] == value
-    np.testing.assert_allclose(np.diff(track["L"]), track["\\dot h"].iloc[:-1] / 60.0,
-                               rtol=0, atol=1e-9)
-    np.testing.assert_allclose(np.diff(track["v"]), track["\\dot v"].iloc[:-1], rtol=0,
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        np.diff(track["L"]), track["\\dot h"].iloc[:-1] / 60.0, rtol=0, atol=1e-9
+    )
+    np.testing.assert_allclose(np.diff(track["v"]), track["\\dot v"].iloc[:-1], rtol=0, atol=1e-9)
     partial = standard.sample_initial(5, np.random.default_rng(9), fixed={"L": 2})
     assert ((partial["L"] >= 1200) & (partial["L"] <= 3000)).all()
     with pytest.raises(InputError, match="outside the model's range"):
@@ -289,8 +298,7 @@ def test_a_track_frame_and_its_start(standard: BayesNetModel) -> None:
     slow = standard.sample_track(10, np.random.default_rng(9), start={"v": 20.0}, limits=False)
     assert slow["v"].iloc[0] == 20.0
     with pytest.raises(InputError, match="left the limits"):  # decelerates below 30 kt
-        standard.sample_tracks(5, 60, np.random.default_rng(9),
-                               start={"v": 30.5, "\\dot v": -1.5})
+        standard.sample_tracks(5, 60, np.random.default_rng(9), start={"v": 30.5, "\\dot v": -1.5})
     empty = standard.sample_tracks(0, 10, np.random.default_rng(9))
     assert len(empty) == 0 and empty.values["L"].shape == (0, 11)
 
@@ -307,16 +315,24 @@ def test_the_same_seed_gives_the_same_tracks(standard: BayesNetModel) -> None:
 
 def test_track_from_rates_turns_on_a_circle_and_climbs() -> None:
     n_steps, speed, omega, dt = 200, 20.0, 0.1, 1.0
-    ned = track_from_rates(300.0, speed, 0.5, np.zeros((1, n_steps + 1)),
-                           np.full((1, n_steps + 1), 2.0), np.full((1, n_steps + 1), omega))
+    ned = track_from_rates(
+        300.0,
+        speed,
+        0.5,
+        np.zeros((1, n_steps + 1)),
+        np.full((1, n_steps + 1), 2.0),
+        np.full((1, n_steps + 1), omega),
+    )
     xy = ned.position_ned_m[0, :, :2]
     np.testing.assert_allclose(np.linalg.norm(np.diff(xy, axis=0), axis=1), speed * dt)
     (ax, ay), (bx, by), (cx, cy) = xy[:3]
     d = 2 * (ax * (by - cy) + bx * (cy - ay) + cx * (ay - by))
-    ux = ((ax**2 + ay**2) * (by - cy) + (bx**2 + by**2) * (cy - ay)
-          + (cx**2 + cy**2) * (ay - by)) / d
-    uy = ((ax**2 + ay**2) * (cx - bx) + (bx**2 + by**2) * (ax - cx)
-          + (cx**2 + cy**2) * (bx - ax)) / d
+    ux = (
+        (ax**2 + ay**2) * (by - cy) + (bx**2 + by**2) * (cy - ay) + (cx**2 + cy**2) * (ay - by)
+    ) / d
+    uy = (
+        (ax**2 + ay**2) * (cx - bx) + (bx**2 + by**2) * (ax - cx) + (cx**2 + cy**2) * (bx - ax)
+    ) / d
     radius = speed * dt / (2 * math.sin(omega * dt / 2))
     np.testing.assert_allclose(np.hypot(xy[:, 0] - ux, xy[:, 1] - uy), radius, rtol=1e-9)
     # a right turn from heading 0.5 rad: the centre lies to the right of the first chord
@@ -325,8 +341,9 @@ def test_track_from_rates_turns_on_a_circle_and_climbs() -> None:
     np.testing.assert_allclose(ned.position_ned_m[0, :, 2], -(300.0 + 2.0 * np.arange(201)))
     assert np.all((ned.heading_rad >= -math.pi) & (ned.heading_rad < math.pi))
     assert ned.heading_rad[0, 0] == 0.5
-    straight = track_from_rates(0.0, 10.0, 0.0, np.full((1, 11), 1.0), np.zeros((1, 11)),
-                                np.zeros((1, 11)))
+    straight = track_from_rates(
+        0.0, 10.0, 0.0, np.full((1, 11), 1.0), np.zeros((1, 11)), np.zeros((1, 11))
+    )
     np.testing.assert_allclose(straight.speed_mps[0], 10.0 + np.arange(11))
     np.testing.assert_allclose(straight.position_ned_m[0, -1], [145.0, 0.0, 0.0])
 
@@ -335,16 +352,25 @@ def test_tracks_in_si_agree_with_the_file_units(standard: BayesNetModel) -> None
     tracks = standard.sample_tracks(50, 120, np.random.default_rng(12))
     heading = np.linspace(-3, 3, 50)
     ned = tracks.to_ned(heading)
-    np.testing.assert_allclose(-ned.position_ned_m[:, :, 2], tracks.values["L"] * 0.3048,
-                               rtol=1e-12)
+    np.testing.assert_allclose(
+        -ned.position_ned_m[:, :, 2], tracks.values["L"] * 0.3048, rtol=1e-12
+    )
     np.testing.assert_allclose(ned.speed_mps, tracks.values["v"] * 1852 / 3600, rtol=1e-12)
     np.testing.assert_allclose(ned.turn_rate_rad_s, np.radians(tracks.values["\\dot \\psi"]))
     np.testing.assert_allclose(ned.heading_rad[:, 0], heading)
     step = np.linalg.norm(np.diff(ned.position_ned_m[:, :, :2], axis=1), axis=2)
     np.testing.assert_allclose(step, ned.speed_mps[:, :-1], rtol=1e-9)
     si = to_si(tracks.frame(0))
-    assert list(si.columns) == ["t_s", "G", "A", "altitude_m", "airspeed_mps",
-                                "acceleration_mps2", "vertical_rate_mps", "turn_rate_rad_s"]
+    assert list(si.columns) == [
+        "t_s",
+        "G",
+        "A",
+        "altitude_m",
+        "airspeed_mps",
+        "acceleration_mps2",
+        "vertical_rate_mps",
+        "turn_rate_rad_s",
+    ]
     np.testing.assert_allclose(si["vertical_rate_mps"], tracks.frame(0)["\\dot h"] * 0.00508)
     assert UNITS["\\dot \\psi"].file_unit == "deg/s"
 
@@ -379,12 +405,10 @@ def test_a_transition_column_without_counts_keeps_the_bin(standard: BayesNetMode
     tr = standard.params.transition
     j = tr.index("\\dot v(t+1)")
     bins = {"L": 1, "v": 4, "\\dot v(t)": 4, "\\dot h(t)": 4, "\\dot \\psi(t)": 0}  # 0-based
-    config = sum(bins[tr.labels[q]] * s for q, s in zip(tr.parents[j], tr.strides(j),
-                                                         strict=True))
+    config = sum(bins[tr.labels[q]] * s for q, s in zip(tr.parents[j], tr.strides(j), strict=True))
     counts = tr.counts[j]
     assert counts is not None and counts[config].sum() == 0
     start = {"L": 2000.0, "v": 130.0, "\\dot v": 1.5, "\\dot h": 500.0, "\\dot \\psi": -7.0}
-    tracks = standard.sample_tracks(300, 1, np.random.default_rng(15), start=start,
-                                    limits=False)
+    tracks = standard.sample_tracks(300, 1, np.random.default_rng(15), start=start, limits=False)
     assert np.all(tracks.bins["\\dot v"][:, 1] == 5)
     assert tracks.empty_columns >= 300

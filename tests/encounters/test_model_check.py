@@ -83,8 +83,9 @@ class _Invalid(_Wrapped):
     def sample(self, rng: np.random.Generator, *, encounter_id: str | None = None) -> Encounter:
         enc = super().sample(rng, encounter_id=encounter_id)
         n, e, _ = enc.ownship.position_ned
-        return dataclasses.replace(enc, ownship=dataclasses.replace(enc.ownship,
-                                                                    position_ned=(n, e, 10.0)))
+        return dataclasses.replace(
+            enc, ownship=dataclasses.replace(enc.ownship, position_ned=(n, e, 10.0))
+        )
 
 
 class _ForgetfulRecord(_Wrapped):
@@ -103,15 +104,19 @@ class _NotJson(_Wrapped):
         return {**super().to_dict(), "weight": float("nan")}
 
 
-@pytest.mark.parametrize(("model", "problem"), [
-    (_Drifting(), "a second draw differs"),
-    (_GlobalNumpy(), "global random state"),
-    (_GlobalRandom(), "global random state"),
-    (_Constant(), "gave the same encounter"),
-    (_Invalid(), "does not validate"),
-    (_ForgetfulRecord(), "the model rebuilt from to_dict samples another encounter"),
-    (_NotJson(), "to_dict is not JSON"),
-], ids=lambda v: type(v).__name__ if not isinstance(v, str) else "")
+@pytest.mark.parametrize(
+    ("model", "problem"),
+    [
+        (_Drifting(), "a second draw differs"),
+        (_GlobalNumpy(), "global random state"),
+        (_GlobalRandom(), "global random state"),
+        (_Constant(), "gave the same encounter"),
+        (_Invalid(), "does not validate"),
+        (_ForgetfulRecord(), "the model rebuilt from to_dict samples another encounter"),
+        (_NotJson(), "to_dict is not JSON"),
+    ],
+    ids=lambda v: type(v).__name__ if not isinstance(v, str) else "",
+)
 def test_a_model_breaking_the_contract_is_caught(model: _Wrapped, problem: str) -> None:
     problems = check_model(model)
     assert problems and all(isinstance(p, str) for p in problems)

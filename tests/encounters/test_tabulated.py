@@ -196,8 +196,11 @@ def test_vectorised_over_many_times_in_any_order() -> None:
 
 
 def test_start_state_is_the_first_row() -> None:
-    track = StateTable((0.0, 10.0), ((5.0, 6.0, -100.0), (5.0, 306.0, -120.0)),
-                       ((0.0, 30.0, -2.0), (0.0, 30.0, -2.0)))  # fmt: skip
+    track = StateTable(
+        (0.0, 10.0),
+        ((5.0, 6.0, -100.0), (5.0, 306.0, -120.0)),
+        ((0.0, 30.0, -2.0), (0.0, 30.0, -2.0)),
+    )
     spec = tabulated(track)
     assert spec.position_ned == (5.0, 6.0, -100.0)
     assert spec.heading_rad == pytest.approx(math.pi / 2, abs=1e-15)
@@ -295,8 +298,9 @@ def _refused(enc: E.Encounter) -> E.InputError:
 
 
 def test_validation_of_tracks_built_in_python() -> None:
-    track = StateTable.from_rates((1500.0, 0.0, -200.0), math.pi, 30.0, [0.0] * 130, [0.0] * 130,
-                                  [0.0] * 131)  # fmt: skip
+    track = StateTable.from_rates(
+        (1500.0, 0.0, -200.0), math.pi, 30.0, [0.0] * 130, [0.0] * 130, [0.0] * 131
+    )
     enc = _tracked_encounter(track)
     E.validate(enc)
     intr = enc.intruders[0]
@@ -307,8 +311,13 @@ def test_validation_of_tracks_built_in_python() -> None:
 
     err = _refused(with_track(velocities_ned=tab.velocities_ned[:-1]))
     assert err.field == "intruders[0].track.rows" and "unequal length" in err.problem
-    err = _refused(with_track(times_s=(0.0,), positions_ned=tab.positions_ned[:1],
-                              velocities_ned=tab.velocities_ned[:1]))  # fmt: skip
+    err = _refused(
+        with_track(
+            times_s=(0.0,),
+            positions_ned=tab.positions_ned[:1],
+            velocities_ned=tab.velocities_ned[:1],
+        )
+    )
     assert err.field == "intruders[0].track.rows" and "at least 2 rows" in err.problem
     nan_row = (tab.positions_ned[5][0], math.nan, tab.positions_ned[5][2])
     err = _refused(

@@ -34,8 +34,9 @@ class Gate:
         env["WELLCLEAR_TEST_GATE"] = f"{self.folder}:{self.k}:{self.run}:{when}"
         return env
 
-    def reached(self, proc: subprocess.Popen[str] | subprocess.Popen[bytes],
-                timeout_s: float = 600.0) -> tuple[int, str]:  # fmt: skip
+    def reached(
+        self, proc: subprocess.Popen[str] | subprocess.Popen[bytes], timeout_s: float = 600.0
+    ) -> tuple[int, str]:
         """Waits until a process of the command stored its K-th part: (its pid, the part)."""
         deadline = time.monotonic() + timeout_s
         while not select.select([self._reached], [], [], 0.5)[0]:

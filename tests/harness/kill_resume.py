@@ -51,9 +51,11 @@ class Tally:
 
     def line(self) -> str:
         ways = ", ".join(f"{k} {v}" for k, v in sorted(self.ways.items()))
-        return (f"{self.kills} kills ({ways}); stored after each: {self.stored_after_kill}; "
-                f"{self.runs} runs; stragglers killed: {self.stragglers_killed}; ended before "
-                f"the kill: {self.ended_before_kill}")  # fmt: skip
+        return (
+            f"{self.kills} kills ({ways}); stored after each: {self.stored_after_kill}; "
+            f"{self.runs} runs; stragglers killed: {self.stragglers_killed}; ended before "
+            f"the kill: {self.ended_before_kill}"
+        )
 
 
 def _descendants(pid: int) -> list[psutil.Process]:
@@ -86,8 +88,9 @@ def kill_and_resume(
         cmd = [sys.executable, "-m", "harness.cli", *argv, *(["--resume"] if i else [])]
         log = work / f"run-{i}.log"
         with log.open("w") as out:
-            proc = subprocess.Popen(cmd, env=gate.env(env), stdout=out, stderr=out,
-                                    start_new_session=True)  # fmt: skip
+            proc = subprocess.Popen(
+                cmd, env=gate.env(env), stdout=out, stderr=out, start_new_session=True
+            )
         tally.runs += 1
         family: list[psutil.Process] = []
         try:
@@ -142,10 +145,26 @@ def moto_env() -> Iterator[dict[str, str]]:
         yield env
 
 
-def _batch_argv(model: Path, n: int, out: str, workers: int, extra: list[str],
-                chunk: int = 1) -> list[str]:  # fmt: skip
-    return ["batch", "--model", str(model), "--n", str(n), "--seed", str(SEED), "--out", out,
-            "--workers", str(workers), "--chunk", str(chunk), "--no-progress", *extra]  # fmt: skip
+def _batch_argv(
+    model: Path, n: int, out: str, workers: int, extra: list[str], chunk: int = 1
+) -> list[str]:
+    return [
+        "batch",
+        "--model",
+        str(model),
+        "--n",
+        str(n),
+        "--seed",
+        str(SEED),
+        "--out",
+        out,
+        "--workers",
+        str(workers),
+        "--chunk",
+        str(chunk),
+        "--no-progress",
+        *extra,
+    ]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -155,8 +174,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--store", choices=("local", "s3"), default="local")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--rng", type=int, default=1, help="seed of the kills' randomness")
-    parser.add_argument("--reference", type=Path, help="an uninterrupted batch of the same "
-                        "--n, flown before (else flown here)")  # fmt: skip
+    parser.add_argument(
+        "--reference",
+        type=Path,
+        help="an uninterrupted batch of the same --n, flown before (else flown here)",
+    )
     args = parser.parse_args(argv)
     from reports.rundir.store import RunStore
 
@@ -168,29 +190,46 @@ def main(argv: list[str] | None = None) -> int:
         reference = args.reference or work / "reference"
         if args.reference is None:
             t0 = time.monotonic()
-            done = subprocess.run([sys.executable, "-m", "harness.cli",
-                                   *_batch_argv(model, args.n, str(reference), args.workers, [])],
-                                  env=env, capture_output=True, text=True)  # fmt: skip
+            done = subprocess.run(
+                [
+                    sys.executable,
+                    "-m",
+                    "harness.cli",
+                    *_batch_argv(model, args.n, str(reference), args.workers, []),
+                ],
+                env=env,
+                capture_output=True,
+                text=True,
+            )
             assert done.returncode == 0, done.stderr
             print(f"reference: {args.n} encounters in {time.monotonic() - t0:.0f} s", flush=True)
         out = str(work / "killed") if args.store == "local" else f"s3://{BUCKET}/killed"
         extra = ["--cluster", "local"] if args.store == "s3" else []
         run = _batch_argv(model, args.n, out, args.workers, extra)
         t0 = time.monotonic()
-        tally = kill_and_resume(run, env, work, args.kills,
-                                k_max=args.n // ((args.kills + 1) * args.workers),
-                                stored=lambda: RunStore(out).stored_indices(),
-                                rng=random.Random(args.rng))  # fmt: skip
+        tally = kill_and_resume(
+            run,
+            env,
+            work,
+            args.kills,
+            k_max=args.n // ((args.kills + 1) * args.workers),
+            stored=lambda: RunStore(out).stored_indices(),
+            rng=random.Random(args.rng),
+        )
         rows, ref = RunStore(out).read_rows(), RunStore(reference).read_rows()
         equal = comparable(rows).equals(comparable(ref))
         tracks = len(RunStore(out).read_tracks()) == len(RunStore(reference).read_tracks())
         lost = len(set(ref["batch_index"]) - set(rows["batch_index"]))
         differ = _differing(rows, ref)
-    print(f"{args.store}: {args.n} encounters, {tally.line()}; "
-          f"{time.monotonic() - t0:.0f} s killed and resumed ({time.monotonic() - started:.0f} s "
-          f"in all)")  # fmt: skip
-    print(f"rows equal the uninterrupted batch's: {equal}; tracks as many: {tracks}; encounters "
-          f"lost: {lost}; encounters whose rows differ: {differ}")  # fmt: skip
+    print(
+        f"{args.store}: {args.n} encounters, {tally.line()}; "
+        f"{time.monotonic() - t0:.0f} s killed and resumed ({time.monotonic() - started:.0f} s "
+        f"in all)"
+    )
+    print(
+        f"rows equal the uninterrupted batch's: {equal}; tracks as many: {tracks}; encounters "
+        f"lost: {lost}; encounters whose rows differ: {differ}"
+    )
     return 0 if equal and tracks and tally.kills == args.kills else 1
 
 

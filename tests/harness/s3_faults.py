@@ -26,8 +26,10 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from typing import Any
 
 KINDS = ("503 SlowDown", "500 InternalError", "reset", "slow")
-XML = ('<?xml version="1.0" encoding="UTF-8"?>\n<Error><Code>{code}</Code><Message>{message}'
-       "</Message><RequestId>fault</RequestId></Error>")  # fmt: skip
+XML = (
+    '<?xml version="1.0" encoding="UTF-8"?>\n<Error><Code>{code}</Code><Message>{message}'
+    "</Message><RequestId>fault</RequestId></Error>"
+)
 HOP = {"connection", "keep-alive", "transfer-encoding", "proxy-connection", "upgrade"}
 
 
@@ -156,11 +158,17 @@ def moto_server(bucket: str) -> Iterator[dict[str, str]]:
     with open(os.devnull, "w") as log:
         server = subprocess.Popen(
             [sys.executable, "-m", "moto.server", "-H", "127.0.0.1", "-p", str(port)],
-            stdout=log, stderr=log, start_new_session=True,
-        )  # fmt: skip
-    env = {**os.environ, "AWS_ACCESS_KEY_ID": "wellclear-test-key",
-           "AWS_SECRET_ACCESS_KEY": "not-a-real-secret", "AWS_DEFAULT_REGION": "us-east-1",
-           "AWS_ENDPOINT_URL": f"http://127.0.0.1:{port}"}  # fmt: skip
+            stdout=log,
+            stderr=log,
+            start_new_session=True,
+        )
+    env = {
+        **os.environ,
+        "AWS_ACCESS_KEY_ID": "wellclear-test-key",
+        "AWS_SECRET_ACCESS_KEY": "not-a-real-secret",
+        "AWS_DEFAULT_REGION": "us-east-1",
+        "AWS_ENDPOINT_URL": f"http://127.0.0.1:{port}",
+    }
     saved = {k: os.environ.get(k) for k in env if k.startswith("AWS_")}
     try:
         deadline = time.monotonic() + 60

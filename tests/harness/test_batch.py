@@ -87,9 +87,13 @@ def test_batch_outputs_and_manifest(reference: Path, model_file: Path) -> None:
     loop = manifest["spec"]["loop"]
     flown = loop.pop("equipages")  # each flown equipage's label and source (the registry's)
     assert loop == json.loads(json.dumps(LoopConfig().to_dict()))
-    assert flown == {"none": {"label": "unequipped", "source": "built-in"},
-                     "local-level": {"label": "the local-level path planner of Sahawneh & "
-                                     "Beard (2017)", "source": "built-in"}}
+    assert flown == {
+        "none": {"label": "unequipped", "source": "built-in"},
+        "local-level": {
+            "label": "the local-level path planner of Sahawneh & Beard (2017)",
+            "source": "built-in",
+        },
+    }
     assert set(manifest["versions"]) >= {"wellclear", "jsbsim", "numpy", "python"}
     summary = json.loads((reference / "summary.json").read_text())
     assert summary["n_encounters"] == N
@@ -126,9 +130,24 @@ def test_dask_scheduler_gives_the_local_pool_rows(
     ) as cluster:
         address = cluster.scheduler_address
         assert address.startswith("tcp://127.0.0.1:")
-        code = cli_main(["batch", "--model", str(model_file), "--n", str(N), "--seed", str(SEED),
-                         "--out", str(out), "--scheduler", address, "--chunk", "1",
-                         "--no-progress"])  # fmt: skip
+        code = cli_main(
+            [
+                "batch",
+                "--model",
+                str(model_file),
+                "--n",
+                str(N),
+                "--seed",
+                str(SEED),
+                "--out",
+                str(out),
+                "--scheduler",
+                address,
+                "--chunk",
+                "1",
+                "--no-progress",
+            ]
+        )
         assert code == 0
         with Client(address) as client:
             pids = set(client.run(os.getpid).values())
@@ -170,8 +189,7 @@ def test_sigkill_then_resume_equals_uninterrupted(
     # whatever the load (the gate the lock tests ran 50 times in a row under two busy loops;
     # this test itself was run twice: docs/faults.md).
     gate = Gate(tmp_path / "gate", 2)
-    proc = subprocess.Popen(cmd, start_new_session=True, stderr=subprocess.DEVNULL,
-                            env=gate.env())  # fmt: skip
+    proc = subprocess.Popen(cmd, start_new_session=True, stderr=subprocess.DEVNULL, env=gate.env())
     gate.reached(proc)
     workers = psutil.Process(proc.pid).children(recursive=True)
     os.kill(proc.pid, signal.SIGKILL)  # the driver, mid-batch
@@ -200,11 +218,30 @@ def test_ctrl_c_or_sigterm_stops_cleanly_keeps_what_is_done_and_resumes(
     exactly 1 stored, the same one line, nothing half-written, the lock released; the resume
     gives the uninterrupted batch's rows."""
     out = tmp_path / "interrupted"
-    args = ["batch", "--model", str(model_file), "--n", str(N), "--seed", str(SEED), "--out",
-            str(out), "--no-progress", "--workers", "1", "--chunk", "1"]  # fmt: skip
+    args = [
+        "batch",
+        "--model",
+        str(model_file),
+        "--n",
+        str(N),
+        "--seed",
+        str(SEED),
+        "--out",
+        str(out),
+        "--no-progress",
+        "--workers",
+        "1",
+        "--chunk",
+        "1",
+    ]
     gate = Gate(tmp_path / "gate", 1)
-    proc = subprocess.Popen([sys.executable, "-m", "harness.cli", *args], env=gate.env(),
-                            start_new_session=True, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "harness.cli", *args],
+        env=gate.env(),
+        start_new_session=True,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     gate.reached(proc)
     os.killpg(proc.pid, sig)  # what Ctrl-C in a terminal does: the whole group
     _, err = proc.communicate(timeout=60)
@@ -222,8 +259,9 @@ def test_ctrl_c_or_sigterm_stops_cleanly_keeps_what_is_done_and_resumes(
     assert store.read_rows()["status"].notna().all()
     again = wellclear(*args[1:], "--resume")
     assert again.returncode == 0, again.stderr
-    pd.testing.assert_frame_equal(comparable(RunStore(out).read_rows()),
-                                  comparable(RunStore(reference).read_rows()))  # fmt: skip
+    pd.testing.assert_frame_equal(
+        comparable(RunStore(out).read_rows()), comparable(RunStore(reference).read_rows())
+    )
     assert len(RunStore(out).read_tracks()) == len(RunStore(reference).read_tracks())
 
 

@@ -32,8 +32,11 @@ def test_each_shipped_config_is_named_and_a_changed_one_is_its_own() -> None:
         if loop == _stored(LoopConfig()):  # a shipped file of the defaults is named as them
             assert config_record(loop)["kind"] == "defaults"
             continue
-        assert config_record(loop) == {"kind": "shipped", "name": name,
-                                       "defaults": _stored(LoopConfig())}
+        assert config_record(loop) == {
+            "kind": "shipped",
+            "name": name,
+            "defaults": _stored(LoopConfig()),
+        }
         named.append(name)
     assert "noisy-adsb" in named
     own = _stored(load_loop_config("noisy-adsb"))

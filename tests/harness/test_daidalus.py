@@ -65,8 +65,9 @@ def _head_on(t: float, gap_m: float, measured: float | None = None) -> Observati
     return Observation("i1", at, (north, -15.0, -210.0), (-30.0, 0.0, 0.0))
 
 
-def _planner(configuration: str = "sUAS", maneuver: str = "horizontal",
-             aircraft: str = "aerosonde") -> DaidalusPlanner:
+def _planner(
+    configuration: str = "sUAS", maneuver: str = "horizontal", aircraft: str = "aerosonde"
+) -> DaidalusPlanner:
     loop = LoopConfig().flying(load_aircraft(aircraft))
     return build_daidalus(DaidalusSettings(configuration, maneuver), loop)
 
@@ -119,12 +120,14 @@ def test_the_kinematics_are_the_flown_aircrafts(aircraft: str) -> None:
     daa = _started(_planner(aircraft=aircraft))
     assert daa.getBankAngle() == pytest.approx(limits.bank_rad)
     assert daa.getTurnRate() == 0.0  # DAIDALUS takes one of them
-    assert daa.getVerticalRate() == pytest.approx(min(limits.climb_rate_mps,
-                                                      limits.descent_rate_mps))
+    assert daa.getVerticalRate() == pytest.approx(
+        min(limits.climb_rate_mps, limits.descent_rate_mps)
+    )
     assert daa.getMaxVerticalSpeed() == pytest.approx(limits.climb_rate_mps)
     assert daa.getMinVerticalSpeed() == pytest.approx(-limits.descent_rate_mps)
     assert daa.getVerticalAcceleration() == pytest.approx(
-        9.80665 * (1 / math.cos(limits.bank_rad) - 1))
+        9.80665 * (1 / math.cos(limits.bank_rad) - 1)
+    )
     assert daa.getHorizontalAcceleration() == 0.0
 
 
@@ -166,8 +169,11 @@ def test_pyproject_ships_the_jar_its_licence_and_the_configurations() -> None:
 
 def test_a_configuration_path_is_read(tmp_path: Path) -> None:
     own = tmp_path / "mine.conf"
-    own.write_text((dd.CONFIGURATION_DIR / "sUAS.conf").read_text().replace(
-        "sUAS_WC_det_1_WCV_DTHR = 2000.0 [ft]", "sUAS_WC_det_1_WCV_DTHR = 3000.0 [ft]"))
+    own.write_text(
+        (dd.CONFIGURATION_DIR / "sUAS.conf")
+        .read_text()
+        .replace("sUAS_WC_det_1_WCV_DTHR = 2000.0 [ft]", "sUAS_WC_det_1_WCV_DTHR = 3000.0 [ft]")
+    )
     daa = _started(_planner(str(own)))
     assert daa.getAlerterAt(1).getDetector(1).get().getDTHR("ft") == pytest.approx(3000.0)
 
@@ -199,17 +205,21 @@ def test_states_go_to_daidalus_in_enu_at_their_measurement_times() -> None:
     daa = planner._daa
     o = daa.getOwnshipState()
     assert (o.getPosition().x(), o.getPosition().y(), o.getPosition().z()) == pytest.approx(
-        (50.0, 100.0, 200.0))  # x east, y north, z up
+        (50.0, 100.0, 200.0)
+    )  # x east, y north, z up
     assert (o.getVelocity().x(), o.getVelocity().y(), o.getVelocity().z()) == pytest.approx(
-        (5.0, 20.0, 1.0))
+        (5.0, 20.0, 1.0)
+    )
     assert daa.getCurrentTime() == 10.0
     i = daa.getAircraftStateAt(1)
     assert str(i.getId()) == "i1"
     # measured 0.5 s before the update: DAIDALUS projects it to the ownship's time
     assert (i.getPosition().x(), i.getPosition().y(), i.getPosition().z()) == pytest.approx(
-        (-300.0 + 10.0 * 0.5, 900.0 - 25.0 * 0.5, 230.0 - 2.0 * 0.5))
+        (-300.0 + 10.0 * 0.5, 900.0 - 25.0 * 0.5, 230.0 - 2.0 * 0.5)
+    )
     assert (i.getVelocity().x(), i.getVelocity().y(), i.getVelocity().z()) == pytest.approx(
-        (10.0, -25.0, -2.0))
+        (10.0, -25.0, -2.0)
+    )
 
 
 def test_a_missing_track_is_coasted_then_dropped() -> None:
@@ -280,7 +290,8 @@ def test_no_resolution_holds_the_course_flown() -> None:
     daa = planner._daa
     assert daa.horizontalDirectionRecoveryInformation().recoveryBandsSaturated()
     assert not math.isfinite(
-        daa.horizontalDirectionResolution(daa.preferredHorizontalDirectionRightOrLeft()))
+        daa.horizontalDirectionResolution(daa.preferredHorizontalDirectionRightOrLeft())
+    )
     assert planner.counts == {"resolution": 0, "recovery": 0, "no_resolution": 1}
     assert d.collision_free is False and d.threat_ids == ("i1",)
     assert _course(d, own) == pytest.approx(math.atan2(8.0, 20.0), abs=1e-9)
@@ -356,8 +367,14 @@ def test_a_jvm_from_a_parent_process_is_refused(monkeypatch: pytest.MonkeyPatch)
 
 
 def _run(code: str, env: dict[str, str]) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True,
-                          text=True, cwd=ROOT, env={**env, "PYTHONPATH": str(ROOT)}, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env={**env, "PYTHONPATH": str(ROOT)},
+        timeout=120,
+    )
 
 
 @pytest.mark.parametrize("java_home", [None, "/nonexistent-java"])
@@ -370,12 +387,15 @@ def test_without_java_one_line_and_exit_2(java_home: str | None, tmp_path: Path)
     assert done.returncode == 2, done.stderr
     lines = done.stderr.splitlines()
     assert len(lines) == 1 and done.stdout == ""
-    assert lines[0] == ("wellclear: error: daidalus: java: no Java runtime (no `java` on PATH "
-                        "or in JAVA_HOME); install it: apt-get install default-jre-headless")
+    assert lines[0] == (
+        "wellclear: error: daidalus: java: no Java runtime (no `java` on PATH "
+        "or in JAVA_HOME); install it: apt-get install default-jre-headless"
+    )
 
 
-def test_without_java_build_and_provenance_raise(monkeypatch: pytest.MonkeyPatch,
-                                                 tmp_path: Path) -> None:
+def test_without_java_build_and_provenance_raise(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
     monkeypatch.delenv("JAVA_HOME", raising=False)
     monkeypatch.setenv("PATH", str(tmp_path))
     for call in (build_daidalus, provenance):
@@ -396,7 +416,8 @@ def test_without_jpype_one_line_and_exit_2() -> None:
     assert done.returncode == 2 and done.stdout == ""
     assert done.stderr.splitlines() == [
         "wellclear: error: daidalus: jpype: JPype (the Python-Java bridge) is not installed; "
-        'install it: pip install "wellclear[daidalus]"']
+        'install it: pip install "wellclear[daidalus]"'
+    ]
 
 
 @pytest.mark.slow  # a new interpreter and its forkserver worker each load the harness and a JVM

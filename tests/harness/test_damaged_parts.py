@@ -25,8 +25,24 @@ DAMAGED = "part-00000002-00000002.parquet"
 
 
 def batch_args(model_file: Path, out: Path) -> list[str]:
-    return ["batch", "--model", str(model_file), "--n", str(N), "--seed", str(SEED), "--out",
-            str(out), "--equipage", "none", "--workers", "1", "--chunk", "1", "--no-progress"]
+    return [
+        "batch",
+        "--model",
+        str(model_file),
+        "--n",
+        str(N),
+        "--seed",
+        str(SEED),
+        "--out",
+        str(out),
+        "--equipage",
+        "none",
+        "--workers",
+        "1",
+        "--chunk",
+        "1",
+        "--no-progress",
+    ]
 
 
 def wellclear(*args: str) -> subprocess.CompletedProcess[str]:
@@ -65,10 +81,13 @@ def snapshot(run: Path) -> dict[Path, bytes]:
 
 @pytest.mark.parametrize(
     ("damage", "problem"),
-    [(truncate, "truncated or altered"), (flip, "truncated or altered"),
-     (lose_tracks, f"its tracks (tracks/{DAMAGED}) are missing")],
+    [
+        (truncate, "truncated or altered"),
+        (flip, "truncated or altered"),
+        (lose_tracks, f"its tracks (tracks/{DAMAGED}) are missing"),
+    ],
     ids=["truncated", "flipped", "tracks-missing"],
-)  # fmt: skip
+)
 def test_a_damaged_part_is_refused_by_name_then_repaired_to_the_intact_rows(
     intact: Path, model_file: Path, tmp_path: Path, damage: object, problem: str
 ) -> None:
@@ -77,8 +96,10 @@ def test_a_damaged_part_is_refused_by_name_then_repaired_to_the_intact_rows(
     damage(run)  # type: ignore[operator]
     bad = (run / "parts" / DAMAGED).read_bytes()
     before = snapshot(run)
-    for proc in (wellclear("report", str(run)), wellclear(*batch_args(model_file, run),
-                                                          "--resume")):  # fmt: skip
+    for proc in (
+        wellclear("report", str(run)),
+        wellclear(*batch_args(model_file, run), "--resume"),
+    ):
         assert proc.returncode == 2, proc.stderr
         (line,) = proc.stderr.strip().splitlines()
         assert line.startswith(f"wellclear: error: {run / 'parts' / DAMAGED}: sha256: {problem}")
@@ -91,20 +112,21 @@ def test_a_damaged_part_is_refused_by_name_then_repaired_to_the_intact_rows(
     (aside,) = (run / "damaged").iterdir()
     assert (aside / "parts" / DAMAGED).read_bytes() == bad  # kept, not deleted
     assert (run / "parts" / DAMAGED).is_file()  # flown again (its wall times differ)
-    pd.testing.assert_frame_equal(comparable(RunStore(run).read_rows()),
-                                  comparable(RunStore(intact).read_rows()))  # fmt: skip
+    pd.testing.assert_frame_equal(
+        comparable(RunStore(run).read_rows()), comparable(RunStore(intact).read_rows())
+    )
     assert len(RunStore(run).read_tracks()) == len(RunStore(intact).read_tracks())
     again = wellclear("report", str(run))
     assert again.returncode == 0, again.stderr
 
 
-def test_a_run_directory_written_before_checksums_still_reads(intact: Path,
-                                                                tmp_path: Path) -> None:
+def test_a_run_directory_written_before_checksums_still_reads(intact: Path, tmp_path: Path) -> None:
     """No commits/ folder (a local run written before records): read unchecked, as before."""
     run = tmp_path / "old"
     shutil.copytree(intact, run)
     shutil.rmtree(run / "commits")
     report = wellclear("report", str(run))
     assert report.returncode == 0, report.stderr
-    pd.testing.assert_frame_equal(comparable(RunStore(run).read_rows()),
-                                  comparable(RunStore(intact).read_rows()))  # fmt: skip
+    pd.testing.assert_frame_equal(
+        comparable(RunStore(run).read_rows()), comparable(RunStore(intact).read_rows())
+    )

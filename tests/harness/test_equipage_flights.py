@@ -43,7 +43,8 @@ def test_surveillance_reaches_what_each_needs() -> None:
     cfg = LoopConfig()
     assert sensor_range_for(planner_for("local-level", cfg), cfg) == 1500.0
     assert sensor_range_for(planner_for("local-level-wc", cfg), cfg) == (
-        cfg.planner_wc.sensor_range_m)
+        cfg.planner_wc.sensor_range_m
+    )
     assert sensor_range_for(planner_for("mvp", cfg), cfg) == cfg.mvp.sensor_range_m
     # The registry's range (from the settings) is the one the planner says it needs.
     for eq in EQUIPAGES:
@@ -53,8 +54,11 @@ def test_surveillance_reaches_what_each_needs() -> None:
 
 @pytest.mark.parametrize("equipage", NEW)
 def test_every_flight_ok_and_never_nmac(flights: Flights, equipage: str) -> None:
-    bad = {eid: (rs[equipage].status, rs[equipage].nmac) for eid, rs in flights.items()
-           if rs[equipage].status != "ok" or rs[equipage].nmac}
+    bad = {
+        eid: (rs[equipage].status, rs[equipage].nmac)
+        for eid, rs in flights.items()
+        if rs[equipage].status != "ok" or rs[equipage].nmac
+    }
     assert not bad
 
 

@@ -30,9 +30,25 @@ def test_an_external_equipage_flies_a_batch_with_the_in_process_rows(tmp_path: P
         'options = { logic = "mvp", config = { protected_horizontal_m = 759.6 } }\n'
     )
     out = tmp_path / "run"
-    cmd = [sys.executable, "-m", "harness.cli", "batch", "--n", "3", "--seed", "1",
-           "--equipage", "none,mvp,ext-mvp", "--config", str(config), "--out", str(out),
-           "--workers", "1", "--no-progress"]  # fmt: skip
+    cmd = [
+        sys.executable,
+        "-m",
+        "harness.cli",
+        "batch",
+        "--n",
+        "3",
+        "--seed",
+        "1",
+        "--equipage",
+        "none,mvp,ext-mvp",
+        "--config",
+        str(config),
+        "--out",
+        str(out),
+        "--workers",
+        "1",
+        "--no-progress",
+    ]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stderr[-3000:]
     rows = pd.read_csv(out / "encounters.csv")
@@ -50,8 +66,20 @@ def test_an_external_equipage_flies_a_batch_with_the_in_process_rows(tmp_path: P
 def test_a_bad_key_of_an_external_table_is_one_line(tmp_path: Path) -> None:
     config = tmp_path / "external.toml"
     config.write_text('[equipage.ext]\ncommand = ["true"]\ntimeout = 3\n')
-    cmd = [sys.executable, "-m", "harness.cli", "batch", "--n", "1", "--equipage", "none,ext",
-           "--config", str(config), "--out", str(tmp_path / "run")]  # fmt: skip
+    cmd = [
+        sys.executable,
+        "-m",
+        "harness.cli",
+        "batch",
+        "--n",
+        "1",
+        "--equipage",
+        "none,ext",
+        "--config",
+        str(config),
+        "--out",
+        str(tmp_path / "run"),
+    ]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 2, proc.stderr
     (line,) = proc.stderr.strip().splitlines()

@@ -42,8 +42,7 @@ REFERENCE = str(DATA / "reference.py")
 BROKEN = str(DATA / "broken.py")
 LIBRARY = Path(encounters.__file__).parent / "library"
 # The columns that depend on the wall clock, and the equipage's name, differ by design.
-CLOCK_COLUMNS = ("equipage", "wall_time_s", "latency_p50_ms", "latency_p99_ms",
-                 "latency_max_ms")
+CLOCK_COLUMNS = ("equipage", "wall_time_s", "latency_p50_ms", "latency_p99_ms", "latency_max_ms")
 LIMITS = ("climb_rate_mps", "bank_limit_rad")  # the child takes them from the reset
 
 
@@ -54,9 +53,12 @@ def reference_settings(logic: str, **kw: object) -> ExternalSettings:
     config = getattr(base, logic).to_dict()
     for key in LIMITS:
         config.pop(key)
-    return ExternalSettings((sys.executable, REFERENCE), sensor_range_m=config["sensor_range_m"],
-                            options=(("logic", logic), ("config", config),
-                                     ("mode", base.mvp_mode)), **kw)  # type: ignore[arg-type]
+    return ExternalSettings(
+        (sys.executable, REFERENCE),
+        sensor_range_m=config["sensor_range_m"],
+        options=(("logic", logic), ("config", config), ("mode", base.mvp_mode)),
+        **kw,
+    )  # type: ignore[arg-type]
 
 
 def broken(mode: str, **kw: object) -> ExternalSettings:
@@ -88,8 +90,10 @@ def same_flight(a: EncounterResult, b: EncounterResult) -> None:
     rows_b = b.to_frame().drop(columns=list(CLOCK_COLUMNS))
     pd.testing.assert_frame_equal(rows_a, rows_b, check_exact=True)
     pd.testing.assert_frame_equal(a.trajectory, b.trajectory, check_exact=True)
-    timeless = [[(p.time_s, p.threat_ids, p.waypoints_ned, p.collision_free) for p in r.plans]
-                for r in (a, b)]
+    timeless = [
+        [(p.time_s, p.threat_ids, p.waypoints_ned, p.collision_free) for p in r.plans]
+        for r in (a, b)
+    ]
     assert timeless[0] == timeless[1]
 
 
@@ -104,15 +108,16 @@ def _no_process_left() -> object:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("logic", "encounter"), [("mvp", "head-on"),
-                                                  ("mvp", "paper-three-intruders"),
-                                                  ("bands", "crossing-right-90")])
-def test_reference_flies_the_rows_of_the_same_logic_in_process(logic: str,
-                                                               encounter: str) -> None:
+@pytest.mark.parametrize(
+    ("logic", "encounter"),
+    [("mvp", "head-on"), ("mvp", "paper-three-intruders"), ("bands", "crossing-right-90")],
+)
+def test_reference_flies_the_rows_of_the_same_logic_in_process(logic: str, encounter: str) -> None:
     enc, cfg = flown(encounter)
     inside = run_encounter(enc, planner_for(logic, cfg), cfg, seed=3)
-    outside = run_encounter(enc, build_external(f"{logic}-external", reference_settings(logic),
-                                                cfg), cfg, seed=3)
+    outside = run_encounter(
+        enc, build_external(f"{logic}-external", reference_settings(logic), cfg), cfg, seed=3
+    )
     assert inside.status == outside.status == "ok", outside.error
     assert inside.planner_cycles > 0  # it avoided: the comparison has plans in it
     assert outside.equipage == f"{logic}-external"
@@ -143,16 +148,27 @@ def test_one_process_flies_encounter_after_encounter_reset_between() -> None:
 
 # mode -> (what the error must say of the problem, a line of stderr it must quote)
 BROKEN_MODES = {
-    "crash": ("crashed: exited with status 3 before answering update 3",
-              "RuntimeError: the logic fell over"),
-    "hang": ("timeout: no answer to update 3 (t = 2 s) within 1 s",
-             "broken planner: hang at update 3"),
-    "garbage": ("malformed output: the answer to update 3 (t = 2 s) is not a JSON line: "
-                "'this is not json'", "broken planner: garbage at update 3"),
-    "schema": ("wrong schema: the answer to update 3 (t = 2 s): waypoints_ned must be null "
-               "or a non-empty list", "broken planner: schema at update 3"),
-    "slow": ("timeout: no answer to update 3 (t = 2 s) within 1 s",
-             "broken planner: slow at update 3"),
+    "crash": (
+        "crashed: exited with status 3 before answering update 3",
+        "RuntimeError: the logic fell over",
+    ),
+    "hang": (
+        "timeout: no answer to update 3 (t = 2 s) within 1 s",
+        "broken planner: hang at update 3",
+    ),
+    "garbage": (
+        "malformed output: the answer to update 3 (t = 2 s) is not a JSON line: 'this is not json'",
+        "broken planner: garbage at update 3",
+    ),
+    "schema": (
+        "wrong schema: the answer to update 3 (t = 2 s): waypoints_ned must be null "
+        "or a non-empty list",
+        "broken planner: schema at update 3",
+    ),
+    "slow": (
+        "timeout: no answer to update 3 (t = 2 s) within 1 s",
+        "broken planner: slow at update 3",
+    ),
 }
 
 
@@ -184,8 +200,9 @@ def test_broken_planner_is_a_planner_error_row_and_leaves_no_process(mode: str) 
 @pytest.mark.slow
 def test_slow_within_its_timeout_is_flown() -> None:
     enc, cfg = flown("head-on")
-    result = run_encounter(enc, build_external("slow", broken("slow", timeout_s=6.0), cfg),
-                           cfg, seed=0)
+    result = run_encounter(
+        enc, build_external("slow", broken("slow", timeout_s=6.0), cfg), cfg, seed=0
+    )
     assert result.status == "ok", result.error
 
 
@@ -247,8 +264,15 @@ def test_a_planner_flown_again_from_the_start_is_reset() -> None:
     # the first pass would be coasted into the second's dropouts.
     feed = scenario(1)
     planner = build_external("mvp-external", reference_settings("mvp"), LoopConfig())
-    passes = [[dataclasses.replace(planner.update(u.time_s, u.ownship, u.tracks, W_S, W_F),
-                                   latency_s=None) for u in feed] for _ in range(2)]
+    passes = [
+        [
+            dataclasses.replace(
+                planner.update(u.time_s, u.ownship, u.tracks, W_S, W_F), latency_s=None
+            )
+            for u in feed
+        ]
+        for _ in range(2)
+    ]
     assert any(d.waypoints_ned is not None for d in passes[0])
     assert passes[0] == passes[1]
 
@@ -258,8 +282,11 @@ def test_the_documented_example_client_keeps_the_planner_contract(tmp_path: Path
     block = doc.split("## Example client", 1)[1].split("```python\n", 1)[1].split("```", 1)[0]
     client = tmp_path / "client.py"
     client.write_text(block)
-    report = check_planner(lambda: build_external("example", ExternalSettings(
-        (sys.executable, str(client))), LoopConfig()))
+    report = check_planner(
+        lambda: build_external(
+            "example", ExternalSettings((sys.executable, str(client))), LoopConfig()
+        )
+    )
     assert report.plans > 0 and report.threats > 0
 
 
@@ -271,16 +298,20 @@ def test_a_pickled_planner_flies_with_a_process_of_its_own() -> None:
     assert copy.pid is None
     # Both fed the whole feed, interleaved: the original's time goes back to 0 (a reset),
     # the copy starts its own process; each decides as a fresh planner.
-    decided = [dataclasses.replace(p.update(u.time_s, u.ownship, u.tracks, W_S, W_F),
-                                   latency_s=None) for u in feed for p in (planner, copy)]
+    decided = [
+        dataclasses.replace(p.update(u.time_s, u.ownship, u.tracks, W_S, W_F), latency_s=None)
+        for u in feed
+        for p in (planner, copy)
+    ]
     assert copy.pid is not None and copy.pid != planner.pid
     assert any(d.waypoints_ned is not None for d in decided)
     assert decided[0::2] == decided[1::2]
 
 
 def test_reference_keeps_the_planner_contract() -> None:
-    report = check_planner(lambda: build_external("mvp-external", reference_settings("mvp"),
-                                                  LoopConfig()))
+    report = check_planner(
+        lambda: build_external("mvp-external", reference_settings("mvp"), LoopConfig())
+    )
     assert report.plans > 0 and report.threats > 0
 
 
@@ -303,16 +334,23 @@ WORKER = textwrap.dedent("""
 
 
 @pytest.mark.slow  # each worker loads the harness (JSBSim) in a new interpreter
-@pytest.mark.parametrize(("end", "script"), [
-    ("exit", [sys.executable, REFERENCE]),  # EOF on its stdin: it exits
-    ("exit", [sys.executable, BROKEN, "hang"]),  # it ignores EOF: killed after the grace
-    ("SIGTERM", [sys.executable, BROKEN, "hang"]),  # no atexit runs
-    ("SIGKILL", [sys.executable, BROKEN, "hang"]),
-], ids=["exit-reference", "exit-hang", "SIGTERM-hang", "SIGKILL-hang"])
+@pytest.mark.parametrize(
+    ("end", "script"),
+    [
+        ("exit", [sys.executable, REFERENCE]),  # EOF on its stdin: it exits
+        ("exit", [sys.executable, BROKEN, "hang"]),  # it ignores EOF: killed after the grace
+        ("SIGTERM", [sys.executable, BROKEN, "hang"]),  # no atexit runs
+        ("SIGKILL", [sys.executable, BROKEN, "hang"]),
+    ],
+    ids=["exit-reference", "exit-hang", "SIGTERM-hang", "SIGKILL-hang"],
+)
 def test_the_process_ends_with_the_worker(end: str, script: list[str]) -> None:
-    worker = subprocess.Popen([sys.executable, "-c", WORKER, end, *script],
-                              stdout=subprocess.PIPE, text=True,
-                              env={**os.environ, "PYTHONPATH": str(REPO)})
+    worker = subprocess.Popen(
+        [sys.executable, "-c", WORKER, end, *script],
+        stdout=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(REPO)},
+    )
     assert worker.stdout is not None
     pid = int(worker.stdout.readline())
     child = psutil.Process(pid)
@@ -338,7 +376,7 @@ def test_settings_are_checked_naming_the_field() -> None:
         ExternalSettings.from_table({"command": ["x"], "timeout": 2})
     table = {"command": ["prog", "--fast"], "timeout_s": 0.5, "options": {"gain": 2}}
     assert ExternalSettings.from_table(table) == ExternalSettings(
-        ("prog", "--fast"), timeout_s=0.5, options=(("gain", 2),))
-    assert isinstance(build_external("x", ExternalSettings(("x",)), LoopConfig()),
-                      ExternalPlanner)
+        ("prog", "--fast"), timeout_s=0.5, options=(("gain", 2),)
+    )
+    assert isinstance(build_external("x", ExternalSettings(("x",)), LoopConfig()), ExternalPlanner)
     assert dataclasses.is_dataclass(ExternalSettings)

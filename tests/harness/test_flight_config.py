@@ -24,24 +24,38 @@ from planner import PlannerInputError
         (lambda: SurveillanceConfig(rate_hz=0.0), "rate_hz", "must be positive"),
         (lambda: SurveillanceConfig(latency_s=-0.1), "latency_s", "must be >= 0"),
         (lambda: SurveillanceConfig(position_sigma_m=-1.0), "position_sigma_m", "must be >= 0"),
-        (lambda: SurveillanceConfig(dropout_probability=1.0), "dropout_probability",
-         "must be in [0, 1)"),
+        (
+            lambda: SurveillanceConfig(dropout_probability=1.0),
+            "dropout_probability",
+            "must be in [0, 1)",
+        ),
         (lambda: SurveillanceConfig(range_m=0.0), "range_m", "must be positive"),
         (lambda: LoopConfig(threat_hold_s=-1.0), "threat_hold_s", "must be >= 0"),
-        (lambda: LoopConfig(wall_time_budget_s=math.nan), "wall_time_budget_s",
-         "must be positive"),
+        (lambda: LoopConfig(wall_time_budget_s=math.nan), "wall_time_budget_s", "must be positive"),
         (lambda: LoopConfig(dt_s=0.0), "dt_s", "must be positive"),
-        (lambda: LoopConfig(dt_s=1.0 / 120.0, guidance_rate_hz=7.0), "guidance_rate_hz",
-         "must divide 120 Hz"),
+        (
+            lambda: LoopConfig(dt_s=1.0 / 120.0, guidance_rate_hz=7.0),
+            "guidance_rate_hz",
+            "must divide 120 Hz",
+        ),
         (lambda: LoopConfig(record_rate_hz=3.0), "record_rate_hz", "must divide 10 Hz"),
-        (lambda: LoopConfig(surveillance=SurveillanceConfig(rate_hz=3.0)),
-         "surveillance.rate_hz", "must divide 10 Hz"),
-        (lambda: make_planner("tcas"), "equipage",
-         "must be one of none, local-level, local-level-wc, mvp, bands, daidalus or "
-         "package.module:Factory, got 'tcas'"),
+        (
+            lambda: LoopConfig(surveillance=SurveillanceConfig(rate_hz=3.0)),
+            "surveillance.rate_hz",
+            "must divide 10 Hz",
+        ),
+        (
+            lambda: make_planner("tcas"),
+            "equipage",
+            "must be one of none, local-level, local-level-wc, mvp, bands, daidalus or "
+            "package.module:Factory, got 'tcas'",
+        ),
         (lambda: TruthSurveillance(0.0), "range_m", "must be positive, got 0.0"),
-        (lambda: SensorSurveillance(SurveillanceConfig(), np.random.default_rng(0), -1.0),
-         "range_m", "must be positive, got -1.0"),
+        (
+            lambda: SensorSurveillance(SurveillanceConfig(), np.random.default_rng(0), -1.0),
+            "range_m",
+            "must be positive, got -1.0",
+        ),
     ],
 )
 def test_a_bad_setting_names_its_field(

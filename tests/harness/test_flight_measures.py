@@ -29,10 +29,10 @@ from planner.resolution import ResolutionConfig
 
 slow = pytest.mark.slow
 
+
 def _mvp_mode(cfg: LoopConfig, mode: str) -> LoopConfig:
     """`cfg` with mvp resolving in `mode` ("both", "horizontal", "vertical")."""
     return cfg.with_settings("mvp", dataclasses.replace(cfg.settings("mvp"), mode=mode))
-
 
 
 @dataclass(frozen=True)
@@ -53,8 +53,12 @@ def _own(result: EncounterResult) -> np.ndarray:
 def backtrack_m(encounter: Encounter, own: np.ndarray) -> float:
     """How far the ownship flew back along its mission: the largest drop of its progress
     (arc length of the nearest point of the nominal polyline) below the furthest reached."""
-    line = np.vstack([np.asarray(encounter.ownship.position_ned)[None, :2],
-                      np.asarray(encounter.ownship.waypoints_ned)[:, :2]])
+    line = np.vstack(
+        [
+            np.asarray(encounter.ownship.position_ned)[None, :2],
+            np.asarray(encounter.ownship.waypoints_ned)[:, :2],
+        ]
+    )
     _, arc = _distance_to_polyline(np.ascontiguousarray(own[:, :2]), line)
     return float(np.max(np.maximum.accumulate(arc) - arc))
 
@@ -105,8 +109,14 @@ class AlwaysAway:
 
     name = "always-away"
 
-    def update(self, time_s: float, ownship: OwnView, tracks: Sequence[object],
-               w_s: tuple[float, float, float], w_f: tuple[float, float, float]) -> Decision:
+    def update(
+        self,
+        time_s: float,
+        ownship: OwnView,
+        tracks: Sequence[object],
+        w_s: tuple[float, float, float],
+        w_f: tuple[float, float, float],
+    ) -> Decision:
         n, e, d = ownship.position_ned
         return Decision(waypoints_ned=((n, e + 2000.0, d), (n, e + 4000.0, d)))
 
@@ -114,8 +124,9 @@ class AlwaysAway:
 @slow
 def test_a_run_that_hits_the_time_limit_is_censored() -> None:
     enc = sample(5, 20)
-    short = dataclasses.replace(enc, ownship=dataclasses.replace(
-        enc.ownship, waypoints_ned=(enc.ownship.waypoints_ned[0],)))
+    short = dataclasses.replace(
+        enc, ownship=dataclasses.replace(enc.ownship, waypoints_ned=(enc.ownship.waypoints_ned[0],))
+    )
     limit = mission_time_limit_s(short)
     nominal_s = math.hypot(*short.ownship.waypoints_ned[0][:2]) / short.ownship.airspeed_mps
     assert limit == pytest.approx(max(short.duration_s, 2.0 * nominal_s + 120.0))
@@ -170,7 +181,8 @@ def test_mvp_horizontal_ignores_a_measured_sag() -> None:
             assert all(w[2] == pytest.approx(-200.0) for w in d.waypoints_ned)
         else:  # it climbs to the volume's edge above the intruder, as from level flight
             level = ModifiedVoltagePotential(cfg, mode=mode).update(
-                0.0, OwnView((0.0, 0.0, -200.0), (20.0, 0.0, 0.0), 0.0), [intruder], w_s, w_f)
+                0.0, OwnView((0.0, 0.0, -200.0), (20.0, 0.0, 0.0), 0.0), [intruder], w_s, w_f
+            )
             assert level.waypoints_ned is not None
             assert d.waypoints_ned[0][2] == pytest.approx(level.waypoints_ned[0][2])
             assert d.waypoints_ned[0][2] == pytest.approx(-180.0 - 90.0)

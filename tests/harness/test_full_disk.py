@@ -27,8 +27,24 @@ SEED = 9
 
 
 def batch_args(model_file: Path, out: Path) -> list[str]:
-    return ["batch", "--model", str(model_file), "--n", str(N), "--seed", str(SEED), "--out",
-            str(out), "--equipage", "none", "--workers", "1", "--chunk", "1", "--no-progress"]
+    return [
+        "batch",
+        "--model",
+        str(model_file),
+        "--n",
+        str(N),
+        "--seed",
+        str(SEED),
+        "--out",
+        str(out),
+        "--equipage",
+        "none",
+        "--workers",
+        "1",
+        "--chunk",
+        "1",
+        "--no-progress",
+    ]
 
 
 def wellclear(*args: str) -> subprocess.CompletedProcess[str]:
@@ -40,8 +56,11 @@ def wellclear(*args: str) -> subprocess.CompletedProcess[str]:
 def small_disk(tmp_path: Path) -> Iterator[Path]:
     mount = tmp_path / "disk"
     mount.mkdir()
-    done = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=32m", "tmpfs", str(mount)],
-                          capture_output=True, text=True)  # fmt: skip
+    done = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", "size=32m", "tmpfs", str(mount)],
+        capture_output=True,
+        text=True,
+    )
     if done.returncode != 0:
         pytest.skip(f"cannot mount a tmpfs here (needs root): {done.stderr.strip()}")
     try:
@@ -78,9 +97,14 @@ def test_a_full_disk_stops_the_batch_in_one_line_and_the_resume_completes(
 
     out = small_disk / "run"
     gate = Gate(tmp_path / "gate", 2)
-    proc = subprocess.Popen([sys.executable, "-m", "harness.cli", *batch_args(model_file, out)],
-                            env=gate.env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True)  # fmt: skip
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "harness.cli", *batch_args(model_file, out)],
+        env=gate.env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     try:
         gate.reached(proc)
         ballast = small_disk / "ballast"
@@ -99,8 +123,10 @@ def test_a_full_disk_stops_the_batch_in_one_line_and_the_resume_completes(
         "command with --resume continues"
     )
     # The space it states was too little for the file it could not write.
-    assert int(free.replace(",", "")) < (reference / "tracks" / "part-00000002-00000002.parquet"
-                                         ).stat().st_size  # fmt: skip
+    assert (
+        int(free.replace(",", ""))
+        < (reference / "tracks" / "part-00000002-00000002.parquet").stat().st_size
+    )
     assert not [p for p in out.rglob(".tmp-*")]  # nothing half-written
     assert RunStore(out).stored_indices() == {0, 1}
     assert (out / ".lock").read_text() == ""  # released
@@ -108,6 +134,7 @@ def test_a_full_disk_stops_the_batch_in_one_line_and_the_resume_completes(
     ballast.unlink()
     again = wellclear(*batch_args(model_file, out), "--resume")
     assert again.returncode == 0, again.stderr
-    pd.testing.assert_frame_equal(comparable(RunStore(out).read_rows()),
-                                  comparable(RunStore(reference).read_rows()))  # fmt: skip
+    pd.testing.assert_frame_equal(
+        comparable(RunStore(out).read_rows()), comparable(RunStore(reference).read_rows())
+    )
     assert len(RunStore(out).read_tracks()) == len(RunStore(reference).read_tracks())

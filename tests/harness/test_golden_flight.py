@@ -1,12 +1,13 @@
 """Golden flight data: the ownship on a fixed mission, compared with stored trajectories.
 
 The Aerosonde (JSBSim at its recorded rate, aircraft.toml [flight]), its autopilot
-(aircraft/aerosonde/Systems/aerosonde_autopilot.xml) and the path manager (its channel at 20 Hz) fly MISSION for DURATION_S in calm air and in moderate turbulence
-with a fixed seed; the state, the control surfaces and the guidance are sampled at
-SAMPLE_RATE_HZ. tests/data/golden_flight/{case}.csv hold the flights as stored; every column
-is compared with its tolerance in TOLERANCES, and a failure names the first time and column
-that differ. Regenerate the data only on a deliberate change of the flight (aircraft,
-autopilot, trim, guidance), and say why in the commit:
+(aircraft/aerosonde/Systems/aerosonde_autopilot.xml) and the path manager (its channel at
+20 Hz) fly MISSION for DURATION_S in calm air and in moderate turbulence with a fixed seed;
+the state, the control surfaces and the guidance are sampled at SAMPLE_RATE_HZ.
+tests/data/golden_flight/{case}.csv hold the flights as stored; every column is compared with
+its tolerance in TOLERANCES, and a failure names the first time and column that differ.
+Regenerate the data only on a deliberate change of the flight (aircraft, autopilot, trim,
+guidance), and say why in the commit:
 
     python tests/data/golden_flight/regenerate.py
 

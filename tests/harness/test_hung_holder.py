@@ -48,17 +48,35 @@ def s3_env() -> Iterator[dict[str, str]]:
 
 
 def batch_argv(model: Path, out: str) -> list[str]:
-    return [sys.executable, "-m", "harness.cli", "batch", "--model", str(model), "--n", str(N),
-            "--seed", str(SEED), "--out", out, "--workers", "1", "--chunk", "1",
-            "--no-progress"]  # fmt: skip
+    return [
+        sys.executable,
+        "-m",
+        "harness.cli",
+        "batch",
+        "--model",
+        str(model),
+        "--n",
+        str(N),
+        "--seed",
+        str(SEED),
+        "--out",
+        out,
+        "--workers",
+        "1",
+        "--chunk",
+        "1",
+        "--no-progress",
+    ]
 
 
 @pytest.fixture(scope="module")
-def reference(model_file: Path, tmp_path_factory: pytest.TempPathFactory,
-              s3_env: dict[str, str]) -> Path:  # fmt: skip
+def reference(
+    model_file: Path, tmp_path_factory: pytest.TempPathFactory, s3_env: dict[str, str]
+) -> Path:
     out = tmp_path_factory.mktemp("ref") / "run"
-    done = subprocess.run(batch_argv(model_file, str(out)), env=s3_env, capture_output=True,
-                          text=True, timeout=900)  # fmt: skip
+    done = subprocess.run(
+        batch_argv(model_file, str(out)), env=s3_env, capture_output=True, text=True, timeout=900
+    )
     assert done.returncode == 0, done.stderr
     return out
 
@@ -82,8 +100,14 @@ def test_a_hung_s3_holder_is_refused_then_taken_over_after_its_staleness_and_wri
     prefix = url.removeprefix("s3://")
     gate = Gate(tmp_path / "gate", 2, before=True)
     env = gate.env({**s3_env, STALE_ENV: str(STALE_S)})
-    proc = subprocess.Popen(batch_argv(model_file, url), env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)  # fmt: skip
+    proc = subprocess.Popen(
+        batch_argv(model_file, url),
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     try:
         gate.reached(proc)  # one part stored, the worker about to store its second
         os.killpg(proc.pid, signal.SIGSTOP)  # driver, renewal thread, worker: all hung
@@ -125,11 +149,17 @@ def test_a_hung_s3_holder_is_refused_then_taken_over_after_its_staleness_and_wri
     (line,) = err.strip().splitlines()
     assert "another process holds the run directory now" in line, line
     assert after == before  # not one object written or rewritten after the takeover
-    again = subprocess.run([*batch_argv(model_file, url), "--resume"], env=s3_env,
-                           capture_output=True, text=True, timeout=900)  # fmt: skip
+    again = subprocess.run(
+        [*batch_argv(model_file, url), "--resume"],
+        env=s3_env,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert again.returncode == 0, again.stderr
-    pd.testing.assert_frame_equal(comparable(RunStore(url).read_rows()),
-                                  comparable(RunStore(reference).read_rows()))  # fmt: skip
+    pd.testing.assert_frame_equal(
+        comparable(RunStore(url).read_rows()), comparable(RunStore(reference).read_rows())
+    )
     assert len(RunStore(url).read_tracks()) == len(RunStore(reference).read_tracks())
 
 
@@ -138,14 +168,24 @@ def test_a_hung_local_holder_keeps_its_lock_until_it_wakes_and_finishes(
 ) -> None:
     out = tmp_path / "hung"
     gate = Gate(tmp_path / "gate", 2, before=True)
-    proc = subprocess.Popen(batch_argv(model_file, str(out)), env=gate.env(s3_env),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)  # fmt: skip
+    proc = subprocess.Popen(
+        batch_argv(model_file, str(out)),
+        env=gate.env(s3_env),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     try:
         gate.reached(proc)
         os.killpg(proc.pid, signal.SIGSTOP)
-        refused = subprocess.run([*batch_argv(model_file, str(out)), "--resume"], env=s3_env,
-                                 capture_output=True, text=True, timeout=300)  # fmt: skip
+        refused = subprocess.run(
+            [*batch_argv(model_file, str(out)), "--resume"],
+            env=s3_env,
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
         assert refused.returncode == 2, refused.stderr
         assert f"in use by pid {proc.pid}" in refused.stderr
         assert RunStore(out).stored_indices() == {0}
@@ -160,8 +200,9 @@ def test_a_hung_local_holder_keeps_its_lock_until_it_wakes_and_finishes(
             proc.wait()
         gate.close()
     assert proc.returncode == 0, err
-    pd.testing.assert_frame_equal(comparable(RunStore(out).read_rows()),
-                                  comparable(RunStore(reference).read_rows()))  # fmt: skip
+    pd.testing.assert_frame_equal(
+        comparable(RunStore(out).read_rows()), comparable(RunStore(reference).read_rows())
+    )
 
 
 def test_a_holder_not_renewed_for_half_its_staleness_writes_nothing(

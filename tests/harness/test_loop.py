@@ -195,12 +195,34 @@ def test_loop_config_round_trips_to_json_and_refuses_bad_values() -> None:
 # --- flown by JSBSim -------------------------------------------------------------------------
 
 ROW_COLUMNS = [
-    "encounter_id", "equipage", "seed", "status", "error", "nmac", "lowc", "n_nmac_intruders",
-    "min_horizontal_m", "vertical_at_min_m", "t_min_s", "worst_intruder", "path_length_m",
-    "nominal_path_length_m", "path_ratio", "extra_path_m", "max_deviation_m", "time_lost_s",
-    "mission_complete", "planner_cycles", "unresolved_cycles", "avoid_time_s", "latency_p50_ms",
-    "latency_p99_ms", "latency_max_ms", "wall_time_s", "sim_time_s",
-]  # fmt: skip
+    "encounter_id",
+    "equipage",
+    "seed",
+    "status",
+    "error",
+    "nmac",
+    "lowc",
+    "n_nmac_intruders",
+    "min_horizontal_m",
+    "vertical_at_min_m",
+    "t_min_s",
+    "worst_intruder",
+    "path_length_m",
+    "nominal_path_length_m",
+    "path_ratio",
+    "extra_path_m",
+    "max_deviation_m",
+    "time_lost_s",
+    "mission_complete",
+    "planner_cycles",
+    "unresolved_cycles",
+    "avoid_time_s",
+    "latency_p50_ms",
+    "latency_p99_ms",
+    "latency_max_ms",
+    "wall_time_s",
+    "sim_time_s",
+]
 NOISY = SurveillanceConfig(
     position_sigma_m=15.0, velocity_sigma_mps=1.5, latency_s=0.5, dropout_probability=0.1
 )
@@ -244,8 +266,9 @@ def test_row_has_the_contract_columns(paper: Encounter) -> None:
     # a 500 m mission: the avoidance delays it past the encounter's 30 s end, and the run
     # goes on to the first record (10 Hz) at or after the mission's last waypoint
     own = dataclasses.replace(paper.ownship, waypoints_ned=((500.0, 0.0, -200.0),))
-    r = run_encounter(dataclasses.replace(paper, ownship=own, duration_s=30.0), "local-level",
-                      seed=2)
+    r = run_encounter(
+        dataclasses.replace(paper, ownship=own, duration_s=30.0), "local-level", seed=2
+    )
     row = r.to_frame()
     assert len(row) == 1
     assert list(row.columns) == ROW_COLUMNS + list(paper.geometry_columns())
@@ -258,8 +281,16 @@ def test_row_has_the_contract_columns(paper: Encounter) -> None:
     assert (str(row["nmac"].dtype), str(row["lowc"].dtype)) == ("boolean", "boolean")
     assert bool(row.loc[0, "nmac"]) == r.nmac and isinstance(r.summary()["nmac"], bool)
     traj = r.trajectory
-    assert list(traj.columns) == ["t_s", "object", "north_m", "east_m", "down_m", "roll_rad",
-                                  "pitch_rad", "heading_rad"]  # JSBSim's Euler angles, ownship
+    assert list(traj.columns) == [
+        "t_s",
+        "object",
+        "north_m",
+        "east_m",
+        "down_m",
+        "roll_rad",
+        "pitch_rad",
+        "heading_rad",
+    ]  # JSBSim's Euler angles, ownship
     assert set(traj.object) == {"ownship", "intruder-1", "intruder-2", "intruder-3"}
     own = traj[traj.object == "ownship"]
     assert len(own) == round(end_s * 10.0) + 1 and np.allclose(np.diff(own.t_s), 0.1)
@@ -323,7 +354,6 @@ def test_other_failures_are_results(paper: Encounter) -> None:
     # Nothing flown: nothing measured.
     assert row.loc[0, "nmac"] is pd.NA and row.loc[0, "lowc"] is pd.NA
     assert np.isnan(row.loc[0, "min_horizontal_m"]) and np.isnan(row.loc[0, "path_length_m"])
-
 
 
 def test_planner_exception_is_a_result(paper: Encounter) -> None:

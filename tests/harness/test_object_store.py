@@ -39,6 +39,7 @@ SEED = 11
 BUCKET = "wellclear-test"
 SECRET = "not-a-real-secret-Zq8w3"  # must appear in no stored object and no log line
 
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -52,8 +53,10 @@ def s3_env() -> Iterator[dict[str, str]]:
     log = open(os.devnull, "w")  # noqa: SIM115 - closed below
     server = subprocess.Popen(
         [sys.executable, "-m", "moto.server", "-H", "127.0.0.1", "-p", str(port)],
-        stdout=log, stderr=log, start_new_session=True,
-    )  # fmt: skip
+        stdout=log,
+        stderr=log,
+        start_new_session=True,
+    )
     env = {
         "AWS_ACCESS_KEY_ID": "wellclear-test-key",
         "AWS_SECRET_ACCESS_KEY": SECRET,
@@ -90,8 +93,18 @@ def fs() -> object:
 
 
 def batch_args(model_file: Path, out: str) -> list[str]:
-    return ["batch", "--model", str(model_file), "--n", str(N), "--seed", str(SEED),
-            "--out", out, "--no-progress"]  # fmt: skip
+    return [
+        "batch",
+        "--model",
+        str(model_file),
+        "--n",
+        str(N),
+        "--seed",
+        str(SEED),
+        "--out",
+        out,
+        "--no-progress",
+    ]
 
 
 def wellclear(*args: str, env: dict[str, str]) -> subprocess.CompletedProcess[str]:
@@ -100,20 +113,33 @@ def wellclear(*args: str, env: dict[str, str]) -> subprocess.CompletedProcess[st
 
 
 @pytest.fixture(scope="module")
-def reference(model_file: Path, tmp_path_factory: pytest.TempPathFactory,
-              s3_env: dict[str, str]) -> Path:  # fmt: skip
+def reference(
+    model_file: Path, tmp_path_factory: pytest.TempPathFactory, s3_env: dict[str, str]
+) -> Path:
     """An uninterrupted local batch; chunks of 3 stored as parts of at most 2."""
     out = tmp_path_factory.mktemp("ref") / "run"
-    done = wellclear(*batch_args(model_file, str(out)), "--workers", "2", "--chunk", "3",
-                     "--part-size", "2", env=s3_env)  # fmt: skip
+    done = wellclear(
+        *batch_args(model_file, str(out)),
+        "--workers",
+        "2",
+        "--chunk",
+        "3",
+        "--part-size",
+        "2",
+        env=s3_env,
+    )
     assert done.returncode == 0, done.stderr
     return out
 
 
 def test_parts_hold_part_size_encounters_whatever_the_chunk(reference: Path) -> None:
     names = [p.name for p in RunStore(reference).part_files()]
-    assert names == ["part-00000000-00000001.parquet", "part-00000002-00000002.parquet",
-                     "part-00000003-00000004.parquet", "part-00000005-00000005.parquet"]
+    assert names == [
+        "part-00000000-00000001.parquet",
+        "part-00000002-00000002.parquet",
+        "part-00000003-00000004.parquet",
+        "part-00000005-00000005.parquet",
+    ]
 
 
 def committed(prefix: str, store: object = None) -> list[str]:
@@ -136,9 +162,13 @@ def test_a_killed_s3_batch_resumed_on_a_dask_cluster_equals_the_local_batch(
     # loops; this test itself was run 3 times: docs/faults.md).
     gate = Gate(tmp_path / "gate", 1)
     with logs.open("w") as log:
-        first = subprocess.Popen([sys.executable, "-m", "harness.cli", *args],
-                                 env=gate.env(s3_env), stdout=log, stderr=log,
-                                 start_new_session=True)  # fmt: skip
+        first = subprocess.Popen(
+            [sys.executable, "-m", "harness.cli", *args],
+            env=gate.env(s3_env),
+            stdout=log,
+            stderr=log,
+            start_new_session=True,
+        )
         _, part = gate.reached(first)
         workers = psutil.Process(first.pid).children(recursive=True)
         os.kill(first.pid, signal.SIGKILL)  # the driver, mid-batch
@@ -160,8 +190,10 @@ def test_a_killed_s3_batch_resumed_on_a_dask_cluster_equals_the_local_batch(
     assert len(RunStore(url).read_tracks()) == len(RunStore(reference).read_tracks())
     # Every part once, each with its commit record, and the lock released.
     store = fs()
-    names = {p.rsplit("/", 1)[-1].removesuffix(".parquet")
-             for p in store.ls(f"{BUCKET}/killed/parts", refresh=True)}  # type: ignore[attr-defined]
+    names = {
+        p.rsplit("/", 1)[-1].removesuffix(".parquet")
+        for p in store.ls(f"{BUCKET}/killed/parts", refresh=True)
+    }  # type: ignore[attr-defined]
     assert names == {p.rsplit("/", 1)[-1].removesuffix(".json") for p in committed("killed")}
     assert not store.exists(f"{BUCKET}/killed/{OBJECT_LOCK}")  # type: ignore[attr-defined]
     # No credential in the manifest, any stored object, or the logs.
@@ -195,14 +227,27 @@ def test_a_dask_worker_killed_mid_chunk_loses_nothing_and_stores_nothing_twice(
     SIGKILLed. Dask runs its chunk again on a worker alive; the part it committed is not
     flown again, the others are; the rows equal the local pool's, none stored twice."""
     url = f"s3://{BUCKET}/worker-killed-{when}"
-    args = [*batch_args(model_file, url), "--cluster", "local", "--workers", "2", "--chunk",
-            "3", "--part-size", "1"]  # fmt: skip
+    args = [
+        *batch_args(model_file, url),
+        "--cluster",
+        "local",
+        "--workers",
+        "2",
+        "--chunk",
+        "3",
+        "--part-size",
+        "1",
+    ]
     gate = Gate(tmp_path / "gate", 1, before=when == "before")
     logs = tmp_path / "batch.log"
     with logs.open("w") as log:
-        batch = subprocess.Popen([sys.executable, "-m", "harness.cli", *args],
-                                 env=gate.env(s3_env), stdout=log, stderr=log,
-                                 start_new_session=True)  # fmt: skip
+        batch = subprocess.Popen(
+            [sys.executable, "-m", "harness.cli", *args],
+            env=gate.env(s3_env),
+            stdout=log,
+            stderr=log,
+            start_new_session=True,
+        )
         try:
             pid, part = gate.reached(batch)
             worker = psutil.Process(pid)
@@ -236,17 +281,26 @@ def test_readers_ignore_a_part_without_its_commit_record(
     rows = RunStore(reference).read_rows()
     tracks = RunStore(reference).read_tracks()
     with claim(url, "batch", "test") as lock:
-        write_part(url, [0, 1], rows[rows["batch_index"] <= 1],
-                          tracks[tracks["batch_index"] <= 1], writer=lock.token)  # fmt: skip
+        write_part(
+            url,
+            [0, 1],
+            rows[rows["batch_index"] <= 1],
+            tracks[tracks["batch_index"] <= 1],
+            writer=lock.token,
+        )
     # What a worker killed between the part and its commit record leaves.
     part = rows[rows["batch_index"] == 2]
-    store.pipe_file(f"{BUCKET}/uncommitted/parts/part-00000002-00000002.parquet",  # type: ignore[attr-defined]
-                    parquet_bytes(part))  # fmt: skip
+    store.pipe_file(
+        f"{BUCKET}/uncommitted/parts/part-00000002-00000002.parquet",  # type: ignore[attr-defined]
+        parquet_bytes(part),
+    )
     # And what one of a killed batch leaves when it commits after the next holder cleaned up:
     # a record without its part.
     orphan = Commit("part-00000003-00000003.parquet", (3,), 2, {}, "killed-token")
-    store.pipe_file(f"{BUCKET}/uncommitted/commits/part-00000003-00000003.json",  # type: ignore[attr-defined]
-                    json_text(orphan.to_dict()).encode())  # fmt: skip
+    store.pipe_file(
+        f"{BUCKET}/uncommitted/commits/part-00000003-00000003.json",  # type: ignore[attr-defined]
+        json_text(orphan.to_dict()).encode(),
+    )
     assert RunStore(url).stored_indices() == {0, 1}
     assert set(RunStore(url).read_rows()["batch_index"]) == {0, 1}
     with claim(url, "batch", "test") as lock:
@@ -255,13 +309,25 @@ def test_readers_ignore_a_part_without_its_commit_record(
         assert left == {"part-00000000-00000001.parquet"}
         assert not store.exists(f"{BUCKET}/uncommitted/commits/part-00000002-00000002.json")  # type: ignore[attr-defined]
         # The holder flies encounter 3 again: its record replaces one the killed batch made.
-        store.pipe_file(f"{BUCKET}/uncommitted/commits/part-00000003-00000003.json",  # type: ignore[attr-defined]
-                        json_text(orphan.to_dict()).encode())  # fmt: skip
-        write_part(url, [3], rows[rows["batch_index"] == 3],
-                          tracks[tracks["batch_index"] == 3], writer=lock.token)  # fmt: skip
+        store.pipe_file(
+            f"{BUCKET}/uncommitted/commits/part-00000003-00000003.json",  # type: ignore[attr-defined]
+            json_text(orphan.to_dict()).encode(),
+        )
+        write_part(
+            url,
+            [3],
+            rows[rows["batch_index"] == 3],
+            tracks[tracks["batch_index"] == 3],
+            writer=lock.token,
+        )
         with pytest.raises(RuntimeError, match="stored twice"):  # but never its own
-            write_part(url, [3], rows[rows["batch_index"] == 3],
-                              tracks[tracks["batch_index"] == 3], writer=lock.token)  # fmt: skip
+            write_part(
+                url,
+                [3],
+                rows[rows["batch_index"] == 3],
+                tracks[tracks["batch_index"] == 3],
+                writer=lock.token,
+            )
     assert RunStore(url).stored_indices() == {0, 1, 3}
     assert set(RunStore(url).read_rows()["batch_index"]) == {0, 1, 3}
 
@@ -277,15 +343,22 @@ def test_one_writer_at_a_time_on_s3(model_file: Path, s3_env: dict[str, str]) ->
         assert "in use by pid" in refused.stderr and "wellclear batch A" in refused.stderr
         assert len(refused.stderr.strip().splitlines()) == 1
         # A part is committed only under the holder's token.
-        empty = pd.DataFrame({"batch_index": [0], "encounter_id": ["e"], "equipage": ["none"],
-                              "status": ["ok"]})  # fmt: skip
+        empty = pd.DataFrame(
+            {"batch_index": [0], "encounter_id": ["e"], "equipage": ["none"], "status": ["ok"]}
+        )
         with pytest.raises(LockLost):
             write_part(url, [0], empty, pd.DataFrame(), writer="not-the-token")
         assert lock.token and holder_token(url) == lock.token
     assert holder_token(url) is None  # released
     # A record left by a process of this host that is gone is stale: taken over.
-    dead = {"pid": 2**22 + 12345, "host": socket.gethostname(), "started_utc": "then",
-            "command": "old", "token": "t0", "renewed": time.time()}  # fmt: skip
+    dead = {
+        "pid": 2**22 + 12345,
+        "host": socket.gethostname(),
+        "started_utc": "then",
+        "command": "old",
+        "token": "t0",
+        "renewed": time.time(),
+    }
     fs().pipe_file(f"{BUCKET}/locked/{OBJECT_LOCK}", json.dumps(dead).encode())  # type: ignore[attr-defined]
     with claim(url, "batch", "new") as lock:
         assert lock.stale is not None and lock.stale.command == "old"
@@ -343,8 +416,10 @@ def test_a_damaged_s3_part_is_refused_by_name_and_set_aside_whole(s3_env: dict[s
     store_fs.pipe_file(key, bytes(data))  # type: ignore[attr-defined]
     store_fs.rm(f"{BUCKET}/damaged/tracks/part-00000002-00000002.parquet")  # type: ignore[attr-defined]
     found = damaged_parts(url)
-    assert [d.part for d in found] == ["part-00000000-00000000.parquet",
-                                       "part-00000002-00000002.parquet"]  # fmt: skip
+    assert [d.part for d in found] == [
+        "part-00000000-00000000.parquet",
+        "part-00000002-00000002.parquet",
+    ]
     assert "truncated or altered" in found[0].problem and "missing" in found[1].problem
     with pytest.raises(DamagedPart) as err:
         RunStore.open(url, manifest(), resume=True)
@@ -377,20 +452,25 @@ def test_transient_s3_faults_are_retried_and_lose_nothing(
     connection or 1.5 s late: botocore's standard retries ride them out."""
     url = f"s3://{BUCKET}/faulty"
     env = {**s3_env, "AWS_ENDPOINT_URL": proxy.url}
-    done = wellclear(*batch_args(model_file, url), "--workers", "2", "--chunk", "3",
-                     "--part-size", "2", env=env)  # fmt: skip
+    done = wellclear(
+        *batch_args(model_file, url), "--workers", "2", "--chunk", "3", "--part-size", "2", env=env
+    )
     assert done.returncode == 0, done.stderr
     assert "Traceback" not in done.stderr
     assert all(proxy.tally[kind] >= 2 for kind in KINDS), proxy.tally  # each kind, and again
-    pd.testing.assert_frame_equal(comparable(RunStore(url).read_rows()),
-                                  comparable(RunStore(reference).read_rows()))  # fmt: skip
+    pd.testing.assert_frame_equal(
+        comparable(RunStore(url).read_rows()), comparable(RunStore(reference).read_rows())
+    )
     assert len(RunStore(url).read_tracks()) == len(RunStore(reference).read_tracks())
 
 
 def test_a_fault_outlasting_the_retries_stops_the_batch_in_one_line_and_resumes(
-    model_file: Path, reference: Path, s3_env: dict[str, str], proxy: FaultProxy,
+    model_file: Path,
+    reference: Path,
+    s3_env: dict[str, str],
+    proxy: FaultProxy,
     tmp_path: Path,
-) -> None:  # fmt: skip
+) -> None:
     """Once the worker stored part 1 (held at the gate), every PUT of a part answers 503
     SlowDown: the next part fails after S3_ATTEMPTS attempts, and the batch stops in one line
     naming the store, keeping part 1 and releasing its lock; the resume, the store healed,
@@ -400,9 +480,14 @@ def test_a_fault_outlasting_the_retries_stops_the_batch_in_one_line_and_resumes(
     args = [*batch_args(model_file, url), "--workers", "1", "--chunk", "1"]
     gate = Gate(tmp_path / "gate", 1)
     env = {**s3_env, "AWS_ENDPOINT_URL": proxy.url}
-    proc = subprocess.Popen([sys.executable, "-m", "harness.cli", *args], env=gate.env(env),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)  # fmt: skip
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "harness.cli", *args],
+        env=gate.env(env),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     try:
         gate.reached(proc)
         proxy.down = "/parts/"
@@ -412,8 +497,10 @@ def test_a_fault_outlasting_the_retries_stops_the_batch_in_one_line_and_resumes(
         gate.close()
     assert proc.returncode == 2, err
     (line,) = err.strip().splitlines()
-    assert line.startswith(f"wellclear: error: {url}: --out: cannot reach the store "
-                           "(parts/part-00000001-00000001.parquet): ")  # fmt: skip
+    assert line.startswith(
+        f"wellclear: error: {url}: --out: cannot reach the store "
+        "(parts/part-00000001-00000001.parquet): "
+    )
     assert line.endswith("Please reduce your request rate.")  # SlowDown's message
     assert proxy.tally["503 SlowDown"] == S3_ATTEMPTS, proxy.faulted  # the bound, no more
     proxy.down = None
@@ -421,8 +508,9 @@ def test_a_fault_outlasting_the_retries_stops_the_batch_in_one_line_and_resumes(
     assert not fs().exists(f"{BUCKET}/outlasting/{OBJECT_LOCK}")  # type: ignore[attr-defined]
     again = wellclear(*args, "--resume", env=s3_env)
     assert again.returncode == 0, again.stderr
-    pd.testing.assert_frame_equal(comparable(RunStore(url).read_rows()),
-                                  comparable(RunStore(reference).read_rows()))  # fmt: skip
+    pd.testing.assert_frame_equal(
+        comparable(RunStore(url).read_rows()), comparable(RunStore(reference).read_rows())
+    )
 
 
 @pytest.mark.parametrize("path", ["/commits/", f"/{OBJECT_LOCK}"])
@@ -437,10 +525,12 @@ def test_a_conditional_create_whose_answer_is_lost_is_taken_for_its_own(
     proxy.every = 0
     proxy.lose_answer = path
     env = {**s3_env, "AWS_ENDPOINT_URL": proxy.url}
-    done = wellclear(*batch_args(model_file, url), "--workers", "2", "--chunk", "3",
-                     "--part-size", "2", env=env)  # fmt: skip
+    done = wellclear(
+        *batch_args(model_file, url), "--workers", "2", "--chunk", "3", "--part-size", "2", env=env
+    )
     assert proxy.tally["reset after the store"] == 1, proxy.faulted
     assert done.returncode == 0, done.stderr
-    pd.testing.assert_frame_equal(comparable(RunStore(url).read_rows()),
-                                  comparable(RunStore(reference).read_rows()))  # fmt: skip
+    pd.testing.assert_frame_equal(
+        comparable(RunStore(url).read_rows()), comparable(RunStore(reference).read_rows())
+    )
     assert not fs().exists(f"{url.removeprefix('s3://')}/{OBJECT_LOCK}")  # type: ignore[attr-defined]

@@ -22,8 +22,15 @@ def fly(ship: Ownship, seconds: float, dt_s: float = 0.1) -> np.ndarray:
         ship.run(dt_s)
         s = ship.state
         rows.append(
-            (s.time_s, s.position_ned[0], s.position_ned[1], -s.position_ned[2],
-             s.airspeed_mps, s.course_rad, s.roll_rad)
+            (
+                s.time_s,
+                s.position_ned[0],
+                s.position_ned[1],
+                -s.position_ned[2],
+                s.airspeed_mps,
+                s.course_rad,
+                s.roll_rad,
+            )
         )
     return np.array(rows)
 

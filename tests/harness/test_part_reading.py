@@ -18,10 +18,22 @@ from tests.harness.test_store import manifest, ok_rows
 
 def tracks_of(indices: list[int]) -> pd.DataFrame:
     return pd.DataFrame(
-        [{"batch_index": i, "encounter_id": f"e-{i}", "equipage": eq, "t_s": t,
-          "object": "ownship", "north_m": 1.0, "east_m": 2.0, "down_m": -3.0}
-         for i in indices for eq in ("local-level", "none") for t in (0.0, 1.0)]
-    )  # fmt: skip
+        [
+            {
+                "batch_index": i,
+                "encounter_id": f"e-{i}",
+                "equipage": eq,
+                "t_s": t,
+                "object": "ownship",
+                "north_m": 1.0,
+                "east_m": 2.0,
+                "down_m": -3.0,
+            }
+            for i in indices
+            for eq in ("local-level", "none")
+            for t in (0.0, 1.0)
+        ]
+    )
 
 
 @pytest.fixture

@@ -48,9 +48,7 @@ class _Edited:
         self.inner = LocalLevelAvoidance(LoopConfig().planner, threat_hold_s=3.0)
         self.edit = edit
 
-    def update(
-        self, time_s: float, ownship: Any, tracks: Sequence[Any], w_s: Any, w_f: Any
-    ) -> Any:
+    def update(self, time_s: float, ownship: Any, tracks: Sequence[Any], w_s: Any, w_f: Any) -> Any:
         return self.edit(self.inner.update(time_s, ownship, tracks, w_s, w_f))
 
 
@@ -66,13 +64,25 @@ def _with(**changes: Any) -> Callable[[Decision], Any]:
         (lambda d: d.waypoints_ned, "not a planner.Decision"),
         (lambda d: dataclasses.replace(d, threat_ids=list(d.threat_ids)), "threat_ids must"),
         (lambda d: dataclasses.replace(d, threat_ids=(*d.threat_ids, "ghost")), "name no track"),
-        (lambda d: dataclasses.replace(d, threat_ids=tuple(int(i) for i in d.threat_ids)),
-         "threat_ids must"),
+        (
+            lambda d: dataclasses.replace(d, threat_ids=tuple(int(i) for i in d.threat_ids)),
+            "threat_ids must",
+        ),
         (_with(waypoints_ned=()), "waypoints_ned must"),
-        (lambda d: dataclasses.replace(d, waypoints_ned=[*d.waypoints_ned])
-         if d.waypoints_ned else d, "waypoints_ned must"),
-        (lambda d: dataclasses.replace(d, waypoints_ned=tuple(w[:2] for w in d.waypoints_ned))
-         if d.waypoints_ned else d, "waypoints_ned must"),
+        (
+            lambda d: (
+                dataclasses.replace(d, waypoints_ned=[*d.waypoints_ned]) if d.waypoints_ned else d
+            ),
+            "waypoints_ned must",
+        ),
+        (
+            lambda d: (
+                dataclasses.replace(d, waypoints_ned=tuple(w[:2] for w in d.waypoints_ned))
+                if d.waypoints_ned
+                else d
+            ),
+            "waypoints_ned must",
+        ),
         (_with(waypoints_ned=((float("nan"), 0.0, -200.0),)), "waypoints_ned must"),
         (_with(collision_free=1), "collision_free must"),
     ],
@@ -137,8 +147,9 @@ class _Quiet:
 
     name = "quiet"
 
-    def update(self, time_s: float, ownship: Any, tracks: Sequence[Any], w_s: Any,
-               w_f: Any) -> Decision:
+    def update(
+        self, time_s: float, ownship: Any, tracks: Sequence[Any], w_s: Any, w_f: Any
+    ) -> Decision:
         return Decision()
 
 
@@ -158,10 +169,13 @@ def test_a_planner_touching_the_global_random_state_is_refused_and_it_is_put_bac
     random.seed(3)
     before = random.random()
     random.seed(3)
-    for planner, what in ((SeedsRandom, "Python's random"),
-                          (DrawsLegacyNumpy, "numpy.random's legacy global state")):
-        with pytest.raises(PlannerContractError, match=re.escape(
-                f"touched the global random state ({what})")):  # fmt: skip
+    for planner, what in (
+        (SeedsRandom, "Python's random"),
+        (DrawsLegacyNumpy, "numpy.random's legacy global state"),
+    ):
+        with pytest.raises(
+            PlannerContractError, match=re.escape(f"touched the global random state ({what})")
+        ):
             check_planner(planner)
     assert random.random() == before  # the check left the state as it found it
     assert check_planner(_Quiet).plans == 0
@@ -173,8 +187,11 @@ def test_a_planner_slower_than_the_budget_is_refused() -> None:
             time.sleep(0.004)
             return Decision()
 
-    with pytest.raises(PlannerContractError, match=r"too slow: an update takes [\d.]+ ms "
-                       r"\(median\), over the budget of 2 ms"):  # fmt: skip
+    with pytest.raises(
+        PlannerContractError,
+        match=r"too slow: an update takes [\d.]+ ms "
+        r"\(median\), over the budget of 2 ms",
+    ):
         check_planner(Slow, updates=5, budget_s=0.002)
     assert check_planner(Slow, updates=5, budget_s=0.5).latency_p50_ms >= 4.0
 
@@ -185,37 +202,47 @@ def test_a_planner_avoiding_nothing_is_refused() -> None:
             n, e, d = ownship.position_ned
             return Decision(waypoints_ned=((n + 500.0, e + 500.0, d),), latency_s=0.0)
 
-    with pytest.raises(PlannerContractError, match="no tracks: at t = 0 s it planned an "
-                       "avoidance with no traffic"):  # fmt: skip
+    with pytest.raises(
+        PlannerContractError, match="no tracks: at t = 0 s it planned an avoidance with no traffic"
+    ):
         check_planner(AlwaysTurns)
 
 
-@pytest.mark.parametrize(("breaks_on", "case"), [
-    (lambda tracks, own: len(tracks) > 20, "30 tracks"),
-    (lambda tracks, own: any(t.position_ned == own.position_ned for t in tracks),
-     "a track at zero range"),
-])
+@pytest.mark.parametrize(
+    ("breaks_on", "case"),
+    [
+        (lambda tracks, own: len(tracks) > 20, "30 tracks"),
+        (
+            lambda tracks, own: any(t.position_ned == own.position_ned for t in tracks),
+            "a track at zero range",
+        ),
+    ],
+)
 def test_a_planner_raising_on_crowds_or_zero_range_is_refused(
     breaks_on: Callable[[Sequence[Any], Any], bool], case: str
 ) -> None:
     class Fragile(_Quiet):
-        def update(self, time_s: float, ownship: Any, tracks: Sequence[Any], *args: Any
-                   ) -> Decision:
+        def update(
+            self, time_s: float, ownship: Any, tracks: Sequence[Any], *args: Any
+        ) -> Decision:
             if breaks_on(tracks, ownship):
                 raise ZeroDivisionError("float division by zero")
             return Decision()
 
     with pytest.raises(PlannerContractError) as info:
         check_planner(Fragile)
-    assert info.value.problem == (f"{case}: at t = 0 s: raised ZeroDivisionError: float "
-                                  "division by zero")
+    assert info.value.problem == (
+        f"{case}: at t = 0 s: raised ZeroDivisionError: float division by zero"
+    )
 
 
 def test_the_summary_says_what_was_checked_and_seen() -> None:
     report = check_equipages()["local-level"]
     line = report.summary()
-    assert line.startswith("local-level: contract kept (types, determinism, global random "
-                           "state, latency, no tracks, 30 tracks, a track at zero range): 60 "
-                           f"updates, {report.plans} planned, {report.threats} named a threat")
+    assert line.startswith(
+        "local-level: contract kept (types, determinism, global random "
+        "state, latency, no tracks, 30 tracks, a track at zero range): 60 "
+        f"updates, {report.plans} planned, {report.threats} named a threat"
+    )
     assert f"budget {report.budget_ms:.4g} ms" in line and report.budget_ms == 1000.0
     assert 0 < report.latency_p50_ms <= report.latency_max_ms

@@ -117,8 +117,7 @@ def test_the_adapter_only_hands_observations_on_as_tracks() -> None:
     lifted = Avoidance(cfg.planner, cfg.fallback_volumes_m, cfg.threat_hold_s)
     planned = 0
     for u in scenario(seed=4):
-        tracks = [Track(o.position_ned, o.velocity_ned, id=o.id, time_s=o.time_s)
-                  for o in u.tracks]
+        tracks = [Track(o.position_ned, o.velocity_ned, id=o.id, time_s=o.time_s) for o in u.tracks]
         a = flown.update(u.time_s, u.ownship, u.tracks, CONTRACT_W_S, CONTRACT_W_F)
         b = lifted.update(u.time_s, u.ownship, tracks, CONTRACT_W_S, CONTRACT_W_F)
         assert dataclasses.replace(a, latency_s=None) == dataclasses.replace(b, latency_s=None)

@@ -51,10 +51,13 @@ def test_a_module_reference_is_an_equipage_named_by_it(on_path: None) -> None:
     assert check_equipage(f"{BROKEN}:LateCrash").name == f"{BROKEN}:LateCrash"
 
 
-@pytest.mark.parametrize(("name", "problem"), [
-    (f"{BROKEN}:Garbage", "at t = 0 s: returned a dict, not a planner.Decision"),
-    (f"{BROKEN}:CoinFlip", "not deterministic: at t = "),
-])
+@pytest.mark.parametrize(
+    ("name", "problem"),
+    [
+        (f"{BROKEN}:Garbage", "at t = 0 s: returned a dict, not a planner.Decision"),
+        (f"{BROKEN}:CoinFlip", "not deterministic: at t = "),
+    ],
+)
 def test_the_check_refuses_a_broken_plugin(on_path: None, name: str, problem: str) -> None:
     with pytest.raises(PlannerContractError) as info:
         check_equipage(name)
@@ -62,9 +65,11 @@ def test_the_check_refuses_a_broken_plugin(on_path: None, name: str, problem: st
 
 
 def test_a_reference_that_names_nothing_is_one_line(on_path: None) -> None:
-    for ref, problem in ((f"{BROKEN}:Nothing", f"{BROKEN} has no Nothing"),
-                         ("no_such_plugin:X", "cannot import no_such_plugin: ModuleNotFound"),
-                         ("wellclear_example_plugin:TurnRightSettings", None)):
+    for ref, problem in (
+        (f"{BROKEN}:Nothing", f"{BROKEN} has no Nothing"),
+        ("no_such_plugin:X", "cannot import no_such_plugin: ModuleNotFound"),
+        ("wellclear_example_plugin:TurnRightSettings", None),
+    ):
         if problem is None:  # a dataclass is no factory of an EquipageSpec
             with pytest.raises(EquipageError, match="gave a TurnRightSettings, not an"):
                 equipage_spec(ref)
@@ -129,10 +134,24 @@ def test_batch_refuses_a_broken_plugin_before_writing(
     on_path: None, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "out"
-    for name, problem in ((f"{BROKEN}:Garbage", "returned a dict, not a planner.Decision"),
-                          (f"{BROKEN}:CoinFlip", "not deterministic")):
-        code = main(["batch", "--n", "2", "--equipage", f"none,{name}", "--out", str(out),
-                     "--workers", "1", "--no-progress"])
+    for name, problem in (
+        (f"{BROKEN}:Garbage", "returned a dict, not a planner.Decision"),
+        (f"{BROKEN}:CoinFlip", "not deterministic"),
+    ):
+        code = main(
+            [
+                "batch",
+                "--n",
+                "2",
+                "--equipage",
+                f"none,{name}",
+                "--out",
+                str(out),
+                "--workers",
+                "1",
+                "--no-progress",
+            ]
+        )
         err = capsys.readouterr().err.strip().splitlines()
         assert code == 2 and len(err) == 1, err
         assert err[0].startswith(f"wellclear: error: arguments: --equipage: {name}: ")
@@ -153,11 +172,17 @@ def test_every_built_in_passes_check_equipage(capsys: pytest.CaptureFixture[str]
 def _venv(tmp: Path) -> Path:
     """A throwaway environment seeing /work/venv's packages, the plugin installed in it."""
     venv = tmp / "venv"
-    subprocess.run([sys.executable, "-m", "venv", "--system-site-packages", "--without-pip",
-                    str(venv)], check=True)  # fmt: skip
+    subprocess.run(
+        [sys.executable, "-m", "venv", "--system-site-packages", "--without-pip", str(venv)],
+        check=True,
+    )
     python = venv / "bin" / "python"
-    site = subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_path("
-                           "'purelib'))"], capture_output=True, text=True, check=True)  # fmt: skip
+    site = subprocess.run(
+        [str(python), "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     # The base interpreter's packages are not this one's: see them (pip, setuptools too).
     base = sysconfig.get_path("purelib")
     own = Path(site.stdout.strip())
@@ -167,16 +192,33 @@ def _venv(tmp: Path) -> Path:
     (own / "jsbsim").symlink_to(Path(base) / "jsbsim")
     source = tmp / "plugin_pkg"  # built from a copy: the build leaves nothing in tests/data
     shutil.copytree(PLUGIN, source)
-    subprocess.run([str(python), "-m", "pip", "install", "--quiet", "--no-deps",
-                    "--no-build-isolation", "--no-index", str(source)], check=True,
-                   capture_output=True)  # fmt: skip
+    subprocess.run(
+        [
+            str(python),
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--no-deps",
+            "--no-build-isolation",
+            "--no-index",
+            str(source),
+        ],
+        check=True,
+        capture_output=True,
+    )
     return python
 
 
 def _wellclear(python: Path, *args: str) -> subprocess.CompletedProcess[str]:
     env = {"PATH": "/usr/bin:/bin", "PYTHONPATH": str(ROOT), "HOME": str(Path.home())}
-    return subprocess.run([str(python), "-m", "harness.cli", *args], capture_output=True,
-                          text=True, timeout=1200, env=env)  # fmt: skip
+    return subprocess.run(
+        [str(python), "-m", "harness.cli", *args],
+        capture_output=True,
+        text=True,
+        timeout=1200,
+        env=env,
+    )
 
 
 @pytest.mark.slow
@@ -186,15 +228,31 @@ def test_an_installed_plugin_is_listed_checked_flown_and_pinned(tmp_path: Path) 
     assert listed.returncode == 0, listed.stderr
     lines = {line.split()[0]: line for line in listed.stdout.splitlines()[1:]}
     assert list(lines)[:5] == ["none", "local-level", "local-level-wc", "mvp", "bands"]
-    assert ("plugin: wellclear-example-plugin 0.3.1 (wellclear_example_plugin:turn_right): "
-            "turn right from traffic within range_m") in lines["turn-right"]
+    assert (
+        "plugin: wellclear-example-plugin 0.3.1 (wellclear_example_plugin:turn_right): "
+        "turn right from traffic within range_m"
+    ) in lines["turn-right"]
     assert "plugin: wellclear-example-plugin 0.3.1" in lines["late-crash"]
 
     config = tmp_path / "plugin.toml"
     config.write_text("[equipage.turn-right]\nrange_m = 1500\n")
     out = tmp_path / "run"
-    argv = ["batch", "--n", "2", "--seed", "4", "--equipage", "none,turn-right,late-crash",
-            "--config", str(config), "--out", str(out), "--workers", "1", "--no-progress"]
+    argv = [
+        "batch",
+        "--n",
+        "2",
+        "--seed",
+        "4",
+        "--equipage",
+        "none,turn-right,late-crash",
+        "--config",
+        str(config),
+        "--out",
+        str(out),
+        "--workers",
+        "1",
+        "--no-progress",
+    ]
     flown = _wellclear(python, *argv)
     assert flown.returncode == 0, flown.stderr
     rows = pd.read_csv(out / "encounters.csv")
@@ -211,16 +269,24 @@ def test_an_installed_plugin_is_listed_checked_flown_and_pinned(tmp_path: Path) 
     assert record["none"] == {"label": "unequipped", "source": "built-in"}
     mine = record["turn-right"]
     assert (mine["distribution"], mine["version"], mine["source"]) == (
-        "wellclear-example-plugin", "0.3.1", "plugin")
+        "wellclear-example-plugin",
+        "0.3.1",
+        "plugin",
+    )
     assert mine["settings"]["range_m"] == 1500.0 and len(mine["sha256"]) == 64
 
     # The same spec resumes; the plugin's files changed, the resume is refused by the field.
     again = _wellclear(python, *argv, "--resume")
     assert again.returncode == 0, again.stderr
     manifest_text = (out / "manifest.json").read_text()
-    site = Path(subprocess.run([str(python), "-c", "import wellclear_example_plugin as m; "
-                                "print(m.__file__)"], capture_output=True, text=True,
-                               check=True).stdout.strip())  # fmt: skip
+    site = Path(
+        subprocess.run(
+            [str(python), "-c", "import wellclear_example_plugin as m; print(m.__file__)"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+    )
     with site.open("a") as f:
         f.write("# a changed plugin\n")
     refused = _wellclear(python, *argv, "--resume")
@@ -231,10 +297,23 @@ def test_an_installed_plugin_is_listed_checked_flown_and_pinned(tmp_path: Path) 
     assert (out / "manifest.json").read_text() == manifest_text  # nothing stored changed
 
     # The broken ones are refused before anything is written.
-    for name, problem in (("garbage", "returned a dict, not a planner.Decision"),
-                          ("coin-flip", "not deterministic")):
-        bad = _wellclear(python, "batch", "--n", "2", "--equipage", f"none,{name}", "--out",
-                         str(tmp_path / name), "--workers", "1", "--no-progress")
+    for name, problem in (
+        ("garbage", "returned a dict, not a planner.Decision"),
+        ("coin-flip", "not deterministic"),
+    ):
+        bad = _wellclear(
+            python,
+            "batch",
+            "--n",
+            "2",
+            "--equipage",
+            f"none,{name}",
+            "--out",
+            str(tmp_path / name),
+            "--workers",
+            "1",
+            "--no-progress",
+        )
         err = bad.stderr.strip().splitlines()
         assert bad.returncode == 2 and len(err) == 1, bad.stderr
         assert err[0].startswith(f"wellclear: error: arguments: --equipage: {name}: ")
@@ -249,12 +328,23 @@ def test_a_run_directory_from_before_the_equipage_record_is_refused_on_resume(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "old"
-    argv = ["batch", "--n", "1", "--equipage", "none", "--out", str(out), "--workers", "1",
-            "--no-progress"]
+    argv = [
+        "batch",
+        "--n",
+        "1",
+        "--equipage",
+        "none",
+        "--out",
+        str(out),
+        "--workers",
+        "1",
+        "--no-progress",
+    ]
     assert main(argv) == 0
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["spec"]["loop"].pop("equipages") == {
-        "none": {"label": "unequipped", "source": "built-in"}}
+        "none": {"label": "unequipped", "source": "built-in"}
+    }
     old = json.dumps(manifest, indent=2) + "\n"  # as a manifest written before it
     (out / "manifest.json").write_text(old)
     capsys.readouterr()

@@ -22,7 +22,13 @@ print("jsbsim" in maps, "pandas" in maps, "jsbsim" in sys.modules)
 
 
 def test_a_pool_worker_starts_with_the_flight_and_the_rows_imported() -> None:
-    done = subprocess.run([sys.executable, "-c", PROBE], cwd=ROOT, capture_output=True,
-                          text=True, timeout=300, check=True)  # fmt: skip
+    done = subprocess.run(
+        [sys.executable, "-c", PROBE],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=True,
+    )
     # the worker has JSBSim's and pandas' libraries mapped; the driver imported neither
     assert done.stdout.split() == ["True", "True", "False"]

@@ -125,23 +125,34 @@ def test_a_failed_write_leaves_the_old_file_and_no_temporary(tmp_path: Path) -> 
 
 def spec(**changes: object) -> Spec:
     values: dict[str, object] = dict(
-        seed=3, n=2, first=5, equipages=("none", "local-level"),
-        source=Source("files", files=("/data/{odd} name.toml", "/data/b.toml"),
-                      sha256=("aa", "bb"), encounters=({"id": "x"}, {"id": "y"})),
-        loop={"surveillance": {"rate_hz": 2.0}}, seeding="how",
-    )  # fmt: skip
+        seed=3,
+        n=2,
+        first=5,
+        equipages=("none", "local-level"),
+        source=Source(
+            "files",
+            files=("/data/{odd} name.toml", "/data/b.toml"),
+            sha256=("aa", "bb"),
+            encounters=({"id": "x"}, {"id": "y"}),
+        ),
+        loop={"surveillance": {"rate_hz": 2.0}},
+        seeding="how",
+    )
     values.update(changes)
     return Spec(**values)  # type: ignore[arg-type]
 
 
 def manifest(**changes: object) -> Manifest:
     values: dict[str, object] = dict(
-        kind="batch", command="wellclear batch ...", time="2026-01-02T03:04:05Z", spec=spec(),
+        kind="batch",
+        command="wellclear batch ...",
+        time="2026-01-02T03:04:05Z",
+        spec=spec(),
         versions={"wellclear": "0.1.0", "distributed": None},
         rerun=("wellclear", "batch", "{{odd}}", "--first", "{index}", "--out", "runs/r-{index}"),
         rerun_file=("wellclear", "run", "{file}", "--seed", "{seed}"),
         resumes=(Resume("wellclear batch --resume", "2026-01-03T00:00:00Z"),),
-    )  # fmt: skip
+    )
     values.update(changes)
     return Manifest(**values)  # type: ignore[arg-type]
 
@@ -190,20 +201,32 @@ def test_an_unreadable_manifest_is_a_manifest_error(tmp_path: Path) -> None:
 
 def test_manifests_of_the_first_format_are_read() -> None:
     batch_v1 = {
-        "format": 1, "command": "wellclear batch --n 2", "argv": ["wellclear"],
-        "time": "2025-01-01T00:00:00Z", "spec": spec().to_dict(),
-        "seeds": {"batch_seed": 3}, "versions": {"numpy": "2"},
+        "format": 1,
+        "command": "wellclear batch --n 2",
+        "argv": ["wellclear"],
+        "time": "2025-01-01T00:00:00Z",
+        "spec": spec().to_dict(),
+        "seeds": {"batch_seed": 3},
+        "versions": {"numpy": "2"},
         "resumes": [{"command": "again", "time": "2025-01-02T00:00:00Z"}],
-    }  # fmt: skip
+    }
     m = Manifest.from_dict(batch_v1)
     assert (m.kind, m.spec, m.versions) == ("batch", spec(), {"numpy": "2"})
     assert m.resumes == (Resume("again", "2025-01-02T00:00:00Z"),)
     assert m.rerun_command(1) == ""  # no template was written then
     run_v1 = {
-        "format": 1, "command": "wellclear run f.toml", "argv": [], "time": "t",
-        "encounter_file": "/f.toml", "encounter_sha256": "cc", "encounter": {"id": "f"},
-        "equipages": ["none"], "seed": 4, "loop": {"dt_s": 0.01}, "versions": {},
-    }  # fmt: skip
+        "format": 1,
+        "command": "wellclear run f.toml",
+        "argv": [],
+        "time": "t",
+        "encounter_file": "/f.toml",
+        "encounter_sha256": "cc",
+        "encounter": {"id": "f"},
+        "equipages": ["none"],
+        "seed": 4,
+        "loop": {"dt_s": 0.01},
+        "versions": {},
+    }
     r = Manifest.from_dict(run_v1)
     assert r.kind == "run" and r.spec.seed == 4 and r.spec.source.files == ("/f.toml",)
     assert r.spec.source.encounters == ({"id": "f"},)
@@ -222,8 +245,7 @@ def test_rerun_templates_fill_in_index_file_and_seed() -> None:
 
 
 def test_normalize_rows_gives_every_column_its_dtype() -> None:
-    rows = normalize_rows(pd.DataFrame({"encounter_id": ["a"], "nmac": [None],
-                                               "extra": ["kept"]}))  # fmt: skip
+    rows = normalize_rows(pd.DataFrame({"encounter_id": ["a"], "nmac": [None], "extra": ["kept"]}))
     for col, dtype in ROW_COLUMNS.items():
         assert str(rows[col].dtype) == dtype, col
     assert rows["nmac"].isna().all() and rows["extra"].tolist() == ["kept"]
@@ -267,8 +289,9 @@ def test_the_batch_command_writes_templates_that_keep_odd_file_names(tmp_path: P
     path.write_text(encounters.library_file("head-on").read_text())
     out = tmp_path / "out"
     args = build_parser().parse_args(["batch", "--encounters", str(path), "--out", str(out)])
-    spec = BatchSpec(seed=2, n=3, encounters=(encounters.load(path),),
-                     sources=(str(path.resolve()),))  # fmt: skip
+    spec = BatchSpec(
+        seed=2, n=3, encounters=(encounters.load(path),), sources=(str(path.resolve()),)
+    )
     m = Manifest.from_dict(json.loads(json.dumps(batch_manifest(spec, args).to_dict())))
     rerun = m.rerun_command(2)
     assert rerun.startswith("wellclear batch --encounters ")
@@ -278,8 +301,14 @@ def test_the_batch_command_writes_templates_that_keep_odd_file_names(tmp_path: P
 
 
 def test_the_manifest_reads_the_fallback_volumes_and_refuses_a_bad_one(tmp_path: Path) -> None:
-    volumes = {"local-level": {"volume": "planning", "radius_m": 250.0, "half_height_m": 50.0,
-                               "fallbacks": [{"radius_m": 200.0, "half_height_m": 40.0}]}}
+    volumes = {
+        "local-level": {
+            "volume": "planning",
+            "radius_m": 250.0,
+            "half_height_m": 50.0,
+            "fallbacks": [{"radius_m": 200.0, "half_height_m": 40.0}],
+        }
+    }
     m = manifest(volumes=volumes)
     write_json(tmp_path / "manifest.json", m.to_dict())
     assert read_manifest(tmp_path).volumes == volumes

@@ -23,10 +23,18 @@ from reports.rundir.store import RunStore
 
 
 def manifest(seed: int = 1, n: int = 4, kind: str = "batch") -> Manifest:
-    spec = Spec(seed=seed, n=n, first=0, equipages=("none",), source=Source("model", model={}),
-                loop={"dt_s": 0.01}, seeding="test")  # fmt: skip
-    return Manifest(kind=kind, command="wellclear batch", time="2026-01-01T00:00:00Z",
-                    spec=spec, versions={})  # fmt: skip
+    spec = Spec(
+        seed=seed,
+        n=n,
+        first=0,
+        equipages=("none",),
+        source=Source("model", model={}),
+        loop={"dt_s": 0.01},
+        seeding="test",
+    )
+    return Manifest(
+        kind=kind, command="wellclear batch", time="2026-01-01T00:00:00Z", spec=spec, versions={}
+    )
 
 
 def ok_rows(indices: list[int]) -> pd.DataFrame:

@@ -26,8 +26,20 @@ SEED = 11
 
 
 def batch_args(model_file: Path, out: Path, n: int = N) -> list[str]:
-    return ["batch", "--model", str(model_file), "--n", str(n), "--seed", str(SEED),
-            "--out", str(out), "--equipage", "none", "--no-progress"]  # fmt: skip
+    return [
+        "batch",
+        "--model",
+        str(model_file),
+        "--n",
+        str(n),
+        "--seed",
+        str(SEED),
+        "--out",
+        str(out),
+        "--equipage",
+        "none",
+        "--no-progress",
+    ]
 
 
 def wellclear(*args: str) -> subprocess.CompletedProcess[str]:
@@ -41,11 +53,20 @@ def start_batch(
     """A real batch, one encounter a part, one worker, in a process of its own, stopped by
     the gate after its gate.k-th part (without pipes, when it is to be killed: its worker
     processes would hold them open a while)."""
-    cmd = [sys.executable, "-m", "harness.cli", *batch_args(model_file, out),
-           "--workers", "1", "--chunk", "1"]  # fmt: skip
+    cmd = [
+        sys.executable,
+        "-m",
+        "harness.cli",
+        *batch_args(model_file, out),
+        "--workers",
+        "1",
+        "--chunk",
+        "1",
+    ]
     pipe = subprocess.PIPE if pipes else subprocess.DEVNULL
-    return subprocess.Popen(cmd, start_new_session=True, stdout=pipe, stderr=pipe, text=True,
-                            env=gate.env())  # fmt: skip
+    return subprocess.Popen(
+        cmd, start_new_session=True, stdout=pipe, stderr=pipe, text=True, env=gate.env()
+    )
 
 
 def holder(out: Path) -> dict[str, object]:

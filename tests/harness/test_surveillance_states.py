@@ -23,10 +23,16 @@ coordinate = st.floats(-5e4, 5e4, allow_nan=False)
 point = st.tuples(coordinate, coordinate, coordinate)
 
 
-@given(own=point, intruders=st.lists(point, min_size=1, max_size=6),
-       which=st.integers(0, 5), scale=st.sampled_from([1.0, 1.0 + 1e-15, 0.5, 2.0]))  # fmt: skip
+@given(
+    own=point,
+    intruders=st.lists(point, min_size=1, max_size=6),
+    which=st.integers(0, 5),
+    scale=st.sampled_from([1.0, 1.0 + 1e-15, 0.5, 2.0]),
+)
 def test_the_range_test_decides_as_numpys_norm(
-    own: tuple[float, float, float], intruders: list[tuple[float, float, float]], which: int,
+    own: tuple[float, float, float],
+    intruders: list[tuple[float, float, float]],
+    which: int,
     scale: float,
 ) -> None:
     pos = np.array(intruders)
@@ -38,15 +44,25 @@ def test_the_range_test_decides_as_numpys_norm(
 
 INTRUDERS = [
     IntruderSpec("1", "small-uas", (1000.0, 25.0, -225.0), math.pi, 41.0),
-    IntruderSpec("turn", "small-uas", (600.0, -900.0, -180.0), 1.2, 30.0, 1.5,
-                 (Maneuver(10.0, turn_rate_rad_s=0.05, target_heading_rad=2.5),)),
+    IntruderSpec(
+        "turn",
+        "small-uas",
+        (600.0, -900.0, -180.0),
+        1.2,
+        30.0,
+        1.5,
+        (Maneuver(10.0, turn_rate_rad_s=0.05, target_heading_rad=2.5),),
+    ),
     IntruderSpec("far", "small-uas", (0.0, 3000.0, -200.0), 0.0, 22.0),
-]  # fmt: skip
+]
 
 
 def _reference(
-    config: SurveillanceConfig, rng: np.random.Generator, t: float,
-    own: tuple[float, float, float], range_m: float,
+    config: SurveillanceConfig,
+    rng: np.random.Generator,
+    t: float,
+    own: tuple[float, float, float],
+    range_m: float,
 ) -> tuple[Observation, ...]:
     """The tracks as the surveillance made them before it took states evaluated once: numpy
     throughout, each intruder evaluated at this update alone."""
@@ -68,10 +84,15 @@ def _reference(
     if not config.is_truth:
         pos, vel = pos + pos_noise, vel + vel_noise
     return tuple(
-        Observation(str(intr.id), float(t_meas), tuple(map(float, pos[i])),  # type: ignore[arg-type]
-                    tuple(map(float, vel[i])))  # type: ignore[arg-type]
-        for i, intr in enumerate(INTRUDERS) if seen[i]
-    )  # fmt: skip
+        Observation(
+            str(intr.id),
+            float(t_meas),
+            tuple(map(float, pos[i])),  # type: ignore[arg-type]
+            tuple(map(float, vel[i])),
+        )  # type: ignore[arg-type]
+        for i, intr in enumerate(INTRUDERS)
+        if seen[i]
+    )
 
 
 def _flown_own(t: float) -> tuple[float, float, float]:
@@ -82,14 +103,16 @@ def test_states_evaluated_once_give_the_tracks_of_each_update() -> None:
     """The loop's way (observe_states), the per-update way (observe) and the implementation
     before both (the reference) agree to the bit, noise, latency and dropout included."""
     times = np.arange(0, 60) * 1.0
-    sensor = SurveillanceConfig(position_sigma_m=15.0, velocity_sigma_mps=1.0, latency_s=0.5,
-                                dropout_probability=0.3)  # fmt: skip
+    sensor = SurveillanceConfig(
+        position_sigma_m=15.0, velocity_sigma_mps=1.0, latency_s=0.5, dropout_probability=0.3
+    )
     for config in (SurveillanceConfig(), sensor):
         pair = []
         for _ in range(2):  # each side its own generator of one seed
             rng = np.random.default_rng(7)
             pair.append(
-                TruthSurveillance(1500.0) if config.is_truth
+                TruthSurveillance(1500.0)
+                if config.is_truth
                 else SensorSurveillance(config, rng, 1500.0)
             )
         each, once = pair

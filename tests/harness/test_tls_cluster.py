@@ -50,8 +50,14 @@ class Pki:
 
     def client_flags(self, issued: Issued | None = None) -> list[str]:
         who = issued or self.client
-        return ["--tls-ca", str(self.ca.ca_file), "--tls-cert", str(who.cert),
-                "--tls-key", str(who.key)]  # fmt: skip
+        return [
+            "--tls-ca",
+            str(self.ca.ca_file),
+            "--tls-cert",
+            str(who.cert),
+            "--tls-key",
+            str(who.key),
+        ]
 
 
 @pytest.fixture(scope="module")
@@ -76,17 +82,34 @@ def tls_address(pki: Pki) -> Iterator[str]:
         tls_client_key=str(pki.client.key),
     )
     with LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, protocol="tls://", host="127.0.0.1",
-        security=security, dashboard_address=None, silence_logs=logging.ERROR,
-    ) as cluster:  # fmt: skip
+        n_workers=2,
+        threads_per_worker=1,
+        processes=True,
+        protocol="tls://",
+        host="127.0.0.1",
+        security=security,
+        dashboard_address=None,
+        silence_logs=logging.ERROR,
+    ) as cluster:
         yield str(cluster.scheduler_address)
 
 
 @pytest.fixture(scope="module")
 def pool_rows(model_file: Path, tmp_path_factory: pytest.TempPathFactory) -> pd.DataFrame:
     out = tmp_path_factory.mktemp("pool") / "run"
-    done = wellclear("--model", str(model_file), "--n", str(N), "--seed", str(SEED),
-                     "--out", str(out), "--workers", "2", "--no-progress")  # fmt: skip
+    done = wellclear(
+        "--model",
+        str(model_file),
+        "--n",
+        str(N),
+        "--seed",
+        str(SEED),
+        "--out",
+        str(out),
+        "--workers",
+        "2",
+        "--no-progress",
+    )
     assert done.returncode == 0, done.stderr
     return comparable(RunStore(out).read_rows())
 
@@ -96,9 +119,22 @@ def test_a_batch_through_the_tls_cluster_gives_the_local_pool_rows(
 ) -> None:
     assert tls_address.startswith("tls://127.0.0.1:")
     out = tmp_path / "tls"
-    done = wellclear("--model", str(model_file), "--n", str(N), "--seed", str(SEED),
-                     "--out", str(out), "--scheduler", tls_address, "--chunk", "1",
-                     "--no-progress", *pki.client_flags())  # fmt: skip
+    done = wellclear(
+        "--model",
+        str(model_file),
+        "--n",
+        str(N),
+        "--seed",
+        str(SEED),
+        "--out",
+        str(out),
+        "--scheduler",
+        tls_address,
+        "--chunk",
+        "1",
+        "--no-progress",
+        *pki.client_flags(),
+    )
     assert done.returncode == 0, done.stderr
     assert "warning" not in done.stderr
     pd.testing.assert_frame_equal(comparable(RunStore(out).read_rows()), pool_rows)
@@ -118,9 +154,18 @@ def test_a_client_with_another_cas_certificate_is_refused_by_the_scheduler(
 ) -> None:
     out = tmp_path / "rogue"
     with caplog.at_level(logging.WARNING, logger="distributed.comm"):
-        done = wellclear("--model", str(model_file), "--n", "1", "--out", str(out),
-                         "--scheduler", tls_address, "--no-progress",
-                         *pki.client_flags(pki.rogue))  # fmt: skip
+        done = wellclear(
+            "--model",
+            str(model_file),
+            "--n",
+            "1",
+            "--out",
+            str(out),
+            "--scheduler",
+            tls_address,
+            "--no-progress",
+            *pki.client_flags(pki.rogue),
+        )
         line = _refused(done, out)
         assert f"{tls_address}: --scheduler: cannot connect:" in line
         # The scheduler (in this process) refused the handshake: the client sees its alert or
@@ -142,12 +187,36 @@ def test_a_client_without_any_certificate_is_refused(
     out = tmp_path / "plain"
     # Plain tcp:// to the TLS port: the scheduler drops the connection.
     plain = tls_address.replace("tls://", "tcp://")
-    line = _refused(wellclear("--model", str(model_file), "--n", "1", "--out", str(out),
-                              "--scheduler", plain, "--no-progress"), out)  # fmt: skip
+    line = _refused(
+        wellclear(
+            "--model",
+            str(model_file),
+            "--n",
+            "1",
+            "--out",
+            str(out),
+            "--scheduler",
+            plain,
+            "--no-progress",
+        ),
+        out,
+    )
     assert f"{plain}: --scheduler: cannot connect:" in line
     # tls:// with no certificate given or configured: refused before connecting.
-    line = _refused(wellclear("--model", str(model_file), "--n", "1", "--out", str(out),
-                              "--scheduler", tls_address, "--no-progress"), out)  # fmt: skip
+    line = _refused(
+        wellclear(
+            "--model",
+            str(model_file),
+            "--n",
+            "1",
+            "--out",
+            str(out),
+            "--scheduler",
+            tls_address,
+            "--no-progress",
+        ),
+        out,
+    )
     assert line.startswith(f"wellclear: error: {tls_address}: --scheduler: ")
     assert "--tls-ca" in line and "--tls-cert" in line
 
@@ -160,9 +229,21 @@ def test_a_missing_certificate_file_is_named_exit_2(
     missing = str(tmp_path / f"no-{role}.pem")
     flags[flags.index(f"--tls-{role}") + 1] = missing
     out = tmp_path / "out"
-    line = _refused(wellclear("--model", str(model_file), "--n", "1", "--out", str(out),
-                              "--scheduler", "tls://127.0.0.1:9", "--no-progress", *flags),
-                    out)  # fmt: skip
+    line = _refused(
+        wellclear(
+            "--model",
+            str(model_file),
+            "--n",
+            "1",
+            "--out",
+            str(out),
+            "--scheduler",
+            "tls://127.0.0.1:9",
+            "--no-progress",
+            *flags,
+        ),
+        out,
+    )
     assert line.startswith(f"wellclear: error: {missing}: --tls-{role}: cannot read it: ")
 
 
@@ -200,8 +281,9 @@ def test_files_come_from_dasks_configuration(pki: Pki) -> None:
         assert security.tls_ca_file == str(pki.ca.ca_file)
         assert security.tls_client_cert == str(pki.client.cert)
         # A flag wins over the configuration; a bad configured file is named by its key.
-        assert cluster_security(address, cert=str(pki.rogue.cert),
-                                key=str(pki.rogue.key)).tls_client_cert == str(pki.rogue.cert)
+        assert cluster_security(
+            address, cert=str(pki.rogue.cert), key=str(pki.rogue.key)
+        ).tls_client_cert == str(pki.rogue.cert)
     with dask.config.set({**config, "distributed.comm.tls.ca-file": "/nonexistent/ca.pem"}):
         with pytest.raises(ClusterSecurityError) as err:
             cluster_security(address)
@@ -209,24 +291,56 @@ def test_files_come_from_dasks_configuration(pki: Pki) -> None:
         assert err.value.path == "/nonexistent/ca.pem"
 
 
-def test_tls_files_for_a_plain_scheduler_are_refused(pki: Pki, model_file: Path,
-                                                     tmp_path: Path) -> None:
+def test_tls_files_for_a_plain_scheduler_are_refused(
+    pki: Pki, model_file: Path, tmp_path: Path
+) -> None:
     out = tmp_path / "out"
-    line = _refused(wellclear("--model", str(model_file), "--n", "1", "--out", str(out),
-                              "--scheduler", "tcp://127.0.0.1:9", "--no-progress",
-                              *pki.client_flags()), out)  # fmt: skip
+    line = _refused(
+        wellclear(
+            "--model",
+            str(model_file),
+            "--n",
+            "1",
+            "--out",
+            str(out),
+            "--scheduler",
+            "tcp://127.0.0.1:9",
+            "--no-progress",
+            *pki.client_flags(),
+        ),
+        out,
+    )
     assert ": --tls-ca: " in line and "not a tls:// address" in line
-    line = _refused(wellclear("--model", str(model_file), "--n", "1", "--out", str(out),
-                              "--no-progress", "--tls-ca", str(pki.ca.ca_file)), out)
+    line = _refused(
+        wellclear(
+            "--model",
+            str(model_file),
+            "--n",
+            "1",
+            "--out",
+            str(out),
+            "--no-progress",
+            "--tls-ca",
+            str(pki.ca.ca_file),
+        ),
+        out,
+    )
     assert line == "wellclear: error: arguments: --tls-ca: only for a tls:// --scheduler"
 
 
 @pytest.mark.parametrize(
     ("address", "loopback"),
-    [("tcp://127.0.0.1:8786", True), ("tcp://127.3.4.5:1", True), ("localhost:8786", True),
-     ("tcp://[::1]:8786", True), ("tcp://10.0.0.7:8786", False), ("10.0.0.7:8786", False),
-     ("tcp://[2001:db8::1]:8786", False), ("tcp://scheduler.example.org:8786", False)],
-)  # fmt: skip
+    [
+        ("tcp://127.0.0.1:8786", True),
+        ("tcp://127.3.4.5:1", True),
+        ("localhost:8786", True),
+        ("tcp://[::1]:8786", True),
+        ("tcp://10.0.0.7:8786", False),
+        ("10.0.0.7:8786", False),
+        ("tcp://[2001:db8::1]:8786", False),
+        ("tcp://scheduler.example.org:8786", False),
+    ],
+)
 def test_plain_tcp_off_this_machine_names_the_risk(address: str, loopback: bool) -> None:
     assert is_loopback(address) is loopback
     risk = plaintext_risk(address)
@@ -257,14 +371,29 @@ def test_a_plain_tcp_batch_off_loopback_flies_with_the_warning(
     if host is None:
         pytest.skip("this machine has no address but loopback")
     with LocalCluster(
-        n_workers=1, threads_per_worker=1, processes=True, host=host, dashboard_address=None,
+        n_workers=1,
+        threads_per_worker=1,
+        processes=True,
+        host=host,
+        dashboard_address=None,
         silence_logs=logging.ERROR,
-    ) as cluster:  # fmt: skip
+    ) as cluster:
         address = str(cluster.scheduler_address)
         assert address.startswith(f"tcp://{host}:")
         out = tmp_path / "plain"
-        done = wellclear("--model", str(model_file), "--n", "1", "--seed", str(SEED),
-                         "--out", str(out), "--scheduler", address, "--no-progress")  # fmt: skip
+        done = wellclear(
+            "--model",
+            str(model_file),
+            "--n",
+            "1",
+            "--seed",
+            str(SEED),
+            "--out",
+            str(out),
+            "--scheduler",
+            address,
+            "--no-progress",
+        )
     assert done.returncode == 0, done.stderr
     warnings = [line for line in done.stderr.splitlines() if "warning" in line]
     assert warnings == [f"wellclear batch: warning: {plaintext_risk(address)}"]

@@ -15,9 +15,14 @@ from collections.abc import Sequence
 from planner import ManeuverGraph, OwnshipState, PlannerConfig, Track
 
 
-def reference_edge_costs(graph: ManeuverGraph, cfg: PlannerConfig, own: OwnshipState,
-                         tracks: Sequence[Track], w_s: Sequence[float], w_f: Sequence[float]
-                         ) -> list[float]:
+def reference_edge_costs(
+    graph: ManeuverGraph,
+    cfg: PlannerConfig,
+    own: OwnshipState,
+    tracks: Sequence[Track],
+    w_s: Sequence[float],
+    w_f: Sequence[float],
+) -> list[float]:
     """Total cost (E21) of every graph edge, in the order of graph.edges."""
     c, s = math.cos(own.heading_rad), math.sin(own.heading_rad)
     ox, oy, oz = own.position_ned
@@ -52,8 +57,11 @@ def reference_edge_costs(graph: ManeuverGraph, cfg: PlannerConfig, own: OwnshipS
         length = math.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)  # E4
         u = [x / length for x in d]
         e = u if cfg.maneuver_direction == "unit" else d
-        man = (cfg.c_L * (-e[1] if e[1] <= 0 else 0.0) ** 2  # E19, E20
-               + cfg.c_R * (e[1] if e[1] > 0 else 0.0) ** 2 + cfg.c_z * e[2] ** 2)
+        man = (
+            cfg.c_L * (-e[1] if e[1] <= 0 else 0.0) ** 2  # E19, E20
+            + cfg.c_R * (e[1] if e[1] > 0 else 0.0) ** 2
+            + cfg.c_z * e[2] ** 2
+        )
         step = d if cfg.sample_spacing == "fraction" else [x * cfg.r for x in u]  # E9
         dev = _segment_distance(nb if cfg.deviation_node == "end" else na, ws, wf)  # E18
         col = 0.0
@@ -105,9 +113,14 @@ def reference_search(graph: ManeuverGraph, costs: Sequence[float]) -> tuple[list
     return path[::-1], best[dest]
 
 
-def reference_plan(graph: ManeuverGraph, cfg: PlannerConfig, own: OwnshipState,
-                   tracks: Sequence[Track], w_s: Sequence[float], w_f: Sequence[float]
-                   ) -> tuple[list[int], float]:
+def reference_plan(
+    graph: ManeuverGraph,
+    cfg: PlannerConfig,
+    own: OwnshipState,
+    tracks: Sequence[Track],
+    w_s: Sequence[float],
+    w_f: Sequence[float],
+) -> tuple[list[int], float]:
     """The whole cycle: edge costs, then the least-cost node path and its cost."""
     return reference_search(graph, reference_edge_costs(graph, cfg, own, tracks, w_s, w_f))
 

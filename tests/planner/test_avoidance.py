@@ -84,8 +84,9 @@ def test_a_late_track_decides_as_the_current_one() -> None:
         late = Track((north_m, 820.5, -200.0), (0.0, -41.0, 0.0), id="x", time_s=9.5)
         as_now = Track(late.position_ned, late.velocity_ned, id="x", time_s=10.0)
         calls = [
-            dataclasses.replace(Avoidance(FLOWN).update(10.0, Motion(), [t], W_S, W_F),
-                                latency_s=None)
+            dataclasses.replace(
+                Avoidance(FLOWN).update(10.0, Motion(), [t], W_S, W_F), latency_s=None
+            )
             for t in (now, late, as_now)
         ]
         assert calls[0] == calls[1]

@@ -36,8 +36,9 @@ def test_projection_turns_at_the_bank_limit_then_flies_straight() -> None:
 
 
 def _bands(**kw: float) -> KinematicBands:
-    return KinematicBands(ResolutionConfig(protected_horizontal_m=700.0,
-                                           protected_vertical_m=90.0, **kw))
+    return KinematicBands(
+        ResolutionConfig(protected_horizontal_m=700.0, protected_vertical_m=90.0, **kw)
+    )
 
 
 def test_no_conflict_no_resolution() -> None:
@@ -66,8 +67,9 @@ def test_head_on_gets_the_nearest_conflict_free_candidate() -> None:
         assert bool(np.hypot(*(intr - own_h).T).min() >= 700.0) is clear
     # farther out and with climbing cheap, it climbs straight on instead
     farther = Track((2500.0, 0.0, -200.0), (-30.0, 0.0, 0.0), id="x")
-    d = _bands(vertical_cost_rad=0.0).update(0.0, own, [farther], (0.0, 0.0, -200.0),
-                                             (5000.0, 0.0, -200.0))
+    d = _bands(vertical_cost_rad=0.0).update(
+        0.0, own, [farther], (0.0, 0.0, -200.0), (5000.0, 0.0, -200.0)
+    )
     assert d.waypoints_ned is not None
     assert d.waypoints_ned[0][1] == pytest.approx(0.0, abs=1e-6)
     assert d.waypoints_ned[0][2] < -300.0

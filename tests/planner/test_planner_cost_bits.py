@@ -42,8 +42,9 @@ def reference_deviation(points: FloatArray, w_s: FloatArray, w_f: FloatArray) ->
     return result
 
 
-def reference_swept(model: CostModel, pos: FloatArray, vel: FloatArray,
-                    level_time_s: float) -> NDArray[np.bool_]:
+def reference_swept(
+    model: CostModel, pos: FloatArray, vel: FloatArray, level_time_s: float
+) -> NDArray[np.bool_]:
     smp = model.samples
     edge_start = np.ascontiguousarray(smp.start.T)[:, None, :]
     edge_step = np.ascontiguousarray(smp.step.T)[:, None, :]
@@ -77,9 +78,15 @@ def reference_swept(model: CostModel, pos: FloatArray, vel: FloatArray,
     return result
 
 
-def reference_evaluate(model: CostModel, intruder_pos: FloatArray, intruder_vel: FloatArray,
-                       level_time_s: float, w_s: FloatArray, w_f: FloatArray,
-                       floor_z: float) -> tuple[FloatArray, NDArray[np.bool_]]:
+def reference_evaluate(
+    model: CostModel,
+    intruder_pos: FloatArray,
+    intruder_vel: FloatArray,
+    level_time_s: float,
+    w_s: FloatArray,
+    w_f: FloatArray,
+    floor_z: float,
+) -> tuple[FloatArray, NDArray[np.bool_]]:
     cfg = model.config
     flight = model.num_flight
     out = np.zeros((TOTAL + 1, model.num_edges))
@@ -113,8 +120,7 @@ def reference_evaluate(model: CostModel, intruder_pos: FloatArray, intruder_vel:
         below = model.descent_edges[model.descent_end_z > floor_z]
         out[COLLISION, below] += cfg.C_max * model.graph.m * (n + 1)
         hit[below] = True
-    out[DEVIATION, :flight] = reference_deviation(model.node_points, w_s, w_f)[
-        model.deviation_node]
+    out[DEVIATION, :flight] = reference_deviation(model.node_points, w_s, w_f)[model.deviation_node]
     if cfg.destination_cost == "distance":
         rest = w_f - model.final_points
         out[DESTINATION, flight:] = np.sqrt(np.einsum("ij,ij->i", rest, rest))
@@ -158,18 +164,18 @@ def test_evaluate_gives_the_reference_bits(changes: dict[str, object]) -> None:
         floor_z = math.inf if case % 3 else float(rng.uniform(-50.0, 200.0))
         if case % 5 == 0 and model.descent_end_z.size:  # just above the lowest descent end
             floor_z = float(model.descent_end_z.max()) - 0.5
-        want_table, want_hit = reference_evaluate(model, pos, vel, level_time, w_s, w_f,
-                                                  floor_z)
+        want_table, want_hit = reference_evaluate(model, pos, vel, level_time, w_s, w_f, floor_z)
         got = model.evaluate(pos, vel, level_time, w_s, w_f, floor_z)
         assert got.table.tobytes() == want_table.tobytes(), case
         assert got.hit.tobytes() == want_hit.tobytes(), case
-        hits_seen += int(want_hit[:model.num_flight].any())
+        hits_seen += int(want_hit[: model.num_flight].any())
         floors_seen += int(math.isfinite(floor_z) and floor_z < model.descent_end_z.max())
     assert hits_seen > 20 and floors_seen > 5  # the cases reach the collision and floor terms
 
 
-def _tangent_tracks(rng: np.random.Generator, own: OwnshipState, vel: FloatArray,
-                    radius: float, n: int) -> list[Track]:
+def _tangent_tracks(
+    rng: np.random.Generator, own: OwnshipState, vel: FloatArray, radius: float, n: int
+) -> list[Track]:
     """Tracks passing the ownship at the threat radius, to within a few ulps (either side),
     in 20 s: where the horizontal miss's rounding decides the CPA test."""
     tracks = []
@@ -188,14 +194,21 @@ def test_conflict_flags_are_detect_threats_conflicts() -> None:
     cfg = PlannerConfig()
     radius = cfg.d_s + cfg.threat_buffer_horizontal_m
     for case in range(400):
-        own = OwnshipState(tuple(rng.uniform(-500.0, 500.0, 3)), float(rng.uniform(-4.0, 4.0)),
-                           float(rng.uniform(10.0, 40.0)))
+        own = OwnshipState(
+            tuple(rng.uniform(-500.0, 500.0, 3)),
+            float(rng.uniform(-4.0, 4.0)),
+            float(rng.uniform(10.0, 40.0)),
+        )
         vel = rng.uniform(-30.0, 30.0, 3)
         n = int(rng.integers(0, 6))
-        tracks = [Track(tuple(rng.uniform(-900.0, 900.0, 3) * np.array([1.0, 1.0, 0.1])
-                              + own.position_ned),
-                        tuple(rng.uniform(-60.0, 60.0, 3) * np.array([1.0, 1.0, 0.1])), id=i)
-                  for i in range(n)]
+        tracks = [
+            Track(
+                tuple(rng.uniform(-900.0, 900.0, 3) * np.array([1.0, 1.0, 0.1]) + own.position_ned),
+                tuple(rng.uniform(-60.0, 60.0, 3) * np.array([1.0, 1.0, 0.1])),
+                id=i,
+            )
+            for i in range(n)
+        ]
         tracks += _tangent_tracks(rng, own, vel, radius, int(rng.integers(0, 3)))
         horizon = cfg.look_ahead_s(own.speed_mps)
         report = detect_threats(own, tracks, cfg, ownship_velocity_ned=vel)
@@ -214,4 +227,5 @@ def test_conflict_flags_are_detect_threats_conflicts() -> None:
     assert np.abs(report.horizontal_miss_m - radius).max() < 1e-9 * radius
     assert (report.horizontal_miss_m == radius).any()
     assert conflict_flags(own, tangent, cfg, cfg.look_ahead_s(20.0), still) == (
-        report.conflicts.tolist())
+        report.conflicts.tolist()
+    )

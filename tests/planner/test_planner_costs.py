@@ -15,9 +15,23 @@ import pytest
 
 from planner import LocalLevelPlanner, OwnshipState, PlannerConfig, Track
 
-SMALL = dict(r=100.0, m=1, k=3, psi_d=math.pi / 2, h_d=10.0, d_s=20.0, h_s=10.0,
-             k1=1000.0, k2=0.5, k3=10.0, c_L=2.0, c_R=1.0, c_z=4.0, C_max=1.0e6,
-             collision_check="samples")
+SMALL = dict(
+    r=100.0,
+    m=1,
+    k=3,
+    psi_d=math.pi / 2,
+    h_d=10.0,
+    d_s=20.0,
+    h_s=10.0,
+    k1=1000.0,
+    k2=0.5,
+    k3=10.0,
+    c_L=2.0,
+    c_R=1.0,
+    c_z=4.0,
+    C_max=1.0e6,
+    collision_check="samples",
+)
 OWN = OwnshipState((0.0, 0.0, 0.0), 0.0, 10.0)
 W_S, W_F = (0.0, 0.0, 0.0), (200.0, 0.0, 0.0)
 LEFT, STRAIGHT, RIGHT, CLIMB, DESCEND = range(5)
@@ -35,8 +49,9 @@ def terms(tracks: list[Track], **changes: object):  # type: ignore[no-untyped-de
 
 def test_length_e4() -> None:
     t = terms([])
-    np.testing.assert_allclose(t.length, [100, 100, 100, 100.498756, 100.498756, 0, 0, 0, 0, 0],
-                               rtol=1e-7)
+    np.testing.assert_allclose(
+        t.length, [100, 100, 100, 100.498756, 100.498756, 0, 0, 0, 0, 0], rtol=1e-7
+    )
 
 
 def test_maneuver_e19_e20() -> None:
@@ -73,8 +88,9 @@ def test_deviation_with_a_degenerate_leg() -> None:
 
 def test_destination() -> None:
     t = terms([])
-    np.testing.assert_allclose(t.destination[5:], [223.606798, 100.0, 223.606798,
-                                                   100.498756, 100.498756], rtol=1e-7)
+    np.testing.assert_allclose(
+        t.destination[5:], [223.606798, 100.0, 223.606798, 100.498756, 100.498756], rtol=1e-7
+    )
     assert np.all(t.destination[:5] == 0.0)
     assert np.all(terms([], destination_cost="zero").destination == 0.0)
 

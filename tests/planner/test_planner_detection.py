@@ -39,8 +39,9 @@ def test_default_buffer_makes_intruder_2_a_threat() -> None:
     own, tracks = paper_situation(0.1)
     np.testing.assert_array_equal(detect_threats(own, tracks).is_threat, [True, True, False])
     small = PlannerConfig(threat_buffer_horizontal_m=0.5, threat_buffer_vertical_m=0.0)
-    np.testing.assert_array_equal(detect_threats(own, tracks, small).is_threat,
-                                  [True, False, False])
+    np.testing.assert_array_equal(
+        detect_threats(own, tracks, small).is_threat, [True, False, False]
+    )
     # The vertical buffer: intruder 1 passes 25 m below; h_s / 2 = 30.5 m.
     tight = PlannerConfig(h_s=40.0, threat_buffer_vertical_m=0.0)
     assert not detect_threats(own, tracks, tight).is_threat[0]
@@ -60,8 +61,7 @@ def test_diverging_and_far_tracks_are_not_threats() -> None:
     assert report.t_cpa_s[1] == pytest.approx(75.0)
     assert report.t_cpa_s[3] == pytest.approx(20.0)
     assert report.threat_ids == ("near",)
-    assert detect_threats(own, tracks, NO_BUFFER, look_ahead_s=100.0).threat_ids == (
-        "late", "near")
+    assert detect_threats(own, tracks, NO_BUFFER, look_ahead_s=100.0).threat_ids == ("late", "near")
     # The vertical buffer reaches the one passing 60 m above.
     wide = NO_BUFFER.replace(r=300.0, threat_buffer_vertical_m=30.0)
     assert detect_threats(own, tracks, wide).threat_ids == ("above", "near")

@@ -21,8 +21,13 @@ from planner.resolution import GRAVITY_MPS2
 FloatArray = NDArray[np.float64]
 
 
-def reference_detect(ownship: OwnshipState, tracks: list[Track], cfg: PlannerConfig,
-                     horizon: float, own_vel: FloatArray) -> tuple[FloatArray, ...]:
+def reference_detect(
+    ownship: OwnshipState,
+    tracks: list[Track],
+    cfg: PlannerConfig,
+    horizon: float,
+    own_vel: FloatArray,
+) -> tuple[FloatArray, ...]:
     """detect_threats' arrays as the numpy form computed them."""
     n = len(tracks)
     pos = np.array([t.position_ned for t in tracks], dtype=np.float64).reshape(n, 3)
@@ -38,8 +43,7 @@ def reference_detect(ownship: OwnshipState, tracks: list[Track], cfg: PlannerCon
     vertical = np.abs(miss[:, 2])
     radius = cfg.d_s + cfg.threat_buffer_horizontal_m
     half_height = 0.5 * cfg.h_s + cfg.threat_buffer_vertical_m
-    threat = ((t_cpa >= 0.0) & (t_cpa <= horizon)
-              & (horizontal < radius) & (vertical < half_height))
+    threat = (t_cpa >= 0.0) & (t_cpa <= horizon) & (horizontal < radius) & (vertical < half_height)
     entering = linear_conflicts_array(p, v, horizon, radius, half_height)
     return t_cpa, horizontal, vertical, threat, entering
 
@@ -50,12 +54,12 @@ def random_motion(rng: np.random.Generator, n: int) -> tuple[FloatArray, FloatAr
     k = n // 8
     v[:k, :2] = 0.0  # no horizontal relative motion
     p[: k // 2, :2] = rng.uniform(-240.0, 240.0, (k // 2, 2))  # ... inside horizontally
-    v[k:2 * k, 2] = 0.0  # level
-    p[k:k + k // 2, 2] = rng.uniform(-60.0, 60.0, k // 2)  # ... inside vertically
+    v[k : 2 * k, 2] = 0.0  # level
+    p[k : k + k // 2, 2] = rng.uniform(-60.0, 60.0, k // 2)  # ... inside vertically
     # passes tangent to the cylinder: miss distance exactly the radius
     t = 3 * k
-    v[2 * k:t] = np.array([0.0, 20.0, 0.0])
-    p[2 * k:t] = np.array([350.0, -400.0, 0.0])
+    v[2 * k : t] = np.array([0.0, 20.0, 0.0])
+    p[2 * k : t] = np.array([350.0, -400.0, 0.0])
     return p, v
 
 
@@ -64,9 +68,12 @@ def test_the_plain_float_entry_test_equals_the_array_form() -> None:
     p, v = random_motion(rng, 4000)
     want = linear_conflicts_array(p, v, 60.0, 350.0, 65.0)
     assert 0 < want.sum() < len(want)
-    got = np.concatenate([linear_conflicts(p[i:i + SCALAR_ROWS], v[i:i + SCALAR_ROWS],
-                                           60.0, 350.0, 65.0)
-                          for i in range(0, len(p), SCALAR_ROWS)])
+    got = np.concatenate(
+        [
+            linear_conflicts(p[i : i + SCALAR_ROWS], v[i : i + SCALAR_ROWS], 60.0, 350.0, 65.0)
+            for i in range(0, len(p), SCALAR_ROWS)
+        ]
+    )
     np.testing.assert_array_equal(got, want)
     assert linear_conflicts(np.zeros((0, 3)), np.zeros((0, 3)), 60.0, 350.0, 65.0).shape == (0,)
 
@@ -78,19 +85,32 @@ def test_detect_threats_gives_the_array_forms_bits(own_velocity: str | None) -> 
     for case in range(400):
         n = int(rng.integers(0, 6))
         p, v = random_motion(rng, 8)
-        own = OwnshipState(tuple(rng.uniform(-500.0, 500.0, 3)), float(rng.uniform(-4.0, 4.0)),
-                           float(rng.uniform(10.0, 40.0)))
+        own = OwnshipState(
+            tuple(rng.uniform(-500.0, 500.0, 3)),
+            float(rng.uniform(-4.0, 4.0)),
+            float(rng.uniform(10.0, 40.0)),
+        )
         tracks = [Track(tuple(p[i] + own.position_ned), tuple(v[i]), id=i) for i in range(n)]
         if own_velocity is None:
-            vel = np.array([own.speed_mps * math.cos(own.heading_rad),
-                            own.speed_mps * math.sin(own.heading_rad), 0.0])
+            vel = np.array(
+                [
+                    own.speed_mps * math.cos(own.heading_rad),
+                    own.speed_mps * math.sin(own.heading_rad),
+                    0.0,
+                ]
+            )
             report = detect_threats(own, tracks, cfg)
         else:
             vel = rng.uniform(-30.0, 30.0, 3)
             report = detect_threats(own, tracks, cfg, ownship_velocity_ned=vel)
         want = reference_detect(own, tracks, cfg, report.look_ahead_s, vel)
-        got = (report.t_cpa_s, report.horizontal_miss_m, report.vertical_miss_m,
-               report.is_threat, report.enters_volume)
+        got = (
+            report.t_cpa_s,
+            report.horizontal_miss_m,
+            report.vertical_miss_m,
+            report.is_threat,
+            report.enters_volume,
+        )
         for g, w in zip(got, want, strict=True):
             assert g.dtype == w.dtype and g.shape == w.shape, case
             np.testing.assert_array_equal(g, w)  # NaN-free: exact equality, bit for bit
@@ -114,9 +134,15 @@ def test_planners_of_equal_configs_share_their_structures() -> None:
     assert all(type(x) is float for x in vector3("v", v))
 
 
-def reference_bands(bands: KinematicBands, position: FloatArray, own_vel: FloatArray,
-                    course_rad: float, rel: FloatArray, intr_vel: FloatArray,
-                    back: FloatArray) -> tuple[float, float, bool]:
+def reference_bands(
+    bands: KinematicBands,
+    position: FloatArray,
+    own_vel: FloatArray,
+    course_rad: float,
+    rel: FloatArray,
+    intr_vel: FloatArray,
+    back: FloatArray,
+) -> tuple[float, float, bool]:
     """KinematicBands.resolve as the (k, v, n, t) array form computed it."""
     cfg = bands.config
     speed = max(math.hypot(own_vel[0], own_vel[1]), 1.0)
@@ -136,7 +162,8 @@ def reference_bands(bands: KinematicBands, position: FloatArray, own_vel: FloatA
     inside = closest < 1.0
     violates = inside.any(axis=2)
     cost = np.abs(bands.offsets)[:, None] + np.array([0.0, 1.0, 1.0])[None] * (
-        cfg.vertical_cost_rad)
+        cfg.vertical_cost_rad
+    )
     target = position[2] + rates * cfg.look_ahead_s
     if not violates.all():
         k, v = np.unravel_index(np.argmin(np.where(violates, np.inf, cost)), cost.shape)
@@ -182,8 +209,9 @@ def test_the_entry_test_alone_equals_detect_threats_entry_flags() -> None:
         tracks = [Track(tuple(p[i] + own.position_ned), tuple(v[i]), id=i) for i in range(n)]
         vel = rng.uniform(-30.0, 30.0, 3)
         horizon = float(rng.uniform(0.0, 90.0))
-        want = detect_threats(own, tracks, cfg, look_ahead_s=horizon,
-                              ownship_velocity_ned=vel).enters_volume
+        want = detect_threats(
+            own, tracks, cfg, look_ahead_s=horizon, ownship_velocity_ned=vel
+        ).enters_volume
         got = entry_conflicts(own, tracks, cfg, horizon, vel)
         assert got.dtype == want.dtype and got.shape == want.shape
         np.testing.assert_array_equal(got, want)
@@ -191,8 +219,13 @@ def test_the_entry_test_alone_equals_detect_threats_entry_flags() -> None:
     assert flagged > 20
 
 
-def reference_turns(course_rad: float, speed_mps: float, targets_rad: FloatArray,
-                    turn_rate_rps: float, times_s: FloatArray) -> FloatArray:
+def reference_turns(
+    course_rad: float,
+    speed_mps: float,
+    targets_rad: FloatArray,
+    turn_rate_rps: float,
+    times_s: FloatArray,
+) -> FloatArray:
     """project_turns as the two-branch np.where form computed it."""
     delta = (targets_rad - course_rad + math.pi) % (2 * math.pi) - math.pi
     turn_s = np.abs(delta) / turn_rate_rps
@@ -202,10 +235,16 @@ def reference_turns(course_rad: float, speed_mps: float, targets_rad: FloatArray
     omega = (sign * turn_rate_rps)[:, None]
     safe = np.where(omega != 0.0, omega, 1.0)
     heading = course_rad + omega * in_turn
-    arc_n = np.where(omega != 0.0, speed_mps * (np.sin(heading) - math.sin(course_rad)) / safe,
-                     speed_mps * in_turn * math.cos(course_rad))
-    arc_e = np.where(omega != 0.0, -speed_mps * (np.cos(heading) - math.cos(course_rad)) / safe,
-                     speed_mps * in_turn * math.sin(course_rad))
+    arc_n = np.where(
+        omega != 0.0,
+        speed_mps * (np.sin(heading) - math.sin(course_rad)) / safe,
+        speed_mps * in_turn * math.cos(course_rad),
+    )
+    arc_e = np.where(
+        omega != 0.0,
+        -speed_mps * (np.cos(heading) - math.cos(course_rad)) / safe,
+        speed_mps * in_turn * math.sin(course_rad),
+    )
     straight = t - in_turn
     final = course_rad + omega * turn_s[:, None]
     north = arc_n + speed_mps * straight * np.cos(final)
@@ -226,8 +265,10 @@ def test_project_turns_gives_the_two_branch_forms_bits() -> None:
         assert got.shape == want.shape and got.tobytes() == want.tobytes(), case
     # all rows straight, and none
     for targets in (np.full(5, 0.3), np.array([1.0, 2.0])):
-        assert (project_turns(0.3, 20.0, targets, 0.3, times).tobytes()
-                == reference_turns(0.3, 20.0, targets, 0.3, times).tobytes())
+        assert (
+            project_turns(0.3, 20.0, targets, 0.3, times).tobytes()
+            == reference_turns(0.3, 20.0, targets, 0.3, times).tobytes()
+        )
 
 
 def test_a_non_finite_row_is_judged_as_the_array_form_judges_it() -> None:

@@ -55,9 +55,11 @@ def test_edges_follow_the_rules_for_level_two() -> None:
     assert out[v(1, 1)] == {h(2, 0), v(2, 1), v(2, 2)}
     assert out[v(2, -2)] == {v(3, -1), v(3, -2), v(3, -3)}
     # Level 2 headings are psi_d / 2 apart; node j = 3 at 3 pi / 8 on the 1000 m ring.
-    np.testing.assert_allclose(graph.positions[h(2, 3)],
-                               (1000 * math.cos(3 * math.pi / 8),
-                                1000 * math.sin(3 * math.pi / 8), 0.0), atol=1e-9)
+    np.testing.assert_allclose(
+        graph.positions[h(2, 3)],
+        (1000 * math.cos(3 * math.pi / 8), 1000 * math.sin(3 * math.pi / 8), 0.0),
+        atol=1e-9,
+    )
     np.testing.assert_allclose(graph.positions[v(3, 3)], (1500.0, 0.0, -150.0))
 
 
@@ -89,16 +91,24 @@ def test_structure_for_any_odd_k_and_m(k: int, m: int) -> None:
     assert np.all(degree[graph.levels == m] == 1)
     ring = np.hypot(graph.positions[1:-1, 0], graph.positions[1:-1, 1])
     horizontal_all = graph.kinds[1:-1] == 0
-    np.testing.assert_allclose(ring[horizontal_all],
-                               200.0 * graph.levels[1:-1][horizontal_all])
+    np.testing.assert_allclose(ring[horizontal_all], 200.0 * graph.levels[1:-1][horizontal_all])
 
 
 @pytest.mark.parametrize(
     ("changes", "field"),
-    [({"k": 4}, "k"), ({"k": 0}, "k"), ({"m": 0}, "m"), ({"m": 2.0}, "m"),
-     ({"psi_d": 0.0}, "psi_d"), ({"psi_d": math.pi / 2 + 1e-6}, "psi_d"),
-     ({"psi_d": -0.1}, "psi_d"), ({"psi_d": math.nan}, "psi_d"), ({"r": 0.0}, "r"),
-     ({"r": math.inf}, "r"), ({"h_d": -1.0}, "h_d")],
+    [
+        ({"k": 4}, "k"),
+        ({"k": 0}, "k"),
+        ({"m": 0}, "m"),
+        ({"m": 2.0}, "m"),
+        ({"psi_d": 0.0}, "psi_d"),
+        ({"psi_d": math.pi / 2 + 1e-6}, "psi_d"),
+        ({"psi_d": -0.1}, "psi_d"),
+        ({"psi_d": math.nan}, "psi_d"),
+        ({"r": 0.0}, "r"),
+        ({"r": math.inf}, "r"),
+        ({"h_d": -1.0}, "h_d"),
+    ],
 )
 def test_bad_parameters_name_the_field(changes: dict[str, float], field: str) -> None:
     with pytest.raises(PlannerInputError, match=rf"^{field}:") as info:

@@ -25,8 +25,13 @@ OWN = OwnshipState((0.0, 0.0, -200.0), 0.0, 22.0)
 W_S, W_F = (0.0, 0.0, -200.0), (3000.0, 0.0, -200.0)
 
 
-def fly(start: np.ndarray, waypoints: np.ndarray, times_s: np.ndarray | None,
-        speed_mps: float, t_s: np.ndarray) -> np.ndarray:
+def fly(
+    start: np.ndarray,
+    waypoints: np.ndarray,
+    times_s: np.ndarray | None,
+    speed_mps: float,
+    t_s: np.ndarray,
+) -> np.ndarray:
     """Positions at t_s along start -> waypoints: at constant speed, or (times_s given)
     reaching waypoint i at times_s[i]; then holding the last leg's velocity."""
     points = np.vstack([start, waypoints])
@@ -61,15 +66,22 @@ def test_no_intruder_flies_straight_to_the_waypoint() -> None:
         np.testing.assert_allclose(plan.times_s, [20.0, 40.0, 60.0])
         assert plan.collision_free
         g = planner.graph
-        assert plan.node_path == (0, g.horizontal_node(1, 0), g.horizontal_node(2, 0),
-                                  g.horizontal_node(3, 0), g.destination)
+        assert plan.node_path == (
+            0,
+            g.horizontal_node(1, 0),
+            g.horizontal_node(2, 0),
+            g.horizontal_node(3, 0),
+            g.destination,
+        )
         assert plan.cost == pytest.approx(1500.0 + 2500.0)
         assert plan.cost_terms["length"] == pytest.approx(1500.0)
         assert plan.cost_terms["destination"] == pytest.approx(2500.0)
 
 
-@pytest.mark.parametrize(("check", "r"), [("swept", 500.0), ("swept", 300.0), ("swept", 250.0),
-                                        ("swept", 200.0), ("samples", 250.0)])
+@pytest.mark.parametrize(
+    ("check", "r"),
+    [("swept", 500.0), ("swept", 300.0), ("swept", 250.0), ("swept", 200.0), ("samples", 250.0)],
+)
 @pytest.mark.parametrize("range_m", [900.0, 1200.0, 1700.0])
 def test_head_on_forces_a_maneuver_that_stays_clear(check: str, r: float, range_m: float) -> None:
     cfg = PlannerConfig(r=r, collision_check=check)
@@ -115,8 +127,7 @@ def test_right_of_way_turns_right_in_a_symmetric_head_on() -> None:
     # The mirror preference turns left: the test can fail.
     left = LocalLevelPlanner(PlannerConfig(c_L=0.5, c_R=1.0)).plan(OWN, [intruder], W_S, W_F)
     assert left.waypoints_local[0][1] < 0.0
-    np.testing.assert_allclose(left.waypoints_local[:, 1], -right.waypoints_local[:, 1],
-                               atol=1e-9)
+    np.testing.assert_allclose(left.waypoints_local[:, 1], -right.waypoints_local[:, 1], atol=1e-9)
 
 
 def test_paper_scenario_plan() -> None:
@@ -152,22 +163,23 @@ def test_collision_unavoidable_is_reported_not_hidden() -> None:
 
 def test_frame_round_trip_and_axes() -> None:
     frame = LocalFrame((10.0, 20.0, -30.0), math.pi / 2)  # heading east
-    np.testing.assert_allclose(frame.to_local([10.0, 120.0, -30.0]), [100.0, 0.0, 0.0],
-                               atol=1e-12)
-    np.testing.assert_allclose(frame.to_local([-90.0, 20.0, -40.0]), [0.0, 100.0, -10.0],
-                               atol=1e-12)
+    np.testing.assert_allclose(frame.to_local([10.0, 120.0, -30.0]), [100.0, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(
+        frame.to_local([-90.0, 20.0, -40.0]), [0.0, 100.0, -10.0], atol=1e-12
+    )
     rng = np.random.default_rng(3)
     points = rng.normal(size=(20, 3)) * 1000
     np.testing.assert_allclose(frame.to_ned(frame.to_local(points)), points, atol=1e-9)
-    np.testing.assert_allclose(frame.vectors_to_local([0.0, 5.0, 1.0]), [5.0, 0.0, 1.0],
-                               atol=1e-12)
+    np.testing.assert_allclose(frame.vectors_to_local([0.0, 5.0, 1.0]), [5.0, 0.0, 1.0], atol=1e-12)
 
 
 def test_all_searches_and_a_fresh_planner_agree() -> None:
     own, tracks = paper_situation(5.0)
     w_s, w_f = (0.0, 0.0, -200.0), (1500.0, 0.0, -200.0)
-    plans = [LocalLevelPlanner(PlannerConfig(search=s)).plan(own, tracks, w_s, w_f)
-             for s in ("dijkstra", "scipy", "levels")]
+    plans = [
+        LocalLevelPlanner(PlannerConfig(search=s)).plan(own, tracks, w_s, w_f)
+        for s in ("dijkstra", "scipy", "levels")
+    ]
     for plan in plans[1:]:
         assert plan.node_path == plans[0].node_path
         assert plan.cost == pytest.approx(plans[0].cost, rel=1e-12)
@@ -200,8 +212,10 @@ def test_config_helpers() -> None:
         (lambda: OwnshipState((0.0, 0.0, 0.0), 0.0, 0.0), "ownship.speed_mps"),
         (lambda: OwnshipState((0.0, 0.0, 0.0), 0.0, -3.0), "ownship.speed_mps"),
         (lambda: OwnshipState((0.0, 0.0), 0.0, 22.0), "ownship.position_ned"),
-        (lambda: Track((0.0, 0.0, 0.0), (1.0, math.nan, 0.0), id="b"),
-         "track['b'].velocity_ned[1]"),
+        (
+            lambda: Track((0.0, 0.0, 0.0), (1.0, math.nan, 0.0), id="b"),
+            "track['b'].velocity_ned[1]",
+        ),
         (lambda: Track((0.0, math.nan, 0.0), (1.0, 0.0, 0.0), id=7), "track[7].position_ned[1]"),
         (lambda: PlannerConfig(k=2), "k"),
         (lambda: PlannerConfig(m=0), "m"),
@@ -227,9 +241,15 @@ def test_an_option_refuses_what_its_type_does_not_list() -> None:
     assert str(info.value) == "intruder_velocity: must be one of absolute, relative; got 'sideways'"
     with pytest.raises(PlannerInputError, match="must be one of dijkstra, scipy, levels; got"):
         PlannerConfig(search="astar")  # type: ignore[arg-type]
-    assert set(OPTIONS) == {"intruder_velocity", "sample_spacing", "deviation_node",
-                            "destination_cost", "maneuver_direction", "collision_check",
-                            "search"}
+    assert set(OPTIONS) == {
+        "intruder_velocity",
+        "sample_spacing",
+        "deviation_node",
+        "destination_cost",
+        "maneuver_direction",
+        "collision_check",
+        "search",
+    }
     for name, kind in OPTIONS.items():
         for value in get_args(kind):
             assert getattr(PlannerConfig(**{name: value}), name) == value

@@ -24,24 +24,25 @@ alt = st.floats(-400.0, 0.0, allow_nan=False)
 speed = st.floats(-70.0, 70.0, allow_nan=False)
 vspeed = st.floats(-10.0, 10.0, allow_nan=False)
 point = st.tuples(coord, coord, alt)
-offset = st.tuples(st.floats(-2000.0, 2000.0), st.floats(-2000.0, 2000.0),
-                   st.floats(-80.0, 80.0))
+offset = st.tuples(st.floats(-2000.0, 2000.0), st.floats(-2000.0, 2000.0), st.floats(-80.0, 80.0))
 track = st.tuples(offset, st.tuples(speed, speed, vspeed))
 
-options = st.fixed_dictionaries({
-    "intruder_velocity": st.sampled_from(("absolute", "relative")),
-    "sample_spacing": st.sampled_from(("fraction", "fixed")),
-    "deviation_node": st.sampled_from(("end", "start")),
-    "destination_cost": st.sampled_from(("distance", "zero")),
-    "maneuver_direction": st.sampled_from(("unit", "raw")),
-    "collision_check": st.sampled_from(("samples", "swept")),
-    "r": st.sampled_from((250.0, 500.0, 800.0)),
-    "m": st.integers(1, 4),
-    "k": st.sampled_from((1, 3, 5)),
-    "psi_d": st.sampled_from((math.pi / 8, math.pi / 4, math.pi / 2)),
-    "samples_per_edge": st.integers(1, 4),
-    "search": st.sampled_from(("dijkstra", "scipy", "levels")),
-})
+options = st.fixed_dictionaries(
+    {
+        "intruder_velocity": st.sampled_from(("absolute", "relative")),
+        "sample_spacing": st.sampled_from(("fraction", "fixed")),
+        "deviation_node": st.sampled_from(("end", "start")),
+        "destination_cost": st.sampled_from(("distance", "zero")),
+        "maneuver_direction": st.sampled_from(("unit", "raw")),
+        "collision_check": st.sampled_from(("samples", "swept")),
+        "r": st.sampled_from((250.0, 500.0, 800.0)),
+        "m": st.integers(1, 4),
+        "k": st.sampled_from((1, 3, 5)),
+        "psi_d": st.sampled_from((math.pi / 8, math.pi / 4, math.pi / 2)),
+        "samples_per_edge": st.integers(1, 4),
+        "search": st.sampled_from(("dijkstra", "scipy", "levels")),
+    }
+)
 
 
 @settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -55,9 +56,13 @@ options = st.fixed_dictionaries({
     opts=options,
 )
 def test_edge_costs_and_plan_match_reference(
-    own_pos: tuple[float, float, float], heading: float, own_speed: float,
+    own_pos: tuple[float, float, float],
+    heading: float,
+    own_speed: float,
     tracks: list[tuple[tuple[float, float, float], tuple[float, float, float]]],
-    w_s: tuple[float, float, float], w_f: tuple[float, float, float], opts: dict[str, object],
+    w_s: tuple[float, float, float],
+    w_f: tuple[float, float, float],
+    opts: dict[str, object],
 ) -> None:
     cfg = PlannerConfig().replace(**opts)
     planner = LocalLevelPlanner(cfg)
@@ -104,9 +109,14 @@ def test_reference_sees_the_paper_collision() -> None:
     vertical=st.sampled_from((0.98, 1.02, 0.0, -0.98, -1.02)),
     opts=options,
 )
-def test_collision_volume_boundary(heading: float, edge_pick: float, bearing: float,
-                                   horizontal: float, vertical: float,
-                                   opts: dict[str, object]) -> None:
+def test_collision_volume_boundary(
+    heading: float,
+    edge_pick: float,
+    bearing: float,
+    horizontal: float,
+    vertical: float,
+    opts: dict[str, object],
+) -> None:
     """An intruder moving with the ownship along one edge keeps a constant offset from it over
     that edge: 1 % inside or outside the cylinder's radius, 2 % inside or outside its half
     height. The reference must charge C_max exactly when inside, and the planner agree."""
@@ -123,8 +133,13 @@ def test_collision_volume_boundary(heading: float, edge_pick: float, bearing: fl
     level_time = cfg.r / speed_mps
     t0 = (graph.levels[b] - 1) * level_time
     vel_local = step / level_time
-    gap = np.array([horizontal * cfg.d_s * math.cos(bearing),
-                    horizontal * cfg.d_s * math.sin(bearing), vertical * cfg.h_s / 2])
+    gap = np.array(
+        [
+            horizontal * cfg.d_s * math.cos(bearing),
+            horizontal * cfg.d_s * math.sin(bearing),
+            vertical * cfg.h_s / 2,
+        ]
+    )
     pos_local = start - vel_local * t0 - gap  # sample - intruder = gap all along the edge
     c, s = math.cos(heading), math.sin(heading)
 

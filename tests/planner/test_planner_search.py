@@ -16,9 +16,13 @@ from planner import LocalLevelPlanner, OwnshipState, PlannerConfig, Track
 
 coordinate = st.floats(-2000.0, 2000.0, allow_nan=False)
 speed = st.floats(-60.0, 60.0, allow_nan=False)
-track = st.builds(lambda p, v, z, vz: Track((p[0], p[1], -200.0 + z), (v[0], v[1], vz)),
-                  st.tuples(coordinate, coordinate), st.tuples(speed, speed),
-                  st.floats(-80.0, 80.0), st.floats(-5.0, 5.0))
+track = st.builds(
+    lambda p, v, z, vz: Track((p[0], p[1], -200.0 + z), (v[0], v[1], vz)),
+    st.tuples(coordinate, coordinate),
+    st.tuples(speed, speed),
+    st.floats(-80.0, 80.0),
+    st.floats(-5.0, 5.0),
+)
 configs = st.builds(
     PlannerConfig,
     r=st.sampled_from([150.0, 300.0, 500.0]),

@@ -16,8 +16,18 @@ BATCH_N = 4
 
 def run_batch(out: Path, *args: str) -> subprocess.CompletedProcess[str]:
     """`wellclear batch ... --out OUT` in a fresh process; fails the test on a non-zero exit."""
-    cmd = [sys.executable, "-m", "harness.cli", "batch", *args, "--out", str(out),
-           "--workers", "2", "--no-progress"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "harness.cli",
+        "batch",
+        *args,
+        "--out",
+        str(out),
+        "--workers",
+        "2",
+        "--no-progress",
+    ]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, f"{cmd} exited {proc.returncode}:\n{proc.stderr[-3000:]}"
     return proc
@@ -66,8 +76,12 @@ def library_variant(tmp: Path, filename: str, **changes: object) -> Path:
 def hostile_batch(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A real one-encounter batch whose encounter id and file name are markup."""
     tmp = tmp_path_factory.mktemp("hostile")
-    path = library_variant(tmp, "evil<b>&'x.toml", id="<script>alert(1)</script>",
-                           description="<img src=x onerror=alert(2)> & co")
+    path = library_variant(
+        tmp,
+        "evil<b>&'x.toml",
+        id="<script>alert(1)</script>",
+        description="<img src=x onerror=alert(2)> & co",
+    )
     out = tmp / "run"
     run_batch(out, "--encounters", str(path), "--n", "1")
     return out
@@ -110,8 +124,17 @@ def flown_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """`wellclear run` of the library's head-on encounter, both equipages: its directory."""
     out = tmp_path_factory.mktemp("flown") / "head-on"
     library = Path(__file__).parents[2] / "encounters" / "library" / "head-on.toml"
-    cmd = [sys.executable, "-m", "harness.cli", "run", str(library), "--out", str(out),
-           "--equipage", "both"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "harness.cli",
+        "run",
+        str(library),
+        "--out",
+        str(out),
+        "--equipage",
+        "both",
+    ]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, f"{cmd} exited {proc.returncode}:\n{proc.stderr[-3000:]}"
     return out

@@ -42,10 +42,18 @@ needs_chromium = pytest.mark.skipif(
     CHROMIUM is None, reason="chromium is not installed (apt-get install chromium; CI does)"
 )
 FLAGS = (
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-    "--remote-debugging-port=0", "--window-size=1280,2000", "--hide-scrollbars",
-)  # fmt: skip
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--remote-debugging-port=0",
+    "--window-size=1280,2000",
+    "--hide-scrollbars",
+)
 WINDOW_HEIGHT_PX = 2000
 
 
@@ -83,7 +91,7 @@ class WebSocket:
         else:
             header += bytes([0x80 | 127]) + struct.pack(">Q", n)
         mask = os.urandom(4)
-        masked = (np.frombuffer(payload, np.uint8) ^ np.resize(np.frombuffer(mask, np.uint8), n))
+        masked = np.frombuffer(payload, np.uint8) ^ np.resize(np.frombuffer(mask, np.uint8), n)
         self.sock.sendall(bytes(header) + mask + masked.tobytes())
 
     def _exact(self, n: int) -> bytes:
@@ -164,12 +172,15 @@ def chromium_page() -> Iterator[DevTools]:
     assert CHROMIUM is not None
     # Chromium's helper processes may still write the profile for a moment after the browser
     # ends (seen under load: "Directory not empty: 'Default'"); that is no failure of the page.
-    with tempfile.TemporaryDirectory(prefix="wellclear-chromium-",
-                                     ignore_cleanup_errors=True) as profile:
+    with tempfile.TemporaryDirectory(
+        prefix="wellclear-chromium-", ignore_cleanup_errors=True
+    ) as profile:
         proc = subprocess.Popen(
             [CHROMIUM, *FLAGS, f"--user-data-dir={profile}", "about:blank"],
-            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-        )  # fmt: skip
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         try:
             port = _devtools_port(proc)
             page = _page_target(port)
@@ -226,8 +237,13 @@ def open_report(page: DevTools, path: Path) -> dict[str, Any]:
     requests that left the file (network)."""
     for domain in ("Runtime", "Log", "Network", "Page"):
         page.call(f"{domain}.enable")
-    page.call("Emulation.setDeviceMetricsOverride", width=1280, height=WINDOW_HEIGHT_PX,
-              deviceScaleFactor=1, mobile=False)
+    page.call(
+        "Emulation.setDeviceMetricsOverride",
+        width=1280,
+        height=WINDOW_HEIGHT_PX,
+        deviceScaleFactor=1,
+        mobile=False,
+    )
     page.call("Page.navigate", url=path.resolve().as_uri())
     page.wait_for("Page.loadEventFired")
     page.evaluate("1")  # drains the events queued before the load
@@ -235,7 +251,9 @@ def open_report(page: DevTools, path: Path) -> dict[str, Any]:
     for event in page.events:
         method, params = event.get("method"), event.get("params", {})
         if method == "Runtime.consoleAPICalled" and params.get("type") in (
-            "error", "warning", "assert"
+            "error",
+            "warning",
+            "assert",
         ):
             problems["console"].append(json.dumps(params.get("args")))
         elif method == "Runtime.exceptionThrown":
@@ -322,8 +340,14 @@ def test_report_in_chromium(batch: str, request: pytest.FixtureRequest) -> None:
     check_boxes(report)  # every number of the conditions box and the caveats, against its source
     assert conditions is not None, "no conditions box"
     text, conditions_top = conditions
-    for label in ("Encounter model", "One encounter", "Surveillance", "Wind and turbulence",
-                  "Planner", "Encounters"):
+    for label in (
+        "Encounter model",
+        "One encounter",
+        "Surveillance",
+        "Wind and turbulence",
+        "Planner",
+        "Encounters",
+    ):
         assert label in text, label
     assert conditions_top < top  # the conditions box leads the headline
     assert len(widths) == 2 * n_worst and all(w >= 1000 for w in widths), widths
@@ -375,24 +399,42 @@ def open_full_size(page: DevTools) -> tuple[int, float, str]:
     )
     assert before[1] < before[0], f"shown {before[1]} px of {before[0]} before opening"
     page.evaluate("document.querySelector('figure.zoom a.open').click()")
-    return tuple(page.evaluate(
-        "(() => { const f = document.querySelector('figure.zoom');"
-        " const i = f.querySelector('img');"
-        " return [i.naturalWidth, i.getBoundingClientRect().width, getComputedStyle(f).position];"
-        " })()"
-    ))
+    return tuple(
+        page.evaluate(
+            "(() => { const f = document.querySelector('figure.zoom');"
+            " const i = f.querySelector('img');"
+            " return [i.naturalWidth, i.getBoundingClientRect().width,"
+            " getComputedStyle(f).position];"
+            " })()"
+        )
+    )
 
 
 def test_the_number_check_can_fail() -> None:
-    summary = {"equipages": {"none": {"p_lowc": 0.5, "p_lowc_ci95": [0.2, 0.8], "p_nmac": 0.1,
-                                      "n_nmac": 1, "n_lowc": 5}}}
-    good = [["equipages/none/p_lowc", "0.5", True, 100], ["equipages/none/p_lowc_ci95",
-            "[0.2, 0.8]", True, 100], ["equipages/none/p_nmac", "0.1", True, 100],
-            ["equipages/none/n_nmac", "1", True, 100], ["equipages/none/n_lowc", "5", True, 100]]
+    summary = {
+        "equipages": {
+            "none": {
+                "p_lowc": 0.5,
+                "p_lowc_ci95": [0.2, 0.8],
+                "p_nmac": 0.1,
+                "n_nmac": 1,
+                "n_lowc": 5,
+            }
+        }
+    }
+    good = [
+        ["equipages/none/p_lowc", "0.5", True, 100],
+        ["equipages/none/p_lowc_ci95", "[0.2, 0.8]", True, 100],
+        ["equipages/none/p_nmac", "0.1", True, 100],
+        ["equipages/none/n_nmac", "1", True, 100],
+        ["equipages/none/n_lowc", "5", True, 100],
+    ]
     check_numbers(summary, good)
-    for bad in (["equipages/none/p_lowc", "0.6", True, 100],
-                ["equipages/none/p_lowc", "0.5", False, 100],
-                ["equipages/none/p_lowc", "0.5", True, WINDOW_HEIGHT_PX + 1]):
+    for bad in (
+        ["equipages/none/p_lowc", "0.6", True, 100],
+        ["equipages/none/p_lowc", "0.5", False, 100],
+        ["equipages/none/p_lowc", "0.5", True, WINDOW_HEIGHT_PX + 1],
+    ):
         with pytest.raises(AssertionError):
             check_numbers(summary, [bad, *good[1:]])
     with pytest.raises(AssertionError, match="none"):

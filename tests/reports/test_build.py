@@ -22,8 +22,16 @@ pytestmark = pytest.mark.slow  # flies JSBSim or starts the CLI (the slow tier)
 
 BATCH_N, BATCH_SEED = 4, 1  # the conftest's batch: --model default --n 4 --seed 1
 OUTPUTS = ("encounters.csv", "summary.json", "summary.csv", "report.html")
-GEOMETRY = ("geom_t_cpa_s", "geom_hmd_m", "geom_vmd_m", "geom_approach_deg", "intruder_class",
-            "geom_vertical", "n_intruders", "weight")  # fmt: skip
+GEOMETRY = (
+    "geom_t_cpa_s",
+    "geom_hmd_m",
+    "geom_vmd_m",
+    "geom_approach_deg",
+    "intruder_class",
+    "geom_vertical",
+    "n_intruders",
+    "weight",
+)
 
 
 def parts(run_dir: Path) -> pd.DataFrame:
@@ -52,10 +60,16 @@ def test_encounters_csv_is_the_parts_keyed_with_geometry(built_report: Path) -> 
     assert set(GEOMETRY) <= set(csv.columns)
     assert set(rows.columns) == set(csv.columns)
     assert list(zip(csv["batch_index"], csv["equipage"], strict=True)) == sorted(
-        zip(rows["batch_index"], rows["equipage"], strict=True))
+        zip(rows["batch_index"], rows["equipage"], strict=True)
+    )
     for col in ("min_horizontal_m", "vertical_at_min_m", "path_ratio", "geom_hmd_m"):
-        np.testing.assert_allclose(csv[col].to_numpy(float), rows[col].to_numpy(float),
-                                   rtol=1e-12, equal_nan=True, err_msg=col)
+        np.testing.assert_allclose(
+            csv[col].to_numpy(float),
+            rows[col].to_numpy(float),
+            rtol=1e-12,
+            equal_nan=True,
+            err_msg=col,
+        )
     assert csv["nmac"].astype(bool).tolist() == rows["nmac"].astype(bool).tolist()
 
 
@@ -92,14 +106,16 @@ def test_tables_show_the_summary_numbers(built_report: Path) -> None:
     s_eq = summary["equipages"][summary["equipped"]]
     assert head.loc["n_nmac_equipped", "value"] == s_eq["n_nmac"]
     assert head.loc["p_nmac_unequipped", "value"] == pytest.approx(
-        summary["equipages"]["none"]["p_nmac"])
+        summary["equipages"]["none"]["p_nmac"]
+    )
     assert head.loc["induced_nmac", "value"] == summary["induced_nmac"]
     assert head.loc["failed", "value"] == summary["failed"]
     for label, eq in (("unequipped", "none"), ("equipped", summary["equipped"])):
         s = summary["equipages"][eq]
         assert head.loc[f"p_lowc_{label}", "value"] == pytest.approx(s["p_lowc"])
         assert [head.loc[f"p_lowc_{label}", c] for c in ("ci95_low", "ci95_high")] == (
-            pytest.approx(s["p_lowc_ci95"]))
+            pytest.approx(s["p_lowc_ci95"])
+        )
         assert head.loc[f"n_lowc_{label}", "value"] == s["n_lowc"]
     assert head.loc["resolved_lowc", "value"] == summary["resolved_lowc"]
     paths = tables.path_length_percentiles(run.rows).set_index(["equipage", "quantity"])
@@ -107,20 +123,25 @@ def test_tables_show_the_summary_numbers(built_report: Path) -> None:
         for quantity in ("path_ratio", "extra_path_m"):
             for stat in ("p5", "p50", "p95", "mean", "max"):
                 assert paths.loc[(eq, quantity), stat] == pytest.approx(s[quantity][stat]), (
-                    eq, quantity, stat)
+                    eq,
+                    quantity,
+                    stat,
+                )
     latency = tables.latency_summary(summary).set_index("equipage")
     assert list(latency.index) == [summary["equipped"]]  # the unequipped runs never plan
     for stat in ("p50", "p99", "max"):
         assert latency.loc[summary["equipped"], f"{stat}_ms"] == pytest.approx(
-            s_eq["latency_ms"][stat])
+            s_eq["latency_ms"][stat]
+        )
     geometry = tables.risk_by_geometry(run.rows)
     for factor, group in geometry.groupby("factor"):
         per_eq = group.groupby("equipage")[["n", "n_nmac"]].sum()
         for eq, s in summary["equipages"].items():
             assert per_eq.loc[eq, "n"] == s["n_analysed"], factor
             assert per_eq.loc[eq, "n_nmac"] == s["n_nmac"], factor
-    assert ((geometry["ci95_low"] <= geometry["p_nmac"])
-            & (geometry["p_nmac"] <= geometry["ci95_high"])).all()
+    assert (
+        (geometry["ci95_low"] <= geometry["p_nmac"]) & (geometry["p_nmac"] <= geometry["ci95_high"])
+    ).all()
 
 
 def test_figures_show_the_numbers(built_report: Path) -> None:
@@ -140,12 +161,12 @@ def test_figures_show_the_numbers(built_report: Path) -> None:
         ratio = eq_row["path_length_m"] / base["path_length_m"].iloc[0]
         assert paired.loc[eq_row["encounter_id"], "path_ratio"] == pytest.approx(ratio)
         assert paired.loc[eq_row["encounter_id"], "extra_path_m"] == pytest.approx(
-            eq_row["path_length_m"] - base["path_length_m"].iloc[0])
+            eq_row["path_length_m"] - base["path_length_m"].iloc[0]
+        )
     heights = np.concatenate([[p.get_height()] * 1 for p in ax.patches])
     edges = [(p.get_x(), p.get_x() + p.get_width()) for p in ax.patches]
     for value in paired["path_ratio"]:  # each ratio counted in its bin
-        assert any(lo <= value <= hi and h > 0 for (lo, hi), h in zip(edges, heights,
-                                                                       strict=True))
+        assert any(lo <= value <= hi and h > 0 for (lo, hi), h in zip(edges, heights, strict=True))
     cost = tables.paired_path_percentiles(run.rows).set_index("quantity")
     assert cost.iloc[0]["p50"] == pytest.approx(float(np.percentile(paired["path_ratio"], 50)))
     assert cost.iloc[1]["max"] == pytest.approx(float(paired["extra_path_m"].max()))
@@ -170,8 +191,10 @@ def test_figures_show_the_numbers(built_report: Path) -> None:
         assert (nmac_box.get_width(), nmac_box.get_height()) == (152.4, 30.48)
         assert (well_clear.get_width(), well_clear.get_height()) == (609.6, 76.2)
         labels = [t.get_text() for t in ax.get_legend().get_texts()]
-        assert labels[:2] == ["well-clear volume (609.6 m, 76.2 m)", "NMAC volume (152.4 m, "
-                              "30.48 m)"] and len(labels) == 5
+        assert (
+            labels[:2] == ["well-clear volume (609.6 m, 76.2 m)", "NMAC volume (152.4 m, 30.48 m)"]
+            and len(labels) == 5
+        )
 
     cdf = figures.separation_cdf(run.rows)
     for line in cdf.axes[0].get_lines()[:-2]:
@@ -196,8 +219,12 @@ def test_worst_encounter_command_reruns_it_alone(built_report: Path, tmp_path: P
         assert argv[argv.index(flag) + 1] == str(value)
     assert argv.count("--out") == 1 and "--resume" not in argv
     argv[argv.index("--out") + 1] = str(tmp_path / "again")
-    proc = subprocess.run([sys.executable, "-m", "harness.cli", *argv[1:], "--no-progress"],
-                          capture_output=True, text=True, timeout=600)
+    proc = subprocess.run(
+        [sys.executable, "-m", "harness.cli", *argv[1:], "--no-progress"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode == 0, proc.stderr[-2000:]
     again = parts(tmp_path / "again")
     before = run.rows[run.rows["batch_index"] == index].sort_values("equipage")
@@ -212,8 +239,12 @@ def test_worst_encounter_command_reruns_it_alone(built_report: Path, tmp_path: P
 def test_cli_report_rebuilds(run_copy: Path) -> None:
     for name in OUTPUTS:
         (run_copy / name).unlink()
-    proc = subprocess.run([sys.executable, "-m", "harness.cli", "report", str(run_copy)],
-                          capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, "-m", "harness.cli", "report", str(run_copy)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == str(run_copy / "report.html")
     for name in OUTPUTS:
@@ -226,8 +257,12 @@ def test_cli_report_refuses_a_non_run_dir(tmp_path: Path, kind: str) -> None:
     if kind == "not-a-run":
         target.mkdir()
         (target / "notes.txt").write_text("not a batch")
-    proc = subprocess.run([sys.executable, "-m", "harness.cli", "report", str(target)],
-                          capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-m", "harness.cli", "report", str(target)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and str(target) in lines[0] and "Traceback" not in proc.stderr
@@ -256,14 +291,19 @@ def test_a_files_batch_names_the_run_command_of_each_file(
     assert argv[:3] == ["wellclear", "run", path]  # the file, quoted as the shell needs
     assert argv[argv.index("--seed") + 1] == str(int(row["seed"]))  # the run seed of the row
     argv[argv.index("--out") + 1] = str(tmp_path / "flown")
-    proc = subprocess.run([sys.executable, "-m", "harness.cli", *argv[1:]],
-                          capture_output=True, text=True, timeout=600)  # fmt: skip
+    proc = subprocess.run(
+        [sys.executable, "-m", "harness.cli", *argv[1:]],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode == 0, proc.stderr[-2000:]
     flown = json.loads((tmp_path / "flown" / "summary.json").read_text())
     assert flown["local-level"]["nmac"] == bool(row["nmac"])
     # the same flight: the separation as summary.json rounds it (micrometres)
     assert flown["local-level"]["intruders"][0]["min_horizontal_m"] == pytest.approx(
-        row["min_horizontal_m"], abs=1e-6)
+        row["min_horizontal_m"], abs=1e-6
+    )
 
 
 def test_build_report_refuses_what_a_batch_did_not_write(run_copy: Path) -> None:

@@ -19,11 +19,20 @@ def _rows(outcomes: dict[str, list[tuple[bool, bool]]]) -> pd.DataFrame:
     rows = []
     for eq, flags in outcomes.items():
         for i, (nmac, lowc) in enumerate(flags):
-            rows.append({"batch_index": i, "equipage": eq, "status": "ok", "nmac": nmac,
-                         "lowc": lowc, "path_length_m": 1000.0 + (0 if eq == "none" else 10 * i),
-                         "nominal_path_length_m": 1000.0, "time_lost_s": 0.0,
-                         "latency_p50_ms": np.nan if eq == "none" else 1.0 + i,
-                         "latency_p99_ms": np.nan if eq == "none" else 2.0 + i})
+            rows.append(
+                {
+                    "batch_index": i,
+                    "equipage": eq,
+                    "status": "ok",
+                    "nmac": nmac,
+                    "lowc": lowc,
+                    "path_length_m": 1000.0 + (0 if eq == "none" else 10 * i),
+                    "nominal_path_length_m": 1000.0,
+                    "time_lost_s": 0.0,
+                    "latency_p50_ms": np.nan if eq == "none" else 1.0 + i,
+                    "latency_p99_ms": np.nan if eq == "none" else 2.0 + i,
+                }
+            )
     return pd.DataFrame(rows)
 
 
@@ -91,18 +100,24 @@ def test_difference_interval_keeps_its_coverage_with_few_discordant_pairs(
 def test_summary_compares_every_equipped_equipage() -> None:
     n = 40
     none = [(True, True)] * 20 + [(False, True)] * 20
-    frame = _rows({
-        "none": none,
-        "alpha": [(False, False)] * 40,                       # resolves everything
-        "beta": [(True, True)] * 10 + [(False, True)] * 30,   # keeps 10 NMACs, every LoWC
-    })
+    frame = _rows(
+        {
+            "none": none,
+            "alpha": [(False, False)] * 40,  # resolves everything
+            "beta": [(True, True)] * 10 + [(False, True)] * 30,  # keeps 10 NMACs, every LoWC
+        }
+    )
     s = summarize(frame)
     comp = s["comparison"]
     assert set(comp["against_none"]) == {"alpha", "beta"}
     beta = comp["against_none"]["beta"]
     assert beta["n_nmac"] == 10 and beta["nmac_ratio"] == pytest.approx(0.5)
-    assert beta["nmac_ratio_ci95"] == paired_ratio(
-        np.array([1] * 10 + [0] * 30, bool), np.array([1] * 20 + [0] * 20, bool))["ci95"]
+    assert (
+        beta["nmac_ratio_ci95"]
+        == paired_ratio(np.array([1] * 10 + [0] * 30, bool), np.array([1] * 20 + [0] * 20, bool))[
+            "ci95"
+        ]
+    )
     assert beta["p_nmac_ci95"] == pytest.approx(list(wilson_interval(10, n)))
     assert beta["lowc_ratio"] == 1.0 and beta["resolved_nmac"] == 10
     assert beta["induced_nmac"] == 0
@@ -120,8 +135,9 @@ def test_summary_compares_every_equipped_equipage() -> None:
 
 def test_pairs_of_three_and_no_baseline() -> None:
     flags = [(False, False), (True, True)]
-    comp = compare_equipages(_rows({"a": flags, "b": flags, "c": flags}), "batch_index",
-                             paired_ratio, wilson_interval)
+    comp = compare_equipages(
+        _rows({"a": flags, "b": flags, "c": flags}), "batch_index", paired_ratio, wilson_interval
+    )
     assert [(p["a"], p["b"]) for p in comp["pairwise"]] == [("a", "b"), ("a", "c"), ("b", "c")]
     assert "nmac_ratio" not in comp["against_none"]["a"]  # no "none": no ratio
 
@@ -153,6 +169,8 @@ def test_a_weighted_batch_compares_every_equipage_weighted_too() -> None:
     assert against["other"]["nmac_ratio_weighted"] != pytest.approx(against["other"]["nmac_ratio"])
     lo, hi = against["other"]["nmac_ratio_weighted_ci95"]
     assert lo < want < hi
-    plain = summarize(pd.concat([batch_rows(base, eq, base, eq), other.assign(weight=1.0)],
-                                ignore_index=True), equipped="local-level")
+    plain = summarize(
+        pd.concat([batch_rows(base, eq, base, eq), other.assign(weight=1.0)], ignore_index=True),
+        equipped="local-level",
+    )
     assert not [k for k in plain["comparison"]["against_none"]["other"] if "weighted" in k]

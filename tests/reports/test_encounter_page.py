@@ -40,18 +40,24 @@ def test_the_page_shows_the_outcome_and_the_conditions(flown_run: Path) -> None:
     outcome = page.tables["run-table"]
     assert outcome[0][:4] == ["ownship", "status", "NMAC", "lost well clear"]
     shown = {row[0]: row for row in outcome[1:]}
-    for eq, label in (("none", "ownship unequipped"),
-                      ("local-level", "ownship equipped (local-level)")):
+    for eq, label in (
+        ("none", "ownship unequipped"),
+        ("local-level", "ownship equipped (local-level)"),
+    ):
         s = summary[eq]
-        assert shown[label][1:4] == [s["status"], "yes" if s["nmac"] else "no",
-                                     "yes" if s["lowc"] else "no"]
+        assert shown[label][1:4] == [
+            s["status"],
+            "yes" if s["nmac"] else "no",
+            "yes" if s["lowc"] else "no",
+        ]
     intruders = page.tables["intruder-table"][1:]
     assert len(intruders) == sum(len(s["intruders"]) for s in summary.values())
     (sha,) = manifest["spec"]["source"]["sha256"]
     assert page.conditions["Encounter file"] == f"the encounter file head-on.toml (sha256 {sha})"
     flown = manifest["spec"]["loop"]["aircraft"]
     assert page.conditions["Aircraft"] == (
-        f"Aerosonde ({flown['reference']}); model aerosonde, files sha256 {flown['sha256']}")
+        f"Aerosonde ({flown['reference']}); model aerosonde, files sha256 {flown['sha256']}"
+    )
     assert page.conditions["Surveillance"].startswith("truth")
     assert page.conditions["Seed"].startswith("run seed 0")
     assert manifest["command"] in " ".join(page.text)

@@ -31,8 +31,9 @@ LIBRARY = encounters.LIBRARY_DIR
 
 def _fly(tmp: Path, name: str, equipage: str = "local-level") -> Path:
     out = tmp / name
-    assert main(["run", str(LIBRARY / f"{name}.toml"), "--out", str(out),
-                 "--equipage", equipage]) == 0  # fmt: skip
+    assert (
+        main(["run", str(LIBRARY / f"{name}.toml"), "--out", str(out), "--equipage", equipage]) == 0
+    )
     return out
 
 
@@ -102,8 +103,11 @@ def test_daa_layout_and_velocities_consistent_with_positions(flown: dict[str, Pa
     # what DAIDALUS reads is what was written
     states = read_daa_text(to_daa(flight))
     n = len(flight.states)
-    np.testing.assert_allclose(states.positions_ned, flight.states[["north_m", "east_m",
-                               "down_m"]].to_numpy()[:n], atol=1e-4)  # fmt: skip
+    np.testing.assert_allclose(
+        states.positions_ned,
+        flight.states[["north_m", "east_m", "down_m"]].to_numpy()[:n],
+        atol=1e-4,
+    )
 
 
 def read_daa_text(text: str):  # type: ignore[no-untyped-def]
@@ -120,9 +124,19 @@ def test_csv_is_the_table_the_others_are_built_from(flown: dict[str, Path]) -> N
 
     flight = load_flight(flown["paper-three-intruders"])
     table = pd.read_csv(io.StringIO(to_csv(flight)))
-    assert list(table.columns) == ["t_s", "object", "north_m", "east_m", "down_m",
-                                   "v_north_mps", "v_east_mps", "v_down_mps", "roll_deg",
-                                   "pitch_deg", "heading_deg"]  # fmt: skip
+    assert list(table.columns) == [
+        "t_s",
+        "object",
+        "north_m",
+        "east_m",
+        "down_m",
+        "v_north_mps",
+        "v_east_mps",
+        "v_down_mps",
+        "roll_deg",
+        "pitch_deg",
+        "heading_deg",
+    ]
     assert set(table["object"]) == {OWNSHIP, "intruder-1", "intruder-2", "intruder-3"}
     firsts = table.groupby("t_s", sort=True)["object"].first()
     assert (firsts == OWNSHIP).all()
@@ -170,12 +184,18 @@ def test_acmi_positions_map_back_and_nmac_is_an_event(flown: dict[str, Path]) ->
     # head-on unequipped is an NMAC (the library says so): one event, when it begins, after
     # the one where the intruder comes within well clear
     events = [line for line in lines if "Event=Message" in line]
-    assert [e.rsplit("|", 1)[1] for e in events] == ["loss of well clear with intruder-1",
-                                                     "NMAC with intruder-1"]  # fmt: skip
+    assert [e.rsplit("|", 1)[1] for e in events] == [
+        "loss of well clear with intruder-1",
+        "NMAC with intruder-1",
+    ]
     # both volumes are the ownship's engagement ranges (Tacview draws them about it)
     (own_props,) = [line for line in lines if "CallSign=ownship" in line]
-    for prop in ("EngagementRange=609.6", "VerticalEngagementRange=76.2",
-                 "EngagementRange2=152.4", "VerticalEngagementRange2=30.48"):
+    for prop in (
+        "EngagementRange=609.6",
+        "VerticalEngagementRange=76.2",
+        "EngagementRange2=152.4",
+        "VerticalEngagementRange2=30.48",
+    ):
         assert f",{prop}," in f"{own_props},", prop
 
 
@@ -214,12 +234,26 @@ def test_an_nmac_event_needs_both_horizontal_and_vertical(vertical_m: float, eve
     from reports.export import Flight
 
     t = np.arange(0.0, 21.0)
-    own = pd.DataFrame({"t_s": t, "object": OWNSHIP, "north_m": 20.0 * t, "east_m": 0.0,
-                        "down_m": -200.0, "v_north_mps": 20.0, "v_east_mps": 0.0,
-                        "v_down_mps": 0.0})  # fmt: skip
+    own = pd.DataFrame(
+        {
+            "t_s": t,
+            "object": OWNSHIP,
+            "north_m": 20.0 * t,
+            "east_m": 0.0,
+            "down_m": -200.0,
+            "v_north_mps": 20.0,
+            "v_east_mps": 0.0,
+            "v_down_mps": 0.0,
+        }
+    )
     # head-on along the same line, 10 m to the side: horizontally inside 152.4 m for ~8 s
-    intr = own.assign(object="intruder-1", north_m=800.0 - 20.0 * t, east_m=10.0,
-                      down_m=-200.0 - vertical_m, v_north_mps=-20.0)  # fmt: skip
+    intr = own.assign(
+        object="intruder-1",
+        north_m=800.0 - 20.0 * t,
+        east_m=10.0,
+        down_m=-200.0 - vertical_m,
+        v_north_mps=-20.0,
+    )
     states = pd.concat([own, intr]).sort_values("t_s", kind="stable").reset_index(drop=True)
     encounter = encounters.load(LIBRARY / "head-on.toml")
     flight = Flight(Path("."), "x", "none", "run", 1.0, states, encounter, True)
@@ -248,14 +282,16 @@ def test_the_ownship_attitude_is_jsbsims_euler_angles(
     flight = load_flight(run, rate_hz=10.0)
     assert flight.attitude_flown
     traj = pd.read_csv(run / "trajectory.csv")
-    own = traj[traj["object"] == OWNSHIP].set_index(np.round(traj["t_s"], 3)[traj["object"]
-                                                                             == OWNSHIP])
+    own = traj[traj["object"] == OWNSHIP].set_index(
+        np.round(traj["t_s"], 3)[traj["object"] == OWNSHIP]
+    )
     mine = flight.states[flight.states["object"] == OWNSHIP]
     jsbsim = own.loc[np.round(mine["t_s"], 3)]
     np.testing.assert_allclose(mine["roll_deg"], np.degrees(jsbsim["roll_rad"]), atol=1e-9)
     np.testing.assert_allclose(mine["pitch_deg"], np.degrees(jsbsim["pitch_rad"]), atol=1e-9)
-    np.testing.assert_allclose(mine["heading_deg"],
-                               np.mod(np.degrees(jsbsim["heading_rad"]), 360.0), atol=1e-9)
+    np.testing.assert_allclose(
+        mine["heading_deg"], np.mod(np.degrees(jsbsim["heading_rad"]), 360.0), atol=1e-9
+    )
     acmi = _acmi_rows(to_acmi(flight), "100")
     np.testing.assert_allclose(acmi[:, 4], mine["roll_deg"], atol=0.051)  # 0.1 deg written
     np.testing.assert_allclose(acmi[:, 5], mine["pitch_deg"], atol=0.051)
@@ -267,8 +303,9 @@ def test_the_ownship_attitude_is_jsbsims_euler_angles(
     assert np.median(np.abs(mine["roll_deg"].to_numpy()[turning] - derived[turning])) < 5.0
     # a directory written before the loop recorded the angles exports its track's
     old = Path(shutil.copytree(run, tmp_path / "old"))
-    traj.drop(columns=["roll_rad", "pitch_rad", "heading_rad"]).to_csv(old / "trajectory.csv",
-                                                                       index=False)
+    traj.drop(columns=["roll_rad", "pitch_rad", "heading_rad"]).to_csv(
+        old / "trajectory.csv", index=False
+    )
     # a `wellclear run` directory stores the planning cycles' waypoints too
     assert flight.waypoints is not None and len(flight.waypoints) > 0
     before = load_flight(old, rate_hz=10.0)
@@ -306,8 +343,7 @@ def test_avoidance_waypoints_are_markers_not_an_aircraft(placed_batch: Path) -> 
     from reports.rundir.schema import WAYPOINT_OBJECT
 
     stored = read_tracks(placed_batch)
-    stored = stored[(stored["equipage"] == "local-level")
-                    & (stored["object"] == WAYPOINT_OBJECT)]  # fmt: skip
+    stored = stored[(stored["equipage"] == "local-level") & (stored["object"] == WAYPOINT_OBJECT)]
     assert len(stored) > 0  # the equipped flight planned
     flight = load_flight(placed_batch, equipage="local-level")
     assert WAYPOINT_OBJECT not in set(flight.states["object"])
@@ -315,11 +351,15 @@ def test_avoidance_waypoints_are_markers_not_an_aircraft(placed_batch: Path) -> 
     text = to_acmi(flight)
     lines = text.splitlines()
     marks = [line for line in lines if "Type=Navaid+Static+Waypoint" in line]
-    cycles = [c[["north_m", "east_m", "down_m"]].to_numpy()
-              for _, c in flight.waypoints.groupby("t_s", sort=True)]  # fmt: skip
-    changed = [c for k, c in enumerate(cycles)
-               if k == 0 or c.shape != cycles[k - 1].shape or not np.allclose(c, cycles[k - 1],
-                                                                              atol=0.01)]
+    cycles = [
+        c[["north_m", "east_m", "down_m"]].to_numpy()
+        for _, c in flight.waypoints.groupby("t_s", sort=True)
+    ]
+    changed = [
+        c
+        for k, c in enumerate(cycles)
+        if k == 0 or c.shape != cycles[k - 1].shape or not np.allclose(c, cycles[k - 1], atol=0.01)
+    ]
     assert len(marks) == sum(len(c) for c in changed)
     # each cycle's markers replace the last one's: every id shown before is removed once
     removed = [line[1:] for line in lines if line.startswith("-")]
@@ -342,8 +382,9 @@ def test_avoidance_waypoints_are_markers_not_an_aircraft(placed_batch: Path) -> 
     assert load_flight(placed_batch, equipage="none").waypoints.empty  # type: ignore[union-attr]
 
 
-def test_zipped_acmi_holds_the_text_acmi(placed_batch: Path, tmp_path: Path,
-                                         capsys: pytest.CaptureFixture[str]) -> None:  # fmt: skip
+def test_zipped_acmi_holds_the_text_acmi(
+    placed_batch: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     import zipfile
 
     plain, zipped = tmp_path / "paper.acmi", tmp_path / "paper.zip.acmi"
@@ -372,21 +413,51 @@ def test_the_reference_flag_overrides_the_encounters(
 ) -> None:
     out = tmp_path / "elsewhere.acmi"
     # a southern latitude takes the = form (argparse reads "-33.9,..." as an option)
-    assert main(["export", str(placed_batch), "--format", "acmi", "--reference=-33.9,151.2,5",
-                 "--out", str(out)]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "export",
+                str(placed_batch),
+                "--format",
+                "acmi",
+                "--reference=-33.9,151.2,5",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     lines = out.read_text().splitlines()
     assert "0,ReferenceLatitude=-33.900000,ReferenceLongitude=151.200000" in lines
     flight = load_flight(placed_batch)
     own = flight.states[flight.states["object"] == OWNSHIP]
-    np.testing.assert_allclose(_acmi_rows("\n".join(lines), "100")[:, 3],
-                               5.0 - own["down_m"], atol=0.01)  # fmt: skip
+    np.testing.assert_allclose(
+        _acmi_rows("\n".join(lines), "100")[:, 3], 5.0 - own["down_m"], atol=0.01
+    )
     capsys.readouterr()
     for bad in ("95,10", "1,2,3,4", "north", "45,10,20000"):
-        assert main(["export", str(placed_batch), "--format", "acmi", "--reference", bad,
-                     "--out", str(tmp_path / "x.acmi")]) == 2  # fmt: skip
+        assert (
+            main(
+                [
+                    "export",
+                    str(placed_batch),
+                    "--format",
+                    "acmi",
+                    "--reference",
+                    bad,
+                    "--out",
+                    str(tmp_path / "x.acmi"),
+                ]
+            )
+            == 2
+        )
     err = capsys.readouterr().err.splitlines()
-    assert len(err) == 4 and all(line.startswith("wellclear: error: ") and "--reference: " in line
-                                 and "Traceback" not in line for line in err)  # fmt: skip
+    assert len(err) == 4 and all(
+        line.startswith("wellclear: error: ")
+        and "--reference: " in line
+        and "Traceback" not in line
+        for line in err
+    )
     assert "latitude_deg: 95.0 deg is outside [-89, 89] deg" in err[0]
     assert "expected LAT,LON or LAT,LON,ALT" in err[1] and "'north'" in err[2]
     assert "altitude_m: 20000.0 m is outside [-500, 9000] m" in err[3]
@@ -415,14 +486,14 @@ def test_a_mitll_batch_exports_its_encounter_rebuilt_from_the_manifest(
     (row,) = read_parts(mitll_batch).itertuples()
     assert row.encounter_id == flight.encounter_id == flown.id
     assert flown.geometry is not None and row.geom_hmd_m == pytest.approx(flown.geometry.hmd_m)
-    assert row.n_intruders == len(flown.intruders) and row.worst_intruder in \
-        {i.id for i in flown.intruders}
+    assert row.n_intruders == len(flown.intruders) and row.worst_intruder in {
+        i.id for i in flown.intruders
+    }
     stored = read_tracks(mitll_batch)
     paths = {}
     for fmt in ("daa", "csv", "acmi"):
         paths[fmt] = tmp_path / f"out.{fmt}"
-        assert main(["export", str(mitll_batch), "--format", fmt, "--out",
-                     str(paths[fmt])]) == 0
+        assert main(["export", str(mitll_batch), "--format", fmt, "--out", str(paths[fmt])]) == 0
     daa = read_daa(paths["daa"])
     table = pd.read_csv(paths["csv"])
     for k, name in enumerate(daa.names):

@@ -134,23 +134,61 @@ def required_paths(summary: dict[str, Any]) -> list[str]:
     paths = ["n_encounters", "n_analysed"]
     sampled = summary.get("sampled") is not False  # a batch of files: counts, no intervals
     for eq in summary["equipages"]:
-        paths += [f"equipages/{eq}/{k}" for k in (
-            "p_nmac", "p_nmac_ci95", "n_nmac", "p_lowc", "p_lowc_ci95", "n_lowc", "n_analysed",
-            "n_failed", "n_runs") if sampled or not k.endswith("_ci95")]
+        paths += [
+            f"equipages/{eq}/{k}"
+            for k in (
+                "p_nmac",
+                "p_nmac_ci95",
+                "n_nmac",
+                "p_lowc",
+                "p_lowc_ci95",
+                "n_lowc",
+                "n_analysed",
+                "n_failed",
+                "n_runs",
+            )
+            if sampled or not k.endswith("_ci95")
+        ]
     if {"none", summary["equipped"]} <= set(summary["equipages"]):
-        paths += [p for p in ("risk_ratio", "risk_ratio_ci95", "lowc_ratio", "lowc_ratio_ci95")
-                  if sampled or not p.endswith("_ci95")]
-        paths += ["induced_nmac", "resolved_nmac", "both_nmac", "induced_lowc", "resolved_lowc",
-                  "both_lowc", "failed_encounters"]
+        paths += [
+            p
+            for p in ("risk_ratio", "risk_ratio_ci95", "lowc_ratio", "lowc_ratio_ci95")
+            if sampled or not p.endswith("_ci95")
+        ]
+        paths += [
+            "induced_nmac",
+            "resolved_nmac",
+            "both_nmac",
+            "induced_lowc",
+            "resolved_lowc",
+            "both_lowc",
+            "failed_encounters",
+        ]
     if "none" in summary["equipages"]:
         for eq in set(summary["equipages"]) - {"none", summary["equipped"]}:
-            paths += [f"comparison/against_none/{eq}/{k}" for k in (
-                "nmac_ratio", "nmac_ratio_ci95", "lowc_ratio", "lowc_ratio_ci95", "induced_nmac",
-                "resolved_nmac", "induced_lowc", "resolved_lowc")]
+            paths += [
+                f"comparison/against_none/{eq}/{k}"
+                for k in (
+                    "nmac_ratio",
+                    "nmac_ratio_ci95",
+                    "lowc_ratio",
+                    "lowc_ratio_ci95",
+                    "induced_nmac",
+                    "resolved_nmac",
+                    "induced_lowc",
+                    "resolved_lowc",
+                )
+            ]
             if summary.get("weighted"):
-                paths += [f"comparison/against_none/{eq}/{k}" for k in (
-                    "nmac_ratio_weighted", "nmac_ratio_weighted_ci95", "lowc_ratio_weighted",
-                    "lowc_ratio_weighted_ci95")]
+                paths += [
+                    f"comparison/against_none/{eq}/{k}"
+                    for k in (
+                        "nmac_ratio_weighted",
+                        "nmac_ratio_weighted_ci95",
+                        "lowc_ratio_weighted",
+                        "lowc_ratio_weighted_ci95",
+                    )
+                ]
     return paths
 
 
@@ -183,10 +221,16 @@ def test_headline_shows_summary_json(built_report: Path) -> None:
     head = page.tables["headline-table"]
     assert head[0][1:] == ["unequipped (none)", "equipped (local-level)"]
     labels = [row[0] for row in head[1:]]
-    assert labels == ["Encounters", "P(NMAC), 95 % interval", "P(LoWC), 95 % interval",
-                      "NMAC ratio, equipped / unequipped, 95 % interval",
-                      "LoWC ratio, equipped / unequipped, 95 % interval", "NMACs, paired",
-                      "Losses of well clear, paired", "Failed runs (excluded)"]
+    assert labels == [
+        "Encounters",
+        "P(NMAC), 95 % interval",
+        "P(LoWC), 95 % interval",
+        "NMAC ratio, equipped / unequipped, 95 % interval",
+        "LoWC ratio, equipped / unequipped, 95 % interval",
+        "NMACs, paired",
+        "Losses of well clear, paired",
+        "Failed runs (excluded)",
+    ]
     # the row P(LoWC) shows each equipage's absolute probability and its count, first
     lowc = head[1 + labels.index("P(LoWC), 95 % interval")]
     for cell, eq in zip(lowc[1:3], ("none", "local-level"), strict=True):
@@ -203,7 +247,7 @@ def test_the_check_of_the_numbers_can_fail(built_report: Path, tmp_path: Path) -
     shown = f'data-summary="{path}">'
     at = raw.index(shown) + len(shown)
     value = summary["equipages"]["local-level"]["p_lowc"]
-    forged = raw[:at] + ("0.5" if value != 0.5 else "0.25") + raw[raw.index("<", at):]
+    forged = raw[:at] + ("0.5" if value != 0.5 else "0.25") + raw[raw.index("<", at) :]
     (tmp_path / "summary.json").write_text(json.dumps(summary))
     (tmp_path / "report.html").write_text(forged)
     with pytest.raises(AssertionError, match="p_lowc"):
@@ -213,8 +257,15 @@ def test_the_check_of_the_numbers_can_fail(built_report: Path, tmp_path: Path) -
 def test_conditions_box_says_what_was_flown(built_report: Path) -> None:
     page = parse(built_report)
     c = page.conditions
-    assert list(c) == ["Encounter model", "One encounter", "Volumes", "Surveillance",
-                       "Wind and turbulence", "Planner", "Encounters"]
+    assert list(c) == [
+        "Encounter model",
+        "One encounter",
+        "Volumes",
+        "Surveillance",
+        "Wind and turbulence",
+        "Planner",
+        "Encounters",
+    ]
     assert c["Encounter model"].startswith("'default' (random encounter model)")
     assert "horizontal miss of 0\u2013400 m" in c["One encounter"]
     assert "not rates per flight hour" in c["One encounter"]
@@ -236,15 +287,19 @@ def test_every_equipped_loss_of_well_clear_is_a_caveat_in_the_headline(
     assert eq["n_lowc"] == eq["n_analysed"] == 4, "the batch no longer loses well clear"
     page = parse(built_report)
     assert page.caveats["equipped_lowc"].startswith(
-        "The equipped ownship lost well clear in every one of 4 encounters")
+        "The equipped ownship lost well clear in every one of 4 encounters"
+    )
     assert "no_equipped_nmac" in page.caveats  # 0 equipped NMACs in this batch
     assert "the NMAC ratio's 95 % upper bound" in page.caveats["no_equipped_nmac"]
     assert page.caveats["ideal"].startswith("Flown with perfect surveillance (truth) in calm air")
     assert "failed" not in page.caveats and "weighted" not in page.caveats
     raw = built_report.read_text()
     # in the headline: after the headline table, before the next section
-    assert raw.index('id="headline-table"') < raw.index('data-caveat="equipped_lowc"') < raw.index(
-        'id="run"')
+    assert (
+        raw.index('id="headline-table"')
+        < raw.index('data-caveat="equipped_lowc"')
+        < raw.index('id="run"')
+    )
 
 
 @pytest.fixture(scope="session")
@@ -295,8 +350,19 @@ def test_worst_encounters_have_large_figures_that_open_full_size(built_report: P
 def test_report_holds_every_section(built_report: Path) -> None:
     page = parse(built_report)
     ids = {a.get("id") for _, a in page.tags}
-    for section in ("conditions", "run", "headline", "path-length", "latency", "miss-distances",
-                    "risk-by-geometry", "worst", "failures", "paired-path-table", "path-table"):
+    for section in (
+        "conditions",
+        "run",
+        "headline",
+        "path-length",
+        "latency",
+        "miss-distances",
+        "risk-by-geometry",
+        "worst",
+        "failures",
+        "paired-path-table",
+        "path-table",
+    ):
         assert section in ids, section
     text = " ".join(page.text)
     manifest = json.loads((built_report.parent / "manifest.json").read_text())
@@ -304,14 +370,17 @@ def test_report_holds_every_section(built_report: Path) -> None:
     assert manifest["versions"]["jsbsim"] in text and manifest["time"] in text
     assert "1955 m" in text and "1.30" in text
     assert "budget: one surveillance period, 1000 ms" in " ".join(text.split()).replace(
-        "Budget", "budget")
+        "Budget", "budget"
+    )
     worst = page.tables["worst-table"]
     commands = [c for row in worst for c in row if c.startswith("re-run alone: wellclear batch")]
     rows = pd.read_csv(built_report.parent / "encounters.csv")
     assert len(commands) == (rows["equipage"] == "local-level").sum()
     paired = page.tables["paired-path-table"]
-    assert [r[:2] for r in paired[1:]] == [["local-level", "equipped / unequipped flown path"],
-                                           ["local-level", "equipped - unequipped flown path (m)"]]
+    assert [r[:2] for r in paired[1:]] == [
+        ["local-level", "equipped / unequipped flown path"],
+        ["local-level", "equipped - unequipped flown path (m)"],
+    ]
     assert "No run failed." in text
 
 
@@ -381,8 +450,9 @@ def test_all_failure_batch_renders_and_says_so(failed_batch: Path) -> None:
     assert numbers["equipages/none/p_nmac"] == DASH and numbers["equipages/none/p_lowc"] == DASH
     assert page.caveats["failed"].startswith("4 run(s) failed (diverged 4) and are excluded")
     assert "failed in 2 encounter(s)" not in page.conditions["Encounters"]
-    assert "4 run(s) failed (diverged 4) in 2 encounter(s), excluded" in page.conditions[
-        "Encounters"]
+    assert (
+        "4 run(s) failed (diverged 4) in 2 encounter(s), excluded" in page.conditions["Encounters"]
+    )
     assert "No finished equipped run to rank." in text
 
 
@@ -394,11 +464,15 @@ def weighted_batch(tmp_path_factory: pytest.TempPathFactory) -> Path:
     model = tmp / "core.toml"
     text = (LIBRARY.parent / "models" / "default.toml").read_text()
     assert "importance_core_fraction = 0.0" in text
-    model.write_text(text.replace('name = "default"', 'name = "core-half"').replace(
-        "importance_core_fraction = 0.0", "importance_core_fraction = 0.5"))
+    model.write_text(
+        text.replace('name = "default"', 'name = "core-half"').replace(
+            "importance_core_fraction = 0.0", "importance_core_fraction = 0.5"
+        )
+    )
     out = tmp / "run"
-    run_batch(out, "--model", str(model), "--n", "4", "--seed", "3", "--equipage",
-              "none,local-level,mvp")
+    run_batch(
+        out, "--model", str(model), "--n", "4", "--seed", "3", "--equipage", "none,local-level,mvp"
+    )
     return out
 
 
@@ -419,12 +493,16 @@ def test_a_weighted_batch_shows_its_weighted_rows_and_its_effective_size(
     labels = [row[0] for row in page.tables["headline-table"]]
     assert "P(NMAC), importance-weighted, 95 % interval" in labels
     assert "P(NMAC) over this sample (not the airspace), 95 % interval" in labels
-    assert "NMAC ratio, equipped / unequipped over this sample (not the airspace), 95 % " \
+    assert (
+        "NMAC ratio, equipped / unequipped over this sample (not the airspace), 95 % "
         "interval" in labels
+    )
     n_eff = summary.get("n_effective") or min(
-        e["n_effective"] for e in summary["equipages"].values())
+        e["n_effective"] for e in summary["equipages"].values()
+    )
     assert page.caveats["weighted"].startswith(
-        f"Importance-weighted batch: the effective sample size is {format_value(n_eff)} (of 4")
+        f"Importance-weighted batch: the effective sample size is {format_value(n_eff)} (of 4"
+    )
     assert "importance-sampled: 0.5 of the intruders" in page.conditions["One encounter"]
 
 
@@ -432,8 +510,9 @@ def test_a_weighted_batch_shows_its_weighted_rows_and_its_effective_size(
 def many_equipages_batch(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A real batch flying three equipages: none, local-level and mvp."""
     out = tmp_path_factory.mktemp("many") / "run"
-    run_batch(out, "--model", "default", "--n", "2", "--seed", "1",
-              "--equipage", "none,local-level,mvp")
+    run_batch(
+        out, "--model", "default", "--n", "2", "--seed", "1", "--equipage", "none,local-level,mvp"
+    )
     return out
 
 
@@ -453,8 +532,9 @@ def test_every_equipped_equipage_has_its_ratios_and_caveats(many_equipages_batch
         expected = set()
         for eq in ("local-level", "mvp"):
             s = summary["equipages"][eq]
-            hit = (s["n_lowc"] >= 0.5 * s["n_analysed"] if key == "equipped_lowc"
-                   else s["n_nmac"] == 0)
+            hit = (
+                s["n_lowc"] >= 0.5 * s["n_analysed"] if key == "equipped_lowc" else s["n_nmac"] == 0
+            )
             if hit:
                 expected.add(key if eq == name else f"{key}/{eq}")
         assert set(shown) == expected, (key, shown)
@@ -556,8 +636,10 @@ def _stated(value: Any, of: str | None) -> str:
     if of == "last":
         return str(int(value["first"]) + int(value["n"]) - 1)
     if of in ("wind_min", "wind_max"):
-        speeds = [math.hypot(*((e.get("environment") or {}).get("wind_ned_mps") or [0, 0, 0]))
-                  for e in value]
+        speeds = [
+            math.hypot(*((e.get("environment") or {}).get("wind_ned_mps") or [0, 0, 0]))
+            for e in value
+        ]
         return format_value(min(speeds) if of == "wind_min" else max(speeds))
     assert of is None, of
     return format_value(value)
@@ -567,8 +649,10 @@ def check_boxes(report: Path) -> dict[str, str]:
     """Every number in the conditions box and the caveats: tagged, and equal to the value it
     names (summary.json, manifest.json or encounters.types); no untagged number but the fixed
     ones. Returns each box's text."""
-    documents = {name: json.loads((report.parent / f"{name}.json").read_text())
-                 for name in ("summary", "manifest")}
+    documents = {
+        name: json.loads((report.parent / f"{name}.json").read_text())
+        for name in ("summary", "manifest")
+    }
     parser = Boxes()
     parser.feed(report.read_text(encoding="utf-8"))
     texts = {}
@@ -586,7 +670,7 @@ def check_boxes(report: Path) -> dict[str, str]:
 
 
 def test_every_number_of_the_conditions_and_the_caveats_names_its_source(
-    built_report: Path
+    built_report: Path,
 ) -> None:
     texts = check_boxes(built_report)
     assert "conditions/Volumes" in texts and "conditions/Encounters" in texts
@@ -602,19 +686,21 @@ def test_the_check_of_the_boxes_can_fail(built_report: Path, tmp_path: Path) -> 
         (tmp_path / name).write_text((built_report.parent / name).read_text())
     shown = 'data-summary="n_encounters">'
     at = raw.index(shown, raw.index('id="conditions"')) + len(shown)
-    forged = raw[:at] + "999" + raw[raw.index("<", at):]
+    forged = raw[:at] + "999" + raw[raw.index("<", at) :]
     (tmp_path / "report.html").write_text(forged)
     with pytest.raises(AssertionError, match="n_encounters"):
         check_boxes(tmp_path / "report.html")
     at = raw.index("<li data-caveat=")
-    (tmp_path / "report.html").write_text(raw[:at] + "<li data-caveat=\"x\">lost in 42 of "
-                                          "them</li>" + raw[at:])
+    (tmp_path / "report.html").write_text(
+        raw[:at] + '<li data-caveat="x">lost in 42 of them</li>' + raw[at:]
+    )
     with pytest.raises(AssertionError, match="42"):
         check_boxes(tmp_path / "report.html")
 
 
-def test_the_boxes_of_other_batches_name_their_sources(weighted_batch: Path,
-                                                       many_equipages_batch: Path) -> None:
+def test_the_boxes_of_other_batches_name_their_sources(
+    weighted_batch: Path, many_equipages_batch: Path
+) -> None:
     for run in (weighted_batch, many_equipages_batch):
         check_boxes(run / "report.html")
 
@@ -629,7 +715,8 @@ def test_a_batch_of_chosen_files_gives_counts_without_intervals(hostile_batch: P
     assert summary["sampled"] is False
     assert page.caveats["files"].startswith(
         "A batch of 1 chosen encounter file, not a random sample of a model: its figures are "
-        "counts over these files, with no interval")
+        "counts over these files, with no interval"
+    )
     labels = [row[0] for row in page.tables["headline-table"]]
     assert "P(NMAC) over these files (counts, no population)" in labels
     head = " ".join(" ".join(row) for row in page.tables["headline-table"])

@@ -22,17 +22,25 @@ def _rows() -> pd.DataFrame:
         for eq in ("none", "mvp"):
             censored = eq == "mvp" and i in CENSORED
             length = 1000.0 + (0.0 if eq == "none" else 100.0 * i)
-            rows.append({
-                "batch_index": i, "encounter_id": f"e{i}", "equipage": eq, "status": "ok",
-                "nmac": False, "lowc": False, "weight": 1.0,
-                "mission_complete": not censored,
-                "path_length_m": math.nan if censored else length,
-                "nominal_path_length_m": 1000.0,
-                "path_ratio": math.nan if censored else length / 1000.0,
-                "extra_path_m": math.nan if censored else length - 1000.0,
-                "time_lost_s": math.nan if censored else 0.0,
-                "latency_p50_ms": 1.0, "latency_p99_ms": 2.0,
-            })
+            rows.append(
+                {
+                    "batch_index": i,
+                    "encounter_id": f"e{i}",
+                    "equipage": eq,
+                    "status": "ok",
+                    "nmac": False,
+                    "lowc": False,
+                    "weight": 1.0,
+                    "mission_complete": not censored,
+                    "path_length_m": math.nan if censored else length,
+                    "nominal_path_length_m": 1000.0,
+                    "path_ratio": math.nan if censored else length / 1000.0,
+                    "extra_path_m": math.nan if censored else length - 1000.0,
+                    "time_lost_s": math.nan if censored else 0.0,
+                    "latency_p50_ms": 1.0,
+                    "latency_p99_ms": 2.0,
+                }
+            )
     frame = pd.DataFrame(rows)
     frame["mission_complete"] = frame["mission_complete"].astype("boolean")
     return frame

@@ -29,8 +29,13 @@ EXPORT_LINE = re.compile(r"into (DAIDALUS|Tacview): <code>([^<]*)</code>")
 
 def _cli(argv: list[str], cwd: Path) -> subprocess.CompletedProcess[str]:
     assert argv[0] == "wellclear"
-    return subprocess.run([sys.executable, "-m", "harness.cli", *argv[1:]], cwd=cwd,
-                          capture_output=True, text=True, timeout=600)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, "-m", "harness.cli", *argv[1:]],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
 
 
 def printed_exports(report: Path) -> list[tuple[str, list[str]]]:
@@ -65,8 +70,10 @@ def test_the_printed_export_commands_run_and_read_back(
     assert acmi.read_text(encoding="utf-8").startswith("FileType=text/acmi/tacview\n")
     # the encounter is the report's first worst one, and import reads the file back
     (eid,) = {a.split("=", 1)[1] for a in daa_argv if a.startswith("--encounter=")}
-    first = re.search(r'<section class="encounter" id="worst-1">\s*<h3>1\. ([^:]*):',
-                      report.read_text(encoding="utf-8"))  # fmt: skip
+    first = re.search(
+        r'<section class="encounter" id="worst-1">\s*<h3>1\. ([^:]*):',
+        report.read_text(encoding="utf-8"),
+    )
     assert first is not None and html.unescape(first.group(1)) == eid
     states = read_daa(daa)
     assert states.names[0] == "ownship"
@@ -74,8 +81,11 @@ def test_the_printed_export_commands_run_and_read_back(
     done = _cli(["wellclear", "import", str(daa), "--out", str(toml)], tmp_path)
     assert done.returncode == 0, done.stderr
     back = encounters.load(toml)
-    flown = encounters.encounter_from_dict(
-        manifest.spec.source.encounters[0]) if manifest.spec.source.encounters else None
+    flown = (
+        encounters.encounter_from_dict(manifest.spec.source.encounters[0])
+        if manifest.spec.source.encounters
+        else None
+    )
     if flown is not None:
         assert len(back.intruders) == len(flown.intruders)
     assert len(back.intruders) == len(states.names) - 1 >= 1
@@ -111,14 +121,27 @@ def test_a_bad_export_template_is_refused_naming_the_field(run_copy: Path) -> No
 def test_export_command_fill_in() -> None:
     from harness.cli.batch import EXPORT_TEMPLATE
 
-    spec = Spec(seed=1, n=1, first=0, equipages=("none", "local-level"),
-                       source=Source("model", model={"model": "random"}), loop={},
-                       seeding="")  # fmt: skip
-    m = Manifest(kind="batch", command="", time="", spec=spec, versions={},
-                        export=EXPORT_TEMPLATE)  # fmt: skip
+    spec = Spec(
+        seed=1,
+        n=1,
+        first=0,
+        equipages=("none", "local-level"),
+        source=Source("model", model={"model": "random"}),
+        loop={},
+        seeding="",
+    )
+    m = Manifest(kind="batch", command="", time="", spec=spec, versions={}, export=EXPORT_TEMPLATE)
     command = m.export_command("runs/my run", 3, "-odd <id>", "local-level", "acmi")
     assert shlex.split(command) == [
-        "wellclear", "export", "runs/my run", "--encounter=-odd <id>", "--equipage",
-        "local-level", "--format", "acmi", "--out", "odd--id--local-level.acmi",
-    ]  # fmt: skip
+        "wellclear",
+        "export",
+        "runs/my run",
+        "--encounter=-odd <id>",
+        "--equipage",
+        "local-level",
+        "--format",
+        "acmi",
+        "--out",
+        "odd--id--local-level.acmi",
+    ]
     assert shlex.split(m.export_command("-dir", 0, "e", "none", "daa"))[2] == "./-dir"

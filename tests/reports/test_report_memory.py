@@ -61,8 +61,7 @@ def test_a_sweep_point_reads_only_its_columns_and_gives_the_whole_tables_rows(
     read: set[str] = set()
     table = scan_module.PartScan._table
 
-    def spying(self: scan_module.PartScan, k: int, columns: list[str],
-               *rest: Any) -> pa.Table:  # fmt: skip
+    def spying(self: scan_module.PartScan, k: int, columns: list[str], *rest: Any) -> pa.Table:
         read.update(columns)
         return table(self, k, columns, *rest)
 

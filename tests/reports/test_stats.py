@@ -301,20 +301,32 @@ def test_the_planning_cycles_not_conflict_free_are_counted_per_equipage() -> Non
     from reports.stats import summarize
     from reports.tables import latency_summary
 
-    rows = pd.DataFrame({
-        "batch_index": [0, 0, 1, 1, 2, 2], "encounter_id": ["a", "a", "b", "b", "c", "c"],
-        "equipage": ["none", "daidalus"] * 3, "status": ["ok"] * 6,
-        "nmac": [True, False, False, False, True, False], "lowc": [True] * 6,
-        "planner_cycles": [0, 7, 0, 3, 0, 5], "unresolved_cycles": [0, 2, 0, 0, 0, 4],
-        "latency_p50_ms": [None, 0.5, None, 0.4, None, 0.6],
-        "latency_p99_ms": [None, 0.9, None, 0.8, None, 1.0],
-        "latency_max_ms": [None, 1.0, None, 0.9, None, 1.1],
-    })
+    rows = pd.DataFrame(
+        {
+            "batch_index": [0, 0, 1, 1, 2, 2],
+            "encounter_id": ["a", "a", "b", "b", "c", "c"],
+            "equipage": ["none", "daidalus"] * 3,
+            "status": ["ok"] * 6,
+            "nmac": [True, False, False, False, True, False],
+            "lowc": [True] * 6,
+            "planner_cycles": [0, 7, 0, 3, 0, 5],
+            "unresolved_cycles": [0, 2, 0, 0, 0, 4],
+            "latency_p50_ms": [None, 0.5, None, 0.4, None, 0.6],
+            "latency_p99_ms": [None, 0.9, None, 0.8, None, 1.0],
+            "latency_max_ms": [None, 1.0, None, 0.9, None, 1.1],
+        }
+    )
     summary = summarize(rows)
     assert summary["equipages"]["daidalus"]["planning"] == {
-        "cycles": 15, "unresolved_cycles": 6, "runs_unresolved": 2}
+        "cycles": 15,
+        "unresolved_cycles": 6,
+        "runs_unresolved": 2,
+    }
     assert summary["equipages"]["none"]["planning"] == {
-        "cycles": 0, "unresolved_cycles": 0, "runs_unresolved": 0}
+        "cycles": 0,
+        "unresolved_cycles": 0,
+        "runs_unresolved": 0,
+    }
     table = latency_summary(summary).set_index("equipage")
     assert table.loc["daidalus", "not_conflict_free"] == 6
     assert table.loc["daidalus", "runs_not_conflict_free"] == 2

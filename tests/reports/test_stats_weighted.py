@@ -27,28 +27,42 @@ from reports.stats import summarize, summary_table
 GOLDEN = Path(__file__).parents[1] / "data" / "summaries" / "unweighted.json"
 
 
-def batch_rows(nmac_base: np.ndarray, nmac_eq: np.ndarray, lowc_base: np.ndarray,
-               lowc_eq: np.ndarray, weights: np.ndarray | None = None,
-               status_eq: list[str] | None = None) -> pd.DataFrame:
+def batch_rows(
+    nmac_base: np.ndarray,
+    nmac_eq: np.ndarray,
+    lowc_base: np.ndarray,
+    lowc_eq: np.ndarray,
+    weights: np.ndarray | None = None,
+    status_eq: list[str] | None = None,
+) -> pd.DataFrame:
     """Rows of a paired batch (one per encounter and equipage), as the runner writes them."""
     n = len(nmac_base)
     w = np.ones(n) if weights is None else weights
     out = []
     for i in range(n):
-        for equipage, nmac, lowc in (("none", nmac_base, lowc_base),
-                                     ("local-level", nmac_eq, lowc_eq)):
+        for equipage, nmac, lowc in (
+            ("none", nmac_base, lowc_base),
+            ("local-level", nmac_eq, lowc_eq),
+        ):
             status = "ok" if equipage == "none" or status_eq is None else status_eq[i]
-            out.append({
-                "batch_index": i, "encounter_id": f"rnd-1-{i}", "equipage": equipage,
-                "status": status, "error": "" if status == "ok" else "RuntimeError: x",
-                "nmac": bool(nmac[i]), "lowc": bool(lowc[i]),
-                "path_ratio": 1.0 if equipage == "none" else 1.0 + 0.001 * (i % 17),
-                "extra_path_m": 0.0 if equipage == "none" else float(i % 23),
-                "latency_p50_ms": math.nan if equipage == "none" else 0.3 + 0.01 * (i % 5),
-                "latency_p99_ms": math.nan if equipage == "none" else 0.7 + 0.01 * (i % 7),
-                "latency_max_ms": math.nan if equipage == "none" else 0.9 + 0.01 * (i % 11),
-                "weight": float(w[i]), "wall_time_s": 1.0 + 0.01 * (i % 13),
-            })
+            out.append(
+                {
+                    "batch_index": i,
+                    "encounter_id": f"rnd-1-{i}",
+                    "equipage": equipage,
+                    "status": status,
+                    "error": "" if status == "ok" else "RuntimeError: x",
+                    "nmac": bool(nmac[i]),
+                    "lowc": bool(lowc[i]),
+                    "path_ratio": 1.0 if equipage == "none" else 1.0 + 0.001 * (i % 17),
+                    "extra_path_m": 0.0 if equipage == "none" else float(i % 23),
+                    "latency_p50_ms": math.nan if equipage == "none" else 0.3 + 0.01 * (i % 5),
+                    "latency_p99_ms": math.nan if equipage == "none" else 0.7 + 0.01 * (i % 7),
+                    "latency_max_ms": math.nan if equipage == "none" else 0.9 + 0.01 * (i % 11),
+                    "weight": float(w[i]),
+                    "wall_time_s": 1.0 + 0.01 * (i % 13),
+                }
+            )
     return pd.DataFrame(out)
 
 
@@ -163,8 +177,9 @@ N, RUNS = 300, 1000
 Interval = Callable[[np.ndarray, np.ndarray], tuple[float, float]]
 
 
-def _misses(interval: Interval, scenario: Scenario, runs: int = RUNS, seed: int = 11
-            ) -> tuple[int, int, tuple[float, float]]:
+def _misses(
+    interval: Interval, scenario: Scenario, runs: int = RUNS, seed: int = 11
+) -> tuple[int, int, tuple[float, float]]:
     """Over runs batches of N: intervals above the true P(NMAC) (unequipped and equipped
     together, so 2 runs a batch), intervals below it, and the mean widths (unequipped,
     equipped)."""
@@ -272,8 +287,7 @@ RATIO_RUNS = 800
 Ratio = Callable[[np.ndarray, np.ndarray, np.ndarray], dict[str, Any]]
 
 
-def _ratio_misses(ratio: Ratio, scenario: Scenario, runs: int = RATIO_RUNS
-                  ) -> tuple[int, int, int]:
+def _ratio_misses(ratio: Ratio, scenario: Scenario, runs: int = RATIO_RUNS) -> tuple[int, int, int]:
     """Intervals above and below the true ratio over the batches with an unequipped event,
     and how many of them had no equipped event."""
     rng = np.random.default_rng(13)
@@ -361,7 +375,8 @@ def test_summary_of_a_weighted_batch() -> None:
     json.dumps(s, allow_nan=False)
     table = summary_table(s).set_index("equipage")
     assert table.loc["none", "p_nmac_weighted"] == pytest.approx(
-        s["equipages"]["none"]["p_nmac_weighted"])
+        s["equipages"]["none"]["p_nmac_weighted"]
+    )
     assert table.loc["local-level", "risk_ratio_weighted_hi95"] == pytest.approx(rr["ci95"][1])
     assert pd.isna(table.loc["none", "risk_ratio_weighted"])
     assert "p_nmac_weighted" not in summary_table(summarize(unweighted_cases()["n50-few"]))

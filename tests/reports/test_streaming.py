@@ -41,8 +41,11 @@ def restored(batch_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("restored") / "run"
     with RunStore.open(out, read_manifest(batch_dir), resume=False) as store:
         for piece in PIECES:
-            store.write_part(piece, rows[rows["batch_index"].isin(piece)],
-                             tracks[tracks["batch_index"].isin(piece)])  # fmt: skip
+            store.write_part(
+                piece,
+                rows[rows["batch_index"].isin(piece)],
+                tracks[tracks["batch_index"].isin(piece)],
+            )
     return out
 
 
@@ -51,8 +54,12 @@ def test_a_scan_reads_the_columns_read_parts_reads(restored: Path) -> None:
     scan = PartScan(restored)
     assert scan.names == ["part-00000000-00000002.parquet", "part-00000001-00000003.parquet"]
     pd.testing.assert_frame_equal(scan.keys, whole[list(KEY_COLUMNS)])
-    for columns in (["nmac"], ["path_ratio", "latency_p99_ms"], ["geom_vertical", "seed"],
-                    [c for c in whole.columns if c not in KEY_COLUMNS]):  # fmt: skip
+    for columns in (
+        ["nmac"],
+        ["path_ratio", "latency_p99_ms"],
+        ["geom_vertical", "seed"],
+        [c for c in whole.columns if c not in KEY_COLUMNS],
+    ):
         got = scan.frame(columns)
         pd.testing.assert_frame_equal(got, whole[[*KEY_COLUMNS, *columns]], obj=str(columns))
     # A part at a time for the writers: overlapping ranges read together, sorted.
@@ -94,7 +101,8 @@ def test_streamed_statistics_are_those_of_the_whole_table(restored: Path) -> Non
 
 
 def test_encounters_csv_written_a_part_at_a_time_is_the_whole_table(
-        restored: Path, monkeypatch: pytest.MonkeyPatch) -> None:  # fmt: skip
+    restored: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     # Parts not merged up to CSV_ROWS: the overlapping ones must still be read together.
     monkeypatch.setattr(scan_module, "CSV_ROWS", 1)
     want = build.sort_rows(read_parts(restored)).to_csv(index=False, lineterminator="\n")
@@ -109,8 +117,9 @@ def test_encounters_csv_written_a_part_at_a_time_is_the_whole_table(
     assert [list(f["batch_index"]) for f in first] == [[0, 0, 2, 2]]
 
 
-def test_the_report_never_reads_the_whole_table(run_copy: Path,
-                                                monkeypatch: pytest.MonkeyPatch) -> None:
+def test_the_report_never_reads_the_whole_table(
+    run_copy: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     # Every read of the rows is counted: projections (frame) take the keys and at most the
     # widest of the report's READS; only encounters.csv reads every column, a part at a time.
     reads: list[tuple[str, int, int]] = []
@@ -252,7 +261,8 @@ def test_a_scan_refuses_what_read_parts_refuses(tmp_path: Path, case: str) -> No
         ok_rows([1]).to_parquet(store.parts_dir / "part-00000001-00000001.parquet")
     if case == "no key column":
         ok_rows([3]).drop(columns="status").to_parquet(
-            store.parts_dir / "part-00000003-00000003.parquet")
+            store.parts_dir / "part-00000003-00000003.parquet"
+        )
     with pytest.raises(RunDirError) as want:
         read_parts(tmp_path)
     with pytest.raises(RunDirError) as got:

@@ -24,7 +24,9 @@ from tests.harness.test_object_store import BUCKET, fs, s3_env  # noqa: E402, F4
 
 
 def test_a_scan_of_s3_reads_the_committed_parts_as_the_local_copy(
-        batch_dir: Path, s3_env: dict[str, str]) -> None:  # noqa: F811  # fmt: skip
+    batch_dir: Path,
+    s3_env: dict[str, str],  # noqa: F811
+) -> None:
     # An S3 filesystem cached by an earlier module reaches that module's server, now stopped.
     s3fs.S3FileSystem.clear_instance_cache()
     url = f"s3://{BUCKET}/scanned"
@@ -32,11 +34,16 @@ def test_a_scan_of_s3_reads_the_committed_parts_as_the_local_copy(
     tracks = read_tracks(batch_dir)
     with RunStore.open(url, read_manifest(batch_dir), resume=False) as store:
         for piece in ([0, 1], [2, 3]):
-            store.write_part(piece, rows[rows["batch_index"].isin(piece)],
-                             tracks[tracks["batch_index"].isin(piece)])  # fmt: skip
+            store.write_part(
+                piece,
+                rows[rows["batch_index"].isin(piece)],
+                tracks[tracks["batch_index"].isin(piece)],
+            )
     # A part without its commit record (a worker killed before it): it counts not.
-    fs().pipe_file(f"{BUCKET}/scanned/parts/part-00000004-00000004.parquet",  # type: ignore[attr-defined]
-                   parquet_bytes(rows[rows["batch_index"] == 0].assign(batch_index=4)))
+    fs().pipe_file(
+        f"{BUCKET}/scanned/parts/part-00000004-00000004.parquet",  # type: ignore[attr-defined]
+        parquet_bytes(rows[rows["batch_index"] == 0].assign(batch_index=4)),
+    )
     scan = PartScan(url)
     assert scan.names == ["part-00000000-00000001.parquet", "part-00000002-00000003.parquet"]
     columns = [c for c in rows.columns if c not in KEY_COLUMNS]

@@ -14,8 +14,17 @@ def _rows(outcomes: dict[str, list[bool]]) -> pd.DataFrame:
     out = []
     for eq, flags in outcomes.items():
         for i, flag in enumerate(flags):
-            out.append({"batch_index": i, "encounter_id": f"e{i}", "equipage": eq,
-                        "status": "ok", "error": "", "nmac": flag, "lowc": flag})
+            out.append(
+                {
+                    "batch_index": i,
+                    "encounter_id": f"e{i}",
+                    "equipage": eq,
+                    "status": "ok",
+                    "error": "",
+                    "nmac": flag,
+                    "lowc": flag,
+                }
+            )
     return pd.DataFrame(out)
 
 
@@ -23,8 +32,10 @@ def test_an_unequipped_batch_names_no_equipped_equipage() -> None:
     s = summarize(_rows({"none": [True, False, False, False]}))
     assert s["equipped"] is None
     notes = headline_notes(s, "local-level")
-    assert notes == ["Every run flew unequipped ('none'): there is no equipped equipage and no "
-                     "comparison; the headline gives the unequipped probabilities alone."]
+    assert notes == [
+        "Every run flew unequipped ('none'): there is no equipped equipage and no "
+        "comparison; the headline gives the unequipped probabilities alone."
+    ]
     assert "local-level" not in " ".join(notes)
     table = headline(s, "local-level")
     assert table["columns"] == ["unequipped (none)"]
@@ -32,16 +43,19 @@ def test_an_unequipped_batch_names_no_equipped_equipage() -> None:
 
 def test_summary_csv_carries_every_equipped_equipages_ratios_in_the_order_asked() -> None:
     base = [True] * 10 + [False] * 30
-    s = summarize(_rows({"none": base, "bands": [True] * 5 + [False] * 35,
-                         "mvp": [True] * 2 + [False] * 38}), order=["none", "mvp", "bands"])
+    s = summarize(
+        _rows({"none": base, "bands": [True] * 5 + [False] * 35, "mvp": [True] * 2 + [False] * 38}),
+        order=["none", "mvp", "bands"],
+    )
     csv = summary_csv(s)
     assert list(csv["equipage"]) == ["none", "mvp", "bands"]
     rows = csv.set_index("equipage")
     for eq in ("mvp", "bands"):
         c = s["comparison"]["against_none"][eq]
         assert rows.loc[eq, "risk_ratio"] == c["nmac_ratio"]
-        assert [rows.loc[eq, "risk_ratio_lo95"], rows.loc[eq, "risk_ratio_hi95"]] == \
-            c["nmac_ratio_ci95"]
+        assert [rows.loc[eq, "risk_ratio_lo95"], rows.loc[eq, "risk_ratio_hi95"]] == c[
+            "nmac_ratio_ci95"
+        ]
         assert rows.loc[eq, "lowc_ratio"] == c["lowc_ratio"]
         assert rows.loc[eq, "induced_nmac"] == c["induced_nmac"]
     assert pd.isna(rows.loc["none", "risk_ratio"])

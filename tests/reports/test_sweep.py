@@ -45,14 +45,16 @@ def test_the_interval_covers_the_median_at_least_95_percent(n: int) -> None:
 
 
 def test_the_pareto_front() -> None:
-    rows = np.array([
-        [0.5, 0.0, 5.0],   # front: the lowest LoWC ratio at this cost
-        [0.9, 0.0, 1.0],   # front: the cheapest
-        [0.9, 0.0, 2.0],   # beaten by row 1
-        [0.5, 0.1, 5.0],   # beaten by row 0 (higher NMAC ratio, the rest equal)
-        [0.5, 0.0, 5.0],   # equal to row 0: neither beats the other
-        [0.2, math.nan, 9.0],  # an undefined ratio: on no front, beats none
-        [0.3, 0.2, 7.0],   # front: the lowest LoWC ratio of the defined rows
-    ])  # fmt: skip
+    rows = np.array(
+        [
+            [0.5, 0.0, 5.0],  # front: the lowest LoWC ratio at this cost
+            [0.9, 0.0, 1.0],  # front: the cheapest
+            [0.9, 0.0, 2.0],  # beaten by row 1
+            [0.5, 0.1, 5.0],  # beaten by row 0 (higher NMAC ratio, the rest equal)
+            [0.5, 0.0, 5.0],  # equal to row 0: neither beats the other
+            [0.2, math.nan, 9.0],  # an undefined ratio: on no front, beats none
+            [0.3, 0.2, 7.0],  # front: the lowest LoWC ratio of the defined rows
+        ]
+    )
     assert pareto_front(rows).tolist() == [True, True, False, False, True, False, True]
     assert pareto_front(np.empty((0, 3))).tolist() == []

@@ -11,8 +11,14 @@ from reports.sweep import trade_off_figure
 
 
 def _table(ratio: float) -> pd.DataFrame:
-    row = {"point": "p000", "equipage": "local-level", "extra_path_pct_p50": 1.5,
-           "extra_path_pct_p50_lo95": 1.0, "extra_path_pct_p50_hi95": 2.0, "pareto": True}
+    row = {
+        "point": "p000",
+        "equipage": "local-level",
+        "extra_path_pct_p50": 1.5,
+        "extra_path_pct_p50_lo95": 1.0,
+        "extra_path_pct_p50_hi95": 2.0,
+        "pareto": True,
+    }
     for metric in ("lowc_ratio", "nmac_ratio"):
         row |= {metric: ratio, f"{metric}_lo95": ratio, f"{metric}_hi95": ratio}
     return pd.DataFrame([row])

@@ -12,11 +12,18 @@ def _rows() -> pd.DataFrame:
     records = []
     for eq, hits in nmac.items():
         for i, hit in enumerate(hits):
-            records.append({
-                "encounter_id": f"e{i}", "batch_index": i, "equipage": eq, "status": "ok",
-                "nmac": hit, "geom_approach_deg": 10.0 + 90.0 * i,
-                "intruder_class": "cessna" if i < 2 else "quad", "geom_vertical": "level",
-            })
+            records.append(
+                {
+                    "encounter_id": f"e{i}",
+                    "batch_index": i,
+                    "equipage": eq,
+                    "status": "ok",
+                    "nmac": hit,
+                    "geom_approach_deg": 10.0 + 90.0 * i,
+                    "intruder_class": "cessna" if i < 2 else "quad",
+                    "geom_vertical": "level",
+                }
+            )
     return pd.DataFrame.from_records(records)
 
 
@@ -37,12 +44,24 @@ def test_the_geometry_table_keeps_the_order_the_batch_asked_for() -> None:
 
     from reports.tables import risk_by_geometry_wide
 
-    geometry = pd.DataFrame([
-        {"factor": "approach", "level": "head-on", "equipage": eq, "n": 4, "n_nmac": 1,
-         "p_nmac": 0.25, "ci95_low": 0.05, "ci95_high": 0.7}
-        for eq in ("bands", "none", "mvp", "daidalus")])
+    geometry = pd.DataFrame(
+        [
+            {
+                "factor": "approach",
+                "level": "head-on",
+                "equipage": eq,
+                "n": 4,
+                "n_nmac": 1,
+                "p_nmac": 0.25,
+                "ci95_low": 0.05,
+                "ci95_high": 0.7,
+            }
+            for eq in ("bands", "none", "mvp", "daidalus")
+        ]
+    )
     wide = risk_by_geometry_wide(geometry, ["none", "mvp", "daidalus", "bands"])
     labels = [c[: -len(" n")] for c in wide.columns if c.endswith(" n")]
     assert labels == ["unequipped", "mvp", "daidalus", "bands"]
-    assert [c[: -len(" n")] for c in risk_by_geometry_wide(geometry).columns
-            if c.endswith(" n")] == ["unequipped", "bands", "daidalus", "mvp"]  # no order given
+    assert [
+        c[: -len(" n")] for c in risk_by_geometry_wide(geometry).columns if c.endswith(" n")
+    ] == ["unequipped", "bands", "daidalus", "mvp"]  # no order given

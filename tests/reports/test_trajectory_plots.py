@@ -91,8 +91,11 @@ def test_both_equipages_one_volume_each() -> None:
 def test_separation_figure_limits() -> None:
     fig = separation_figure(frame(("none", "local-level")))
     rng_ax, alt_ax = fig.axes
-    hlines = [ln.get_ydata()[0] for ln in alt_ax.lines if "volume" in ln.get_label()
-              or ln.get_label().startswith("_")]
+    hlines = [
+        ln.get_ydata()[0]
+        for ln in alt_ax.lines
+        if "volume" in ln.get_label() or ln.get_label().startswith("_")
+    ]
     assert sorted(hlines) == [-76.2, -30.48, 30.48, 76.2]
     ranges = [ln for ln in rng_ax.lines if ln.get_label() == "intruder 1, ownship unequipped"]
     assert min(ranges[0].get_ydata()) == pytest.approx(30.0)
@@ -138,9 +141,16 @@ def test_top_view_keeps_its_limits_without_a_warning() -> None:
 
 def with_waypoints(f: pd.DataFrame) -> pd.DataFrame:
     """The frame with two avoidance waypoints of the equipped run, as a batch stores them."""
-    wps = pd.DataFrame({"t_s": [10.0, 10.0], "object": WAYPOINT_OBJECT,
-                        "north_m": [400.0, 800.0], "east_m": [100.0, 100.0],
-                        "down_m": [-200.0, -200.0], "equipage": "local-level"})
+    wps = pd.DataFrame(
+        {
+            "t_s": [10.0, 10.0],
+            "object": WAYPOINT_OBJECT,
+            "north_m": [400.0, 800.0],
+            "east_m": [100.0, 100.0],
+            "down_m": [-200.0, -200.0],
+            "equipage": "local-level",
+        }
+    )
     return pd.concat([f, wps], ignore_index=True)
 
 
@@ -159,15 +169,20 @@ def test_stored_waypoints_are_drawn_and_every_line_is_in_the_legend(fixed_layout
     (drawn,) = [ln for ln in top.lines if ln.get_label() == "avoidance waypoints (local-level)"]
     assert drawn.get_xydata().tolist() == [[100.0, 400.0], [100.0, 800.0]]
     named = [ln.get_label() for ln in top.lines if not ln.get_label().startswith("_")]
-    assert named == ["ownship unequipped", "ownship equipped (local-level)", "intruder 1",
-                     "avoidance waypoints (local-level)"]
+    assert named == [
+        "ownship unequipped",
+        "ownship equipped (local-level)",
+        "intruder 1",
+        "avoidance waypoints (local-level)",
+    ]
     texts = legend_texts(fig)
     assert texts[:4] == named
     assert "NMAC volume (152.4 m, \u00b130.48 m) at closest approach" in texts
     assert "well-clear volume (609.6 m, \u00b176.2 m) at closest approach" in texts
     sep = separation_figure(f, fixed_layout=fixed_layout)
-    lines = {ln.get_label() for ax in sep.axes for ln in ax.lines
-             if not ln.get_label().startswith("_")}
+    lines = {
+        ln.get_label() for ax in sep.axes for ln in ax.lines if not ln.get_label().startswith("_")
+    }
     assert set(legend_texts(sep)) == lines
     assert "well-clear volume: horizontal 609.6 m, vertical \u00b176.2 m" in lines
     for figure in (fig, sep):

@@ -46,8 +46,9 @@ class RigidBody:
         self.g7 = ((jx - jy) * jx + jxz * jxz) / gamma
         self.g8 = jx / gamma
 
-    def accelerations(self, x: np.ndarray, fx: float, fy: float, fz: float, roll: float,
-                      pitch: float, yaw: float) -> np.ndarray:
+    def accelerations(
+        self, x: np.ndarray, fx: float, fy: float, fz: float, roll: float, pitch: float, yaw: float
+    ) -> np.ndarray:
         """(u', v', w', p', q', r') at x = (u, v, w, p, q, r, ...) under body forces (N) and
         moments (N m), eqs. 3.14-3.17."""
         u, v, w, p, q, r = x[:6]

@@ -53,8 +53,12 @@ def main() -> None:
                 sys.stdout.flush()
                 continue
             if MODE == "schema":
-                sys.stdout.write(json.dumps({"type": "decision", "seq": msg["seq"],
-                                             "waypoints_ned": "turn left"}) + "\n")
+                sys.stdout.write(
+                    json.dumps(
+                        {"type": "decision", "seq": msg["seq"], "waypoints_ned": "turn left"}
+                    )
+                    + "\n"
+                )
                 sys.stdout.flush()
                 continue
             if MODE == "slow":

@@ -54,16 +54,24 @@ def main() -> None:
             logic = resolver(msg["settings"])
         elif msg["type"] == "update":
             assert logic is not None, "an update before any reset"
-            tracks = [track_of(t["position_ned"], t["velocity_ned"], t["id"], t["time_s"])
-                      for t in msg["tracks"]]
+            tracks = [
+                track_of(t["position_ned"], t["velocity_ned"], t["id"], t["time_s"])
+                for t in msg["tracks"]
+            ]
             mission = msg["mission"]
-            d = logic.update(msg["time_s"], Own(msg["ownship"]), tracks,
-                             tuple(mission["w_s"]), tuple(mission["w_f"]))
+            d = logic.update(
+                msg["time_s"],
+                Own(msg["ownship"]),
+                tracks,
+                tuple(mission["w_s"]),
+                tuple(mission["w_f"]),
+            )
             answer |= {
                 "type": "decision",
                 "threat_ids": list(d.threat_ids),
-                "waypoints_ned": None if d.waypoints_ned is None else
-                [list(w) for w in d.waypoints_ned],
+                "waypoints_ned": None
+                if d.waypoints_ned is None
+                else [list(w) for w in d.waypoints_ned],
                 "collision_free": d.collision_free,
                 "latency_s": d.latency_s,
             }

@@ -32,23 +32,36 @@ class TurnRight:
     def __init__(self, settings: TurnRightSettings | None = None) -> None:
         self.settings = settings or TurnRightSettings()
 
-    def update(self, time_s: float, ownship: Any, tracks: Sequence[Any],
-               w_s: tuple[float, float, float], w_f: tuple[float, float, float]) -> Decision:
+    def update(
+        self,
+        time_s: float,
+        ownship: Any,
+        tracks: Sequence[Any],
+        w_s: tuple[float, float, float],
+        w_f: tuple[float, float, float],
+    ) -> Decision:
         start = time.perf_counter()
         s = self.settings
         n, e, d = ownship.position_ned
-        threats = tuple(sorted(
-            o.id for o in tracks
-            if math.hypot(o.position_ned[0] - n, o.position_ned[1] - e) < s.range_m
-            and abs(o.position_ned[2] - d) < s.vertical_m
-        ))
+        threats = tuple(
+            sorted(
+                o.id
+                for o in tracks
+                if math.hypot(o.position_ned[0] - n, o.position_ned[1] - e) < s.range_m
+                and abs(o.position_ned[2] - d) < s.vertical_m
+            )
+        )
         if not threats:
             return Decision()
         course = math.atan2(w_f[1] - w_s[1], w_f[0] - w_s[0]) + math.radians(s.turn_deg)
-        point = (float(n + s.leg_m * math.cos(course)), float(e + s.leg_m * math.sin(course)),
-                 float(d))
-        return Decision(threat_ids=threats, waypoints_ned=(point,),
-                        latency_s=time.perf_counter() - start)
+        point = (
+            float(n + s.leg_m * math.cos(course)),
+            float(e + s.leg_m * math.sin(course)),
+            float(d),
+        )
+        return Decision(
+            threat_ids=threats, waypoints_ned=(point,), latency_s=time.perf_counter() - start
+        )
 
 
 def build(settings: TurnRightSettings, loop: Any) -> TurnRight:
@@ -60,5 +73,10 @@ def sees(settings: TurnRightSettings) -> float:
 
 
 def turn_right() -> EquipageSpec:
-    return EquipageSpec("turn-right", build, label="turn right from traffic within range_m",
-                        settings=TurnRightSettings, sensor_range=sees)
+    return EquipageSpec(
+        "turn-right",
+        build,
+        label="turn right from traffic within range_m",
+        settings=TurnRightSettings,
+        sensor_range=sees,
+    )

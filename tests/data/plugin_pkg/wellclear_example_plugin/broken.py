@@ -40,6 +40,9 @@ class CoinFlip:
     def update(self, time_s: float, ownship: Any, tracks: Any, *args: Any) -> Decision:
         if tracks and self.coin.random() < 0.5:
             n, e, d = ownship.position_ned
-            return Decision(threat_ids=(tracks[0].id,), waypoints_ned=((n + 500.0, e + 500.0, d),),
-                            latency_s=0.0)
+            return Decision(
+                threat_ids=(tracks[0].id,),
+                waypoints_ned=((n + 500.0, e + 500.0, d),),
+                latency_s=0.0,
+            )
         return Decision()
