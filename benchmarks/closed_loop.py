@@ -122,7 +122,7 @@ def measure(
         rates["bare_guided"].append(steps / guided.run_s)
         for name, res in flown.items():
             statuses[name].add(res.status)
-            if round(res.sim_time_s / cfg.dt_s) != steps:
+            if round(res.sim_time_s / cfg.flight_dt_s) != steps:
                 raise RuntimeError(f"{name} flew {res.sim_time_s} s, the bare run {sim_s} s")
             rate = steps / res.wall_time_s
             rates[name].append(rate)
@@ -148,7 +148,7 @@ def measure(
         "seed": seed,
         "sim_s": sim_s,
         "steps": steps,
-        "dt_s": cfg.dt_s,
+        "dt_s": cfg.flight_dt_s,
         "guidance_rate_hz": cfg.guidance_rate_hz,
         "surveillance_rate_hz": cfg.surveillance.rate_hz,
         "equipages": list(equipages),

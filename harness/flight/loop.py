@@ -397,8 +397,6 @@ def _result(
     wall_s: float,
     cfg: LoopConfig,
 ) -> EncounterResult:
-    import pandas as pd
-
     recorded = np.array(run.own_rec, dtype=np.float64).reshape(-1, 6)
     n = len(recorded)
     finite = np.isfinite(recorded[:, :3]).all(axis=1)
@@ -408,13 +406,9 @@ def _result(
     own = np.ascontiguousarray(recorded[:n, :3])
     intr_pos = [spec.states_at(t)[0] if n else np.zeros((0, 3)) for spec in encounter.intruders]
     attitude = recorded[:n, 3:]
-    frames = [
-        _long(t, "ownship", own).assign(
-            roll_rad=attitude[:, 0], pitch_rad=attitude[:, 1], heading_rad=attitude[:, 2]
-        )
-    ]
-    frames += [_long(t, str(s.id), p) for s, p in zip(encounter.intruders, intr_pos, strict=True)]
-    trajectory = pd.concat(frames, ignore_index=True)
+    trajectory = _trajectory(
+        t, ["ownship", *(str(s.id) for s in encounter.intruders)], [own, *intr_pos], attitude
+    )
     nmac = (encounter.nmac.horizontal_m, encounter.nmac.vertical_m)
     wc = (encounter.well_clear.horizontal_m, encounter.well_clear.vertical_m)
     intruders: tuple[IntruderMetrics, ...] = ()
@@ -461,15 +455,26 @@ def _result(
     )
 
 
-def _long(t: np.ndarray, name: str, pos: np.ndarray) -> pd.DataFrame:
+def _trajectory(
+    t: np.ndarray, names: list[str], positions: list[np.ndarray], attitude: np.ndarray
+) -> pd.DataFrame:
+    """The long trajectory table (one row per object and record, the ownship first, attitude
+    on its rows only), built in one go: one frame a run, not one a track and their concat."""
     import pandas as pd
 
+    n, k = len(t), len(names)
+    pos = np.concatenate(positions) if n else np.zeros((0, 3))
+    angles = np.full((n * k, 3), np.nan)
+    angles[:n] = attitude
     return pd.DataFrame(
         {
-            "t_s": t,
-            "object": name,
+            "t_s": np.tile(t, k),
+            "object": np.repeat(np.array(names, dtype=object), n),
             "north_m": pos[:, 0],
             "east_m": pos[:, 1],
             "down_m": pos[:, 2],
+            "roll_rad": angles[:, 0],
+            "pitch_rad": angles[:, 1],
+            "heading_rad": angles[:, 2],
         }
     )
