@@ -159,7 +159,6 @@ def test_nothing_below_the_cli_imports_it() -> None:
 MAX_LINES = 600
 # Modules above the cap, each with why it is not split yet.
 OVER_CAP = {
-    "harness.flight.guidance": "ruff format took it to 685 lines; being split",
     "encounters.daa": "ruff format took it to 620 lines; being split",
     "harness.flight.daidalus": "ruff format took it to 620 lines; being split",
     "harness.flight.external": "ruff format took it to 642 lines; being split",
