@@ -25,6 +25,7 @@ from aircraft.data import load_aircraft
 from encounters.errors import InputError
 from encounters.validation import aircraft_of
 from harness.flight import daidalus as dd
+from harness.flight import daidalus_java
 from harness.flight.config import LoopConfig
 from harness.flight.contract import check_planner
 from harness.flight.daidalus import (
@@ -145,7 +146,7 @@ def test_provenance_records_version_configuration_and_kinematics() -> None:
 
 
 def test_the_version_read_from_the_jar_is_the_jvms() -> None:
-    jpype = dd._java()
+    jpype = daidalus_java.jvm()
     jvm = str(jpype.JClass("gov.nasa.larcfm.ACCoRD.DaidalusParameters").VERSION)
     assert dd.jar_version() == jvm == "2.0.4"
 
@@ -357,10 +358,10 @@ def test_the_planner_contract(maneuver: str) -> None:
 
 
 def test_a_jvm_from_a_parent_process_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
-    dd._java()
-    monkeypatch.setattr(dd, "_jvm_pid", os.getpid() + 1)
+    daidalus_java.jvm()
+    monkeypatch.setattr(daidalus_java, "_jvm_pid", os.getpid() + 1)
     with pytest.raises(RuntimeError, match="does not survive a fork"):
-        dd._java()
+        daidalus_java.jvm()
 
 
 # --- without Java, without JPype; the lazy JVM ------------------------------------------------
