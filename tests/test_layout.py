@@ -160,7 +160,6 @@ MAX_LINES = 600
 # Modules above the cap, each with why it is not split yet.
 OVER_CAP = {
     "encounters.daa": "ruff format took it to 620 lines; being split",
-    "harness.flight.daidalus": "ruff format took it to 620 lines; being split",
     "reports.conditions": "ruff format took it to 619 lines; being split",
 }
 
