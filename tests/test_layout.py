@@ -160,7 +160,6 @@ MAX_LINES = 600
 # Modules above the cap, each with why it is not split yet.
 OVER_CAP = {
     "harness.flight.guidance": "ruff format took it to 685 lines; being split",
-    "encounters.daa": "ruff format took it to 620 lines; being split",
     "harness.flight.daidalus": "ruff format took it to 620 lines; being split",
     "harness.flight.external": "ruff format took it to 642 lines; being split",
     "reports.conditions": "ruff format took it to 619 lines; being split",
