@@ -7,18 +7,14 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from reports.conditions import (
-    PLANNERS,
-    _model_config,
-    air,
-    flown_volume,
-    is_truth,
-    volumes,
-)
+from reports.conditions import air, is_truth
+from reports.equipages import PLANNERS, flown_volume
 from reports.rundir.manifest import Manifest
 from reports.rundir.schema import BASELINE
+from reports.source_model import _model_config
 from reports.stats import against_baseline
 from reports.tagging import _g, _num
+from reports.volumes import volumes
 
 # A caveat on the loss of well clear from this fraction of equipped encounters on.
 LOWC_MOST = 0.5

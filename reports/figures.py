@@ -10,9 +10,9 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
-from reports.conditions import NMAC_VOLUME_M, WELL_CLEAR_VOLUME_M
 from reports.rundir.schema import BASELINE
 from reports.tables import analysed_rows, equipped_name, equipped_names, paired_paths
+from reports.volumes import NMAC_VOLUME_M, WELL_CLEAR_VOLUME_M
 
 # The paper's single scenario: the avoidance path flew 1955 m against the 1500 m mission.
 PAPER_PATH_M = 1955.0

@@ -24,8 +24,8 @@ from matplotlib.patches import Circle, Patch, Rectangle
 from matplotlib.ticker import LogLocator, NullLocator, ScalarFormatter
 from numpy.typing import ArrayLike, NDArray
 
-from reports.conditions import NMAC_VOLUME_M, WELL_CLEAR_VOLUME_M
 from reports.rundir.schema import BASELINE, WAYPOINT_OBJECT
+from reports.volumes import NMAC_VOLUME_M, WELL_CLEAR_VOLUME_M
 
 OWNSHIP = "ownship"
 # Figure sizes (inches): 1250 px wide at 100 dpi, legible at 100 % zoom.

@@ -163,7 +163,6 @@ OVER_CAP = {
     "encounters.daa": "ruff format took it to 620 lines; being split",
     "harness.flight.daidalus": "ruff format took it to 620 lines; being split",
     "harness.flight.external": "ruff format took it to 642 lines; being split",
-    "reports.conditions": "ruff format took it to 619 lines; being split",
 }
 
 

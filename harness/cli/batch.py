@@ -324,7 +324,7 @@ def flown_volumes(config: LoopConfig | None, equipages: tuple[str, ...]) -> dict
     configs it plans again with, in turn, when a plan does not clear its own)."""
     from harness.flight.config import LocalLevelSettings, LoopConfig
     from planner.volumes import fallback_configs, planning_cylinder, protected_cylinder
-    from reports.conditions import PLANNERS
+    from reports.equipages import PLANNERS
 
     config = config if config is not None else LoopConfig()  # the runner's default
     out: dict[str, JsonObject] = {}
