@@ -158,9 +158,7 @@ def test_nothing_below_the_cli_imports_it() -> None:
 
 MAX_LINES = 600
 # Modules above the cap, each with why it is not split yet.
-OVER_CAP = {
-    "reports.conditions": "ruff format took it to 619 lines; being split",
-}
+OVER_CAP: dict[str, str] = {}
 
 
 def test_no_module_is_over_the_soft_cap() -> None:
