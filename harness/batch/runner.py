@@ -15,7 +15,7 @@ import dataclasses
 import hashlib
 import time
 import traceback
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -27,7 +27,7 @@ from harness.equipages import DEFAULT_EQUIPAGES
 from reports.rundir.commits import committed
 from reports.rundir.files import Location
 from reports.rundir.manifest import Source, Spec
-from reports.rundir.parts import part_name, write_part
+from reports.rundir.parts import nmac_by_equipage, part_name, write_part
 from reports.rundir.schema import WAYPOINT_OBJECT, normalize_rows
 from reports.rundir.store import RunStore
 
@@ -273,10 +273,6 @@ class StoredChunk:
     nmac: dict[str, int]
 
 
-def _nmac(rows: pd.DataFrame) -> dict[str, int]:
-    return nmac_counts([rows])
-
-
 @dataclass(frozen=True)
 class FlyAndStore:
     """The worker function of a batch whose workers write: fly a chunk, storing a part every
@@ -301,7 +297,7 @@ class FlyAndStore:
             parts.append(
                 write_part(self.where, piece, result.rows, result.tracks, writer=self.token)
             )
-            for eq, k in _nmac(result.rows).items():
+            for eq, k in nmac_by_equipage(result.rows).items():
                 nmac[eq] = nmac.get(eq, 0) + k
         return StoredChunk(tuple(int(i) for i in indices), tuple(parts), nmac)
 
@@ -371,7 +367,7 @@ def run_batch(
                 )
                 for piece in chunked(list(result.indices), part_size)
             )
-            result = StoredChunk(result.indices, parts, _nmac(result.rows))
+            result = StoredChunk(result.indices, parts, nmac_by_equipage(result.rows))
         flown += len(result.indices)
         if on_chunk is not None:
             on_chunk(result)
@@ -382,16 +378,3 @@ def _tracks_of(tracks: pd.DataFrame, indices: list[int]) -> pd.DataFrame:
     if tracks.empty or "batch_index" not in tracks:
         return tracks
     return tracks[tracks["batch_index"].isin(indices)].reset_index(drop=True)
-
-
-def nmac_counts(rows: Iterable[pd.DataFrame]) -> dict[str, int]:
-    """NMACs so far per equipage (for the progress bar)."""
-    counts: dict[str, int] = {}
-    for frame in rows:
-        if frame.empty or "nmac" not in frame:
-            continue
-        # A failed run's flag is <NA> (not measured): it adds nothing, and is no "no NMAC".
-        got = frame.assign(_n=frame["nmac"].astype("boolean").fillna(False).astype(bool))
-        for eq, k in got.groupby("equipage")["_n"].sum().items():
-            counts[str(eq)] = counts.get(str(eq), 0) + int(k)
-    return counts

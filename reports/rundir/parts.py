@@ -50,6 +50,8 @@ def sha256(data: bytes) -> str:
 
 
 def nmac_by_equipage(rows: pd.DataFrame) -> dict[str, int]:
+    """NMACs per equipage: the one count the commit records, the run store and the progress
+    bar share. A failed run's flag is <NA> (not measured): it adds nothing, and is no "no NMAC"."""
     if rows.empty or "nmac" not in rows:
         return {}
     flags = rows["nmac"].astype("boolean").fillna(False).astype(bool)

@@ -570,7 +570,7 @@ def test_resume_into_a_different_spec_is_refused(
 
 
 def test_progress_nmac_counter_counts_only_measured_nmacs() -> None:
-    from harness.batch.runner import nmac_counts
+    from reports.rundir.parts import nmac_by_equipage
     from reports.rundir.schema import normalize_rows
 
     rows = normalize_rows(
@@ -582,4 +582,4 @@ def test_progress_nmac_counter_counts_only_measured_nmacs() -> None:
             }
         )
     )
-    assert nmac_counts([rows, rows.iloc[:1]]) == {"none": 2, "local-level": 0}
+    assert nmac_by_equipage(pd.concat([rows, rows.iloc[:1]])) == {"none": 2, "local-level": 0}
