@@ -53,7 +53,7 @@ from reports.rundir.files import MANIFEST, write_atomic, write_json
 from reports.rundir.locks import Lock, claim
 from reports.rundir.manifest import Manifest, read_manifest
 from reports.rundir.parts import read_parts, read_tracks, stored_indices
-from reports.rundir.schema import BASELINE, normalize_rows
+from reports.rundir.schema import BASELINE
 from reports.rundir.store import RunStore, _first_difference, _lookup
 from reports.rundir.sweepdir import SWEEP, read_sweep
 
@@ -403,7 +403,8 @@ class Baseline:
         keep = set(result.indices)
         rows = self.rows[self.rows["batch_index"].isin(keep)]
         frames = [f for f in (rows, result.rows) if not f.empty]
-        merged = normalize_rows(pd.concat(frames, ignore_index=True))
+        # Both in the row schema already (read_parts, fly_chunk): concat keeps the dtypes.
+        merged = pd.concat(frames, ignore_index=True)
         tracks = result.tracks
         if not self.tracks.empty:
             mine = self.tracks[self.tracks["batch_index"].isin(keep)]

@@ -83,7 +83,11 @@ def as_dtype(values: pd.Series, dtype: str) -> pd.Series:
 
 def normalize_rows(frame: pd.DataFrame) -> pd.DataFrame:
     """Every row column present with its dtype (nullable bool/int, float, string), so a part of
-    failure rows only and a part of ok rows have one schema; other columns left alone."""
+    failure rows only and a part of ok rows have one schema; other columns left alone.
+
+    Applied where rows are made (the runner's chunks), where they are stored (`write_part`,
+    for any caller) and where they are read (`read_parts`: a part written before a column
+    existed reads with it, <NA>); idempotent."""
     out = frame.copy()
     for dtype in DTYPE_ORDER:  # missing columns are added dtype by dtype, in ROW_COLUMNS order
         for col in (c for c, d in ROW_COLUMNS.items() if d == dtype):
