@@ -248,7 +248,10 @@ class _Run:
         self.encounter = encounter
         self.sensor_range_m = sensor_range_m  # how far the equipage needs to see
         self.planner = planner
+        if cfg.aircraft is None:  # resolved once, by the caller (run_encounter)
+            raise ValueError("a run flies cfg.aircraft: resolve it first (LoopConfig.flying)")
         self.cfg = cfg
+        self.aircraft = cfg.aircraft
         self.jsbsim_seed = jsbsim_seed
         self.rng = rng
         # NED position (m), then JSBSim's Euler angles phi, theta, psi (rad) for the exports
@@ -278,7 +281,7 @@ class _Run:
             seed=self.jsbsim_seed,
             wind_ned=env.wind_ned,
             turbulence=env.turbulence,
-            aircraft=cfg.aircraft if cfg.aircraft is not None else aircraft_of(enc),
+            aircraft=self.aircraft,
             dt_s=cfg.dt_s,
         )
         try:
