@@ -68,10 +68,13 @@ def backtrack_m(encounter: Encounter, own: np.ndarray) -> float:
 
 @slow
 def test_pushed_aside_ownship_flies_until_its_mission_is_complete() -> None:
-    enc = sample(5, 44)
+    # sample(5, 44) served here until the Aerosonde flew at 20 Hz: there its mvp run now
+    # avoids for 131 s and stops at the time limit, censored (complete at 152 s at 40 and
+    # 120 Hz; docs/error-budget.md). sample(5, 4) is pushed aside past its end at every rate.
+    enc = sample(5, 4)
     r = run_encounter(enc, "mvp", seed=0)
     assert r.status == "ok"
-    # It did not finish by the encounter's end (70.3 s) before; now it flies on to finish.
+    # It did not finish by the encounter's end (76.3 s) before; now it flies on to finish.
     assert math.isfinite(r.mission_complete_s) and r.mission_complete_s > enc.duration_s
     assert r.sim_time_s == pytest.approx(r.mission_complete_s, abs=0.15)
     assert r.sim_time_s < mission_time_limit_s(enc)
