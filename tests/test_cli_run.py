@@ -135,6 +135,7 @@ def test_manifest_names_what_made_the_results(both: tuple[Path, int, str]) -> No
         "name": "Aerosonde",
         "reference": flown.reference,
         "sha256": flown.sha256,
+        "flight": flown.flight.record(),  # the rate and integrators flown (aircraft.toml)
     }
     assert m.versions == versions() and m.versions["jsbsim"]
     assert m.command.startswith("wellclear run ") and "--seed 3" in m.command

@@ -16,11 +16,15 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 class Gate:
-    def __init__(self, folder: Path, k: int, run: str = "", before: bool = False) -> None:
+    def __init__(
+        self, folder: Path, k: int, run: str = "", before: bool = False, hold: bool = False
+    ) -> None:
         """Gates the k-th part a process stores (into a run directory named `run`, if given)
-        once stored, or (before) before it is written."""
+        once stored, or (before) before it is written. With `hold`, a process let go stops
+        again before it writes its next part, until the next go: a kill timed after a go
+        then always lands while the command still runs, however fast its flights."""
         folder.mkdir(parents=True, exist_ok=True)
-        self.folder, self.k, self.run, self.before = folder, k, run, before
+        self.folder, self.k, self.run, self.before, self.hold = folder, k, run, before, hold
         for name in ("reached", "go"):
             os.mkfifo(folder / name)
         # Opened before the command starts, so the gated process's open never blocks.
@@ -31,7 +35,8 @@ class Gate:
         path = [str(GATED), str(REPO), *filter(None, [env.get("PYTHONPATH")])]
         env["PYTHONPATH"] = os.pathsep.join(path)
         when = "before" if self.before else "after"
-        env["WELLCLEAR_TEST_GATE"] = f"{self.folder}:{self.k}:{self.run}:{when}"
+        hold = ":hold" if self.hold else ""
+        env["WELLCLEAR_TEST_GATE"] = f"{self.folder}:{self.k}:{self.run}:{when}{hold}"
         return env
 
     def reached(

@@ -84,7 +84,9 @@ def kill_and_resume(
     before: set[int] = set()
     for i in range(kills):
         k = rng.randint(1, max(1, k_max))
-        gate = Gate(work / f"gate-{i}", k, before=rng.random() < 0.5)
+        # hold: let go, the gated process stops again before its next part, so the kill at
+        # the random moment after the go lands while the batch runs (flights of 20 Hz end fast)
+        gate = Gate(work / f"gate-{i}", k, before=rng.random() < 0.5, hold=True)
         cmd = [sys.executable, "-m", "harness.cli", *argv, *(["--resume"] if i else [])]
         log = work / f"run-{i}.log"
         with log.open("w") as out:

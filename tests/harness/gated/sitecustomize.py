@@ -1,10 +1,11 @@
 """A test gate in every Python process a gated command starts (this directory first on
-PYTHONPATH; tests/harness/gate.py sets it up). With WELLCLEAR_TEST_GATE="DIR:K[:RUN[:before]]",
-the K-th part a process stores (into a run directory whose name ends with RUN, when given) is
-followed (or, with "before", preceded) by "reached <pid> <part>" written to the FIFO
-DIR/reached, and the process blocks until a line arrives on DIR/go. The test then knows
-exactly how many parts are stored and that the batch (and its lock) is alive. Only the tests
-set the variable."""
+PYTHONPATH; tests/harness/gate.py sets it up). With
+WELLCLEAR_TEST_GATE="DIR:K[:RUN[:before[:hold]]]", the K-th part a process stores (into a run
+directory whose name ends with RUN, when given) is followed (or, with "before", preceded) by
+"reached <pid> <part>" written to the FIFO DIR/reached, and the process blocks until a line
+arrives on DIR/go. The test then knows exactly how many parts are stored and that the batch
+(and its lock) is alive. With "hold", the process blocks the same way before its (K+1)-th
+part. Only the tests set the variable."""
 
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ _SPEC = os.environ.get("WELLCLEAR_TEST_GATE")
 WAIT_S = 900.0  # a forgotten gate lets go in the end: no process is left blocked for good
 
 
-def _install(folder: str, k: int, run: str, before: bool) -> None:
+def _install(folder: str, k: int, run: str, before: bool, hold: bool = False) -> None:
     from typing import Any
 
     import reports.rundir.parts as parts
@@ -39,7 +40,7 @@ def _install(folder: str, k: int, run: str, before: bool) -> None:
         if not str(getattr(where, "url", where)).rstrip("/").endswith(run):
             return write(*args, **kwargs)
         stored[0] += 1
-        if before and stored[0] == k:
+        if (before and stored[0] == k) or (hold and stored[0] == k + 1):
             wait(parts.part_name(args[1] if len(args) > 1 else kwargs["indices"]))
         name = write(*args, **kwargs)
         if not before and stored[0] == k:
@@ -50,5 +51,5 @@ def _install(folder: str, k: int, run: str, before: bool) -> None:
 
 
 if _SPEC:
-    _folder, _k, _run, _when = (_SPEC.split(":") + ["", ""])[:4]
-    _install(_folder, int(_k), _run, _when == "before")
+    _folder, _k, _run, _when, _hold = (_SPEC.split(":") + ["", "", ""])[:5]
+    _install(_folder, int(_k), _run, _when == "before", _hold == "hold")
